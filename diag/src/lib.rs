@@ -1,0 +1,1 @@
+//! Source-located diagnostics shared by the tree loader and the world loader.

@@ -1,0 +1,3 @@
+//! canopy-nodes: the leaf library.
+
+pub mod domain;

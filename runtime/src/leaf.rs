@@ -1,0 +1,389 @@
+//! The leaf interface: what a registered node type implements, and the
+//! context it sees during a tick.
+//!
+//! A leaf has the shape of BehaviorTree.CPP's `StatefulActionNode`:
+//! [`Leaf::on_start`] when it is ticked while idle, [`Leaf::on_running`] on
+//! every later tick while it keeps returning `Running`, and
+//! [`Leaf::on_halted`] when the runtime stops it early. The runtime halts a
+//! leaf that was Running last tick and is not ticked this tick, before that
+//! tick ends; that covers a reactive parent switching branch, a timeout
+//! firing, a parallel finishing and the root being restarted.
+//!
+//! # Exclusive channels
+//! An actuator that only one leaf may command at a time (the base) is an
+//! exclusive [`Channel`]. A leaf calls [`Ctx::claim`] before commanding it:
+//! - a second leaf claiming the same channel in the same tick is an error
+//!   that names both node paths ([`TickError::ExclusiveViolation`]);
+//! - if the channel's holder from an earlier tick is still Running and has
+//!   not been ticked yet this tick, the runtime halts it *before* the claim
+//!   returns, so the old holder's stop reaches the actuator before the new
+//!   holder's first command.
+
+use crate::ir::Value;
+use crate::registry::BbType;
+use std::any::Any;
+use std::marker::PhantomData;
+
+/// The result of ticking a node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Status {
+    Success,
+    Failure,
+    Running,
+}
+
+/// A registered node type's behaviour, over environment `C`.
+pub trait Leaf<C>: Send {
+    /// Ticked while idle (first tick, or after it finished or was halted).
+    fn on_start(&mut self, ctx: &mut Ctx<'_, C>) -> Status;
+
+    /// Ticked again after it returned `Running`. Conditions never return
+    /// `Running`, so the default (start again) serves them.
+    fn on_running(&mut self, ctx: &mut Ctx<'_, C>) -> Status {
+        self.on_start(ctx)
+    }
+
+    /// Stopped early while Running: undo what it commanded (zero velocity,
+    /// cancel a request). Must not fail.
+    fn on_halted(&mut self, _ctx: &mut Ctx<'_, C>) {}
+}
+
+/// An exclusive actuator, named for diagnostics (e.g. `"base"`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Channel(pub &'static str);
+
+/// Errors raised while ticking.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TickError {
+    #[error("two leaves command `{channel}` in one tick: `{first}` and `{second}`")]
+    ExclusiveViolation {
+        channel: &'static str,
+        first: String,
+        second: String,
+    },
+    #[error("leaf `{path}` failed: {message}")]
+    Leaf { path: String, message: String },
+}
+
+/// Errors raised while building a leaf from its configuration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    #[error("{path}: parameter `{param}`: {message}")]
+    Param {
+        path: String,
+        param: String,
+        message: String,
+    },
+    #[error("{path}: port `{port}`: {message}")]
+    Port {
+        path: String,
+        port: String,
+        message: String,
+    },
+    #[error("{path}: {message}")]
+    Other { path: String, message: String },
+}
+
+/// Where an input port reads from.
+#[derive(Clone, Debug)]
+pub(crate) enum InSrc<T> {
+    Slot(u32),
+    Literal(T),
+    Unbound,
+}
+
+/// A typed input port handle, resolved at build time (no string lookups
+/// during a tick).
+#[derive(Clone, Debug)]
+pub struct InPort<T> {
+    pub(crate) src: InSrc<T>,
+}
+
+/// A typed output port handle.
+#[derive(Clone, Debug)]
+pub struct OutPort<T> {
+    pub(crate) slot: Option<u32>,
+    pub(crate) _t: PhantomData<fn(T)>,
+}
+
+impl<T> OutPort<T> {
+    /// Whether the port is bound to a blackboard entry.
+    pub fn is_bound(&self) -> bool {
+        self.slot.is_some()
+    }
+}
+
+/// Blackboard values carry their type's serialiser for the trace.
+pub trait BbValue: Any + Send + Clone + serde::Serialize {}
+impl<T: Any + Send + Clone + serde::Serialize> BbValue for T {}
+
+/// The blackboard a tree's ports read and write. Keys are resolved to slots
+/// when the tree is built.
+pub struct Blackboard {
+    pub(crate) keys: Vec<String>,
+    pub(crate) types: Vec<BbType>,
+    pub(crate) slots: Vec<Option<Box<dyn Any + Send>>>,
+    /// Slots written during the current tick, in write order (for the trace).
+    pub(crate) written: Vec<u32>,
+}
+
+impl Blackboard {
+    /// Reads an entry by key (for tests and for the mission glue; leaves use
+    /// their port handles).
+    pub fn get_by_key<T: Any>(&self, key: &str) -> Option<&T> {
+        let i = self.keys.iter().position(|k| k == key)?;
+        self.slots[i].as_ref()?.downcast_ref::<T>()
+    }
+
+    /// Writes an entry by key; returns false when the key does not exist or
+    /// holds another type.
+    pub fn set_by_key<T: BbValue>(&mut self, key: &str, value: T) -> bool {
+        let Some(i) = self.keys.iter().position(|k| k == key) else {
+            return false;
+        };
+        if (self.types[i].type_id)() != std::any::TypeId::of::<T>() {
+            return false;
+        }
+        self.write(i as u32, value);
+        true
+    }
+
+    pub(crate) fn read<T: Any>(&self, slot: u32) -> Option<&T> {
+        self.slots.get(slot as usize)?.as_ref()?.downcast_ref::<T>()
+    }
+
+    pub(crate) fn write<T: BbValue>(&mut self, slot: u32, value: T) {
+        let s = &mut self.slots[slot as usize];
+        match s.as_mut().and_then(|b| b.downcast_mut::<T>()) {
+            // In place: steady-state writes of an existing entry allocate nothing.
+            Some(existing) => *existing = value,
+            None => *s = Some(Box::new(value)),
+        }
+        self.written.push(slot);
+    }
+
+    /// Every key, in slot order.
+    pub fn keys(&self) -> &[String] {
+        &self.keys
+    }
+}
+
+/// What a leaf sees while it is ticked or halted.
+pub struct Ctx<'a, C> {
+    /// The environment the leaves act on (robot, services).
+    pub env: &'a mut C,
+    pub(crate) bb: &'a mut Blackboard,
+    pub(crate) now: f64,
+    pub(crate) dt: f64,
+    pub(crate) path: &'a str,
+    pub(crate) claims: &'a mut dyn ClaimArbiter<C>,
+}
+
+/// Implemented by the executor: grants exclusive channels (and halts a
+/// preempted holder, which needs the environment).
+pub(crate) trait ClaimArbiter<C> {
+    fn claim(
+        &mut self,
+        channel: Channel,
+        env: &mut C,
+        bb: &mut Blackboard,
+        now: f64,
+    ) -> Result<(), TickError>;
+}
+
+impl<'a, C> Ctx<'a, C> {
+    /// Time of this tick on the injected clock, seconds.
+    pub fn now(&self) -> f64 {
+        self.now
+    }
+
+    /// Time since the previous tick, seconds.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// This node's path, e.g. `main > reactive_sequence[1] > tag_approach`.
+    pub fn node_path(&self) -> &str {
+        self.path
+    }
+
+    /// Reads an input port: the bound entry, the literal, or `None` when the
+    /// entry is unset or the port unbound.
+    pub fn get<'p, T: Any>(&'p self, port: &'p InPort<T>) -> Option<&'p T> {
+        match &port.src {
+            InSrc::Slot(s) => self.bb.read::<T>(*s),
+            InSrc::Literal(v) => Some(v),
+            InSrc::Unbound => None,
+        }
+    }
+
+    /// Writes an output port (a no-op when the port is unbound).
+    pub fn set<T: BbValue>(&mut self, port: &OutPort<T>, value: T) {
+        if let Some(s) = port.slot {
+            self.bb.write(s, value);
+        }
+    }
+
+    /// Claims an exclusive channel for this tick; see the module docs.
+    pub fn claim(&mut self, channel: Channel) -> Result<(), TickError> {
+        self.claims.claim(channel, self.env, self.bb, self.now)
+    }
+}
+
+/// A port as resolved for one leaf instance.
+#[derive(Clone, Debug)]
+pub struct ResolvedPort {
+    pub slot: Option<u32>,
+    pub literal: Option<Value>,
+    pub ty: BbType,
+}
+
+/// The validated configuration a factory builds a leaf from.
+pub struct LeafConfig {
+    pub type_name: String,
+    pub path: String,
+    pub params: std::collections::BTreeMap<String, Value>,
+    pub ports: std::collections::BTreeMap<String, ResolvedPort>,
+}
+
+impl LeafConfig {
+    fn param(&self, name: &str) -> Result<&Value, BuildError> {
+        self.params.get(name).ok_or_else(|| BuildError::Param {
+            path: self.path.clone(),
+            param: name.to_string(),
+            message: "not declared by this leaf type".into(),
+        })
+    }
+
+    fn wrong(&self, name: &str, want: &str) -> BuildError {
+        BuildError::Param {
+            path: self.path.clone(),
+            param: name.into(),
+            message: format!("expected {want}"),
+        }
+    }
+
+    pub fn f64(&self, name: &str) -> Result<f64, BuildError> {
+        match self.param(name)? {
+            Value::Float(v) => Ok(*v),
+            Value::Int(v) => Ok(*v as f64),
+            _ => Err(self.wrong(name, "a number")),
+        }
+    }
+
+    pub fn i64(&self, name: &str) -> Result<i64, BuildError> {
+        match self.param(name)? {
+            Value::Int(v) => Ok(*v),
+            _ => Err(self.wrong(name, "an integer")),
+        }
+    }
+
+    pub fn bool(&self, name: &str) -> Result<bool, BuildError> {
+        match self.param(name)? {
+            Value::Bool(v) => Ok(*v),
+            _ => Err(self.wrong(name, "a boolean")),
+        }
+    }
+
+    pub fn str(&self, name: &str) -> Result<&str, BuildError> {
+        match self.param(name)? {
+            Value::Str(v) => Ok(v),
+            _ => Err(self.wrong(name, "a string")),
+        }
+    }
+
+    fn port(&self, name: &str) -> Option<&ResolvedPort> {
+        self.ports.get(name)
+    }
+
+    /// An input port handle. Unbound optional ports give a handle that reads `None`.
+    pub fn input<T: Any + Clone>(&self, name: &str) -> Result<InPort<T>, BuildError> {
+        let perr = |m: &str| BuildError::Port {
+            path: self.path.clone(),
+            port: name.into(),
+            message: m.into(),
+        };
+        let Some(p) = self.port(name) else {
+            return Ok(InPort {
+                src: InSrc::Unbound,
+            });
+        };
+        if (p.ty.type_id)() != std::any::TypeId::of::<T>() {
+            return Err(perr(&format!(
+                "declared as {} but read as another type",
+                p.ty.name
+            )));
+        }
+        if let Some(s) = p.slot {
+            return Ok(InPort {
+                src: InSrc::Slot(s),
+            });
+        }
+        if let Some(lit) = &p.literal {
+            let conv =
+                p.ty.from_literal
+                    .ok_or_else(|| perr("this type has no literal form"))?;
+            let boxed =
+                conv(lit).ok_or_else(|| perr("literal does not convert to the port's type"))?;
+            let v = (boxed as Box<dyn Any>)
+                .downcast::<T>()
+                .map_err(|_| perr("literal converted to the wrong type"))?;
+            return Ok(InPort {
+                src: InSrc::Literal(*v),
+            });
+        }
+        Ok(InPort {
+            src: InSrc::Unbound,
+        })
+    }
+
+    /// An output port handle. Unbound optional ports give a handle whose writes are dropped.
+    pub fn output<T: Any>(&self, name: &str) -> Result<OutPort<T>, BuildError> {
+        let Some(p) = self.port(name) else {
+            return Ok(OutPort {
+                slot: None,
+                _t: PhantomData,
+            });
+        };
+        if (p.ty.type_id)() != std::any::TypeId::of::<T>() {
+            return Err(BuildError::Port {
+                path: self.path.clone(),
+                port: name.into(),
+                message: format!("declared as {} but written as another type", p.ty.name),
+            });
+        }
+        Ok(OutPort {
+            slot: p.slot,
+            _t: PhantomData,
+        })
+    }
+}
+
+/// Declares a [`BbType`] for a serialisable type with no literal form.
+#[macro_export]
+macro_rules! bb_type {
+    ($t:ty) => {
+        $crate::registry::BbType {
+            name: stringify!($t),
+            type_id: || std::any::TypeId::of::<$t>(),
+            to_json: |v| {
+                v.downcast_ref::<$t>()
+                    .and_then(|v| serde_json::to_value(v).ok())
+                    .unwrap_or(serde_json::Value::Null)
+            },
+            from_literal: None,
+        }
+    };
+    ($t:ty, $lit:expr) => {
+        $crate::registry::BbType {
+            name: stringify!($t),
+            type_id: || std::any::TypeId::of::<$t>(),
+            to_json: |v| {
+                v.downcast_ref::<$t>()
+                    .and_then(|v| serde_json::to_value(v).ok())
+                    .unwrap_or(serde_json::Value::Null)
+            },
+            from_literal: Some($lit),
+        }
+    };
+}

@@ -1,0 +1,13 @@
+//! canopy-runtime: the behavior-tree language and its runtime.
+//!
+//! Knows nothing of robots: leaves act on an environment type `C` that the
+//! embedding program chooses.
+
+pub mod ir;
+pub mod leaf;
+pub mod registry;
+
+pub use leaf::{BuildError, Channel, Ctx, InPort, Leaf, LeafConfig, OutPort, Status, TickError};
+pub use registry::{
+    BbType, LeafCategory, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec, Registry,
+};

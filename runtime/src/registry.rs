@@ -1,0 +1,148 @@
+//! The node registry: each leaf type declares its parameters and ports with
+//! types, defaults and one-line docs. The registry is the single source of
+//! truth for validation, for `canopy schema`, and for the language reference.
+
+use crate::ir::Value;
+use crate::leaf::{BuildError, Leaf, LeafConfig};
+use std::any::Any;
+use std::collections::BTreeMap;
+
+/// The type of a parameter, with its admissible range.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamType {
+    Bool,
+    Int {
+        min: Option<i64>,
+        max: Option<i64>,
+    },
+    Float {
+        min: Option<f64>,
+        max: Option<f64>,
+    },
+    /// A string, optionally restricted to `choices`.
+    Str {
+        choices: Option<&'static [&'static str]>,
+    },
+}
+
+/// One declared parameter of a leaf type.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamSpec {
+    pub name: &'static str,
+    pub ty: ParamType,
+    /// `None`: the parameter is required.
+    pub default: Option<Value>,
+    pub doc: &'static str,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PortDir {
+    In,
+    Out,
+    InOut,
+}
+
+/// The value type behind a blackboard port: a name for diagnostics and
+/// schema, and the erased operations the runtime needs.
+#[derive(Clone, Copy)]
+pub struct BbType {
+    /// Shown to users, e.g. `Order`, `f64`, `NextAction`.
+    pub name: &'static str,
+    pub type_id: fn() -> std::any::TypeId,
+    /// Serialises a value of this type for the tick trace.
+    pub to_json: fn(&dyn Any) -> serde_json::Value,
+    /// Converts a literal written in a tree file (input ports only), or
+    /// `None` when this type has no literal form.
+    pub from_literal: Option<fn(&Value) -> Option<Box<dyn Any + Send>>>,
+}
+
+impl std::fmt::Debug for BbType {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name)
+    }
+}
+
+impl PartialEq for BbType {
+    fn eq(&self, other: &Self) -> bool {
+        (self.type_id)() == (other.type_id)()
+    }
+}
+
+/// One declared port of a leaf type.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortSpec {
+    pub name: &'static str,
+    pub dir: PortDir,
+    pub ty: BbType,
+    /// A required port must be bound in the tree file.
+    pub required: bool,
+    /// Blackboard key used when the port is not bound (`"{key}"` form without
+    /// braces), e.g. `next_action`; `None` leaves the port unbound.
+    pub default_key: Option<&'static str>,
+    pub doc: &'static str,
+}
+
+/// Actions do things over time; conditions answer at once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LeafCategory {
+    Action,
+    Condition,
+}
+
+/// Everything known about a leaf type except how to build it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeSpec {
+    pub type_name: &'static str,
+    pub category: LeafCategory,
+    /// One line.
+    pub doc: &'static str,
+    pub params: Vec<ParamSpec>,
+    pub ports: Vec<PortSpec>,
+}
+
+/// Builds a leaf instance from its validated configuration.
+pub type Factory<C> =
+    Box<dyn Fn(&LeafConfig) -> Result<Box<dyn Leaf<C>>, BuildError> + Send + Sync>;
+
+/// All leaf types a tree may use, for an environment type `C` (the context
+/// the leaves act on: a robot, a test double, ...).
+pub struct Registry<C> {
+    entries: BTreeMap<&'static str, (NodeSpec, Factory<C>)>,
+}
+
+impl<C> Default for Registry<C> {
+    fn default() -> Self {
+        Registry {
+            entries: BTreeMap::new(),
+        }
+    }
+}
+
+impl<C> Registry<C> {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Registers a leaf type. A second registration of the same name
+    /// replaces the first (tests use this to substitute leaves).
+    pub fn register(&mut self, spec: NodeSpec, factory: Factory<C>) {
+        self.entries.insert(spec.type_name, (spec, factory));
+    }
+
+    pub fn spec(&self, type_name: &str) -> Option<&NodeSpec> {
+        self.entries.get(type_name).map(|(s, _)| s)
+    }
+
+    pub fn factory(&self, type_name: &str) -> Option<&Factory<C>> {
+        self.entries.get(type_name).map(|(_, f)| f)
+    }
+
+    /// Every spec, sorted by type name.
+    pub fn specs(&self) -> impl Iterator<Item = &NodeSpec> {
+        self.entries.values().map(|(s, _)| s)
+    }
+
+    pub fn type_names(&self) -> impl Iterator<Item = &'static str> + '_ {
+        self.entries.keys().copied()
+    }
+}

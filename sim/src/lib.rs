@@ -1,0 +1,1 @@
+//! canopy-sim: the built-in simulator of the corridor mall.
