@@ -1,0 +1,166 @@
+//! Source files and byte-offset <-> line/column conversion.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// A byte range `start..end` in a [`SourceFile`]'s text.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Span {
+    pub start: usize,
+    pub end: usize,
+}
+
+impl Span {
+    pub fn new(start: usize, end: usize) -> Span {
+        Span {
+            start,
+            end: end.max(start),
+        }
+    }
+
+    /// An empty span at `at` (rendered as a single caret).
+    pub fn point(at: usize) -> Span {
+        Span { start: at, end: at }
+    }
+}
+
+/// A file's path and text, with a line table for locating spans.
+#[derive(Debug, PartialEq, Eq)]
+pub struct SourceFile {
+    pub path: PathBuf,
+    pub text: String,
+    /// Byte offset where each line starts (line 1 at index 0).
+    line_starts: Vec<usize>,
+}
+
+/// Errors reading a source file from disk.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("cannot read `{path}`: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("`{path}` is not valid UTF-8 (first bad byte at offset {offset})")]
+    NotUtf8 { path: PathBuf, offset: usize },
+}
+
+impl SourceFile {
+    /// Wraps in-memory text (tests, stdin) under a display path.
+    pub fn new(path: impl Into<PathBuf>, text: impl Into<String>) -> Arc<SourceFile> {
+        let text = text.into();
+        let line_starts = line_starts(&text);
+        Arc::new(SourceFile {
+            path: path.into(),
+            text,
+            line_starts,
+        })
+    }
+
+    /// Reads a file; invalid UTF-8 is an error, not a lossy conversion.
+    pub fn read(path: &Path) -> Result<Arc<SourceFile>, ReadError> {
+        let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_bytes(path, bytes)
+    }
+
+    /// Wraps raw bytes, rejecting invalid UTF-8.
+    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Arc<SourceFile>, ReadError> {
+        match String::from_utf8(bytes) {
+            Ok(text) => Ok(SourceFile::new(path, text)),
+            Err(e) => Err(ReadError::NotUtf8 {
+                path: path.to_path_buf(),
+                offset: e.utf8_error().valid_up_to(),
+            }),
+        }
+    }
+
+    /// Number of lines (at least 1).
+    pub fn line_count(&self) -> usize {
+        self.line_starts.len()
+    }
+
+    /// The text of 1-based `line`, without its line break.
+    pub fn line_text(&self, line: usize) -> Option<&str> {
+        let start = *self.line_starts.get(line.checked_sub(1)?)?;
+        let end = self
+            .line_starts
+            .get(line)
+            .copied()
+            .unwrap_or(self.text.len());
+        let s = self.text.get(start..end)?;
+        Some(s.trim_end_matches(['\n', '\r']))
+    }
+
+    /// 1-based line and column (in characters) of a byte offset, clamped to
+    /// the text.
+    pub fn line_col(&self, offset: usize) -> (usize, usize) {
+        let offset = floor_char_boundary(&self.text, offset.min(self.text.len()));
+        let idx = match self.line_starts.binary_search(&offset) {
+            Ok(i) => i,
+            Err(i) => i.saturating_sub(1),
+        };
+        let start = self.line_starts.get(idx).copied().unwrap_or(0);
+        let col = self
+            .text
+            .get(start..offset)
+            .map(|s| s.chars().count())
+            .unwrap_or(0);
+        (idx + 1, col + 1)
+    }
+
+    /// Byte offset of a 1-based line and 0-based character column, clamped
+    /// to the line.
+    pub fn offset_of(&self, line: usize, col0: usize) -> usize {
+        let Some(text) = self.line_text(line) else {
+            return self.text.len();
+        };
+        let start = self.line_starts[line - 1];
+        let within: usize = text.chars().take(col0).map(char::len_utf8).sum();
+        start + within
+    }
+}
+
+fn line_starts(text: &str) -> Vec<usize> {
+    let mut starts = vec![0];
+    let bytes = text.as_bytes();
+    let mut i = 0;
+    while i < bytes.len() {
+        match bytes[i] {
+            b'\n' => starts.push(i + 1),
+            // A lone CR is a line break in YAML too; CRLF counts once.
+            b'\r' if bytes.get(i + 1) != Some(&b'\n') => starts.push(i + 1),
+            _ => {}
+        }
+        i += 1;
+    }
+    starts
+}
+
+fn floor_char_boundary(s: &str, mut i: usize) -> usize {
+    while i > 0 && !s.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lines_and_columns() {
+        let f = SourceFile::new("x.yaml", "ab\r\ncé d\rlast");
+        assert_eq!(f.line_count(), 3);
+        assert_eq!(f.line_text(2), Some("cé d"));
+        assert_eq!(f.line_text(3), Some("last"));
+        assert_eq!(f.line_text(4), None);
+        let d = f.text.find('d').unwrap();
+        assert_eq!(f.line_col(d), (2, 4));
+        assert_eq!(f.offset_of(2, 3), d);
+        assert_eq!(f.line_col(10_000), (3, 5));
+    }
+}
