@@ -11,3 +11,4 @@ pub use leaf::{BuildError, Channel, Ctx, InPort, Leaf, LeafConfig, OutPort, Stat
 pub use registry::{
     BbType, LeafCategory, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec, Registry,
 };
+pub mod trace;

@@ -1,0 +1,176 @@
+//! The tick trace: JSON Lines, one record per line.
+//!
+//! Line 1 is a [`Header`] (the tree as a node table, the run configuration
+//! and seed); then one [`TickRecord`] per tick (every visited node's status,
+//! the leaves halted, the blackboard entries written); optionally a final
+//! [`EndRecord`]. Each record carries a `"type"` tag: `header`, `tick`, `end`.
+//!
+//! ```text
+//! {"type":"header","format":"canopy-trace","version":1,"main":"main","nodes":[...],"config":{...},"seed":1,"rate_hz":20.0}
+//! {"type":"tick","tick":0,"t":0.0,"nodes":[[0,"R"],[1,"S"]],"halted":[],"bb":{"policy":"rule"}}
+//! {"type":"end","tick":41,"t":2.05,"status":"success"}
+//! ```
+
+pub mod analyze;
+pub mod reader;
+
+use serde::{Deserialize, Serialize};
+
+/// The value of the header's `format` field.
+pub const FORMAT: &str = "canopy-trace";
+/// The format version this crate writes and reads.
+pub const VERSION: u32 = 1;
+
+/// One line of a trace.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case")]
+pub enum Record {
+    Header(Header),
+    Tick(TickRecord),
+    End(EndRecord),
+}
+
+/// The first line: what ran, and how.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Header {
+    /// Always [`FORMAT`].
+    pub format: String,
+    /// [`VERSION`] when written by this crate.
+    pub version: u32,
+    /// Name of the tree that was ticked.
+    pub main: String,
+    /// Every node of the expanded tree, in id order (id 0 is the root).
+    pub nodes: Vec<NodeInfo>,
+    /// The run configuration (free form: tree file, world, order, policy...).
+    pub config: serde_json::Value,
+    pub seed: u64,
+    pub rate_hz: f64,
+}
+
+/// One node of the header's node table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NodeInfo {
+    pub id: u32,
+    /// `None` for the root.
+    pub parent: Option<u32>,
+    /// The node's keyword: a control kind (`sequence`, `repeat`, ...) or,
+    /// for a leaf, the leaf kind written by the executor.
+    pub kind: String,
+    /// The registered leaf type, for leaves.
+    pub leaf_type: Option<String>,
+    /// The user-given `name:`, if any.
+    pub name: Option<String>,
+    /// E.g. `main > reactive_sequence[1] > repeat > sequence[2] > subtree`.
+    pub path: String,
+    pub file: String,
+    pub line: u32,
+    pub col: u32,
+}
+
+impl NodeInfo {
+    /// What to call the node in listings: its name, else its leaf type, else its kind.
+    pub fn label(&self) -> &str {
+        self.name
+            .as_deref()
+            .or(self.leaf_type.as_deref())
+            .unwrap_or(&self.kind)
+    }
+}
+
+/// A node status as written in a trace: `"S"`, `"F"`, `"R"`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum TraceStatus {
+    #[serde(rename = "S")]
+    Success,
+    #[serde(rename = "F")]
+    Failure,
+    #[serde(rename = "R")]
+    Running,
+}
+
+impl TraceStatus {
+    /// Lower-case word: `success`, `failure`, `running`.
+    pub fn word(self) -> &'static str {
+        match self {
+            TraceStatus::Success => "success",
+            TraceStatus::Failure => "failure",
+            TraceStatus::Running => "running",
+        }
+    }
+}
+
+impl From<crate::leaf::Status> for TraceStatus {
+    fn from(s: crate::leaf::Status) -> Self {
+        match s {
+            crate::leaf::Status::Success => TraceStatus::Success,
+            crate::leaf::Status::Failure => TraceStatus::Failure,
+            crate::leaf::Status::Running => TraceStatus::Running,
+        }
+    }
+}
+
+impl From<TraceStatus> for crate::leaf::Status {
+    fn from(s: TraceStatus) -> Self {
+        match s {
+            TraceStatus::Success => crate::leaf::Status::Success,
+            TraceStatus::Failure => crate::leaf::Status::Failure,
+            TraceStatus::Running => crate::leaf::Status::Running,
+        }
+    }
+}
+
+/// One tick.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TickRecord {
+    /// Tick number, strictly increasing.
+    pub tick: u64,
+    /// Time of the tick on the run's clock, seconds, non-decreasing.
+    pub t: f64,
+    /// Every node visited this tick, with the status it returned.
+    pub nodes: Vec<(u32, TraceStatus)>,
+    /// Leaves halted this tick.
+    pub halted: Vec<u32>,
+    /// Blackboard entries written this tick (last write wins).
+    pub bb: serde_json::Map<String, serde_json::Value>,
+}
+
+/// How a run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EndStatus {
+    Success,
+    Failure,
+    Halted,
+    /// The tick raised a [`crate::TickError`] (see [`EndRecord::message`]).
+    Error,
+}
+
+impl EndStatus {
+    pub fn word(self) -> &'static str {
+        match self {
+            EndStatus::Success => "success",
+            EndStatus::Failure => "failure",
+            EndStatus::Halted => "halted",
+            EndStatus::Error => "error",
+        }
+    }
+}
+
+/// The optional last line.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EndRecord {
+    /// The last tick.
+    pub tick: u64,
+    pub t: f64,
+    pub status: EndStatus,
+    /// Leaves halted by the end of the run (`halt_all`, or after an error).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub halted: Vec<u32>,
+    /// The error, when `status` is `error`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub message: Option<String>,
+}

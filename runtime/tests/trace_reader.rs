@@ -1,0 +1,229 @@
+//! The trace reader on hand-made fixtures: good traces read whole, each
+//! corrupt one fails with its own error on the right line.
+
+use canopy_runtime::trace::reader::{TraceError, TraceErrorKind, TraceReader};
+use canopy_runtime::trace::{EndStatus, TraceStatus};
+use std::path::PathBuf;
+
+fn fixture(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/traces")
+        .join(name)
+}
+
+/// Reads a whole trace, returning the number of ticks or the first error.
+fn read_all(name: &str) -> Result<u64, TraceError> {
+    let mut r = TraceReader::open(fixture(name))?;
+    while r.next_tick()?.is_some() {}
+    Ok(r.ticks_read())
+}
+
+fn err_of(name: &str) -> TraceError {
+    match read_all(name) {
+        Ok(n) => panic!("{name}: expected an error, read {n} ticks"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn good_trace_reads_whole() {
+    let mut r = TraceReader::open(fixture("small.jsonl")).unwrap();
+    assert_eq!(r.header().main, "main");
+    assert_eq!(r.header().seed, 7);
+    assert_eq!(r.header().nodes.len(), 5);
+    assert_eq!(r.header().nodes[3].label(), "approach");
+    assert_eq!(r.header().nodes[4].label(), "wait");
+    assert_eq!(r.header().nodes[1].label(), "gate_open");
+    let ticks: Vec<_> = r.by_ref().collect::<Result<_, _>>().unwrap();
+    assert_eq!(ticks.len(), 7);
+    assert_eq!(ticks[3].halted, vec![4]);
+    assert_eq!(
+        ticks[3].nodes,
+        vec![(0, TraceStatus::Failure), (1, TraceStatus::Failure)]
+    );
+    assert_eq!(ticks[2].bb["tag_pose"], serde_json::json!([1.0, 2.0]));
+    let end = r.end().unwrap();
+    assert_eq!((end.tick, end.status), (6, EndStatus::Success));
+    assert!(r.truncation().is_none());
+}
+
+#[test]
+fn trace_without_end_record_reads_whole() {
+    assert_eq!(read_all("small-prefix.jsonl").unwrap(), 5);
+}
+
+fn assert_at(name: &str, line: usize, check: impl Fn(&TraceErrorKind) -> bool) {
+    let e = err_of(name);
+    assert_eq!(e.line, Some(line), "{name}: {e}");
+    assert!(check(&e.kind), "{name}: unexpected kind: {e}");
+    let msg = e.to_string();
+    let loc = format!("{name}:{line}: ");
+    assert!(msg.contains(&loc), "{name}: message `{msg}` lacks `{loc}`");
+}
+
+#[test]
+fn truncated_last_line_is_reported_on_its_line() {
+    assert_at("corrupt-truncated.jsonl", 6, |k| {
+        matches!(k, TraceErrorKind::Truncated(_))
+    });
+    assert!(err_of("corrupt-truncated.jsonl").is_truncated());
+}
+
+#[test]
+fn truncated_tail_can_be_skipped_keeping_complete_ticks() {
+    let mut r = TraceReader::open(fixture("corrupt-truncated.jsonl"))
+        .unwrap()
+        .allow_truncated_tail(true);
+    let mut n = 0;
+    while let Some(t) = r.next_tick().unwrap() {
+        assert_eq!(t.tick, n);
+        n += 1;
+    }
+    assert_eq!(n, 4, "lines 2..=5 are complete ticks 0..=3");
+    let t = r.truncation().expect("the cut line is kept");
+    assert_eq!(t.line, Some(6));
+}
+
+#[test]
+fn allowing_truncation_does_not_hide_corruption() {
+    let mut r = TraceReader::open(fixture("corrupt-bad-json.jsonl"))
+        .unwrap()
+        .allow_truncated_tail(true);
+    let e = loop {
+        match r.next_tick() {
+            Ok(Some(_)) => {}
+            Ok(None) => panic!("corruption mid-file must not end the trace quietly"),
+            Err(e) => break e,
+        }
+    };
+    assert_eq!(e.line, Some(4));
+}
+
+#[test]
+fn bad_json() {
+    assert_at("corrupt-bad-json.jsonl", 4, |k| {
+        matches!(k, TraceErrorKind::BadJson(_))
+    });
+}
+
+#[test]
+fn header_missing() {
+    assert_at("corrupt-no-header.jsonl", 1, |k| {
+        matches!(k, TraceErrorKind::HeaderMissing("tick"))
+    });
+}
+
+#[test]
+fn header_not_first() {
+    assert_at("corrupt-header-not-first.jsonl", 1, |k| {
+        matches!(k, TraceErrorKind::HeaderMissing("tick"))
+    });
+}
+
+#[test]
+fn unknown_node_ids() {
+    assert_at("corrupt-unknown-node.jsonl", 4, |k| {
+        matches!(
+            k,
+            TraceErrorKind::UnknownNode {
+                id: 9,
+                field: "nodes",
+                count: 5
+            }
+        )
+    });
+    assert_at("corrupt-unknown-halted.jsonl", 5, |k| {
+        matches!(
+            k,
+            TraceErrorKind::UnknownNode {
+                id: 12,
+                field: "halted",
+                ..
+            }
+        )
+    });
+}
+
+#[test]
+fn ticks_and_times_must_advance() {
+    assert_at("corrupt-tick-backwards.jsonl", 5, |k| {
+        matches!(k, TraceErrorKind::NonMonotonicTick { prev: 2, got: 1 })
+    });
+    assert_at("corrupt-time-backwards.jsonl", 5, |k| {
+        matches!(k, TraceErrorKind::NonMonotonicTime { .. })
+    });
+}
+
+#[test]
+fn wrong_record_type() {
+    assert_at(
+        "corrupt-wrong-type.jsonl",
+        3,
+        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains("frame")),
+    );
+}
+
+#[test]
+fn record_after_end() {
+    assert_at("corrupt-after-end.jsonl", 10, |k| {
+        matches!(k, TraceErrorKind::AfterEnd)
+    });
+}
+
+#[test]
+fn bad_format_and_version() {
+    assert_at(
+        "corrupt-bad-format.jsonl",
+        1,
+        |k| matches!(k, TraceErrorKind::BadFormat(f) if f == "other-trace"),
+    );
+    assert_at("corrupt-bad-version.jsonl", 1, |k| {
+        matches!(k, TraceErrorKind::UnsupportedVersion(9))
+    });
+}
+
+#[test]
+fn bad_records() {
+    assert_at(
+        "corrupt-missing-field.jsonl",
+        3,
+        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains("bb")),
+    );
+    assert_at(
+        "corrupt-bad-status.jsonl",
+        3,
+        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains('X')),
+    );
+    assert_at("corrupt-blank-line.jsonl", 4, |k| {
+        matches!(k, TraceErrorKind::EmptyLine)
+    });
+    assert_at(
+        "corrupt-bad-parent.jsonl",
+        1,
+        |k| matches!(k, TraceErrorKind::BadNodeTable(m) if m.contains("unknown parent 44")),
+    );
+}
+
+#[test]
+fn empty_and_missing_files() {
+    assert_at("corrupt-empty.jsonl", 1, |k| {
+        matches!(k, TraceErrorKind::Empty)
+    });
+    let e = err_of("no-such-trace.jsonl");
+    assert_eq!(e.line, None);
+    assert!(matches!(e.kind, TraceErrorKind::Io(_)));
+    assert!(e.to_string().contains("no-such-trace.jsonl"));
+}
+
+#[test]
+fn records_round_trip_through_serde() {
+    use canopy_runtime::trace::Record;
+    let text = std::fs::read_to_string(fixture("small.jsonl")).unwrap();
+    for line in text.lines() {
+        let rec: Record = serde_json::from_str(line).unwrap();
+        let back = serde_json::to_string(&rec).unwrap();
+        let a: serde_json::Value = serde_json::from_str(line).unwrap();
+        let b: serde_json::Value = serde_json::from_str(&back).unwrap();
+        assert_eq!(a, b);
+    }
+}
