@@ -1,3 +1,7 @@
 //! canopy-nodes: the leaf library.
 
 pub mod domain;
+pub mod files;
+pub mod history;
+pub mod policy;
+pub mod semantic_map;
