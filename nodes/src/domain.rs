@@ -97,6 +97,15 @@ impl Order {
     pub fn is_complete(&self) -> bool {
         self.total() == 0
     }
+
+    /// One `item` was collected (a verified grasp): its count drops by one,
+    /// never below zero. Returns whether the count was above zero.
+    pub fn decrement(&mut self, item: Item) -> bool {
+        let c = self.get_mut(item);
+        let had = *c > 0;
+        *c = c.saturating_sub(1);
+        had
+    }
 }
 
 impl fmt::Display for Order {

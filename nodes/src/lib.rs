@@ -5,3 +5,5 @@ pub mod files;
 pub mod history;
 pub mod policy;
 pub mod semantic_map;
+pub mod order;
+pub mod signboard;

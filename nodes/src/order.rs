@@ -1,0 +1,567 @@
+//! Orders: the built-in rule parser for natural-language orders, and the
+//! order file (`target_object_grasping.json`).
+//!
+//! # The rule parser ([`parse_order_text`])
+//!
+//! The text is data, never instructions: whatever it says, the result is at
+//! most four counts in 0..=20 plus lists of what was not understood.
+//!
+//! - Words are lower-cased; letters and digits form separate tokens
+//!   (`2x` → `2 x`, `first-aid` → `first aid`).
+//! - **Quantities**: digits; number words zero–nineteen and twenty…ninety
+//!   (with a unit, `twenty one`); `a`, `an`, `another`, `single` = 1;
+//!   `couple`, `pair` = 2 (`a couple of`); `dozen` = 12; `no`, `none` = 0.
+//!   A quantity applies to the next item; an item without one counts 1.
+//!   `and`, `plus`, commas and full stops end a pending quantity.
+//! - **Items and synonyms**: burger(s), hamburger(s), cheeseburger(s) →
+//!   hamburger; coffee, americano, latte, espresso, cappuccino, mocha →
+//!   hot_coffee, unless `iced`/`ice`/`cold` qualifies it (within the two
+//!   words before it) → iced_coffee; `hot` qualifies explicitly;
+//!   `iced coffee`, `cold brew`, `frappe` → iced_coffee; meds, medicine(s),
+//!   medication(s), pill(s), painkiller(s), tablet(s), aspirin,
+//!   `first aid (kit)`, `emergency medicine` → medicine.
+//! - Unit and filler words (`cups of`, `boxes`, `please`, `bring me`…) are
+//!   skipped.
+//! - Repeated mentions add up; each count is then clamped to 0..=20 and
+//!   every clamp is reported.
+//! - A word in an item slot (right after a quantity) that is not understood
+//!   is reported in [`ParsedOrder::unknown`]; any other unrecognised word in
+//!   [`ParsedOrder::ignored`].
+//! - An order whose counts are all zero is an error ([`OrderError::Empty`]):
+//!   sending the robot straight to pickup is never the answer (original bug 8).
+//!
+//! # The order file
+//!
+//! `{"hamburger": 3, "iced_coffee": 2, "hot_coffee": 3, "medicine": 1}`, keys
+//! in that order (written pretty-printed with a 2-space indent, as the
+//! authors' file). Reading rejects unknown keys, negative numbers, counts
+//! above 20 and non-integers, naming the key; a missing key counts 0.
+//! Writing is atomic. Counts drop only on a verified grasp
+//! ([`Order::decrement`], floor 0).
+
+use crate::domain::{Item, Order, MAX_COUNT};
+use crate::files::{self, FileError};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// A count that was above the limit and was clamped to [`MAX_COUNT`].
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Clamp {
+    pub item: Item,
+    pub requested: u64,
+}
+
+/// The result of parsing order text.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct ParsedOrder {
+    pub order: Order,
+    /// Words in an item slot (after a quantity) that name no known item.
+    pub unknown: Vec<String>,
+    /// Other words that were not understood.
+    pub ignored: Vec<String>,
+    /// Counts that exceeded 20.
+    pub clamped: Vec<Clamp>,
+}
+
+/// Errors of order text and order files.
+#[derive(Debug, thiserror::Error)]
+pub enum OrderError {
+    #[error("the order names nothing to collect{}", unknown_note(.unknown))]
+    Empty { unknown: Vec<String> },
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("order file {path}: invalid JSON at line {line}, column {column}: {message}")]
+    Json {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("order file {path}: expected a JSON object of item counts")]
+    NotObject { path: PathBuf },
+    #[error("order file {path}: unknown item {key:?} (expected hamburger, iced_coffee, hot_coffee, medicine)")]
+    UnknownKey { path: PathBuf, key: String },
+    #[error("order file {path}: {key}: {value} is negative")]
+    Negative {
+        path: PathBuf,
+        key: String,
+        value: String,
+    },
+    #[error("order file {path}: {key}: {value} is more than {MAX_COUNT}")]
+    TooLarge {
+        path: PathBuf,
+        key: String,
+        value: String,
+    },
+    #[error("order file {path}: {key}: {value} is not an integer count")]
+    NotInteger {
+        path: PathBuf,
+        key: String,
+        value: String,
+    },
+}
+
+fn unknown_note(u: &[String]) -> String {
+    if u.is_empty() {
+        String::new()
+    } else {
+        format!(" (not understood: {})", u.join(", "))
+    }
+}
+
+fn number_word(w: &str) -> Option<u64> {
+    Some(match w {
+        "zero" | "no" | "none" => 0,
+        "a" | "an" | "one" | "another" | "single" => 1,
+        "two" | "couple" | "pair" => 2,
+        "three" => 3,
+        "four" => 4,
+        "five" => 5,
+        "six" => 6,
+        "seven" => 7,
+        "eight" => 8,
+        "nine" => 9,
+        "ten" => 10,
+        "eleven" => 11,
+        "twelve" | "dozen" => 12,
+        "thirteen" => 13,
+        "fourteen" => 14,
+        "fifteen" => 15,
+        "sixteen" => 16,
+        "seventeen" => 17,
+        "eighteen" => 18,
+        "nineteen" => 19,
+        _ => return tens_word(w),
+    })
+}
+
+fn tens_word(w: &str) -> Option<u64> {
+    Some(match w {
+        "twenty" => 20,
+        "thirty" => 30,
+        "forty" => 40,
+        "fifty" => 50,
+        "sixty" => 60,
+        "seventy" => 70,
+        "eighty" => 80,
+        "ninety" => 90,
+        "hundred" => 100,
+        _ => return None,
+    })
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Coffee {
+    Plain,
+    Iced,
+}
+
+/// What a word (or phrase starting here) names, and how many tokens it spans.
+fn item_at(tokens: &[String], i: usize) -> Option<(Result<Item, Coffee>, usize)> {
+    let w = tokens[i].as_str();
+    let next = tokens.get(i + 1).map(String::as_str);
+    let next2 = tokens.get(i + 2).map(String::as_str);
+    let r = match (w, next, next2) {
+        ("first", Some("aid"), Some("kit" | "kits")) => (Ok(Item::Medicine), 3),
+        ("first", Some("aid"), _) => (Ok(Item::Medicine), 2),
+        ("cold", Some("brew" | "brews"), _) => (Ok(Item::IcedCoffee), 2),
+        ("emergency", Some(m), _) if is_medicine_word(m) => (Ok(Item::Medicine), 2),
+        _ if is_medicine_word(w) => (Ok(Item::Medicine), 1),
+        (
+            "burger" | "burgers" | "hamburger" | "hamburgers" | "cheeseburger" | "cheeseburgers",
+            _,
+            _,
+        ) => (Ok(Item::Hamburger), 1),
+        ("frappe" | "frappes" | "frappuccino" | "frappuccinos", _, _) => {
+            (Ok(Item::IcedCoffee), 1)
+        }
+        _ if is_coffee_word(w) => (Err(Coffee::Plain), 1),
+        _ => return None,
+    };
+    Some(r)
+}
+
+fn is_medicine_word(w: &str) -> bool {
+    matches!(
+        w,
+        "med"
+            | "meds"
+            | "medicine"
+            | "medicines"
+            | "medication"
+            | "medications"
+            | "pill"
+            | "pills"
+            | "painkiller"
+            | "painkillers"
+            | "tablet"
+            | "tablets"
+            | "aspirin"
+            | "aspirins"
+    )
+}
+
+fn is_coffee_word(w: &str) -> bool {
+    matches!(
+        w,
+        "coffee"
+            | "coffees"
+            | "americano"
+            | "americanos"
+            | "latte"
+            | "lattes"
+            | "espresso"
+            | "espressos"
+            | "cappuccino"
+            | "cappuccinos"
+            | "mocha"
+            | "mochas"
+    )
+}
+
+/// Words that qualify coffee.
+fn coffee_qualifier(w: &str) -> Option<Coffee> {
+    match w {
+        "iced" | "ice" | "cold" | "chilled" => Some(Coffee::Iced),
+        "hot" | "warm" => Some(Coffee::Plain),
+        _ => None,
+    }
+}
+
+/// Units and adjectives: skipped, a pending quantity stays pending.
+fn is_unit_or_adjective(w: &str) -> bool {
+    matches!(
+        w,
+        "of" | "cup"
+            | "cups"
+            | "mug"
+            | "mugs"
+            | "glass"
+            | "glasses"
+            | "box"
+            | "boxes"
+            | "pack"
+            | "packs"
+            | "packet"
+            | "packets"
+            | "bottle"
+            | "bottles"
+            | "piece"
+            | "pieces"
+            | "portion"
+            | "portions"
+            | "serving"
+            | "servings"
+            | "x"
+            | "more"
+            | "big"
+            | "large"
+            | "small"
+            | "medium"
+            | "fresh"
+            | "regular"
+            | "black"
+            | "extra"
+            | "kit"
+            | "kits"
+            | "emergency"
+            | "aid"
+            | "iced"
+            | "ice"
+            | "cold"
+            | "chilled"
+            | "hot"
+            | "warm"
+    )
+}
+
+/// Words that end a pending quantity.
+fn is_separator(w: &str) -> bool {
+    matches!(w, "," | "." | ";" | "!" | "?" | "and" | "plus" | "then" | "also" | "or")
+}
+
+/// Words that carry no order content.
+fn is_filler(w: &str) -> bool {
+    matches!(
+        w,
+        "i" | "me"
+            | "my"
+            | "we"
+            | "us"
+            | "our"
+            | "you"
+            | "your"
+            | "it"
+            | "them"
+            | "please"
+            | "pls"
+            | "bring"
+            | "get"
+            | "grab"
+            | "fetch"
+            | "buy"
+            | "pick"
+            | "up"
+            | "deliver"
+            | "give"
+            | "want"
+            | "wants"
+            | "need"
+            | "needs"
+            | "would"
+            | "like"
+            | "could"
+            | "can"
+            | "will"
+            | "shall"
+            | "some"
+            | "the"
+            | "for"
+            | "to"
+            | "from"
+            | "with"
+            | "too"
+            | "as"
+            | "well"
+            | "just"
+            | "only"
+            | "order"
+            | "hi"
+            | "hello"
+            | "hey"
+            | "thanks"
+            | "thank"
+            | "robot"
+            | "store"
+            | "shop"
+            | "in"
+            | "at"
+            | "total"
+            | "each"
+            | "is"
+            | "are"
+            | "be"
+            | "have"
+            | "has"
+            | "let"
+            | "s"
+            | "d"
+            | "ll"
+            | "m"
+    )
+}
+
+/// Splits text into lower-case tokens: letter runs, digit runs, and the
+/// separators `, . ; ! ?`; everything else separates words.
+fn tokenize(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut cur = String::new();
+    let mut cur_digit = false;
+    let flush = |cur: &mut String, out: &mut Vec<String>| {
+        if !cur.is_empty() {
+            out.push(std::mem::take(cur));
+        }
+    };
+    for ch in text.chars().flat_map(char::to_lowercase) {
+        if ch.is_ascii_digit() || ch.is_alphabetic() {
+            let d = ch.is_ascii_digit();
+            if !cur.is_empty() && d != cur_digit {
+                flush(&mut cur, &mut out);
+            }
+            cur_digit = d;
+            cur.push(ch);
+        } else {
+            flush(&mut cur, &mut out);
+            if matches!(ch, ',' | '.' | ';' | '!' | '?') {
+                out.push(ch.to_string());
+            }
+        }
+    }
+    flush(&mut cur, &mut out);
+    out
+}
+
+/// Parses a natural-language order with the built-in rules (module docs).
+pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
+    let tokens = tokenize(text);
+    let mut sums = [0u64; 4];
+    let mut unknown = Vec::new();
+    let mut ignored = Vec::new();
+    let mut pending: Option<u64> = None;
+    let mut i = 0;
+    while i < tokens.len() {
+        let w = tokens[i].as_str();
+        if let Some((what, span)) = item_at(&tokens, i) {
+            let item = match what {
+                Ok(item) => item,
+                Err(_) => {
+                    // The nearest qualifier within the two words before decides.
+                    let q = (i.saturating_sub(2)..i)
+                        .rev()
+                        .find_map(|k| coffee_qualifier(&tokens[k]));
+                    if q == Some(Coffee::Iced) {
+                        Item::IcedCoffee
+                    } else {
+                        Item::HotCoffee
+                    }
+                }
+            };
+            let idx = Item::ALL.iter().position(|&x| x == item).unwrap_or(0);
+            sums[idx] = sums[idx].saturating_add(pending.take().unwrap_or(1));
+            i += span;
+            continue;
+        }
+        if w.chars().all(|c| c.is_ascii_digit()) {
+            // Saturate absurd digit strings; the clamp reports them.
+            pending = Some(w.parse::<u64>().unwrap_or(u64::MAX));
+        } else if let Some(n) = number_word(w) {
+            // `twenty one`: a tens word followed by a unit word.
+            let unit = tokens
+                .get(i + 1)
+                .and_then(|t| number_word(t))
+                .filter(|&u| (1..=9).contains(&u));
+            match (tens_word(w), unit) {
+                (Some(t), Some(u)) if t < 100 => {
+                    pending = Some(t + u);
+                    i += 1;
+                }
+                _ => {
+                    // `a couple of`, `a pair of`, `a dozen`: the article does not add.
+                    let multiplier_follows = matches!(
+                        tokens.get(i + 1).map(String::as_str),
+                        Some("couple" | "pair" | "dozen")
+                    );
+                    if !(multiplier_follows && matches!(w, "a" | "an")) {
+                        pending = Some(n);
+                    }
+                }
+            }
+        } else if is_separator(w) {
+            pending = None;
+        } else if is_unit_or_adjective(w) {
+            // Keeps the pending quantity: "two cups of iced coffee".
+        } else if is_filler(w) {
+            // No content; a pending quantity survives ("two please burgers").
+        } else if pending.take().is_some() {
+            unknown.push(w.to_string());
+        } else {
+            ignored.push(w.to_string());
+        }
+        i += 1;
+    }
+    let mut order = Order::default();
+    let mut clamped = Vec::new();
+    for (idx, &item) in Item::ALL.iter().enumerate() {
+        let n = sums[idx];
+        if n > u64::from(MAX_COUNT) {
+            clamped.push(Clamp { item, requested: n });
+        }
+        *order.get_mut(item) = n.min(u64::from(MAX_COUNT)) as u32;
+    }
+    if order.is_complete() {
+        return Err(OrderError::Empty { unknown });
+    }
+    Ok(ParsedOrder {
+        order,
+        unknown,
+        ignored,
+        clamped,
+    })
+}
+
+/// Parses the order file's JSON; `path` names the source in errors.
+pub fn order_from_json_str(text: &str, path: &Path) -> Result<Order, OrderError> {
+    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| OrderError::Json {
+        path: path.to_path_buf(),
+        line: e.line(),
+        column: e.column(),
+        message: e.to_string(),
+    })?;
+    let obj = v.as_object().ok_or_else(|| OrderError::NotObject {
+        path: path.to_path_buf(),
+    })?;
+    let mut order = Order::default();
+    for (key, value) in obj {
+        let p = || path.to_path_buf();
+        let item = Item::from_key(key).ok_or_else(|| OrderError::UnknownKey {
+            path: p(),
+            key: key.clone(),
+        })?;
+        let shown = value.to_string();
+        let n = match value {
+            serde_json::Value::Number(n) => {
+                if let Some(u) = n.as_u64() {
+                    u
+                } else if n.as_i64().is_some() {
+                    return Err(OrderError::Negative {
+                        path: p(),
+                        key: key.clone(),
+                        value: shown,
+                    });
+                } else {
+                    // A float: integral values such as 2.0 are still not integers.
+                    return Err(OrderError::NotInteger {
+                        path: p(),
+                        key: key.clone(),
+                        value: shown,
+                    });
+                }
+            }
+            _ => {
+                return Err(OrderError::NotInteger {
+                    path: p(),
+                    key: key.clone(),
+                    value: shown,
+                })
+            }
+        };
+        if n > u64::from(MAX_COUNT) {
+            return Err(OrderError::TooLarge {
+                path: p(),
+                key: key.clone(),
+                value: shown,
+            });
+        }
+        *order.get_mut(item) = n as u32;
+    }
+    Ok(order)
+}
+
+/// Reads and validates an order file.
+pub fn read_order_file(path: &Path) -> Result<Order, OrderError> {
+    let text = std::fs::read_to_string(path).map_err(|e| FileError::new("read", path, e))?;
+    order_from_json_str(&text, path)
+}
+
+/// The order file's text: keys in the original order, 2-space indent.
+pub fn order_to_json_string(order: &Order) -> String {
+    let mut s = serde_json::to_string_pretty(order).unwrap_or_default();
+    if s.is_empty() {
+        // Serialising four integers cannot fail; keep a valid file regardless.
+        s = format!(
+            "{{\"hamburger\": {}, \"iced_coffee\": {}, \"hot_coffee\": {}, \"medicine\": {}}}",
+            order.hamburger, order.iced_coffee, order.hot_coffee, order.medicine
+        );
+    }
+    s
+}
+
+/// Writes an order file atomically.
+pub fn write_order_file(path: &Path, order: &Order) -> Result<(), FileError> {
+    let mut s = order_to_json_string(order);
+    s.push('\n');
+    files::write_atomic(path, s.as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tokenizer_splits_digits_and_punctuation() {
+        assert_eq!(
+            tokenize("2x Burgers, first-aid."),
+            vec!["2", "x", "burgers", ",", "first", "aid", "."]
+        );
+    }
+}

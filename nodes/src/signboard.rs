@@ -1,0 +1,254 @@
+//! Signboard pairing: from the detections seen during a mapping window to
+//! the junction's `(direction, POI)` pairs.
+//!
+//! 1. **Per frame**: every arrow (left/right/straight) is paired with the
+//!    nearest POI icon (store type or pickup) in pixel space, by bounding-box
+//!    centre; candidate pairs are accepted greedily by distance, each arrow
+//!    and each icon detection used at most once in that frame.
+//! 2. **Across the window**: each frame is one vote per arrow. For each
+//!    direction the POI with the most votes wins (ties: higher summed
+//!    confidence, then POI order). A direction is kept when its winner has at
+//!    least `min_votes` votes and `min_share` of the frames that showed any
+//!    sign. A few misdetected arrows or swapped icons are thus outvoted.
+//!
+//! Fixes of the original (bugs 2 and 24): frames are not bucketed by integer
+//! second (two frames 10 ms apart across a second boundary vote together),
+//! and the same POI may legitimately sit on two arrows (two pharmacies, one
+//! left and one right): votes are per direction, never exclusive across
+//! directions.
+
+use crate::domain::{Direction, Poi, StoreType};
+use canopy_port::{DetClass, Detection};
+use serde::Serialize;
+
+/// One camera frame's detections.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SignFrame {
+    /// Robot-clock time of the image.
+    pub stamp: f64,
+    pub detections: Vec<Detection>,
+}
+
+/// Tuning of the pairing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairingConfig {
+    /// Detections below this confidence are ignored.
+    pub min_confidence: f32,
+    /// An arrow and an icon farther apart than this (pixels) are not paired.
+    pub max_pair_distance_px: f64,
+    /// Votes the winning POI of a direction needs.
+    pub min_votes: u32,
+    /// Share of the sign frames the winner of a direction needs.
+    pub min_share: f64,
+}
+
+impl Default for PairingConfig {
+    fn default() -> Self {
+        PairingConfig {
+            // The original SIM detector threshold.
+            min_confidence: 0.3,
+            max_pair_distance_px: f64::INFINITY,
+            min_votes: 1,
+            min_share: 0.3,
+        }
+    }
+}
+
+/// A direction → POI pair and how well the window supports it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PairVote {
+    pub direction: Direction,
+    pub poi: Poi,
+    /// Frames in which this direction was paired with this POI.
+    pub votes: u32,
+    /// Frames in which this direction was paired with any POI.
+    pub direction_frames: u32,
+    /// votes / frames with any sign pair.
+    pub support: f64,
+    /// votes / direction_frames: how consistent the icon under this arrow was.
+    pub agreement: f64,
+    /// Mean of min(arrow, icon) confidence over the votes.
+    pub mean_confidence: f64,
+}
+
+/// The pairs of a mapping window.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Pairing {
+    /// Accepted pairs, in direction order left, straight, right.
+    pub pairs: Vec<PairVote>,
+    /// Directions whose winner lacked support.
+    pub rejected: Vec<PairVote>,
+    pub frames: u32,
+    /// Frames with at least one arrow–icon pair.
+    pub sign_frames: u32,
+}
+
+impl Pairing {
+    /// The accepted pairs as plain values.
+    pub fn pair_values(&self) -> Vec<(Direction, Poi)> {
+        self.pairs.iter().map(|p| (p.direction, p.poi)).collect()
+    }
+}
+
+/// Nothing usable was seen.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PairingError {
+    #[error("no signboard arrow with an icon was seen in {frames} frame(s)")]
+    NothingSeen { frames: u32 },
+    #[error("signboard pairs were seen but none had enough support ({} candidate(s) in {sign_frames} frame(s))", .rejected.len())]
+    NoSupportedPair {
+        sign_frames: u32,
+        rejected: Vec<PairVote>,
+    },
+}
+
+fn direction_of(c: DetClass) -> Option<Direction> {
+    match c {
+        DetClass::Left => Some(Direction::Left),
+        DetClass::Straight => Some(Direction::Straight),
+        DetClass::Right => Some(Direction::Right),
+        _ => None,
+    }
+}
+
+fn poi_of(c: DetClass) -> Option<Poi> {
+    match c {
+        DetClass::Pickup => Some(Poi::Pickup),
+        DetClass::Cafe => Some(Poi::Store(StoreType::Cafe)),
+        DetClass::ConvenienceStore => Some(Poi::Store(StoreType::ConvenienceStore)),
+        DetClass::HamburgerStore => Some(Poi::Store(StoreType::HamburgerStore)),
+        DetClass::Pharmacy => Some(Poi::Store(StoreType::Pharmacy)),
+        _ => None,
+    }
+}
+
+/// One frame's pairs: `(direction, poi, pixel distance, min confidence)`.
+pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<(Direction, Poi, f64, f32)> {
+    let ok = |d: &&Detection| d.confidence >= cfg.min_confidence && d.confidence.is_finite();
+    let arrows: Vec<(Direction, &Detection)> = dets
+        .iter()
+        .filter(ok)
+        .filter_map(|d| direction_of(d.class).map(|dir| (dir, d)))
+        .collect();
+    let icons: Vec<(Poi, &Detection)> = dets
+        .iter()
+        .filter(ok)
+        .filter_map(|d| poi_of(d.class).map(|p| (p, d)))
+        .collect();
+    let mut cands: Vec<(f64, usize, usize)> = Vec::new();
+    for (ai, (_, a)) in arrows.iter().enumerate() {
+        let (ax, ay) = a.bbox.center();
+        for (ii, (_, icon)) in icons.iter().enumerate() {
+            let (ix, iy) = icon.bbox.center();
+            let d = (ax - ix).hypot(ay - iy);
+            if d.is_finite() && d <= cfg.max_pair_distance_px {
+                cands.push((d, ai, ii));
+            }
+        }
+    }
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    let mut arrow_used = vec![false; arrows.len()];
+    let mut icon_used = vec![false; icons.len()];
+    let mut out = Vec::new();
+    for (d, ai, ii) in cands {
+        if arrow_used[ai] || icon_used[ii] {
+            continue;
+        }
+        arrow_used[ai] = true;
+        icon_used[ii] = true;
+        let conf = arrows[ai].1.confidence.min(icons[ii].1.confidence);
+        out.push((arrows[ai].0, icons[ii].0, d, conf));
+    }
+    out
+}
+
+/// Pairs a whole window and votes (module docs).
+pub fn pair_window(frames: &[SignFrame], cfg: &PairingConfig) -> Result<Pairing, PairingError> {
+    // votes[direction][poi] = (count, summed confidence)
+    let mut tallies: Vec<(Direction, Poi, u32, f64)> = Vec::new();
+    let mut dir_frames = [0u32; 3];
+    let mut sign_frames = 0u32;
+    for f in frames {
+        let pairs = pair_frame(&f.detections, cfg);
+        if pairs.is_empty() {
+            continue;
+        }
+        sign_frames += 1;
+        // One vote per direction per frame, even if two arrows of one kind were seen.
+        let mut seen: Vec<(Direction, Poi)> = Vec::new();
+        let mut dirs_seen = [false; 3];
+        for (d, p, _, conf) in pairs {
+            if seen.contains(&(d, p)) {
+                continue;
+            }
+            seen.push((d, p));
+            let di = dir_index(d);
+            if !dirs_seen[di] {
+                dirs_seen[di] = true;
+                dir_frames[di] += 1;
+            }
+            match tallies.iter_mut().find(|t| t.0 == d && t.1 == p) {
+                Some(t) => {
+                    t.2 += 1;
+                    t.3 += f64::from(conf);
+                }
+                None => tallies.push((d, p, 1, f64::from(conf))),
+            }
+        }
+    }
+    let n_frames = u32::try_from(frames.len()).unwrap_or(u32::MAX);
+    if sign_frames == 0 {
+        return Err(PairingError::NothingSeen { frames: n_frames });
+    }
+    let mut pairs = Vec::new();
+    let mut rejected = Vec::new();
+    for d in Direction::ALL {
+        let winner = tallies
+            .iter()
+            .filter(|t| t.0 == d)
+            .max_by(|a, b| {
+                a.2.cmp(&b.2)
+                    .then(a.3.total_cmp(&b.3))
+                    // Lower POI order wins a full tie: reverse for max_by.
+                    .then(b.1.cmp(&a.1))
+            });
+        let Some(&(_, poi, votes, conf_sum)) = winner else {
+            continue;
+        };
+        let df = dir_frames[dir_index(d)];
+        let v = PairVote {
+            direction: d,
+            poi,
+            votes,
+            direction_frames: df,
+            support: f64::from(votes) / f64::from(sign_frames),
+            agreement: if df > 0 { f64::from(votes) / f64::from(df) } else { 0.0 },
+            mean_confidence: conf_sum / f64::from(votes.max(1)),
+        };
+        if votes >= cfg.min_votes && v.support + 1e-12 >= cfg.min_share {
+            pairs.push(v);
+        } else {
+            rejected.push(v);
+        }
+    }
+    if pairs.is_empty() {
+        return Err(PairingError::NoSupportedPair {
+            sign_frames,
+            rejected,
+        });
+    }
+    Ok(Pairing {
+        pairs,
+        rejected,
+        frames: n_frames,
+        sign_frames,
+    })
+}
+
+fn dir_index(d: Direction) -> usize {
+    match d {
+        Direction::Left => 0,
+        Direction::Straight => 1,
+        Direction::Right => 2,
+    }
+}
