@@ -7,3 +7,4 @@ pub mod policy;
 pub mod semantic_map;
 pub mod order;
 pub mod signboard;
+pub mod llm;

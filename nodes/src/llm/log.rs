@@ -1,0 +1,348 @@
+//! The LLM log (`llm_log.jsonl`): one JSON line per exchange, appended and
+//! flushed as it happens, plus the counters the run summary reports.
+//!
+//! A record never holds the API key: the endpoint is written without user
+//! info, and the key only ever lives in a request header.
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Why an exchange did not give a usable answer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FaultKind {
+    /// No endpoint configured: the fallback answered without a call.
+    NotConfigured,
+    /// An attempt ran past the per-request (total) timeout.
+    Timeout,
+    /// The TCP/TLS connection could not be made (refused, unreachable,
+    /// connect timeout).
+    Connect,
+    /// A non-2xx status other than 429.
+    HttpStatus,
+    /// HTTP 429.
+    RateLimited,
+    /// The response started but the connection closed before its body ended.
+    ClosedMidResponse,
+    /// Another transport error (e.g. closed before any response byte).
+    Transport,
+    /// A 2xx body that is not a chat completion (bad JSON, no content, too large).
+    BadResponse,
+    /// A chat completion with an empty `choices` array.
+    EmptyChoices,
+    /// A decision reply that is not exactly `<digit>|||<digit>`.
+    Malformed,
+    /// A decision reply with a direction code outside 1..=3 or an action
+    /// code outside 1..=5.
+    InvalidCode,
+    /// The direction does not exist at this junction.
+    InvalidDirection,
+    /// The store action does not match the POI in that direction.
+    StoreMismatch,
+    /// Entering a store when nothing is left to buy.
+    StoreWhenComplete,
+    /// Heading for the pickup point while items remain and another branch exists.
+    PickupWhileShopping,
+    /// A decision the policy validator rejects for another reason.
+    InvalidAction,
+    /// An order reply that does not satisfy the order JSON Schema.
+    SchemaInvalid,
+    /// An order reply with every count zero (the original's bug 8 would
+    /// send the robot straight to pickup).
+    EmptyOrder,
+    /// The overall decision deadline passed before an answer.
+    Deadline,
+    /// The request was cancelled (the leaf was halted).
+    Cancelled,
+}
+
+impl FaultKind {
+    /// The snake_case name used in the log and the summary.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            FaultKind::NotConfigured => "not_configured",
+            FaultKind::Timeout => "timeout",
+            FaultKind::Connect => "connect",
+            FaultKind::HttpStatus => "http_status",
+            FaultKind::RateLimited => "rate_limited",
+            FaultKind::ClosedMidResponse => "closed_mid_response",
+            FaultKind::Transport => "transport",
+            FaultKind::BadResponse => "bad_response",
+            FaultKind::EmptyChoices => "empty_choices",
+            FaultKind::Malformed => "malformed",
+            FaultKind::InvalidCode => "invalid_code",
+            FaultKind::InvalidDirection => "invalid_direction",
+            FaultKind::StoreMismatch => "store_mismatch",
+            FaultKind::StoreWhenComplete => "store_when_complete",
+            FaultKind::PickupWhileShopping => "pickup_while_shopping",
+            FaultKind::InvalidAction => "invalid_action",
+            FaultKind::SchemaInvalid => "schema_invalid",
+            FaultKind::EmptyOrder => "empty_order",
+            FaultKind::Deadline => "deadline",
+            FaultKind::Cancelled => "cancelled",
+        }
+    }
+}
+
+impl std::fmt::Display for FaultKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// A fault and a short human-readable detail (never containing the key).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Fault {
+    pub kind: FaultKind,
+    pub detail: String,
+}
+
+impl Fault {
+    /// A fault of this kind.
+    pub fn new(kind: FaultKind, detail: impl Into<String>) -> Fault {
+        Fault {
+            kind,
+            detail: detail.into(),
+        }
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.kind, self.detail)
+    }
+}
+
+/// What an exchange was for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Purpose {
+    Order,
+    Decision,
+}
+
+/// One line of `llm_log.jsonl`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LlmLogRecord {
+    /// Time on the run's injected clock (sim or ROS time), seconds.
+    pub time_s: f64,
+    /// Wall-clock start of the exchange, Unix seconds (null when no request
+    /// was sent).
+    pub wall_unix: Option<f64>,
+    pub purpose: Purpose,
+    /// The junction the decision was for (decisions only).
+    pub junction: Option<String>,
+    pub model: String,
+    /// `{base}/chat/completions`, without user info; never the key.
+    pub endpoint: String,
+    /// Characters in the prompt (system + user message).
+    pub prompt_chars: usize,
+    /// SHA-256 (hex) of the prompt, see [`prompt_digest`].
+    pub prompt_sha256: String,
+    /// From the first request byte to the last reply byte (or the fault).
+    pub latency_ms: Option<f64>,
+    /// HTTP attempts made (retries included).
+    pub attempts: u32,
+    /// Status of the last HTTP response, null when none arrived.
+    pub http_status: Option<u16>,
+    /// The model's reply text (or the error body), truncated.
+    pub raw_reply: Option<String>,
+    /// What the reply parsed to (`left---pharmacy`, or the order JSON), if it parsed.
+    pub parsed: Option<String>,
+    /// The reply parsed and passed validation.
+    pub valid: bool,
+    pub fault: Option<FaultKind>,
+    pub fault_detail: Option<String>,
+    /// The answer used came from the deterministic fallback.
+    pub fallback_used: bool,
+    /// The deterministic policy's (or rule parser's) own answer.
+    pub rule_answer: Option<String>,
+    /// The answer used.
+    pub answer: Option<String>,
+    /// The valid LLM answer equals the rule answer (false when the LLM
+    /// gave no valid answer).
+    pub agrees: bool,
+}
+
+/// The prompt's size in characters and its SHA-256 (hex). The hashed text
+/// is the system message, a blank line, and the user message.
+pub fn prompt_digest(system: &str, user: &str) -> (usize, String) {
+    let mut h = Sha256::new();
+    h.update(system.as_bytes());
+    h.update(b"\n\n");
+    h.update(user.as_bytes());
+    let hex = h
+        .finalize()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect::<String>();
+    (system.chars().count() + 2 + user.chars().count(), hex)
+}
+
+/// Counters for the run summary.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LlmSummary {
+    /// Exchanges logged (order + decision), including fallbacks without a call.
+    pub exchanges: u32,
+    /// Exchanges that sent at least one HTTP request.
+    pub calls: u32,
+    /// HTTP attempts, retries included.
+    pub http_attempts: u32,
+    pub order_exchanges: u32,
+    pub decision_exchanges: u32,
+    /// Exchanges whose LLM answer was valid and used.
+    pub valid: u32,
+    /// Exchanges answered by the fallback.
+    pub fallbacks: u32,
+    /// Faults by kind (snake_case names).
+    pub faults: BTreeMap<FaultKind, u32>,
+    /// Exchanges with both a valid LLM answer and a rule answer.
+    pub compared: u32,
+    /// Of those, how many agreed.
+    pub agreements: u32,
+    /// agreements / compared; null when nothing was compared.
+    pub agreement_rate: Option<f64>,
+}
+
+impl LlmSummary {
+    /// Counts one record.
+    pub fn add(&mut self, r: &LlmLogRecord) {
+        self.exchanges += 1;
+        if r.attempts > 0 {
+            self.calls += 1;
+        }
+        self.http_attempts += r.attempts;
+        match r.purpose {
+            Purpose::Order => self.order_exchanges += 1,
+            Purpose::Decision => self.decision_exchanges += 1,
+        }
+        if r.valid && !r.fallback_used {
+            self.valid += 1;
+        }
+        if r.fallback_used {
+            self.fallbacks += 1;
+        }
+        if let Some(k) = r.fault {
+            *self.faults.entry(k).or_insert(0) += 1;
+        }
+        if r.valid && r.rule_answer.is_some() {
+            self.compared += 1;
+            if r.agrees {
+                self.agreements += 1;
+            }
+        }
+        self.agreement_rate =
+            (self.compared > 0).then(|| f64::from(self.agreements) / f64::from(self.compared));
+    }
+}
+
+/// Errors opening or writing the log file.
+#[derive(Debug, thiserror::Error)]
+pub enum LlmLogError {
+    #[error("LLM log `{path}`: {source}")]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// The LLM log of one run: appends each record to `llm_log.jsonl` (one
+/// `write` per line, so a killed run leaves whole lines) and keeps the
+/// records and the summary in memory.
+#[derive(Debug, Default)]
+pub struct LlmLog {
+    file: Option<(PathBuf, File)>,
+    records: Vec<LlmLogRecord>,
+    summary: LlmSummary,
+    /// The first write error, kept so a failing disk does not stop the robot.
+    write_error: Option<String>,
+}
+
+/// The log, shared by the order and decision leaves of a run.
+pub type SharedLlmLog = Arc<Mutex<LlmLog>>;
+
+impl LlmLog {
+    /// A log kept in memory only.
+    pub fn memory() -> LlmLog {
+        LlmLog::default()
+    }
+
+    /// A log appending to `path` (created if missing).
+    pub fn create(path: &Path) -> Result<LlmLog, LlmLogError> {
+        let file = OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(path)
+            .map_err(|source| LlmLogError::Io {
+                path: path.to_owned(),
+                source,
+            })?;
+        Ok(LlmLog {
+            file: Some((path.to_owned(), file)),
+            ..LlmLog::default()
+        })
+    }
+
+    /// Wraps the log for sharing between leaves.
+    pub fn shared(self) -> SharedLlmLog {
+        Arc::new(Mutex::new(self))
+    }
+
+    /// Appends one record (and counts it).
+    pub fn append(&mut self, record: LlmLogRecord) {
+        if let Some((path, f)) = &mut self.file {
+            match serde_json::to_string(&record) {
+                Ok(mut line) => {
+                    line.push('\n');
+                    if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
+                        self.write_error
+                            .get_or_insert_with(|| format!("{}: {e}", path.display()));
+                    }
+                }
+                Err(e) => {
+                    self.write_error.get_or_insert_with(|| e.to_string());
+                }
+            }
+        }
+        self.summary.add(&record);
+        self.records.push(record);
+    }
+
+    /// Every record so far.
+    pub fn records(&self) -> &[LlmLogRecord] {
+        &self.records
+    }
+
+    /// The counters so far.
+    pub fn summary(&self) -> &LlmSummary {
+        &self.summary
+    }
+
+    /// The first write error, if any line could not be written.
+    pub fn write_error(&self) -> Option<&str> {
+        self.write_error.as_deref()
+    }
+}
+
+/// Appends to a shared log; a poisoned lock (a panicking leaf elsewhere)
+/// still records.
+pub(crate) fn append_shared(log: &SharedLlmLog, record: LlmLogRecord) {
+    match log.lock() {
+        Ok(mut l) => l.append(record),
+        Err(p) => p.into_inner().append(record),
+    }
+}
+
+/// Cuts long text for the log at a char boundary.
+pub(crate) fn truncate(s: &str, max_chars: usize) -> String {
+    match s.char_indices().nth(max_chars) {
+        Some((i, _)) => format!("{}…", &s[..i]),
+        None => s.to_owned(),
+    }
+}

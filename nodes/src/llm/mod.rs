@@ -1,0 +1,32 @@
+//! The LLM decision layer: order parsing and junction decisions over an
+//! OpenAI-compatible Chat Completions API, validated, bounded in time and
+//! never trusted.
+//!
+//! - [`config`]: where the endpoint is and how long to wait (tree
+//!   parameters, CLI flags, environment); the API key never leaves the
+//!   `Authorization` header.
+//! - [`client`]: the non-blocking client (`start` / `poll` / `cancel` /
+//!   `in_flight`), requests on a worker thread, retries with backoff,
+//!   timeouts and a hard deadline.
+//! - [`decision`]: junction decisions `<d>|||<a>`: bounded prompt, strict
+//!   parsing, validation, rule fallback.
+//! - [`log`]: `llm_log.jsonl` records, fault kinds and the run summary.
+//!
+//! The model only ever chooses among discrete, validated answers; every
+//! fault falls back to the deterministic rule parser or policy, and every
+//! exchange is logged with the rule answer for comparison.
+
+pub mod client;
+pub mod config;
+pub mod decision;
+pub mod log;
+
+pub use client::{ChatMessage, ChatRequest, Exchange, LlmClient, LlmClientError, Ticket};
+pub use config::{ApiKey, LlmConfig, LlmConfigError, LlmSettings};
+pub use decision::{
+    check_reply, decision_prompt, parse_reply, AnswerSource, DecisionOutcome, DecisionPrompt,
+    LlmPolicy, PendingDecision,
+};
+pub use log::{
+    Fault, FaultKind, LlmLog, LlmLogError, LlmLogRecord, LlmSummary, Purpose, SharedLlmLog,
+};
