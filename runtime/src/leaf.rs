@@ -63,6 +63,12 @@ pub enum TickError {
     },
     #[error("leaf `{path}` failed: {message}")]
     Leaf { path: String, message: String },
+    /// The trace sink could not write (disk full, closed pipe).
+    #[error("cannot write the tick trace: {message}")]
+    Trace { message: String },
+    /// A broken executor invariant; a bug in canopy, reported instead of a panic.
+    #[error("internal error at `{path}`: {message}")]
+    Internal { path: String, message: String },
 }
 
 /// Errors raised while building a leaf from its configuration.
@@ -82,6 +88,16 @@ pub enum BuildError {
     },
     #[error("{path}: {message}")]
     Other { path: String, message: String },
+    #[error("{path}: unknown leaf type `{type_name}` (not in the registry)")]
+    UnknownLeaf { path: String, type_name: String },
+    #[error("blackboard entry `{key}` has two types: {first_type} at `{first_path}` and {second_type} at `{second_path}`")]
+    BlackboardConflict {
+        key: String,
+        first_path: String,
+        first_type: String,
+        second_path: String,
+        second_type: String,
+    },
 }
 
 /// Where an input port reads from.
@@ -123,11 +139,45 @@ pub struct Blackboard {
     pub(crate) keys: Vec<String>,
     pub(crate) types: Vec<BbType>,
     pub(crate) slots: Vec<Option<Box<dyn Any + Send>>>,
-    /// Slots written during the current tick, in write order (for the trace).
+    /// Slots written since the last tick ended, in first-write order (for
+    /// the trace); each slot at most once, so it never outgrows its capacity.
     pub(crate) written: Vec<u32>,
+    /// `written_flag[slot]`: the slot is already in `written`.
+    pub(crate) written_flag: Vec<bool>,
 }
 
 impl Blackboard {
+    /// An empty blackboard with one slot per key (slot `i` holds `keys[i]`).
+    pub(crate) fn with_slots(keys: Vec<String>, types: Vec<BbType>) -> Blackboard {
+        let n = keys.len();
+        Blackboard {
+            keys,
+            types,
+            slots: (0..n).map(|_| None).collect(),
+            written: Vec::with_capacity(n),
+            written_flag: vec![false; n],
+        }
+    }
+
+    /// Forgets which slots were written (called when a tick has been traced).
+    pub(crate) fn clear_written(&mut self) {
+        for &s in &self.written {
+            self.written_flag[s as usize] = false;
+        }
+        self.written.clear();
+    }
+
+    /// The declared type of every slot, in slot order.
+    pub fn types(&self) -> &[BbType] {
+        &self.types
+    }
+
+    /// The value of a slot as the trace shows it (`None` when unset).
+    pub fn json(&self, slot: u32) -> Option<serde_json::Value> {
+        let v: &(dyn Any + Send) = self.slots.get(slot as usize)?.as_deref()?;
+        Some((self.types[slot as usize].to_json)(v))
+    }
+
     /// Reads an entry by key (for tests and for the mission glue; leaves use
     /// their port handles).
     pub fn get_by_key<T: Any>(&self, key: &str) -> Option<&T> {
@@ -159,7 +209,11 @@ impl Blackboard {
             Some(existing) => *existing = value,
             None => *s = Some(Box::new(value)),
         }
-        self.written.push(slot);
+        let flag = &mut self.written_flag[slot as usize];
+        if !*flag {
+            *flag = true;
+            self.written.push(slot);
+        }
     }
 
     /// Every key, in slot order.
@@ -189,6 +243,10 @@ pub(crate) trait ClaimArbiter<C> {
         bb: &mut Blackboard,
         now: f64,
     ) -> Result<(), TickError>;
+
+    /// Records that the current leaf hit an unrecoverable error: the tick
+    /// returns [`TickError::Leaf`] once the traversal unwinds.
+    fn fail(&mut self, message: String);
 }
 
 impl<'a, C> Ctx<'a, C> {
@@ -227,6 +285,14 @@ impl<'a, C> Ctx<'a, C> {
     /// Claims an exclusive channel for this tick; see the module docs.
     pub fn claim(&mut self, channel: Channel) -> Result<(), TickError> {
         self.claims.claim(channel, self.env, self.bb, self.now)
+    }
+
+    /// Reports an unrecoverable error of this leaf (a broken environment,
+    /// not a task failure, which is `Status::Failure`): the tick stops
+    /// ticking leaves, halts what runs and returns [`TickError::Leaf`].
+    /// The leaf should return `Status::Failure` after calling it.
+    pub fn fail(&mut self, message: impl Into<String>) {
+        self.claims.fail(message.into());
     }
 }
 

@@ -12,3 +12,7 @@ pub use registry::{
     BbType, LeafCategory, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec, Registry,
 };
 pub mod trace;
+pub mod clock;
+pub mod exec;
+pub use clock::{Clock, ManualClock, WallClock};
+pub use exec::{NodeMeta, RunEnd, RunReport, Runner, Step, TickOutcome, TraceMeta, Tree};

@@ -42,6 +42,9 @@ pub enum PortDir {
     InOut,
 }
 
+/// Converts a tree-file literal into a blackboard value of one type.
+pub type LiteralFn = fn(&Value) -> Option<Box<dyn Any + Send>>;
+
 /// The value type behind a blackboard port: a name for diagnostics and
 /// schema, and the erased operations the runtime needs.
 #[derive(Clone, Copy)]
@@ -53,7 +56,7 @@ pub struct BbType {
     pub to_json: fn(&dyn Any) -> serde_json::Value,
     /// Converts a literal written in a tree file (input ports only), or
     /// `None` when this type has no literal form.
-    pub from_literal: Option<fn(&Value) -> Option<Box<dyn Any + Send>>>,
+    pub from_literal: Option<LiteralFn>,
 }
 
 impl std::fmt::Debug for BbType {

@@ -13,6 +13,7 @@
 
 pub mod analyze;
 pub mod reader;
+pub mod writer;
 
 use serde::{Deserialize, Serialize};
 
