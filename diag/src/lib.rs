@@ -20,7 +20,7 @@ pub use diagnostic::{render_all, sort_dedup, Diagnostic, Related, Severity};
 pub use fields::{
     found_text, missing_key, out_of_range, quoted_list, unknown_key, wrong_type, Fields,
 };
-pub use source::{ReadError, SourceFile, Span};
+pub use source::{ReadError, SourceFile, Span, MAX_FILE_BYTES};
 pub use suggest::did_you_mean;
 pub use yaml::{Key, Scalar, Yaml, YamlKind, YamlType};
 

@@ -44,7 +44,19 @@ pub enum ReadError {
     },
     #[error("`{path}` is not valid UTF-8 (first bad byte at offset {offset})")]
     NotUtf8 { path: PathBuf, offset: usize },
+    #[error("`{path}` is not a regular file")]
+    NotAFile { path: PathBuf },
+    #[error("`{path}` is too large ({size} bytes; the limit is {limit})")]
+    TooLarge {
+        path: PathBuf,
+        size: u64,
+        limit: u64,
+    },
 }
+
+/// The largest file [`SourceFile::read`] accepts: far above any tree or
+/// world file, low enough that a wrong path cannot exhaust memory.
+pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 
 impl SourceFile {
     /// Wraps in-memory text (tests, stdin) under a display path.
@@ -58,12 +70,38 @@ impl SourceFile {
         })
     }
 
-    /// Reads a file; invalid UTF-8 is an error, not a lossy conversion.
+    /// Reads a regular file of at most [`MAX_FILE_BYTES`]; invalid UTF-8 is
+    /// an error, not a lossy conversion. (Devices and FIFOs are refused:
+    /// reading `/dev/zero` would never end.)
     pub fn read(path: &Path) -> Result<Arc<SourceFile>, ReadError> {
-        let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
+        use std::io::Read;
+        let io = |source| ReadError::Io {
             path: path.to_path_buf(),
             source,
-        })?;
+        };
+        let meta = std::fs::metadata(path).map_err(io)?;
+        if !meta.is_file() {
+            return Err(ReadError::NotAFile {
+                path: path.to_path_buf(),
+            });
+        }
+        let too_large = |size| ReadError::TooLarge {
+            path: path.to_path_buf(),
+            size,
+            limit: MAX_FILE_BYTES,
+        };
+        if meta.len() > MAX_FILE_BYTES {
+            return Err(too_large(meta.len()));
+        }
+        let mut bytes = Vec::with_capacity(meta.len() as usize);
+        std::fs::File::open(path)
+            .map_err(io)?
+            .take(MAX_FILE_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_FILE_BYTES {
+            return Err(too_large(bytes.len() as u64));
+        }
         Self::from_bytes(path, bytes)
     }
 
@@ -162,5 +200,22 @@ mod tests {
         assert_eq!(f.line_col(d), (2, 4));
         assert_eq!(f.offset_of(2, 3), d);
         assert_eq!(f.line_col(10_000), (3, 5));
+    }
+
+    #[test]
+    fn read_refuses_non_files_and_bad_utf8() {
+        let dir = std::env::temp_dir();
+        assert!(matches!(
+            SourceFile::read(&dir),
+            Err(ReadError::NotAFile { .. })
+        ));
+        assert!(matches!(
+            SourceFile::read(Path::new("/definitely/not/here.yaml")),
+            Err(ReadError::Io { .. })
+        ));
+        assert!(matches!(
+            SourceFile::from_bytes(Path::new("x"), vec![b'a', 0xff]),
+            Err(ReadError::NotUtf8 { offset: 1, .. })
+        ));
     }
 }

@@ -264,16 +264,27 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
 }
 
 fn serde_error(file: &SourceFile, e: &serde_yaml::Error) -> Diagnostic {
-    let mut msg = e.to_string();
-    // serde_yaml appends " at line L column C"; the location line says it.
-    if let Some(i) = msg.find(" at line ") {
-        msg.truncate(i);
-    }
-    let d = Diagnostic::error(format!("YAML syntax error: {msg}"));
-    match e.location() {
+    // libyaml's text reads "WHAT at line L column C, while parsing X at line
+    // L2 column C2"; the location line shows the first place, a note the
+    // context.
+    let full = e.to_string();
+    let (head, context) = match full.split_once(", while ") {
+        Some((h, c)) => (h.to_string(), Some(format!("while {c}"))),
+        None => (full.clone(), None),
+    };
+    let head = match head.find(" at line ") {
+        Some(i) => head[..i].to_string(),
+        None => head,
+    };
+    let mut d = Diagnostic::error(format!("YAML syntax error: {head}"));
+    d = match e.location() {
         Some(loc) => d.at(file, Span::point(loc.index().min(file.text.len()))),
         None => d.at(file, Span::point(0)),
+    };
+    if let Some(c) = context {
+        d = d.note(c);
     }
+    d
 }
 
 enum Frame {
@@ -430,8 +441,15 @@ impl<'a> Builder<'a> {
 
     fn check_anchor_tag(&self, anchor: usize, tagged: bool, at: usize) -> Result<(), Diagnostic> {
         if anchor != 0 {
+            // The event's mark lies after the anchor; point at the `&`.
+            let amp = self
+                .file
+                .text
+                .get(..at)
+                .and_then(|t| t.rfind('&'))
+                .unwrap_or(at);
             return Err(self
-                .err("YAML anchors (`&name`) are not supported", at)
+                .err("YAML anchors (`&name`) are not supported", amp)
                 .help("write the value out in full, or use an `include`/`subtree`"));
         }
         if tagged {

@@ -16,3 +16,4 @@ pub mod clock;
 pub mod exec;
 pub use clock::{Clock, ManualClock, WallClock};
 pub use exec::{NodeMeta, RunEnd, RunReport, Runner, Step, TickOutcome, TraceMeta, Tree};
+pub mod loader;

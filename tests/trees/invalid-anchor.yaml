@@ -1,0 +1,5 @@
+trees:
+  main:
+    sequence: &s
+      - ok: {}
+  other: *s

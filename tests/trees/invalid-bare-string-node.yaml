@@ -1,0 +1,4 @@
+trees:
+  main:
+    sequence:
+      - ok

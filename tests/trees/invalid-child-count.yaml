@@ -1,0 +1,4 @@
+trees:
+  main:
+    if_then_else:
+      - ok: {}

@@ -1,0 +1,3 @@
+trees:
+  main:
+    retry: { attempts: 0 }

@@ -1,0 +1,4 @@
+include: [lib/cycle-a.yaml]
+trees:
+  main:
+    ok: {}

@@ -1,0 +1,4 @@
+main_tree: mian
+trees:
+  main:
+    ok: {}

@@ -1,0 +1,6 @@
+include:
+  - lib/common.yaml
+  - lib/no-such-file.yaml
+trees:
+  main:
+    ok: {}

@@ -1,0 +1,3 @@
+trees:
+  main:
+    move_to: { speed: 1.0 }

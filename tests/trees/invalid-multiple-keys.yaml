@@ -1,0 +1,5 @@
+trees:
+  main:
+    sequence:
+      - move_to:
+        goal: 1.0

@@ -1,0 +1,3 @@
+trees:
+  main:
+    read_blob: { data: abc }

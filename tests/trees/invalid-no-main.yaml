@@ -1,0 +1,5 @@
+trees:
+  first:
+    ok: {}
+  second:
+    ok: {}

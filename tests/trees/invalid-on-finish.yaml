@@ -1,0 +1,5 @@
+trees:
+  main:
+    on_finish: restrat
+    root:
+      ok: {}

@@ -1,0 +1,7 @@
+trees:
+  main:
+    parallel:
+      success_threshold: 3
+      children:
+        - ok: {}
+        - ok: {}

@@ -1,0 +1,3 @@
+trees:
+  main:
+    say: { text: "{words}" }

@@ -1,0 +1,5 @@
+trees:
+  main:
+    subtree: { tree: speak, ports: { mesage: "{m}" } }
+  speak:
+    say: { text: x, message: "{message}" }

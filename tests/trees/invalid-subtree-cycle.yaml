@@ -1,0 +1,10 @@
+trees:
+  main:
+    subtree: a
+  a:
+    sequence:
+      - ok: {}
+      - subtree: b
+  b:
+    fallback:
+      - subtree: { tree: a }

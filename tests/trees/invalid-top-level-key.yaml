@@ -1,0 +1,3 @@
+tres:
+  main:
+    ok: {}

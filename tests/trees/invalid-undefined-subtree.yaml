@@ -1,0 +1,6 @@
+trees:
+  main:
+    sequence:
+      - subtree: aproach
+  approach:
+    ok: {}

@@ -1,0 +1,6 @@
+trees:
+  main:
+    reactive_sequence:
+      - ok: {}
+      - sequnce:
+          - ok: {}

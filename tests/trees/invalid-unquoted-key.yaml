@@ -1,0 +1,3 @@
+trees:
+  main:
+    move_to: { goal: {distance} }

@@ -1,0 +1,6 @@
+trees:
+  main:
+    sequence:
+      - ok: {}
+      - detect: { threshold: 0.5
+      - ok: {}

@@ -1,0 +1,4 @@
+include: [../invalid-include-cycle.yaml]
+trees:
+  from_a:
+    ok: {}

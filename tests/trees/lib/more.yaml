@@ -1,0 +1,3 @@
+trees:
+  common_leaf:
+    ok: {}
