@@ -11,7 +11,9 @@
 //! - **Quantities**: digits; number words zero–nineteen and twenty…ninety
 //!   (with a unit, `twenty one`); `a`, `an`, `another`, `single` = 1;
 //!   `couple`, `pair` = 2 (`a couple of`); `dozen` = 12; `no`, `none` = 0.
-//!   A quantity applies to the next item; an item without one counts 1.
+//!   A quantity applies to the next item; a count right after an item
+//!   applies to it when no other item follows (`hamburger: 3`, `meds x2`);
+//!   an item without either counts 1.
 //!   `and`, `plus`, commas and full stops end a pending quantity.
 //! - **Items and synonyms**: burger(s), hamburger(s), cheeseburger(s) →
 //!   hamburger; coffee, americano, latte, espresso, cappuccino, mocha →
@@ -381,6 +383,33 @@ fn tokenize(text: &str) -> Vec<String> {
     out
 }
 
+fn count_token(w: &str) -> Option<u64> {
+    if !w.is_empty() && w.chars().all(|c| c.is_ascii_digit()) {
+        Some(w.parse::<u64>().unwrap_or(u64::MAX))
+    } else {
+        // Articles are not postfix counts: "burger a coffee" means a coffee.
+        number_word(w).filter(|_| !matches!(w, "a" | "an" | "another" | "no"))
+    }
+}
+
+/// A count right after an item (an optional `x` between), when the token
+/// after it does not begin another item mention. Returns (count, tokens used).
+fn postfix_count(tokens: &[String], i: usize) -> Option<(u64, usize)> {
+    let mut k = i;
+    if tokens.get(k).map(String::as_str) == Some("x") {
+        k += 1;
+    }
+    let n = count_token(tokens.get(k)?)?;
+    let mut next = k + 1;
+    while tokens.get(next).is_some_and(|t| is_unit_or_adjective(t)) {
+        next += 1;
+    }
+    if next < tokens.len() && item_at(tokens, next).is_some() {
+        return None;
+    }
+    Some((n, k + 1 - i))
+}
+
 /// Parses a natural-language order with the built-in rules (module docs).
 pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
     let tokens = tokenize(text);
@@ -407,8 +436,20 @@ pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
                 }
             };
             let idx = Item::ALL.iter().position(|&x| x == item).unwrap_or(0);
-            sums[idx] = sums[idx].saturating_add(pending.take().unwrap_or(1));
             i += span;
+            let count = match pending.take() {
+                Some(n) => n,
+                // A count written after the item ("hamburger: 3", "meds x2"),
+                // unless it starts the next mention ("burger 2 coffees").
+                None => match postfix_count(&tokens, i) {
+                    Some((n, used)) => {
+                        i += used;
+                        n
+                    }
+                    None => 1,
+                },
+            };
+            sums[idx] = sums[idx].saturating_add(count);
             continue;
         }
         if w.chars().all(|c| c.is_ascii_digit()) {

@@ -221,13 +221,16 @@ impl SemanticMap {
         self.junctions.iter().find(|j| j.name == name)
     }
 
-    /// The closest junction name to `name`, for "did you mean" messages.
+    /// The closest junction name to `name` (edit distance, transpositions
+    /// count once; at most a third of the name), for "did you mean" messages.
     pub fn suggest(&self, name: &str) -> Option<&str> {
+        let limit = (name.chars().count() / 3).max(1);
         self.junctions
             .iter()
-            .map(|j| (strsim::jaro_winkler(name, &j.name), j.name.as_str()))
-            .filter(|(s, _)| *s > 0.7)
-            .max_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|j| (strsim::damerau_levenshtein(name, &j.name), j.name.as_str()))
+            .filter(|(d, _)| *d <= limit)
+            // min_by_key keeps the first of equals: map order breaks ties.
+            .min_by_key(|(d, _)| *d)
             .map(|(_, n)| n)
     }
 

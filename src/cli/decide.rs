@@ -1,13 +1,153 @@
-//! `canopy`: Print the decision a policy makes at one junction.
+//! `canopy decide`: print the decision a policy makes at one junction.
+//!
+//! The first line is the decision in the original `/next_controller_action`
+//! form (`right---pharmacy`), the second the reason. `--json` prints
+//! `{"direction", "target", "code", "reason", "junction", "policy"}` instead.
+//! Exit 2 on bad input (missing or malformed files, unknown junction,
+//! unknown policy, an order with nothing in it).
 
+use canopy_nodes::domain::Order;
+use canopy_nodes::history::{self, HistoryFacts};
+use canopy_nodes::order::{order_from_json_str, parse_order_text, read_order_file};
+use canopy_nodes::policy::{self, DecisionInput, Policy};
+use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use clap::Args;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Print the decision a policy makes at one junction.
 #[derive(Args, Debug)]
-pub struct Cmd {}
+pub struct Cmd {
+    /// The semantic map (`semantic_map.json`, the original format).
+    #[arg(long, value_name = "FILE")]
+    pub map: PathBuf,
+    /// The junction the robot stands at: `junction_3`, `junction 3` or `3`.
+    #[arg(long, value_name = "NAME")]
+    pub junction: String,
+    /// An order file (`{"hamburger": 3, ...}`) if the path exists, inline
+    /// order JSON if it starts with `{`, else order text parsed by the rule
+    /// parser ("two burgers and a latte").
+    #[arg(long, value_name = "FILE|TEXT")]
+    pub order: String,
+    /// History: the original text log or a `history.jsonl`.
+    #[arg(long, value_name = "FILE")]
+    pub history: Option<PathBuf>,
+    /// The policy: `rule`.
+    #[arg(long, default_value = "rule")]
+    pub policy: String,
+    /// Print JSON instead of two lines.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_cmd: Cmd) -> ExitCode {
-    eprintln!("error: not built yet");
-    ExitCode::from(2)
+pub fn run(cmd: Cmd) -> ExitCode {
+    match decide(&cmd) {
+        Ok(out) => {
+            println!("{out}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Builds the named policy. New policies (`llm`) add an arm here.
+fn make_policy(name: &str, _cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
+    policy::builtin(name).ok_or_else(|| format!("unknown policy {name:?} (available: rule)"))
+}
+
+fn find_junction<'m>(map: &'m SemanticMap, name: &str, path: &Path) -> Result<&'m JunctionRecord, String> {
+    let trimmed = name.trim();
+    let canonical = match trimmed
+        .strip_prefix("junction")
+        .map(|r| r.trim_start_matches(['_', ' ']))
+        .unwrap_or(trimmed)
+        .parse::<u32>()
+    {
+        Ok(n) => format!("junction_{n}"),
+        Err(_) => trimmed.to_string(),
+    };
+    if let Some(j) = map.get(&canonical) {
+        return Ok(j);
+    }
+    let hint = match map.suggest(trimmed) {
+        Some(s) => format!("; did you mean {s}?"),
+        None if map.is_empty() => "; the map is empty".to_string(),
+        None => format!(
+            "; known: {}",
+            map.junctions
+                .iter()
+                .map(|j| j.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    };
+    Err(format!("junction {name:?} is not in {}{hint}", path.display()))
+}
+
+fn load_order(arg: &str) -> Result<Order, String> {
+    let p = Path::new(arg);
+    if p.is_file() {
+        return read_order_file(p).map_err(|e| e.to_string());
+    }
+    if arg.trim_start().starts_with('{') {
+        // Inline order-file JSON.
+        return order_from_json_str(arg, Path::new("--order")).map_err(|e| e.to_string());
+    }
+    let parsed = parse_order_text(arg).map_err(|e| format!("order {arg:?}: {e}"))?;
+    if !parsed.unknown.is_empty() {
+        eprintln!("note: order items not understood: {}", parsed.unknown.join(", "));
+    }
+    for c in &parsed.clamped {
+        eprintln!("note: {} {} clamped to 20", c.requested, c.item);
+    }
+    Ok(parsed.order)
+}
+
+fn load_facts(path: &Path) -> Result<HistoryFacts, String> {
+    let log = history::read_any(path).map_err(|e| e.to_string())?;
+    if let Some(w) = log.warnings.first() {
+        eprintln!(
+            "warning: {}: {} line(s) skipped (first: line {}: {})",
+            path.display(),
+            log.warnings.len(),
+            w.line,
+            w.message
+        );
+    }
+    Ok(HistoryFacts::from_events(&log.events))
+}
+
+fn decide(cmd: &Cmd) -> Result<String, String> {
+    let map = SemanticMap::load(&cmd.map).map_err(|e| e.to_string())?;
+    let junction = find_junction(&map, &cmd.junction, &cmd.map)?.clone();
+    let order = load_order(&cmd.order)?;
+    let facts = match &cmd.history {
+        Some(p) => load_facts(p)?,
+        None => HistoryFacts::default(),
+    };
+    let mut policy = make_policy(&cmd.policy, cmd)?;
+    let input = DecisionInput {
+        order,
+        junction,
+        map,
+        facts,
+        pose: None,
+    };
+    let d = policy.decide(&input).map_err(|e| e.to_string())?;
+    if cmd.json {
+        let v = serde_json::json!({
+            "direction": d.action.direction.label(),
+            "target": d.action.target.label(),
+            "code": d.code,
+            "reason": d.reason,
+            "junction": input.junction.name,
+            "policy": policy.name(),
+        });
+        Ok(v.to_string())
+    } else {
+        Ok(format!("{}\n{}", d.action, d.reason))
+    }
 }

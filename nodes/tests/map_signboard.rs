@@ -1,0 +1,175 @@
+//! Signboard pairing: per-frame nearest-icon pairing and voting across a window.
+
+use canopy_nodes::domain::{Direction, Poi, StoreType};
+use canopy_nodes::signboard::{pair_frame, pair_window, PairingConfig, PairingError, SignFrame};
+use canopy_port::{BBox, DetClass, Detection};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn det(class: DetClass, cx: f64, cy: f64, conf: f32) -> Detection {
+    Detection {
+        class,
+        confidence: conf,
+        bbox: BBox {
+            x1: cx - 10.0,
+            y1: cy - 10.0,
+            x2: cx + 10.0,
+            y2: cy + 10.0,
+        },
+        point: None,
+        track_id: None,
+    }
+}
+
+const PHARMACY: Poi = Poi::Store(StoreType::Pharmacy);
+const CAFE: Poi = Poi::Store(StoreType::Cafe);
+
+/// A signboard: left arrow over a pharmacy icon, right arrow over a cafe icon.
+fn board(dx: f64) -> Vec<Detection> {
+    vec![
+        det(DetClass::Left, 100.0 + dx, 100.0, 0.9),
+        det(DetClass::Pharmacy, 100.0 + dx, 140.0, 0.8),
+        det(DetClass::Right, 300.0 + dx, 100.0, 0.9),
+        det(DetClass::Cafe, 300.0 + dx, 140.0, 0.85),
+    ]
+}
+
+fn frame(stamp: f64, detections: Vec<Detection>) -> SignFrame {
+    SignFrame { stamp, detections }
+}
+
+#[test]
+fn one_frame_pairs_each_arrow_with_its_nearest_icon() {
+    let p = pair_frame(&board(0.0), &PairingConfig::default());
+    let mut v: Vec<(Direction, Poi)> = p.iter().map(|&(d, poi, _, _)| (d, poi)).collect();
+    v.sort();
+    assert_eq!(v, vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]);
+    assert!(p.iter().all(|&(_, _, dist, _)| (dist - 40.0).abs() < 1e-9));
+}
+
+#[test]
+fn greedy_assignment_uses_each_icon_once_per_frame() {
+    // Both arrows are nearest to the cafe icon; the closer arrow gets it, the
+    // other one falls back to the pharmacy icon.
+    let dets = vec![
+        det(DetClass::Left, 100.0, 100.0, 0.9),
+        det(DetClass::Straight, 130.0, 100.0, 0.9),
+        det(DetClass::Cafe, 120.0, 100.0, 0.9),
+        det(DetClass::Pharmacy, 400.0, 100.0, 0.9),
+    ];
+    let p = pair_frame(&dets, &PairingConfig::default());
+    let v: Vec<(Direction, Poi)> = p.iter().map(|&(d, poi, _, _)| (d, poi)).collect();
+    assert_eq!(v, vec![(Direction::Straight, CAFE), (Direction::Left, PHARMACY)]);
+}
+
+#[test]
+fn low_confidence_detections_are_ignored() {
+    let mut dets = board(0.0);
+    dets[3].confidence = 0.1; // the cafe icon
+    let p = pair_frame(&dets, &PairingConfig::default());
+    // The right arrow now takes no icon: the pharmacy is already used by left.
+    assert_eq!(p.len(), 1);
+    assert_eq!((p[0].0, p[0].1), (Direction::Left, PHARMACY));
+}
+
+#[test]
+fn frames_vote_across_second_boundaries() {
+    // The original bucketed by integer second (bug 2): these frames straddle
+    // 10.0 s and must still vote together.
+    let frames = vec![
+        frame(9.98, board(0.0)),
+        frame(9.99, vec![det(DetClass::Left, 100.0, 100.0, 0.9), det(DetClass::Pharmacy, 100.0, 140.0, 0.9)]),
+        frame(10.01, board(2.0)),
+    ];
+    let r = pair_window(&frames, &PairingConfig::default()).unwrap();
+    assert_eq!(r.pair_values(), vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]);
+    assert_eq!(r.sign_frames, 3);
+    let left = &r.pairs[0];
+    assert_eq!((left.votes, left.direction_frames), (3, 3));
+    let right = &r.pairs[1];
+    assert_eq!(right.votes, 2);
+    assert!((right.support - 2.0 / 3.0).abs() < 1e-12);
+}
+
+#[test]
+fn the_same_poi_may_sit_on_two_arrows() {
+    // Bug 24: the original allowed each POI once per session.
+    let dets = vec![
+        det(DetClass::Left, 100.0, 100.0, 0.9),
+        det(DetClass::Pharmacy, 100.0, 140.0, 0.9),
+        det(DetClass::Right, 300.0, 100.0, 0.9),
+        det(DetClass::Pharmacy, 300.0, 140.0, 0.9),
+    ];
+    let frames: Vec<SignFrame> = (0..5).map(|i| frame(i as f64 * 0.1, dets.clone())).collect();
+    let r = pair_window(&frames, &PairingConfig::default()).unwrap();
+    assert_eq!(r.pair_values(), vec![(Direction::Left, PHARMACY), (Direction::Right, PHARMACY)]);
+}
+
+#[test]
+fn misdetections_and_swaps_are_outvoted() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut frames = Vec::new();
+    for i in 0..40 {
+        let mut dets = board(rng.gen_range(-5.0..5.0));
+        let roll: f64 = rng.gen();
+        if roll < 0.15 {
+            // Swapped icons.
+            dets[1].class = DetClass::Cafe;
+            dets[3].class = DetClass::Pharmacy;
+        } else if roll < 0.25 {
+            // The left arrow read as straight.
+            dets[0].class = DetClass::Straight;
+        } else if roll < 0.4 {
+            // A missed arrow.
+            dets.remove(2);
+        }
+        frames.push(frame(i as f64 * 0.05, dets));
+    }
+    let r = pair_window(&frames, &PairingConfig::default()).unwrap();
+    assert_eq!(r.pair_values(), vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]);
+    // The phantom straight arrow had too little support.
+    assert!(r.rejected.iter().any(|v| v.direction == Direction::Straight));
+    for p in &r.pairs {
+        assert!(p.agreement > 0.7 && p.support > 0.5, "{p:?}");
+    }
+}
+
+#[test]
+fn nothing_seen_is_a_clean_error() {
+    let cfg = PairingConfig::default();
+    assert_eq!(pair_window(&[], &cfg), Err(PairingError::NothingSeen { frames: 0 }));
+    // Arrows without icons, icons without arrows, and other classes only.
+    let frames = vec![
+        frame(0.0, vec![det(DetClass::Left, 1.0, 1.0, 0.9)]),
+        frame(0.1, vec![det(DetClass::Cafe, 1.0, 1.0, 0.9)]),
+        frame(0.2, vec![det(DetClass::Hamburger, 1.0, 1.0, 0.9), det(DetClass::Apriltag, 2.0, 2.0, 0.9)]),
+        frame(0.3, vec![]),
+    ];
+    assert_eq!(pair_window(&frames, &cfg), Err(PairingError::NothingSeen { frames: 4 }));
+}
+
+#[test]
+fn unsupported_pairs_only_is_an_error() {
+    let cfg = PairingConfig {
+        min_votes: 3,
+        ..PairingConfig::default()
+    };
+    let frames = vec![frame(0.0, board(0.0)), frame(0.1, board(0.0))];
+    match pair_window(&frames, &cfg) {
+        Err(PairingError::NoSupportedPair { sign_frames, rejected }) => {
+            assert_eq!(sign_frames, 2);
+            assert_eq!(rejected.len(), 2);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn far_apart_arrow_and_icon_are_not_paired_when_limited() {
+    let cfg = PairingConfig {
+        max_pair_distance_px: 50.0,
+        ..PairingConfig::default()
+    };
+    let dets = vec![det(DetClass::Left, 0.0, 0.0, 0.9), det(DetClass::Cafe, 200.0, 0.0, 0.9)];
+    assert!(pair_frame(&dets, &cfg).is_empty());
+}
