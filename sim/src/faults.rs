@@ -1,0 +1,245 @@
+//! Fault knobs: seeded, named disturbances set in a world file's `faults:`
+//! section or on the command line (`canopy run --fault NAME=VALUE`).
+
+use canopy_diag::did_you_mean;
+use serde::{Deserialize, Serialize};
+
+/// Every fault the simulator knows, all off (0) by default.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Faults {
+    /// Probability a visible tag is lost in a frame, 0–1.
+    pub tag_dropout: f64,
+    /// Seconds of consecutive total tag loss; bursts start at random moments,
+    /// on average one every [`TAG_BURST_MEAN_GAP`] seconds. 0 = off.
+    pub tag_burst: f64,
+    /// Tag pose noise scale: the nominal σ is multiplied by `1 + pose_noise`
+    /// (and a floor of 0.005 m / 0.02 rad per unit is added so it bites even
+    /// on noise-free sensors).
+    pub pose_noise: f64,
+    /// Probability an arrow, icon, store front or item goes undetected in a frame, 0–1.
+    pub detection_miss: f64,
+    /// Probability an icon (POI) or item box carries a wrong class, 0–1.
+    pub detection_swap: f64,
+    /// Probability per frame of one spurious box on each camera, 0–1.
+    pub false_positive: f64,
+    /// Odometry drift: σ of the scale error (per unit travelled) and of the
+    /// heading error per metre travelled (rad/m).
+    pub odom_drift: f64,
+    /// Extra probability a grasp fails, 0–1.
+    pub grasp_fail: f64,
+    /// Seconds the base ignores commands, once, starting at a random moment
+    /// in [`STUCK_WINDOW`]. 0 = off.
+    pub stuck: f64,
+}
+
+/// Mean time between tag-loss bursts, s.
+pub const TAG_BURST_MEAN_GAP: f64 = 10.0;
+
+/// The window of simulated time in which a `stuck` episode starts, s.
+pub const STUCK_WINDOW: (f64, f64) = (5.0, 60.0);
+
+/// The fault names, in documentation order.
+pub const FAULT_NAMES: [&str; 9] = [
+    "tag_dropout",
+    "tag_burst",
+    "pose_noise",
+    "detection_miss",
+    "detection_swap",
+    "false_positive",
+    "odom_drift",
+    "grasp_fail",
+    "stuck",
+];
+
+/// A bad `NAME=VALUE` fault setting.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FaultError {
+    #[error("fault `{0}` has no value: write NAME=VALUE, e.g. `tag_dropout=0.2`")]
+    MissingValue(String),
+    #[error("unknown fault `{name}`{}", suggestion_text(.suggestion))]
+    UnknownName {
+        name: String,
+        suggestion: Option<String>,
+    },
+    #[error("fault `{name}`: `{value}` is not a number")]
+    NotANumber { name: String, value: String },
+    #[error("fault `{name}` = {value} is out of range: {expected}")]
+    OutOfRange {
+        name: String,
+        value: f64,
+        expected: &'static str,
+    },
+}
+
+fn suggestion_text(s: &Option<String>) -> String {
+    match s {
+        Some(s) => format!(" (did you mean `{s}`?)"),
+        None => format!(" (known faults: {})", FAULT_NAMES.join(", ")),
+    }
+}
+
+/// Parses one `NAME=VALUE` setting and checks the value's range.
+pub fn parse_fault(s: &str) -> Result<(String, f64), FaultError> {
+    let Some((name, value)) = s.split_once('=') else {
+        return Err(FaultError::MissingValue(s.trim().to_string()));
+    };
+    let name = name.trim();
+    let value = value.trim();
+    if !FAULT_NAMES.contains(&name) {
+        return Err(FaultError::UnknownName {
+            name: name.to_string(),
+            suggestion: did_you_mean(name, FAULT_NAMES),
+        });
+    }
+    let v: f64 = value.parse().map_err(|_| FaultError::NotANumber {
+        name: name.to_string(),
+        value: value.to_string(),
+    })?;
+    check_range(name, v)?;
+    Ok((name.to_string(), v))
+}
+
+/// Whether `name` takes a probability (0–1) rather than a non-negative amount.
+fn is_probability(name: &str) -> bool {
+    matches!(
+        name,
+        "tag_dropout" | "detection_miss" | "detection_swap" | "false_positive" | "grasp_fail"
+    )
+}
+
+/// Checks one fault value against its range.
+pub fn check_range(name: &str, v: f64) -> Result<(), FaultError> {
+    if is_probability(name) {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(FaultError::OutOfRange {
+                name: name.to_string(),
+                value: v,
+                expected: "a probability in 0..=1",
+            });
+        }
+    } else if !(v.is_finite() && v >= 0.0) {
+        return Err(FaultError::OutOfRange {
+            name: name.to_string(),
+            value: v,
+            expected: "a finite number >= 0",
+        });
+    }
+    Ok(())
+}
+
+impl Faults {
+    /// Sets one fault by name (after range checks).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), FaultError> {
+        let slot = self.slot_mut(name).ok_or_else(|| FaultError::UnknownName {
+            name: name.to_string(),
+            suggestion: did_you_mean(name, FAULT_NAMES),
+        })?;
+        check_range(name, value)?;
+        *slot = value;
+        Ok(())
+    }
+
+    /// Parses and applies a `NAME=VALUE` setting.
+    pub fn apply(&mut self, setting: &str) -> Result<(), FaultError> {
+        let (name, v) = parse_fault(setting)?;
+        self.set(&name, v)
+    }
+
+    /// A fault's value by name.
+    pub fn get(&self, name: &str) -> Option<f64> {
+        let mut copy = self.clone();
+        copy.slot_mut(name).map(|v| *v)
+    }
+
+    fn slot_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "tag_dropout" => &mut self.tag_dropout,
+            "tag_burst" => &mut self.tag_burst,
+            "pose_noise" => &mut self.pose_noise,
+            "detection_miss" => &mut self.detection_miss,
+            "detection_swap" => &mut self.detection_swap,
+            "false_positive" => &mut self.false_positive,
+            "odom_drift" => &mut self.odom_drift,
+            "grasp_fail" => &mut self.grasp_fail,
+            "stuck" => &mut self.stuck,
+            _ => return None,
+        })
+    }
+
+    /// Every (name, value) pair, in [`FAULT_NAMES`] order.
+    pub fn entries(&self) -> [(&'static str, f64); 9] {
+        FAULT_NAMES.map(|n| (n, self.get(n).unwrap_or(0.0)))
+    }
+
+    /// The first out-of-range value, for validation of world files.
+    pub fn validate(&self) -> Result<(), FaultError> {
+        for (n, v) in self.entries() {
+            check_range(n, v)?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_good_settings() {
+        assert_eq!(
+            parse_fault("tag_dropout=0.25").unwrap(),
+            ("tag_dropout".to_string(), 0.25)
+        );
+        assert_eq!(
+            parse_fault(" stuck = 3 ").unwrap(),
+            ("stuck".to_string(), 3.0)
+        );
+        let mut f = Faults::default();
+        f.apply("grasp_fail=1").unwrap();
+        assert_eq!(f.grasp_fail, 1.0);
+        assert_eq!(f.get("grasp_fail"), Some(1.0));
+    }
+
+    #[test]
+    fn unknown_name_suggests() {
+        let e = parse_fault("tag_dropuot=0.1").unwrap_err();
+        assert_eq!(
+            e,
+            FaultError::UnknownName {
+                name: "tag_dropuot".into(),
+                suggestion: Some("tag_dropout".into())
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "unknown fault `tag_dropuot` (did you mean `tag_dropout`?)"
+        );
+        let e = parse_fault("zzz=1").unwrap_err();
+        assert!(e.to_string().contains("known faults: tag_dropout"), "{e}");
+    }
+
+    #[test]
+    fn bad_values() {
+        assert!(matches!(
+            parse_fault("stuck").unwrap_err(),
+            FaultError::MissingValue(_)
+        ));
+        assert!(matches!(
+            parse_fault("stuck=abc").unwrap_err(),
+            FaultError::NotANumber { .. }
+        ));
+        assert!(matches!(
+            parse_fault("tag_dropout=1.5").unwrap_err(),
+            FaultError::OutOfRange { .. }
+        ));
+        assert!(matches!(
+            parse_fault("stuck=-1").unwrap_err(),
+            FaultError::OutOfRange { .. }
+        ));
+        assert!(matches!(
+            parse_fault("odom_drift=inf").unwrap_err(),
+            FaultError::OutOfRange { .. }
+        ));
+    }
+}

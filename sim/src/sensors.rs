@@ -1,0 +1,557 @@
+//! Sensor synthesis from the world geometry: the local costmap (ray casting),
+//! AprilTag poses, signboard and store-front boxes, item boxes with 3-D
+//! points. Each function fills a reused output buffer.
+
+use crate::config::{CameraConfig, CostmapConfig, ObjectConfig, SignConfig, TagConfig};
+use crate::faults::Faults;
+use crate::geom::{wrap_angle, Segment, Vec2};
+use crate::world::{Object, World};
+use canopy_port::{occupancy, BBox, Costmap, DetClass, Detection, Pose2D, TagDetection};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// A standard normal sample (Box–Muller; two uniforms per call keeps the
+/// stream's consumption fixed whatever the caller does with the value).
+pub(crate) fn gauss(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.gen::<f64>().max(1e-300);
+    let u2: f64 = rng.gen();
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A pinhole camera at a robot pose.
+#[derive(Clone, Copy, Debug)]
+pub struct Camera {
+    pub pos: Vec2,
+    pub yaw: f64,
+    pub fwd: Vec2,
+    pub right: Vec2,
+    pub mount_height: f64,
+    pub focal: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub width: f64,
+    pub height: f64,
+    pub half_hfov: f64,
+    pub half_vfov: f64,
+}
+
+impl Camera {
+    /// The camera `cfg` on a robot at `pose`.
+    pub fn at(pose: Pose2D, cfg: &CameraConfig) -> Camera {
+        let fwd = Vec2::from_angle(pose.yaw);
+        let right = Vec2::new(fwd.y, -fwd.x);
+        let focal = cfg.focal_px();
+        Camera {
+            pos: Vec2::new(pose.x, pose.y).plus(fwd.scale(cfg.mount_forward)),
+            yaw: pose.yaw,
+            fwd,
+            right,
+            mount_height: cfg.mount_height,
+            focal,
+            cx: cfg.width as f64 * 0.5,
+            cy: cfg.height as f64 * 0.5,
+            width: cfg.width as f64,
+            height: cfg.height as f64,
+            half_hfov: cfg.hfov_deg.to_radians() * 0.5,
+            half_vfov: cfg.vfov() * 0.5,
+        }
+    }
+
+    /// A world point (plane position, height) in the optical frame
+    /// (x right, y down, z forward).
+    pub fn optical(&self, p: Vec2, z: f64) -> [f64; 3] {
+        let d = p.minus(self.pos);
+        [d.dot(self.right), self.mount_height - z, d.dot(self.fwd)]
+    }
+
+    /// The inverse of [`Camera::optical`]: (plane position, height).
+    pub fn world(&self, o: [f64; 3]) -> (Vec2, f64) {
+        (
+            self.pos
+                .plus(self.right.scale(o[0]))
+                .plus(self.fwd.scale(o[2])),
+            self.mount_height - o[1],
+        )
+    }
+
+    /// Pixel of an optical-frame point in front of the camera.
+    pub fn project(&self, o: [f64; 3]) -> Option<(f64, f64)> {
+        if o[2] <= 1e-6 {
+            return None;
+        }
+        Some((
+            self.cx + self.focal * o[0] / o[2],
+            self.cy + self.focal * o[1] / o[2],
+        ))
+    }
+
+    /// Whether an optical point lies inside the field of view.
+    pub fn in_fov(&self, o: [f64; 3]) -> bool {
+        o[2] > 1e-6
+            && o[0].atan2(o[2]).abs() <= self.half_hfov + 1e-12
+            && o[1].atan2(o[2]).abs() <= self.half_vfov + 1e-12
+    }
+
+    /// The pixel box of a vertical rectangle centred at (`c`, `z`), spanning
+    /// `half_w` along `axis` and `half_h` in height; clipped to the image.
+    /// `None` when it is behind the camera, its centre is off the image, or
+    /// it is smaller than `min_px`.
+    pub fn rect_box(
+        &self,
+        c: Vec2,
+        z: f64,
+        axis: Vec2,
+        half_w: f64,
+        half_h: f64,
+        min_px: f64,
+    ) -> Option<BBox> {
+        let (mut x1, mut y1, mut x2, mut y2) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for (sw, sh) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            let p = c.plus(axis.scale(sw * half_w));
+            let (u, v) = self.project(self.optical(p, z + sh * half_h))?;
+            x1 = x1.min(u);
+            x2 = x2.max(u);
+            y1 = y1.min(v);
+            y2 = y2.max(v);
+        }
+        let (uc, vc) = ((x1 + x2) * 0.5, (y1 + y2) * 0.5);
+        if uc < 0.0 || uc >= self.width || vc < 0.0 || vc >= self.height {
+            return None;
+        }
+        let b = BBox {
+            x1: x1.max(0.0),
+            y1: y1.max(0.0),
+            x2: x2.min(self.width),
+            y2: y2.min(self.height),
+        };
+        if (b.x2 - b.x1).min(b.y2 - b.y1) < min_px {
+            return None;
+        }
+        Some(b)
+    }
+}
+
+/// Whether the sight line `a`–`b` crosses a wall of `segs`.
+fn occluded(segs: &[Segment], a: Vec2, b: Vec2) -> bool {
+    segs.iter().any(|s| s.intersects(a, b))
+}
+
+/// Fills `near` with the wall segments within `range` of `p`.
+pub(crate) fn cull(world: &World, p: Vec2, range: f64, near: &mut Vec<Segment>) {
+    near.clear();
+    for s in &world.segments {
+        if s.bounds().distance_to(p) <= range {
+            near.push(*s);
+        }
+    }
+}
+
+/// Prepares an empty costmap grid of the configured shape.
+pub fn costmap_shell(cfg: &CostmapConfig) -> Costmap {
+    let [rc, rr] = cfg.robot_cell.unwrap_or([cfg.width / 2, cfg.height / 2]);
+    Costmap {
+        width: cfg.width,
+        height: cfg.height,
+        resolution: cfg.resolution,
+        origin_x: -(rc as f64 + 0.5) * cfg.resolution,
+        origin_y: -(rr as f64 + 0.5) * cfg.resolution,
+        data: vec![occupancy::UNKNOWN; cfg.width as usize * cfg.height as usize],
+    }
+}
+
+/// Ray-casts the walls `near` into `out` (robot frame, x forward, y left):
+/// cells a ray crosses before its hit are free, the cell holding the hit is
+/// occupied, everything else (behind walls, out of range, in the blind zone)
+/// stays unknown.
+pub fn cast_costmap(near: &[Segment], pose: Pose2D, cfg: &CostmapConfig, out: &mut Costmap) {
+    out.data.fill(occupancy::UNKNOWN);
+    let res = out.resolution;
+    let (w, h) = (out.width as i64, out.height as i64);
+    let fov = cfg.fov_deg.to_radians().min(std::f64::consts::TAU);
+    let full = fov >= std::f64::consts::TAU - 1e-9;
+    // Enough rays that neighbours are at most 2/3 of a cell apart at range.
+    let n = ((fov * cfg.range / res) * 1.5).ceil().clamp(8.0, 100_000.0) as usize;
+    let origin = Vec2::new(pose.x, pose.y);
+    // Robot position in grid units.
+    let gx0 = -out.origin_x / res;
+    let gy0 = -out.origin_y / res;
+    for i in 0..n {
+        let phi = if full {
+            i as f64 * fov / n as f64
+        } else {
+            -fov * 0.5 + (i as f64 + 0.5) * fov / n as f64
+        };
+        let dir_world = Vec2::from_angle(pose.yaw + phi);
+        let mut hit = f64::INFINITY;
+        for s in near {
+            if let Some(t) = s.ray_hit(origin, dir_world) {
+                if t < hit {
+                    hit = t;
+                }
+            }
+        }
+        if hit < cfg.min_range {
+            continue; // the obstacle is in the blind zone: the ray sees nothing
+        }
+        let reach = hit.min(cfg.range);
+        let hit_seen = hit <= cfg.range;
+        // Amanatides–Woo traversal in grid units.
+        let (dx, dy) = (phi.cos(), phi.sin());
+        let mut cx = gx0.floor() as i64;
+        let mut cy = gy0.floor() as i64;
+        let step_x: i64 = if dx > 0.0 { 1 } else { -1 };
+        let step_y: i64 = if dy > 0.0 { 1 } else { -1 };
+        let t_delta_x = if dx != 0.0 {
+            res / dx.abs()
+        } else {
+            f64::INFINITY
+        };
+        let t_delta_y = if dy != 0.0 {
+            res / dy.abs()
+        } else {
+            f64::INFINITY
+        };
+        let frac_x = gx0 - gx0.floor();
+        let frac_y = gy0 - gy0.floor();
+        let mut t_max_x = if dx > 0.0 {
+            (1.0 - frac_x) * t_delta_x
+        } else if dx < 0.0 {
+            frac_x * t_delta_x
+        } else {
+            f64::INFINITY
+        };
+        let mut t_max_y = if dy > 0.0 {
+            (1.0 - frac_y) * t_delta_y
+        } else if dy < 0.0 {
+            frac_y * t_delta_y
+        } else {
+            f64::INFINITY
+        };
+        let mut t_enter = 0.0f64;
+        loop {
+            if cx < 0 || cy < 0 || cx >= w || cy >= h {
+                break;
+            }
+            let t_exit = t_max_x.min(t_max_y);
+            let idx = (cy * w + cx) as usize;
+            if hit_seen && t_exit >= hit {
+                out.data[idx] = occupancy::OCCUPIED;
+                break;
+            }
+            if t_exit > cfg.min_range && out.data[idx] == occupancy::UNKNOWN {
+                out.data[idx] = occupancy::FREE;
+            }
+            if t_exit >= reach {
+                break;
+            }
+            t_enter = t_exit;
+            if t_max_x < t_max_y {
+                t_max_x += t_delta_x;
+                cx += step_x;
+            } else {
+                t_max_y += t_delta_y;
+                cy += step_y;
+            }
+        }
+        let _ = t_enter;
+    }
+}
+
+/// Per-frame fault state the sensor functions need.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct FrameFaults {
+    /// All tags lost this frame (a burst is running).
+    pub tag_burst: bool,
+}
+
+/// Tags visible from `cam` into `out`, sorted by id.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn detect_tags(
+    world: &World,
+    near: &[Segment],
+    cam: &Camera,
+    cfg: &TagConfig,
+    faults: &Faults,
+    ff: FrameFaults,
+    rng: &mut ChaCha8Rng,
+    out: &mut Vec<TagDetection>,
+) {
+    out.clear();
+    let cos_inc = cfg.max_incidence_deg.to_radians().cos();
+    let p_drop = 1.0 - (1.0 - cfg.dropout) * (1.0 - faults.tag_dropout);
+    let noise_k = 1.0 + faults.pose_noise;
+    for tag in &world.tags {
+        let o = cam.optical(tag.center, tag.z);
+        if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {
+            continue;
+        }
+        let normal = Vec2::from_angle(tag.read_heading + std::f64::consts::PI);
+        let to_cam = cam.pos.minus(tag.center);
+        let d = to_cam.norm();
+        if d <= 1e-9 || normal.dot(to_cam) / d < cos_inc {
+            continue;
+        }
+        if occluded(near, cam.pos, tag.center) {
+            continue;
+        }
+        // Draws happen for every visible tag, whatever the outcome, so the
+        // stream stays aligned across fault settings of the same seed.
+        let u: f64 = rng.gen();
+        let n = [gauss(rng), gauss(rng), gauss(rng), gauss(rng)];
+        if ff.tag_burst || u < p_drop {
+            continue;
+        }
+        let sp = cfg.position_sigma * o[2] * noise_k + faults.pose_noise * 0.005;
+        let sy = cfg.yaw_sigma * noise_k + faults.pose_noise * 0.02;
+        out.push(TagDetection {
+            id: tag.id,
+            x: o[0] + sp * n[0],
+            y: o[1] + sp * n[1],
+            z: o[2] + sp * n[2],
+            yaw: wrap_angle(tag.read_heading - cam.yaw + sy * n[3]),
+            size: tag.size,
+        });
+    }
+}
+
+const POIS: [DetClass; 5] = [
+    DetClass::Pickup,
+    DetClass::Cafe,
+    DetClass::ConvenienceStore,
+    DetClass::HamburgerStore,
+    DetClass::Pharmacy,
+];
+
+fn swapped(c: DetClass, rng: &mut ChaCha8Rng) -> DetClass {
+    let others: Vec<DetClass> = POIS.iter().copied().filter(|p| *p != c).collect();
+    others[rng.gen_range(0..others.len())]
+}
+
+fn jitter(b: BBox, s: f64, rng: &mut ChaCha8Rng, cam: &Camera) -> BBox {
+    let n = [gauss(rng), gauss(rng), gauss(rng), gauss(rng)];
+    if s == 0.0 {
+        return b;
+    }
+    let x1 = (b.x1 + s * n[0]).clamp(0.0, cam.width);
+    let y1 = (b.y1 + s * n[1]).clamp(0.0, cam.height);
+    let x2 = (b.x2 + s * n[2]).clamp(0.0, cam.width);
+    let y2 = (b.y2 + s * n[3]).clamp(0.0, cam.height);
+    BBox {
+        x1: x1.min(x2),
+        y1: y1.min(y2),
+        x2: x1.max(x2),
+        y2: y1.max(y2),
+    }
+}
+
+fn confidence(dist: f64, cos_inc: f64, rng: &mut ChaCha8Rng) -> f32 {
+    let c = 0.95 - 0.08 * dist - 0.15 * (1.0 - cos_inc) + 0.02 * (rng.gen::<f64>() - 0.5);
+    c.clamp(0.3, 0.99) as f32
+}
+
+/// Arrow and icon half extents on a board (width, height), m. Each arrow
+/// sits in the upper half of its slot, its icon right below it, so the
+/// nearest icon in pixels is the arrow's own.
+pub const ARROW_HALF: (f64, f64) = (0.022, 0.012);
+/// Vertical offset of arrow (+) and icon (−) centres from the board centre, m.
+pub const ROW_OFFSET: f64 = 0.0155;
+
+/// Signboard arrows/icons and store fronts visible from `cam` into `out`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn detect_signs(
+    world: &World,
+    near: &[Segment],
+    cam: &Camera,
+    cfg: &SignConfig,
+    faults: &Faults,
+    rng: &mut ChaCha8Rng,
+    out: &mut Vec<Detection>,
+) {
+    out.clear();
+    let cos_lim = cfg.max_incidence_deg.to_radians().cos();
+    for board in &world.boards {
+        let to_cam = cam.pos.minus(board.center);
+        let d = to_cam.norm();
+        if d > cfg.range || d <= 1e-9 {
+            continue;
+        }
+        let normal = Vec2::from_angle(board.read_heading + std::f64::consts::PI);
+        let cos_inc = normal.dot(to_cam) / d;
+        if cos_inc < cos_lim || occluded(near, cam.pos, board.center) {
+            continue;
+        }
+        let right = board.right();
+        for a in &board.arrows {
+            let c = board.center.plus(right.scale(a.slot));
+            for (class, z) in [(a.dir, board.z + ROW_OFFSET), (a.poi, board.z - ROW_OFFSET)] {
+                let u: f64 = rng.gen();
+                let us: f64 = rng.gen();
+                let conf = confidence(d, cos_inc, rng);
+                let Some(b) = cam.rect_box(c, z, right, ARROW_HALF.0, ARROW_HALF.1, cfg.min_box_px)
+                else {
+                    continue;
+                };
+                let b = jitter(b, cfg.box_sigma_px, rng, cam);
+                if u < faults.detection_miss {
+                    continue;
+                }
+                let class = if class.is_poi() && us < faults.detection_swap {
+                    swapped(class, rng)
+                } else {
+                    class
+                };
+                out.push(Detection {
+                    class,
+                    confidence: conf,
+                    bbox: b,
+                    point: None,
+                    track_id: None,
+                });
+            }
+        }
+    }
+    for st in &world.stores {
+        let out_n = Vec2::from_angle(st.facing);
+        let face = st.pos.plus(out_n.scale(0.02));
+        let to_cam = cam.pos.minus(face);
+        let d = to_cam.norm();
+        if d > cfg.range || d <= 1e-9 {
+            continue;
+        }
+        let cos_inc = out_n.dot(to_cam) / d;
+        if cos_inc < cos_lim || occluded(near, cam.pos, face) {
+            continue;
+        }
+        let along = Vec2::new(out_n.y, -out_n.x);
+        let u: f64 = rng.gen();
+        let us: f64 = rng.gen();
+        let conf = confidence(d, cos_inc, rng);
+        let Some(b) = cam.rect_box(
+            st.pos,
+            st.sign_z,
+            along,
+            st.sign_width * 0.5,
+            st.sign_height * 0.5,
+            cfg.min_box_px,
+        ) else {
+            continue;
+        };
+        let b = jitter(b, cfg.box_sigma_px, rng, cam);
+        if u < faults.detection_miss {
+            continue;
+        }
+        let class = if us < faults.detection_swap {
+            swapped(st.kind, rng)
+        } else {
+            st.kind
+        };
+        out.push(Detection {
+            class,
+            confidence: conf,
+            bbox: b,
+            point: None,
+            track_id: None,
+        });
+    }
+    false_positive(
+        cam,
+        faults,
+        rng,
+        out,
+        &[
+            DetClass::Left,
+            DetClass::Right,
+            DetClass::Straight,
+            DetClass::Pickup,
+            DetClass::Cafe,
+            DetClass::ConvenienceStore,
+            DetClass::HamburgerStore,
+            DetClass::Pharmacy,
+        ],
+        false,
+    );
+}
+
+fn false_positive(
+    cam: &Camera,
+    faults: &Faults,
+    rng: &mut ChaCha8Rng,
+    out: &mut Vec<Detection>,
+    classes: &[DetClass],
+    with_point: bool,
+) {
+    let u: f64 = rng.gen();
+    if u >= faults.false_positive {
+        return;
+    }
+    let class = classes[rng.gen_range(0..classes.len())];
+    let s = rng.gen_range(12.0..60.0);
+    let x = rng.gen_range(0.0..(cam.width - s).max(1.0));
+    let y = rng.gen_range(0.0..(cam.height - s).max(1.0));
+    let bbox = BBox {
+        x1: x,
+        y1: y,
+        x2: x + s,
+        y2: y + s,
+    };
+    let point = with_point.then(|| {
+        let z = rng.gen_range(0.3..1.2);
+        let (uc, vc) = bbox.center();
+        [
+            (uc - cam.cx) * z / cam.focal,
+            (vc - cam.cy) * z / cam.focal,
+            z,
+        ]
+    });
+    out.push(Detection {
+        class,
+        confidence: rng.gen_range(0.3..0.5) as f32,
+        bbox,
+        point,
+        track_id: with_point.then_some(1_000_000 + rng.gen_range(0..1000)),
+    });
+}
+
+/// Item half extents (width, height), m.
+pub const ITEM_HALF: (f64, f64) = (0.03, 0.04);
+
+/// Items on shelves visible from `cam` into `out` (box, 3-D point, track id).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn detect_objects(
+    objects: &[Object],
+    near: &[Segment],
+    cam: &Camera,
+    cfg: &ObjectConfig,
+    faults: &Faults,
+    rng: &mut ChaCha8Rng,
+    out: &mut Vec<Detection>,
+) {
+    out.clear();
+    for ob in objects {
+        let o = cam.optical(ob.pos, ob.z);
+        if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {
+            continue;
+        }
+        if occluded(near, cam.pos, ob.pos) {
+            continue;
+        }
+        let u: f64 = rng.gen();
+        let n = [gauss(rng), gauss(rng), gauss(rng)];
+        let conf = confidence(o[2], 1.0, rng);
+        let Some(b) = cam.rect_box(ob.pos, ob.z, cam.right, ITEM_HALF.0, ITEM_HALF.1, 2.0) else {
+            continue;
+        };
+        if u < faults.detection_miss {
+            continue;
+        }
+        let s = cfg.point_sigma * o[2];
+        out.push(Detection {
+            class: ob.class,
+            confidence: conf,
+            bbox: b,
+            point: Some([o[0] + s * n[0], o[1] + s * n[1], o[2] + s * n[2]]),
+            track_id: Some(ob.id),
+        });
+    }
+    false_positive(cam, faults, rng, out, &crate::world::ITEMS, true);
+}

@@ -1,0 +1,677 @@
+//! The simulator: a holonomic base stepped at a fixed physics rate, sensors
+//! produced at their own rates, a gripper, faults, and the ground truth kept
+//! apart from what the robot sees. Implements [`canopy_port::Robot`].
+
+use crate::config::{RobotConfig, SensorConfig};
+use crate::faults::{Faults, STUCK_WINDOW, TAG_BURST_MEAN_GAP};
+use crate::geom::{wrap_angle, Obb, Segment, Vec2};
+use crate::sensors::{self, gauss, Camera, FrameFaults};
+use crate::world::{footprint_collides, item_index, Object, World, ITEMS};
+use canopy_port::{
+    CameraInfo, Costmap, DetClass, Detection, GripperState, PortError, Pose2D, Robot, Stamped,
+    TagDetection, Twist,
+};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
+
+/// How a simulation runs: seed, robot, sensors, faults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimConfig {
+    /// Seeds every noise source (one ChaCha stream each).
+    pub seed: u64,
+    pub robot: RobotConfig,
+    pub sensors: SensorConfig,
+    pub faults: Faults,
+}
+
+impl SimConfig {
+    /// The world's own robot, sensor and fault settings, seed 0.
+    pub fn for_world(world: &World) -> SimConfig {
+        SimConfig {
+            seed: 0,
+            robot: world.spec.robot.clone(),
+            sensors: world.spec.sensors.clone(),
+            faults: world.spec.faults.clone(),
+        }
+    }
+
+    /// The world's robot with noise-free sensors and no faults (geometry tests).
+    pub fn ideal(world: &World) -> SimConfig {
+        SimConfig {
+            seed: 0,
+            robot: world.spec.robot.clone(),
+            sensors: SensorConfig::ideal(),
+            faults: Faults::default(),
+        }
+    }
+
+    pub fn with_seed(mut self, seed: u64) -> SimConfig {
+        self.seed = seed;
+        self
+    }
+}
+
+/// What really happened, as opposed to what the robot sensed.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct GroundTruth {
+    /// True pose of the base centre.
+    pub pose: Pose2D,
+    /// True body-frame velocity.
+    pub velocity: Twist,
+    /// Path length driven, m.
+    pub distance: f64,
+    /// Times the base ran into a wall (one per contact episode).
+    pub collisions: u32,
+    /// Whether the base is pressed against a wall now.
+    pub in_contact: bool,
+    /// Items stowed by the gripper, in [`ITEMS`] order.
+    pub carried: [u32; 4],
+    /// Whether the base centre is inside the pickup zone.
+    pub in_pickup_zone: bool,
+    pub grasps_attempted: u32,
+    pub grasps_succeeded: u32,
+    /// Whether the `stuck` fault is holding the base now.
+    pub stuck: bool,
+}
+
+impl GroundTruth {
+    /// Items carried, as (item, count) for the counts above zero.
+    pub fn carried_items(&self) -> Vec<(DetClass, u32)> {
+        ITEMS
+            .iter()
+            .zip(self.carried)
+            .filter(|(_, n)| *n > 0)
+            .map(|(c, n)| (*c, n))
+            .collect()
+    }
+}
+
+#[derive(Clone, Debug)]
+struct GraspJob {
+    /// Index into the remaining objects.
+    target: Option<usize>,
+    done_at: f64,
+    start: Pose2D,
+}
+
+/// A stream's schedule: next due time and period.
+#[derive(Clone, Copy, Debug)]
+struct Schedule {
+    next: f64,
+    period: f64,
+}
+
+impl Schedule {
+    fn new(rate: f64) -> Schedule {
+        let period = if rate > 0.0 && rate.is_finite() {
+            1.0 / rate
+        } else {
+            f64::INFINITY
+        };
+        Schedule { next: 0.0, period }
+    }
+
+    /// Whether the stream is due at `t`; advances past it.
+    fn due(&mut self, t: f64) -> bool {
+        if t + 1e-9 >= self.next {
+            self.next += self.period;
+            if self.next <= t {
+                self.next = t + self.period;
+            }
+            true
+        } else {
+            false
+        }
+    }
+}
+
+struct Rngs {
+    tags: ChaCha8Rng,
+    signs: ChaCha8Rng,
+    objects: ChaCha8Rng,
+    odom: ChaCha8Rng,
+    grasp: ChaCha8Rng,
+    faults: ChaCha8Rng,
+}
+
+impl Rngs {
+    fn new(seed: u64) -> Rngs {
+        let mk = |stream: u64| {
+            let mut r = ChaCha8Rng::seed_from_u64(seed);
+            r.set_stream(stream);
+            r
+        };
+        Rngs {
+            tags: mk(1),
+            signs: mk(2),
+            objects: mk(3),
+            odom: mk(4),
+            grasp: mk(5),
+            faults: mk(6),
+        }
+    }
+}
+
+/// The built-in simulator.
+pub struct Sim {
+    world: World,
+    cfg: SimConfig,
+    dt: f64,
+    steps: u64,
+    t: f64,
+    truth: GroundTruth,
+    cmd: Twist,
+    cmd_time: f64,
+    odom_pose: Pose2D,
+    odom_scale_bias: f64,
+    odom_yaw_bias: f64,
+    objects: Vec<Object>,
+    rng: Rngs,
+    // Streams.
+    odom_msg: Option<Stamped<Pose2D>>,
+    costmap: Option<Stamped<Costmap>>,
+    tags: Option<Stamped<Vec<TagDetection>>>,
+    signs: Option<Stamped<Vec<Detection>>>,
+    objdets: Option<Stamped<Vec<Detection>>>,
+    sched_odom: Schedule,
+    sched_costmap: Schedule,
+    sched_tags: Schedule,
+    sched_signs: Schedule,
+    sched_objects: Schedule,
+    // Faults.
+    burst_until: f64,
+    next_burst: f64,
+    stuck_from: f64,
+    stuck_until: f64,
+    // Gripper.
+    gripper: GripperState,
+    job: Option<GraspJob>,
+    orders: VecDeque<String>,
+    near: Vec<Segment>,
+}
+
+impl Sim {
+    /// A simulator of `world` at its start pose, time 0, with every stream
+    /// already holding its first frame.
+    pub fn new(world: World, cfg: SimConfig) -> Sim {
+        let dt = if cfg.robot.physics_rate > 0.0 && cfg.robot.physics_rate.is_finite() {
+            1.0 / cfg.robot.physics_rate
+        } else {
+            0.01
+        };
+        let mut rng = Rngs::new(cfg.seed);
+        let drift = cfg.faults.odom_drift;
+        let odom_scale_bias = drift * gauss(&mut rng.odom);
+        let odom_yaw_bias = drift * gauss(&mut rng.odom);
+        let (stuck_from, stuck_until) = if cfg.faults.stuck > 0.0 {
+            let s = rng.faults.gen_range(STUCK_WINDOW.0..STUCK_WINDOW.1);
+            (s, s + cfg.faults.stuck)
+        } else {
+            (f64::INFINITY, f64::INFINITY)
+        };
+        let next_burst = if cfg.faults.tag_burst > 0.0 {
+            exp_sample(&mut rng.faults, TAG_BURST_MEAN_GAP)
+        } else {
+            f64::INFINITY
+        };
+        let start = world.start;
+        let objects = world.objects.clone();
+        let mut sim = Sim {
+            truth: GroundTruth {
+                pose: start,
+                in_pickup_zone: world.pickup.contains(Vec2::new(start.x, start.y)),
+                ..GroundTruth::default()
+            },
+            dt,
+            steps: 0,
+            t: 0.0,
+            cmd: Twist::ZERO,
+            cmd_time: f64::NEG_INFINITY,
+            odom_pose: start,
+            odom_scale_bias,
+            odom_yaw_bias,
+            objects,
+            rng,
+            odom_msg: None,
+            costmap: None,
+            tags: None,
+            signs: None,
+            objdets: None,
+            sched_odom: Schedule::new(cfg.sensors.odometry_rate),
+            sched_costmap: Schedule::new(cfg.sensors.costmap.rate),
+            sched_tags: Schedule::new(cfg.sensors.tags.rate),
+            sched_signs: Schedule::new(cfg.sensors.signs.rate),
+            sched_objects: Schedule::new(cfg.sensors.objects.rate),
+            burst_until: f64::NEG_INFINITY,
+            next_burst,
+            stuck_from,
+            stuck_until,
+            gripper: GripperState::Idle,
+            job: None,
+            orders: VecDeque::new(),
+            near: Vec::with_capacity(world.segments.len()),
+            world,
+            cfg,
+        };
+        sim.sense();
+        sim
+    }
+
+    /// A simulator with the world's own settings and `seed`.
+    pub fn from_world(world: World, seed: u64) -> Sim {
+        let cfg = SimConfig::for_world(&world).with_seed(seed);
+        Sim::new(world, cfg)
+    }
+
+    /// Seconds per physics step.
+    pub fn physics_dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Physics steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    pub fn config(&self) -> &SimConfig {
+        &self.cfg
+    }
+
+    pub fn ground_truth(&self) -> &GroundTruth {
+        &self.truth
+    }
+
+    /// Items still on the shelves.
+    pub fn objects(&self) -> &[Object] {
+        &self.objects
+    }
+
+    /// Queues an order text for [`Robot::take_order_text`].
+    pub fn push_order_text(&mut self, text: impl Into<String>) {
+        self.orders.push_back(text.into());
+    }
+
+    /// Moves the robot (teleport; tests and scenario set-up). Odometry is
+    /// reset to the same pose and the sensors are refreshed at once.
+    pub fn set_pose(&mut self, pose: Pose2D) {
+        self.truth.pose = pose;
+        self.truth.velocity = Twist::ZERO;
+        self.odom_pose = pose;
+        self.sense();
+    }
+
+    /// Steps until `t` seconds of simulated time have passed.
+    pub fn run_for(&mut self, seconds: f64) {
+        let n = (seconds / self.dt).round().max(0.0) as u64;
+        for _ in 0..n {
+            self.step();
+        }
+    }
+
+    /// One physics step of [`Sim::physics_dt`], then every sensor that is due.
+    pub fn step(&mut self) {
+        let dt = self.dt;
+        let now = self.t;
+        let r = &self.cfg.robot;
+        self.truth.stuck = now >= self.stuck_from && now < self.stuck_until;
+        let target = if self.truth.stuck || now - self.cmd_time > r.cmd_timeout {
+            Twist::ZERO
+        } else {
+            Twist {
+                vx: self.cmd.vx.clamp(-r.max_vx, r.max_vx),
+                vy: self.cmd.vy.clamp(-r.max_vy, r.max_vy),
+                wz: self.cmd.wz.clamp(-r.max_wz, r.max_wz),
+            }
+        };
+        let v = self.truth.velocity;
+        let dv = r.max_accel * dt;
+        let dw = r.max_alpha * dt;
+        let mut vel = Twist {
+            vx: v.vx + (target.vx - v.vx).clamp(-dv, dv),
+            vy: v.vy + (target.vy - v.vy).clamp(-dv, dv),
+            wz: v.wz + (target.wz - v.wz).clamp(-dw, dw),
+        };
+        if self.truth.stuck {
+            vel = Twist::ZERO;
+        }
+        let p = self.truth.pose;
+        let mid_yaw = p.yaw + vel.wz * dt * 0.5;
+        let d_world = Vec2::new(vel.vx, vel.vy).rotate(mid_yaw).scale(dt);
+        let next = Pose2D {
+            x: p.x + d_world.x,
+            y: p.y + d_world.y,
+            yaw: wrap_angle(p.yaw + vel.wz * dt),
+        };
+        let moving = !vel.is_zero();
+        let fp = Obb {
+            c: Vec2::new(next.x, next.y),
+            yaw: next.yaw,
+            hl: r.length * 0.5,
+            hw: r.width * 0.5,
+        };
+        if moving
+            && footprint_collides(
+                &fp,
+                &self.world.arena,
+                &self.world.blocks,
+                &self.world.thin_walls,
+            )
+        {
+            if !self.truth.in_contact {
+                self.truth.collisions += 1;
+            }
+            self.truth.in_contact = true;
+            self.truth.velocity = Twist::ZERO;
+        } else {
+            if moving {
+                self.truth.in_contact = false;
+            }
+            self.truth.velocity = vel;
+            self.truth.pose = next;
+            let ds = d_world.norm();
+            self.truth.distance += ds;
+            self.integrate_odometry(vel, dt, ds);
+        }
+        self.steps += 1;
+        self.t = self.steps as f64 * dt;
+        let pose = self.truth.pose;
+        self.truth.in_pickup_zone = self.world.pickup.contains(Vec2::new(pose.x, pose.y));
+        self.update_grasp();
+        self.sense();
+    }
+
+    fn integrate_odometry(&mut self, vel: Twist, dt: f64, ds: f64) {
+        let drift = self.cfg.faults.odom_drift;
+        let (scale, yaw_err) = if drift > 0.0 {
+            let n1 = gauss(&mut self.rng.odom);
+            let n2 = gauss(&mut self.rng.odom);
+            (
+                1.0 + self.odom_scale_bias + 0.1 * drift * n1,
+                (self.odom_yaw_bias + 0.1 * drift * n2) * ds,
+            )
+        } else {
+            (1.0, 0.0)
+        };
+        let o = self.odom_pose;
+        let dyaw = vel.wz * dt + yaw_err;
+        let d = Vec2::new(vel.vx, vel.vy)
+            .scale(dt * scale)
+            .rotate(o.yaw + dyaw * 0.5);
+        self.odom_pose = Pose2D {
+            x: o.x + d.x,
+            y: o.y + d.y,
+            yaw: wrap_angle(o.yaw + dyaw),
+        };
+    }
+
+    /// Produces every stream that is due now.
+    fn sense(&mut self) {
+        let t = self.t;
+        let pose = self.truth.pose;
+        if self.sched_odom.due(t) {
+            let n = seq(&self.odom_msg);
+            self.odom_msg = Some(Stamped {
+                seq: n,
+                stamp: t,
+                data: self.odom_pose,
+            });
+        }
+        // Tag-loss bursts.
+        if t >= self.next_burst {
+            self.burst_until = t + self.cfg.faults.tag_burst;
+            self.next_burst =
+                self.burst_until + exp_sample(&mut self.rng.faults, TAG_BURST_MEAN_GAP);
+        }
+        let due_c = self.sched_costmap.due(t);
+        let due_t = self.sched_tags.due(t);
+        let due_s = self.sched_signs.due(t);
+        let due_o = self.sched_objects.due(t);
+        if !(due_c || due_t || due_s || due_o) {
+            return;
+        }
+        let s = &self.cfg.sensors;
+        let range = s
+            .costmap
+            .range
+            .max(s.tags.range)
+            .max(s.signs.range)
+            .max(s.objects.range)
+            + 1.0;
+        sensors::cull(
+            &self.world,
+            Vec2::new(pose.x, pose.y),
+            range,
+            &mut self.near,
+        );
+        if due_c {
+            let n = seq(&self.costmap);
+            let msg = self.costmap.get_or_insert_with(|| Stamped {
+                seq: 0,
+                stamp: t,
+                data: sensors::costmap_shell(&s.costmap),
+            });
+            msg.seq = n;
+            msg.stamp = t;
+            sensors::cast_costmap(&self.near, pose, &s.costmap, &mut msg.data);
+        }
+        if due_t || due_s {
+            let cam = Camera::at(pose, &s.sign_camera);
+            if due_t {
+                let n = seq(&self.tags);
+                let msg = self.tags.get_or_insert_with(Stamped::default);
+                msg.seq = n;
+                msg.stamp = t;
+                let ff = FrameFaults {
+                    tag_burst: t < self.burst_until,
+                };
+                sensors::detect_tags(
+                    &self.world,
+                    &self.near,
+                    &cam,
+                    &s.tags,
+                    &self.cfg.faults,
+                    ff,
+                    &mut self.rng.tags,
+                    &mut msg.data,
+                );
+            }
+            if due_s {
+                let n = seq(&self.signs);
+                let msg = self.signs.get_or_insert_with(Stamped::default);
+                msg.seq = n;
+                msg.stamp = t;
+                sensors::detect_signs(
+                    &self.world,
+                    &self.near,
+                    &cam,
+                    &s.signs,
+                    &self.cfg.faults,
+                    &mut self.rng.signs,
+                    &mut msg.data,
+                );
+            }
+        }
+        if due_o {
+            let cam = Camera::at(pose, &s.object_camera);
+            let n = seq(&self.objdets);
+            let msg = self.objdets.get_or_insert_with(Stamped::default);
+            msg.seq = n;
+            msg.stamp = t;
+            sensors::detect_objects(
+                &self.objects,
+                &self.near,
+                &cam,
+                &s.objects,
+                &self.cfg.faults,
+                &mut self.rng.objects,
+                &mut msg.data,
+            );
+        }
+    }
+
+    fn update_grasp(&mut self) {
+        let Some(job) = &self.job else {
+            return;
+        };
+        if self.t + 1e-9 < job.done_at {
+            return;
+        }
+        let job = job.clone();
+        self.job = None;
+        let g = &self.cfg.sensors.grasp;
+        let u: f64 = self.rng.grasp.gen();
+        let pose = self.truth.pose;
+        let moved = Vec2::new(pose.x, pose.y).dist(Vec2::new(job.start.x, job.start.y));
+        let ok = match job.target {
+            None => false,
+            Some(i) => {
+                let ob = self.objects[i];
+                let cam = Camera::at(pose, &self.cfg.sensors.object_camera);
+                let o = cam.optical(ob.pos, ob.z);
+                let aligned =
+                    o[0].abs() <= g.max_lateral && o[2] >= g.min_depth && o[2] <= g.max_depth;
+                let crowd = self
+                    .objects
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, other)| *k != i && other.pos.dist(ob.pos) < g.crowd_radius)
+                    .count() as i32;
+                let p = g.base_success
+                    * (1.0 - g.crowd_penalty).powi(crowd)
+                    * (1.0 - self.cfg.faults.grasp_fail);
+                aligned && moved <= g.max_base_motion && u < p
+            }
+        };
+        if let (true, Some(i)) = (ok, job.target) {
+            let ob = self.objects.remove(i);
+            if let Some(ix) = item_index(ob.class) {
+                self.truth.carried[ix] += 1;
+            }
+            self.truth.grasps_succeeded += 1;
+            self.gripper = GripperState::Succeeded;
+        } else {
+            self.gripper = GripperState::Failed;
+        }
+    }
+}
+
+/// The seq number the next message of a stream gets.
+fn seq<T>(s: &Option<Stamped<T>>) -> u64 {
+    s.as_ref().map_or(0, |m| m.seq + 1)
+}
+
+fn exp_sample(rng: &mut ChaCha8Rng, mean: f64) -> f64 {
+    let u: f64 = rng.gen::<f64>().max(1e-300);
+    -mean * u.ln()
+}
+
+fn camera_info(c: &crate::config::CameraConfig) -> CameraInfo {
+    CameraInfo {
+        width: c.width,
+        height: c.height,
+        hfov: c.hfov_deg.to_radians(),
+    }
+}
+
+impl Robot for Sim {
+    fn now(&self) -> f64 {
+        self.t
+    }
+
+    fn odometry(&self) -> Option<Stamped<Pose2D>> {
+        self.odom_msg.clone()
+    }
+
+    fn costmap(&self) -> Option<&Stamped<Costmap>> {
+        self.costmap.as_ref()
+    }
+
+    fn tags(&self) -> Option<&Stamped<Vec<TagDetection>>> {
+        self.tags.as_ref()
+    }
+
+    fn sign_camera(&self) -> CameraInfo {
+        camera_info(&self.cfg.sensors.sign_camera)
+    }
+
+    fn sign_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+        self.signs.as_ref()
+    }
+
+    fn object_camera(&self) -> CameraInfo {
+        camera_info(&self.cfg.sensors.object_camera)
+    }
+
+    fn object_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+        self.objdets.as_ref()
+    }
+
+    /// Non-finite components are read as 0 (a bad command stops that axis).
+    fn command_velocity(&mut self, cmd: Twist) {
+        let f = |v: f64| if v.is_finite() { v } else { 0.0 };
+        self.cmd = Twist::new(f(cmd.vx), f(cmd.vy), f(cmd.wz));
+        self.cmd_time = self.t;
+    }
+
+    /// Aims at the item of `class` nearest `point` (object-camera frame);
+    /// the outcome is known [`crate::config::GraspConfig::duration`] later.
+    fn start_grasp(&mut self, class: DetClass, point: [f64; 3]) -> Result<(), PortError> {
+        if !class.is_item() {
+            return Err(PortError::Rejected(format!(
+                "`{}` is not a graspable item",
+                class.label()
+            )));
+        }
+        if self.gripper == GripperState::Busy {
+            return Err(PortError::Rejected("the gripper is busy".into()));
+        }
+        if !point.iter().all(|v| v.is_finite()) {
+            return Err(PortError::Rejected("the grasp point is not finite".into()));
+        }
+        let pose = self.truth.pose;
+        let cam = Camera::at(pose, &self.cfg.sensors.object_camera);
+        let (aim, _) = cam.world(point);
+        let max_err = self.cfg.sensors.grasp.max_point_error;
+        let target = self
+            .objects
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.class == class)
+            .map(|(i, o)| (o.pos.dist(aim), i))
+            .filter(|(d, _)| *d <= max_err)
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, i)| i);
+        self.truth.grasps_attempted += 1;
+        self.gripper = GripperState::Busy;
+        self.job = Some(GraspJob {
+            target,
+            done_at: self.t + self.cfg.sensors.grasp.duration,
+            start: pose,
+        });
+        Ok(())
+    }
+
+    fn gripper(&self) -> GripperState {
+        self.gripper
+    }
+
+    /// Also cancels a grasp in progress (a halted grasp leaf).
+    fn reset_gripper(&mut self) {
+        self.job = None;
+        self.gripper = GripperState::Idle;
+    }
+
+    fn take_order_text(&mut self) -> Option<String> {
+        self.orders.pop_front()
+    }
+}
