@@ -8,3 +8,8 @@ pub mod semantic_map;
 pub mod order;
 pub mod signboard;
 pub mod llm;
+pub mod conditions;
+pub mod env;
+pub mod primitives;
+pub mod registry;
+pub mod types;

@@ -1,0 +1,290 @@
+//! The environment every leaf acts on: the robot plus the mission services
+//! the leaves share (output files, order state, tag memory, counters).
+//!
+//! The runtime's executor hands `&mut Env<R>` to each leaf it ticks
+//! (`ctx.env`). Services that need an out directory write nothing when the
+//! environment was built without one ([`Env::new`]), so unit tests and
+//! `canopy decide` need no files.
+
+use crate::domain::Order;
+use canopy_port::{Robot, Stamped, TagDetection};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Where a run writes its files (DESIGN.md "canopy run").
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct OutPaths {
+    /// The run directory; `None` writes nothing.
+    pub dir: Option<PathBuf>,
+}
+
+impl OutPaths {
+    /// Paths under `dir`.
+    pub fn new(dir: impl Into<PathBuf>) -> Self {
+        OutPaths {
+            dir: Some(dir.into()),
+        }
+    }
+
+    fn file(&self, name: &str) -> Option<PathBuf> {
+        self.dir.as_ref().map(|d| d.join(name))
+    }
+
+    /// `semantic_map.json` (original format).
+    pub fn semantic_map(&self) -> Option<PathBuf> {
+        self.file("semantic_map.json")
+    }
+
+    /// `history.jsonl`.
+    pub fn history(&self) -> Option<PathBuf> {
+        self.file("history.jsonl")
+    }
+
+    /// The text rendering of the history (original line formats).
+    pub fn history_text(&self) -> Option<PathBuf> {
+        self.file("historical_robot_trajectory.json")
+    }
+
+    /// `order.json` (the original `target_object_grasping.json` format).
+    pub fn order(&self) -> Option<PathBuf> {
+        self.file("order.json")
+    }
+
+    /// `llm_log.jsonl`.
+    pub fn llm_log(&self) -> Option<PathBuf> {
+        self.file("llm_log.jsonl")
+    }
+}
+
+/// What the leaves remember of the AprilTag stream between ticks: the port
+/// only gives the latest frame, but "a tag was seen within `tag_timeout`"
+/// and "the last tag was far" need memory across frames.
+#[derive(Clone, Debug, Default)]
+pub struct TagMemory {
+    last_seq: Option<u64>,
+    /// Per tag id: (stamp last seen, z then).
+    seen: BTreeMap<u32, (f64, f64)>,
+    /// The nearest tag (min z) of the latest non-empty frame: (stamp, detection).
+    nearest: Option<(f64, TagDetection)>,
+}
+
+impl TagMemory {
+    /// Takes in a frame if it is new (by `seq`).
+    pub fn ingest(&mut self, frame: &Stamped<Vec<TagDetection>>) {
+        if self.last_seq == Some(frame.seq) {
+            return;
+        }
+        self.last_seq = Some(frame.seq);
+        let mut best: Option<TagDetection> = None;
+        for d in &frame.data {
+            self.seen.insert(d.id, (frame.stamp, d.z));
+            if best.map_or(true, |b| d.z < b.z) {
+                best = Some(*d);
+            }
+        }
+        if let Some(b) = best {
+            self.nearest = Some((frame.stamp, b));
+        }
+    }
+
+    /// Stamp and z of the last sighting of `id` (`None`: any tag).
+    pub fn last_seen(&self, id: Option<u32>) -> Option<(f64, f64)> {
+        match id {
+            Some(id) => self.seen.get(&id).copied(),
+            None => self.nearest.map(|(t, d)| (t, d.z)),
+        }
+    }
+
+    /// The nearest tag of the latest frame that had one.
+    pub fn nearest(&self) -> Option<(f64, TagDetection)> {
+        self.nearest
+    }
+
+    /// Forgets everything (a new run).
+    pub fn clear(&mut self) {
+        *self = TagMemory::default();
+    }
+}
+
+/// The order as the mission sees it: what was asked, what is still
+/// wanted, what was collected (verified grasps only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct OrderState {
+    /// `None` until an order was parsed or given.
+    pub requested: Option<Order>,
+    pub remaining: Order,
+    pub collected: Order,
+}
+
+impl OrderState {
+    /// Starts a new order.
+    pub fn set(&mut self, order: Order) {
+        self.requested = Some(order);
+        self.remaining = order;
+        self.collected = Order::default();
+    }
+
+    /// Every requested item collected (false while no order is known).
+    pub fn is_complete(&self) -> bool {
+        self.requested.is_some() && self.remaining.is_complete()
+    }
+}
+
+/// Counters for the run summary.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Counters {
+    /// Recovery branches taken (counted by the `note_recovery` leaf).
+    pub recoveries: u32,
+    /// `start_grasp` calls.
+    pub grasp_attempts: u32,
+    /// Grasps the gripper reported failed, or that verification rejected.
+    pub grasp_failures: u32,
+    /// Grasps verified (object gone) and decremented from the order.
+    pub grasps_verified: u32,
+    /// `enter_store` successes.
+    pub stores_entered: u32,
+    /// `semantic_mapping` successes.
+    pub junctions_mapped: u32,
+    /// `semantic_mapping` windows that saw nothing usable.
+    pub mapping_failures: u32,
+    /// Decisions made by `decide_next_action`.
+    pub decisions: u32,
+    /// Primitive failures (timeouts, lost sensors, ...).
+    pub primitive_failures: u32,
+}
+
+/// The environment of the leaves.
+pub struct Env<R> {
+    /// The robot, through the port only.
+    pub robot: R,
+    /// Where files go.
+    pub out: OutPaths,
+    /// AprilTag memory across frames.
+    pub tags: TagMemory,
+    /// The order and what was collected.
+    pub order: OrderState,
+    /// Summary counters.
+    pub counters: Counters,
+    /// When the last mapping window ended (starts the approach cooldown).
+    pub last_mapping_end: Option<f64>,
+    /// The junction the robot last mapped (its map name, `junction_3`).
+    pub current_junction: Option<String>,
+    /// Why primitives failed, latest last (bounded, for the summary).
+    pub failures: Vec<String>,
+    /// File writes that failed (the run goes on; the summary reports them).
+    pub io_errors: Vec<String>,
+}
+
+/// The most failure reasons kept.
+const MAX_FAILURES: usize = 64;
+
+impl<R: Robot> Env<R> {
+    /// An environment that writes no files.
+    pub fn new(robot: R) -> Self {
+        Env {
+            robot,
+            out: OutPaths::default(),
+            tags: TagMemory::default(),
+            order: OrderState::default(),
+            counters: Counters::default(),
+            last_mapping_end: None,
+            current_junction: None,
+            failures: Vec::new(),
+            io_errors: Vec::new(),
+        }
+    }
+
+    /// An environment writing the run's files into `dir` (created if needed).
+    pub fn with_out_dir(robot: R, dir: &Path) -> Result<Self, crate::env::EnvError> {
+        std::fs::create_dir_all(dir).map_err(|e| EnvError::OutDir {
+            path: dir.to_path_buf(),
+            source: e,
+        })?;
+        let mut env = Env::new(robot);
+        env.out = OutPaths::new(dir);
+        Ok(env)
+    }
+
+    /// Takes in the latest tag frame (cheap when it was seen already).
+    pub fn observe_tags(&mut self) {
+        if let Some(f) = self.robot.tags() {
+            self.tags.ingest(f);
+        }
+    }
+
+    /// Records why a primitive failed (`path`: the node path).
+    pub fn note_failure(&mut self, path: &str, reason: &str) {
+        self.counters.primitive_failures += 1;
+        if self.failures.len() >= MAX_FAILURES {
+            self.failures.remove(0);
+        }
+        self.failures.push(format!("{path}: {reason}"));
+    }
+
+    /// Records a failed file write.
+    pub fn note_io_error(&mut self, message: String) {
+        if self.io_errors.len() < MAX_FAILURES {
+            self.io_errors.push(message);
+        }
+    }
+}
+
+/// Errors setting up an environment.
+#[derive(Debug, thiserror::Error)]
+pub enum EnvError {
+    #[error("cannot create the output directory {path}: {source}")]
+    OutDir {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tag(id: u32, z: f64) -> TagDetection {
+        TagDetection {
+            id,
+            z,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn tag_memory_keeps_the_nearest_and_ignores_repeated_frames() {
+        let mut m = TagMemory::default();
+        m.ingest(&Stamped {
+            seq: 1,
+            stamp: 1.0,
+            data: vec![tag(3, 0.9), tag(4, 0.5)],
+        });
+        assert_eq!(m.last_seen(None), Some((1.0, 0.5)));
+        assert_eq!(m.last_seen(Some(3)), Some((1.0, 0.9)));
+        // An empty frame keeps the memory.
+        m.ingest(&Stamped {
+            seq: 2,
+            stamp: 1.1,
+            data: vec![],
+        });
+        assert_eq!(m.last_seen(None), Some((1.0, 0.5)));
+        // The same seq again is ignored even with other content.
+        m.ingest(&Stamped {
+            seq: 2,
+            stamp: 9.0,
+            data: vec![tag(1, 0.1)],
+        });
+        assert_eq!(m.last_seen(Some(1)), None);
+    }
+
+    #[test]
+    fn order_state_is_complete_only_once_an_order_is_known() {
+        let mut s = OrderState::default();
+        assert!(!s.is_complete());
+        s.set(Order::default());
+        assert!(s.is_complete());
+        s.set(Order::EXAMPLE);
+        assert!(!s.is_complete());
+    }
+}

@@ -1,0 +1,382 @@
+//! Motion primitives: stateful leaves that command the base.
+//!
+//! # The base channel
+//! Every leaf that commands velocity claims [`BASE`] on each tick before it
+//! calls `robot.command_velocity(..)`; the runtime halts a preempted holder
+//! (whose `on_halted` commands zero) before the new holder's claim returns.
+//! A primitive also commands zero when it finishes, so the base never keeps
+//! a stale command.
+//!
+//! # Closed loop
+//! Turns and advances are closed-loop on odometry ([`Turn`], [`Advance`]):
+//! yaw changes are accumulated tick by tick with wrapped differences, so a
+//! turn of any size (even > π) ends where it should whatever the base's
+//! real speed; every motion also has a timeout.
+//!
+//! Each primitive has a core (plain struct with `reset` and `tick(env, now)`)
+//! that holds the algorithm, and a thin [`Leaf`](canopy_runtime::Leaf)
+//! wrapper that claims the base and moves data through ports.
+
+pub mod backup;
+// pub mod enter_store;
+// pub mod grasp;
+pub mod pickup;
+pub mod post_grasp_turn;
+pub mod pre_enter;
+pub mod tag_approach;
+pub mod wall_avoid;
+
+use crate::env::Env;
+use canopy_port::{Pose2D, Robot, Twist};
+use canopy_runtime::{Channel, Ctx};
+use std::f64::consts::PI;
+
+/// The base: the one exclusive actuator channel.
+pub const BASE: Channel = Channel("base");
+
+/// Wraps an angle into (−π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI {
+        w + 2.0 * PI
+    } else {
+        w
+    }
+}
+
+/// Saturates `v` to ±`max` (`max` ≥ 0).
+pub fn sat(v: f64, max: f64) -> f64 {
+    v.clamp(-max.abs(), max.abs())
+}
+
+/// Claims the base for this tick; `false` when the runtime refused (an
+/// exclusivity violation it reports itself).
+pub fn claim_base<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) -> bool {
+    ctx.claim(BASE).is_ok()
+}
+
+/// Stops the base (used in `on_halted` and when a primitive finishes).
+pub fn stop<R: Robot>(env: &mut Env<R>) {
+    env.robot.command_velocity(Twist::ZERO);
+}
+
+/// What a closed-loop motion wants this tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Motion {
+    /// Keep going with this command.
+    Cmd(Twist),
+    /// Reached the goal (command zero).
+    Done,
+    /// Could not finish: the reason.
+    Failed(&'static str),
+}
+
+/// Angle tolerance of closed-loop turns, radians (0.57°).
+pub const TURN_TOLERANCE: f64 = 0.01;
+/// Gain of the turn's slow-down near the goal, 1/s.
+const TURN_GAIN: f64 = 3.0;
+/// Slowest turn rate commanded near the goal, rad/s (never above the speed).
+const TURN_MIN_RATE: f64 = 0.12;
+/// Distance tolerance of closed-loop advances, metres.
+pub const ADVANCE_TOLERANCE: f64 = 0.005;
+/// Gain of the advance's slow-down near the goal, 1/s.
+const ADVANCE_GAIN: f64 = 3.0;
+/// Slowest advance speed commanded near the goal, m/s.
+const ADVANCE_MIN_SPEED: f64 = 0.03;
+
+/// A relative in-place turn, closed-loop on odometry yaw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Turn {
+    /// Signed goal (CCW +), radians.
+    pub goal: f64,
+    /// Signed angle turned so far.
+    pub turned: f64,
+    speed: f64,
+    last_yaw: Option<f64>,
+    deadline: f64,
+}
+
+impl Turn {
+    /// A turn by `angle` (CCW +) at up to `speed` rad/s, failing after
+    /// `timeout` seconds from `now`.
+    pub fn new(angle: f64, speed: f64, now: f64, timeout: f64) -> Self {
+        Turn {
+            goal: angle,
+            turned: 0.0,
+            speed: speed.abs(),
+            last_yaw: None,
+            deadline: now + timeout,
+        }
+    }
+
+    /// A turn with the default timeout: three times the nominal duration plus 2 s.
+    pub fn with_default_timeout(angle: f64, speed: f64, now: f64) -> Self {
+        let nominal = if speed.abs() > 1e-9 {
+            angle.abs() / speed.abs()
+        } else {
+            0.0
+        };
+        Turn::new(angle, speed, now, 3.0 * nominal + 2.0)
+    }
+
+    /// Angle still to turn (same sign as the goal when not yet reached).
+    pub fn remaining(&self) -> f64 {
+        self.goal - self.turned
+    }
+
+    /// One control step from the current odometry yaw.
+    pub fn step(&mut self, yaw: Option<f64>, now: f64) -> Motion {
+        let Some(yaw) = yaw else {
+            return Motion::Failed("no odometry");
+        };
+        if let Some(last) = self.last_yaw {
+            self.turned += wrap_angle(yaw - last);
+        }
+        self.last_yaw = Some(yaw);
+        let rem = self.remaining();
+        // Reached, or overshot: the sign of the remaining angle flipped.
+        if rem.abs() <= TURN_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
+            return Motion::Done;
+        }
+        if now > self.deadline {
+            return Motion::Failed("turn timed out");
+        }
+        let rate = (TURN_GAIN * rem.abs()).clamp(TURN_MIN_RATE.min(self.speed), self.speed);
+        Motion::Cmd(Twist::new(0.0, 0.0, rate * rem.signum()))
+    }
+}
+
+/// A straight advance (forward or backward) along the heading at its start,
+/// closed-loop on odometry position.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Advance {
+    /// Signed goal (forward +), metres.
+    pub goal: f64,
+    /// Signed progress along the start heading.
+    pub progress: f64,
+    speed: f64,
+    start: Option<Pose2D>,
+    deadline: f64,
+}
+
+impl Advance {
+    /// An advance by `distance` (backward when negative) at up to `speed`
+    /// m/s, failing after `timeout` seconds from `now`.
+    pub fn new(distance: f64, speed: f64, now: f64, timeout: f64) -> Self {
+        Advance {
+            goal: distance,
+            progress: 0.0,
+            speed: speed.abs(),
+            start: None,
+            deadline: now + timeout,
+        }
+    }
+
+    /// An advance with the default timeout: three times the nominal duration plus 2 s.
+    pub fn with_default_timeout(distance: f64, speed: f64, now: f64) -> Self {
+        let nominal = if speed.abs() > 1e-9 {
+            distance.abs() / speed.abs()
+        } else {
+            0.0
+        };
+        Advance::new(distance, speed, now, 3.0 * nominal + 2.0)
+    }
+
+    /// Distance still to go (same sign as the goal when not yet reached).
+    pub fn remaining(&self) -> f64 {
+        self.goal - self.progress
+    }
+
+    /// One control step from the current odometry pose.
+    pub fn step(&mut self, pose: Option<Pose2D>, now: f64) -> Motion {
+        let Some(p) = pose else {
+            return Motion::Failed("no odometry");
+        };
+        let s = *self.start.get_or_insert(p);
+        self.progress = (p.x - s.x) * s.yaw.cos() + (p.y - s.y) * s.yaw.sin();
+        let rem = self.remaining();
+        if rem.abs() <= ADVANCE_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
+            return Motion::Done;
+        }
+        if now > self.deadline {
+            return Motion::Failed("advance timed out");
+        }
+        let v = (ADVANCE_GAIN * rem.abs()).clamp(ADVANCE_MIN_SPEED.min(self.speed), self.speed);
+        // Hold the start heading: a small yaw correction keeps the line straight.
+        let wz = sat(2.0 * wrap_angle(s.yaw - p.yaw), 0.3);
+        Motion::Cmd(Twist::new(v * rem.signum(), 0.0, wz))
+    }
+}
+
+/// One step of a fixed motion sequence.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Segment {
+    /// Turn by `angle` (CCW +) at up to `speed`.
+    Turn { angle: f64, speed: f64 },
+    /// Drive `distance` (backward when negative) at up to `speed`.
+    Advance { distance: f64, speed: f64 },
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Active {
+    Turn(Turn),
+    Advance(Advance),
+}
+
+/// Runs up to [`MotionSeq::MAX`] segments one after the other, each
+/// closed-loop on odometry with its default timeout.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotionSeq {
+    segs: [Option<Segment>; MotionSeq::MAX],
+    idx: usize,
+    active: Option<Active>,
+    /// Why it failed, when it did.
+    pub failure: Option<&'static str>,
+}
+
+impl Default for MotionSeq {
+    fn default() -> Self {
+        MotionSeq::new(&[])
+    }
+}
+
+impl MotionSeq {
+    /// The most segments a sequence holds.
+    pub const MAX: usize = 4;
+
+    /// A sequence of `segs` (extra segments beyond [`MotionSeq::MAX`] are dropped).
+    pub fn new(segs: &[Segment]) -> Self {
+        let mut a = [None; MotionSeq::MAX];
+        for (slot, s) in a.iter_mut().zip(segs) {
+            *slot = Some(*s);
+        }
+        MotionSeq {
+            segs: a,
+            idx: 0,
+            active: None,
+            failure: None,
+        }
+    }
+
+    /// One tick: commands the base (the caller has claimed it); Success
+    /// once every segment is done.
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> canopy_runtime::Status {
+        use canopy_runtime::Status;
+        loop {
+            if self.active.is_none() {
+                let Some(Some(seg)) = self.segs.get(self.idx).copied() else {
+                    stop(env);
+                    return Status::Success;
+                };
+                self.active = Some(match seg {
+                    Segment::Turn { angle, speed } => {
+                        Active::Turn(Turn::with_default_timeout(angle, speed, now))
+                    }
+                    Segment::Advance { distance, speed } => {
+                        Active::Advance(Advance::with_default_timeout(distance, speed, now))
+                    }
+                });
+            }
+            let m = match self.active.as_mut() {
+                Some(Active::Turn(t)) => t.step(odom(env).map(|o| o.yaw), now),
+                Some(Active::Advance(a)) => a.step(odom(env), now),
+                None => Motion::Done,
+            };
+            match m {
+                Motion::Cmd(c) => {
+                    env.robot.command_velocity(c);
+                    return Status::Running;
+                }
+                Motion::Done => {
+                    // Next segment starts in the same tick.
+                    self.active = None;
+                    self.idx += 1;
+                }
+                Motion::Failed(r) => {
+                    stop(env);
+                    self.failure = Some(r);
+                    return Status::Failure;
+                }
+            }
+        }
+    }
+}
+
+/// The latest odometry pose, if any.
+pub fn odom<R: Robot>(env: &Env<R>) -> Option<Pose2D> {
+    env.robot.odometry().map(|o| o.data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_stays_in_range() {
+        for k in -20..=20 {
+            let a = k as f64 * 0.7;
+            let w = wrap_angle(a);
+            assert!(w > -PI - 1e-12 && w <= PI + 1e-12, "{a} -> {w}");
+            assert!((w.sin() - a.sin()).abs() < 1e-9 && (w.cos() - a.cos()).abs() < 1e-9);
+        }
+        assert!((wrap_angle(PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-12);
+    }
+
+    /// Integrates a perfect base to check the loop closes across ±π.
+    fn run_turn(start_yaw: f64, angle: f64) -> f64 {
+        let mut t = Turn::new(angle, 0.5, 0.0, 30.0);
+        let mut yaw = start_yaw;
+        let mut now = 0.0;
+        loop {
+            match t.step(Some(wrap_angle(yaw)), now) {
+                Motion::Cmd(c) => {
+                    yaw += c.wz * 0.05;
+                    now += 0.05;
+                }
+                Motion::Done => return yaw - start_yaw,
+                Motion::Failed(r) => panic!("{r}"),
+            }
+        }
+    }
+
+    #[test]
+    fn turns_close_the_loop_across_the_wrap() {
+        for (y0, a) in [(3.0, 1.5), (-3.0, -1.6), (0.2, PI), (2.9, -3.8), (0.0, 0.0)] {
+            let turned = run_turn(y0, a);
+            assert!(
+                (turned - a).abs() <= 0.02,
+                "start {y0} goal {a} turned {turned}"
+            );
+        }
+    }
+
+    #[test]
+    fn turn_fails_without_odometry_and_after_its_deadline() {
+        let mut t = Turn::new(1.0, 0.5, 0.0, 1.0);
+        assert_eq!(t.step(None, 0.0), Motion::Failed("no odometry"));
+        assert!(matches!(t.step(Some(0.0), 0.5), Motion::Cmd(_)));
+        assert_eq!(t.step(Some(0.0), 1.5), Motion::Failed("turn timed out"));
+    }
+
+    #[test]
+    fn advance_measures_along_the_start_heading() {
+        let mut a = Advance::new(-0.5, 0.25, 0.0, 30.0);
+        let yaw = 2.0f64;
+        let (mut x, mut y, mut now) = (1.0, 1.0, 0.0);
+        loop {
+            match a.step(Some(Pose2D { x, y, yaw }), now) {
+                Motion::Cmd(c) => {
+                    assert!(c.vx < 0.0);
+                    x += c.vx * yaw.cos() * 0.05;
+                    y += c.vx * yaw.sin() * 0.05;
+                    now += 0.05;
+                }
+                Motion::Done => break,
+                Motion::Failed(r) => panic!("{r}"),
+            }
+        }
+        let d = ((x - 1.0f64).powi(2) + (y - 1.0f64).powi(2)).sqrt();
+        assert!((d - 0.5).abs() <= 0.01, "{d}");
+    }
+}

@@ -1,0 +1,409 @@
+//! `tag_approach` (paper Alg. 1): gated P-control on the nearest AprilTag's
+//! (x, z, yaw) until all three are within tolerance, then a final forward
+//! advance closed-loop on odometry.
+//!
+//! Success is a status (the original's edge-triggered `/successful_mark`
+//! is gone); a tag unseen for `timeout` seconds is a Failure, and the last
+//! tag distance goes to the `tag_distance` port so the tree can tell "lost
+//! far" (go back to exploring) from "lost near" (try again). `target_id`
+//! restricts the approach to one tag (the original follows any tag).
+
+use super::{claim_base, odom, sat, stop, Advance, Motion};
+use crate::env::Env;
+use crate::registry::{fparam, iparam, out_port};
+use crate::types::{F64, I64};
+use canopy_port::{Robot, TagDetection, Twist};
+use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+
+/// Parameters (defaults: the original's SIM launch).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TagApproachParams {
+    pub target_distance: f64,
+    pub target_sideways: f64,
+    pub k_side: f64,
+    pub k_forward: f64,
+    pub k_yaw: f64,
+    pub max_side: f64,
+    pub max_forward: f64,
+    pub max_yaw: f64,
+    pub tol_x: f64,
+    pub tol_z: f64,
+    pub tol_yaw: f64,
+    pub advance_distance: f64,
+    pub advance_speed: f64,
+    /// Detection timeout, seconds.
+    pub timeout: f64,
+    /// `None`: any tag (the nearest).
+    pub target_id: Option<u32>,
+    /// Consecutive in-tolerance fresh frames needed (1 = the original).
+    pub stable_frames: u32,
+    /// Give up after this long without converging, seconds.
+    pub max_duration: f64,
+}
+
+impl Default for TagApproachParams {
+    fn default() -> Self {
+        TagApproachParams {
+            target_distance: 0.32,
+            target_sideways: 0.0,
+            k_side: 0.8,
+            k_forward: 0.8,
+            k_yaw: 5.0,
+            max_side: 0.75,
+            max_forward: 0.6,
+            max_yaw: 3.8,
+            tol_x: 0.01,
+            tol_z: 0.02,
+            tol_yaw: 0.02,
+            advance_distance: 0.0,
+            advance_speed: 0.0,
+            timeout: 0.5,
+            target_id: None,
+            stable_frames: 1,
+            max_duration: 30.0,
+        }
+    }
+}
+
+/// What the P-controller commands for one detection (Alg. 1's three branches).
+/// `None` means every error is within tolerance.
+pub fn approach_command(p: &TagApproachParams, d: &TagDetection) -> Option<Twist> {
+    let ex = d.x - p.target_sideways;
+    let ez = d.z - p.target_distance;
+    let eyaw = d.yaw;
+    let x_out = ex.abs() > p.tol_x;
+    let z_out = ez.abs() > p.tol_z;
+    let yaw_out = eyaw.abs() > p.tol_yaw;
+    if !(x_out || z_out || yaw_out) {
+        return None;
+    }
+    let wz = if yaw_out {
+        sat(p.k_yaw * eyaw, p.max_yaw)
+    } else {
+        0.0
+    };
+    if x_out || z_out {
+        // Each axis is zero inside its own tolerance (the original's gating).
+        let vy = if x_out {
+            sat(-p.k_side * ex, p.max_side)
+        } else {
+            0.0
+        };
+        let vx = if z_out {
+            sat(p.k_forward * ez, p.max_forward)
+        } else {
+            0.0
+        };
+        Some(Twist::new(vx, vy, wz))
+    } else {
+        // Position fine, yaw not: rotate only.
+        Some(Twist::new(0.0, 0.0, wz))
+    }
+}
+
+/// The nearest detection (min z) in a frame, optionally of one id.
+pub fn nearest_tag(frame: &[TagDetection], id: Option<u32>) -> Option<TagDetection> {
+    frame
+        .iter()
+        .filter(|d| id.map_or(true, |w| w == d.id))
+        .min_by(|a, b| a.z.total_cmp(&b.z))
+        .copied()
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Aligning,
+    Advancing(Advance),
+}
+
+/// The approach's state.
+#[derive(Clone, Debug)]
+pub struct TagApproach {
+    pub params: TagApproachParams,
+    phase: Phase,
+    last_seq: Option<u64>,
+    /// Last used detection and when it was captured.
+    last: Option<(f64, TagDetection)>,
+    stable: u32,
+    started_at: f64,
+    /// Why it failed, when it did.
+    pub failure: Option<&'static str>,
+}
+
+impl TagApproach {
+    pub fn new(params: TagApproachParams) -> Self {
+        TagApproach {
+            params,
+            phase: Phase::Aligning,
+            last_seq: None,
+            last: None,
+            stable: 0,
+            started_at: 0.0,
+            failure: None,
+        }
+    }
+
+    /// Starts over.
+    pub fn reset(&mut self, now: f64) {
+        self.phase = Phase::Aligning;
+        self.last_seq = None;
+        self.last = None;
+        self.stable = 0;
+        self.started_at = now;
+        self.failure = None;
+    }
+
+    /// Distance (z) of the last tracked tag, if one was seen in this run.
+    pub fn last_distance(&self) -> Option<f64> {
+        self.last.map(|(_, d)| d.z)
+    }
+
+    /// Id of the last tracked tag.
+    pub fn last_id(&self) -> Option<u32> {
+        self.last.map(|(_, d)| d.id)
+    }
+
+    fn fail(&mut self, r: &'static str) -> Status {
+        self.failure = Some(r);
+        Status::Failure
+    }
+
+    /// One tick; commands the base (the caller has claimed it).
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+        let p = self.params;
+        if let Phase::Advancing(mut a) = self.phase {
+            return match a.step(odom(env), now) {
+                Motion::Cmd(c) => {
+                    self.phase = Phase::Advancing(a);
+                    env.robot.command_velocity(c);
+                    Status::Running
+                }
+                Motion::Done => {
+                    stop(env);
+                    Status::Success
+                }
+                Motion::Failed(r) => {
+                    stop(env);
+                    self.fail(r)
+                }
+            };
+        }
+        env.observe_tags();
+        let mut fresh = false;
+        if let Some(f) = env.robot.tags() {
+            if self.last_seq != Some(f.seq) {
+                self.last_seq = Some(f.seq);
+                if let Some(d) = nearest_tag(&f.data, p.target_id) {
+                    self.last = Some((f.stamp, d));
+                    fresh = true;
+                }
+            }
+        }
+        // Tag unseen for longer than the timeout (from the start when never seen).
+        let seen_at = self.last.map_or(self.started_at, |(t, _)| t);
+        if now - seen_at > p.timeout {
+            stop(env);
+            return self.fail("tag lost");
+        }
+        if now - self.started_at > p.max_duration {
+            stop(env);
+            return self.fail("approach did not converge");
+        }
+        let Some((_, d)) = self.last else {
+            // Not seen yet: hold still while waiting (bounded by the timeout above).
+            stop(env);
+            return Status::Running;
+        };
+        match approach_command(&p, &d) {
+            Some(cmd) => {
+                self.stable = 0;
+                env.robot.command_velocity(cmd);
+                Status::Running
+            }
+            None => {
+                stop(env);
+                if fresh {
+                    self.stable += 1;
+                }
+                if self.stable < p.stable_frames.max(1) {
+                    return Status::Running;
+                }
+                let v = p.advance_speed.abs().min(p.max_forward);
+                if p.advance_distance > 0.0 && v > 0.0 {
+                    let mut a = Advance::with_default_timeout(p.advance_distance, v, now);
+                    match a.step(odom(env), now) {
+                        Motion::Cmd(c) => {
+                            env.robot.command_velocity(c);
+                            self.phase = Phase::Advancing(a);
+                            Status::Running
+                        }
+                        Motion::Done => Status::Success,
+                        Motion::Failed(r) => self.fail(r),
+                    }
+                } else {
+                    Status::Success
+                }
+            }
+        }
+    }
+}
+
+/// The `tag_approach` leaf.
+pub struct TagApproachLeaf {
+    core: TagApproach,
+    distance_out: OutPort<f64>,
+    id_out: OutPort<i64>,
+}
+
+impl TagApproachLeaf {
+    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+        let id = cfg.i64("target_id")?;
+        let params = TagApproachParams {
+            target_distance: cfg.f64("target_distance")?,
+            target_sideways: cfg.f64("target_sideways")?,
+            k_side: cfg.f64("k_side")?,
+            k_forward: cfg.f64("k_forward")?,
+            k_yaw: cfg.f64("k_yaw")?,
+            max_side: cfg.f64("max_side")?,
+            max_forward: cfg.f64("max_forward")?,
+            max_yaw: cfg.f64("max_yaw")?,
+            tol_x: cfg.f64("tol_x")?,
+            tol_z: cfg.f64("tol_z")?,
+            tol_yaw: cfg.f64("tol_yaw")?,
+            advance_distance: cfg.f64("advance_distance")?,
+            advance_speed: cfg.f64("advance_speed")?,
+            timeout: cfg.f64("timeout")?,
+            target_id: u32::try_from(id).ok(),
+            stable_frames: cfg.i64("stable_frames")?.clamp(1, 1000) as u32,
+            max_duration: cfg.f64("max_duration")?,
+        };
+        Ok(TagApproachLeaf {
+            core: TagApproach::new(params),
+            distance_out: cfg.output("tag_distance")?,
+            id_out: cfg.output("tag_id")?,
+        })
+    }
+
+    fn publish<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) {
+        if let Some(z) = self.core.last_distance() {
+            ctx.set(&self.distance_out, z);
+        }
+        if let Some(id) = self.core.last_id() {
+            ctx.set(&self.id_out, i64::from(id));
+        }
+    }
+}
+
+impl<R: Robot> Leaf<Env<R>> for TagApproachLeaf {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        self.core.reset(ctx.now());
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        if !claim_base(ctx) {
+            return Status::Failure;
+        }
+        let now = ctx.now();
+        let s = self.core.tick(ctx.env, now);
+        if s != Status::Running {
+            stop(ctx.env);
+        }
+        if s == Status::Failure {
+            let r = self.core.failure.unwrap_or("failed");
+            let path = ctx.node_path().to_string();
+            ctx.env.note_failure(&path, r);
+        }
+        self.publish(ctx);
+        s
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        stop(ctx.env);
+        self.publish(ctx);
+    }
+}
+
+/// The registry entry.
+pub fn spec() -> NodeSpec {
+    NodeSpec {
+        type_name: "tag_approach",
+        category: LeafCategory::Action,
+        doc: "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost",
+        params: vec![
+            fparam("target_distance", 0.32, 0.0, 5.0, "wanted tag depth z, m"),
+            fparam("target_sideways", 0.0, -1.0, 1.0, "wanted tag lateral x, m"),
+            fparam("k_side", 0.8, 0.0, 20.0, "gain on x error"),
+            fparam("k_forward", 0.8, 0.0, 20.0, "gain on z error"),
+            fparam("k_yaw", 5.0, 0.0, 20.0, "gain on yaw error"),
+            fparam("max_side", 0.75, 0.0, 2.0, "lateral speed limit, m/s"),
+            fparam("max_forward", 0.6, 0.0, 2.0, "forward speed limit, m/s"),
+            fparam("max_yaw", 3.8, 0.0, 6.0, "yaw rate limit, rad/s"),
+            fparam("tol_x", 0.01, 0.0, 1.0, "x tolerance, m"),
+            fparam("tol_z", 0.02, 0.0, 1.0, "z tolerance, m"),
+            fparam("tol_yaw", 0.02, 0.0, 1.0, "yaw tolerance, rad"),
+            fparam("advance_distance", 0.0, 0.0, 5.0, "final forward advance once aligned, m (0: none, as SIM)"),
+            fparam("advance_speed", 0.0, 0.0, 2.0, "speed of the final advance, m/s"),
+            fparam("timeout", 0.5, 0.01, 60.0, "fail when no tag was seen for this long, s"),
+            iparam("target_id", -1, -1, 1_000_000, "approach only this tag id (-1: the nearest tag)"),
+            iparam("stable_frames", 1, 1, 1000, "consecutive in-tolerance frames before success"),
+            fparam("max_duration", 30.0, 0.1, 3600.0, "fail when not converged after this long, s"),
+        ],
+        ports: vec![
+            out_port("tag_distance", F64, Some("tag_distance"), "z of the last tracked tag, m"),
+            out_port("tag_id", I64, None, "id of the last tracked tag"),
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn det(x: f64, z: f64, yaw: f64) -> TagDetection {
+        TagDetection {
+            id: 1,
+            x,
+            z,
+            yaw,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn gating_follows_the_three_branches() {
+        let p = TagApproachParams::default();
+        // Everything in tolerance.
+        assert_eq!(approach_command(&p, &det(0.005, 0.33, 0.01)), None);
+        // Only yaw out: rotate only.
+        let c = approach_command(&p, &det(0.0, 0.32, 0.1)).unwrap();
+        assert_eq!((c.vx, c.vy), (0.0, 0.0));
+        assert!((c.wz - 0.5).abs() < 1e-12);
+        // Tag to the right and far: move right (vy < 0) and forward.
+        let c = approach_command(&p, &det(0.2, 1.0, 0.0)).unwrap();
+        assert!(c.vy < 0.0 && c.vx > 0.0 && c.wz == 0.0);
+        // Only z out: x stays zero inside its tolerance.
+        let c = approach_command(&p, &det(0.005, 0.2, 0.0)).unwrap();
+        assert_eq!(c.vy, 0.0);
+        assert!(c.vx < 0.0);
+    }
+
+    #[test]
+    fn commands_saturate() {
+        let p = TagApproachParams::default();
+        let c = approach_command(&p, &det(-5.0, 9.0, 3.0)).unwrap();
+        assert_eq!(c.vx, p.max_forward);
+        assert_eq!(c.vy, p.max_side);
+        assert_eq!(c.wz, p.max_yaw);
+    }
+
+    #[test]
+    fn tracks_the_nearest_tag_or_the_wanted_id() {
+        let mut a = det(0.0, 0.9, 0.0);
+        a.id = 7;
+        let b = det(0.0, 0.4, 0.0);
+        assert_eq!(nearest_tag(&[a, b], None).unwrap().id, 1);
+        assert_eq!(nearest_tag(&[a, b], Some(7)).unwrap().id, 7);
+        assert_eq!(nearest_tag(&[a, b], Some(9)), None);
+    }
+}

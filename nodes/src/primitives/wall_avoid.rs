@@ -1,0 +1,383 @@
+//! `wall_avoid` (paper Alg. 2): drive forward on the local costmap; at a
+//! wall turn 90°, re-check, turn around if still blocked, re-check again
+//! (which the original skips), and as a last resort turn the final 90°.
+//!
+//! It never succeeds: it runs until a reactive parent interrupts it (the
+//! MainController does so when a tag is seen), and fails when the costmap
+//! goes stale, a turn times out, or the robot is boxed in. Its state
+//! (`FORWARD`, `FIRST_TURN`, ...) goes to the `state` port so a "not
+//! turning" condition can read it.
+
+use super::{claim_base, odom, stop, Motion, Turn};
+use crate::env::Env;
+use crate::registry::{fparam, iparam, out_port, sparam};
+use crate::types::{WallState, WALL_STATE};
+use canopy_port::{Costmap, Robot, Twist};
+use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+
+/// Parameters (defaults: the original's SIM launch).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallAvoidParams {
+    pub forward_speed: f64,
+    pub rotation_speed: f64,
+    pub rotation_angle: f64,
+    pub turn_around_angle: f64,
+    pub safe_distance: f64,
+    pub max_scan_distance: f64,
+    pub lateral_width: f64,
+    pub obstacle_threshold: i64,
+    /// `true`: turn left (CCW), as the SIM launch.
+    pub turn_left: bool,
+    /// Fail when the newest costmap is older than this, seconds.
+    pub costmap_timeout: f64,
+}
+
+impl Default for WallAvoidParams {
+    fn default() -> Self {
+        WallAvoidParams {
+            forward_speed: 0.25,
+            rotation_speed: 0.4,
+            rotation_angle: std::f64::consts::FRAC_PI_2,
+            turn_around_angle: std::f64::consts::PI,
+            safe_distance: 0.5,
+            max_scan_distance: 0.7,
+            lateral_width: 0.15,
+            obstacle_threshold: 50,
+            turn_left: true,
+            costmap_timeout: 1.0,
+        }
+    }
+}
+
+/// Minimum obstacle distance in the forward corridor slice of the costmap,
+/// or `None` when the slice is clear.
+///
+/// The original's window: columns from the robot's cell forward over
+/// `max_scan_distance`, rows ± max(1, lateral_width/res/2) around it;
+/// distance = (column − robot column)·res over cells ≥ `threshold`. Fixed
+/// here: the whole `max_scan_distance` is scanned (the original's int
+/// truncation stopped at 0.6 m of 0.7), and a hit at distance 0.0 counts.
+pub fn dist_ahead(
+    map: &Costmap,
+    max_scan_distance: f64,
+    lateral_width: f64,
+    threshold: i64,
+) -> Option<f64> {
+    if map.resolution <= 0.0 || map.width == 0 || map.height == 0 {
+        return None;
+    }
+    let res = map.resolution;
+    let (cx, cy) = map.cell_of(0.0, 0.0);
+    // A small epsilon so 0.7/0.1 = 6.9999… still reaches 7 cells.
+    let n = (max_scan_distance / res + 1e-6).floor().max(0.0) as i64;
+    let half = ((lateral_width / res / 2.0 + 1e-6).floor() as i64).max(1);
+    let mut best: Option<f64> = None;
+    for row in (cy - half)..=(cy + half) {
+        for col in cx..=(cx + n) {
+            match map.get(col, row) {
+                Some(v) if i64::from(v) >= threshold => {
+                    let d = (col - cx) as f64 * res;
+                    if best.map_or(true, |b| d < b) {
+                        best = Some(d);
+                    }
+                    // Farther cells of this row cannot be nearer.
+                    break;
+                }
+                _ => {}
+            }
+        }
+    }
+    best
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    Forward,
+    Turning(Turn),
+    /// Stopped after a turn, waiting for a costmap taken after `since`.
+    Checking {
+        since: f64,
+    },
+}
+
+/// The wall avoider's state machine.
+#[derive(Clone, Debug)]
+pub struct WallAvoid {
+    pub params: WallAvoidParams,
+    state: WallState,
+    phase: Phase,
+    started_at: f64,
+    /// Why it failed, when it did.
+    pub failure: Option<&'static str>,
+}
+
+impl WallAvoid {
+    pub fn new(params: WallAvoidParams) -> Self {
+        WallAvoid {
+            params,
+            state: WallState::Forward,
+            phase: Phase::Forward,
+            started_at: 0.0,
+            failure: None,
+        }
+    }
+
+    /// The state for the `state` port.
+    pub fn state(&self) -> WallState {
+        self.state
+    }
+
+    /// Back to FORWARD (gate off / halted / restarted).
+    pub fn reset(&mut self, now: f64) {
+        self.state = WallState::Forward;
+        self.phase = Phase::Forward;
+        self.started_at = now;
+        self.failure = None;
+    }
+
+    fn turn_sign(&self) -> f64 {
+        if self.params.turn_left {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
+    fn start_turn(&mut self, state: WallState, angle: f64, now: f64) {
+        self.state = state;
+        let a = angle * self.turn_sign();
+        self.phase = Phase::Turning(Turn::with_default_timeout(
+            a,
+            self.params.rotation_speed,
+            now,
+        ));
+    }
+
+    fn fail(&mut self, reason: &'static str) -> Status {
+        self.failure = Some(reason);
+        Status::Failure
+    }
+
+    /// One tick; commands the base (the caller has claimed it).
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+        let p = self.params;
+        // The newest costmap and whether it is fresh enough to act on.
+        let (dist, stamp) = match env.robot.costmap() {
+            Some(m) => (
+                dist_ahead(
+                    &m.data,
+                    p.max_scan_distance,
+                    p.lateral_width,
+                    p.obstacle_threshold,
+                ),
+                Some(m.stamp),
+            ),
+            None => (None, None),
+        };
+        let fresh = stamp.is_some_and(|s| now - s <= p.costmap_timeout);
+        if !fresh {
+            stop(env);
+            if now - stamp.unwrap_or(self.started_at).max(self.started_at) > p.costmap_timeout {
+                return self.fail("costmap stale");
+            }
+            return Status::Running;
+        }
+        match self.phase {
+            Phase::Forward => {
+                if dist.is_some_and(|d| d <= p.safe_distance) {
+                    stop(env);
+                    self.start_turn(WallState::FirstTurn, p.rotation_angle, now);
+                } else {
+                    env.robot
+                        .command_velocity(Twist::new(p.forward_speed, 0.0, 0.0));
+                }
+                Status::Running
+            }
+            Phase::Turning(mut t) => match t.step(odom(env).map(|o| o.yaw), now) {
+                Motion::Cmd(c) => {
+                    self.phase = Phase::Turning(t);
+                    env.robot.command_velocity(c);
+                    Status::Running
+                }
+                Motion::Done => {
+                    stop(env);
+                    self.phase = Phase::Checking { since: now };
+                    Status::Running
+                }
+                Motion::Failed(r) => {
+                    stop(env);
+                    self.fail(r)
+                }
+            },
+            Phase::Checking { since } => {
+                stop(env);
+                // Only a costmap captured after the turn stopped tells what is ahead now.
+                if stamp.map_or(true, |s| s <= since) {
+                    if now - since > p.costmap_timeout {
+                        return self.fail("no costmap after the turn");
+                    }
+                    return Status::Running;
+                }
+                // Any hit in the scan window counts as blocked, as the original re-check.
+                let blocked = dist.is_some();
+                match (self.state, blocked) {
+                    (_, false) => {
+                        self.state = WallState::Forward;
+                        self.phase = Phase::Forward;
+                    }
+                    (WallState::FirstTurn, true) => {
+                        self.start_turn(WallState::SecondTurn, p.turn_around_angle, now)
+                    }
+                    (WallState::SecondTurn, true) => {
+                        self.start_turn(WallState::ThirdTurn, p.rotation_angle, now)
+                    }
+                    (_, true) => return self.fail("boxed in: blocked in every direction"),
+                }
+                Status::Running
+            }
+        }
+    }
+}
+
+/// The `wall_avoid` leaf.
+pub struct WallAvoidLeaf {
+    core: WallAvoid,
+    state_out: OutPort<WallState>,
+}
+
+impl WallAvoidLeaf {
+    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+        let side = cfg.str("turn_direction")?;
+        let params = WallAvoidParams {
+            forward_speed: cfg.f64("forward_speed")?,
+            rotation_speed: cfg.f64("rotation_speed")?,
+            rotation_angle: cfg.f64("rotation_angle")?,
+            turn_around_angle: cfg.f64("turn_around_angle")?,
+            safe_distance: cfg.f64("safe_distance")?,
+            max_scan_distance: cfg.f64("max_scan_distance")?,
+            lateral_width: cfg.f64("lateral_width")?,
+            obstacle_threshold: cfg.i64("obstacle_threshold")?,
+            turn_left: side == "left",
+            costmap_timeout: cfg.f64("costmap_timeout")?,
+        };
+        Ok(WallAvoidLeaf {
+            core: WallAvoid::new(params),
+            state_out: cfg.output("state")?,
+        })
+    }
+}
+
+impl<R: Robot> Leaf<Env<R>> for WallAvoidLeaf {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        self.core.reset(ctx.now());
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        if !claim_base(ctx) {
+            return Status::Failure;
+        }
+        let now = ctx.now();
+        let s = self.core.tick(ctx.env, now);
+        if s == Status::Failure {
+            stop(ctx.env);
+            let r = self.core.failure.unwrap_or("failed");
+            let path = ctx.node_path().to_string();
+            ctx.env.note_failure(&path, r);
+            self.core.reset(now);
+        }
+        ctx.set(&self.state_out, self.core.state());
+        s
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        stop(ctx.env);
+        self.core.reset(ctx.now());
+        ctx.set(&self.state_out, WallState::Forward);
+    }
+}
+
+/// The registry entry.
+pub fn spec() -> NodeSpec {
+    NodeSpec {
+        type_name: "wall_avoid",
+        category: LeafCategory::Action,
+        doc: "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted",
+        params: vec![
+            fparam("forward_speed", 0.25, 0.0, 1.0, "forward speed, m/s"),
+            fparam("rotation_speed", 0.4, 0.01, 3.0, "turn rate, rad/s"),
+            fparam("rotation_angle", std::f64::consts::FRAC_PI_2, 0.0, 3.2, "first turn, rad (SIM launch 1.5708)"),
+            fparam("turn_around_angle", std::f64::consts::PI, 0.0, 6.3, "turn-around when the first turn is blocked, rad"),
+            fparam("safe_distance", 0.5, 0.0, 5.0, "turn when an obstacle is this close ahead, m"),
+            fparam("max_scan_distance", 0.7, 0.0, 10.0, "length of the forward scan window, m"),
+            fparam("lateral_width", 0.15, 0.0, 2.0, "width of the forward scan window, m"),
+            iparam("obstacle_threshold", 50, 1, 100, "costmap value counted as an obstacle"),
+            sparam("turn_direction", "left", &["left", "right"], "which way to turn at a wall"),
+            fparam("costmap_timeout", 1.0, 0.05, 60.0, "fail when the costmap is older than this, s"),
+        ],
+        ports: vec![out_port(
+            "state",
+            WALL_STATE,
+            Some("wall_state"),
+            "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN",
+        )],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The original's grid: 200×200 of 0.1 m, origin (−5.05, −10.05).
+    fn grid() -> Costmap {
+        Costmap {
+            width: 200,
+            height: 200,
+            resolution: 0.1,
+            origin_x: -5.05,
+            origin_y: -10.05,
+            data: vec![0; 200 * 200],
+        }
+    }
+
+    fn set(m: &mut Costmap, x: f64, y: f64, v: i8) {
+        let (c, r) = m.cell_of(x, y);
+        m.data[(r as usize) * 200 + c as usize] = v;
+    }
+
+    #[test]
+    fn scans_the_full_window_and_counts_zero_distance() {
+        let mut m = grid();
+        assert_eq!(dist_ahead(&m, 0.7, 0.15, 50), None);
+        // 0.7 m ahead: the original missed it (int(0.7/0.1) = 6).
+        set(&mut m, 0.72, 0.0, 100);
+        let d = dist_ahead(&m, 0.7, 0.15, 50).unwrap();
+        assert!((d - 0.7).abs() < 1e-9, "{d}");
+        // Below the threshold does not count.
+        set(&mut m, 0.3, 0.0, 40);
+        assert!((dist_ahead(&m, 0.7, 0.15, 50).unwrap() - 0.7).abs() < 1e-9);
+        // The robot's own cell: distance 0.0 is a hit, not "nothing".
+        set(&mut m, 0.0, 0.0, 97);
+        assert_eq!(dist_ahead(&m, 0.7, 0.15, 50), Some(0.0));
+    }
+
+    #[test]
+    fn window_is_three_rows_wide_with_launch_values() {
+        let mut m = grid();
+        set(&mut m, 0.3, 0.1, 100); // one row left: inside
+        assert!(dist_ahead(&m, 0.7, 0.15, 50).is_some());
+        let mut m = grid();
+        set(&mut m, 0.3, 0.2, 100); // two rows left: outside
+        assert_eq!(dist_ahead(&m, 0.7, 0.15, 50), None);
+        // Behind the robot never counts.
+        let mut m = grid();
+        set(&mut m, -0.3, 0.0, 100);
+        assert_eq!(dist_ahead(&m, 0.7, 0.15, 50), None);
+    }
+
+    #[test]
+    fn degenerate_grids_are_clear() {
+        let m = Costmap::default();
+        assert_eq!(dist_ahead(&m, 0.7, 0.15, 50), None);
+    }
+}

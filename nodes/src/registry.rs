@@ -1,0 +1,288 @@
+//! The full leaf registry of canopy-nodes, and small helpers to declare
+//! parameters and ports.
+//!
+//! [`registry`] registers every leaf type for an environment over any
+//! robot. The registry is the single source of truth for tree validation,
+//! `canopy schema` and the docs, so every parameter carries its type,
+//! range, default (the original stack's value) and a one-line doc.
+
+use crate::conditions as c;
+use crate::env::Env;
+use crate::primitives as p;
+use canopy_port::Robot;
+use canopy_runtime::ir::Value;
+use canopy_runtime::{
+    BbType, BuildError, Leaf, LeafConfig, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec,
+    Registry,
+};
+
+/// A float parameter with a default and an inclusive range.
+pub fn fparam(
+    name: &'static str,
+    default: f64,
+    min: f64,
+    max: f64,
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Float {
+            min: Some(min),
+            max: Some(max),
+        },
+        default: Some(Value::Float(default)),
+        doc,
+    }
+}
+
+/// An integer parameter with a default and an inclusive range.
+pub fn iparam(
+    name: &'static str,
+    default: i64,
+    min: i64,
+    max: i64,
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Int {
+            min: Some(min),
+            max: Some(max),
+        },
+        default: Some(Value::Int(default)),
+        doc,
+    }
+}
+
+/// A boolean parameter with a default.
+pub fn bparam(name: &'static str, default: bool, doc: &'static str) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Bool,
+        default: Some(Value::Bool(default)),
+        doc,
+    }
+}
+
+/// A string parameter with a default, restricted to `choices` when not empty.
+pub fn sparam(
+    name: &'static str,
+    default: &str,
+    choices: &'static [&'static str],
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Str {
+            choices: if choices.is_empty() {
+                None
+            } else {
+                Some(choices)
+            },
+        },
+        default: Some(Value::Str(default.to_string())),
+        doc,
+    }
+}
+
+/// A required string parameter restricted to `choices` when not empty.
+pub fn sparam_required(
+    name: &'static str,
+    choices: &'static [&'static str],
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        default: None,
+        ..sparam(name, "", choices, doc)
+    }
+}
+
+/// An optional input port, bound to `default_key` when the tree leaves it out.
+pub fn in_port(
+    name: &'static str,
+    ty: BbType,
+    default_key: Option<&'static str>,
+    doc: &'static str,
+) -> PortSpec {
+    PortSpec {
+        name,
+        dir: PortDir::In,
+        ty,
+        required: false,
+        default_key,
+        doc,
+    }
+}
+
+/// An optional output port, bound to `default_key` when the tree leaves it out.
+pub fn out_port(
+    name: &'static str,
+    ty: BbType,
+    default_key: Option<&'static str>,
+    doc: &'static str,
+) -> PortSpec {
+    PortSpec {
+        dir: PortDir::Out,
+        ..in_port(name, ty, default_key, doc)
+    }
+}
+
+type Built<R> = Result<Box<dyn Leaf<Env<R>>>, BuildError>;
+
+fn add<R, F>(reg: &mut Registry<Env<R>>, spec: NodeSpec, build: F)
+where
+    R: Robot + 'static,
+    F: Fn(&LeafConfig) -> Built<R> + Send + Sync + 'static,
+{
+    reg.register(spec, Box::new(build));
+}
+
+/// Every leaf type of canopy-nodes, for an environment over robot `R`.
+pub fn registry<R: Robot + 'static>() -> Registry<Env<R>> {
+    let mut reg = Registry::new();
+    register_all(&mut reg);
+    reg
+}
+
+/// Adds every leaf type of canopy-nodes to `reg` (a caller may add its own
+/// leaves before or after; a later registration of a name replaces it).
+pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
+    // Motion primitives.
+    add(reg, p::wall_avoid::spec(), |cfg| {
+        Ok(Box::new(p::wall_avoid::WallAvoidLeaf::from_config(cfg)?))
+    });
+    add(reg, p::tag_approach::spec(), |cfg| {
+        Ok(Box::new(p::tag_approach::TagApproachLeaf::from_config(
+            cfg,
+        )?))
+    });
+    add(reg, p::pre_enter::spec(), |cfg| {
+        Ok(Box::new(p::pre_enter::PreEnterLeaf::from_config(cfg)?))
+    });
+    add(reg, p::post_grasp_turn::spec(), |cfg| {
+        Ok(Box::new(
+            p::post_grasp_turn::PostGraspTurnLeaf::from_config(cfg)?,
+        ))
+    });
+    add(reg, p::backup::spec(), |cfg| {
+        Ok(Box::new(p::backup::BackupLeaf::from_config(cfg)?))
+    });
+    add(reg, p::pickup::spec(), |cfg| {
+        Ok(Box::new(p::pickup::PickupLeaf::from_config(cfg)?))
+    });
+
+    // Conditions.
+    add(reg, c::main_gate_open_spec(), |_| {
+        Ok(Box::new(c::MainGateOpen))
+    });
+    add(reg, c::tag_recent_spec(), |cfg| {
+        Ok(Box::new(c::TagRecent::from_config(cfg)?))
+    });
+    add(reg, c::tag_far_spec(), |cfg| {
+        Ok(Box::new(c::TagFar::from_config(cfg)?))
+    });
+    add(reg, c::base_not_turning_spec(), |cfg| {
+        Ok(Box::new(c::BaseNotTurning::from_config(cfg)?))
+    });
+    add(reg, c::cooldown_elapsed_spec(), |cfg| {
+        Ok(Box::new(c::CooldownElapsed {
+            cooldown: cfg.f64("cooldown")?,
+        }))
+    });
+    add(reg, c::order_complete_spec(), |_| {
+        Ok(Box::new(c::OrderComplete))
+    });
+    add(reg, c::next_action_is_spec(), |cfg| {
+        Ok(Box::new(c::NextActionIs::from_config(cfg)?))
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canopy_port::*;
+
+    /// A robot with no sensors: enough to instantiate the registry.
+    struct NullRobot;
+
+    impl Robot for NullRobot {
+        fn now(&self) -> f64 {
+            0.0
+        }
+        fn odometry(&self) -> Option<Stamped<Pose2D>> {
+            None
+        }
+        fn costmap(&self) -> Option<&Stamped<Costmap>> {
+            None
+        }
+        fn tags(&self) -> Option<&Stamped<Vec<TagDetection>>> {
+            None
+        }
+        fn sign_camera(&self) -> CameraInfo {
+            CameraInfo {
+                width: 960,
+                height: 540,
+                hfov: 1.2,
+            }
+        }
+        fn sign_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+            None
+        }
+        fn object_camera(&self) -> CameraInfo {
+            self.sign_camera()
+        }
+        fn object_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+            None
+        }
+        fn command_velocity(&mut self, _cmd: Twist) {}
+        fn start_grasp(&mut self, _c: DetClass, _p: [f64; 3]) -> Result<(), PortError> {
+            Err(PortError::Rejected("no arm".into()))
+        }
+        fn gripper(&self) -> GripperState {
+            GripperState::Idle
+        }
+        fn reset_gripper(&mut self) {}
+    }
+
+    #[test]
+    fn every_spec_is_well_formed() {
+        let reg = registry::<NullRobot>();
+        let mut n = 0;
+        for s in reg.specs() {
+            n += 1;
+            assert!(!s.doc.is_empty(), "{}", s.type_name);
+            for p in &s.params {
+                assert!(!p.doc.is_empty(), "{}.{}", s.type_name, p.name);
+                if let (
+                    ParamType::Float {
+                        min: Some(lo),
+                        max: Some(hi),
+                    },
+                    Some(Value::Float(d)),
+                ) = (&p.ty, &p.default)
+                {
+                    assert!(
+                        lo <= d && d <= hi,
+                        "{}.{} default {d} outside [{lo}, {hi}]",
+                        s.type_name,
+                        p.name
+                    );
+                }
+                if let (
+                    ParamType::Int {
+                        min: Some(lo),
+                        max: Some(hi),
+                    },
+                    Some(Value::Int(d)),
+                ) = (&p.ty, &p.default)
+                {
+                    assert!(lo <= d && d <= hi, "{}.{}", s.type_name, p.name);
+                }
+            }
+            for q in &s.ports {
+                assert!(!q.doc.is_empty(), "{}.{}", s.type_name, q.name);
+            }
+        }
+        assert!(n >= 13, "{n}");
+    }
+}
