@@ -10,6 +10,8 @@
 //!   timeouts and a hard deadline.
 //! - [`decision`]: junction decisions `<d>|||<a>`: bounded prompt, strict
 //!   parsing, validation, rule fallback.
+//! - [`order`]: order text → counts with a JSON Schema, validated, rule
+//!   parser fallback (never all zeros).
 //! - [`log`]: `llm_log.jsonl` records, fault kinds and the run summary.
 //!
 //! The model only ever chooses among discrete, validated answers; every
@@ -20,6 +22,7 @@ pub mod client;
 pub mod config;
 pub mod decision;
 pub mod log;
+pub mod order;
 
 pub use client::{ChatMessage, ChatRequest, Exchange, LlmClient, LlmClientError, Ticket};
 pub use config::{ApiKey, LlmConfig, LlmConfigError, LlmSettings};
@@ -29,4 +32,8 @@ pub use decision::{
 };
 pub use log::{
     Fault, FaultKind, LlmLog, LlmLogError, LlmLogRecord, LlmSummary, Purpose, SharedLlmLog,
+};
+pub use order::{
+    check_order_reply, order_response_format, order_schema, order_user_message, LlmOrderParser,
+    NoOrder, OrderOutcome, PendingOrder,
 };
