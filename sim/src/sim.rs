@@ -15,6 +15,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
 
+/// How far the base must back off a wall before a new contact counts, m.
+pub const CONTACT_MARGIN: f64 = 0.02;
+
 /// How a simulation runs: seed, robot, sensors, faults.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
@@ -306,7 +309,20 @@ impl Sim {
     pub fn set_pose(&mut self, pose: Pose2D) {
         self.truth.pose = pose;
         self.truth.velocity = Twist::ZERO;
+        self.truth.in_pickup_zone = self.world.pickup.contains(Vec2::new(pose.x, pose.y));
         self.odom_pose = pose;
+        let t = self.t;
+        for s in [
+            &mut self.sched_odom,
+            &mut self.sched_costmap,
+            &mut self.sched_tags,
+            &mut self.sched_signs,
+            &mut self.sched_objects,
+        ] {
+            if s.period.is_finite() {
+                s.next = t;
+            }
+        }
         self.sense();
     }
 
@@ -373,8 +389,20 @@ impl Sim {
             self.truth.in_contact = true;
             self.truth.velocity = Twist::ZERO;
         } else {
-            if moving {
-                self.truth.in_contact = false;
+            if moving && self.truth.in_contact {
+                // Contact ends once the base has backed off a little, so
+                // creeping along (or against) a wall counts as one contact.
+                let clear = Obb {
+                    hl: fp.hl + CONTACT_MARGIN,
+                    hw: fp.hw + CONTACT_MARGIN,
+                    ..fp
+                };
+                self.truth.in_contact = footprint_collides(
+                    &clear,
+                    &self.world.arena,
+                    &self.world.blocks,
+                    &self.world.thin_walls,
+                );
             }
             self.truth.velocity = vel;
             self.truth.pose = next;
