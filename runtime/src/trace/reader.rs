@@ -254,9 +254,9 @@ impl<R: BufRead> TraceReader<R> {
         let value: serde_json::Value = match serde_json::from_str(text) {
             Ok(v) => v,
             Err(e) if !complete && e.is_eof() => {
-                return Err(self.err(TraceErrorKind::Truncated(e.to_string())))
+                return Err(self.err(TraceErrorKind::Truncated(json_msg(&e))))
             }
-            Err(e) => return Err(self.err(TraceErrorKind::BadJson(e.to_string()))),
+            Err(e) => return Err(self.err(TraceErrorKind::BadJson(json_msg(&e)))),
         };
         serde_json::from_value(value)
             .map_err(|e| self.err(TraceErrorKind::BadRecord(e.to_string())))
@@ -328,6 +328,17 @@ impl<R: BufRead> Iterator for TraceReader<R> {
     fn next(&mut self) -> Option<Self::Item> {
         self.next_tick().transpose()
     }
+}
+
+/// serde_json's message with its position given as a column only (the
+/// line it counts is always 1: each record is parsed alone).
+fn json_msg(e: &serde_json::Error) -> String {
+    let full = e.to_string();
+    let msg = match full.rfind(" at line ") {
+        Some(i) => &full[..i],
+        None => &full,
+    };
+    format!("{msg} (column {})", e.column())
 }
 
 /// Checks the header's own consistency: format, version, node table.
