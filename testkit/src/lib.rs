@@ -7,6 +7,9 @@
 //! (`POST /v1/chat/completions`, `choices[0].message.content`), records
 //! every request, and answers from a script or from a handler closure.
 //!
+//! [`oracle`] answers canopy's decision prompts by the stated rules (a
+//! stand-in for a well-behaved model) for whole-mission tests.
+//!
 //! ```no_run
 //! use canopy_testkit::{ChatServer, Reply};
 //! let server = ChatServer::scripted(vec![Reply::content("2|||5")]);
@@ -380,3 +383,4 @@ fn read_request(reader: &mut BufReader<TcpStream>) -> Option<RecordedRequest> {
         body: String::from_utf8_lossy(&body).into_owned(),
     })
 }
+pub mod oracle;

@@ -12,6 +12,8 @@
 //!   parsing, validation, rule fallback.
 //! - [`order`]: order text → counts with a JSON Schema, validated, rule
 //!   parser fallback (never all zeros).
+//! - [`services`]: one run's client + log, shared by its leaves; pacing
+//!   (`in_flight`) and the summary for the mission runner.
 //! - [`log`]: `llm_log.jsonl` records, fault kinds and the run summary.
 //!
 //! The model only ever chooses among discrete, validated answers; every
@@ -23,6 +25,7 @@ pub mod config;
 pub mod decision;
 pub mod log;
 pub mod order;
+pub mod services;
 
 pub use client::{ChatMessage, ChatRequest, Exchange, LlmClient, LlmClientError, Ticket};
 pub use config::{ApiKey, LlmConfig, LlmConfigError, LlmSettings};
@@ -37,3 +40,4 @@ pub use order::{
     check_order_reply, order_response_format, order_schema, order_user_message, LlmOrderParser,
     NoOrder, OrderOutcome, PendingOrder,
 };
+pub use services::LlmServices;
