@@ -70,7 +70,11 @@ pub fn write_json_atomic<T: serde::Serialize + ?Sized>(
     value: &T,
 ) -> Result<(), FileError> {
     let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| {
-        FileError::new("serialise", path, io::Error::new(io::ErrorKind::InvalidData, e))
+        FileError::new(
+            "serialise",
+            path,
+            io::Error::new(io::ErrorKind::InvalidData, e),
+        )
     })?;
     bytes.push(b'\n');
     write_atomic(path, &bytes)

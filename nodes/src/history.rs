@@ -185,7 +185,10 @@ fn text_time(unix: f64, offset: FixedOffset) -> String {
         None
     };
     match dt {
-        Some(d) => d.with_timezone(&offset).format("%Y-%m-%dT%H:%M:%S").to_string(),
+        Some(d) => d
+            .with_timezone(&offset)
+            .format("%Y-%m-%dT%H:%M:%S")
+            .to_string(),
         None => "0000-00-00T00:00:00".to_string(),
     }
 }
@@ -344,7 +347,8 @@ pub fn parse_text_log(text: &str) -> TextLog {
                     continue;
                 }
             }
-        } else if let Some(rest) = body.strip_prefix("The robot receives a command from the user:") {
+        } else if let Some(rest) = body.strip_prefix("The robot receives a command from the user:")
+        {
             EventKind::OrderReceived {
                 text: rest.trim().to_string(),
             }
@@ -357,7 +361,11 @@ pub fn parse_text_log(text: &str) -> TextLog {
             warn(format!("unrecognised line: {}", clip(body)));
             continue;
         };
-        log.events.push(Event { t: unix, unix, kind });
+        log.events.push(Event {
+            t: unix,
+            unix,
+            kind,
+        });
     }
     log
 }
@@ -397,7 +405,10 @@ fn parse_junction_line(rest: &str) -> Result<EventKind, String> {
         .split_once(" (pose:")
         .ok_or("junction line without (pose: …)")?;
     let name = name.trim();
-    let junction = match name.strip_prefix("junction ").map(|n| n.trim().parse::<u32>()) {
+    let junction = match name
+        .strip_prefix("junction ")
+        .map(|n| n.trim().parse::<u32>())
+    {
         Some(Ok(n)) => format!("junction_{n}"),
         _ => name.replace(' ', "_"),
     };

@@ -174,9 +174,7 @@ fn item_at(tokens: &[String], i: usize) -> Option<(Result<Item, Coffee>, usize)>
             _,
             _,
         ) => (Ok(Item::Hamburger), 1),
-        ("frappe" | "frappes" | "frappuccino" | "frappuccinos", _, _) => {
-            (Ok(Item::IcedCoffee), 1)
-        }
+        ("frappe" | "frappes" | "frappuccino" | "frappuccinos", _, _) => (Ok(Item::IcedCoffee), 1),
         _ if is_coffee_word(w) => (Err(Coffee::Plain), 1),
         _ => return None,
     };
@@ -279,7 +277,10 @@ fn is_unit_or_adjective(w: &str) -> bool {
 
 /// Words that end a pending quantity.
 fn is_separator(w: &str) -> bool {
-    matches!(w, "," | "." | ";" | "!" | "?" | "and" | "plus" | "then" | "also" | "or")
+    matches!(
+        w,
+        "," | "." | ";" | "!" | "?" | "and" | "plus" | "then" | "also" | "or"
+    )
 }
 
 /// Words that carry no order content.

@@ -106,7 +106,10 @@ impl JunctionRecord {
     /// The pairs as typed values, in `poi_pairs` order. Strings that do not
     /// parse are skipped ([`SemanticMap::load`] rejects them up front).
     pub fn pairs(&self) -> Vec<(Direction, Poi)> {
-        self.poi_pairs.iter().filter_map(|s| parse_pair(s)).collect()
+        self.poi_pairs
+            .iter()
+            .filter_map(|s| parse_pair(s))
+            .collect()
     }
 
     /// Directions that have at least one POI, in the order left, straight, right.
@@ -398,7 +401,13 @@ mod tests {
     #[test]
     fn pair_parse_and_format() {
         let p = parse_pair(" Left ---Pharmacy ").unwrap();
-        assert_eq!(p, (Direction::Left, Poi::Store(crate::domain::StoreType::Pharmacy)));
+        assert_eq!(
+            p,
+            (
+                Direction::Left,
+                Poi::Store(crate::domain::StoreType::Pharmacy)
+            )
+        );
         assert_eq!(format_pair(p.0, p.1), "left --- pharmacy");
         assert!(parse_pair("up --- pharmacy").is_none());
         assert!(parse_pair("left --- bakery").is_none());

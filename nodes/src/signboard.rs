@@ -203,15 +203,12 @@ pub fn pair_window(frames: &[SignFrame], cfg: &PairingConfig) -> Result<Pairing,
     let mut pairs = Vec::new();
     let mut rejected = Vec::new();
     for d in Direction::ALL {
-        let winner = tallies
-            .iter()
-            .filter(|t| t.0 == d)
-            .max_by(|a, b| {
-                a.2.cmp(&b.2)
-                    .then(a.3.total_cmp(&b.3))
-                    // Lower POI order wins a full tie: reverse for max_by.
-                    .then(b.1.cmp(&a.1))
-            });
+        let winner = tallies.iter().filter(|t| t.0 == d).max_by(|a, b| {
+            a.2.cmp(&b.2)
+                .then(a.3.total_cmp(&b.3))
+                // Lower POI order wins a full tie: reverse for max_by.
+                .then(b.1.cmp(&a.1))
+        });
         let Some(&(_, poi, votes, conf_sum)) = winner else {
             continue;
         };
@@ -222,7 +219,11 @@ pub fn pair_window(frames: &[SignFrame], cfg: &PairingConfig) -> Result<Pairing,
             votes,
             direction_frames: df,
             support: f64::from(votes) / f64::from(sign_frames),
-            agreement: if df > 0 { f64::from(votes) / f64::from(df) } else { 0.0 },
+            agreement: if df > 0 {
+                f64::from(votes) / f64::from(df)
+            } else {
+                0.0
+            },
             mean_confidence: conf_sum / f64::from(votes.max(1)),
         };
         if votes >= cfg.min_votes && v.support + 1e-12 >= cfg.min_share {

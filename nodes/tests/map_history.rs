@@ -2,8 +2,8 @@
 
 use canopy_nodes::domain::{Direction, Item, NextAction, Order, Poi, StoreType, Target};
 use canopy_nodes::history::{
-    parse_text_log, read_any, read_jsonl, render_line, render_text, Event, EventKind,
-    HistoryClock, HistoryFacts, HistoryWriter,
+    parse_text_log, read_any, read_jsonl, render_line, render_text, Event, EventKind, HistoryClock,
+    HistoryFacts, HistoryWriter,
 };
 use canopy_nodes::semantic_map::RobotPose2d;
 use chrono::FixedOffset;
@@ -59,7 +59,11 @@ fn renders_the_original_line_formats() {
         "[2025-12-26T12:29:05] the robot is turning to the left, and then enter the convenience_store."
     );
     assert_eq!(
-        line(decision("junction_1", Direction::Straight, Target::Continue)),
+        line(decision(
+            "junction_1",
+            Direction::Straight,
+            Target::Continue
+        )),
         "[2025-12-26T12:29:05] the robot is going straight forward, and then just continue."
     );
     assert_eq!(
@@ -79,13 +83,21 @@ fn renders_the_original_line_formats() {
     assert!(line(decision("j", Direction::Left, Target::Continue)).starts_with("[2025-12-26"));
     // Events the original never wrote have no text form.
     assert!(render_line(
-        &clock.event(1.0, EventKind::Grasp { item: Item::Hamburger, success: true }),
+        &clock.event(
+            1.0,
+            EventKind::Grasp {
+                item: Item::Hamburger,
+                success: true
+            }
+        ),
         utc()
     )
     .is_none());
     // The offset shifts the local time.
     let kst = FixedOffset::east_opt(9 * 3600).unwrap();
-    assert!(render_line(&ev, kst).unwrap().starts_with("[2025-12-26T21:29:03]"));
+    assert!(render_line(&ev, kst)
+        .unwrap()
+        .starts_with("[2025-12-26T21:29:03]"));
 }
 
 #[test]
@@ -95,7 +107,11 @@ fn reads_the_authors_text_log() {
     let lines = text.lines().count();
     assert_eq!(lines, 2746);
     assert_eq!(log.events.len() + log.warnings.len(), lines);
-    assert!(log.warnings.is_empty(), "{:?}", &log.warnings[..3.min(log.warnings.len())]);
+    assert!(
+        log.warnings.is_empty(),
+        "{:?}",
+        &log.warnings[..3.min(log.warnings.len())]
+    );
     match &log.events[0].kind {
         EventKind::JunctionVisit {
             junction,
@@ -122,10 +138,21 @@ fn reads_the_authors_text_log() {
     let enters = text.matches("and then enter the").count();
     assert_eq!(enters, 10);
     assert!(facts.visited_instances.len() <= enters);
-    assert!(facts.is_visited("junction_4", Direction::Straight, Poi::Store(StoreType::Cafe)));
-    assert!(facts.is_visited("junction_1", Direction::Left, Poi::Store(StoreType::ConvenienceStore)));
+    assert!(facts.is_visited(
+        "junction_4",
+        Direction::Straight,
+        Poi::Store(StoreType::Cafe)
+    ));
+    assert!(facts.is_visited(
+        "junction_1",
+        Direction::Left,
+        Poi::Store(StoreType::ConvenienceStore)
+    ));
     assert!(!facts.is_visited("junction_7", Direction::Left, Poi::Store(StoreType::Cafe)));
-    assert_eq!(facts.decisions as usize, text.matches("the robot is ").count());
+    assert_eq!(
+        facts.decisions as usize,
+        text.matches("the robot is ").count()
+    );
     assert!(facts.tried("junction_1", Direction::Right).is_some());
     // Bounded: the facts do not grow with the 318 KB log.
     assert_eq!(facts.recent_decisions.len(), 8);
@@ -167,7 +194,9 @@ garbage ] [ ) (pose: observes:
         }
         other => panic!("{other:?}"),
     }
-    assert!(matches!(&log.events[2].kind, EventKind::OrderReceived { text } if text == "two burgers"));
+    assert!(
+        matches!(&log.events[2].kind, EventKind::OrderReceived { text } if text == "two burgers")
+    );
     assert!(matches!(&log.events[3].kind, EventKind::Collected { items } if items.medicine == 2));
 }
 
@@ -175,8 +204,18 @@ garbage ] [ ) (pose: observes:
 fn text_rendering_round_trips_through_the_parser() {
     let clock = HistoryClock::new(1766752143.0);
     let kinds = vec![
-        visit("junction_1", 0.0125, 0.3058, 1.551, &["left --- cafe", "right --- pickup"]),
-        decision("junction_1", Direction::Left, Target::Store(StoreType::Cafe)),
+        visit(
+            "junction_1",
+            0.0125,
+            0.3058,
+            1.551,
+            &["left --- cafe", "right --- pickup"],
+        ),
+        decision(
+            "junction_1",
+            Direction::Left,
+            Target::Store(StoreType::Cafe),
+        ),
         EventKind::Collected {
             items: Order {
                 iced_coffee: 2,
@@ -198,10 +237,32 @@ fn text_rendering_round_trips_through_the_parser() {
     for (a, b) in events.iter().zip(&back.events) {
         assert_eq!(a.unix.floor(), b.unix);
         match (&a.kind, &b.kind) {
-            (EventKind::Decision { action: x, junction: jx, .. }, EventKind::Decision { action: y, junction: jy, .. }) => {
+            (
+                EventKind::Decision {
+                    action: x,
+                    junction: jx,
+                    ..
+                },
+                EventKind::Decision {
+                    action: y,
+                    junction: jy,
+                    ..
+                },
+            ) => {
                 assert_eq!((x, jx), (y, jy));
             }
-            (EventKind::JunctionVisit { junction: jx, pairs: px, .. }, EventKind::JunctionVisit { junction: jy, pairs: py, .. }) => {
+            (
+                EventKind::JunctionVisit {
+                    junction: jx,
+                    pairs: px,
+                    ..
+                },
+                EventKind::JunctionVisit {
+                    junction: jy,
+                    pairs: py,
+                    ..
+                },
+            ) => {
                 assert_eq!((jx, px), (jy, py));
             }
             (x, y) => assert_eq!(x, y),
@@ -219,7 +280,11 @@ fn jsonl_round_trip_and_flush_per_event() {
             text: "two burgers \"and\" meds\n".into(),
         },
         visit("junction_1", 0.1, 0.2, 0.3, &["left --- hamburger_store"]),
-        decision("junction_1", Direction::Left, Target::Store(StoreType::HamburgerStore)),
+        decision(
+            "junction_1",
+            Direction::Left,
+            Target::Store(StoreType::HamburgerStore),
+        ),
         EventKind::StoreEntry {
             junction: "junction_1".into(),
             direction: Direction::Left,
@@ -251,7 +316,10 @@ fn jsonl_round_trip_and_flush_per_event() {
     let back = read_jsonl(&p).unwrap();
     assert_eq!(back, written);
     let f = w.facts();
-    assert_eq!((f.grasps_failed, f.grasps_succeeded, f.collected.hamburger), (1, 1, 1));
+    assert_eq!(
+        (f.grasps_failed, f.grasps_succeeded, f.collected.hamburger),
+        (1, 1, 1)
+    );
     assert_eq!(f, &HistoryFacts::from_events(&back));
     // read_any recognises JSON Lines.
     assert_eq!(read_any(&p).unwrap().events, written);

@@ -104,7 +104,13 @@ fn merge_distance_boundary_is_0_3_m() {
 
 #[test]
 fn merge_heading_boundary_is_20_degrees() {
-    for (deg, merges) in [(19.9, true), (20.0, true), (20.1, false), (-20.1, false), (-19.9, true)] {
+    for (deg, merges) in [
+        (19.9, true),
+        (20.0, true),
+        (20.1, false),
+        (-20.1, false),
+        (-19.9, true),
+    ] {
         let mut m = SemanticMap::new();
         m.merge_observation(pose(0.0, 0.0, 1.0), &[(Direction::Left, CAFE)], 1.0);
         let (_, k) = m.merge_observation(
@@ -120,7 +126,11 @@ fn merge_heading_boundary_is_20_degrees() {
 fn merge_heading_wraps_around_pi() {
     // +179° and −179° are 2° apart.
     let mut m = SemanticMap::new();
-    m.merge_observation(pose(0.0, 0.0, f64::to_radians(179.0)), &[(Direction::Left, CAFE)], 1.0);
+    m.merge_observation(
+        pose(0.0, 0.0, f64::to_radians(179.0)),
+        &[(Direction::Left, CAFE)],
+        1.0,
+    );
     let (_, k) = m.merge_observation(pose(0.0, 0.0, f64::to_radians(-179.0)), &[], 2.0);
     assert_eq!(k, MergeKind::Updated);
     // π and −π are the same heading; so are 0 and 2π.
@@ -128,9 +138,15 @@ fn merge_heading_wraps_around_pi() {
     assert_eq!(k, MergeKind::Updated);
     let mut m = SemanticMap::new();
     m.merge_observation(pose(0.0, 0.0, 0.0), &[], 1.0);
-    assert_eq!(m.merge_observation(pose(0.0, 0.0, 2.0 * PI), &[], 2.0).1, MergeKind::Updated);
+    assert_eq!(
+        m.merge_observation(pose(0.0, 0.0, 2.0 * PI), &[], 2.0).1,
+        MergeKind::Updated
+    );
     // The opposite heading at the same spot is another junction record.
-    assert_eq!(m.merge_observation(pose(0.0, 0.0, PI), &[], 3.0).1, MergeKind::New);
+    assert_eq!(
+        m.merge_observation(pose(0.0, 0.0, PI), &[], 3.0).1,
+        MergeKind::New
+    );
 }
 
 #[test]
@@ -155,7 +171,11 @@ fn new_name_skips_taken_numbers() {
 fn malformed_files_give_file_and_json_location() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("bad.json");
-    std::fs::write(&p, "[\n  {\"name\": \"junction_1\",\n   \"poi_pairs\": [1]\n  }\n]").unwrap();
+    std::fs::write(
+        &p,
+        "[\n  {\"name\": \"junction_1\",\n   \"poi_pairs\": [1]\n  }\n]",
+    )
+    .unwrap();
     let e = SemanticMap::load(&p).unwrap_err();
     match &e {
         MapError::Json { line, .. } => assert_eq!(*line, 3),
@@ -180,11 +200,17 @@ fn malformed_files_give_file_and_json_location() {
 fn missing_or_empty_is_an_empty_map_only_when_starting_fresh() {
     let dir = tempfile::tempdir().unwrap();
     let missing = dir.path().join("none.json");
-    assert!(matches!(SemanticMap::load(&missing), Err(MapError::Missing { .. })));
+    assert!(matches!(
+        SemanticMap::load(&missing),
+        Err(MapError::Missing { .. })
+    ));
     assert!(SemanticMap::load_or_empty(&missing).unwrap().is_empty());
     let empty = dir.path().join("empty.json");
     std::fs::write(&empty, "  \n").unwrap();
-    assert!(matches!(SemanticMap::load(&empty), Err(MapError::Empty { .. })));
+    assert!(matches!(
+        SemanticMap::load(&empty),
+        Err(MapError::Empty { .. })
+    ));
     assert!(SemanticMap::load_or_empty(&empty).unwrap().is_empty());
     // The original resets the file to [] at start: that is a valid empty map.
     std::fs::write(&empty, "[]").unwrap();

@@ -43,7 +43,10 @@ fn one_frame_pairs_each_arrow_with_its_nearest_icon() {
     let p = pair_frame(&board(0.0), &PairingConfig::default());
     let mut v: Vec<(Direction, Poi)> = p.iter().map(|&(d, poi, _, _)| (d, poi)).collect();
     v.sort();
-    assert_eq!(v, vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]);
+    assert_eq!(
+        v,
+        vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]
+    );
     assert!(p.iter().all(|&(_, _, dist, _)| (dist - 40.0).abs() < 1e-9));
 }
 
@@ -59,7 +62,10 @@ fn greedy_assignment_uses_each_icon_once_per_frame() {
     ];
     let p = pair_frame(&dets, &PairingConfig::default());
     let v: Vec<(Direction, Poi)> = p.iter().map(|&(d, poi, _, _)| (d, poi)).collect();
-    assert_eq!(v, vec![(Direction::Straight, CAFE), (Direction::Left, PHARMACY)]);
+    assert_eq!(
+        v,
+        vec![(Direction::Straight, CAFE), (Direction::Left, PHARMACY)]
+    );
 }
 
 #[test]
@@ -78,11 +84,20 @@ fn frames_vote_across_second_boundaries() {
     // 10.0 s and must still vote together.
     let frames = vec![
         frame(9.98, board(0.0)),
-        frame(9.99, vec![det(DetClass::Left, 100.0, 100.0, 0.9), det(DetClass::Pharmacy, 100.0, 140.0, 0.9)]),
+        frame(
+            9.99,
+            vec![
+                det(DetClass::Left, 100.0, 100.0, 0.9),
+                det(DetClass::Pharmacy, 100.0, 140.0, 0.9),
+            ],
+        ),
         frame(10.01, board(2.0)),
     ];
     let r = pair_window(&frames, &PairingConfig::default()).unwrap();
-    assert_eq!(r.pair_values(), vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]);
+    assert_eq!(
+        r.pair_values(),
+        vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]
+    );
     assert_eq!(r.sign_frames, 3);
     let left = &r.pairs[0];
     assert_eq!((left.votes, left.direction_frames), (3, 3));
@@ -100,9 +115,14 @@ fn the_same_poi_may_sit_on_two_arrows() {
         det(DetClass::Right, 300.0, 100.0, 0.9),
         det(DetClass::Pharmacy, 300.0, 140.0, 0.9),
     ];
-    let frames: Vec<SignFrame> = (0..5).map(|i| frame(i as f64 * 0.1, dets.clone())).collect();
+    let frames: Vec<SignFrame> = (0..5)
+        .map(|i| frame(i as f64 * 0.1, dets.clone()))
+        .collect();
     let r = pair_window(&frames, &PairingConfig::default()).unwrap();
-    assert_eq!(r.pair_values(), vec![(Direction::Left, PHARMACY), (Direction::Right, PHARMACY)]);
+    assert_eq!(
+        r.pair_values(),
+        vec![(Direction::Left, PHARMACY), (Direction::Right, PHARMACY)]
+    );
 }
 
 #[test]
@@ -126,9 +146,15 @@ fn misdetections_and_swaps_are_outvoted() {
         frames.push(frame(i as f64 * 0.05, dets));
     }
     let r = pair_window(&frames, &PairingConfig::default()).unwrap();
-    assert_eq!(r.pair_values(), vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]);
+    assert_eq!(
+        r.pair_values(),
+        vec![(Direction::Left, PHARMACY), (Direction::Right, CAFE)]
+    );
     // The phantom straight arrow had too little support.
-    assert!(r.rejected.iter().any(|v| v.direction == Direction::Straight));
+    assert!(r
+        .rejected
+        .iter()
+        .any(|v| v.direction == Direction::Straight));
     for p in &r.pairs {
         assert!(p.agreement > 0.7 && p.support > 0.5, "{p:?}");
     }
@@ -137,15 +163,27 @@ fn misdetections_and_swaps_are_outvoted() {
 #[test]
 fn nothing_seen_is_a_clean_error() {
     let cfg = PairingConfig::default();
-    assert_eq!(pair_window(&[], &cfg), Err(PairingError::NothingSeen { frames: 0 }));
+    assert_eq!(
+        pair_window(&[], &cfg),
+        Err(PairingError::NothingSeen { frames: 0 })
+    );
     // Arrows without icons, icons without arrows, and other classes only.
     let frames = vec![
         frame(0.0, vec![det(DetClass::Left, 1.0, 1.0, 0.9)]),
         frame(0.1, vec![det(DetClass::Cafe, 1.0, 1.0, 0.9)]),
-        frame(0.2, vec![det(DetClass::Hamburger, 1.0, 1.0, 0.9), det(DetClass::Apriltag, 2.0, 2.0, 0.9)]),
+        frame(
+            0.2,
+            vec![
+                det(DetClass::Hamburger, 1.0, 1.0, 0.9),
+                det(DetClass::Apriltag, 2.0, 2.0, 0.9),
+            ],
+        ),
         frame(0.3, vec![]),
     ];
-    assert_eq!(pair_window(&frames, &cfg), Err(PairingError::NothingSeen { frames: 4 }));
+    assert_eq!(
+        pair_window(&frames, &cfg),
+        Err(PairingError::NothingSeen { frames: 4 })
+    );
 }
 
 #[test]
@@ -156,7 +194,10 @@ fn unsupported_pairs_only_is_an_error() {
     };
     let frames = vec![frame(0.0, board(0.0)), frame(0.1, board(0.0))];
     match pair_window(&frames, &cfg) {
-        Err(PairingError::NoSupportedPair { sign_frames, rejected }) => {
+        Err(PairingError::NoSupportedPair {
+            sign_frames,
+            rejected,
+        }) => {
             assert_eq!(sign_frames, 2);
             assert_eq!(rejected.len(), 2);
         }
@@ -170,6 +211,9 @@ fn far_apart_arrow_and_icon_are_not_paired_when_limited() {
         max_pair_distance_px: 50.0,
         ..PairingConfig::default()
     };
-    let dets = vec![det(DetClass::Left, 0.0, 0.0, 0.9), det(DetClass::Cafe, 200.0, 0.0, 0.9)];
+    let dets = vec![
+        det(DetClass::Left, 0.0, 0.0, 0.9),
+        det(DetClass::Cafe, 200.0, 0.0, 0.9),
+    ];
     assert!(pair_frame(&dets, &cfg).is_empty());
 }

@@ -60,10 +60,16 @@ fn validation_names_the_key() {
     let e = err(r#"{"medicine": -1}"#);
     assert!(e.contains("medicine") && e.contains("negative"), "{e}");
     let e = err(r#"{"hot_coffee": 21}"#);
-    assert!(e.contains("hot_coffee") && e.contains("more than 20"), "{e}");
+    assert!(
+        e.contains("hot_coffee") && e.contains("more than 20"),
+        "{e}"
+    );
     for bad in ["2.5", "2.0", "\"3\"", "null", "true", "[1]"] {
         let e = err(&format!(r#"{{"iced_coffee": {bad}}}"#));
-        assert!(e.contains("iced_coffee") && e.contains("not an integer"), "{bad}: {e}");
+        assert!(
+            e.contains("iced_coffee") && e.contains("not an integer"),
+            "{bad}: {e}"
+        );
     }
     assert!(matches!(
         order_from_json_str("[1, 2]", Path::new("o.json")),
@@ -73,7 +79,8 @@ fn validation_names_the_key() {
 
 #[test]
 fn malformed_json_reports_line_and_column() {
-    let e = order_from_json_str("{\n  \"hamburger\": 3,\n  oops\n}", Path::new("o.json")).unwrap_err();
+    let e =
+        order_from_json_str("{\n  \"hamburger\": 3,\n  oops\n}", Path::new("o.json")).unwrap_err();
     match e {
         OrderError::Json { line, .. } => assert_eq!(line, 3),
         other => panic!("{other:?}"),

@@ -52,7 +52,13 @@ fn hamburger_synonyms() {
 
 #[test]
 fn coffee_is_hot_unless_iced_or_cold() {
-    for t in ["an americano", "a coffee", "one latte", "a hot coffee", "1 espresso"] {
+    for t in [
+        "an americano",
+        "a coffee",
+        "one latte",
+        "a hot coffee",
+        "1 espresso",
+    ] {
         assert_eq!(counts(t), o(0, 0, 1, 0), "{t}");
     }
     for t in [
@@ -67,10 +73,7 @@ fn coffee_is_hot_unless_iced_or_cold() {
     }
     assert_eq!(counts("two cups of iced coffee"), o(0, 2, 0, 0));
     assert_eq!(counts("a cup of hot coffee"), o(0, 0, 1, 0));
-    assert_eq!(
-        counts("one hot coffee and two iced coffees"),
-        o(0, 2, 1, 0)
-    );
+    assert_eq!(counts("one hot coffee and two iced coffees"), o(0, 2, 1, 0));
 }
 
 #[test]
@@ -95,9 +98,27 @@ fn medicine_synonyms() {
 #[test]
 fn number_words() {
     let words = [
-        "zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine", "ten",
-        "eleven", "twelve", "thirteen", "fourteen", "fifteen", "sixteen", "seventeen", "eighteen",
-        "nineteen", "twenty",
+        "zero",
+        "one",
+        "two",
+        "three",
+        "four",
+        "five",
+        "six",
+        "seven",
+        "eight",
+        "nine",
+        "ten",
+        "eleven",
+        "twelve",
+        "thirteen",
+        "fourteen",
+        "fifteen",
+        "sixteen",
+        "seventeen",
+        "eighteen",
+        "nineteen",
+        "twenty",
     ];
     for (n, w) in words.iter().enumerate().skip(1) {
         let text = format!("{w} burgers and a latte");
@@ -151,7 +172,14 @@ fn unknown_items_are_reported() {
 
 #[test]
 fn an_order_with_nothing_in_it_is_an_error() {
-    for t in ["", "   ", "hello robot", "zero burgers", "no meds please", "two pizzas"] {
+    for t in [
+        "",
+        "   ",
+        "hello robot",
+        "zero burgers",
+        "no meds please",
+        "two pizzas",
+    ] {
         match parse_order_text(t) {
             Err(OrderError::Empty { .. }) => {}
             other => panic!("{t:?}: expected Empty, got {other:?}"),

@@ -8,6 +8,7 @@
 
 use canopy_nodes::domain::Order;
 use canopy_nodes::history::{self, HistoryFacts};
+use canopy_nodes::llm::{LlmConfig, LlmLog, LlmServices, LlmSettings};
 use canopy_nodes::order::{order_from_json_str, parse_order_text, read_order_file};
 use canopy_nodes::policy::{self, DecisionInput, Policy};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
@@ -32,9 +33,18 @@ pub struct Cmd {
     /// History: the original text log or a `history.jsonl`.
     #[arg(long, value_name = "FILE")]
     pub history: Option<PathBuf>,
-    /// The policy: `rule`.
+    /// The policy: `rule`, or `llm` (an OpenAI-compatible endpoint; falls
+    /// back to `rule`, with a note, when none is configured).
     #[arg(long, default_value = "rule")]
     pub policy: String,
+    /// LLM base URL (`--policy llm`), e.g. `http://localhost:11434/v1`;
+    /// default: `CANOPY_LLM_URL`. The key comes from `CANOPY_LLM_API_KEY`
+    /// or `OPENAI_API_KEY`.
+    #[arg(long, value_name = "URL")]
+    pub llm_url: Option<String>,
+    /// LLM model name (`--policy llm`); default: `CANOPY_LLM_MODEL`.
+    #[arg(long, value_name = "NAME")]
+    pub llm_model: Option<String>,
     /// Print JSON instead of two lines.
     #[arg(long)]
     pub json: bool,
@@ -53,12 +63,38 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
 }
 
-/// Builds the named policy. New policies (`llm`) add an arm here.
-fn make_policy(name: &str, _cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
-    policy::builtin(name).ok_or_else(|| format!("unknown policy {name:?} (available: rule)"))
+/// Builds the named policy. New policies add an arm here.
+fn make_policy(name: &str, cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
+    if name == "llm" {
+        return make_llm_policy(cmd);
+    }
+    policy::builtin(name).ok_or_else(|| format!("unknown policy {name:?} (available: rule, llm)"))
 }
 
-fn find_junction<'m>(map: &'m SemanticMap, name: &str, path: &Path) -> Result<&'m JunctionRecord, String> {
+/// `--policy llm`: the endpoint from the flags over the environment; none
+/// configured → the rule policy, with a note on stderr.
+fn make_llm_policy(cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
+    let settings = LlmSettings {
+        url: cmd.llm_url.clone(),
+        model: cmd.llm_model.clone(),
+        ..LlmSettings::default()
+    };
+    let services = match LlmConfig::from_env_and(&settings).map_err(|e| e.to_string())? {
+        Some(cfg) => LlmServices::new(Some(cfg), LlmLog::memory()).map_err(|e| e.to_string())?,
+        None => {
+            eprintln!("note: {}", LlmServices::offline().describe());
+            return policy::builtin("rule").ok_or_else(|| "the rule policy is missing".into());
+        }
+    };
+    eprintln!("note: {}", services.describe());
+    Ok(Box::new(services.policy()))
+}
+
+fn find_junction<'m>(
+    map: &'m SemanticMap,
+    name: &str,
+    path: &Path,
+) -> Result<&'m JunctionRecord, String> {
     let trimmed = name.trim();
     let canonical = match trimmed
         .strip_prefix("junction")
@@ -84,7 +120,10 @@ fn find_junction<'m>(map: &'m SemanticMap, name: &str, path: &Path) -> Result<&'
                 .join(", ")
         ),
     };
-    Err(format!("junction {name:?} is not in {}{hint}", path.display()))
+    Err(format!(
+        "junction {name:?} is not in {}{hint}",
+        path.display()
+    ))
 }
 
 fn load_order(arg: &str) -> Result<Order, String> {
@@ -98,7 +137,10 @@ fn load_order(arg: &str) -> Result<Order, String> {
     }
     let parsed = parse_order_text(arg).map_err(|e| format!("order {arg:?}: {e}"))?;
     if !parsed.unknown.is_empty() {
-        eprintln!("note: order items not understood: {}", parsed.unknown.join(", "));
+        eprintln!(
+            "note: order items not understood: {}",
+            parsed.unknown.join(", ")
+        );
     }
     for c in &parsed.clamped {
         eprintln!("note: {} {} clamped to 20", c.requested, c.item);

@@ -187,8 +187,12 @@ pub fn parse_code(raw: &str) -> Result<(Direction, u8), InvalidAction> {
         let s = s.trim();
         (s.len() == 1).then(|| s.parse::<u8>().ok()).flatten()
     };
-    let d = one_digit(d).and_then(Direction::from_code).ok_or_else(bad)?;
-    let a = one_digit(a).filter(|a| (1..=5).contains(a)).ok_or_else(bad)?;
+    let d = one_digit(d)
+        .and_then(Direction::from_code)
+        .ok_or_else(bad)?;
+    let a = one_digit(a)
+        .filter(|a| (1..=5).contains(a))
+        .ok_or_else(bad)?;
     Ok((d, a))
 }
 

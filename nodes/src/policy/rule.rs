@@ -72,7 +72,10 @@ use std::f64::consts::FRAC_PI_6;
 pub const PREFERENCE: [Direction; 3] = [Direction::Straight, Direction::Left, Direction::Right];
 
 fn pref_rank(d: Direction) -> usize {
-    PREFERENCE.iter().position(|&p| p == d).unwrap_or(PREFERENCE.len())
+    PREFERENCE
+        .iter()
+        .position(|&p| p == d)
+        .unwrap_or(PREFERENCE.len())
 }
 
 /// How useful each store type is for each item.
@@ -244,15 +247,28 @@ fn explore(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) 
         .filter(|&d| facts.tried(&j.name, d).is_none())
         .collect();
     let (d, rule, how) = if let Some(&d) = untried.first() {
-        (d, "explore-untried", "the first untried branch (straight > left > right)")
+        (
+            d,
+            "explore-untried",
+            "the first untried branch (straight > left > right)",
+        )
     } else {
         // `allowed` is never empty: the caller checked the junction has pairs.
         let d = allowed
             .iter()
             .copied()
-            .min_by_key(|&d| (facts.tried(&j.name, d).map_or(0, |b| b.last_seq), pref_rank(d)))
+            .min_by_key(|&d| {
+                (
+                    facts.tried(&j.name, d).map_or(0, |b| b.last_seq),
+                    pref_rank(d),
+                )
+            })
             .unwrap_or(Direction::Straight);
-        (d, "explore-least-recent", "every branch was tried; the one taken least recently")
+        (
+            d,
+            "explore-least-recent",
+            "every branch was tried; the one taken least recently",
+        )
     };
     if only_pickup {
         return Decision::new(
@@ -301,7 +317,9 @@ impl RulePolicy {
             {
                 return Ok(Decision::new(
                     NextAction::new(d, Target::Pickup),
-                    format!("[pickup-here] every item is collected and {d} leads to the pickup point"),
+                    format!(
+                        "[pickup-here] every item is collected and {d} leads to the pickup point"
+                    ),
                 ));
             }
             // Rule 2.
