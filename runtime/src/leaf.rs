@@ -12,12 +12,18 @@
 //! # Exclusive channels
 //! An actuator that only one leaf may command at a time (the base) is an
 //! exclusive [`Channel`]. A leaf calls [`Ctx::claim`] before commanding it:
-//! - a second leaf claiming the same channel in the same tick is an error
-//!   that names both node paths ([`TickError::ExclusiveViolation`]);
+//! - claiming a channel whose holder is still Running and was already
+//!   ticked in this tick (two live commanders, e.g. under a `parallel`) is
+//!   an error that names both node paths ([`TickError::ExclusiveViolation`]);
 //! - if the channel's holder from an earlier tick is still Running and has
 //!   not been ticked yet this tick, the runtime halts it *before* the claim
 //!   returns, so the old holder's stop reaches the actuator before the new
-//!   holder's first command.
+//!   holder's first command;
+//! - a holder releases the channel when it finishes or is halted, so a
+//!   sequence may hand the base from one leaf to the next within a tick.
+//!
+//! A leaf claims in every tick it commands; claims in `on_halted` always
+//! succeed (a halted leaf is stopping, not taking over).
 
 use crate::ir::Value;
 use crate::registry::BbType;

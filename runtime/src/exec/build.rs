@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 
 use bonsai_bt::{Behavior, BT};
 
-use super::sched::{Map, Role, Sched};
+use super::sched::{Inline, Map, Role, Sched};
 use super::{Boundary, BoundaryKind, NodeMeta, Phase, Tree, FAIL_ACTION};
 use crate::ir::{ControlKind, NodeDef, NodeKind, PortBinding, TreeSet};
 use crate::leaf::{Blackboard, BuildError, Ctx, Leaf, LeafConfig, ResolvedPort, Status};
@@ -174,6 +174,33 @@ impl<'r, C> Builder<'r, C> {
             NodeKind::Control(c) => c,
         };
         let first = |v: &[u32]| v.first().copied().ok_or_else(|| other(&path, "no child"));
+        if self.pure(id) {
+            if let Some(inline) = inline_kind(kind) {
+                // A guard of conditions finishes within its tick: evaluated
+                // inline it needs no bonsai state (which a reactive parent
+                // would re-create, allocating, every tick).
+                self.roles[id as usize] = Role::Inline(inline);
+                for &k in &kids {
+                    self.compile(k)?;
+                }
+                return Ok(Behavior::Action(id));
+            }
+        }
+        if let Role::Derived(m @ (Map::Invert | Map::ForceSuccess | Map::ForceFailure)) =
+            self.roles[id as usize]
+        {
+            let child = self.compile(first(&kids)?)?;
+            if matches!(child, Behavior::Action(_)) {
+                // A decorator over an action keeps no state of its own.
+                self.roles[id as usize] = Role::Inline(Inline::Map(m));
+                return Ok(Behavior::Action(id));
+            }
+            return Ok(match m {
+                Map::Invert => Behavior::Invert(Box::new(child)),
+                Map::ForceSuccess => Behavior::AlwaysSucceed(Box::new(child)),
+                _ => Behavior::Invert(Box::new(Behavior::AlwaysSucceed(Box::new(child)))),
+            });
+        }
         Ok(match kind {
             ControlKind::Wait { .. } => Behavior::Action(id),
             ControlKind::Sequence => Behavior::Sequence(self.compile_all(&kids, false)?),
@@ -227,6 +254,20 @@ impl<'r, C> Builder<'r, C> {
         })
     }
 
+    /// Whether the subtree holds only condition leaves under kinds that
+    /// keep no state across ticks once their children never run.
+    fn pure(&self, id: u32) -> bool {
+        match &self.defs[id as usize].kind {
+            NodeKind::Leaf { type_name, .. } => self
+                .registry
+                .spec(type_name)
+                .is_some_and(|s| s.category == LeafCategory::Condition),
+            NodeKind::Control(c) => {
+                inline_kind(c).is_some() && self.kids[id as usize].iter().all(|&k| self.pure(k))
+            }
+        }
+    }
+
     fn compile_all(
         &mut self,
         kids: &[u32],
@@ -277,6 +318,20 @@ impl<'r, C> Builder<'r, C> {
             .push(Boundary::new(kind, first, kids.len() as u32));
         Ok(Behavior::Action(id))
     }
+}
+
+/// The inline form of a kind that has one.
+fn inline_kind(c: &ControlKind) -> Option<Inline> {
+    Some(match c {
+        ControlKind::Sequence | ControlKind::ReactiveSequence => Inline::Sequence,
+        ControlKind::Fallback | ControlKind::ReactiveFallback => Inline::Fallback,
+        ControlKind::IfThenElse => Inline::IfThenElse,
+        ControlKind::Inverter => Inline::Map(Map::Invert),
+        ControlKind::ForceSuccess => Inline::Map(Map::ForceSuccess),
+        ControlKind::ForceFailure => Inline::Map(Map::ForceFailure),
+        ControlKind::Subtree { .. } => Inline::Map(Map::Same),
+        _ => return None,
+    })
 }
 
 /// Child counts and parameters, checked again (the loader checks them
@@ -538,7 +593,16 @@ impl<C> Tree<C> {
             .map(|m| m.parent.unwrap_or(u32::MAX))
             .collect();
         let nbts = b.bts.len();
+        let mut kid_start = Vec::with_capacity(n + 1);
+        let mut kid_list = Vec::with_capacity(n);
+        for k in &b.kids {
+            kid_start.push(kid_list.len() as u32);
+            kid_list.extend_from_slice(k);
+        }
+        kid_start.push(kid_list.len() as u32);
         Ok(Tree {
+            kid_start,
+            kid_list,
             main: name.to_string(),
             on_finish: def.on_finish,
             nodes: b.nodes,

@@ -47,7 +47,7 @@ use crate::ir::{OnFinish, SourceLoc};
 use crate::leaf::{Blackboard, Leaf, Status, TickError};
 use crate::trace::writer::{BbWrites, TickView, TraceSink};
 use crate::trace::{EndRecord, EndStatus, Header, NodeInfo, FORMAT, VERSION};
-use sched::{halt_node, Arbiter, Role, Sched};
+use sched::{halt_node, Arbiter, Inline, Role, Sched};
 
 /// The action id of the internal "always fail" node that stands for a
 /// missing `else` branch of `if_then_else`.
@@ -199,6 +199,9 @@ pub struct Tree<C> {
     on_finish: OnFinish,
     nodes: Vec<NodeMeta>,
     roles: Vec<Role>,
+    /// Children of node `i`: `kid_list[kid_start[i] .. kid_start[i + 1]]`.
+    kid_start: Vec<u32>,
+    kid_list: Vec<u32>,
     /// `parent` as a plain index (`u32::MAX` for the root), for the trace walk.
     parent_ix: Vec<u32>,
     root_bt: Option<BT<u32, ()>>,
@@ -421,6 +424,7 @@ impl<C> Tree<C> {
         let s = match self.roles[i] {
             Role::Leaf => self.tick_leaf(i, was_running, env),
             Role::Boundary(b) => self.tick_boundary(i, b as usize, was_running, env),
+            Role::Inline(k) => self.tick_inline(i, k, env),
             Role::Derived(_) => {
                 self.internal(i, "a native node was ticked as an action");
                 Status::Failure
@@ -556,6 +560,39 @@ impl<C> Tree<C> {
                 } else {
                     Status::Running
                 }
+            }
+        }
+    }
+
+    fn tick_inline(&mut self, i: usize, kind: Inline, env: &mut C) -> Status {
+        let (lo, hi) = (self.kid_start[i] as usize, self.kid_start[i + 1] as usize);
+        match kind {
+            Inline::Sequence => {
+                for j in lo..hi {
+                    let s = self.visit(self.kid_list[j], env);
+                    if s != Status::Success {
+                        return s;
+                    }
+                }
+                Status::Success
+            }
+            Inline::Fallback => {
+                for j in lo..hi {
+                    let s = self.visit(self.kid_list[j], env);
+                    if s != Status::Failure {
+                        return s;
+                    }
+                }
+                Status::Failure
+            }
+            Inline::IfThenElse => match self.visit(self.kid_list[lo], env) {
+                Status::Success => self.visit(self.kid_list[lo + 1], env),
+                Status::Failure if hi - lo > 2 => self.visit(self.kid_list[lo + 2], env),
+                s => s,
+            },
+            Inline::Map(m) => {
+                let s = self.visit(self.kid_list[lo], env);
+                m.apply(s)
             }
         }
     }

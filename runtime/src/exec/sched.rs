@@ -16,6 +16,23 @@ pub(crate) enum Role {
     /// A node bonsai runs natively; its trace status derives from the last
     /// child it visited.
     Derived(Map),
+    /// A stateless node the handler evaluates itself by ticking its
+    /// children (decorators over an action, condition-only guards): no
+    /// nested tree, nothing to reset, no allocation.
+    Inline(Inline),
+}
+
+/// What an inline node computes from its children.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Inline {
+    /// First non-Success child decides (sequence kinds).
+    Sequence,
+    /// First non-Failure child decides (fallback kinds).
+    Fallback,
+    /// Condition, then-branch, optional else-branch.
+    IfThenElse,
+    /// One child, status mapped (decorators, subtree).
+    Map(Map),
 }
 
 /// How a native node's status follows from its last visited child's.
@@ -46,9 +63,6 @@ pub(crate) struct ChannelState {
     pub(crate) channel: Channel,
     /// The leaf that commands it while it keeps running.
     pub(crate) holder: Option<u32>,
-    /// The last leaf that claimed it, and in which tick (epoch).
-    pub(crate) last_claimer: u32,
-    pub(crate) last_epoch: u64,
 }
 
 /// Mutable state of the tick in progress, kept apart from the leaves so a
@@ -225,17 +239,11 @@ impl<C> ClaimArbiter<C> for Arbiter<'_, C> {
                 self.sched.channels.push(ChannelState {
                     channel,
                     holder: None,
-                    last_claimer: me,
-                    last_epoch: 0,
                 });
                 self.sched.channels.len() - 1
             }
         };
-        let ch = self.sched.channels[k];
-        if ch.last_epoch == epoch && ch.last_claimer != me {
-            return Err(self.violation(channel, ch.last_claimer));
-        }
-        if let Some(h) = ch.holder.filter(|&h| h != me) {
+        if let Some(h) = self.sched.channels[k].holder.filter(|&h| h != me) {
             if self.sched.running[h as usize] {
                 if self.sched.stamp[h as usize] == epoch {
                     // Ticked this tick and still running: two live commanders.
@@ -245,10 +253,7 @@ impl<C> ClaimArbiter<C> for Arbiter<'_, C> {
                 halt_node(self.leaves, self.sched, self.nodes, self.roles, h, env, bb);
             }
         }
-        let ch = &mut self.sched.channels[k];
-        ch.holder = Some(me);
-        ch.last_claimer = me;
-        ch.last_epoch = epoch;
+        self.sched.channels[k].holder = Some(me);
         Ok(())
     }
 

@@ -1,0 +1,219 @@
+//! One writer to the base: exclusive channels, preemption order, violations.
+
+mod exec_common;
+
+use canopy_runtime::ir::OnFinish;
+use canopy_runtime::{TickError, TickOutcome};
+use exec_common::*;
+
+#[test]
+fn reactive_switch_halts_the_old_commander_before_the_new_one_commands() {
+    let mut r = Rig::new(
+        rfallback(vec![
+            rseq(vec![cond("obstacle"), mover("Avoid", "R")]),
+            mover("Cruise", "R"),
+        ]),
+        OnFinish::Restart,
+    );
+    r.tick();
+    r.tick();
+    assert_eq!(
+        r.env.take_log(),
+        vec![
+            "obstacle:start",
+            "Cruise:start",
+            "Cruise:cmd",
+            "obstacle:start",
+            "Cruise:running",
+            "Cruise:cmd",
+        ]
+    );
+    r.env.set_flag("obstacle", true);
+    r.tick();
+    // Cruise is halted inside Avoid's claim: its stop reaches the base
+    // before Avoid's first command, not at the end of the tick.
+    assert_eq!(
+        r.env.take_log(),
+        vec![
+            "obstacle:start",
+            "Avoid:start",
+            "Cruise:halted",
+            "Avoid:cmd"
+        ]
+    );
+    r.env.set_flag("obstacle", false);
+    r.tick();
+    // The avoid branch failed as a whole: what ran below it is halted
+    // at once, before the fallback moves on.
+    assert_eq!(
+        r.env.take_log(),
+        vec![
+            "obstacle:start",
+            "Avoid:halted",
+            "Cruise:start",
+            "Cruise:cmd"
+        ]
+    );
+}
+
+#[test]
+fn a_leaf_that_does_not_claim_is_halted_at_the_end_of_the_tick() {
+    let mut r = Rig::new(
+        rfallback(vec![
+            seq(vec![cond("obstacle"), mock("Avoid", "R")]),
+            mock("Cruise", "R"),
+        ]),
+        OnFinish::Restart,
+    );
+    r.tick();
+    r.env.set_flag("obstacle", true);
+    r.env.take_log();
+    r.tick();
+    assert_eq!(
+        r.env.take_log(),
+        vec!["obstacle:start", "Avoid:start", "Cruise:halted"]
+    );
+}
+
+#[test]
+fn two_commanders_in_one_tick_is_an_error_naming_both() {
+    let mut r = Rig::new(
+        parallel(2, 1, vec![mover("Left", "R"), mover("Right", "R")]),
+        OnFinish::End,
+    );
+    let err = r.try_tick().unwrap_err();
+    assert_eq!(
+        err,
+        TickError::ExclusiveViolation {
+            channel: "base",
+            first: "main > parallel[0] > Left".into(),
+            second: "main > parallel[1] > Right".into(),
+        }
+    );
+    assert!(err.to_string().contains("main > parallel[0] > Left"));
+    // Everything is stopped, and the tree stays failed.
+    assert_eq!(r.env.counts("Left").halted, 1);
+    assert!(r.tree.running().is_empty());
+    assert_eq!(r.try_tick().unwrap_err(), err);
+    assert_eq!(r.env.counts("Left").start, 1);
+}
+
+#[test]
+fn a_commander_that_finishes_hands_the_base_over_within_the_tick() {
+    // Stop commands the base and succeeds; Go takes over in the same tick.
+    let mut r = Rig::new(
+        seq(vec![mover("Stop", "R,S"), mover("Go", "R")]),
+        OnFinish::End,
+    );
+    r.tick();
+    assert_eq!(r.tick(), TickOutcome::Running);
+    assert_eq!(
+        r.env.take_log()[2..],
+        ["Stop:running", "Stop:cmd", "Go:start", "Go:cmd"]
+    );
+    assert_eq!(r.env.counts("Stop").halted, 0);
+}
+
+#[test]
+fn a_commander_that_finished_in_an_earlier_tick_releases_the_base() {
+    let mut r = Rig::new(
+        seq(vec![
+            mover("First", "R,S"),
+            mock("Gap", "R,S"),
+            mover("Second", "R"),
+        ]),
+        OnFinish::End,
+    );
+    for _ in 0..4 {
+        assert_eq!(r.tick(), TickOutcome::Running);
+    }
+    assert_eq!(r.env.counts("First").halted, 0);
+    assert_eq!(r.env.counts("Second").start, 1);
+}
+
+#[test]
+fn a_preempted_holder_ticked_again_in_the_same_tick_is_a_violation() {
+    // Right holds the base; in tick 1 Left (first child) starts commanding,
+    // preempting Right, which the parallel then ticks again.
+    let mut r = Rig::new(
+        parallel(
+            2,
+            2,
+            vec![
+                seq(vec![mock("Delay", "R,S"), mover("Left", "R")]),
+                mover("Right", "R"),
+            ],
+        ),
+        OnFinish::End,
+    );
+    r.tick();
+    r.env.take_log();
+    let err = r.try_tick().unwrap_err();
+    assert_eq!(
+        err,
+        TickError::ExclusiveViolation {
+            channel: "base",
+            first: "main > parallel[0] > sequence[1] > Left".into(),
+            second: "main > parallel[1] > Right".into(),
+        }
+    );
+    assert_eq!(
+        r.env.take_log(),
+        vec![
+            "Delay:running",
+            "Left:start",
+            "Right:halted",
+            "Left:cmd",
+            "Right:start",
+            "Left:halted",
+        ]
+    );
+}
+
+#[test]
+fn leaf_errors_stop_the_tick() {
+    use canopy_runtime::registry::Registry;
+    use canopy_runtime::{Ctx, Leaf, LeafCategory, NodeSpec, Status};
+    struct Broken;
+    impl Leaf<Env> for Broken {
+        fn on_start(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+            ctx.fail("the gripper driver is gone");
+            Status::Failure
+        }
+    }
+    let mut reg: Registry<Env> = registry();
+    reg.register(
+        NodeSpec {
+            type_name: "broken",
+            category: LeafCategory::Action,
+            doc: "fails hard",
+            params: vec![],
+            ports: vec![],
+        },
+        Box::new(|_| Ok(Box::new(Broken))),
+    );
+    let set = tree_set(
+        parallel(
+            2,
+            2,
+            vec![mock("A", "R"), leaf("broken", &[], &[]), mock("B", "R")],
+        ),
+        OnFinish::End,
+    );
+    let mut tree = canopy_runtime::Tree::build(&set, &reg).unwrap();
+    let mut env = Env::default();
+    let err = tree.tick(&mut env, 0.0).unwrap_err();
+    assert_eq!(
+        err,
+        TickError::Leaf {
+            path: "main > parallel[1] > broken".into(),
+            message: "the gripper driver is gone".into(),
+        }
+    );
+    assert_eq!(
+        env.counts("B").start,
+        0,
+        "no leaf is ticked after the error"
+    );
+    assert_eq!(env.counts("A").halted, 1);
+}
