@@ -17,3 +17,6 @@ pub mod exec;
 pub use clock::{Clock, ManualClock, WallClock};
 pub use exec::{NodeMeta, RunEnd, RunReport, Runner, Step, TickOutcome, TraceMeta, Tree};
 pub mod loader;
+pub mod schema;
+pub mod docs;
+pub mod scenario;
