@@ -19,3 +19,4 @@ pub use exec::{NodeMeta, RunEnd, RunReport, Runner, Step, TickOutcome, TraceMeta
 pub mod loader;
 pub mod schema;
 pub mod docs;
+pub mod scenario;

@@ -1,0 +1,474 @@
+//! The scenario engine (`canopy test`) on `tests/scenarios/`, with an
+//! instrumented registry: each real leaf logs `label:start|running|halted`
+//! into the environment, so the tests see which leaves ran for real and
+//! which were scripted.
+
+use canopy_runtime::ir::Value;
+use canopy_runtime::registry::Factory;
+use canopy_runtime::scenario::{self, RunSetup, Scenario, ScenarioReport};
+use canopy_runtime::trace::reader::TraceReader;
+use canopy_runtime::trace::writer::{JsonlWriter, SharedBuffer};
+use canopy_runtime::trace::TraceStatus;
+use canopy_runtime::{
+    bb_type, BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, ParamSpec,
+    ParamType, PortDir, PortSpec, Registry, Status,
+};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Default)]
+struct Env {
+    log: Vec<String>,
+    flags: BTreeMap<String, bool>,
+}
+
+struct Check {
+    flag: String,
+}
+
+impl Leaf<Env> for Check {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+        ctx.env.log.push(format!("{}:check", self.flag));
+        match ctx.env.flags.get(&self.flag) {
+            Some(true) => Status::Success,
+            _ => Status::Failure,
+        }
+    }
+}
+
+/// Running for `ticks` ticks, then Success.
+struct Act {
+    label: String,
+    ticks: i64,
+    n: i64,
+}
+
+impl Act {
+    fn step(&mut self) -> Status {
+        self.n += 1;
+        if self.n > self.ticks {
+            Status::Success
+        } else {
+            Status::Running
+        }
+    }
+}
+
+impl Leaf<Env> for Act {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+        ctx.env.log.push(format!("{}:start", self.label));
+        self.n = 0;
+        self.step()
+    }
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+        ctx.env.log.push(format!("{}:running", self.label));
+        self.step()
+    }
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env>) {
+        ctx.env.log.push(format!("{}:halted", self.label));
+    }
+}
+
+struct Decide {
+    policy: InPort<String>,
+    out: OutPort<String>,
+}
+
+impl Leaf<Env> for Decide {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+        ctx.env.log.push("decide:start".into());
+        let v = format!(
+            "real:{}",
+            ctx.get(&self.policy).cloned().unwrap_or_default()
+        );
+        ctx.set(&self.out, v);
+        Status::Success
+    }
+}
+
+fn string_type() -> canopy_runtime::BbType {
+    bb_type!(String, |v| match v {
+        Value::Str(s) => Some(Box::new(s.clone())),
+        _ => None,
+    })
+}
+
+fn param(name: &'static str, ty: ParamType, default: Option<Value>) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty,
+        default,
+        doc: "test parameter",
+    }
+}
+
+fn port(name: &'static str, dir: PortDir) -> PortSpec {
+    PortSpec {
+        name,
+        dir,
+        ty: string_type(),
+        required: false,
+        default_key: None,
+        doc: "test port",
+    }
+}
+
+fn spec(
+    type_name: &'static str,
+    category: LeafCategory,
+    params: Vec<ParamSpec>,
+    ports: Vec<PortSpec>,
+) -> NodeSpec {
+    NodeSpec {
+        type_name,
+        category,
+        doc: "test leaf",
+        params,
+        ports,
+    }
+}
+
+fn factory<F>(f: F) -> Factory<Env>
+where
+    F: Fn(&LeafConfig) -> Result<Box<dyn Leaf<Env>>, BuildError> + Send + Sync + 'static,
+{
+    Box::new(f)
+}
+
+fn registry() -> Registry<Env> {
+    let mut r = Registry::new();
+    let text = || ParamType::Str { choices: None };
+    r.register(
+        spec(
+            "check",
+            LeafCategory::Condition,
+            vec![param("flag", text(), None)],
+            vec![],
+        ),
+        factory(|cfg| {
+            Ok(Box::new(Check {
+                flag: cfg.str("flag")?.to_string(),
+            }))
+        }),
+    );
+    r.register(
+        spec(
+            "act",
+            LeafCategory::Action,
+            vec![
+                param("label", text(), None),
+                param(
+                    "ticks",
+                    ParamType::Int {
+                        min: Some(0),
+                        max: None,
+                    },
+                    Some(Value::Int(2)),
+                ),
+            ],
+            vec![],
+        ),
+        factory(|cfg| {
+            Ok(Box::new(Act {
+                label: cfg.str("label")?.to_string(),
+                ticks: cfg.i64("ticks")?,
+                n: 0,
+            }))
+        }),
+    );
+    r.register(
+        spec(
+            "decide",
+            LeafCategory::Action,
+            vec![],
+            vec![port("policy", PortDir::In), port("out", PortDir::Out)],
+        ),
+        factory(|cfg| {
+            Ok(Box::new(Decide {
+                policy: cfg.input("policy")?,
+                out: cfg.output("out")?,
+            }))
+        }),
+    );
+    r
+}
+
+fn path(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/scenarios")
+        .join(name)
+}
+
+/// Runs a scenario file against `mini.yaml`; returns the report, the
+/// environment's log and the trace text.
+fn run(name: &str) -> (ScenarioReport, Vec<String>, String) {
+    let scn = Scenario::load(&path(name)).unwrap_or_else(|d| panic!("{d:?}"));
+    run_parsed(&scn)
+}
+
+fn run_parsed(scn: &Scenario) -> (ScenarioReport, Vec<String>, String) {
+    let buf = SharedBuffer::new();
+    let mut env = Env::default();
+    env.flags.insert("gate".into(), true);
+    let tree = path("mini.yaml");
+    let report = scenario::run(
+        scn,
+        RunSetup {
+            tree_file: &tree,
+            registry: registry(),
+            trace: Some(Box::new(JsonlWriter::new(buf.clone()))),
+            config: serde_json::json!({"test": true}),
+        },
+        &mut env,
+        |_, _| {},
+    )
+    .unwrap_or_else(|d| panic!("{}", canopy_diag::render_all(&d)));
+    (report, env.log, buf.text())
+}
+
+fn errors(name: &str) -> String {
+    let scn = match Scenario::load(&path(name)) {
+        Err(d) => return canopy_diag::render_all(&d),
+        Ok(s) => s,
+    };
+    let mut env = Env::default();
+    let tree = path("mini.yaml");
+    match scenario::run(
+        &scn,
+        RunSetup {
+            tree_file: &tree,
+            registry: registry(),
+            trace: None,
+            config: serde_json::Value::Null,
+        },
+        &mut env,
+        |_, _| {},
+    ) {
+        Err(d) => canopy_diag::render_all(&d),
+        Ok(r) => panic!("{name}: expected errors, got a report:\n{}", r.render()),
+    }
+}
+
+#[test]
+fn passing_scenario_substitutes_by_path_and_by_leaf_type() {
+    let (report, log, trace) = run("mini-pass.yaml");
+    assert!(report.passed(), "{}", report.render());
+    assert_eq!(report.status, "success");
+    assert_eq!(report.ticks, 8);
+    assert_eq!(report.checks.len(), 8);
+    assert_eq!(
+        report.substituted,
+        vec![
+            vec!["main > reactive_sequence[1] > sequence[0] > act".to_string()],
+            vec!["main > reactive_sequence[1] > sequence[2] > decide".to_string()],
+        ]
+    );
+    // explore and decide were scripted: their real leaves never ran.
+    assert!(!log.iter().any(|l| l.starts_with("explore:")), "{log:?}");
+    assert!(!log.iter().any(|l| l.starts_with("decide:")), "{log:?}");
+    // approach (2 ticks Running) and pickup (1) ran for real.
+    let real: Vec<&str> = log
+        .iter()
+        .filter(|l| !l.starts_with("gate:"))
+        .map(String::as_str)
+        .collect();
+    assert_eq!(
+        real,
+        vec![
+            "approach:start",
+            "approach:running",
+            "approach:running",
+            "pickup:start",
+            "pickup:running"
+        ]
+    );
+    assert_eq!(log.iter().filter(|l| *l == "gate:check").count(), 8);
+    let text = report.render();
+    assert!(text.contains("PASS status is success"), "{text}");
+    assert!(text.contains("PASSED: 8 expectation(s)"), "{text}");
+    // The trace is a valid trace with the scripted statuses in it.
+    let mut r = TraceReader::new(trace.as_bytes(), "scenario-trace").unwrap();
+    assert_eq!(r.header().seed, 3);
+    assert_eq!(r.header().rate_hz, 10.0);
+    let explore =
+        canopy_runtime::trace::analyze::resolve_node(r.header(), "sequence[0] > act").unwrap();
+    let mut statuses = Vec::new();
+    while let Some(t) = r.next_tick().unwrap() {
+        if let Some(&(_, s)) = t.nodes.iter().find(|(id, _)| *id == explore) {
+            statuses.push(s);
+        }
+    }
+    use TraceStatus::*;
+    assert_eq!(statuses, vec![Running, Running, Success]);
+}
+
+#[test]
+fn failing_expectations_are_named() {
+    let (report, log, _) = run("mini-fail.yaml");
+    assert!(!report.passed());
+    assert_eq!(report.status, "failure");
+    assert_eq!(report.ticks, 4);
+    let by_what: BTreeMap<&str, bool> = report
+        .checks
+        .iter()
+        .map(|c| (c.what.as_str(), c.passed))
+        .collect();
+    let want = [
+        ("status is success", false),
+        (
+            "reached main > reactive_sequence[1] > sequence[3] > act",
+            false,
+        ),
+        (
+            "halted main > reactive_sequence[1] > sequence[1] > act",
+            true,
+        ),
+        ("ticks at most 8", true),
+        ("blackboard next_action = \"left---cafe\"", false),
+    ];
+    for (what, passed) in want {
+        assert_eq!(by_what.get(what), Some(&passed), "{what}");
+    }
+    // The real approach leaf was started, kept running, then halted.
+    assert_eq!(
+        log,
+        vec!["approach:start", "approach:running", "approach:halted"]
+    );
+    let text = report.render();
+    assert!(
+        text.contains("FAIL status is success  (root failure after 4 ticks)"),
+        "{text}"
+    );
+    assert!(text.contains("mini-fail.yaml:12:11"), "{text}");
+    assert!(text.contains("FAILED: 3 of 5 expectation(s)"), "{text}");
+}
+
+fn scenario_text(text: &str) -> Scenario {
+    let file = canopy_diag::SourceFile::new(path("inline.yaml"), text);
+    Scenario::parse(file).unwrap_or_else(|d| panic!("{}", canopy_diag::render_all(&d)))
+}
+
+/// Statuses node `q` returned, tick by tick, in a trace text.
+fn statuses_of(trace: &str, q: &str) -> Vec<TraceStatus> {
+    let mut r = TraceReader::new(trace.as_bytes(), "t").unwrap();
+    let id = canopy_runtime::trace::analyze::resolve_node(r.header(), q).unwrap();
+    let mut out = Vec::new();
+    while let Some(t) = r.next_tick().unwrap() {
+        out.extend(t.nodes.iter().filter(|(n, _)| *n == id).map(|&(_, s)| s));
+    }
+    out
+}
+
+#[test]
+fn running_for_restarts_each_activation() {
+    let scn = scenario_text(
+        "tree: twice\nsubstitute:\n  - match: { leaf: act }\n    running_for: 1\n    then: success\nexpect: { status: success }\n",
+    );
+    let (report, log, trace) = run_parsed(&scn);
+    assert!(report.passed(), "{}", report.render());
+    assert!(log.is_empty(), "the real act never ran: {log:?}");
+    use TraceStatus::*;
+    assert_eq!(
+        statuses_of(&trace, "repeat > act"),
+        vec![Running, Success, Running, Success]
+    );
+}
+
+#[test]
+fn script_tape_runs_over_the_whole_run_and_repeats_its_last_status() {
+    let scn = scenario_text(
+        "tree: twice\nsubstitute:\n  - match: { leaf: act }\n    script: [running, success]\n",
+    );
+    let (report, _, trace) = run_parsed(&scn);
+    assert_eq!(report.status, "success");
+    use TraceStatus::*;
+    assert_eq!(
+        statuses_of(&trace, "repeat > act"),
+        vec![Running, Success, Success]
+    );
+}
+
+#[test]
+fn running_at_the_tick_limit_and_failure_scripts() {
+    let scn = scenario_text(
+        "max_time: 0.2\nrate_hz: 10\nsubstitute:\n  - match: { leaf: act }\n    script: [running]\nexpect:\n  status: running\n  ticks_at_most: 3\n  ticks_at_least: 3\n",
+    );
+    let (report, _, _) = run_parsed(&scn);
+    assert!(report.passed(), "{}", report.render());
+    let scn = scenario_text(
+        "substitute:\n  - match: { leaf: act }\n    running_for: 0\n    then: failure\nexpect:\n  status: failure\n  not_reached: [decide]\n",
+    );
+    let (report, _, _) = run_parsed(&scn);
+    assert!(report.passed(), "{}", report.render());
+}
+
+#[test]
+fn writes_to_a_blackboard_key_and_initial_entries() {
+    // `next_action` is a key, not a port of `act`.
+    let scn = scenario_text(
+        "blackboard: { policy: llm }\nsubstitute:\n  - match: { path: \"sequence[3] > act\" }\n    script: [success]\n    writes: { next_action: done }\nexpect:\n  blackboard: { next_action: done }\n",
+    );
+    let (report, log, _) = run_parsed(&scn);
+    assert!(report.passed(), "{}", report.render());
+    // decide ran for real before pickup and saw the initial policy.
+    assert!(log.contains(&"decide:start".to_string()));
+    let scn = scenario_text(
+        "blackboard: { policy: llm }\nexpect:\n  blackboard: { next_action: \"real:llm\" }\n",
+    );
+    let (report, _, _) = run_parsed(&scn);
+    assert!(report.passed(), "{}", report.render());
+}
+
+#[test]
+fn scenario_syntax_errors_are_located_with_suggestions() {
+    let e = errors("mini-bad.yaml");
+    assert!(e.contains("mini-bad.yaml:2:1"), "{e}");
+    assert!(e.contains("unknown key `substitue`"), "{e}");
+    assert!(e.contains("substitute"), "{e}");
+    assert!(e.contains("`sucess` is not a status"), "{e}");
+    assert!(e.contains("mini-bad.yaml:11:11"), "{e}");
+    assert!(e.contains("`succes` is not a status"), "{e}");
+}
+
+#[test]
+fn paths_and_keys_that_match_nothing_are_errors() {
+    let e = errors("mini-bad-paths.yaml");
+    assert!(
+        e.contains("no leaf of tree `main` has the path `sequence[0] > akt`"),
+        "{e}"
+    );
+    assert!(
+        e.contains("main > reactive_sequence[1] > sequence[0] > act"),
+        "{e}"
+    );
+    assert!(e.contains("the path `act` matches 3 leaves"), "{e}");
+    assert!(
+        e.contains("no node of tree `main` matches `sequence[3] > pikup`"),
+        "{e}"
+    );
+    assert!(e.contains("no blackboard entry `next_actoin`"), "{e}");
+    assert!(e.contains("next_action"), "{e}");
+    assert!(e.contains("mini-bad-paths.yaml:3:12"), "{e}");
+}
+
+#[test]
+fn unknown_leaf_types_and_trees() {
+    let scn = scenario_text("substitute:\n  - match: { leaf: dcide }\n    script: [success]\n");
+    let mut env = Env::default();
+    let tree = path("mini.yaml");
+    let setup = || RunSetup {
+        tree_file: &tree,
+        registry: registry(),
+        trace: None,
+        config: serde_json::Value::Null,
+    };
+    let e = scenario::run(&scn, setup(), &mut env, |_, _| {}).unwrap_err();
+    let text = canopy_diag::render_all(&e);
+    assert!(text.contains("unknown leaf type `dcide`"), "{text}");
+    assert!(text.contains("decide"), "{text}");
+    let scn = scenario_text("tree: twise\n");
+    let e = scenario::run(&scn, setup(), &mut env, |_, _| {}).unwrap_err();
+    let text = canopy_diag::render_all(&e);
+    assert!(text.contains("no tree `twise`"), "{text}");
+    assert!(text.contains("twice"), "{text}");
+}

@@ -1,0 +1,17 @@
+# A small mission over the scenario tests' instrumented leaves:
+# `check` (condition on an environment flag), `act` (Running for `ticks`
+# ticks, then Success), `decide` (writes `real:<policy>` to `out`).
+trees:
+  main:
+    reactive_sequence:
+      - check: { flag: gate }
+      - sequence:
+          - act: { label: explore, ticks: 5 }
+          - act: { label: approach }
+          - decide: { policy: "{policy}", out: "{next_action}" }
+          - act: { label: pickup, ticks: 1 }
+  twice:
+    repeat:
+      count: 2
+      child:
+        act: { label: loop }
