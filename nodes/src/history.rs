@@ -10,6 +10,10 @@
 //! - **Text form**: [`render_line`] writes the original
 //!   `historical_robot_trajectory.json` line formats; [`parse_text_log`]
 //!   reads the authors' text log back into events, tolerating malformed lines.
+//! - **Collected items** are recorded from verified grasps (`Grasp`,
+//!   `Collected` events), never inferred from a smaller order file (the
+//!   original logged any decrease, even a new smaller order, as "retrieved":
+//!   bug 12).
 //! - **Facts**: [`HistoryFacts`] is the bounded summary a policy needs
 //!   (visited store instances, tried branches, recent decisions, counts),
 //!   used in prompts instead of the ever-growing log (original bug 6).
@@ -104,6 +108,20 @@ impl HistoryWriter {
             clock,
             out: JsonlWriter::create(path)?,
             facts: HistoryFacts::default(),
+        })
+    }
+
+    /// Continues an existing `history.jsonl` (a resumed run): its events
+    /// rebuild the facts, new events are appended. A missing file starts empty.
+    pub fn open_append(path: &Path, clock: HistoryClock) -> Result<Self, HistoryError> {
+        let facts = match std::fs::metadata(path) {
+            Ok(_) => HistoryFacts::from_events(&read_jsonl(path)?),
+            Err(_) => HistoryFacts::default(),
+        };
+        Ok(HistoryWriter {
+            clock,
+            out: JsonlWriter::open_append(path)?,
+            facts,
         })
     }
 

@@ -39,7 +39,9 @@
 //! authors' file). Reading rejects unknown keys, negative numbers, counts
 //! above 20 and non-integers, naming the key; a missing key counts 0.
 //! Writing is atomic. Counts drop only on a verified grasp
-//! ([`Order::decrement`], floor 0).
+//! ([`Order::decrement`], floor 0). The file is an output of a run, written
+//! from the run's own order at its start: a stale file left by an earlier
+//! run is never taken as the new order (the original's bug 13).
 
 use crate::domain::{Item, Order, MAX_COUNT};
 use crate::files::{self, FileError};

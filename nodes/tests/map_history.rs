@@ -365,3 +365,36 @@ fn facts_bound_recent_decisions_and_track_branches() {
     assert!(last(Direction::Right) > last(Direction::Straight));
     assert!(f.visited_instances.is_empty());
 }
+
+#[test]
+fn a_resumed_history_rebuilds_its_facts_and_appends() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("history.jsonl");
+    let clock = HistoryClock::new(50.0);
+    {
+        let mut w = HistoryWriter::create(&p, clock).unwrap();
+        w.record(
+            1.0,
+            decision(
+                "junction_1",
+                Direction::Left,
+                Target::Store(StoreType::Cafe),
+            ),
+        )
+        .unwrap();
+    }
+    let mut w = HistoryWriter::open_append(&p, clock).unwrap();
+    assert!(w
+        .facts()
+        .is_visited("junction_1", Direction::Left, Poi::Store(StoreType::Cafe)));
+    w.record(
+        2.0,
+        decision("junction_2", Direction::Straight, Target::Continue),
+    )
+    .unwrap();
+    assert_eq!(read_jsonl(&p).unwrap().len(), 2);
+    assert_eq!(w.facts().decisions, 2);
+    // A missing file starts empty.
+    let w = HistoryWriter::open_append(&dir.path().join("new.jsonl"), clock).unwrap();
+    assert_eq!(w.facts().decisions, 0);
+}

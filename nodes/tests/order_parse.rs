@@ -224,3 +224,36 @@ fn never_panics_on_odd_text() {
     // 1000 burgers are clamped, not overflowed.
     assert_eq!(counts(&"burger ".repeat(1000)).hamburger, 20);
 }
+
+mod properties {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 512, rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed), ..ProptestConfig::default() })]
+
+        /// Any text: no panic, every count within 0..=20, never an all-zero order.
+        #[test]
+        fn any_text_gives_bounded_counts(text in ".{0,200}") {
+            if let Ok(p) = parse_order_text(&text) {
+                for i in Item::ALL {
+                    prop_assert!(p.order.get(i) <= 20);
+                }
+                prop_assert!(!p.order.is_complete());
+            }
+        }
+
+        /// Word salads of order vocabulary keep the same invariants.
+        #[test]
+        fn order_vocabulary_salad(words in proptest::collection::vec(prop::sample::select(vec![
+            "two", "a", "burgers", "iced", "latte", "meds", "and", "25", "first", "aid", "kit",
+            "another", "cold", "brew", "hot", "coffee", "x", "3", ",", "pizza", "no", "twenty", "one",
+        ]), 0..30)) {
+            let text = words.join(" ");
+            if let Ok(p) = parse_order_text(&text) {
+                prop_assert!(Item::ALL.iter().all(|&i| p.order.get(i) <= 20));
+                prop_assert!(!p.order.is_complete());
+            }
+        }
+    }
+}

@@ -695,3 +695,85 @@ fn every_authors_junction_and_many_orders_give_valid_actions() {
         }
     }
 }
+
+mod properties {
+    use super::*;
+    use canopy_nodes::domain::Poi;
+    use canopy_nodes::semantic_map::format_pair;
+    use proptest::prelude::*;
+
+    fn poi() -> impl Strategy<Value = Poi> {
+        prop::sample::select(vec![
+            Poi::Pickup,
+            Poi::Store(canopy_nodes::domain::StoreType::Cafe),
+            Poi::Store(canopy_nodes::domain::StoreType::Pharmacy),
+            Poi::Store(canopy_nodes::domain::StoreType::HamburgerStore),
+            Poi::Store(canopy_nodes::domain::StoreType::ConvenienceStore),
+        ])
+    }
+
+    fn record(i: usize) -> impl Strategy<Value = JunctionRecord> {
+        (
+            proptest::collection::vec((prop::sample::select(Direction::ALL.to_vec()), poi()), 1..4),
+            -5.0f64..5.0,
+            -5.0f64..5.0,
+            -4.0f64..4.0,
+        )
+            .prop_map(move |(pairs, x, y, yaw)| {
+                let mut p: Vec<String> = pairs.iter().map(|&(d, q)| format_pair(d, q)).collect();
+                p.sort();
+                p.dedup();
+                JunctionRecord {
+                    name: format!("junction_{}", i + 1),
+                    poi_pairs: p,
+                    created_at_unix: 0.0,
+                    robot_pose_2d: RobotPose2d { x, y, z: 0.0, yaw },
+                }
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 400, rng_algorithm: proptest::test_runner::RngAlgorithm::ChaCha, rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed), ..ProptestConfig::default() })]
+
+        /// Any map, order and history: a valid action, never pickup while
+        /// shopping, never a store once complete, never a visited store.
+        #[test]
+        fn always_a_valid_action(
+            recs in (1usize..6).prop_flat_map(|n| (0..n).map(record).collect::<Vec<_>>()),
+            counts in proptest::collection::vec(0u32..3, 4),
+            tried in proptest::collection::vec((0usize..6, prop::sample::select(Direction::ALL.to_vec()), any::<bool>()), 0..10),
+        ) {
+            let o = order(counts[0], counts[1], counts[2], counts[3]);
+            let kinds: Vec<EventKind> = tried
+                .iter()
+                .filter_map(|&(ji, d, enter)| {
+                    let jr = recs.get(ji)?;
+                    let target = match jr.pois_in(d).first() {
+                        Some(Poi::Store(s)) if enter => Target::Store(*s),
+                        _ => Target::Continue,
+                    };
+                    Some(EventKind::Decision {
+                        junction: jr.name.clone(),
+                        action: NextAction::new(d, target),
+                        policy: "rule".into(),
+                        reason: String::new(),
+                    })
+                })
+                .collect();
+            let facts = facts_of(kinds);
+            let input = DecisionInput {
+                order: o,
+                junction: recs[0].clone(),
+                map: SemanticMap { junctions: recs.clone() },
+                facts: facts.clone(),
+                pose: None,
+            };
+            let d = RulePolicy::default().decide(&input).unwrap();
+            prop_assert_eq!(validate(&d.action, &recs[0], &o), Ok(()));
+            if let Target::Store(s) = d.action.target {
+                prop_assert!(!facts.is_visited(&recs[0].name, d.action.direction, Poi::Store(s)));
+            }
+            prop_assert!(d.reason.starts_with('['));
+        }
+    }
+}
