@@ -279,8 +279,9 @@ fn normalise_url(url: &str) -> Result<String, LlmConfigError> {
     Ok(s.strip_suffix("/chat/completions").unwrap_or(&s).to_owned())
 }
 
-/// `scheme://user:pass@host` → `scheme://<redacted>@host`, for error messages.
-fn redact_userinfo(s: &str) -> String {
+/// `scheme://user:pass@host` → `scheme://<redacted>@host`: a URL as given
+/// by a user, safe to print or to record in a trace header.
+pub fn redact_userinfo(s: &str) -> String {
     match (s.find("://"), s.find('@')) {
         (Some(a), Some(b)) if b > a => format!("{}<redacted>{}", &s[..a + 3], &s[b..]),
         _ => s.to_owned(),

@@ -19,6 +19,38 @@
 //! The model only ever chooses among discrete, validated answers; every
 //! fault falls back to the deterministic rule parser or policy, and every
 //! exchange is logged with the rule answer for comparison.
+//!
+//! # Wiring into leaves
+//!
+//! One run holds at most one [`LlmClient`] (`Arc`, one worker thread) and
+//! one [`SharedLlmLog`]; [`LlmServices`] bundles them. A leaf follows the
+//! start / poll / cancel shape, so the tick never blocks:
+//!
+//! ```ignore
+//! // decide_next_action { policy: llm }
+//! fn on_start(&mut self, ctx) -> Status {
+//!     let input = DecisionInput { /* order, junction, map, facts, pose */ };
+//!     self.pending = Some(self.policy.start(&input, ctx.now())); // LlmPolicy
+//!     self.on_running(ctx)
+//! }
+//! fn on_running(&mut self, ctx) -> Status {
+//!     match self.pending.as_mut().map(|p| p.poll()) {
+//!         Some(Poll::Ready(out)) => {
+//!             self.pending = None;
+//!             if out.source == AnswerSource::Fallback { /* count a policy fallback */ }
+//!             match out.decision { Ok(d) => { /* write d.action */ Status::Success }
+//!                                  Err(_) => Status::Failure } // no pairs: no valid action
+//!         }
+//!         _ => Status::Running,
+//!     }
+//! }
+//! fn on_halted(&mut self, _ctx) { if let Some(p) = self.pending.take() { p.cancel() } }
+//! ```
+//!
+//! `parse_order { source: llm }` is the same with [`LlmOrderParser`] and
+//! [`PendingOrder`]. While [`LlmClient::in_flight`] holds, the simulator
+//! must not run simulated time faster than wall time; the run summary
+//! takes [`LlmSummary`] from the log.
 
 pub mod client;
 pub mod config;
