@@ -7,9 +7,13 @@
 //! `canopy decide` need no files.
 
 use crate::domain::Order;
+use crate::history::{EventKind, HistoryClock, HistoryFacts, HistoryWriter};
+use crate::llm::{LlmClient, LlmLog, SharedLlmLog};
+use crate::semantic_map::SemanticMap;
 use canopy_port::{Robot, Stamped, TagDetection};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Where a run writes its files (DESIGN.md "canopy run").
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -173,6 +177,22 @@ pub struct Env<R> {
     pub failures: Vec<String>,
     /// File writes that failed (the run goes on; the summary reports them).
     pub io_errors: Vec<String>,
+    /// The semantic map (a run may start from an existing one).
+    pub map: SemanticMap,
+    /// The run's clock for history events.
+    pub clock: HistoryClock,
+    /// `history.jsonl`, when writing files.
+    pub history: Option<HistoryWriter>,
+    /// The bounded facts of the history so far (kept with or without a file).
+    pub facts: HistoryFacts,
+    /// The LLM endpoint (`None`: the llm policy and parser fall back to rules).
+    pub llm_client: Option<Arc<LlmClient>>,
+    /// The LLM log (`llm_log.jsonl`, or memory only).
+    pub llm_log: SharedLlmLog,
+    /// Decisions that were meant to come from the LLM but came from the rules.
+    pub policy_fallbacks: u32,
+    /// Latest order text received (from a port, a parameter or the robot).
+    pub order_text: Option<String>,
 }
 
 /// The most failure reasons kept.
@@ -191,18 +211,70 @@ impl<R: Robot> Env<R> {
             current_junction: None,
             failures: Vec::new(),
             io_errors: Vec::new(),
+            map: SemanticMap::new(),
+            clock: HistoryClock::new(0.0),
+            history: None,
+            facts: HistoryFacts::default(),
+            llm_client: None,
+            llm_log: LlmLog::memory().shared(),
+            policy_fallbacks: 0,
+            order_text: None,
         }
     }
 
-    /// An environment writing the run's files into `dir` (created if needed).
-    pub fn with_out_dir(robot: R, dir: &Path) -> Result<Self, crate::env::EnvError> {
+    /// An environment writing the run's files into `dir` (created if
+    /// needed): `history.jsonl` and `llm_log.jsonl` are created at once, the
+    /// map and order files when first written. `run_start_unix` (read once
+    /// by the run's owner, never inside a tick) anchors the history clock.
+    pub fn with_out_dir(robot: R, dir: &Path, run_start_unix: f64) -> Result<Self, EnvError> {
         std::fs::create_dir_all(dir).map_err(|e| EnvError::OutDir {
             path: dir.to_path_buf(),
-            source: e,
+            message: e.to_string(),
         })?;
         let mut env = Env::new(robot);
         env.out = OutPaths::new(dir);
+        env.clock = HistoryClock::new(run_start_unix);
+        if let Some(p) = env.out.history() {
+            env.history = Some(
+                HistoryWriter::create(&p, env.clock).map_err(|e| EnvError::File(e.to_string()))?,
+            );
+        }
+        if let Some(p) = env.out.llm_log() {
+            env.llm_log = LlmLog::create(&p)
+                .map_err(|e| EnvError::File(e.to_string()))?
+                .shared();
+        }
         Ok(env)
+    }
+
+    /// Records a history event at robot time `t`: into the facts, and into
+    /// `history.jsonl` when writing files (a write error is kept, not fatal).
+    pub fn record_event(&mut self, t: f64, kind: EventKind) {
+        let ev = self.clock.event(t, kind);
+        self.facts.apply(&ev);
+        if let Some(w) = self.history.as_mut() {
+            if let Err(e) = w.record(t, ev.kind) {
+                self.note_io_error(e.to_string());
+            }
+        }
+    }
+
+    /// Saves the semantic map into the out directory (no-op without one).
+    pub fn save_map(&mut self) {
+        if let Some(p) = self.out.semantic_map() {
+            if let Err(e) = self.map.save(&p) {
+                self.note_io_error(e.to_string());
+            }
+        }
+    }
+
+    /// Writes the remaining order into the out directory's order file.
+    pub fn save_order(&mut self) {
+        if let Some(p) = self.out.order() {
+            if let Err(e) = crate::order::write_order_file(&p, &self.order.remaining) {
+                self.note_io_error(e.to_string());
+            }
+        }
     }
 
     /// Takes in the latest tag frame (cheap when it was seen already).
@@ -232,12 +304,10 @@ impl<R: Robot> Env<R> {
 /// Errors setting up an environment.
 #[derive(Debug, thiserror::Error)]
 pub enum EnvError {
-    #[error("cannot create the output directory {path}: {source}")]
-    OutDir {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("cannot create the output directory {path}: {message}")]
+    OutDir { path: PathBuf, message: String },
+    #[error("{0}")]
+    File(String),
 }
 
 #[cfg(test)]

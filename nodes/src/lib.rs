@@ -13,3 +13,4 @@ pub mod env;
 pub mod primitives;
 pub mod registry;
 pub mod types;
+pub mod leaves;

@@ -8,6 +8,7 @@
 
 use crate::conditions as c;
 use crate::env::Env;
+use crate::leaves as l;
 use crate::primitives as p;
 use canopy_port::Robot;
 use canopy_runtime::ir::Value;
@@ -167,8 +168,43 @@ pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
     add(reg, p::backup::spec(), |cfg| {
         Ok(Box::new(p::backup::BackupLeaf::from_config(cfg)?))
     });
+    add(reg, p::enter_store::spec(), |cfg| {
+        Ok(Box::new(p::enter_store::EnterStoreLeaf::from_config(cfg)?))
+    });
+    add(reg, p::grasp::spec(), |cfg| {
+        Ok(Box::new(p::grasp::GraspLeaf::from_config(cfg)?))
+    });
     add(reg, p::pickup::spec(), |cfg| {
         Ok(Box::new(p::pickup::PickupLeaf::from_config(cfg)?))
+    });
+
+    // Mission leaves.
+    add(reg, l::semantic_mapping::spec(), |cfg| {
+        Ok(Box::new(
+            l::semantic_mapping::SemanticMappingLeaf::from_config(cfg)?,
+        ))
+    });
+    add(reg, l::parse_order::spec(), |cfg| {
+        Ok(Box::new(l::parse_order::ParseOrderLeaf::from_config(cfg)?))
+    });
+    add(reg, l::decide_next_action::spec(), |cfg| {
+        Ok(Box::new(
+            l::decide_next_action::DecideNextActionLeaf::from_config(cfg)?,
+        ))
+    });
+    add(reg, l::bookkeeping::start_cooldown_spec(), |_| {
+        Ok(Box::new(l::bookkeeping::StartCooldown))
+    });
+    add(reg, l::bookkeeping::note_recovery_spec(), |cfg| {
+        Ok(Box::new(l::bookkeeping::NoteRecovery {
+            reason: cfg.str("reason")?.to_string(),
+        }))
+    });
+    add(reg, l::bookkeeping::stop_base_spec(), |_| {
+        Ok(Box::new(l::bookkeeping::StopBase))
+    });
+    add(reg, l::bookkeeping::set_next_action_spec(), |cfg| {
+        Ok(Box::new(l::bookkeeping::SetNextAction::from_config(cfg)?))
     });
 
     // Conditions.

@@ -18,8 +18,8 @@
 //! wrapper that claims the base and moves data through ports.
 
 pub mod backup;
-// pub mod enter_store;
-// pub mod grasp;
+pub mod enter_store;
+pub mod grasp;
 pub mod pickup;
 pub mod post_grasp_turn;
 pub mod pre_enter;
@@ -300,6 +300,38 @@ impl MotionSeq {
             }
         }
     }
+}
+
+/// The detector class of a store type's icon.
+pub fn store_class(s: crate::domain::StoreType) -> canopy_port::DetClass {
+    use crate::domain::StoreType as S;
+    use canopy_port::DetClass as D;
+    match s {
+        S::ConvenienceStore => D::ConvenienceStore,
+        S::HamburgerStore => D::HamburgerStore,
+        S::Pharmacy => D::Pharmacy,
+        S::Cafe => D::Cafe,
+    }
+}
+
+/// The detector class of an item.
+pub fn item_class(i: crate::domain::Item) -> canopy_port::DetClass {
+    use crate::domain::Item as I;
+    use canopy_port::DetClass as D;
+    match i {
+        I::Hamburger => D::Hamburger,
+        I::IcedCoffee => D::IcedCoffee,
+        I::HotCoffee => D::HotCoffee,
+        I::Medicine => D::Medicine,
+    }
+}
+
+/// The item a detector class is, if it is one.
+pub fn class_item(c: canopy_port::DetClass) -> Option<crate::domain::Item> {
+    crate::domain::Item::ALL
+        .iter()
+        .copied()
+        .find(|&i| item_class(i) == c)
 }
 
 /// The latest odometry pose, if any.

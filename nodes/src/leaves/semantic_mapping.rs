@@ -1,0 +1,157 @@
+//! `semantic_mapping` (original SM + HM): hold the base still for a window,
+//! collect the signboard detections, pair each arrow with its icon
+//! ([`crate::signboard::pair_window`]), merge the junction into the map
+//! (same junction and heading: 0.3 m / 20°), save `semantic_map.json`
+//! atomically, log the visit, and write the junction name to a port.
+//!
+//! Fails cleanly when nothing usable was seen (the original SIM node waited
+//! forever, bug 3); either way the approach cooldown starts when it ends.
+
+use crate::env::Env;
+use crate::history::EventKind;
+use crate::primitives::{claim_base, odom, stop};
+use crate::registry::{fparam, iparam, out_port};
+use crate::signboard::{pair_window, PairingConfig, SignFrame};
+use crate::types::STRING;
+use canopy_port::Robot;
+use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+
+/// The `semantic_mapping` leaf.
+pub struct SemanticMappingLeaf {
+    duration: f64,
+    max_duration: f64,
+    pairing: PairingConfig,
+    junction_out: OutPort<String>,
+    started_at: f64,
+    last_seq: Option<u64>,
+    frames: Vec<SignFrame>,
+}
+
+impl SemanticMappingLeaf {
+    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+        let pairing = PairingConfig {
+            min_confidence: cfg.f64("min_confidence")? as f32,
+            min_votes: cfg.i64("min_votes")?.clamp(1, i64::from(u32::MAX)) as u32,
+            min_share: cfg.f64("min_share")?,
+            ..PairingConfig::default()
+        };
+        Ok(SemanticMappingLeaf {
+            duration: cfg.f64("duration")?,
+            max_duration: cfg.f64("max_duration")?,
+            pairing,
+            junction_out: cfg.output("junction")?,
+            started_at: 0.0,
+            last_seq: None,
+            frames: Vec::with_capacity(64),
+        })
+    }
+
+    fn collect<R: Robot>(&mut self, env: &Env<R>) {
+        if let Some(f) = env.robot.sign_detections() {
+            // Only frames captured inside the window, each once.
+            if self.last_seq != Some(f.seq) && f.stamp >= self.started_at {
+                self.last_seq = Some(f.seq);
+                self.frames.push(SignFrame {
+                    stamp: f.stamp,
+                    detections: f.data.clone(),
+                });
+            }
+        }
+    }
+
+    fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        let now = ctx.now();
+        ctx.env.last_mapping_end = Some(now);
+        let pairing = match pair_window(&self.frames, &self.pairing) {
+            Ok(p) => p,
+            Err(e) => {
+                ctx.env.counters.mapping_failures += 1;
+                let path = ctx.node_path().to_string();
+                ctx.env.note_failure(&path, &e.to_string());
+                return Status::Failure;
+            }
+        };
+        let Some(pose) = odom(ctx.env) else {
+            ctx.env.counters.mapping_failures += 1;
+            let path = ctx.node_path().to_string();
+            ctx.env
+                .note_failure(&path, "no odometry pose for the junction");
+            return Status::Failure;
+        };
+        let pairs = pairing.pair_values();
+        let unix = ctx.env.clock.run_start_unix + now;
+        let (name, _kind) = ctx.env.map.merge_observation(pose, &pairs, unix);
+        ctx.env.save_map();
+        let (rec_pose, rec_pairs) = match ctx.env.map.get(&name) {
+            Some(j) => (j.robot_pose_2d, j.poi_pairs.clone()),
+            None => (pose.into(), Vec::new()),
+        };
+        ctx.env.record_event(
+            now,
+            EventKind::JunctionVisit {
+                junction: name.clone(),
+                pose: rec_pose,
+                pairs: rec_pairs,
+            },
+        );
+        ctx.env.counters.junctions_mapped += 1;
+        ctx.env.current_junction = Some(name.clone());
+        ctx.set(&self.junction_out, name);
+        Status::Success
+    }
+}
+
+impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        self.started_at = ctx.now();
+        self.last_seq = None;
+        self.frames.clear();
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        if !claim_base(ctx) {
+            return Status::Failure;
+        }
+        // The robot holds still while it reads the board.
+        stop(ctx.env);
+        self.collect(ctx.env);
+        let elapsed = ctx.now() - self.started_at;
+        let seen_any = self
+            .frames
+            .iter()
+            .any(|f| f.detections.iter().any(|d| d.class.is_direction()));
+        // The window may run on to max_duration only while nothing was seen.
+        if elapsed < self.duration || (!seen_any && elapsed < self.max_duration) {
+            return Status::Running;
+        }
+        self.finish(ctx)
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        stop(ctx.env);
+        self.frames.clear();
+    }
+}
+
+/// The registry entry.
+pub fn spec() -> NodeSpec {
+    NodeSpec {
+        type_name: "semantic_mapping",
+        category: LeafCategory::Action,
+        doc: "Hold still, pair signboard arrows with icons over a window, merge the junction into the map, save it and log the visit",
+        params: vec![
+            fparam("duration", 2.2, 0.1, 60.0, "mapping window (semantic_mapping_duration), s"),
+            fparam("max_duration", 3.0, 0.1, 60.0, "longest window while no arrow was seen, s"),
+            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore detections below this confidence"),
+            iparam("min_votes", 1, 1, 1000, "frames a direction's winning POI needs"),
+            fparam("min_share", 0.3, 0.0, 1.0, "share of sign frames a direction's winner needs"),
+        ],
+        ports: vec![out_port(
+            "junction",
+            STRING,
+            Some("junction"),
+            "name of the junction mapped (junction_<n>)",
+        )],
+    }
+}

@@ -1,0 +1,515 @@
+//! `enter_store` (original ES): find the target store's icon with the sign
+//! camera, turn to face it, strafe until it is centred in the image.
+//!
+//! 1. Look straight ahead; if the icon is not seen, look left by
+//!    `scan_angle_deg`, then right by the same, then turn back. After a
+//!    first full miss drive `forward_distance` and scan once more; a second
+//!    miss is a Failure.
+//! 2. The side is where the icon lies relative to the heading the leaf
+//!    started with (left/right); it goes to the `side` port.
+//! 3. Turn to face that side: `full_angle_deg` from the start heading,
+//!    closed-loop on odometry.
+//! 4. Strafe (mecanum vy) until the icon's image x is within
+//!    `center_tolerance` px of the image centre; `sideways_timeout` bounds it.
+//!
+//! Fixes of the original (bug 15): a look counts only frames captured after
+//! the robot stopped in that pose, and only new frames (by `seq`), never
+//! detections up to 2.5 s old taken during a rotation; the label comes from
+//! a typed port, not unguarded JSON.
+
+use super::{claim_base, odom, stop, store_class, wrap_angle, Advance, Motion, Turn};
+use crate::domain::{Direction, NextAction, StoreType, Target};
+use crate::env::Env;
+use crate::history::EventKind;
+use crate::registry::{fparam, in_port, out_port, sparam};
+use crate::types::{DIRECTION, NEXT_ACTION};
+use canopy_port::{CameraInfo, DetClass, Detection, Robot, Twist};
+use canopy_runtime::{
+    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status,
+};
+
+/// Parameters (defaults: the original's SIM launch; code values where the
+/// launch sets none).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnterStoreParams {
+    pub center_tolerance: f64,
+    pub rotation_speed: f64,
+    pub forward_speed: f64,
+    pub side_speed: f64,
+    pub scan_angle_deg: f64,
+    pub full_angle_deg: f64,
+    pub forward_distance: f64,
+    /// How long one look waits for a fresh frame showing the icon, s.
+    pub det_timeout: f64,
+    pub sideways_timeout: f64,
+    /// Detections below this confidence are ignored.
+    pub min_confidence: f32,
+}
+
+impl Default for EnterStoreParams {
+    fn default() -> Self {
+        EnterStoreParams {
+            center_tolerance: 20.0,
+            rotation_speed: 0.5,
+            forward_speed: 0.5,
+            side_speed: 0.3,
+            scan_angle_deg: 45.0,
+            full_angle_deg: 90.0,
+            forward_distance: 1.5,
+            det_timeout: 0.5,
+            sideways_timeout: 15.0,
+            min_confidence: 0.3,
+        }
+    }
+}
+
+/// Bearing of image column `u` from the optical axis, radians, left +.
+pub fn pixel_bearing(cam: &CameraInfo, u: f64) -> f64 {
+    let half_w = cam.width as f64 * 0.5;
+    let f = half_w / (cam.hfov * 0.5).tan().max(1e-9);
+    ((half_w - u) / f).atan()
+}
+
+/// The best detection of `class` in a frame (largest box: the nearest).
+pub fn best_detection(dets: &[Detection], class: DetClass, min_conf: f32) -> Option<Detection> {
+    dets.iter()
+        .filter(|d| d.class == class && d.confidence >= min_conf)
+        .max_by(|a, b| {
+            let area = |d: &Detection| (d.bbox.x2 - d.bbox.x1) * (d.bbox.y2 - d.bbox.y1);
+            area(a).total_cmp(&area(b))
+        })
+        .copied()
+}
+
+/// Lateral command that centres an icon at column `u` (image width `w`):
+/// move right (vy < 0) when the icon is right of centre; slows within four
+/// tolerances of the centre. `None` when centred.
+pub fn centering_command(u: f64, w: f64, tol: f64, speed: f64) -> Option<f64> {
+    let err = u - w * 0.5;
+    if err.abs() <= tol {
+        return None;
+    }
+    let k = (err.abs() / (4.0 * tol.max(1.0))).clamp(0.15, 1.0);
+    Some(-err.signum() * speed * k)
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// Stopped, looking at frames captured after `since`.
+    Look { since: f64 },
+    /// Turning between looks (scan), then look again.
+    ScanTurn(Turn),
+    /// Driving forward after a first full miss.
+    Forward(Advance),
+    /// Turning to face the store.
+    Face(Turn),
+    /// Strafing to centre the icon.
+    Strafe { since: f64 },
+}
+
+/// The store-entry state.
+#[derive(Clone, Debug)]
+pub struct EnterStore {
+    pub params: EnterStoreParams,
+    /// The icon looked for.
+    pub target: DetClass,
+    phase: Phase,
+    /// 0 look ahead, 1 look left, 2 look right, 3 turning back.
+    stage: u8,
+    misses: u8,
+    /// Heading when the leaf started (the corridor heading).
+    start_yaw: Option<f64>,
+    last_seq: Option<u64>,
+    side: Option<Direction>,
+    /// Predicted sign of the icon's bearing once facing (for strafing blind).
+    blind_dir: f64,
+    /// Why it failed, when it did.
+    pub failure: Option<&'static str>,
+}
+
+impl EnterStore {
+    pub fn new(params: EnterStoreParams, target: DetClass) -> Self {
+        EnterStore {
+            params,
+            target,
+            phase: Phase::Look { since: 0.0 },
+            stage: 0,
+            misses: 0,
+            start_yaw: None,
+            last_seq: None,
+            side: None,
+            blind_dir: -1.0,
+            failure: None,
+        }
+    }
+
+    /// Starts over, looking for `target`.
+    pub fn reset(&mut self, target: DetClass, now: f64) {
+        *self = EnterStore::new(self.params, target);
+        self.phase = Phase::Look { since: now };
+    }
+
+    /// The side the store was found on, once known.
+    pub fn side(&self) -> Option<Direction> {
+        self.side
+    }
+
+    fn fail(&mut self, r: &'static str) -> Status {
+        self.failure = Some(r);
+        Status::Failure
+    }
+
+    /// A new frame captured after `since` showing the target, if any.
+    fn fresh_sighting<R: Robot>(&mut self, env: &Env<R>, since: f64) -> Option<Detection> {
+        let f = env.robot.sign_detections()?;
+        if self.last_seq == Some(f.seq) || f.stamp <= since {
+            return None;
+        }
+        self.last_seq = Some(f.seq);
+        best_detection(&f.data, self.target, self.params.min_confidence)
+    }
+
+    fn scan_turn(&mut self, angle_deg: f64, now: f64) {
+        self.phase = Phase::ScanTurn(Turn::with_default_timeout(
+            angle_deg.to_radians(),
+            self.params.rotation_speed,
+            now,
+        ));
+    }
+
+    /// One tick; commands the base (the caller has claimed it).
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+        let p = self.params;
+        let Some(pose) = odom(env) else {
+            stop(env);
+            return self.fail("no odometry");
+        };
+        let start_yaw = *self.start_yaw.get_or_insert(pose.yaw);
+        let cam = env.robot.sign_camera();
+        match self.phase {
+            Phase::Look { since } => {
+                stop(env);
+                if let Some(d) = self.fresh_sighting(env, since) {
+                    let (u, _) = d.bbox.center();
+                    let bearing = wrap_angle(pose.yaw - start_yaw) + pixel_bearing(&cam, u);
+                    let side = if bearing >= 0.0 {
+                        Direction::Left
+                    } else {
+                        Direction::Right
+                    };
+                    self.side = Some(side);
+                    let sgn = if side == Direction::Left { 1.0 } else { -1.0 };
+                    let goal = start_yaw + sgn * p.full_angle_deg.to_radians();
+                    self.blind_dir = (bearing - sgn * p.full_angle_deg.to_radians()).signum();
+                    self.phase = Phase::Face(Turn::with_default_timeout(
+                        wrap_angle(goal - pose.yaw),
+                        p.rotation_speed,
+                        now,
+                    ));
+                    return Status::Running;
+                }
+                if now - since < p.det_timeout {
+                    return Status::Running;
+                }
+                // Nothing in this look: next step of the scan.
+                match self.stage {
+                    0 => {
+                        self.stage = 1;
+                        self.scan_turn(p.scan_angle_deg, now);
+                    }
+                    1 => {
+                        self.stage = 2;
+                        self.scan_turn(-2.0 * p.scan_angle_deg, now);
+                    }
+                    _ => {
+                        self.stage = 3;
+                        self.scan_turn(p.scan_angle_deg, now);
+                    }
+                }
+                Status::Running
+            }
+            Phase::ScanTurn(mut t) => match t.step(Some(pose.yaw), now) {
+                Motion::Cmd(c) => {
+                    env.robot.command_velocity(c);
+                    self.phase = Phase::ScanTurn(t);
+                    Status::Running
+                }
+                Motion::Done => {
+                    stop(env);
+                    if self.stage < 3 {
+                        self.phase = Phase::Look { since: now };
+                        return Status::Running;
+                    }
+                    // Back at the start heading after a full miss.
+                    self.misses += 1;
+                    if self.misses >= 2 {
+                        return self.fail("store icon not found");
+                    }
+                    self.stage = 0;
+                    self.phase = Phase::Forward(Advance::with_default_timeout(
+                        p.forward_distance,
+                        p.forward_speed,
+                        now,
+                    ));
+                    Status::Running
+                }
+                Motion::Failed(r) => {
+                    stop(env);
+                    self.fail(r)
+                }
+            },
+            Phase::Forward(mut a) => match a.step(Some(pose), now) {
+                Motion::Cmd(c) => {
+                    env.robot.command_velocity(c);
+                    self.phase = Phase::Forward(a);
+                    Status::Running
+                }
+                Motion::Done => {
+                    stop(env);
+                    self.phase = Phase::Look { since: now };
+                    Status::Running
+                }
+                Motion::Failed(r) => {
+                    stop(env);
+                    self.fail(r)
+                }
+            },
+            Phase::Face(mut t) => match t.step(Some(pose.yaw), now) {
+                Motion::Cmd(c) => {
+                    env.robot.command_velocity(c);
+                    self.phase = Phase::Face(t);
+                    Status::Running
+                }
+                Motion::Done => {
+                    stop(env);
+                    self.phase = Phase::Strafe { since: now };
+                    Status::Running
+                }
+                Motion::Failed(r) => {
+                    stop(env);
+                    self.fail(r)
+                }
+            },
+            Phase::Strafe { since } => {
+                if now - since > p.sideways_timeout {
+                    stop(env);
+                    return self.fail("could not centre on the store icon");
+                }
+                let fresh = self.fresh_sighting(env, since);
+                match fresh {
+                    Some(d) => {
+                        let (u, _) = d.bbox.center();
+                        match centering_command(
+                            u,
+                            cam.width as f64,
+                            p.center_tolerance,
+                            p.side_speed,
+                        ) {
+                            Some(vy) => {
+                                self.blind_dir = -vy.signum();
+                                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                                Status::Running
+                            }
+                            None => {
+                                stop(env);
+                                Status::Success
+                            }
+                        }
+                    }
+                    None => {
+                        // No new frame this tick: keep the last command while the
+                        // stream is fresh; strafe toward the predicted side when blind.
+                        let stale = env
+                            .robot
+                            .sign_detections()
+                            .map_or(true, |f| now - f.stamp > p.det_timeout);
+                        let seen_recently = self.last_seq.is_some() && !stale;
+                        if !seen_recently {
+                            let vy = -self.blind_dir * p.side_speed;
+                            env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                        }
+                        Status::Running
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The `enter_store` leaf.
+pub struct EnterStoreLeaf {
+    core: EnterStore,
+    store_param: Option<StoreType>,
+    action: InPort<NextAction>,
+    side_out: OutPort<Direction>,
+    /// The store and direction of this entry (for the history).
+    entry: Option<(StoreType, Option<Direction>)>,
+}
+
+impl EnterStoreLeaf {
+    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+        let store = cfg.str("store")?;
+        let store_param = if store.is_empty() {
+            None
+        } else {
+            Some(
+                StoreType::from_label(store).ok_or_else(|| BuildError::Param {
+                    path: cfg.path.clone(),
+                    param: "store".into(),
+                    message: format!("`{store}` is not a store type"),
+                })?,
+            )
+        };
+        Ok(EnterStoreLeaf {
+            core: EnterStore::new(
+                EnterStoreParams {
+                    center_tolerance: cfg.f64("center_tolerance")?,
+                    rotation_speed: cfg.f64("rotation_speed")?,
+                    forward_speed: cfg.f64("forward_speed")?,
+                    side_speed: cfg.f64("side_speed")?,
+                    scan_angle_deg: cfg.f64("scan_angle_deg")?,
+                    full_angle_deg: cfg.f64("full_angle_deg")?,
+                    forward_distance: cfg.f64("forward_distance")?,
+                    det_timeout: cfg.f64("det_timeout")?,
+                    sideways_timeout: cfg.f64("sideways_timeout")?,
+                    min_confidence: cfg.f64("min_confidence")? as f32,
+                },
+                DetClass::Cafe,
+            ),
+            store_param,
+            action: cfg.input("action")?,
+            side_out: cfg.output("side")?,
+            entry: None,
+        })
+    }
+
+    fn record<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, success: bool) {
+        let Some((store, dir)) = self.entry.take() else {
+            return;
+        };
+        if success {
+            ctx.env.counters.stores_entered += 1;
+        }
+        let junction = ctx.env.current_junction.clone().unwrap_or_default();
+        let now = ctx.now();
+        ctx.env.record_event(
+            now,
+            EventKind::StoreEntry {
+                junction,
+                direction: dir.unwrap_or(Direction::Straight),
+                store,
+                success,
+            },
+        );
+    }
+}
+
+impl<R: Robot> Leaf<Env<R>> for EnterStoreLeaf {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        let action = ctx.get(&self.action).copied();
+        let store = self.store_param.or(match action.map(|a| a.target) {
+            Some(Target::Store(s)) => Some(s),
+            _ => None,
+        });
+        let Some(store) = store else {
+            let path = ctx.node_path().to_string();
+            ctx.env
+                .note_failure(&path, "no store to enter (next action is not a store)");
+            return Status::Failure;
+        };
+        self.entry = Some((store, action.map(|a| a.direction)));
+        self.core.reset(store_class(store), ctx.now());
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        if !claim_base(ctx) {
+            return Status::Failure;
+        }
+        let now = ctx.now();
+        let s = self.core.tick(ctx.env, now);
+        if let Some(side) = self.core.side() {
+            ctx.set(&self.side_out, side);
+        }
+        match s {
+            Status::Running => {}
+            Status::Success => {
+                stop(ctx.env);
+                self.record(ctx, true);
+            }
+            Status::Failure => {
+                stop(ctx.env);
+                let path = ctx.node_path().to_string();
+                ctx.env
+                    .note_failure(&path, self.core.failure.unwrap_or("failed"));
+                self.record(ctx, false);
+            }
+        }
+        s
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        stop(ctx.env);
+        self.entry = None;
+    }
+}
+
+/// The registry entry.
+pub fn spec() -> NodeSpec {
+    NodeSpec {
+        type_name: "enter_store",
+        category: LeafCategory::Action,
+        doc: "Scan for the target store's icon, turn to face it, strafe until centred; reports the side it was found on",
+        params: vec![
+            sparam("store", "", &[], "store type to enter (empty: the next action's store)"),
+            fparam("center_tolerance", 20.0, 1.0, 500.0, "centred when the icon is this close to the image centre, px"),
+            fparam("rotation_speed", 0.5, 0.01, 3.0, "turn rate, rad/s"),
+            fparam("forward_speed", 0.5, 0.01, 1.0, "speed of the advance after a missed scan, m/s"),
+            fparam("side_speed", 0.3, 0.01, 1.0, "strafe speed, m/s"),
+            fparam("scan_angle_deg", 45.0, 0.0, 90.0, "look left and right by this much, degrees"),
+            fparam("full_angle_deg", 90.0, 0.0, 180.0, "turn to face the store, from the start heading, degrees"),
+            fparam("forward_distance", 1.5, 0.0, 5.0, "advance after the first missed scan, m"),
+            fparam("det_timeout", 0.5, 0.05, 10.0, "how long each look waits for a fresh sighting, s"),
+            fparam("sideways_timeout", 15.0, 0.5, 120.0, "fail when not centred after strafing this long, s"),
+            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore icon detections below this confidence"),
+        ],
+        ports: vec![
+            in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision naming the store"),
+            out_port("side", DIRECTION, Some("store_side"), "side the store was found on (left/right)"),
+        ],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> CameraInfo {
+        CameraInfo {
+            width: 960,
+            height: 540,
+            hfov: 69.4f64.to_radians(),
+        }
+    }
+
+    #[test]
+    fn pixel_bearing_is_left_positive() {
+        let c = cam();
+        assert!(pixel_bearing(&c, 100.0) > 0.0);
+        assert!(pixel_bearing(&c, 900.0) < 0.0);
+        assert!(pixel_bearing(&c, 480.0).abs() < 1e-12);
+        assert!((pixel_bearing(&c, 0.0) - 34.7f64.to_radians()).abs() < 1e-9);
+    }
+
+    #[test]
+    fn centering_moves_toward_the_icon_and_stops_inside_tolerance() {
+        // Icon right of centre: move right (vy < 0).
+        assert!(centering_command(700.0, 960.0, 20.0, 0.3).unwrap() < 0.0);
+        assert!(centering_command(100.0, 960.0, 20.0, 0.3).unwrap() > 0.0);
+        assert_eq!(centering_command(490.0, 960.0, 20.0, 0.3), None);
+        // Slower near the centre, never above the speed.
+        let near = centering_command(510.0, 960.0, 20.0, 0.3).unwrap().abs();
+        let far = centering_command(900.0, 960.0, 20.0, 0.3).unwrap().abs();
+        assert!(near < far && far <= 0.3);
+    }
+}
