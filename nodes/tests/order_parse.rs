@@ -257,3 +257,16 @@ mod properties {
         }
     }
 }
+
+#[test]
+fn everyday_phrasings() {
+    assert_eq!(
+        counts("Could you get me 2 iced americanos, a hot latte and some painkillers?"),
+        o(0, 2, 1, 1)
+    );
+    assert_eq!(counts("I'd like three cheeseburgers."), o(3, 0, 0, 0));
+    assert_eq!(counts("bring 2x burger"), o(2, 0, 0, 0));
+    assert_eq!(counts("two cold coffees"), o(0, 2, 0, 0));
+    assert_eq!(counts("burgers: 2; iced coffee: 1"), o(2, 1, 0, 0));
+    assert_eq!(counts("HAMBURGER AND MEDS"), o(1, 0, 0, 1));
+}
