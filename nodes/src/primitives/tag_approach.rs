@@ -6,7 +6,9 @@
 //! is gone); a tag unseen for `timeout` seconds is a Failure, and the last
 //! tag distance goes to the `tag_distance` port so the tree can tell "lost
 //! far" (go back to exploring) from "lost near" (try again). `target_id`
-//! restricts the approach to one tag (the original follows any tag).
+//! restricts the approach to one tag (the original follows any tag). The
+//! nearest tag (min z) is chosen when the approach starts and followed while
+//! it stays in view.
 
 use super::{claim_base, odom, sat, stop, Advance, Motion};
 use crate::env::Env;
@@ -193,7 +195,12 @@ impl TagApproach {
         if let Some(f) = env.robot.tags() {
             if self.last_seq != Some(f.seq) {
                 self.last_seq = Some(f.seq);
-                if let Some(d) = nearest_tag(&f.data, p.target_id) {
+                // Stay on the tag being tracked while it is in view: two tags
+                // of one board at equal depth would otherwise swap as the
+                // nearest with noise, and the lateral target would jump.
+                let tracked = self.last.map(|(_, d)| d.id);
+                let same = tracked.and_then(|id| nearest_tag(&f.data, Some(id)));
+                if let Some(d) = same.or_else(|| nearest_tag(&f.data, p.target_id)) {
                     self.last = Some((f.stamp, d));
                     fresh = true;
                 }

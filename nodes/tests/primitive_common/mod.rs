@@ -1,0 +1,178 @@
+//! Shared scene driver of the primitive tests: a tree of one primitive (or
+//! a few nodes) over the built-in simulator, ticked at 20 Hz while the
+//! simulator steps at its own 100 Hz.
+#![allow(dead_code)]
+
+use canopy_nodes::env::Env;
+use canopy_nodes::registry::registry;
+use canopy_port::{
+    CameraInfo, Costmap, DetClass, Detection, GripperState, PortError, Pose2D, Robot, Stamped,
+    TagDetection, Twist,
+};
+use canopy_runtime::{Status, TickOutcome, Tree};
+use canopy_sim::{builtin_world, Sim, SimConfig};
+use std::path::Path;
+
+/// Tick period of the tests, s (20 Hz, the runtime's default rate).
+pub const TICK: f64 = 0.05;
+
+/// The simulator with every velocity command recorded.
+pub struct Rec {
+    pub sim: Sim,
+    /// Commands in order, with the sim time they were sent at.
+    pub cmds: Vec<(f64, Twist)>,
+}
+
+impl Robot for Rec {
+    fn now(&self) -> f64 {
+        self.sim.now()
+    }
+    fn main_gate(&self) -> bool {
+        self.sim.main_gate()
+    }
+    fn odometry(&self) -> Option<Stamped<Pose2D>> {
+        self.sim.odometry()
+    }
+    fn costmap(&self) -> Option<&Stamped<Costmap>> {
+        self.sim.costmap()
+    }
+    fn tags(&self) -> Option<&Stamped<Vec<TagDetection>>> {
+        self.sim.tags()
+    }
+    fn sign_camera(&self) -> CameraInfo {
+        self.sim.sign_camera()
+    }
+    fn sign_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+        self.sim.sign_detections()
+    }
+    fn object_camera(&self) -> CameraInfo {
+        self.sim.object_camera()
+    }
+    fn object_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+        self.sim.object_detections()
+    }
+    fn command_velocity(&mut self, cmd: Twist) {
+        self.cmds.push((self.sim.now(), cmd));
+        self.sim.command_velocity(cmd);
+    }
+    fn start_grasp(&mut self, class: DetClass, point: [f64; 3]) -> Result<(), PortError> {
+        self.sim.start_grasp(class, point)
+    }
+    fn gripper(&self) -> GripperState {
+        self.sim.gripper()
+    }
+    fn reset_gripper(&mut self) {
+        self.sim.reset_gripper()
+    }
+    fn take_order_text(&mut self) -> Option<String> {
+        self.sim.take_order_text()
+    }
+}
+
+/// The default mall with noise-free sensors and no faults.
+pub fn ideal_sim() -> Sim {
+    let world = builtin_world().expect("the built-in world loads");
+    let cfg = SimConfig::ideal(&world);
+    Sim::new(world, cfg)
+}
+
+/// The default mall with its own (noisy) sensor settings and `seed`.
+pub fn noisy_sim(seed: u64) -> Sim {
+    let world = builtin_world().expect("the built-in world loads");
+    Sim::from_world(world, seed)
+}
+
+/// A tree over the simulator and the environment it acts on.
+pub struct Scene {
+    pub tree: Tree<Env<Rec>>,
+    pub env: Env<Rec>,
+    pub ticks: u64,
+}
+
+impl Scene {
+    /// `body`: the YAML of the main tree's root node (indented by the caller
+    /// as a block under `main:`).
+    pub fn new(body: &str, sim: Sim) -> Scene {
+        let text = format!("trees:\n  main:\n{}", indent(body, 4));
+        let reg = registry::<Rec>();
+        let set = canopy_runtime::loader::load_str(Path::new("scene.yaml"), &text, &reg)
+            .unwrap_or_else(|d| panic!("tree does not load: {d:?}\n{text}"));
+        let tree = Tree::build(&set, &reg).unwrap_or_else(|e| panic!("tree does not build: {e}"));
+        Scene {
+            tree,
+            env: Env::new(Rec {
+                sim,
+                cmds: Vec::new(),
+            }),
+            ticks: 0,
+        }
+    }
+
+    /// Puts the robot at `pose` (odometry follows).
+    pub fn place(&mut self, x: f64, y: f64, yaw: f64) {
+        self.env.robot.sim.set_pose(Pose2D { x, y, yaw });
+    }
+
+    pub fn now(&self) -> f64 {
+        self.env.robot.sim.time()
+    }
+
+    /// One tick, then the simulator runs one tick period.
+    pub fn tick(&mut self) -> TickOutcome {
+        let now = self.now();
+        let out = self
+            .tree
+            .tick(&mut self.env, now)
+            .unwrap_or_else(|e| panic!("tick error at {now}: {e}"));
+        self.ticks += 1;
+        self.env.robot.sim.run_for(TICK);
+        out
+    }
+
+    /// Ticks until the tree finishes or `max_s` of sim time passed.
+    pub fn run(&mut self, max_s: f64) -> Option<Status> {
+        let end = self.now() + max_s;
+        while self.now() < end {
+            if let TickOutcome::Finished(s) = self.tick() {
+                return Some(s);
+            }
+        }
+        None
+    }
+
+    /// Ticks until `pred` holds (checked after each tick) or `max_s` passed.
+    pub fn run_until(&mut self, max_s: f64, mut pred: impl FnMut(&Scene) -> bool) -> bool {
+        let end = self.now() + max_s;
+        while self.now() < end {
+            if let TickOutcome::Finished(_) = self.tick() {
+                return pred(self);
+            }
+            if pred(self) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The true pose.
+    pub fn truth(&self) -> Pose2D {
+        self.env.robot.sim.ground_truth().pose
+    }
+
+    /// The last command sent to the base.
+    pub fn last_cmd(&self) -> Option<Twist> {
+        self.env.robot.cmds.last().map(|c| c.1)
+    }
+}
+
+fn indent(s: &str, n: usize) -> String {
+    let pad = " ".repeat(n);
+    s.lines()
+        .map(|l| format!("{pad}{l}\n"))
+        .collect::<String>()
+}
+
+/// Wraps an angle into (−π, π].
+pub fn wrap(a: f64) -> f64 {
+    canopy_nodes::primitives::wrap_angle(a)
+}
