@@ -1,7 +1,6 @@
 //! `canopy`: run, check, test and inspect behavior-tree missions.
 
-mod cli;
-
+use canopy::cli;
 use clap::Parser;
 use std::process::ExitCode;
 

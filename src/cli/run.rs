@@ -1,13 +1,180 @@
-//! `canopy`: Run a mission in the built-in simulator.
+//! `canopy run`: run a mission in the built-in simulator.
+//!
+//! Exit codes: 0 the mission really succeeded (ground truth), 1 it failed
+//! (the reason is printed), 2 bad input (a diagnostic on stderr).
 
+use crate::mission::{self, MissionConfig, MissionError, PolicyChoice, RunOptions};
 use clap::Args;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Run a mission in the built-in simulator.
-#[derive(Args, Debug, Default)]
-pub struct Cmd {}
+#[derive(Args, Debug, Clone)]
+pub struct Cmd {
+    /// Mission tree file [default: trees/shopping_mission.yaml].
+    #[arg(long, value_name = "FILE")]
+    pub tree: Option<PathBuf>,
+    /// World file [default: the built-in mall, sim/worlds/mall.yaml].
+    #[arg(long, value_name = "FILE")]
+    pub world: Option<PathBuf>,
+    /// The order in natural language [default: the original's example order].
+    #[arg(long, value_name = "TEXT")]
+    pub order: Option<String>,
+    /// Junction decision policy.
+    #[arg(long, value_enum, default_value_t = PolicyChoice::Rule)]
+    pub policy: PolicyChoice,
+    /// OpenAI-compatible base URL (else CANOPY_LLM_URL), for --policy llm.
+    #[arg(long, value_name = "URL")]
+    pub llm_url: Option<String>,
+    /// Model name (else CANOPY_LLM_MODEL), for --policy llm.
+    #[arg(long, value_name = "NAME")]
+    pub llm_model: Option<String>,
+    /// Seed of every noise source.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+    /// Run directory [default: runs/<timestamp>/].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// A fault knob, NAME=VALUE (repeatable), e.g. tag_dropout=0.3.
+    #[arg(long = "fault", value_name = "NAME=VALUE")]
+    pub faults: Vec<String>,
+    /// Start from an existing semantic map (original format).
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// Bound on simulated time, seconds.
+    #[arg(long, value_name = "S", default_value_t = mission::config::DEFAULT_MAX_TIME)]
+    pub max_time: f64,
+    /// Do not write trace.jsonl.
+    #[arg(long)]
+    pub no_trace: bool,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
 
-pub fn run(_cmd: Cmd) -> ExitCode {
-    eprintln!("error: not built yet");
+impl Default for Cmd {
+    /// `canopy` with no arguments: the same as `canopy run`.
+    fn default() -> Self {
+        Cmd {
+            tree: None,
+            world: None,
+            order: None,
+            policy: PolicyChoice::Rule,
+            llm_url: None,
+            llm_model: None,
+            seed: 1,
+            out: None,
+            faults: Vec::new(),
+            map: None,
+            max_time: mission::config::DEFAULT_MAX_TIME,
+            no_trace: false,
+            json: false,
+            quiet: false,
+        }
+    }
+}
+
+/// Turns the flags into a configuration (bad flags are bad input).
+pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
+    let mut faults = Vec::new();
+    for f in &cmd.faults {
+        faults.push(canopy_sim::parse_fault(f)?);
+    }
+    Ok(MissionConfig {
+        tree: cmd
+            .tree
+            .clone()
+            .unwrap_or_else(mission::config::default_tree_path),
+        world: cmd.world.clone(),
+        order: cmd
+            .order
+            .clone()
+            .unwrap_or_else(|| mission::DEFAULT_ORDER.to_string()),
+        policy: cmd.policy,
+        llm_url: cmd.llm_url.clone(),
+        llm_model: cmd.llm_model.clone(),
+        seed: cmd.seed,
+        faults,
+        map: cmd.map.clone(),
+        max_time: cmd.max_time,
+    })
+}
+
+/// `runs/<UTC timestamp>` (with a suffix when it exists already).
+fn default_out_dir() -> PathBuf {
+    let stamp = chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string();
+    let base = PathBuf::from("runs").join(&stamp);
+    if !base.exists() {
+        return base;
+    }
+    (1..)
+        .map(|i| PathBuf::from("runs").join(format!("{stamp}-{i}")))
+        .find(|p| !p.exists())
+        .unwrap_or(base)
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    let config = match config_of(&cmd) {
+        Ok(c) => c,
+        Err(e) => return bad_input(&e),
+    };
+    let out = cmd.out.clone().unwrap_or_else(default_out_dir);
+    let opts = RunOptions {
+        out: Some(out.clone()),
+        trace: !cmd.no_trace,
+        progress: !cmd.quiet && !cmd.json,
+    };
+    if config.policy == PolicyChoice::Llm && !cmd.quiet {
+        eprintln!("{}", llm_line(&config));
+    }
+    let m = match mission::Mission::prepare(config, opts) {
+        Ok(m) => m,
+        Err(e) => return bad_input(&e),
+    };
+    if !cmd.quiet && !cmd.json {
+        eprintln!("running {} -> {}", m.config.tree.display(), out.display());
+    }
+    let outcome = m.run();
+    let s = &outcome.summary;
+    if cmd.json {
+        match serde_json::to_string_pretty(s) {
+            Ok(j) => println!("{j}"),
+            Err(e) => {
+                eprintln!("error: cannot serialise the summary: {e}");
+                return ExitCode::from(1);
+            }
+        }
+    } else {
+        print!("{}", s.render());
+        println!("  files in {}", out.display());
+    }
+    if s.success {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+fn llm_line(c: &MissionConfig) -> String {
+    let has_url = c.llm_url.is_some()
+        || std::env::var(canopy_nodes::llm::config::ENV_URL).is_ok_and(|v| !v.trim().is_empty());
+    if has_url {
+        "policy llm: decisions from the model, validated; faults fall back to the rule policy"
+            .into()
+    } else {
+        "policy llm: no LLM endpoint configured (--llm-url or CANOPY_LLM_URL); the mission runs on the rule policy fallback".into()
+    }
+}
+
+pub(crate) fn bad_input(e: &MissionError) -> ExitCode {
+    let text = e.to_string();
+    if text.starts_with("error") {
+        eprintln!("{}", text.trim_end());
+    } else {
+        eprintln!("error: {}", text.trim_end());
+    }
     ExitCode::from(2)
 }

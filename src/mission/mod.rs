@@ -1,0 +1,347 @@
+//! The mission runner: builds the simulator, the leaves' environment and
+//! the tree, then steps the simulator at its physics rate and ticks the
+//! tree at 20 Hz on simulated time until the tree finishes or the time
+//! bound is reached. The success judgement comes from the simulator's
+//! ground truth, never from what the robot believes.
+//!
+//! Files (all under the run directory, DESIGN.md "Files and data"):
+//! `trace.jsonl` (flushed per tick), `history.jsonl` and `llm_log.jsonl`
+//! (appended per line by the leaves), `semantic_map.json`, `order.json`
+//! and `summary.json` (replaced atomically). `summary.json` is written once
+//! at the start ("in progress") and again at the end, so a killed run
+//! leaves a valid one.
+//!
+//! LLM pacing: while an LLM request is in flight, simulated time advances
+//! no faster than wall time (the robot would wait for the model too); the
+//! wall clock is read here, between ticks, never inside one.
+
+pub mod config;
+pub mod summary;
+
+pub use config::{MissionConfig, PolicyChoice, DEFAULT_ORDER, TICK_HZ};
+pub use summary::Summary;
+
+use canopy_diag::Diagnostic;
+use canopy_nodes::domain::{Item, Order};
+use canopy_nodes::env::Env;
+use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
+use canopy_nodes::semantic_map::SemanticMap;
+use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
+use canopy_runtime::trace::writer::JsonlWriter;
+use canopy_runtime::{Registry, Status};
+use canopy_sim::{Faults, Sim, SimConfig, World};
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// The leaves' environment over the simulator.
+pub type SimEnv = Env<Sim>;
+
+/// Why a mission could not start (bad input: exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum MissionError {
+    #[error("{}", canopy_diag::render_all(.0))]
+    Tree(Vec<Diagnostic>),
+    #[error("{}", canopy_diag::render_all(.0))]
+    World(Vec<Diagnostic>),
+    #[error("{0}")]
+    Fault(#[from] canopy_sim::FaultError),
+    #[error("cannot build the tree: {0}")]
+    Build(#[from] canopy_runtime::BuildError),
+    #[error("order: {0}")]
+    Order(String),
+    #[error("semantic map {path}: {message}")]
+    Map { path: PathBuf, message: String },
+    #[error("LLM configuration: {0}")]
+    Llm(String),
+    #[error("{0}")]
+    Io(String),
+    #[error("bad configuration: {0}")]
+    Config(String),
+}
+
+/// Where a run writes and how much it records.
+#[derive(Clone, Debug, Default)]
+pub struct RunOptions {
+    /// The run directory; `None` writes no files at all (tests, benches).
+    pub out: Option<PathBuf>,
+    /// Write `trace.jsonl` (needs `out`).
+    pub trace: bool,
+    /// Print a progress line on stderr now and then.
+    pub progress: bool,
+}
+
+/// The leaf registry every mission uses.
+pub fn registry() -> Registry<SimEnv> {
+    canopy_nodes::registry::registry::<Sim>()
+}
+
+/// Loads the world: the built-in mall, or a file.
+pub fn load_world(path: Option<&Path>) -> Result<World, MissionError> {
+    match path {
+        None => canopy_sim::builtin_world().map_err(MissionError::World),
+        Some(p) => canopy_sim::world::load_file(p).map_err(MissionError::World),
+    }
+}
+
+/// The world's faults with the command-line settings on top.
+pub fn faults_for(world: &World, settings: &[(String, f64)]) -> Result<Faults, MissionError> {
+    let mut f = world.spec.faults.clone();
+    for (name, v) in settings {
+        f.set(name, *v)?;
+    }
+    f.validate()?;
+    Ok(f)
+}
+
+/// A mission ready to run: everything loaded and checked.
+pub struct Mission {
+    pub config: MissionConfig,
+    pub tree: Tree<SimEnv>,
+    pub env: SimEnv,
+    opts: RunOptions,
+    requested: Order,
+    started: Instant,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    pub summary: Summary,
+    /// The run directory, when files were written.
+    pub out: Option<PathBuf>,
+}
+
+impl Mission {
+    /// Loads the tree, world, order and map; builds the simulator, the
+    /// environment and the tree; opens the output files.
+    pub fn prepare(config: MissionConfig, opts: RunOptions) -> Result<Mission, MissionError> {
+        if !(config.max_time.is_finite() && config.max_time > 0.0) {
+            return Err(MissionError::Config(format!(
+                "--max-time must be a positive number of seconds, got {}",
+                config.max_time
+            )));
+        }
+        let reg = registry();
+        let set =
+            canopy_runtime::loader::load_file(&config.tree, &reg).map_err(MissionError::Tree)?;
+        let world = load_world(config.world.as_deref())?;
+        let faults = faults_for(&world, &config.faults)?;
+        // The order is checked here so a bad one is bad input (exit 2);
+        // the tree's parse_order leaf parses it again as the mission's
+        // first step.
+        let parsed = canopy_nodes::order::parse_order_text(&config.order)
+            .map_err(|e| MissionError::Order(e.to_string()))?;
+        let requested = parsed.order;
+        let map = match &config.map {
+            None => None,
+            Some(p) => Some(SemanticMap::load(p).map_err(|e| MissionError::Map {
+                path: p.clone(),
+                message: e.to_string(),
+            })?),
+        };
+        let llm_client = match config.policy {
+            PolicyChoice::Rule => None,
+            PolicyChoice::Llm => {
+                let settings = LlmSettings {
+                    url: config.llm_url.clone(),
+                    model: config.llm_model.clone(),
+                    ..LlmSettings::default()
+                };
+                let cfg = LlmConfig::from_env_and(&settings)
+                    .map_err(|e| MissionError::Llm(e.to_string()))?;
+                match cfg {
+                    None => None,
+                    Some(c) => Some(Arc::new(
+                        LlmClient::new(c).map_err(|e| MissionError::Llm(e.to_string()))?,
+                    )),
+                }
+            }
+        };
+
+        let mut tree = Tree::build(&set, &reg)?;
+        let mut sim_cfg = SimConfig::for_world(&world).with_seed(config.seed);
+        sim_cfg.faults = faults;
+        let mut sim = Sim::new(world, sim_cfg);
+        sim.push_order_text(config.order.clone());
+
+        let started = Instant::now();
+        let mut env = match &opts.out {
+            None => Env::new(sim),
+            Some(dir) => {
+                let unix = std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64());
+                Env::with_out_dir(sim, dir, unix).map_err(|e| MissionError::Io(e.to_string()))?
+            }
+        };
+        env.order_text = Some(config.order.clone());
+        env.llm_client = llm_client;
+        if let Some(m) = map {
+            env.map = m;
+            env.save_map();
+        }
+        seed_blackboard(&mut tree, &config);
+
+        if opts.trace {
+            if let Some(dir) = &opts.out {
+                let path = dir.join("trace.jsonl");
+                let f = File::create(&path)
+                    .map_err(|e| MissionError::Io(format!("create {}: {e}", path.display())))?;
+                let meta = TraceMeta {
+                    config: config.to_json(),
+                    seed: config.seed,
+                    rate_hz: TICK_HZ,
+                };
+                tree.set_trace(Box::new(JsonlWriter::new(BufWriter::new(f))), &meta)
+                    .map_err(|e| MissionError::Io(e.to_string()))?;
+            }
+        }
+        let m = Mission {
+            config,
+            tree,
+            env,
+            opts,
+            requested,
+            started,
+        };
+        m.write_summary(&m.summary(false, "in progress", 0.0));
+        Ok(m)
+    }
+
+    /// Runs to the end and writes the summary.
+    pub fn run(mut self) -> Outcome {
+        let period = 1.0 / TICK_HZ;
+        let dt = self.env.robot.physics_dt();
+        let steps = ((period / dt).round() as u64).max(1);
+        let mut last_progress = Instant::now();
+        // Wall-clock anchor for LLM pacing: (wall instant, sim time) when a
+        // request was first seen in flight.
+        let mut pace: Option<(Instant, f64)> = None;
+        let (success, reason) = loop {
+            let now = self.env.robot.time();
+            if now >= self.config.max_time {
+                let _ = self.tree.halt_all(&mut self.env, now);
+                break (
+                    false,
+                    format!("time limit of {} s reached", self.config.max_time),
+                );
+            }
+            match self.tree.tick(&mut self.env, now) {
+                Err(e) => break (false, format!("tick error: {e}")),
+                Ok(TickOutcome::Finished(s)) => {
+                    let tree_ok = s == Status::Success;
+                    break self.judge(tree_ok);
+                }
+                Ok(_) => {}
+            }
+            for _ in 0..steps {
+                self.env.robot.step();
+            }
+            let busy = self.env.llm_client.as_ref().is_some_and(|c| c.in_flight());
+            if busy {
+                let sim_now = self.env.robot.time();
+                let (w0, s0) = *pace.get_or_insert((Instant::now(), sim_now));
+                let ahead = (sim_now - s0) - w0.elapsed().as_secs_f64();
+                if ahead > 0.0 {
+                    std::thread::sleep(Duration::from_secs_f64(ahead.min(period)));
+                }
+            } else {
+                pace = None;
+            }
+            if self.opts.progress && last_progress.elapsed() > Duration::from_millis(500) {
+                last_progress = Instant::now();
+                let c = self.env.order.collected;
+                eprintln!(
+                    "  t = {:7.1} s  collected {}/{}  junctions {}",
+                    self.env.robot.time(),
+                    c.total(),
+                    self.requested.total(),
+                    self.env.counters.junctions_mapped
+                );
+            }
+        };
+        let sim_time = self.env.robot.time();
+        let summary = self.summary(success, &reason, sim_time);
+        self.write_summary(&summary);
+        // Files the leaves may not have written (no decision, no LLM).
+        if self.opts.out.is_some() {
+            if self.env.order.requested.is_some() {
+                self.env.save_order();
+            }
+            self.env.save_map();
+        }
+        Outcome {
+            summary,
+            out: self.opts.out.clone(),
+        }
+    }
+
+    /// Success from ground truth: every requested item carried and the
+    /// robot in the pickup zone.
+    fn judge(&self, tree_ok: bool) -> (bool, String) {
+        let truth = self.env.robot.ground_truth();
+        let mut missing = Vec::new();
+        for (i, item) in Item::ALL.iter().enumerate() {
+            let want = self.requested.get(*item);
+            let have = truth.carried[i];
+            if have < want {
+                missing.push(format!("{} {}/{}", item.key(), have, want));
+            }
+        }
+        match (missing.is_empty(), truth.in_pickup_zone, tree_ok) {
+            (true, true, true) => (true, "every item collected and the robot is in the pickup zone".into()),
+            (true, true, false) => (false, "the tree failed although the items were delivered".into()),
+            (false, _, _) => (
+                false,
+                format!(
+                    "items missing ({}); the tree ended with {}",
+                    missing.join(", "),
+                    if tree_ok { "success" } else { "failure" }
+                ),
+            ),
+            (true, false, _) => (
+                false,
+                format!(
+                    "every item collected but the robot is not in the pickup zone (tree ended with {})",
+                    if tree_ok { "success" } else { "failure" }
+                ),
+            ),
+        }
+    }
+
+    fn summary(&self, success: bool, reason: &str, sim_time: f64) -> Summary {
+        Summary::collect(self, success, reason, sim_time)
+    }
+
+    fn write_summary(&self, s: &Summary) {
+        if let Some(dir) = &self.opts.out {
+            // A failed write is reported by the caller reading the file;
+            // the run itself goes on.
+            let _ = canopy_nodes::files::write_json_atomic(&dir.join("summary.json"), s);
+        }
+    }
+
+    pub(crate) fn requested(&self) -> Order {
+        self.requested
+    }
+
+    pub(crate) fn wall_time(&self) -> f64 {
+        self.started.elapsed().as_secs_f64()
+    }
+}
+
+/// Initial blackboard entries the shipped trees read (absent keys are
+/// skipped: a tree that does not use them does not declare them).
+fn seed_blackboard(tree: &mut Tree<SimEnv>, config: &MissionConfig) {
+    let bb = tree.blackboard_mut();
+    bb.set_by_key("policy", config.policy.label().to_string());
+    bb.set_by_key("order_text", config.order.clone());
+}
+
+/// Prepares and runs a mission.
+pub fn run_mission(config: MissionConfig, opts: RunOptions) -> Result<Outcome, MissionError> {
+    Ok(Mission::prepare(config, opts)?.run())
+}
