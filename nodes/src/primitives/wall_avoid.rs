@@ -1,6 +1,7 @@
 //! `wall_avoid` (paper Alg. 2): drive forward on the local costmap; at a
 //! wall turn 90°, re-check, turn around if still blocked, re-check again
-//! (which the original skips), and as a last resort turn the final 90°.
+//! (which the original skips), and as a last resort turn the final 90°
+//! (back the other way, to face where it came from).
 //!
 //! It never succeeds: it runs until a reactive parent interrupts it (the
 //! MainController does so when a tag is seen), and fails when the costmap
@@ -228,8 +229,10 @@ impl WallAvoid {
                     (WallState::FirstTurn, true) => {
                         self.start_turn(WallState::SecondTurn, p.turn_around_angle, now)
                     }
+                    // After 90° + 180° one way the robot faces the other side;
+                    // the way it came is 90° back the other way.
                     (WallState::SecondTurn, true) => {
-                        self.start_turn(WallState::ThirdTurn, p.rotation_angle, now)
+                        self.start_turn(WallState::ThirdTurn, -p.rotation_angle, now)
                     }
                     (_, true) => return self.fail("boxed in: blocked in every direction"),
                 }

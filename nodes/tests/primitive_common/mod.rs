@@ -167,12 +167,18 @@ impl Scene {
 
 fn indent(s: &str, n: usize) -> String {
     let pad = " ".repeat(n);
-    s.lines()
-        .map(|l| format!("{pad}{l}\n"))
-        .collect::<String>()
+    s.lines().map(|l| format!("{pad}{l}\n")).collect::<String>()
 }
 
 /// Wraps an angle into (−π, π].
 pub fn wrap(a: f64) -> f64 {
     canopy_nodes::primitives::wrap_angle(a)
+}
+
+/// A noise-free simulator of a world given as YAML text.
+pub fn ideal_sim_of(yaml: &str) -> Sim {
+    let world = canopy_sim::world::load_str("test-world.yaml", yaml)
+        .unwrap_or_else(|d| panic!("test world does not load: {d:?}"));
+    let cfg = SimConfig::ideal(&world);
+    Sim::new(world, cfg)
 }
