@@ -145,8 +145,8 @@ pub struct Expectations {
     /// run itself, at the tick limit, do not count).
     pub halted: Vec<Spanned<String>>,
     pub not_halted: Vec<Spanned<String>>,
-    pub ticks_at_most: Option<u64>,
-    pub ticks_at_least: Option<u64>,
+    pub ticks_at_most: Option<Spanned<u64>>,
+    pub ticks_at_least: Option<Spanned<u64>>,
     /// Final blackboard values, compared as the trace writes them (JSON).
     pub blackboard: Vec<(Spanned<String>, serde_json::Value)>,
 }
@@ -563,12 +563,15 @@ fn parse_expect(file: &SourceFile, y: &Yaml, diags: &mut Vec<Diagnostic>) -> Exp
     let not_reached = str_list(file, &mut f, "not_reached", diags);
     let halted = str_list(file, &mut f, "halted", diags);
     let not_halted = str_list(file, &mut f, "not_halted", diags);
-    let ticks_at_most = f
-        .opt_i64_in("ticks_at_most", Some(0), None)
-        .map(|v| v as u64);
-    let ticks_at_least = f
-        .opt_i64_in("ticks_at_least", Some(0), None)
-        .map(|v| v as u64);
+    let mut ticks_limit = |key: &str| {
+        let span = f.get(key).map(|y| y.span)?;
+        f.opt_i64_in(key, Some(0), None).map(|v| Spanned {
+            value: v as u64,
+            span,
+        })
+    };
+    let ticks_at_most = ticks_limit("ticks_at_most");
+    let ticks_at_least = ticks_limit("ticks_at_least");
     let blackboard = map_entries(file, f.get("blackboard"), "`blackboard`", diags)
         .iter()
         .map(|(k, v)| {
@@ -1186,8 +1189,8 @@ enum Planned {
     NotReached(u32, Span),
     Halted(u32, Span),
     NotHalted(u32, Span),
-    TicksAtMost(u64),
-    TicksAtLeast(u64),
+    TicksAtMost(u64, Span),
+    TicksAtLeast(u64, Span),
     Bb(String, serde_json::Value, Span),
 }
 
@@ -1242,11 +1245,11 @@ fn plan_checks<C>(
     for q in &e.not_halted {
         resolve(q, Planned::NotHalted, &mut out);
     }
-    if let Some(n) = e.ticks_at_most {
-        out.push(Planned::TicksAtMost(n));
+    if let Some(n) = &e.ticks_at_most {
+        out.push(Planned::TicksAtMost(n.value, n.span));
     }
-    if let Some(n) = e.ticks_at_least {
-        out.push(Planned::TicksAtLeast(n));
+    if let Some(n) = &e.ticks_at_least {
+        out.push(Planned::TicksAtLeast(n.value, n.span));
     }
     let keys = tree.blackboard().keys();
     for (k, v) in &e.blackboard {
@@ -1315,7 +1318,6 @@ fn evaluate<C>(
     };
     let path = |id: u32| tree.nodes()[id as usize].path.clone();
     let count = |v: &[u64], id: u32| v.get(id as usize).copied().unwrap_or(0);
-    let whole = at(Span::point(0));
     plan.iter()
         .map(|p| match p {
             Planned::Status(want, span) => Check {
@@ -1329,7 +1331,7 @@ fn evaluate<C>(
                 Check {
                     what: format!("reached {}", path(*id)),
                     passed: n > 0,
-                    detail: format!("ticked {n} times"),
+                    detail: times("ticked", n),
                     at: at(*span),
                 }
             }
@@ -1338,7 +1340,7 @@ fn evaluate<C>(
                 Check {
                     what: format!("not reached {}", path(*id)),
                     passed: n == 0,
-                    detail: format!("ticked {n} times"),
+                    detail: times("ticked", n),
                     at: at(*span),
                 }
             }
@@ -1347,7 +1349,7 @@ fn evaluate<C>(
                 Check {
                     what: format!("halted {}", path(*id)),
                     passed: n > 0,
-                    detail: format!("halted {n} times"),
+                    detail: times("halted", n),
                     at: at(*span),
                 }
             }
@@ -1356,21 +1358,21 @@ fn evaluate<C>(
                 Check {
                     what: format!("not halted {}", path(*id)),
                     passed: n == 0,
-                    detail: format!("halted {n} times"),
+                    detail: times("halted", n),
                     at: at(*span),
                 }
             }
-            Planned::TicksAtMost(n) => Check {
+            Planned::TicksAtMost(n, span) => Check {
                 what: format!("ticks at most {n}"),
                 passed: seen.ticks <= *n,
                 detail: format!("{} ticks", seen.ticks),
-                at: whole.clone(),
+                at: at(*span),
             },
-            Planned::TicksAtLeast(n) => Check {
+            Planned::TicksAtLeast(n, span) => Check {
                 what: format!("ticks at least {n}"),
                 passed: seen.ticks >= *n,
                 detail: format!("{} ticks", seen.ticks),
-                at: whole.clone(),
+                at: at(*span),
             },
             Planned::Bb(k, want, span) => {
                 let got = seen.bb.get(k);
@@ -1386,6 +1388,14 @@ fn evaluate<C>(
             }
         })
         .collect()
+}
+
+fn times(verb: &str, n: u64) -> String {
+    match n {
+        0 => format!("{verb} never"),
+        1 => format!("{verb} once"),
+        n => format!("{verb} {n} times"),
+    }
 }
 
 /// JSON equality where numbers compare by value (`1` equals `1.0`).

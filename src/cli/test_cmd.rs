@@ -1,13 +1,182 @@
-//! `canopy`: Tick a tree against a scenario of scripted leaf outcomes and check expectations.
+//! `canopy test TREE --scenario FILE.yaml`: tick a tree with chosen leaves
+//! replaced by scripted outcomes, record the trace, and check the
+//! scenario's expectations (format: `docs/scenarios.md`).
+//!
+//! Exit codes: 0 every expectation holds, 1 one fails, 2 bad input (the
+//! scenario or the tree; located diagnostics on stderr).
+//!
+//! Unsubstituted leaves run for real against the environment that
+//! [`environment`] returns: the one place to wire a different registry or
+//! environment.
 
+use canopy_nodes::env::Env;
+use canopy_runtime::scenario::{self, RunSetup, Scenario};
+use canopy_runtime::trace::writer::{JsonlWriter, TickView, TraceSink};
+use canopy_runtime::trace::{EndRecord, Header};
+use canopy_runtime::{Registry, Step};
+use canopy_sim::Sim;
 use clap::Args;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Tick a tree against a scenario of scripted leaf outcomes and check expectations.
 #[derive(Args, Debug)]
-pub struct Cmd {}
+pub struct Cmd {
+    /// The tree file.
+    pub tree: PathBuf,
+    /// The scenario file (YAML).
+    #[arg(long, value_name = "FILE")]
+    pub scenario: PathBuf,
+    /// Where to write the tick trace [default: a file in the temp directory,
+    /// printed at the end].
+    #[arg(long, value_name = "OUT")]
+    pub trace: Option<PathBuf>,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_cmd: Cmd) -> ExitCode {
-    eprintln!("error: not built yet");
-    ExitCode::from(2)
+/// The environment the real (unsubstituted) leaves act on.
+pub type TestEnv = Env<Sim>;
+
+/// What a scenario run needs from the embedding program.
+pub struct Wiring {
+    pub registry: Registry<TestEnv>,
+    pub env: TestEnv,
+    /// Moves the environment on by one tick period (steps the simulator).
+    pub step: fn(&mut TestEnv, &Step),
+}
+
+/// The registry and environment for `canopy test`: canopy's leaf library
+/// over the built-in simulator in the default world, seeded by the scenario.
+pub fn environment(seed: u64) -> Result<Wiring, String> {
+    let world = canopy_sim::builtin_world().map_err(|d| canopy_diag::render_all(&d))?;
+    let sim = Sim::from_world(world, seed);
+    Ok(Wiring {
+        registry: canopy_nodes::registry::registry::<Sim>(),
+        env: Env::new(sim),
+        step: step_sim,
+    })
+}
+
+/// Steps the simulator through one tick period at its physics rate.
+fn step_sim(env: &mut TestEnv, step: &Step) {
+    let dt = env.robot.physics_dt();
+    let n = if dt > 0.0 {
+        ((step.period / dt).round() as u64).max(1)
+    } else {
+        1
+    };
+    for _ in 0..n {
+        env.robot.step();
+    }
+}
+
+/// A trace file created when the header comes, so a scenario or tree that
+/// fails to load leaves no empty trace behind.
+struct TraceFile {
+    path: PathBuf,
+    out: Option<JsonlWriter<BufWriter<File>>>,
+}
+
+impl TraceFile {
+    fn writer(&mut self) -> std::io::Result<&mut JsonlWriter<BufWriter<File>>> {
+        match &mut self.out {
+            Some(w) => Ok(w),
+            None => Err(std::io::Error::other("trace written before its header")),
+        }
+    }
+}
+
+impl TraceSink for TraceFile {
+    fn header(&mut self, header: &Header) -> std::io::Result<()> {
+        let f = File::create(&self.path)
+            .map_err(|e| std::io::Error::new(e.kind(), format!("{}: {e}", self.path.display())))?;
+        self.out
+            .insert(JsonlWriter::new(BufWriter::new(f)))
+            .header(header)
+    }
+
+    fn tick(&mut self, tick: &TickView<'_>) -> std::io::Result<()> {
+        self.writer()?.tick(tick)
+    }
+
+    fn end(&mut self, end: &EndRecord) -> std::io::Result<()> {
+        self.writer()?.end(end)
+    }
+}
+
+fn default_trace_path(scenario: &Path) -> PathBuf {
+    let stem = scenario
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scenario".into());
+    std::env::temp_dir().join(format!("canopy-test-{}-{stem}.jsonl", std::process::id()))
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    let scn = match Scenario::load(&cmd.scenario) {
+        Ok(s) => s,
+        Err(d) => {
+            eprint!("{}", canopy_diag::render_all(&d));
+            return ExitCode::from(2);
+        }
+    };
+    let wiring = match environment(scn.seed) {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("error: cannot set up the test environment: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let trace_path = cmd
+        .trace
+        .clone()
+        .unwrap_or_else(|| default_trace_path(&cmd.scenario));
+    let sink: Box<dyn TraceSink> = Box::new(TraceFile {
+        path: trace_path.clone(),
+        out: None,
+    });
+    let Wiring {
+        registry,
+        mut env,
+        step,
+    } = wiring;
+    let setup = RunSetup {
+        tree_file: &cmd.tree,
+        registry,
+        trace: Some(sink),
+        config: serde_json::json!({ "command": "test" }),
+    };
+    let report = match scenario::run(&scn, setup, &mut env, step) {
+        Ok(r) => r,
+        Err(d) => {
+            eprint!("{}", canopy_diag::render_all(&d));
+            return ExitCode::from(2);
+        }
+    };
+    if cmd.json {
+        let mut v = serde_json::to_value(&report).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("passed".into(), report.passed().into());
+            o.insert("trace".into(), trace_path.display().to_string().into());
+        }
+        match serde_json::to_string_pretty(&v) {
+            Ok(s) => println!("{s}"),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        }
+    } else {
+        print!("{}", report.render());
+        println!("trace: {}", trace_path.display());
+    }
+    if report.passed() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }

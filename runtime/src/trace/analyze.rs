@@ -154,7 +154,7 @@ pub fn suggest(paths: &[&str], q: &str) -> Vec<String> {
             let part = strsim::normalized_levenshtein(&tail, q);
             (whole.max(part), *p)
         })
-        .filter(|(s, _)| *s >= 0.6)
+        .filter(|(s, _)| *s >= 0.75)
         .collect();
     scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(b.1)));
     scored
