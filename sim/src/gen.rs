@@ -1,1 +1,454 @@
-pub fn placeholder() {}
+//! A generator of valid, solvable grid malls (`canopy world gen`).
+//!
+//! A `rows × cols` grid of junctions joined by 1.5 m corridors, with a solid
+//! block in every grid cell. Stores sit on block faces (random faces and
+//! types, at least one of each of the four types, each stocked so that the
+//! original's example order can be filled at one store of each type). Every
+//! approach to every junction has a signboard whose arrows show, for each
+//! exit, a point of interest that exit leads to on a shortest path (or the
+//! smallest detour), each POI at most once per board. The pickup zone is the
+//! outer half of the top corridor. Deterministic in the seed.
+
+use crate::world::{
+    ArrowSpec, BlockSpec, Heading, JunctionSpec, RectSpec, ShelfSpec, SignboardSpec, StartSpec,
+    StoreSpec, WorldFile,
+};
+use crate::{config::RobotConfig, config::SensorConfig, faults::Faults};
+use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeMap;
+
+/// Generator settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GenParams {
+    /// Junction rows (along y), at least 2.
+    pub rows: usize,
+    /// Junction columns (along x), at least 2.
+    pub cols: usize,
+    pub seed: u64,
+    /// Distance between corridor centre lines, m (> corridor width + 0.5).
+    pub spacing: f64,
+    /// Corridor width, m.
+    pub corridor: f64,
+}
+
+impl GenParams {
+    pub fn new(rows: usize, cols: usize, seed: u64) -> GenParams {
+        GenParams {
+            rows,
+            cols,
+            seed,
+            spacing: 2.5,
+            corridor: 1.5,
+        }
+    }
+}
+
+/// Bad generator settings.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum GenError {
+    #[error("a grid mall needs at least 2 rows and 2 columns of junctions (got {rows} x {cols})")]
+    TooSmall { rows: usize, cols: usize },
+    #[error("at most {max} rows and columns (got {rows} x {cols})")]
+    TooLarge {
+        rows: usize,
+        cols: usize,
+        max: usize,
+    },
+    #[error("spacing {spacing} m must exceed the corridor width {corridor} m by at least 0.5 m")]
+    BadSpacing { spacing: f64, corridor: f64 },
+}
+
+/// The largest grid side the generator accepts.
+pub const MAX_SIDE: usize = 40;
+
+const BOARD_OFFSET: f64 = 0.121;
+
+fn round3(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0
+}
+
+/// The four compass directions as (dx, dy) grid steps and headings.
+const DIRS: [(i64, i64, Heading); 4] = [
+    (0, 1, Heading::N),
+    (1, 0, Heading::E),
+    (0, -1, Heading::S),
+    (-1, 0, Heading::W),
+];
+
+fn dir_index(dx: i64, dy: i64) -> usize {
+    DIRS.iter()
+        .position(|d| d.0 == dx && d.1 == dy)
+        .unwrap_or(0)
+}
+
+struct Target {
+    label: &'static str,
+    /// Distance from each junction (shortest path along corridors).
+    dist: Vec<f64>,
+}
+
+/// Generates a world spec (validate it with [`crate::world::from_spec`]).
+pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
+    let (rows, cols) = (p.rows, p.cols);
+    if rows < 2 || cols < 2 {
+        return Err(GenError::TooSmall { rows, cols });
+    }
+    if rows > MAX_SIDE || cols > MAX_SIDE {
+        return Err(GenError::TooLarge {
+            rows,
+            cols,
+            max: MAX_SIDE,
+        });
+    }
+    if !(p.spacing.is_finite() && p.corridor.is_finite() && p.corridor > 0.0)
+        || p.spacing < p.corridor + 0.5
+    {
+        return Err(GenError::BadSpacing {
+            spacing: p.spacing,
+            corridor: p.corridor,
+        });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
+    let s = p.spacing;
+    let hc = p.corridor * 0.5;
+    let x0 = -((cols - 1) as f64) * s * 0.5;
+    let y0 = -((rows - 1) as f64) * s * 0.5;
+    let jx = |c: usize| round3(x0 + c as f64 * s);
+    let jy = |r: usize| round3(y0 + r as f64 * s);
+    let idx = |r: usize, c: usize| r * cols + c;
+    let arena = RectSpec {
+        min: [round3(jx(0) - hc), round3(jy(0) - hc)],
+        max: [round3(jx(cols - 1) + hc), round3(jy(rows - 1) + hc)],
+    };
+
+    // Blocks, one per grid cell.
+    let mut blocks = Vec::new();
+    for r in 0..rows - 1 {
+        for c in 0..cols - 1 {
+            blocks.push(BlockSpec {
+                name: Some(format!("B{r}_{c}")),
+                min: [round3(jx(c) + hc), round3(jy(r) + hc)],
+                max: [round3(jx(c + 1) - hc), round3(jy(r + 1) - hc)],
+            });
+        }
+    }
+
+    // Junctions.
+    let mut junctions = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let border = (r == 0 || r == rows - 1) as u8 + (c == 0 || c == cols - 1) as u8;
+            let kind = match border {
+                2 => "L",
+                1 => "T",
+                _ => "X",
+            };
+            junctions.push(JunctionSpec {
+                name: format!("J{r}_{c}"),
+                pos: [jx(c), jy(r)],
+                kind: Some(kind.to_string()),
+            });
+        }
+    }
+
+    // Stores on random block faces.
+    let mut faces: Vec<(usize, usize, usize)> = Vec::new(); // (row, col, dir)
+    for r in 0..rows - 1 {
+        for c in 0..cols - 1 {
+            for d in 0..4 {
+                faces.push((r, c, d));
+            }
+        }
+    }
+    faces.shuffle(&mut rng);
+    let n_stores = (faces.len() / 3).clamp(4, faces.len());
+    let mut types = vec!["hamburger_store", "cafe", "pharmacy", "convenience_store"];
+    types.shuffle(&mut rng);
+    let all_types = ["hamburger_store", "cafe", "pharmacy", "convenience_store"];
+    while types.len() < n_stores {
+        types.push(all_types[rng.gen_range(0..4)]);
+    }
+    let mut stores = Vec::new();
+    // Where each store's entrance lies: on the corridor edge between two
+    // junctions (a, b) at distance `along` from a.
+    let mut attach: Vec<(usize, usize, f64, &'static str)> = Vec::new();
+    let mut per_type: BTreeMap<&str, usize> = BTreeMap::new();
+    for (k, &(r, c, d)) in faces.iter().take(n_stores).enumerate() {
+        let kind = types[k];
+        let (dx, dy, facing) = DIRS[d];
+        let (bx0, bx1) = (jx(c) + hc, jx(c + 1) - hc);
+        let (by0, by1) = (jy(r) + hc, jy(r + 1) - hc);
+        let (cx, cy) = ((bx0 + bx1) * 0.5, (by0 + by1) * 0.5);
+        let mid = [
+            cx + dx as f64 * (bx1 - bx0) * 0.5,
+            cy + dy as f64 * (by1 - by0) * 0.5,
+        ];
+        let off = |m: f64| {
+            [
+                round3(mid[0] + dx as f64 * m),
+                round3(mid[1] + dy as f64 * m),
+            ]
+        };
+        let n = per_type.entry(kind).or_insert(0);
+        *n += 1;
+        let name = format!("{kind}_{n}");
+        let mut inventory = BTreeMap::new();
+        match kind {
+            "hamburger_store" => {
+                inventory.insert("hamburger".to_string(), rng.gen_range(3..=4));
+            }
+            "cafe" => {
+                inventory.insert("iced_coffee".to_string(), rng.gen_range(2..=3));
+                inventory.insert("hot_coffee".to_string(), rng.gen_range(3..=4));
+            }
+            "pharmacy" => {
+                inventory.insert("medicine".to_string(), rng.gen_range(1..=3));
+            }
+            _ => {
+                for item in ["hamburger", "iced_coffee", "hot_coffee", "medicine"] {
+                    inventory.insert(item.to_string(), 1);
+                }
+            }
+        }
+        stores.push(StoreSpec {
+            name,
+            kind: kind.to_string(),
+            pos: off(0.001),
+            facing,
+            entrance: Some(off(0.5)),
+            sign_width: 0.4,
+            sign_height: 0.3,
+            sign_z: 0.2,
+            shelf: Some(ShelfSpec {
+                pos: off(0.05),
+                width: 0.8,
+                spacing: 0.1,
+                height: 0.25,
+            }),
+            inventory,
+        });
+        // The corridor in front of the face runs between two junctions.
+        let e = off(0.5);
+        let (a, b, along) = match d {
+            0 => (idx(r + 1, c), idx(r + 1, c + 1), e[0] - jx(c)),
+            2 => (idx(r, c), idx(r, c + 1), e[0] - jx(c)),
+            1 => (idx(r, c + 1), idx(r + 1, c + 1), e[1] - jy(r)),
+            _ => (idx(r, c), idx(r + 1, c), e[1] - jy(r)),
+        };
+        attach.push((a, b, along.abs(), kind));
+    }
+
+    // Shortest corridor distances from every junction to every POI type.
+    let nj = rows * cols;
+    let neighbours = |j: usize| {
+        let (r, c) = ((j / cols) as i64, (j % cols) as i64);
+        DIRS.iter()
+            .filter_map(move |&(dx, dy, _)| {
+                let (nr, nc) = (r + dy, c + dx);
+                (nr >= 0 && nc >= 0 && (nr as usize) < rows && (nc as usize) < cols)
+                    .then(|| (nr as usize) * cols + nc as usize)
+            })
+            .collect::<Vec<usize>>()
+    };
+    let mut targets: Vec<Target> = Vec::new();
+    for kind in all_types {
+        let mut seeds = vec![f64::INFINITY; nj];
+        for &(a, b, along, k) in &attach {
+            if k == kind {
+                seeds[a] = seeds[a].min(along);
+                seeds[b] = seeds[b].min(s - along);
+            }
+        }
+        targets.push(Target {
+            label: kind,
+            dist: dijkstra(nj, &seeds, &neighbours, s),
+        });
+    }
+    let mut seeds = vec![f64::INFINITY; nj];
+    for c in 0..cols {
+        seeds[idx(rows - 1, c)] = 0.0;
+    }
+    targets.push(Target {
+        label: "pickup",
+        dist: dijkstra(nj, &seeds, &neighbours, s),
+    });
+
+    // Signboards: one per approach of every junction.
+    let mut boards = Vec::new();
+    let mut tag = 1u32;
+    for r in 0..rows {
+        for c in 0..cols {
+            let j = idx(r, c);
+            let nb = neighbours(j);
+            let has = |dx: i64, dy: i64| {
+                let (nr, nc) = (r as i64 + dy, c as i64 + dx);
+                (nr >= 0 && nc >= 0 && (nr as usize) < rows && (nc as usize) < cols)
+                    .then(|| (nr as usize) * cols + nc as usize)
+            };
+            let _ = nb;
+            for (hx, hy, heading) in DIRS {
+                // Arriving with heading h means coming from the junction behind.
+                if has(-hx, -hy).is_none() {
+                    continue;
+                }
+                let hi = dir_index(hx, hy);
+                let exits = [
+                    ("left", DIRS[(hi + 3) % 4]),
+                    ("straight", DIRS[hi]),
+                    ("right", DIRS[(hi + 1) % 4]),
+                ];
+                let mut options: Vec<(&str, usize)> = Vec::new();
+                for (name, (dx, dy, _)) in exits {
+                    if let Some(n) = has(dx, dy) {
+                        options.push((name, n));
+                    }
+                }
+                options.shuffle(&mut rng);
+                let mut used: Vec<&str> = Vec::new();
+                let mut arrows = Vec::new();
+                for (dir, n) in options {
+                    // The POI this exit leads to with the least detour.
+                    let mut best: Option<(f64, f64, &'static str)> = None;
+                    for t in &targets {
+                        if used.contains(&t.label) || !t.dist[j].is_finite() {
+                            continue;
+                        }
+                        let via = s + t.dist[n];
+                        let detour = via - t.dist[j];
+                        // Stores right on this corridor edge count as direct.
+                        let direct = attach.iter().any(|&(a, b, _, k)| {
+                            k == t.label && ((a == j && b == n) || (a == n && b == j))
+                        });
+                        let detour = if direct { 0.0 } else { detour };
+                        let key = (detour, via);
+                        if detour <= 2.0 * s + 1e-9 && best.is_none_or_cmp(|b| key < (b.0, b.1)) {
+                            best = Some((detour, via, t.label));
+                        }
+                    }
+                    if let Some((_, _, label)) = best {
+                        used.push(label);
+                        arrows.push(ArrowSpec {
+                            dir: dir.to_string(),
+                            poi: label.to_string(),
+                            tag,
+                            slot: None,
+                        });
+                        tag += 1;
+                    }
+                }
+                if arrows.is_empty() {
+                    continue;
+                }
+                // Left, straight, right order, as a board reads.
+                arrows.sort_by_key(|a| match a.dir.as_str() {
+                    "left" => 0,
+                    "straight" => 1,
+                    _ => 2,
+                });
+                let (bx, by) = (
+                    round3(jx(c) - hx as f64 * BOARD_OFFSET),
+                    round3(jy(r) - hy as f64 * BOARD_OFFSET),
+                );
+                boards.push(SignboardSpec {
+                    name: format!("SB{r}_{c}_{}", heading.compass().unwrap_or("?")),
+                    pos: [bx, by],
+                    read_heading: heading,
+                    junction: Some(format!("J{r}_{c}")),
+                    height: 0.405,
+                    width: 0.23,
+                    board_height: 0.062,
+                    tag_height: 0.325,
+                    tag_size: None,
+                    arrows,
+                });
+            }
+        }
+    }
+
+    let top = jy(rows - 1);
+    let sc = cols / 2;
+    Ok(WorldFile {
+        name: format!("grid_{rows}x{cols}_seed{}", p.seed),
+        description: Some(format!(
+            "generated by `canopy world gen --rows {rows} --cols {cols} --seed {}`",
+            p.seed
+        )),
+        arena,
+        blocks,
+        walls: Vec::new(),
+        junctions,
+        tag_size: 0.021,
+        signboards: boards,
+        stores,
+        objects: Vec::new(),
+        pickup: RectSpec {
+            min: [arena.min[0], top],
+            max: [arena.max[0], arena.max[1]],
+        },
+        start: StartSpec {
+            pos: [jx(sc), round3((jy(0) + jy(1)) * 0.5)],
+            heading: Heading::N,
+        },
+        robot: RobotConfig::default(),
+        sensors: SensorConfig::default(),
+        faults: Faults::default(),
+    })
+}
+
+trait OptCmp<T> {
+    fn is_none_or_cmp(&self, f: impl FnOnce(&T) -> bool) -> bool;
+}
+
+impl<T> OptCmp<T> for Option<T> {
+    fn is_none_or_cmp(&self, f: impl FnOnce(&T) -> bool) -> bool {
+        match self {
+            None => true,
+            Some(v) => f(v),
+        }
+    }
+}
+
+/// Multi-source shortest paths on the junction grid (all edges `edge` long).
+fn dijkstra(
+    n: usize,
+    seeds: &[f64],
+    neighbours: &dyn Fn(usize) -> Vec<usize>,
+    edge: f64,
+) -> Vec<f64> {
+    let mut dist = seeds.to_vec();
+    let mut done = vec![false; n];
+    for _ in 0..n {
+        let mut best: Option<usize> = None;
+        for i in 0..n {
+            if !done[i] && dist[i].is_finite() && best.is_none_or_cmp(|b| dist[i] < dist[*b]) {
+                best = Some(i);
+            }
+        }
+        let Some(u) = best else {
+            break;
+        };
+        done[u] = true;
+        for v in neighbours(u) {
+            let d = dist[u] + edge;
+            if d < dist[v] {
+                dist[v] = d;
+            }
+        }
+    }
+    dist
+}
+
+/// Generates and validates a world, returning it as YAML text.
+pub fn generate_yaml(p: &GenParams) -> Result<String, Vec<String>> {
+    let spec = generate(p).map_err(|e| vec![e.to_string()])?;
+    let world = crate::world::from_spec(spec)?;
+    Ok(format!(
+        "# A grid mall generated by `canopy world gen --rows {} --cols {} --seed {}`.\n{}",
+        p.rows,
+        p.cols,
+        p.seed,
+        world.to_yaml()
+    ))
+}

@@ -136,10 +136,30 @@ fn occluded(segs: &[Segment], a: Vec2, b: Vec2) -> bool {
     segs.iter().any(|s| s.intersects(a, b))
 }
 
-/// Fills `near` with the wall segments within `range` of `p`.
+/// Fills `near` with the wall surfaces within `range` of `p` that `p` can
+/// see: the arena sides, the thin walls, and the block faces whose outside
+/// `p` is on (a sight line into a convex block always crosses such a face
+/// first, so occlusion tests lose nothing).
 pub(crate) fn cull(world: &World, p: Vec2, range: f64, near: &mut Vec<Segment>) {
     near.clear();
-    for s in &world.segments {
+    for s in world.arena.edges() {
+        if s.bounds().distance_to(p) <= range {
+            near.push(s);
+        }
+    }
+    for b in &world.blocks {
+        if b.distance_to(p) > range {
+            continue;
+        }
+        // Edges run counter-clockwise: the outside is to their right.
+        for s in b.edges() {
+            let outside = s.b.minus(s.a).cross(p.minus(s.a)) < 0.0;
+            if outside && s.bounds().distance_to(p) <= range {
+                near.push(s);
+            }
+        }
+    }
+    for s in &world.thin_walls {
         if s.bounds().distance_to(p) <= range {
             near.push(*s);
         }
@@ -159,102 +179,184 @@ pub fn costmap_shell(cfg: &CostmapConfig) -> Costmap {
     }
 }
 
-/// Ray-casts the walls `near` into `out` (robot frame, x forward, y left):
-/// cells a ray crosses before its hit are free, the cell holding the hit is
-/// occupied, everything else (behind walls, out of range, in the blind zone)
-/// stays unknown.
-pub fn cast_costmap(near: &[Segment], pose: Pose2D, cfg: &CostmapConfig, out: &mut Costmap) {
-    out.data.fill(occupancy::UNKNOWN);
-    let res = out.resolution;
-    let (w, h) = (out.width as i64, out.height as i64);
-    let fov = cfg.fov_deg.to_radians().min(std::f64::consts::TAU);
-    let full = fov >= std::f64::consts::TAU - 1e-9;
-    // Enough rays that neighbours are at most 2/3 of a cell apart at range.
-    let n = ((fov * cfg.range / res) * 1.5).ceil().clamp(8.0, 100_000.0) as usize;
-    let origin = Vec2::new(pose.x, pose.y);
-    // Robot position in grid units.
-    let gx0 = -out.origin_x / res;
-    let gy0 = -out.origin_y / res;
-    for i in 0..n {
-        let phi = if full {
-            i as f64 * fov / n as f64
-        } else {
-            -fov * 0.5 + (i as f64 + 0.5) * fov / n as f64
-        };
-        let dir_world = Vec2::from_angle(pose.yaw + phi);
-        let mut hit = f64::INFINITY;
-        for s in near {
-            if let Some(t) = s.ray_hit(origin, dir_world) {
-                if t < hit {
-                    hit = t;
+/// The local costmap synthesiser: rays at fixed robot-frame angles, and a
+/// table of every grid cell in range with its distance and nearest ray.
+///
+/// Per frame it intersects each ray with the nearby walls, then marks a cell
+/// free when its centre is nearer than the hit of its ray and of both
+/// neighbouring rays (so cells at a shadow's edge stay unknown rather than
+/// being called free), and marks the cell holding each hit point occupied.
+/// Everything else (behind walls, out of range, in the blind zone) stays
+/// unknown. The grid is in the robot frame, so the table never changes.
+#[derive(Clone, Debug)]
+pub struct CostmapCaster {
+    cfg: CostmapConfig,
+    /// (cos, sin) of each ray's robot-frame angle.
+    rays: Vec<(f64, f64)>,
+    full: bool,
+    /// (cell index, nearest ray, centre distance).
+    cells: Vec<(u32, u32, f64)>,
+    /// Per-frame: segment constants and the hit distance of each ray.
+    segs: Vec<RaySeg>,
+    hits: Vec<f64>,
+}
+
+/// Per-frame constants of one wall segment for rays from a fixed origin:
+/// `w = a - o`, `e = b - a`, `w × e`.
+#[derive(Clone, Copy, Debug, Default)]
+struct RaySeg {
+    wx: f64,
+    wy: f64,
+    ex: f64,
+    ey: f64,
+    wxe: f64,
+}
+
+impl CostmapCaster {
+    /// Builds the ray and cell tables for `cfg` (and the grid of `shell`).
+    pub fn new(cfg: &CostmapConfig) -> CostmapCaster {
+        let shell = costmap_shell(cfg);
+        let res = cfg.resolution;
+        let fov = cfg.fov_deg.to_radians().min(std::f64::consts::TAU);
+        let full = fov >= std::f64::consts::TAU - 1e-9;
+        // 1.5 rays per cell width at the range limit.
+        let n = ((fov * cfg.range / res) * 1.5).ceil().clamp(8.0, 200_000.0) as usize;
+        let step = fov / n as f64;
+        let start = if full { 0.0 } else { -fov * 0.5 + step * 0.5 };
+        let rays = (0..n)
+            .map(|i| {
+                let (s, c) = (start + i as f64 * step).sin_cos();
+                (c, s)
+            })
+            .collect();
+        let mut cells = Vec::new();
+        for row in 0..shell.height {
+            for col in 0..shell.width {
+                let x = shell.origin_x + (col as f64 + 0.5) * res;
+                let y = shell.origin_y + (row as f64 + 0.5) * res;
+                let d = x.hypot(y);
+                if d > cfg.range || d < cfg.min_range {
+                    continue;
+                }
+                let a = y.atan2(x);
+                let k = if full {
+                    (a.rem_euclid(std::f64::consts::TAU) / step).round() as i64
+                } else {
+                    if a.abs() > fov * 0.5 {
+                        continue;
+                    }
+                    ((a - start) / step).round() as i64
+                };
+                let k = k.rem_euclid(n as i64) as u32;
+                cells.push((row * shell.width + col, k, d));
+            }
+        }
+        CostmapCaster {
+            cfg: cfg.clone(),
+            rays,
+            full,
+            cells,
+            segs: Vec::new(),
+            hits: vec![f64::INFINITY; n],
+        }
+    }
+
+    /// An empty grid of the configured shape.
+    pub fn shell(&self) -> Costmap {
+        costmap_shell(&self.cfg)
+    }
+
+    /// Ray-casts the walls `near` (world frame) seen from `pose` into `out`.
+    pub fn cast(&mut self, near: &[Segment], pose: Pose2D, out: &mut Costmap) {
+        out.data.fill(occupancy::UNKNOWN);
+        self.segs.clear();
+        for sg in near {
+            let (wx, wy) = (sg.a.x - pose.x, sg.a.y - pose.y);
+            let (ex, ey) = (sg.b.x - sg.a.x, sg.b.y - sg.a.y);
+            self.segs.push(RaySeg {
+                wx,
+                wy,
+                ex,
+                ey,
+                wxe: wx * ey - wy * ex,
+            });
+        }
+        let (sy, cy) = pose.yaw.sin_cos();
+        let min_range = self.cfg.min_range;
+        for (k, &(c, s)) in self.rays.iter().enumerate() {
+            // World direction of the ray.
+            let dx = cy * c - sy * s;
+            let dy = sy * c + cy * s;
+            let mut hit = f64::INFINITY;
+            for g in &self.segs {
+                // t = (w × e) / (d × e), u = (w × d) / (d × e), with the
+                // range checks done before the division.
+                let den = dx * g.ey - dy * g.ex;
+                let wxd = g.wx * dy - g.wy * dx;
+                let ok = if den > 1e-12 {
+                    g.wxe >= 0.0 && wxd >= 0.0 && wxd <= den
+                } else if den < -1e-12 {
+                    g.wxe <= 0.0 && wxd <= 0.0 && wxd >= den
+                } else {
+                    false
+                };
+                if ok {
+                    let t = g.wxe / den;
+                    if t < hit {
+                        hit = t;
+                    }
                 }
             }
+            // An obstacle inside the blind zone hides the whole ray.
+            self.hits[k] = if hit < min_range { -1.0 } else { hit };
         }
-        if hit < cfg.min_range {
-            continue; // the obstacle is in the blind zone: the ray sees nothing
-        }
-        let reach = hit.min(cfg.range);
-        let hit_seen = hit <= cfg.range;
-        // Amanatides–Woo traversal in grid units.
-        let (dx, dy) = (phi.cos(), phi.sin());
-        let mut cx = gx0.floor() as i64;
-        let mut cy = gy0.floor() as i64;
-        let step_x: i64 = if dx > 0.0 { 1 } else { -1 };
-        let step_y: i64 = if dy > 0.0 { 1 } else { -1 };
-        let t_delta_x = if dx != 0.0 {
-            res / dx.abs()
-        } else {
-            f64::INFINITY
-        };
-        let t_delta_y = if dy != 0.0 {
-            res / dy.abs()
-        } else {
-            f64::INFINITY
-        };
-        let frac_x = gx0 - gx0.floor();
-        let frac_y = gy0 - gy0.floor();
-        let mut t_max_x = if dx > 0.0 {
-            (1.0 - frac_x) * t_delta_x
-        } else if dx < 0.0 {
-            frac_x * t_delta_x
-        } else {
-            f64::INFINITY
-        };
-        let mut t_max_y = if dy > 0.0 {
-            (1.0 - frac_y) * t_delta_y
-        } else if dy < 0.0 {
-            frac_y * t_delta_y
-        } else {
-            f64::INFINITY
-        };
-        let mut t_enter = 0.0f64;
-        loop {
-            if cx < 0 || cy < 0 || cx >= w || cy >= h {
-                break;
-            }
-            let t_exit = t_max_x.min(t_max_y);
-            let idx = (cy * w + cx) as usize;
-            if hit_seen && t_exit >= hit {
-                out.data[idx] = occupancy::OCCUPIED;
-                break;
-            }
-            if t_exit > cfg.min_range && out.data[idx] == occupancy::UNKNOWN {
-                out.data[idx] = occupancy::FREE;
-            }
-            if t_exit >= reach {
-                break;
-            }
-            t_enter = t_exit;
-            if t_max_x < t_max_y {
-                t_max_x += t_delta_x;
-                cx += step_x;
+        let n = self.hits.len();
+        for &(idx, k, d) in &self.cells {
+            let k = k as usize;
+            let prev = if k == 0 {
+                if self.full {
+                    self.hits[n - 1]
+                } else {
+                    self.hits[0]
+                }
             } else {
-                t_max_y += t_delta_y;
-                cy += step_y;
+                self.hits[k - 1]
+            };
+            let next = if k + 1 == n {
+                if self.full {
+                    self.hits[0]
+                } else {
+                    self.hits[k]
+                }
+            } else {
+                self.hits[k + 1]
+            };
+            if d < self.hits[k].min(prev).min(next) {
+                out.data[idx as usize] = occupancy::FREE;
             }
         }
-        let _ = t_enter;
+        let res = out.resolution;
+        let (w, h) = (out.width as i64, out.height as i64);
+        for (k, &(c, s)) in self.rays.iter().enumerate() {
+            let t = self.hits[k];
+            if t < min_range || t > self.cfg.range {
+                continue;
+            }
+            // The hit point in the robot frame, nudged into the wall.
+            let t = t + 1e-9;
+            let col = ((t * c - out.origin_x) / res).floor() as i64;
+            let row = ((t * s - out.origin_y) / res).floor() as i64;
+            if col >= 0 && row >= 0 && col < w && row < h {
+                out.data[(row * w + col) as usize] = occupancy::OCCUPIED;
+            }
+        }
     }
+}
+
+/// One-shot ray cast (builds the tables each call; the simulator keeps a
+/// [`CostmapCaster`] instead).
+pub fn cast_costmap(near: &[Segment], pose: Pose2D, cfg: &CostmapConfig, out: &mut Costmap) {
+    CostmapCaster::new(cfg).cast(near, pose, out);
 }
 
 /// Per-frame fault state the sensor functions need.

@@ -192,6 +192,7 @@ pub struct Sim {
     job: Option<GraspJob>,
     orders: VecDeque<String>,
     near: Vec<Segment>,
+    caster: sensors::CostmapCaster,
 }
 
 impl Sim {
@@ -254,6 +255,7 @@ impl Sim {
             job: None,
             orders: VecDeque::new(),
             near: Vec::with_capacity(world.segments.len()),
+            caster: sensors::CostmapCaster::new(&cfg.sensors.costmap),
             world,
             cfg,
         };
@@ -486,11 +488,11 @@ impl Sim {
             let msg = self.costmap.get_or_insert_with(|| Stamped {
                 seq: 0,
                 stamp: t,
-                data: sensors::costmap_shell(&s.costmap),
+                data: self.caster.shell(),
             });
             msg.seq = n;
             msg.stamp = t;
-            sensors::cast_costmap(&self.near, pose, &s.costmap, &mut msg.data);
+            self.caster.cast(&self.near, pose, &mut msg.data);
         }
         if due_t || due_s {
             let cam = Camera::at(pose, &s.sign_camera);

@@ -1,0 +1,91 @@
+//! Cost of the simulator: one physics step, one full sensor frame, and one
+//! simulated minute of the default world (100 Hz physics, every sensor at
+//! its rate) with the robot driving. Goal: a simulated minute < 50 ms.
+
+use canopy_port::{Pose2D, Robot, Twist};
+use canopy_sim::{Sim, SimConfig};
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use std::time::Duration;
+
+fn mall_sim() -> Sim {
+    let w = match canopy_sim::builtin_world() {
+        Ok(w) => w,
+        Err(d) => panic!("{}", canopy_diag::render_all(&d)),
+    };
+    let cfg = SimConfig::for_world(&w).with_seed(1);
+    Sim::new(w, cfg)
+}
+
+/// A lap of the x = 0 corridor: north, turn, south, turn.
+fn lap_command(t: f64) -> Twist {
+    match (t % 20.0) as u32 {
+        0..=7 => Twist::new(0.3, 0.0, 0.0),
+        8..=9 => Twist::new(0.0, 0.0, std::f64::consts::PI / 2.0 / 2.0),
+        10..=17 => Twist::new(0.3, 0.0, 0.0),
+        _ => Twist::new(0.0, 0.0, std::f64::consts::PI / 2.0 / 2.0),
+    }
+}
+
+fn benches(c: &mut Criterion) {
+    let mut sim = mall_sim();
+    // Physics only: rates off so no sensor is due.
+    let w = sim.world().clone();
+    let mut cfg = SimConfig::for_world(&w);
+    cfg.sensors.odometry_rate = 0.0;
+    cfg.sensors.costmap.rate = 0.0;
+    cfg.sensors.tags.rate = 0.0;
+    cfg.sensors.signs.rate = 0.0;
+    cfg.sensors.objects.rate = 0.0;
+    let mut phys = Sim::new(w.clone(), cfg);
+    c.bench_function("physics_step", |b| {
+        b.iter(|| {
+            phys.command_velocity(Twist::new(0.0, 0.0, 0.3));
+            phys.step();
+        })
+    });
+
+    // Every sensor due every step: one full frame per step.
+    let mut cfg = SimConfig::for_world(&w);
+    let r = cfg.robot.physics_rate;
+    cfg.sensors.odometry_rate = r;
+    cfg.sensors.costmap.rate = r;
+    cfg.sensors.tags.rate = r;
+    cfg.sensors.signs.rate = r;
+    cfg.sensors.objects.rate = r;
+    let mut full = Sim::new(w.clone(), cfg);
+    // At the first junction, where tags, boards and a store are in view.
+    full.set_pose(Pose2D {
+        x: 0.0,
+        y: 0.129,
+        yaw: std::f64::consts::FRAC_PI_2,
+    });
+    c.bench_function("full_sensor_frame", |b| {
+        b.iter(|| {
+            full.step();
+            black_box(full.sign_detections());
+        })
+    });
+
+    c.bench_function("simulated_minute", |b| {
+        b.iter(|| {
+            let mut s = mall_sim();
+            for _ in 0..6000 {
+                let cmd = lap_command(s.time());
+                s.command_velocity(cmd);
+                s.step();
+            }
+            black_box(s.ground_truth().distance)
+        })
+    });
+    black_box(&mut sim);
+}
+
+criterion_group! {
+    name = sim;
+    config = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(20);
+    targets = benches
+}
+criterion_main!(sim);
