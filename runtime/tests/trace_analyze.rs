@@ -317,3 +317,27 @@ fn node_lookup() {
         other => panic!("{other:?}"),
     }
 }
+
+#[test]
+fn halts_by_the_end_of_the_run_count_in_stats_and_transitions() {
+    // small-stopped: small-prefix plus an end record halting tag_approach (3).
+    let s = analyze::stats(&mut open("small-stopped.jsonl")).unwrap();
+    assert_eq!(s.end, Some(EndStatus::Halted));
+    assert_eq!(s.nodes[3].halts, 1);
+    assert_eq!(s.nodes[4].halts, 1, "the halt at tick 3 only");
+    let t = analyze::transitions(&mut open("small-stopped.jsonl"), 3).unwrap();
+    let last = t.last().unwrap();
+    assert_eq!(
+        (last.tick, last.from, last.to),
+        (4, Some(NodeState::Running), NodeState::Halted)
+    );
+    // Same ticks, different end: diff reports it at the end.
+    let r = analyze::diff(
+        &mut open("small-prefix.jsonl"),
+        &mut open("small-stopped.jsonl"),
+    )
+    .unwrap();
+    let d = r.divergence.unwrap();
+    assert_eq!(d.index, 5);
+    assert_eq!((d.end_a, d.end_b), (None, Some(EndStatus::Halted)));
+}

@@ -227,3 +227,18 @@ fn records_round_trip_through_serde() {
         assert_eq!(a, b);
     }
 }
+
+#[test]
+fn end_record_halts_must_be_known_nodes() {
+    assert_at("corrupt-end-halted.jsonl", 7, |k| {
+        matches!(
+            k,
+            TraceErrorKind::UnknownNode {
+                id: 31,
+                field: "halted",
+                ..
+            }
+        )
+    });
+    assert_eq!(read_all("small-stopped.jsonl").unwrap(), 5);
+}

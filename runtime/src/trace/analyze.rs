@@ -453,6 +453,17 @@ pub fn transitions<R: BufRead>(
             push(NodeState::Halted, &mut state);
         }
     }
+    // Leaves halted by the end of the run itself (tick limit, error).
+    if let Some(e) = r.end() {
+        if e.halted.contains(&id) && state != Some(NodeState::Halted) {
+            out.push(Transition {
+                tick: e.tick,
+                t: e.t,
+                from: state,
+                to: NodeState::Halted,
+            });
+        }
+    }
     Ok(out)
 }
 
@@ -470,6 +481,7 @@ pub struct NodeStats {
     /// Seconds spent Running: a Running status at a tick counts until the
     /// next tick; in the trace's last tick it counts one period (1/rate_hz).
     pub time_running: f64,
+    /// Halts during ticks plus the halt by the run's end, if any.
     pub halts: u64,
 }
 
@@ -540,6 +552,11 @@ pub fn stats<R: BufRead>(r: &mut TraceReader<R>) -> Result<TraceStats, TraceErro
     }
     for &id in &running_prev {
         nodes[id as usize].time_running += period;
+    }
+    if let Some(e) = r.end() {
+        for &id in &e.halted {
+            nodes[id as usize].halts += 1;
+        }
     }
     Ok(TraceStats {
         ticks,
@@ -721,7 +738,7 @@ pub fn diff<A: BufRead, B: BufRead>(
 fn same_end(a: &Option<EndRecord>, b: &Option<EndRecord>) -> bool {
     match (a, b) {
         (None, None) => true,
-        (Some(x), Some(y)) => x.tick == y.tick && x.t == y.t && x.status == y.status,
+        (Some(x), Some(y)) => x == y,
         _ => false,
     }
 }

@@ -223,6 +223,14 @@ impl<R: BufRead> TraceReader<R> {
                 }
                 Record::End(e) => {
                     self.check_time(e.tick, e.t, true)?;
+                    let count = self.header.nodes.len();
+                    if let Some(&id) = e.halted.iter().find(|&&id| id as usize >= count) {
+                        return Err(self.err(TraceErrorKind::UnknownNode {
+                            id,
+                            field: "halted",
+                            count,
+                        }));
+                    }
                     self.end = Some(e);
                     // Keep reading: anything after `end` is an error.
                 }
