@@ -10,7 +10,13 @@
 //! 3. Turn to face that side: `full_angle_deg` from the start heading,
 //!    closed-loop on odometry.
 //! 4. Strafe (mecanum vy) until the icon's image x is within
-//!    `center_tolerance` px of the image centre; `sideways_timeout` bounds it.
+//!    `center_tolerance` px of the image centre; while the icon is out of
+//!    view, strafe toward the side where it must be. `sideways_timeout`
+//!    bounds it, and a wall closer than `side_clearance` beside the base
+//!    ends it (Failure) rather than a collision.
+//!
+//! Signboards carry the same icon classes as store fronts: icons smaller
+//! than `min_box_px` or with an arrow right above them are ignored.
 //!
 //! Fixes of the original (bug 15): a look counts only frames captured after
 //! the robot stopped in that pose, and only new frames (by `seq`), never
@@ -44,6 +50,10 @@ pub struct EnterStoreParams {
     pub sideways_timeout: f64,
     /// Detections below this confidence are ignored.
     pub min_confidence: f32,
+    /// Icon boxes shorter than this are ignored (signboard icons are small), px.
+    pub min_box_px: f64,
+    /// Stop strafing when a wall is this close beside the base centre, m.
+    pub side_clearance: f64,
 }
 
 impl Default for EnterStoreParams {
@@ -59,6 +69,8 @@ impl Default for EnterStoreParams {
             det_timeout: 0.5,
             sideways_timeout: 15.0,
             min_confidence: 0.3,
+            min_box_px: 30.0,
+            side_clearance: 0.3,
         }
     }
 }
@@ -70,15 +82,63 @@ pub fn pixel_bearing(cam: &CameraInfo, u: f64) -> f64 {
     ((half_w - u) / f).atan()
 }
 
-/// The best detection of `class` in a frame (largest box: the nearest).
-pub fn best_detection(dets: &[Detection], class: DetClass, min_conf: f32) -> Option<Detection> {
+/// The best store-front detection of `class` in a frame: the largest box
+/// at least `min_box_px` tall that is not a signboard icon. Signboards
+/// carry the same icon classes, each icon right below its arrow, so an
+/// icon with an arrow box just above it is a signboard's, not a store's.
+pub fn best_detection(
+    dets: &[Detection],
+    class: DetClass,
+    min_conf: f32,
+    min_box_px: f64,
+) -> Option<Detection> {
+    let under_arrow = |d: &Detection| {
+        let (u, v) = d.bbox.center();
+        let h = d.bbox.y2 - d.bbox.y1;
+        let w = d.bbox.x2 - d.bbox.x1;
+        dets.iter().any(|a| {
+            let (ua, va) = a.bbox.center();
+            a.class.is_direction() && (ua - u).abs() <= w.max(1.0) && va < v && v - va <= 3.0 * h
+        })
+    };
     dets.iter()
         .filter(|d| d.class == class && d.confidence >= min_conf)
+        .filter(|d| d.bbox.y2 - d.bbox.y1 >= min_box_px)
+        .filter(|d| !under_arrow(d))
         .max_by(|a, b| {
             let area = |d: &Detection| (d.bbox.x2 - d.bbox.x1) * (d.bbox.y2 - d.bbox.y1);
             area(a).total_cmp(&area(b))
         })
         .copied()
+}
+
+/// Distance to the nearest obstacle beside the base on the costmap (left
+/// when `left`), over the band |x| ≤ `half_length`; `None` when clear.
+pub fn side_clearance(
+    map: &canopy_port::Costmap,
+    left: bool,
+    half_length: f64,
+    threshold: i64,
+) -> Option<f64> {
+    if map.resolution <= 0.0 {
+        return None;
+    }
+    let res = map.resolution;
+    let (cx, cy) = map.cell_of(0.0, 0.0);
+    let half = (half_length / res).round() as i64;
+    let step: i64 = if left { 1 } else { -1 };
+    for k in 1..(map.height as i64) {
+        let row = cy + step * k;
+        if map.get(cx, row).is_none() {
+            break;
+        }
+        if ((cx - half)..=(cx + half))
+            .any(|col| map.get(col, row).is_some_and(|v| i64::from(v) >= threshold))
+        {
+            return Some(k as f64 * res);
+        }
+    }
+    None
 }
 
 /// Lateral command that centres an icon at column `u` (image width `w`):
@@ -121,8 +181,11 @@ pub struct EnterStore {
     start_yaw: Option<f64>,
     last_seq: Option<u64>,
     side: Option<Direction>,
-    /// Predicted sign of the icon's bearing once facing (for strafing blind).
+    /// Predicted side of the icon once facing the wall (+1 left, −1 right),
+    /// for strafing while it is out of view.
     blind_dir: f64,
+    /// While strafing: when the icon was last seen, and the command then.
+    last_seen: Option<(f64, f64)>,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
 }
@@ -139,6 +202,7 @@ impl EnterStore {
             last_seq: None,
             side: None,
             blind_dir: -1.0,
+            last_seen: None,
             failure: None,
         }
     }
@@ -166,7 +230,12 @@ impl EnterStore {
             return None;
         }
         self.last_seq = Some(f.seq);
-        best_detection(&f.data, self.target, self.params.min_confidence)
+        best_detection(
+            &f.data,
+            self.target,
+            self.params.min_confidence,
+            self.params.min_box_px,
+        )
     }
 
     fn scan_turn(&mut self, angle_deg: f64, now: f64) {
@@ -295,42 +364,44 @@ impl EnterStore {
                     stop(env);
                     return self.fail("could not centre on the store icon");
                 }
-                let fresh = self.fresh_sighting(env, since);
-                match fresh {
-                    Some(d) => {
-                        let (u, _) = d.bbox.center();
-                        match centering_command(
-                            u,
-                            cam.width as f64,
-                            p.center_tolerance,
-                            p.side_speed,
-                        ) {
-                            Some(vy) => {
-                                self.blind_dir = -vy.signum();
-                                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
-                                Status::Running
-                            }
-                            None => {
-                                stop(env);
-                                Status::Success
-                            }
-                        }
-                    }
-                    None => {
-                        // No new frame this tick: keep the last command while the
-                        // stream is fresh; strafe toward the predicted side when blind.
-                        let stale = env
-                            .robot
-                            .sign_detections()
-                            .map_or(true, |f| now - f.stamp > p.det_timeout);
-                        let seen_recently = self.last_seq.is_some() && !stale;
-                        if !seen_recently {
-                            let vy = -self.blind_dir * p.side_speed;
+                if let Some(d) = self.fresh_sighting(env, since) {
+                    let (u, _) = d.bbox.center();
+                    return match centering_command(
+                        u,
+                        cam.width as f64,
+                        p.center_tolerance,
+                        p.side_speed,
+                    ) {
+                        Some(vy) => {
+                            self.blind_dir = vy.signum();
+                            self.last_seen = Some((now, vy));
                             env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                            Status::Running
                         }
-                        Status::Running
-                    }
+                        None => {
+                            stop(env);
+                            Status::Success
+                        }
+                    };
                 }
+                // No sighting this tick: keep the last command while the
+                // sighting is recent; otherwise strafe toward where the icon
+                // should be (its predicted bearing once facing the wall).
+                let vy = match self.last_seen {
+                    Some((t, vy)) if now - t <= p.det_timeout => vy,
+                    _ => self.blind_dir * p.side_speed,
+                };
+                // Never strafe into a wall: the costmap beside the base.
+                let blocked = env.robot.costmap().is_some_and(|m| {
+                    side_clearance(&m.data, vy > 0.0, 0.2, 50)
+                        .is_some_and(|d| d <= p.side_clearance)
+                });
+                if blocked {
+                    stop(env);
+                    return self.fail("blocked sideways before the icon was centred");
+                }
+                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                Status::Running
             }
         }
     }
@@ -373,6 +444,8 @@ impl EnterStoreLeaf {
                     det_timeout: cfg.f64("det_timeout")?,
                     sideways_timeout: cfg.f64("sideways_timeout")?,
                     min_confidence: cfg.f64("min_confidence")? as f32,
+                    min_box_px: cfg.f64("min_box_px")?,
+                    side_clearance: cfg.f64("side_clearance")?,
                 },
                 DetClass::Cafe,
             ),
@@ -472,6 +545,8 @@ pub fn spec() -> NodeSpec {
             fparam("det_timeout", 0.5, 0.05, 10.0, "how long each look waits for a fresh sighting, s"),
             fparam("sideways_timeout", 15.0, 0.5, 120.0, "fail when not centred after strafing this long, s"),
             fparam("min_confidence", 0.3, 0.0, 1.0, "ignore icon detections below this confidence"),
+            fparam("min_box_px", 30.0, 0.0, 2000.0, "ignore icon boxes shorter than this (signboard icons), px"),
+            fparam("side_clearance", 0.3, 0.0, 2.0, "fail rather than strafe closer than this to a wall beside the base, m"),
         ],
         ports: vec![
             in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision naming the store"),

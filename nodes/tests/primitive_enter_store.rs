@@ -1,0 +1,86 @@
+//! `enter_store` in the simulated mall: finds a store on either side of the
+//! corridor (scanning when it is not straight ahead), faces it, centres on
+//! its icon, reports the side; fails after two missed scans.
+
+mod primitive_common;
+
+use canopy_nodes::domain::Direction;
+use canopy_runtime::Status;
+use primitive_common::*;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+fn side(s: &Scene) -> Option<Direction> {
+    s.tree
+        .blackboard()
+        .get_by_key::<Direction>("store_side")
+        .copied()
+}
+
+#[test]
+fn finds_a_store_on_the_left() {
+    // cafe_blue hangs at (-0.749, -0.7) facing E: ahead-left of a robot
+    // going north in the x = 0 corridor, outside the camera's half FOV.
+    let mut s = Scene::new("enter_store: { store: cafe }", ideal_sim());
+    s.place(0.0, -1.6, FRAC_PI_2);
+    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(side(&s), Some(Direction::Left));
+    let p = s.truth();
+    assert!(wrap(p.yaw - PI).abs() < 0.03, "faces west: {p:?}");
+    assert!((p.y + 0.7).abs() < 0.04, "centred on the icon: {p:?}");
+    assert_eq!(s.env.counters.stores_entered, 1);
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
+}
+
+#[test]
+fn finds_a_store_on_the_right() {
+    // phar_white hangs at (0.749, -1.3) facing W.
+    let mut s = Scene::new("enter_store: { store: pharmacy }", ideal_sim());
+    s.place(0.0, -2.0, FRAC_PI_2);
+    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(side(&s), Some(Direction::Right));
+    let p = s.truth();
+    assert!(wrap(p.yaw).abs() < 0.03, "faces east: {p:?}");
+    assert!((p.y + 1.3).abs() < 0.04, "centred on the icon: {p:?}");
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
+}
+
+#[test]
+fn finds_a_store_ahead_without_scanning_and_takes_the_store_from_the_action() {
+    // Going south in the x = 0 corridor at y = -0.2: phar_white is ahead-left.
+    let mut s = Scene::new(
+        "sequence:\n  - set_next_action: { action: \"left---pharmacy\" }\n  - enter_store: {}",
+        ideal_sim(),
+    );
+    s.place(0.0, -0.2, -FRAC_PI_2);
+    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(side(&s), Some(Direction::Left));
+    let p = s.truth();
+    assert!(wrap(p.yaw).abs() < 0.03, "faces east: {p:?}");
+    assert!((p.y + 1.3).abs() < 0.04, "{p:?}");
+}
+
+#[test]
+fn fails_after_two_missed_scans() {
+    // No hamburger store in the x = 0 corridor.
+    let mut s = Scene::new("enter_store: { store: hamburger_store }", ideal_sim());
+    s.place(0.0, -1.6, FRAC_PI_2);
+    assert_eq!(s.run(120.0), Some(Status::Failure));
+    assert!(
+        s.env.failures.iter().any(|f| f.contains("not found")),
+        "{:?}",
+        s.env.failures
+    );
+    assert!(s.last_cmd().map_or(true, |c| c.is_zero()));
+    // It advanced forward_distance (1.5 m) between the two scans.
+    assert!((s.truth().y - (-0.1)).abs() < 0.05, "{:?}", s.truth());
+    assert_eq!(s.env.counters.stores_entered, 0);
+}
+
+#[test]
+fn fails_at_once_without_a_store_to_enter() {
+    let mut s = Scene::new(
+        "sequence:\n  - set_next_action: { action: \"left---continue\" }\n  - enter_store: {}",
+        ideal_sim(),
+    );
+    assert_eq!(s.run(1.0), Some(Status::Failure));
+}
