@@ -182,3 +182,11 @@ pub fn ideal_sim_of(yaml: &str) -> Sim {
     let cfg = SimConfig::ideal(&world);
     Sim::new(world, cfg)
 }
+
+/// The default mall, noise-free, with `grasp_fail` set and `seed`.
+pub fn grasp_fail_sim(grasp_fail: f64, seed: u64) -> Sim {
+    let world = builtin_world().expect("the built-in world loads");
+    let mut cfg = SimConfig::ideal(&world).with_seed(seed);
+    cfg.faults.grasp_fail = grasp_fail;
+    Sim::new(world, cfg)
+}

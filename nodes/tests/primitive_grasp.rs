@@ -1,0 +1,137 @@
+//! `grasp` in the simulated mall, in front of the phar_white shelf
+//! (medicine at (0.70, -1.15) and (0.72, -0.78), the store front at x = 0.75):
+//! approaches by the 3-D point, grasps, verifies the object is gone,
+//! decrements the order only then, retries failed grasps within a limit.
+
+mod primitive_common;
+
+use canopy_nodes::domain::Order;
+use canopy_port::DetClass;
+use canopy_runtime::{Status, TickOutcome};
+use primitive_common::*;
+
+fn medicine(n: u32) -> Order {
+    Order {
+        medicine: n,
+        ..Order::default()
+    }
+}
+
+fn scene(sim: canopy_sim::Sim, order: Order) -> Scene {
+    let mut s = Scene::new("grasp: { collected: \"{collected}\" }", sim);
+    s.place(0.0, -1.15, 0.0);
+    s.env.order.set(order);
+    s
+}
+
+fn carried_medicine(s: &Scene) -> u32 {
+    s.env
+        .robot
+        .sim
+        .ground_truth()
+        .carried_items()
+        .iter()
+        .find(|(c, _)| *c == DetClass::Medicine)
+        .map_or(0, |(_, n)| *n)
+}
+
+#[test]
+fn grasps_a_wanted_item_and_decrements_the_order_after_verifying() {
+    let mut s = scene(ideal_sim(), medicine(1));
+    assert_eq!(s.run(90.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(carried_medicine(&s), 1);
+    assert_eq!(s.env.order.remaining, Order::default());
+    assert_eq!(s.env.order.collected, medicine(1));
+    assert_eq!(s.env.counters.grasps_verified, 1);
+    assert_eq!(s.env.counters.grasp_attempts, 1);
+    assert_eq!(
+        s.tree.blackboard().get_by_key::<i64>("collected").copied(),
+        Some(1)
+    );
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
+    assert_eq!(s.env.facts.grasps_succeeded, 1);
+}
+
+#[test]
+fn leaves_unwanted_items_alone() {
+    let mut s = scene(
+        ideal_sim(),
+        Order {
+            hamburger: 2,
+            ..Order::default()
+        },
+    );
+    assert_eq!(s.run(30.0), Some(Status::Success));
+    assert_eq!(s.env.counters.grasp_attempts, 0);
+    assert_eq!(carried_medicine(&s), 0);
+    assert_eq!(s.env.order.remaining.hamburger, 2);
+}
+
+#[test]
+fn retries_a_failed_grasp() {
+    // With half the grasps failing, some seeds fail first and then succeed.
+    let mut retried = 0;
+    for seed in 1..=12 {
+        let mut s = scene(grasp_fail_sim(0.5, seed), medicine(1));
+        let st = s.run(120.0);
+        let c = s.env.counters;
+        let carried = carried_medicine(&s);
+        // The order drops exactly when an object really left the shelf.
+        assert_eq!(c.grasps_verified, carried, "seed {seed}");
+        assert_eq!(s.env.order.remaining.medicine, 1 - carried, "seed {seed}");
+        assert!(c.grasp_attempts <= 2 * 3, "seed {seed}: {c:?}");
+        assert_eq!(
+            c.grasp_failures + c.grasps_verified,
+            c.grasp_attempts,
+            "seed {seed}"
+        );
+        if carried == 1 {
+            assert_eq!(st, Some(Status::Success), "seed {seed}");
+            if c.grasp_failures > 0 {
+                retried += 1;
+            }
+        }
+    }
+    assert!(
+        retried > 0,
+        "no seed showed a failed grasp followed by a success"
+    );
+}
+
+#[test]
+fn gives_up_after_the_attempt_limit() {
+    let mut s = scene(grasp_fail_sim(1.0, 7), medicine(1));
+    assert_eq!(s.run(180.0), Some(Status::Failure), "{:?}", s.env.failures);
+    let c = s.env.counters;
+    // Three attempts on each of the two medicine boxes in view at most.
+    assert!(c.grasp_attempts >= 3 && c.grasp_attempts <= 6, "{c:?}");
+    assert_eq!(c.grasps_verified, 0);
+    assert_eq!(s.env.order.remaining, medicine(1));
+    assert!(s.last_cmd().map_or(true, |c| c.is_zero()));
+}
+
+#[test]
+fn a_halted_grasp_stops_the_base_and_cancels_the_arm() {
+    let mut s = Scene::new(
+        "timeout: { seconds: 4.0, child: { grasp: {} } }",
+        ideal_sim(),
+    );
+    s.place(0.0, -1.15, 0.0);
+    s.env.order.set(medicine(1));
+    let mut halted_at = None;
+    for _ in 0..200 {
+        let t = s.now();
+        if let TickOutcome::Finished(st) = s.tick() {
+            assert_eq!(st, Status::Failure);
+            halted_at = Some(t);
+            break;
+        }
+    }
+    let t = halted_at.expect("the timeout fired");
+    let (at, last) = *s.env.robot.cmds.last().unwrap();
+    assert!(
+        last.is_zero() && (at - t).abs() < 1e-9,
+        "{last:?} at {at}, halted {t}"
+    );
+    assert_eq!(s.env.order.remaining, medicine(1));
+}
