@@ -93,17 +93,30 @@ impl Scene {
     /// `body`: the YAML of the main tree's root node (indented by the caller
     /// as a block under `main:`).
     pub fn new(body: &str, sim: Sim) -> Scene {
-        let text = format!("trees:\n  main:\n{}", indent(body, 4));
-        let reg = registry::<Rec>();
-        let set = canopy_runtime::loader::load_str(Path::new("scene.yaml"), &text, &reg)
-            .unwrap_or_else(|d| panic!("tree does not load: {d:?}\n{text}"));
-        let tree = Tree::build(&set, &reg).unwrap_or_else(|e| panic!("tree does not build: {e}"));
         Scene {
-            tree,
+            tree: build_tree(body),
             env: Env::new(Rec {
                 sim,
                 cmds: Vec::new(),
             }),
+            ticks: 0,
+        }
+    }
+
+    /// Like [`Scene::new`], writing the run's files into `dir`.
+    pub fn new_in(body: &str, sim: Sim, dir: &Path) -> Scene {
+        let env = Env::with_out_dir(
+            Rec {
+                sim,
+                cmds: Vec::new(),
+            },
+            dir,
+            1_766_700_000.0,
+        )
+        .expect("out dir");
+        Scene {
+            tree: build_tree(body),
+            env,
             ticks: 0,
         }
     }
@@ -163,6 +176,15 @@ impl Scene {
     pub fn last_cmd(&self) -> Option<Twist> {
         self.env.robot.cmds.last().map(|c| c.1)
     }
+}
+
+/// Loads and builds a tree whose main root is `body`.
+pub fn build_tree(body: &str) -> Tree<Env<Rec>> {
+    let text = format!("trees:\n  main:\n{}", indent(body, 4));
+    let reg = registry::<Rec>();
+    let set = canopy_runtime::loader::load_str(Path::new("scene.yaml"), &text, &reg)
+        .unwrap_or_else(|d| panic!("tree does not load: {d:?}\n{text}"));
+    Tree::build(&set, &reg).unwrap_or_else(|e| panic!("tree does not build: {e}"))
 }
 
 fn indent(s: &str, n: usize) -> String {

@@ -1,0 +1,133 @@
+//! `pre_enter`, `post_grasp_turn`, `backup` and `pickup` in the simulated
+//! mall: closed-loop on odometry, ending where they should.
+
+mod primitive_common;
+
+use canopy_runtime::{Status, TickOutcome};
+use primitive_common::*;
+use std::f64::consts::{FRAC_PI_2, PI};
+
+#[test]
+fn pre_enter_advances_then_turns_toward_the_decision() {
+    // At J5 after the approach to SB09 (0, 0.629), facing north.
+    let mut s = Scene::new(
+        "sequence:\n  - set_next_action: { action: \"right---pharmacy\" }\n  - pre_enter: {}",
+        ideal_sim(),
+    );
+    s.place(0.0, 0.31, FRAC_PI_2);
+    assert_eq!(s.run(20.0), Some(Status::Success));
+    let p = s.truth();
+    assert!((p.y - 0.81).abs() < 0.02 && p.x.abs() < 0.02, "{p:?}");
+    assert!(wrap(p.yaw).abs() < 0.02, "faces east: {p:?}");
+
+    let mut s = Scene::new(
+        "sequence:\n  - set_next_action: { action: \"left---continue\" }\n  - pre_enter: { forward_distance: 0.3, rotation_angle_deg: 90.0 }",
+        ideal_sim(),
+    );
+    s.place(0.0, 0.31, FRAC_PI_2);
+    assert_eq!(s.run(20.0), Some(Status::Success));
+    let p = s.truth();
+    assert!((p.y - 0.61).abs() < 0.02, "{p:?}");
+    assert!(wrap(p.yaw - PI).abs() < 0.02, "faces west: {p:?}");
+
+    let mut s = Scene::new(
+        "sequence:\n  - set_next_action: { action: \"straight---continue\" }\n  - pre_enter: {}",
+        ideal_sim(),
+    );
+    s.place(0.0, -2.0, FRAC_PI_2);
+    assert_eq!(s.run(20.0), Some(Status::Success));
+    let p = s.truth();
+    assert!(
+        (p.y + 1.5).abs() < 0.02 && wrap(p.yaw - FRAC_PI_2).abs() < 0.02,
+        "{p:?}"
+    );
+}
+
+#[test]
+fn pre_enter_fails_without_an_action() {
+    let mut s = Scene::new("pre_enter: {}", ideal_sim());
+    assert_eq!(s.run(2.0), Some(Status::Failure));
+    assert!(s.env.failures.iter().any(|f| f.contains("no next action")));
+}
+
+#[test]
+fn post_grasp_turn_turns_away_from_the_store_side() {
+    for (side, expect) in [("left", -FRAC_PI_2), ("right", FRAC_PI_2)] {
+        let body = format!("post_grasp_turn: {{ side: \"{side}\" }}");
+        let mut s = Scene::new(&body, ideal_sim());
+        s.place(0.0, -1.0, PI);
+        assert_eq!(s.run(20.0), Some(Status::Success), "{side}");
+        let turned = wrap(s.truth().yaw - PI);
+        assert!((turned - expect).abs() < 0.02, "{side}: turned {turned}");
+    }
+    // No side known: right, as the original.
+    let mut s = Scene::new("post_grasp_turn: {}", ideal_sim());
+    s.place(0.0, -1.0, 0.0);
+    assert_eq!(s.run(20.0), Some(Status::Success));
+    assert!(
+        (wrap(s.truth().yaw) + FRAC_PI_2).abs() < 0.02,
+        "{:?}",
+        s.truth()
+    );
+}
+
+#[test]
+fn backup_backs_up_its_distance() {
+    let mut s = Scene::new("backup: { distance: 1.0 }", ideal_sim());
+    s.place(0.0, -1.0, FRAC_PI_2);
+    assert_eq!(s.run(20.0), Some(Status::Success));
+    let p = s.truth();
+    assert!((p.y + 2.0).abs() < 0.02 && p.x.abs() < 0.02, "{p:?}");
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
+}
+
+#[test]
+fn pickup_drives_into_the_zone_and_stops() {
+    // After SB02's "straight --- pickup" at J4: heading north on x = -2.
+    let mut s = Scene::new("pickup: {}", ideal_sim());
+    s.place(-2.0, 1.2, FRAC_PI_2);
+    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    let gt = s.env.robot.sim.ground_truth();
+    assert!(gt.in_pickup_zone, "{:?}", gt.pose);
+    assert_eq!(gt.collisions, 0);
+    assert!(gt.velocity.is_zero(), "{:?}", gt.velocity);
+    // Stopped stop_distance (0.35 m) short of the pickup wall, then turned 220°.
+    assert!((3.5 - gt.pose.y - 0.35).abs() < 0.08, "{:?}", gt.pose);
+    assert!(
+        (wrap(gt.pose.yaw - FRAC_PI_2) - wrap(220f64.to_radians())).abs() < 0.03,
+        "{:?}",
+        gt.pose
+    );
+}
+
+#[test]
+fn halted_motions_stop_the_base_within_one_tick() {
+    for body in [
+        "timeout: { seconds: 0.5, child: { backup: { distance: 2.0 } } }",
+        "timeout: { seconds: 0.5, child: { post_grasp_turn: {} } }",
+        "timeout: { seconds: 0.5, child: { pickup: {} } }",
+        "timeout: { seconds: 0.5, child: { sequence: [ { set_next_action: { action: \"left---continue\" } }, { pre_enter: {} } ] } }",
+    ] {
+        let mut s = Scene::new(body, ideal_sim());
+        s.place(0.0, -1.0, FRAC_PI_2);
+        let mut halted_at = None;
+        for _ in 0..40 {
+            let t = s.now();
+            if let TickOutcome::Finished(st) = s.tick() {
+                assert_eq!(st, Status::Failure, "{body}");
+                halted_at = Some(t);
+                break;
+            }
+        }
+        let t = halted_at.expect("the timeout fired");
+        assert!(
+            s.env.robot.cmds.iter().any(|(_, c)| !c.is_zero()),
+            "{body}: never moved"
+        );
+        let (at, last) = *s.env.robot.cmds.last().unwrap();
+        assert!(
+            last.is_zero() && (at - t).abs() < 1e-9,
+            "{body}: {last:?} at {at}, halted {t}"
+        );
+    }
+}
