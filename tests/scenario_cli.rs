@@ -124,3 +124,73 @@ fn bad_scenario_exits_2_with_locations() {
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("no-such-tree.yaml"));
 }
+
+fn shipped(rel: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join(rel)
+        .display()
+        .to_string()
+}
+
+/// The scenarios of the shipped trees pass: an edit of the trees that
+/// breaks the controller's behaviour shows up here.
+#[test]
+fn shipped_tree_scenarios_pass() {
+    for (tree, scn) in [
+        ("trees/main_controller.yaml", "main-controller-pickup.yaml"),
+        ("trees/main_controller.yaml", "main-controller-gate.yaml"),
+        ("trees/shopping_mission.yaml", "shopping-mission.yaml"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let trace = dir.path().join("t.jsonl");
+        let o = canopy(&[
+            "test",
+            &shipped(tree),
+            "--scenario",
+            &fixture(scn),
+            "--trace",
+            trace.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{scn}:\n{}{}",
+            text(&o.stdout),
+            text(&o.stderr)
+        );
+    }
+}
+
+#[test]
+fn gate_closing_halts_the_wall_avoider_as_the_trace_shows() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("gate.jsonl");
+    let trace = trace.to_str().unwrap();
+    let o = canopy(&[
+        "test",
+        &shipped("trees/main_controller.yaml"),
+        "--scenario",
+        &fixture("main-controller-gate.yaml"),
+        "--trace",
+        trace,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stdout));
+    let t = canopy(&[
+        "trace",
+        "transitions",
+        trace,
+        "--node",
+        "reactive_fallback[1] > wall_avoid",
+        "--json",
+    ]);
+    assert_eq!(t.status.code(), Some(0), "{}", text(&t.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&t.stdout).unwrap();
+    let tr: Vec<(u64, &str)> = v["transitions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| (x["tick"].as_u64().unwrap(), x["to"].as_str().unwrap()))
+        .collect();
+    // Ticks 0..=4 Running, the gate closes at tick 5.
+    assert_eq!(tr, vec![(0, "running"), (5, "halted")]);
+}

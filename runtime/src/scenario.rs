@@ -1392,7 +1392,7 @@ fn evaluate<C>(
 
 fn times(verb: &str, n: u64) -> String {
     match n {
-        0 => format!("{verb} never"),
+        0 => format!("never {verb}"),
         1 => format!("{verb} once"),
         n => format!("{verb} {n} times"),
     }
