@@ -242,3 +242,61 @@ fn end_record_halts_must_be_known_nodes() {
     });
     assert_eq!(read_all("small-stopped.jsonl").unwrap(), 5);
 }
+
+mod fuzz {
+    use super::fixture;
+    use canopy_runtime::trace::analyze;
+    use canopy_runtime::trace::reader::TraceReader;
+    use proptest::prelude::*;
+
+    /// Reads everything and runs every analysis; errors are fine, panics are not.
+    fn exercise(bytes: &[u8]) {
+        if let Ok(mut r) = TraceReader::new(bytes, "fuzz.jsonl") {
+            while let Ok(Some(_)) = r.next_tick() {}
+        }
+        if let Ok(mut r) =
+            TraceReader::new(bytes, "fuzz.jsonl").map(|r| r.allow_truncated_tail(true))
+        {
+            let _ = analyze::stats(&mut r);
+        }
+        if let Ok(mut r) = TraceReader::new(bytes, "fuzz.jsonl") {
+            let _ = analyze::snapshot(&mut r, analyze::Moment::Tick(3));
+        }
+        if let Ok(mut r) = TraceReader::new(bytes, "fuzz.jsonl") {
+            let _ = analyze::transitions(&mut r, 0);
+        }
+        if let (Ok(mut a), Ok(mut b)) = (
+            TraceReader::new(bytes, "a.jsonl"),
+            TraceReader::new(
+                &include_bytes!("../../tests/traces/small.jsonl")[..],
+                "b.jsonl",
+            ),
+        ) {
+            let _ = analyze::diff(&mut a, &mut b);
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..ProptestConfig::default() })]
+
+        #[test]
+        fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
+            exercise(&bytes);
+        }
+
+        #[test]
+        fn mutated_traces_never_panic(
+            cut in 0usize..2000,
+            flips in proptest::collection::vec((0usize..2000, any::<u8>()), 0..6),
+        ) {
+            let mut bytes = std::fs::read(fixture("small.jsonl")).unwrap();
+            for (i, b) in flips {
+                let n = bytes.len();
+                bytes[i % n] = b;
+            }
+            let n = bytes.len();
+            bytes.truncate(cut % (n + 1));
+            exercise(&bytes);
+        }
+    }
+}
