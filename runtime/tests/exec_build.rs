@@ -229,3 +229,37 @@ fn runner_ticks_at_its_rate_until_the_tree_finishes() {
     assert_eq!(report.ticks, 3);
     assert_eq!(env.counts("A").halted, 1);
 }
+
+#[test]
+fn node_paths_follow_the_loader_rules() {
+    let root = rseq(vec![
+        cond("ok"),
+        repeat(
+            None,
+            seq(vec![
+                named(mock("A", "S"), "first"),
+                timeout(1.0, parallel(1, 1, vec![mock("B", "R"), wait(0.5)])),
+                if_then_else(vec![cond("c"), inverter(mock("T", "S")), mock("E", "S")]),
+                subtree("sub", &[], fallback(vec![mock("C", "S")])),
+            ]),
+        ),
+    ]);
+    let set = tree_set(root.clone(), OnFinish::End);
+    let tree = Tree::build(&set, &registry()).unwrap();
+    let mut want = vec![];
+    canopy_runtime::loader::path::walk("main", &root, &mut |_, p| want.push(p.to_string()));
+    let got: Vec<String> = tree.nodes().iter().map(|n| n.path.clone()).collect();
+    assert_eq!(got, want);
+    assert!(got.contains(
+        &"main > reactive_sequence[1] > repeat > sequence[1] > timeout > parallel[0] > B"
+            .to_string()
+    ));
+    // Ids are preorder; `end` bounds each subtree.
+    for n in tree.nodes() {
+        assert!(n.end > n.id);
+        if let Some(p) = n.parent {
+            let parent = &tree.nodes()[p as usize];
+            assert!(p < n.id && n.end <= parent.end);
+        }
+    }
+}

@@ -9,6 +9,7 @@ use super::sched::{Inline, Map, Role, Sched};
 use super::{Boundary, BoundaryKind, NodeMeta, Phase, Tree, FAIL_ACTION};
 use crate::ir::{ControlKind, NodeDef, NodeKind, PortBinding, TreeSet};
 use crate::leaf::{Blackboard, BuildError, Ctx, Leaf, LeafConfig, ResolvedPort, Status};
+use crate::loader::path;
 use crate::registry::{BbType, LeafCategory, PortDir, Registry};
 
 /// Deeper trees are refused (the loader refuses them long before).
@@ -46,20 +47,6 @@ impl<C> Leaf<C> for WaitLeaf {
     }
 }
 
-/// Whether the kind takes exactly one child, so paths show no index.
-fn single_child(k: &ControlKind) -> bool {
-    matches!(
-        k,
-        ControlKind::Inverter
-            | ControlKind::ForceSuccess
-            | ControlKind::ForceFailure
-            | ControlKind::Timeout { .. }
-            | ControlKind::Retry { .. }
-            | ControlKind::Repeat { .. }
-            | ControlKind::Subtree { .. }
-    )
-}
-
 struct Builder<'r, C> {
     registry: &'r Registry<C>,
     nodes: Vec<NodeMeta>,
@@ -88,8 +75,9 @@ impl<'r, C> Builder<'r, C> {
         depth: usize,
     ) -> Result<u32, BuildError> {
         let id = self.nodes.len() as u32;
-        let label = def.name.as_deref().unwrap_or(def.keyword());
-        let path = format!("{prefix}{label}");
+        // Paths are built by the loader's rules, so diagnostics, scenarios
+        // and traces name nodes alike.
+        let path = format!("{prefix}{}", path::own_segment(def));
         if depth > MAX_DEPTH {
             return Err(other(
                 &path,
@@ -146,16 +134,8 @@ impl<'r, C> Builder<'r, C> {
         self.defs.push(def);
         self.kids.push(Vec::new());
         self.roles.push(role);
-        let single = match &def.kind {
-            NodeKind::Control(c) => single_child(c),
-            NodeKind::Leaf { .. } => true,
-        };
         for (i, child) in def.children.iter().enumerate() {
-            let seg = if single {
-                format!("{prefix}{} > ", def.keyword())
-            } else {
-                format!("{prefix}{}[{i}] > ", def.keyword())
-            };
+            let seg = format!("{prefix}{} > ", path::ancestor_segment(def, i));
             let c = self.walk(child, Some(id), &seg, depth + 1)?;
             self.kids[id as usize].push(c);
         }

@@ -15,7 +15,12 @@
 //! bonsai's reactive nodes re-create each child's state on every tick: a
 //! composite child would allocate and restart from scratch each tick. Each
 //! composite child of a reactive node is therefore wrapped in a boundary
-//! node too, which keeps its state and costs no allocation.
+//! node too, which keeps its state and costs no allocation while it runs.
+//! Nodes that keep no state of their own are evaluated *inline* by the
+//! handler instead (no bonsai state, nothing to reset): a decorator over an
+//! action, and any guard made only of condition leaves under sequence,
+//! fallback, if_then_else, decorator and subtree kinds (conditions never
+//! run, so memory makes no difference there).
 //!
 //! # Halting
 //! A node that returned Running and is not ticked in the next tick is
