@@ -4,6 +4,10 @@
 //! (same junction and heading: 0.3 m / 20°), save `semantic_map.json`
 //! atomically, log the visit, and write the junction name to a port.
 //!
+//! Only the nearest signboard counts: in each frame, arrow and icon boxes
+//! smaller than `near_ratio` times the largest arrow box belong to boards
+//! farther down the corridor (another junction) and are dropped.
+//!
 //! Fails cleanly when nothing usable was seen (the original SIM node waited
 //! forever, bug 3); either way the approach cooldown starts when it ends.
 
@@ -13,7 +17,7 @@ use crate::primitives::{claim_base, odom, stop};
 use crate::registry::{fparam, iparam, out_port};
 use crate::signboard::{pair_window, PairingConfig, SignFrame};
 use crate::types::STRING;
-use canopy_port::Robot;
+use canopy_port::{Detection, Robot};
 use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
 
 /// The `semantic_mapping` leaf.
@@ -21,6 +25,7 @@ pub struct SemanticMappingLeaf {
     duration: f64,
     max_duration: f64,
     pairing: PairingConfig,
+    near_ratio: f64,
     junction_out: OutPort<String>,
     started_at: f64,
     last_seq: Option<u64>,
@@ -39,6 +44,7 @@ impl SemanticMappingLeaf {
             duration: cfg.f64("duration")?,
             max_duration: cfg.f64("max_duration")?,
             pairing,
+            near_ratio: cfg.f64("near_ratio")?,
             junction_out: cfg.output("junction")?,
             started_at: 0.0,
             last_seq: None,
@@ -53,7 +59,7 @@ impl SemanticMappingLeaf {
                 self.last_seq = Some(f.seq);
                 self.frames.push(SignFrame {
                     stamp: f.stamp,
-                    detections: f.data.clone(),
+                    detections: nearest_board(&f.data, self.near_ratio),
                 });
             }
         }
@@ -134,6 +140,22 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
     }
 }
 
+/// The sign detections of the nearest board in a frame: arrows and icons at
+/// least `ratio` times as tall as the tallest arrow (all of them when no
+/// arrow is seen); other classes pass.
+pub fn nearest_board(dets: &[Detection], ratio: f64) -> Vec<Detection> {
+    let h = |d: &Detection| d.bbox.y2 - d.bbox.y1;
+    let tallest = dets
+        .iter()
+        .filter(|d| d.class.is_direction())
+        .map(h)
+        .fold(0.0f64, f64::max);
+    dets.iter()
+        .filter(|d| !(d.class.is_direction() || d.class.is_poi()) || h(d) >= ratio * tallest)
+        .copied()
+        .collect()
+}
+
 /// The registry entry.
 pub fn spec() -> NodeSpec {
     NodeSpec {
@@ -146,6 +168,7 @@ pub fn spec() -> NodeSpec {
             fparam("min_confidence", 0.3, 0.0, 1.0, "ignore detections below this confidence"),
             iparam("min_votes", 1, 1, 1000, "frames a direction's winning POI needs"),
             fparam("min_share", 0.3, 0.0, 1.0, "share of sign frames a direction's winner needs"),
+            fparam("near_ratio", 0.5, 0.0, 1.0, "drop sign boxes smaller than this share of the tallest arrow (farther boards)"),
         ],
         ports: vec![out_port(
             "junction",
@@ -153,5 +176,44 @@ pub fn spec() -> NodeSpec {
             Some("junction"),
             "name of the junction mapped (junction_<n>)",
         )],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canopy_port::{BBox, DetClass};
+
+    fn det(class: DetClass, h: f64) -> Detection {
+        Detection {
+            class,
+            confidence: 0.9,
+            bbox: BBox {
+                x1: 0.0,
+                y1: 0.0,
+                x2: h * 2.0,
+                y2: h,
+            },
+            point: None,
+            track_id: None,
+        }
+    }
+
+    #[test]
+    fn keeps_only_the_nearest_boards_boxes() {
+        let dets = [
+            det(DetClass::Left, 50.0),
+            det(DetClass::Pharmacy, 48.0),
+            det(DetClass::Right, 7.0),
+            det(DetClass::Pickup, 7.0),
+            det(DetClass::Hamburger, 5.0),
+        ];
+        let kept: Vec<DetClass> = nearest_board(&dets, 0.5).iter().map(|d| d.class).collect();
+        assert_eq!(
+            kept,
+            [DetClass::Left, DetClass::Pharmacy, DetClass::Hamburger]
+        );
+        // No arrow: nothing to compare with, everything stays.
+        assert_eq!(nearest_board(&dets[3..], 0.5).len(), 2);
     }
 }
