@@ -1,13 +1,120 @@
-//! `canopy`: Validate tree and world files without running them.
+//! `canopy check FILE...`: validate tree and world files without running
+//! them. Diagnostics go to stderr; exit 0 when every file is valid (one `ok`
+//! line each on stdout), 2 on any problem.
 
-use clap::Args;
+use canopy_diag::{yaml, Diagnostic, SourceFile};
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Validate tree and world files without running them.
 #[derive(Args, Debug)]
-pub struct Cmd {}
+pub struct Cmd {
+    /// Files to validate: tree files (with `trees:`) and world files (with
+    /// `arena:`), told apart by their top-level keys.
+    #[arg(required = true, value_name = "FILE")]
+    pub files: Vec<PathBuf>,
+    /// Read every file as this kind instead of telling it from its keys.
+    #[arg(long, value_enum)]
+    pub kind: Option<FileKind>,
+    /// Print nothing for valid files.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
 
-pub fn run(_cmd: Cmd) -> ExitCode {
-    eprintln!("error: not built yet");
+/// What a file holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum FileKind {
+    Tree,
+    World,
+}
+
+/// Top-level keys that only tree files have.
+const TREE_KEYS: &[&str] = canopy_runtime::loader::TOP_LEVEL_KEYS;
+/// Top-level keys that mark a world file.
+const WORLD_KEYS: &[&str] = &[
+    "arena",
+    "pickup",
+    "start",
+    "stores",
+    "signboards",
+    "junctions",
+];
+
+/// Tells a tree file from a world file by its top-level keys; a file that
+/// has neither is read as a tree file, whose loader explains what it lacks.
+fn detect(file: &SourceFile) -> Result<FileKind, Vec<Diagnostic>> {
+    let doc = yaml::parse(file).map_err(|d| vec![d])?;
+    let has = |keys: &[&str]| {
+        doc.as_map()
+            .is_some_and(|m| m.iter().any(|(k, _)| keys.contains(&k.text.as_str())))
+    };
+    Ok(if !has(TREE_KEYS) && has(WORLD_KEYS) {
+        FileKind::World
+    } else {
+        FileKind::Tree
+    })
+}
+
+/// Validates one file: what it was read as, and a one-line summary.
+fn check_one(path: &Path, forced: Option<FileKind>) -> Result<String, Vec<Diagnostic>> {
+    let file =
+        SourceFile::read(path).map_err(|e| vec![Diagnostic::error(e.to_string()).in_file(path)])?;
+    let kind = match forced {
+        Some(k) => k,
+        None => detect(&file)?,
+    };
+    match kind {
+        FileKind::Tree => {
+            let set = canopy_runtime::loader::load_source(file, &super::registry())?;
+            let includes = set.files.len() - 1;
+            Ok(format!(
+                "tree file: {} tree{}, main `{}`{}",
+                set.trees.len(),
+                if set.trees.len() == 1 { "" } else { "s" },
+                set.main,
+                match includes {
+                    0 => String::new(),
+                    1 => ", 1 included file".to_string(),
+                    n => format!(", {n} included files"),
+                }
+            ))
+        }
+        FileKind::World => {
+            canopy_sim::world::check_file(path)?;
+            Ok("world file".to_string())
+        }
+    }
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    let mut bad_files = 0;
+    let mut problems = 0;
+    for path in &cmd.files {
+        match check_one(path, cmd.kind) {
+            Ok(summary) => {
+                if !cmd.quiet {
+                    // A closed pipe only loses the ok lines; the exit code stays.
+                    let _ = writeln!(stdout, "ok: {} ({summary})", path.display());
+                }
+            }
+            Err(diags) => {
+                bad_files += 1;
+                problems += diags.len();
+                eprint!("{}", canopy_diag::render_all(&diags));
+            }
+        }
+    }
+    if bad_files == 0 {
+        return ExitCode::SUCCESS;
+    }
+    eprintln!(
+        "error: {problems} problem{} in {bad_files} of {} file{}",
+        if problems == 1 { "" } else { "s" },
+        cmd.files.len(),
+        if cmd.files.len() == 1 { "" } else { "s" },
+    );
     ExitCode::from(2)
 }

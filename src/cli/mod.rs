@@ -57,3 +57,10 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::World(c)) => world::run(c),
     }
 }
+
+/// The leaf registry every command validates trees against and generates
+/// the schema and reference from: all of canopy-nodes' leaves, over the
+/// built-in simulator's robot.
+pub fn registry() -> canopy_runtime::Registry<canopy_nodes::env::Env<canopy_sim::Sim>> {
+    canopy_nodes::registry::registry()
+}

@@ -1,0 +1,156 @@
+//! `canopy check`, `canopy schema` and `canopy nodes` end to end, and the
+//! checked-in generated files (`trees/tree-language.schema.json`, the
+//! reference section of `docs/tree-language.md`) against what the binary
+//! generates now, so neither can go stale.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn canopy(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("canopy runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[test]
+fn shipped_schema_is_current() {
+    let out = canopy(&["schema"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let shipped = std::fs::read_to_string(root().join("trees/tree-language.schema.json"))
+        .expect("trees/tree-language.schema.json exists");
+    assert!(
+        shipped == text(&out.stdout),
+        "trees/tree-language.schema.json is stale: run `canopy schema --out trees/tree-language.schema.json`"
+    );
+    let v: serde_json::Value = serde_json::from_str(&shipped).expect("schema is JSON");
+    assert_eq!(v["$schema"], "http://json-schema.org/draft-07/schema#");
+    assert!(v["definitions"]["node"]["anyOf"]
+        .as_array()
+        .is_some_and(|a| a.len() > 14));
+}
+
+#[test]
+fn docs_reference_is_current() {
+    let out = canopy(&["nodes"]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let doc = std::fs::read_to_string(root().join("docs/tree-language.md")).expect("docs exist");
+    let section = canopy_runtime::docs::generated_section(&doc).expect("doc has the markers");
+    assert!(
+        section == text(&out.stdout).trim(),
+        "docs/tree-language.md is stale: run `canopy nodes --update-doc docs/tree-language.md`"
+    );
+    assert!(section.contains("### `"), "no leaf listed");
+}
+
+#[test]
+fn nodes_json_lists_leaves() {
+    let out = canopy(&["nodes", "--json"]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["controls"].as_array().map(Vec::len), Some(14));
+    let leaves = v["leaves"].as_array().expect("leaves");
+    assert!(!leaves.is_empty());
+    assert!(leaves
+        .iter()
+        .all(|l| l["type_name"].is_string() && l["params"].is_array()));
+}
+
+#[test]
+fn check_accepts_valid_tree_and_world_files() {
+    let out = canopy(&[
+        "check",
+        "tests/trees/cli/controls-only.yaml",
+        "sim/worlds/mall.yaml",
+    ]);
+    let stdout = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        stdout.contains("ok: tests/trees/cli/controls-only.yaml (tree file: 2 trees, main `main`)"),
+        "{stdout}"
+    );
+    assert!(
+        stdout.contains("ok: sim/worlds/mall.yaml (world file)"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn check_reports_problems_with_location_and_exit_2() {
+    let out = canopy(&[
+        "check",
+        "tests/trees/cli/controls-only.yaml",
+        "tests/trees/cli/typo.yaml",
+        "tests/trees/invalid-yaml-syntax.yaml",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    for want in [
+        "error: unknown node kind `sequnce`",
+        " --> tests/trees/cli/typo.yaml:7:13",
+        "7 |             sequnce:",
+        "  |             ^^^^^^^",
+        "= node: main > reactive_sequence[1] > repeat > sequnce",
+        "= help: did you mean `sequence`?",
+        "error: YAML syntax error",
+        "tests/trees/invalid-yaml-syntax.yaml:6:11",
+        "error: 2 problems in 2 of 3 files",
+    ] {
+        assert!(stderr.contains(want), "missing `{want}` in:\n{stderr}");
+    }
+    // The valid file is still reported ok.
+    assert!(text(&out.stdout).contains("ok: tests/trees/cli/controls-only.yaml"));
+}
+
+#[test]
+fn check_bad_input_never_panics() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let cases: &[(&str, &[u8])] = &[
+        ("binary.yaml", &[0xff, 0xfe, 0x00, 0x41]),
+        ("empty.yaml", b""),
+        ("list.yaml", b"- a\n- b\n"),
+        ("world-typo.yaml", b"arena: { min: [0, 0], max: 3 }\n"),
+    ];
+    for (name, bytes) in cases {
+        std::fs::write(dir.path().join(name), bytes).expect("write");
+    }
+    let mut args = vec!["check".to_string()];
+    args.extend(
+        cases
+            .iter()
+            .map(|(n, _)| dir.path().join(n).display().to_string()),
+    );
+    args.push(Path::new("no/such/file.yaml").display().to_string());
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = canopy(&args);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = text(&out.stderr);
+    assert!(stderr.contains("is not valid UTF-8"), "{stderr}");
+    assert!(stderr.contains("this file is empty"), "{stderr}");
+    assert!(
+        stderr.contains("cannot read `no/such/file.yaml`"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("world-typo.yaml:1:"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("in 5 of 5 files"), "{stderr}");
+}
+
+#[test]
+fn schema_out_writes_the_same_text() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("schema.json");
+    let out = canopy(&["schema", "--out", &path.display().to_string()]);
+    assert!(out.status.success());
+    let written = std::fs::read_to_string(&path).expect("written");
+    assert_eq!(written, text(&canopy(&["schema"]).stdout));
+}
