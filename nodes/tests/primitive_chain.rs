@@ -1,0 +1,47 @@
+//! The primitives chained as the MainController uses them, at the first
+//! junction of the default mall: explore until a tag is seen, approach,
+//! map, decide (rule), pre-enter, enter the store, grasp, turn away, back up.
+
+mod primitive_common;
+
+use canopy_nodes::domain::{Direction, Order};
+use canopy_runtime::Status;
+use primitive_common::*;
+
+const CHAIN: &str = "sequence:
+  - parse_order: { text: \"one box of medicine\" }
+  - reactive_fallback:
+      - sequence: [ { tag_recent: {} }, { base_not_turning: {} }, { cooldown_elapsed: {} } ]
+      - wall_avoid: {}
+  - tag_approach: {}
+  - semantic_mapping: {}
+  - decide_next_action: {}
+  - pre_enter: {}
+  - enter_store: {}
+  - grasp: {}
+  - post_grasp_turn: {}
+  - backup: { distance: 0.5 }
+";
+
+#[test]
+fn one_junction_one_store_one_item() {
+    for (seed, noisy) in [(0, false), (1, true), (2, true)] {
+        let sim = if noisy { noisy_sim(seed) } else { ideal_sim() };
+        let mut s = Scene::new(CHAIN, sim);
+        let st = s.run(180.0);
+        assert_eq!(st, Some(Status::Success), "seed {seed}: {:?}", s.env.failures);
+        assert_eq!(s.env.order.remaining, Order::default(), "seed {seed}");
+        assert_eq!(s.env.order.collected.medicine, 1);
+        assert_eq!(s.env.counters.junctions_mapped, 1);
+        assert_eq!(s.env.counters.stores_entered, 1);
+        let side = s
+            .tree
+            .blackboard()
+            .get_by_key::<Direction>("store_side")
+            .copied();
+        assert_eq!(side, Some(Direction::Left), "phar_red is north of the y = 0.75 corridor");
+        let gt = s.env.robot.sim.ground_truth();
+        assert_eq!(gt.collisions, 0, "seed {seed}");
+        assert_eq!(gt.carried[3], 1, "seed {seed}");
+    }
+}
