@@ -1,13 +1,139 @@
-//! `canopy`: Re-run a trace's recorded configuration and compare.
+//! `canopy replay TRACE`: re-run the configuration recorded in a trace's
+//! header (tree, world, order, policy, seed, faults) and check that the new
+//! trace is identical byte for byte.
+//!
+//! Exit codes: 0 identical, 1 the traces differ (the first divergent tick
+//! is printed), 2 bad input (no such trace, a header without a usable
+//! configuration, a tree or world that no longer loads).
 
+use crate::mission::{Mission, MissionConfig, PolicyChoice, RunOptions};
+use canopy_runtime::trace::analyze;
+use canopy_runtime::trace::reader::TraceReader;
 use clap::Args;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Re-run a trace's recorded configuration and compare.
 #[derive(Args, Debug)]
-pub struct Cmd {}
+pub struct Cmd {
+    /// The trace to replay (a run's trace.jsonl).
+    pub trace: PathBuf,
+    /// Where the new run writes its files [default: a temporary directory].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Print the comparison as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
 
-pub fn run(_cmd: Cmd) -> ExitCode {
-    eprintln!("error: not built yet");
-    ExitCode::from(2)
+/// The outcome of a replay.
+#[derive(Debug, serde::Serialize)]
+pub struct ReplayReport {
+    pub identical: bool,
+    pub original: String,
+    pub replay: String,
+    pub ticks_compared: u64,
+    /// The diff when not identical.
+    pub diff: Option<analyze::DiffReport>,
+}
+
+/// Reads the run configuration from a trace header.
+pub fn config_from_trace(path: &Path) -> Result<MissionConfig, String> {
+    let r = TraceReader::open(path).map_err(|e| e.to_string())?;
+    MissionConfig::from_json(&r.header().config).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// Replays `trace` into `out` and compares the traces.
+pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
+    let config = config_from_trace(trace)?;
+    if config.policy == PolicyChoice::Llm {
+        eprintln!(
+            "note: this run used --policy llm; a model's answers (and the wall-clock pacing \
+             while it thinks) need not repeat, so the traces may differ"
+        );
+    }
+    let opts = RunOptions {
+        out: Some(out.to_path_buf()),
+        trace: true,
+        progress: false,
+    };
+    let m = Mission::prepare(config, opts).map_err(|e| e.to_string())?;
+    m.run();
+    let new_trace = out.join("trace.jsonl");
+    let a = std::fs::read(trace).map_err(|e| format!("read {}: {e}", trace.display()))?;
+    let b = std::fs::read(&new_trace).map_err(|e| format!("read {}: {e}", new_trace.display()))?;
+    let lines = a.iter().filter(|&&c| c == b'\n').count() as u64;
+    if a == b {
+        return Ok(ReplayReport {
+            identical: true,
+            original: trace.display().to_string(),
+            replay: new_trace.display().to_string(),
+            ticks_compared: lines.saturating_sub(1),
+            diff: None,
+        });
+    }
+    let mut ra = TraceReader::open(trace)
+        .map_err(|e| e.to_string())?
+        .allow_truncated_tail(true);
+    let mut rb = TraceReader::open(&new_trace).map_err(|e| e.to_string())?;
+    let d = analyze::diff(&mut ra, &mut rb).map_err(|e| e.to_string())?;
+    Ok(ReplayReport {
+        identical: false,
+        original: trace.display().to_string(),
+        replay: new_trace.display().to_string(),
+        ticks_compared: d.ticks_compared,
+        diff: Some(d),
+    })
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    let tmp;
+    let out = match &cmd.out {
+        Some(o) => o.clone(),
+        None => match tempfile::Builder::new().prefix("canopy-replay-").tempdir() {
+            Ok(d) => {
+                tmp = d;
+                tmp.path().to_path_buf()
+            }
+            Err(e) => {
+                eprintln!("error: cannot create a temporary directory: {e}");
+                return ExitCode::from(2);
+            }
+        },
+    };
+    let report = match replay(&cmd.trace, &out) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {}", e.trim_end());
+            return ExitCode::from(2);
+        }
+    };
+    if cmd.json {
+        match serde_json::to_string_pretty(&report) {
+            Ok(j) => println!("{j}"),
+            Err(e) => eprintln!("error: {e}"),
+        }
+    } else if report.identical {
+        println!(
+            "replay identical: {} tick lines, byte for byte ({})",
+            report.ticks_compared, report.original
+        );
+    } else {
+        println!("replay DIFFERS from {}", report.original);
+        if let Some(d) = &report.diff {
+            print!(
+                "{}",
+                analyze::render_diff(d, &report.original, &report.replay)
+            );
+            if d.identical {
+                // Same records, different bytes (e.g. float formatting).
+                println!("  (the records agree; the bytes differ)");
+            }
+        }
+    }
+    if report.identical {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
 }

@@ -27,6 +27,7 @@ use canopy_nodes::env::Env;
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
 use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
+use canopy_runtime::ir::{NodeDef, NodeKind, TreeSet, Value};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
 use canopy_sim::{Faults, Sim, SimConfig, World};
@@ -103,6 +104,8 @@ pub struct Mission {
     pub env: SimEnv,
     opts: RunOptions,
     requested: Order,
+    /// Whether the tree has a `parse_order` leaf.
+    parses_order: bool,
     started: Instant,
 }
 
@@ -162,6 +165,10 @@ impl Mission {
         };
 
         let mut tree = Tree::build(&set, &reg)?;
+        let parses_order = tree
+            .nodes()
+            .iter()
+            .any(|n| n.leaf_type.as_deref() == Some("parse_order"));
         let mut sim_cfg = SimConfig::for_world(&world).with_seed(config.seed);
         sim_cfg.faults = faults;
         let mut sim = Sim::new(world, sim_cfg);
@@ -205,6 +212,7 @@ impl Mission {
             env,
             opts,
             requested,
+            parses_order,
             started,
         };
         m.write_summary(&m.summary(false, "in progress", 0.0));
@@ -258,7 +266,7 @@ impl Mission {
                     "  t = {:7.1} s  collected {}/{}  junctions {}",
                     self.env.robot.time(),
                     c.total(),
-                    self.requested.total(),
+                    self.requested().total(),
                     self.env.counters.junctions_mapped
                 );
             }
@@ -285,7 +293,7 @@ impl Mission {
         let truth = self.env.robot.ground_truth();
         let mut missing = Vec::new();
         for (i, item) in Item::ALL.iter().enumerate() {
-            let want = self.requested.get(*item);
+            let want = self.requested().get(*item);
             let have = truth.carried[i];
             if have < want {
                 missing.push(format!("{} {}/{}", item.key(), have, want));
@@ -324,12 +332,49 @@ impl Mission {
         }
     }
 
+    /// What the mission must deliver: the order the tree parsed (its
+    /// `parse_order` leaf), else the order of the configuration when the
+    /// tree parsed none yet... unless the tree has no `parse_order` at all
+    /// (an exploration mission), which asks for nothing.
     pub(crate) fn requested(&self) -> Order {
-        self.requested
+        match self.env.order.requested {
+            Some(o) => o,
+            None if self.parses_order => self.requested,
+            None => Order::default(),
+        }
     }
 
     pub(crate) fn wall_time(&self) -> f64 {
         self.started.elapsed().as_secs_f64()
+    }
+}
+
+/// `--policy llm`: every `decide_next_action` asks the model and every
+/// `parse_order` reads with it, except nodes whose name contains `rule`
+/// (a tree's explicit rule fallback stays the rule policy). `--policy rule`
+/// leaves the tree as written.
+pub fn apply_policy(set: &mut TreeSet, policy: PolicyChoice) {
+    fn walk(n: &mut NodeDef, policy: PolicyChoice) {
+        let keep = n.name.as_deref().is_some_and(|s| s.contains("rule"));
+        if let NodeKind::Leaf {
+            type_name, params, ..
+        } = &mut n.kind
+        {
+            let key = match type_name.as_str() {
+                "decide_next_action" => Some("policy"),
+                "parse_order" => Some("source"),
+                _ => None,
+            };
+            if let (Some(k), false, PolicyChoice::Llm) = (key, keep, policy) {
+                params.insert(k.to_string(), Value::Str("llm".into()));
+            }
+        }
+        for c in &mut n.children {
+            walk(c, policy);
+        }
+    }
+    for t in set.trees.values_mut() {
+        walk(&mut t.root, policy);
     }
 }
 

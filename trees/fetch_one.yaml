@@ -1,0 +1,15 @@
+# Fetch one item from the nearest suitable store and return: the shopping
+# mission with its order written into the tree. Edit `text` to fetch
+# something else ("one iced coffee", "a burger"); the MainController is
+# unchanged, and the rule policy's weights pick the nearest store that
+# sells the item.
+include: [main_controller.yaml]
+main_tree: fetch_one
+trees:
+  fetch_one:
+    sequence:
+      # text_in is bound to an entry nothing writes, so the `text`
+      # parameter is the order (canopy run --order does not change it).
+      - parse_order: { name: parse_order, source: rule, text: "one medicine", text_in: "{fetch_text}" }
+      - subtree: main_controller
+      - order_complete: { name: item_collected }
