@@ -86,6 +86,17 @@ impl Leaf<Env> for Decide {
     }
 }
 
+/// Raises a tick error (as a leaf whose hardware faulted would).
+struct Boom;
+
+impl Leaf<Env> for Boom {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+        ctx.env.log.push("boom:start".into());
+        ctx.fail("boom went off");
+        Status::Failure
+    }
+}
+
 fn string_type() -> canopy_runtime::BbType {
     bb_type!(String, |v| match v {
         Value::Str(s) => Some(Box::new(s.clone())),
@@ -189,6 +200,10 @@ fn registry() -> Registry<Env> {
                 out: cfg.output("out")?,
             }))
         }),
+    );
+    r.register(
+        spec("boom", LeafCategory::Action, vec![], vec![]),
+        factory(|_| Ok(Box::new(Boom))),
     );
     r
 }
@@ -471,4 +486,46 @@ fn unknown_leaf_types_and_trees() {
     let text = canopy_diag::render_all(&e);
     assert!(text.contains("no tree `twise`"), "{text}");
     assert!(text.contains("twice"), "{text}");
+}
+
+#[test]
+fn a_restarting_tree_runs_one_pass() {
+    // `looping` restarts its root; with boom scripted the first pass
+    // succeeds at tick 2 and the run stops there.
+    let scn = scenario_text(
+        "tree: looping\nsubstitute:\n  - match: { leaf: boom }\n    script: [success]\nexpect:\n  status: success\n  ticks_at_most: 2\n  ticks_at_least: 2\n",
+    );
+    let (report, log, _) = run_parsed(&scn);
+    assert!(report.passed(), "{}", report.render());
+    assert_eq!(log, vec!["first:start", "first:running"]);
+}
+
+#[test]
+fn a_tick_error_is_the_error_status() {
+    let scn = scenario_text("tree: looping\nexpect:\n  status: success\n");
+    let (report, log, trace) = run_parsed(&scn);
+    assert!(!report.passed());
+    assert_eq!(report.status, "error");
+    assert!(
+        report
+            .error
+            .as_deref()
+            .unwrap_or("")
+            .contains("boom went off"),
+        "{:?}",
+        report.error
+    );
+    assert!(log.contains(&"boom:start".to_string()));
+    assert!(report
+        .render()
+        .contains("FAIL status is success  (root error"));
+    // The trace ends with an `error` end record the reader accepts.
+    let mut r = TraceReader::new(trace.as_bytes(), "t").unwrap();
+    while r.next_tick().unwrap().is_some() {}
+    assert_eq!(
+        r.end().map(|e| e.status),
+        Some(canopy_runtime::trace::EndStatus::Error)
+    );
+    let scn = scenario_text("tree: looping\nexpect:\n  status: error\n");
+    assert!(run_parsed(&scn).0.passed());
 }

@@ -1,5 +1,6 @@
 # Passes: explore is scripted by path, decide by leaf type; approach and
-# pickup run for real. Tick by tick (10 Hz):
+# pickup run for real. Tick by tick (10 Hz; counting from 1, the trace
+# numbers ticks from 0):
 #   1-2 explore R | 3 explore S, approach R | 4 approach R
 #   5 approach S, decide R | 6 decide R | 7 decide S (writes), pickup R
 #   8 pickup S -> root success

@@ -15,3 +15,9 @@ trees:
       count: 2
       child:
         act: { label: loop }
+  looping:
+    on_finish: restart
+    root:
+      sequence:
+        - act: { label: first, ticks: 1 }
+        - boom: {}
