@@ -644,6 +644,17 @@ fn serde_diagnostic(file: &SourceFile, doc: &Yaml, e: &serde_yaml::Error) -> Dia
             msg = rest.to_string();
         }
     }
+    // Rust type names mean little to someone editing a world file.
+    for (rust, plain) in [
+        ("expected f64", "expected a number"),
+        ("expected u32", "expected a whole number >= 0"),
+        ("expected u64", "expected a whole number >= 0"),
+        ("expected a string", "expected a name (a string)"),
+    ] {
+        if msg.ends_with(rust) {
+            msg = format!("{}{plain}", &msg[..msg.len() - rust.len()]);
+        }
+    }
     let mut d = Diagnostic::error(msg.clone());
     let offset = e.location().map(|l| l.index()).unwrap_or(0);
     let mut span = Span::point(offset.min(file.text.len()));
@@ -657,9 +668,22 @@ fn serde_diagnostic(file: &SourceFile, doc: &Yaml, e: &serde_yaml::Error) -> Dia
     } else if let Some(var) = between(&msg, "unknown variant `", "`") {
         let expected = expected_list(&msg);
         d = d.suggest(did_you_mean(&var, expected.iter().map(String::as_str)));
-    } else if msg.starts_with("missing field") {
-        if let Some(s) = node.as_deref().and_then(|p| find_node(doc, p)) {
+    } else if let Some(field) = between(&msg, "missing field `", "`") {
+        let target = match node.as_deref() {
+            Some(p) => find_node(doc, p),
+            None => Some(doc),
+        };
+        if let Some(s) = target {
             span = s.head_span();
+        }
+        let example = match field.as_str() {
+            "start" => Some("start: { pos: [x, y], heading: N }"),
+            "arena" | "pickup" => Some("{ min: [x, y], max: [x, y] }"),
+            "name" => Some("name: my_world"),
+            _ => None,
+        };
+        if let Some(e) = example {
+            d = d.help(format!("add `{field}`, e.g. `{e}`"));
         }
     }
     d = d.at(file, span);

@@ -1,0 +1,15 @@
+# A store without an entrance.
+name: case
+arena: { min: [-2.0, -2.0], max: [2.0, 2.0] }
+blocks:
+  - { name: B, min: [-0.5, -0.5], max: [0.5, 0.5] }
+junctions:
+  - { name: J, pos: [-1.25, -1.25], kind: L }
+stores:
+  - name: cafe_1
+    type: cafe
+    pos: [0.0, -0.501]
+    facing: S
+    inventory: { hot_coffee: 1 }
+pickup: { min: [-2.0, 1.25], max: [2.0, 2.0] }
+start: { pos: [-1.25, 0.0], heading: S }

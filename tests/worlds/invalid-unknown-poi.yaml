@@ -1,0 +1,15 @@
+# A misspelt point of interest on a board.
+name: case
+arena: { min: [-2.0, -2.0], max: [2.0, 2.0] }
+blocks:
+  - { name: B, min: [-0.5, -0.5], max: [0.5, 0.5] }
+junctions:
+  - { name: J, pos: [-1.25, -1.25], kind: L }
+signboards:
+  - name: SB
+    pos: [-1.25, -1.129]
+    read_heading: S
+    arrows:
+      - { dir: left, poi: hamburger_shop, tag: 1 }
+pickup: { min: [-2.0, 1.25], max: [2.0, 2.0] }
+start: { pos: [-1.25, 0.0], heading: S }

@@ -1,0 +1,4 @@
+# Broken YAML: an unclosed flow mapping.
+name: case
+arena: { min: [-2.0, -2.0], max: [2.0, 2.0]
+pickup: { min: [-2.0, 1.25], max: [2.0, 2.0] }
