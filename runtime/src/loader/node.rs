@@ -228,10 +228,10 @@ impl<'a, C> NodeParser<'a, C> {
             path: path.clone(),
         };
         if let Some(kind) = composite(keyword) {
-            let (name, children) = self.children_form(value, keyword, prefix, &path, depth);
+            let (name, children) = self.children_form(value, keyword, prefix, &path, depth, &[]);
             node.name = name;
             node.kind = RawKind::Control(kind);
-            if children.is_empty() && value.as_seq().is_some_or_children(value) {
+            if children.is_empty() && children_given(value) {
                 let d = self.at(format!("`{keyword}` has no children"), key.span);
                 self.err(d, &path);
             }
@@ -239,10 +239,10 @@ impl<'a, C> NodeParser<'a, C> {
         } else if keyword == "parallel" {
             self.parallel(&mut node, value, prefix, depth);
         } else if keyword == "if_then_else" {
-            let (name, children) = self.children_form(value, keyword, prefix, &path, depth);
+            let (name, children) = self.children_form(value, keyword, prefix, &path, depth, &[]);
             node.name = name;
             node.kind = RawKind::Control(ControlKind::IfThenElse);
-            if !(2..=3).contains(&children.len()) && value.as_seq().is_some_or_children(value) {
+            if !(2..=3).contains(&children.len()) && children_given(value) {
                 let d = self
                     .at(
                         format!(
@@ -335,12 +335,15 @@ impl<'a, C> NodeParser<'a, C> {
         prefix: &str,
         path: &str,
         depth: usize,
+        extra_keys: &[&str],
     ) -> (Option<String>, Vec<RawNode>) {
         if let Some(items) = value.as_seq() {
             return (None, self.child_list(items, prefix, keyword, depth));
         }
         if value.as_map().is_some() {
-            self.check_keys(value, &["name", "children"], path);
+            let mut allowed = vec!["name", "children"];
+            allowed.extend_from_slice(extra_keys);
+            self.check_keys(value, &allowed, path);
             let name = self.name(value, path);
             return match value.get("children") {
                 Some(c) => match c.as_seq() {
@@ -385,13 +388,17 @@ impl<'a, C> NodeParser<'a, C> {
 
     fn parallel(&mut self, node: &mut RawNode, value: &Yaml, prefix: &str, depth: usize) {
         let path = node.path.clone();
-        let (name, children) = self.children_form_parallel(value, prefix, &path, depth);
+        let (name, children) = self.children_form(
+            value,
+            "parallel",
+            prefix,
+            &path,
+            depth,
+            &["success_threshold", "failure_threshold"],
+        );
         node.name = name;
         let n = children.len();
-        if n == 0
-            && (value.as_seq().is_some()
-                || value.get("children").is_some_and(|c| c.as_seq().is_some()))
-        {
+        if n == 0 && children_given(value) {
             let d = self.at("`parallel` has no children", node.span);
             self.err(d, &path);
         }
@@ -435,39 +442,6 @@ impl<'a, C> NodeParser<'a, C> {
         } else {
             RawKind::Invalid
         };
-    }
-
-    fn children_form_parallel(
-        &mut self,
-        value: &Yaml,
-        prefix: &str,
-        path: &str,
-        depth: usize,
-    ) -> (Option<String>, Vec<RawNode>) {
-        if value.as_map().is_some() {
-            self.check_keys(
-                value,
-                &["name", "children", "success_threshold", "failure_threshold"],
-                path,
-            );
-            let name = self.name(value, path);
-            return match value.get("children") {
-                Some(c) => match c.as_seq() {
-                    Some(items) => (name, self.child_list(items, prefix, "parallel", depth)),
-                    None => {
-                        let d = wrong_type(self.file, c, "`children`", "a list of nodes");
-                        self.err(d, path);
-                        (name, Vec::new())
-                    }
-                },
-                None => {
-                    let d = canopy_diag::missing_key(self.file, value, "children", "key");
-                    self.err(d, path);
-                    (name, Vec::new())
-                }
-            };
-        }
-        self.children_form(value, "parallel", prefix, path, depth)
     }
 
     /// `{child: X, name: n, <extra>...}`; returns the mapping for the
@@ -974,16 +948,11 @@ impl<'a, C> NodeParser<'a, C> {
     }
 }
 
-/// Helper so list-or-map forms only report "no children" when the
-/// children were actually given as a (possibly empty) list.
-trait ChildrenGiven {
-    fn is_some_or_children(&self, value: &Yaml) -> bool;
-}
-
-impl ChildrenGiven for Option<&[Yaml]> {
-    fn is_some_or_children(&self, value: &Yaml) -> bool {
-        self.is_some() || value.get("children").is_some_and(|c| c.as_seq().is_some())
-    }
+/// Whether the children were given as a (possibly empty) list, either
+/// directly or under `children:`; other shapes are reported as such, not
+/// as "no children".
+fn children_given(value: &Yaml) -> bool {
+    value.as_seq().is_some() || value.get("children").is_some_and(|c| c.as_seq().is_some())
 }
 
 /// Whether `k` is a valid blackboard key name.
