@@ -19,7 +19,7 @@ pub struct Faults {
     pub pose_noise: f64,
     /// Probability an arrow, icon, store front or item goes undetected in a frame, 0–1.
     pub detection_miss: f64,
-    /// Probability an icon (POI) or item box carries a wrong class, 0–1.
+    /// Probability a POI icon or store-front box carries a wrong POI class, 0–1.
     pub detection_swap: f64,
     /// Probability per frame of one spurious box on each camera, 0–1.
     pub false_positive: f64,
