@@ -11,39 +11,42 @@ include: [main_controller.yaml]
 main_tree: explore_mission
 trees:
   explore_mission:
-    sequence:
-      - force_success:
-          child:
-            timeout:
-              name: exploration_time
-              seconds: 420
+    reactive_sequence:
+      # The operator's main gate, as in the MainController.
+      - main_gate_open: { name: main_gate }
+      - sequence:
+          - force_success:
               child:
-                repeat:
-                  name: map_junctions
+                timeout:
+                  name: exploration_time
+                  seconds: 420
                   child:
-                    fallback:
-                      - sequence:
-                          name: map_junction
-                          children:
-                            - subtree: explore_until_tag
-                            - subtree: approach_tag
-                            - semantic_mapping: { name: mapping, duration: 2.2, max_duration: 3.0 }
-                            # No decision: carry on past the junction and let the
-                            # wall avoider choose the branch (left-hand rule).
-                            - set_next_action: { action: "straight---continue", out: "{next_action}" }
-                            - timeout:
-                                seconds: 20
-                                child:
-                                  pre_enter: { name: pass_junction, action: "{next_action}" }
-                      - subtree: recover_to_exploring
-      # Home: junction cycles with the rule policy until it says "pickup".
-      - reactive_fallback:
-          name: return_home
-          children:
-            - next_action_is: { name: heading_for_pickup, target: pickup }
-            - repeat:
-                child:
-                  fallback:
-                    - subtree: junction_cycle
-                    - subtree: recover_to_exploring
-      - subtree: go_to_pickup
+                    repeat:
+                      name: map_junctions
+                      child:
+                        fallback:
+                          - sequence:
+                              name: map_junction
+                              children:
+                                - subtree: explore_until_tag
+                                - subtree: approach_tag
+                                - semantic_mapping: { name: map_signboard, duration: 2.2, max_duration: 3.0 }
+                                # No decision: carry on past the junction and let the
+                                # wall avoider choose the branch (left-hand rule).
+                                - set_next_action: { action: "straight---continue", out: "{next_action}" }
+                                - timeout:
+                                    seconds: 20
+                                    child:
+                                      pre_enter: { name: pass_junction, action: "{next_action}" }
+                          - subtree: recover_to_exploring
+          # Home: junction cycles with the rule policy until it says "pickup".
+          - reactive_fallback:
+              name: return_home
+              children:
+                - next_action_is: { name: heading_for_pickup, target: pickup }
+                - repeat:
+                    child:
+                      fallback:
+                        - subtree: junction_cycle
+                        - subtree: recover_to_exploring
+          - subtree: go_to_pickup
