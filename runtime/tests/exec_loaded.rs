@@ -86,11 +86,11 @@ fn loaded_tree_runs_with_remapped_ports_and_source_locations() {
     // The last tick shows the root succeeding.
     let last_tick = text
         .lines()
-        .filter_map(|l| match serde_json::from_str::<Record>(l) {
+        .rev()
+        .find_map(|l| match serde_json::from_str::<Record>(l) {
             Ok(Record::Tick(t)) => Some(t),
             _ => None,
         })
-        .last()
         .unwrap();
     assert_eq!(last_tick.nodes[0], (0, TraceStatus::Success));
 }
