@@ -278,7 +278,12 @@ fn serde_error(file: &SourceFile, e: &serde_yaml::Error) -> Diagnostic {
     };
     let mut d = Diagnostic::error(format!("YAML syntax error: {head}"));
     d = match e.location() {
-        Some(loc) => d.at(file, Span::point(loc.index().min(file.text.len()))),
+        // Line and column (characters), which stay right on non-ASCII
+        // lines whatever unit libyaml's index counts in.
+        Some(loc) => d.at(
+            file,
+            Span::point(file.offset_of(loc.line(), loc.column().saturating_sub(1))),
+        ),
         None => d.at(file, Span::point(0)),
     };
     if let Some(c) = context {
@@ -571,6 +576,20 @@ mod tests {
     }
 
     #[test]
+    fn spans_on_non_ascii_lines() {
+        let text = "a: \"é€\"\nb: [ü, 'ä', x]\n";
+        let y = p(text).unwrap();
+        let items = y.get("b").unwrap().as_seq().unwrap();
+        let spans: Vec<&str> = items
+            .iter()
+            .map(|i| &text[i.span.start..i.span.end])
+            .collect();
+        assert_eq!(spans, ["ü", "'ä'", "x"]);
+        let a = y.get("a").unwrap();
+        assert_eq!(&text[a.span.start..a.span.end], "\"é€\"");
+    }
+
+    #[test]
     fn quoted_numbers_are_strings() {
         let y = p("x: '5'").unwrap();
         assert_eq!(y.get("x").unwrap().as_i64(), None);
@@ -601,6 +620,13 @@ mod tests {
         assert_eq!(e.line, 257);
         let e = p("? [a]\n: 1\n").unwrap_err();
         assert!(e.message.contains("keys"), "{e}");
+    }
+
+    #[test]
+    fn syntax_error_column_on_non_ascii_line() {
+        let e = p("a: \"é€\" ]\n").unwrap_err();
+        assert!(e.message.starts_with("YAML syntax error"), "{e}");
+        assert_eq!((e.line, e.col), (1, 9), "{e}");
     }
 
     #[test]
