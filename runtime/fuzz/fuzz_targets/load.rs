@@ -9,7 +9,8 @@ use libfuzzer_sys::fuzz_target;
 use std::path::Path;
 
 fuzz_target!(|data: &[u8]| {
-    let Ok(file) = canopy_diag::SourceFile::from_bytes(Path::new("fuzz.yaml"), data.to_vec()) else {
+    let Ok(file) = canopy_diag::SourceFile::from_bytes(Path::new("fuzz.yaml"), data.to_vec())
+    else {
         return;
     };
     let reg = loader_support::registry();
