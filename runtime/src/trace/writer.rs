@@ -227,31 +227,6 @@ impl Write for SharedBuffer {
     }
 }
 
-/// A sink that keeps every record in memory, as the reader would see them.
-#[derive(Debug, Default)]
-pub struct MemorySink {
-    pub header: Option<Header>,
-    pub ticks: Vec<TickRecord>,
-    pub end: Option<EndRecord>,
-}
-
-impl TraceSink for MemorySink {
-    fn header(&mut self, header: &Header) -> io::Result<()> {
-        self.header = Some(header.clone());
-        Ok(())
-    }
-
-    fn tick(&mut self, tick: &TickView<'_>) -> io::Result<()> {
-        self.ticks.push(tick.to_record());
-        Ok(())
-    }
-
-    fn end(&mut self, end: &EndRecord) -> io::Result<()> {
-        self.end = Some(end.clone());
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
