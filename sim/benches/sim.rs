@@ -77,7 +77,38 @@ fn benches(c: &mut Criterion) {
             black_box(s.ground_truth().distance)
         })
     });
+    // The same minute measured in this thread's CPU time, which a busy
+    // shared machine inflates far less than wall time.
+    c.bench_function("simulated_minute_cpu_time", |b| {
+        b.iter_custom(|iters| {
+            let start = thread_cpu_time();
+            for _ in 0..iters {
+                let mut s = mall_sim();
+                for _ in 0..6000 {
+                    let cmd = lap_command(s.time());
+                    s.command_velocity(cmd);
+                    s.step();
+                }
+                black_box(s.ground_truth().distance);
+            }
+            thread_cpu_time().saturating_sub(start)
+        })
+    });
     black_box(&mut sim);
+}
+
+/// CPU time consumed by the calling thread.
+fn thread_cpu_time() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid, writable timespec; the clock id is a constant.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
 }
 
 criterion_group! {
