@@ -220,7 +220,13 @@ impl CostmapCaster {
         let fov = cfg.fov_deg.to_radians().min(std::f64::consts::TAU);
         let full = fov >= std::f64::consts::TAU - 1e-9;
         // 1.5 rays per cell width at the range limit.
-        let n = ((fov * cfg.range / res) * 1.5).ceil().clamp(8.0, 200_000.0) as usize;
+        let n = ((fov * cfg.range / res) * 1.5).ceil();
+        // Unvalidated (programmatic) settings must not panic: fall back to 8.
+        let n = if n.is_finite() {
+            n.clamp(8.0, 200_000.0) as usize
+        } else {
+            8
+        };
         let step = fov / n as f64;
         let start = if full { 0.0 } else { -fov * 0.5 + step * 0.5 };
         let rays = (0..n)

@@ -112,7 +112,13 @@ impl Schedule {
         } else {
             f64::INFINITY
         };
-        Schedule { next: 0.0, period }
+        // A disabled stream (rate <= 0) never delivers, not even at t = 0.
+        let next = if period.is_finite() {
+            0.0
+        } else {
+            f64::INFINITY
+        };
+        Schedule { next, period }
     }
 
     /// Whether the stream is due at `t`; advances past it.

@@ -234,3 +234,20 @@ fn pickup_zone_in_ground_truth() {
     let sim = ideal_at(0.0, 2.5, N);
     assert!(!sim.ground_truth().in_pickup_zone);
 }
+
+#[test]
+fn nonsense_programmatic_settings_do_not_panic() {
+    let w = mall();
+    let mut cfg = SimConfig::ideal(&w);
+    cfg.sensors.costmap.resolution = f64::NAN;
+    cfg.sensors.costmap.width = 0;
+    cfg.sensors.tags.rate = -1.0;
+    cfg.robot.physics_rate = 0.0;
+    let mut sim = Sim::new(w, cfg);
+    sim.command_velocity(Twist::new(f64::NAN, 0.1, f64::INFINITY));
+    for _ in 0..50 {
+        sim.step();
+    }
+    assert!(sim.tags().is_none(), "a negative rate disables the stream");
+    assert!(sim.ground_truth().pose.x.is_finite());
+}
