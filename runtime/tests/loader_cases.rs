@@ -259,3 +259,21 @@ fn parallel_defaults_and_decorator_params() {
         NodeKind::Control(ControlKind::Inverter)
     );
 }
+
+#[test]
+fn subtree_expansion_is_bounded() {
+    // Each level uses the next twice: 2^30 leaves if expanded naively.
+    let mut text = String::from("trees:\n  main:\n    subtree: t0\n");
+    for i in 0..30 {
+        text.push_str(&format!(
+            "  t{i}:\n    sequence: [subtree: t{n}, subtree: t{n}]\n",
+            n = i + 1
+        ));
+    }
+    text.push_str("  t30:\n    ok: {}\n");
+    let reg = loader_support::registry();
+    let d = loader::load_str(Path::new("wide.yaml"), &text, &reg).unwrap_err();
+    let all = canopy_diag::render_all(&d);
+    assert!(all.contains("expand to more than 100000 nodes"), "{all}");
+    assert_eq!(d.len(), 1, "{all}");
+}

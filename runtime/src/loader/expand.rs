@@ -3,7 +3,7 @@
 //! across the whole expanded tree.
 
 use super::node::{literal_for, RawBinding, RawKind, RawNode, RawRemap};
-use super::{RawTree, MAX_TREE_DEPTH};
+use super::{RawTree, MAX_EXPANDED_NODES, MAX_TREE_DEPTH};
 use crate::ir::{ControlKind, NodeDef, NodeKind, PortBinding, SourceLoc, TreeDef, Value};
 use crate::registry::{BbType, PortDir};
 use canopy_diag::{did_you_mean, Diagnostic, SourceFile, Span};
@@ -40,8 +40,18 @@ pub(crate) struct Expander<'a> {
     pub raw: &'a BTreeMap<String, RawTree>,
     pub diags: &'a mut Vec<Diagnostic>,
     too_deep: bool,
+    /// Nodes built so far, over all trees (bounded by `MAX_EXPANDED_NODES`).
+    built: usize,
+    too_big: bool,
     /// Key -> the first binding of each type seen for it.
     bb: BTreeMap<String, Vec<Binding>>,
+}
+
+fn path_of(prefix: &str, raw: &RawNode) -> String {
+    format!(
+        "{prefix} > {}",
+        raw.name.as_deref().unwrap_or(raw.keyword.as_str())
+    )
 }
 
 pub(crate) fn loc(file: &SourceFile, path: &Arc<std::path::PathBuf>, span: Span) -> SourceLoc {
@@ -59,6 +69,8 @@ impl<'a> Expander<'a> {
             raw,
             diags,
             too_deep: false,
+            built: 0,
+            too_big: false,
             bb: BTreeMap::new(),
         }
     }
@@ -141,7 +153,22 @@ impl<'a> Expander<'a> {
             "{prefix} > {}",
             raw.name.as_deref().unwrap_or(raw.keyword.as_str())
         );
-        if matches!(raw.kind, RawKind::Invalid) {
+        if matches!(raw.kind, RawKind::Invalid) || self.too_big {
+            return None;
+        }
+        // Subtrees used several times at several levels multiply: bound the
+        // expansion so a small file cannot make the loader build billions of
+        // nodes.
+        self.built += 1;
+        if self.built > MAX_EXPANDED_NODES {
+            self.too_big = true;
+            self.diags.push(
+                Diagnostic::error(format!(
+                    "the trees expand to more than {MAX_EXPANDED_NODES} nodes (subtrees used many times inside each other)"
+                ))
+                .at(&tree.file, raw.span)
+                .node(path_of(prefix, raw)),
+            );
             return None;
         }
         if depth > MAX_TREE_DEPTH {

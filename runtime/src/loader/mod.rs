@@ -26,6 +26,9 @@ use std::sync::Arc;
 /// subtrees expanded.
 pub const MAX_TREE_DEPTH: usize = 64;
 
+/// At most this many nodes in all trees of one load, subtrees expanded.
+pub const MAX_EXPANDED_NODES: usize = 100_000;
+
 /// At most this many files (entry and includes) per load.
 pub const MAX_FILES: usize = 256;
 
