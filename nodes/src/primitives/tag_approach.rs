@@ -198,9 +198,14 @@ impl TagApproach {
                 // Stay on the tag being tracked while it is in view: two tags
                 // of one board at equal depth would otherwise swap as the
                 // nearest with noise, and the lateral target would jump.
-                let tracked = self.last.map(|(_, d)| d.id);
-                let same = tracked.and_then(|id| nearest_tag(&f.data, Some(id)));
-                if let Some(d) = same.or_else(|| nearest_tag(&f.data, p.target_id)) {
+                // A frame without the tracked tag (dropout) is no sighting:
+                // falling back to the other tag would swap targets on every
+                // dropped frame; the timeout below covers a real loss.
+                let pick = match self.last.map(|(_, d)| d.id) {
+                    Some(id) => nearest_tag(&f.data, Some(id)),
+                    None => nearest_tag(&f.data, p.target_id),
+                };
+                if let Some(d) = pick {
                     self.last = Some((f.stamp, d));
                     fresh = true;
                 }
