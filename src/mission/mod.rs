@@ -128,8 +128,9 @@ impl Mission {
             )));
         }
         let reg = registry();
-        let set =
+        let mut set =
             canopy_runtime::loader::load_file(&config.tree, &reg).map_err(MissionError::Tree)?;
+        apply_policy(&mut set, config.policy);
         let world = load_world(config.world.as_deref())?;
         let faults = faults_for(&world, &config.faults)?;
         // The order is checked here so a bad one is bad input (exit 2);

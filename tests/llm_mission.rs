@@ -1,0 +1,120 @@
+//! Whole missions with `--policy llm` against the testkit's scripted
+//! OpenAI-compatible server: answering well, answering badly half the time,
+//! and no endpoint at all. Every case must still complete the mission.
+
+use canopy::mission::{run_mission, MissionConfig, PolicyChoice, RunOptions, Summary};
+use canopy_testkit::oracle::mission_handler;
+use canopy_testkit::ChatServer;
+use std::path::PathBuf;
+use std::process::Command;
+
+const ORDER: &str = "bring two hamburgers and one emergency medicine";
+const ORDER_JSON: &str = r#"{"hamburger": 2, "iced_coffee": 0, "hot_coffee": 0, "medicine": 1}"#;
+
+fn config(url: Option<String>) -> MissionConfig {
+    MissionConfig {
+        tree: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("trees/shopping_mission.yaml"),
+        order: ORDER.into(),
+        policy: PolicyChoice::Llm,
+        llm_url: url,
+        llm_model: Some("scripted".into()),
+        seed: 4,
+        ..MissionConfig::default()
+    }
+}
+
+fn run(cfg: MissionConfig, out: Option<PathBuf>) -> Summary {
+    run_mission(
+        cfg,
+        RunOptions {
+            out,
+            trace: false,
+            progress: false,
+        },
+    )
+    .unwrap_or_else(|e| panic!("mission did not start: {e}"))
+    .summary
+}
+
+#[test]
+fn a_model_that_answers_well_completes_the_mission_and_agrees_with_the_rules() {
+    let server = ChatServer::with_handler(mission_handler(ORDER_JSON.into(), |_| false));
+    let dir = tempfile::tempdir().unwrap();
+    let s = run(
+        config(Some(server.base_url())),
+        Some(dir.path().to_path_buf()),
+    );
+    assert!(s.success, "{} {:?}", s.reason, s.failures);
+    assert_eq!(s.order["hamburger"], 2);
+    assert_eq!(s.order["medicine"], 1);
+    assert!(s.llm_endpoint);
+    // The order and every junction decision went to the model.
+    assert!(
+        s.llm_calls >= 1 + s.decisions,
+        "{} calls, {} decisions",
+        s.llm_calls,
+        s.decisions
+    );
+    assert!(server.request_count() >= s.llm_calls as usize);
+    assert_eq!(s.policy_fallbacks, 0, "faults: {:?}", s.llm_faults);
+    assert_eq!(s.agreement_rate, Some(1.0));
+    // Every exchange is in the LLM log, one JSON line each.
+    let log = std::fs::read_to_string(dir.path().join("llm_log.jsonl")).unwrap();
+    assert_eq!(log.lines().count() as u32, s.llm_exchanges);
+    for l in log.lines() {
+        let v: serde_json::Value = serde_json::from_str(l).unwrap();
+        assert!(v.get("rule_answer").is_some(), "{v}");
+    }
+}
+
+#[test]
+fn a_model_that_answers_badly_half_the_time_still_completes_through_the_fallback() {
+    let server = ChatServer::with_handler(mission_handler(ORDER_JSON.into(), |n| n % 2 == 1));
+    let s = run(config(Some(server.base_url())), None);
+    assert!(s.success, "{} {:?}", s.reason, s.failures);
+    assert!(s.llm_calls > 0);
+    assert!(
+        s.policy_fallbacks > 0,
+        "no fallback counted; faults {:?}",
+        s.llm_faults
+    );
+    assert!(!s.llm_faults.is_empty());
+}
+
+#[test]
+fn without_an_endpoint_the_llm_policy_completes_on_the_rules_and_says_so() {
+    let s = run(config(None), None);
+    assert!(s.success, "{}", s.reason);
+    assert!(!s.llm_endpoint);
+    assert_eq!(s.llm_calls, 0);
+    assert_eq!(s.policy_fallbacks, s.decisions);
+    assert!(
+        s.llm_faults.contains_key("not_configured"),
+        "{:?}",
+        s.llm_faults
+    );
+
+    let dir = tempfile::tempdir().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args([
+            "run",
+            "--policy",
+            "llm",
+            "--no-trace",
+            "--order",
+            ORDER,
+            "--seed",
+            "4",
+            "--out",
+        ])
+        .arg(dir.path())
+        .env_remove("CANOPY_LLM_URL")
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{stdout}\n{stderr}");
+    assert!(stderr.contains("no LLM endpoint configured"), "{stderr}");
+    assert!(stdout.contains("rule policy fallback"), "{stdout}");
+}

@@ -1,0 +1,167 @@
+//! Whole missions through the library API (no files unless a test needs
+//! them): the default mission over many seeds, faults, the other shipped
+//! missions, determinism.
+
+use canopy::mission::{run_mission, MissionConfig, Outcome, RunOptions, Summary};
+use std::path::PathBuf;
+
+fn shipped(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+fn config(seed: u64) -> MissionConfig {
+    MissionConfig {
+        tree: shipped("trees/shopping_mission.yaml"),
+        seed,
+        ..MissionConfig::default()
+    }
+}
+
+fn run(cfg: MissionConfig) -> Summary {
+    match run_mission(cfg, RunOptions::default()) {
+        Ok(Outcome { summary, .. }) => summary,
+        Err(e) => panic!("the mission did not start: {e}"),
+    }
+}
+
+fn assert_delivered(s: &Summary, what: &str) {
+    assert!(
+        s.success,
+        "{what}: {} (collected {:?} of {:?}, in pickup zone {}, failures {:?})",
+        s.reason, s.collected, s.order, s.in_pickup_zone, s.failures
+    );
+    for (item, want) in &s.order {
+        assert!(s.collected[item] >= *want, "{what}: {item}");
+    }
+    assert!(s.in_pickup_zone, "{what}");
+}
+
+/// Runs `seeds` on two threads (the CI machine has two cores).
+fn run_seeds(seeds: Vec<u64>, make: fn(u64) -> MissionConfig) -> Vec<(u64, Summary)> {
+    let (a, b): (Vec<u64>, Vec<u64>) = seeds.iter().partition(|s| *s % 2 == 0);
+    let h =
+        std::thread::spawn(move || a.into_iter().map(|s| (s, run(make(s)))).collect::<Vec<_>>());
+    let mut out: Vec<(u64, Summary)> = b.into_iter().map(|s| (s, run(make(s)))).collect();
+    out.extend(h.join().expect("mission thread"));
+    out.sort_by_key(|(s, _)| *s);
+    out
+}
+
+#[test]
+fn default_mission_succeeds_for_seeds_1_to_20() {
+    let results = run_seeds((1..=20).collect(), config);
+    let failed: Vec<String> = results
+        .iter()
+        .filter(|(_, s)| !s.success)
+        .map(|(seed, s)| format!("seed {seed}: {}", s.reason))
+        .collect();
+    assert!(failed.is_empty(), "{failed:#?}");
+    for (seed, s) in &results {
+        assert_delivered(s, &format!("seed {seed}"));
+        assert_eq!(s.order["hamburger"], 3);
+        assert_eq!(s.order["iced_coffee"], 2);
+        assert_eq!(s.order["hot_coffee"], 3);
+        assert_eq!(s.order["medicine"], 1);
+        assert!(
+            s.stores_entered >= 3,
+            "seed {seed}: {} stores",
+            s.stores_entered
+        );
+        assert_eq!(s.collisions, 0, "seed {seed}");
+    }
+}
+
+fn faulty(seed: u64) -> MissionConfig {
+    MissionConfig {
+        faults: vec![
+            ("tag_dropout".into(), 0.3),
+            ("detection_miss".into(), 0.1),
+            ("detection_swap".into(), 0.05),
+        ],
+        ..config(seed)
+    }
+}
+
+#[test]
+fn mission_succeeds_through_recovery_with_tag_dropout_and_arrow_misdetections() {
+    let results = run_seeds((1..=4).collect(), faulty);
+    for (seed, s) in &results {
+        assert_delivered(s, &format!("faulty seed {seed}"));
+        assert_eq!(s.faults.get("tag_dropout"), Some(&0.3));
+        assert_eq!(s.faults.get("detection_miss"), Some(&0.1));
+    }
+    // The summary counts the recoveries the faults forced.
+    let recoveries: u32 = results.iter().map(|(_, s)| s.recoveries).sum();
+    assert!(recoveries > 0, "no recovery counted over four faulty runs");
+}
+
+#[test]
+fn explore_mission_maps_the_mall_and_returns_to_pickup() {
+    let s = run(MissionConfig {
+        tree: shipped("trees/explore_mission.yaml"),
+        ..config(3)
+    });
+    assert!(s.success, "{}", s.reason);
+    assert!(s.in_pickup_zone);
+    assert_eq!(s.stores_entered, 0, "exploring enters no store");
+    assert!(
+        s.map_junctions >= 6,
+        "only {} junctions mapped",
+        s.map_junctions
+    );
+    assert_eq!(s.order.values().sum::<u32>(), 0);
+}
+
+#[test]
+fn fetch_one_brings_back_the_one_item_its_tree_names() {
+    let s = run(MissionConfig {
+        tree: shipped("trees/fetch_one.yaml"),
+        ..config(2)
+    });
+    assert_delivered(&s, "fetch_one");
+    assert_eq!(s.order["medicine"], 1);
+    assert_eq!(s.order.values().sum::<u32>(), 1);
+    assert_eq!(s.stores_entered, 1);
+}
+
+#[test]
+fn time_bound_ends_a_mission_as_a_failure_with_the_reason() {
+    let s = run(MissionConfig {
+        max_time: 20.0,
+        ..config(1)
+    });
+    assert!(!s.success);
+    assert!(s.reason.contains("time limit"), "{}", s.reason);
+    assert!(
+        s.sim_time_s >= 20.0 && s.sim_time_s < 21.0,
+        "{}",
+        s.sim_time_s
+    );
+}
+
+#[test]
+fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let trace = |name: &str, seed: u64| {
+        let out = dir.path().join(name);
+        let o = run_mission(
+            MissionConfig {
+                max_time: 120.0,
+                ..config(seed)
+            },
+            RunOptions {
+                out: Some(out.clone()),
+                trace: true,
+                progress: false,
+            },
+        )
+        .expect("mission starts");
+        assert!(o.summary.ticks > 2000);
+        std::fs::read(out.join("trace.jsonl")).expect("trace written")
+    };
+    let a = trace("a", 7);
+    let b = trace("b", 7);
+    let c = trace("c", 8);
+    assert!(a == b, "two runs of seed 7 wrote different traces");
+    assert!(a != c, "seeds 7 and 8 wrote the same trace");
+}
