@@ -284,13 +284,15 @@ impl<R: Robot> Env<R> {
         }
     }
 
-    /// Records why a primitive failed (`path`: the node path).
+    /// Records why a primitive failed (`path`: the node path), stamped
+    /// with the robot time: `t=12.35 main > ... > enter_store: <reason>`.
     pub fn note_failure(&mut self, path: &str, reason: &str) {
         self.counters.primitive_failures += 1;
         if self.failures.len() >= MAX_FAILURES {
             self.failures.remove(0);
         }
-        self.failures.push(format!("{path}: {reason}"));
+        let t = self.robot.now();
+        self.failures.push(format!("t={t:.2} {path}: {reason}"));
     }
 
     /// Records a failed file write.

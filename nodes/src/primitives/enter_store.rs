@@ -12,8 +12,10 @@
 //! 4. Strafe (mecanum vy) until the icon's image x is within
 //!    `center_tolerance` px of the image centre; while the icon is out of
 //!    view, strafe toward the side where it must be. `sideways_timeout`
-//!    bounds it, and a wall closer than `side_clearance` beside the base
-//!    ends it (Failure) rather than a collision.
+//!    and `max_strafe_distance` bound it, and a wall closer than
+//!    `side_clearance` beside the base ends it (Failure) rather than a
+//!    collision. A sighting that would reverse the strafe far from the image
+//!    centre is another store of the same type farther away and is ignored.
 //!
 //! Signboards carry the same icon classes as store fronts: icons smaller
 //! than `min_box_px` or with an arrow right above them are ignored.
@@ -54,6 +56,8 @@ pub struct EnterStoreParams {
     pub min_box_px: f64,
     /// Stop strafing when a wall is this close beside the base centre, m.
     pub side_clearance: f64,
+    /// Fail after strafing this far without centring, m.
+    pub max_strafe_distance: f64,
 }
 
 impl Default for EnterStoreParams {
@@ -71,6 +75,7 @@ impl Default for EnterStoreParams {
             min_confidence: 0.3,
             min_box_px: 30.0,
             side_clearance: 0.3,
+            max_strafe_distance: 2.0,
         }
     }
 }
@@ -186,6 +191,8 @@ pub struct EnterStore {
     blind_dir: f64,
     /// While strafing: when the icon was last seen, and the command then.
     last_seen: Option<(f64, f64)>,
+    /// Where the strafe started.
+    strafe_origin: Option<canopy_port::Pose2D>,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
 }
@@ -203,6 +210,7 @@ impl EnterStore {
             side: None,
             blind_dir: -1.0,
             last_seen: None,
+            strafe_origin: None,
             failure: None,
         }
     }
@@ -352,6 +360,7 @@ impl EnterStore {
                 Motion::Done => {
                     stop(env);
                     self.phase = Phase::Strafe { since: now };
+                    self.strafe_origin = Some(pose);
                     Status::Running
                 }
                 Motion::Failed(r) => {
@@ -364,25 +373,38 @@ impl EnterStore {
                     stop(env);
                     return self.fail("could not centre on the store icon");
                 }
+                let origin = *self.strafe_origin.get_or_insert(pose);
+                if (pose.x - origin.x).hypot(pose.y - origin.y) > p.max_strafe_distance {
+                    stop(env);
+                    return self.fail("strafed max_strafe_distance without centring the icon");
+                }
                 if let Some(d) = self.fresh_sighting(env, since) {
                     let (u, _) = d.bbox.center();
-                    return match centering_command(
-                        u,
-                        cam.width as f64,
-                        p.center_tolerance,
-                        p.side_speed,
-                    ) {
-                        Some(vy) => {
-                            self.blind_dir = vy.signum();
-                            self.last_seen = Some((now, vy));
-                            env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
-                            Status::Running
-                        }
-                        None => {
-                            stop(env);
-                            Status::Success
-                        }
-                    };
+                    let err = u - cam.width as f64 * 0.5;
+                    // A sighting that would reverse the strafe far from the
+                    // centre is another store of the same type down the
+                    // corridor, not an overshoot of this one: ignore it.
+                    let reverses =
+                        -err.signum() != self.blind_dir && err.abs() > 4.0 * p.center_tolerance;
+                    if !reverses {
+                        return match centering_command(
+                            u,
+                            cam.width as f64,
+                            p.center_tolerance,
+                            p.side_speed,
+                        ) {
+                            Some(vy) => {
+                                self.blind_dir = vy.signum();
+                                self.last_seen = Some((now, vy));
+                                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                                Status::Running
+                            }
+                            None => {
+                                stop(env);
+                                Status::Success
+                            }
+                        };
+                    }
                 }
                 // No sighting this tick: keep the last command while the
                 // sighting is recent; otherwise strafe toward where the icon
@@ -446,6 +468,7 @@ impl EnterStoreLeaf {
                     min_confidence: cfg.f64("min_confidence")? as f32,
                     min_box_px: cfg.f64("min_box_px")?,
                     side_clearance: cfg.f64("side_clearance")?,
+                    max_strafe_distance: cfg.f64("max_strafe_distance")?,
                 },
                 DetClass::Cafe,
             ),
@@ -546,6 +569,7 @@ pub fn spec() -> NodeSpec {
             fparam("sideways_timeout", 15.0, 0.5, 120.0, "fail when not centred after strafing this long, s"),
             fparam("min_confidence", 0.3, 0.0, 1.0, "ignore icon detections below this confidence"),
             fparam("min_box_px", 30.0, 0.0, 2000.0, "ignore icon boxes shorter than this (signboard icons), px"),
+            fparam("max_strafe_distance", 2.0, 0.1, 20.0, "fail after strafing this far without centring, m"),
             fparam("side_clearance", 0.3, 0.0, 2.0, "fail rather than strafe closer than this to a wall beside the base, m"),
         ],
         ports: vec![
