@@ -29,7 +29,12 @@ fn one_junction_one_store_one_item() {
         let sim = if noisy { noisy_sim(seed) } else { ideal_sim() };
         let mut s = Scene::new(CHAIN, sim);
         let st = s.run(180.0);
-        assert_eq!(st, Some(Status::Success), "seed {seed}: {:?}", s.env.failures);
+        assert_eq!(
+            st,
+            Some(Status::Success),
+            "seed {seed}: {:?}",
+            s.env.failures
+        );
         assert_eq!(s.env.order.remaining, Order::default(), "seed {seed}");
         assert_eq!(s.env.order.collected.medicine, 1);
         assert_eq!(s.env.counters.junctions_mapped, 1);
@@ -39,7 +44,11 @@ fn one_junction_one_store_one_item() {
             .blackboard()
             .get_by_key::<Direction>("store_side")
             .copied();
-        assert_eq!(side, Some(Direction::Left), "phar_red is north of the y = 0.75 corridor");
+        assert_eq!(
+            side,
+            Some(Direction::Left),
+            "phar_red is north of the y = 0.75 corridor"
+        );
         let gt = s.env.robot.sim.ground_truth();
         assert_eq!(gt.collisions, 0, "seed {seed}");
         assert_eq!(gt.carried[3], 1, "seed {seed}");
