@@ -482,7 +482,9 @@ impl Grasp {
         let f = env.robot.object_detections()?;
         let seq = f.seq;
         let p = self.params;
-        // Count hits (one per frame per instance).
+        // Count hits (one per frame per instance). The first 32 usable
+        // detections of a frame are considered: a fixed array keeps the tick
+        // free of allocation, and a shelf in view never holds more.
         let mut dets: [Option<Detection>; 32] = [None; 32];
         for (slot, d) in dets
             .iter_mut()
