@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The whole test suite, as CI runs it: formatting, lints, every test, and a
-# compile check of the benchmarks. Installs what it needs; needs no network
+# The whole test suite, as CI runs it: formatting, lints (which also type-check
+# the benchmarks: --all-targets), and every test. Installs what it needs; needs no network
 # beyond the package registries.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,5 +17,3 @@ echo "==> cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "==> cargo test"
 cargo test --workspace --locked
-echo "==> benchmarks compile"
-cargo bench --workspace --locked --no-run
