@@ -306,9 +306,34 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
                     }
                 }
                 options.shuffle(&mut rng);
+                // Exits with a store on their own corridor edge pick first,
+                // so that store is not taken by another exit's arrow.
+                // An exit that climbs into the top (pickup) corridor signs
+                // the pickup point, ahead of a store on its own edge: a
+                // robot done shopping reads "pickup" at the junction below
+                // the pickup zone and drives straight into it, as at the
+                // paper's mall. The store is still signed from its other end.
+                let direct = |n: usize| {
+                    attach
+                        .iter()
+                        .any(|&(a, b, _, _)| (a == j && b == n) || (a == n && b == j))
+                };
+                let to_pickup = |n: usize| r + 2 == rows && n / cols == rows - 1;
+                options.sort_by_key(|&(_, n)| (!to_pickup(n), !direct(n)));
                 let mut used: Vec<&str> = Vec::new();
                 let mut arrows = Vec::new();
                 for (dir, n) in options {
+                    if to_pickup(n) && !used.contains(&"pickup") {
+                        used.push("pickup");
+                        arrows.push(ArrowSpec {
+                            dir: dir.to_string(),
+                            poi: "pickup".to_string(),
+                            tag,
+                            slot: None,
+                        });
+                        tag += 1;
+                        continue;
+                    }
                     // The POI this exit leads to with the least detour.
                     let mut best: Option<(f64, f64, &'static str)> = None;
                     for t in &targets {
@@ -321,7 +346,10 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
                         let direct = attach.iter().any(|&(a, b, _, k)| {
                             k == t.label && ((a == j && b == n) || (a == n && b == j))
                         });
-                        let detour = if direct { 0.0 } else { detour };
+                        // and win over any store further on (even one on a
+                        // shortest path): a robot that takes this exit to a
+                        // store looks for it on this corridor.
+                        let detour = if direct { -1.0 } else { detour };
                         let key = (detour, via);
                         if detour <= 2.0 * s + 1e-9 && best.is_none_or_cmp(|b| key < (b.0, b.1)) {
                             best = Some((detour, via, t.label));
