@@ -165,3 +165,30 @@ fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
     assert!(a == b, "two runs of seed 7 wrote different traces");
     assert!(a != c, "seeds 7 and 8 wrote the same trace");
 }
+
+/// A generated grid mall (`canopy world gen`), written to `dir`.
+fn generated_world(dir: &std::path::Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
+    let yaml = canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
+        .unwrap_or_else(|e| panic!("generator failed: {e:?}"));
+    let path = dir.join(format!("grid_{rows}x{cols}_{seed}.yaml"));
+    std::fs::write(&path, yaml).expect("write world");
+    path
+}
+
+#[test]
+fn missions_succeed_on_generated_malls_of_several_sizes() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    for (rows, cols, seed) in [(2, 3, 2), (3, 4, 2), (4, 5, 1)] {
+        let world = generated_world(dir.path(), rows, cols, seed);
+        let s = run(MissionConfig {
+            world: Some(world),
+            ..config(1)
+        });
+        assert_delivered(&s, &format!("generated {rows}x{cols} mall, seed {seed}"));
+        assert!(
+            s.world.contains(&format!("grid_{rows}x{cols}")),
+            "{}",
+            s.world
+        );
+    }
+}
