@@ -50,7 +50,7 @@ fn a_model_that_answers_well_completes_the_mission_and_agrees_with_the_rules() {
     assert!(s.llm_endpoint);
     // The order and every junction decision went to the model.
     assert!(
-        s.llm_calls >= 1 + s.decisions,
+        s.llm_calls > s.decisions,
         "{} calls, {} decisions",
         s.llm_calls,
         s.decisions
