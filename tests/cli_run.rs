@@ -278,3 +278,42 @@ fn two_runs_with_one_seed_write_identical_traces_and_replay_confirms_it() {
         "{stdout}"
     );
 }
+
+#[test]
+fn a_run_killed_mid_mission_leaves_valid_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("killed");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args(["run", "--quiet", "--out", &out_arg(&out)])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("CANOPY_LLM_URL")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn canopy");
+    // Wait until the run is well under way (the trace has many ticks),
+    // then kill it without warning.
+    let trace = out.join("trace.jsonl");
+    let mut waited = 0;
+    while std::fs::metadata(&trace).map_or(0, |m| m.len()) < 200_000 && waited < 600 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        waited += 1;
+    }
+    let finished = child.try_wait().expect("try_wait").is_some();
+    child.kill().ok();
+    child.wait().ok();
+    assert!(!finished, "the run ended before it could be killed");
+    // Every file present is valid: the summary (written at the start), the
+    // trace (each line a whole record), the history and the LLM log.
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["success"], false);
+    let lines = jsonl_lines(&trace);
+    assert_eq!(lines[0]["type"], "header");
+    assert!(lines.len() > 100);
+    assert!(lines[1..]
+        .iter()
+        .all(|l| l["type"] == "tick" || l["type"] == "end"));
+    jsonl_lines(&out.join("history.jsonl"));
+    jsonl_lines(&out.join("llm_log.jsonl"));
+    read_json(&out.join("order.json"));
+}

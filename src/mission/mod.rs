@@ -301,8 +301,17 @@ impl Mission {
             }
         }
         match (missing.is_empty(), truth.in_pickup_zone, tree_ok) {
-            (true, true, true) => (true, "every item collected and the robot is in the pickup zone".into()),
-            (true, true, false) => (false, "the tree failed although the items were delivered".into()),
+            (true, true, true) if self.requested().total() == 0 => {
+                (true, "nothing to collect; the robot is in the pickup zone".into())
+            }
+            (true, true, true) => {
+                let why = "every item collected and the robot is in the pickup zone";
+                (true, why.into())
+            }
+            (true, true, false) => {
+                let why = "the tree failed although the items were delivered";
+                (false, why.into())
+            }
             (false, _, _) => (
                 false,
                 format!(
@@ -333,10 +342,9 @@ impl Mission {
         }
     }
 
-    /// What the mission must deliver: the order the tree parsed (its
-    /// `parse_order` leaf), else the order of the configuration when the
-    /// tree parsed none yet... unless the tree has no `parse_order` at all
-    /// (an exploration mission), which asks for nothing.
+    /// What the mission must deliver: the order the tree's `parse_order`
+    /// leaf set; before it ran, the configuration's order; nothing at all
+    /// for a tree without `parse_order` (an exploration mission).
     pub(crate) fn requested(&self) -> Order {
         match self.env.order.requested {
             Some(o) => o,
