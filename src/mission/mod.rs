@@ -31,6 +31,7 @@ use canopy_runtime::ir::{NodeDef, NodeKind, TreeSet, Value};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
 use canopy_sim::{Faults, Sim, SimConfig, World};
+use chrono::Offset;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
@@ -281,6 +282,7 @@ impl Mission {
                 self.env.save_order();
             }
             self.env.save_map();
+            self.write_history_text();
         }
         Outcome {
             summary,
@@ -327,6 +329,28 @@ impl Mission {
                     if tree_ok { "success" } else { "failure" }
                 ),
             ),
+        }
+    }
+
+    /// The history in the original text form
+    /// (`historical_robot_trajectory.json`), rendered from `history.jsonl`
+    /// once the run ends; times in UTC.
+    fn write_history_text(&mut self) {
+        let (Some(src), Some(dst)) = (self.env.out.history(), self.env.out.history_text()) else {
+            return;
+        };
+        let text = canopy_nodes::history::read_jsonl(&src).map(|events| {
+            let utc = chrono::FixedOffset::east_opt(0).unwrap_or_else(|| chrono::Utc.fix());
+            canopy_nodes::history::render_text(&events, utc)
+        });
+        let written = match text {
+            Ok(t) => {
+                canopy_nodes::files::write_atomic(&dst, t.as_bytes()).map_err(|e| e.to_string())
+            }
+            Err(e) => Err(e.to_string()),
+        };
+        if let Err(e) = written {
+            self.env.note_io_error(e);
         }
     }
 
