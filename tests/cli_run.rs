@@ -132,6 +132,14 @@ fn the_default_mission_succeeds_with_exit_0_and_a_json_summary() {
         "--no-trace wrote a trace"
     );
     assert_eq!(read_json(&out.join("summary.json")), s);
+    // The history in the original text form, one stamped line per event.
+    let text = std::fs::read_to_string(out.join("historical_robot_trajectory.json")).unwrap();
+    assert!(text.lines().count() > 5, "{text}");
+    assert!(text.lines().all(|l| l.starts_with('[')), "{text}");
+    assert!(
+        text.contains("the robot has stopped at junction 1"),
+        "{text}"
+    );
 }
 
 #[test]
