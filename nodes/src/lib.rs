@@ -1,16 +1,16 @@
 //! canopy-nodes: the leaf library.
 
+pub mod conditions;
 pub mod domain;
+pub mod env;
 pub mod files;
 pub mod history;
-pub mod policy;
-pub mod semantic_map;
-pub mod order;
-pub mod signboard;
+pub mod leaves;
 pub mod llm;
-pub mod conditions;
-pub mod env;
+pub mod order;
+pub mod policy;
 pub mod primitives;
 pub mod registry;
+pub mod semantic_map;
+pub mod signboard;
 pub mod types;
-pub mod leaves;

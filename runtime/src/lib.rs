@@ -11,12 +11,12 @@ pub use leaf::{BuildError, Channel, Ctx, InPort, Leaf, LeafConfig, OutPort, Stat
 pub use registry::{
     BbType, LeafCategory, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec, Registry,
 };
-pub mod trace;
 pub mod clock;
 pub mod exec;
+pub mod trace;
 pub use clock::{Clock, ManualClock, WallClock};
 pub use exec::{NodeMeta, RunEnd, RunReport, Runner, Step, TickOutcome, TraceMeta, Tree};
-pub mod loader;
-pub mod schema;
 pub mod docs;
+pub mod loader;
 pub mod scenario;
+pub mod schema;
