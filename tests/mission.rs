@@ -167,6 +167,8 @@ fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
 }
 
 /// A generated grid mall (`canopy world gen`), written to `dir`.
+/// (2x2 malls are a ring where every climb into the pickup corridor holds a
+/// store, so no board signs pickup: not among the sizes tested.)
 fn generated_world(dir: &std::path::Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
     let yaml = canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
         .unwrap_or_else(|e| panic!("generator failed: {e:?}"));
@@ -178,7 +180,7 @@ fn generated_world(dir: &std::path::Path, rows: usize, cols: usize, seed: u64) -
 #[test]
 fn missions_succeed_on_generated_malls_of_several_sizes() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for (rows, cols, seed) in [(2, 3, 2), (3, 4, 2), (4, 5, 1)] {
+    for (rows, cols, seed) in [(2, 3, 2), (3, 3, 3), (3, 4, 2), (4, 5, 1)] {
         let world = generated_world(dir.path(), rows, cols, seed);
         let s = run(MissionConfig {
             world: Some(world),

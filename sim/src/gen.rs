@@ -6,8 +6,9 @@
 //! original's example order can be filled at one store of each type). Every
 //! approach to every junction has a signboard whose arrows show, for each
 //! exit, a point of interest that exit leads to on a shortest path (or the
-//! smallest detour), each POI at most once per board. The pickup zone is the
-//! outer half of the top corridor. Deterministic in the seed.
+//! smallest detour; a store on the exit's own corridor edge first), each POI
+//! at most once per board. The pickup zone is the whole top corridor (a
+//! robot driving along it is in the zone). Deterministic in the seed.
 
 use crate::world::{
     ArrowSpec, BlockSpec, Heading, JunctionSpec, RectSpec, ShelfSpec, SignboardSpec, StartSpec,
@@ -306,24 +307,21 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
                     }
                 }
                 options.shuffle(&mut rng);
-                // Exits with a store on their own corridor edge pick first,
-                // so that store is not taken by another exit's arrow.
-                // An exit that climbs into the top (pickup) corridor signs
-                // the pickup point, ahead of a store on its own edge: a
-                // robot done shopping reads "pickup" at the junction below
-                // the pickup zone and drives straight into it, as at the
-                // paper's mall. The store is still signed from its other end.
+                // Exits with a store on their own edge first; then an exit
+                // that climbs into the top (pickup) corridor signs the
+                // pickup point, so a robot done shopping reads "pickup" at
+                // the junction below the pickup zone, as at the paper's mall.
                 let direct = |n: usize| {
                     attach
                         .iter()
                         .any(|&(a, b, _, _)| (a == j && b == n) || (a == n && b == j))
                 };
                 let to_pickup = |n: usize| r + 2 == rows && n / cols == rows - 1;
-                options.sort_by_key(|&(_, n)| (!to_pickup(n), !direct(n)));
+                options.sort_by_key(|&(_, n)| (!direct(n), !to_pickup(n)));
                 let mut used: Vec<&str> = Vec::new();
                 let mut arrows = Vec::new();
                 for (dir, n) in options {
-                    if to_pickup(n) && !used.contains(&"pickup") {
+                    if to_pickup(n) && !direct(n) && !used.contains(&"pickup") {
                         used.push("pickup");
                         arrows.push(ArrowSpec {
                             dir: dir.to_string(),
@@ -337,7 +335,11 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
                     // The POI this exit leads to with the least detour.
                     let mut best: Option<(f64, f64, &'static str)> = None;
                     for t in &targets {
-                        if used.contains(&t.label) || !t.dist[j].is_finite() {
+                        // Pickup is signed only where the exit enters the
+                        // pickup corridor (the pickup primitive drives in
+                        // until the far wall), handled above.
+                        if used.contains(&t.label) || !t.dist[j].is_finite() || t.label == "pickup"
+                        {
                             continue;
                         }
                         let via = s + t.dist[n];
@@ -412,7 +414,7 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
         stores,
         objects: Vec::new(),
         pickup: RectSpec {
-            min: [arena.min[0], top],
+            min: [arena.min[0], round3(top - 0.5 * p.corridor)],
             max: [arena.max[0], arena.max[1]],
         },
         start: StartSpec {

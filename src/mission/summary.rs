@@ -24,6 +24,8 @@ pub struct Summary {
     /// Items the robot believes it collected (verified grasps).
     pub collected_believed: BTreeMap<&'static str, u32>,
     pub in_pickup_zone: bool,
+    /// Where the robot really ended: [x, y, yaw] (ground truth).
+    pub final_pose: [f64; 3],
     pub stores_entered: u32,
     pub junctions_mapped: u32,
     /// Junctions in the semantic map at the end.
@@ -96,6 +98,7 @@ impl Summary {
             collected: carried,
             collected_believed: order_map(&env.order.collected),
             in_pickup_zone: truth.in_pickup_zone,
+            final_pose: [truth.pose.x, truth.pose.y, truth.pose.yaw],
             stores_entered: c.stores_entered,
             junctions_mapped: c.junctions_mapped,
             map_junctions: env.map.len(),
