@@ -75,6 +75,7 @@ fn faulty(seed: u64) -> MissionConfig {
     MissionConfig {
         faults: vec![
             ("tag_dropout".into(), 0.3),
+            ("tag_burst".into(), 1.0),
             ("detection_miss".into(), 0.1),
             ("detection_swap".into(), 0.05),
         ],
@@ -83,16 +84,23 @@ fn faulty(seed: u64) -> MissionConfig {
 }
 
 #[test]
-fn mission_succeeds_through_recovery_with_tag_dropout_and_arrow_misdetections() {
+fn mission_succeeds_through_recovery_with_tag_dropout_bursts_and_arrow_misdetections() {
     let results = run_seeds((1..=4).collect(), faulty);
     for (seed, s) in &results {
         assert_delivered(s, &format!("faulty seed {seed}"));
         assert_eq!(s.faults.get("tag_dropout"), Some(&0.3));
         assert_eq!(s.faults.get("detection_miss"), Some(&0.1));
     }
-    // The summary counts the recoveries the faults forced.
-    let recoveries: u32 = results.iter().map(|(_, s)| s.recoveries).sum();
-    assert!(recoveries > 0, "no recovery counted over four faulty runs");
+    // Tag-loss bursts make approaches fail: every run recovered (back to
+    // exploring, or re-acquiring the tag) and its summary counts it.
+    for (seed, s) in &results {
+        assert!(s.recoveries > 0, "faulty seed {seed}: no recovery counted");
+        assert!(
+            s.failures.iter().any(|f| f.contains("tag lost")),
+            "faulty seed {seed}: {:?}",
+            s.failures
+        );
+    }
 }
 
 #[test]

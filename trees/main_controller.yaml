@@ -121,6 +121,7 @@ trees:
               - inverter:
                   name: lost_near
                   child: { tag_far: { threshold: 0.4, distance: "{tag_distance}" } }
+              - note_recovery: { name: reacquire_tag, reason: "tag lost near the board: re-acquire" }
               - retry:
                   name: reacquire
                   attempts: 3
