@@ -325,3 +325,77 @@ fn a_run_killed_mid_mission_leaves_valid_files() {
     jsonl_lines(&out.join("llm_log.jsonl"));
     read_json(&out.join("order.json"));
 }
+
+#[test]
+fn a_run_resumes_from_an_existing_semantic_map_and_rejects_a_broken_one() {
+    let dir = tempfile::tempdir().unwrap();
+    // The authors' own file (a copy kept in the repository): loaded and
+    // carried into the run's map.
+    let authors = "nodes/tests/fixtures/original/semantic_map.json";
+    let out = dir.path().join("authors");
+    let o = canopy(&[
+        "run",
+        "--map",
+        authors,
+        "--max-time",
+        "5",
+        "--quiet",
+        "--no-trace",
+        "--out",
+        &out_arg(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let original = read_json(&Path::new(env!("CARGO_MANIFEST_DIR")).join(authors));
+    let map = read_json(&out.join("semantic_map.json"));
+    assert!(original.as_array().is_some_and(|a| !a.is_empty()));
+    assert_eq!(
+        map.as_array().map(Vec::len),
+        original.as_array().map(Vec::len)
+    );
+    // A map from a previous run (junctions mapped for 60 s).
+    let first = dir.path().join("first");
+    let o = canopy(&[
+        "run",
+        "--max-time",
+        "60",
+        "--quiet",
+        "--no-trace",
+        "--out",
+        &out_arg(&first),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let first_map = read_json(&first.join("semantic_map.json"));
+    let n = first_map.as_array().map_or(0, Vec::len);
+    assert!(n >= 1, "{first_map}");
+    let second = dir.path().join("second");
+    let map_arg = first.join("semantic_map.json").display().to_string();
+    let o = canopy(&[
+        "run",
+        "--map",
+        &map_arg,
+        "--max-time",
+        "5",
+        "--quiet",
+        "--no-trace",
+        "--out",
+        &out_arg(&second),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(read_json(&second.join("semantic_map.json")), first_map);
+
+    let broken = dir.path().join("broken.json");
+    std::fs::write(&broken, "[{\"name\": 3}").unwrap();
+    let o = canopy(&[
+        "run",
+        "--map",
+        &broken.display().to_string(),
+        "--out",
+        &out_arg(&dir.path().join("b")),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("broken.json"),
+        "{}",
+        text(&o.stderr)
+    );
+}
