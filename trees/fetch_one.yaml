@@ -1,8 +1,9 @@
 # Fetch one item from the nearest suitable store and return: the shopping
 # mission with its order written into the tree. Edit `text` to fetch
 # something else ("one iced coffee", "a burger"); the MainController is
-# unchanged, and the rule policy's weights pick the nearest store that
-# sells the item.
+# unchanged. With one item wanted, the rule policy enters the first store
+# it finds signed that sells it (heading for the nearest such store it
+# already knows of), then goes straight back to the pickup point.
 include: [main_controller.yaml]
 main_tree: fetch_one
 trees:
