@@ -29,6 +29,7 @@ fn default_mission(c: &mut Criterion) {
     }
     let mut g = c.benchmark_group("mission");
     g.sample_size(10);
+    g.measurement_time(std::time::Duration::from_secs(8));
     g.bench_function("default_mission_seed1", |b| {
         b.iter(|| {
             run_mission(MissionConfig::default(), RunOptions::default())
