@@ -154,3 +154,26 @@ fn schema_out_writes_the_same_text() {
     let written = std::fs::read_to_string(&path).expect("written");
     assert_eq!(written, text(&canopy(&["schema"]).stdout));
 }
+
+#[test]
+fn check_builds_the_trees_so_leaf_factory_errors_are_located() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("bad_policy.yaml");
+    std::fs::write(
+        &f,
+        "trees:\n  main:\n    sequence:\n      - decide_next_action: { policy: rulez }\n",
+    )
+    .unwrap();
+    let out = canopy(&["check", f.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("expected `rule` or `llm`, found `rulez`"),
+        "{err}"
+    );
+    assert!(err.contains("bad_policy.yaml:4:9"), "{err}");
+    assert!(
+        err.contains("= node: main > sequence[0] > decide_next_action"),
+        "{err}"
+    );
+}

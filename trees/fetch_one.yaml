@@ -11,6 +11,6 @@ trees:
     sequence:
       # text_in is bound to an entry nothing writes, so the `text`
       # parameter is the order (canopy run --order does not change it).
-      - parse_order: { name: parse_order, source: rule, text: "one medicine", text_in: "{fetch_text}" }
+      - parse_order: { name: parse_order, text: "one medicine", text_in: "{fetch_text}" }
       - subtree: main_controller
       - order_complete: { name: item_collected }

@@ -21,8 +21,9 @@
 # (note_recovery) and goes back to exploring, as Alg. 3 does on failure.
 #
 # Parameters are the original SIM launch values unless a comment says why
-# not. The `policy` parameter of decide_next_action is switched to `llm`
-# by `canopy run --policy llm` (except the node named rule_fallback).
+# not. decide_next_action's `policy` port is left unbound where the run
+# chooses: it reads the `{policy}` entry that `canopy run --policy rule|llm`
+# sets; the recovery branch writes `policy: rule` to stay deterministic.
 
 main_tree: main_controller
 trees:
@@ -144,7 +145,7 @@ trees:
         - timeout:
             seconds: 30
             child:
-              decide_next_action: { policy: rule, action: "{next_action}" }
+              decide_next_action: { action: "{next_action}" }   # policy: the run's {policy}
         - sequence:
             name: decision_recovery
             children:

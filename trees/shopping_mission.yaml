@@ -7,9 +7,10 @@ trees:
   shopping_mission:
     sequence:
       # The order text comes from `canopy run --order` (the blackboard entry
-      # order_text), else from the robot's /input_order_list. source: llm
-      # under --policy llm (the rule parser answers on any LLM fault).
-      - parse_order: { name: parse_order, source: rule, text_in: "{order_text}" }
+      # order_text), else from the robot's /input_order_list. Its `source`
+      # port reads the run's {policy}: llm under --policy llm (the rule
+      # parser answers on any LLM fault).
+      - parse_order: { name: parse_order, text_in: "{order_text}" }
       - subtree: main_controller
       # Finish only with everything collected (the robot's own count of
       # verified grasps; canopy run checks the simulator's ground truth).

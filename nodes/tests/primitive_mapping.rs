@@ -211,3 +211,58 @@ fn conditions_read_the_robot_memory_and_ports() {
     let mut s = Scene::new("base_not_turning: {}", ideal_sim());
     assert_eq!(s.run(1.0), Some(Status::Success));
 }
+
+#[test]
+fn the_policy_port_follows_the_runs_policy_entry() {
+    // Unbound, the port reads {policy}: set to llm (no endpoint), the
+    // decision goes through the LLM layer and falls back to the rule.
+    let body = "sequence:
+  - parse_order: { text: \"2 burgers\" }
+  - semantic_mapping: {}
+  - decide_next_action: {}
+";
+    let mut s = Scene::new(body, ideal_sim());
+    assert!(s
+        .tree
+        .blackboard_mut()
+        .set_by_key("policy", "llm".to_string()));
+    at_sb09(&mut s);
+    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.env.policy_fallbacks, 1,
+        "the decision went through the LLM layer"
+    );
+    // Unset, it is the rule policy: no fallback.
+    let mut s = Scene::new(body, ideal_sim());
+    at_sb09(&mut s);
+    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(s.env.policy_fallbacks, 0);
+    // An entry that is neither rule nor llm is a failure naming it.
+    let mut s = Scene::new(body, ideal_sim());
+    assert!(s
+        .tree
+        .blackboard_mut()
+        .set_by_key("policy", "gpt".to_string()));
+    at_sb09(&mut s);
+    assert_eq!(s.run(10.0), Some(Status::Failure));
+    assert!(
+        s.env.failures.iter().any(|f| f.contains("policy `gpt`")),
+        "{:?}",
+        s.env.failures
+    );
+}
+
+#[test]
+fn a_policy_literal_other_than_rule_or_llm_does_not_build() {
+    let text = "trees:\n  main:\n    decide_next_action: { policy: rulez }\n";
+    let reg = canopy_nodes::registry::registry::<Rec>();
+    let set = canopy_runtime::loader::load_str(std::path::Path::new("t.yaml"), text, &reg)
+        .expect("loads: the port takes any string literal");
+    let err = canopy_runtime::Tree::build(&set, &reg)
+        .err()
+        .expect("build must fail");
+    assert!(
+        err.to_string().contains("expected `rule` or `llm`"),
+        "{err}"
+    );
+}

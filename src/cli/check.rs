@@ -67,6 +67,7 @@ fn check_one(path: &Path, forced: Option<FileKind>) -> Result<String, Vec<Diagno
     match kind {
         FileKind::Tree => {
             let set = canopy_runtime::loader::load_source(file, &super::registry())?;
+            build_every_tree(&set)?;
             let includes = set.files.len() - 1;
             Ok(format!(
                 "tree file: {} tree{}, main `{}`{}",
@@ -84,6 +85,54 @@ fn check_one(path: &Path, forced: Option<FileKind>) -> Result<String, Vec<Diagno
             canopy_sim::world::check_file(path)?;
             Ok("world file".to_string())
         }
+    }
+}
+
+/// Builds each tree of a loaded file, so what only a leaf's factory checks
+/// (e.g. a `policy` literal that is neither `rule` nor `llm`) is reported
+/// before a run too, at the node that has it.
+fn build_every_tree(set: &canopy_runtime::ir::TreeSet) -> Result<(), Vec<Diagnostic>> {
+    use canopy_runtime::BuildError;
+    let reg = super::registry();
+    let mut diags = Vec::new();
+    for (name, tree) in &set.trees {
+        let Err(e) = canopy_runtime::Tree::build_named(set, name, &reg) else {
+            continue;
+        };
+        let node_path = match &e {
+            BuildError::Param { path, .. }
+            | BuildError::Port { path, .. }
+            | BuildError::Other { path, .. }
+            | BuildError::UnknownLeaf { path, .. } => Some(path.clone()),
+            BuildError::BlackboardConflict { first_path, .. } => Some(first_path.clone()),
+            #[allow(unreachable_patterns)]
+            _ => None,
+        };
+        let mut loc = None;
+        if let Some(p) = &node_path {
+            canopy_runtime::loader::path::walk(name, &tree.root, &mut |n, path| {
+                if loc.is_none() && path == p {
+                    loc = Some(n.loc.clone());
+                }
+            });
+        }
+        let mut d = Diagnostic::error(e.to_string());
+        d = match loc.as_ref().map(|l| (l, SourceFile::read(&l.file))) {
+            Some((l, Ok(f))) => {
+                let at = f.offset_of(l.line as usize, l.col.saturating_sub(1) as usize);
+                d.at(&f, canopy_diag::Span::point(at))
+            }
+            _ => d.in_file(set.files.first().cloned().unwrap_or_default()),
+        };
+        if let Some(p) = node_path {
+            d = d.node(p);
+        }
+        diags.push(d);
+    }
+    if diags.is_empty() {
+        Ok(())
+    } else {
+        Err(diags)
     }
 }
 

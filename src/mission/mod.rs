@@ -27,7 +27,6 @@ use canopy_nodes::env::Env;
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
 use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
-use canopy_runtime::ir::{NodeDef, NodeKind, TreeSet, Value};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
 use canopy_sim::{Faults, Sim, SimConfig, World};
@@ -129,9 +128,8 @@ impl Mission {
             )));
         }
         let reg = registry();
-        let mut set =
+        let set =
             canopy_runtime::loader::load_file(&config.tree, &reg).map_err(MissionError::Tree)?;
-        apply_policy(&mut set, config.policy);
         let world = load_world(config.world.as_deref())?;
         let faults = faults_for(&world, &config.faults)?;
         // The order is checked here so a bad one is bad input (exit 2);
@@ -379,35 +377,6 @@ impl Mission {
 
     pub(crate) fn wall_time(&self) -> f64 {
         self.started.elapsed().as_secs_f64()
-    }
-}
-
-/// `--policy llm`: every `decide_next_action` asks the model and every
-/// `parse_order` reads with it, except nodes whose name contains `rule`
-/// (a tree's explicit rule fallback stays the rule policy). `--policy rule`
-/// leaves the tree as written.
-pub fn apply_policy(set: &mut TreeSet, policy: PolicyChoice) {
-    fn walk(n: &mut NodeDef, policy: PolicyChoice) {
-        let keep = n.name.as_deref().is_some_and(|s| s.contains("rule"));
-        if let NodeKind::Leaf {
-            type_name, params, ..
-        } = &mut n.kind
-        {
-            let key = match type_name.as_str() {
-                "decide_next_action" => Some("policy"),
-                "parse_order" => Some("source"),
-                _ => None,
-            };
-            if let (Some(k), false, PolicyChoice::Llm) = (key, keep, policy) {
-                params.insert(k.to_string(), Value::Str("llm".into()));
-            }
-        }
-        for c in &mut n.children {
-            walk(c, policy);
-        }
-    }
-    for t in set.trees.values_mut() {
-        walk(&mut t.root, policy);
     }
 }
 

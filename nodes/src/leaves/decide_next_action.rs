@@ -7,13 +7,14 @@
 //! the remaining order and the history facts from the environment; writes
 //! the action to the `action` port and logs the decision.
 
+use super::PolicyPort;
 use crate::domain::NextAction;
 use crate::env::Env;
 use crate::history::EventKind;
 use crate::llm::{AnswerSource, LlmPolicy, PendingDecision};
 use crate::policy::{Decision, DecisionInput, Policy, RulePolicy};
 use crate::primitives::odom;
-use crate::registry::{in_port, out_port, sparam};
+use crate::registry::{in_port, out_port};
 use crate::types::{NEXT_ACTION, STRING};
 use canopy_port::Robot;
 use canopy_runtime::{
@@ -23,7 +24,7 @@ use std::task::Poll;
 
 /// The `decide_next_action` leaf.
 pub struct DecideNextActionLeaf {
-    llm: bool,
+    policy: PolicyPort,
     junction_in: InPort<String>,
     action_out: OutPort<NextAction>,
     reason_out: OutPort<String>,
@@ -34,7 +35,7 @@ pub struct DecideNextActionLeaf {
 impl DecideNextActionLeaf {
     pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(DecideNextActionLeaf {
-            llm: cfg.str("policy")? == "llm",
+            policy: PolicyPort::from_config(cfg, "policy")?,
             junction_in: cfg.input("junction")?,
             action_out: cfg.output("action")?,
             reason_out: cfg.output("reason")?,
@@ -92,7 +93,11 @@ impl<R: Robot> Leaf<Env<R>> for DecideNextActionLeaf {
             facts: ctx.env.facts.clone(),
             pose: odom(ctx.env),
         };
-        if self.llm {
+        let llm = match self.policy.is_llm(ctx) {
+            Ok(llm) => llm,
+            Err(why) => return self.fail(ctx, &why),
+        };
+        if llm {
             let mut policy = LlmPolicy::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
             let p = policy.start(&input, ctx.now());
             self.pending = Some((p, name));
@@ -136,13 +141,14 @@ pub fn spec() -> NodeSpec {
         type_name: "decide_next_action",
         category: LeafCategory::Action,
         doc: "Decide <direction>---<target> at the current junction with the rule or llm policy",
-        params: vec![sparam(
-            "policy",
-            "rule",
-            &["rule", "llm"],
-            "rule: Alg. 4, deterministic; llm: the model, validated, rule fallback",
-        )],
+        params: vec![],
         ports: vec![
+            in_port(
+                "policy",
+                STRING,
+                Some("policy"),
+                "rule (Alg. 4, deterministic) or llm (the model, validated, rule fallback); unset: rule",
+            ),
             in_port(
                 "junction",
                 STRING,

@@ -6,6 +6,7 @@
 //! else the text the robot received (`/input_order_list`). No text, or an
 //! order that names nothing, is a Failure.
 
+use super::PolicyPort;
 use crate::domain::Order;
 use crate::env::Env;
 use crate::history::EventKind;
@@ -21,7 +22,7 @@ use std::task::Poll;
 
 /// The `parse_order` leaf.
 pub struct ParseOrderLeaf {
-    llm: bool,
+    source: PolicyPort,
     text_param: String,
     text_in: InPort<String>,
     order_out: OutPort<Order>,
@@ -31,7 +32,7 @@ pub struct ParseOrderLeaf {
 impl ParseOrderLeaf {
     pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(ParseOrderLeaf {
-            llm: cfg.str("source")? == "llm",
+            source: PolicyPort::from_config(cfg, "source")?,
             text_param: cfg.str("text")?.to_string(),
             text_in: cfg.input("text_in")?,
             order_out: cfg.output("order")?,
@@ -75,7 +76,11 @@ impl<R: Robot> Leaf<Env<R>> for ParseOrderLeaf {
         let Some(text) = text else {
             return self.reject(ctx, "no order text (port, parameter or robot)");
         };
-        if self.llm {
+        let llm = match self.source.is_llm(ctx) {
+            Ok(llm) => llm,
+            Err(why) => return self.reject(ctx, &why),
+        };
+        if llm {
             let parser = LlmOrderParser::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
             let p = parser.start(&text, ctx.now());
             self.pending = Some((p, text));
@@ -117,10 +122,15 @@ pub fn spec() -> NodeSpec {
         category: LeafCategory::Action,
         doc: "Parse the order text (rule parser or LLM with rule fallback), set the order, write the order file",
         params: vec![
-            sparam("source", "rule", &["rule", "llm"], "who reads the text"),
             sparam("text", "", &[], "the order text (empty: the text_in port, else the robot's)"),
         ],
         ports: vec![
+            in_port(
+                "source",
+                STRING,
+                Some("policy"),
+                "who reads the text: rule (the built-in parser) or llm (rule fallback); unset: rule",
+            ),
             in_port("text_in", STRING, Some("order_text"), "the order text"),
             out_port("order", ORDER, Some("order"), "the parsed counts"),
         ],
