@@ -1,7 +1,7 @@
 //! `backup`: drive backward a distance, closed-loop on odometry (the REAL
 //! stack's POST_GRASP_BACKUP, which was open-loop: −0.25 m/s for 4 s).
 
-use super::{claim_base, stop, MotionSeq, Segment};
+use super::{stop, MotionSeq, Segment};
 use crate::env::Env;
 use crate::registry::fparam;
 use canopy_port::Robot;
@@ -34,17 +34,7 @@ impl<R: Robot> Leaf<Env<R>> for BackupLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
-            return Status::Failure;
-        }
-        let now = ctx.now();
-        let s = self.seq.tick(ctx.env, now);
-        if s == Status::Failure {
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, self.seq.failure.unwrap_or("failed"));
-        }
-        s
+        self.seq.tick_leaf(ctx)
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {

@@ -300,6 +300,21 @@ impl MotionSeq {
             }
         }
     }
+    /// One tick of a leaf that is nothing but this sequence: claims the
+    /// base, steps, and records why it failed.
+    pub fn tick_leaf<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> canopy_runtime::Status {
+        if !claim_base(ctx) {
+            return canopy_runtime::Status::Failure;
+        }
+        let now = ctx.now();
+        let s = self.tick(ctx.env, now);
+        if s == canopy_runtime::Status::Failure {
+            let path = ctx.node_path().to_string();
+            ctx.env
+                .note_failure(&path, self.failure.unwrap_or("failed"));
+        }
+        s
+    }
 }
 
 /// The detector class of a store type's icon.

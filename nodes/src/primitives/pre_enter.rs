@@ -3,7 +3,7 @@
 //! Unlike the original it reports failure (no action, no odometry, a
 //! motion timeout).
 
-use super::{claim_base, stop, MotionSeq, Segment};
+use super::{stop, MotionSeq, Segment};
 use crate::domain::{Direction, NextAction};
 use crate::env::Env;
 use crate::registry::{fparam, in_port};
@@ -92,17 +92,7 @@ impl<R: Robot> Leaf<Env<R>> for PreEnterLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
-            return Status::Failure;
-        }
-        let now = ctx.now();
-        let s = self.seq.tick(ctx.env, now);
-        if s == Status::Failure {
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, self.seq.failure.unwrap_or("failed"));
-        }
-        s
+        self.seq.tick_leaf(ctx)
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
