@@ -118,3 +118,22 @@ fn without_an_endpoint_the_llm_policy_completes_on_the_rules_and_says_so() {
     assert!(stderr.contains("no LLM endpoint configured"), "{stderr}");
     assert!(stdout.contains("rule policy fallback"), "{stdout}");
 }
+
+/// While a request is in flight, simulated time runs no faster than wall
+/// time: a model that takes 0.6 s per reply is still in time for the tree's
+/// 30 s decision timeout. Without the pacing the simulator would run those
+/// 30 s in milliseconds, the timeout would fire and every decision would
+/// come from the rule fallback.
+#[test]
+fn a_slow_model_is_waited_for_in_real_time() {
+    let good = mission_handler(ORDER_JSON.into(), |_| false);
+    let server = ChatServer::with_handler(move |req, n| {
+        canopy_testkit::Reply::delayed(std::time::Duration::from_millis(600), good(req, n))
+    });
+    let s = run(config(Some(server.base_url())), None);
+    assert!(s.success, "{} {:?}", s.reason, s.failures);
+    assert!(s.decisions > 0);
+    assert_eq!(s.policy_fallbacks, 0, "faults {:?}", s.llm_faults);
+    assert!(s.llm_faults.is_empty(), "{:?}", s.llm_faults);
+    assert_eq!(s.agreement_rate, Some(1.0));
+}
