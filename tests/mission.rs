@@ -188,7 +188,14 @@ fn generated_world(dir: &std::path::Path, rows: usize, cols: usize, seed: u64) -
 #[test]
 fn missions_succeed_on_generated_malls_of_several_sizes() {
     let dir = tempfile::tempdir().expect("tempdir");
-    for (rows, cols, seed) in [(2, 3, 2), (3, 3, 3), (3, 4, 2), (4, 5, 1)] {
+    for (rows, cols, seed) in [
+        (2, 3, 1),
+        (2, 3, 2),
+        (2, 3, 4),
+        (3, 3, 3),
+        (3, 4, 2),
+        (4, 5, 1),
+    ] {
         let world = generated_world(dir.path(), rows, cols, seed);
         let s = run(MissionConfig {
             world: Some(world),

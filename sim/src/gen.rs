@@ -3,7 +3,11 @@
 //! A `rows × cols` grid of junctions joined by 1.5 m corridors, with a solid
 //! block in every grid cell. Stores sit on block faces (random faces and
 //! types, at least one of each of the four types, each stocked so that the
-//! original's example order can be filled at one store of each type). Every
+//! original's example order can be filled at one store of each type; where
+//! the blocks have too few faces, on the arena's outer walls). At least one
+//! climb into the top corridor holds no store, so its approach boards sign
+//! `pickup` on it (on 2-row malls every climb, but on 2 x 2 only the start's
+//! column; on larger malls the start's column if stores held them all). Every
 //! approach to every junction has a signboard whose arrows show, for each
 //! exit, a point of interest that exit leads to on a shortest path (or the
 //! smallest detour; a store on the exit's own corridor edge first), each POI
@@ -84,6 +88,16 @@ fn dir_index(dx: i64, dy: i64) -> usize {
         .unwrap_or(0)
 }
 
+/// A wall face a store may sit on: the middle of the face, the index in
+/// [`DIRS`] of the direction the face looks, and the corridor edge (between
+/// junctions `a` and `b`) in front of it.
+struct Face {
+    mid: [f64; 2],
+    dir: usize,
+    a: usize,
+    b: usize,
+}
+
 struct Target {
     label: &'static str,
     /// Distance from each junction (shortest path along corridors).
@@ -154,17 +168,128 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
         }
     }
 
-    // Stores on random block faces.
-    let mut faces: Vec<(usize, usize, usize)> = Vec::new(); // (row, col, dir)
+    // Stores on random wall faces. On 2-row malls the climbs from the bottom
+    // row into the top (pickup) corridor are kept free of stores, so every approach board
+    // below one signs `pickup` on it (an exit with a store on its edge signs
+    // the store instead): a robot done shopping meets a signed way home from
+    // every junction of that row, whichever way it circles the blocks (on a
+    // 2 x 2 mall every junction is an L and it can only circle one way).
+    // A 2 x 2 mall has only two other edges, too few for one store per
+    // edge: there only the start's column (the one the robot climbs) is kept.
+    let other_edges = rows * (cols - 1) + (rows - 1) * cols - cols;
+    let all_climbs = other_edges >= 4;
+    let climb = |a: usize, b: usize| a / cols == rows - 2 && b / cols == rows - 1;
+    // Malls of three or more rows have climbs enough that stores rarely
+    // hold them all; those keep their random layout (checked below).
+    let small = rows == 2;
+    let reserved =
+        |a: usize, b: usize| small && climb(a, b) && (all_climbs || a % cols == cols / 2);
+    let mut faces: Vec<Face> = Vec::new();
     for r in 0..rows - 1 {
         for c in 0..cols - 1 {
-            for d in 0..4 {
-                faces.push((r, c, d));
+            for (d, &(dx, dy, _)) in DIRS.iter().enumerate() {
+                let (bx0, bx1) = (jx(c) + hc, jx(c + 1) - hc);
+                let (by0, by1) = (jy(r) + hc, jy(r + 1) - hc);
+                let (cx, cy) = ((bx0 + bx1) * 0.5, (by0 + by1) * 0.5);
+                let mid = [
+                    cx + dx as f64 * (bx1 - bx0) * 0.5,
+                    cy + dy as f64 * (by1 - by0) * 0.5,
+                ];
+                // The corridor in front of the face runs between two junctions.
+                let (a, b) = match d {
+                    0 => (idx(r + 1, c), idx(r + 1, c + 1)),
+                    2 => (idx(r, c), idx(r, c + 1)),
+                    1 => (idx(r, c + 1), idx(r + 1, c + 1)),
+                    _ => (idx(r, c), idx(r + 1, c)),
+                };
+                faces.push(Face { mid, dir: d, a, b });
             }
         }
     }
+    // How many stores the mall gets: a third of the block faces, at least
+    // one per type.
+    let n_stores = (faces.len() / 3).max(4);
+    faces.retain(|f| !reserved(f.a, f.b));
     faces.shuffle(&mut rng);
-    let n_stores = (faces.len() / 3).clamp(4, faces.len());
+    if small {
+        // Where the blocks offer too few edges (2-row malls), the arena's
+        // outer walls take the rest, facing into the border corridors.
+        let mut outer: Vec<Face> = Vec::new();
+        for c in 0..cols - 1 {
+            let mx = (jx(c) + jx(c + 1)) * 0.5;
+            outer.push(Face {
+                mid: [mx, jy(0) - hc],
+                dir: 0,
+                a: idx(0, c),
+                b: idx(0, c + 1),
+            });
+            outer.push(Face {
+                mid: [mx, jy(rows - 1) + hc],
+                dir: 2,
+                a: idx(rows - 1, c),
+                b: idx(rows - 1, c + 1),
+            });
+        }
+        for r in 0..rows - 1 {
+            let my = (jy(r) + jy(r + 1)) * 0.5;
+            outer.push(Face {
+                mid: [jx(0) - hc, my],
+                dir: 1,
+                a: idx(r, 0),
+                b: idx(r + 1, 0),
+            });
+            outer.push(Face {
+                mid: [jx(cols - 1) + hc, my],
+                dir: 3,
+                a: idx(r, cols - 1),
+                b: idx(r + 1, cols - 1),
+            });
+        }
+        outer.retain(|f| !reserved(f.a, f.b));
+        outer.shuffle(&mut rng);
+        faces.extend(outer);
+    }
+    // On 2-row malls at most one store per corridor edge where there are
+    // edges enough: a board signs one POI per exit, so a second store on an
+    // edge is never signed (and entering a store that faces another across
+    // the corridor failed in trials).
+    let mut picked: Vec<Face> = Vec::new();
+    let mut spare: Vec<Face> = Vec::new();
+    for f in faces {
+        let shared = small && picked.iter().any(|g| (g.a, g.b) == (f.a, f.b));
+        if picked.len() < n_stores && !shared {
+            picked.push(f);
+        } else {
+            spare.push(f);
+        }
+    }
+    // Every type still gets a store (a 2 x 2 mall shares an edge).
+    let missing = 4usize.saturating_sub(picked.len());
+    let mut spare: Vec<Face> = spare.into_iter().rev().collect();
+    for _ in 0..missing {
+        if let Some(f) = spare.pop() {
+            picked.push(f);
+        }
+    }
+    // A larger mall whose stores happen to hold every climb gives up the
+    // stores on the start column's climb for the next free faces.
+    let climbs_held = (0..cols).all(|c| {
+        let (a, b) = (idx(rows - 2, c), idx(rows - 1, c));
+        picked.iter().any(|f| (f.a, f.b) == (a, b))
+    });
+    if climbs_held {
+        let keep = (idx(rows - 2, cols / 2), idx(rows - 1, cols / 2));
+        let before = picked.len();
+        picked.retain(|f| (f.a, f.b) != keep);
+        spare.retain(|f| (f.a, f.b) != keep);
+        for _ in picked.len()..before {
+            if let Some(f) = spare.pop() {
+                picked.push(f);
+            }
+        }
+    }
+    let faces = picked;
+    let n_stores = n_stores.min(faces.len());
     let mut types = vec!["hamburger_store", "cafe", "pharmacy", "convenience_store"];
     types.shuffle(&mut rng);
     let all_types = ["hamburger_store", "cafe", "pharmacy", "convenience_store"];
@@ -176,16 +301,10 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
     // junctions (a, b) at distance `along` from a.
     let mut attach: Vec<(usize, usize, f64, &'static str)> = Vec::new();
     let mut per_type: BTreeMap<&str, usize> = BTreeMap::new();
-    for (k, &(r, c, d)) in faces.iter().take(n_stores).enumerate() {
+    for (k, f) in faces.iter().take(n_stores).enumerate() {
         let kind = types[k];
-        let (dx, dy, facing) = DIRS[d];
-        let (bx0, bx1) = (jx(c) + hc, jx(c + 1) - hc);
-        let (by0, by1) = (jy(r) + hc, jy(r + 1) - hc);
-        let (cx, cy) = ((bx0 + bx1) * 0.5, (by0 + by1) * 0.5);
-        let mid = [
-            cx + dx as f64 * (bx1 - bx0) * 0.5,
-            cy + dy as f64 * (by1 - by0) * 0.5,
-        ];
+        let (dx, dy, facing) = DIRS[f.dir];
+        let mid = f.mid;
         let off = |m: f64| {
             [
                 round3(mid[0] + dx as f64 * m),
@@ -230,15 +349,14 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
             }),
             inventory,
         });
-        // The corridor in front of the face runs between two junctions.
         let e = off(0.5);
-        let (a, b, along) = match d {
-            0 => (idx(r + 1, c), idx(r + 1, c + 1), e[0] - jx(c)),
-            2 => (idx(r, c), idx(r, c + 1), e[0] - jx(c)),
-            1 => (idx(r, c + 1), idx(r + 1, c + 1), e[1] - jy(r)),
-            _ => (idx(r, c), idx(r + 1, c), e[1] - jy(r)),
+        let (ar, ac) = (f.a / cols, f.a % cols);
+        let along = if f.b / cols == ar {
+            e[0] - jx(ac)
+        } else {
+            e[1] - jy(ar)
         };
-        attach.push((a, b, along.abs(), kind));
+        attach.push((f.a, f.b, along.abs(), kind));
     }
 
     // Shortest corridor distances from every junction to every POI type.
@@ -398,7 +516,6 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
     }
 
     let top = jy(rows - 1);
-    let sc = cols / 2;
     Ok(WorldFile {
         name: format!("grid_{rows}x{cols}_seed{}", p.seed),
         description: Some(format!(
@@ -418,7 +535,7 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
             max: [arena.max[0], arena.max[1]],
         },
         start: StartSpec {
-            pos: [jx(sc), round3((jy(0) + jy(1)) * 0.5)],
+            pos: [jx(cols / 2), round3((jy(0) + jy(1)) * 0.5)],
             heading: Heading::N,
         },
         robot: RobotConfig::default(),

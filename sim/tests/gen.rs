@@ -1,6 +1,7 @@
 //! The generator: every generated world validates, every store and the
 //! pickup zone are reachable, the boards tell the truth, same seed same world.
 
+use canopy_port::DetClass;
 use canopy_sim::gen::{generate, generate_yaml, GenError, GenParams};
 use canopy_sim::geom::Vec2;
 use canopy_sim::world::{self, STORE_TYPES};
@@ -26,7 +27,7 @@ fn check_world(p: &GenParams) {
         assert!(w.stores.iter().any(|s| s.kind == t), "no {t:?}");
     }
     let order = [3u32, 2, 3, 1];
-    use canopy_port::DetClass as C;
+    use DetClass as C;
     let at_one = |kind: C, k: usize| {
         w.stores
             .iter()
@@ -48,6 +49,35 @@ fn check_world(p: &GenParams) {
         assert!(w.reachable(start, s.entrance, r), "{} unreachable", s.name);
     }
     assert!(w.reachable(start, w.pickup.center(), r));
+    // Some board signs `pickup` on an exit that climbs into the pickup
+    // corridor with no store on the way (a store's edge signs the store), so
+    // a robot done shopping has a signed way home.
+    let spacing = p.spacing;
+    let home = w.boards.iter().any(|b| {
+        let j = w.junctions[b.junction].pos;
+        b.arrows.iter().any(|a| {
+            let h = a.world_heading(b.read_heading);
+            let end = j.plus(Vec2::from_angle(h).scale(spacing));
+            let storeless = w.stores.iter().all(|s| {
+                let e = s.entrance;
+                // Entrances lie 0.25 m off the corridor's centre line: none
+                // along this climb.
+                let between = e.x >= j.x.min(end.x) - 0.3
+                    && e.x <= j.x.max(end.x) + 0.3
+                    && e.y >= j.y.min(end.y) - 0.3
+                    && e.y <= j.y.max(end.y) + 0.3;
+                !between
+            });
+            a.poi == DetClass::Pickup
+                && w.pickup.contains(end)
+                && !w.pickup.contains(j)
+                && storeless
+        })
+    });
+    assert!(
+        home,
+        "no board signs a store-free climb into the pickup corridor"
+    );
     // Boards: every junction approach is signed, every arrow leads into a
     // corridor, each POI at most once per board.
     for b in &w.boards {
