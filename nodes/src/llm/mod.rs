@@ -26,7 +26,7 @@
 //! one [`SharedLlmLog`]; [`LlmServices`] bundles them. A leaf follows the
 //! start / poll / cancel shape, so the tick never blocks:
 //!
-//! ```ignore
+//! ```text
 //! // decide_next_action { policy: llm }
 //! fn on_start(&mut self, ctx) -> Status {
 //!     let input = DecisionInput { /* order, junction, map, facts, pose */ };
