@@ -10,7 +10,7 @@ use crate::domain::Order;
 use crate::history::{EventKind, HistoryClock, HistoryFacts, HistoryWriter};
 use crate::llm::{LlmClient, LlmLog, SharedLlmLog};
 use crate::semantic_map::SemanticMap;
-use canopy_port::{Robot, Stamped, TagDetection};
+use canopy_port::{DetClass, PortError, Robot, Stamped, TagDetection, Twist};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -157,10 +157,117 @@ pub struct Counters {
     pub primitive_failures: u32,
 }
 
+/// Proof that the leaf being ticked holds the base channel in this tick:
+/// made only from a runtime [`Claim`](canopy_runtime::Claim) of
+/// [`BASE`](crate::primitives::BASE) (see
+/// [`claim_base`](crate::primitives::claim_base)), it cannot outlive the
+/// tick. [`RobotHandle::command_velocity`] asks for it, so only the base's
+/// current holder can command velocity.
+#[derive(Debug)]
+pub struct BaseClaim<'t> {
+    _claim: canopy_runtime::Claim<'t>,
+}
+
+impl<'t> BaseClaim<'t> {
+    /// The base claim in `claim`, if it is a claim of the base.
+    pub fn new(claim: canopy_runtime::Claim<'t>) -> Option<Self> {
+        (claim.channel() == crate::primitives::BASE).then_some(BaseClaim { _claim: claim })
+    }
+}
+
+/// The key to the robot itself, for the program that owns the run (steps a
+/// simulator, stops the base after an error): made only by the
+/// constructors that return it ([`Env::with_owner`],
+/// [`Env::with_out_dir`]), never by a leaf.
+#[derive(Debug)]
+pub struct Owner {
+    _private: (),
+}
+
+/// The robot as leaves see it: every reading (through `Deref`), the
+/// gripper and the order text, and velocity only with a [`BaseClaim`].
+///
+/// A leaf cannot command the base without claiming it:
+/// ```compile_fail
+/// use canopy_nodes::env::Env;
+/// use canopy_port::{Robot, Twist};
+/// fn drive<R: Robot>(env: &mut Env<R>) {
+///     env.robot.command_velocity(Twist::new(0.3, 0.0, 0.0));
+/// }
+/// ```
+/// nor reach the robot itself:
+/// ```compile_fail
+/// use canopy_nodes::env::Env;
+/// use canopy_port::{Robot, Twist};
+/// fn drive<R: Robot>(env: &mut Env<R>) {
+///     let r: &mut R = &mut env.robot;
+///     r.command_velocity(Twist::new(0.3, 0.0, 0.0));
+/// }
+/// ```
+/// nor keep a claim for a later tick:
+/// ```compile_fail
+/// use canopy_nodes::env::{BaseClaim, Env};
+/// use canopy_nodes::primitives::claim_base;
+/// use canopy_port::Robot;
+/// use canopy_runtime::{Ctx, Leaf, Status};
+/// struct Hoarder(Option<BaseClaim<'static>>);
+/// impl<R: Robot> Leaf<Env<R>> for Hoarder {
+///     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+///         self.0 = claim_base(ctx);
+///         Status::Success
+///     }
+/// }
+/// ```
+/// The claimed path compiles:
+/// ```
+/// use canopy_nodes::env::Env;
+/// use canopy_nodes::primitives::claim_base;
+/// use canopy_port::{Robot, Twist};
+/// use canopy_runtime::{Ctx, Status};
+/// fn drive<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) -> Status {
+///     let Some(base) = claim_base(ctx) else {
+///         return Status::Failure;
+///     };
+///     ctx.env.robot.command_velocity(&base, Twist::new(0.3, 0.0, 0.0));
+///     Status::Running
+/// }
+/// ```
+pub struct RobotHandle<R>(R);
+
+impl<R> std::ops::Deref for RobotHandle<R> {
+    type Target = R;
+    fn deref(&self) -> &R {
+        &self.0
+    }
+}
+
+impl<R: Robot> RobotHandle<R> {
+    /// Commands the base; `_base` proves this leaf holds it this tick.
+    pub fn command_velocity(&mut self, _base: &BaseClaim<'_>, cmd: Twist) {
+        self.0.command_velocity(cmd);
+    }
+
+    /// See [`Robot::start_grasp`].
+    pub fn start_grasp(&mut self, class: DetClass, point: [f64; 3]) -> Result<(), PortError> {
+        self.0.start_grasp(class, point)
+    }
+
+    /// See [`Robot::reset_gripper`].
+    pub fn reset_gripper(&mut self) {
+        self.0.reset_gripper();
+    }
+
+    /// See [`Robot::take_order_text`].
+    pub fn take_order_text(&mut self) -> Option<String> {
+        self.0.take_order_text()
+    }
+}
+
 /// The environment of the leaves.
 pub struct Env<R> {
-    /// The robot, through the port only.
-    pub robot: R,
+    /// The robot, through the port only; commanding the base takes a
+    /// [`BaseClaim`], full access an [`Owner`] key.
+    pub robot: RobotHandle<R>,
     /// Where files go.
     pub out: OutPaths,
     /// AprilTag memory across frames.
@@ -198,11 +305,33 @@ pub struct Env<R> {
 /// The most failure reasons kept.
 const MAX_FAILURES: usize = 64;
 
+impl<R> Env<R> {
+    /// The robot itself, for the run's owner (between ticks).
+    pub fn robot_mut(&mut self, _owner: &Owner) -> &mut R {
+        &mut self.robot.0
+    }
+
+    /// Gives the robot back.
+    pub fn into_robot(self) -> R {
+        self.robot.0
+    }
+}
+
 impl<R: Robot> Env<R> {
+    /// An environment that writes no files, with the key to its robot.
+    pub fn with_owner(robot: R) -> (Self, Owner) {
+        (Env::new(robot), Owner { _private: () })
+    }
+
+    /// Stops the base outside any tick (after a tick error, on Ctrl-C).
+    pub fn stop_base(&mut self, _owner: &Owner) {
+        self.robot.0.command_velocity(Twist::ZERO);
+    }
+
     /// An environment that writes no files.
     pub fn new(robot: R) -> Self {
         Env {
-            robot,
+            robot: RobotHandle(robot),
             out: OutPaths::default(),
             tags: TagMemory::default(),
             order: OrderState::default(),
@@ -226,7 +355,11 @@ impl<R: Robot> Env<R> {
     /// needed): `history.jsonl` and `llm_log.jsonl` are created at once, the
     /// map and order files when first written. `run_start_unix` (read once
     /// by the run's owner, never inside a tick) anchors the history clock.
-    pub fn with_out_dir(robot: R, dir: &Path, run_start_unix: f64) -> Result<Self, EnvError> {
+    pub fn with_out_dir(
+        robot: R,
+        dir: &Path,
+        run_start_unix: f64,
+    ) -> Result<(Self, Owner), EnvError> {
         std::fs::create_dir_all(dir).map_err(|e| EnvError::OutDir {
             path: dir.to_path_buf(),
             message: e.to_string(),
@@ -244,7 +377,7 @@ impl<R: Robot> Env<R> {
                 .map_err(|e| EnvError::File(e.to_string()))?
                 .shared();
         }
-        Ok(env)
+        Ok((env, Owner { _private: () }))
     }
 
     /// Records a history event at robot time `t`: into the facts, and into

@@ -173,7 +173,7 @@ fn a_halted_wall_avoider_stops_the_base_within_one_tick() {
     );
     assert_eq!(state(&s), WallState::Forward);
     // And the base really stops (acceleration-limited) soon after.
-    s.env.robot.sim.run_for(0.3);
+    s.env.robot_mut(&s.owner).sim.run_for(0.3);
     let v = s.env.robot.sim.ground_truth().velocity;
     assert!(v.is_zero(), "{v:?}");
     let _ = PI;

@@ -11,16 +11,23 @@
 //!
 //! # Exclusive channels
 //! An actuator that only one leaf may command at a time (the base) is an
-//! exclusive [`Channel`]. A leaf calls [`Ctx::claim`] before commanding it:
-//! - claiming a channel whose holder is still Running and was already
-//!   ticked in this tick (two live commanders, e.g. under a `parallel`) is
-//!   an error that names both node paths ([`TickError::ExclusiveViolation`]);
-//! - if the channel's holder from an earlier tick is still Running and has
-//!   not been ticked yet this tick, the runtime halts it *before* the claim
-//!   returns, so the old holder's stop reaches the actuator before the new
-//!   holder's first command;
-//! - a holder releases the channel when it finishes or is halted, so a
-//!   sequence may hand the base from one leaf to the next within a tick.
+//! exclusive [`Channel`]. Commanding it takes a [`Claim`], which only
+//! [`Ctx::claim`] gives and which cannot outlive the tick (the embedding
+//! program's actuator API asks for it). The arbiter's rules:
+//! - two leaves command a channel in one tick only when the first finished
+//!   before the second *started* in sequence order (a sequence handing the
+//!   base from one leaf to the next). Anything else is an error naming both
+//!   node paths ([`TickError::ExclusiveViolation`]): a second claim while
+//!   the holder still runs and was ticked this tick, a claim by a leaf that
+//!   was already running when another leaf commanded this tick, and any
+//!   claim between concurrent branches of a `parallel` (whatever order the
+//!   parallel ticks them in);
+//! - if the channel's holder from an earlier tick is still Running, has not
+//!   been ticked yet this tick and is not a concurrent `parallel` branch of
+//!   the claimant, its branch is being left: the runtime halts it *before*
+//!   the claim returns, so the old holder's stop reaches the actuator before
+//!   the new holder's first command;
+//! - a holder releases the channel when it finishes or is halted.
 //!
 //! A leaf claims in every tick it commands; claims in `on_halted` always
 //! succeed (a halted leaf is stopping, not taking over).
@@ -57,6 +64,23 @@ pub trait Leaf<C>: Send {
 /// An exclusive actuator, named for diagnostics (e.g. `"base"`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct Channel(pub &'static str);
+
+/// Proof that the leaf being ticked (or halted) may command `channel` in
+/// this tick. Only [`Ctx::claim`] makes one, and its lifetime is the
+/// tick's, so a leaf cannot keep it for a later tick: an actuator API that
+/// takes `&Claim` can only be driven by the channel's current holder.
+#[derive(Debug)]
+pub struct Claim<'t> {
+    channel: Channel,
+    _tick: PhantomData<&'t mut ()>,
+}
+
+impl Claim<'_> {
+    /// The channel this claim is for.
+    pub fn channel(&self) -> Channel {
+        self.channel
+    }
+}
 
 /// Errors raised while ticking.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -289,8 +313,13 @@ impl<'a, C> Ctx<'a, C> {
     }
 
     /// Claims an exclusive channel for this tick; see the module docs.
-    pub fn claim(&mut self, channel: Channel) -> Result<(), TickError> {
-        self.claims.claim(channel, self.env, self.bb, self.now)
+    /// The claim is what the channel's actuator API asks for.
+    pub fn claim(&mut self, channel: Channel) -> Result<Claim<'a>, TickError> {
+        self.claims.claim(channel, self.env, self.bb, self.now)?;
+        Ok(Claim {
+            channel,
+            _tick: PhantomData,
+        })
     }
 
     /// Reports an unrecoverable error of this leaf (a broken environment,

@@ -7,7 +7,9 @@ pub mod ir;
 pub mod leaf;
 pub mod registry;
 
-pub use leaf::{BuildError, Channel, Ctx, InPort, Leaf, LeafConfig, OutPort, Status, TickError};
+pub use leaf::{
+    BuildError, Channel, Claim, Ctx, InPort, Leaf, LeafConfig, OutPort, Status, TickError,
+};
 pub use registry::{
     BbType, LeafCategory, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec, Registry,
 };

@@ -132,9 +132,11 @@ fn a_commander_that_finished_in_an_earlier_tick_releases_the_base() {
 }
 
 #[test]
-fn a_preempted_holder_ticked_again_in_the_same_tick_is_a_violation() {
-    // Right holds the base; in tick 1 Left (first child) starts commanding,
-    // preempting Right, which the parallel then ticks again.
+fn a_claim_against_a_concurrent_parallel_branch_is_a_violation_not_a_preemption() {
+    // Right holds the base; in tick 1 Left (first child) starts commanding.
+    // Right is a concurrent branch that the parallel ticks later in the
+    // same tick: halting it would only restart it (halted and restarted
+    // every tick), so the claim is refused, naming both.
     let mut r = Rig::new(
         parallel(
             2,
@@ -153,21 +155,92 @@ fn a_preempted_holder_ticked_again_in_the_same_tick_is_a_violation() {
         err,
         TickError::ExclusiveViolation {
             channel: "base",
-            first: "main > parallel[0] > sequence[1] > Left".into(),
-            second: "main > parallel[1] > Right".into(),
+            first: "main > parallel[1] > Right".into(),
+            second: "main > parallel[0] > sequence[1] > Left".into(),
         }
     );
     assert_eq!(
         r.env.take_log(),
-        vec![
-            "Delay:running",
-            "Left:start",
-            "Right:halted",
-            "Left:cmd",
-            "Right:start",
-            "Left:halted",
-        ]
+        vec!["Delay:running", "Left:start", "Right:halted"]
     );
+    assert_eq!(r.env.counts("Right").start, 1, "never restarted");
+}
+
+#[test]
+fn a_finished_writer_under_a_parallel_does_not_release_the_base_to_its_sibling() {
+    // The issue-9 bypass: a "safety stop" that commands zero and finishes
+    // within the tick, beside a driver. Either child order is an error in
+    // the first tick, naming both leaves.
+    let stopper = || repeat(None, seq(vec![cond("gate"), mover("Stop", "S")]));
+    let orders = [
+        (vec![stopper(), mover("Drive", "R")], "Stop", "Drive"),
+        (vec![mover("Drive", "R"), stopper()], "Drive", "Stop"),
+    ];
+    for (kids, first, second) in orders {
+        let mut r = Rig::new(parallel(2, 1, kids), OnFinish::End);
+        r.env.set_flag("gate", true);
+        let err = r.try_tick().unwrap_err();
+        let TickError::ExclusiveViolation {
+            first: f,
+            second: s,
+            ..
+        } = &err
+        else {
+            panic!("not a violation: {err}");
+        };
+        assert!(f.ends_with(first), "{err}");
+        assert!(s.ends_with(second), "{err}");
+        assert!(r.tree.running().is_empty());
+    }
+}
+
+#[test]
+fn a_leaf_starting_after_a_concurrent_writer_finished_in_the_tick_is_a_violation() {
+    // Pulse commands and finishes every tick; Late starts commanding in
+    // tick 1, after Pulse finished in that tick, but in a concurrent
+    // branch: not a hand-over in sequence order.
+    let mut r = Rig::new(
+        parallel(
+            2,
+            1,
+            vec![
+                repeat(None, mover("Pulse", "S")),
+                seq(vec![mock("Wait", "R,S"), mover("Late", "R")]),
+            ],
+        ),
+        OnFinish::End,
+    );
+    assert!(r.try_tick().is_ok());
+    let err = r.try_tick().unwrap_err();
+    assert_eq!(
+        err,
+        TickError::ExclusiveViolation {
+            channel: "base",
+            first: "main > parallel[0] > repeat > Pulse".into(),
+            second: "main > parallel[1] > sequence[1] > Late".into(),
+        }
+    );
+}
+
+#[test]
+fn parallel_branches_hand_over_across_ticks() {
+    // First finishes in tick 1; Second starts commanding in tick 3.
+    let mut r = Rig::new(
+        parallel(
+            2,
+            1,
+            vec![
+                mover("First", "R,S"),
+                seq(vec![mock("Gap", "R,R,R,S"), mover("Second", "R,R,S")]),
+            ],
+        ),
+        OnFinish::End,
+    );
+    for _ in 0..5 {
+        r.tick();
+    }
+    assert_eq!(r.env.counts("Second").start, 1);
+    assert_eq!(r.env.counts("First").halted, 0);
 }
 
 #[test]

@@ -9,7 +9,7 @@
 //! [`environment`] returns: the one place to wire a different registry or
 //! environment.
 
-use canopy_nodes::env::Env;
+use canopy_nodes::env::{Env, Owner};
 use canopy_runtime::scenario::{self, RunSetup, Scenario};
 use canopy_runtime::trace::writer::{JsonlWriter, TickView, TraceSink};
 use canopy_runtime::trace::{EndRecord, Header};
@@ -46,7 +46,7 @@ pub struct Wiring {
     pub registry: Registry<TestEnv>,
     pub env: TestEnv,
     /// Moves the environment on by one tick period (steps the simulator).
-    pub step: fn(&mut TestEnv, &Step),
+    pub step: Box<dyn FnMut(&mut TestEnv, &Step)>,
 }
 
 /// The registry and environment for `canopy test`: canopy's leaf library
@@ -54,23 +54,25 @@ pub struct Wiring {
 pub fn environment(seed: u64) -> Result<Wiring, String> {
     let world = canopy_sim::builtin_world().map_err(|d| canopy_diag::render_all(&d))?;
     let sim = Sim::from_world(world, seed);
+    let (env, owner) = Env::with_owner(sim);
     Ok(Wiring {
         registry: canopy_nodes::registry::registry::<Sim>(),
-        env: Env::new(sim),
-        step: step_sim,
+        env,
+        step: Box::new(move |env, step| step_sim(env, &owner, step)),
     })
 }
 
 /// Steps the simulator through one tick period at its physics rate.
-fn step_sim(env: &mut TestEnv, step: &Step) {
-    let dt = env.robot.physics_dt();
+fn step_sim(env: &mut TestEnv, owner: &Owner, step: &Step) {
+    let sim = env.robot_mut(owner);
+    let dt = sim.physics_dt();
     let n = if dt > 0.0 {
         ((step.period / dt).round() as u64).max(1)
     } else {
         1
     };
     for _ in 0..n {
-        env.robot.step();
+        sim.step();
     }
 }
 

@@ -23,7 +23,7 @@ pub use summary::Summary;
 
 use canopy_diag::Diagnostic;
 use canopy_nodes::domain::{Item, Order};
-use canopy_nodes::env::Env;
+use canopy_nodes::env::{Env, Owner};
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
 use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
@@ -102,6 +102,8 @@ pub struct Mission {
     pub config: MissionConfig,
     pub tree: Tree<SimEnv>,
     pub env: SimEnv,
+    /// The key to the simulator (stepping it, stopping the base).
+    owner: Owner,
     opts: RunOptions,
     requested: Order,
     /// Whether the tree has a `parse_order` leaf.
@@ -175,8 +177,8 @@ impl Mission {
         sim.push_order_text(config.order.clone());
 
         let started = Instant::now();
-        let mut env = match &opts.out {
-            None => Env::new(sim),
+        let (mut env, owner) = match &opts.out {
+            None => Env::with_owner(sim),
             Some(dir) => {
                 let unix = std::time::SystemTime::now()
                     .duration_since(std::time::UNIX_EPOCH)
@@ -210,6 +212,7 @@ impl Mission {
             config,
             tree,
             env,
+            owner,
             opts,
             requested,
             parses_order,
@@ -245,8 +248,9 @@ impl Mission {
                 }
                 Ok(_) => {}
             }
+            let sim = self.env.robot_mut(&self.owner);
             for _ in 0..steps {
-                self.env.robot.step();
+                sim.step();
             }
             let busy = self.env.llm_client.as_ref().is_some_and(|c| c.in_flight());
             if busy {

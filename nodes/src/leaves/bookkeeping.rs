@@ -67,10 +67,10 @@ pub struct StopBase;
 
 impl<R: Robot> Leaf<Env<R>> for StopBase {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
-        stop(ctx.env);
+        };
+        stop(ctx.env, &base);
         Status::Success
     }
 }

@@ -13,7 +13,7 @@
 
 use crate::env::Env;
 use crate::history::EventKind;
-use crate::primitives::{claim_base, odom, stop};
+use crate::primitives::{claim_base, halt_stop, odom, stop};
 use crate::registry::{fparam, iparam, out_port};
 use crate::signboard::{pair_window, PairingConfig, SignFrame};
 use crate::types::STRING;
@@ -116,11 +116,11 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
+        };
         // The robot holds still while it reads the board.
-        stop(ctx.env);
+        stop(ctx.env, &base);
         self.collect(ctx.env);
         let elapsed = ctx.now() - self.started_at;
         let seen_any = self
@@ -135,7 +135,7 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
         self.frames.clear();
     }
 }

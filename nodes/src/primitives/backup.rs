@@ -1,7 +1,7 @@
 //! `backup`: drive backward a distance, closed-loop on odometry (the REAL
 //! stack's POST_GRASP_BACKUP, which was open-loop: −0.25 m/s for 4 s).
 
-use super::{stop, MotionSeq, Segment};
+use super::{halt_stop, MotionSeq, Segment};
 use crate::env::Env;
 use crate::registry::fparam;
 use canopy_port::Robot;
@@ -38,7 +38,7 @@ impl<R: Robot> Leaf<Env<R>> for BackupLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
     }
 }
 

@@ -25,7 +25,9 @@
 //! detections up to 2.5 s old taken during a rotation; the label comes from
 //! a typed port, not unguarded JSON.
 
-use super::{claim_base, odom, stop, store_class, wrap_angle, Advance, Motion, Turn};
+use super::{
+    claim_base, halt_stop, odom, stop, store_class, wrap_angle, Advance, BaseClaim, Motion, Turn,
+};
 use crate::domain::{Direction, NextAction, StoreType, Target};
 use crate::env::Env;
 use crate::history::EventKind;
@@ -255,17 +257,17 @@ impl EnterStore {
     }
 
     /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         let Some(pose) = odom(env) else {
-            stop(env);
+            stop(env, base);
             return self.fail("no odometry");
         };
         let start_yaw = *self.start_yaw.get_or_insert(pose.yaw);
         let cam = env.robot.sign_camera();
         match self.phase {
             Phase::Look { since } => {
-                stop(env);
+                stop(env, base);
                 if let Some(d) = self.fresh_sighting(env, since) {
                     let (u, _) = d.bbox.center();
                     let bearing = wrap_angle(pose.yaw - start_yaw) + pixel_bearing(&cam, u);
@@ -307,12 +309,12 @@ impl EnterStore {
             }
             Phase::ScanTurn(mut t) => match t.step(Some(pose.yaw), now) {
                 Motion::Cmd(c) => {
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     self.phase = Phase::ScanTurn(t);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     if self.stage < 3 {
                         self.phase = Phase::Look { since: now };
                         return Status::Running;
@@ -331,51 +333,51 @@ impl EnterStore {
                     Status::Running
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             },
             Phase::Forward(mut a) => match a.step(Some(pose), now) {
                 Motion::Cmd(c) => {
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     self.phase = Phase::Forward(a);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     self.phase = Phase::Look { since: now };
                     Status::Running
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             },
             Phase::Face(mut t) => match t.step(Some(pose.yaw), now) {
                 Motion::Cmd(c) => {
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     self.phase = Phase::Face(t);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     self.phase = Phase::Strafe { since: now };
                     self.strafe_origin = Some(pose);
                     Status::Running
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             },
             Phase::Strafe { since } => {
                 if now - since > p.sideways_timeout {
-                    stop(env);
+                    stop(env, base);
                     return self.fail("could not centre on the store icon");
                 }
                 let origin = *self.strafe_origin.get_or_insert(pose);
                 if (pose.x - origin.x).hypot(pose.y - origin.y) > p.max_strafe_distance {
-                    stop(env);
+                    stop(env, base);
                     return self.fail("strafed max_strafe_distance without centring the icon");
                 }
                 if let Some(d) = self.fresh_sighting(env, since) {
@@ -396,11 +398,11 @@ impl EnterStore {
                             Some(vy) => {
                                 self.blind_dir = vy.signum();
                                 self.last_seen = Some((now, vy));
-                                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                                env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
                                 Status::Running
                             }
                             None => {
-                                stop(env);
+                                stop(env, base);
                                 Status::Success
                             }
                         };
@@ -419,10 +421,10 @@ impl EnterStore {
                         .is_some_and(|d| d <= p.side_clearance)
                 });
                 if blocked {
-                    stop(env);
+                    stop(env, base);
                     return self.fail("blocked sideways before the icon was centred");
                 }
-                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
                 Status::Running
             }
         }
@@ -519,22 +521,22 @@ impl<R: Robot> Leaf<Env<R>> for EnterStoreLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
+        };
         let now = ctx.now();
-        let s = self.core.tick(ctx.env, now);
+        let s = self.core.tick(ctx.env, &base, now);
         if let Some(side) = self.core.side() {
             ctx.set(&self.side_out, side);
         }
         match s {
             Status::Running => {}
             Status::Success => {
-                stop(ctx.env);
+                stop(ctx.env, &base);
                 self.record(ctx, true);
             }
             Status::Failure => {
-                stop(ctx.env);
+                stop(ctx.env, &base);
                 let path = ctx.node_path().to_string();
                 ctx.env
                     .note_failure(&path, self.core.failure.unwrap_or("failed"));
@@ -545,7 +547,7 @@ impl<R: Robot> Leaf<Env<R>> for EnterStoreLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
         self.entry = None;
     }
 }

@@ -23,7 +23,9 @@
 //! decrement when the detection stream merely goes silent (bug 11), a
 //! bounded wait on the arm, and an overall `timeout`.
 
-use super::{claim_base, class_item, item_class, odom, sat, stop, Advance, Motion};
+use super::{
+    claim_base, class_item, halt_stop, item_class, odom, sat, stop, Advance, BaseClaim, Motion,
+};
 use crate::domain::{Item, Order};
 use crate::env::Env;
 use crate::history::EventKind;
@@ -268,10 +270,10 @@ impl Grasp {
     }
 
     /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         if now - self.started_at > p.timeout {
-            stop(env);
+            stop(env, base);
             if matches!(self.phase, Phase::WaitGripper { .. }) {
                 env.robot.reset_gripper();
             }
@@ -287,7 +289,7 @@ impl Grasp {
         };
         match self.phase {
             Phase::Select { since, backed_up } => {
-                stop(env);
+                stop(env, base);
                 let remaining = env.order.remaining;
                 if remaining.is_complete() {
                     return Status::Success;
@@ -318,12 +320,12 @@ impl Grasp {
             }
             Phase::SearchBackup(mut a) => match a.step(odom(env), now) {
                 Motion::Cmd(c) => {
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     self.phase = Phase::SearchBackup(a);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     self.phase = Phase::Select {
                         since: now,
                         backed_up: true,
@@ -331,7 +333,7 @@ impl Grasp {
                     Status::Running
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             },
@@ -364,7 +366,7 @@ impl Grasp {
                 }
                 self.target = Some(t);
                 if now - t.seen_at > p.detection_timeout {
-                    stop(env);
+                    stop(env, base);
                     self.target = None;
                     self.phase = Phase::Select {
                         since: now,
@@ -374,12 +376,12 @@ impl Grasp {
                 }
                 match grasp_approach_command(&p, t.point) {
                     Some(c) => {
-                        env.robot.command_velocity(c);
+                        env.robot.command_velocity(base, c);
                         self.phase = Phase::Approach { stable: 0 };
                         Status::Running
                     }
                     None => {
-                        stop(env);
+                        stop(env, base);
                         let stable = if fresh { stable + 1 } else { stable };
                         if stable < p.stable_cycles.max(1) {
                             self.phase = Phase::Approach { stable };
@@ -398,7 +400,7 @@ impl Grasp {
             }
             Phase::WaitGripper { since } => {
                 // The base must stay still while the arm works.
-                stop(env);
+                stop(env, base);
                 match env.robot.gripper() {
                     GripperState::Succeeded => {
                         env.robot.reset_gripper();
@@ -421,7 +423,7 @@ impl Grasp {
                 Status::Running
             }
             Phase::Verify { since, absent } => {
-                stop(env);
+                stop(env, base);
                 let Some(t) = self.target else {
                     self.phase = Phase::Select {
                         since: now,
@@ -626,19 +628,19 @@ impl<R: Robot> Leaf<Env<R>> for GraspLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
+        };
         let now = ctx.now();
-        let s = self.core.tick(ctx.env, now);
+        let s = self.core.tick(ctx.env, &base, now);
         match s {
             Status::Running => {}
             Status::Success => {
-                stop(ctx.env);
+                stop(ctx.env, &base);
                 self.finish(ctx);
             }
             Status::Failure => {
-                stop(ctx.env);
+                stop(ctx.env, &base);
                 let path = ctx.node_path().to_string();
                 ctx.env
                     .note_failure(&path, self.core.failure.unwrap_or("failed"));
@@ -649,7 +651,7 @@ impl<R: Robot> Leaf<Env<R>> for GraspLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
         // Cancels an arm motion in progress.
         if ctx.env.robot.gripper() == GripperState::Busy {
             ctx.env.robot.reset_gripper();

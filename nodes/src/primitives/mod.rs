@@ -26,6 +26,7 @@ pub mod pre_enter;
 pub mod tag_approach;
 pub mod wall_avoid;
 
+pub use crate::env::BaseClaim;
 use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
 use canopy_runtime::{Channel, Ctx};
@@ -49,15 +50,24 @@ pub fn sat(v: f64, max: f64) -> f64 {
     v.clamp(-max.abs(), max.abs())
 }
 
-/// Claims the base for this tick; `false` when the runtime refused (an
-/// exclusivity violation it reports itself).
-pub fn claim_base<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) -> bool {
-    ctx.claim(BASE).is_ok()
+/// Claims the base for this tick; `None` when the runtime refused (an
+/// exclusivity violation it reports itself). The claim is what
+/// `env.robot.command_velocity` asks for.
+pub fn claim_base<'t, R: Robot>(ctx: &mut Ctx<'t, Env<R>>) -> Option<BaseClaim<'t>> {
+    ctx.claim(BASE).ok().and_then(BaseClaim::new)
 }
 
-/// Stops the base (used in `on_halted` and when a primitive finishes).
-pub fn stop<R: Robot>(env: &mut Env<R>) {
-    env.robot.command_velocity(Twist::ZERO);
+/// Stops the base (when a primitive finishes).
+pub fn stop<R: Robot>(env: &mut Env<R>, base: &BaseClaim<'_>) {
+    env.robot.command_velocity(base, Twist::ZERO);
+}
+
+/// Stops the base from `on_halted` (a halted leaf's claim always succeeds:
+/// it is stopping, not taking over).
+pub fn halt_stop<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) {
+    if let Some(base) = claim_base(ctx) {
+        stop(ctx.env, &base);
+    }
 }
 
 /// What a closed-loop motion wants this tick.
@@ -260,12 +270,17 @@ impl MotionSeq {
 
     /// One tick: commands the base (the caller has claimed it); Success
     /// once every segment is done.
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> canopy_runtime::Status {
+    pub fn tick<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        now: f64,
+    ) -> canopy_runtime::Status {
         use canopy_runtime::Status;
         loop {
             if self.active.is_none() {
                 let Some(Some(seg)) = self.segs.get(self.idx).copied() else {
-                    stop(env);
+                    stop(env, base);
                     return Status::Success;
                 };
                 self.active = Some(match seg {
@@ -284,7 +299,7 @@ impl MotionSeq {
             };
             match m {
                 Motion::Cmd(c) => {
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     return Status::Running;
                 }
                 Motion::Done => {
@@ -293,7 +308,7 @@ impl MotionSeq {
                     self.idx += 1;
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.failure = Some(r);
                     return Status::Failure;
                 }
@@ -303,11 +318,11 @@ impl MotionSeq {
     /// One tick of a leaf that is nothing but this sequence: claims the
     /// base, steps, and records why it failed.
     pub fn tick_leaf<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> canopy_runtime::Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return canopy_runtime::Status::Failure;
-        }
+        };
         let now = ctx.now();
-        let s = self.tick(ctx.env, now);
+        let s = self.tick(ctx.env, &base, now);
         if s == canopy_runtime::Status::Failure {
             let path = ctx.node_path().to_string();
             ctx.env

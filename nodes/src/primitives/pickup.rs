@@ -8,7 +8,7 @@
 //! distance ahead, and fails after `max_distance` or `timeout`.
 
 use super::wall_avoid::dist_ahead;
-use super::{claim_base, odom, stop, Motion, Turn};
+use super::{claim_base, halt_stop, odom, stop, BaseClaim, Motion, Turn};
 use crate::env::Env;
 use crate::registry::{fparam, iparam};
 use canopy_port::{Pose2D, Robot, Twist};
@@ -94,28 +94,28 @@ impl Pickup {
     }
 
     /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         if now - self.started_at > p.timeout {
-            stop(env);
+            stop(env, base);
             return self.fail("pickup timed out");
         }
         let Some(pose) = odom(env) else {
-            stop(env);
+            stop(env, base);
             return self.fail("no odometry");
         };
         let start = *self.start.get_or_insert(pose);
         match self.phase {
             Phase::Forward => {
                 let Some(m) = env.robot.costmap() else {
-                    stop(env);
+                    stop(env, base);
                     if now - self.started_at > p.costmap_timeout {
                         return self.fail("no costmap");
                     }
                     return Status::Running;
                 };
                 if now - m.stamp > p.costmap_timeout {
-                    stop(env);
+                    stop(env, base);
                     return self.fail("costmap stale");
                 }
                 let d = dist_ahead(
@@ -125,7 +125,7 @@ impl Pickup {
                     p.obstacle_threshold,
                 );
                 if d.is_some_and(|d| d <= p.stop_distance) {
-                    stop(env);
+                    stop(env, base);
                     self.phase = if p.rotate_degrees.abs() > 0.0 {
                         Phase::Rotate(Turn::with_default_timeout(
                             p.rotate_degrees.to_radians(),
@@ -139,7 +139,7 @@ impl Pickup {
                 }
                 let travelled = (pose.x - start.x).hypot(pose.y - start.y);
                 if travelled > p.max_distance {
-                    stop(env);
+                    stop(env, base);
                     return self.fail("no wall within max_distance");
                 }
                 // Slow down as the wall nears so the stop is clean.
@@ -149,28 +149,28 @@ impl Pickup {
                     }
                     None => p.forward_speed,
                 };
-                env.robot.command_velocity(Twist::new(v, 0.0, 0.0));
+                env.robot.command_velocity(base, Twist::new(v, 0.0, 0.0));
                 Status::Running
             }
             Phase::Rotate(mut t) => match t.step(Some(pose.yaw), now) {
                 Motion::Cmd(c) => {
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     self.phase = Phase::Rotate(t);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     self.phase = Phase::Settling { since: now };
                     self.last_pose = Some(pose);
                     Status::Running
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             },
             Phase::Settling { since } => {
-                stop(env);
+                stop(env, base);
                 let last = self.last_pose.replace(pose);
                 let moved = last.map_or(f64::INFINITY, |l| {
                     (pose.x - l.x).hypot(pose.y - l.y) + (pose.yaw - l.yaw).abs()
@@ -216,13 +216,13 @@ impl<R: Robot> Leaf<Env<R>> for PickupLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
+        };
         let now = ctx.now();
-        let s = self.core.tick(ctx.env, now);
+        let s = self.core.tick(ctx.env, &base, now);
         if s != Status::Running {
-            stop(ctx.env);
+            stop(ctx.env, &base);
         }
         if s == Status::Failure {
             let path = ctx.node_path().to_string();
@@ -233,7 +233,7 @@ impl<R: Robot> Leaf<Env<R>> for PickupLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
     }
 }
 

@@ -1,7 +1,7 @@
 //! `post_grasp_turn`: after shopping, turn away from the store, opposite to
 //! the side `enter_store` found it on (none: right), closed-loop on odometry.
 
-use super::{stop, MotionSeq, Segment};
+use super::{halt_stop, MotionSeq, Segment};
 use crate::domain::Direction;
 use crate::env::Env;
 use crate::registry::{fparam, in_port};
@@ -53,7 +53,7 @@ impl<R: Robot> Leaf<Env<R>> for PostGraspTurnLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
     }
 }
 

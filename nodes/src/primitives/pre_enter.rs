@@ -3,7 +3,7 @@
 //! Unlike the original it reports failure (no action, no odometry, a
 //! motion timeout).
 
-use super::{stop, MotionSeq, Segment};
+use super::{halt_stop, MotionSeq, Segment};
 use crate::domain::{Direction, NextAction};
 use crate::env::Env;
 use crate::registry::{fparam, in_port};
@@ -96,7 +96,7 @@ impl<R: Robot> Leaf<Env<R>> for PreEnterLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
     }
 }
 

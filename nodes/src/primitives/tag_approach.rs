@@ -10,7 +10,7 @@
 //! nearest tag (min z) is chosen when the approach starts and followed while
 //! it stays in view.
 
-use super::{claim_base, odom, sat, stop, Advance, Motion};
+use super::{claim_base, halt_stop, odom, sat, stop, Advance, BaseClaim, Motion};
 use crate::env::Env;
 use crate::registry::{fparam, iparam, out_port};
 use crate::types::{F64, I64};
@@ -171,21 +171,21 @@ impl TagApproach {
     }
 
     /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         if let Phase::Advancing(mut a) = self.phase {
             return match a.step(odom(env), now) {
                 Motion::Cmd(c) => {
                     self.phase = Phase::Advancing(a);
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     Status::Success
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             };
@@ -214,26 +214,26 @@ impl TagApproach {
         // Tag unseen for longer than the timeout (from the start when never seen).
         let seen_at = self.last.map_or(self.started_at, |(t, _)| t);
         if now - seen_at > p.timeout {
-            stop(env);
+            stop(env, base);
             return self.fail("tag lost");
         }
         if now - self.started_at > p.max_duration {
-            stop(env);
+            stop(env, base);
             return self.fail("approach did not converge");
         }
         let Some((_, d)) = self.last else {
             // Not seen yet: hold still while waiting (bounded by the timeout above).
-            stop(env);
+            stop(env, base);
             return Status::Running;
         };
         match approach_command(&p, &d) {
             Some(cmd) => {
                 self.stable = 0;
-                env.robot.command_velocity(cmd);
+                env.robot.command_velocity(base, cmd);
                 Status::Running
             }
             None => {
-                stop(env);
+                stop(env, base);
                 if fresh {
                     self.stable += 1;
                 }
@@ -245,7 +245,7 @@ impl TagApproach {
                     let mut a = Advance::with_default_timeout(p.advance_distance, v, now);
                     match a.step(odom(env), now) {
                         Motion::Cmd(c) => {
-                            env.robot.command_velocity(c);
+                            env.robot.command_velocity(base, c);
                             self.phase = Phase::Advancing(a);
                             Status::Running
                         }
@@ -313,13 +313,13 @@ impl<R: Robot> Leaf<Env<R>> for TagApproachLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
+        };
         let now = ctx.now();
-        let s = self.core.tick(ctx.env, now);
+        let s = self.core.tick(ctx.env, &base, now);
         if s != Status::Running {
-            stop(ctx.env);
+            stop(ctx.env, &base);
         }
         if s == Status::Failure {
             let r = self.core.failure.unwrap_or("failed");
@@ -331,7 +331,7 @@ impl<R: Robot> Leaf<Env<R>> for TagApproachLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
         self.publish(ctx);
     }
 }

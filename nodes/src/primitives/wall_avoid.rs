@@ -9,7 +9,7 @@
 //! (`FORWARD`, `FIRST_TURN`, ...) goes to the `state` port so a "not
 //! turning" condition can read it.
 
-use super::{claim_base, odom, stop, Motion, Turn};
+use super::{claim_base, halt_stop, odom, stop, BaseClaim, Motion, Turn};
 use crate::env::Env;
 use crate::registry::{fparam, iparam, out_port, sparam};
 use crate::types::{WallState, WALL_STATE};
@@ -160,7 +160,7 @@ impl WallAvoid {
     }
 
     /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, now: f64) -> Status {
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         // The newest costmap and whether it is fresh enough to act on.
         let (dist, stamp) = match env.robot.costmap() {
@@ -177,7 +177,7 @@ impl WallAvoid {
         };
         let fresh = stamp.is_some_and(|s| now - s <= p.costmap_timeout);
         if !fresh {
-            stop(env);
+            stop(env, base);
             if now - stamp.unwrap_or(self.started_at).max(self.started_at) > p.costmap_timeout {
                 return self.fail("costmap stale");
             }
@@ -186,32 +186,32 @@ impl WallAvoid {
         match self.phase {
             Phase::Forward => {
                 if dist.is_some_and(|d| d <= p.safe_distance) {
-                    stop(env);
+                    stop(env, base);
                     self.start_turn(WallState::FirstTurn, p.rotation_angle, now);
                 } else {
                     env.robot
-                        .command_velocity(Twist::new(p.forward_speed, 0.0, 0.0));
+                        .command_velocity(base, Twist::new(p.forward_speed, 0.0, 0.0));
                 }
                 Status::Running
             }
             Phase::Turning(mut t) => match t.step(odom(env).map(|o| o.yaw), now) {
                 Motion::Cmd(c) => {
                     self.phase = Phase::Turning(t);
-                    env.robot.command_velocity(c);
+                    env.robot.command_velocity(base, c);
                     Status::Running
                 }
                 Motion::Done => {
-                    stop(env);
+                    stop(env, base);
                     self.phase = Phase::Checking { since: now };
                     Status::Running
                 }
                 Motion::Failed(r) => {
-                    stop(env);
+                    stop(env, base);
                     self.fail(r)
                 }
             },
             Phase::Checking { since } => {
-                stop(env);
+                stop(env, base);
                 // Only a costmap captured after the turn stopped tells what is ahead now.
                 if stamp.map_or(true, |s| s <= since) {
                     if now - since > p.costmap_timeout {
@@ -277,13 +277,13 @@ impl<R: Robot> Leaf<Env<R>> for WallAvoidLeaf {
     }
 
     fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        if !claim_base(ctx) {
+        let Some(base) = claim_base(ctx) else {
             return Status::Failure;
-        }
+        };
         let now = ctx.now();
-        let s = self.core.tick(ctx.env, now);
+        let s = self.core.tick(ctx.env, &base, now);
         if s == Status::Failure {
-            stop(ctx.env);
+            stop(ctx.env, &base);
             let r = self.core.failure.unwrap_or("failed");
             let path = ctx.node_path().to_string();
             ctx.env.note_failure(&path, r);
@@ -294,7 +294,7 @@ impl<R: Robot> Leaf<Env<R>> for WallAvoidLeaf {
     }
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        stop(ctx.env);
+        halt_stop(ctx);
         self.core.reset(ctx.now());
         ctx.set(&self.state_out, WallState::Forward);
     }

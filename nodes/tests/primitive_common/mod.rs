@@ -3,7 +3,7 @@
 //! simulator steps at its own 100 Hz.
 #![allow(dead_code)]
 
-use canopy_nodes::env::Env;
+use canopy_nodes::env::{Env, Owner};
 use canopy_nodes::registry::registry;
 use canopy_port::{
     CameraInfo, Costmap, DetClass, Detection, GripperState, PortError, Pose2D, Robot, Stamped,
@@ -86,6 +86,8 @@ pub fn noisy_sim(seed: u64) -> Sim {
 pub struct Scene {
     pub tree: Tree<Env<Rec>>,
     pub env: Env<Rec>,
+    /// The key to the robot (placing it, stepping the simulator).
+    pub owner: Owner,
     pub ticks: u64,
 }
 
@@ -93,19 +95,21 @@ impl Scene {
     /// `body`: the YAML of the main tree's root node (indented by the caller
     /// as a block under `main:`).
     pub fn new(body: &str, sim: Sim) -> Scene {
+        let (env, owner) = Env::with_owner(Rec {
+            sim,
+            cmds: Vec::new(),
+        });
         Scene {
             tree: build_tree(body),
-            env: Env::new(Rec {
-                sim,
-                cmds: Vec::new(),
-            }),
+            env,
+            owner,
             ticks: 0,
         }
     }
 
     /// Like [`Scene::new`], writing the run's files into `dir`.
     pub fn new_in(body: &str, sim: Sim, dir: &Path) -> Scene {
-        let env = Env::with_out_dir(
+        let (env, owner) = Env::with_out_dir(
             Rec {
                 sim,
                 cmds: Vec::new(),
@@ -117,13 +121,17 @@ impl Scene {
         Scene {
             tree: build_tree(body),
             env,
+            owner,
             ticks: 0,
         }
     }
 
     /// Puts the robot at `pose` (odometry follows).
     pub fn place(&mut self, x: f64, y: f64, yaw: f64) {
-        self.env.robot.sim.set_pose(Pose2D { x, y, yaw });
+        self.env
+            .robot_mut(&self.owner)
+            .sim
+            .set_pose(Pose2D { x, y, yaw });
     }
 
     pub fn now(&self) -> f64 {
@@ -138,7 +146,7 @@ impl Scene {
             .tick(&mut self.env, now)
             .unwrap_or_else(|e| panic!("tick error at {now}: {e}"));
         self.ticks += 1;
-        self.env.robot.sim.run_for(TICK);
+        self.env.robot_mut(&self.owner).sim.run_for(TICK);
         out
     }
 

@@ -469,6 +469,7 @@ impl<C> Tree<C> {
                 nodes: &self.nodes,
                 roles: &self.roles,
                 me: i as u32,
+                starting: !was_running,
             };
             let mut ctx = crate::leaf::Ctx {
                 env,

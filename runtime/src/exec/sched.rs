@@ -63,6 +63,8 @@ pub(crate) struct ChannelState {
     pub(crate) channel: Channel,
     /// The leaf that commands it while it keeps running.
     pub(crate) holder: Option<u32>,
+    /// The last leaf that claimed it, and in which tick (epoch).
+    pub(crate) last: Option<(u32, u64)>,
 }
 
 /// Mutable state of the tick in progress, kept apart from the leaves so a
@@ -84,6 +86,11 @@ pub(crate) struct Sched {
     pub(crate) channels: Vec<ChannelState>,
     /// Leaves halted during this tick (or by `halt_all`), in order.
     pub(crate) halted: Vec<u32>,
+    /// `hstamp[id]`: the epoch in which the leaf was last halted.
+    pub(crate) hstamp: Vec<u64>,
+    /// Leaves halted this tick and then ticked again in it (the halt came
+    /// before their visit), in order.
+    pub(crate) restarted: Vec<u32>,
     /// The first error of this tick; once set, no more leaves are ticked.
     pub(crate) error: Option<TickError>,
     /// Whether trace statuses are collected.
@@ -107,6 +114,8 @@ impl Sched {
             running_list: Vec::with_capacity(n),
             channels: Vec::with_capacity(4),
             halted: Vec::with_capacity(n),
+            hstamp: vec![0; n],
+            restarted: Vec::with_capacity(n),
             error: None,
             tracing: false,
             tstatus: vec![Status::Failure; n],
@@ -178,6 +187,7 @@ pub(crate) fn halt_node<C>(
     }
     sched.release_channels(id);
     sched.halted.push(id);
+    sched.hstamp[id as usize] = sched.epoch;
     if let Some(mut leaf) = leaves[id as usize].take() {
         let path = nodes[id as usize].path.as_str();
         let mut arb = HaltArbiter {
@@ -204,6 +214,23 @@ pub(crate) struct Arbiter<'x, C> {
     pub(crate) nodes: &'x [NodeMeta],
     pub(crate) roles: &'x [Role],
     pub(crate) me: u32,
+    /// The leaf is being started (`on_start`), not continued.
+    pub(crate) starting: bool,
+}
+
+/// Whether nodes `a` and `b` are in different children of a `parallel`
+/// (their lowest common ancestor is one): concurrent branches, whatever
+/// order the parallel ticks them in.
+pub(crate) fn concurrent(nodes: &[NodeMeta], a: u32, b: u32) -> bool {
+    let mut p = nodes[a as usize].parent;
+    while let Some(i) = p {
+        let n = &nodes[i as usize];
+        if n.id <= b && b < n.end {
+            return n.kind == "parallel";
+        }
+        p = n.parent;
+    }
+    false
 }
 
 impl<C> Arbiter<'_, C> {
@@ -239,21 +266,36 @@ impl<C> ClaimArbiter<C> for Arbiter<'_, C> {
                 self.sched.channels.push(ChannelState {
                     channel,
                     holder: None,
+                    last: None,
                 });
                 self.sched.channels.len() - 1
             }
         };
-        if let Some(h) = self.sched.channels[k].holder.filter(|&h| h != me) {
-            if self.sched.running[h as usize] {
-                if self.sched.stamp[h as usize] == epoch {
-                    // Ticked this tick and still running: two live commanders.
-                    return Err(self.violation(channel, h));
-                }
-                // Preemption: the old holder stops before the new one commands.
-                halt_node(self.leaves, self.sched, self.nodes, self.roles, h, env, bb);
+        let ch = self.sched.channels[k];
+        if let Some(h) = ch
+            .holder
+            .filter(|&h| h != me && self.sched.running[h as usize])
+        {
+            if self.sched.stamp[h as usize] == epoch || concurrent(self.nodes, h, me) {
+                // Ticked this tick and still running, or a concurrent
+                // parallel branch that will be: two live commanders.
+                return Err(self.violation(channel, h));
+            }
+            // Preemption: the old holder's branch is being left; it stops
+            // before the new one commands.
+            halt_node(self.leaves, self.sched, self.nodes, self.roles, h, env, bb);
+        } else if let Some((l, _)) = ch.last.filter(|&(l, at)| l != me && at == epoch) {
+            // `l` commanded earlier in this tick and no longer runs. A halt
+            // is a stop, not a command; a finish hands over only to a leaf
+            // that starts after it, in sequence order.
+            let finished = self.sched.hstamp[l as usize] != epoch;
+            if finished && (!self.starting || concurrent(self.nodes, l, me)) {
+                return Err(self.violation(channel, l));
             }
         }
-        self.sched.channels[k].holder = Some(me);
+        let c = &mut self.sched.channels[k];
+        c.holder = Some(me);
+        c.last = Some((me, epoch));
         Ok(())
     }
 

@@ -270,7 +270,7 @@ impl Mock {
     fn step(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
         if self.claim {
             match ctx.claim(BASE) {
-                Ok(()) => ctx.env.event(&self.name, "cmd"),
+                Ok(_) => ctx.env.event(&self.name, "cmd"),
                 Err(_) => return Status::Failure,
             }
         }
