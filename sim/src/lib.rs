@@ -11,7 +11,9 @@
 //!   [`canopy_port::Robot`];
 //! - [`faults`]: seeded fault knobs ([`faults::parse_fault`] for
 //!   `--fault NAME=VALUE`);
-//! - [`gen`]: a generator of valid, solvable grid malls.
+//! - [`gen`]: a generator of valid, solvable grid malls;
+//! - [`oracle`]: the full-knowledge bound for evaluation: the shortest
+//!   route that fills an order and ends in the pickup zone.
 //!
 //! Determinism: the same world, config (seed) and command sequence give the
 //! same sensor stream and ground truth, bit for bit. Nothing reads the wall
@@ -23,6 +25,7 @@ pub mod config;
 pub mod faults;
 pub mod gen;
 pub mod geom;
+pub mod oracle;
 mod reach;
 pub mod sensors;
 pub mod sim;

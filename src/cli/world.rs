@@ -3,13 +3,18 @@
 //! `canopy world gen --rows R --cols C --seed S [--out FILE]` writes a valid,
 //! solvable grid mall (see `canopy_sim::gen`); the world is validated before
 //! it is written, and `--out` replaces the file atomically.
+//!
+//! `canopy world route [--world FILE] [--order TEXT] [--json]` prints the
+//! full-knowledge bound (`canopy_sim::oracle`): the shortest route that
+//! fills the order and ends in the pickup zone. Exit 2 on bad input or
+//! when no route exists (an order the world cannot fill).
 
 use clap::{Args, Subcommand};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-/// Work with simulator world files (generate).
+/// Work with simulator world files (generate, oracle route).
 #[derive(Args, Debug)]
 pub struct Cmd {
     #[command(subcommand)]
@@ -21,6 +26,30 @@ pub enum Action {
     /// Generate a grid mall: a junction grid with corridors, stores of all
     /// four types, signboards that match the layout and a pickup zone.
     Gen(GenArgs),
+    /// The oracle bound: the shortest route (corridor centre lines) that
+    /// fills the order and ends in the pickup zone, with full knowledge of
+    /// the world file. For evaluation: `distance` of a run / this distance.
+    ///
+    /// Examples:
+    ///   canopy world route
+    ///   canopy world route --world mall.yaml --order "2 burgers and a latte" --json
+    ///
+    /// Exit codes: 0 a route was found, 2 bad input or no route exists.
+    #[command(verbatim_doc_comment)]
+    Route(RouteArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RouteArgs {
+    /// World file [default: the built-in mall].
+    #[arg(long, value_name = "FILE")]
+    pub world: Option<PathBuf>,
+    /// The order in natural language [default: the original's example order].
+    #[arg(long, value_name = "TEXT")]
+    pub order: Option<String>,
+    /// Print JSON: distance_m, time_s, stops, waypoints, pickup_at.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -42,7 +71,74 @@ pub struct GenArgs {
 pub fn run(cmd: Cmd) -> ExitCode {
     match cmd.action {
         Action::Gen(g) => gen(g),
+        Action::Route(r) => route(r),
     }
+}
+
+fn route(r: RouteArgs) -> ExitCode {
+    let world = match crate::mission::load_world(r.world.as_deref()) {
+        Ok(w) => w,
+        Err(e) => return crate::cli::run::bad_input(&e),
+    };
+    let text = r
+        .order
+        .clone()
+        .unwrap_or_else(|| crate::mission::DEFAULT_ORDER.to_string());
+    let parsed = match canopy_nodes::order::parse_order_text(&text) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: order {text:?}: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let want = oracle_order(&parsed.order);
+    match canopy_sim::oracle::shortest_fill_route(&world, &want) {
+        Ok(route) if r.json => {
+            let stops: Vec<serde_json::Value> = route
+                .stops
+                .iter()
+                .map(|s| {
+                    serde_json::json!({
+                        "store": s.store, "type": s.kind, "at": s.at,
+                        "takes": items_json(&s.takes), "distance_m": s.distance_m,
+                    })
+                })
+                .collect();
+            let v = serde_json::json!({
+                "distance_m": route.distance_m,
+                "time_s": route.time_s,
+                "order": items_json(&want),
+                "stops": stops,
+                "waypoints": route.waypoints,
+                "pickup_at": route.pickup_at,
+            });
+            println!("{v}");
+            ExitCode::SUCCESS
+        }
+        Ok(route) => {
+            print!("{}", route.render());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// An order as the oracle counts it (`canopy_sim::world::ITEMS` order).
+pub fn oracle_order(o: &canopy_nodes::domain::Order) -> [u32; 4] {
+    canopy_sim::world::ITEMS
+        .map(|c| canopy_nodes::domain::Item::from_key(c.label()).map_or(0, |i| o.get(i)))
+}
+
+fn items_json(counts: &[u32; 4]) -> serde_json::Value {
+    let m: serde_json::Map<String, serde_json::Value> = canopy_sim::world::ITEMS
+        .iter()
+        .zip(counts)
+        .map(|(c, n)| (c.label().to_string(), serde_json::Value::from(*n)))
+        .collect();
+    serde_json::Value::Object(m)
 }
 
 fn gen(g: GenArgs) -> ExitCode {
