@@ -168,7 +168,7 @@ fn check_builds_the_trees_so_leaf_factory_errors_are_located() {
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
     assert!(
-        err.contains("expected `rule` or `llm`, found `rulez`"),
+        err.contains("expected `rule`, `graph` or `llm`, found `rulez`"),
         "{err}"
     );
     assert!(err.contains("bad_policy.yaml:4:9"), "{err}");

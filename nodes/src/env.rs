@@ -10,6 +10,7 @@ use crate::domain::Order;
 use crate::history::{EventKind, HistoryClock, HistoryFacts, HistoryWriter};
 use crate::llm::{LlmClient, LlmLog, SharedLlmLog};
 use crate::semantic_map::SemanticMap;
+use crate::topo_map::TopoMap;
 use canopy_port::{Robot, Stamped, TagDetection};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -37,6 +38,11 @@ impl OutPaths {
     /// `semantic_map.json` (original format).
     pub fn semantic_map(&self) -> Option<PathBuf> {
         self.file("semantic_map.json")
+    }
+
+    /// `topo_map.json`, beside the semantic map.
+    pub fn topo_map(&self) -> Option<PathBuf> {
+        self.file(crate::topo_map::TOPO_MAP_FILE)
     }
 
     /// `history.jsonl`.
@@ -179,6 +185,9 @@ pub struct Env<R> {
     pub io_errors: Vec<String>,
     /// The semantic map (a run may start from an existing one).
     pub map: SemanticMap,
+    /// The topological map, built from the history events as they are
+    /// recorded (a run may start from an existing one).
+    pub topo: TopoMap,
     /// The run's clock for history events.
     pub clock: HistoryClock,
     /// `history.jsonl`, when writing files.
@@ -212,6 +221,7 @@ impl<R: Robot> Env<R> {
             failures: Vec::new(),
             io_errors: Vec::new(),
             map: SemanticMap::new(),
+            topo: TopoMap::new(),
             clock: HistoryClock::new(0.0),
             history: None,
             facts: HistoryFacts::default(),
@@ -252,6 +262,9 @@ impl<R: Robot> Env<R> {
     pub fn record_event(&mut self, t: f64, kind: EventKind) {
         let ev = self.clock.event(t, kind);
         self.facts.apply(&ev);
+        if self.topo.apply(&ev) {
+            self.save_topo();
+        }
         if let Some(w) = self.history.as_mut() {
             if let Err(e) = w.record(t, ev.kind) {
                 self.note_io_error(e.to_string());
@@ -263,6 +276,15 @@ impl<R: Robot> Env<R> {
     pub fn save_map(&mut self) {
         if let Some(p) = self.out.semantic_map() {
             if let Err(e) = self.map.save(&p) {
+                self.note_io_error(e.to_string());
+            }
+        }
+    }
+
+    /// Saves the topological map into the out directory (no-op without one).
+    pub fn save_topo(&mut self) {
+        if let Some(p) = self.out.topo_map() {
+            if let Err(e) = self.topo.save(&p) {
                 self.note_io_error(e.to_string());
             }
         }

@@ -13,4 +13,5 @@ pub mod primitives;
 pub mod registry;
 pub mod semantic_map;
 pub mod signboard;
+pub mod topo_map;
 pub mod types;

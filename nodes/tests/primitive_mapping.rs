@@ -262,7 +262,8 @@ fn a_policy_literal_other_than_rule_or_llm_does_not_build() {
         .err()
         .expect("build must fail");
     assert!(
-        err.to_string().contains("expected `rule` or `llm`"),
+        err.to_string()
+            .contains("expected `rule`, `graph` or `llm`"),
         "{err}"
     );
 }

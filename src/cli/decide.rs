@@ -2,7 +2,13 @@
 //!
 //! The first line is the decision in the original `/next_controller_action`
 //! form (`right---pharmacy`), the second the reason. `--json` prints
-//! `{"direction", "target", "code", "reason", "junction", "policy"}` instead.
+//! `{"direction", "target", "code", "reason", "junction", "policy"}` instead
+//! (with `--policy graph`, also `"plan"`: goal, path, cost).
+//!
+//! `--policy graph` plans on a topological map: `--topo FILE`, else the
+//! `topo_map.json` beside `--map` when it exists, else the one built from
+//! `--history` (driven transitions), else none (paths through untried
+//! branches only). Its reason gives the goal, the path and why.
 //! Exit 2 on bad input (missing or malformed files, unknown junction,
 //! unknown policy, an order with nothing in it).
 
@@ -10,8 +16,9 @@ use canopy_nodes::domain::Order;
 use canopy_nodes::history::{self, HistoryFacts};
 use canopy_nodes::llm::{LlmConfig, LlmLog, LlmServices, LlmSettings};
 use canopy_nodes::order::{order_from_json_str, parse_order_text, read_order_file};
-use canopy_nodes::policy::{self, DecisionInput, Policy};
+use canopy_nodes::policy::{self, DecisionInput, GraphPolicy, Policy};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
+use canopy_nodes::topo_map::TopoMap;
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -33,10 +40,15 @@ pub struct Cmd {
     /// History: the original text log or a `history.jsonl`.
     #[arg(long, value_name = "FILE")]
     pub history: Option<PathBuf>,
-    /// The policy: `rule`, or `llm` (an OpenAI-compatible endpoint; falls
-    /// back to `rule`, with a note, when none is configured).
+    /// The policy: `rule`, `graph` (shortest paths on the topological
+    /// map), or `llm` (an OpenAI-compatible endpoint; falls back to `rule`,
+    /// with a note, when none is configured).
     #[arg(long, default_value = "rule")]
     pub policy: String,
+    /// The topological map for `--policy graph` [default: `topo_map.json`
+    /// beside `--map`, else built from `--history`].
+    #[arg(long, value_name = "FILE")]
+    pub topo: Option<PathBuf>,
     /// LLM base URL (`--policy llm`), e.g. `http://localhost:11434/v1`;
     /// default: `CANOPY_LLM_URL`. The key comes from `CANOPY_LLM_API_KEY`
     /// or `OPENAI_API_KEY`.
@@ -68,7 +80,8 @@ fn make_policy(name: &str, cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> 
     if name == "llm" {
         return make_llm_policy(cmd);
     }
-    policy::builtin(name).ok_or_else(|| format!("unknown policy {name:?} (available: rule, llm)"))
+    policy::builtin(name)
+        .ok_or_else(|| format!("unknown policy {name:?} (available: rule, graph, llm)"))
 }
 
 /// `--policy llm`: the endpoint from the flags over the environment; none
@@ -148,6 +161,24 @@ fn load_order(arg: &str) -> Result<Order, String> {
     Ok(parsed.order)
 }
 
+/// The topological map `--policy graph` plans on (module docs).
+fn load_topo(cmd: &Cmd) -> Result<TopoMap, String> {
+    if let Some(p) = &cmd.topo {
+        return TopoMap::load(p).map_err(|e| e.to_string());
+    }
+    let beside = TopoMap::path_beside(&cmd.map);
+    if beside.is_file() {
+        return TopoMap::load(&beside).map_err(|e| e.to_string());
+    }
+    match &cmd.history {
+        Some(p) => {
+            let log = history::read_any(p).map_err(|e| e.to_string())?;
+            Ok(TopoMap::from_events(&log.events))
+        }
+        None => Ok(TopoMap::new()),
+    }
+}
+
 fn load_facts(path: &Path) -> Result<HistoryFacts, String> {
     let log = history::read_any(path).map_err(|e| e.to_string())?;
     if let Some(w) = log.warnings.first() {
@@ -170,7 +201,6 @@ fn decide(cmd: &Cmd) -> Result<String, String> {
         Some(p) => load_facts(p)?,
         None => HistoryFacts::default(),
     };
-    let mut policy = make_policy(&cmd.policy, cmd)?;
     let input = DecisionInput {
         order,
         junction,
@@ -178,9 +208,16 @@ fn decide(cmd: &Cmd) -> Result<String, String> {
         facts,
         pose: None,
     };
+    let (mut policy, plan) = if cmd.policy == "graph" {
+        let g = GraphPolicy::new(load_topo(cmd)?);
+        let plan = g.plan(&input).map_err(|e| e.to_string())?;
+        (Box::new(g) as Box<dyn Policy + Send>, plan)
+    } else {
+        (make_policy(&cmd.policy, cmd)?, None)
+    };
     let d = policy.decide(&input).map_err(|e| e.to_string())?;
     if cmd.json {
-        let v = serde_json::json!({
+        let mut v = serde_json::json!({
             "direction": d.action.direction.label(),
             "target": d.action.target.label(),
             "code": d.code,
@@ -188,6 +225,9 @@ fn decide(cmd: &Cmd) -> Result<String, String> {
             "junction": input.junction.name,
             "policy": policy.name(),
         });
+        if let Some(p) = plan {
+            v["plan"] = serde_json::to_value(&p).map_err(|e| e.to_string())?;
+        }
         Ok(v.to_string())
     } else {
         Ok(format!("{}\n{}", d.action, d.reason))

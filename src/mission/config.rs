@@ -28,6 +28,8 @@ pub enum PolicyChoice {
     /// Alg. 4, deterministic, offline.
     #[default]
     Rule,
+    /// Shortest paths on the topological map built while driving, offline.
+    Graph,
     /// An OpenAI-compatible model, validated, falling back to `rule`.
     Llm,
 }
@@ -36,6 +38,7 @@ impl PolicyChoice {
     pub fn label(self) -> &'static str {
         match self {
             PolicyChoice::Rule => "rule",
+            PolicyChoice::Graph => "graph",
             PolicyChoice::Llm => "llm",
         }
     }
@@ -113,6 +116,7 @@ impl MissionConfig {
         let order = s("order").ok_or("the trace header's config has no `order`")?;
         let policy = match s("policy").as_deref() {
             Some("rule") => PolicyChoice::Rule,
+            Some("graph") => PolicyChoice::Graph,
             Some("llm") => PolicyChoice::Llm,
             other => {
                 return Err(format!(

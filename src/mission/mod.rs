@@ -6,8 +6,10 @@
 //!
 //! Files (all under the run directory, DESIGN.md "Files and data"):
 //! `trace.jsonl` (flushed per tick), `history.jsonl` and `llm_log.jsonl`
-//! (appended per line by the leaves), `semantic_map.json`, `order.json`
-//! and `summary.json` (replaced atomically). `summary.json` is written once
+//! (appended per line by the leaves), `semantic_map.json`,
+//! `topo_map.json`, `order.json` and `summary.json` (replaced atomically).
+//! `--map FILE` resumes from that semantic map and from the
+//! `topo_map.json` beside it, if there is one. `summary.json` is written once
 //! at the start ("in progress") and again at the end, so a killed run
 //! leaves a valid one.
 //!
@@ -26,6 +28,7 @@ use canopy_nodes::domain::{Item, Order};
 use canopy_nodes::env::Env;
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
+use canopy_nodes::topo_map::TopoMap;
 use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
@@ -145,8 +148,23 @@ impl Mission {
                 message: e.to_string(),
             })?),
         };
+        // The topological map saved beside the semantic map, when there is one.
+        let topo = match &config.map {
+            None => None,
+            Some(p) => {
+                let t = TopoMap::path_beside(p);
+                if t.is_file() {
+                    Some(TopoMap::load(&t).map_err(|e| MissionError::Map {
+                        path: t.clone(),
+                        message: e.to_string(),
+                    })?)
+                } else {
+                    None
+                }
+            }
+        };
         let llm_client = match config.policy {
-            PolicyChoice::Rule => None,
+            PolicyChoice::Rule | PolicyChoice::Graph => None,
             PolicyChoice::Llm => {
                 let settings = LlmSettings {
                     url: config.llm_url.clone(),
@@ -189,6 +207,12 @@ impl Mission {
         if let Some(m) = map {
             env.map = m;
             env.save_map();
+        }
+        if let Some(t) = topo {
+            env.topo = t;
+            // A decision left pending in another run leads nowhere in this one.
+            env.topo.pending = None;
+            env.save_topo();
         }
         seed_blackboard(&mut tree, &config);
 
@@ -280,6 +304,7 @@ impl Mission {
                 self.env.save_order();
             }
             self.env.save_map();
+            self.env.save_topo();
             self.write_history_text();
         }
         Outcome {

@@ -1,5 +1,5 @@
-//! `decide_next_action`: the junction decision from a policy. `rule` is
-//! synchronous; `llm` starts a non-blocking request and stays Running until
+//! `decide_next_action`: the junction decision from a policy. `rule` and
+//! `graph` (planning on the environment's topological map) are synchronous; `llm` starts a non-blocking request and stays Running until
 //! it ends (always with a valid decision: the rule policy's on any fault);
 //! halting it cancels the request.
 //!
@@ -7,12 +7,12 @@
 //! the remaining order and the history facts from the environment; writes
 //! the action to the `action` port and logs the decision.
 
-use super::PolicyPort;
+use super::{PolicyKind, PolicyPort};
 use crate::domain::NextAction;
 use crate::env::Env;
 use crate::history::EventKind;
 use crate::llm::{AnswerSource, LlmPolicy, PendingDecision};
-use crate::policy::{Decision, DecisionInput, Policy, RulePolicy};
+use crate::policy::{Decision, DecisionInput, GraphPolicy, Policy, RulePolicy};
 use crate::primitives::odom;
 use crate::registry::{in_port, out_port};
 use crate::types::{NEXT_ACTION, STRING};
@@ -93,11 +93,18 @@ impl<R: Robot> Leaf<Env<R>> for DecideNextActionLeaf {
             facts: ctx.env.facts.clone(),
             pose: odom(ctx.env),
         };
-        let llm = match self.policy.is_llm(ctx) {
-            Ok(llm) => llm,
+        let kind = match self.policy.kind(ctx) {
+            Ok(k) => k,
             Err(why) => return self.fail(ctx, &why),
         };
-        if llm {
+        if kind == PolicyKind::Graph {
+            let mut graph = GraphPolicy::new(ctx.env.topo.clone());
+            return match graph.decide(&input) {
+                Ok(d) => self.accept(ctx, name, d, "graph"),
+                Err(e) => self.fail(ctx, &e.to_string()),
+            };
+        }
+        if kind == PolicyKind::Llm {
             let mut policy = LlmPolicy::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
             let p = policy.start(&input, ctx.now());
             self.pending = Some((p, name));
@@ -140,14 +147,14 @@ pub fn spec() -> NodeSpec {
     NodeSpec {
         type_name: "decide_next_action",
         category: LeafCategory::Action,
-        doc: "Decide <direction>---<target> at the current junction with the rule or llm policy",
+        doc: "Decide <direction>---<target> at the current junction with the rule, graph or llm policy",
         params: vec![],
         ports: vec![
             in_port(
                 "policy",
                 STRING,
                 Some("policy"),
-                "rule (Alg. 4, deterministic) or llm (the model, validated, rule fallback); unset: rule",
+                "rule (Alg. 4, deterministic), graph (shortest paths on the topological map) or llm (the model, validated, rule fallback); unset: rule",
             ),
             in_port(
                 "junction",

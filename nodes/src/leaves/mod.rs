@@ -9,20 +9,30 @@ pub mod semantic_mapping;
 use canopy_runtime::ir::Value;
 use canopy_runtime::{BuildError, Ctx, InPort, LeafConfig};
 
-/// A `policy` input port: `rule` or `llm`. A tree writes a literal where it
-/// must be one or the other (the rule fallback of the MainController); left
-/// unbound it reads the run's `{policy}` entry, which `canopy run --policy`
-/// sets. Unset reads as `rule`, the offline default.
+/// A `policy` input port: `rule`, `graph` or `llm`. A tree writes a
+/// literal where it must be one (the rule fallback of the MainController);
+/// left unbound it reads the run's `{policy}` entry, which `canopy run
+/// --policy` sets. Unset reads as `rule`, the offline default.
 pub(crate) struct PolicyPort {
     port: InPort<String>,
 }
 
 /// The values a policy port accepts.
-pub(crate) const POLICIES: [&str; 2] = ["rule", "llm"];
+pub(crate) const POLICIES: [&str; 3] = ["rule", "graph", "llm"];
+
+const EXPECTED: &str = "expected `rule`, `graph` or `llm`";
+
+/// Which policy a port names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum PolicyKind {
+    Rule,
+    Graph,
+    Llm,
+}
 
 impl PolicyPort {
-    /// Resolves the port, rejecting a literal that is neither `rule` nor `llm`
-    /// before the first tick.
+    /// Resolves the port, rejecting a literal that names no policy before
+    /// the first tick.
     pub(crate) fn from_config(cfg: &LeafConfig, name: &str) -> Result<Self, BuildError> {
         if let Some(lit) = cfg.ports.get(name).and_then(|p| p.literal.as_ref()) {
             if !matches!(lit, Value::Str(s) if POLICIES.contains(&s.as_str())) {
@@ -30,8 +40,8 @@ impl PolicyPort {
                     path: cfg.path.clone(),
                     port: name.to_string(),
                     message: match lit {
-                        Value::Str(s) => format!("expected `rule` or `llm`, found `{s}`"),
-                        other => format!("expected `rule` or `llm`, found {other:?}"),
+                        Value::Str(s) => format!("{EXPECTED}, found `{s}`"),
+                        other => format!("{EXPECTED}, found {other:?}"),
                     },
                 });
             }
@@ -41,13 +51,20 @@ impl PolicyPort {
         })
     }
 
-    /// Whether this tick's answer comes from the model; an entry holding
-    /// anything but `rule`/`llm` is an error the leaf reports as Failure.
-    pub(crate) fn is_llm<C>(&self, ctx: &Ctx<'_, C>) -> Result<bool, String> {
+    /// The policy this tick's answer comes from; an entry holding anything
+    /// else is an error the leaf reports as Failure.
+    pub(crate) fn kind<C>(&self, ctx: &Ctx<'_, C>) -> Result<PolicyKind, String> {
         match ctx.get(&self.port).map(String::as_str) {
-            None | Some("rule") => Ok(false),
-            Some("llm") => Ok(true),
-            Some(other) => Err(format!("policy `{other}`: expected `rule` or `llm`")),
+            None | Some("rule") => Ok(PolicyKind::Rule),
+            Some("graph") => Ok(PolicyKind::Graph),
+            Some("llm") => Ok(PolicyKind::Llm),
+            Some(other) => Err(format!("policy `{other}`: {EXPECTED}")),
         }
+    }
+
+    /// Whether this tick's answer comes from the model (`graph` plans
+    /// junctions only: everything else it leaves to the rules).
+    pub(crate) fn is_llm<C>(&self, ctx: &Ctx<'_, C>) -> Result<bool, String> {
+        Ok(self.kind(ctx)? == PolicyKind::Llm)
     }
 }

@@ -29,6 +29,7 @@
 //! decision node did: a 5 in a direction signed `pickup` means pickup when
 //! the order is complete, otherwise continue.
 
+pub mod graph;
 pub mod rule;
 
 use crate::domain::{Direction, NextAction, Order, Poi, StoreType, Target};
@@ -37,6 +38,7 @@ use crate::semantic_map::{JunctionRecord, SemanticMap};
 use canopy_port::Pose2D;
 use serde::{Deserialize, Serialize};
 
+pub use graph::GraphPolicy;
 pub use rule::RulePolicy;
 
 /// Everything a policy may use to decide at one junction. Owned, so it can
@@ -230,11 +232,12 @@ pub enum PolicyError {
     Backend { message: String },
 }
 
-/// A junction policy. `rule` (deterministic, [`RulePolicy`]) and `llm`
+/// A junction policy. `rule` (deterministic, [`RulePolicy`]), `graph`
+/// (shortest paths on the topological map, [`GraphPolicy`]) and `llm`
 /// implement it; callers validate nothing themselves: a policy returns only
 /// actions that pass [`validate`].
 pub trait Policy {
-    /// The name used on the command line and in logs (`rule`, `llm`).
+    /// The name used on the command line and in logs (`rule`, `graph`, `llm`).
     fn name(&self) -> &str;
 
     /// Decides the next action at `input.junction`.
@@ -245,6 +248,9 @@ pub trait Policy {
 pub fn builtin(name: &str) -> Option<Box<dyn Policy + Send>> {
     match name {
         "rule" => Some(Box::new(RulePolicy::default())),
+        // Without a topological map the graph policy plans on the semantic
+        // map alone (every path through an untried branch).
+        "graph" => Some(Box::new(GraphPolicy::default())),
         _ => None,
     }
 }

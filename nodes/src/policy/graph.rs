@@ -1,0 +1,628 @@
+//! The `graph` policy: shortest paths over the [`TopoMap`] to the best next
+//! goal, answered as the same `<direction>---<target>` as every policy.
+//!
+//! # Goals
+//! - **Shopping** (items remain): every store instance of the semantic map
+//!   whose type sells a wanted item (score > 0, [`WeightTable`]) and that
+//!   can still supply it: never entered successfully (one visit takes every
+//!   wanted object in view), not the same store as an instance entered
+//!   already (same type, estimated positions within
+//!   [`GraphParams::same_store_m`]), and failed fewer than
+//!   [`GraphParams::max_failures`] times. Cost: the path length plus
+//!   [`GraphParams::fail_penalty_m`] per failed entry.
+//! - **Complete**: every junction record with a direction signed `pickup`.
+//! - **Exploration**, when no goal has a cost: the nearest frontier
+//!   (untried signed branch), straight > left > right on ties; while
+//!   shopping, frontiers signed `pickup` only when nothing else is left.
+//!
+//! # Costs
+//! Dijkstra (petgraph) over the driven edges from the current record, edge
+//! weights the measured odometry distances. A goal with no driven path is
+//! costed through a frontier: reach the frontier's record, assume one edge
+//! of the median measured length in the branch's world direction, then the
+//! straight-line distance to the goal's junction, plus
+//! [`GraphParams::unknown_penalty_m`] — an estimate, said as such in the
+//! reason. The cheapest goal wins; ties go to the higher score, then to
+//! the current junction, then straight > left > right, then map order.
+//!
+//! # The answer
+//! A goal here: `<dir>---<store>` / `<dir>---pickup` / `<dir>---continue`.
+//! A goal elsewhere: the first direction of its path, `<dir>---continue`.
+//! With nothing to plan on (no goal, no frontier reachable), the rule
+//! policy answers and the reason says so. Every reason starts with the
+//! rule that fired (`[graph-store]`, `[graph-pickup]`, `[graph-explore]`,
+//! `[graph-fallback]`) and gives the path and why; [`GraphPolicy::plan`]
+//! returns the same plan as data.
+
+use super::rule::{RulePolicy, WeightTable, PREFERENCE};
+use super::{validate, Decision, DecisionInput, Policy, PolicyError};
+use crate::domain::{Direction, Item, NextAction, Order, Poi, StoreType, Target};
+use crate::semantic_map::{JunctionRecord, RobotPose2d};
+use crate::topo_map::{branch_heading, TopoMap};
+use petgraph::algo::{astar, dijkstra};
+use petgraph::graph::{DiGraph, NodeIndex};
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// Tunables of the graph policy (defaults suit the shipped trees' motions).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GraphParams {
+    /// Added per failed entry into a store instance, m.
+    pub fail_penalty_m: f64,
+    /// Failed entries after which an instance is given up.
+    pub max_failures: u32,
+    /// From a record's pose to its junction's centre along the heading, m
+    /// (the tag approach stops this far before the junction).
+    pub stand_off_m: f64,
+    /// From the junction centre to a store's estimated position along its branch, m.
+    pub store_offset_m: f64,
+    /// Two instances of one store type estimated this close are one store, m.
+    pub same_store_m: f64,
+    /// The assumed length of an undriven edge before any edge is measured, m.
+    pub default_edge_m: f64,
+    /// Added to any cost that goes through an undriven branch, m.
+    pub unknown_penalty_m: f64,
+}
+
+impl Default for GraphParams {
+    fn default() -> Self {
+        GraphParams {
+            fail_penalty_m: 8.0,
+            max_failures: 2,
+            stand_off_m: 0.45,
+            store_offset_m: 1.0,
+            same_store_m: 0.6,
+            default_edge_m: 2.5,
+            unknown_penalty_m: 1.0,
+        }
+    }
+}
+
+/// What a plan is heading for.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum GoalKind {
+    /// Enter this store instance.
+    Store {
+        junction: String,
+        direction: Direction,
+        store: StoreType,
+    },
+    /// Go to the pickup point this way.
+    Pickup {
+        junction: String,
+        direction: Direction,
+    },
+    /// Try this untried branch.
+    Frontier {
+        junction: String,
+        direction: Direction,
+    },
+}
+
+impl GoalKind {
+    fn junction(&self) -> &str {
+        match self {
+            GoalKind::Store { junction, .. }
+            | GoalKind::Pickup { junction, .. }
+            | GoalKind::Frontier { junction, .. } => junction,
+        }
+    }
+
+    fn direction(&self) -> Direction {
+        match self {
+            GoalKind::Store { direction, .. }
+            | GoalKind::Pickup { direction, .. }
+            | GoalKind::Frontier { direction, .. } => *direction,
+        }
+    }
+
+    fn describe(&self) -> String {
+        match self {
+            GoalKind::Store {
+                junction,
+                direction,
+                store,
+            } => format!("store ({junction}, {direction}, {store})"),
+            GoalKind::Pickup {
+                junction,
+                direction,
+            } => format!("pickup ({junction}, {direction})"),
+            GoalKind::Frontier {
+                junction,
+                direction,
+            } => format!("untried branch ({junction}, {direction})"),
+        }
+    }
+}
+
+/// One step of a path: at `junction`, take `direction`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PlanStep {
+    pub junction: String,
+    pub direction: Direction,
+    /// The measured length of that edge, m (`None`: an undriven branch).
+    pub distance_m: Option<f64>,
+}
+
+/// The graph policy's plan at one junction.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    pub goal: GoalKind,
+    /// From the current junction to the goal's junction (empty: it is here),
+    /// then, for an estimated cost, the frontier step.
+    pub path: Vec<PlanStep>,
+    /// Path length (+ penalties), m.
+    pub cost_m: f64,
+    /// The cost goes through an undriven branch (an estimate).
+    pub estimated: bool,
+    /// The goal's score for the remaining order (0 for pickup and frontiers).
+    pub score: f64,
+    /// How many goals were costed.
+    pub candidates: usize,
+    /// The action the plan implies here.
+    pub action: NextAction,
+    /// Why, in words (the decision's reason).
+    pub why: String,
+}
+
+/// The graph policy (module docs). Holds the topological map it plans on.
+#[derive(Clone, Debug, Default)]
+pub struct GraphPolicy {
+    pub topo: TopoMap,
+    pub weights: WeightTable,
+    pub params: GraphParams,
+}
+
+struct Candidate {
+    goal: GoalKind,
+    cost: f64,
+    /// For a cost through an undriven branch: that branch (record, direction).
+    via: Option<(String, Direction)>,
+    score: f64,
+    here: bool,
+    map_index: usize,
+}
+
+struct Costs {
+    g: DiGraph<String, (f64, Direction)>,
+    index: HashMap<String, NodeIndex>,
+    cur: NodeIndex,
+    dist: HashMap<NodeIndex, f64>,
+    edge_len: f64,
+}
+
+fn pref_rank(d: Direction) -> usize {
+    PREFERENCE.iter().position(|&p| p == d).unwrap_or(3)
+}
+
+fn order_summary(o: &Order) -> String {
+    let parts: Vec<String> = Item::ALL
+        .iter()
+        .filter(|&&i| o.get(i) > 0)
+        .map(|&i| format!("{} {}", o.get(i), i.key()))
+        .collect();
+    parts.join(", ")
+}
+
+impl GraphPolicy {
+    /// A graph policy planning on `topo`.
+    pub fn new(topo: TopoMap) -> Self {
+        GraphPolicy {
+            topo,
+            ..GraphPolicy::default()
+        }
+    }
+
+    fn centre(&self, pose: RobotPose2d) -> (f64, f64) {
+        let (s, c) = pose.yaw.sin_cos();
+        (
+            pose.x + c * self.params.stand_off_m,
+            pose.y + s * self.params.stand_off_m,
+        )
+    }
+
+    /// Where the store behind `(record, d)` probably is.
+    fn store_estimate(&self, r: &JunctionRecord, d: Direction) -> (f64, f64) {
+        let (cx, cy) = self.centre(r.robot_pose_2d);
+        let (s, c) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
+        (
+            cx + c * self.params.store_offset_m,
+            cy + s * self.params.store_offset_m,
+        )
+    }
+
+    fn costs(&self, input: &DecisionInput) -> Costs {
+        let mut g: DiGraph<String, (f64, Direction)> = DiGraph::new();
+        let mut index: HashMap<String, NodeIndex> = HashMap::new();
+        let names = std::iter::once(input.junction.name.clone())
+            .chain(input.map.junctions.iter().map(|j| j.name.clone()))
+            .chain(self.topo.nodes.keys().cloned());
+        for n in names {
+            index
+                .entry(n.clone())
+                .or_insert_with(|| g.add_node(n.clone()));
+        }
+        let mut lens = Vec::new();
+        for e in &self.topo.edges {
+            if let (Some(&a), Some(&b)) = (index.get(&e.from), index.get(&e.to)) {
+                g.add_edge(a, b, (e.distance_m, e.direction));
+                lens.push(e.distance_m);
+            }
+        }
+        lens.sort_by(f64::total_cmp);
+        let edge_len = lens
+            .get(lens.len() / 2)
+            .copied()
+            .unwrap_or(self.params.default_edge_m);
+        let cur = index[&input.junction.name];
+        let dist: HashMap<NodeIndex, f64> = dijkstra(&g, cur, None, |e| e.weight().0)
+            .into_iter()
+            .collect();
+        Costs {
+            g,
+            index,
+            cur,
+            dist,
+            edge_len,
+        }
+    }
+
+    fn records(input: &DecisionInput) -> Vec<(usize, &JunctionRecord)> {
+        let others = input
+            .map
+            .junctions
+            .iter()
+            .filter(|j| j.name != input.junction.name)
+            .enumerate()
+            .map(|(i, j)| (i + 1, j));
+        std::iter::once((0, &input.junction))
+            .chain(others)
+            .collect()
+    }
+
+    /// Untried branches of every record, as (record, direction).
+    fn frontiers<'a>(
+        &self,
+        input: &'a DecisionInput,
+    ) -> Vec<(usize, &'a JunctionRecord, Direction)> {
+        let mut out = Vec::new();
+        for (i, r) in Self::records(input) {
+            for d in r.directions() {
+                if self.topo.edge(&r.name, d).is_none() {
+                    out.push((i, r, d));
+                }
+            }
+        }
+        out
+    }
+
+    /// The cost of reaching record `target`: driven path, else through the
+    /// best frontier (an estimate).
+    fn reach(
+        &self,
+        input: &DecisionInput,
+        c: &Costs,
+        target: &JunctionRecord,
+        shopping: bool,
+    ) -> Option<(f64, Option<(String, Direction)>)> {
+        if let Some(&t) = c.index.get(&target.name) {
+            if let Some(&d) = c.dist.get(&t) {
+                return Some((d, None));
+            }
+        }
+        let (tx, ty) = self.centre(target.robot_pose_2d);
+        let mut best: Option<(f64, (String, Direction))> = None;
+        for (_, r, d) in self.frontiers(input) {
+            if shopping && r.is_pickup_direction(d) {
+                continue;
+            }
+            let Some(&a) = c.index.get(&r.name) else {
+                continue;
+            };
+            let Some(&to_a) = c.dist.get(&a) else {
+                continue;
+            };
+            let (cx, cy) = self.centre(r.robot_pose_2d);
+            let (s, co) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
+            let (px, py) = (cx + co * c.edge_len, cy + s * c.edge_len);
+            let cost = to_a + c.edge_len + (tx - px).hypot(ty - py) + self.params.unknown_penalty_m;
+            if best.as_ref().map_or(true, |b| cost < b.0) {
+                best = Some((cost, (r.name.clone(), d)));
+            }
+        }
+        best.map(|(cost, via)| (cost, Some(via)))
+    }
+
+    fn store_candidates(&self, input: &DecisionInput, c: &Costs) -> Vec<Candidate> {
+        // Instances entered already (or chosen with no entry on record), by
+        // type and estimated position.
+        let mut used: Vec<(StoreType, (f64, f64))> = Vec::new();
+        for (_, r) in Self::records(input) {
+            for (d, p) in r.pairs() {
+                let Poi::Store(s) = p else { continue };
+                let outcome = self.topo.store(&r.name, d, s);
+                let entered = outcome.is_some_and(|o| o.entered > 0)
+                    || (outcome.is_none() && input.facts.is_visited(&r.name, d, p));
+                if entered {
+                    used.push((s, self.store_estimate(r, d)));
+                }
+            }
+        }
+        let mut out = Vec::new();
+        for (map_index, r) in Self::records(input) {
+            for (d, p) in r.pairs() {
+                let Poi::Store(s) = p else { continue };
+                let score = self.weights.score(s, &input.order);
+                if score <= 0.0 {
+                    continue;
+                }
+                let outcome = self.topo.store(&r.name, d, s);
+                let failed = outcome.map_or(0, |o| o.failed);
+                if failed >= self.params.max_failures {
+                    continue;
+                }
+                let (ex, ey) = self.store_estimate(r, d);
+                if used.iter().any(|&(us, (ux, uy))| {
+                    us == s && (ux - ex).hypot(uy - ey) <= self.params.same_store_m
+                }) {
+                    continue;
+                }
+                let Some((cost, via)) = self.reach(input, c, r, true) else {
+                    continue;
+                };
+                out.push(Candidate {
+                    goal: GoalKind::Store {
+                        junction: r.name.clone(),
+                        direction: d,
+                        store: s,
+                    },
+                    cost: cost + f64::from(failed) * self.params.fail_penalty_m,
+                    via,
+                    score,
+                    here: map_index == 0,
+                    map_index,
+                });
+            }
+        }
+        out
+    }
+
+    fn pickup_candidates(&self, input: &DecisionInput, c: &Costs) -> Vec<Candidate> {
+        let mut out = Vec::new();
+        for (map_index, r) in Self::records(input) {
+            for d in r.directions() {
+                if !r.is_pickup_direction(d) {
+                    continue;
+                }
+                let Some((cost, via)) = self.reach(input, c, r, false) else {
+                    continue;
+                };
+                out.push(Candidate {
+                    goal: GoalKind::Pickup {
+                        junction: r.name.clone(),
+                        direction: d,
+                    },
+                    cost,
+                    via,
+                    score: 0.0,
+                    here: map_index == 0,
+                    map_index,
+                });
+            }
+        }
+        out
+    }
+
+    fn frontier_candidates(
+        &self,
+        input: &DecisionInput,
+        c: &Costs,
+        shopping: bool,
+    ) -> Vec<Candidate> {
+        let mut out = Vec::new();
+        for (map_index, r, d) in self.frontiers(input) {
+            let Some(&a) = c.index.get(&r.name) else {
+                continue;
+            };
+            let Some(&cost) = c.dist.get(&a) else {
+                continue;
+            };
+            // While shopping, a branch to pickup is the last resort.
+            let avoid = if shopping && r.is_pickup_direction(d) {
+                1e6
+            } else {
+                0.0
+            };
+            out.push(Candidate {
+                goal: GoalKind::Frontier {
+                    junction: r.name.clone(),
+                    direction: d,
+                },
+                cost: cost + avoid,
+                via: None,
+                score: 0.0,
+                here: map_index == 0,
+                map_index,
+            });
+        }
+        out
+    }
+
+    /// The path of driven edges from the current record to `target`.
+    fn path_to(&self, c: &Costs, target: &str) -> Option<Vec<PlanStep>> {
+        let &t = c.index.get(target)?;
+        let (_, nodes) = astar(&c.g, c.cur, |n| n == t, |e| e.weight().0, |_| 0.0)?;
+        let mut steps = Vec::new();
+        for w in nodes.windows(2) {
+            let e =
+                c.g.edges_connecting(w[0], w[1])
+                    .min_by(|a, b| a.weight().0.total_cmp(&b.weight().0))?;
+            steps.push(PlanStep {
+                junction: c.g[w[0]].clone(),
+                direction: e.weight().1,
+                distance_m: Some(e.weight().0),
+            });
+        }
+        Some(steps)
+    }
+
+    fn best(mut v: Vec<Candidate>) -> Option<(Candidate, usize)> {
+        let n = v.len();
+        v.sort_by(|a, b| {
+            a.cost
+                .total_cmp(&b.cost)
+                .then(b.score.total_cmp(&a.score))
+                .then(b.here.cmp(&a.here))
+                .then(pref_rank(a.goal.direction()).cmp(&pref_rank(b.goal.direction())))
+                .then(a.map_index.cmp(&b.map_index))
+        });
+        v.into_iter().next().map(|c| (c, n))
+    }
+
+    /// The plan at `input.junction`; `None` when there is nothing to plan
+    /// on (no goal and no reachable frontier).
+    pub fn plan(&self, input: &DecisionInput) -> Result<Option<Plan>, PolicyError> {
+        let j = &input.junction;
+        if j.directions().is_empty() {
+            return Err(PolicyError::NoPairs {
+                junction: j.name.clone(),
+            });
+        }
+        let c = self.costs(input);
+        let shopping = !input.order.is_complete();
+        let (goals, rule) = if shopping {
+            (self.store_candidates(input, &c), "graph-store")
+        } else {
+            (self.pickup_candidates(input, &c), "graph-pickup")
+        };
+        let (chosen, n, rule, context) = match Self::best(goals) {
+            Some((cand, n)) => {
+                let ctx = if shopping {
+                    format!("the remaining {}", order_summary(&input.order))
+                } else {
+                    "every item is collected".to_string()
+                };
+                (cand, n, rule, ctx)
+            }
+            None => {
+                let Some((cand, n)) = Self::best(self.frontier_candidates(input, &c, shopping))
+                else {
+                    return Ok(None);
+                };
+                let ctx = if shopping {
+                    format!(
+                        "no known store can still supply the remaining {}",
+                        order_summary(&input.order)
+                    )
+                } else {
+                    "every item is collected but no pickup point is known".to_string()
+                };
+                (cand, n, "graph-explore", ctx)
+            }
+        };
+        let goal_junction = chosen.goal.junction().to_string();
+        // The junction the driven path leads to: the goal's, or the frontier's.
+        let (path_end, frontier) = match &chosen.via {
+            Some((r, d)) => (r.clone(), Some(*d)),
+            None => (goal_junction.clone(), None),
+        };
+        let mut path = if path_end == j.name {
+            Vec::new()
+        } else {
+            self.path_to(&c, &path_end).unwrap_or_default()
+        };
+        if let Some(d) = frontier {
+            path.push(PlanStep {
+                junction: path_end.clone(),
+                direction: d,
+                distance_m: None,
+            });
+        }
+        let action = match path.first() {
+            Some(step) => NextAction::new(step.direction, Target::Continue),
+            None => {
+                let d = chosen.goal.direction();
+                match &chosen.goal {
+                    GoalKind::Store { store, .. } => NextAction::new(d, Target::Store(*store)),
+                    GoalKind::Pickup { .. } => NextAction::new(d, Target::Pickup),
+                    GoalKind::Frontier { .. } => NextAction::new(d, Target::Continue),
+                }
+            }
+        };
+        let route = if path.is_empty() {
+            "it is here".to_string()
+        } else {
+            let mut s = String::new();
+            for st in &path {
+                s.push_str(&format!("{} -{}-> ", st.junction, st.direction));
+            }
+            if frontier.is_some() {
+                s.push('?');
+            } else {
+                s.push_str(&goal_junction);
+            }
+            s
+        };
+        let how = if chosen.estimated() {
+            format!(
+                "an estimated {:.1} m through the untried branch (the goal has no driven path yet)",
+                chosen.cost
+            )
+        } else {
+            format!("{:.1} m driven-edge cost", chosen.cost)
+        };
+        let score = if chosen.score > 0.0 {
+            format!(", score {}", chosen.score)
+        } else {
+            String::new()
+        };
+        let why = format!(
+            "[{rule}] {context}: the cheapest of {n} goal(s) is {}{score}, {how}; path: {route}; take {}",
+            chosen.goal.describe(),
+            action,
+        );
+        Ok(Some(Plan {
+            goal: chosen.goal.clone(),
+            path,
+            cost_m: chosen.cost,
+            estimated: chosen.estimated(),
+            score: chosen.score,
+            candidates: n,
+            action,
+            why,
+        }))
+    }
+}
+
+impl Candidate {
+    fn estimated(&self) -> bool {
+        self.via.is_some()
+    }
+}
+
+impl Policy for GraphPolicy {
+    fn name(&self) -> &str {
+        "graph"
+    }
+
+    fn decide(&mut self, input: &DecisionInput) -> Result<Decision, PolicyError> {
+        let why = match self.plan(input)? {
+            Some(p) => match validate(&p.action, &input.junction, &input.order) {
+                Ok(()) => return Ok(Decision::new(p.action, p.why)),
+                // A topological map from another run may name a branch this
+                // record does not sign.
+                Err(e) => format!("the plan's action {} is not valid here ({e})", p.action),
+            },
+            None => "no goal and no untried branch reachable on the topological map".to_string(),
+        };
+        let mut rule = RulePolicy {
+            weights: self.weights.clone(),
+        };
+        let r = rule.decide(input)?;
+        Ok(Decision::new(
+            r.action,
+            format!("[graph-fallback] {why}; rule policy: {}", r.reason),
+        ))
+    }
+}

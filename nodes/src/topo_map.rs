@@ -1,0 +1,402 @@
+//! The topological map: how the junctions of the semantic map connect, as
+//! the robot actually drove them.
+//!
+//! - **Nodes** are junction records, named and keyed exactly as the
+//!   semantic map keys them (the name in each `JunctionVisit` event), with
+//!   the record's pose and its signed directions. A record is a junction
+//!   *as approached with one heading*, so `left`/`straight`/`right` mean
+//!   one thing at a node and a path is a sequence of directions to take.
+//! - **Edges** are transitions driven: a decision at node A took direction
+//!   d (to continue, or into a store on the way) and the next junction
+//!   mapped was B. The distance is the odometry displacement between the
+//!   two records' poses measured along A's heading and across it
+//!   (`|forward| + |lateral|`: corridors meet at right angles, so this is
+//!   the length of the straight or one-turn path the robot drives); the
+//!   time is robot time from the decision to the arrival, kept only when
+//!   both stamps are on one plausible clock (the authors' text log mixes
+//!   two: original bug 1).
+//! - **Frontiers** are signed directions of a node that no edge leaves by
+//!   yet (untried branches).
+//! - **Store outcomes** count successful and failed entries per store
+//!   instance `(junction, direction, store)`.
+//!
+//! Driving that disagrees with an edge replaces it (A–d led to B, now it
+//! led to C: the old edge is forgotten and `forgotten` counts it), so a
+//! merge error of the semantic map under odometry drift, or a misread
+//! board, does not leave a wrong edge behind. A failed store entry drops
+//! the pending transition: the recovery that follows is not where d leads.
+//!
+//! The file (`topo_map.json`, beside `semantic_map.json`, replaced
+//! atomically) is this struct as JSON; [`TopoMap::load`] checks it.
+
+use crate::domain::{Direction, StoreType, Target};
+use crate::files::{self, FileError};
+use crate::history::{Event, EventKind};
+use crate::semantic_map::{parse_pair, wrap_angle, RobotPose2d};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The file name, beside `semantic_map.json`.
+pub const TOPO_MAP_FILE: &str = "topo_map.json";
+
+/// The file format version this code writes and reads.
+pub const TOPO_MAP_VERSION: u32 = 1;
+
+/// The longest plausible transition time, s: a longer one (or a negative
+/// one) comes from mixed clocks and is not kept.
+pub const MAX_EDGE_TIME_S: f64 = 3600.0;
+
+/// A junction record of the semantic map, as a node.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TopoNode {
+    /// The record's pose (the robot's when it first mapped it).
+    pub pose: RobotPose2d,
+    /// Directions signed at the record, left, straight, right order.
+    pub directions: Vec<Direction>,
+    /// How often the robot mapped it.
+    pub visits: u32,
+}
+
+/// A driven transition.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TopoEdge {
+    pub from: String,
+    pub direction: Direction,
+    pub to: String,
+    /// Odometry distance (module docs), m; the mean over the drives.
+    pub distance_m: f64,
+    /// Robot time of the latest drive, s, when known.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_s: Option<f64>,
+    /// How often it was driven with this outcome.
+    pub times: u32,
+    /// The latest drive went through a store visit on the way.
+    #[serde(default)]
+    pub via_store: bool,
+}
+
+/// An untried branch.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Frontier {
+    pub from: String,
+    pub direction: Direction,
+}
+
+/// Entries into one store instance.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StoreOutcome {
+    pub junction: String,
+    pub direction: Direction,
+    pub store: StoreType,
+    pub entered: u32,
+    pub failed: u32,
+}
+
+/// A decision waiting for the junction it leads to.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pending {
+    pub from: String,
+    pub direction: Direction,
+    pub t: f64,
+    pub via_store: bool,
+}
+
+/// The topological map (module docs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TopoMap {
+    pub version: u32,
+    /// By junction name.
+    pub nodes: BTreeMap<String, TopoNode>,
+    /// At most one per (from, direction).
+    pub edges: Vec<TopoEdge>,
+    /// Derived from nodes and edges; written for readers of the file.
+    #[serde(default)]
+    pub frontiers: Vec<Frontier>,
+    #[serde(default)]
+    pub stores: Vec<StoreOutcome>,
+    /// Edges replaced because driving disagreed.
+    #[serde(default)]
+    pub forgotten: u32,
+    /// The latest decision, not yet resolved by an arrival.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pending: Option<Pending>,
+}
+
+impl Default for TopoMap {
+    fn default() -> Self {
+        TopoMap {
+            version: TOPO_MAP_VERSION,
+            nodes: BTreeMap::new(),
+            edges: Vec::new(),
+            frontiers: Vec::new(),
+            stores: Vec::new(),
+            forgotten: 0,
+            pending: None,
+        }
+    }
+}
+
+/// A topo-map file that could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum TopoMapError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("topological map {path}: invalid JSON at line {line}, column {column}: {message}")]
+    Json {
+        path: PathBuf,
+        line: usize,
+        column: usize,
+        message: String,
+    },
+    #[error("topological map {path}: {message}")]
+    Invalid { path: PathBuf, message: String },
+}
+
+/// Odometry distance from pose `a` to pose `b` along a's heading and across it.
+pub fn drive_distance(a: RobotPose2d, b: RobotPose2d) -> f64 {
+    let (dx, dy) = (b.x - a.x, b.y - a.y);
+    let (s, c) = a.yaw.sin_cos();
+    let fwd = c * dx + s * dy;
+    let lat = -s * dx + c * dy;
+    fwd.abs() + lat.abs()
+}
+
+/// The world heading of branch `d` at a record with heading `yaw`.
+pub fn branch_heading(yaw: f64, d: Direction) -> f64 {
+    wrap_angle(yaw + d.turn_angle())
+}
+
+impl TopoMap {
+    pub fn new() -> Self {
+        TopoMap::default()
+    }
+
+    /// The map of a whole event list (a recorded history).
+    pub fn from_events(events: &[Event]) -> Self {
+        let mut m = TopoMap::default();
+        for e in events {
+            m.apply(e);
+        }
+        m
+    }
+
+    /// The edge leaving `from` by `d`, if driven.
+    pub fn edge(&self, from: &str, d: Direction) -> Option<&TopoEdge> {
+        self.edges
+            .iter()
+            .find(|e| e.from == from && e.direction == d)
+    }
+
+    /// The store instance's outcome record, if it was ever entered.
+    pub fn store(&self, junction: &str, d: Direction, s: StoreType) -> Option<&StoreOutcome> {
+        self.stores
+            .iter()
+            .find(|o| o.junction == junction && o.direction == d && o.store == s)
+    }
+
+    /// Updates the map with one event; returns whether the map changed.
+    pub fn apply(&mut self, ev: &Event) -> bool {
+        match &ev.kind {
+            EventKind::JunctionVisit {
+                junction,
+                pose,
+                pairs,
+            } => {
+                let mut dirs: Vec<Direction> = pairs
+                    .iter()
+                    .filter_map(|p| parse_pair(p))
+                    .map(|(d, _)| d)
+                    .collect();
+                dirs.sort_by_key(|d| Direction::ALL.iter().position(|x| x == d));
+                dirs.dedup();
+                let node = self
+                    .nodes
+                    .entry(junction.clone())
+                    .or_insert_with(|| TopoNode {
+                        pose: *pose,
+                        directions: Vec::new(),
+                        visits: 0,
+                    });
+                node.visits += 1;
+                for d in dirs {
+                    if !node.directions.contains(&d) {
+                        node.directions.push(d);
+                    }
+                }
+                node.directions
+                    .sort_by_key(|d| Direction::ALL.iter().position(|x| x == d));
+                if let Some(p) = self.pending.take() {
+                    self.arrive(p, junction, *pose, ev.t);
+                }
+                self.refresh_frontiers();
+                true
+            }
+            EventKind::Decision {
+                junction, action, ..
+            } => {
+                self.pending = match action.target {
+                    // Pickup ends the mission: no junction follows.
+                    Target::Pickup => None,
+                    t => Some(Pending {
+                        from: junction.clone(),
+                        direction: action.direction,
+                        t: ev.t,
+                        via_store: matches!(t, Target::Store(_)),
+                    }),
+                };
+                false
+            }
+            EventKind::StoreEntry {
+                junction,
+                direction,
+                store,
+                success,
+            } => {
+                let i = match self.stores.iter().position(|o| {
+                    o.junction == *junction && o.direction == *direction && o.store == *store
+                }) {
+                    Some(i) => i,
+                    None => {
+                        self.stores.push(StoreOutcome {
+                            junction: junction.clone(),
+                            direction: *direction,
+                            store: *store,
+                            entered: 0,
+                            failed: 0,
+                        });
+                        self.stores.len() - 1
+                    }
+                };
+                if *success {
+                    self.stores[i].entered += 1;
+                } else {
+                    self.stores[i].failed += 1;
+                    // What follows a failed entry is a recovery, not the branch.
+                    self.pending = None;
+                }
+                true
+            }
+            _ => false,
+        }
+    }
+
+    fn arrive(&mut self, p: Pending, to: &str, to_pose: RobotPose2d, t: f64) {
+        let Some(from) = self.nodes.get(&p.from) else {
+            return;
+        };
+        let distance = drive_distance(from.pose, to_pose);
+        let dt = t - p.t;
+        let time = (dt.is_finite() && (0.0..=MAX_EDGE_TIME_S).contains(&dt)).then_some(dt);
+        match self
+            .edges
+            .iter()
+            .position(|e| e.from == p.from && e.direction == p.direction)
+        {
+            Some(i) if self.edges[i].to == to => {
+                let e = &mut self.edges[i];
+                let n = f64::from(e.times);
+                e.distance_m = (e.distance_m * n + distance) / (n + 1.0);
+                e.times += 1;
+                if time.is_some() {
+                    e.time_s = time;
+                }
+                e.via_store = p.via_store;
+            }
+            found => {
+                if let Some(i) = found {
+                    // Driving disagrees with the edge: forget it.
+                    self.edges.remove(i);
+                    self.forgotten += 1;
+                }
+                self.edges.push(TopoEdge {
+                    from: p.from,
+                    direction: p.direction,
+                    to: to.to_string(),
+                    distance_m: distance,
+                    time_s: time,
+                    times: 1,
+                    via_store: p.via_store,
+                });
+            }
+        }
+    }
+
+    fn refresh_frontiers(&mut self) {
+        let mut f = Vec::new();
+        for (name, n) in &self.nodes {
+            for &d in &n.directions {
+                if self.edge(name, d).is_none() {
+                    f.push(Frontier {
+                        from: name.clone(),
+                        direction: d,
+                    });
+                }
+            }
+        }
+        self.frontiers = f;
+    }
+
+    /// Parses a map from JSON text; `path` names the source in errors.
+    pub fn from_json_str(text: &str, path: &Path) -> Result<Self, TopoMapError> {
+        let mut m: TopoMap = serde_json::from_str(text).map_err(|e| TopoMapError::Json {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        })?;
+        let invalid = |message: String| TopoMapError::Invalid {
+            path: path.to_path_buf(),
+            message,
+        };
+        if m.version != TOPO_MAP_VERSION {
+            return Err(invalid(format!(
+                "version {} (this canopy reads version {TOPO_MAP_VERSION})",
+                m.version
+            )));
+        }
+        for (name, n) in &m.nodes {
+            let p = n.pose;
+            if ![p.x, p.y, p.yaw].iter().all(|v| v.is_finite()) {
+                return Err(invalid(format!("node {name}: non-finite pose")));
+            }
+        }
+        for (i, e) in m.edges.iter().enumerate() {
+            let what = format!("edge #{i} ({} {} -> {})", e.from, e.direction, e.to);
+            if !m.nodes.contains_key(&e.from) || !m.nodes.contains_key(&e.to) {
+                return Err(invalid(format!(
+                    "{what}: names a junction that is not a node"
+                )));
+            }
+            if !(e.distance_m.is_finite() && e.distance_m >= 0.0) {
+                return Err(invalid(format!("{what}: distance must be a number >= 0")));
+            }
+            if m.edges[..i]
+                .iter()
+                .any(|o| o.from == e.from && o.direction == e.direction)
+            {
+                return Err(invalid(format!(
+                    "{what}: a second edge for the same branch"
+                )));
+            }
+        }
+        m.refresh_frontiers();
+        Ok(m)
+    }
+
+    /// Loads a map file.
+    pub fn load(path: &Path) -> Result<Self, TopoMapError> {
+        let text = std::fs::read_to_string(path).map_err(|e| FileError::new("read", path, e))?;
+        Self::from_json_str(&text, path)
+    }
+
+    /// Writes the map, atomically.
+    pub fn save(&self, path: &Path) -> Result<(), FileError> {
+        files::write_json_atomic(path, self)
+    }
+
+    /// The `topo_map.json` that belongs with a semantic map file.
+    pub fn path_beside(semantic_map: &Path) -> PathBuf {
+        semantic_map.with_file_name(TOPO_MAP_FILE)
+    }
+}
