@@ -29,7 +29,7 @@
 //! The file (`topo_map.json`, beside `semantic_map.json`, replaced
 //! atomically) is this struct as JSON; [`TopoMap::load`] checks it.
 
-use crate::domain::{Direction, StoreType, Target};
+use crate::domain::{Direction, Item, Order, StoreType, Target};
 use crate::files::{self, FileError};
 use crate::history::{Event, EventKind};
 use crate::semantic_map::{parse_pair, wrap_angle, RobotPose2d};
@@ -91,6 +91,9 @@ pub struct StoreOutcome {
     pub store: StoreType,
     pub entered: u32,
     pub failed: u32,
+    /// Items collected in its visits (`Collected` events after an entry).
+    #[serde(default)]
+    pub collected: Order,
 }
 
 /// A decision waiting for the junction it leads to.
@@ -121,6 +124,9 @@ pub struct TopoMap {
     /// The latest decision, not yet resolved by an arrival.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pending: Option<Pending>,
+    /// The store outcome the next `Collected` event belongs to.
+    #[serde(skip)]
+    inside: Option<usize>,
 }
 
 impl Default for TopoMap {
@@ -133,6 +139,7 @@ impl Default for TopoMap {
             stores: Vec::new(),
             forgotten: 0,
             pending: None,
+            inside: None,
         }
     }
 }
@@ -219,6 +226,7 @@ impl TopoMap {
                         visits: 0,
                     });
                 node.visits += 1;
+                self.inside = None;
                 for d in dirs {
                     if !node.directions.contains(&d) {
                         node.directions.push(d);
@@ -264,16 +272,29 @@ impl TopoMap {
                             store: *store,
                             entered: 0,
                             failed: 0,
+                            collected: Order::default(),
                         });
                         self.stores.len() - 1
                     }
                 };
                 if *success {
                     self.stores[i].entered += 1;
+                    self.inside = Some(i);
                 } else {
                     self.stores[i].failed += 1;
+                    self.inside = None;
                     // What follows a failed entry is a recovery, not the branch.
                     self.pending = None;
+                }
+                true
+            }
+            EventKind::Collected { items } => {
+                let Some(o) = self.inside.and_then(|i| self.stores.get_mut(i)) else {
+                    return false;
+                };
+                for it in Item::ALL {
+                    let c = o.collected.get_mut(it);
+                    *c = c.saturating_add(items.get(it));
                 }
                 true
             }

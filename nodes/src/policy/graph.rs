@@ -1,19 +1,23 @@
 //! The `graph` policy: shortest paths over the [`TopoMap`] to the best next
 //! goal, answered as the same `<direction>---<target>` as every policy.
 //!
-//! # Goals
-//! - **Shopping** (items remain): every store instance of the semantic map
-//!   whose type sells a wanted item (score > 0, [`WeightTable`]) and that
-//!   can still supply it: never entered successfully (one visit takes every
-//!   wanted object in view), not the same store as an instance entered
-//!   already (same type, estimated positions within
-//!   [`GraphParams::same_store_m`]), and failed fewer than
-//!   [`GraphParams::max_failures`] times. Cost: the path length plus
-//!   [`GraphParams::fail_penalty_m`] per failed entry.
-//! - **Complete**: every junction record with a direction signed `pickup`.
-//! - **Exploration**, when no goal has a cost: the nearest frontier
-//!   (untried signed branch), straight > left > right on ties; while
-//!   shopping, frontiers signed `pickup` only when nothing else is left.
+//! # Goals, in tiers (the first tier with a reachable goal wins)
+//! While shopping (items remain):
+//! 1. `graph-store`: every store instance of the semantic map whose type
+//!    sells a wanted item (score > 0, [`WeightTable`]), never entered
+//!    (from this record) and not failed ([`GraphParams::max_failures`]).
+//!    Another record's view of a store that failed or was entered already
+//!    (same type, estimated positions within [`GraphParams::same_store_m`])
+//!    costs [`GraphParams::fail_penalty_m`] or
+//!    [`GraphParams::revisit_penalty_m`] more.
+//! 2. `graph-explore`: the nearest frontier (untried signed branch) not
+//!    signed `pickup`.
+//! 3. `graph-reenter`: an instance entered once whose visit collected an
+//!    item still wanted (the grasp takes what is in view; more may be left).
+//! 4. `graph-explore`: a frontier signed `pickup`.
+//!
+//! With every item collected: `graph-pickup`, every record with a
+//! direction signed `pickup`; else the nearest frontier.
 //!
 //! # Costs
 //! Dijkstra (petgraph) over the driven edges from the current record, edge
@@ -30,8 +34,8 @@
 //! A goal elsewhere: the first direction of its path, `<dir>---continue`.
 //! With nothing to plan on (no goal, no frontier reachable), the rule
 //! policy answers and the reason says so. Every reason starts with the
-//! rule that fired (`[graph-store]`, `[graph-pickup]`, `[graph-explore]`,
-//! `[graph-fallback]`) and gives the path and why; [`GraphPolicy::plan`]
+//! rule that fired (`[graph-store]`, `[graph-explore]`, `[graph-reenter]`,
+//! `[graph-pickup]`, `[graph-fallback]`) and gives the path and why; [`GraphPolicy::plan`]
 //! returns the same plan as data.
 
 use super::rule::{RulePolicy, WeightTable, PREFERENCE};
@@ -47,10 +51,15 @@ use std::collections::HashMap;
 /// Tunables of the graph policy (defaults suit the shipped trees' motions).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GraphParams {
-    /// Added per failed entry into a store instance, m.
+    /// Added per failed entry into the same store (same type, estimated
+    /// within `same_store_m`) from another record, m.
     pub fail_penalty_m: f64,
-    /// Failed entries after which an instance is given up.
+    /// Failed entries after which an instance is given up (a failed entry
+    /// from the same record fails the same way).
     pub max_failures: u32,
+    /// Added for another record's view of a store entered already, m (it
+    /// may show what the first view missed, but a fresh store is better).
+    pub revisit_penalty_m: f64,
     /// From a record's pose to its junction's centre along the heading, m
     /// (the tag approach stops this far before the junction).
     pub stand_off_m: f64,
@@ -68,7 +77,8 @@ impl Default for GraphParams {
     fn default() -> Self {
         GraphParams {
             fail_penalty_m: 8.0,
-            max_failures: 2,
+            max_failures: 1,
+            revisit_penalty_m: 4.0,
             stand_off_m: 0.45,
             store_offset_m: 1.0,
             same_store_m: 0.6,
@@ -334,21 +344,37 @@ impl GraphPolicy {
         best.map(|(cost, via)| (cost, Some(via)))
     }
 
-    fn store_candidates(&self, input: &DecisionInput, c: &Costs) -> Vec<Candidate> {
-        // Instances entered already (or chosen with no entry on record), by
-        // type and estimated position.
-        let mut used: Vec<(StoreType, (f64, f64))> = Vec::new();
+    /// Store goals. `reentry == false`: instances never entered, failed
+    /// fewer than `max_failures` times, with the penalties for the same
+    /// store (by estimated position) failed or entered from another record.
+    /// `reentry == true`: instances entered once whose visit collected an
+    /// item that is still wanted (the shelf may hold more than was in view).
+    fn store_candidates(&self, input: &DecisionInput, c: &Costs, reentry: bool) -> Vec<Candidate> {
+        // Instances entered or failed, by type and estimated position.
+        let mut entered: Vec<(StoreType, (f64, f64))> = Vec::new();
+        let mut failed: Vec<(StoreType, (f64, f64))> = Vec::new();
         for (_, r) in Self::records(input) {
             for (d, p) in r.pairs() {
                 let Poi::Store(s) = p else { continue };
                 let outcome = self.topo.store(&r.name, d, s);
-                let entered = outcome.is_some_and(|o| o.entered > 0)
-                    || (outcome.is_none() && input.facts.is_visited(&r.name, d, p));
-                if entered {
-                    used.push((s, self.store_estimate(r, d)));
+                let pos = self.store_estimate(r, d);
+                if outcome.is_some_and(|o| o.entered > 0)
+                    || (outcome.is_none() && input.facts.is_visited(&r.name, d, p))
+                {
+                    entered.push((s, pos));
+                }
+                if outcome.is_some_and(|o| o.failed > 0) {
+                    failed.push((s, pos));
                 }
             }
         }
+        let near = |list: &[(StoreType, (f64, f64))], s: StoreType, (x, y): (f64, f64)| {
+            list.iter()
+                .filter(|&&(ls, (lx, ly))| {
+                    ls == s && (lx - x).hypot(ly - y) <= self.params.same_store_m
+                })
+                .count() as f64
+        };
         let mut out = Vec::new();
         for (map_index, r) in Self::records(input) {
             for (d, p) in r.pairs() {
@@ -358,16 +384,30 @@ impl GraphPolicy {
                     continue;
                 }
                 let outcome = self.topo.store(&r.name, d, s);
-                let failed = outcome.map_or(0, |o| o.failed);
-                if failed >= self.params.max_failures {
+                if outcome.is_some_and(|o| o.failed >= self.params.max_failures) {
                     continue;
                 }
-                let (ex, ey) = self.store_estimate(r, d);
-                if used.iter().any(|&(us, (ux, uy))| {
-                    us == s && (ux - ex).hypot(uy - ey) <= self.params.same_store_m
-                }) {
-                    continue;
-                }
+                let was_entered = outcome.is_some_and(|o| o.entered > 0)
+                    || (outcome.is_none() && input.facts.is_visited(&r.name, d, p));
+                let penalty = if reentry {
+                    let useful = outcome.is_some_and(|o| {
+                        o.entered == 1
+                            && Item::ALL
+                                .iter()
+                                .any(|&i| o.collected.get(i) > 0 && input.order.get(i) > 0)
+                    });
+                    if !useful {
+                        continue;
+                    }
+                    0.0
+                } else {
+                    if was_entered {
+                        continue;
+                    }
+                    let pos = self.store_estimate(r, d);
+                    near(&failed, s, pos) * self.params.fail_penalty_m
+                        + near(&entered, s, pos) * self.params.revisit_penalty_m
+                };
                 let Some((cost, via)) = self.reach(input, c, r, true) else {
                     continue;
                 };
@@ -377,7 +417,7 @@ impl GraphPolicy {
                         direction: d,
                         store: s,
                     },
-                    cost: cost + f64::from(failed) * self.params.fail_penalty_m,
+                    cost: cost + penalty,
                     via,
                     score,
                     here: map_index == 0,
@@ -414,11 +454,14 @@ impl GraphPolicy {
         out
     }
 
+    /// Untried branches; while shopping, `to_pickup` selects those signed
+    /// `pickup` (the last resort) or the others.
     fn frontier_candidates(
         &self,
         input: &DecisionInput,
         c: &Costs,
         shopping: bool,
+        to_pickup: bool,
     ) -> Vec<Candidate> {
         let mut out = Vec::new();
         for (map_index, r, d) in self.frontiers(input) {
@@ -428,18 +471,15 @@ impl GraphPolicy {
             let Some(&cost) = c.dist.get(&a) else {
                 continue;
             };
-            // While shopping, a branch to pickup is the last resort.
-            let avoid = if shopping && r.is_pickup_direction(d) {
-                1e6
-            } else {
-                0.0
-            };
+            if shopping && r.is_pickup_direction(d) != to_pickup {
+                continue;
+            }
             out.push(Candidate {
                 goal: GoalKind::Frontier {
                     junction: r.name.clone(),
                     direction: d,
                 },
-                cost: cost + avoid,
+                cost,
                 via: None,
                 score: 0.0,
                 here: map_index == 0,
@@ -491,35 +531,60 @@ impl GraphPolicy {
         }
         let c = self.costs(input);
         let shopping = !input.order.is_complete();
-        let (goals, rule) = if shopping {
-            (self.store_candidates(input, &c), "graph-store")
-        } else {
-            (self.pickup_candidates(input, &c), "graph-pickup")
-        };
-        let (chosen, n, rule, context) = match Self::best(goals) {
-            Some((cand, n)) => {
-                let ctx = if shopping {
-                    format!("the remaining {}", order_summary(&input.order))
-                } else {
-                    "every item is collected".to_string()
-                };
-                (cand, n, rule, ctx)
-            }
-            None => {
-                let Some((cand, n)) = Self::best(self.frontier_candidates(input, &c, shopping))
-                else {
-                    return Ok(None);
-                };
-                let ctx = if shopping {
+        let remaining = order_summary(&input.order);
+        // Tiers, first non-empty wins: goals proper, then exploration, then
+        // (shopping) re-entering a store that had some of it, then
+        // branches to pickup.
+        let tiers: Vec<(&str, String, Vec<Candidate>)> = if shopping {
+            vec![
+                (
+                    "graph-store",
+                    format!("the remaining {remaining}"),
+                    self.store_candidates(input, &c, false),
+                ),
+                (
+                    "graph-explore",
+                    format!("no known store can still supply the remaining {remaining}"),
+                    self.frontier_candidates(input, &c, true, false),
+                ),
+                (
+                    "graph-reenter",
                     format!(
-                        "no known store can still supply the remaining {}",
-                        order_summary(&input.order)
-                    )
-                } else {
-                    "every item is collected but no pickup point is known".to_string()
-                };
-                (cand, n, "graph-explore", ctx)
+                        "no known store or untried branch is left for the remaining {remaining}; a store entered once had some"
+                    ),
+                    self.store_candidates(input, &c, true),
+                ),
+                (
+                    "graph-explore",
+                    format!(
+                        "nothing else is left for the remaining {remaining}: a branch signed pickup"
+                    ),
+                    self.frontier_candidates(input, &c, true, true),
+                ),
+            ]
+        } else {
+            vec![
+                (
+                    "graph-pickup",
+                    "every item is collected".to_string(),
+                    self.pickup_candidates(input, &c),
+                ),
+                (
+                    "graph-explore",
+                    "every item is collected but no pickup point is known".to_string(),
+                    self.frontier_candidates(input, &c, false, false),
+                ),
+            ]
+        };
+        let mut found = None;
+        for (rule, context, cands) in tiers {
+            if let Some((cand, n)) = Self::best(cands) {
+                found = Some((cand, n, rule, context));
+                break;
             }
+        }
+        let Some((chosen, n, rule, context)) = found else {
+            return Ok(None);
         };
         let goal_junction = chosen.goal.junction().to_string();
         // The junction the driven path leads to: the goal's, or the frontier's.
