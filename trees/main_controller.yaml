@@ -22,7 +22,7 @@
 #
 # Parameters are the original SIM launch values unless a comment says why
 # not. decide_next_action's `policy` port is left unbound where the run
-# chooses: it reads the `{policy}` entry that `canopy run --policy rule|llm`
+# chooses: it reads the `{policy}` entry that `canopy run --policy rule|graph|llm`
 # sets; the recovery branch writes `policy: rule` to stay deterministic.
 
 main_tree: main_controller

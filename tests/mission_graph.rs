@@ -1,0 +1,144 @@
+//! Whole missions with `--policy graph`: the default mall (fresh, and
+//! resumed from a previous run's semantic and topological maps), generated
+//! malls, and the fault levels of the fault tests.
+
+use canopy::mission::{run_mission, MissionConfig, Outcome, PolicyChoice, RunOptions, Summary};
+use canopy_nodes::topo_map::TopoMap;
+use std::path::{Path, PathBuf};
+
+fn shipped(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+fn config(seed: u64, policy: PolicyChoice) -> MissionConfig {
+    MissionConfig {
+        tree: shipped("trees/shopping_mission.yaml"),
+        seed,
+        policy,
+        ..MissionConfig::default()
+    }
+}
+
+fn run(cfg: MissionConfig, out: Option<&Path>) -> Summary {
+    let opts = RunOptions {
+        out: out.map(Path::to_path_buf),
+        ..RunOptions::default()
+    };
+    match run_mission(cfg, opts) {
+        Ok(Outcome { summary, .. }) => summary,
+        Err(e) => panic!("the mission did not start: {e}"),
+    }
+}
+
+fn assert_delivered(s: &Summary, what: &str) {
+    assert!(
+        s.success,
+        "{what}: {} (collected {:?} of {:?}, failures {:?})",
+        s.reason, s.collected, s.order, s.failures
+    );
+    assert!(s.in_pickup_zone, "{what}");
+}
+
+#[test]
+fn graph_fills_the_default_order_on_the_default_mall_shorter_than_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    for seed in [1, 2] {
+        let out = dir.path().join(format!("graph{seed}"));
+        let g = run(config(seed, PolicyChoice::Graph), Some(&out));
+        assert_delivered(&g, &format!("graph seed {seed}"));
+        assert_eq!(g.policy, "graph");
+        let r = run(config(seed, PolicyChoice::Rule), None);
+        assert!(
+            g.distance_m < r.distance_m && g.sim_time_s < r.sim_time_s,
+            "seed {seed}: graph {:.1} m / {:.1} s, rule {:.1} m / {:.1} s",
+            g.distance_m,
+            g.sim_time_s,
+            r.distance_m,
+            r.sim_time_s
+        );
+        // The topological map beside the semantic map: loadable, every
+        // mapped junction a node, driven edges between them.
+        let topo = TopoMap::load(&out.join("topo_map.json")).unwrap();
+        assert_eq!(topo.nodes.len() as u32, g.map_junctions);
+        assert!(topo.edges.len() >= 4, "{:?}", topo.edges);
+        assert!(topo.edges.iter().all(|e| e.distance_m > 0.5 && e.time_s.is_some()));
+    }
+}
+
+#[test]
+fn graph_resumes_from_a_previous_runs_maps_and_drives_less() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("first");
+    let a = run(config(3, PolicyChoice::Graph), Some(&first));
+    assert_delivered(&a, "first run");
+    let b = run(
+        MissionConfig {
+            map: Some(first.join("semantic_map.json")),
+            ..config(3, PolicyChoice::Graph)
+        },
+        Some(&dir.path().join("second")),
+    );
+    assert_delivered(&b, "resumed run");
+    assert!(
+        b.distance_m <= a.distance_m + 1e-6,
+        "resumed {:.1} m vs first {:.1} m",
+        b.distance_m,
+        a.distance_m
+    );
+    // A broken topological map beside the semantic map is bad input.
+    let broken = dir.path().join("broken");
+    std::fs::create_dir_all(&broken).unwrap();
+    std::fs::copy(first.join("semantic_map.json"), broken.join("semantic_map.json")).unwrap();
+    std::fs::write(broken.join("topo_map.json"), "{\"version\": 1,").unwrap();
+    let e = run_mission(
+        MissionConfig {
+            map: Some(broken.join("semantic_map.json")),
+            ..config(3, PolicyChoice::Graph)
+        },
+        RunOptions::default(),
+    )
+    .err()
+    .expect("a broken topo map must not start a mission");
+    assert!(e.to_string().contains("topo_map.json"), "{e}");
+}
+
+fn generated_world(dir: &Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
+    let yaml = canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
+        .expect("generated world");
+    let path = dir.join(format!("grid_{rows}x{cols}_{seed}.yaml"));
+    std::fs::write(&path, yaml).unwrap();
+    path
+}
+
+#[test]
+fn graph_succeeds_on_generated_malls() {
+    let dir = tempfile::tempdir().unwrap();
+    for (rows, cols, seed) in [(2, 3, 1), (3, 3, 1), (4, 4, 2), (5, 5, 3)] {
+        let world = generated_world(dir.path(), rows, cols, seed);
+        let s = run(
+            MissionConfig {
+                world: Some(world),
+                ..config(1, PolicyChoice::Graph)
+            },
+            None,
+        );
+        assert_delivered(&s, &format!("graph on {rows}x{cols} seed {seed}"));
+    }
+}
+
+#[test]
+fn graph_succeeds_under_odometry_drift_and_swapped_arrows() {
+    for (seed, faults) in [
+        (1, vec![("odom_drift".to_string(), 0.05)]),
+        (2, vec![("detection_swap".to_string(), 0.05)]),
+    ] {
+        let s = run(
+            MissionConfig {
+                faults: faults.clone(),
+                ..config(seed, PolicyChoice::Graph)
+            },
+            None,
+        );
+        assert_delivered(&s, &format!("graph, seed {seed}, {faults:?}"));
+    }
+}
