@@ -59,9 +59,12 @@ fn graph_fills_the_default_order_on_the_default_mall_shorter_than_rule() {
         // The topological map beside the semantic map: loadable, every
         // mapped junction a node, driven edges between them.
         let topo = TopoMap::load(&out.join("topo_map.json")).unwrap();
-        assert_eq!(topo.nodes.len() as u32, g.map_junctions);
+        assert_eq!(topo.nodes.len(), g.map_junctions);
         assert!(topo.edges.len() >= 4, "{:?}", topo.edges);
-        assert!(topo.edges.iter().all(|e| e.distance_m > 0.5 && e.time_s.is_some()));
+        assert!(topo
+            .edges
+            .iter()
+            .all(|e| e.distance_m > 0.5 && e.time_s.is_some()));
     }
 }
 
@@ -88,7 +91,11 @@ fn graph_resumes_from_a_previous_runs_maps_and_drives_less() {
     // A broken topological map beside the semantic map is bad input.
     let broken = dir.path().join("broken");
     std::fs::create_dir_all(&broken).unwrap();
-    std::fs::copy(first.join("semantic_map.json"), broken.join("semantic_map.json")).unwrap();
+    std::fs::copy(
+        first.join("semantic_map.json"),
+        broken.join("semantic_map.json"),
+    )
+    .unwrap();
     std::fs::write(broken.join("topo_map.json"), "{\"version\": 1,").unwrap();
     let e = run_mission(
         MissionConfig {
@@ -140,5 +147,50 @@ fn graph_succeeds_under_odometry_drift_and_swapped_arrows() {
             None,
         );
         assert_delivered(&s, &format!("graph, seed {seed}, {faults:?}"));
+    }
+}
+
+/// A model that answers with the planner's suggestion whenever the prompt
+/// carries one (else the testkit's well-behaved model).
+#[test]
+fn an_llm_given_the_graph_suggestion_can_follow_it_and_the_log_says_so() {
+    use canopy_testkit::{oracle::mission_handler, ChatServer, Reply};
+    let order_json = r#"{"hamburger": 2, "iced_coffee": 0, "hot_coffee": 0, "medicine": 1}"#;
+    let fallback = mission_handler(order_json.to_string(), |_| false);
+    let server = ChatServer::with_handler(move |req, n| {
+        let user = req.message("user").unwrap_or_default();
+        let code = user
+            .lines()
+            .find_map(|l| l.strip_prefix("Planner suggestion"))
+            .and_then(|l| l.split_once("): "))
+            .and_then(|(_, rest)| rest.split_whitespace().next())
+            .map(str::to_string);
+        match code {
+            Some(c) => Reply::content(c),
+            None => fallback(req, n),
+        }
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("llm");
+    let s = run(
+        MissionConfig {
+            order: "bring two hamburgers and one emergency medicine".into(),
+            llm_url: Some(server.base_url()),
+            llm_model: Some("scripted".into()),
+            ..config(4, PolicyChoice::Llm)
+        },
+        Some(&out),
+    );
+    assert_delivered(&s, "llm following the planner");
+    let log = std::fs::read_to_string(out.join("llm_log.jsonl")).unwrap();
+    let decisions: Vec<serde_json::Value> = log
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["purpose"] == "decision")
+        .collect();
+    assert!(!decisions.is_empty());
+    for d in &decisions {
+        assert!(d["suggestion"].is_string(), "{d}");
+        assert_eq!(d["followed_suggestion"], true, "{d}");
     }
 }

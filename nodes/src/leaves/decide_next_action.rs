@@ -106,6 +106,9 @@ impl<R: Robot> Leaf<Env<R>> for DecideNextActionLeaf {
         }
         if kind == PolicyKind::Llm {
             let mut policy = LlmPolicy::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
+            // The graph policy's plan, as one fact of the prompt.
+            let plan = GraphPolicy::new(ctx.env.topo.clone()).plan(&input);
+            policy.set_suggestion(plan.ok().flatten().map(|p| Decision::new(p.action, p.why)));
             let p = policy.start(&input, ctx.now());
             self.pending = Some((p, name));
             return self.on_running(ctx);

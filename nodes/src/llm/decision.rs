@@ -116,6 +116,35 @@ fn dir_code(d: Direction) -> String {
 /// Renders the prompt for `input`. Its size depends on the map and the
 /// bounded facts only (see the module docs).
 pub fn decision_prompt(input: &DecisionInput) -> DecisionPrompt {
+    decision_prompt_with(input, None)
+}
+
+/// The most characters of a suggestion's reason the prompt carries.
+pub const SUGGESTION_CHARS: usize = 240;
+
+/// [`decision_prompt`] with a planner's suggestion as one more fact,
+/// its reason cut to [`SUGGESTION_CHARS`].
+pub fn decision_prompt_with(
+    input: &DecisionInput,
+    suggestion: Option<&Decision>,
+) -> DecisionPrompt {
+    let mut p = decision_prompt_base(input);
+    if let Some(s) = suggestion {
+        let mut why: String = s.reason.chars().take(SUGGESTION_CHARS).collect();
+        if s.reason.chars().count() > SUGGESTION_CHARS {
+            why.push('…');
+        }
+        let line = format!(
+            "Planner suggestion (shortest path over the junctions driven so far; a fact, not an order): {} = {}; {why}\n",
+            s.code, s.action
+        );
+        let at = p.user.rfind("Answer with").unwrap_or(p.user.len());
+        p.user.insert_str(at, &line);
+    }
+    p
+}
+
+fn decision_prompt_base(input: &DecisionInput) -> DecisionPrompt {
     let here = &input.junction;
     let facts: &HistoryFacts = &input.facts;
     let from = input.reference_pose();
@@ -324,6 +353,7 @@ pub struct LlmPolicy {
     client: Option<Arc<LlmClient>>,
     log: SharedLlmLog,
     rule: RulePolicy,
+    suggestion: Option<Decision>,
 }
 
 /// A decision in progress; poll it every tick, cancel it on halt.
@@ -337,6 +367,7 @@ pub struct PendingDecision {
     prompt: DecisionPrompt,
     time_s: f64,
     done: Option<DecisionOutcome>,
+    suggestion: Option<NextAction>,
 }
 
 impl LlmPolicy {
@@ -347,7 +378,15 @@ impl LlmPolicy {
             client,
             log,
             rule: RulePolicy::default(),
+            suggestion: None,
         }
+    }
+
+    /// A planner's suggestion for the next decision (the graph policy's):
+    /// the prompt gives it as one bounded fact, the log records whether the
+    /// model followed it.
+    pub fn set_suggestion(&mut self, s: Option<Decision>) {
+        self.suggestion = s;
     }
 
     /// Whether an endpoint is configured.
@@ -359,7 +398,7 @@ impl LlmPolicy {
     /// not block: the request runs on the client's worker.
     pub fn start(&mut self, input: &DecisionInput, time_s: f64) -> PendingDecision {
         let rule = self.rule.decide(input);
-        let prompt = decision_prompt(input);
+        let prompt = decision_prompt_with(input, self.suggestion.as_ref());
         let mut p = PendingDecision {
             client: self.client.clone(),
             log: self.log.clone(),
@@ -369,6 +408,7 @@ impl LlmPolicy {
             prompt,
             time_s,
             done: None,
+            suggestion: self.suggestion.as_ref().map(|d| d.action),
         };
         if let Err(PolicyError::NoPairs { .. }) = &p.rule {
             // No action can be valid: nothing to ask.
@@ -588,6 +628,11 @@ impl PendingDecision {
             fault_detail,
             fallback_used: !valid && answer.is_some(),
             rule_answer: self.rule.as_ref().ok().map(|d| d.action.to_string()),
+            followed_suggestion: self
+                .suggestion
+                .filter(|_| valid)
+                .map(|s| answer.as_deref() == Some(s.to_string().as_str())),
+            suggestion: self.suggestion.map(|s| s.to_string()),
             answer,
             agrees,
         }

@@ -167,6 +167,13 @@ pub struct LlmLogRecord {
     /// The valid LLM answer equals the rule answer (false when the LLM
     /// gave no valid answer).
     pub agrees: bool,
+    /// The graph policy's suggestion the prompt carried (decisions only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub suggestion: Option<String>,
+    /// Whether the model's valid answer was the suggestion (absent when
+    /// there was no suggestion or no valid answer).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub followed_suggestion: Option<bool>,
 }
 
 /// The prompt's size in characters and its SHA-256 (hex). The hashed text

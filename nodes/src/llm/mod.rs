@@ -62,8 +62,8 @@ pub mod services;
 pub use client::{ChatMessage, ChatRequest, Exchange, LlmClient, LlmClientError, Ticket};
 pub use config::{ApiKey, LlmConfig, LlmConfigError, LlmSettings};
 pub use decision::{
-    check_reply, decision_prompt, parse_reply, AnswerSource, DecisionOutcome, DecisionPrompt,
-    LlmPolicy, PendingDecision,
+    check_reply, decision_prompt, decision_prompt_with, parse_reply, AnswerSource, DecisionOutcome,
+    DecisionPrompt, LlmPolicy, PendingDecision, SUGGESTION_CHARS,
 };
 pub use log::{
     Fault, FaultKind, LlmLog, LlmLogError, LlmLogRecord, LlmSummary, Purpose, SharedLlmLog,

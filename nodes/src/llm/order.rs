@@ -339,6 +339,8 @@ impl PendingOrder {
             rule_answer: rule.map(js),
             answer: answer.as_ref().map(js),
             agrees: valid && parsed.is_some() && parsed.as_ref() == rule,
+            suggestion: None,
+            followed_suggestion: None,
         }
     }
 }
