@@ -104,8 +104,7 @@ fn graph_resumes_from_a_previous_runs_maps_and_drives_less() {
         },
         RunOptions::default(),
     )
-    .err()
-    .expect("a broken topo map must not start a mission");
+    .expect_err("a broken topo map must not start a mission");
     assert!(e.to_string().contains("topo_map.json"), "{e}");
 }
 

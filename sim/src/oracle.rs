@@ -554,7 +554,7 @@ pub fn shortest_fill_route_with(
             }
             continue;
         }
-        for k in 1..keys.len() {
+        for (k, key_node) in keys.iter().enumerate().skip(1) {
             let bit = 1u128 << (k - 1);
             if s.mask & bit != 0 {
                 continue;
@@ -563,7 +563,7 @@ pub fn shortest_fill_route_with(
             if !(0..4).any(|i| r[i] > 0 && stock[i] > 0) {
                 continue;
             }
-            let Some(&d) = dists[s.at].get(&keys[k].0) else {
+            let Some(&d) = dists[s.at].get(&key_node.0) else {
                 continue;
             };
             let c = s.cost + d;
@@ -594,7 +594,7 @@ pub fn shortest_fill_route_with(
     seq.reverse();
     // Legs along the graph, for the waypoints and each stop's distance.
     let leg = |a: NodeIndex, goal: &dyn Fn(NodeIndex) -> bool| {
-        astar(g, a, |n| goal(n), |e| *e.weight(), |_| 0.0)
+        astar(g, a, goal, |e| *e.weight(), |_| 0.0)
     };
     let mut waypoints: Vec<[f64; 2]> = vec![g[cg.start].pos];
     let mut stops = Vec::new();

@@ -81,8 +81,8 @@ fn default_order_on_the_default_mall_matches_the_hand_computed_route() {
     assert!(near(r.pickup_at[0], hit.2) && near(r.pickup_at[1], 2.75));
     let mut taken = [0u32; 4];
     for s in &r.stops {
-        for i in 0..4 {
-            taken[i] += s.takes[i];
+        for (t, n) in taken.iter_mut().zip(s.takes) {
+            *t += n;
         }
     }
     assert_eq!(taken, [3, 2, 3, 1]);
@@ -144,8 +144,8 @@ fn generated_malls_have_routes_that_grow_with_the_order() {
         );
         let mut taken = [0u32; 4];
         for s in &full.stops {
-            for i in 0..4 {
-                taken[i] += s.takes[i];
+            for (t, n) in taken.iter_mut().zip(s.takes) {
+                *t += n;
             }
         }
         assert_eq!(taken, [3, 2, 3, 1], "{rows}x{cols}/{seed}");
