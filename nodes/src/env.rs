@@ -173,8 +173,11 @@ pub struct Env<R> {
     pub last_mapping_end: Option<f64>,
     /// The junction the robot last mapped (its map name, `junction_3`).
     pub current_junction: Option<String>,
-    /// Why primitives failed, latest last (bounded, for the summary).
+    /// Why primitives failed, latest last (bounded, for the summary; the
+    /// trace keeps every one, in the tick where it happened).
     pub failures: Vec<String>,
+    /// Failure reasons dropped from `failures` (the oldest go first).
+    pub failures_dropped: u32,
     /// File writes that failed (the run goes on; the summary reports them).
     pub io_errors: Vec<String>,
     /// The semantic map (a run may start from an existing one).
@@ -195,6 +198,16 @@ pub struct Env<R> {
     pub order_text: Option<String>,
 }
 
+/// Records why the leaf being ticked fails: in this tick's trace line
+/// (`reasons`, see `canopy_runtime::Ctx::fail_reason`) and in the run's
+/// failure list ([`Env::note_failure`]). The leaf then returns
+/// `Status::Failure`.
+pub fn leaf_failed<R: Robot>(ctx: &mut canopy_runtime::Ctx<'_, Env<R>>, reason: &str) {
+    ctx.fail_reason(reason);
+    let path = ctx.node_path().to_string();
+    ctx.env.note_failure(&path, reason);
+}
+
 /// The most failure reasons kept.
 const MAX_FAILURES: usize = 64;
 
@@ -210,6 +223,7 @@ impl<R: Robot> Env<R> {
             last_mapping_end: None,
             current_junction: None,
             failures: Vec::new(),
+            failures_dropped: 0,
             io_errors: Vec::new(),
             map: SemanticMap::new(),
             clock: HistoryClock::new(0.0),
@@ -290,6 +304,7 @@ impl<R: Robot> Env<R> {
         self.counters.primitive_failures += 1;
         if self.failures.len() >= MAX_FAILURES {
             self.failures.remove(0);
+            self.failures_dropped += 1;
         }
         let t = self.robot.now();
         self.failures.push(format!("t={t:.2} {path}: {reason}"));

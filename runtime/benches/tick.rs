@@ -115,6 +115,7 @@ fn set(root: NodeDef) -> TreeSet {
         trees,
         main: "main".into(),
         files: vec![],
+        digest: None,
     }
 }
 

@@ -166,4 +166,8 @@ pub struct TreeSet {
     pub main: String,
     /// Every file read, the entry file first.
     pub files: Vec<PathBuf>,
+    /// `sha256:<hex>` over the text of `files`, in order (each file's
+    /// length, then its bytes); `None` for sets built in memory. Traces
+    /// record it so a replay notices an edited tree.
+    pub digest: Option<String>,
 }

@@ -253,6 +253,9 @@ pub(crate) trait ClaimArbiter<C> {
     /// Records that the current leaf hit an unrecoverable error: the tick
     /// returns [`TickError::Leaf`] once the traversal unwinds.
     fn fail(&mut self, message: String);
+
+    /// Records why the current leaf fails this tick (for the trace).
+    fn reason(&mut self, _reason: &str) {}
 }
 
 impl<'a, C> Ctx<'a, C> {
@@ -286,6 +289,15 @@ impl<'a, C> Ctx<'a, C> {
         if let Some(s) = port.slot {
             self.bb.write(s, value);
         }
+    }
+
+    /// Says why this leaf fails this tick (a task failure: "tag lost at
+    /// 0.53 m"). The leaf then returns `Status::Failure`; the reason goes
+    /// into this tick's trace line (`reasons`), where `canopy trace show`
+    /// and `transitions` print it. A reason given by a leaf that does not
+    /// fail in the same tick is dropped. Costs nothing when not tracing.
+    pub fn fail_reason(&mut self, reason: &str) {
+        self.claims.reason(reason);
     }
 
     /// Claims an exclusive channel for this tick; see the module docs.

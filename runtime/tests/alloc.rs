@@ -212,6 +212,7 @@ fn tree() -> TreeSet {
         trees,
         main: "main".into(),
         files: vec![],
+        digest: None,
     }
 }
 

@@ -56,7 +56,7 @@ fn subtree_remapping_reaches_the_leaves() {
     assert_eq!(r.env.seen, vec![("Inner".to_string(), Some(9))]);
     assert!(r
         .tree
-        .node_by_path("main > sequence[1] > subtree > sequence[0] > Inner")
+        .node_by_path("main > sequence[1] > use_target > sequence[0] > Inner")
         .is_some());
 }
 

@@ -72,8 +72,12 @@ fn loaded_tree_runs_with_remapped_ports_and_source_locations() {
         .filter(|n| n.name.as_deref() == Some("Work") || n.leaf_type.as_deref() == Some("mock"))
         .collect();
     assert_eq!(work.len(), 2, "the subtree is expanded twice");
-    assert!(work[0].path.starts_with("main > sequence[1] > subtree > "));
-    assert!(work[1].path.starts_with("main > sequence[2] > subtree > "));
+    assert!(work[0]
+        .path
+        .starts_with("main > sequence[1] > use_target > "));
+    assert!(work[1]
+        .path
+        .starts_with("main > sequence[2] > use_target > "));
     assert!(h.nodes.iter().all(|n| n.file == "trees/remap.yaml"));
     // The mock leaf is written on line 15 of the file, in both expansions.
     assert_eq!((work[0].line, work[1].line), (15, 15));

@@ -69,7 +69,7 @@ fn header_lists_the_expanded_tree() {
         panic!("first line is not the header")
     };
     assert_eq!(h.format, "canopy-trace");
-    assert_eq!(h.version, 1);
+    assert_eq!(h.version, 2);
     assert_eq!(h.main, "main");
     assert_eq!(h.seed, 7);
     assert_eq!(h.rate_hz, 20.0);
@@ -84,9 +84,9 @@ fn header_lists_the_expanded_tree() {
             "main > reactive_sequence[1] > repeat > sequence",
             "main > reactive_sequence[1] > repeat > sequence[0] > A",
             "main > reactive_sequence[1] > repeat > sequence[1] > wait",
-            "main > reactive_sequence[1] > repeat > sequence[2] > subtree",
-            "main > reactive_sequence[1] > repeat > sequence[2] > subtree > sequence",
-            "main > reactive_sequence[1] > repeat > sequence[2] > subtree > sequence[0] > B",
+            "main > reactive_sequence[1] > repeat > sequence[2] > approach",
+            "main > reactive_sequence[1] > repeat > sequence[2] > approach > sequence",
+            "main > reactive_sequence[1] > repeat > sequence[2] > approach > sequence[0] > B",
         ]
     );
     let parents: Vec<_> = h.nodes.iter().map(|n| n.parent).collect();

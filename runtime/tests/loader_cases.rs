@@ -176,15 +176,16 @@ fn subtree_remapping_and_paths() {
     let mut paths = Vec::new();
     path::walk("mission", seq, &mut |_, p| paths.push(p.to_string()));
     assert_eq!(paths[0], "mission > sequence");
-    assert_eq!(paths[1], "mission > sequence[0] > subtree");
-    assert_eq!(paths[2], "mission > sequence[0] > subtree > sequence");
+    // An unnamed subtree is called by the tree it runs.
+    assert_eq!(paths[1], "mission > sequence[0] > go");
+    assert_eq!(paths[2], "mission > sequence[0] > go > sequence");
     assert_eq!(
         paths[3],
-        "mission > sequence[0] > subtree > sequence[0] > move_to"
+        "mission > sequence[0] > go > sequence[0] > move_to"
     );
     assert_eq!(
         paths[5],
-        "mission > sequence[0] > subtree > sequence[1] > subtree > say"
+        "mission > sequence[0] > go > sequence[1] > speak > say"
     );
     // Every tree of the file is in the set, expanded.
     assert_eq!(t.trees.len(), 3);
@@ -223,8 +224,8 @@ fn named_nodes_and_long_form() {
         paths,
         [
             "main > guard",
-            "main > reactive_fallback[0] > first",
-            "main > reactive_fallback[1] > pause"
+            "main > guard[0] > first",
+            "main > guard[1] > pause"
         ]
     );
     assert_eq!(

@@ -45,8 +45,7 @@ impl DecideNextActionLeaf {
     }
 
     fn fail<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, why: &str) -> Status {
-        let path = ctx.node_path().to_string();
-        ctx.env.note_failure(&path, why);
+        crate::env::leaf_failed(ctx, why);
         Status::Failure
     }
 

@@ -72,16 +72,13 @@ impl SemanticMappingLeaf {
             Ok(p) => p,
             Err(e) => {
                 ctx.env.counters.mapping_failures += 1;
-                let path = ctx.node_path().to_string();
-                ctx.env.note_failure(&path, &e.to_string());
+                crate::env::leaf_failed(ctx, &e.to_string());
                 return Status::Failure;
             }
         };
         let Some(pose) = odom(ctx.env) else {
             ctx.env.counters.mapping_failures += 1;
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, "no odometry pose for the junction");
+            crate::env::leaf_failed(ctx, "no odometry pose for the junction");
             return Status::Failure;
         };
         let pairs = pairing.pair_values();

@@ -508,9 +508,7 @@ impl<R: Robot> Leaf<Env<R>> for EnterStoreLeaf {
             _ => None,
         });
         let Some(store) = store else {
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, "no store to enter (next action is not a store)");
+            crate::env::leaf_failed(ctx, "no store to enter (next action is not a store)");
             return Status::Failure;
         };
         self.entry = Some((store, action.map(|a| a.direction)));
@@ -535,9 +533,7 @@ impl<R: Robot> Leaf<Env<R>> for EnterStoreLeaf {
             }
             Status::Failure => {
                 stop(ctx.env);
-                let path = ctx.node_path().to_string();
-                ctx.env
-                    .note_failure(&path, self.core.failure.unwrap_or("failed"));
+                crate::env::leaf_failed(ctx, self.core.failure.unwrap_or("failed"));
                 self.record(ctx, false);
             }
         }

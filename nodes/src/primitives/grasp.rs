@@ -639,9 +639,7 @@ impl<R: Robot> Leaf<Env<R>> for GraspLeaf {
             }
             Status::Failure => {
                 stop(ctx.env);
-                let path = ctx.node_path().to_string();
-                ctx.env
-                    .note_failure(&path, self.core.failure.unwrap_or("failed"));
+                crate::env::leaf_failed(ctx, self.core.failure.unwrap_or("failed"));
                 self.finish(ctx);
             }
         }

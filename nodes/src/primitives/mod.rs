@@ -309,9 +309,7 @@ impl MotionSeq {
         let now = ctx.now();
         let s = self.tick(ctx.env, now);
         if s == canopy_runtime::Status::Failure {
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, self.failure.unwrap_or("failed"));
+            crate::env::leaf_failed(ctx, self.failure.unwrap_or("failed"));
         }
         s
     }

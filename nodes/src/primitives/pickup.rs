@@ -225,9 +225,7 @@ impl<R: Robot> Leaf<Env<R>> for PickupLeaf {
             stop(ctx.env);
         }
         if s == Status::Failure {
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, self.core.failure.unwrap_or("failed"));
+            crate::env::leaf_failed(ctx, self.core.failure.unwrap_or("failed"));
         }
         s
     }

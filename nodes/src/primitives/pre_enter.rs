@@ -82,9 +82,7 @@ impl PreEnterLeaf {
 impl<R: Robot> Leaf<Env<R>> for PreEnterLeaf {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         let Some(a) = ctx.get(&self.action).copied() else {
-            let path = ctx.node_path().to_string();
-            ctx.env
-                .note_failure(&path, "no next action to pre-enter for");
+            crate::env::leaf_failed(ctx, "no next action to pre-enter for");
             return Status::Failure;
         };
         self.seq = pre_enter_plan(&self.params, a.direction);

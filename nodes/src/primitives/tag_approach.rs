@@ -323,8 +323,7 @@ impl<R: Robot> Leaf<Env<R>> for TagApproachLeaf {
         }
         if s == Status::Failure {
             let r = self.core.failure.unwrap_or("failed");
-            let path = ctx.node_path().to_string();
-            ctx.env.note_failure(&path, r);
+            crate::env::leaf_failed(ctx, r);
         }
         self.publish(ctx);
         s

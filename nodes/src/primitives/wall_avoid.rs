@@ -285,8 +285,7 @@ impl<R: Robot> Leaf<Env<R>> for WallAvoidLeaf {
         if s == Status::Failure {
             stop(ctx.env);
             let r = self.core.failure.unwrap_or("failed");
-            let path = ctx.node_path().to_string();
-            ctx.env.note_failure(&path, r);
+            crate::env::leaf_failed(ctx, r);
             self.core.reset(now);
         }
         ctx.set(&self.state_out, self.core.state());

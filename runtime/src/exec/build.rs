@@ -599,6 +599,7 @@ impl<C> Tree<C> {
             bb: Blackboard::with_slots(key_names, key_types),
             trace: None,
             phase: Phase::Active,
+            tree_hash: set.digest.clone(),
         })
     }
 }

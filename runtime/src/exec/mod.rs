@@ -223,6 +223,8 @@ pub struct Tree<C> {
     bb: Blackboard,
     trace: Option<TraceState>,
     phase: Phase,
+    /// The tree sources' digest, for the trace header.
+    tree_hash: Option<String>,
 }
 
 impl<C> Tree<C> {
@@ -281,6 +283,7 @@ impl<C> Tree<C> {
             config: meta.config.clone(),
             seed: meta.seed,
             rate_hz: meta.rate_hz,
+            tree_hash: self.tree_hash.clone(),
         }
     }
 
@@ -462,6 +465,7 @@ impl<C> Tree<C> {
             return Status::Failure;
         };
         let (now, dt) = (self.sched.now, self.sched.dt);
+        let reasons_before = self.sched.reasons.len();
         let s = {
             let mut arb = Arbiter {
                 leaves: &mut self.leaves,
@@ -485,6 +489,10 @@ impl<C> Tree<C> {
             }
         };
         self.leaves[i] = Some(leaf);
+        if s != Status::Failure {
+            // A reason explains a failure; a leaf that did not fail has none.
+            self.sched.reasons.truncate(reasons_before);
+        }
         s
     }
 
@@ -750,6 +758,7 @@ impl<C> Tree<C> {
             t: sched.now,
             nodes: &tr.nodes,
             halted: &sched.halted,
+            reasons: &sched.reasons,
             bb: BbWrites {
                 bb: &self.bb,
                 slots: &self.bb.written,
@@ -785,6 +794,7 @@ impl<C> Tree<C> {
     fn end_tick(&mut self) {
         self.sched.visited.clear();
         self.sched.halted.clear();
+        self.sched.reasons.clear();
         self.bb.clear_written();
     }
 }

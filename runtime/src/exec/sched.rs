@@ -93,6 +93,8 @@ pub(crate) struct Sched {
     pub(crate) tstamp: Vec<u64>,
     /// Trace: nodes with a status this tick.
     pub(crate) visited: Vec<u32>,
+    /// Trace: `(leaf, reason)` for leaves that failed this tick saying why.
+    pub(crate) reasons: Vec<(u32, String)>,
 }
 
 impl Sched {
@@ -112,6 +114,7 @@ impl Sched {
             tstatus: vec![Status::Failure; n],
             tstamp: vec![0; n],
             visited: Vec::with_capacity(n),
+            reasons: Vec::new(),
         }
     }
 
@@ -260,6 +263,12 @@ impl<C> ClaimArbiter<C> for Arbiter<'_, C> {
     fn fail(&mut self, message: String) {
         let path = self.nodes[self.me as usize].path.clone();
         self.sched.set_error(TickError::Leaf { path, message });
+    }
+
+    fn reason(&mut self, reason: &str) {
+        if self.sched.tracing {
+            self.sched.reasons.push((self.me, reason.to_string()));
+        }
     }
 }
 

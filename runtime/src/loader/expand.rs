@@ -48,10 +48,7 @@ pub(crate) struct Expander<'a> {
 }
 
 fn path_of(prefix: &str, raw: &RawNode) -> String {
-    format!(
-        "{prefix} > {}",
-        raw.name.as_deref().unwrap_or(raw.keyword.as_str())
-    )
+    format!("{prefix} > {}", raw.label())
 }
 
 pub(crate) fn loc(file: &SourceFile, path: &Arc<std::path::PathBuf>, span: Span) -> SourceLoc {
@@ -149,10 +146,7 @@ impl<'a> Expander<'a> {
         stack: &mut Vec<String>,
         depth: usize,
     ) -> Option<NodeDef> {
-        let path = format!(
-            "{prefix} > {}",
-            raw.name.as_deref().unwrap_or(raw.keyword.as_str())
-        );
+        let path = path_of(prefix, raw);
         if matches!(raw.kind, RawKind::Invalid) || self.too_big {
             return None;
         }
@@ -307,8 +301,7 @@ impl<'a> Expander<'a> {
                     used: BTreeSet::new(),
                 });
                 stack.push(target.clone());
-                let child_prefix = format!("{prefix} > subtree");
-                let child = self.node(&sub.root, sub, &child_prefix, scopes, stack, depth + 1);
+                let child = self.node(&sub.root, sub, &path, scopes, stack, depth + 1);
                 stack.pop();
                 let scope = scopes.pop()?;
                 if child.is_some() {

@@ -83,6 +83,18 @@ pub(crate) fn key_of(s: &str) -> Option<Result<String, ()>> {
     }
 }
 
+/// The [`TreeSet::digest`] of the files read.
+fn digest(files: &[Arc<SourceFile>]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for f in files {
+        h.update((f.text.len() as u64).to_le_bytes());
+        h.update(f.text.as_bytes());
+    }
+    let hex: String = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+    format!("sha256:{hex}")
+}
+
 /// One tree definition as found in a file.
 struct TreeEntry {
     file: Arc<SourceFile>,
@@ -390,6 +402,7 @@ impl<C> Loader<'_, C> {
                 trees,
                 main,
                 files: self.files.iter().map(|f| f.path.clone()).collect(),
+                digest: Some(digest(&self.files)),
             }),
             _ => Err(diags),
         }

@@ -107,11 +107,22 @@ impl RawNode {
         ) && matches!(self.kind, RawKind::Control(_))
     }
 
+    /// What the node is called in paths (see `loader::path::label`).
+    pub fn label(&self) -> &str {
+        if let Some(n) = self.name.as_deref() {
+            return n;
+        }
+        match &self.kind {
+            RawKind::Subtree { tree, .. } => tree,
+            _ => &self.keyword,
+        }
+    }
+
     pub fn child_segment(&self, i: usize) -> String {
         if self.indexes_children() {
-            format!("{}[{i}]", self.keyword)
+            format!("{}[{i}]", self.label())
         } else {
-            self.keyword.clone()
+            self.label().to_string()
         }
     }
 }
@@ -183,7 +194,15 @@ impl<'a, C> NodeParser<'a, C> {
             .as_map()
             .and_then(|_| value.get("name"))
             .and_then(|n| n.scalar_text());
-        let path = format!("{prefix} > {}", name.unwrap_or(keyword));
+        // An unnamed subtree is called by the tree it runs.
+        let subtree_target = (keyword == "subtree")
+            .then(|| {
+                value
+                    .as_str()
+                    .or_else(|| value.get("tree").and_then(|t| t.as_str()))
+            })
+            .flatten();
+        let path = format!("{prefix} > {}", name.or(subtree_target).unwrap_or(keyword));
         if map.len() > 1 {
             let (extra, _) = &map[1];
             let mut d = self.at(
@@ -228,7 +247,7 @@ impl<'a, C> NodeParser<'a, C> {
             path: path.clone(),
         };
         if let Some(kind) = composite(keyword) {
-            let (name, children) = self.children_form(value, keyword, prefix, &path, depth, &[]);
+            let (name, children) = self.children_form(value, keyword, &path, depth, &[]);
             node.name = name;
             node.kind = RawKind::Control(kind);
             if children.is_empty() && children_given(value) {
@@ -237,9 +256,9 @@ impl<'a, C> NodeParser<'a, C> {
             }
             node.children = children;
         } else if keyword == "parallel" {
-            self.parallel(&mut node, value, prefix, depth);
+            self.parallel(&mut node, value, depth);
         } else if keyword == "if_then_else" {
-            let (name, children) = self.children_form(value, keyword, prefix, &path, depth, &[]);
+            let (name, children) = self.children_form(value, keyword, &path, depth, &[]);
             node.name = name;
             node.kind = RawKind::Control(ControlKind::IfThenElse);
             if !(2..=3).contains(&children.len()) && children_given(value) {
@@ -261,14 +280,13 @@ impl<'a, C> NodeParser<'a, C> {
                 .as_map()
                 .is_some_and(|m| m.iter().any(|(k, _)| k.text == "child" || k.text == "name"));
             if wrapped {
-                self.decorator(&mut node, value, &[], prefix, depth);
+                self.decorator(&mut node, value, &[], depth);
             } else {
-                let child_prefix = format!("{prefix} > {keyword}");
-                node.children = vec![self.node(value, &child_prefix, depth + 1)];
+                node.children = vec![self.node(value, &path, depth + 1)];
             }
             node.kind = RawKind::Control(kind);
         } else if keyword == "retry" {
-            if let Some(f) = self.decorator(&mut node, value, &["attempts"], prefix, depth) {
+            if let Some(f) = self.decorator(&mut node, value, &["attempts"], depth) {
                 let attempts = self.int_field(f, "attempts", 1, u32::MAX as i64, true, &path);
                 node.kind = match attempts {
                     Some(a) => RawKind::Control(ControlKind::Retry { attempts: a as u32 }),
@@ -276,7 +294,7 @@ impl<'a, C> NodeParser<'a, C> {
                 };
             }
         } else if keyword == "repeat" {
-            if let Some(f) = self.decorator(&mut node, value, &["count"], prefix, depth) {
+            if let Some(f) = self.decorator(&mut node, value, &["count"], depth) {
                 let bad = f.get("count").is_some();
                 let count = self.int_field(f, "count", 1, u32::MAX as i64, false, &path);
                 node.kind = if bad && count.is_none() {
@@ -288,7 +306,7 @@ impl<'a, C> NodeParser<'a, C> {
                 };
             }
         } else if keyword == "timeout" {
-            if let Some(f) = self.decorator(&mut node, value, &["seconds"], prefix, depth) {
+            if let Some(f) = self.decorator(&mut node, value, &["seconds"], depth) {
                 node.kind = match self.seconds(f, &path, false) {
                     Some(seconds) => RawKind::Control(ControlKind::Timeout { seconds }),
                     None => RawKind::Invalid,
@@ -332,13 +350,12 @@ impl<'a, C> NodeParser<'a, C> {
         &mut self,
         value: &Yaml,
         keyword: &str,
-        prefix: &str,
         path: &str,
         depth: usize,
         extra_keys: &[&str],
     ) -> (Option<String>, Vec<RawNode>) {
         if let Some(items) = value.as_seq() {
-            return (None, self.child_list(items, prefix, keyword, depth));
+            return (None, self.child_list(items, path, depth));
         }
         if value.as_map().is_some() {
             let mut allowed = vec!["name", "children"];
@@ -347,7 +364,7 @@ impl<'a, C> NodeParser<'a, C> {
             let name = self.name(value, path);
             return match value.get("children") {
                 Some(c) => match c.as_seq() {
-                    Some(items) => (name, self.child_list(items, prefix, keyword, depth)),
+                    Some(items) => (name, self.child_list(items, path, depth)),
                     None => {
                         let d = wrong_type(self.file, c, "`children`", "a list of nodes");
                         self.err(d, path);
@@ -372,26 +389,21 @@ impl<'a, C> NodeParser<'a, C> {
         (None, Vec::new())
     }
 
-    fn child_list(
-        &mut self,
-        items: &[Yaml],
-        prefix: &str,
-        keyword: &str,
-        depth: usize,
-    ) -> Vec<RawNode> {
+    /// The children of the composite at `path` (whose last segment is
+    /// the composite's label).
+    fn child_list(&mut self, items: &[Yaml], path: &str, depth: usize) -> Vec<RawNode> {
         items
             .iter()
             .enumerate()
-            .map(|(i, item)| self.node(item, &format!("{prefix} > {keyword}[{i}]"), depth + 1))
+            .map(|(i, item)| self.node(item, &format!("{path}[{i}]"), depth + 1))
             .collect()
     }
 
-    fn parallel(&mut self, node: &mut RawNode, value: &Yaml, prefix: &str, depth: usize) {
+    fn parallel(&mut self, node: &mut RawNode, value: &Yaml, depth: usize) {
         let path = node.path.clone();
         let (name, children) = self.children_form(
             value,
             "parallel",
-            prefix,
             &path,
             depth,
             &["success_threshold", "failure_threshold"],
@@ -451,7 +463,6 @@ impl<'a, C> NodeParser<'a, C> {
         node: &mut RawNode,
         value: &'y Yaml,
         extra: &[&str],
-        prefix: &str,
         depth: usize,
     ) -> Option<&'y Yaml> {
         let path = node.path.clone();
@@ -478,8 +489,7 @@ impl<'a, C> NodeParser<'a, C> {
         node.name = self.name(value, &path);
         match value.get("child") {
             Some(c) => {
-                let child_prefix = format!("{prefix} > {keyword}");
-                node.children = vec![self.node(c, &child_prefix, depth + 1)];
+                node.children = vec![self.node(c, &path, depth + 1)];
             }
             None => {
                 let d = canopy_diag::missing_key(self.file, value, "child", "key")
@@ -927,6 +937,14 @@ impl<'a, C> NodeParser<'a, C> {
     fn name(&mut self, value: &Yaml, path: &str) -> Option<String> {
         let n = value.get("name")?;
         match n.scalar_text().filter(|_| !n.is_null()) {
+            Some(s) if s.contains(crate::loader::path::NAME_FORBIDDEN) => {
+                let d = canopy_diag::Diagnostic::error(format!(
+                    "a name cannot contain `>` or `/` (they separate node paths): `{s}`"
+                ))
+                .at(self.file, n.span);
+                self.err(d, path);
+                None
+            }
             Some(s) if !s.is_empty() => Some(s.to_string()),
             _ => {
                 let d = wrong_type(self.file, n, "`name`", "a non-empty string");

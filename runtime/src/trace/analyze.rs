@@ -82,11 +82,12 @@ fn list(items: &[String]) -> String {
         .join("\n")
 }
 
-/// Normalises a node path as typed: `a>b [1] >  c` → `a > b[1] > c`; a
-/// leading `...` (written `... > x`) is dropped, it only says "suffix".
+/// Normalises a node path as typed: `a>b [1] >  c` → `a > b[1] > c`;
+/// `/` separates segments too (`approach/tag_approach`); a leading `...`
+/// (written `... > x`) is dropped, it only says "suffix".
 pub fn normalize_path(q: &str) -> String {
     let parts: Vec<String> = q
-        .split('>')
+        .split(['>', '/'])
         .map(|p| p.split_whitespace().collect::<String>())
         .filter(|p| !p.is_empty())
         .collect();
@@ -98,9 +99,38 @@ pub fn normalize_path(q: &str) -> String {
     parts.join(" > ")
 }
 
+/// Whether a typed segment names a path segment: equal, or equal once the
+/// path segment's child index is dropped (`steps` names `steps[1]`).
+fn seg_matches(query: &str, seg: &str) -> bool {
+    query == seg
+        || (!query.ends_with(']')
+            && seg
+                .rfind('[')
+                .is_some_and(|i| seg.ends_with(']') && &seg[..i] == query))
+}
+
+/// Whether the typed segments `q` occur in `path` in order, the last one
+/// being the path's last segment (`approach > tag_approach` names
+/// `main > ... > approach > fallback[0] > tag_approach`).
+fn subsequence_matches(q: &[&str], path: &str) -> bool {
+    let segs: Vec<&str> = path.split(" > ").collect();
+    let (Some(ql), Some(pl)) = (q.last(), segs.last()) else {
+        return false;
+    };
+    if !seg_matches(ql, pl) {
+        return false;
+    }
+    let mut it = segs[..segs.len() - 1].iter();
+    q[..q.len() - 1]
+        .iter()
+        .all(|qs| it.any(|ps| seg_matches(qs, ps)))
+}
+
 /// Finds the one path `query` names among `paths`: an exact match, else the
-/// only path ending with it at a ` > ` boundary, else the only path that
-/// contains it. Returns the index into `paths`.
+/// only path ending with it at a ` > ` boundary, else the only path whose
+/// segments contain the query's in order ending at the node itself (named
+/// ancestors and subtrees are enough: `approach/tag_approach`), else the
+/// only path that contains it as text. Returns the index into `paths`.
 pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
     let q = normalize_path(query);
     if q.is_empty() {
@@ -112,10 +142,6 @@ pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
     if let Some(i) = paths.iter().position(|p| *p == q) {
         return Ok(i);
     }
-    let tail = format!(" > {q}");
-    let suffix: Vec<usize> = (0..paths.len())
-        .filter(|&i| paths[i].ends_with(&tail))
-        .collect();
     let pick = |hits: Vec<usize>| -> Option<Result<usize, LookupError>> {
         match hits.len() {
             0 => None,
@@ -126,7 +152,18 @@ pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
             })),
         }
     };
+    let tail = format!(" > {q}");
+    let suffix: Vec<usize> = (0..paths.len())
+        .filter(|&i| paths[i].ends_with(&tail))
+        .collect();
     if let Some(r) = pick(suffix) {
+        return r;
+    }
+    let q_segs: Vec<&str> = q.split(" > ").collect();
+    let subseq: Vec<usize> = (0..paths.len())
+        .filter(|&i| subsequence_matches(&q_segs, paths[i]))
+        .collect();
+    if let Some(r) = pick(subseq) {
         return r;
     }
     let sub: Vec<usize> = (0..paths.len())

@@ -2,14 +2,27 @@
 //!
 //! Line 1 is a [`Header`] (the tree as a node table, the run configuration
 //! and seed); then one [`TickRecord`] per tick (every visited node's status,
-//! the leaves halted, the blackboard entries written); optionally a final
-//! [`EndRecord`]. Each record carries a `"type"` tag: `header`, `tick`, `end`.
+//! the leaves halted, the blackboard entries written, why leaves failed);
+//! optionally a final [`EndRecord`]. Each record carries a `"type"` tag:
+//! `header`, `tick`, `end`.
 //!
 //! ```text
-//! {"type":"header","format":"canopy-trace","version":1,"main":"main","nodes":[...],"config":{...},"seed":1,"rate_hz":20.0}
+//! {"type":"header","format":"canopy-trace","version":2,"main":"main","nodes":[...],"config":{...},"seed":1,"rate_hz":20.0,"tree_hash":"sha256:..."}
 //! {"type":"tick","tick":0,"t":0.0,"nodes":[[0,"R"],[1,"S"]],"halted":[],"bb":{"policy":"rule"}}
-//! {"type":"end","tick":41,"t":2.05,"status":"success"}
+//! {"type":"tick","tick":7,"t":0.35,"nodes":[[0,"F"],[3,"F"]],"halted":[],"bb":{},"reasons":[[3,"tag lost at 0.53 m"]]}
+//! {"type":"end","tick":41,"t":2.05,"status":"failure"}
 //! ```
+//!
+//! # Versions
+//! - **2** (written now): node paths use names and subtree tree names
+//!   (`loader::path`); a tick may carry `reasons` (`[[node id, text]]`, the
+//!   failure reason of each leaf that failed in that tick and gave one) and
+//!   a `robot` object (free form, written by a per-tick hook of the
+//!   embedding program; absent when none is installed); the header may
+//!   carry `tree_hash` (the tree sources' digest, so a replay notices an
+//!   edited tree).
+//! - **1**: positional paths, no `reasons`, `robot` or `tree_hash`. Still
+//!   read: the new fields are optional.
 
 pub mod analyze;
 pub mod reader;
@@ -19,8 +32,11 @@ use serde::{Deserialize, Serialize};
 
 /// The value of the header's `format` field.
 pub const FORMAT: &str = "canopy-trace";
-/// The format version this crate writes and reads.
-pub const VERSION: u32 = 1;
+/// The format version this crate writes.
+pub const VERSION: u32 = 2;
+
+/// The format versions this crate reads.
+pub const READS_VERSIONS: &[u32] = &[1, 2];
 
 /// One line of a trace.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -47,6 +63,10 @@ pub struct Header {
     pub config: serde_json::Value,
     pub seed: u64,
     pub rate_hz: f64,
+    /// `sha256:<hex>` over the tree files as loaded (entry and includes, in
+    /// reading order); absent in version 1 and for trees built in memory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tree_hash: Option<String>,
 }
 
 /// One node of the header's node table.
@@ -136,6 +156,15 @@ pub struct TickRecord {
     pub halted: Vec<u32>,
     /// Blackboard entries written this tick (last write wins).
     pub bb: serde_json::Map<String, serde_json::Value>,
+    /// `(leaf id, reason)` for each leaf that failed this tick and said why
+    /// (version 2; omitted when empty).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub reasons: Vec<(u32, String)>,
+    /// The robot's state this tick, as the embedding program's per-tick
+    /// hook records it (version 2; omitted when no hook is installed). The
+    /// runtime does not interpret it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<serde_json::Value>,
 }
 
 /// How a run ended.

@@ -10,7 +10,7 @@
 //! such a line and keeps the error in [`TraceReader::truncation`], so a
 //! command can use the complete ticks and warn about the rest.
 
-use super::{EndRecord, Header, Record, TickRecord, FORMAT, VERSION};
+use super::{EndRecord, Header, Record, TickRecord, FORMAT, READS_VERSIONS, VERSION};
 use std::collections::HashSet;
 use std::fs::File;
 use std::io::{BufRead, BufReader};
@@ -37,7 +37,9 @@ pub enum TraceErrorKind {
     SecondHeader,
     #[error("not a canopy trace: format is `{0}`, expected `{FORMAT}`")]
     BadFormat(String),
-    #[error("trace format version {0} is not supported (this canopy reads version {VERSION})")]
+    #[error(
+        "trace format version {0} is not supported (this canopy reads versions 1 to {VERSION})"
+    )]
     UnsupportedVersion(u32),
     #[error("bad node table: {0}")]
     BadNodeTable(String),
@@ -128,6 +130,7 @@ impl<R: BufRead> TraceReader<R> {
                 config: serde_json::Value::Null,
                 seed: 0,
                 rate_hz: 0.0,
+                tree_hash: None,
             },
             last: None,
             ticks_read: 0,
@@ -295,6 +298,15 @@ impl<R: BufRead> TraceReader<R> {
                 }));
             }
         }
+        for &(id, _) in &t.reasons {
+            if id as usize >= count {
+                return Err(self.err(TraceErrorKind::UnknownNode {
+                    id,
+                    field: "reasons",
+                    count,
+                }));
+            }
+        }
         Ok(())
     }
 
@@ -354,7 +366,7 @@ fn check_header(h: &Header) -> Result<(), TraceErrorKind> {
     if h.format != FORMAT {
         return Err(TraceErrorKind::BadFormat(h.format.clone()));
     }
-    if h.version != VERSION {
+    if !READS_VERSIONS.contains(&h.version) {
         return Err(TraceErrorKind::UnsupportedVersion(h.version));
     }
     if !(h.rate_hz.is_finite() && h.rate_hz > 0.0) {

@@ -34,6 +34,8 @@ pub struct TickView<'a> {
     pub nodes: &'a [(u32, Status)],
     /// Leaves halted during the tick, in the order they were halted.
     pub halted: &'a [u32],
+    /// `(leaf, reason)` for leaves that failed this tick saying why.
+    pub reasons: &'a [(u32, String)],
     /// Blackboard entries written since the previous tick.
     pub bb: BbWrites<'a>,
 }
@@ -51,6 +53,8 @@ impl TickView<'_> {
                 .collect(),
             halted: self.halted.to_vec(),
             bb: self.bb.iter().map(|(k, v)| (k.to_string(), v)).collect(),
+            reasons: self.reasons.to_vec(),
+            robot: None,
         }
     }
 }
@@ -166,7 +170,22 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
         line.push(b':');
         serde_json::to_writer(&mut *line, &val).map_err(io::Error::other)?;
     }
-    line.extend_from_slice(b"}}\n");
+    line.push(b'}');
+    if !v.reasons.is_empty() {
+        line.extend_from_slice(b",\"reasons\":[");
+        for (i, (id, r)) in v.reasons.iter().enumerate() {
+            if i > 0 {
+                line.push(b',');
+            }
+            line.push(b'[');
+            line.extend_from_slice(num.format(*id).as_bytes());
+            line.push(b',');
+            serde_json::to_writer(&mut *line, r).map_err(io::Error::other)?;
+            line.push(b']');
+        }
+        line.push(b']');
+    }
+    line.extend_from_slice(b"}\n");
     Ok(())
 }
 
@@ -251,12 +270,19 @@ mod tests {
             (1, Status::Success),
             (7, Status::Failure),
         ];
-        for t in [0.0, 0.85, 1e-7, 12345.678] {
+        let reasons = vec![(7, "tag lost at 0.53 m \"x\"".to_string()), (9, "é".into())];
+        for (t, reasons) in [
+            (0.0, &reasons[..]),
+            (0.85, &[][..]),
+            (1e-7, &reasons[..1]),
+            (12345.678, &reasons[..]),
+        ] {
             let v = TickView {
                 tick: 17,
                 t,
                 nodes: &nodes,
                 halted: &[3, 4],
+                reasons,
                 bb: BbWrites {
                     bb: &bb,
                     slots: &slots,
@@ -283,6 +309,7 @@ mod tests {
             t: 0.0,
             nodes: &[(0, Status::Running)],
             halted: &[],
+            reasons: &[],
             bb: BbWrites {
                 bb: &bb,
                 slots: &[],

@@ -236,6 +236,7 @@ pub fn tree_set(root: NodeDef, on_finish: OnFinish) -> TreeSet {
         trees,
         main: "main".into(),
         files: vec![PathBuf::from("trees/test.yaml")],
+        digest: None,
     }
 }
 
