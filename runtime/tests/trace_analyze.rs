@@ -12,10 +12,10 @@
 //! Every expected number below is worked out by hand from that table.
 
 use canopy_runtime::trace::analyze::{
-    self, resolve_node, LookupError, Moment, NodeState, NodeView,
+    self, resolve_node, LookupError, Moment, NodeState, NodeView, Window,
 };
 use canopy_runtime::trace::reader::TraceReader;
-use canopy_runtime::trace::{EndStatus, TraceStatus};
+use canopy_runtime::trace::EndStatus;
 use serde_json::json;
 use std::io::BufReader;
 use std::path::PathBuf;
@@ -36,7 +36,7 @@ fn snapshot_at_a_tick_with_a_halt() {
     let mut r = open("small.jsonl");
     let s = analyze::snapshot(&mut r, Moment::Tick(3)).unwrap();
     assert_eq!((s.tick, s.t), (3, 0.3));
-    use TraceStatus::*;
+    use NodeState::*;
     assert_eq!(s.nodes[0], NodeView::Visited { status: Failure });
     assert_eq!(s.nodes[1], NodeView::Visited { status: Failure });
     assert_eq!(
@@ -74,7 +74,7 @@ fn snapshot_at_a_time() {
     assert_eq!(
         s.nodes[3],
         NodeView::Visited {
-            status: TraceStatus::Running
+            status: NodeState::Running
         }
     );
     // Halted at tick 3, not visited at 4: still shown as halted.
@@ -104,8 +104,10 @@ fn snapshot_out_of_range() {
         "{e}"
     );
     assert!(e.to_string().contains("small.jsonl"));
-    let e = analyze::snapshot(&mut open("small.jsonl"), Moment::Time(0.75)).unwrap_err();
-    assert!(matches!(e, AnalyzeError::AfterEnd { .. }), "{e}");
+    // A time past the end is the last tick, said so.
+    let s = analyze::snapshot(&mut open("small.jsonl"), Moment::Time(0.75)).unwrap();
+    assert_eq!(s.tick, 6);
+    assert!(s.past_end);
     let e = analyze::snapshot(&mut open("small.jsonl"), Moment::Time(-1.0)).unwrap_err();
     assert!(
         matches!(e, AnalyzeError::BeforeStart { first_tick: 0, .. }),
@@ -140,7 +142,7 @@ fn rendered_snapshot_is_an_indented_tree() {
 #[test]
 fn transitions_of_a_leaf_and_of_a_halted_node() {
     use NodeState::*;
-    let t = analyze::transitions(&mut open("small.jsonl"), 3).unwrap();
+    let t = analyze::transitions(&mut open("small.jsonl"), 3, Window::all(), None).unwrap();
     let got: Vec<_> = t.iter().map(|x| (x.tick, x.from, x.to)).collect();
     assert_eq!(
         got,
@@ -152,7 +154,7 @@ fn transitions_of_a_leaf_and_of_a_halted_node() {
         ]
     );
     assert!(close(t[2].t, 0.4));
-    let t = analyze::transitions(&mut open("small.jsonl"), 4).unwrap();
+    let t = analyze::transitions(&mut open("small.jsonl"), 4, Window::all(), None).unwrap();
     let got: Vec<_> = t.iter().map(|x| (x.tick, x.from, x.to)).collect();
     assert_eq!(
         got,
@@ -168,7 +170,7 @@ fn transitions_of_a_leaf_and_of_a_halted_node() {
 #[test]
 fn stats_by_hand() {
     let mut r = open("small.jsonl");
-    let s = analyze::stats(&mut r).unwrap();
+    let s = analyze::stats(&mut r, Window::all()).unwrap();
     assert_eq!(s.ticks, 7);
     assert_eq!((s.first_tick, s.last_tick), (Some(0), Some(6)));
     assert!(close(s.duration, 0.6));
@@ -205,7 +207,7 @@ fn stats_by_hand() {
 #[test]
 fn running_in_the_last_tick_counts_one_period() {
     // small-prefix ends at tick 4 with the root, sequence and approach Running.
-    let s = analyze::stats(&mut open("small-prefix.jsonl")).unwrap();
+    let s = analyze::stats(&mut open("small-prefix.jsonl"), Window::all()).unwrap();
     assert!(
         close(s.nodes[3].time_running, 0.3),
         "0.2 (t0,t1) + 0.1 (t4)"
@@ -244,12 +246,12 @@ fn diff_finds_header_and_first_tick_divergence() {
         vec![
             (
                 "main > reactive_sequence[1] > sequence[0] > tag_approach",
-                Some(TraceStatus::Success),
-                Some(TraceStatus::Running)
+                Some(NodeState::Success),
+                Some(NodeState::Running)
             ),
             (
                 "main > reactive_sequence[1] > sequence[1] > wait",
-                Some(TraceStatus::Running),
+                Some(NodeState::Running),
                 None
             ),
         ]
@@ -321,11 +323,11 @@ fn node_lookup() {
 #[test]
 fn halts_by_the_end_of_the_run_count_in_stats_and_transitions() {
     // small-stopped: small-prefix plus an end record halting tag_approach (3).
-    let s = analyze::stats(&mut open("small-stopped.jsonl")).unwrap();
+    let s = analyze::stats(&mut open("small-stopped.jsonl"), Window::all()).unwrap();
     assert_eq!(s.end, Some(EndStatus::Halted));
     assert_eq!(s.nodes[3].halts, 1);
     assert_eq!(s.nodes[4].halts, 1, "the halt at tick 3 only");
-    let t = analyze::transitions(&mut open("small-stopped.jsonl"), 3).unwrap();
+    let t = analyze::transitions(&mut open("small-stopped.jsonl"), 3, Window::all(), None).unwrap();
     let last = t.last().unwrap();
     assert_eq!(
         (last.tick, last.from, last.to),
@@ -340,4 +342,184 @@ fn halts_by_the_end_of_the_run_count_in_stats_and_transitions() {
     let d = r.divergence.unwrap();
     assert_eq!(d.index, 5);
     assert_eq!((d.end_a, d.end_b), (None, Some(EndStatus::Halted)));
+}
+
+// ------------------------------------------------ version 2 (small-v2.jsonl)
+//
+// id path                                                   ticks 0..5 (10 Hz; t3 = 0.30000000000000004)
+// 0  main > guard                                           R R F R R F
+// 1  main > guard[0] > gate_open                            S S F S S S   (t2: "gate closed")
+// 2  main > guard[1] > approach                             R R - R R F
+// 3  main > guard[1] > approach > sequence                  R R - R R F
+// 4  main > guard[1] > approach > sequence[0] > tag_approach R S - S - -  (writes tag_pose)
+// 5  main > guard[1] > approach > sequence[1] > grasp        - R h R R F  (t5: "grasp slipped at 0.12 m")
+
+#[test]
+fn version_1_and_2_both_read() {
+    assert_eq!(open("small.jsonl").header().version, 1);
+    let r = open("small-v2.jsonl");
+    assert_eq!(r.header().version, 2);
+    assert!(r
+        .header()
+        .tree_hash
+        .as_deref()
+        .unwrap()
+        .starts_with("sha256:"));
+    assert_eq!(r.header().nodes[4].writes, vec!["tag_pose".to_string()]);
+}
+
+#[test]
+fn named_paths_resolve_by_named_ancestors() {
+    let r = open("small-v2.jsonl");
+    let h = r.header();
+    assert_eq!(resolve_node(h, "approach/tag_approach").unwrap(), 4);
+    assert_eq!(resolve_node(h, "guard > approach > grasp").unwrap(), 5);
+    assert_eq!(resolve_node(h, "guard/gate_open").unwrap(), 1);
+    assert_eq!(resolve_node(h, "approach").unwrap(), 2, "suffix");
+    // The positional form still works.
+    assert_eq!(
+        resolve_node(h, "guard[1] > approach > sequence[0] > tag_approach").unwrap(),
+        4
+    );
+    assert!(matches!(
+        resolve_node(h, "approach/nothing"),
+        Err(LookupError::Unknown { .. })
+    ));
+}
+
+#[test]
+fn reasons_reach_snapshot_transitions_and_events() {
+    let mut r = open("small-v2.jsonl");
+    let s = analyze::snapshot(&mut r, Moment::Tick(2)).unwrap();
+    assert_eq!(s.reasons.get(&1).map(String::as_str), Some("gate closed"));
+    let text = analyze::render_snapshot(r.header(), &s);
+    assert!(text.contains("because: gate closed"), "{text}");
+
+    let t = analyze::transitions(&mut open("small-v2.jsonl"), 5, Window::all(), None).unwrap();
+    let last = t.last().unwrap();
+    assert_eq!(last.to, NodeState::Failure);
+    assert_eq!(last.reason.as_deref(), Some("grasp slipped at 0.12 m"));
+
+    // Failures where they started: the leaves, not the composites above.
+    let ev = analyze::events(
+        &mut open("small-v2.jsonl"),
+        NodeState::Failure,
+        Window::all(),
+        true,
+    )
+    .unwrap();
+    let got: Vec<_> = ev
+        .iter()
+        .map(|e| (e.tick, e.id, e.reason.as_deref()))
+        .collect();
+    assert_eq!(
+        got,
+        vec![
+            (2, 1, Some("gate closed")),
+            (5, 5, Some("grasp slipped at 0.12 m"))
+        ]
+    );
+    // Every failing node, in a window.
+    let w = Window {
+        from_t: Some(0.45),
+        ..Window::all()
+    };
+    let ev = analyze::events(&mut open("small-v2.jsonl"), NodeState::Failure, w, false).unwrap();
+    let ids: Vec<u32> = ev.iter().map(|e| e.id).collect();
+    assert_eq!(ids, vec![0, 2, 3, 5]);
+}
+
+#[test]
+fn transitions_list_every_activation() {
+    use NodeState::*;
+    // tag_approach succeeds at t1 and again (a new activation) at t3.
+    let t = analyze::transitions(&mut open("small-v2.jsonl"), 4, Window::all(), None).unwrap();
+    let got: Vec<_> = t.iter().map(|x| (x.tick, x.from, x.to)).collect();
+    assert_eq!(
+        got,
+        vec![
+            (0, None, Running),
+            (1, Some(Running), Success),
+            (3, Some(Success), Success)
+        ]
+    );
+    // Filtered by status and window.
+    let w = Window {
+        from_tick: Some(2),
+        ..Window::all()
+    };
+    let t = analyze::transitions(&mut open("small-v2.jsonl"), 4, w, Some(Success)).unwrap();
+    assert_eq!(t.len(), 1);
+    assert_eq!(t[0].tick, 3);
+}
+
+#[test]
+fn time_lands_on_the_tick_despite_float_drift_and_past_the_end_is_the_last_tick() {
+    // Tick 3 is stamped 0.30000000000000004; 0.3 means that tick.
+    let s = analyze::snapshot(&mut open("small-v2.jsonl"), Moment::Time(0.3)).unwrap();
+    assert_eq!(s.tick, 3);
+    let s = analyze::snapshot(&mut open("small-v2.jsonl"), Moment::Time(99.0)).unwrap();
+    assert_eq!((s.tick, s.past_end), (5, true));
+    let s = analyze::snapshot(&mut open("small-v2.jsonl"), Moment::Last).unwrap();
+    assert_eq!((s.tick, s.past_end), (5, false));
+}
+
+#[test]
+fn blackboard_history_names_the_writers() {
+    let h = analyze::bb_history(&mut open("small-v2.jsonl"), "tag_pose", Window::all()).unwrap();
+    let got: Vec<_> = h.iter().map(|w| (w.tick, w.value.clone())).collect();
+    assert_eq!(got, vec![(1, json!([1.0, 2.0])), (3, json!([1.0, 3.0]))]);
+    assert_eq!(
+        h[0].writers,
+        vec!["main > guard[1] > approach > sequence[0] > tag_approach".to_string()]
+    );
+    // Written by the program (no leaf writes `policy`).
+    let h = analyze::bb_history(&mut open("small-v2.jsonl"), "policy", Window::all()).unwrap();
+    assert_eq!(h.len(), 1);
+    assert!(h[0].writers.is_empty());
+}
+
+#[test]
+fn stats_over_a_window() {
+    let w = Window {
+        from_tick: Some(3),
+        to_tick: Some(4),
+        ..Window::all()
+    };
+    let s = analyze::stats(&mut open("small-v2.jsonl"), w).unwrap();
+    assert_eq!(s.ticks, 2);
+    assert_eq!(s.nodes[1].success, 2);
+    assert_eq!(s.nodes[5].failure, 0);
+    assert_eq!(s.end, None, "the end lies outside the window");
+}
+
+#[test]
+fn diff_puts_behaviour_first_and_counts_moved_nodes() {
+    // The same run with the tree written elsewhere: only locations differ.
+    let text = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/traces/small-v2.jsonl"),
+    )
+    .unwrap();
+    let moved = text.replace("\"line\":10", "\"line\":20");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("moved.jsonl");
+    std::fs::write(&p, moved).unwrap();
+    let r = analyze::diff(
+        &mut open("small-v2.jsonl"),
+        &mut TraceReader::open(&p).unwrap(),
+    )
+    .unwrap();
+    assert!(r.divergence.is_none());
+    assert_eq!(r.header.len(), 1);
+    assert!(r.header[0].location_only);
+    let out = analyze::render_diff(&r, "a", "b");
+    assert!(out.starts_with("behaviour is identical"), "{out}");
+    assert!(
+        out.contains("1 node(s) are the same but written elsewhere"),
+        "{out}"
+    );
+    // Statuses in --json are words.
+    let d = analyze::diff(&mut open("small.jsonl"), &mut open("small-diverge.jsonl")).unwrap();
+    let j = serde_json::to_value(&d).unwrap();
+    assert_eq!(j["divergence"]["nodes"][0]["a"], json!("success"));
 }

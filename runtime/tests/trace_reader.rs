@@ -257,13 +257,13 @@ mod fuzz {
         if let Ok(mut r) =
             TraceReader::new(bytes, "fuzz.jsonl").map(|r| r.allow_truncated_tail(true))
         {
-            let _ = analyze::stats(&mut r);
+            let _ = analyze::stats(&mut r, analyze::Window::all());
         }
         if let Ok(mut r) = TraceReader::new(bytes, "fuzz.jsonl") {
             let _ = analyze::snapshot(&mut r, analyze::Moment::Tick(3));
         }
         if let Ok(mut r) = TraceReader::new(bytes, "fuzz.jsonl") {
-            let _ = analyze::transitions(&mut r, 0);
+            let _ = analyze::transitions(&mut r, 0, analyze::Window::all(), None);
         }
         if let (Ok(mut a), Ok(mut b)) = (
             TraceReader::new(bytes, "a.jsonl"),

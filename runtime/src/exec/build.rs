@@ -130,6 +130,7 @@ impl<'r, C> Builder<'r, C> {
             path,
             loc: def.loc.clone(),
             end: id + 1,
+            writes: Vec::new(),
         });
         self.defs.push(def);
         self.kids.push(Vec::new());
@@ -404,11 +405,11 @@ fn check_count(name: &str, v: Option<u32>, path: &str) -> Result<(), BuildError>
 /// with its type and the first node path that declared it.
 fn collect_keys<C>(
     registry: &Registry<C>,
-    nodes: &[NodeMeta],
+    nodes: &mut [NodeMeta],
     defs: &[&NodeDef],
 ) -> Result<BTreeMap<String, (BbType, String)>, BuildError> {
     let mut keys: BTreeMap<String, (BbType, String)> = BTreeMap::new();
-    for (meta, def) in nodes.iter().zip(defs) {
+    for (meta, def) in nodes.iter_mut().zip(defs) {
         let NodeKind::Leaf {
             type_name, ports, ..
         } = &def.kind
@@ -469,6 +470,9 @@ fn collect_keys<C>(
                     keys.insert(key.to_string(), (p.ty, meta.path.clone()));
                 }
             }
+            if p.dir != PortDir::In && !meta.writes.iter().any(|w| w == key) {
+                meta.writes.push(key.to_string());
+            }
         }
     }
     Ok(keys)
@@ -505,7 +509,7 @@ impl<C> Tree<C> {
 
         // Blackboard: one slot per key, in key order (so the trace's `bb`
         // objects come out sorted).
-        let keys = collect_keys(registry, &b.nodes, &b.defs)?;
+        let keys = collect_keys(registry, &mut b.nodes, &b.defs)?;
         let slot_of: BTreeMap<&str, u32> = keys
             .keys()
             .enumerate()

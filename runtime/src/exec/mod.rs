@@ -79,6 +79,8 @@ pub struct NodeMeta {
     /// One past the last id of this node's subtree: its descendants are
     /// `id + 1 .. end`.
     pub end: u32,
+    /// Blackboard keys this leaf's output ports write.
+    pub writes: Vec<String>,
 }
 
 impl NodeMeta {
@@ -94,6 +96,7 @@ impl NodeMeta {
             file: self.loc.file.display().to_string(),
             line: self.loc.line,
             col: self.loc.col,
+            writes: self.writes.clone(),
         }
     }
 }

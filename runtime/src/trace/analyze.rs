@@ -1,6 +1,11 @@
 //! What the `canopy trace` commands compute from a trace: the tree's state
-//! at a moment, a node's transitions, per-node statistics, and the first
-//! divergence of two traces. Each function streams the ticks once.
+//! at a moment, a node's activations, every failure in a window, one
+//! blackboard key's history, per-node statistics, and the first divergence
+//! of two traces. Each function streams the ticks once.
+//!
+//! Statuses in every output here (and so in every `--json`) are the words
+//! `success`, `failure`, `running`, `halted` ([`NodeState`]); the trace file
+//! itself keeps its one-letter codes.
 
 use super::reader::{TraceError, TraceReader};
 use super::{EndRecord, EndStatus, Header, NodeInfo, TickRecord, TraceStatus};
@@ -13,8 +18,11 @@ use std::io::BufRead;
 pub enum Moment {
     /// The tick with this number (or the last tick before it when ticks skip).
     Tick(u64),
-    /// The last tick at or before this time, seconds.
+    /// The last tick at or before this time, seconds (a time past the end
+    /// is the last tick).
     Time(f64),
+    /// The last tick of the trace.
+    Last,
 }
 
 impl std::fmt::Display for Moment {
@@ -22,7 +30,42 @@ impl std::fmt::Display for Moment {
         match self {
             Moment::Tick(n) => write!(f, "tick {n}"),
             Moment::Time(t) => write!(f, "time {t} s"),
+            Moment::Last => write!(f, "the last tick"),
         }
+    }
+}
+
+/// Tick times are sums of periods and carry rounding error: a time typed
+/// as `112.35` must land on the tick stamped `112.35000000000001`.
+pub const TIME_EPS: f64 = 1e-6;
+
+/// A window of a run: ticks whose time and number lie within every bound
+/// given (bounds inclusive; `None` is open).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Window {
+    pub from_t: Option<f64>,
+    pub to_t: Option<f64>,
+    pub from_tick: Option<u64>,
+    pub to_tick: Option<u64>,
+}
+
+impl Window {
+    /// The whole run.
+    pub fn all() -> Window {
+        Window::default()
+    }
+
+    /// Whether the tick is inside the window.
+    pub fn contains(&self, tick: u64, t: f64) -> bool {
+        self.from_t.map_or(true, |f| t + TIME_EPS >= f)
+            && self.to_t.map_or(true, |x| t <= x + TIME_EPS)
+            && self.from_tick.map_or(true, |f| tick >= f)
+            && self.to_tick.map_or(true, |x| tick <= x)
+    }
+
+    /// Whether every later tick is past the window (reading may stop).
+    pub fn is_past(&self, tick: u64, t: f64) -> bool {
+        self.to_t.is_some_and(|x| t > x + TIME_EPS) || self.to_tick.is_some_and(|x| tick > x)
     }
 }
 
@@ -251,9 +294,9 @@ pub enum NodeView {
     /// Not visited at or before the moment.
     NeverVisited,
     /// Visited at the moment's tick.
-    Visited { status: TraceStatus },
+    Visited { status: NodeState },
     /// Last visited at an earlier tick, returning `status`.
-    Earlier { status: TraceStatus, tick: u64 },
+    Earlier { status: NodeState, tick: u64 },
     /// Halted at `tick` (at or after its last visit) and not visited since.
     Halted { tick: u64, this_tick: bool },
 }
@@ -274,6 +317,12 @@ pub struct Snapshot {
     /// Indexed by node id.
     pub nodes: Vec<NodeView>,
     pub bb: BTreeMap<String, BbEntry>,
+    /// Why leaves failed in this tick, by node id.
+    pub reasons: BTreeMap<u32, String>,
+    /// The robot record of this tick, when the trace has one.
+    pub robot: Option<serde_json::Value>,
+    /// The moment asked for lies past the last tick (this is the last tick).
+    pub past_end: bool,
 }
 
 /// Replays `r` up to `at` and returns the state then. Reads no further
@@ -287,19 +336,24 @@ pub fn snapshot<R: BufRead>(r: &mut TraceReader<R>, at: Moment) -> Result<Snapsh
     let mut first: Option<(u64, f64)> = None;
     let file = r.file().display().to_string();
     let mut saw_later = false;
+    let mut reasons = BTreeMap::new();
+    let mut robot = None;
     while let Some(tk) = r.next_tick()? {
         if first.is_none() {
             first = Some((tk.tick, tk.t));
         }
         let past = match at {
             Moment::Tick(k) => tk.tick > k,
-            Moment::Time(t) => tk.t > t,
+            Moment::Time(t) => tk.t > t + TIME_EPS,
+            Moment::Last => false,
         };
         if past {
             saw_later = true;
             break;
         }
         apply(&tk, &mut last_visit, &mut last_halt, &mut bb);
+        reasons = tk.reasons.iter().cloned().collect();
+        robot = tk.robot;
         cur = Some((tk.tick, tk.t));
     }
     let Some((first_tick, first_t)) = first else {
@@ -313,25 +367,37 @@ pub fn snapshot<R: BufRead>(r: &mut TraceReader<R>, at: Moment) -> Result<Snapsh
             first_t,
         });
     };
-    // A moment past the last tick is a mistake, not "the state at the end";
-    // a time within the last tick's period still belongs to that tick.
-    let beyond = !saw_later
+    // A tick number past the last tick is a mistake; a time past the end
+    // is "the state at the end" (said in `past_end`; a time within the
+    // last tick's period belongs to that tick anyway).
+    let past_end = !saw_later
         && match at {
-            Moment::Tick(k) => k > tick,
+            Moment::Tick(k) => {
+                if k > tick {
+                    return Err(AnalyzeError::AfterEnd {
+                        file,
+                        moment: at,
+                        last_tick: tick,
+                        last_t: t,
+                    });
+                }
+                false
+            }
             Moment::Time(x) => x - t >= 1.0 / r.header().rate_hz,
+            Moment::Last => false,
         };
-    if beyond {
-        return Err(AnalyzeError::AfterEnd {
-            file,
-            moment: at,
-            last_tick: tick,
-            last_t: t,
-        });
-    }
     let nodes = (0..n)
         .map(|i| view(last_visit[i], last_halt[i], tick))
         .collect();
-    Ok(Snapshot { tick, t, nodes, bb })
+    Ok(Snapshot {
+        tick,
+        t,
+        nodes,
+        bb,
+        reasons,
+        robot,
+        past_end,
+    })
 }
 
 fn apply(
@@ -368,8 +434,13 @@ fn view(visit: Option<(u64, TraceStatus)>, halt: Option<u64>, now: u64) -> NodeV
             tick: ht,
             this_tick: ht == now,
         },
-        (Some((vt, status)), _) if vt == now => NodeView::Visited { status },
-        (Some((vt, status)), _) => NodeView::Earlier { status, tick: vt },
+        (Some((vt, status)), _) if vt == now => NodeView::Visited {
+            status: status.into(),
+        },
+        (Some((vt, status)), _) => NodeView::Earlier {
+            status: status.into(),
+            tick: vt,
+        },
         (None, None) => NodeView::NeverVisited,
     }
 }
@@ -380,8 +451,15 @@ pub fn render_snapshot(header: &Header, s: &Snapshot) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "tree `{}` at tick {}, t = {:.3} s",
-        header.main, s.tick, s.t
+        "tree `{}` at tick {}, t = {:.3} s{}",
+        header.main,
+        s.tick,
+        s.t,
+        if s.past_end {
+            " (the trace ends here)"
+        } else {
+            ""
+        }
     );
     let rows: Vec<(String, &NodeInfo, &NodeView)> = preorder(header)
         .into_iter()
@@ -409,6 +487,12 @@ pub fn render_snapshot(header: &Header, s: &Snapshot) -> String {
         };
         let loc = format!("{}:{}", node.file, node.line);
         let _ = writeln!(out, "  {label:<width$}  {}  {loc}", state.trim_end());
+        if let Some(why) = s.reasons.get(&node.id) {
+            let _ = writeln!(out, "  {:width$}    because: {why}", "");
+        }
+    }
+    if let Some(robot) = &s.robot {
+        let _ = writeln!(out, "robot: {robot}");
     }
     if s.bb.is_empty() {
         let _ = writeln!(out, "blackboard: (empty)");
@@ -454,54 +538,227 @@ impl From<TraceStatus> for NodeState {
     }
 }
 
-/// A change of a node's state: a visit returning another status than the
-/// node's previous one, or a halt. `from` is `None` at the first visit.
+/// One step of a node's history: an activation (a visit after it had
+/// finished, been halted or never run: every activation is listed, also
+/// one that ends with the same status as the one before), a change of
+/// status while active, or a halt. `from` is `None` at the first visit.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Transition {
     pub tick: u64,
     pub t: f64,
     pub from: Option<NodeState>,
     pub to: NodeState,
+    /// Why the leaf failed, when `to` is `failure` and it said.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
 }
 
-/// Every state change of node `id`.
+/// Every activation and state change of node `id` inside `window`,
+/// optionally only those ending in `status`.
 pub fn transitions<R: BufRead>(
     r: &mut TraceReader<R>,
     id: u32,
+    window: Window,
+    status: Option<NodeState>,
 ) -> Result<Vec<Transition>, TraceError> {
     let mut out = Vec::new();
     let mut state: Option<NodeState> = None;
+    let keep = |to: NodeState| status.map_or(true, |s| s == to);
     while let Some(tk) = r.next_tick()? {
-        let mut push = |to: NodeState, state: &mut Option<NodeState>| {
-            if *state != Some(to) {
+        if window.is_past(tk.tick, tk.t) {
+            break;
+        }
+        let inside = window.contains(tk.tick, tk.t);
+        let mut push = |to: NodeState, state: &mut Option<NodeState>, reason: Option<String>| {
+            // Running -> Running is the same activation; anything else is
+            // a change, or a new activation after the node finished.
+            let same = *state == Some(to) && to == NodeState::Running;
+            if !same && inside && keep(to) {
                 out.push(Transition {
                     tick: tk.tick,
                     t: tk.t,
                     from: *state,
                     to,
+                    reason,
                 });
-                *state = Some(to);
             }
+            *state = Some(to);
         };
         if let Some(&(_, s)) = tk.nodes.iter().find(|(n, _)| *n == id) {
-            push(s.into(), &mut state);
+            let reason = tk
+                .reasons
+                .iter()
+                .find(|(n, _)| *n == id)
+                .map(|(_, r)| r.clone());
+            push(s.into(), &mut state, reason);
         }
         if tk.halted.contains(&id) {
-            push(NodeState::Halted, &mut state);
+            push(NodeState::Halted, &mut state, None);
         }
     }
     // Leaves halted by the end of the run itself (tick limit, error).
     if let Some(e) = r.end() {
-        if e.halted.contains(&id) && state != Some(NodeState::Halted) {
+        if e.halted.contains(&id)
+            && state != Some(NodeState::Halted)
+            && window.contains(e.tick, e.t)
+            && keep(NodeState::Halted)
+        {
             out.push(Transition {
                 tick: e.tick,
                 t: e.t,
                 from: state,
                 to: NodeState::Halted,
+                reason: None,
             });
         }
     }
     Ok(out)
+}
+
+// ------------------------------------------------------------- events
+
+/// A node returning a status (or being halted) at a tick.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Event {
+    pub tick: u64,
+    pub t: f64,
+    pub id: u32,
+    pub path: String,
+    pub status: NodeState,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// Every visit returning `status` (or, for `halted`, every halt) inside
+/// `window`, in tick order then node id. With `origins_only`, a node is
+/// left out when one of its children returned the same status in the same
+/// tick: for failures that keeps where each failure started (a leaf, a
+/// timeout firing, an inverter) and drops the composites it propagated
+/// through.
+pub fn events<R: BufRead>(
+    r: &mut TraceReader<R>,
+    status: NodeState,
+    window: Window,
+    origins_only: bool,
+) -> Result<Vec<Event>, TraceError> {
+    let header = r.header().clone();
+    let mut out = Vec::new();
+    let mut same_below = vec![0u64; header.nodes.len()];
+    let push = |out: &mut Vec<Event>, tick: u64, t: f64, id: u32, reason: Option<String>| {
+        out.push(Event {
+            tick,
+            t,
+            id,
+            path: header.nodes[id as usize].path.clone(),
+            status,
+            reason,
+        });
+    };
+    while let Some(tk) = r.next_tick()? {
+        if window.is_past(tk.tick, tk.t) {
+            break;
+        }
+        if !window.contains(tk.tick, tk.t) {
+            continue;
+        }
+        if status == NodeState::Halted {
+            for &id in &tk.halted {
+                push(&mut out, tk.tick, tk.t, id, None);
+            }
+            continue;
+        }
+        // Ticks are numbered from 0: mark with tick + 1 so 0 means unset.
+        for &(id, s) in &tk.nodes {
+            if NodeState::from(s) == status {
+                if let Some(p) = header.nodes[id as usize].parent {
+                    same_below[p as usize] = tk.tick + 1;
+                }
+            }
+        }
+        for &(id, s) in &tk.nodes {
+            if NodeState::from(s) == status {
+                if origins_only && same_below[id as usize] == tk.tick + 1 {
+                    continue;
+                }
+                let reason = tk
+                    .reasons
+                    .iter()
+                    .find(|(n, _)| *n == id)
+                    .map(|(_, r)| r.clone());
+                push(&mut out, tk.tick, tk.t, id, reason);
+            }
+        }
+    }
+    if status == NodeState::Halted {
+        if let Some(e) = r.end().cloned() {
+            if window.contains(e.tick, e.t) {
+                for &id in &e.halted {
+                    push(&mut out, e.tick, e.t, id, None);
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+// ---------------------------------------------------------- blackboard
+
+/// One write of a blackboard key.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BbWrite {
+    pub tick: u64,
+    pub t: f64,
+    pub value: serde_json::Value,
+    /// The leaves visited in that tick whose output ports write the key
+    /// (empty: the embedding program wrote it, e.g. the run's initial
+    /// entries). Version 1 traces do not say, so this is always empty there.
+    pub writers: Vec<String>,
+}
+
+/// Every write of `key` inside `window`.
+pub fn bb_history<R: BufRead>(
+    r: &mut TraceReader<R>,
+    key: &str,
+    window: Window,
+) -> Result<Vec<BbWrite>, TraceError> {
+    let header = r.header().clone();
+    let mut out = Vec::new();
+    while let Some(tk) = r.next_tick()? {
+        if window.is_past(tk.tick, tk.t) {
+            break;
+        }
+        if !window.contains(tk.tick, tk.t) {
+            continue;
+        }
+        let Some(v) = tk.bb.get(key) else { continue };
+        let writers = tk
+            .nodes
+            .iter()
+            .map(|&(id, _)| &header.nodes[id as usize])
+            .filter(|n| n.writes.iter().any(|w| w == key))
+            .map(|n| n.path.clone())
+            .collect();
+        out.push(BbWrite {
+            tick: tk.tick,
+            t: tk.t,
+            value: v.clone(),
+            writers,
+        });
+    }
+    Ok(out)
+}
+
+/// Every blackboard key a trace mentions (written in a tick, or written by
+/// a leaf according to the header), sorted.
+pub fn bb_keys(header: &Header) -> Vec<String> {
+    let mut keys: Vec<String> = header
+        .nodes
+        .iter()
+        .flat_map(|n| n.writes.iter().cloned())
+        .collect();
+    keys.sort();
+    keys.dedup();
+    keys
 }
 
 // ---------------------------------------------------------------- stats
@@ -534,8 +791,8 @@ pub struct TraceStats {
     pub nodes: Vec<NodeStats>,
 }
 
-/// Computes [`TraceStats`] in one pass.
-pub fn stats<R: BufRead>(r: &mut TraceReader<R>) -> Result<TraceStats, TraceError> {
+/// Computes [`TraceStats`] over the ticks inside `window`, in one pass.
+pub fn stats<R: BufRead>(r: &mut TraceReader<R>, window: Window) -> Result<TraceStats, TraceError> {
     let mut nodes: Vec<NodeStats> = r
         .header()
         .nodes
@@ -556,7 +813,15 @@ pub fn stats<R: BufRead>(r: &mut TraceReader<R>) -> Result<TraceStats, TraceErro
     let mut prev_t: Option<f64> = None;
     let (mut ticks, mut first_tick, mut last_tick, mut first_t) = (0u64, None, None, 0.0);
     let mut last_t = 0.0;
+    let mut cut = false;
     while let Some(tk) = r.next_tick()? {
+        if window.is_past(tk.tick, tk.t) {
+            cut = true;
+            break;
+        }
+        if !window.contains(tk.tick, tk.t) {
+            continue;
+        }
         if let Some(pt) = prev_t {
             let dt = tk.t - pt;
             for &id in &running_prev {
@@ -590,7 +855,7 @@ pub fn stats<R: BufRead>(r: &mut TraceReader<R>) -> Result<TraceStats, TraceErro
     for &id in &running_prev {
         nodes[id as usize].time_running += period;
     }
-    if let Some(e) = r.end() {
+    if let Some(e) = r.end().filter(|e| !cut && window.contains(e.tick, e.t)) {
         for &id in &e.halted {
             nodes[id as usize].halts += 1;
         }
@@ -600,7 +865,7 @@ pub fn stats<R: BufRead>(r: &mut TraceReader<R>) -> Result<TraceStats, TraceErro
         first_tick,
         last_tick,
         duration: if ticks > 0 { last_t - first_t } else { 0.0 },
-        end: r.end().map(|e| e.status),
+        end: r.end().filter(|_| !cut).map(|e| e.status),
         nodes,
     })
 }
@@ -659,14 +924,17 @@ pub struct HeaderDiff {
     pub field: String,
     pub a: serde_json::Value,
     pub b: serde_json::Value,
+    /// Only where a node is written differs (file, line, column): the
+    /// same node, moved in the source. Not a behavioural difference.
+    pub location_only: bool,
 }
 
 /// A node whose status differs at the divergent tick (`None`: not visited).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct NodeDiff {
     pub path: String,
-    pub a: Option<TraceStatus>,
-    pub b: Option<TraceStatus>,
+    pub a: Option<NodeState>,
+    pub b: Option<NodeState>,
 }
 
 /// A blackboard write that differs at the divergent tick (`None`: not written).
@@ -787,26 +1055,25 @@ fn diff_ticks(
     paths_a: &[String],
     paths_b: &[String],
 ) -> Option<Divergence> {
-    let statuses = |t: Option<&TickRecord>, paths: &[String]| -> BTreeMap<String, TraceStatus> {
+    let statuses = |t: Option<&TickRecord>, paths: &[String]| -> BTreeMap<String, NodeState> {
         t.map(|t| {
             t.nodes
                 .iter()
-                .map(|&(id, s)| (paths[id as usize].clone(), s))
+                .map(|&(id, s)| (paths[id as usize].clone(), s.into()))
                 .collect()
         })
         .unwrap_or_default()
     };
-    let halts = |t: Option<&TickRecord>, paths: &[String]| -> BTreeMap<String, TraceStatus> {
-        // Marked Running: a halted node was running before the halt.
+    let halts = |t: Option<&TickRecord>, paths: &[String]| -> BTreeMap<String, NodeState> {
         t.map(|t| {
             t.halted
                 .iter()
-                .map(|&id| (paths[id as usize].clone(), TraceStatus::Running))
+                .map(|&id| (paths[id as usize].clone(), NodeState::Halted))
                 .collect()
         })
         .unwrap_or_default()
     };
-    let cmp = |x: BTreeMap<String, TraceStatus>, y: BTreeMap<String, TraceStatus>| {
+    let cmp = |x: BTreeMap<String, NodeState>, y: BTreeMap<String, NodeState>| {
         let mut keys: Vec<&String> = x.keys().chain(y.keys()).collect();
         keys.sort();
         keys.dedup();
@@ -872,10 +1139,12 @@ fn diff_headers(a: &Header, b: &Header) -> Vec<HeaderDiff> {
                 field: name.to_string(),
                 a: x,
                 b: y,
+                location_only: false,
             });
         }
     };
     field("version", json!(a.version), json!(b.version));
+    field("tree_hash", json!(a.tree_hash), json!(b.tree_hash));
     field("main", json!(a.main), json!(b.main));
     field("seed", json!(a.seed), json!(b.seed));
     field("rate_hz", json!(a.rate_hz), json!(b.rate_hz));
@@ -892,6 +1161,8 @@ fn diff_headers(a: &Header, b: &Header) -> Vec<HeaderDiff> {
             "file": n.file, "line": n.line, "col": n.col,
         }),
     };
+    let what =
+        |n: Option<&&NodeInfo>| n.map(|n| (n.kind.clone(), n.leaf_type.clone(), n.name.clone()));
     let mut paths: Vec<&str> = na.keys().chain(nb.keys()).copied().collect();
     paths.sort();
     paths.dedup();
@@ -902,6 +1173,7 @@ fn diff_headers(a: &Header, b: &Header) -> Vec<HeaderDiff> {
                 field: format!("nodes/{p}"),
                 a: x,
                 b: y,
+                location_only: what(na.get(p)) == what(nb.get(p)),
             });
         }
     }
@@ -935,12 +1207,15 @@ fn json_diff(
             field: prefix.to_string(),
             a: a.clone(),
             b: b.clone(),
+            location_only: false,
         }),
         _ => {}
     }
 }
 
-/// Renders a diff report for people.
+/// Renders a diff report for people: the first behavioural divergence
+/// first (by node path), then the header fields that differ, with nodes
+/// that only moved in their source file counted, not listed.
 pub fn render_diff(r: &DiffReport, name_a: &str, name_b: &str) -> String {
     use std::fmt::Write;
     let mut out = String::new();
@@ -948,16 +1223,36 @@ pub fn render_diff(r: &DiffReport, name_a: &str, name_b: &str) -> String {
         let _ = writeln!(out, "traces are identical ({} ticks)", r.ticks_compared);
         return out;
     }
-    if !r.header.is_empty() {
+    match &r.divergence {
+        None => {
+            let _ = writeln!(
+                out,
+                "behaviour is identical ({} ticks); only the headers differ",
+                r.ticks_compared
+            );
+        }
+        Some(d) => render_divergence(&mut out, d, name_a, name_b),
+    }
+    let (moved, other): (Vec<&HeaderDiff>, Vec<&HeaderDiff>) =
+        r.header.iter().partition(|h| h.location_only);
+    if !other.is_empty() {
         let _ = writeln!(out, "headers differ:");
-        for h in &r.header {
+        for h in &other {
             let _ = writeln!(out, "  {}: A = {}, B = {}", h.field, h.a, h.b);
         }
     }
-    let Some(d) = &r.divergence else {
-        let _ = writeln!(out, "ticks are identical ({} ticks)", r.ticks_compared);
-        return out;
-    };
+    if !moved.is_empty() {
+        let _ = writeln!(
+            out,
+            "{} node(s) are the same but written elsewhere in the source (file, line); --json lists them",
+            moved.len()
+        );
+    }
+    out
+}
+
+fn render_divergence(out: &mut String, d: &Divergence, name_a: &str, name_b: &str) {
+    use std::fmt::Write;
     let side = |t: &Option<TickAt>, end: Option<EndStatus>| match (t, end) {
         (Some(t), _) => format!("tick {} at {:.3} s", t.tick, t.t),
         (None, Some(e)) => format!("ended ({})", e.word()),
@@ -978,13 +1273,12 @@ pub fn render_diff(r: &DiffReport, name_a: &str, name_b: &str) -> String {
             d.end_b.map(|e| e.word()).unwrap_or("none")
         );
     }
-    let st = |s: Option<TraceStatus>| s.map(|s| s.word()).unwrap_or("-");
+    let st = |s: Option<NodeState>| s.map(|s| s.word()).unwrap_or("-");
     for n in &d.nodes {
         let _ = writeln!(out, "  node {}: A = {}, B = {}", n.path, st(n.a), st(n.b));
     }
-    let h = |s: Option<TraceStatus>| if s.is_some() { "halted" } else { "-" };
     for n in &d.halted {
-        let _ = writeln!(out, "  halt {}: A = {}, B = {}", n.path, h(n.a), h(n.b));
+        let _ = writeln!(out, "  halt {}: A = {}, B = {}", n.path, st(n.a), st(n.b));
     }
     let v = |x: &Option<serde_json::Value>| {
         x.as_ref()
@@ -994,5 +1288,4 @@ pub fn render_diff(r: &DiffReport, name_a: &str, name_b: &str) -> String {
     for b in &d.bb {
         let _ = writeln!(out, "  bb {}: A = {}, B = {}", b.key, v(&b.a), v(&b.b));
     }
-    out
 }

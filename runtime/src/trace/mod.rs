@@ -88,6 +88,10 @@ pub struct NodeInfo {
     pub file: String,
     pub line: u32,
     pub col: u32,
+    /// Blackboard keys the leaf's output ports write (version 2; omitted
+    /// when none): `canopy trace bb` names the writers from it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub writes: Vec<String>,
 }
 
 impl NodeInfo {
