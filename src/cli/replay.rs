@@ -5,6 +5,13 @@
 //! Exit codes: 0 identical, 1 the traces differ (the first divergent tick
 //! is printed), 2 bad input (no such trace, a header without a usable
 //! configuration, a tree or world that no longer loads).
+//!
+//! Relative paths in the header (tree, world, map) are those of the
+//! directory the run started in: when they do not resolve from here, the
+//! replay runs from the nearest directory above the trace where they do
+//! (a run directory sits under the project's `runs/`). A tree edited since
+//! the recording (its digest differs from the header's `tree_hash`) is
+//! said so before the comparison.
 
 use crate::mission::{Mission, MissionConfig, PolicyChoice, RunOptions};
 use canopy_runtime::trace::analyze;
@@ -15,6 +22,9 @@ use std::process::ExitCode;
 
 /// Re-run a trace's recorded configuration and compare.
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  canopy replay runs/20260101-120000/trace.jsonl\n  canopy replay trace.jsonl --out /tmp/replay --json\n\nExit codes: 0 identical, 1 the traces differ, 2 bad input."
+)]
 pub struct Cmd {
     /// The trace to replay (a run's trace.jsonl).
     pub trace: PathBuf,
@@ -33,6 +43,8 @@ pub struct ReplayReport {
     pub original: String,
     pub replay: String,
     pub ticks_compared: u64,
+    /// The tree sources differ from those recorded (`tree_hash`).
+    pub tree_edited: bool,
     /// The diff when not identical.
     pub diff: Option<analyze::DiffReport>,
 }
@@ -43,9 +55,38 @@ pub fn config_from_trace(path: &Path) -> Result<MissionConfig, String> {
     MissionConfig::from_json(&r.header().config).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// Where the header's relative paths resolve: the current directory, else
+/// the nearest directory above the trace holding the recorded tree.
+fn base_dir(trace: &Path, config: &MissionConfig) -> Option<PathBuf> {
+    if config.tree.is_absolute() || config.tree.exists() {
+        return None;
+    }
+    let abs = std::fs::canonicalize(trace).ok()?;
+    abs.ancestors()
+        .skip(1)
+        .find(|d| d.join(&config.tree).exists())
+        .map(Path::to_path_buf)
+}
+
 /// Replays `trace` into `out` and compares the traces.
 pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
     let config = config_from_trace(trace)?;
+    // Absolute before any change of directory.
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let (trace, out) = (abs(trace), abs(out));
+    let (trace, out) = (trace.as_path(), out.as_path());
+    if let Some(dir) = base_dir(trace, &config) {
+        eprintln!(
+            "note: replaying from {} (where the trace's relative paths resolve)",
+            dir.display()
+        );
+        std::env::set_current_dir(&dir).map_err(|e| format!("cd {}: {e}", dir.display()))?;
+    }
+    let recorded_hash = TraceReader::open(trace)
+        .map_err(|e| e.to_string())?
+        .header()
+        .tree_hash
+        .clone();
     if config.policy == PolicyChoice::Llm {
         eprintln!(
             "note: this run used --policy llm; a model's answers (and the wall-clock pacing \
@@ -58,6 +99,16 @@ pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
         progress: false,
     };
     let m = Mission::prepare(config, opts).map_err(|e| e.to_string())?;
+    let tree_edited = match (&recorded_hash, m.tree.tree_hash()) {
+        (Some(a), Some(b)) => a != b,
+        _ => false,
+    };
+    if tree_edited {
+        eprintln!(
+            "note: the tree was edited since this trace was recorded (its files' digest differs \
+             from the header's tree_hash); differences may come from the edit"
+        );
+    }
     m.run();
     let new_trace = out.join("trace.jsonl");
     let a = std::fs::read(trace).map_err(|e| format!("read {}: {e}", trace.display()))?;
@@ -69,6 +120,7 @@ pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
             original: trace.display().to_string(),
             replay: new_trace.display().to_string(),
             ticks_compared: lines.saturating_sub(1),
+            tree_edited,
             diff: None,
         });
     }
@@ -82,6 +134,7 @@ pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
         original: trace.display().to_string(),
         replay: new_trace.display().to_string(),
         ticks_compared: d.ticks_compared,
+        tree_edited,
         diff: Some(d),
     })
 }
@@ -104,7 +157,13 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let report = match replay(&cmd.trace, &out) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {}", e.trim_end());
+            // Diagnostics come rendered with their own `error:`.
+            let e = e.trim_end();
+            if e.starts_with("error") {
+                eprintln!("{e}");
+            } else {
+                eprintln!("error: {e}");
+            }
             return ExitCode::from(2);
         }
     };

@@ -41,6 +41,12 @@ pub struct Cmd {
     /// Start from an existing semantic map (original format).
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
+    /// Override a node parameter, PATH.PARAM=VALUE (repeatable; PATH a
+    /// node path or name as `canopy trace` takes it), e.g.
+    /// `--set approach/tag_approach.timeout=30`. Checked like the tree
+    /// file; recorded in the trace header.
+    #[arg(long = "set", value_name = "PATH.PARAM=VALUE")]
+    pub set: Vec<String>,
     /// Bound on simulated time, seconds.
     #[arg(long, value_name = "S", default_value_t = mission::config::DEFAULT_MAX_TIME)]
     pub max_time: f64,
@@ -69,6 +75,7 @@ impl Default for Cmd {
             out: None,
             faults: Vec::new(),
             map: None,
+            set: Vec::new(),
             max_time: mission::config::DEFAULT_MAX_TIME,
             no_trace: false,
             json: false,
@@ -100,6 +107,7 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
         faults,
         map: cmd.map.clone(),
         max_time: cmd.max_time,
+        set: cmd.set.clone(),
     })
 }
 

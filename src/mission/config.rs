@@ -62,6 +62,9 @@ pub struct MissionConfig {
     pub map: Option<PathBuf>,
     /// Bound on simulated time, s.
     pub max_time: f64,
+    /// Parameter overrides, `PATH.PARAM=VALUE`, in the order given (`--set`;
+    /// see `canopy_runtime::loader::overrides`).
+    pub set: Vec<String>,
 }
 
 impl Default for MissionConfig {
@@ -77,6 +80,7 @@ impl Default for MissionConfig {
             faults: Vec::new(),
             map: None,
             max_time: DEFAULT_MAX_TIME,
+            set: Vec::new(),
         }
     }
 }
@@ -84,7 +88,7 @@ impl Default for MissionConfig {
 impl MissionConfig {
     /// The configuration as the trace header records it.
     pub fn to_json(&self) -> serde_json::Value {
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "tree": self.tree.display().to_string(),
             "world": self.world.as_ref().map_or(BUILTIN_WORLD.to_string(), |p| p.display().to_string()),
             "order": self.order,
@@ -95,7 +99,12 @@ impl MissionConfig {
             "faults": self.faults.iter().map(|(k, v)| serde_json::json!([k, v])).collect::<Vec<_>>(),
             "map": self.map.as_ref().map(|p| p.display().to_string()),
             "max_time": self.max_time,
-        })
+        });
+        // Only when given, so traces of runs without overrides keep their header.
+        if let (false, Some(o)) = (self.set.is_empty(), v.as_object_mut()) {
+            o.insert("set".into(), serde_json::json!(self.set));
+        }
+        v
     }
 
     /// Rebuilds a configuration from a trace header's `config`.
@@ -139,6 +148,20 @@ impl MissionConfig {
                 faults.push((name.to_string(), val));
             }
         }
+        let mut set = Vec::new();
+        if let Some(list) = obj.get("set") {
+            let Some(items) = list.as_array() else {
+                return Err("the trace header's config has a bad `set` (not a list)".into());
+            };
+            for i in items {
+                let Some(s) = i.as_str() else {
+                    return Err(format!(
+                        "the trace header's config has a bad `set` entry: {i}"
+                    ));
+                };
+                set.push(s.to_string());
+            }
+        }
         let max_time = obj
             .get("max_time")
             .and_then(|x| x.as_f64())
@@ -154,6 +177,7 @@ impl MissionConfig {
             faults,
             map: s("map").map(PathBuf::from),
             max_time,
+            set,
         })
     }
 }

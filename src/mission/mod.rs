@@ -128,8 +128,13 @@ impl Mission {
             )));
         }
         let reg = registry();
-        let set =
+        let mut set =
             canopy_runtime::loader::load_file(&config.tree, &reg).map_err(MissionError::Tree)?;
+        if !config.set.is_empty() {
+            use canopy_runtime::loader::overrides;
+            let o = overrides::parse_all(&config.set, "--set").map_err(MissionError::Tree)?;
+            overrides::apply(&mut set, &o, &reg).map_err(MissionError::Tree)?;
+        }
         let world = load_world(config.world.as_deref())?;
         let faults = faults_for(&world, &config.faults)?;
         // The order is checked here so a bad one is bad input (exit 2);

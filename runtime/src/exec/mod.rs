@@ -246,6 +246,12 @@ impl<C> Tree<C> {
         &self.nodes
     }
 
+    /// The digest of the tree sources it was built from
+    /// ([`crate::ir::TreeSet::digest`]).
+    pub fn tree_hash(&self) -> Option<&str> {
+        self.tree_hash.as_deref()
+    }
+
     /// The node with this path, if any.
     pub fn node_by_path(&self, path: &str) -> Option<&NodeMeta> {
         self.nodes.iter().find(|n| n.path == path)

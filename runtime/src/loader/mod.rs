@@ -8,6 +8,7 @@
 
 mod expand;
 mod node;
+pub mod overrides;
 pub mod path;
 
 pub use node::CONTROL_KINDS;

@@ -816,7 +816,13 @@ impl<'a, C> NodeParser<'a, C> {
         }
     }
 
-    fn param(&mut self, spec: &NodeSpec, p: &ParamSpec, v: &Yaml, path: &str) -> Option<Value> {
+    pub(crate) fn param(
+        &mut self,
+        spec: &NodeSpec,
+        p: &ParamSpec,
+        v: &Yaml,
+        path: &str,
+    ) -> Option<Value> {
         let what = format!("parameter `{}` of `{}`", p.name, spec.type_name);
         let bound_key = v.as_str().and_then(key_of).is_some_and(|k| k.is_ok());
         let wrong = |this: &mut Self, expected: &str| {

@@ -152,10 +152,18 @@ fn seg_matches(query: &str, seg: &str) -> bool {
                 .is_some_and(|i| seg.ends_with(']') && &seg[..i] == query))
 }
 
+/// A segment that stands for an unnamed node (`sequence[1]`, `repeat`).
+fn is_positional(seg: &str) -> bool {
+    let base = seg.split('[').next().unwrap_or(seg);
+    crate::loader::CONTROL_KINDS.contains(&base)
+}
+
 /// Whether the typed segments `q` occur in `path` in order, the last one
 /// being the path's last segment (`approach > tag_approach` names
-/// `main > ... > approach > fallback[0] > tag_approach`).
-fn subsequence_matches(q: &[&str], path: &str) -> bool {
+/// `main > ... > approach > fallback[0] > tag_approach`). `strict`: only
+/// unnamed (positional) segments may lie between two matched ones, so the
+/// query lists every named ancestor below its first segment.
+fn subsequence_matches(q: &[&str], path: &str, strict: bool) -> bool {
     let segs: Vec<&str> = path.split(" > ").collect();
     let (Some(ql), Some(pl)) = (q.last(), segs.last()) else {
         return false;
@@ -163,16 +171,32 @@ fn subsequence_matches(q: &[&str], path: &str) -> bool {
     if !seg_matches(ql, pl) {
         return false;
     }
-    let mut it = segs[..segs.len() - 1].iter();
-    q[..q.len() - 1]
-        .iter()
-        .all(|qs| it.any(|ps| seg_matches(qs, ps)))
+    // Match the ancestors right to left, from the segment before the last.
+    let mut end = segs.len() - 1;
+    for qs in q[..q.len() - 1].iter().rev() {
+        let mut found = None;
+        for k in (0..end).rev() {
+            if seg_matches(qs, segs[k]) {
+                found = Some(k);
+                break;
+            }
+            if strict && !is_positional(segs[k]) {
+                return false;
+            }
+        }
+        match found {
+            Some(k) => end = k,
+            None => return false,
+        }
+    }
+    true
 }
 
 /// Finds the one path `query` names among `paths`: an exact match, else the
 /// only path ending with it at a ` > ` boundary, else the only path whose
 /// segments contain the query's in order ending at the node itself (named
-/// ancestors and subtrees are enough: `approach/tag_approach`), else the
+/// ancestors and subtrees are enough: `approach/tag_approach`; first with
+/// only unnamed nodes between them, then with anything between), else the
 /// only path that contains it as text. Returns the index into `paths`.
 pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
     let q = normalize_path(query);
@@ -203,11 +227,13 @@ pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
         return r;
     }
     let q_segs: Vec<&str> = q.split(" > ").collect();
-    let subseq: Vec<usize> = (0..paths.len())
-        .filter(|&i| subsequence_matches(&q_segs, paths[i]))
-        .collect();
-    if let Some(r) = pick(subseq) {
-        return r;
+    for strict in [true, false] {
+        let subseq: Vec<usize> = (0..paths.len())
+            .filter(|&i| subsequence_matches(&q_segs, paths[i], strict))
+            .collect();
+        if let Some(r) = pick(subseq) {
+            return r;
+        }
     }
     let sub: Vec<usize> = (0..paths.len())
         .filter(|&i| paths[i].contains(q.as_str()))
@@ -632,9 +658,10 @@ pub struct Event {
 /// Every visit returning `status` (or, for `halted`, every halt) inside
 /// `window`, in tick order then node id. With `origins_only`, a node is
 /// left out when one of its children returned the same status in the same
-/// tick: for failures that keeps where each failure started (a leaf, a
-/// timeout firing, an inverter) and drops the composites it propagated
-/// through.
+/// tick, and so are conditions that give no reason (a guard answering "no"
+/// is its job): for
+/// failures that keeps where each failure started (an action, a timeout
+/// firing, an inverter) and drops the composites it propagated through.
 pub fn events<R: BufRead>(
     r: &mut TraceReader<R>,
     status: NodeState,
@@ -677,14 +704,17 @@ pub fn events<R: BufRead>(
         }
         for &(id, s) in &tk.nodes {
             if NodeState::from(s) == status {
-                if origins_only && same_below[id as usize] == tk.tick + 1 {
-                    continue;
-                }
                 let reason = tk
                     .reasons
                     .iter()
                     .find(|(n, _)| *n == id)
                     .map(|(_, r)| r.clone());
+                if origins_only
+                    && (same_below[id as usize] == tk.tick + 1
+                        || (header.nodes[id as usize].kind == "condition" && reason.is_none()))
+                {
+                    continue;
+                }
                 push(&mut out, tk.tick, tk.t, id, reason);
             }
         }
