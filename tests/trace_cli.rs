@@ -53,7 +53,7 @@ fn show_json_at_time() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["tick"], 4);
     assert_eq!(v["nodes"][3]["state"], "visited");
-    assert_eq!(v["nodes"][3]["status"], "R");
+    assert_eq!(v["nodes"][3]["status"], "running");
     assert_eq!(v["nodes"][4]["state"], "halted");
     assert_eq!(v["nodes"][4]["tick"], 3);
     assert_eq!(v["bb"]["policy"]["value"], "llm");

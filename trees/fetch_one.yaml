@@ -9,8 +9,7 @@ main_tree: fetch_one
 trees:
   fetch_one:
     sequence:
-      # text_in is bound to an entry nothing writes, so the `text`
-      # parameter is the order (canopy run --order does not change it).
-      - parse_order: { name: parse_order, text: "one medicine", text_in: "{fetch_text}" }
+      # The `text` literal is the order: it wins over the run's --order.
+      - parse_order: { name: parse_order, text: "one medicine" }
       - subtree: main_controller
       - order_complete: { name: item_collected }

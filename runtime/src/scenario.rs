@@ -944,6 +944,11 @@ pub struct RunSetup<'a, C> {
     pub trace: Option<Box<dyn TraceSink>>,
     /// Extra run configuration recorded in the trace header.
     pub config: serde_json::Value,
+    /// Blackboard entries the embedding program writes before a real run
+    /// (`canopy run` seeds `policy` and `order_text`): written first, for
+    /// the keys the tree has, so the scenario sees what a run sees; the
+    /// scenario's own `blackboard:` entries then win.
+    pub initial_blackboard: Vec<(String, Value)>,
 }
 
 /// Loads the tree, substitutes leaves, ticks it on a manual clock at the
@@ -999,6 +1004,13 @@ pub fn run<C: 'static>(
     let hits: Vec<Vec<String>> = hits.lock().map(|h| h.clone()).unwrap_or_default();
     check_hits(scenario, &tree, &registry, &hits, &mut diags);
     let checks_plan = plan_checks(scenario, &tree, &mut diags);
+    for (k, v) in &setup.initial_blackboard {
+        let bb = tree.blackboard_mut();
+        if let Some(i) = bb.keys().iter().position(|x| x == k) {
+            let ty = bb.types()[i];
+            write_literal(bb, i as u32, &ty, v);
+        }
+    }
     init_blackboard(scenario, &mut tree, &mut diags);
     if !diags.is_empty() {
         return Err(diags);

@@ -233,6 +233,7 @@ fn run_parsed(scn: &Scenario) -> (ScenarioReport, Vec<String>, String) {
             registry: registry(),
             trace: Some(Box::new(JsonlWriter::new(buf.clone()))),
             config: serde_json::json!({"test": true}),
+            initial_blackboard: Vec::new(),
         },
         &mut env,
         |_, _| {},
@@ -255,6 +256,7 @@ fn errors(name: &str) -> String {
             registry: registry(),
             trace: None,
             config: serde_json::Value::Null,
+            initial_blackboard: Vec::new(),
         },
         &mut env,
         |_, _| {},
@@ -476,6 +478,7 @@ fn unknown_leaf_types_and_trees() {
         registry: registry(),
         trace: None,
         config: serde_json::Value::Null,
+        initial_blackboard: Vec::new(),
     };
     let e = scenario::run(&scn, setup(), &mut env, |_, _| {}).unwrap_err();
     let text = canopy_diag::render_all(&e);

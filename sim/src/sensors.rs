@@ -464,6 +464,28 @@ pub const ARROW_HALF: (f64, f64) = (0.022, 0.012);
 /// Vertical offset of arrow (+) and icon (−) centres from the board centre, m.
 pub const ROW_OFFSET: f64 = 0.0155;
 
+/// Whether `board` faces `cam` within the sign camera's range and incidence
+/// and is not occluded: `(distance, cosine of incidence)` when it is.
+pub(crate) fn board_in_view(
+    near: &[Segment],
+    cam: &Camera,
+    cfg: &SignConfig,
+    board: &crate::world::Board,
+) -> Option<(f64, f64)> {
+    let cos_lim = cfg.max_incidence_deg.to_radians().cos();
+    let to_cam = cam.pos.minus(board.center);
+    let d = to_cam.norm();
+    if d > cfg.range || d <= 1e-9 {
+        return None;
+    }
+    let normal = Vec2::from_angle(board.read_heading + std::f64::consts::PI);
+    let cos_inc = normal.dot(to_cam) / d;
+    if cos_inc < cos_lim || occluded(near, cam.pos, board.center) {
+        return None;
+    }
+    Some((d, cos_inc))
+}
+
 /// Signboard arrows/icons and store fronts visible from `cam` into `out`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn detect_signs(
@@ -478,16 +500,9 @@ pub(crate) fn detect_signs(
     out.clear();
     let cos_lim = cfg.max_incidence_deg.to_radians().cos();
     for board in &world.boards {
-        let to_cam = cam.pos.minus(board.center);
-        let d = to_cam.norm();
-        if d > cfg.range || d <= 1e-9 {
+        let Some((d, cos_inc)) = board_in_view(near, cam, cfg, board) else {
             continue;
-        }
-        let normal = Vec2::from_angle(board.read_heading + std::f64::consts::PI);
-        let cos_inc = normal.dot(to_cam) / d;
-        if cos_inc < cos_lim || occluded(near, cam.pos, board.center) {
-            continue;
-        }
+        };
         let right = board.right();
         for a in &board.arrows {
             let c = board.center.plus(right.scale(a.slot));

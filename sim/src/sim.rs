@@ -76,6 +76,9 @@ pub struct GroundTruth {
     pub grasps_succeeded: u32,
     /// Whether the `stuck` fault is holding the base now.
     pub stuck: bool,
+    /// Signboards that were in the sign camera's view at least once (facing
+    /// it, in range, not occluded): the mapping coverage of the run.
+    pub signboards_seen: u32,
 }
 
 impl GroundTruth {
@@ -199,6 +202,8 @@ pub struct Sim {
     orders: VecDeque<String>,
     near: Vec<Segment>,
     caster: sensors::CostmapCaster,
+    /// `boards_seen[i]`: board `i` was in the sign camera's view once.
+    boards_seen: Vec<bool>,
 }
 
 impl Sim {
@@ -227,6 +232,7 @@ impl Sim {
         };
         let start = world.start;
         let objects = world.objects.clone();
+        let boards_seen = vec![false; world.boards.len()];
         let mut sim = Sim {
             truth: GroundTruth {
                 pose: start,
@@ -242,6 +248,7 @@ impl Sim {
             odom_scale_bias,
             odom_yaw_bias,
             objects,
+            boards_seen,
             rng,
             odom_msg: None,
             costmap: None,
@@ -535,6 +542,14 @@ impl Sim {
                     &mut self.rng.signs,
                     &mut msg.data,
                 );
+                for (i, b) in self.world.boards.iter().enumerate() {
+                    if !self.boards_seen[i]
+                        && sensors::board_in_view(&self.near, &cam, &s.signs, b).is_some()
+                    {
+                        self.boards_seen[i] = true;
+                        self.truth.signboards_seen += 1;
+                    }
+                }
             }
         }
         if due_o {

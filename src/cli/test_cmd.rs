@@ -149,6 +149,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
         registry,
         trace: Some(sink),
         config: serde_json::json!({ "command": "test" }),
+        // What `canopy run` writes before the first tick (its default order
+        // and policy), so a literal the run would override shows up here.
+        initial_blackboard: crate::mission::initial_entries(
+            &crate::mission::MissionConfig::default(),
+        ),
     };
     let report = match scenario::run(&scn, setup, &mut env, step) {
         Ok(r) => r,

@@ -30,6 +30,12 @@ pub struct Summary {
     pub junctions_mapped: u32,
     /// Junctions in the semantic map at the end.
     pub map_junctions: usize,
+    /// Signboards the robot's sign camera had in view at least once
+    /// (simulator ground truth), of `signboards_total` in the world.
+    pub signboards_seen: u32,
+    pub signboards_total: usize,
+    /// `signboards_seen / signboards_total` (1 for a world without boards).
+    pub mapping_coverage: f64,
     pub distance_m: f64,
     pub collisions: u32,
     pub recoveries: u32,
@@ -51,8 +57,11 @@ pub struct Summary {
     pub seed: u64,
     /// Fault settings in force (non-zero ones).
     pub faults: BTreeMap<&'static str, f64>,
-    /// The latest primitive failure reasons (bounded).
+    /// The latest primitive failure reasons (bounded; the trace keeps every
+    /// one, in the tick where it happened: `canopy trace show --status failure`).
     pub failures: Vec<String>,
+    /// Older failure reasons left out of `failures`.
+    pub failures_dropped: u32,
     /// File writes that failed during the run.
     pub io_errors: Vec<String>,
     pub tree: String,
@@ -102,6 +111,12 @@ impl Summary {
             stores_entered: c.stores_entered,
             junctions_mapped: c.junctions_mapped,
             map_junctions: env.map.len(),
+            signboards_seen: truth.signboards_seen,
+            signboards_total: env.robot.world().boards.len(),
+            mapping_coverage: match env.robot.world().boards.len() {
+                0 => 1.0,
+                n => f64::from(truth.signboards_seen) / n as f64,
+            },
             distance_m: truth.distance,
             collisions: truth.collisions,
             recoveries: c.recoveries,
@@ -124,6 +139,7 @@ impl Summary {
             seed: m.config.seed,
             faults,
             failures: env.failures.clone(),
+            failures_dropped: env.failures_dropped,
             io_errors: env.io_errors.clone(),
             tree: m.config.tree.display().to_string(),
             world: m
@@ -167,6 +183,12 @@ impl Summary {
             self.distance_m,
             self.collisions,
             self.recoveries
+        ));
+        s.push_str(&format!(
+            "  mapping coverage: {} of {} signboards seen ({:.0}%)\n",
+            self.signboards_seen,
+            self.signboards_total,
+            self.mapping_coverage * 100.0
         ));
         s.push_str(&format!(
             "  policy {}: {} decisions, {} LLM calls, {} fallbacks",

@@ -2,7 +2,8 @@
 //! the LLM (non-blocking, falling back to the rules on any fault). Sets the
 //! environment's order, writes the order file and logs the text.
 //!
-//! The text comes from the `text` port if set, else the `text` parameter,
+//! The text comes from the `text` parameter when the tree gives one (a
+//! literal in the tree wins over the run's order), else the `text_in` port,
 //! else the text the robot received (`/input_order_list`). No text, or an
 //! order that names nothing, is a Failure.
 
@@ -64,8 +65,8 @@ impl ParseOrderLeaf {
 impl<R: Robot> Leaf<Env<R>> for ParseOrderLeaf {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         let text = match ctx.get(&self.text_in) {
-            Some(t) if !t.trim().is_empty() => Some(t.clone()),
             _ if !self.text_param.trim().is_empty() => Some(self.text_param.clone()),
+            Some(t) if !t.trim().is_empty() => Some(t.clone()),
             _ => ctx
                 .env
                 .robot
@@ -121,7 +122,7 @@ pub fn spec() -> NodeSpec {
         category: LeafCategory::Action,
         doc: "Parse the order text (rule parser or LLM with rule fallback), set the order, write the order file",
         params: vec![
-            sparam("text", "", &[], "the order text (empty: the text_in port, else the robot's)"),
+            sparam("text", "", &[], "the order text; when given it wins over the text_in port (the run's --order) and the robot's"),
         ],
         ports: vec![
             in_port(
