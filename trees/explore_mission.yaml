@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=tree-language.schema.json
 # Explore and map the mall without shopping: what editing a tree buys.
 # The same skills as the shopping mission (the subtrees of
 # main_controller.yaml), arranged differently:

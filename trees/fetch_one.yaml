@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=tree-language.schema.json
 # Fetch one item from the nearest suitable store and return: the shopping
 # mission with its order written into the tree. Edit `text` to fetch
 # something else ("one iced coffee", "a burger"); the MainController is

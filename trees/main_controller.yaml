@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=tree-language.schema.json
 # The MainController of the paper (Alg. 3, original-stack §3 "MC") as a
 # behavior tree. Each FSM state is a named node, so the tick trace shows
 # the controller's state as the node that is Running:

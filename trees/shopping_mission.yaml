@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=tree-language.schema.json
 # The shopping mission: parse the order, then run the MainController
 # (main_controller.yaml) until the robot stopped in the pickup zone with
 # every item collected. `canopy run` with no arguments runs this tree.

@@ -57,6 +57,9 @@ pub struct Diagnostic {
     pub source_line: Option<String>,
     /// Characters to underline from `col` (at least one caret).
     pub len: usize,
+    /// A stable code naming the kind of problem (see [`crate::codes`]);
+    /// `None`: classified from the message.
+    pub code: Option<&'static str>,
 }
 
 /// Where a span starts and how much of its first line to underline.
@@ -103,7 +106,33 @@ impl Diagnostic {
             related: Vec::new(),
             source_line: None,
             len: 1,
+            code: None,
         }
+    }
+
+    /// Sets the stable code (see [`crate::codes`]).
+    pub fn code(mut self, code: &'static str) -> Diagnostic {
+        self.code = Some(code);
+        self
+    }
+
+    /// The stable code: the explicit one, else classified from the message.
+    pub fn code_str(&self) -> &'static str {
+        self.code
+            .unwrap_or_else(|| crate::codes::classify(&self.message))
+    }
+
+    /// `file:line:col: severity[code]: message`, one line (editors, CI).
+    pub fn short(&self) -> String {
+        format!(
+            "{}:{}:{}: {}[{}]: {}",
+            self.file.display(),
+            self.line,
+            self.col,
+            self.severity.as_str(),
+            self.code_str(),
+            self.message.replace('\n', " ")
+        )
     }
 
     /// Locates the diagnostic at `span` of `file` (captures the source line).
@@ -267,13 +296,27 @@ fn snippet(
     }
     out.push_str(&format!("{pad} |\n"));
     out.push_str(&format!("{line:>width$} | {text}\n"));
-    // Copy tabs so the caret lines up however the terminal expands them.
+    // Copy tabs so the caret lines up however the terminal expands them;
+    // a wide (CJK) character takes two columns, a combining mark none.
+    use unicode_width::UnicodeWidthChar;
     let lead: String = text
         .chars()
         .take(col.saturating_sub(1))
-        .map(|c| if c == '\t' { '\t' } else { ' ' })
+        .flat_map(|c| {
+            let (ch, n) = if c == '\t' {
+                ('\t', 1)
+            } else {
+                (' ', c.width().unwrap_or(0))
+            };
+            std::iter::repeat(ch).take(n)
+        })
         .collect();
-    out.push_str(&format!("{pad} | {lead}{}\n", "^".repeat(len.max(1))));
+    // Past the end of the line (a missing value) a caret is one column.
+    let mut under = text.chars().skip(col.saturating_sub(1));
+    let carets: usize = (0..len.max(1))
+        .map(|_| under.next().map_or(1, |c| c.width().unwrap_or(0)))
+        .sum();
+    out.push_str(&format!("{pad} | {lead}{}\n", "^".repeat(carets.max(1))));
 }
 
 impl fmt::Display for Diagnostic {
@@ -318,6 +361,22 @@ mod tests {
              --> t.yaml:3:5\n  |\n3 |     sequnce: []\n  |     ^^^^^^^\n  \
              = node: main > sequnce\n  = help: did you mean `sequence`?\n"
         );
+    }
+
+    #[test]
+    fn caret_sits_under_wide_characters() {
+        // Each CJK character takes two terminal columns.
+        let f = SourceFile::new("t.yaml", "名前: 注文 bad\n");
+        let start = f.text.find("bad").unwrap();
+        let d = Diagnostic::error("x").at(&f, Span::new(start, start + 3));
+        let r = d.render();
+        let lines: Vec<&str> = r.lines().collect();
+        assert_eq!(lines[3], "1 | 名前: 注文 bad");
+        assert_eq!(lines[4], "  |             ^^^");
+        // And a wide character underlined takes two carets.
+        let s = f.text.find("注文").unwrap();
+        let d = Diagnostic::error("x").at(&f, Span::new(s, s + "注文".len()));
+        assert!(d.render().contains("  |       ^^^^\n"), "{}", d.render());
     }
 
     #[test]

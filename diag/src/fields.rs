@@ -23,7 +23,9 @@ use std::fmt::Display;
 
 /// `unknown key `k`` at the key, with a suggestion from `allowed`.
 pub fn unknown_key(file: &SourceFile, key: &Key, allowed: &[&str], what: &str) -> Diagnostic {
-    let d = Diagnostic::error(format!("unknown {what} `{}`", key.text)).at(file, key.span);
+    let d = Diagnostic::error(format!("unknown {what} `{}`", key.text))
+        .at(file, key.span)
+        .code("unknown-key");
     let d = d.suggest(did_you_mean(&key.text, allowed.iter().copied()));
     if allowed.is_empty() {
         d.note(format!("no {what}s are accepted here"))
@@ -34,7 +36,9 @@ pub fn unknown_key(file: &SourceFile, key: &Key, allowed: &[&str], what: &str) -
 
 /// `missing key `k`` at the mapping.
 pub fn missing_key(file: &SourceFile, map: &Yaml, key: &str, what: &str) -> Diagnostic {
-    Diagnostic::error(format!("missing {what} `{key}`")).at(file, map.head_span())
+    Diagnostic::error(format!("missing {what} `{key}`"))
+        .at(file, map.head_span())
+        .code("missing-key")
 }
 
 /// `expected X, found Y` at the node; `what` names the value (`parameter
@@ -45,6 +49,7 @@ pub fn wrong_type(file: &SourceFile, node: &Yaml, what: &str, expected: &str) ->
         found_text(node)
     ))
     .at(file, node.head_span())
+    .code("wrong-type")
 }
 
 /// `value V is out of range` with the admissible bounds.
@@ -64,6 +69,7 @@ pub fn out_of_range<T: Display>(
     };
     Diagnostic::error(format!("{what}: {value} is out of range (must be {range})"))
         .at(file, node.span)
+        .code("out-of-range")
 }
 
 /// `a string (`abc`)`, `a list`, ... for messages.

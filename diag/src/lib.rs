@@ -10,6 +10,7 @@
 // path of loading a file; boxing it would buy nothing measurable.
 #![allow(clippy::result_large_err)]
 
+pub mod codes;
 pub mod diagnostic;
 pub mod fields;
 pub mod source;

@@ -277,19 +277,42 @@ fn serde_error(file: &SourceFile, e: &serde_yaml::Error) -> Diagnostic {
         None => head,
     };
     let mut d = Diagnostic::error(format!("YAML syntax error: {head}"));
-    d = match e.location() {
-        // Line and column (characters), which stay right on non-ASCII
-        // lines whatever unit libyaml's index counts in.
-        Some(loc) => d.at(
-            file,
-            Span::point(file.offset_of(loc.line(), loc.column().saturating_sub(1))),
-        ),
-        None => d.at(file, Span::point(0)),
+    // Line and column (characters), which stay right on non-ASCII lines
+    // whatever unit libyaml's index counts in.
+    let at = |line: usize, col: usize| Span::point(file.offset_of(line, col.saturating_sub(1)));
+    let main = e.location().map(|l| (l.line(), l.column()));
+    // An unclosed quote or bracket is reported where the file ends; the
+    // place that opened it (libyaml's context) is where to look.
+    let ctx_loc = context.as_deref().and_then(line_col_in);
+    let at_end = main.is_some_and(|(l, _)| {
+        let last = file.text.trim_end().lines().count().max(1);
+        l > last || file.offset_of(l, 0) >= file.text.trim_end().len()
+    });
+    d = match (main, ctx_loc) {
+        (Some(_), Some((l, c))) if at_end => {
+            let what = context.clone().unwrap_or_default();
+            d.at(file, at(l, c))
+                .note(format!("{what}; the file ends before it is closed"))
+        }
+        (Some((l, c)), _) => {
+            let d = d.at(file, at(l, c));
+            match &context {
+                Some(c) => d.note(c.clone()),
+                None => d,
+            }
+        }
+        (None, _) => d.at(file, Span::point(0)),
     };
-    if let Some(c) = context {
-        d = d.note(c);
-    }
     d
+}
+
+/// `... at line L column C` → `(L, C)`.
+fn line_col_in(text: &str) -> Option<(usize, usize)> {
+    let i = text.rfind(" at line ")?;
+    let rest = &text[i + " at line ".len()..];
+    let (l, rest) = rest.split_once(" column ")?;
+    let c: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
+    Some((l.trim().parse().ok()?, c.parse().ok()?))
 }
 
 enum Frame {

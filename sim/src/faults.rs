@@ -52,6 +52,52 @@ pub const FAULT_NAMES: [&str; 9] = [
     "stuck",
 ];
 
+/// `(name, value range, effect)` of every fault, in [`FAULT_NAMES`] order:
+/// what `canopy faults` and `canopy run --help` print.
+pub const FAULT_CATALOGUE: [(&str, &str, &str); 9] = [
+    (
+        "tag_dropout",
+        "0..=1",
+        "probability a visible AprilTag is lost in a frame",
+    ),
+    (
+        "tag_burst",
+        ">= 0 s",
+        "seconds of total tag loss per burst (one burst per 10 s on average)",
+    ),
+    (
+        "pose_noise",
+        ">= 0",
+        "tag pose noise scale: sigma x (1 + value), plus a floor",
+    ),
+    (
+        "detection_miss",
+        "0..=1",
+        "probability an arrow, icon, store front or item is missed in a frame",
+    ),
+    (
+        "detection_swap",
+        "0..=1",
+        "probability a POI icon or store front carries a wrong class",
+    ),
+    (
+        "false_positive",
+        "0..=1",
+        "probability per frame of one spurious box on each camera",
+    ),
+    (
+        "odom_drift",
+        ">= 0",
+        "sigma of the odometry scale error and heading error per metre",
+    ),
+    ("grasp_fail", "0..=1", "extra probability a grasp fails"),
+    (
+        "stuck",
+        ">= 0 s",
+        "seconds the base ignores commands, once, starting between 5 and 60 s",
+    ),
+];
+
 /// A bad `NAME=VALUE` fault setting.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum FaultError {

@@ -1,6 +1,11 @@
 //! `canopy check FILE...`: validate tree and world files without running
 //! them. Diagnostics go to stderr; exit 0 when every file is valid (one `ok`
 //! line each on stdout), 2 on any problem.
+//!
+//! `--format short` prints one `file:line:col: severity[code]: message` line
+//! per problem on stdout (editors' problem matchers, CI annotations);
+//! `--format json` one JSON document on stdout. Every diagnostic carries a
+//! stable code (`canopy_diag::codes`).
 
 use canopy_diag::{yaml, Diagnostic, SourceFile};
 use clap::{Args, ValueEnum};
@@ -9,6 +14,12 @@ use std::process::ExitCode;
 
 /// Validate tree and world files without running them.
 #[derive(Args, Debug)]
+#[command(after_help = "Examples:
+  canopy check trees/*.yaml sim/worlds/mall.yaml
+  canopy check --format short trees/mission.yaml     # file:line:col: error[code]: message
+  canopy check --format json trees/mission.yaml | jq '.files[].diagnostics[].code'
+
+Exit codes: 0 every file is valid, 2 a problem in at least one file.")]
 pub struct Cmd {
     /// Files to validate: tree files (with `trees:`) and world files (with
     /// `arena:`), told apart by their top-level keys.
@@ -20,6 +31,34 @@ pub struct Cmd {
     /// Print nothing for valid files.
     #[arg(short, long)]
     pub quiet: bool,
+    /// How to report: `human` (rustc-like, on stderr), `short` (one line
+    /// per problem, on stdout) or `json` (on stdout).
+    #[arg(long, value_enum, default_value_t = Format::Human)]
+    pub format: Format,
+}
+
+/// How `canopy check` reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    Human,
+    Short,
+    Json,
+}
+
+/// A diagnostic as `--format json` writes it.
+pub fn diagnostic_json(d: &Diagnostic) -> serde_json::Value {
+    serde_json::json!({
+        "code": d.code_str(),
+        "severity": d.severity.as_str(),
+        "message": d.message,
+        "file": d.file.display().to_string(),
+        "line": d.line,
+        "col": d.col,
+        "len": d.len,
+        "node": d.node_path,
+        "help": d.help,
+        "notes": d.notes,
+    })
 }
 
 /// What a file holds.
@@ -141,10 +180,22 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let mut stdout = std::io::stdout().lock();
     let mut bad_files = 0;
     let mut problems = 0;
+    let mut json_files = Vec::new();
     for path in &cmd.files {
-        match check_one(path, cmd.kind) {
+        let r = check_one(path, cmd.kind);
+        if cmd.format == Format::Json {
+            let (ok, summary, diags) = match &r {
+                Ok(s) => (true, Some(s.clone()), Vec::new()),
+                Err(d) => (false, None, d.iter().map(diagnostic_json).collect()),
+            };
+            json_files.push(serde_json::json!({
+                "file": path.display().to_string(), "ok": ok,
+                "summary": summary, "diagnostics": diags,
+            }));
+        }
+        match r {
             Ok(summary) => {
-                if !cmd.quiet {
+                if !cmd.quiet && cmd.format != Format::Json {
                     // A closed pipe only loses the ok lines; the exit code stays.
                     let _ = writeln!(stdout, "ok: {} ({summary})", path.display());
                 }
@@ -152,9 +203,27 @@ pub fn run(cmd: Cmd) -> ExitCode {
             Err(diags) => {
                 bad_files += 1;
                 problems += diags.len();
-                eprint!("{}", canopy_diag::render_all(&diags));
+                match cmd.format {
+                    Format::Human => super::color::eprint_diags(&canopy_diag::render_all(&diags)),
+                    Format::Short => {
+                        for d in &diags {
+                            let _ = writeln!(stdout, "{}", d.short());
+                        }
+                    }
+                    Format::Json => {}
+                }
             }
         }
+    }
+    if cmd.format == Format::Json {
+        let doc = serde_json::json!({
+            "ok": bad_files == 0, "problems": problems, "files": json_files,
+        });
+        let _ = writeln!(
+            stdout,
+            "{}",
+            serde_json::to_string_pretty(&doc).unwrap_or_default()
+        );
     }
     if bad_files == 0 {
         return ExitCode::SUCCESS;

@@ -18,6 +18,9 @@ use std::process::ExitCode;
 
 /// Print the decision a policy makes at one junction.
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Example:\n  canopy decide --map runs/last/semantic_map.json --junction 3 --order \"two burgers\"\n\nExit codes: 0 a decision was printed, 2 bad input."
+)]
 pub struct Cmd {
     /// The semantic map (`semantic_map.json`, the original format).
     #[arg(long, value_name = "FILE")]

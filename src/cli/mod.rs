@@ -4,7 +4,9 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 pub mod check;
+pub mod color;
 pub mod decide;
+pub mod extra;
 pub mod nodes_cmd;
 pub mod replay;
 pub mod run;
@@ -15,7 +17,7 @@ pub mod world;
 
 /// Behavior-tree orchestration for a shopping mobile manipulator.
 #[derive(Parser, Debug)]
-#[command(name = "canopy", version, about, long_about = None)]
+#[command(name = "canopy", version, about, long_about = None, after_help = "Examples:\n  canopy                          # run the shopping mission (same as `canopy run`)\n  canopy init my_mission          # a starter project\n  canopy check trees/*.yaml\n  canopy trace show runs/<stamp>/trace.jsonl --status failure\n\nExit codes: 0 success, 1 the mission (or test, or diff) failed, 2 bad input.")]
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
@@ -41,6 +43,12 @@ pub enum Command {
     Decide(decide::Cmd),
     /// Work with simulator world files.
     World(world::Cmd),
+    /// Write a starter mission project (trees, schema, world, scenario).
+    Init(extra::InitCmd),
+    /// List the simulator's fault knobs with their value ranges.
+    Faults(extra::FaultsCmd),
+    /// Print a shell completion script (bash, zsh, fish, ...).
+    Completions(extra::CompletionsCmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -55,6 +63,9 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Replay(c)) => replay::run(c),
         Some(Command::Decide(c)) => decide::run(c),
         Some(Command::World(c)) => world::run(c),
+        Some(Command::Init(c)) => extra::init(c),
+        Some(Command::Faults(c)) => extra::faults(c),
+        Some(Command::Completions(c)) => extra::completions(c),
     }
 }
 

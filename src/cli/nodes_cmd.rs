@@ -11,6 +11,9 @@ use std::process::ExitCode;
 
 /// List the registered node types (the tree-language reference).
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  canopy nodes | less\n  canopy nodes --json | jq '.leaves[].type_name'\n\nExit codes: 0 printed, 2 the Markdown file cannot be updated."
+)]
 pub struct Cmd {
     /// Print JSON instead of Markdown.
     #[arg(long)]

@@ -8,8 +8,38 @@ use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// What `canopy run --help` prints after the options: examples, the
+/// fault catalogue, the LLM environment, exit codes.
+pub fn after_help() -> String {
+    use canopy_nodes::llm::config::{ENV_KEYS, ENV_MODEL, ENV_URL};
+    format!(
+        "Examples:
+  canopy run                                         # the shopping mission, built-in mall
+  canopy run --order \"two burgers and a medicine\" --seed 3
+  canopy run --fault tag_dropout=0.3 --fault stuck=4 --max-time 600
+  canopy run --set approach/tag_approach.timeout=30 --set mission_bound.seconds=900
+  canopy run --policy llm --llm-url http://localhost:8080/v1
+
+{faults}
+LLM environment (for --policy llm; flags win):
+  {ENV_URL:<20} OpenAI-compatible base URL (like --llm-url); unset: the rule policy decides
+  {ENV_MODEL:<20} model name (like --llm-model)
+  {:<20} API key, sent as a bearer token (first set wins: {})
+
+Files: runs/<stamp>/ (or --out) gets trace.jsonl, summary.json, history.jsonl,
+llm_log.jsonl, semantic_map.json, order.json; read the trace with `canopy trace`.
+
+Exit codes: 0 the mission succeeded (simulator ground truth), 1 it failed
+            (the reason is printed), 2 bad input (a located diagnostic on stderr).",
+        ENV_KEYS[0],
+        ENV_KEYS.join(", "),
+        faults = super::extra::fault_table(),
+    )
+}
+
 /// Run a mission in the built-in simulator.
 #[derive(Args, Debug, Clone)]
+#[command(after_help = after_help())]
 pub struct Cmd {
     /// Mission tree file [default: trees/shopping_mission.yaml].
     #[arg(long, value_name = "FILE")]
@@ -35,7 +65,8 @@ pub struct Cmd {
     /// Run directory [default: runs/<timestamp>/].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// A fault knob, NAME=VALUE (repeatable), e.g. tag_dropout=0.3.
+    /// A fault knob, NAME=VALUE (repeatable), e.g. tag_dropout=0.3; the
+    /// knobs and their ranges are listed below and by `canopy faults`.
     #[arg(long = "fault", value_name = "NAME=VALUE")]
     pub faults: Vec<String>,
     /// Start from an existing semantic map (original format).
@@ -56,7 +87,7 @@ pub struct Cmd {
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
-    /// No progress lines on stderr.
+    /// No progress line on stderr (there is one only when stderr is a terminal).
     #[arg(long, short)]
     pub quiet: bool,
 }
@@ -133,7 +164,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let opts = RunOptions {
         out: Some(out.clone()),
         trace: !cmd.no_trace,
-        progress: !cmd.quiet && !cmd.json,
+        // A live line, redrawn in place: only for a person at a terminal.
+        progress: !cmd.quiet && !cmd.json && std::io::IsTerminal::is_terminal(&std::io::stderr()),
     };
     if config.policy == PolicyChoice::Llm && !cmd.quiet {
         eprintln!("{}", llm_line(&config));
@@ -179,10 +211,11 @@ fn llm_line(c: &MissionConfig) -> String {
 
 pub(crate) fn bad_input(e: &MissionError) -> ExitCode {
     let text = e.to_string();
+    let text = text.trim_end();
     if text.starts_with("error") {
-        eprintln!("{}", text.trim_end());
+        super::color::eprint_diags(&format!("{text}\n"));
     } else {
-        eprintln!("error: {}", text.trim_end());
+        super::color::eprint_diags(&format!("error: {text}\n"));
     }
     ExitCode::from(2)
 }

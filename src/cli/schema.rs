@@ -8,6 +8,9 @@ use std::process::ExitCode;
 
 /// Print the JSON Schema of the tree language.
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  canopy schema > tree-language.schema.json\n  canopy schema --out trees/tree-language.schema.json\n\nExit codes: 0 written, 2 the file cannot be written."
+)]
 pub struct Cmd {
     /// Write the schema to this file (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]

@@ -23,6 +23,9 @@ use std::process::ExitCode;
 
 /// Tick a tree against a scenario of scripted leaf outcomes and check expectations.
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Example:\n  canopy test trees/shopping_mission.yaml --scenario tests/scenarios/shopping-mission.yaml\n\nThe blackboard starts as `canopy run` seeds it (policy, order_text), then the\nscenario's `blackboard:` entries. Format: docs/scenarios.md.\nExit codes: 0 every expectation holds, 1 one fails, 2 bad input."
+)]
 pub struct Cmd {
     /// The tree file.
     pub tree: PathBuf,

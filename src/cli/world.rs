@@ -11,6 +11,9 @@ use std::process::ExitCode;
 
 /// Work with simulator world files (generate).
 #[derive(Args, Debug)]
+#[command(
+    after_help = "Examples:\n  canopy world gen --rows 3 --cols 4 --seed 2 --out worlds/grid.yaml\n  canopy run --world worlds/grid.yaml\n\nThe format: docs/world-format.md.\nExit codes: 0 written, 2 bad input."
+)]
 pub struct Cmd {
     #[command(subcommand)]
     pub action: Action,

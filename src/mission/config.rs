@@ -183,17 +183,15 @@ impl MissionConfig {
 }
 
 /// `trees/shopping_mission.yaml` relative to the working directory when it
-/// exists there (a clone's root), else the copy in this source tree.
+/// exists there (a clone's root), else the copy compiled into the binary.
 pub fn default_tree_path() -> PathBuf {
     shipped(DEFAULT_TREE)
 }
 
 /// A shipped file (`trees/...`) relative to the working directory when it
-/// exists there, else in the source tree canopy was built from.
+/// exists there, else the copy compiled into the binary (written out once,
+/// see [`crate::shipped::materialize`]); a file canopy does not ship is
+/// returned as given, for the loader to report.
 pub fn shipped(rel: &str) -> PathBuf {
-    let here = Path::new(rel);
-    if here.exists() {
-        return here.to_path_buf();
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+    crate::shipped::materialize(rel).unwrap_or_else(|| Path::new(rel).to_path_buf())
 }

@@ -230,52 +230,68 @@ impl Mission {
         let dt = self.env.robot.physics_dt();
         let steps = ((period / dt).round() as u64).max(1);
         let mut last_progress = Instant::now();
+        let mut progress_shown = false;
         // Wall-clock anchor for LLM pacing: (wall instant, sim time) when a
         // request was first seen in flight.
         let mut pace: Option<(Instant, f64)> = None;
-        let (success, reason) = loop {
-            let now = self.env.robot.time();
-            if now >= self.config.max_time {
-                let _ = self.tree.halt_all(&mut self.env, now);
-                break (
-                    false,
-                    format!("time limit of {} s reached", self.config.max_time),
-                );
-            }
-            match self.tree.tick(&mut self.env, now) {
-                Err(e) => break (false, format!("tick error: {e}")),
-                Ok(TickOutcome::Finished(s)) => {
-                    let tree_ok = s == Status::Success;
-                    break self.judge(tree_ok);
+        let (success, reason) =
+            loop {
+                let now = self.env.robot.time();
+                if now >= self.config.max_time {
+                    let _ = self.tree.halt_all(&mut self.env, now);
+                    break (
+                        false,
+                        format!("time limit of {} s reached", self.config.max_time),
+                    );
                 }
-                Ok(_) => {}
-            }
-            for _ in 0..steps {
-                self.env.robot.step();
-            }
-            let busy = self.env.llm_client.as_ref().is_some_and(|c| c.in_flight());
-            if busy {
-                let sim_now = self.env.robot.time();
-                let (w0, s0) = *pace.get_or_insert((Instant::now(), sim_now));
-                let ahead = (sim_now - s0) - w0.elapsed().as_secs_f64();
-                if ahead > 0.0 {
-                    std::thread::sleep(Duration::from_secs_f64(ahead.min(period)));
+                match self.tree.tick(&mut self.env, now) {
+                    Err(e) => break (false, format!("tick error: {e}")),
+                    Ok(TickOutcome::Finished(s)) => {
+                        let tree_ok = s == Status::Success;
+                        break self.judge(tree_ok);
+                    }
+                    Ok(_) => {}
                 }
-            } else {
-                pace = None;
-            }
-            if self.opts.progress && last_progress.elapsed() > Duration::from_millis(500) {
-                last_progress = Instant::now();
-                let c = self.env.order.collected;
-                eprintln!(
-                    "  t = {:7.1} s  collected {}/{}  junctions {}",
+                for _ in 0..steps {
+                    self.env.robot.step();
+                }
+                let busy = self.env.llm_client.as_ref().is_some_and(|c| c.in_flight());
+                if busy {
+                    let sim_now = self.env.robot.time();
+                    let (w0, s0) = *pace.get_or_insert((Instant::now(), sim_now));
+                    let ahead = (sim_now - s0) - w0.elapsed().as_secs_f64();
+                    if ahead > 0.0 {
+                        std::thread::sleep(Duration::from_secs_f64(ahead.min(period)));
+                    }
+                } else {
+                    pace = None;
+                }
+                if self.opts.progress && last_progress.elapsed() > Duration::from_millis(200) {
+                    last_progress = Instant::now();
+                    let c = self.env.order.collected;
+                    // One line redrawn in place (`\r`, erase to the end).
+                    eprint!(
+                    "\r  t = {:7.1} s of {:.0}  collected {}/{}  junctions {}  running {}\x1b[K",
                     self.env.robot.time(),
+                    self.config.max_time,
                     c.total(),
                     self.requested().total(),
-                    self.env.counters.junctions_mapped
+                    self.env.counters.junctions_mapped,
+                    self.tree
+                        .running()
+                        .last()
+                        .map(|&id| {
+                            let n = &self.tree.nodes()[id as usize];
+                            n.name.clone().or(n.leaf_type.clone()).unwrap_or(n.kind.to_string())
+                        })
+                        .unwrap_or_default()
                 );
-            }
-        };
+                    progress_shown = true;
+                }
+            };
+        if progress_shown {
+            eprint!("\r\x1b[K");
+        }
         let sim_time = self.env.robot.time();
         let summary = self.summary(success, &reason, sim_time);
         self.write_summary(&summary);
