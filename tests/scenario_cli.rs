@@ -180,7 +180,7 @@ fn gate_closing_halts_the_wall_avoider_as_the_trace_shows() {
         "transitions",
         trace,
         "--node",
-        "reactive_fallback[1] > wall_avoid",
+        "explore[1] > wall_avoid",
         "--json",
     ]);
     assert_eq!(t.status.code(), Some(0), "{}", text(&t.stderr));

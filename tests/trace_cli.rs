@@ -64,7 +64,19 @@ fn show_needs_a_moment_in_range() {
     let o = canopy(&["trace", "show", &fixture("small.jsonl"), "--tick", "9"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("tick 9 is after the last tick (tick 6"));
+    // No moment: the last tick.
     let o = canopy(&["trace", "show", &fixture("small.jsonl")]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(text(&o.stdout).starts_with("tree `main` at tick 6,"));
+    let o = canopy(&[
+        "trace",
+        "show",
+        &fixture("small.jsonl"),
+        "--tick",
+        "1",
+        "--time",
+        "1",
+    ]);
     assert_eq!(o.status.code(), Some(2), "clap usage error");
 }
 

@@ -372,7 +372,7 @@ mod tests {
         let r = d.render();
         let lines: Vec<&str> = r.lines().collect();
         assert_eq!(lines[3], "1 | 名前: 注文 bad");
-        assert_eq!(lines[4], "  |             ^^^");
+        assert_eq!(lines[4], "  |            ^^^");
         // And a wide character underlined takes two carets.
         let s = f.text.find("注文").unwrap();
         let d = Diagnostic::error("x").at(&f, Span::new(s, s + "注文".len()));

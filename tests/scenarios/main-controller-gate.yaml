@@ -11,12 +11,12 @@ substitute:
     script: [failure]
   - match: { leaf: tag_recent }
     script: [failure]
-  - match: { path: "reactive_fallback[1] > wall_avoid" }
+  - match: { path: "explore[1] > wall_avoid" }
     running_for: 100000
 expect:
   status: failure
-  reached: [tag_in_view, "reactive_fallback[1] > wall_avoid"]
-  halted: ["reactive_fallback[1] > wall_avoid"]
+  reached: [tag_in_view, "explore[1] > wall_avoid"]
+  halted: ["explore[1] > wall_avoid"]
   not_reached: [approach, mapping, recovery]
   ticks_at_most: 6
   ticks_at_least: 6

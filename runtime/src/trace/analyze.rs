@@ -210,9 +210,17 @@ pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
         return Ok(i);
     }
     let pick = |hits: Vec<usize>| -> Option<Result<usize, LookupError>> {
+        // A subtree whose root has the tree's own name (`approach >
+        // approach`) matches twice, on one line of descent: the root, the
+        // named node, is meant (the subtree node itself is transparent).
+        let nested = hits.windows(2).all(|w| {
+            paths[w[1]].starts_with(paths[w[0]])
+                && paths[w[1]][paths[w[0]].len()..].starts_with(" > ")
+        });
         match hits.len() {
             0 => None,
             1 => Some(Ok(hits[0])),
+            _ if nested => hits.last().map(|&i| Ok(i)),
             _ => Some(Err(LookupError::Ambiguous {
                 query: query.to_string(),
                 candidates: hits.iter().map(|&i| paths[i].to_string()).collect(),
