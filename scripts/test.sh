@@ -11,6 +11,10 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
+echo "==> setup: check-jsonschema (schema tests)"
+export PATH="$HOME/.local/bin:$PATH"
+bash scripts/setup/jsonschema.sh
+
 echo "==> cargo fmt --check"
 cargo fmt --all --check
 echo "==> cargo clippy"

@@ -34,9 +34,15 @@ fn shipped_schema_is_current() {
     );
     let v: serde_json::Value = serde_json::from_str(&shipped).expect("schema is JSON");
     assert_eq!(v["$schema"], "http://json-schema.org/draft-07/schema#");
-    assert!(v["definitions"]["node"]["anyOf"]
+    // One dispatch per kind, selected by the node's single key.
+    assert!(v["definitions"]["node"]["allOf"]
         .as_array()
         .is_some_and(|a| a.len() > 14));
+    let kinds = v["definitions"]["node"]["propertyNames"]["enum"]
+        .as_array()
+        .unwrap();
+    assert!(kinds.contains(&serde_json::json!("sequence")));
+    assert!(kinds.contains(&serde_json::json!("tag_approach")));
 }
 
 #[test]

@@ -4,6 +4,12 @@
 //!
 //! The schema checks shape, not everything the loader checks (subtree
 //! names, cycles, blackboard types): `canopy check` stays the authority.
+//!
+//! Every choice between forms is an `if`/`then`/`else` on what the value
+//! is (the node's single key, a list or a mapping, a `"{key}"` or a
+//! literal), never an `anyOf` of alternatives, so a generic validator
+//! reports one error where the problem is, not one per alternative, and an
+//! editor offers each kind once.
 
 use crate::docs::{dir_name, param_range, CONTROL_DOCS};
 use crate::ir::Value;
@@ -76,6 +82,26 @@ fn param_schema(ty: &ParamType) -> J {
     }
 }
 
+/// The literal form of a port type: number, integer, boolean, string.
+fn literal_schema(type_name: &str) -> J {
+    match type_name {
+        "f64" | "f32" => json!({ "type": "number" }),
+        "i64" | "u32" | "u64" | "usize" | "i32" => json!({ "type": "integer" }),
+        "bool" => json!({ "type": "boolean" }),
+        "String" => json!({ "type": "string" }),
+        _ => json!({ "type": ["string", "number", "boolean"] }),
+    }
+}
+
+/// `if` the value is a string in braces `then` a key, `else` `other`.
+fn key_or(other: J) -> J {
+    json!({
+        "if": { "type": "string", "pattern": "^\\{" },
+        "then": r("key"),
+        "else": other,
+    })
+}
+
 fn port_schema(p: &PortSpec) -> J {
     let unbound = match (p.required, p.default_key) {
         (true, _) => "required".to_string(),
@@ -89,14 +115,10 @@ fn port_schema(p: &PortSpec) -> J {
         p.ty.name
     );
     if p.dir == PortDir::In && p.ty.from_literal.is_some() {
-        json!({
-            "description": description,
-            // A string in braces is always read as a key, never a literal.
-            "anyOf": [r("key"), {
-                "type": ["string", "number", "boolean"],
-                "not": { "type": "string", "pattern": "^\\{.*\\}$" },
-            }],
-        })
+        // A string starting with a brace is always read as a key.
+        let mut s = key_or(literal_schema(p.ty.name));
+        s["description"] = json!(description);
+        s
     } else {
         json!({ "description": description, "allOf": [r("key")] })
     }
@@ -116,10 +138,9 @@ fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -
         keyword,
         json!({
             "description": doc_of(keyword),
-            "anyOf": [
-                list,
-                { "type": "object", "properties": props, "required": ["children"], "additionalProperties": false },
-            ],
+            "if": { "type": "array" },
+            "then": list,
+            "else": { "type": "object", "properties": props, "required": ["children"], "additionalProperties": false },
         }),
     )
 }
@@ -153,9 +174,14 @@ fn props(entries: &[(&str, J)]) -> Map<String, J> {
 /// The JSON Schema of a tree file for `registry`'s leaf types.
 pub fn json_schema<C>(registry: &Registry<C>) -> J {
     let mut defs = Map::new();
-    let mut kinds = Vec::new();
+    // (keyword, definition name) of every kind, for the node's dispatch.
+    let mut kinds: Vec<(String, String)> = Vec::new();
     let mut add = |name: String, schema: J, defs: &mut Map<String, J>| {
-        kinds.push(r(&name));
+        let keyword = schema["required"][0]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        kinds.push((keyword, name.clone()));
         defs.insert(name, schema);
     };
 
@@ -194,7 +220,10 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
                 kw,
                 json!({
                     "description": doc_of(kw),
-                    "anyOf": [wrapped["properties"][kw].clone(), direct],
+                    // `{child: X}` / `{name: n, child: X}`, else the child itself.
+                    "if": { "type": "object", "anyOf": [{ "required": ["child"] }, { "required": ["name"] }] },
+                    "then": wrapped["properties"][kw].clone(),
+                    "else": direct,
                 }),
             ),
             &mut defs,
@@ -255,22 +284,21 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
             "subtree",
             json!({
                 "description": doc_of("subtree"),
-                "anyOf": [
-                    { "type": "string" },
-                    {
-                        "type": "object",
-                        "properties": {
-                            "name": r("name"),
-                            "tree": { "type": "string" },
-                            "ports": {
-                                "type": "object",
-                                "additionalProperties": { "type": ["string", "number", "boolean"] },
-                            },
+                "if": { "type": "string" },
+                "then": r("tree_name"),
+                "else": {
+                    "type": "object",
+                    "properties": {
+                        "name": r("name"),
+                        "tree": r("tree_name"),
+                        "ports": {
+                            "type": "object",
+                            "additionalProperties": { "type": ["string", "number", "boolean"] },
                         },
-                        "required": ["tree"],
-                        "additionalProperties": false,
                     },
-                ],
+                    "required": ["tree"],
+                    "additionalProperties": false,
+                },
             }),
         ),
         &mut defs,
@@ -308,7 +336,7 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
         });
         // `leaf: {}` and `leaf:` (null) both mean "no arguments".
         let value = if required.is_empty() {
-            json!({ "description": spec.doc, "anyOf": [args, { "type": "null" }] })
+            json!({ "description": spec.doc, "if": { "type": "null" }, "else": args })
         } else {
             let mut a = args;
             a["description"] = json!(spec.doc);
@@ -321,11 +349,30 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
         );
     }
 
+    // One key, its kind, chosen from the known ones (a typo is one error,
+    // at the key); the kind's own schema then checks the value.
+    let names: Vec<&str> = kinds.iter().map(|(k, _)| k.as_str()).collect();
+    let dispatch: Vec<J> = kinds
+        .iter()
+        .map(|(k, def)| json!({ "if": { "required": [k] }, "then": r(def) }))
+        .collect();
     defs.insert(
         "node".into(),
         json!({
             "description": "A node: a mapping with exactly one key, its kind (a control kind or a leaf type).",
-            "anyOf": kinds,
+            "type": "object",
+            "minProperties": 1,
+            "maxProperties": 1,
+            "propertyNames": { "enum": names },
+            "allOf": dispatch,
+        }),
+    );
+    defs.insert(
+        "tree_name".into(),
+        json!({
+            "description": "The name of a tree of this file or an included one.",
+            "type": "string",
+            "pattern": "^[A-Za-z_][A-Za-z0-9_]*$",
         }),
     );
     defs.insert(
@@ -338,14 +385,20 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
     );
     defs.insert(
         "name".into(),
-        json!({ "description": "A name shown in node paths and traces.", "type": ["string", "number"] }),
+        json!({
+            "description": "A name shown in node paths and traces (not empty, no `>` or `/`).",
+            "type": ["string", "number"],
+            "minLength": 1,
+            "pattern": "^[^>/]*$",
+        }),
     );
     defs.insert(
         "tree".into(),
         json!({
-            "anyOf": [
-                r("node"),
-                {
+            // The long form has `root` or `on_finish`; anything else is the root node.
+            "if": { "type": "object", "anyOf": [{ "required": ["root"] }, { "required": ["on_finish"] }] },
+            "else": r("node"),
+            "then": {
                     "type": "object",
                     "properties": {
                         "on_finish": {
@@ -357,8 +410,7 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
                     },
                     "required": ["root"],
                     "additionalProperties": false,
-                },
-            ],
+            },
         }),
     );
     let description = "A canopy tree file: named behavior trees (see `canopy nodes`).";
@@ -372,7 +424,8 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
             "trees": {
                 "description": "The trees of this file, by name.",
                 "type": "object",
-                "propertyNames": { "pattern": "^[A-Za-z_][A-Za-z0-9_]*$" },
+                "minProperties": 1,
+                "propertyNames": r("tree_name"),
                 "additionalProperties": r("tree"),
             },
             "include": {

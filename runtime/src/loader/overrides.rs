@@ -36,6 +36,10 @@
 //! # }
 //! ```
 
+// A Diagnostic travels only on the error path of reading a few overrides at
+// launch (as in canopy-diag); boxing it would buy nothing measurable.
+#![allow(clippy::result_large_err)]
+
 use super::node::NodeParser;
 use crate::ir::{ControlKind, NodeDef, NodeKind, TreeSet, Value};
 use crate::loader::path;

@@ -270,7 +270,7 @@ mod tests {
             (1, Status::Success),
             (7, Status::Failure),
         ];
-        let reasons = vec![(7, "tag lost at 0.53 m \"x\"".to_string()), (9, "é".into())];
+        let reasons = [(7, "tag lost at 0.53 m \"x\"".to_string()), (9, "é".into())];
         for (t, reasons) in [
             (0.0, &reasons[..]),
             (0.85, &[][..]),
