@@ -53,7 +53,7 @@ fn show_json_at_time() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["tick"], 4);
     assert_eq!(v["nodes"][3]["state"], "visited");
-    assert_eq!(v["nodes"][3]["status"], "R");
+    assert_eq!(v["nodes"][3]["status"], "running");
     assert_eq!(v["nodes"][4]["state"], "halted");
     assert_eq!(v["nodes"][4]["tick"], 3);
     assert_eq!(v["bb"]["policy"]["value"], "llm");
@@ -64,7 +64,19 @@ fn show_needs_a_moment_in_range() {
     let o = canopy(&["trace", "show", &fixture("small.jsonl"), "--tick", "9"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("tick 9 is after the last tick (tick 6"));
+    // No moment: the last tick.
     let o = canopy(&["trace", "show", &fixture("small.jsonl")]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(text(&o.stdout).starts_with("tree `main` at tick 6,"));
+    let o = canopy(&[
+        "trace",
+        "show",
+        &fixture("small.jsonl"),
+        "--tick",
+        "1",
+        "--time",
+        "1",
+    ]);
     assert_eq!(o.status.code(), Some(2), "clap usage error");
 }
 

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=tree-language.schema.json
 # Fetch one item from the nearest suitable store and return: the shopping
 # mission with its order written into the tree. Edit `text` to fetch
 # something else ("one iced coffee", "a burger"); the MainController is
@@ -9,8 +10,7 @@ main_tree: fetch_one
 trees:
   fetch_one:
     sequence:
-      # text_in is bound to an entry nothing writes, so the `text`
-      # parameter is the order (canopy run --order does not change it).
-      - parse_order: { name: parse_order, text: "one medicine", text_in: "{fetch_text}" }
+      # The `text` literal is the order: it wins over the run's --order.
+      - parse_order: { name: parse_order, text: "one medicine" }
       - subtree: main_controller
       - order_complete: { name: item_collected }

@@ -65,6 +65,9 @@ pub struct MissionConfig {
     pub map: Option<PathBuf>,
     /// Bound on simulated time, s.
     pub max_time: f64,
+    /// Parameter overrides, `PATH.PARAM=VALUE`, in the order given (`--set`;
+    /// see `canopy_runtime::loader::overrides`).
+    pub set: Vec<String>,
 }
 
 impl Default for MissionConfig {
@@ -80,6 +83,7 @@ impl Default for MissionConfig {
             faults: Vec::new(),
             map: None,
             max_time: DEFAULT_MAX_TIME,
+            set: Vec::new(),
         }
     }
 }
@@ -87,7 +91,7 @@ impl Default for MissionConfig {
 impl MissionConfig {
     /// The configuration as the trace header records it.
     pub fn to_json(&self) -> serde_json::Value {
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "tree": self.tree.display().to_string(),
             "world": self.world.as_ref().map_or(BUILTIN_WORLD.to_string(), |p| p.display().to_string()),
             "order": self.order,
@@ -98,7 +102,12 @@ impl MissionConfig {
             "faults": self.faults.iter().map(|(k, v)| serde_json::json!([k, v])).collect::<Vec<_>>(),
             "map": self.map.as_ref().map(|p| p.display().to_string()),
             "max_time": self.max_time,
-        })
+        });
+        // Only when given, so traces of runs without overrides keep their header.
+        if let (false, Some(o)) = (self.set.is_empty(), v.as_object_mut()) {
+            o.insert("set".into(), serde_json::json!(self.set));
+        }
+        v
     }
 
     /// Rebuilds a configuration from a trace header's `config`.
@@ -143,6 +152,20 @@ impl MissionConfig {
                 faults.push((name.to_string(), val));
             }
         }
+        let mut set = Vec::new();
+        if let Some(list) = obj.get("set") {
+            let Some(items) = list.as_array() else {
+                return Err("the trace header's config has a bad `set` (not a list)".into());
+            };
+            for i in items {
+                let Some(s) = i.as_str() else {
+                    return Err(format!(
+                        "the trace header's config has a bad `set` entry: {i}"
+                    ));
+                };
+                set.push(s.to_string());
+            }
+        }
         let max_time = obj
             .get("max_time")
             .and_then(|x| x.as_f64())
@@ -158,22 +181,21 @@ impl MissionConfig {
             faults,
             map: s("map").map(PathBuf::from),
             max_time,
+            set,
         })
     }
 }
 
 /// `trees/shopping_mission.yaml` relative to the working directory when it
-/// exists there (a clone's root), else the copy in this source tree.
+/// exists there (a clone's root), else the copy compiled into the binary.
 pub fn default_tree_path() -> PathBuf {
     shipped(DEFAULT_TREE)
 }
 
 /// A shipped file (`trees/...`) relative to the working directory when it
-/// exists there, else in the source tree canopy was built from.
+/// exists there, else the copy compiled into the binary (written out once,
+/// see [`crate::shipped::materialize`]); a file canopy does not ship is
+/// returned as given, for the loader to report.
 pub fn shipped(rel: &str) -> PathBuf {
-    let here = Path::new(rel);
-    if here.exists() {
-        return here.to_path_buf();
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+    crate::shipped::materialize(rel).unwrap_or_else(|| Path::new(rel).to_path_buf())
 }

@@ -79,6 +79,8 @@ pub struct NodeMeta {
     /// One past the last id of this node's subtree: its descendants are
     /// `id + 1 .. end`.
     pub end: u32,
+    /// Blackboard keys this leaf's output ports write.
+    pub writes: Vec<String>,
 }
 
 impl NodeMeta {
@@ -94,6 +96,7 @@ impl NodeMeta {
             file: self.loc.file.display().to_string(),
             line: self.loc.line,
             col: self.loc.col,
+            writes: self.writes.clone(),
         }
     }
 }
@@ -223,6 +226,8 @@ pub struct Tree<C> {
     bb: Blackboard,
     trace: Option<TraceState>,
     phase: Phase,
+    /// The tree sources' digest, for the trace header.
+    tree_hash: Option<String>,
 }
 
 impl<C> Tree<C> {
@@ -239,6 +244,12 @@ impl<C> Tree<C> {
     /// The node table (index = node id).
     pub fn nodes(&self) -> &[NodeMeta] {
         &self.nodes
+    }
+
+    /// The digest of the tree sources it was built from
+    /// ([`crate::ir::TreeSet::digest`]).
+    pub fn tree_hash(&self) -> Option<&str> {
+        self.tree_hash.as_deref()
     }
 
     /// The node with this path, if any.
@@ -281,6 +292,7 @@ impl<C> Tree<C> {
             config: meta.config.clone(),
             seed: meta.seed,
             rate_hz: meta.rate_hz,
+            tree_hash: self.tree_hash.clone(),
         }
     }
 
@@ -462,6 +474,7 @@ impl<C> Tree<C> {
             return Status::Failure;
         };
         let (now, dt) = (self.sched.now, self.sched.dt);
+        let reasons_before = self.sched.reasons.len();
         let s = {
             let mut arb = Arbiter {
                 leaves: &mut self.leaves,
@@ -486,6 +499,10 @@ impl<C> Tree<C> {
             }
         };
         self.leaves[i] = Some(leaf);
+        if s != Status::Failure {
+            // A reason explains a failure; a leaf that did not fail has none.
+            self.sched.reasons.truncate(reasons_before);
+        }
         s
     }
 
@@ -751,6 +768,7 @@ impl<C> Tree<C> {
             t: sched.now,
             nodes: &tr.nodes,
             halted: &sched.halted,
+            reasons: &sched.reasons,
             bb: BbWrites {
                 bb: &self.bb,
                 slots: &self.bb.written,
@@ -786,6 +804,7 @@ impl<C> Tree<C> {
     fn end_tick(&mut self) {
         self.sched.visited.clear();
         self.sched.halted.clear();
+        self.sched.reasons.clear();
         self.bb.clear_written();
     }
 }

@@ -8,6 +8,7 @@
 
 mod expand;
 mod node;
+pub mod overrides;
 pub mod path;
 
 pub use node::CONTROL_KINDS;
@@ -81,6 +82,18 @@ pub(crate) fn key_of(s: &str) -> Option<Result<String, ()>> {
     } else {
         Some(Err(()))
     }
+}
+
+/// The [`TreeSet::digest`] of the files read.
+fn digest(files: &[Arc<SourceFile>]) -> String {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    for f in files {
+        h.update((f.text.len() as u64).to_le_bytes());
+        h.update(f.text.as_bytes());
+    }
+    let hex: String = h.finalize().iter().map(|b| format!("{b:02x}")).collect();
+    format!("sha256:{hex}")
 }
 
 /// One tree definition as found in a file.
@@ -390,6 +403,7 @@ impl<C> Loader<'_, C> {
                 trees,
                 main,
                 files: self.files.iter().map(|f| f.path.clone()).collect(),
+                digest: Some(digest(&self.files)),
             }),
             _ => Err(diags),
         }
