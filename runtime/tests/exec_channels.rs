@@ -30,14 +30,14 @@ fn reactive_switch_halts_the_old_commander_before_the_new_one_commands() {
     );
     r.env.set_flag("obstacle", true);
     r.tick();
-    // Cruise is halted inside Avoid's claim: its stop reaches the base
-    // before Avoid's first command, not at the end of the tick.
+    // Cruise is halted before Avoid starts (halt before start): its stop
+    // reaches the base before Avoid's first command.
     assert_eq!(
         r.env.take_log(),
         vec![
             "obstacle:start",
-            "Avoid:start",
             "Cruise:halted",
+            "Avoid:start",
             "Avoid:cmd"
         ]
     );
@@ -57,7 +57,7 @@ fn reactive_switch_halts_the_old_commander_before_the_new_one_commands() {
 }
 
 #[test]
-fn a_leaf_that_does_not_claim_is_halted_at_the_end_of_the_tick() {
+fn a_leaf_that_does_not_claim_is_halted_before_the_new_branch_starts() {
     let mut r = Rig::new(
         rfallback(vec![
             seq(vec![cond("obstacle"), mock("Avoid", "R")]),
@@ -71,7 +71,7 @@ fn a_leaf_that_does_not_claim_is_halted_at_the_end_of_the_tick() {
     r.tick();
     assert_eq!(
         r.env.take_log(),
-        vec!["obstacle:start", "Avoid:start", "Cruise:halted"]
+        vec!["obstacle:start", "Cruise:halted", "Avoid:start"]
     );
 }
 

@@ -185,11 +185,19 @@ impl<'r, C> Builder<'r, C> {
             ControlKind::Wait { .. } => Behavior::Action(id),
             ControlKind::Sequence => Behavior::Sequence(self.compile_all(&kids, false)?),
             ControlKind::Fallback => Behavior::Select(self.compile_all(&kids, false)?),
+            // A reactive node can finish while a child still runs (a
+            // condition ahead of it failed): as the root of a nested tree
+            // its finish is seen at once and what ran below it is halted
+            // before its parent ticks anything else.
             ControlKind::ReactiveSequence => {
-                Behavior::Sequence(self.compile_all(&kids, true)?).memory(false)
+                let b = Behavior::Sequence(self.compile_all(&kids, true)?).memory(false);
+                self.wrap(id, b);
+                Behavior::Action(id)
             }
             ControlKind::ReactiveFallback => {
-                Behavior::Select(self.compile_all(&kids, true)?).memory(false)
+                let b = Behavior::Select(self.compile_all(&kids, true)?).memory(false);
+                self.wrap(id, b);
+                Behavior::Action(id)
             }
             ControlKind::Inverter => Behavior::Invert(Box::new(self.compile(first(&kids)?)?)),
             ControlKind::ForceSuccess => {

@@ -327,10 +327,13 @@ impl<C> Tree<C> {
         self.sched.epoch += 1;
 
         let status = self.tick_root(env);
-        if status != Status::Running || self.sched.error.is_some() {
-            self.halt_everything(env);
-        } else {
+        if status == Status::Running && self.sched.error.is_none() {
             self.sweep(env);
+        }
+        if status != Status::Running || self.sched.error.is_some() {
+            // Also when the sweep itself failed (an `on_halted` error):
+            // every leaf is halted, whatever one of them does.
+            self.halt_everything(env);
         }
         let error = self.sched.error.take();
         let outcome = match (&error, status) {
@@ -425,7 +428,19 @@ impl<C> Tree<C> {
         }
         let i = id as usize;
         let was_running = self.sched.running[i];
+        if !was_running && self.roles[i] == Role::Leaf && self.nodes[i].kind != "condition" {
+            // Halt before start: an action starting under a reactive
+            // fallback preempts the lower-priority branch that runs.
+            self.halt_preempted(i, env);
+            if self.sched.error.is_some() {
+                return Status::Failure;
+            }
+        }
         self.sched.stamp[i] = self.sched.epoch;
+        if self.sched.hstamp[i] == self.sched.epoch && self.sched.tracing {
+            // Halted earlier in this tick, ticked again now.
+            self.sched.restarted.push(id);
+        }
         let s = match self.roles[i] {
             Role::Leaf => self.tick_leaf(i, was_running, env),
             Role::Boundary(b) => self.tick_boundary(i, b as usize, was_running, env),
@@ -436,6 +451,12 @@ impl<C> Tree<C> {
             }
         };
         let is_leaf = self.roles[i] == Role::Leaf;
+        if !was_running && s == Status::Running {
+            // A reactive parent now runs this branch: the later ones it
+            // ran before are dropped (a reactive_sequence re-ticks its
+            // earlier children; one that starts running drops the rest).
+            self.halt_later_siblings(i, env);
+        }
         match (was_running, s == Status::Running) {
             (false, true) if !self.sched.running[i] => {
                 self.sched.running[i] = true;
@@ -652,6 +673,45 @@ impl<C> Tree<C> {
         s
     }
 
+    /// Before action `i` starts: under each `reactive_fallback` ancestor,
+    /// the branches after the one holding `i` are of lower priority and are
+    /// left if `i` runs, so their running nodes are halted first (they
+    /// restart if `i`'s branch fails at once).
+    fn halt_preempted(&mut self, i: usize, env: &mut C) {
+        if self.sched.running_list.is_empty() {
+            return;
+        }
+        let mut c = i;
+        let mut p = self.parent_ix[i];
+        while p != u32::MAX {
+            let pi = p as usize;
+            if self.nodes[pi].kind == "reactive_fallback" {
+                self.halt_range(self.nodes[c].end, self.nodes[pi].end, env);
+            }
+            c = pi;
+            p = self.parent_ix[pi];
+        }
+    }
+
+    /// Node `i` started running: under its nearest reactive ancestor, the
+    /// branches after the one holding `i` are no longer run.
+    fn halt_later_siblings(&mut self, i: usize, env: &mut C) {
+        let mut c = i;
+        let mut p = self.parent_ix[i];
+        while p != u32::MAX {
+            let pi = p as usize;
+            if matches!(
+                self.nodes[pi].kind,
+                "reactive_fallback" | "reactive_sequence"
+            ) {
+                self.halt_range(self.nodes[c].end, self.nodes[pi].end, env);
+                return;
+            }
+            c = pi;
+            p = self.parent_ix[pi];
+        }
+    }
+
     /// Halts the running descendants of node `i`.
     fn halt_below(&mut self, i: usize, env: &mut C) {
         self.halt_range(i as u32 + 1, self.nodes[i].end, env);
@@ -751,6 +811,7 @@ impl<C> Tree<C> {
             t: sched.now,
             nodes: &tr.nodes,
             halted: &sched.halted,
+            restarted: &sched.restarted,
             bb: BbWrites {
                 bb: &self.bb,
                 slots: &self.bb.written,
@@ -786,6 +847,7 @@ impl<C> Tree<C> {
     fn end_tick(&mut self) {
         self.sched.visited.clear();
         self.sched.halted.clear();
+        self.sched.restarted.clear();
         self.bb.clear_written();
     }
 }

@@ -309,6 +309,11 @@ fn apply(
     for &id in &tk.halted {
         last_halt[id as usize] = Some(tk.tick);
     }
+    // Halted, then ticked again in the same tick: the visit is the later
+    // state (a leaf restarted and Running is not HALTED).
+    for &id in &tk.restarted {
+        last_halt[id as usize] = None;
+    }
     for (k, v) in &tk.bb {
         bb.insert(
             k.clone(),
@@ -446,10 +451,20 @@ pub fn transitions<R: BufRead>(
                 *state = Some(to);
             }
         };
-        if let Some(&(_, s)) = tk.nodes.iter().find(|(n, _)| *n == id) {
+        let visit = tk.nodes.iter().find(|(n, _)| *n == id).map(|&(_, s)| s);
+        let halted = tk.halted.contains(&id);
+        if halted && tk.restarted.contains(&id) {
+            // The halt came before the visit.
+            push(NodeState::Halted, &mut state);
+            if let Some(s) = visit {
+                push(s.into(), &mut state);
+            }
+            continue;
+        }
+        if let Some(s) = visit {
             push(s.into(), &mut state);
         }
-        if tk.halted.contains(&id) {
+        if halted {
             push(NodeState::Halted, &mut state);
         }
     }

@@ -134,6 +134,11 @@ pub struct TickRecord {
     pub nodes: Vec<(u32, TraceStatus)>,
     /// Leaves halted this tick.
     pub halted: Vec<u32>,
+    /// Leaves halted this tick *before* they were ticked again in it (a
+    /// halt that preceded a restart); their entry in `nodes` is the later
+    /// visit. Absent when empty.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub restarted: Vec<u32>,
     /// Blackboard entries written this tick (last write wins).
     pub bb: serde_json::Map<String, serde_json::Value>,
 }

@@ -34,6 +34,9 @@ pub struct TickView<'a> {
     pub nodes: &'a [(u32, Status)],
     /// Leaves halted during the tick, in the order they were halted.
     pub halted: &'a [u32],
+    /// Leaves halted during the tick and then ticked again in it (the halt
+    /// came first; their status in `nodes` is the later visit's).
+    pub restarted: &'a [u32],
     /// Blackboard entries written since the previous tick.
     pub bb: BbWrites<'a>,
 }
@@ -50,6 +53,7 @@ impl TickView<'_> {
                 .map(|&(id, s)| (id, TraceStatus::from(s)))
                 .collect(),
             halted: self.halted.to_vec(),
+            restarted: self.restarted.to_vec(),
             bb: self.bb.iter().map(|(k, v)| (k.to_string(), v)).collect(),
         }
     }
@@ -157,7 +161,19 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
         }
         line.extend_from_slice(num.format(id).as_bytes());
     }
-    line.extend_from_slice(b"],\"bb\":{");
+    line.push(b']');
+    if !v.restarted.is_empty() {
+        // Only when there are any: traces without restarts keep their bytes.
+        line.extend_from_slice(b",\"restarted\":[");
+        for (i, &id) in v.restarted.iter().enumerate() {
+            if i > 0 {
+                line.push(b',');
+            }
+            line.extend_from_slice(num.format(id).as_bytes());
+        }
+        line.push(b']');
+    }
+    line.extend_from_slice(b",\"bb\":{");
     for (i, (k, val)) in v.bb.iter().enumerate() {
         if i > 0 {
             line.push(b',');
@@ -257,6 +273,7 @@ mod tests {
                 t,
                 nodes: &nodes,
                 halted: &[3, 4],
+                restarted: &[],
                 bb: BbWrites {
                     bb: &bb,
                     slots: &slots,
@@ -283,6 +300,7 @@ mod tests {
             t: 0.0,
             nodes: &[(0, Status::Running)],
             halted: &[],
+            restarted: &[],
             bb: BbWrites {
                 bb: &bb,
                 slots: &[],

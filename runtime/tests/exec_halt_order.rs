@@ -1,0 +1,253 @@
+//! Halt before start: a branch that is left is halted before the newly
+//! chosen child is ticked, whatever kind of node leaves it; the trace
+//! shows a halt that came before a restart; an `on_halted` error never
+//! leaves other leaves running.
+
+mod exec_common;
+
+use canopy_runtime::ir::OnFinish;
+use canopy_runtime::registry::Registry;
+use canopy_runtime::trace::analyze::{snapshot, transitions, Moment, NodeState, NodeView};
+use canopy_runtime::trace::reader::TraceReader;
+use canopy_runtime::trace::writer::{JsonlWriter, SharedBuffer};
+use canopy_runtime::trace::TraceStatus;
+use canopy_runtime::{Ctx, Leaf, LeafCategory, NodeSpec, Status, TickError, TraceMeta, Tree};
+use exec_common::*;
+
+/// Runs `root`, opening `flag` after the first tick, and returns the log
+/// of the second tick.
+fn switch_log(root: canopy_runtime::ir::NodeDef, flag: &str, open: bool) -> Vec<String> {
+    let mut r = Rig::new(root, OnFinish::Restart);
+    r.env.set_flag(flag, !open);
+    r.tick();
+    r.env.take_log();
+    r.env.set_flag(flag, open);
+    r.tick();
+    r.env.take_log()
+}
+
+fn before(log: &[String], a: &str, b: &str) -> bool {
+    let pos = |x: &str| log.iter().position(|l| l == x);
+    matches!((pos(a), pos(b)), (Some(i), Some(j)) if i < j)
+}
+
+#[test]
+fn a_reactive_sequence_that_fails_under_a_fallback_halts_before_the_next_child_starts() {
+    // On main the new leaf started first and the old one was halted at the
+    // end of the tick ("New:start" before "Old:halted").
+    let log = switch_log(
+        fallback(vec![
+            rseq(vec![cond("ok"), mock("Old", "R")]),
+            mock("New", "R"),
+        ]),
+        "ok",
+        false,
+    );
+    assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
+}
+
+#[test]
+fn a_reactive_fallback_that_succeeds_under_a_sequence_halts_before_the_next_child_starts() {
+    let log = switch_log(
+        seq(vec![
+            rfallback(vec![cond("done"), mock("Old", "R")]),
+            mock("New", "R"),
+        ]),
+        "done",
+        true,
+    );
+    assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
+}
+
+#[test]
+fn a_reactive_fallback_switching_to_a_higher_priority_action_halts_first() {
+    let log = switch_log(
+        rfallback(vec![
+            rseq(vec![cond("urgent"), mock("New", "R")]),
+            mock("Old", "R"),
+        ]),
+        "urgent",
+        true,
+    );
+    assert_eq!(log, ["urgent:start", "Old:halted", "New:start"]);
+}
+
+#[test]
+fn a_parallel_reaching_its_threshold_halts_before_the_next_child_starts() {
+    let mut r = Rig::new(
+        seq(vec![
+            parallel(1, 2, vec![mock("Quick", "R,S"), mock("Old", "R")]),
+            mock("New", "R"),
+        ]),
+        OnFinish::End,
+    );
+    r.tick();
+    r.env.take_log();
+    r.tick();
+    let log = r.env.take_log();
+    assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
+}
+
+#[test]
+fn a_reactive_sequence_child_that_starts_running_drops_the_later_ones_at_once() {
+    // First succeeds in tick 0 and runs in tick 1: Later is halted within
+    // the reactive sequence's tick, before the parallel ticks Other.
+    let mut r = Rig::new(
+        parallel(
+            2,
+            2,
+            vec![
+                rseq(vec![mock("First", "S,R"), mock("Later", "R")]),
+                mock("Other", "R"),
+            ],
+        ),
+        OnFinish::End,
+    );
+    r.tick();
+    r.env.take_log();
+    r.tick();
+    let log = r.env.take_log();
+    assert!(before(&log, "Later:halted", "Other:running"), "{log:?}");
+}
+
+#[test]
+fn a_leaf_halted_and_restarted_in_one_tick_is_running_in_the_trace() {
+    // Urgent is tried first (Old halted before it starts); it fails at
+    // once, so Old starts again and ends the tick Running.
+    let mut r = Rig::new(
+        rfallback(vec![
+            rseq(vec![cond("urgent"), mock("Urgent", "F")]),
+            mock("Old", "R"),
+        ]),
+        OnFinish::Restart,
+    );
+    let buf = SharedBuffer::new();
+    let meta = TraceMeta {
+        config: serde_json::json!({}),
+        seed: 1,
+        rate_hz: 20.0,
+    };
+    r.tree
+        .set_trace(Box::new(JsonlWriter::new(buf.clone())), &meta)
+        .unwrap();
+    r.tick();
+    r.env.set_flag("urgent", true);
+    r.tick();
+    assert_eq!(
+        r.env.take_log()[2..],
+        ["urgent:start", "Old:halted", "Urgent:start", "Old:start"]
+    );
+    let old = r.id("Old");
+    assert_eq!(r.tree.running(), [0, old]);
+    let text = buf.text();
+    let line = text.lines().nth(2).unwrap();
+    assert!(
+        line.contains(&format!("\"halted\":[{old}],\"restarted\":[{old}]")),
+        "{line}"
+    );
+
+    let mut rd = TraceReader::new(text.as_bytes(), "t.jsonl").unwrap();
+    let snap = snapshot(&mut rd, Moment::Tick(1)).unwrap();
+    assert_eq!(
+        snap.nodes[old as usize],
+        NodeView::Visited {
+            status: TraceStatus::Running
+        },
+        "not HALTED: it was restarted after the halt"
+    );
+    let mut rd = TraceReader::new(text.as_bytes(), "t.jsonl").unwrap();
+    let tr: Vec<_> = transitions(&mut rd, old)
+        .unwrap()
+        .iter()
+        .map(|t| t.to)
+        .collect();
+    assert_eq!(
+        tr,
+        [NodeState::Running, NodeState::Halted, NodeState::Running]
+    );
+}
+
+/// Runs while ticked; its `on_halted` reports an error.
+struct BadHalt;
+impl Leaf<Env> for BadHalt {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env>) -> Status {
+        ctx.env.event("Bad", "start");
+        Status::Running
+    }
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env>) {
+        ctx.env.event("Bad", "halted");
+        ctx.fail("cannot stop the motor");
+    }
+}
+
+fn bad_registry() -> Registry<Env> {
+    let mut reg = registry();
+    reg.register(
+        NodeSpec {
+            type_name: "bad_halt",
+            category: LeafCategory::Action,
+            doc: "fails when halted",
+            params: vec![],
+            ports: vec![],
+        },
+        Box::new(|_| Ok(Box::new(BadHalt))),
+    );
+    reg
+}
+
+fn build(root: canopy_runtime::ir::NodeDef) -> Tree<Env> {
+    Tree::build(&tree_set(root, OnFinish::Restart), &bad_registry()).unwrap()
+}
+
+#[test]
+fn an_on_halted_error_during_a_switch_halts_every_leaf() {
+    // Keep runs beside the switch; Bad is left when `go` opens and fails
+    // in on_halted. On main Keep (and the new branch) stayed Running.
+    let mut tree = build(parallel(
+        2,
+        2,
+        vec![
+            rfallback(vec![
+                seq(vec![cond("go"), mock("New", "R")]),
+                leaf("bad_halt", &[], &[]),
+            ]),
+            mock("Keep", "R"),
+        ],
+    ));
+    let mut env = Env::default();
+    tree.tick(&mut env, 0.0).unwrap();
+    env.set_flag("go", true);
+    let err = tree.tick(&mut env, 0.05).unwrap_err();
+    assert!(matches!(err, TickError::Leaf { .. }), "{err}");
+    assert!(
+        tree.running().is_empty(),
+        "still running: {:?}",
+        tree.running()
+    );
+    assert_eq!(env.counts("Keep").halted, 1);
+    assert_eq!(env.counts("New").start, 0, "nothing starts after the error");
+}
+
+#[test]
+fn halt_all_halts_every_leaf_when_an_on_halted_fails() {
+    let mut tree = build(parallel(
+        2,
+        2,
+        vec![
+            if_then_else(vec![
+                cond("a"),
+                leaf("bad_halt", &[], &[]),
+                mock("Other", "R"),
+            ]),
+            mock("Keep", "R"),
+        ],
+    ));
+    let mut env = Env::default();
+    env.set_flag("a", true);
+    tree.tick(&mut env, 0.0).unwrap();
+    assert_eq!(tree.running().len(), 3, "{:?}", tree.running());
+    let err = tree.halt_all(&mut env, 0.05).unwrap_err();
+    assert!(matches!(err, TickError::Leaf { .. }), "{err}");
+    assert!(tree.running().is_empty());
+    assert_eq!(env.counts("Keep").halted, 1);
+}
