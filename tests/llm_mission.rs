@@ -30,6 +30,7 @@ fn run(cfg: MissionConfig, out: Option<PathBuf>) -> Summary {
             out,
             trace: false,
             progress: false,
+            ..RunOptions::default()
         },
     )
     .unwrap_or_else(|e| panic!("mission did not start: {e}"))

@@ -161,6 +161,7 @@ fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
                 out: Some(out.clone()),
                 trace: true,
                 progress: false,
+                ..RunOptions::default()
             },
         )
         .expect("mission starts");

@@ -367,9 +367,11 @@ impl<R: Robot> Env<R> {
         let mut env = Env::new(robot);
         env.out = OutPaths::new(dir);
         env.clock = HistoryClock::new(run_start_unix);
-        if let Some(p) = env.out.history() {
+        if let (Some(p), Some(text)) = (env.out.history(), env.out.history_text()) {
             env.history = Some(
-                HistoryWriter::create(&p, env.clock).map_err(|e| EnvError::File(e.to_string()))?,
+                HistoryWriter::create(&p, env.clock)
+                    .and_then(|w| w.with_text(&text))
+                    .map_err(|e| EnvError::File(e.to_string()))?,
             );
         }
         if let Some(p) = env.out.llm_log() {

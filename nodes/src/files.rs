@@ -27,10 +27,34 @@ impl FileError {
     }
 }
 
+/// Reads an input file (a map, a history) as text under the limits tree and
+/// world files have, with the same messages: a regular file (devices and
+/// FIFOs are refused: `/dev/zero` would never end) of at most
+/// [`canopy_diag::MAX_FILE_BYTES`], valid UTF-8 (a leading BOM is dropped).
+pub fn read_text(path: &Path) -> Result<String, canopy_diag::ReadError> {
+    let f = canopy_diag::SourceFile::read(path)?;
+    let text = match std::sync::Arc::try_unwrap(f) {
+        Ok(f) => f.text,
+        Err(f) => f.text.clone(),
+    };
+    Ok(match text.strip_prefix('\u{feff}') {
+        Some(t) => t.to_string(),
+        None => text,
+    })
+}
+
 /// Replaces `path` with `bytes` atomically: writes a temp file next to it,
 /// fsyncs it, renames it over `path`, then fsyncs the directory (best effort)
 /// so the rename itself survives a power cut.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    replace_file(path, bytes, true)
+}
+
+/// As [`write_atomic`]; with `sync` false the data is not forced to disk
+/// (the replacement is still atomic for readers and for a killed process,
+/// not for a power cut): for files rewritten often, like a run's
+/// in-progress summary.
+pub fn replace_file(path: &Path, bytes: &[u8], sync: bool) -> Result<(), FileError> {
     let err = |e| FileError::new("write", path, e);
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -48,7 +72,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let result = (|| {
         let mut f = File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        if sync {
+            f.sync_all()?;
+        }
         drop(f);
         fs::rename(&tmp, path)
     })();
@@ -56,11 +82,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         let _ = fs::remove_file(&tmp);
         return Err(err(e));
     }
-    if let Ok(d) = File::open(&dir) {
+    if let Some(d) = sync.then(|| File::open(&dir).ok()).flatten() {
         // Directory fsync is not supported everywhere; the data is already safe.
         let _ = d.sync_all();
     }
+    remove_stale_temps(&dir, &file_name.to_string_lossy());
     Ok(())
+}
+
+/// Removes the temporary files a killed writer of `name` left in `dir`
+/// (`.name.tmp.<pid>`): the target was just replaced, so they are stale.
+fn remove_stale_temps(dir: &Path, name: &str) {
+    let prefix = format!(".{name}.tmp.");
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let n = e.file_name();
+        let n = n.to_string_lossy();
+        let pid_part = n.strip_prefix(&prefix);
+        if pid_part.is_some_and(|p| !p.is_empty() && p.bytes().all(|b| b.is_ascii_digit())) {
+            let _ = fs::remove_file(e.path());
+        }
+    }
 }
 
 /// Serialises `value` as pretty JSON (2-space indent, trailing newline, as
@@ -137,6 +181,26 @@ impl JsonlWriter {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_write_removes_the_temp_files_a_killed_writer_left() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("semantic_map.json");
+        let stale = dir.path().join(".semantic_map.json.tmp.4242");
+        let other = dir.path().join(".order.json.tmp.4242");
+        let keep = dir.path().join(".semantic_map.json.tmp.notes");
+        for p in [&stale, &other, &keep] {
+            fs::write(p, b"{").unwrap();
+        }
+        write_atomic(&target, b"{}\n").unwrap();
+        assert_eq!(fs::read(&target).unwrap(), b"{}\n");
+        assert!(!stale.exists(), "the stale temp file is gone");
+        assert!(
+            other.exists(),
+            "another file's temp is left to its own writer"
+        );
+        assert!(keep.exists(), "only `.name.tmp.<pid>` names are removed");
+    }
 
     #[test]
     fn atomic_write_replaces_and_leaves_no_temp() {

@@ -99,6 +99,8 @@ pub struct HistoryWriter {
     clock: HistoryClock,
     out: JsonlWriter,
     facts: HistoryFacts,
+    /// The original text form, appended per event (times in UTC).
+    text: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
 }
 
 impl HistoryWriter {
@@ -108,7 +110,17 @@ impl HistoryWriter {
             clock,
             out: JsonlWriter::create(path)?,
             facts: HistoryFacts::default(),
+            text: None,
         })
+    }
+
+    /// Also writes the original text log (`historical_robot_trajectory.json`)
+    /// at `path` (created, truncated), one line per event as it happens, so
+    /// a killed run leaves it as current as `history.jsonl`.
+    pub fn with_text(mut self, path: &Path) -> Result<Self, FileError> {
+        let f = std::fs::File::create(path).map_err(|e| FileError::new("create", path, e))?;
+        self.text = Some((path.to_path_buf(), std::io::BufWriter::new(f)));
+        Ok(self)
     }
 
     /// Continues an existing `history.jsonl` (a resumed run): its events
@@ -122,6 +134,7 @@ impl HistoryWriter {
             clock,
             out: JsonlWriter::open_append(path)?,
             facts,
+            text: None,
         })
     }
 
@@ -130,6 +143,15 @@ impl HistoryWriter {
         let ev = self.clock.event(t, kind);
         self.out.append(&ev)?;
         self.facts.apply(&ev);
+        if let Some((path, w)) = self.text.as_mut() {
+            if let Some(line) = render_line(&ev, utc()) {
+                use std::io::Write;
+                w.write_all(line.as_bytes())
+                    .and_then(|_| w.write_all(b"\n"))
+                    .and_then(|_| w.flush())
+                    .map_err(|e| FileError::new("append to", path, e))?;
+            }
+        }
         Ok(ev)
     }
 
@@ -147,6 +169,9 @@ impl HistoryWriter {
 pub enum HistoryError {
     #[error(transparent)]
     File(#[from] FileError),
+    /// Not a readable input file (a device, too large, not UTF-8).
+    #[error("history: {0}")]
+    Read(#[from] canopy_diag::ReadError),
     #[error("history {path}: line {line}: {message}")]
     Line {
         path: PathBuf,
@@ -159,7 +184,7 @@ pub enum HistoryError {
 /// error naming the line, except a truncated last line (a crash mid-write),
 /// which is dropped.
 pub fn read_jsonl(path: &Path) -> Result<Vec<Event>, HistoryError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FileError::new("read", path, e))?;
+    let text = crate::files::read_text(path)?;
     parse_jsonl(&text, path)
 }
 
@@ -261,6 +286,11 @@ pub fn render_line(ev: &Event, offset: FixedOffset) -> Option<String> {
         EventKind::StoreEntry { .. } | EventKind::Grasp { .. } => return None,
     };
     Some(format!("[{}] {}", text_time(ev.unix, offset), body))
+}
+
+/// UTC, the zone the text log is written in.
+fn utc() -> FixedOffset {
+    chrono::Offset::fix(&chrono::Utc)
 }
 
 /// Renders a whole history as the original text log (one line per event
@@ -512,7 +542,7 @@ fn parse_retrieved(rest: &str) -> Result<Order, String> {
 /// first non-blank line starting with `{`) or the original text log.
 /// Returns the events and the text parser's warnings.
 pub fn read_any(path: &Path) -> Result<TextLog, HistoryError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FileError::new("read", path, e))?;
+    let text = crate::files::read_text(path)?;
     let is_jsonl = path.extension().is_some_and(|e| e == "jsonl")
         || text
             .lines()

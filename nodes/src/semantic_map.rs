@@ -179,6 +179,9 @@ pub enum MergeKind {
 pub enum MapError {
     #[error(transparent)]
     File(#[from] FileError),
+    /// Not a readable input file (a device, too large, not UTF-8).
+    #[error("semantic map: {0}")]
+    Read(canopy_diag::ReadError),
     #[error("semantic map {path} does not exist")]
     Missing { path: PathBuf },
     #[error("semantic map {path} is empty")]
@@ -355,14 +358,16 @@ impl SemanticMap {
     /// Loads an existing map. A missing or empty file is an error
     /// (use [`SemanticMap::load_or_empty`] to start fresh).
     pub fn load(path: &Path) -> Result<Self, MapError> {
-        let text = match std::fs::read_to_string(path) {
+        let text = match files::read_text(path) {
             Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(canopy_diag::ReadError::Io { source, .. })
+                if source.kind() == std::io::ErrorKind::NotFound =>
+            {
                 return Err(MapError::Missing {
                     path: path.to_path_buf(),
                 })
             }
-            Err(e) => return Err(FileError::new("read", path, e).into()),
+            Err(e) => return Err(MapError::Read(e)),
         };
         if text.trim().is_empty() {
             return Err(MapError::Empty {

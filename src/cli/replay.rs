@@ -18,9 +18,18 @@ use std::process::ExitCode;
 pub struct Cmd {
     /// The trace to replay (a run's trace.jsonl).
     pub trace: PathBuf,
-    /// Where the new run writes its files [default: a temporary directory].
+    /// Where the new run writes its files [default: a temporary directory];
+    /// must be empty or new.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Empty a non-empty --out directory first (else it is refused).
+    #[arg(long)]
+    pub force: bool,
+    /// The OpenAI-compatible endpoint for a `--policy llm` trace. The
+    /// trace header's `llm_url` is never contacted (a trace may come from
+    /// anyone), nor CANOPY_LLM_URL: only an endpoint named here.
+    #[arg(long, value_name = "URL")]
+    pub llm_url: Option<String>,
     /// Print the comparison as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -43,9 +52,11 @@ pub fn config_from_trace(path: &Path) -> Result<MissionConfig, String> {
     MissionConfig::from_json(&r.header().config).map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Replays `trace` into `out` and compares the traces.
-pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
-    let config = config_from_trace(trace)?;
+/// Replays `trace` into `out` and compares the traces. `llm_url` is the
+/// only endpoint the replay may contact (the header's is ignored).
+pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayReport, String> {
+    let mut config = config_from_trace(trace)?;
+    config.llm_url = llm_url.map(str::to_string);
     if config.policy == PolicyChoice::Llm {
         eprintln!(
             "note: this run used --policy llm; a model's answers (and the wall-clock pacing \
@@ -56,6 +67,8 @@ pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
         out: Some(out.to_path_buf()),
         trace: true,
         progress: false,
+        llm_url_from_env: false,
+        interrupt: None,
     };
     let m = Mission::prepare(config, opts).map_err(|e| e.to_string())?;
     m.run();
@@ -101,7 +114,13 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
         },
     };
-    let report = match replay(&cmd.trace, &out) {
+    if cmd.out.is_some() {
+        if let Err(e) = crate::mission::prepare_out_dir(&out, cmd.force) {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let report = match replay(&cmd.trace, &out, cmd.llm_url.as_deref()) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {}", e.trim_end());

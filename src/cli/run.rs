@@ -1,7 +1,11 @@
 //! `canopy run`: run a mission in the built-in simulator.
 //!
 //! Exit codes: 0 the mission really succeeded (ground truth), 1 it failed
-//! (the reason is printed), 2 bad input (a diagnostic on stderr).
+//! (the reason is printed) or its `summary.json` could not be written, 2
+//! bad input (a diagnostic on stderr, e.g. a non-empty `--out` without
+//! `--force`), 130 interrupted (Ctrl-C or SIGTERM: the tree is halted, the
+//! base stopped, every file flushed, the summary's reason `interrupted`; a
+//! second signal exits at once).
 
 use crate::mission::{self, MissionConfig, MissionError, PolicyChoice, RunOptions};
 use clap::Args;
@@ -32,9 +36,12 @@ pub struct Cmd {
     /// Seed of every noise source.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
-    /// Run directory [default: runs/<timestamp>/].
+    /// Run directory [default: runs/<timestamp>/]; must be empty or new.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Empty a non-empty --out directory first (else it is refused).
+    #[arg(long)]
+    pub force: bool,
     /// A fault knob, NAME=VALUE (repeatable), e.g. tag_dropout=0.3.
     #[arg(long = "fault", value_name = "NAME=VALUE")]
     pub faults: Vec<String>,
@@ -67,6 +74,7 @@ impl Default for Cmd {
             llm_model: None,
             seed: 1,
             out: None,
+            force: false,
             faults: Vec::new(),
             map: None,
             max_time: mission::config::DEFAULT_MAX_TIME,
@@ -122,10 +130,22 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Err(e) => return bad_input(&e),
     };
     let out = cmd.out.clone().unwrap_or_else(default_out_dir);
+    if let Err(e) = mission::prepare_out_dir(&out, cmd.force) {
+        return bad_input(&e);
+    }
+    let interrupt = match interrupt_flag() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: cannot install the Ctrl-C / SIGTERM handler: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let opts = RunOptions {
         out: Some(out.clone()),
         trace: !cmd.no_trace,
         progress: !cmd.quiet && !cmd.json,
+        llm_url_from_env: true,
+        interrupt: Some(interrupt),
     };
     if config.policy == PolicyChoice::Llm && !cmd.quiet {
         eprintln!("{}", llm_line(&config));
@@ -151,11 +171,30 @@ pub fn run(cmd: Cmd) -> ExitCode {
         print!("{}", s.render());
         println!("  files in {}", out.display());
     }
-    if s.success {
+    if let Some(e) = &outcome.summary_error {
+        eprintln!("error: cannot write the run summary: {e}");
+        return ExitCode::from(if outcome.interrupted { 130 } else { 1 });
+    }
+    if outcome.interrupted {
+        ExitCode::from(130)
+    } else if s.success {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     }
+}
+
+/// A flag set by the first SIGINT or SIGTERM; a second one exits at once
+/// with 130.
+fn interrupt_flag() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::flag;
+    let f = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        flag::register_conditional_shutdown(sig, 130, std::sync::Arc::clone(&f))?;
+        flag::register(sig, std::sync::Arc::clone(&f))?;
+    }
+    Ok(f)
 }
 
 fn llm_line(c: &MissionConfig) -> String {

@@ -89,7 +89,7 @@ impl MissionConfig {
             "world": self.world.as_ref().map_or(BUILTIN_WORLD.to_string(), |p| p.display().to_string()),
             "order": self.order,
             "policy": self.policy.label(),
-            "llm_url": self.llm_url,
+            "llm_url": self.llm_url.as_deref().map(redact_url),
             "llm_model": self.llm_model,
             "seed": self.seed,
             "faults": self.faults.iter().map(|(k, v)| serde_json::json!([k, v])).collect::<Vec<_>>(),
@@ -172,4 +172,109 @@ pub fn shipped(rel: &str) -> PathBuf {
         return here.to_path_buf();
     }
     Path::new(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+/// A URL as it may be recorded (trace header, messages): the userinfo of
+/// `scheme://user:KEY@host` and the values of query parameters that carry
+/// secrets (`api_key`, `key`, `token`, `sig`, ...) become `<redacted>`.
+pub fn redact_url(url: &str) -> String {
+    const MARK: &str = "<redacted>";
+    let (body, fragment) = match url.find('#') {
+        Some(i) => url.split_at(i),
+        None => (url, ""),
+    };
+    let (head, query) = match body.find('?') {
+        Some(i) => (&body[..i], Some(&body[i + 1..])),
+        None => (body, None),
+    };
+    let mut out = String::with_capacity(url.len());
+    match head.find("://") {
+        Some(a) => {
+            let rest = &head[a + 3..];
+            let auth_end = rest.find('/').unwrap_or(rest.len());
+            let (auth, path) = rest.split_at(auth_end);
+            out.push_str(&head[..a + 3]);
+            match auth.rfind('@') {
+                Some(at) => {
+                    out.push_str(MARK);
+                    out.push_str(&auth[at..]);
+                }
+                None => out.push_str(auth),
+            }
+            out.push_str(path);
+        }
+        None => out.push_str(head),
+    }
+    if let Some(q) = query {
+        out.push('?');
+        for (i, pair) in q.split('&').enumerate() {
+            if i > 0 {
+                out.push('&');
+            }
+            match pair.split_once('=') {
+                Some((k, _)) if secret_param(k) => {
+                    out.push_str(k);
+                    out.push('=');
+                    out.push_str(MARK);
+                }
+                _ => out.push_str(pair),
+            }
+        }
+    }
+    if !fragment.is_empty() {
+        out.push_str("#");
+        out.push_str(MARK);
+    }
+    out
+}
+
+/// Whether a query parameter's name says it carries a credential.
+fn secret_param(name: &str) -> bool {
+    let n = name.to_ascii_lowercase().replace(['-', '_'], "");
+    [
+        "key",
+        "token",
+        "secret",
+        "password",
+        "passwd",
+        "pwd",
+        "sig",
+        "signature",
+        "auth",
+        "credential",
+        "session",
+    ]
+    .iter()
+    .any(|w| n.contains(w))
+        && n != "apiversion"
+}
+
+#[cfg(test)]
+mod redact_tests {
+    use super::redact_url;
+
+    #[test]
+    fn credentials_in_userinfo_query_and_fragment_are_redacted() {
+        let u = "http://user:KEY123@host:8080/v1/chat?api_key=KEY456&api-version=2024-01&x-goog-signature=S1#tok";
+        let r = redact_url(u);
+        assert_eq!(
+            r,
+            "http://<redacted>@host:8080/v1/chat?api_key=<redacted>&api-version=2024-01&x-goog-signature=<redacted>#<redacted>"
+        );
+        for secret in ["user", "KEY123", "KEY456", "S1", "tok"] {
+            assert!(!r.contains(secret), "{secret} in {r}");
+        }
+    }
+
+    #[test]
+    fn plain_urls_are_kept_and_an_at_in_the_path_is_not_userinfo() {
+        for u in [
+            "http://127.0.0.1:8080/v1",
+            "https://host/a@b/c",
+            "host:1234",
+            "",
+        ] {
+            assert_eq!(redact_url(u), u);
+        }
+    }
 }

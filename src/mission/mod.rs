@@ -6,10 +6,14 @@
 //!
 //! Files (all under the run directory, DESIGN.md "Files and data"):
 //! `trace.jsonl` (flushed per tick), `history.jsonl` and `llm_log.jsonl`
-//! (appended per line by the leaves), `semantic_map.json`, `order.json`
-//! and `summary.json` (replaced atomically). `summary.json` is written once
-//! at the start ("in progress") and again at the end, so a killed run
-//! leaves a valid one.
+//! and `historical_robot_trajectory.json` (appended per line by the leaves),
+//! `semantic_map.json`, `order.json` and `summary.json` (replaced
+//! atomically; stale temp files of a killed run are removed by the next
+//! write). `summary.json` is written at the start ("in progress"), again
+//! every simulated second with current counters, and at the end, so a
+//! killed run leaves a valid, current one. Whatever ends the run (the tree,
+//! a tick error, the time bound, [`RunOptions::interrupt`]), the tree is
+//! halted and the base stopped.
 //!
 //! LLM pacing: while an LLM request is in flight, simulated time advances
 //! no faster than wall time (the robot would wait for the model too); the
@@ -30,15 +34,21 @@ use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
 use canopy_sim::{Faults, Sim, SimConfig, World};
-use chrono::Offset;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// The leaves' environment over the simulator.
 pub type SimEnv = Env<Sim>;
+
+/// The summary's `reason` while the run goes on.
+const IN_PROGRESS: &str = "in progress";
+
+/// How often the in-progress summary is rewritten: once per simulated second.
+const SUMMARY_EVERY_TICKS: u64 = TICK_HZ as u64;
 
 /// Why a mission could not start (bad input: exit code 2).
 #[derive(Debug, thiserror::Error)]
@@ -53,7 +63,8 @@ pub enum MissionError {
     Build(#[from] canopy_runtime::BuildError),
     #[error("order: {0}")]
     Order(String),
-    #[error("semantic map {path}: {message}")]
+    /// `message` names the file already.
+    #[error("{message}")]
     Map { path: PathBuf, message: String },
     #[error("LLM configuration: {0}")]
     Llm(String),
@@ -72,6 +83,58 @@ pub struct RunOptions {
     pub trace: bool,
     /// Print a progress line on stderr now and then.
     pub progress: bool,
+    /// Whether `CANOPY_LLM_URL` may name the endpoint when the
+    /// configuration names none (`canopy run`: yes; `canopy replay`: no,
+    /// it contacts only an endpoint named on its own command line).
+    pub llm_url_from_env: bool,
+    /// Set (by a signal handler) to stop the run: the tree is halted, the
+    /// base stopped, every file flushed, and the summary says `interrupted`.
+    pub interrupt: Option<Arc<AtomicBool>>,
+}
+
+/// The summary's `reason` of a run stopped by Ctrl-C or SIGTERM.
+pub const INTERRUPTED: &str = "interrupted";
+
+/// Makes `dir` ready to be a run directory: created when missing, refused
+/// when it holds anything (a reused directory would mix two runs' files)
+/// unless `force`, which empties it first.
+pub fn prepare_out_dir(dir: &Path, force: bool) -> Result<(), MissionError> {
+    let io = |what: &str, e: std::io::Error| {
+        MissionError::Io(format!("{what} the run directory {}: {e}", dir.display()))
+    };
+    match std::fs::symlink_metadata(dir) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => return Err(io("cannot read", e)),
+        Ok(m) if !m.is_dir() => {
+            return Err(MissionError::Config(format!(
+                "--out {} exists and is not a directory",
+                dir.display()
+            )))
+        }
+        Ok(_) => {
+            let entries: Vec<_> = std::fs::read_dir(dir)
+                .map_err(|e| io("cannot list", e))?
+                .flatten()
+                .collect();
+            if !entries.is_empty() && !force {
+                return Err(MissionError::Config(format!(
+                    "the run directory {} is not empty ({} entries): a second run there would mix \
+                     its files with the first's; choose another --out, or pass --force to clear it",
+                    dir.display(),
+                    entries.len()
+                )));
+            }
+            for e in entries {
+                let p = e.path();
+                let r = match e.file_type() {
+                    Ok(t) if t.is_dir() => std::fs::remove_dir_all(&p),
+                    _ => std::fs::remove_file(&p),
+                };
+                r.map_err(|err| io(&format!("cannot clear {} in", p.display()), err))?;
+            }
+        }
+    }
+    std::fs::create_dir_all(dir).map_err(|e| io("cannot create", e))
 }
 
 /// The leaf registry every mission uses.
@@ -117,6 +180,11 @@ pub struct Outcome {
     pub summary: Summary,
     /// The run directory, when files were written.
     pub out: Option<PathBuf>,
+    /// Stopped by [`RunOptions::interrupt`].
+    pub interrupted: bool,
+    /// The final `summary.json` could not be written (the run's result is
+    /// then only what was printed).
+    pub summary_error: Option<String>,
 }
 
 impl Mission {
@@ -155,8 +223,14 @@ impl Mission {
                     model: config.llm_model.clone(),
                     ..LlmSettings::default()
                 };
-                let cfg = LlmConfig::from_env_and(&settings)
-                    .map_err(|e| MissionError::Llm(e.to_string()))?;
+                let from_env = opts.llm_url_from_env;
+                let cfg = LlmConfig::from_lookup(&settings, |k| {
+                    if k == canopy_nodes::llm::config::ENV_URL && !from_env {
+                        return None;
+                    }
+                    std::env::var(k).ok()
+                })
+                .map_err(|e| MissionError::Llm(e.to_string()))?;
                 match cfg {
                     None => None,
                     Some(c) => Some(Arc::new(
@@ -218,7 +292,8 @@ impl Mission {
             parses_order,
             started,
         };
-        m.write_summary(&m.summary(false, "in progress", 0.0));
+        m.write_summary(&m.summary(false, IN_PROGRESS, 0.0), false)
+            .map_err(MissionError::Io)?;
         Ok(m)
     }
 
@@ -231,8 +306,15 @@ impl Mission {
         // Wall-clock anchor for LLM pacing: (wall instant, sim time) when a
         // request was first seen in flight.
         let mut pace: Option<(Instant, f64)> = None;
+        let interrupt = self.opts.interrupt.clone();
+        let mut interrupted = false;
         let (success, reason) = loop {
             let now = self.env.robot.time();
+            if interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst)) {
+                let _ = self.tree.halt_all(&mut self.env, now);
+                interrupted = true;
+                break (false, INTERRUPTED.to_string());
+            }
             if now >= self.config.max_time {
                 let _ = self.tree.halt_all(&mut self.env, now);
                 break (
@@ -247,6 +329,13 @@ impl Mission {
                     break self.judge(tree_ok);
                 }
                 Ok(_) => {}
+            }
+            if self.tree.ticks() % SUMMARY_EVERY_TICKS == 0 {
+                // A killed run leaves counters at most a simulated second old.
+                let s = self.summary(false, IN_PROGRESS, now);
+                if let Err(e) = self.write_summary(&s, false) {
+                    self.env.note_io_error(e);
+                }
             }
             let sim = self.env.robot_mut(&self.owner);
             for _ in 0..steps {
@@ -275,20 +364,24 @@ impl Mission {
                 );
             }
         };
-        let sim_time = self.env.robot.time();
-        let summary = self.summary(success, &reason, sim_time);
-        self.write_summary(&summary);
+        // Whatever ended the run (the tree, a tick error, the time bound,
+        // a signal), the base is left stopped.
+        self.env.stop_base(&self.owner);
         // Files the leaves may not have written (no decision, no LLM).
         if self.opts.out.is_some() {
             if self.env.order.requested.is_some() {
                 self.env.save_order();
             }
             self.env.save_map();
-            self.write_history_text();
         }
+        let sim_time = self.env.robot.time();
+        let summary = self.summary(success, &reason, sim_time);
+        let summary_error = self.write_summary(&summary, true).err();
         Outcome {
             summary,
             out: self.opts.out.clone(),
+            interrupted,
+            summary_error,
         }
     }
 
@@ -334,38 +427,20 @@ impl Mission {
         }
     }
 
-    /// The history in the original text form
-    /// (`historical_robot_trajectory.json`), rendered from `history.jsonl`
-    /// once the run ends; times in UTC.
-    fn write_history_text(&mut self) {
-        let (Some(src), Some(dst)) = (self.env.out.history(), self.env.out.history_text()) else {
-            return;
-        };
-        let text = canopy_nodes::history::read_jsonl(&src).map(|events| {
-            let utc = chrono::FixedOffset::east_opt(0).unwrap_or_else(|| chrono::Utc.fix());
-            canopy_nodes::history::render_text(&events, utc)
-        });
-        let written = match text {
-            Ok(t) => {
-                canopy_nodes::files::write_atomic(&dst, t.as_bytes()).map_err(|e| e.to_string())
-            }
-            Err(e) => Err(e.to_string()),
-        };
-        if let Err(e) = written {
-            self.env.note_io_error(e);
-        }
-    }
-
     fn summary(&self, success: bool, reason: &str, sim_time: f64) -> Summary {
         Summary::collect(self, success, reason, sim_time)
     }
 
-    fn write_summary(&self, s: &Summary) {
-        if let Some(dir) = &self.opts.out {
-            // A failed write is reported by the caller reading the file;
-            // the run itself goes on.
-            let _ = canopy_nodes::files::write_json_atomic(&dir.join("summary.json"), s);
-        }
+    /// Replaces `summary.json` (`sync`: forced to disk, for the final one).
+    fn write_summary(&self, s: &Summary, sync: bool) -> Result<(), String> {
+        let Some(dir) = &self.opts.out else {
+            return Ok(());
+        };
+        let path = dir.join("summary.json");
+        let mut bytes =
+            serde_json::to_vec_pretty(s).map_err(|e| format!("{}: {e}", path.display()))?;
+        bytes.push(b'\n');
+        canopy_nodes::files::replace_file(&path, &bytes, sync).map_err(|e| e.to_string())
     }
 
     /// What the mission must deliver: the order the tree's `parse_order`

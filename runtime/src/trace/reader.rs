@@ -59,7 +59,15 @@ pub enum TraceErrorKind {
     BadTime(f64),
     #[error("a record after the `end` record")]
     AfterEnd,
+    #[error("not a regular file")]
+    NotAFile,
+    #[error("line longer than {MAX_LINE_BYTES} bytes")]
+    LineTooLong,
 }
+
+/// The longest trace line read (a header of a very large tree stays far
+/// below; a file without newlines cannot exhaust memory).
+pub const MAX_LINE_BYTES: u64 = 64 * 1024 * 1024;
 
 /// A trace error with its location.
 #[derive(Debug, thiserror::Error)]
@@ -97,11 +105,21 @@ impl TraceReader<BufReader<File>> {
     /// Opens a trace file and reads its header.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, TraceError> {
         let path = path.as_ref();
-        let f = File::open(path).map_err(|e| TraceError {
+        let io = |e| TraceError {
             file: path.to_path_buf(),
             line: None,
             kind: TraceErrorKind::Io(e),
-        })?;
+        };
+        // Devices and FIFOs are refused, as for tree and world files:
+        // `/dev/zero` would never end.
+        if !std::fs::metadata(path).map_err(io)?.is_file() {
+            return Err(TraceError {
+                file: path.to_path_buf(),
+                line: None,
+                kind: TraceErrorKind::NotAFile,
+            });
+        }
+        let f = File::open(path).map_err(io)?;
         TraceReader::new(BufReader::new(f), path)
     }
 }
@@ -239,16 +257,24 @@ impl<R: BufRead> TraceReader<R> {
     }
 
     fn read_line(&mut self) -> Result<Line, TraceError> {
+        use std::io::Read;
         self.buf.clear();
-        let n = self.src.read_line(&mut self.buf).map_err(|e| TraceError {
-            file: self.file.clone(),
-            line: Some(self.line + 1),
-            kind: TraceErrorKind::Io(e),
-        })?;
+        let n = (&mut self.src)
+            .take(MAX_LINE_BYTES + 1)
+            .read_line(&mut self.buf)
+            .map_err(|e| TraceError {
+                file: self.file.clone(),
+                line: Some(self.line + 1),
+                kind: TraceErrorKind::Io(e),
+            })?;
         if n == 0 {
             return Ok(Line::Eof);
         }
         self.line += 1;
+        if n as u64 > MAX_LINE_BYTES {
+            self.buf = String::new();
+            return Err(self.err(TraceErrorKind::LineTooLong));
+        }
         let complete = self.buf.ends_with('\n');
         Ok(Line::Text { complete })
     }
@@ -286,13 +312,9 @@ impl<R: BufRead> TraceReader<R> {
                 return Err(self.err(TraceErrorKind::DuplicateNode(id)));
             }
         }
-        for &id in &t.halted {
-            if id as usize >= count {
-                return Err(self.err(TraceErrorKind::UnknownNode {
-                    id,
-                    field: "halted",
-                    count,
-                }));
+        for (field, ids) in [("halted", &t.halted), ("restarted", &t.restarted)] {
+            if let Some(&id) = ids.iter().find(|&&id| id as usize >= count) {
+                return Err(self.err(TraceErrorKind::UnknownNode { id, field, count }));
             }
         }
         Ok(())
