@@ -300,6 +300,37 @@ pub fn sort_dedup(diags: &mut Vec<Diagnostic>) {
     diags.dedup();
 }
 
+/// The most diagnostics shown per file; the rest are counted.
+pub const MAX_PER_FILE: usize = 50;
+
+/// Keeps the first [`MAX_PER_FILE`] diagnostics of each file (in the
+/// current order) and ends each cut file's list with one error saying how
+/// many more there were, so a broken file cannot flood the terminal.
+pub fn cap_per_file(diags: &mut Vec<Diagnostic>) {
+    use std::collections::BTreeMap;
+    let mut seen: BTreeMap<PathBuf, usize> = BTreeMap::new();
+    let mut kept = Vec::with_capacity(diags.len().min(MAX_PER_FILE * 2));
+    for d in diags.drain(..) {
+        let n = seen.entry(d.file.clone()).or_insert(0);
+        *n += 1;
+        if *n <= MAX_PER_FILE {
+            kept.push(d);
+        }
+    }
+    for (file, n) in seen {
+        if n > MAX_PER_FILE {
+            kept.push(
+                Diagnostic::error(format!(
+                    "and {} more errors in this file (only the first {MAX_PER_FILE} are shown)",
+                    n - MAX_PER_FILE
+                ))
+                .in_file(file),
+            );
+        }
+    }
+    *diags = kept;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

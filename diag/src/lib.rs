@@ -16,7 +16,9 @@ pub mod source;
 pub mod suggest;
 pub mod yaml;
 
-pub use diagnostic::{render_all, sort_dedup, Diagnostic, Related, Severity};
+pub use diagnostic::{
+    cap_per_file, render_all, sort_dedup, Diagnostic, Related, Severity, MAX_PER_FILE,
+};
 pub use fields::{
     found_text, missing_key, out_of_range, quoted_list, unknown_key, wrong_type, Fields,
 };

@@ -42,8 +42,13 @@ pub enum ReadError {
         #[source]
         source: std::io::Error,
     },
-    #[error("`{path}` is not valid UTF-8 (first bad byte at offset {offset})")]
-    NotUtf8 { path: PathBuf, offset: usize },
+    #[error("`{path}` is not valid UTF-8: line {line}, column {col} (byte offset {offset})")]
+    NotUtf8 {
+        path: PathBuf,
+        offset: usize,
+        line: usize,
+        col: usize,
+    },
     #[error("`{path}` is not a regular file")]
     NotAFile { path: PathBuf },
     #[error("`{path}` is too large ({size} bytes; the limit is {limit})")]
@@ -105,14 +110,29 @@ impl SourceFile {
         Self::from_bytes(path, bytes)
     }
 
-    /// Wraps raw bytes, rejecting invalid UTF-8.
-    pub fn from_bytes(path: &Path, bytes: Vec<u8>) -> Result<Arc<SourceFile>, ReadError> {
+    /// Wraps raw bytes, rejecting invalid UTF-8 (located by line and
+    /// column). A leading UTF-8 byte-order mark, which some editors write,
+    /// is dropped.
+    pub fn from_bytes(path: &Path, mut bytes: Vec<u8>) -> Result<Arc<SourceFile>, ReadError> {
+        if bytes.starts_with(&[0xEF, 0xBB, 0xBF]) {
+            bytes.drain(..3);
+        }
         match String::from_utf8(bytes) {
             Ok(text) => Ok(SourceFile::new(path, text)),
-            Err(e) => Err(ReadError::NotUtf8 {
-                path: path.to_path_buf(),
-                offset: e.utf8_error().valid_up_to(),
-            }),
+            Err(e) => {
+                let offset = e.utf8_error().valid_up_to();
+                let good = &e.as_bytes()[..offset];
+                let line = good.iter().filter(|&&b| b == b'\n').count() + 1;
+                let start = good.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+                // The valid prefix is UTF-8: count characters, not bytes.
+                let col = std::str::from_utf8(&good[start..]).map_or(0, |s| s.chars().count()) + 1;
+                Err(ReadError::NotUtf8 {
+                    path: path.to_path_buf(),
+                    offset,
+                    line,
+                    col,
+                })
+            }
         }
     }
 

@@ -251,8 +251,11 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
         // serde_yaml's own recursion limit is lower than ours, and it
         // reports duplicate keys and extra documents without a precise
         // place; the event pass below reports those with locations.
+        // An alias bomb trips serde_yaml's repetition limit: the event pass
+        // names the anchor it starts from instead of a "syntax error".
         let ours = [
             "recursion limit exceeded",
+            "repetition limit exceeded",
             "duplicate entry",
             "more than one document",
         ];

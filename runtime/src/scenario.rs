@@ -333,7 +333,9 @@ impl Scenario {
             .get("tree")
             .and_then(|y| spanned_str(&file, y, "`tree`", &mut diags));
         let rate_hz = f
-            .opt_f64_in("rate_hz", Some(f64::MIN_POSITIVE), Some(10_000.0))
+            // A tick period above 100 s is no control rate; 1e-300 Hz made
+            // the embedder step its simulator ~1e302 times per tick.
+            .opt_f64_in("rate_hz", Some(MIN_RATE_HZ), Some(10_000.0))
             .unwrap_or(20.0);
         let max_ticks = f.opt_i64_in("max_ticks", Some(1), None).map(|v| v as u64);
         let max_time = f.opt_f64_in("max_time", Some(0.0), Some(1e9));
@@ -1414,3 +1416,6 @@ fn json_eq(a: &serde_json::Value, b: &serde_json::Value) -> bool {
         _ => a == b,
     }
 }
+
+/// The slowest scenario tick rate, Hz (a period of 100 s).
+pub const MIN_RATE_HZ: f64 = 0.01;

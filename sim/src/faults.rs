@@ -64,7 +64,7 @@ pub enum FaultError {
     },
     #[error("fault `{name}`: `{value}` is not a number")]
     NotANumber { name: String, value: String },
-    #[error("fault `{name}` = {value} is out of range: {expected}")]
+    #[error("fault `{name}` = {} is out of range: {expected}", short_num(*.value))]
     OutOfRange {
         name: String,
         value: f64,
@@ -108,6 +108,10 @@ fn is_probability(name: &str) -> bool {
     )
 }
 
+/// The largest amount fault (metres, seconds, rates): far beyond any
+/// meaningful setting, small enough to print plainly.
+pub const MAX_AMOUNT: f64 = 1000.0;
+
 /// Checks one fault value against its range.
 pub fn check_range(name: &str, v: f64) -> Result<(), FaultError> {
     if is_probability(name) {
@@ -118,11 +122,11 @@ pub fn check_range(name: &str, v: f64) -> Result<(), FaultError> {
                 expected: "a probability in 0..=1",
             });
         }
-    } else if !(v.is_finite() && v >= 0.0) {
+    } else if !(v.is_finite() && (0.0..=MAX_AMOUNT).contains(&v)) {
         return Err(FaultError::OutOfRange {
             name: name.to_string(),
             value: v,
-            expected: "a finite number >= 0",
+            expected: "a number in 0..=1000",
         });
     }
     Ok(())
@@ -241,5 +245,15 @@ mod tests {
             parse_fault("odom_drift=inf").unwrap_err(),
             FaultError::OutOfRange { .. }
         ));
+    }
+}
+
+/// A number as a message shows it: plainly, or in exponent form when it is
+/// huge or tiny (`1e308`, not 309 digits).
+fn short_num(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }

@@ -667,6 +667,7 @@ pub fn load_source(file: &SourceFile) -> Result<World, Vec<Diagnostic>> {
                 .map(|i| i.into_diagnostic(file, &doc))
                 .collect();
             canopy_diag::sort_dedup(&mut diags);
+            canopy_diag::cap_per_file(&mut diags);
             Err(diags)
         }
     }

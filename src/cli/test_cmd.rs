@@ -62,16 +62,24 @@ pub fn environment(seed: u64) -> Result<Wiring, String> {
     })
 }
 
-/// Steps the simulator through one tick period at its physics rate.
+/// Steps the simulator at its physics rate up to the next tick's time on
+/// the tree clock, so the two clocks never drift apart (a period that is no
+/// multiple of the physics step, as at 30 Hz or 7 Hz, once lost 10% per
+/// tick and made sensor data look stale).
 fn step_sim(env: &mut TestEnv, owner: &Owner, step: &Step) {
     let sim = env.robot_mut(owner);
     let dt = sim.physics_dt();
-    let n = if dt > 0.0 {
-        ((step.period / dt).round() as u64).max(1)
-    } else {
-        1
-    };
-    for _ in 0..n {
+    let next = step.now + step.period;
+    if !(dt > 0.0 && dt.is_finite()) {
+        sim.step();
+        return;
+    }
+    // Bounded: at most one period's worth of steps (plus rounding).
+    let most = (step.period / dt).ceil() as u64 + 1;
+    for _ in 0..most {
+        if sim.time() + dt * 0.5 > next {
+            break;
+        }
         sim.step();
     }
 }

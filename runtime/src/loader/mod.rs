@@ -385,6 +385,7 @@ impl<C> Loader<'_, C> {
         diags.dedup_by(|a, b| {
             a.file == b.file && a.line == b.line && a.col == b.col && a.message == b.message
         });
+        canopy_diag::cap_per_file(&mut diags);
         match main {
             Some(main) if diags.is_empty() => Ok(TreeSet {
                 trees,

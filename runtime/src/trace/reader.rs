@@ -426,20 +426,34 @@ fn check_header(h: &Header) -> Result<(), TraceErrorKind> {
             "{roots} nodes without a parent; exactly one root expected"
         )));
     }
-    // Every chain of parents must reach the root (no cycles).
+    // Every chain of parents must reach the root (no cycles). Each node is
+    // walked once: a chain stops at a node already known to reach the root,
+    // so a deep chain costs n steps, not n * depth.
+    const UNKNOWN: u8 = 0;
+    const ON_PATH: u8 = 1;
+    const REACHES_ROOT: u8 = 2;
+    let mut state = vec![UNKNOWN; n];
+    let mut path = Vec::new();
     for start in 0..n {
         let mut cur = start;
-        let mut steps = 0;
-        while let Some(p) = h.nodes[cur].parent {
-            cur = p as usize;
-            steps += 1;
-            if steps > n {
-                return Err(TraceErrorKind::BadNodeTable(format!(
-                    "node {start} (`{}`) is on a cycle of parents",
-                    h.nodes[start].path
-                )));
+        while state[cur] == UNKNOWN {
+            state[cur] = ON_PATH;
+            path.push(cur);
+            match h.nodes[cur].parent {
+                Some(p) => cur = p as usize,
+                None => break,
             }
         }
+        if state[cur] == ON_PATH && h.nodes[cur].parent.is_some() {
+            return Err(TraceErrorKind::BadNodeTable(format!(
+                "node {cur} (`{}`) is on a cycle of parents",
+                h.nodes[cur].path
+            )));
+        }
+        for &k in &path {
+            state[k] = REACHES_ROOT;
+        }
+        path.clear();
     }
     Ok(())
 }

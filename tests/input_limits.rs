@@ -1,0 +1,180 @@
+//! Bounded, safe inputs through the binary: devices and endless files are
+//! refused with the tree/world messages, diagnostics are capped per file,
+//! a BOM is accepted, bad UTF-8 is located by line and column, absurd
+//! numbers are refused plainly, and `canopy test` keeps the simulator on
+//! the tree's clock at any rate.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn canopy(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .env_remove("CANOPY_LLM_URL")
+        .output()
+        .expect("run canopy")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn p(d: &Path) -> String {
+    d.display().to_string()
+}
+
+#[test]
+fn devices_are_refused_for_maps_histories_and_traces() {
+    // On main `decide --map /dev/zero` grew to 4.1 GB and `trace stats
+    // /dev/zero` aborted on an 8 GiB allocation.
+    let o = canopy(&[
+        "decide",
+        "--map",
+        "/dev/zero",
+        "--junction",
+        "junction_1",
+        "--order",
+        "a hamburger",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("`/dev/zero` is not a regular file"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = canopy(&["trace", "stats", "/dev/zero"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("not a regular file"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = canopy(&[
+        "decide",
+        "--map",
+        "nodes/tests/fixtures/original/semantic_map.json",
+        "--junction",
+        "junction_1",
+        "--order",
+        "a hamburger",
+        "--history",
+        "/dev/zero",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("not a regular file"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+#[test]
+fn a_missing_map_names_its_path_once() {
+    let o = canopy(&["run", "--map", "/nonexistent/map.json", "--max-time", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert_eq!(err.matches("/nonexistent/map.json").count(), 1, "{err}");
+}
+
+#[test]
+fn world_diagnostics_are_capped_per_file() {
+    // 2,000 copies of one block: on main 2,001,000 errors (903 MB).
+    let dir = tempfile::tempdir().unwrap();
+    let mut w =
+        String::from("name: many\narena: { min: [-5.0, -5.0], max: [5.0, 5.0] }\nblocks:\n");
+    for _ in 0..2000 {
+        w.push_str("  - { name: B, min: [-0.5, -0.5], max: [0.5, 0.5] }\n");
+    }
+    w.push_str(
+        "pickup: { min: [-5.0, 4.0], max: [5.0, 5.0] }\nstart: { pos: [-4.0, -4.0], heading: N }\n",
+    );
+    let f = dir.path().join("many.yaml");
+    std::fs::write(&f, w).unwrap();
+    let o = canopy(&["check", "--kind", "world", &p(&f)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.len() < 200_000, "{} bytes of diagnostics", err.len());
+    assert_eq!(err.matches("error: block overlaps").count(), 50, "{err}");
+    assert!(
+        err.contains("more errors in this file (only the first 50 are shown)"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_tree_with_a_bom_loads_and_bad_utf8_is_located_by_line_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let tree = "trees:\n  main:\n    wait: { seconds: 1 }\n";
+    let bom = dir.path().join("bom.yaml");
+    let mut bytes = vec![0xEF, 0xBB, 0xBF];
+    bytes.extend_from_slice(tree.as_bytes());
+    std::fs::write(&bom, bytes).unwrap();
+    let o = canopy(&["check", &p(&bom)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+
+    let bad = dir.path().join("bad.yaml");
+    std::fs::write(&bad, b"trees:\n  ma\xffin:\n").unwrap();
+    let o = canopy(&["check", &p(&bad)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.contains("line 2, column 5"), "{err}");
+}
+
+#[test]
+fn absurd_amounts_and_rates_are_refused_plainly() {
+    let o = canopy(&["run", "--fault", "pose_noise=1e308", "--max-time", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.contains("1e308") && err.len() < 400, "{err}");
+
+    let dir = tempfile::tempdir().unwrap();
+    let scn = dir.path().join("slow.yaml");
+    std::fs::write(
+        &scn,
+        "rate_hz: 1e-300\nmax_ticks: 3\nexpect: { status: running }\n",
+    )
+    .unwrap();
+    let o = canopy(&[
+        "test",
+        "trees/explore_mission.yaml",
+        "--scenario",
+        &p(&scn),
+        "--trace",
+        &p(&dir.path().join("t.jsonl")),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stderr));
+    assert!(text(&o.stderr).contains("rate_hz"), "{}", text(&o.stderr));
+}
+
+#[test]
+fn canopy_test_keeps_the_simulator_on_the_tree_clock_at_any_rate() {
+    // wall_avoid alone at 30 Hz or 7 Hz: on main the simulator lagged the
+    // tree clock by 10% per tick and the costmap looked stale.
+    let dir = tempfile::tempdir().unwrap();
+    let tree = dir.path().join("wa.yaml");
+    std::fs::write(&tree, "trees:\n  main:\n    wall_avoid: {}\n").unwrap();
+    for rate in ["30", "7", "20"] {
+        let scn = dir.path().join(format!("wa-{rate}.yaml"));
+        std::fs::write(
+            &scn,
+            format!("rate_hz: {rate}\nmax_time: 20\nexpect: {{ status: running }}\n"),
+        )
+        .unwrap();
+        let o = canopy(&[
+            "test",
+            &p(&tree),
+            "--scenario",
+            &p(&scn),
+            "--trace",
+            &p(&dir.path().join(format!("t{rate}.jsonl"))),
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{rate} Hz: {}{}",
+            text(&o.stdout),
+            text(&o.stderr)
+        );
+    }
+}
