@@ -185,6 +185,16 @@ impl Faults {
     }
 }
 
+/// A number as a message shows it: plainly, or in exponent form when it is
+/// huge or tiny (`1e308`, not 309 digits).
+fn short_num(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -245,15 +255,5 @@ mod tests {
             parse_fault("odom_drift=inf").unwrap_err(),
             FaultError::OutOfRange { .. }
         ));
-    }
-}
-
-/// A number as a message shows it: plainly, or in exponent form when it is
-/// huge or tiny (`1e308`, not 309 digits).
-fn short_num(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
     }
 }

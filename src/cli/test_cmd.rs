@@ -41,12 +41,15 @@ pub struct Cmd {
 /// The environment the real (unsubstituted) leaves act on.
 pub type TestEnv = Env<Sim>;
 
+/// Moves the environment on by one tick period.
+pub type StepFn = Box<dyn FnMut(&mut TestEnv, &Step)>;
+
 /// What a scenario run needs from the embedding program.
 pub struct Wiring {
     pub registry: Registry<TestEnv>,
     pub env: TestEnv,
     /// Moves the environment on by one tick period (steps the simulator).
-    pub step: Box<dyn FnMut(&mut TestEnv, &Step)>,
+    pub step: StepFn,
 }
 
 /// The registry and environment for `canopy test`: canopy's leaf library

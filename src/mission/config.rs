@@ -222,7 +222,7 @@ pub fn redact_url(url: &str) -> String {
         }
     }
     if !fragment.is_empty() {
-        out.push_str("#");
+        out.push('#');
         out.push_str(MARK);
     }
     out
