@@ -138,7 +138,7 @@ fn a_leaf_halted_and_restarted_in_one_tick_is_running_in_the_trace() {
         ["urgent:start", "Old:halted", "Urgent:start", "Old:start"]
     );
     let old = r.id("Old");
-    assert_eq!(r.tree.running(), [0, old]);
+    assert_eq!(r.tree.running(), [old]);
     let text = buf.text();
     let line = text.lines().nth(2).unwrap();
     assert!(

@@ -191,13 +191,23 @@ impl<'r, C> Builder<'r, C> {
             // before its parent ticks anything else.
             ControlKind::ReactiveSequence => {
                 let b = Behavior::Sequence(self.compile_all(&kids, true)?).memory(false);
-                self.wrap(id, b);
-                Behavior::Action(id)
+                // The root needs no wrapper: its finish halts everything.
+                if id == 0 {
+                    b
+                } else {
+                    self.wrap(id, b);
+                    Behavior::Action(id)
+                }
             }
             ControlKind::ReactiveFallback => {
                 let b = Behavior::Select(self.compile_all(&kids, true)?).memory(false);
-                self.wrap(id, b);
-                Behavior::Action(id)
+                // The root needs no wrapper: its finish halts everything.
+                if id == 0 {
+                    b
+                } else {
+                    self.wrap(id, b);
+                    Behavior::Action(id)
+                }
             }
             ControlKind::Inverter => Behavior::Invert(Box::new(self.compile(first(&kids)?)?)),
             ControlKind::ForceSuccess => {
@@ -588,6 +598,10 @@ impl<C> Tree<C> {
             kid_list.extend_from_slice(k);
         }
         kid_start.push(kid_list.len() as u32);
+        let mut sched = Sched::new(n);
+        for (i, m) in b.nodes.iter().enumerate() {
+            sched.starts_action[i] = b.roles[i] == Role::Leaf && m.kind != "condition";
+        }
         Ok(Tree {
             kid_start,
             kid_list,
@@ -603,7 +617,7 @@ impl<C> Tree<C> {
             bt_root: b.bt_root,
             boundaries: b.boundaries,
             leaves,
-            sched: Sched::new(n),
+            sched,
             bb: Blackboard::with_slots(key_names, key_types),
             trace: None,
             phase: Phase::Active,

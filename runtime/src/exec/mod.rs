@@ -428,7 +428,7 @@ impl<C> Tree<C> {
         }
         let i = id as usize;
         let was_running = self.sched.running[i];
-        if !was_running && self.roles[i] == Role::Leaf && self.nodes[i].kind != "condition" {
+        if !was_running && self.sched.starts_action[i] {
             // Halt before start: an action starting under a reactive
             // fallback preempts the lower-priority branch that runs.
             self.halt_preempted(i, env);
@@ -437,7 +437,7 @@ impl<C> Tree<C> {
             }
         }
         self.sched.stamp[i] = self.sched.epoch;
-        if self.sched.hstamp[i] == self.sched.epoch && self.sched.tracing {
+        if self.sched.tracing && self.sched.hstamp[i] == self.sched.epoch {
             // Halted earlier in this tick, ticked again now.
             self.sched.restarted.push(id);
         }

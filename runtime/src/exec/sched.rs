@@ -86,6 +86,9 @@ pub(crate) struct Sched {
     pub(crate) channels: Vec<ChannelState>,
     /// Leaves halted during this tick (or by `halt_all`), in order.
     pub(crate) halted: Vec<u32>,
+    /// `starts_action[id]`: the node is an action leaf (or `wait`), whose
+    /// start may preempt a lower-priority branch (conditions never run).
+    pub(crate) starts_action: Vec<bool>,
     /// `hstamp[id]`: the epoch in which the leaf was last halted.
     pub(crate) hstamp: Vec<u64>,
     /// Leaves halted this tick and then ticked again in it (the halt came
@@ -114,6 +117,7 @@ impl Sched {
             running_list: Vec::with_capacity(n),
             channels: Vec::with_capacity(4),
             halted: Vec::with_capacity(n),
+            starts_action: vec![false; n],
             hstamp: vec![0; n],
             restarted: Vec::with_capacity(n),
             error: None,
