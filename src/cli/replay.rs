@@ -28,9 +28,18 @@ use std::process::ExitCode;
 pub struct Cmd {
     /// The trace to replay (a run's trace.jsonl).
     pub trace: PathBuf,
-    /// Where the new run writes its files [default: a temporary directory].
+    /// Where the new run writes its files [default: a temporary directory];
+    /// must be empty or new.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Empty a non-empty --out directory first (else it is refused).
+    #[arg(long)]
+    pub force: bool,
+    /// The OpenAI-compatible endpoint for a `--policy llm` trace. The
+    /// trace header's `llm_url` is never contacted (a trace may come from
+    /// anyone), nor CANOPY_LLM_URL: only an endpoint named here.
+    #[arg(long, value_name = "URL")]
+    pub llm_url: Option<String>,
     /// Print the comparison as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -69,8 +78,11 @@ fn base_dir(trace: &Path, config: &MissionConfig) -> Option<PathBuf> {
 }
 
 /// Replays `trace` into `out` and compares the traces.
-pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
-    let config = config_from_trace(trace)?;
+/// `llm_url` is the only endpoint the replay may contact (the header's is
+/// ignored).
+pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayReport, String> {
+    let mut config = config_from_trace(trace)?;
+    config.llm_url = llm_url.map(str::to_string);
     // Absolute before any change of directory.
     let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
     let (trace, out) = (abs(trace), abs(out));
@@ -97,6 +109,8 @@ pub fn replay(trace: &Path, out: &Path) -> Result<ReplayReport, String> {
         out: Some(out.to_path_buf()),
         trace: true,
         progress: false,
+        llm_url_from_env: false,
+        interrupt: None,
     };
     let m = Mission::prepare(config, opts).map_err(|e| e.to_string())?;
     let tree_edited = match (&recorded_hash, m.tree.tree_hash()) {
@@ -154,7 +168,13 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
         },
     };
-    let report = match replay(&cmd.trace, &out) {
+    if cmd.out.is_some() {
+        if let Err(e) = crate::mission::prepare_out_dir(&out, cmd.force) {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let report = match replay(&cmd.trace, &out, cmd.llm_url.as_deref()) {
         Ok(r) => r,
         Err(e) => {
             // Diagnostics come rendered with their own `error:`.

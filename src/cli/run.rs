@@ -1,7 +1,11 @@
 //! `canopy run`: run a mission in the built-in simulator.
 //!
 //! Exit codes: 0 the mission really succeeded (ground truth), 1 it failed
-//! (the reason is printed), 2 bad input (a diagnostic on stderr).
+//! (the reason is printed) or its `summary.json` could not be written, 2
+//! bad input (a diagnostic on stderr, e.g. a non-empty `--out` without
+//! `--force`), 130 interrupted (Ctrl-C or SIGTERM: the tree is halted, the
+//! base stopped, every file flushed, the summary's reason `interrupted`; a
+//! second signal exits at once).
 
 use crate::mission::{self, MissionConfig, MissionError, PolicyChoice, RunOptions};
 use clap::Args;
@@ -62,9 +66,12 @@ pub struct Cmd {
     /// Seed of every noise source.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
-    /// Run directory [default: runs/<timestamp>/].
+    /// Run directory [default: runs/<timestamp>/]; must be empty or new.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Empty a non-empty --out directory first (else it is refused).
+    #[arg(long)]
+    pub force: bool,
     /// A fault knob, NAME=VALUE (repeatable), e.g. tag_dropout=0.3; the
     /// knobs and their ranges are listed below and by `canopy faults`.
     #[arg(long = "fault", value_name = "NAME=VALUE")]
@@ -104,6 +111,7 @@ impl Default for Cmd {
             llm_model: None,
             seed: 1,
             out: None,
+            force: false,
             faults: Vec::new(),
             map: None,
             set: Vec::new(),
@@ -161,11 +169,23 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Err(e) => return bad_input(&e),
     };
     let out = cmd.out.clone().unwrap_or_else(default_out_dir);
+    if let Err(e) = mission::prepare_out_dir(&out, cmd.force) {
+        return bad_input(&e);
+    }
+    let interrupt = match interrupt_flag() {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: cannot install the Ctrl-C / SIGTERM handler: {e}");
+            return ExitCode::from(2);
+        }
+    };
     let opts = RunOptions {
         out: Some(out.clone()),
         trace: !cmd.no_trace,
         // A live line, redrawn in place: only for a person at a terminal.
         progress: !cmd.quiet && !cmd.json && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+        llm_url_from_env: true,
+        interrupt: Some(interrupt),
     };
     if config.policy == PolicyChoice::Llm && !cmd.quiet {
         eprintln!("{}", llm_line(&config));
@@ -191,11 +211,30 @@ pub fn run(cmd: Cmd) -> ExitCode {
         print!("{}", s.render());
         println!("  files in {}", out.display());
     }
-    if s.success {
+    if let Some(e) = &outcome.summary_error {
+        eprintln!("error: cannot write the run summary: {e}");
+        return ExitCode::from(if outcome.interrupted { 130 } else { 1 });
+    }
+    if outcome.interrupted {
+        ExitCode::from(130)
+    } else if s.success {
         ExitCode::SUCCESS
     } else {
         ExitCode::from(1)
     }
+}
+
+/// A flag set by the first SIGINT or SIGTERM; a second one exits at once
+/// with 130.
+fn interrupt_flag() -> std::io::Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::flag;
+    let f = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [SIGINT, SIGTERM] {
+        flag::register_conditional_shutdown(sig, 130, std::sync::Arc::clone(&f))?;
+        flag::register(sig, std::sync::Arc::clone(&f))?;
+    }
+    Ok(f)
 }
 
 fn llm_line(c: &MissionConfig) -> String {

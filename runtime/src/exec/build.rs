@@ -186,11 +186,29 @@ impl<'r, C> Builder<'r, C> {
             ControlKind::Wait { .. } => Behavior::Action(id),
             ControlKind::Sequence => Behavior::Sequence(self.compile_all(&kids, false)?),
             ControlKind::Fallback => Behavior::Select(self.compile_all(&kids, false)?),
+            // A reactive node can finish while a child still runs (a
+            // condition ahead of it failed): as the root of a nested tree
+            // its finish is seen at once and what ran below it is halted
+            // before its parent ticks anything else.
             ControlKind::ReactiveSequence => {
-                Behavior::Sequence(self.compile_all(&kids, true)?).memory(false)
+                let b = Behavior::Sequence(self.compile_all(&kids, true)?).memory(false);
+                // The root needs no wrapper: its finish halts everything.
+                if id == 0 {
+                    b
+                } else {
+                    self.wrap(id, b);
+                    Behavior::Action(id)
+                }
             }
             ControlKind::ReactiveFallback => {
-                Behavior::Select(self.compile_all(&kids, true)?).memory(false)
+                let b = Behavior::Select(self.compile_all(&kids, true)?).memory(false);
+                // The root needs no wrapper: its finish halts everything.
+                if id == 0 {
+                    b
+                } else {
+                    self.wrap(id, b);
+                    Behavior::Action(id)
+                }
             }
             ControlKind::Inverter => Behavior::Invert(Box::new(self.compile(first(&kids)?)?)),
             ControlKind::ForceSuccess => {
@@ -584,6 +602,10 @@ impl<C> Tree<C> {
             kid_list.extend_from_slice(k);
         }
         kid_start.push(kid_list.len() as u32);
+        let mut sched = Sched::new(n);
+        for (i, m) in b.nodes.iter().enumerate() {
+            sched.starts_action[i] = b.roles[i] == Role::Leaf && m.kind != "condition";
+        }
         Ok(Tree {
             kid_start,
             kid_list,
@@ -599,7 +621,7 @@ impl<C> Tree<C> {
             bt_root: b.bt_root,
             boundaries: b.boundaries,
             leaves,
-            sched: Sched::new(n),
+            sched,
             bb: Blackboard::with_slots(key_names, key_types),
             trace: None,
             phase: Phase::Active,

@@ -446,6 +446,11 @@ fn apply(
     for &id in &tk.halted {
         last_halt[id as usize] = Some(tk.tick);
     }
+    // Halted, then ticked again in the same tick: the visit is the later
+    // state (a leaf restarted and Running is not HALTED).
+    for &id in &tk.restarted {
+        last_halt[id as usize] = None;
+    }
     for (k, v) in &tk.bb {
         bb.insert(
             k.clone(),
@@ -618,15 +623,26 @@ pub fn transitions<R: BufRead>(
             }
             *state = Some(to);
         };
-        if let Some(&(_, s)) = tk.nodes.iter().find(|(n, _)| *n == id) {
-            let reason = tk
-                .reasons
+        let visit = tk.nodes.iter().find(|(n, _)| *n == id).map(|&(_, s)| s);
+        let reason = || {
+            tk.reasons
                 .iter()
                 .find(|(n, _)| *n == id)
-                .map(|(_, r)| r.clone());
-            push(s.into(), &mut state, reason);
+                .map(|(_, r)| r.clone())
+        };
+        let halted = tk.halted.contains(&id);
+        if halted && tk.restarted.contains(&id) {
+            // The halt came before the visit.
+            push(NodeState::Halted, &mut state, None);
+            if let Some(s) = visit {
+                push(s.into(), &mut state, reason());
+            }
+            continue;
         }
-        if tk.halted.contains(&id) {
+        if let Some(s) = visit {
+            push(s.into(), &mut state, reason());
+        }
+        if halted {
             push(NodeState::Halted, &mut state, None);
         }
     }

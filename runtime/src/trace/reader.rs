@@ -61,7 +61,15 @@ pub enum TraceErrorKind {
     BadTime(f64),
     #[error("a record after the `end` record")]
     AfterEnd,
+    #[error("not a regular file")]
+    NotAFile,
+    #[error("line longer than {MAX_LINE_BYTES} bytes")]
+    LineTooLong,
 }
+
+/// The longest trace line read (a header of a very large tree stays far
+/// below; a file without newlines cannot exhaust memory).
+pub const MAX_LINE_BYTES: u64 = 64 * 1024 * 1024;
 
 /// A trace error with its location.
 #[derive(Debug, thiserror::Error)]
@@ -99,11 +107,21 @@ impl TraceReader<BufReader<File>> {
     /// Opens a trace file and reads its header.
     pub fn open(path: impl AsRef<Path>) -> Result<Self, TraceError> {
         let path = path.as_ref();
-        let f = File::open(path).map_err(|e| TraceError {
+        let io = |e| TraceError {
             file: path.to_path_buf(),
             line: None,
             kind: TraceErrorKind::Io(e),
-        })?;
+        };
+        // Devices and FIFOs are refused, as for tree and world files:
+        // `/dev/zero` would never end.
+        if !std::fs::metadata(path).map_err(io)?.is_file() {
+            return Err(TraceError {
+                file: path.to_path_buf(),
+                line: None,
+                kind: TraceErrorKind::NotAFile,
+            });
+        }
+        let f = File::open(path).map_err(io)?;
         TraceReader::new(BufReader::new(f), path)
     }
 }
@@ -242,16 +260,24 @@ impl<R: BufRead> TraceReader<R> {
     }
 
     fn read_line(&mut self) -> Result<Line, TraceError> {
+        use std::io::Read;
         self.buf.clear();
-        let n = self.src.read_line(&mut self.buf).map_err(|e| TraceError {
-            file: self.file.clone(),
-            line: Some(self.line + 1),
-            kind: TraceErrorKind::Io(e),
-        })?;
+        let n = (&mut self.src)
+            .take(MAX_LINE_BYTES + 1)
+            .read_line(&mut self.buf)
+            .map_err(|e| TraceError {
+                file: self.file.clone(),
+                line: Some(self.line + 1),
+                kind: TraceErrorKind::Io(e),
+            })?;
         if n == 0 {
             return Ok(Line::Eof);
         }
         self.line += 1;
+        if n as u64 > MAX_LINE_BYTES {
+            self.buf = String::new();
+            return Err(self.err(TraceErrorKind::LineTooLong));
+        }
         let complete = self.buf.ends_with('\n');
         Ok(Line::Text { complete })
     }
@@ -289,13 +315,9 @@ impl<R: BufRead> TraceReader<R> {
                 return Err(self.err(TraceErrorKind::DuplicateNode(id)));
             }
         }
-        for &id in &t.halted {
-            if id as usize >= count {
-                return Err(self.err(TraceErrorKind::UnknownNode {
-                    id,
-                    field: "halted",
-                    count,
-                }));
+        for (field, ids) in [("halted", &t.halted), ("restarted", &t.restarted)] {
+            if let Some(&id) = ids.iter().find(|&&id| id as usize >= count) {
+                return Err(self.err(TraceErrorKind::UnknownNode { id, field, count }));
             }
         }
         for &(id, _) in &t.reasons {
@@ -416,20 +438,34 @@ fn check_header(h: &Header) -> Result<(), TraceErrorKind> {
             "{roots} nodes without a parent; exactly one root expected"
         )));
     }
-    // Every chain of parents must reach the root (no cycles).
+    // Every chain of parents must reach the root (no cycles). Each node is
+    // walked once: a chain stops at a node already known to reach the root,
+    // so a deep chain costs n steps, not n * depth.
+    const UNKNOWN: u8 = 0;
+    const ON_PATH: u8 = 1;
+    const REACHES_ROOT: u8 = 2;
+    let mut state = vec![UNKNOWN; n];
+    let mut path = Vec::new();
     for start in 0..n {
         let mut cur = start;
-        let mut steps = 0;
-        while let Some(p) = h.nodes[cur].parent {
-            cur = p as usize;
-            steps += 1;
-            if steps > n {
-                return Err(TraceErrorKind::BadNodeTable(format!(
-                    "node {start} (`{}`) is on a cycle of parents",
-                    h.nodes[start].path
-                )));
+        while state[cur] == UNKNOWN {
+            state[cur] = ON_PATH;
+            path.push(cur);
+            match h.nodes[cur].parent {
+                Some(p) => cur = p as usize,
+                None => break,
             }
         }
+        if state[cur] == ON_PATH && h.nodes[cur].parent.is_some() {
+            return Err(TraceErrorKind::BadNodeTable(format!(
+                "node {cur} (`{}`) is on a cycle of parents",
+                h.nodes[cur].path
+            )));
+        }
+        for &k in &path {
+            state[k] = REACHES_ROOT;
+        }
+        path.clear();
     }
     Ok(())
 }

@@ -36,6 +36,9 @@ pub struct TickView<'a> {
     pub halted: &'a [u32],
     /// `(leaf, reason)` for leaves that failed this tick saying why.
     pub reasons: &'a [(u32, String)],
+    /// Leaves halted during the tick and then ticked again in it (the halt
+    /// came first; their status in `nodes` is the later visit's).
+    pub restarted: &'a [u32],
     /// Blackboard entries written since the previous tick.
     pub bb: BbWrites<'a>,
 }
@@ -52,6 +55,7 @@ impl TickView<'_> {
                 .map(|&(id, s)| (id, TraceStatus::from(s)))
                 .collect(),
             halted: self.halted.to_vec(),
+            restarted: self.restarted.to_vec(),
             bb: self.bb.iter().map(|(k, v)| (k.to_string(), v)).collect(),
             reasons: self.reasons.to_vec(),
             robot: None,
@@ -161,7 +165,19 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
         }
         line.extend_from_slice(num.format(id).as_bytes());
     }
-    line.extend_from_slice(b"],\"bb\":{");
+    line.push(b']');
+    if !v.restarted.is_empty() {
+        // Only when there are any: traces without restarts keep their bytes.
+        line.extend_from_slice(b",\"restarted\":[");
+        for (i, &id) in v.restarted.iter().enumerate() {
+            if i > 0 {
+                line.push(b',');
+            }
+            line.extend_from_slice(num.format(id).as_bytes());
+        }
+        line.push(b']');
+    }
+    line.extend_from_slice(b",\"bb\":{");
     for (i, (k, val)) in v.bb.iter().enumerate() {
         if i > 0 {
             line.push(b',');
@@ -283,6 +299,7 @@ mod tests {
                 nodes: &nodes,
                 halted: &[3, 4],
                 reasons,
+                restarted: &[],
                 bb: BbWrites {
                     bb: &bb,
                     slots: &slots,
@@ -310,6 +327,7 @@ mod tests {
             nodes: &[(0, Status::Running)],
             halted: &[],
             reasons: &[],
+            restarted: &[],
             bb: BbWrites {
                 bb: &bb,
                 slots: &[],
