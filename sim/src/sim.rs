@@ -302,6 +302,13 @@ impl Sim {
         &self.truth
     }
 
+    /// The last velocity command the base received and its time (the
+    /// zero twist at −∞ before the first); it holds until replaced or
+    /// until it goes stale.
+    pub fn last_command(&self) -> (Twist, f64) {
+        (self.cmd, self.cmd_time)
+    }
+
     /// Items still on the shelves.
     pub fn objects(&self) -> &[Object] {
         &self.objects

@@ -138,11 +138,19 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                         Ok(o)
                     })
                     .collect::<Result<_, serde_json::Error>>()?;
-                print_json(&serde_json::json!({
+                let mut out = serde_json::json!({
                     "tick": snap.tick, "t": snap.t, "nodes": nodes, "bb": snap.bb,
-                }))?;
+                });
+                if let (Some(o), Some(robot)) = (out.as_object_mut(), &snap.robot) {
+                    o.insert("robot".into(), robot.clone());
+                }
+                print_json(&out)?;
             } else {
                 print!("{}", analyze::render_snapshot(r.header(), &snap));
+                if let Some(robot) = &snap.robot {
+                    let nodes = &r.header().nodes;
+                    print!("{}", crate::mission::robot_trace::render(robot, nodes));
+                }
             }
             Ok(ExitCode::SUCCESS)
         }

@@ -16,6 +16,7 @@
 //! wall clock is read here, between ticks, never inside one.
 
 pub mod config;
+pub mod robot_trace;
 pub mod summary;
 
 pub use config::{MissionConfig, PolicyChoice, DEFAULT_ORDER, TICK_HZ};
@@ -184,6 +185,13 @@ impl Mission {
                 Env::with_out_dir(sim, dir, unix).map_err(|e| MissionError::Io(e.to_string()))?
             }
         };
+        if let Some(dir) = &opts.out {
+            // The world as run, so pictures of the run need nothing outside
+            // the run directory (docs/pictures.md).
+            let path = dir.join("world.yaml");
+            canopy_nodes::files::write_atomic(&path, env.robot.world().to_yaml().as_bytes())
+                .map_err(|e| MissionError::Io(format!("write {}: {e}", path.display())))?;
+        }
         env.order_text = Some(config.order.clone());
         env.llm_client = llm_client;
         if let Some(m) = map {
@@ -204,6 +212,7 @@ impl Mission {
                 };
                 tree.set_trace(Box::new(JsonlWriter::new(BufWriter::new(f))), &meta)
                     .map_err(|e| MissionError::Io(e.to_string()))?;
+                tree.set_tick_probe(robot_trace::probe());
             }
         }
         let m = Mission {

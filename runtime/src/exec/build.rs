@@ -598,6 +598,7 @@ impl<C> Tree<C> {
             sched: Sched::new(n),
             bb: Blackboard::with_slots(key_names, key_types),
             trace: None,
+            probe: None,
             phase: Phase::Active,
         })
     }

@@ -198,6 +198,31 @@ struct TraceState {
     ended: bool,
 }
 
+/// A per-tick hook: called once at the end of every traced tick with the
+/// environment; what it returns goes on the tick line as `robot` (see
+/// [`crate::trace::TickRecord::robot`]). The runtime never looks inside.
+pub type TickProbe<C> = Box<dyn FnMut(&C, &TickInfo<'_>) -> Option<serde_json::Value> + Send>;
+
+/// What the executor knows about the tick a [`TickProbe`] is called for.
+pub struct TickInfo<'a> {
+    /// Tick number, from 0 (as in the trace).
+    pub tick: u64,
+    /// Time of the tick.
+    pub t: f64,
+    channels: &'a [sched::ChannelState],
+}
+
+impl TickInfo<'_> {
+    /// The leaf (node id) that claimed exclusive channel `name` most
+    /// recently, in this tick or earlier; `None` if no leaf ever did.
+    pub fn commander(&self, name: &str) -> Option<u32> {
+        self.channels
+            .iter()
+            .find(|c| c.channel.0 == name)
+            .and_then(|c| c.last_claim)
+    }
+}
+
 /// A runnable tree over environment `C`.
 pub struct Tree<C> {
     main: String,
@@ -222,6 +247,7 @@ pub struct Tree<C> {
     sched: Sched,
     bb: Blackboard,
     trace: Option<TraceState>,
+    probe: Option<TickProbe<C>>,
     phase: Phase,
 }
 
@@ -301,6 +327,12 @@ impl<C> Tree<C> {
         Ok(())
     }
 
+    /// Sets the hook whose value each traced tick line carries as `robot`
+    /// (the probe is not called while no trace is attached).
+    pub fn set_tick_probe(&mut self, probe: TickProbe<C>) {
+        self.probe = Some(probe);
+    }
+
     /// Stops tracing and hands the sink back.
     pub fn take_trace(&mut self) -> Option<Box<dyn TraceSink>> {
         self.sched.tracing = false;
@@ -341,7 +373,18 @@ impl<C> Tree<C> {
                 OnFinish::Restart => TickOutcome::Restarting(s),
             }),
         };
-        let traced = self.write_tick();
+        let robot = match (&mut self.probe, &self.trace) {
+            (Some(probe), Some(tr)) if !tr.ended => probe(
+                env,
+                &TickInfo {
+                    tick: self.sched.epoch - 1,
+                    t: self.sched.now,
+                    channels: &self.sched.channels,
+                },
+            ),
+            _ => None,
+        };
+        let traced = self.write_tick(robot.as_ref());
         self.end_tick();
         if let Some(e) = error {
             self.phase = Phase::Failed(e.clone());
@@ -731,7 +774,7 @@ impl<C> Tree<C> {
         }
     }
 
-    fn write_tick(&mut self) -> Result<(), TickError> {
+    fn write_tick(&mut self, robot: Option<&serde_json::Value>) -> Result<(), TickError> {
         let Some(tr) = self.trace.as_mut().filter(|t| !t.ended) else {
             return Ok(());
         };
@@ -754,6 +797,7 @@ impl<C> Tree<C> {
                 bb: &self.bb,
                 slots: &self.bb.written,
             },
+            robot,
         };
         let r = tr.sink.tick(&view);
         r.map_err(|e| self.trace_failed(e))

@@ -63,6 +63,9 @@ pub(crate) struct ChannelState {
     pub(crate) channel: Channel,
     /// The leaf that commands it while it keeps running.
     pub(crate) holder: Option<u32>,
+    /// The leaf that claimed it last (kept after it finishes: the command it
+    /// sent holds until replaced), for [`super::TickInfo`].
+    pub(crate) last_claim: Option<u32>,
 }
 
 /// Mutable state of the tick in progress, kept apart from the leaves so a
@@ -239,6 +242,7 @@ impl<C> ClaimArbiter<C> for Arbiter<'_, C> {
                 self.sched.channels.push(ChannelState {
                     channel,
                     holder: None,
+                    last_claim: None,
                 });
                 self.sched.channels.len() - 1
             }
@@ -254,6 +258,7 @@ impl<C> ClaimArbiter<C> for Arbiter<'_, C> {
             }
         }
         self.sched.channels[k].holder = Some(me);
+        self.sched.channels[k].last_claim = Some(me);
         Ok(())
     }
 

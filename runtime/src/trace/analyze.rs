@@ -237,6 +237,9 @@ pub struct Snapshot {
     /// Indexed by node id.
     pub nodes: Vec<NodeView>,
     pub bb: BTreeMap<String, BbEntry>,
+    /// The moment's tick's `robot` object, if it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<serde_json::Value>,
 }
 
 /// Replays `r` up to `at` and returns the state then. Reads no further
@@ -250,7 +253,8 @@ pub fn snapshot<R: BufRead>(r: &mut TraceReader<R>, at: Moment) -> Result<Snapsh
     let mut first: Option<(u64, f64)> = None;
     let file = r.file().display().to_string();
     let mut saw_later = false;
-    while let Some(tk) = r.next_tick()? {
+    let mut robot = None;
+    while let Some(mut tk) = r.next_tick()? {
         if first.is_none() {
             first = Some((tk.tick, tk.t));
         }
@@ -262,6 +266,7 @@ pub fn snapshot<R: BufRead>(r: &mut TraceReader<R>, at: Moment) -> Result<Snapsh
             saw_later = true;
             break;
         }
+        robot = tk.robot.take();
         apply(&tk, &mut last_visit, &mut last_halt, &mut bb);
         cur = Some((tk.tick, tk.t));
     }
@@ -294,7 +299,13 @@ pub fn snapshot<R: BufRead>(r: &mut TraceReader<R>, at: Moment) -> Result<Snapsh
     let nodes = (0..n)
         .map(|i| view(last_visit[i], last_halt[i], tick))
         .collect();
-    Ok(Snapshot { tick, t, nodes, bb })
+    Ok(Snapshot {
+        tick,
+        t,
+        nodes,
+        bb,
+        robot,
+    })
 }
 
 fn apply(

@@ -2,12 +2,13 @@
 //!
 //! Line 1 is a [`Header`] (the tree as a node table, the run configuration
 //! and seed); then one [`TickRecord`] per tick (every visited node's status,
-//! the leaves halted, the blackboard entries written); optionally a final
+//! the leaves halted, the blackboard entries written, and optionally an
+//! opaque `robot` object the embedding program supplies); optionally a final
 //! [`EndRecord`]. Each record carries a `"type"` tag: `header`, `tick`, `end`.
 //!
 //! ```text
 //! {"type":"header","format":"canopy-trace","version":1,"main":"main","nodes":[...],"config":{...},"seed":1,"rate_hz":20.0}
-//! {"type":"tick","tick":0,"t":0.0,"nodes":[[0,"R"],[1,"S"]],"halted":[],"bb":{"policy":"rule"}}
+//! {"type":"tick","tick":0,"t":0.0,"nodes":[[0,"R"],[1,"S"]],"halted":[],"bb":{"policy":"rule"},"robot":{...}}
 //! {"type":"end","tick":41,"t":2.05,"status":"success"}
 //! ```
 
@@ -136,6 +137,12 @@ pub struct TickRecord {
     pub halted: Vec<u32>,
     /// Blackboard entries written this tick (last write wins).
     pub bb: serde_json::Map<String, serde_json::Value>,
+    /// The embedding program's per-tick state (opaque to the runtime;
+    /// `canopy run` records the robot here), from the
+    /// [`crate::exec::Tree::set_tick_probe`] hook. Absent when no probe is
+    /// set or it returned nothing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot: Option<serde_json::Value>,
 }
 
 /// How a run ended.

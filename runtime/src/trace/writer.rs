@@ -36,6 +36,8 @@ pub struct TickView<'a> {
     pub halted: &'a [u32],
     /// Blackboard entries written since the previous tick.
     pub bb: BbWrites<'a>,
+    /// The tick probe's value (see [`TickRecord::robot`]).
+    pub robot: Option<&'a serde_json::Value>,
 }
 
 impl TickView<'_> {
@@ -51,6 +53,7 @@ impl TickView<'_> {
                 .collect(),
             halted: self.halted.to_vec(),
             bb: self.bb.iter().map(|(k, v)| (k.to_string(), v)).collect(),
+            robot: self.robot.cloned(),
         }
     }
 }
@@ -166,7 +169,12 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
         line.push(b':');
         serde_json::to_writer(&mut *line, &val).map_err(io::Error::other)?;
     }
-    line.extend_from_slice(b"}}\n");
+    line.push(b'}');
+    if let Some(robot) = v.robot {
+        line.extend_from_slice(b",\"robot\":");
+        serde_json::to_writer(&mut *line, robot).map_err(io::Error::other)?;
+    }
+    line.extend_from_slice(b"}\n");
     Ok(())
 }
 
@@ -251,7 +259,13 @@ mod tests {
             (1, Status::Success),
             (7, Status::Failure),
         ];
-        for t in [0.0, 0.85, 1e-7, 12345.678] {
+        let robot = serde_json::json!({"odom": [1.5, -0.25, 3.1], "cmd_by": 7});
+        for (t, robot) in [
+            (0.0, None),
+            (0.85, Some(&robot)),
+            (1e-7, None),
+            (12345.678, Some(&robot)),
+        ] {
             let v = TickView {
                 tick: 17,
                 t,
@@ -261,6 +275,7 @@ mod tests {
                     bb: &bb,
                     slots: &slots,
                 },
+                robot,
             };
             let mut line = Vec::new();
             format_tick(&mut line, &v).unwrap();
@@ -287,6 +302,7 @@ mod tests {
                 bb: &bb,
                 slots: &[],
             },
+            robot: None,
         };
         w.tick(&v).unwrap();
         assert_eq!(
