@@ -6,6 +6,7 @@ use std::process::ExitCode;
 pub mod check;
 pub mod decide;
 pub mod nodes_cmd;
+pub mod picture;
 pub mod replay;
 pub mod run;
 pub mod schema;
@@ -41,6 +42,10 @@ pub enum Command {
     Decide(decide::Cmd),
     /// Work with simulator world files.
     World(world::Cmd),
+    /// Draw a picture of a run at one tick (map, robot, paths, order, tree).
+    Snapshot(picture::SnapshotCmd),
+    /// Draw a tree file (PNG, SVG or Graphviz DOT).
+    Tree(picture::TreeCmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -55,6 +60,8 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Replay(c)) => replay::run(c),
         Some(Command::Decide(c)) => decide::run(c),
         Some(Command::World(c)) => world::run(c),
+        Some(Command::Snapshot(c)) => picture::snapshot(c),
+        Some(Command::Tree(c)) => picture::tree(c),
     }
 }
 

@@ -47,6 +47,9 @@ pub struct Cmd {
     /// Do not write trace.jsonl.
     #[arg(long)]
     pub no_trace: bool,
+    /// Also draw the end of the run into this PNG (as `canopy snapshot RUN_DIR --end`).
+    #[arg(long, value_name = "FILE.png", conflicts_with = "no_trace")]
+    pub snapshot: Option<PathBuf>,
     /// Print the summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -71,6 +74,7 @@ impl Default for Cmd {
             map: None,
             max_time: mission::config::DEFAULT_MAX_TIME,
             no_trace: false,
+            snapshot: None,
             json: false,
             quiet: false,
         }
@@ -122,6 +126,17 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Err(e) => return bad_input(&e),
     };
     let out = cmd.out.clone().unwrap_or_else(default_out_dir);
+    if let Some(p) = &cmd.snapshot {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+        if dir.is_some_and(|d| !d.is_dir()) {
+            eprintln!(
+                "error: --snapshot {}: the directory {} does not exist",
+                p.display(),
+                dir.map_or(String::new(), |d| d.display().to_string())
+            );
+            return ExitCode::from(2);
+        }
+    }
     let opts = RunOptions {
         out: Some(out.clone()),
         trace: !cmd.no_trace,
@@ -150,6 +165,16 @@ pub fn run(cmd: Cmd) -> ExitCode {
     } else {
         print!("{}", s.render());
         println!("  files in {}", out.display());
+    }
+    if let Some(p) = &cmd.snapshot {
+        let size = super::picture::DEFAULT_SIZE;
+        if let Err(e) = super::picture::snapshot_to(&out, canopy_viz::Moment::End, p, size) {
+            eprintln!("error: --snapshot: {e}");
+            return ExitCode::from(2);
+        }
+        if !cmd.quiet && !cmd.json {
+            println!("  snapshot   {}", p.display());
+        }
     }
     if s.success {
         ExitCode::SUCCESS
