@@ -61,7 +61,7 @@ fn golden(name: &str, png: &Path) {
     });
     let want = Image::from_png(&want).unwrap();
     let share = diff_fraction(&got, &want, CHANNEL_TOLERANCE);
-    if share.is_none_or(|s| s > MAX_DIFF_SHARE) {
+    if !matches!(share, Some(s) if s <= MAX_DIFF_SHARE) {
         let new = dir.join(format!("{name}.new.png"));
         std::fs::write(&new, &got_bytes).unwrap();
         panic!(

@@ -127,7 +127,7 @@ fn arrow(painter: &Painter, from: Pos2, to: Pos2, stroke: Stroke) {
         return;
     }
     let dir = v / len;
-    let head = (len * 0.4).min(8.0).max(3.0);
+    let head = (len * 0.4).clamp(3.0, 8.0);
     let n = Vec2::new(-dir.y, dir.x);
     painter.line_segment([from, to - dir * head * 0.5], stroke);
     painter.add(Shape::convex_polygon(
@@ -621,9 +621,8 @@ pub fn tree_rows(run: &Run, k: usize) -> (Vec<Row>, Option<u32>) {
         let detail =
             if node.leaf_type.is_some() && node.name.as_deref() != node.leaf_type.as_deref() {
                 format!("{} {}", node.kind, node.leaf_type.as_deref().unwrap_or(""))
-            } else if node.name.is_some() && node.leaf_type.is_none() {
-                node.kind.clone()
-            } else if node.leaf_type.is_some() {
+            } else if node.name.is_some() || node.leaf_type.is_some() {
+                // A named control node, or a leaf named by its type: the kind.
                 node.kind.clone()
             } else {
                 String::new()
