@@ -9,6 +9,7 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test --test pictures`; a failing comparison
 //! writes the new picture beside the golden as `*.new.png` to look at.
 
+use canopy_viz::egui;
 use canopy_viz::raster::{diff_fraction, Image};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -370,4 +371,74 @@ fn run_snapshot_writes_the_end_picture() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(std::fs::read(&png).unwrap(), std::fs::read(&again).unwrap());
+}
+
+/// The viewer's UI, driven headless: keys move the timeline, the frame
+/// draws the snapshot's panels and the tick's trace lines.
+#[test]
+fn the_viewer_ui_steps_through_ticks_headless() {
+    use canopy_viz::viewer::{tick_lines, ui, ViewerState};
+    let run = canopy_viz::Run::load(default_run()).unwrap();
+    let ctx = egui::Context::default();
+    let mut st = ViewerState::new(900);
+    let key = |k: egui::Key| egui::Event::Key {
+        key: k,
+        physical_key: None,
+        pressed: true,
+        repeat: false,
+        modifiers: egui::Modifiers::NONE,
+    };
+    let frame = |events: Vec<egui::Event>, st: &mut ViewerState| {
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(1400.0, 900.0),
+            )),
+            events,
+            ..Default::default()
+        };
+        let _ = ctx.run(input, |c| ui(c, &run, st, 0.05));
+    };
+    frame(vec![], &mut st);
+    frame(vec![key(egui::Key::ArrowRight)], &mut st);
+    assert_eq!(st.k, 901);
+    frame(vec![key(egui::Key::PageUp)], &mut st);
+    assert_eq!(st.k, 801);
+    frame(vec![key(egui::Key::End)], &mut st);
+    assert_eq!(st.k, run.ticks.len() - 1);
+    frame(vec![key(egui::Key::Home), key(egui::Key::Space)], &mut st);
+    assert!(st.playing);
+    // Playing: 20 ticks per second, so a frame of 0.05 s is one tick
+    // (the frame that pressed Space already played one).
+    assert_eq!(st.k, 1);
+    frame(vec![], &mut st);
+    assert_eq!(st.k, 2);
+    frame(vec![key(egui::Key::Space)], &mut st);
+    frame(vec![], &mut st);
+    assert_eq!(st.k, 2, "paused");
+
+    let lines = tick_lines(&run, 900);
+    assert!(lines[0].starts_with("tick 900  t = 45.000 s"), "{lines:?}");
+    assert!(
+        lines
+            .iter()
+            .any(|l| l.contains("running") && l.ends_with("> grasp")),
+        "{lines:?}"
+    );
+    assert!(
+        lines.iter().any(|l| l.starts_with("  robot truth")),
+        "{lines:?}"
+    );
+
+    // The same frame drawn to pixels: the map and the panels are there.
+    let mut st = ViewerState::new(900);
+    let img = canopy_viz::raster::render(1400, 900, 1.0, egui::Color32::WHITE, |c| {
+        ui(c, &run, &mut st, 0.0)
+    });
+    let distinct: std::collections::BTreeSet<[u8; 4]> = img
+        .rgba
+        .chunks_exact(4)
+        .map(|p| [p[0], p[1], p[2], p[3]])
+        .collect();
+    assert!(distinct.len() > 50, "a drawn frame, not a blank one");
 }

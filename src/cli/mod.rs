@@ -46,6 +46,9 @@ pub enum Command {
     Snapshot(picture::SnapshotCmd),
     /// Draw a tree file (PNG, SVG or Graphviz DOT).
     Tree(picture::TreeCmd),
+    /// Browse a run in a window (timeline, map, tree, trace lines).
+    #[cfg(feature = "view")]
+    View(picture::ViewCmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -62,6 +65,8 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::World(c)) => world::run(c),
         Some(Command::Snapshot(c)) => picture::snapshot(c),
         Some(Command::Tree(c)) => picture::tree(c),
+        #[cfg(feature = "view")]
+        Some(Command::View(c)) => picture::view(c),
     }
 }
 

@@ -185,3 +185,41 @@ pub fn tree(c: TreeCmd) -> ExitCode {
         Err(e) => bad(e),
     }
 }
+
+/// Browse a run in a window: a timeline over the ticks, the map and tree
+/// panels of `canopy snapshot`, and the trace lines of the tick.
+#[cfg(feature = "view")]
+#[derive(Args, Debug)]
+#[command(after_help = "Examples:
+  canopy view runs/20260101-120000
+  canopy view runs/x --tick 900
+
+Keys: Left/Right one tick, PageUp/PageDown 100, Home/End, Space plays.
+Needs a display; built only with the `view` feature
+(cargo install --path . --features view).
+
+Exit codes: 0 closed, 2 bad input (no trace, tick out of range, no display).")]
+pub struct ViewCmd {
+    /// The run directory.
+    pub run_dir: PathBuf,
+    /// Start at this tick [default: the last].
+    #[arg(long)]
+    pub tick: Option<u64>,
+}
+
+#[cfg(feature = "view")]
+pub fn view(c: ViewCmd) -> ExitCode {
+    let run = match Run::load(&c.run_dir) {
+        Ok(r) => r,
+        Err(e) => return bad(e),
+    };
+    let moment = c.tick.map_or(Moment::End, Moment::Tick);
+    let k = match run.index_of(moment) {
+        Ok(k) => k,
+        Err(e) => return bad(e),
+    };
+    match canopy_viz::app::show(run, k) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => bad(e),
+    }
+}

@@ -6,11 +6,13 @@
 //! optional viewer (feature `view`) runs the same drawing code in a window.
 
 pub mod outline;
+pub mod plot;
 pub mod raster;
 pub mod run;
 pub mod scene;
 pub mod tree;
 
+pub use egui;
 pub use raster::Image;
 pub use run::{Moment, Run, RunError};
 
@@ -21,3 +23,7 @@ pub fn snapshot(run: &Run, k: usize, width: u32, height: u32) -> Image {
         scene::draw_run(&painter, ctx.content_rect(), run, k);
     })
 }
+pub mod viewer;
+
+#[cfg(feature = "view")]
+pub mod app;

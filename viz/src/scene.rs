@@ -691,7 +691,8 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
     );
     line(
         &mut y,
-        format!("{}  ·  {state}", run.dir.display()),
+        // The directory's own name: the picture is the same wherever the run lies.
+        format!("run {}  ·  {state}", dir_name(&run.dir)),
         &body,
         Color32::from_gray(90),
     );
@@ -840,4 +841,11 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
         Rect::from_min_max(Pos2::new(side.left(), y), side.max),
         &rows,
     );
+}
+
+fn dir_name(dir: &std::path::Path) -> String {
+    dir.file_name().map_or_else(
+        || dir.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }
