@@ -8,6 +8,7 @@ pub mod color;
 pub mod decide;
 pub mod extra;
 pub mod nodes_cmd;
+pub mod picture;
 pub mod replay;
 pub mod run;
 pub mod schema;
@@ -49,6 +50,13 @@ pub enum Command {
     Faults(extra::FaultsCmd),
     /// Print a shell completion script (bash, zsh, fish, ...).
     Completions(extra::CompletionsCmd),
+    /// Draw a picture of a run at one tick (map, robot, paths, order, tree).
+    Snapshot(picture::SnapshotCmd),
+    /// Draw a tree file (PNG, SVG or Graphviz DOT).
+    Tree(picture::TreeCmd),
+    /// Browse a run in a window (timeline, map, tree, trace lines).
+    #[cfg(feature = "view")]
+    View(picture::ViewCmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -66,6 +74,10 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Init(c)) => extra::init(c),
         Some(Command::Faults(c)) => extra::faults(c),
         Some(Command::Completions(c)) => extra::completions(c),
+        Some(Command::Snapshot(c)) => picture::snapshot(c),
+        Some(Command::Tree(c)) => picture::tree(c),
+        #[cfg(feature = "view")]
+        Some(Command::View(c)) => picture::view(c),
     }
 }
 

@@ -331,6 +331,10 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                 }))?;
             } else {
                 print!("{}", analyze::render_snapshot(r.header(), &snap));
+                if let Some(robot) = &snap.robot {
+                    let nodes = &r.header().nodes;
+                    print!("{}", crate::mission::robot_trace::render(robot, nodes));
+                }
             }
             Ok(ExitCode::SUCCESS)
         }

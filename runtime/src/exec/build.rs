@@ -624,6 +624,7 @@ impl<C> Tree<C> {
             sched,
             bb: Blackboard::with_slots(key_names, key_types),
             trace: None,
+            probe: None,
             phase: Phase::Active,
             tree_hash: set.digest.clone(),
         })

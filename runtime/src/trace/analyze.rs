@@ -354,6 +354,7 @@ pub struct Snapshot {
     /// Why leaves failed in this tick, by node id.
     pub reasons: BTreeMap<u32, String>,
     /// The robot record of this tick, when the trace has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub robot: Option<serde_json::Value>,
     /// The moment asked for lies past the last tick (this is the last tick).
     pub past_end: bool,
@@ -529,9 +530,6 @@ pub fn render_snapshot(header: &Header, s: &Snapshot) -> String {
         if let Some(why) = s.reasons.get(&node.id) {
             let _ = writeln!(out, "  {:width$}    because: {why}", "");
         }
-    }
-    if let Some(robot) = &s.robot {
-        let _ = writeln!(out, "robot: {robot}");
     }
     if s.bb.is_empty() {
         let _ = writeln!(out, "blackboard: (empty)");

@@ -41,6 +41,8 @@ pub struct TickView<'a> {
     pub restarted: &'a [u32],
     /// Blackboard entries written since the previous tick.
     pub bb: BbWrites<'a>,
+    /// The tick probe's value (see [`TickRecord::robot`]).
+    pub robot: Option<&'a serde_json::Value>,
 }
 
 impl TickView<'_> {
@@ -58,7 +60,7 @@ impl TickView<'_> {
             restarted: self.restarted.to_vec(),
             bb: self.bb.iter().map(|(k, v)| (k.to_string(), v)).collect(),
             reasons: self.reasons.to_vec(),
-            robot: None,
+            robot: self.robot.cloned(),
         }
     }
 }
@@ -201,6 +203,10 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
         }
         line.push(b']');
     }
+    if let Some(robot) = v.robot {
+        line.extend_from_slice(b",\"robot\":");
+        serde_json::to_writer(&mut *line, robot).map_err(io::Error::other)?;
+    }
     line.extend_from_slice(b"}\n");
     Ok(())
 }
@@ -287,11 +293,12 @@ mod tests {
             (7, Status::Failure),
         ];
         let reasons = [(7, "tag lost at 0.53 m \"x\"".to_string()), (9, "é".into())];
-        for (t, reasons) in [
-            (0.0, &reasons[..]),
-            (0.85, &[][..]),
-            (1e-7, &reasons[..1]),
-            (12345.678, &reasons[..]),
+        let robot = serde_json::json!({"odom": [1.5, -0.25, 3.1], "cmd_by": 7});
+        for (t, reasons, robot) in [
+            (0.0, &reasons[..], None),
+            (0.85, &[][..], Some(&robot)),
+            (1e-7, &reasons[..1], None),
+            (12345.678, &reasons[..], Some(&robot)),
         ] {
             let v = TickView {
                 tick: 17,
@@ -304,6 +311,7 @@ mod tests {
                     bb: &bb,
                     slots: &slots,
                 },
+                robot,
             };
             let mut line = Vec::new();
             format_tick(&mut line, &v).unwrap();
@@ -332,6 +340,7 @@ mod tests {
                 bb: &bb,
                 slots: &[],
             },
+            robot: None,
         };
         w.tick(&v).unwrap();
         assert_eq!(
