@@ -5,4 +5,5 @@
 //! benches drive whole missions through [`mission`] directly.
 
 pub mod cli;
+pub mod eval;
 pub mod mission;

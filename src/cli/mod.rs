@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 pub mod check;
 pub mod decide;
+pub mod eval;
 pub mod nodes_cmd;
 pub mod replay;
 pub mod run;
@@ -41,6 +42,8 @@ pub enum Command {
     Decide(decide::Cmd),
     /// Work with simulator world files.
     World(world::Cmd),
+    /// Run many missions in parallel and report success rates.
+    Eval(eval::Cmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -55,6 +58,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Replay(c)) => replay::run(c),
         Some(Command::Decide(c)) => decide::run(c),
         Some(Command::World(c)) => world::run(c),
+        Some(Command::Eval(c)) => eval::run(c),
     }
 }
 
