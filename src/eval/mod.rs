@@ -272,7 +272,8 @@ fn mask_numbers(s: &str) -> String {
 }
 
 /// How a failed episode ended (time bound, the tree's failure, or the
-/// tree's success that ground truth refutes) and the leaf failure before.
+/// tree's success that ground truth refutes) and the leaf failure before
+/// it (the leaf's name, not its whole path).
 fn failure_class(s: &Summary, last: Option<&str>) -> String {
     let ending = if s.reason.starts_with("time limit") {
         "time limit"
@@ -282,11 +283,17 @@ fn failure_class(s: &Summary, last: Option<&str>) -> String {
         "false success"
     } else if s.reason.contains("tree failed although") {
         "tree failed after delivery"
+    } else if s.reason.contains("not in the pickup zone") {
+        "tree failed outside the pickup zone"
     } else {
-        "tree failed"
+        "tree failed, items missing"
     };
     match last {
-        Some(l) => format!("{ending} | {}", mask_numbers(l)),
+        Some(l) => {
+            let (path, why) = l.split_once(": ").unwrap_or((l, ""));
+            let leaf = path.rsplit(" > ").next().unwrap_or(path);
+            format!("{ending} | {}: {}", leaf, mask_numbers(why))
+        }
         None => format!("{ending} | no leaf failure"),
     }
 }
