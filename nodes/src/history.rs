@@ -57,6 +57,11 @@ pub enum EventKind {
     Grasp { item: Item, success: bool },
     /// Items collected in one store visit.
     Collected { items: Order },
+    /// A store visit's grasping ended. `shelf_done`: the whole shelf was
+    /// looked over and nothing wanted was in sight; false when the visit
+    /// was cut short (a failure, a timeout, a halt) or gave up on wanted
+    /// items, i.e. wanted stock may be left there.
+    VisitEnded { shelf_done: bool },
 }
 
 /// One history event on the run's single clock.
@@ -258,7 +263,9 @@ pub fn render_line(ev: &Event, offset: FixedOffset) -> Option<String> {
         EventKind::OrderReceived { text } => {
             format!("The robot receives a command from the user: {text}")
         }
-        EventKind::StoreEntry { .. } | EventKind::Grasp { .. } => return None,
+        EventKind::StoreEntry { .. } | EventKind::Grasp { .. } | EventKind::VisitEnded { .. } => {
+            return None
+        }
     };
     Some(format!("[{}] {}", text_time(ev.unix, offset), body))
 }
@@ -574,8 +581,28 @@ pub struct HistoryFacts {
     pub collected: Order,
     /// The latest junction visited, if any.
     pub last_junction: Option<String>,
+    /// Store visits per instance, and whether the latest left wanted
+    /// stock behind (see [`HistoryFacts::may_revisit`]).
+    pub visits: Vec<VisitFacts>,
+    /// The instance being visited (between its entry and its end).
+    current_visit: Option<StoreInstance>,
     seq: u64,
 }
+
+/// What the history says of the visits to one store instance.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct VisitFacts {
+    pub instance: StoreInstance,
+    /// Successful entries.
+    pub entries: u32,
+    /// Items the latest visit collected.
+    pub collected_last: u32,
+    /// The latest visit left wanted stock behind (cut short or gave up).
+    pub left_stock: bool,
+}
+
+/// How many times the rule policy enters one store instance at most.
+pub const MAX_VISITS_PER_INSTANCE: u32 = 3;
 
 impl Default for HistoryFacts {
     fn default() -> Self {
@@ -599,6 +626,8 @@ impl HistoryFacts {
             grasps_failed: 0,
             collected: Order::default(),
             last_junction: None,
+            visits: Vec::new(),
+            current_visit: None,
             seq: 0,
         }
     }
@@ -672,11 +701,33 @@ impl HistoryFacts {
                 if !success {
                     self.failed_store_entries += 1;
                 }
-                self.visited_instances.insert(StoreInstance {
+                let inst = StoreInstance {
                     junction: junction.clone(),
                     direction: *direction,
                     poi: Poi::Store(*store),
-                });
+                };
+                self.visited_instances.insert(inst.clone());
+                if *success {
+                    let i = match self.visits.iter().position(|v| v.instance == inst) {
+                        Some(i) => i,
+                        None => {
+                            self.visits.push(VisitFacts {
+                                instance: inst.clone(),
+                                entries: 0,
+                                collected_last: 0,
+                                left_stock: false,
+                            });
+                            self.visits.len() - 1
+                        }
+                    };
+                    let v = &mut self.visits[i];
+                    v.entries += 1;
+                    v.collected_last = 0;
+                    v.left_stock = false;
+                    self.current_visit = Some(inst);
+                } else {
+                    self.current_visit = None;
+                }
             }
             EventKind::Grasp { success, .. } => {
                 if *success {
@@ -690,6 +741,17 @@ impl HistoryFacts {
                     let c = self.collected.get_mut(i);
                     *c = c.saturating_add(items.get(i));
                 }
+                let cur = self.current_visit.as_ref();
+                if let Some(v) = self.visits.iter_mut().find(|v| Some(&v.instance) == cur) {
+                    v.collected_last = v.collected_last.saturating_add(items.total());
+                }
+            }
+            EventKind::VisitEnded { shelf_done } => {
+                if let Some(c) = self.current_visit.take() {
+                    if let Some(v) = self.visits.iter_mut().find(|v| v.instance == c) {
+                        v.left_stock = !shelf_done;
+                    }
+                }
             }
             EventKind::OrderReceived { .. } => {}
         }
@@ -702,6 +764,21 @@ impl HistoryFacts {
             direction,
             poi,
         })
+    }
+
+    /// Whether a visited instance may be entered again: its latest visit
+    /// left wanted stock behind (cut short, or gave up on items it saw),
+    /// and it was entered fewer than [`MAX_VISITS_PER_INSTANCE`] times.
+    pub fn may_revisit(&self, junction: &str, direction: Direction, poi: Poi) -> bool {
+        let key = StoreInstance {
+            junction: junction.to_string(),
+            direction,
+            poi,
+        };
+        self.visits
+            .iter()
+            .find(|v| v.instance == key)
+            .is_some_and(|v| v.left_stock && v.entries < MAX_VISITS_PER_INSTANCE)
     }
 
     /// The tried-branch record of `(junction, direction)`, if it was taken.

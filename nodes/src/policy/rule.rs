@@ -48,8 +48,12 @@
 //!    all there is, go through one with `continue` (never `pickup` while
 //!    shopping).
 //!
-//! Visited instances are never re-entered: one visit collects every wanted
-//! object the store has (the grasp leaf takes all wanted objects in view).
+//! A visited instance is entered again only when its latest visit left
+//! wanted stock behind (the grasp leaf was cut short or gave up on wanted
+//! items it saw: [`HistoryFacts::may_revisit`]), at most
+//! [`crate::history::MAX_VISITS_PER_INSTANCE`] times, and only when no
+//! unvisited useful instance is known (rule 4 ranks unvisited first). A
+//! visit that scanned the whole shelf collected every wanted object there.
 //!
 //! **Heading rule**: bearing β from the reference pose to the target
 //! junction's pose; Δ = wrap(β − heading). |Δ| ≤ π/6 → straight,
@@ -158,6 +162,8 @@ struct Candidate<'a> {
     here: bool,
     dist: f64,
     map_index: usize,
+    /// Visited before; its latest visit left wanted stock behind.
+    revisit: bool,
 }
 
 fn dist(a: Pose2D, b: Pose2D) -> f64 {
@@ -182,7 +188,8 @@ impl RulePolicy {
             for (d, p) in j.pairs() {
                 let Poi::Store(s) = p else { continue };
                 let score = self.weights.score(s, &input.order);
-                if score <= 0.0 || input.facts.is_visited(&j.name, d, p) {
+                let visited = input.facts.is_visited(&j.name, d, p);
+                if score <= 0.0 || visited && !input.facts.may_revisit(&j.name, d, p) {
                     continue;
                 }
                 out.push(Candidate {
@@ -193,6 +200,7 @@ impl RulePolicy {
                     here: map_index == 0,
                     dist: dist(from, j.pose()),
                     map_index,
+                    revisit: visited,
                 });
             }
         }
@@ -202,8 +210,9 @@ impl RulePolicy {
     fn best<'a>(&self, input: &'a DecisionInput) -> Option<Candidate<'a>> {
         let mut c = self.candidates(input);
         c.sort_by(|a, b| {
-            b.score
-                .total_cmp(&a.score)
+            a.revisit
+                .cmp(&b.revisit)
+                .then(b.score.total_cmp(&a.score))
                 .then(b.here.cmp(&a.here))
                 .then(a.dist.total_cmp(&b.dist))
                 .then(pref_rank(a.direction).cmp(&pref_rank(b.direction)))
@@ -375,7 +384,12 @@ impl RulePolicy {
             ));
         };
         let what = format!(
-            "the best unvisited store instance for the remaining {remaining} is ({}, {}, {}) with score {}",
+            "the best {} store instance for the remaining {remaining} is ({}, {}, {}) with score {}",
+            if best.revisit {
+                "(visited, but its last visit left wanted stock behind)"
+            } else {
+                "unvisited"
+            },
             best.junction.name,
             best.direction,
             best.store,

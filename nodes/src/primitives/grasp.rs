@@ -3,8 +3,14 @@
 //! 1. **Select**: among fresh object detections (new frames, a 3-D point,
 //!    seen in `min_hits` frames), the first item in order-file key order
 //!    that is still wanted, nearest instance first. Nothing wanted in sight
-//!    for `select_timeout`: back up `search_backup_distance` once and look
-//!    again; still nothing → Success (the store is done).
+//!    for `select_timeout`: **scan** the shelf sideways — the object camera
+//!    sees about ±0.17 m of a 0.8 m shelf at the grasp standoff — by
+//!    moving to the nearest unscanned of `scan_stations` lateral stations
+//!    spread over ±`scan_half_width` of where the leaf started, looking
+//!    again at each; every station scanned → back up
+//!    `search_backup_distance` once and look again; still nothing →
+//!    Success (the store is done). A station is scanned once nothing wanted
+//!    was in sight there, so the shelf is covered once per visit.
 //! 2. **Approach** the instance's 3-D point (EMA-smoothed): vx on depth
 //!    toward `target_depth`, vy on lateral x toward `target_x`, each with a
 //!    dead band (tolerance), a minimum and a maximum speed; `stable_cycles`
@@ -58,6 +64,12 @@ pub struct GraspParams {
     pub select_timeout: f64,
     pub search_backup_distance: f64,
     pub search_backup_speed: f64,
+    /// Lateral stations of the shelf scan (1: no scan).
+    pub scan_stations: u32,
+    /// The outermost stations' offset from the start, m.
+    pub scan_half_width: f64,
+    /// Lateral speed of the scan, m/s.
+    pub scan_speed: f64,
     pub min_confidence: f32,
     pub timeout: f64,
 }
@@ -88,6 +100,9 @@ impl Default for GraspParams {
             select_timeout: 1.0,
             search_backup_distance: 0.05,
             search_backup_speed: 0.1,
+            scan_stations: 3,
+            scan_half_width: 0.25,
+            scan_speed: 0.15,
             min_confidence: 0.3,
             timeout: 120.0,
         }
@@ -144,11 +159,26 @@ struct Target {
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
-    Select { since: f64, backed_up: bool },
+    Select {
+        since: f64,
+        backed_up: bool,
+    },
     SearchBackup(Advance),
-    Approach { stable: u32 },
-    WaitGripper { since: f64 },
-    Verify { since: f64, absent: u32 },
+    /// Moving sideways to scan station `station`.
+    ScanMove {
+        station: usize,
+        deadline: f64,
+    },
+    Approach {
+        stable: u32,
+    },
+    WaitGripper {
+        since: f64,
+    },
+    Verify {
+        since: f64,
+        absent: u32,
+    },
 }
 
 /// What the leaf remembers of one instance.
@@ -176,7 +206,14 @@ pub struct Grasp {
     pub abandoned: u32,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
+    /// Where the leaf started (odometry), the frame of the shelf scan.
+    origin: Option<canopy_port::Pose2D>,
+    /// Scan stations where nothing wanted was in sight (at most 16).
+    scanned: u16,
 }
+
+/// The most scan stations a leaf keeps track of.
+const MAX_STATIONS: u32 = 16;
 
 impl Grasp {
     pub fn new(params: GraspParams) -> Self {
@@ -193,6 +230,8 @@ impl Grasp {
             collected: Order::default(),
             abandoned: 0,
             failure: None,
+            origin: None,
+            scanned: 0,
         }
     }
 
@@ -208,6 +247,56 @@ impl Grasp {
         self.collected = Order::default();
         self.abandoned = 0;
         self.failure = None;
+        self.origin = None;
+        self.scanned = 0;
+    }
+
+    fn stations(&self) -> usize {
+        self.params.scan_stations.clamp(1, MAX_STATIONS) as usize
+    }
+
+    /// Lateral offset of station `i` from the origin (left +), m.
+    fn station_offset(&self, i: usize) -> f64 {
+        let n = self.stations();
+        if n <= 1 {
+            return 0.0;
+        }
+        let w = self.params.scan_half_width.abs();
+        -w + 2.0 * w * i as f64 / (n - 1) as f64
+    }
+
+    /// The robot's lateral offset from the origin along the origin's left.
+    fn lateral<R: Robot>(&self, env: &Env<R>) -> Option<f64> {
+        let (o, p) = (self.origin?, odom(env)?);
+        Some(-(p.x - o.x) * o.yaw.sin() + (p.y - o.y) * o.yaw.cos())
+    }
+
+    /// Marks the station the robot stands at as scanned; returns the
+    /// nearest station still to scan.
+    fn next_station<R: Robot>(&mut self, env: &Env<R>) -> Option<usize> {
+        let y = self.lateral(env)?;
+        let n = self.stations();
+        let here = (0..n).min_by(|&a, &b| {
+            (self.station_offset(a) - y)
+                .abs()
+                .total_cmp(&(self.station_offset(b) - y).abs())
+        })?;
+        // Within half a station spacing (or there is one station).
+        let spacing = if n > 1 {
+            2.0 * self.params.scan_half_width.abs() / (n - 1) as f64
+        } else {
+            f64::INFINITY
+        };
+        if (self.station_offset(here) - y).abs() <= 0.5 * spacing + 1e-9 {
+            self.scanned |= 1 << here;
+        }
+        (0..n)
+            .filter(|i| self.scanned & (1 << i) == 0)
+            .min_by(|&a, &b| {
+                (self.station_offset(a) - y)
+                    .abs()
+                    .total_cmp(&(self.station_offset(b) - y).abs())
+            })
     }
 
     fn fail(&mut self, r: &'static str) -> Status {
@@ -285,6 +374,9 @@ impl Grasp {
             }
             _ => false,
         };
+        if self.origin.is_none() {
+            self.origin = odom(env);
+        }
         match self.phase {
             Phase::Select { since, backed_up } => {
                 stop(env);
@@ -302,6 +394,18 @@ impl Grasp {
                 if now - since < p.select_timeout {
                     return Status::Running;
                 }
+                if !backed_up {
+                    if let Some(station) = self.next_station(env) {
+                        let far =
+                            (self.station_offset(station) - self.lateral(env).unwrap_or(0.0)).abs();
+                        let speed = p.scan_speed.max(0.01);
+                        self.phase = Phase::ScanMove {
+                            station,
+                            deadline: now + far / speed * 2.0 + 2.0,
+                        };
+                        return Status::Running;
+                    }
+                }
                 if !backed_up && p.search_backup_distance > 0.0 {
                     self.phase = Phase::SearchBackup(Advance::with_default_timeout(
                         -p.search_backup_distance,
@@ -315,6 +419,36 @@ impl Grasp {
                     return self.fail("every wanted item here failed to grasp");
                 }
                 Status::Success
+            }
+            Phase::ScanMove { station, deadline } => {
+                let Some(y) = self.lateral(env) else {
+                    stop(env);
+                    return self.fail("no odometry for the shelf scan");
+                };
+                let err = self.station_offset(station) - y;
+                // A blocked side (the simulator refuses a colliding step)
+                // ends the move where it is: that station is as far as
+                // the shelf can be seen from.
+                if err.abs() <= 0.01 || now > deadline {
+                    stop(env);
+                    if now > deadline {
+                        self.scanned |= 1 << station;
+                    }
+                    self.phase = Phase::Select {
+                        since: now,
+                        backed_up: false,
+                    };
+                    return Status::Running;
+                }
+                let speed = p.scan_speed.max(0.01);
+                let vy = (2.0 * err).clamp(-speed, speed);
+                let vy = if vy.abs() < 0.03 {
+                    0.03 * err.signum()
+                } else {
+                    vy
+                };
+                env.robot.command_velocity(Twist::new(0.0, vy, 0.0));
+                Status::Running
             }
             Phase::SearchBackup(mut a) => match a.step(odom(env), now) {
                 Motion::Cmd(c) => {
@@ -602,6 +736,9 @@ impl GraspLeaf {
                 select_timeout: cfg.f64("select_timeout")?,
                 search_backup_distance: cfg.f64("search_backup_distance")?,
                 search_backup_speed: cfg.f64("search_backup_speed")?,
+                scan_stations: u("scan_stations")?,
+                scan_half_width: cfg.f64("scan_half_width")?,
+                scan_speed: cfg.f64("scan_speed")?,
                 min_confidence: cfg.f64("min_confidence")? as f32,
                 timeout: cfg.f64("timeout")?,
             }),
@@ -609,13 +746,18 @@ impl GraspLeaf {
         })
     }
 
-    fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+    /// `shelf_done`: the leaf succeeded having looked over the whole shelf
+    /// without giving up on a wanted item (else the policy may come back).
+    fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, shelf_done: bool) {
         let c = self.core.collected;
         ctx.set(&self.collected_out, i64::from(c.total()));
+        let now = ctx.now();
         if !c.is_complete() {
-            let now = ctx.now();
             ctx.env.record_event(now, EventKind::Collected { items: c });
         }
+        let shelf_done = shelf_done && self.core.abandoned == 0;
+        ctx.env
+            .record_event(now, EventKind::VisitEnded { shelf_done });
     }
 }
 
@@ -635,14 +777,14 @@ impl<R: Robot> Leaf<Env<R>> for GraspLeaf {
             Status::Running => {}
             Status::Success => {
                 stop(ctx.env);
-                self.finish(ctx);
+                self.finish(ctx, true);
             }
             Status::Failure => {
                 stop(ctx.env);
                 let path = ctx.node_path().to_string();
                 ctx.env
                     .note_failure(&path, self.core.failure.unwrap_or("failed"));
-                self.finish(ctx);
+                self.finish(ctx, false);
             }
         }
         s
@@ -654,7 +796,7 @@ impl<R: Robot> Leaf<Env<R>> for GraspLeaf {
         if ctx.env.robot.gripper() == GripperState::Busy {
             ctx.env.robot.reset_gripper();
         }
-        self.finish(ctx);
+        self.finish(ctx, false);
     }
 }
 
@@ -688,6 +830,9 @@ pub fn spec() -> NodeSpec {
             fparam("select_timeout", 1.0, 0.05, 60.0, "look this long for a wanted item before the search backup, s"),
             fparam("search_backup_distance", 0.05, 0.0, 2.0, "back up this far to look again, m (SIM launch)"),
             fparam("search_backup_speed", 0.1, 0.01, 1.0, "search backup speed, m/s"),
+            iparam("scan_stations", 3, 1, 16, "lateral stations of the shelf scan (1: no scan)"),
+            fparam("scan_half_width", 0.25, 0.0, 2.0, "outermost scan stations' offset from the start, m"),
+            fparam("scan_speed", 0.15, 0.01, 1.0, "lateral speed of the shelf scan, m/s"),
             fparam("min_confidence", 0.3, 0.0, 1.0, "ignore detections below this confidence"),
             fparam("timeout", 120.0, 1.0, 3600.0, "fail after this long in one store, s"),
         ],
