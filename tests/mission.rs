@@ -209,3 +209,33 @@ fn missions_succeed_on_generated_malls_of_several_sizes() {
         );
     }
 }
+
+/// Generated malls the robot was never tuned for: a few fixed seeds per
+/// size (the full sweep is `canopy eval --worlds gen:2x2..6x6 --seeds 40`).
+/// 2 x 2 malls put two stores on one corridor; before the shelf scan and
+/// the return to a store that left stock, every one of them failed.
+#[test]
+fn generated_malls_of_several_sizes_succeed() {
+    fn gen_config(key: u64) -> MissionConfig {
+        let (rows, cols, seed) = match key {
+            0..=2 => (2, 2, key + 1),
+            3..=4 => (3, 3, key - 2),
+            _ => (4, 4, key - 4),
+        };
+        let text =
+            canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
+                .unwrap_or_else(|e| panic!("{rows}x{cols} seed {seed}: {e:?}"));
+        let dir = std::env::temp_dir().join(format!("canopy-mission-gen-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("grid_{rows}x{cols}_seed{seed}.yaml"));
+        std::fs::write(&path, text).unwrap();
+        MissionConfig {
+            world: Some(path),
+            ..config(seed)
+        }
+    }
+    let results = run_seeds((0..=5).collect(), gen_config);
+    for (key, s) in &results {
+        assert_delivered(s, &format!("generated mall {key} ({})", s.world));
+    }
+}

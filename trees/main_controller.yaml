@@ -200,6 +200,14 @@ trees:
     sequence:
       - note_recovery: { name: recovery, reason: "junction cycle failed: back to exploring" }
       - stop_base: {}
+      # Escape first: a robot pinned against a wall cannot turn away from
+      # it (the footprint sweeps into the wall); backing off frees it.
+      - force_success:
+          child:
+            timeout:
+              seconds: 3
+              child:
+                backup: { name: recovery_back_off, distance: 0.25, speed: 0.2 }
       - force_success:
           child:
             timeout:

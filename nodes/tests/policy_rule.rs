@@ -189,6 +189,79 @@ fn a_visited_instance_is_not_entered_again() {
     assert!(d.reason.contains("junction_2"), "{}", d.reason);
 }
 
+/// A visit to (junction_1, left, cafe): entered, `got` items collected,
+/// then the grasp ended with `shelf_done`.
+fn cafe_visit(got: u32, shelf_done: bool) -> Vec<EventKind> {
+    use canopy_nodes::domain::StoreType;
+    vec![
+        took("junction_1", "left---cafe"),
+        EventKind::StoreEntry {
+            junction: "junction_1".into(),
+            direction: Direction::Left,
+            store: StoreType::Cafe,
+            success: true,
+        },
+        EventKind::Collected {
+            items: order(0, 0, got, 0),
+        },
+        EventKind::VisitEnded { shelf_done },
+    ]
+}
+
+fn cafe_map() -> Vec<JunctionRecord> {
+    vec![
+        j(
+            "junction_1",
+            0.0,
+            0.0,
+            0.0,
+            &["left --- cafe", "straight --- pharmacy"],
+        ),
+        j("junction_2", 3.0, 0.0, 0.0, &["left --- hamburger_store"]),
+    ]
+}
+
+#[test]
+fn a_store_whose_visit_left_wanted_stock_is_entered_again_a_bounded_number_of_times() {
+    // The visit was cut short (a grasp failure or timeout) with coffee wanted.
+    let d = decide_with(
+        cafe_map(),
+        order(0, 0, 2, 0),
+        facts_of(cafe_visit(1, false)),
+        None,
+    );
+    assert_eq!(d.action, act("left---cafe"));
+    assert!(
+        d.reason.contains("left wanted stock behind"),
+        "{}",
+        d.reason
+    );
+    // An unvisited useful store wins over a return.
+    let d = decide_with(
+        cafe_map(),
+        order(1, 0, 2, 0),
+        facts_of(cafe_visit(1, false)),
+        None,
+    );
+    assert_eq!(d.action.target, Target::Continue, "{}", d.reason);
+    assert!(d.reason.contains("hamburger_store"), "{}", d.reason);
+    // A visit that looked over the whole shelf is final.
+    let d = decide_with(
+        cafe_map(),
+        order(0, 0, 2, 0),
+        facts_of(cafe_visit(1, true)),
+        None,
+    );
+    assert_ne!(d.action.target, act("left---cafe").target, "{}", d.reason);
+    // Bounded: after MAX_VISITS_PER_INSTANCE cut-short visits, no more.
+    let max = canopy_nodes::history::MAX_VISITS_PER_INSTANCE;
+    let events: Vec<EventKind> = (0..max).flat_map(|_| cafe_visit(0, false)).collect();
+    let facts = facts_of(events);
+    assert_eq!(facts.visits[0].entries, max);
+    let d = decide_with(cafe_map(), order(0, 0, 2, 0), facts, None);
+    assert_ne!(d.action, act("left---cafe"), "{}", d.reason);
+}
+
 // ------------------------------------------------------------- heading rule
 
 /// A four-way junction at the origin facing `yaw`, and one hamburger store at (x, y).

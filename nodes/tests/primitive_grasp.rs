@@ -135,3 +135,53 @@ fn a_halted_grasp_stops_the_base_and_cancels_the_arm() {
     );
     assert_eq!(s.env.order.remaining, medicine(1));
 }
+
+#[test]
+fn scans_the_shelf_sideways_for_wanted_items_out_of_view() {
+    // At y = -1.15 the second medicine (y = -0.78) lies 0.37 m to the left,
+    // beyond the object camera's view at the grasp standoff: only a
+    // lateral scan finds it.
+    let mut s = scene(ideal_sim(), medicine(2));
+    assert_eq!(s.run(120.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        carried_medicine(&s),
+        2,
+        "the shelf scan found the second one"
+    );
+    assert_eq!(s.env.order.remaining, Order::default());
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
+    // The contrast: without the scan (one station) the second stays.
+    let mut s = Scene::new(
+        "grasp: { collected: \"{collected}\", scan_stations: 1 }",
+        ideal_sim(),
+    );
+    s.place(0.0, -1.15, 0.0);
+    s.env.order.set(medicine(2));
+    assert_eq!(s.run(120.0), Some(Status::Success));
+    assert_eq!(
+        carried_medicine(&s),
+        1,
+        "no scan: the out-of-view one is left"
+    );
+}
+
+#[test]
+fn a_cut_short_visit_is_recorded_as_leaving_stock_behind() {
+    use canopy_nodes::history::EventKind;
+    // Far more wanted than the shelf holds: the leaf scans, finds nothing
+    // more and ends; the history says whether the shelf was done.
+    let mut s = scene(ideal_sim(), medicine(5));
+    s.env.record_event(
+        0.0,
+        EventKind::StoreEntry {
+            junction: "junction_1".into(),
+            direction: canopy_nodes::domain::Direction::Left,
+            store: canopy_nodes::domain::StoreType::Pharmacy,
+            success: true,
+        },
+    );
+    assert_eq!(s.run(120.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(carried_medicine(&s), 2);
+    let v = &s.env.facts.visits[0];
+    assert_eq!((v.entries, v.collected_last, v.left_stock), (1, 2, false));
+}
