@@ -2,7 +2,8 @@
 //!
 //! A `rows × cols` grid of junctions joined by 1.5 m corridors, with a solid
 //! block in every grid cell. Stores sit on block faces (random faces and
-//! types, at least one of each of the four types, each stocked so that the
+//! types, at least one of each of the four types (no convenience store on
+//! a mall with fewer than four free edges), each stocked so that the
 //! original's example order can be filled at one store of each type; where
 //! the blocks have too few faces, on the arena's outer walls). At least one
 //! climb into the top corridor holds no store, so its approach boards sign
@@ -11,7 +12,9 @@
 //! approach to every junction has a signboard whose arrows show, for each
 //! exit, a point of interest that exit leads to on a shortest path (or the
 //! smallest detour; a store on the exit's own corridor edge first), each POI
-//! at most once per board. The pickup zone is the whole top corridor (a
+//! at most once per board except a store on the exit's own edge. At most one
+//! store per corridor edge, so every store is signed on its own corridor
+//! (docs/world-generator.md states the rules). The pickup zone is the whole top corridor (a
 //! robot driving along it is in the zone). Deterministic in the seed.
 
 use crate::world::{
@@ -249,28 +252,24 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
         outer.shuffle(&mut rng);
         faces.extend(outer);
     }
-    // On 2-row malls at most one store per corridor edge where there are
-    // edges enough: a board signs one POI per exit, so a second store on an
-    // edge is never signed (and entering a store that faces another across
-    // the corridor failed in trials).
+    // At most one store per corridor edge, on every mall: a board signs one
+    // POI per exit, so a second store on an edge would never be signed and
+    // could only be found by chance (and entering a store that faces
+    // another across the corridor failed in trials).
     let mut picked: Vec<Face> = Vec::new();
     let mut spare: Vec<Face> = Vec::new();
     for f in faces {
-        let shared = small && picked.iter().any(|g| (g.a, g.b) == (f.a, f.b));
+        let shared = picked.iter().any(|g| (g.a, g.b) == (f.a, f.b));
         if picked.len() < n_stores && !shared {
             picked.push(f);
         } else {
             spare.push(f);
         }
     }
-    // Every type still gets a store (a 2 x 2 mall shares an edge).
-    let missing = 4usize.saturating_sub(picked.len());
+    // A mall with fewer than four free edges (2 x 2: three) gets no
+    // convenience store rather than an unsigned second store on an edge:
+    // the hamburger store, the cafe and the pharmacy fill the order alone.
     let mut spare: Vec<Face> = spare.into_iter().rev().collect();
-    for _ in 0..missing {
-        if let Some(f) = spare.pop() {
-            picked.push(f);
-        }
-    }
     // A larger mall whose stores happen to hold every climb gives up the
     // stores on the start column's climb for the next free faces.
     let climbs_held = (0..cols).all(|c| {
@@ -282,15 +281,21 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
         let before = picked.len();
         picked.retain(|f| (f.a, f.b) != keep);
         spare.retain(|f| (f.a, f.b) != keep);
-        for _ in picked.len()..before {
-            if let Some(f) = spare.pop() {
+        // Replacements keep to one store per edge too.
+        while picked.len() < before {
+            let Some(f) = spare.pop() else { break };
+            if !picked.iter().any(|g| (g.a, g.b) == (f.a, f.b)) {
                 picked.push(f);
             }
         }
     }
     let faces = picked;
     let n_stores = n_stores.min(faces.len());
-    let mut types = vec!["hamburger_store", "cafe", "pharmacy", "convenience_store"];
+    let mut types = if faces.len() >= 4 {
+        vec!["hamburger_store", "cafe", "pharmacy", "convenience_store"]
+    } else {
+        vec!["hamburger_store", "cafe", "pharmacy"]
+    };
     types.shuffle(&mut rng);
     let all_types = ["hamburger_store", "cafe", "pharmacy", "convenience_store"];
     while types.len() < n_stores {
@@ -456,16 +461,22 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
                         // Pickup is signed only where the exit enters the
                         // pickup corridor (the pickup primitive drives in
                         // until the far wall), handled above.
-                        if used.contains(&t.label) || !t.dist[j].is_finite() || t.label == "pickup"
+                        // Stores right on this corridor edge count as direct.
+                        let direct = attach.iter().any(|&(a, b, _, k)| {
+                            k == t.label && ((a == j && b == n) || (a == n && b == j))
+                        });
+                        // A POI once per board, except a store on the
+                        // exit's own edge: two pharmacies beside one
+                        // junction are both signed, each on its corridor
+                        // (or one could be signed nowhere).
+                        if used.contains(&t.label) && !direct
+                            || !t.dist[j].is_finite()
+                            || t.label == "pickup"
                         {
                             continue;
                         }
                         let via = s + t.dist[n];
                         let detour = via - t.dist[j];
-                        // Stores right on this corridor edge count as direct.
-                        let direct = attach.iter().any(|&(a, b, _, k)| {
-                            k == t.label && ((a == j && b == n) || (a == n && b == j))
-                        });
                         // and win over any store further on (even one on a
                         // shortest path): a robot that takes this exit to a
                         // store looks for it on this corridor.

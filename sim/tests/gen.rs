@@ -24,7 +24,54 @@ fn check_world(p: &GenParams) {
     // At least one store of each type, stocked for the example order at one
     // store of each type.
     for t in STORE_TYPES {
+        // The convenience store is left out where there are too few free
+        // corridor edges for one store each (2 x 2).
+        if t == DetClass::ConvenienceStore && p.rows * p.cols == 4 {
+            continue;
+        }
         assert!(w.stores.iter().any(|s| s.kind == t), "no {t:?}");
+    }
+    // Every store is signed: some board at a junction of the store's own
+    // corridor edge names its type on the exit along that edge. So at most
+    // one store per edge (a board signs one POI per exit).
+    let spacing = p.spacing;
+    let on_edge = |j: Vec2, end: Vec2, e: Vec2| {
+        e.x >= j.x.min(end.x) - 0.3
+            && e.x <= j.x.max(end.x) + 0.3
+            && e.y >= j.y.min(end.y) - 0.3
+            && e.y <= j.y.max(end.y) + 0.3
+    };
+    for s in &w.stores {
+        let signed = w.boards.iter().any(|b| {
+            let j = w.junctions[b.junction].pos;
+            b.arrows.iter().any(|a| {
+                let end = j.plus(Vec2::from_angle(a.world_heading(b.read_heading)).scale(spacing));
+                a.poi == s.kind && on_edge(j, end, s.entrance)
+            })
+        });
+        let near: Vec<String> = w
+            .boards
+            .iter()
+            .filter(|b| w.junctions[b.junction].pos.dist(s.entrance) < spacing)
+            .map(|b| {
+                let j = w.junctions[b.junction].pos;
+                format!(
+                    "{} at ({:.2},{:.2}): {:?}",
+                    b.name,
+                    j.x,
+                    j.y,
+                    b.arrows
+                        .iter()
+                        .map(|a| (a.poi, a.world_heading(b.read_heading).to_degrees().round()))
+                        .collect::<Vec<_>>()
+                )
+            })
+            .collect();
+        assert!(
+            signed,
+            "{} at ({:.2},{:.2}): no board signs it on its own corridor; {near:#?}",
+            s.name, s.entrance.x, s.entrance.y
+        );
     }
     let order = [3u32, 2, 3, 1];
     use DetClass as C;
@@ -52,7 +99,6 @@ fn check_world(p: &GenParams) {
     // Some board signs `pickup` on an exit that climbs into the pickup
     // corridor with no store on the way (a store's edge signs the store), so
     // a robot done shopping has a signed way home.
-    let spacing = p.spacing;
     let home = w.boards.iter().any(|b| {
         let j = w.junctions[b.junction].pos;
         b.arrows.iter().any(|a| {
@@ -81,7 +127,19 @@ fn check_world(p: &GenParams) {
     // Boards: every junction approach is signed, every arrow leads into a
     // corridor, each POI at most once per board.
     for b in &w.boards {
-        let mut pois: Vec<_> = b.arrows.iter().map(|a| a.poi).collect();
+        let j = w.junctions[b.junction].pos;
+        // A store on the exit's own edge may repeat its type on a board.
+        let mut pois: Vec<_> = b
+            .arrows
+            .iter()
+            .filter(|a| {
+                let end = j.plus(Vec2::from_angle(a.world_heading(b.read_heading)).scale(spacing));
+                !w.stores
+                    .iter()
+                    .any(|s| s.kind == a.poi && on_edge(j, end, s.entrance))
+            })
+            .map(|a| a.poi)
+            .collect();
         pois.sort();
         let n = pois.len();
         pois.dedup();
