@@ -586,8 +586,16 @@ pub struct HistoryFacts {
     pub visits: Vec<VisitFacts>,
     /// The instance being visited (between its entry and its end).
     current_visit: Option<StoreInstance>,
+    /// `decisions` when the mission last made progress toward the order: a
+    /// junction seen for the first time, a store entered, an item grasped
+    /// or collected, a new order received.
+    pub decisions_at_progress: u32,
     seq: u64,
 }
+
+/// Decisions without progress (no new junction, store entry or item)
+/// after which the rule policy's progress watchdog takes over.
+pub const WATCHDOG_DECISIONS: u32 = 16;
 
 /// What the history says of the visits to one store instance.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -628,6 +636,7 @@ impl HistoryFacts {
             last_junction: None,
             visits: Vec::new(),
             current_visit: None,
+            decisions_at_progress: 0,
             seq: 0,
         }
     }
@@ -666,7 +675,11 @@ impl HistoryFacts {
     pub fn apply(&mut self, ev: &Event) {
         match &ev.kind {
             EventKind::JunctionVisit { junction, .. } => {
-                *self.junction_visits.entry(junction.clone()).or_insert(0) += 1;
+                let n = self.junction_visits.entry(junction.clone()).or_insert(0);
+                *n += 1;
+                if *n == 1 {
+                    self.decisions_at_progress = self.decisions;
+                }
                 self.last_junction = Some(junction.clone());
             }
             EventKind::Decision {
@@ -708,6 +721,7 @@ impl HistoryFacts {
                 };
                 self.visited_instances.insert(inst.clone());
                 if *success {
+                    self.decisions_at_progress = self.decisions;
                     let i = match self.visits.iter().position(|v| v.instance == inst) {
                         Some(i) => i,
                         None => {
@@ -731,12 +745,16 @@ impl HistoryFacts {
             }
             EventKind::Grasp { success, .. } => {
                 if *success {
+                    self.decisions_at_progress = self.decisions;
                     self.grasps_succeeded += 1;
                 } else {
                     self.grasps_failed += 1;
                 }
             }
             EventKind::Collected { items } => {
+                if !items.is_complete() {
+                    self.decisions_at_progress = self.decisions;
+                }
                 for i in Item::ALL {
                     let c = self.collected.get_mut(i);
                     *c = c.saturating_add(items.get(i));
@@ -753,7 +771,8 @@ impl HistoryFacts {
                     }
                 }
             }
-            EventKind::OrderReceived { .. } => {}
+            // A new order starts a new mission: the watchdog starts over.
+            EventKind::OrderReceived { .. } => self.decisions_at_progress = self.decisions,
         }
     }
 
@@ -764,6 +783,17 @@ impl HistoryFacts {
             direction,
             poi,
         })
+    }
+
+    /// Decisions taken since the last progress toward the order.
+    pub fn decisions_without_progress(&self) -> u32 {
+        self.decisions.saturating_sub(self.decisions_at_progress)
+    }
+
+    /// Whether the progress watchdog has tripped: [`WATCHDOG_DECISIONS`]
+    /// decisions with no new junction, store entry or grasped item.
+    pub fn stalled(&self) -> bool {
+        self.decisions_without_progress() >= WATCHDOG_DECISIONS
     }
 
     /// Whether a visited instance may be entered again: its latest visit

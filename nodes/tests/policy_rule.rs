@@ -262,6 +262,65 @@ fn a_store_whose_visit_left_wanted_stock_is_entered_again_a_bounded_number_of_ti
     assert_ne!(d.action, act("left---cafe"), "{}", d.reason);
 }
 
+#[test]
+fn the_progress_watchdog_breaks_a_loop_around_a_block() {
+    use canopy_nodes::semantic_map::RobotPose2d as P;
+    let visit = |name: &str| EventKind::JunctionVisit {
+        junction: name.into(),
+        pose: P::default(),
+        pairs: vec![],
+    };
+    // The order is complete; junction_5 (signed pickup) lies ahead-left of
+    // junction_1, so the heading rule says left, which leads around the block.
+    let map = vec![
+        j(
+            "junction_1",
+            0.0,
+            0.0,
+            0.0,
+            &["left --- pharmacy", "straight --- cafe"],
+        ),
+        j("junction_5", 3.0, 3.0, 0.0, &["left --- pickup"]),
+    ];
+    let lap = |events: &mut Vec<EventKind>| {
+        for name in ["junction_1", "junction_2", "junction_3", "junction_4"] {
+            events.push(visit(name));
+            events.push(took(name, "left---continue"));
+        }
+    };
+    let mut events = Vec::new();
+    lap(&mut events);
+    let d = decide_with(
+        map.clone(),
+        order(0, 0, 0, 0),
+        facts_of(events.clone()),
+        None,
+    );
+    assert_eq!(rule_of(&d), "head-to-pickup", "{}", d.reason);
+    assert_eq!(d.action, act("left---continue"));
+    // Four more laps: 16 decisions with no new junction, store or item.
+    for _ in 0..4 {
+        lap(&mut events);
+    }
+    let facts = facts_of(events.clone());
+    assert!(
+        facts.stalled(),
+        "{} decisions without progress",
+        facts.decisions_without_progress()
+    );
+    let d = decide_with(map.clone(), order(0, 0, 0, 0), facts, None);
+    assert_eq!(rule_of(&d), "watchdog", "{}", d.reason);
+    assert_eq!(
+        d.action,
+        act("straight---continue"),
+        "the branch never taken"
+    );
+    // Progress (a new junction) resets it.
+    events.push(visit("junction_6"));
+    let d = decide_with(map, order(0, 0, 0, 0), facts_of(events), None);
+    assert_eq!(rule_of(&d), "head-to-pickup", "{}", d.reason);
+}
+
 // ------------------------------------------------------------- heading rule
 
 /// A four-way junction at the origin facing `yaw`, and one hamburger store at (x, y).
@@ -645,7 +704,13 @@ fn authors_map() -> SemanticMap {
 
 fn authors_facts() -> HistoryFacts {
     let log = parse_text_log(&std::fs::read_to_string(HISTORY).unwrap());
-    HistoryFacts::from_events(&log.events)
+    let mut f = HistoryFacts::from_events(&log.events);
+    // The authors' robot logged hundreds of decisions without a new
+    // junction or item (the wandering the progress watchdog now stops):
+    // these cases check the rules beneath the watchdog, so it starts over.
+    assert!(f.stalled(), "the authors' log ends stalled");
+    f.decisions_at_progress = f.decisions;
+    f
 }
 
 fn decide_authors(junction: &str, o: Order, facts: HistoryFacts) -> Decision {

@@ -55,6 +55,14 @@
 //! unvisited useful instance is known (rule 4 ranks unvisited first). A
 //! visit that scanned the whole shelf collected every wanted object there.
 //!
+//! **Progress watchdog**: after [`crate::history::WATCHDOG_DECISIONS`]
+//! decisions with no new junction, no store entered and no item grasped,
+//! rules 2 and 5 (heading toward a target, which can circle a block when
+//! the bearing keeps pointing across it) give way to `watchdog`: the branch
+//! here taken least often, then least recently (pickup directions avoided
+//! while shopping). Rules 1 and 4 (pickup or a store right here) still come
+//! first; the reason, recorded in the history, starts with `[watchdog]`.
+//!
 //! **Heading rule**: bearing β from the reference pose to the target
 //! junction's pose; Δ = wrap(β − heading). |Δ| ≤ π/6 → straight,
 //! Δ > π/6 → left, Δ < −π/6 → right. When the target record lies within
@@ -246,6 +254,33 @@ fn by_preference(mut v: Vec<Direction>) -> Vec<Direction> {
     v
 }
 
+/// The progress watchdog: the branch here taken least often (then least
+/// recently, then straight > left > right), pickup directions avoided while
+/// shopping. Heading greedily toward a target can circle a block forever;
+/// the least-taken branch always leads somewhere not yet driven through.
+fn watchdog(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) -> Decision {
+    let allowed = by_preference(movable(j, shopping));
+    let d = allowed
+        .iter()
+        .copied()
+        .min_by_key(|&d| {
+            let b = facts.tried(&j.name, d);
+            (
+                b.map_or(0, |b| b.times),
+                b.map_or(0, |b| b.last_seq),
+                pref_rank(d),
+            )
+        })
+        .unwrap_or(Direction::Straight);
+    Decision::new(
+        NextAction::new(d, Target::Continue),
+        format!(
+            "[watchdog] {} decisions without a new junction, store or item ({why}); take {d}, the branch taken least often here",
+            facts.decisions_without_progress()
+        ),
+    )
+}
+
 /// Rules 6–8: exploration at the current junction.
 fn explore(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) -> Decision {
     let allowed = by_preference(movable(j, shopping));
@@ -344,6 +379,14 @@ impl RulePolicy {
                     .find(|&d| t.is_pickup_direction(d));
                 let delta = relative_bearing(from, t, via);
                 let d = heading_direction(delta);
+                if facts.stalled() {
+                    return Ok(watchdog(
+                        j,
+                        facts,
+                        false,
+                        &format!("heading for pickup at {}", t.name),
+                    ));
+                }
                 if j.directions().contains(&d) {
                     return Ok(Decision::new(
                         NextAction::new(d, Target::Continue),
@@ -401,7 +444,15 @@ impl RulePolicy {
                 format!("[enter-here] {what}, at this junction: enter it"),
             ));
         }
-        // Rule 5.
+        // Rule 5 (after the watchdog).
+        if facts.stalled() {
+            return Ok(watchdog(
+                j,
+                facts,
+                true,
+                &format!("heading for {}", best.junction.name),
+            ));
+        }
         let delta = relative_bearing(from, best.junction, Some(best.direction));
         let d = heading_direction(delta);
         let bearing = format!("relative bearing {:+.0}°", delta.to_degrees());
