@@ -9,7 +9,7 @@
 //! (`FORWARD`, `FIRST_TURN`, ...) goes to the `state` port so a "not
 //! turning" condition can read it.
 
-use super::{claim_base, odom, stop, Motion, Turn};
+use super::{claim_base, odom, stop, Advance, Motion, Turn};
 use crate::env::Env;
 use crate::registry::{fparam, iparam, out_port, sparam};
 use crate::types::{WallState, WALL_STATE};
@@ -95,6 +95,13 @@ pub fn dist_ahead(
 enum Phase {
     Forward,
     Turning(Turn),
+    /// A turn that could not finish (the footprint sweeps into the wall the
+    /// robot is pinned against): back off straight, away from the wall
+    /// ahead, then turn the `remaining` angle.
+    BackOff {
+        adv: Advance,
+        remaining: f64,
+    },
     /// Stopped after a turn, waiting for a costmap taken after `since`.
     Checking {
         since: f64,
@@ -110,7 +117,13 @@ pub struct WallAvoid {
     started_at: f64,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
+    /// The current turn already backed off once.
+    backed_off: bool,
 }
+
+/// How far a pinned turn backs off, m, and at what speed, m/s.
+const BACK_OFF_M: f64 = 0.2;
+const BACK_OFF_SPEED: f64 = 0.15;
 
 impl WallAvoid {
     pub fn new(params: WallAvoidParams) -> Self {
@@ -120,6 +133,7 @@ impl WallAvoid {
             phase: Phase::Forward,
             started_at: 0.0,
             failure: None,
+            backed_off: false,
         }
     }
 
@@ -146,6 +160,7 @@ impl WallAvoid {
 
     fn start_turn(&mut self, state: WallState, angle: f64, now: f64) {
         self.state = state;
+        self.backed_off = false;
         let a = angle * self.turn_sign();
         self.phase = Phase::Turning(Turn::with_default_timeout(
             a,
@@ -207,7 +222,35 @@ impl WallAvoid {
                 }
                 Motion::Failed(r) => {
                     stop(env);
-                    self.fail(r)
+                    if self.backed_off {
+                        return self.fail(r);
+                    }
+                    self.backed_off = true;
+                    self.phase = Phase::BackOff {
+                        adv: Advance::with_default_timeout(-BACK_OFF_M, BACK_OFF_SPEED, now),
+                        remaining: t.remaining(),
+                    };
+                    Status::Running
+                }
+            },
+            Phase::BackOff { mut adv, remaining } => match adv.step(odom(env), now) {
+                Motion::Cmd(c) => {
+                    self.phase = Phase::BackOff { adv, remaining };
+                    env.robot.command_velocity(c);
+                    Status::Running
+                }
+                Motion::Done => {
+                    stop(env);
+                    self.phase = Phase::Turning(Turn::with_default_timeout(
+                        remaining,
+                        p.rotation_speed,
+                        now,
+                    ));
+                    Status::Running
+                }
+                Motion::Failed(_) => {
+                    stop(env);
+                    self.fail("turn timed out, and backing off failed")
                 }
             },
             Phase::Checking { since } => {
