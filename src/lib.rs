@@ -5,5 +5,6 @@
 //! benches drive whole missions through [`mission`] directly.
 
 pub mod cli;
+pub mod eval;
 pub mod mission;
 pub mod shipped;

@@ -57,6 +57,11 @@ pub enum EventKind {
     Grasp { item: Item, success: bool },
     /// Items collected in one store visit.
     Collected { items: Order },
+    /// A store visit's grasping ended. `shelf_done`: the whole shelf was
+    /// looked over and nothing wanted was in sight; false when the visit
+    /// was cut short (a failure, a timeout, a halt) or gave up on wanted
+    /// items, i.e. wanted stock may be left there.
+    VisitEnded { shelf_done: bool },
 }
 
 /// One history event on the run's single clock.
@@ -283,7 +288,9 @@ pub fn render_line(ev: &Event, offset: FixedOffset) -> Option<String> {
         EventKind::OrderReceived { text } => {
             format!("The robot receives a command from the user: {text}")
         }
-        EventKind::StoreEntry { .. } | EventKind::Grasp { .. } => return None,
+        EventKind::StoreEntry { .. } | EventKind::Grasp { .. } | EventKind::VisitEnded { .. } => {
+            return None
+        }
     };
     Some(format!("[{}] {}", text_time(ev.unix, offset), body))
 }
@@ -604,8 +611,36 @@ pub struct HistoryFacts {
     pub collected: Order,
     /// The latest junction visited, if any.
     pub last_junction: Option<String>,
+    /// Store visits per instance, and whether the latest left wanted
+    /// stock behind (see [`HistoryFacts::may_revisit`]).
+    pub visits: Vec<VisitFacts>,
+    /// The instance being visited (between its entry and its end).
+    current_visit: Option<StoreInstance>,
+    /// `decisions` when the mission last made progress toward the order: a
+    /// junction seen for the first time, a store entered, an item grasped
+    /// or collected, a new order received.
+    pub decisions_at_progress: u32,
     seq: u64,
 }
+
+/// Decisions without progress (no new junction, store entry or item)
+/// after which the rule policy's progress watchdog takes over.
+pub const WATCHDOG_DECISIONS: u32 = 16;
+
+/// What the history says of the visits to one store instance.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct VisitFacts {
+    pub instance: StoreInstance,
+    /// Successful entries.
+    pub entries: u32,
+    /// Items the latest visit collected.
+    pub collected_last: u32,
+    /// The latest visit left wanted stock behind (cut short or gave up).
+    pub left_stock: bool,
+}
+
+/// How many times the rule policy enters one store instance at most.
+pub const MAX_VISITS_PER_INSTANCE: u32 = 3;
 
 impl Default for HistoryFacts {
     fn default() -> Self {
@@ -629,6 +664,9 @@ impl HistoryFacts {
             grasps_failed: 0,
             collected: Order::default(),
             last_junction: None,
+            visits: Vec::new(),
+            current_visit: None,
+            decisions_at_progress: 0,
             seq: 0,
         }
     }
@@ -667,7 +705,11 @@ impl HistoryFacts {
     pub fn apply(&mut self, ev: &Event) {
         match &ev.kind {
             EventKind::JunctionVisit { junction, .. } => {
-                *self.junction_visits.entry(junction.clone()).or_insert(0) += 1;
+                let n = self.junction_visits.entry(junction.clone()).or_insert(0);
+                *n += 1;
+                if *n == 1 {
+                    self.decisions_at_progress = self.decisions;
+                }
                 self.last_junction = Some(junction.clone());
             }
             EventKind::Decision {
@@ -702,26 +744,65 @@ impl HistoryFacts {
                 if !success {
                     self.failed_store_entries += 1;
                 }
-                self.visited_instances.insert(StoreInstance {
+                let inst = StoreInstance {
                     junction: junction.clone(),
                     direction: *direction,
                     poi: Poi::Store(*store),
-                });
+                };
+                self.visited_instances.insert(inst.clone());
+                if *success {
+                    self.decisions_at_progress = self.decisions;
+                    let i = match self.visits.iter().position(|v| v.instance == inst) {
+                        Some(i) => i,
+                        None => {
+                            self.visits.push(VisitFacts {
+                                instance: inst.clone(),
+                                entries: 0,
+                                collected_last: 0,
+                                left_stock: false,
+                            });
+                            self.visits.len() - 1
+                        }
+                    };
+                    let v = &mut self.visits[i];
+                    v.entries += 1;
+                    v.collected_last = 0;
+                    v.left_stock = false;
+                    self.current_visit = Some(inst);
+                } else {
+                    self.current_visit = None;
+                }
             }
             EventKind::Grasp { success, .. } => {
                 if *success {
+                    self.decisions_at_progress = self.decisions;
                     self.grasps_succeeded += 1;
                 } else {
                     self.grasps_failed += 1;
                 }
             }
             EventKind::Collected { items } => {
+                if !items.is_complete() {
+                    self.decisions_at_progress = self.decisions;
+                }
                 for i in Item::ALL {
                     let c = self.collected.get_mut(i);
                     *c = c.saturating_add(items.get(i));
                 }
+                let cur = self.current_visit.as_ref();
+                if let Some(v) = self.visits.iter_mut().find(|v| Some(&v.instance) == cur) {
+                    v.collected_last = v.collected_last.saturating_add(items.total());
+                }
             }
-            EventKind::OrderReceived { .. } => {}
+            EventKind::VisitEnded { shelf_done } => {
+                if let Some(c) = self.current_visit.take() {
+                    if let Some(v) = self.visits.iter_mut().find(|v| v.instance == c) {
+                        v.left_stock = !shelf_done;
+                    }
+                }
+            }
+            // A new order starts a new mission: the watchdog starts over.
+            EventKind::OrderReceived { .. } => self.decisions_at_progress = self.decisions,
         }
     }
 
@@ -732,6 +813,32 @@ impl HistoryFacts {
             direction,
             poi,
         })
+    }
+
+    /// Decisions taken since the last progress toward the order.
+    pub fn decisions_without_progress(&self) -> u32 {
+        self.decisions.saturating_sub(self.decisions_at_progress)
+    }
+
+    /// Whether the progress watchdog has tripped: [`WATCHDOG_DECISIONS`]
+    /// decisions with no new junction, store entry or grasped item.
+    pub fn stalled(&self) -> bool {
+        self.decisions_without_progress() >= WATCHDOG_DECISIONS
+    }
+
+    /// Whether a visited instance may be entered again: its latest visit
+    /// left wanted stock behind (cut short, or gave up on items it saw),
+    /// and it was entered fewer than [`MAX_VISITS_PER_INSTANCE`] times.
+    pub fn may_revisit(&self, junction: &str, direction: Direction, poi: Poi) -> bool {
+        let key = StoreInstance {
+            junction: junction.to_string(),
+            direction,
+            poi,
+        };
+        self.visits
+            .iter()
+            .find(|v| v.instance == key)
+            .is_some_and(|v| v.left_stock && v.entries < MAX_VISITS_PER_INSTANCE)
     }
 
     /// The tried-branch record of `(junction, direction)`, if it was taken.

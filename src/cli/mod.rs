@@ -6,6 +6,7 @@ use std::process::ExitCode;
 pub mod check;
 pub mod color;
 pub mod decide;
+pub mod eval;
 pub mod extra;
 pub mod nodes_cmd;
 pub mod picture;
@@ -57,6 +58,8 @@ pub enum Command {
     /// Browse a run in a window (timeline, map, tree, trace lines).
     #[cfg(feature = "view")]
     View(picture::ViewCmd),
+    /// Run many missions in parallel and report success rates.
+    Eval(eval::Cmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -78,6 +81,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Tree(c)) => picture::tree(c),
         #[cfg(feature = "view")]
         Some(Command::View(c)) => picture::view(c),
+        Some(Command::Eval(c)) => eval::run(c),
     }
 }
 

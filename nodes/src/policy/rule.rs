@@ -48,8 +48,20 @@
 //!    all there is, go through one with `continue` (never `pickup` while
 //!    shopping).
 //!
-//! Visited instances are never re-entered: one visit collects every wanted
-//! object the store has (the grasp leaf takes all wanted objects in view).
+//! A visited instance is entered again only when its latest visit left
+//! wanted stock behind (the grasp leaf was cut short or gave up on wanted
+//! items it saw: [`HistoryFacts::may_revisit`]), at most
+//! [`crate::history::MAX_VISITS_PER_INSTANCE`] times, and only when no
+//! unvisited useful instance is known (rule 4 ranks unvisited first). A
+//! visit that scanned the whole shelf collected every wanted object there.
+//!
+//! **Progress watchdog**: after [`crate::history::WATCHDOG_DECISIONS`]
+//! decisions with no new junction, no store entered and no item grasped,
+//! rules 2 and 5 (heading toward a target, which can circle a block when
+//! the bearing keeps pointing across it) give way to `watchdog`: the branch
+//! here taken least often, then least recently (pickup directions avoided
+//! while shopping). Rules 1 and 4 (pickup or a store right here) still come
+//! first; the reason, recorded in the history, starts with `[watchdog]`.
 //!
 //! **Heading rule**: bearing β from the reference pose to the target
 //! junction's pose; Δ = wrap(β − heading). |Δ| ≤ π/6 → straight,
@@ -158,6 +170,8 @@ struct Candidate<'a> {
     here: bool,
     dist: f64,
     map_index: usize,
+    /// Visited before; its latest visit left wanted stock behind.
+    revisit: bool,
 }
 
 fn dist(a: Pose2D, b: Pose2D) -> f64 {
@@ -182,7 +196,8 @@ impl RulePolicy {
             for (d, p) in j.pairs() {
                 let Poi::Store(s) = p else { continue };
                 let score = self.weights.score(s, &input.order);
-                if score <= 0.0 || input.facts.is_visited(&j.name, d, p) {
+                let visited = input.facts.is_visited(&j.name, d, p);
+                if score <= 0.0 || visited && !input.facts.may_revisit(&j.name, d, p) {
                     continue;
                 }
                 out.push(Candidate {
@@ -193,6 +208,7 @@ impl RulePolicy {
                     here: map_index == 0,
                     dist: dist(from, j.pose()),
                     map_index,
+                    revisit: visited,
                 });
             }
         }
@@ -202,8 +218,9 @@ impl RulePolicy {
     fn best<'a>(&self, input: &'a DecisionInput) -> Option<Candidate<'a>> {
         let mut c = self.candidates(input);
         c.sort_by(|a, b| {
-            b.score
-                .total_cmp(&a.score)
+            a.revisit
+                .cmp(&b.revisit)
+                .then(b.score.total_cmp(&a.score))
                 .then(b.here.cmp(&a.here))
                 .then(a.dist.total_cmp(&b.dist))
                 .then(pref_rank(a.direction).cmp(&pref_rank(b.direction)))
@@ -235,6 +252,33 @@ fn movable(j: &JunctionRecord, shopping: bool) -> Vec<Direction> {
 fn by_preference(mut v: Vec<Direction>) -> Vec<Direction> {
     v.sort_by_key(|&d| pref_rank(d));
     v
+}
+
+/// The progress watchdog: the branch here taken least often (then least
+/// recently, then straight > left > right), pickup directions avoided while
+/// shopping. Heading greedily toward a target can circle a block forever;
+/// the least-taken branch always leads somewhere not yet driven through.
+fn watchdog(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) -> Decision {
+    let allowed = by_preference(movable(j, shopping));
+    let d = allowed
+        .iter()
+        .copied()
+        .min_by_key(|&d| {
+            let b = facts.tried(&j.name, d);
+            (
+                b.map_or(0, |b| b.times),
+                b.map_or(0, |b| b.last_seq),
+                pref_rank(d),
+            )
+        })
+        .unwrap_or(Direction::Straight);
+    Decision::new(
+        NextAction::new(d, Target::Continue),
+        format!(
+            "[watchdog] {} decisions without a new junction, store or item ({why}); take {d}, the branch taken least often here",
+            facts.decisions_without_progress()
+        ),
+    )
 }
 
 /// Rules 6–8: exploration at the current junction.
@@ -335,6 +379,14 @@ impl RulePolicy {
                     .find(|&d| t.is_pickup_direction(d));
                 let delta = relative_bearing(from, t, via);
                 let d = heading_direction(delta);
+                if facts.stalled() {
+                    return Ok(watchdog(
+                        j,
+                        facts,
+                        false,
+                        &format!("heading for pickup at {}", t.name),
+                    ));
+                }
                 if j.directions().contains(&d) {
                     return Ok(Decision::new(
                         NextAction::new(d, Target::Continue),
@@ -375,7 +427,12 @@ impl RulePolicy {
             ));
         };
         let what = format!(
-            "the best unvisited store instance for the remaining {remaining} is ({}, {}, {}) with score {}",
+            "the best {} store instance for the remaining {remaining} is ({}, {}, {}) with score {}",
+            if best.revisit {
+                "(visited, but its last visit left wanted stock behind)"
+            } else {
+                "unvisited"
+            },
             best.junction.name,
             best.direction,
             best.store,
@@ -387,7 +444,15 @@ impl RulePolicy {
                 format!("[enter-here] {what}, at this junction: enter it"),
             ));
         }
-        // Rule 5.
+        // Rule 5 (after the watchdog).
+        if facts.stalled() {
+            return Ok(watchdog(
+                j,
+                facts,
+                true,
+                &format!("heading for {}", best.junction.name),
+            ));
+        }
         let delta = relative_bearing(from, best.junction, Some(best.direction));
         let d = heading_direction(delta);
         let bearing = format!("relative bearing {:+.0}°", delta.to_degrees());
