@@ -1,0 +1,1 @@
+//! Gated ROS skills (filled in below).

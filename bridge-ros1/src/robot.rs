@@ -1,0 +1,553 @@
+//! [`RosRobot`]: the robot port over ROS topics.
+//!
+//! Subscriber callbacks (rosrust's threads) convert each message into port
+//! types and put it in a shared inbox; [`RosRobot::sync`], called by the
+//! runner between ticks, copies the inbox into the snapshot the port's
+//! readers return, so a tick sees one consistent state and never waits on a
+//! lock held by the network. Malformed or out-of-contract messages are
+//! counted per topic and logged with the topic name; they never reach a
+//! leaf and never stop the node.
+//!
+//! Times: every port time is ROS time (sim time under `/use_sim_time`)
+//! minus the ROS time at which the robot was created.
+
+use crate::config::{BridgeConfig, PoseSource, SignSource};
+use crate::contract::{self, topics, ContractError};
+use crate::msgs::{apriltag_ros, geometry_msgs, nav_msgs, std_msgs};
+use crate::watchdog::Watchdog;
+use crate::BridgeError;
+use canopy_port::{
+    CameraInfo, Costmap, DetClass, Detection, GripperState, PortError, Pose2D, Robot, Stamped,
+    TagDetection, Twist,
+};
+use std::collections::{BTreeMap, VecDeque};
+use std::sync::{Arc, Mutex, MutexGuard};
+
+/// Malformed-message counts per topic, shared with the callbacks.
+#[derive(Clone, Default)]
+pub struct Malformed(Arc<Mutex<BTreeMap<String, u64>>>);
+
+impl Malformed {
+    /// Counts and logs one bad message.
+    pub fn note(&self, topic: &str, why: &ContractError) {
+        let n = {
+            let mut m = lock(&self.0);
+            let n = m.entry(topic.to_string()).or_insert(0);
+            *n += 1;
+            *n
+        };
+        // The first few and then every 100th: a flood must not flood the log.
+        if n <= 5 || n % 100 == 0 {
+            eprintln!("warning: malformed message on {topic} (#{n}): {why}");
+        }
+    }
+
+    /// The counts so far.
+    pub fn counts(&self) -> BTreeMap<String, u64> {
+        lock(&self.0).clone()
+    }
+
+    /// All bad messages so far.
+    pub fn total(&self) -> u64 {
+        lock(&self.0).values().sum()
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// One detector stream being assembled into frames: the boxes that share
+/// a stamp form one frame.
+#[derive(Default)]
+struct FrameBuf {
+    stamp: f64,
+    dets: Vec<Detection>,
+    /// Bumped on every change.
+    version: u64,
+    /// ROS time of the last message.
+    recv_at: f64,
+}
+
+impl FrameBuf {
+    fn add(&mut self, stamp: f64, d: Option<Detection>, now: f64) {
+        if stamp != self.stamp {
+            self.stamp = stamp;
+            self.dets.clear();
+        }
+        if let Some(d) = d {
+            self.dets.push(d);
+        }
+        self.version += 1;
+        self.recv_at = now;
+    }
+
+    fn replace(&mut self, stamp: f64, dets: Vec<Detection>, now: f64) {
+        self.stamp = stamp;
+        self.dets = dets;
+        self.version += 1;
+        self.recv_at = now;
+    }
+}
+
+#[derive(Default)]
+struct Inbox {
+    gate_events: Vec<bool>,
+    orders: VecDeque<String>,
+    pose: Option<(f64, Pose2D)>,
+    pose_n: u64,
+    costmap: Option<(f64, Costmap)>,
+    costmap_n: u64,
+    tags: Option<(f64, Vec<TagDetection>)>,
+    tags_n: u64,
+    signs: FrameBuf,
+    objects: FrameBuf,
+    grasp_success: u64,
+}
+
+fn stamp_or(h: &std_msgs::Header) -> f64 {
+    let s = contract::secs(h.stamp);
+    if s > 0.0 {
+        s
+    } else {
+        contract::secs(rosrust::now())
+    }
+}
+
+/// The robot port over ROS topics.
+pub struct RosRobot {
+    cfg: BridgeConfig,
+    inbox: Arc<Mutex<Inbox>>,
+    malformed: Malformed,
+    t0: f64,
+    now: f64,
+    gate: bool,
+    pending_gate: Vec<bool>,
+    orders: VecDeque<String>,
+    odom: Option<Stamped<Pose2D>>,
+    seen_pose: u64,
+    costmap: Option<Stamped<Costmap>>,
+    seen_costmap: u64,
+    tags: Option<Stamped<Vec<TagDetection>>>,
+    seen_tags: u64,
+    signs: Option<Stamped<Vec<Detection>>>,
+    seen_signs: u64,
+    objects: Option<Stamped<Vec<Detection>>>,
+    seen_objects: u64,
+    gripper: GripperState,
+    grasp_started: f64,
+    grasp_baseline: u64,
+    stale: Vec<&'static str>,
+    last_cmd: Twist,
+    cmd_pub: rosrust::Publisher<geometry_msgs::Twist>,
+    grasp_pub: rosrust::Publisher<std_msgs::Int32>,
+    watchdog: Watchdog,
+    _subs: Vec<rosrust::Subscriber>,
+}
+
+fn sub<T, F>(topic: &'static str, f: F) -> Result<rosrust::Subscriber, BridgeError>
+where
+    T: rosrust::Message,
+    F: Fn(T) + Send + 'static,
+{
+    rosrust::subscribe(topic, 10, f).map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
+}
+
+/// A publisher (`latched` as the contract says).
+pub fn publisher<T: rosrust::Message>(
+    topic: &str,
+    latched: bool,
+) -> Result<rosrust::Publisher<T>, BridgeError> {
+    let mut p = rosrust::publish(topic, 10)
+        .map_err(|e| BridgeError::Ros(format!("advertise {topic}: {e}")))?;
+    p.set_latching(latched);
+    Ok(p)
+}
+
+impl RosRobot {
+    /// Subscribes to every input and advertises `/cmd_vel` and the arm
+    /// trigger (rosrust must be initialised).
+    pub fn connect(cfg: BridgeConfig) -> Result<RosRobot, BridgeError> {
+        let inbox = Arc::new(Mutex::new(Inbox::default()));
+        let malformed = Malformed::default();
+        let mut subs = Vec::new();
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::MAIN_GATE, move |m: std_msgs::Int32| match m.data {
+            0 | 1 => lock(&ib).gate_events.push(m.data == 1),
+            v => bad.note(
+                topics::MAIN_GATE,
+                &ContractError::Bad(format!("gate value {v} (expected 0 or 1)")),
+            ),
+        })?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::ORDER, move |m: std_msgs::String| {
+            match contract::order_of(&m) {
+                Ok(t) => lock(&ib).orders.push_back(t),
+                Err(e) => bad.note(topics::ORDER, &e),
+            }
+        })?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        match cfg.pose_source {
+            PoseSource::Odometry => subs.push(sub(topics::ODOMETRY, move |m: nav_msgs::Odometry| {
+                match contract::pose2d(&m.pose.pose) {
+                    Ok(p) => {
+                        let mut i = lock(&ib);
+                        i.pose = Some((stamp_or(&m.header), p));
+                        i.pose_n += 1;
+                    }
+                    Err(e) => bad.note(topics::ODOMETRY, &e),
+                }
+            })?),
+            PoseSource::PoseStamped => subs.push(sub(topics::POSE, move |m: geometry_msgs::PoseStamped| {
+                match contract::pose2d(&m.pose) {
+                    Ok(p) => {
+                        let mut i = lock(&ib);
+                        i.pose = Some((stamp_or(&m.header), p));
+                        i.pose_n += 1;
+                    }
+                    Err(e) => bad.note(topics::POSE, &e),
+                }
+            })?),
+        }
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::COSTMAP, move |m: nav_msgs::OccupancyGrid| {
+            match contract::costmap_of(&m) {
+                Ok(c) => {
+                    let mut i = lock(&ib);
+                    i.costmap = Some((stamp_or(&m.header), c));
+                    i.costmap_n += 1;
+                }
+                Err(e) => bad.note(topics::COSTMAP, &e),
+            }
+        })?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::TAGS, move |m: apriltag_ros::AprilTagDetectionArray| {
+            match contract::tags_of(&m) {
+                Ok(t) => {
+                    let mut i = lock(&ib);
+                    i.tags = Some((stamp_or(&m.header), t));
+                    i.tags_n += 1;
+                }
+                Err(e) => bad.note(topics::TAGS, &e),
+            }
+        })?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        match cfg.sign_source {
+            SignSource::Xy | SignSource::CenterPoint => {
+                let topic = if cfg.sign_source == SignSource::Xy {
+                    topics::SIGNS_XY
+                } else {
+                    topics::SIGNS_CENTER
+                };
+                subs.push(sub(topic, move |m: geometry_msgs::PointStamped| {
+                    match contract::sign_of_point(&m) {
+                        Ok(d) => {
+                            let now = contract::secs(rosrust::now());
+                            lock(&ib).signs.add(stamp_or(&m.header), Some(d), now);
+                        }
+                        Err(e) => bad.note(topic, &e),
+                    }
+                })?);
+            }
+            SignSource::Detections2d => {
+                subs.push(sub(topics::SIGNS_2D, move |m: std_msgs::String| {
+                    match contract::signs_of_2d(&m.data, &DetClass::ALL) {
+                        Ok(d) => {
+                            let now = contract::secs(rosrust::now());
+                            lock(&ib).signs.replace(now, d, now);
+                        }
+                        Err(e) => bad.note(topics::SIGNS_2D, &e),
+                    }
+                })?);
+            }
+        }
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::OBJECTS, move |m: geometry_msgs::PointStamped| {
+            match contract::object_of_point(&m) {
+                Ok(d) => {
+                    let now = contract::secs(rosrust::now());
+                    lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
+                }
+                Err(e) => bad.note(topics::OBJECTS, &e),
+            }
+        })?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::OBJECT_DETECTED, move |m: std_msgs::Int32| match m.data {
+            0 => {
+                let now = contract::secs(rosrust::now());
+                lock(&ib).objects.replace(now, Vec::new(), now);
+            }
+            1 => {}
+            v => bad.note(
+                topics::OBJECT_DETECTED,
+                &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
+            ),
+        })?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(topics::GRASP_SUCCESS, move |m: std_msgs::Int32| match m.data {
+            1 => lock(&ib).grasp_success += 1,
+            v => bad.note(
+                topics::GRASP_SUCCESS,
+                &ContractError::Bad(format!("value {v} (the arm only ever sends 1)")),
+            ),
+        })?);
+        let cmd_pub = publisher::<geometry_msgs::Twist>(topics::CMD_VEL, false)?;
+        let grasp_pub = publisher::<std_msgs::Int32>(topics::GRASP_TRIGGER, false)?;
+        let watchdog = Watchdog::start(cmd_pub.clone(), cfg.watchdog_timeout);
+        let t0 = contract::secs(rosrust::now());
+        Ok(RosRobot {
+            gate: cfg.start_active,
+            cfg,
+            inbox,
+            malformed,
+            t0,
+            now: 0.0,
+            pending_gate: Vec::new(),
+            orders: VecDeque::new(),
+            odom: None,
+            seen_pose: 0,
+            costmap: None,
+            seen_costmap: 0,
+            tags: None,
+            seen_tags: 0,
+            signs: None,
+            seen_signs: 0,
+            objects: None,
+            seen_objects: 0,
+            gripper: GripperState::Idle,
+            grasp_started: 0.0,
+            grasp_baseline: 0,
+            stale: Vec::new(),
+            last_cmd: Twist::ZERO,
+            cmd_pub,
+            grasp_pub,
+            watchdog,
+            _subs: subs,
+        })
+    }
+
+    /// The settings in force.
+    pub fn config(&self) -> &BridgeConfig {
+        &self.cfg
+    }
+
+    /// ROS time (s) that port time 0 stands for.
+    pub fn epoch(&self) -> f64 {
+        self.t0
+    }
+
+    /// Port time now, read from ROS (not the snapshot).
+    pub fn ros_now(&self) -> f64 {
+        contract::secs(rosrust::now()) - self.t0
+    }
+
+    /// Takes in everything that arrived; `now` is port time.
+    pub fn sync(&mut self, now: f64) {
+        self.now = now;
+        let t0 = self.t0;
+        let ft = self.cfg.frame_timeout;
+        let mut guard = lock(&self.inbox);
+        let i = &mut *guard;
+        self.pending_gate.append(&mut i.gate_events);
+        self.orders.extend(i.orders.drain(..));
+        if i.pose_n != self.seen_pose {
+            self.seen_pose = i.pose_n;
+            if let Some((s, p)) = i.pose {
+                self.odom = Some(Stamped {
+                    seq: i.pose_n,
+                    stamp: s - t0,
+                    data: p,
+                });
+            }
+        }
+        if i.costmap_n != self.seen_costmap {
+            self.seen_costmap = i.costmap_n;
+            if let Some((s, c)) = &i.costmap {
+                self.costmap = Some(Stamped {
+                    seq: i.costmap_n,
+                    stamp: s - t0,
+                    data: c.clone(),
+                });
+            }
+        }
+        if i.tags_n != self.seen_tags {
+            self.seen_tags = i.tags_n;
+            if let Some((s, t)) = &i.tags {
+                self.tags = Some(Stamped {
+                    seq: i.tags_n,
+                    stamp: s - t0,
+                    data: t.clone(),
+                });
+            }
+        }
+        for (buf, seen, out) in [
+            (&mut i.signs, &mut self.seen_signs, &mut self.signs),
+            (&mut i.objects, &mut self.seen_objects, &mut self.objects),
+        ] {
+            // A detector that went quiet saw nothing: an empty frame, once.
+            if now + t0 - buf.recv_at > ft && !buf.dets.is_empty() {
+                buf.replace(now + t0, Vec::new(), now + t0);
+            }
+            if buf.version != *seen {
+                *seen = buf.version;
+                let seq = out.as_ref().map_or(0, |f| f.seq + 1);
+                *out = Some(Stamped {
+                    seq,
+                    stamp: buf.stamp - t0,
+                    data: buf.dets.clone(),
+                });
+            }
+        }
+        if self.gripper == GripperState::Busy {
+            if i.grasp_success > self.grasp_baseline {
+                self.gripper = GripperState::Succeeded;
+            } else if now - self.grasp_started > self.cfg.grasp_timeout {
+                self.gripper = GripperState::Failed;
+            }
+        }
+        drop(guard);
+        self.stale.clear();
+        let age = |s: Option<f64>| s.map_or(f64::INFINITY, |s| now - s);
+        if age(self.odom.as_ref().map(|o| o.stamp)) > self.cfg.max_age_pose {
+            self.stale.push("pose");
+        }
+        if age(self.costmap.as_ref().map(|o| o.stamp)) > self.cfg.max_age_costmap {
+            self.stale.push("costmap");
+        }
+    }
+
+    /// Gate transitions since the last call (true = 1, false = 0), in order.
+    pub fn take_gate_events(&mut self) -> Vec<bool> {
+        let ev = std::mem::take(&mut self.pending_gate);
+        if let Some(&last) = ev.last() {
+            self.gate = last;
+        }
+        ev
+    }
+
+    /// Whether an order text is waiting.
+    pub fn has_order_text(&self) -> bool {
+        !self.orders.is_empty()
+    }
+
+    /// Required inputs that are stale now (`pose`, `costmap`); while any
+    /// is, every velocity command is replaced by zero.
+    pub fn stale_inputs(&self) -> &[&'static str] {
+        &self.stale
+    }
+
+    /// Malformed-message counts.
+    pub fn malformed(&self) -> &Malformed {
+        &self.malformed
+    }
+
+    /// Publishes one zero Twist at once (gate off, shutdown).
+    pub fn stop_now(&mut self) {
+        self.last_cmd = Twist::ZERO;
+        self.watchdog.commanded(false);
+        let _ = self.cmd_pub.send(contract::twist_msg(Twist::ZERO));
+    }
+
+    /// Tells the watchdog a tick happened.
+    pub fn ticked(&self) {
+        self.watchdog.tick();
+    }
+
+    /// Times the watchdog zeroed `/cmd_vel`.
+    pub fn watchdog_trips(&self) -> u64 {
+        self.watchdog.trips()
+    }
+
+    /// The last command sent.
+    pub fn last_command(&self) -> Twist {
+        self.last_cmd
+    }
+}
+
+impl Robot for RosRobot {
+    fn now(&self) -> f64 {
+        self.now
+    }
+
+    fn main_gate(&self) -> bool {
+        self.gate
+    }
+
+    fn odometry(&self) -> Option<Stamped<Pose2D>> {
+        self.odom.clone()
+    }
+
+    fn costmap(&self) -> Option<&Stamped<Costmap>> {
+        self.costmap.as_ref()
+    }
+
+    fn tags(&self) -> Option<&Stamped<Vec<TagDetection>>> {
+        self.tags.as_ref()
+    }
+
+    fn sign_camera(&self) -> CameraInfo {
+        self.cfg.sign_camera
+    }
+
+    fn sign_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+        self.signs.as_ref()
+    }
+
+    fn object_camera(&self) -> CameraInfo {
+        self.cfg.object_camera
+    }
+
+    fn object_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
+        self.objects.as_ref()
+    }
+
+    /// Publishes on `/cmd_vel`: zero while a required input is stale or a
+    /// component is not finite.
+    fn command_velocity(&mut self, cmd: Twist) {
+        let ok = [cmd.vx, cmd.vy, cmd.wz].iter().all(|v| v.is_finite());
+        let cmd = if ok && self.stale.is_empty() {
+            cmd
+        } else {
+            Twist::ZERO
+        };
+        self.last_cmd = cmd;
+        self.watchdog.commanded(!cmd.is_zero());
+        let _ = self.cmd_pub.send(contract::twist_msg(cmd));
+    }
+
+    /// Sends `/activate_object_grasping` 1; the outcome is the next
+    /// `/grasping_success_mark` 1, or a failure after `~grasp_timeout`.
+    fn start_grasp(&mut self, class: DetClass, point: [f64; 3]) -> Result<(), PortError> {
+        if !class.is_item() {
+            return Err(PortError::Rejected(format!(
+                "`{}` is not a graspable item",
+                class.label()
+            )));
+        }
+        if self.gripper == GripperState::Busy {
+            return Err(PortError::Rejected("the gripper is busy".into()));
+        }
+        if !point.iter().all(|v| v.is_finite()) {
+            return Err(PortError::Rejected("the grasp point is not finite".into()));
+        }
+        self.grasp_baseline = lock(&self.inbox).grasp_success;
+        self.grasp_pub
+            .send(contract::int_msg(1))
+            .map_err(|e| PortError::Disconnected(e.to_string()))?;
+        self.gripper = GripperState::Busy;
+        self.grasp_started = self.now;
+        Ok(())
+    }
+
+    fn gripper(&self) -> GripperState {
+        self.gripper
+    }
+
+    fn reset_gripper(&mut self) {
+        self.gripper = GripperState::Idle;
+    }
+
+    fn take_order_text(&mut self) -> Option<String> {
+        self.orders.pop_front()
+    }
+}
