@@ -11,7 +11,7 @@
 //!   (`/semantic_mapping_entries`, `/next_controller_action`, markers, `~status`);
 //! - [`config`]: the node's private parameters, and private parameters as
 //!   overrides of tree parameters;
-//! - [`gated`]: the `ros_gated_skill` leaf (a tree leaf that drives an
+
 //!   external ROS skill node through gate and success topics) and the
 //!   skill side of the same protocol;
 //! - [`node`]: node start-up (name, signals, time).
@@ -23,7 +23,6 @@
 
 pub mod config;
 pub mod contract;
-pub mod gated;
 pub mod msgs;
 pub mod node;
 pub mod outputs;

@@ -7,6 +7,7 @@ pub mod check;
 pub mod decide;
 pub mod nodes_cmd;
 pub mod replay;
+pub mod ros1;
 pub mod run;
 pub mod schema;
 pub mod test_cmd;
@@ -41,6 +42,8 @@ pub enum Command {
     Decide(decide::Cmd),
     /// Work with simulator world files.
     World(world::Cmd),
+    /// canopy on ROS 1: run a tree as a node, or the simulator as a node.
+    Ros1(ros1::Cmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -55,6 +58,7 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Replay(c)) => replay::run(c),
         Some(Command::Decide(c)) => decide::run(c),
         Some(Command::World(c)) => world::run(c),
+        Some(Command::Ros1(c)) => ros1::run(c),
     }
 }
 

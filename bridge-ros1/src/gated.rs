@@ -1,1 +1,0 @@
-//! Gated ROS skills (filled in below).

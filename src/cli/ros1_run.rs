@@ -1,0 +1,545 @@
+//! `canopy ros1 run`: a mission tree (by default the whole MainController
+//! and every skill) as one ROS node over [`RosRobot`].
+//!
+//! The loop ticks the tree at `--rate` on ROS time (sim time under
+//! `/use_sim_time`: a simulator publishing `/clock` faster than real time
+//! runs it faster). Nothing is ticked while the main gate
+//! (`/activate_main_controller`) is 0; 0 halts every leaf and sends one
+//! zero Twist; 1 restarts the tree from the top. SIGINT/SIGTERM halt the
+//! tree, send a zero Twist, write the run files and exit 0.
+//!
+//! Private parameters override tree parameters (`~wall_avoid/forward_speed`
+//! for every `wall_avoid`, `~NODE_NAME/PARAM` for one node), checked with
+//! the tree file's rules; a bad one exits 2 before anything moves.
+
+use super::fail2;
+use crate::mission::config::{shipped, DEFAULT_TREE};
+use crate::mission::PolicyChoice;
+use canopy_port::Robot;
+use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
+use canopy_bridge_ros1::outputs::{JunctionMarker, Outputs};
+use canopy_bridge_ros1::{contract, node, RosRobot};
+use canopy_nodes::domain::{Item, NextAction, Order};
+use canopy_nodes::env::Env;
+use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
+use canopy_nodes::semantic_map::SemanticMap;
+use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
+use canopy_runtime::trace::writer::JsonlWriter;
+use canopy_runtime::{Registry, Status};
+use clap::Args;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Run a mission tree as one ROS node.
+#[derive(Args, Debug)]
+#[command(after_help = "\
+Examples:
+  canopy ros1 run --order '3 hamburgers and 1 medicine' --out runs/ros1
+  canopy ros1 run --tree trees/ros1/main_controller_gated.yaml
+  canopy ros1 run /cmd_vel:=/nexus/cmd_vel _wall_avoid/forward_speed:=0.3 _start_active:=true
+
+The node waits for /activate_main_controller 1 (or _start_active:=true) and,
+without --order, for a text on /input_order_list.
+
+Exit codes: 0 the tree succeeded or a signal stopped the node, 1 the tree
+failed, 2 bad input (tree, parameters, arguments) or no ROS master.")]
+pub struct Cmd {
+    /// Mission tree file [default: trees/shopping_mission.yaml].
+    #[arg(long, value_name = "FILE")]
+    pub tree: Option<PathBuf>,
+    /// The order text [default: the first /input_order_list message].
+    #[arg(long, value_name = "TEXT")]
+    pub order: Option<String>,
+    /// Junction decision policy.
+    #[arg(long, value_enum, default_value_t = PolicyChoice::Rule)]
+    pub policy: PolicyChoice,
+    /// OpenAI-compatible base URL (else CANOPY_LLM_URL), for --policy llm.
+    #[arg(long, value_name = "URL")]
+    pub llm_url: Option<String>,
+    /// Model name (else CANOPY_LLM_MODEL), for --policy llm.
+    #[arg(long, value_name = "NAME")]
+    pub llm_model: Option<String>,
+    /// Tick rate, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 20.0)]
+    pub rate: f64,
+    /// Run directory [default: runs/ros1-<timestamp>/].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Start from an existing semantic map (original format).
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// Bound on ROS time since the gate opened, s.
+    #[arg(long, value_name = "S", default_value_t = 1800.0)]
+    pub max_time: f64,
+    /// Do not write trace.jsonl.
+    #[arg(long)]
+    pub no_trace: bool,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// ROS arguments: remappings (from:=to), _param:=value, __name:=NAME.
+    #[arg(value_name = "ROS_ARGS", trailing_var_arg = true, allow_hyphen_values = true)]
+    pub ros_args: Vec<String>,
+}
+
+/// `summary.json` of a ROS run (no ground truth: the robot's own view).
+#[derive(Clone, Debug, Serialize)]
+pub struct RosSummary {
+    pub success: bool,
+    pub reason: String,
+    pub finished: bool,
+    pub ros_time_s: f64,
+    pub wall_time_s: f64,
+    pub real_time_factor: f64,
+    pub ticks: u64,
+    pub rate_hz: f64,
+    pub sim_time: bool,
+    pub order: Option<BTreeMap<&'static str, u32>>,
+    pub collected_believed: BTreeMap<&'static str, u32>,
+    pub junctions_mapped: u32,
+    pub stores_entered: u32,
+    pub decisions: u32,
+    pub recoveries: u32,
+    pub primitive_failures: u32,
+    pub malformed: BTreeMap<String, u64>,
+    pub watchdog_trips: u64,
+    pub stale_ticks: u64,
+    pub tree_overrides: usize,
+    pub failures: Vec<String>,
+    pub io_errors: Vec<String>,
+    pub tree: String,
+    pub policy: &'static str,
+}
+
+fn order_map(o: &Order) -> BTreeMap<&'static str, u32> {
+    Item::ALL.iter().map(|i| (i.key(), o.get(*i))).collect()
+}
+
+fn default_out() -> PathBuf {
+    let stamp = chrono::Utc::now().format("%Y%m%d-%H%M%S").to_string();
+    PathBuf::from("runs").join(format!("ros1-{stamp}"))
+}
+
+/// The registry of `canopy ros1 run`: every canopy-nodes leaf over the ROS
+/// robot.
+pub fn registry() -> Registry<Env<RosRobot>> {
+    canopy_nodes::registry::registry::<RosRobot>()
+}
+
+struct Run {
+    tree: Tree<Env<RosRobot>>,
+    env: Env<RosRobot>,
+    out: PathBuf,
+    started: Instant,
+    rate: f64,
+    sim_time: bool,
+    overrides: usize,
+    stale_ticks: u64,
+    tree_path: PathBuf,
+    policy: PolicyChoice,
+    t_gate: Option<f64>,
+}
+
+impl Run {
+    fn summary(&self, success: bool, finished: bool, reason: &str) -> RosSummary {
+        let env = &self.env;
+        let ros_t = self.t_gate.map_or(0.0f64, |t| env.robot.now() - t).max(0.0);
+        let wall = self.started.elapsed().as_secs_f64();
+        let c = env.counters;
+        RosSummary {
+            success,
+            reason: reason.to_string(),
+            finished,
+            ros_time_s: ros_t,
+            wall_time_s: wall,
+            real_time_factor: if wall > 0.0 { ros_t / wall } else { 0.0 },
+            ticks: self.tree.ticks(),
+            rate_hz: self.rate,
+            sim_time: self.sim_time,
+            order: env.order.requested.as_ref().map(order_map),
+            collected_believed: order_map(&env.order.collected),
+            junctions_mapped: c.junctions_mapped,
+            stores_entered: c.stores_entered,
+            decisions: c.decisions,
+            recoveries: c.recoveries,
+            primitive_failures: c.primitive_failures,
+            malformed: env.robot.malformed().counts(),
+            watchdog_trips: env.robot.watchdog_trips(),
+            stale_ticks: self.stale_ticks,
+            tree_overrides: self.overrides,
+            failures: env.failures.clone(),
+            io_errors: env.io_errors.clone(),
+            tree: self.tree_path.display().to_string(),
+            policy: self.policy.label(),
+        }
+    }
+
+    fn write_summary(&self, s: &RosSummary) {
+        let _ = canopy_nodes::files::write_json_atomic(&self.out.join("summary.json"), s);
+    }
+
+    /// Everything a run leaves: map, order, text history, summary.
+    fn finish(&mut self, s: &RosSummary) {
+        if self.env.order.requested.is_some() {
+            self.env.save_order();
+        }
+        self.env.save_map();
+        if let (Some(src), Some(dst)) = (self.env.out.history(), self.env.out.history_text()) {
+            if let Ok(events) = canopy_nodes::history::read_jsonl(&src) {
+                let utc = chrono::FixedOffset::east_opt(0);
+                if let Some(utc) = utc {
+                    let text = canopy_nodes::history::render_text(&events, utc);
+                    let _ = canopy_nodes::files::write_atomic(&dst, text.as_bytes());
+                }
+            }
+        }
+        // Flush the trace: dropping the sink flushes its buffer.
+        drop(self.tree.take_trace());
+        self.write_summary(s);
+    }
+}
+
+fn markers(map: &SemanticMap) -> Vec<JunctionMarker> {
+    map.junctions
+        .iter()
+        .map(|j| JunctionMarker {
+            name: j.name.clone(),
+            x: j.robot_pose_2d.x,
+            y: j.robot_pose_2d.y,
+            label: j.poi_pairs.join("; "),
+        })
+        .collect()
+}
+
+fn ros_args_ok(args: &[String]) -> Result<(), String> {
+    match args.iter().find(|a| !a.contains(":=")) {
+        Some(a) => Err(format!(
+            "unexpected argument `{a}` (ROS arguments have the form from:=to or _param:=value)"
+        )),
+        None => Ok(()),
+    }
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    if let Err(e) = ros_args_ok(&cmd.ros_args) {
+        return fail2(e);
+    }
+    if !(cmd.rate.is_finite() && cmd.rate > 0.0 && cmd.rate <= 1000.0) {
+        return fail2(format!("--rate must be in (0, 1000] Hz, got {}", cmd.rate));
+    }
+    if !(cmd.max_time.is_finite() && cmd.max_time > 0.0) {
+        return fail2(format!("--max-time must be positive, got {}", cmd.max_time));
+    }
+    let tree_path = cmd.tree.clone().unwrap_or_else(|| shipped(DEFAULT_TREE));
+    let reg = registry();
+    let mut set = match canopy_runtime::loader::load_file(&tree_path, &reg) {
+        Ok(s) => s,
+        Err(d) => return fail2(canopy_diag::render_all(&d)),
+    };
+    if let Some(o) = &cmd.order {
+        if let Err(e) = canopy_nodes::order::parse_order_text(o) {
+            return fail2(format!("--order: {e}"));
+        }
+    }
+    let map = match &cmd.map {
+        None => None,
+        Some(p) => match SemanticMap::load(p) {
+            Ok(m) => Some(m),
+            Err(e) => return fail2(format!("semantic map {}: {e}", p.display())),
+        },
+    };
+    let llm_client = match cmd.policy {
+        PolicyChoice::Rule => None,
+        PolicyChoice::Llm => {
+            let settings = LlmSettings {
+                url: cmd.llm_url.clone(),
+                model: cmd.llm_model.clone(),
+                ..LlmSettings::default()
+            };
+            match LlmConfig::from_env_and(&settings) {
+                Err(e) => return fail2(format!("LLM configuration: {e}")),
+                Ok(None) => None,
+                Ok(Some(c)) => match LlmClient::new(c) {
+                    Ok(c) => Some(Arc::new(c)),
+                    Err(e) => return fail2(format!("LLM configuration: {e}")),
+                },
+            }
+        }
+    };
+
+    if let Err(e) = node::init("canopy") {
+        return fail2(e);
+    }
+    let stop = match node::stop_flag() {
+        Ok(f) => f,
+        Err(e) => return fail2(e),
+    };
+    // Parameters: the bridge's own, then the tree's. Bad ones stop here,
+    // before anything is advertised or moves.
+    let params = match node::private_params() {
+        Ok(p) => p,
+        Err(e) => return fail2(e),
+    };
+    let (bcfg, overrides) = match split_params(&params) {
+        Ok(x) => x,
+        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
+    };
+    let n_over = match apply_tree_overrides(&mut set, &reg, &overrides) {
+        Ok(n) => n,
+        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
+    };
+    let mut tree = match Tree::build(&set, &reg) {
+        Ok(t) => t,
+        Err(e) => return fail2(format!("cannot build the tree: {e}")),
+    };
+    let parses_order = tree
+        .nodes()
+        .iter()
+        .any(|n| n.leaf_type.as_deref() == Some("parse_order"));
+    let sim_time = node::use_sim_time();
+    if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
+        return fail2(e);
+    }
+    let robot = match RosRobot::connect(bcfg) {
+        Ok(r) => r,
+        Err(e) => return fail2(e),
+    };
+    let outputs = match Outputs::advertise() {
+        Ok(o) => o,
+        Err(e) => return fail2(e),
+    };
+    let out = cmd.out.clone().unwrap_or_else(default_out);
+    let unix = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64());
+    let mut env = match Env::with_out_dir(robot, &out, unix) {
+        Ok(e) => e,
+        Err(e) => return fail2(e),
+    };
+    env.order_text = cmd.order.clone();
+    env.llm_client = llm_client;
+    if let Some(m) = map {
+        env.map = m;
+        env.save_map();
+    }
+    {
+        let bb = tree.blackboard_mut();
+        bb.set_by_key("policy", cmd.policy.label().to_string());
+        if let Some(o) = &cmd.order {
+            bb.set_by_key("order_text", o.clone());
+        }
+    }
+    if !cmd.no_trace {
+        let path = out.join("trace.jsonl");
+        let f = match File::create(&path) {
+            Ok(f) => f,
+            Err(e) => return fail2(format!("create {}: {e}", path.display())),
+        };
+        let meta = TraceMeta {
+            config: serde_json::json!({
+                "tree": tree_path.display().to_string(),
+                "ros1": true,
+                "order": cmd.order,
+                "policy": cmd.policy.label(),
+                "rate_hz": cmd.rate,
+                "sim_time": sim_time,
+                "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
+            }),
+            seed: 0,
+            rate_hz: cmd.rate,
+        };
+        if let Err(e) = tree.set_trace(Box::new(JsonlWriter::new(BufWriter::new(f))), &meta) {
+            return fail2(e);
+        }
+    }
+    let mut run = Run {
+        tree,
+        env,
+        out: out.clone(),
+        started: Instant::now(),
+        rate: cmd.rate,
+        sim_time,
+        overrides: n_over,
+        stale_ticks: 0,
+        tree_path: tree_path.clone(),
+        policy: cmd.policy,
+        t_gate: None,
+    };
+    run.write_summary(&run.summary(false, false, "in progress"));
+    if !cmd.quiet {
+        eprintln!(
+            "canopy ros1 run: {} ({} Hz, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
+            tree_path.display(),
+            cmd.rate,
+            if sim_time { "sim" } else { "ROS" },
+            n_over,
+            out.display()
+        );
+    }
+    let (success, finished, reason) = main_loop(&mut run, &outputs, &stop, &cmd, parses_order);
+    let now = run.env.robot.ros_now();
+    let _ = run.tree.halt_all(&mut run.env, now);
+    run.env.robot.stop_now();
+    let s = run.summary(success, finished, &reason);
+    run.finish(&s);
+    if !cmd.quiet {
+        eprintln!(
+            "canopy ros1 run: {}: {reason} ({} ticks, {:.1} s ROS time in {:.1} s wall); files in {}",
+            if success { "SUCCEEDED" } else if finished { "FAILED" } else { "stopped" },
+            s.ticks,
+            s.ros_time_s,
+            s.wall_time_s,
+            out.display()
+        );
+    }
+    // Let the last zero Twist and latched outputs reach subscribers.
+    std::thread::sleep(Duration::from_millis(100));
+    if success || !finished {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Ticks until the tree finishes, a signal, or the time bound:
+/// (success, finished, reason).
+fn main_loop(
+    run: &mut Run,
+    outputs: &Outputs,
+    stop: &std::sync::atomic::AtomicBool,
+    cmd: &Cmd,
+    parses_order: bool,
+) -> (bool, bool, String) {
+    let period = 1.0 / cmd.rate;
+    let mut active = run.env.robot.main_gate();
+    let mut next = run.env.robot.ros_now();
+    let mut published_junctions = run.env.counters.junctions_mapped;
+    let mut published_decisions = run.env.counters.decisions;
+    let mut last_status = f64::NEG_INFINITY;
+    let mut waiting_logged = false;
+    let mut last_progress = Instant::now();
+    loop {
+        if node::should_stop(stop) {
+            return (false, false, "stopped by a signal".into());
+        }
+        let now = run.env.robot.ros_now();
+        if now < next {
+            // Sleep most of the way on wall time, then poll the clock.
+            let ahead = next - now;
+            let nap = if run.sim_time { 0.0002 } else { (ahead - 0.0015).max(0.0001) };
+            std::thread::sleep(Duration::from_secs_f64(nap.min(0.01)));
+            continue;
+        }
+        next += period;
+        if now - next > period {
+            next = now + period;
+        }
+        let env = &mut run.env;
+        env.robot.sync(now);
+        for on in env.robot.take_gate_events() {
+            if on {
+                // 1: activate and reset (a running mission starts over).
+                let _ = run.tree.halt_all(env, now);
+                active = true;
+                run.t_gate.get_or_insert(now);
+            } else if active {
+                // 0: every skill halted and one zero Twist at once.
+                let _ = run.tree.halt_all(env, now);
+                env.robot.stop_now();
+                active = false;
+            }
+        }
+        if active && run.t_gate.is_none() {
+            run.t_gate = Some(now);
+        }
+        if now - last_status >= 0.5 {
+            last_status = now;
+            let active_path = run
+                .tree
+                .running()
+                .last()
+                .and_then(|id| run.tree.nodes().get(*id as usize))
+                .map(|n| n.path.clone());
+            let st = serde_json::json!({
+                "t": now,
+                "active": active,
+                "node": active_path,
+                "last_failure": env.failures.last(),
+                "stale_inputs": env.robot.stale_inputs(),
+                "malformed": env.robot.malformed().total(),
+                "watchdog_trips": env.robot.watchdog_trips(),
+            });
+            outputs.status(&st.to_string());
+        }
+        if !active {
+            continue;
+        }
+        if parses_order && cmd.order.is_none() && env.order.requested.is_none() {
+            if !env.robot.has_order_text() {
+                if !waiting_logged && !cmd.quiet {
+                    eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
+                    waiting_logged = true;
+                }
+                continue;
+            }
+        }
+        let t_run = now - run.t_gate.unwrap_or(now);
+        if t_run >= cmd.max_time {
+            return (false, true, format!("time limit of {} s reached", cmd.max_time));
+        }
+        if !env.robot.stale_inputs().is_empty() {
+            run.stale_ticks += 1;
+        }
+        let outcome = run.tree.tick(env, now);
+        env.robot.ticked();
+        if env.counters.junctions_mapped != published_junctions {
+            published_junctions = env.counters.junctions_mapped;
+            if let Some(j) = env.current_junction.as_deref().and_then(|n| env.map.get(n)) {
+                if let Ok(text) = serde_json::to_string(j) {
+                    outputs.semantic_entry(&text);
+                }
+            }
+            outputs.markers(&markers(&env.map), contract::time_of(now + env.robot.epoch()));
+        }
+        if env.counters.decisions != published_decisions {
+            published_decisions = env.counters.decisions;
+            if let Some(a) = run.tree.blackboard().get_by_key::<NextAction>("next_action") {
+                outputs.next_action(&a.to_string());
+            }
+        }
+        if !cmd.quiet && last_progress.elapsed() > Duration::from_secs(5) {
+            last_progress = Instant::now();
+            eprintln!(
+                "  t = {:7.1} s  collected {}  junctions {}",
+                t_run,
+                env.order.collected.total(),
+                env.counters.junctions_mapped
+            );
+        }
+        match outcome {
+            Err(e) => return (false, true, format!("tick error: {e}")),
+            Ok(TickOutcome::Finished(s)) => {
+                let ok = s == Status::Success;
+                let why = if ok {
+                    "the tree succeeded".to_string()
+                } else {
+                    format!(
+                        "the tree failed{}",
+                        env.failures
+                            .last()
+                            .map(|f| format!(" (last failure: {f})"))
+                            .unwrap_or_default()
+                    )
+                };
+                return (ok, true, why);
+            }
+            Ok(_) => {}
+        }
+    }
+}

@@ -1,0 +1,333 @@
+//! `canopy ros1 sim`: the built-in simulator as a ROS node.
+//!
+//! It lives in the CLI, not in the bridge, so the bridge never depends on
+//! the simulator: this module joins `canopy-sim` (the world) and the
+//! bridge's message conversions (the topic contract).
+//!
+//! Publishes, stamped with simulated time, in the original frames:
+//! `/clock` (every physics step), `/odom` and `/orb_slam3/pose_corrected`,
+//! `/map/local_map/obstacle` (the original's 200x200 grid of 0.1 m, robot at
+//! cell (50, 100), frame `camera_link`), `/tag_detections`, `/yolo_rs/xy`
+//! (z = box height), `/yolo_usb/detections_2d`, `/yolo_rs/depth_xyz`
+//! (`class:track_id`) with `/yolo_rs/object_detected`, and
+//! `/grasping_success_mark` (latched) after a grasp triggered by
+//! `/activate_object_grasping`. Obeys `/cmd_vel` (the base stops by itself
+//! when commands go stale). Ground truth goes to `/canopy_sim/ground_truth`
+//! (JSON, for evaluation only) and, with `--out`, to `ground_truth.json`.
+
+use super::fail2;
+use canopy_bridge_ros1::contract::{self, topics};
+use canopy_bridge_ros1::msgs::{apriltag_ros, geometry_msgs, nav_msgs, rosgraph_msgs, std_msgs};
+use canopy_bridge_ros1::robot::publisher;
+use canopy_bridge_ros1::node;
+use canopy_port::{GripperState, Robot, Twist};
+use canopy_sim::{Sim, SimConfig};
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Run the built-in simulator as a ROS node.
+#[derive(Args, Debug)]
+#[command(after_help = "\
+Examples:
+  canopy ros1 sim                         # the default mall, real time
+  canopy ros1 sim --speed 20 --seed 3     # 20x real time
+  canopy ros1 sim --world my_mall.yaml --out runs/sim1
+
+Sets /use_sim_time to true (unless --no-sim-time) before it publishes /clock.")]
+pub struct Cmd {
+    /// World file [default: the built-in mall].
+    #[arg(long, value_name = "FILE")]
+    pub world: Option<PathBuf>,
+    /// Seed of every noise source.
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+    /// Simulated seconds per wall second (1 = real time).
+    #[arg(long, value_name = "X", default_value_t = 1.0)]
+    pub speed: f64,
+    /// A fault knob, NAME=VALUE (repeatable).
+    #[arg(long = "fault", value_name = "NAME=VALUE")]
+    pub faults: Vec<String>,
+    /// Stop after this much simulated time, s.
+    #[arg(long, value_name = "S", default_value_t = 3600.0)]
+    pub max_time: f64,
+    /// Write ground_truth.json here at the end.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Do not set /use_sim_time.
+    #[arg(long)]
+    pub no_sim_time: bool,
+    /// ROS arguments: remappings (from:=to), _param:=value, __name:=NAME.
+    #[arg(value_name = "ROS_ARGS", trailing_var_arg = true, allow_hyphen_values = true)]
+    pub ros_args: Vec<String>,
+}
+
+fn ros_args_ok(args: &[String]) -> Result<(), String> {
+    match args.iter().find(|a| !a.contains(":=")) {
+        Some(a) => Err(format!("unexpected argument `{a}` (ROS arguments have the form from:=to or _param:=value)")),
+        None => Ok(()),
+    }
+}
+
+struct Pubs {
+    clock: rosrust::Publisher<rosgraph_msgs::Clock>,
+    odom: rosrust::Publisher<nav_msgs::Odometry>,
+    pose: rosrust::Publisher<geometry_msgs::PoseStamped>,
+    costmap: rosrust::Publisher<nav_msgs::OccupancyGrid>,
+    tags: rosrust::Publisher<apriltag_ros::AprilTagDetectionArray>,
+    xy: rosrust::Publisher<geometry_msgs::PointStamped>,
+    det2d: rosrust::Publisher<std_msgs::String>,
+    depth: rosrust::Publisher<geometry_msgs::PointStamped>,
+    detected: rosrust::Publisher<std_msgs::Int32>,
+    grasp_ok: rosrust::Publisher<std_msgs::Int32>,
+    truth: rosrust::Publisher<std_msgs::String>,
+}
+
+fn pubs() -> Result<Pubs, canopy_bridge_ros1::BridgeError> {
+    Ok(Pubs {
+        clock: publisher(topics::CLOCK, false)?,
+        odom: publisher(topics::ODOMETRY, false)?,
+        pose: publisher(topics::POSE, false)?,
+        costmap: publisher(topics::COSTMAP, false)?,
+        tags: publisher(topics::TAGS, false)?,
+        xy: publisher(topics::SIGNS_XY, false)?,
+        det2d: publisher(topics::SIGNS_2D, false)?,
+        depth: publisher(topics::OBJECTS, false)?,
+        detected: publisher(topics::OBJECT_DETECTED, false)?,
+        grasp_ok: publisher(topics::GRASP_SUCCESS, true)?,
+        truth: publisher(topics::GROUND_TRUTH, true)?,
+    })
+}
+
+fn truth_json(sim: &Sim) -> serde_json::Value {
+    let t = sim.ground_truth();
+    let carried: serde_json::Map<String, serde_json::Value> = canopy_sim::world::ITEMS
+        .iter()
+        .zip(t.carried)
+        .map(|(c, n)| (c.label().to_string(), serde_json::json!(n)))
+        .collect();
+    serde_json::json!({
+        "sim_time_s": sim.time(),
+        "pose": [t.pose.x, t.pose.y, t.pose.yaw],
+        "carried": carried,
+        "in_pickup_zone": t.in_pickup_zone,
+        "collisions": t.collisions,
+        "distance_m": t.distance,
+        "grasps_attempted": t.grasps_attempted,
+        "grasps_succeeded": t.grasps_succeeded,
+    })
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    if let Err(e) = ros_args_ok(&cmd.ros_args) {
+        return fail2(e);
+    }
+    if !(cmd.speed.is_finite() && cmd.speed > 0.0) {
+        return fail2(format!("--speed must be a positive number, got {}", cmd.speed));
+    }
+    let world = match crate::mission::load_world(cmd.world.as_deref()) {
+        Ok(w) => w,
+        Err(e) => return fail2(e),
+    };
+    let mut settings = Vec::new();
+    for f in &cmd.faults {
+        match canopy_sim::parse_fault(f) {
+            Ok(s) => settings.push(s),
+            Err(e) => return fail2(e),
+        }
+    }
+    let faults = match crate::mission::faults_for(&world, &settings) {
+        Ok(f) => f,
+        Err(e) => return fail2(e),
+    };
+    let mut cfg = SimConfig::for_world(&world).with_seed(cmd.seed);
+    cfg.faults = faults;
+    // The original's local grid: 200x200 cells of 0.1 m, robot at (50, 100).
+    cfg.sensors.costmap.width = 200;
+    cfg.sensors.costmap.height = 200;
+    cfg.sensors.costmap.resolution = 0.1;
+    cfg.sensors.costmap.robot_cell = Some([50, 100]);
+    let mut sim = Sim::new(world, cfg);
+
+    if let Err(e) = node::init("canopy_sim") {
+        return fail2(e);
+    }
+    let stop = match node::stop_flag() {
+        Ok(f) => f,
+        Err(e) => return fail2(e),
+    };
+    if !cmd.no_sim_time {
+        if let Some(p) = rosrust::param("/use_sim_time") {
+            if let Err(e) = p.set(&true) {
+                return fail2(format!("cannot set /use_sim_time: {e}"));
+            }
+        }
+    }
+    let p = match pubs() {
+        Ok(p) => p,
+        Err(e) => return fail2(e),
+    };
+    let cmd_in: Arc<Mutex<Option<Twist>>> = Arc::new(Mutex::new(None));
+    let grasp_in: Arc<Mutex<u32>> = Arc::new(Mutex::new(0));
+    let bad = canopy_bridge_ros1::robot::Malformed::default();
+    let (c2, b2) = (cmd_in.clone(), bad.clone());
+    let _s1 = rosrust::subscribe(topics::CMD_VEL, 10, move |m: geometry_msgs::Twist| {
+        match contract::twist_of(&m) {
+            Ok(t) => *c2.lock().unwrap_or_else(|p| p.into_inner()) = Some(t),
+            Err(e) => b2.note(topics::CMD_VEL, &e),
+        }
+    });
+    let (g2, b3) = (grasp_in.clone(), bad.clone());
+    let _s2 = rosrust::subscribe(topics::GRASP_TRIGGER, 10, move |m: std_msgs::Int32| {
+        if m.data == 1 {
+            *g2.lock().unwrap_or_else(|p| p.into_inner()) += 1;
+        } else {
+            b3.note(
+                topics::GRASP_TRIGGER,
+                &contract::ContractError::Bad(format!("value {} (expected 1)", m.data)),
+            );
+        }
+    });
+    if _s1.is_err() || _s2.is_err() {
+        return fail2("cannot subscribe to /cmd_vel or /activate_object_grasping");
+    }
+
+    let dt = sim.physics_dt();
+    let start = Instant::now();
+    let (mut s_odom, mut s_cost, mut s_tags, mut s_signs, mut s_obj) = (None, None, None, None, None);
+    let mut last_truth = -1.0;
+    let mut grasping = false;
+    eprintln!(
+        "canopy ros1 sim: {} at {}x real time",
+        cmd.world
+            .as_ref()
+            .map_or("the built-in mall".to_string(), |p| p.display().to_string()),
+        cmd.speed
+    );
+    while !node::should_stop(&stop) && sim.time() < cmd.max_time {
+        if let Some(t) = cmd_in.lock().unwrap_or_else(|p| p.into_inner()).take() {
+            sim.command_velocity(t);
+        }
+        let triggers = std::mem::take(&mut *grasp_in.lock().unwrap_or_else(|p| p.into_inner()));
+        if triggers > 0 && sim.gripper() != GripperState::Busy {
+            // The trigger carries nothing: grasp the item the gripper is
+            // aligned with, the most central one of the latest frame.
+            let target = sim.object_detections().and_then(|f| {
+                f.data
+                    .iter()
+                    .filter(|d| d.class.is_item() && d.point.is_some())
+                    .min_by(|a, b| {
+                        let ax = a.point.map_or(f64::INFINITY, |p| p[0].abs());
+                        let bx = b.point.map_or(f64::INFINITY, |p| p[0].abs());
+                        ax.total_cmp(&bx)
+                    })
+                    .map(|d| (d.class, d.point.unwrap_or([0.0; 3])))
+            });
+            if let Some((class, point)) = target {
+                grasping = sim.start_grasp(class, point).is_ok();
+            }
+        }
+        sim.step();
+        let t = sim.time();
+        let stamp = contract::time_of(t);
+        let _ = p.clock.send(rosgraph_msgs::Clock { clock: stamp });
+        if grasping && sim.gripper() != GripperState::Busy {
+            grasping = false;
+            if sim.gripper() == GripperState::Succeeded {
+                let _ = p.grasp_ok.send(contract::int_msg(1));
+            }
+            sim.reset_gripper();
+        }
+        if let Some(o) = sim.odometry() {
+            if s_odom != Some(o.seq) {
+                s_odom = Some(o.seq);
+                let st = contract::time_of(o.stamp);
+                let mut m = nav_msgs::Odometry::default();
+                m.header.stamp = st;
+                m.header.frame_id = "odom".into();
+                m.child_frame_id = "base_link".into();
+                m.pose.pose = contract::pose3d(o.data);
+                let _ = p.odom.send(m);
+                let mut ps = geometry_msgs::PoseStamped::default();
+                ps.header.stamp = st;
+                ps.header.frame_id = "world".into();
+                ps.pose = contract::pose3d(o.data);
+                let _ = p.pose.send(ps);
+            }
+        }
+        if let Some(c) = sim.costmap() {
+            if s_cost != Some(c.seq) {
+                s_cost = Some(c.seq);
+                let _ = p
+                    .costmap
+                    .send(contract::grid_of(&c.data, contract::time_of(c.stamp), "camera_link"));
+            }
+        }
+        if let Some(f) = sim.tags() {
+            if s_tags != Some(f.seq) {
+                s_tags = Some(f.seq);
+                let _ = p.tags.send(contract::tag_array_of(
+                    &f.data,
+                    contract::time_of(f.stamp),
+                    "camera_color_optical_frame",
+                ));
+            }
+        }
+        if let Some(f) = sim.sign_detections() {
+            if s_signs != Some(f.seq) {
+                s_signs = Some(f.seq);
+                let st = contract::time_of(f.stamp);
+                for d in &f.data {
+                    let _ = p.xy.send(contract::point_of_sign(d, st));
+                }
+                let _ = p.det2d.send(contract::string_msg(contract::text_of_2d(&f.data)));
+            }
+        }
+        if let Some(f) = sim.object_detections() {
+            if s_obj != Some(f.seq) {
+                s_obj = Some(f.seq);
+                let st = contract::time_of(f.stamp);
+                let mut any = false;
+                for d in f.data.iter().filter(|d| d.class.is_item()) {
+                    if let Some(m) = contract::point_of_object(d, st) {
+                        let _ = p.depth.send(m);
+                        any = true;
+                    }
+                }
+                let _ = p.detected.send(contract::int_msg(any as i32));
+            }
+        }
+        if t - last_truth >= 0.5 {
+            last_truth = t;
+            let _ = p.truth.send(contract::string_msg(truth_json(&sim).to_string()));
+        }
+        // Pace simulated time to `speed` x wall time.
+        let due = Duration::from_secs_f64(t / cmd.speed);
+        let el = start.elapsed();
+        if due > el {
+            std::thread::sleep(due - el);
+        }
+        let _ = dt;
+    }
+    let truth = truth_json(&sim);
+    let _ = p.truth.send(contract::string_msg(truth.to_string()));
+    if let Some(dir) = &cmd.out {
+        let mut j = truth.clone();
+        j["malformed"] = serde_json::json!(bad.counts());
+        if let Err(e) = std::fs::create_dir_all(dir)
+            .map_err(|e| e.to_string())
+            .and_then(|_| {
+                canopy_nodes::files::write_json_atomic(&dir.join("ground_truth.json"), &j)
+                    .map_err(|e| e.to_string())
+            })
+        {
+            eprintln!("error: cannot write ground_truth.json: {e}");
+            return ExitCode::from(1);
+        }
+    }
+    // Give subscribers a moment to take the last latched message.
+    std::thread::sleep(Duration::from_millis(100));
+    ExitCode::SUCCESS
+}
