@@ -10,6 +10,7 @@ if ! command -v cargo >/dev/null 2>&1; then
     exit 2
 fi
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
+bash scripts/setup/ros1.sh   # Debian's ROS 1 master, tools and rospy (tests/ros1.rs)
 
 echo "==> cargo fmt --check"
 cargo fmt --all --check

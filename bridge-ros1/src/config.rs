@@ -124,7 +124,10 @@ fn num(p: &RosParam) -> Result<f64, ParamError> {
     match p.value {
         Value::Float(f) if f.is_finite() => Ok(f),
         Value::Int(i) => Ok(i as f64),
-        _ => Err(perr(&p.name, format!("expected a number, got {:?}", p.value))),
+        _ => Err(perr(
+            &p.name,
+            format!("expected a number, got {:?}", p.value),
+        )),
     }
 }
 
@@ -138,9 +141,7 @@ fn pos(p: &RosParam) -> Result<f64, ParamError> {
 
 /// Splits the private parameters into the bridge's settings and the tree
 /// overrides (every parameter not in [`BRIDGE_PARAMS`]).
-pub fn split_params(
-    params: &[RosParam],
-) -> Result<(BridgeConfig, Vec<RosParam>), Vec<ParamError>> {
+pub fn split_params(params: &[RosParam]) -> Result<(BridgeConfig, Vec<RosParam>), Vec<ParamError>> {
     let mut c = BridgeConfig::default();
     let mut rest = Vec::new();
     let mut errs = Vec::new();
@@ -151,22 +152,35 @@ pub fn split_params(
                     c.pose_source = match &p.value {
                         Value::Str(s) if s == "odometry" => PoseSource::Odometry,
                         Value::Str(s) if s == "pose_stamped" => PoseSource::PoseStamped,
-                        v => return Err(perr(&p.name, format!("expected `odometry` or `pose_stamped`, got {v:?}"))),
+                        v => {
+                            return Err(perr(
+                                &p.name,
+                                format!("expected `odometry` or `pose_stamped`, got {v:?}"),
+                            ))
+                        }
                     }
                 }
                 "sign_source" => {
-                    c.sign_source = match &p.value {
-                        Value::Str(s) if s == "xy" => SignSource::Xy,
-                        Value::Str(s) if s == "center_point" => SignSource::CenterPoint,
-                        Value::Str(s) if s == "detections_2d" => SignSource::Detections2d,
-                        v => return Err(perr(&p.name, format!("expected `xy`, `center_point` or `detections_2d`, got {v:?}"))),
-                    }
+                    c.sign_source =
+                        match &p.value {
+                            Value::Str(s) if s == "xy" => SignSource::Xy,
+                            Value::Str(s) if s == "center_point" => SignSource::CenterPoint,
+                            Value::Str(s) if s == "detections_2d" => SignSource::Detections2d,
+                            v => return Err(perr(
+                                &p.name,
+                                format!(
+                                    "expected `xy`, `center_point` or `detections_2d`, got {v:?}"
+                                ),
+                            )),
+                        }
                 }
                 "start_active" => {
                     c.start_active = match p.value {
                         Value::Bool(b) => b,
                         Value::Int(i) => i != 0,
-                        ref v => return Err(perr(&p.name, format!("expected a boolean, got {v:?}"))),
+                        ref v => {
+                            return Err(perr(&p.name, format!("expected a boolean, got {v:?}")))
+                        }
                     }
                 }
                 "max_age/pose" => c.max_age_pose = pos(p)?,
@@ -200,7 +214,8 @@ pub fn split_params(
 /// node's `name:` (`explore_wall`: that node only). Each value is checked
 /// against the registry's declaration of the parameter, the same type and
 /// range rules as a tree file. A parameter that matches no node is an error
-/// (a typo must not pass silently).
+/// (a typo must not pass silently). Returns how many nodes of the main
+/// tree were changed.
 ///
 /// This is canopy's one place where parameters override a loaded tree; a
 /// loader-level `--set PATH.PARAM=VALUE` can replace its body later.
@@ -221,7 +236,9 @@ pub fn apply_tree_overrides<C>(
         };
         let mut hits = 0;
         let mut err: Option<ParamError> = None;
+        let main = set.main.clone();
         for tree in set.trees.values_mut() {
+            let in_main = tree.name == main;
             walk(&mut tree.root, &mut |node| {
                 let NodeKind::Leaf {
                     type_name, params, ..
@@ -249,7 +266,9 @@ pub fn apply_tree_overrides<C>(
                 match check_value(&ps.ty, &o.value) {
                     Ok(v) => {
                         params.insert(param.to_string(), v);
-                        hits += 1;
+                        // Counted once: in the main tree, where subtrees
+                        // are expanded (the named trees hold copies).
+                        hits += in_main as usize;
                     }
                     Err(m) => {
                         err = Some(perr(

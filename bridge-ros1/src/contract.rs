@@ -98,7 +98,9 @@ pub fn pose2d(p: &geometry_msgs::Pose) -> Result<Pose2D, ContractError> {
     }
     let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
     if !(0.5..=1.5).contains(&n) {
-        return bad(format!("orientation is not a unit quaternion (norm {n:.3})"));
+        return bad(format!(
+            "orientation is not a unit quaternion (norm {n:.3})"
+        ));
     }
     Ok(Pose2D {
         x: p.position.x,
@@ -197,7 +199,12 @@ pub fn tags_of(
             y: v[1],
             z: v[2],
             yaw: v[3],
-            size: d.size.first().copied().filter(|s| s.is_finite()).unwrap_or(0.0),
+            size: d
+                .size
+                .first()
+                .copied()
+                .filter(|s| s.is_finite())
+                .unwrap_or(0.0),
         });
     }
     Ok(out)
@@ -243,7 +250,10 @@ pub fn sign_of_point(m: &geometry_msgs::PointStamped) -> Result<Detection, Contr
     };
     let p = &m.point;
     if !finite(&[p.x, p.y, p.z]) || p.x < 0.0 || p.y < 0.0 || p.z < 0.0 {
-        return bad(format!("box centre ({}, {}, {}) is not a pixel position", p.x, p.y, p.z));
+        return bad(format!(
+            "box centre ({}, {}, {}) is not a pixel position",
+            p.x, p.y, p.z
+        ));
     }
     let h = if p.z > 0.0 { p.z } else { NOMINAL_BOX_PX };
     Ok(Detection {
@@ -287,7 +297,10 @@ pub fn object_of_point(m: &geometry_msgs::PointStamped) -> Result<Detection, Con
     };
     let p = &m.point;
     if !finite(&[p.x, p.y, p.z]) || p.z <= 0.0 {
-        return bad(format!("point ({}, {}, {}) has no positive depth", p.x, p.y, p.z));
+        return bad(format!(
+            "point ({}, {}, {}) has no positive depth",
+            p.x, p.y, p.z
+        ));
     }
     Ok(Detection {
         class,
@@ -317,7 +330,11 @@ pub fn point_of_object(d: &Detection, stamp: rosrust::Time) -> Option<geometry_m
 /// class index `id`.
 pub fn signs_of_2d(text: &str, classes: &[DetClass]) -> Result<Vec<Detection>, ContractError> {
     let mut out = Vec::new();
-    for line in text.split(['\n', ';']).map(str::trim).filter(|l| !l.is_empty()) {
+    for line in text
+        .split(['\n', ';'])
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+    {
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
         if f.len() != 6 {
             return bad(format!("`{line}`: expected class_id,x1,y1,x2,y2,conf"));
@@ -336,7 +353,9 @@ pub fn signs_of_2d(text: &str, classes: &[DetClass]) -> Result<Vec<Detection>, C
             }
         }
         if v[2] < v[0] || v[3] < v[1] || !(0.0..=1.0).contains(&v[4]) {
-            return bad(format!("`{line}`: box corners out of order or confidence outside 0..1"));
+            return bad(format!(
+                "`{line}`: box corners out of order or confidence outside 0..1"
+            ));
         }
         out.push(Detection {
             class,

@@ -150,7 +150,8 @@ where
     T: rosrust::Message,
     F: Fn(T) + Send + 'static,
 {
-    rosrust::subscribe(topic, 10, f).map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
+    rosrust::subscribe(topic, 10, f)
+        .map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
 }
 
 /// A publisher (`latched` as the contract says).
@@ -172,65 +173,73 @@ impl RosRobot {
         let malformed = Malformed::default();
         let mut subs = Vec::new();
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::MAIN_GATE, move |m: std_msgs::Int32| match m.data {
-            0 | 1 => lock(&ib).gate_events.push(m.data == 1),
-            v => bad.note(
-                topics::MAIN_GATE,
-                &ContractError::Bad(format!("gate value {v} (expected 0 or 1)")),
-            ),
-        })?);
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::ORDER, move |m: std_msgs::String| {
-            match contract::order_of(&m) {
-                Ok(t) => lock(&ib).orders.push_back(t),
-                Err(e) => bad.note(topics::ORDER, &e),
+        subs.push(sub(topics::MAIN_GATE, move |m: std_msgs::Int32| {
+            match m.data {
+                0 | 1 => lock(&ib).gate_events.push(m.data == 1),
+                v => bad.note(
+                    topics::MAIN_GATE,
+                    &ContractError::Bad(format!("gate value {v} (expected 0 or 1)")),
+                ),
             }
         })?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
+        subs.push(sub(
+            topics::ORDER,
+            move |m: std_msgs::String| match contract::order_of(&m) {
+                Ok(t) => lock(&ib).orders.push_back(t),
+                Err(e) => bad.note(topics::ORDER, &e),
+            },
+        )?);
+        let (ib, bad) = (inbox.clone(), malformed.clone());
         match cfg.pose_source {
-            PoseSource::Odometry => subs.push(sub(topics::ODOMETRY, move |m: nav_msgs::Odometry| {
-                match contract::pose2d(&m.pose.pose) {
+            PoseSource::Odometry => subs.push(sub(
+                topics::ODOMETRY,
+                move |m: nav_msgs::Odometry| match contract::pose2d(&m.pose.pose) {
                     Ok(p) => {
                         let mut i = lock(&ib);
                         i.pose = Some((stamp_or(&m.header), p));
                         i.pose_n += 1;
                     }
                     Err(e) => bad.note(topics::ODOMETRY, &e),
-                }
-            })?),
-            PoseSource::PoseStamped => subs.push(sub(topics::POSE, move |m: geometry_msgs::PoseStamped| {
-                match contract::pose2d(&m.pose) {
-                    Ok(p) => {
-                        let mut i = lock(&ib);
-                        i.pose = Some((stamp_or(&m.header), p));
-                        i.pose_n += 1;
+                },
+            )?),
+            PoseSource::PoseStamped => {
+                subs.push(sub(topics::POSE, move |m: geometry_msgs::PoseStamped| {
+                    match contract::pose2d(&m.pose) {
+                        Ok(p) => {
+                            let mut i = lock(&ib);
+                            i.pose = Some((stamp_or(&m.header), p));
+                            i.pose_n += 1;
+                        }
+                        Err(e) => bad.note(topics::POSE, &e),
                     }
-                    Err(e) => bad.note(topics::POSE, &e),
-                }
-            })?),
+                })?)
+            }
         }
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::COSTMAP, move |m: nav_msgs::OccupancyGrid| {
-            match contract::costmap_of(&m) {
+        subs.push(sub(
+            topics::COSTMAP,
+            move |m: nav_msgs::OccupancyGrid| match contract::costmap_of(&m) {
                 Ok(c) => {
                     let mut i = lock(&ib);
                     i.costmap = Some((stamp_or(&m.header), c));
                     i.costmap_n += 1;
                 }
                 Err(e) => bad.note(topics::COSTMAP, &e),
-            }
-        })?);
+            },
+        )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::TAGS, move |m: apriltag_ros::AprilTagDetectionArray| {
-            match contract::tags_of(&m) {
+        subs.push(sub(
+            topics::TAGS,
+            move |m: apriltag_ros::AprilTagDetectionArray| match contract::tags_of(&m) {
                 Ok(t) => {
                     let mut i = lock(&ib);
                     i.tags = Some((stamp_or(&m.header), t));
                     i.tags_n += 1;
                 }
                 Err(e) => bad.note(topics::TAGS, &e),
-            }
-        })?);
+            },
+        )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
         match cfg.sign_source {
             SignSource::Xy | SignSource::CenterPoint => {
@@ -262,35 +271,42 @@ impl RosRobot {
             }
         }
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::OBJECTS, move |m: geometry_msgs::PointStamped| {
-            match contract::object_of_point(&m) {
+        subs.push(sub(
+            topics::OBJECTS,
+            move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
                 Ok(d) => {
                     let now = contract::secs(rosrust::now());
                     lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
                 }
                 Err(e) => bad.note(topics::OBJECTS, &e),
-            }
-        })?);
+            },
+        )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::OBJECT_DETECTED, move |m: std_msgs::Int32| match m.data {
-            0 => {
-                let now = contract::secs(rosrust::now());
-                lock(&ib).objects.replace(now, Vec::new(), now);
-            }
-            1 => {}
-            v => bad.note(
-                topics::OBJECT_DETECTED,
-                &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
-            ),
-        })?);
+        subs.push(sub(
+            topics::OBJECT_DETECTED,
+            move |m: std_msgs::Int32| match m.data {
+                0 => {
+                    let now = contract::secs(rosrust::now());
+                    lock(&ib).objects.replace(now, Vec::new(), now);
+                }
+                1 => {}
+                v => bad.note(
+                    topics::OBJECT_DETECTED,
+                    &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
+                ),
+            },
+        )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::GRASP_SUCCESS, move |m: std_msgs::Int32| match m.data {
-            1 => lock(&ib).grasp_success += 1,
-            v => bad.note(
-                topics::GRASP_SUCCESS,
-                &ContractError::Bad(format!("value {v} (the arm only ever sends 1)")),
-            ),
-        })?);
+        subs.push(sub(
+            topics::GRASP_SUCCESS,
+            move |m: std_msgs::Int32| match m.data {
+                1 => lock(&ib).grasp_success += 1,
+                v => bad.note(
+                    topics::GRASP_SUCCESS,
+                    &ContractError::Bad(format!("value {v} (the arm only ever sends 1)")),
+                ),
+            },
+        )?);
         let cmd_pub = publisher::<geometry_msgs::Twist>(topics::CMD_VEL, false)?;
         let grasp_pub = publisher::<std_msgs::Int32>(topics::GRASP_TRIGGER, false)?;
         let watchdog = Watchdog::start(cmd_pub.clone(), cfg.watchdog_timeout);

@@ -37,11 +37,7 @@ impl Watchdog {
         std::thread::spawn(move || {
             while !s.stop.load(Ordering::Relaxed) {
                 std::thread::sleep(Duration::from_millis(10));
-                let since = s
-                    .last_tick
-                    .lock()
-                    .map(|t| t.elapsed())
-                    .unwrap_or_default();
+                let since = s.last_tick.lock().map(|t| t.elapsed()).unwrap_or_default();
                 if since > timeout && s.moving.swap(false, Ordering::SeqCst) {
                     let _ = publisher.send(contract::twist_msg(Twist::ZERO));
                     s.trips.fetch_add(1, Ordering::Relaxed);

@@ -15,7 +15,6 @@
 use super::fail2;
 use crate::mission::config::{shipped, DEFAULT_TREE};
 use crate::mission::PolicyChoice;
-use canopy_port::Robot;
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
 use canopy_bridge_ros1::outputs::{JunctionMarker, Outputs};
 use canopy_bridge_ros1::{contract, node, RosRobot};
@@ -23,6 +22,7 @@ use canopy_nodes::domain::{Item, NextAction, Order};
 use canopy_nodes::env::Env;
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
+use canopy_port::Robot;
 use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
@@ -84,7 +84,11 @@ pub struct Cmd {
     #[arg(long, short)]
     pub quiet: bool,
     /// ROS arguments: remappings (from:=to), _param:=value, __name:=NAME.
-    #[arg(value_name = "ROS_ARGS", trailing_var_arg = true, allow_hyphen_values = true)]
+    #[arg(
+        value_name = "ROS_ARGS",
+        trailing_var_arg = true,
+        allow_hyphen_values = true
+    )]
     pub ros_args: Vec<String>,
 }
 
@@ -144,6 +148,20 @@ struct Run {
     tree_path: PathBuf,
     policy: PolicyChoice,
     t_gate: Option<f64>,
+    /// Each activation of the gate after a halt is traced into its own
+    /// file (`trace.1.jsonl`, ...): halting ends a trace.
+    trace_meta: Option<TraceMeta>,
+    segments: u32,
+}
+
+fn attach_trace(
+    tree: &mut Tree<Env<RosRobot>>,
+    path: &std::path::Path,
+    meta: &TraceMeta,
+) -> Result<(), String> {
+    let f = File::create(path).map_err(|e| format!("create {}: {e}", path.display()))?;
+    tree.set_trace(Box::new(JsonlWriter::new(BufWriter::new(f))), meta)
+        .map_err(|e| e.to_string())
 }
 
 impl Run {
@@ -335,26 +353,21 @@ pub fn run(cmd: Cmd) -> ExitCode {
             bb.set_by_key("order_text", o.clone());
         }
     }
+    let trace_meta = TraceMeta {
+        config: serde_json::json!({
+            "tree": tree_path.display().to_string(),
+            "ros1": true,
+            "order": cmd.order,
+            "policy": cmd.policy.label(),
+            "rate_hz": cmd.rate,
+            "sim_time": sim_time,
+            "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
+        }),
+        seed: 0,
+        rate_hz: cmd.rate,
+    };
     if !cmd.no_trace {
-        let path = out.join("trace.jsonl");
-        let f = match File::create(&path) {
-            Ok(f) => f,
-            Err(e) => return fail2(format!("create {}: {e}", path.display())),
-        };
-        let meta = TraceMeta {
-            config: serde_json::json!({
-                "tree": tree_path.display().to_string(),
-                "ros1": true,
-                "order": cmd.order,
-                "policy": cmd.policy.label(),
-                "rate_hz": cmd.rate,
-                "sim_time": sim_time,
-                "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
-            }),
-            seed: 0,
-            rate_hz: cmd.rate,
-        };
-        if let Err(e) = tree.set_trace(Box::new(JsonlWriter::new(BufWriter::new(f))), &meta) {
+        if let Err(e) = attach_trace(&mut tree, &out.join("trace.jsonl"), &trace_meta) {
             return fail2(e);
         }
     }
@@ -370,6 +383,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
         tree_path: tree_path.clone(),
         policy: cmd.policy,
         t_gate: None,
+        trace_meta: (!cmd.no_trace).then_some(trace_meta),
+        segments: 0,
     };
     run.write_summary(&run.summary(false, false, "in progress"));
     if !cmd.quiet {
@@ -423,6 +438,7 @@ fn main_loop(
     let mut published_decisions = run.env.counters.decisions;
     let mut last_status = f64::NEG_INFINITY;
     let mut waiting_logged = false;
+    let mut halted = false;
     let mut last_progress = Instant::now();
     loop {
         if node::should_stop(stop) {
@@ -432,7 +448,11 @@ fn main_loop(
         if now < next {
             // Sleep most of the way on wall time, then poll the clock.
             let ahead = next - now;
-            let nap = if run.sim_time { 0.0002 } else { (ahead - 0.0015).max(0.0001) };
+            let nap = if run.sim_time {
+                0.0002
+            } else {
+                (ahead - 0.0015).max(0.0001)
+            };
             std::thread::sleep(Duration::from_secs_f64(nap.min(0.01)));
             continue;
         }
@@ -445,7 +465,20 @@ fn main_loop(
         for on in env.robot.take_gate_events() {
             if on {
                 // 1: activate and reset (a running mission starts over).
-                let _ = run.tree.halt_all(env, now);
+                if !run.tree.running().is_empty() {
+                    let _ = run.tree.halt_all(env, now);
+                    halted = true;
+                }
+                if halted {
+                    halted = false;
+                    if let Some(meta) = &run.trace_meta {
+                        run.segments += 1;
+                        let p = run.out.join(format!("trace.{}.jsonl", run.segments));
+                        if let Err(e) = attach_trace(&mut run.tree, &p, meta) {
+                            env.note_io_error(e);
+                        }
+                    }
+                }
                 active = true;
                 run.t_gate.get_or_insert(now);
             } else if active {
@@ -453,6 +486,7 @@ fn main_loop(
                 let _ = run.tree.halt_all(env, now);
                 env.robot.stop_now();
                 active = false;
+                halted = true;
             }
         }
         if active && run.t_gate.is_none() {
@@ -483,7 +517,9 @@ fn main_loop(
         if parses_order && cmd.order.is_none() && env.order.requested.is_none() {
             if !env.robot.has_order_text() {
                 if !waiting_logged && !cmd.quiet {
-                    eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
+                    eprintln!(
+                        "canopy ros1 run: gate open; waiting for an order on /input_order_list"
+                    );
                     waiting_logged = true;
                 }
                 continue;
@@ -491,7 +527,11 @@ fn main_loop(
         }
         let t_run = now - run.t_gate.unwrap_or(now);
         if t_run >= cmd.max_time {
-            return (false, true, format!("time limit of {} s reached", cmd.max_time));
+            return (
+                false,
+                true,
+                format!("time limit of {} s reached", cmd.max_time),
+            );
         }
         if !env.robot.stale_inputs().is_empty() {
             run.stale_ticks += 1;
@@ -505,11 +545,18 @@ fn main_loop(
                     outputs.semantic_entry(&text);
                 }
             }
-            outputs.markers(&markers(&env.map), contract::time_of(now + env.robot.epoch()));
+            outputs.markers(
+                &markers(&env.map),
+                contract::time_of(now + env.robot.epoch()),
+            );
         }
         if env.counters.decisions != published_decisions {
             published_decisions = env.counters.decisions;
-            if let Some(a) = run.tree.blackboard().get_by_key::<NextAction>("next_action") {
+            if let Some(a) = run
+                .tree
+                .blackboard()
+                .get_by_key::<NextAction>("next_action")
+            {
                 outputs.next_action(&a.to_string());
             }
         }

@@ -18,8 +18,8 @@
 use super::fail2;
 use canopy_bridge_ros1::contract::{self, topics};
 use canopy_bridge_ros1::msgs::{apriltag_ros, geometry_msgs, nav_msgs, rosgraph_msgs, std_msgs};
-use canopy_bridge_ros1::robot::publisher;
 use canopy_bridge_ros1::node;
+use canopy_bridge_ros1::robot::publisher;
 use canopy_port::{GripperState, Robot, Twist};
 use canopy_sim::{Sim, SimConfig};
 use clap::Args;
@@ -60,13 +60,19 @@ pub struct Cmd {
     #[arg(long)]
     pub no_sim_time: bool,
     /// ROS arguments: remappings (from:=to), _param:=value, __name:=NAME.
-    #[arg(value_name = "ROS_ARGS", trailing_var_arg = true, allow_hyphen_values = true)]
+    #[arg(
+        value_name = "ROS_ARGS",
+        trailing_var_arg = true,
+        allow_hyphen_values = true
+    )]
     pub ros_args: Vec<String>,
 }
 
 fn ros_args_ok(args: &[String]) -> Result<(), String> {
     match args.iter().find(|a| !a.contains(":=")) {
-        Some(a) => Err(format!("unexpected argument `{a}` (ROS arguments have the form from:=to or _param:=value)")),
+        Some(a) => Err(format!(
+            "unexpected argument `{a}` (ROS arguments have the form from:=to or _param:=value)"
+        )),
         None => Ok(()),
     }
 }
@@ -125,7 +131,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
         return fail2(e);
     }
     if !(cmd.speed.is_finite() && cmd.speed > 0.0) {
-        return fail2(format!("--speed must be a positive number, got {}", cmd.speed));
+        return fail2(format!(
+            "--speed must be a positive number, got {}",
+            cmd.speed
+        ));
     }
     let world = match crate::mission::load_world(cmd.world.as_deref()) {
         Ok(w) => w,
@@ -196,7 +205,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
 
     let dt = sim.physics_dt();
     let start = Instant::now();
-    let (mut s_odom, mut s_cost, mut s_tags, mut s_signs, mut s_obj) = (None, None, None, None, None);
+    let (mut s_odom, mut s_cost, mut s_tags, mut s_signs, mut s_obj) =
+        (None, None, None, None, None);
     let mut last_truth = -1.0;
     let mut grasping = false;
     eprintln!(
@@ -260,9 +270,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
         if let Some(c) = sim.costmap() {
             if s_cost != Some(c.seq) {
                 s_cost = Some(c.seq);
-                let _ = p
-                    .costmap
-                    .send(contract::grid_of(&c.data, contract::time_of(c.stamp), "camera_link"));
+                let _ = p.costmap.send(contract::grid_of(
+                    &c.data,
+                    contract::time_of(c.stamp),
+                    "camera_link",
+                ));
             }
         }
         if let Some(f) = sim.tags() {
@@ -282,7 +294,9 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 for d in &f.data {
                     let _ = p.xy.send(contract::point_of_sign(d, st));
                 }
-                let _ = p.det2d.send(contract::string_msg(contract::text_of_2d(&f.data)));
+                let _ = p
+                    .det2d
+                    .send(contract::string_msg(contract::text_of_2d(&f.data)));
             }
         }
         if let Some(f) = sim.object_detections() {
@@ -301,7 +315,9 @@ pub fn run(cmd: Cmd) -> ExitCode {
         }
         if t - last_truth >= 0.5 {
             last_truth = t;
-            let _ = p.truth.send(contract::string_msg(truth_json(&sim).to_string()));
+            let _ = p
+                .truth
+                .send(contract::string_msg(truth_json(&sim).to_string()));
         }
         // Pace simulated time to `speed` x wall time.
         let due = Duration::from_secs_f64(t / cmd.speed);

@@ -1,0 +1,595 @@
+//! canopy on ROS 1 against a real master: Debian's `rosmaster`, started
+//! on a free port per test and stopped with SIGTERM; observers and scripted
+//! robots are rospy scripts under tests/ros1/ run by Debian's
+//! /usr/bin/python3. A missing master or rospy is a failure, never a skip
+//! (scripts/setup/ros1.sh installs them).
+//!
+//! The tests take one master each and run one at a time (a shared lock):
+//! they measure timings, and two cores are all CI has.
+
+use canopy_bridge_ros1::msgs;
+use std::io::Write;
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+const PY: &str = "/usr/bin/python3";
+
+fn canopy() -> &'static str {
+    env!("CARGO_BIN_EXE_canopy")
+}
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn sigterm(child: &Child) {
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+}
+
+/// Waits up to `limit` for the child to exit.
+fn wait_exit(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
+    let t = Instant::now();
+    while t.elapsed() < limit {
+        if let Ok(Some(s)) = child.try_wait() {
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    None
+}
+
+/// A child process stopped with SIGTERM (then killed) when dropped.
+struct Proc(Child, &'static str);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            sigterm(&self.0);
+            if wait_exit(&mut self.0, Duration::from_secs(5)).is_none() {
+                let _ = self.0.kill();
+                let _ = self.0.wait();
+            }
+        }
+        let _ = self.1;
+    }
+}
+
+/// A rosmaster on a free port.
+struct Master {
+    uri: String,
+    _proc: Proc,
+}
+
+impl Master {
+    fn start(log: &Path) -> Master {
+        let port = TcpListener::bind("127.0.0.1:0")
+            .and_then(|l| l.local_addr())
+            .map(|a| a.port())
+            .expect("a free port");
+        let out = std::fs::File::create(log).expect("master log");
+        let child = Command::new("rosmaster")
+            .args(["--core", "-p", &port.to_string()])
+            .stdout(out.try_clone().expect("log"))
+            .stderr(out)
+            .spawn()
+            .expect("rosmaster must be installed (scripts/setup/ros1.sh)");
+        let p = Proc(child, "rosmaster");
+        let t = Instant::now();
+        while TcpStream::connect(("127.0.0.1", port)).is_err() {
+            assert!(
+                t.elapsed() < Duration::from_secs(20),
+                "rosmaster did not listen on port {port}"
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Master {
+            uri: format!("http://127.0.0.1:{port}/"),
+            _proc: p,
+        }
+    }
+
+    fn cmd(&self, program: &str) -> Command {
+        let mut c = Command::new(program);
+        c.env("ROS_MASTER_URI", &self.uri)
+            .env("ROS_HOSTNAME", "127.0.0.1")
+            .env("ROS_LOG_DIR", std::env::temp_dir().join("canopy-ros-logs"));
+        c
+    }
+
+    fn spawn(&self, program: &str, args: &[&str], log: &Path, name: &'static str) -> Proc {
+        let out = std::fs::File::create(log).expect("log file");
+        let child = self
+            .cmd(program)
+            .args(args)
+            .stdout(out.try_clone().expect("log"))
+            .stderr(out)
+            .stdin(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
+        Proc(child, name)
+    }
+}
+
+fn read_json(p: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}\n{text}", p.display()))
+}
+
+fn log_of(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_default()
+}
+
+/// Every line of a JSON Lines file parses.
+fn assert_jsonl(p: &Path) -> usize {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut n = 0;
+    for (i, line) in text.lines().enumerate() {
+        serde_json::from_str::<serde_json::Value>(line)
+            .unwrap_or_else(|e| panic!("{}:{}: {e}", p.display(), i + 1));
+        n += 1;
+    }
+    n
+}
+
+fn gen_apriltag_py(dir: &Path) {
+    let ok = Command::new("bash")
+        .arg(repo().join("tests/ros1/gen_apriltag_py.sh"))
+        .arg(dir)
+        .status()
+        .expect("bash");
+    assert!(ok.success(), "genpy could not generate apriltag_ros");
+}
+
+#[test]
+fn every_message_md5sum_matches_debian_rospy() {
+    use rosrust::Message;
+    let ours: Vec<(String, String, String)> = vec![
+        (
+            msgs::std_msgs::Header::msg_type(),
+            msgs::std_msgs::Header::md5sum(),
+            msgs::std_msgs::Header::msg_definition(),
+        ),
+        (
+            msgs::std_msgs::String::msg_type(),
+            msgs::std_msgs::String::md5sum(),
+            msgs::std_msgs::String::msg_definition(),
+        ),
+        (
+            msgs::std_msgs::Int32::msg_type(),
+            msgs::std_msgs::Int32::md5sum(),
+            msgs::std_msgs::Int32::msg_definition(),
+        ),
+        (
+            msgs::geometry_msgs::Twist::msg_type(),
+            msgs::geometry_msgs::Twist::md5sum(),
+            msgs::geometry_msgs::Twist::msg_definition(),
+        ),
+        (
+            msgs::geometry_msgs::PointStamped::msg_type(),
+            msgs::geometry_msgs::PointStamped::md5sum(),
+            msgs::geometry_msgs::PointStamped::msg_definition(),
+        ),
+        (
+            msgs::geometry_msgs::PoseStamped::msg_type(),
+            msgs::geometry_msgs::PoseStamped::md5sum(),
+            msgs::geometry_msgs::PoseStamped::msg_definition(),
+        ),
+        (
+            msgs::geometry_msgs::PoseWithCovarianceStamped::msg_type(),
+            msgs::geometry_msgs::PoseWithCovarianceStamped::md5sum(),
+            msgs::geometry_msgs::PoseWithCovarianceStamped::msg_definition(),
+        ),
+        (
+            msgs::nav_msgs::Odometry::msg_type(),
+            msgs::nav_msgs::Odometry::md5sum(),
+            msgs::nav_msgs::Odometry::msg_definition(),
+        ),
+        (
+            msgs::nav_msgs::OccupancyGrid::msg_type(),
+            msgs::nav_msgs::OccupancyGrid::md5sum(),
+            msgs::nav_msgs::OccupancyGrid::msg_definition(),
+        ),
+        (
+            msgs::sensor_msgs::Image::msg_type(),
+            msgs::sensor_msgs::Image::md5sum(),
+            msgs::sensor_msgs::Image::msg_definition(),
+        ),
+        (
+            msgs::sensor_msgs::CameraInfo::msg_type(),
+            msgs::sensor_msgs::CameraInfo::md5sum(),
+            msgs::sensor_msgs::CameraInfo::msg_definition(),
+        ),
+        (
+            msgs::visualization_msgs::Marker::msg_type(),
+            msgs::visualization_msgs::Marker::md5sum(),
+            msgs::visualization_msgs::Marker::msg_definition(),
+        ),
+        (
+            msgs::visualization_msgs::MarkerArray::msg_type(),
+            msgs::visualization_msgs::MarkerArray::md5sum(),
+            msgs::visualization_msgs::MarkerArray::msg_definition(),
+        ),
+        (
+            msgs::rosgraph_msgs::Clock::msg_type(),
+            msgs::rosgraph_msgs::Clock::md5sum(),
+            msgs::rosgraph_msgs::Clock::msg_definition(),
+        ),
+        (
+            msgs::apriltag_ros::AprilTagDetection::msg_type(),
+            msgs::apriltag_ros::AprilTagDetection::md5sum(),
+            msgs::apriltag_ros::AprilTagDetection::msg_definition(),
+        ),
+        (
+            msgs::apriltag_ros::AprilTagDetectionArray::msg_type(),
+            msgs::apriltag_ros::AprilTagDetectionArray::md5sum(),
+            msgs::apriltag_ros::AprilTagDetectionArray::msg_definition(),
+        ),
+    ];
+    // Generated messages are not empty (rosrust builds empty ones when it
+    // finds no definitions).
+    for (ty, _, def) in &ours {
+        assert!(
+            def.lines()
+                .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+                .count()
+                >= 1,
+            "{ty} has an empty definition"
+        );
+    }
+    let grid = msgs::nav_msgs::OccupancyGrid::default();
+    assert_eq!(grid.info.width, 0, "OccupancyGrid has its fields");
+    let gen = tempfile::tempdir().expect("tempdir");
+    gen_apriltag_py(gen.path());
+    let mut py = Command::new(PY)
+        .arg(repo().join("tests/ros1/md5sums.py"))
+        .arg(repo().join("bridge-ros1/msg"))
+        .env("PYTHONPATH", gen.path())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn()
+        .expect("Debian's /usr/bin/python3 with genpy (scripts/setup/ros1.sh)");
+    {
+        let stdin = py.stdin.as_mut().expect("stdin");
+        for (ty, _, _) in &ours {
+            writeln!(stdin, "{ty}").expect("write");
+        }
+    }
+    let out = py.wait_with_output().expect("md5sums.py");
+    assert!(out.status.success(), "md5sums.py failed");
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    let theirs: std::collections::BTreeMap<&str, &str> = text
+        .lines()
+        .filter_map(|l| {
+            let mut f = l.split_whitespace();
+            Some((f.next()?, f.next()?))
+        })
+        .collect();
+    for (ty, md5, _) in &ours {
+        assert_eq!(
+            theirs.get(ty.as_str()).copied(),
+            Some(md5.as_str()),
+            "md5sum of {ty}\n{text}"
+        );
+    }
+    // The ones rospy gets from Debian's packages, not from our files.
+    assert!(
+        text.contains("nav_msgs/OccupancyGrid") && text.contains("rospy"),
+        "{text}"
+    );
+}
+
+#[test]
+fn default_mission_over_ros_succeeds_observed_by_rospy() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    let sim_out = d.join("sim");
+    let run_out = d.join("run");
+    let sim = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "sim",
+            "--speed",
+            "12",
+            "--seed",
+            "1",
+            "--out",
+            sim_out.to_str().unwrap_or_default(),
+        ],
+        &d.join("sim.log"),
+        "sim",
+    );
+    // The simulator sets /use_sim_time and publishes /clock before the
+    // controller starts, so the controller runs on sim time.
+    let t = Instant::now();
+    while !log_of(&d.join("sim.log")).contains("real time") {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "sim did not start: {}",
+            log_of(&d.join("sim.log"))
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let mut run = m.spawn(
+        canopy(),
+        &["ros1", "run", "--out", run_out.to_str().unwrap_or_default()],
+        &d.join("run.log"),
+        "run",
+    );
+    let done = d.join("done");
+    let mut obs = m.spawn(
+        PY,
+        &[
+            repo()
+                .join("tests/ros1/observer.py")
+                .to_str()
+                .unwrap_or_default(),
+            d.join("obs.json").to_str().unwrap_or_default(),
+            "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine",
+            "240",
+            done.to_str().unwrap_or_default(),
+        ],
+        &d.join("obs.log"),
+        "observer",
+    );
+    let status = wait_exit(&mut run.0, Duration::from_secs(240));
+    std::fs::write(&done, "done").expect("done file");
+    assert!(
+        wait_exit(&mut obs.0, Duration::from_secs(20)).is_some(),
+        "observer hung"
+    );
+    drop(sim);
+    let status = status
+        .unwrap_or_else(|| panic!("ros1 run did not finish:\n{}", log_of(&d.join("run.log"))));
+    assert!(
+        status.success(),
+        "ros1 run failed: {status}\n{}",
+        log_of(&d.join("run.log"))
+    );
+
+    let s = read_json(&run_out.join("summary.json"));
+    assert_eq!(s["success"], true, "{s}");
+    assert_eq!(s["sim_time"], true, "the controller ran on /clock: {s}");
+    assert_eq!(s["malformed"], serde_json::json!({}), "{s}");
+    // Ground truth from the simulator: every item carried, robot at pickup.
+    let truth = read_json(&sim_out.join("ground_truth.json"));
+    assert_eq!(truth["in_pickup_zone"], true, "{truth}");
+    assert_eq!(
+        truth["carried"],
+        serde_json::json!({"hamburger": 3, "iced_coffee": 2, "hot_coffee": 3, "medicine": 1}),
+        "{truth}"
+    );
+    assert!(
+        s["real_time_factor"].as_f64().unwrap_or(0.0) > 3.0,
+        "faster than real time: {s}"
+    );
+
+    // What the authors' tools see.
+    let o = read_json(&d.join("obs.json"));
+    assert_eq!(o["action_errors"], serde_json::json!([]), "{o}");
+    assert_eq!(o["entry_errors"], serde_json::json!([]), "{o}");
+    let actions = o["actions"].as_array().cloned().unwrap_or_default();
+    assert!(actions.len() >= 4, "{o}");
+    for a in &actions {
+        let dir = a[0].as_str().unwrap_or_default();
+        let tgt = a[1].as_str().unwrap_or_default();
+        assert!(["left", "straight", "right"].contains(&dir), "{a}");
+        assert!(
+            [
+                "convenience_store",
+                "hamburger_store",
+                "pharmacy",
+                "cafe",
+                "continue",
+                "pickup"
+            ]
+            .contains(&tgt),
+            "{a}"
+        );
+    }
+    assert_eq!(
+        actions.last().and_then(|a| a[1].as_str()),
+        Some("pickup"),
+        "{o}"
+    );
+    let entries = o["entries"].as_array().cloned().unwrap_or_default();
+    assert!(entries.len() >= 4, "{o}");
+    assert_eq!(entries[0]["name"], "junction_1");
+    // /cmd_vel: at least the tick rate while driving (20 Hz at 12x).
+    let rate = o["cmd_vel_rate_hz"].as_f64().unwrap_or(0.0);
+    assert!(rate > 100.0, "/cmd_vel at {rate} msg/s");
+    assert!(o["cmd_vel_nonzero"].as_u64().unwrap_or(0) > 1000, "{o}");
+    let truth_seen = &o["truth"];
+    assert_eq!(
+        truth_seen["in_pickup_zone"], true,
+        "ground truth topic: {o}"
+    );
+    // The run files are valid.
+    assert!(assert_jsonl(&run_out.join("trace.jsonl")) > 100);
+    assert_jsonl(&run_out.join("history.jsonl"));
+    let map = read_json(&run_out.join("semantic_map.json"));
+    assert!(map.as_array().is_some_and(|a| a.len() >= 4), "{map}");
+    assert!(log_of(&run_out.join("historical_robot_trajectory.json"))
+        .contains("the robot has stopped at junction 1"));
+}
+
+#[test]
+fn safety_gate_watchdog_staleness_malformed_overrides_remap_and_sigterm() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    gen_apriltag_py(&d.join("py"));
+    let ready = d.join("ready");
+    let pid_file = d.join("pid");
+    let report = d.join("report.json");
+    let mut robot = {
+        let out = std::fs::File::create(d.join("robot.log")).expect("log");
+        let child = m
+            .cmd(PY)
+            .arg(repo().join("tests/ros1/fake_robot.py"))
+            .args([&report, &PathBuf::from("/base/cmd_vel"), &pid_file, &ready])
+            .env("PYTHONPATH", d.join("py"))
+            .stdout(out.try_clone().expect("log"))
+            .stderr(out)
+            .spawn()
+            .expect("python3");
+        Proc(child, "fake robot")
+    };
+    let t = Instant::now();
+    while !ready.exists() {
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "fake robot: {}",
+            log_of(&d.join("robot.log"))
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let run_out = d.join("run");
+    let mut run = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "run",
+            "--out",
+            run_out.to_str().unwrap_or_default(),
+            // Remapping and private parameters, as roslaunch passes them.
+            "/cmd_vel:=/base/cmd_vel",
+            "_wall_avoid/forward_speed:=0.15",
+            "_max_age/costmap:=0.5",
+        ],
+        &d.join("run.log"),
+        "run",
+    );
+    std::fs::write(&pid_file, run.0.id().to_string()).expect("pid");
+    let st = wait_exit(&mut robot.0, Duration::from_secs(90));
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "fake robot failed:\n{}\n{}",
+        log_of(&d.join("robot.log")),
+        log_of(&d.join("run.log"))
+    );
+    let code = wait_exit(&mut run.0, Duration::from_secs(10));
+    let r = read_json(&report);
+    let runlog = log_of(&d.join("run.log"));
+    assert_eq!(
+        code.and_then(|c| c.code()),
+        Some(0),
+        "SIGTERM is a clean stop\n{runlog}"
+    );
+    assert_eq!(r["canopy_seen"], true, "{r}");
+    // The override reached wall_avoid; the remapped /cmd_vel carried it.
+    assert_eq!(
+        r["forward_speeds"],
+        serde_json::json!([0.15]),
+        "{r}\n{runlog}"
+    );
+    // A stale grid stops the base within its max age (+ a tick).
+    let stale = r["stale_zero_after_s"].as_f64().unwrap_or(9.0);
+    assert!(stale <= 0.8, "stale grid zeroed after {stale} s: {r}");
+    assert_eq!(r["stale_nonzero_late"], 0, "{r}");
+    // Gate 0 mid-motion: a zero Twist at once, then only zeros.
+    assert_eq!(r["moving_before_gate_off"], true, "{r}");
+    let off = r["gate_off_zero_after_s"].as_f64().unwrap_or(9.0);
+    assert!(off <= 0.1, "gate off zeroed after {off} s");
+    assert_eq!(r["gate_off_nonzero"], 0, "{r}");
+    assert_eq!(r["resumed_after_gate_on"], true, "{r}");
+    // Ticks stop (the clock stops): the watchdog zeroes within 200 ms.
+    assert_eq!(r["moving_before_clock_stop"], true, "{r}");
+    let wd = r["watchdog_zero_after_s"].as_f64().unwrap_or(9.0);
+    assert!(wd <= 0.2, "watchdog zeroed after {wd} s");
+    assert_eq!(r["watchdog_nonzero_after"], 0, "{r}");
+    // SIGTERM: halt, zero Twist, files flushed.
+    assert_eq!(r["moving_before_sigterm"], true, "{r}");
+    assert_eq!(r["sigterm_last_twist_zero"], true, "{r}");
+    let s = read_json(&run_out.join("summary.json"));
+    assert_eq!(s["reason"], "stopped by a signal", "{s}");
+    assert_eq!(
+        s["tree_overrides"].as_u64(),
+        Some(2),
+        "two wall_avoid nodes: {s}"
+    );
+    assert!(s["watchdog_trips"].as_u64().unwrap_or(0) >= 1, "{s}");
+    // The first activation's trace ends at the gate-off; the second
+    // activation has its own.
+    assert!(assert_jsonl(&run_out.join("trace.jsonl")) > 10);
+    assert!(assert_jsonl(&run_out.join("trace.1.jsonl")) > 10);
+    assert_jsonl(&run_out.join("history.jsonl"));
+    // One malformed message on every input was counted (and the node lived).
+    let bad = &s["malformed"];
+    for topic in [
+        "/activate_main_controller",
+        "/input_order_list",
+        "/orb_slam3/pose_corrected",
+        "/map/local_map/obstacle",
+        "/tag_detections",
+        "/yolo_rs/xy",
+        "/yolo_rs/depth_xyz",
+        "/yolo_rs/object_detected",
+        "/grasping_success_mark",
+    ] {
+        assert!(
+            bad[topic].as_u64().unwrap_or(0) >= 1,
+            "{topic} not counted: {bad}"
+        );
+        assert!(
+            runlog.contains(&format!("malformed message on {topic}")),
+            "{topic} not logged"
+        );
+    }
+}
+
+#[test]
+fn a_bad_ros_parameter_exits_2_before_anything_moves() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    for (arg, want) in [
+        (
+            "_wall_avoid/forward_speed:=9.0",
+            "~wall_avoid/forward_speed",
+        ),
+        (
+            "_wall_avoid/forward_sped:=0.2",
+            "has no parameter `forward_sped`",
+        ),
+        ("_no_such_leaf/speed:=0.2", "no leaf of type `no_such_leaf`"),
+        ("_watchdog_timeout:=-1", "~watchdog_timeout"),
+    ] {
+        let out = m
+            .cmd(canopy())
+            .args([
+                "ros1",
+                "run",
+                "--out",
+                d.join("run").to_str().unwrap_or_default(),
+                arg,
+            ])
+            .output()
+            .expect("canopy");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{arg}: {err}");
+        assert!(err.contains(want), "{arg}: {err}");
+        // Nothing was advertised: the node stopped before /cmd_vel existed.
+        assert!(!d.join("run").join("summary.json").exists(), "{arg}");
+    }
+    // No master at all is an error too (exit 2 with the URI).
+    let out = Command::new(canopy())
+        .args(["ros1", "run"])
+        .env("ROS_MASTER_URI", "http://127.0.0.1:9/")
+        .output()
+        .expect("canopy");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot reach the ROS master"));
+}
