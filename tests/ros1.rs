@@ -593,3 +593,122 @@ fn a_bad_ros_parameter_exits_2_before_anything_moves() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot reach the ROS master"));
 }
+
+/// The gate and result topics canopy published, in order, for one topic.
+fn sent(log: &serde_json::Value, topic: &str) -> Vec<serde_json::Value> {
+    log.as_array()
+        .map(|a| {
+            a.iter()
+                .filter(|e| e[1] == topic)
+                .map(|e| e[2].clone())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn gated_main_controller_drives_nodes_speaking_the_original_protocol() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    gen_apriltag_py(&d.join("py"));
+    let report = d.join("skills.json");
+    let done = d.join("done");
+    let mut skills = {
+        let out = std::fs::File::create(d.join("skills.log")).expect("log");
+        let child = m
+            .cmd(PY)
+            .arg(repo().join("tests/ros1/original_skills.py"))
+            .args([report.as_os_str(), done.as_os_str(), "120".as_ref()])
+            .env("PYTHONPATH", d.join("py"))
+            .stdout(out.try_clone().expect("log"))
+            .stderr(out)
+            .spawn()
+            .expect("python3");
+        Proc(child, "original skills")
+    };
+    std::thread::sleep(Duration::from_secs(2));
+    let run_out = d.join("run");
+    let tree = repo().join("trees/ros1/main_controller_gated.yaml");
+    let mut run = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "run",
+            "--tree",
+            tree.to_str().unwrap_or_default(),
+            "--out",
+            run_out.to_str().unwrap_or_default(),
+            "_start_active:=true",
+            // By node name: only the pickup node's duration.
+            "_pickup/duration:=1.0",
+        ],
+        &d.join("run.log"),
+        "run",
+    );
+    let status = wait_exit(&mut run.0, Duration::from_secs(100));
+    std::fs::write(&done, "done").expect("done");
+    assert!(
+        wait_exit(&mut skills.0, Duration::from_secs(10)).is_some(),
+        "skills script hung"
+    );
+    let runlog = log_of(&d.join("run.log"));
+    let status = status.unwrap_or_else(|| {
+        panic!(
+            "gated run did not finish:\n{runlog}\n{}",
+            log_of(&d.join("skills.log"))
+        )
+    });
+    assert!(
+        status.success(),
+        "{status}\n{runlog}\n{}",
+        log_of(&d.join("skills.log"))
+    );
+    let r = read_json(&report);
+    let log = &r["log"];
+    assert_eq!(r["cycles"], 3, "{r}");
+    // The directions as String triggers, the store label as JSON.
+    assert_eq!(
+        sent(log, "/activate_pre_entering"),
+        vec![
+            serde_json::json!("left"),
+            serde_json::json!("right"),
+            serde_json::json!("straight")
+        ],
+        "{log}"
+    );
+    assert_eq!(
+        sent(log, "/entering_store_target_label"),
+        vec![serde_json::json!("[\"cafe\"]")]
+    );
+    // Each skill gated on, then off on its result (pickup: on, terminal).
+    assert_eq!(
+        sent(log, "/activate_entering_store"),
+        vec![serde_json::json!(1), serde_json::json!(0)]
+    );
+    assert_eq!(
+        sent(log, "/activate_object_approaching_grasping_node"),
+        vec![serde_json::json!(1), serde_json::json!(0)]
+    );
+    assert_eq!(
+        sent(log, "/activate_object_pickup"),
+        vec![serde_json::json!(1)]
+    );
+    let at = sent(log, "/activate_apriltag_approacher");
+    assert_eq!(at.len(), 6, "three approaches, each on then off: {at:?}");
+    let wa = sent(log, "/activate_wall_avoider");
+    assert!(wa.iter().filter(|v| **v == 1).count() >= 3, "{wa:?}");
+    let sign = sent(log, "/detecting_sign");
+    assert_eq!(sign.iter().filter(|v| **v == 1).count(), 3, "{sign:?}");
+    // The MainController's own post-grasp turn: away from the store side
+    // (left) → clockwise.
+    let wz = r["wz"].as_array().cloned().unwrap_or_default();
+    assert!(
+        !wz.is_empty() && wz.iter().all(|w| w.as_f64().unwrap_or(0.0) < 0.0),
+        "{wz:?}"
+    );
+    let s = read_json(&run_out.join("summary.json"));
+    assert_eq!(s["success"], true, "{s}");
+    assert_eq!(s["tree_overrides"], 1, "{s}");
+}

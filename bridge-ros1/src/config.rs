@@ -161,18 +161,19 @@ pub fn split_params(params: &[RosParam]) -> Result<(BridgeConfig, Vec<RosParam>)
                     }
                 }
                 "sign_source" => {
-                    c.sign_source =
-                        match &p.value {
-                            Value::Str(s) if s == "xy" => SignSource::Xy,
-                            Value::Str(s) if s == "center_point" => SignSource::CenterPoint,
-                            Value::Str(s) if s == "detections_2d" => SignSource::Detections2d,
-                            v => return Err(perr(
+                    c.sign_source = match &p.value {
+                        Value::Str(s) if s == "xy" => SignSource::Xy,
+                        Value::Str(s) if s == "center_point" => SignSource::CenterPoint,
+                        Value::Str(s) if s == "detections_2d" => SignSource::Detections2d,
+                        v => {
+                            return Err(perr(
                                 &p.name,
                                 format!(
                                     "expected `xy`, `center_point` or `detections_2d`, got {v:?}"
                                 ),
-                            )),
+                            ))
                         }
+                    }
                 }
                 "start_active" => {
                     c.start_active = match p.value {

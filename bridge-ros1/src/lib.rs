@@ -14,6 +14,8 @@
 
 //!   external ROS skill node through gate and success topics) and the
 //!   skill side of the same protocol;
+//! - [`gated`]: the `ros_gated_skill` leaf (drives an external ROS skill node
+//!   through gate and success topics) and the `ros_topic_is` condition;
 //! - [`node`]: node start-up (name, signals, time).
 //!
 //! Dependencies: this crate depends on `canopy-port` (the robot port) and
@@ -23,6 +25,7 @@
 
 pub mod config;
 pub mod contract;
+pub mod gated;
 pub mod msgs;
 pub mod node;
 pub mod outputs;

@@ -65,6 +65,12 @@ pub fn dispatch(cli: Cli) -> ExitCode {
 /// The leaf registry every command validates trees against and generates
 /// the schema and reference from: all of canopy-nodes' leaves, over the
 /// built-in simulator's robot.
+///
+/// The gated ROS leaves (`ros_gated_skill`, `ros_topic_is`) are declared
+/// too, so trees that use them check, and the schema and reference
+/// document them; they connect to ROS only under `canopy ros1 run`.
 pub fn registry() -> canopy_runtime::Registry<canopy_nodes::env::Env<canopy_sim::Sim>> {
-    canopy_nodes::registry::registry()
+    let mut reg = canopy_nodes::registry::registry();
+    canopy_bridge_ros1::gated::register::<ros1::run::NodesTypes, _>(&mut reg);
+    reg
 }

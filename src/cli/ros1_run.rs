@@ -17,8 +17,8 @@ use crate::mission::config::{shipped, DEFAULT_TREE};
 use crate::mission::PolicyChoice;
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
 use canopy_bridge_ros1::outputs::{JunctionMarker, Outputs};
-use canopy_bridge_ros1::{contract, node, RosRobot};
-use canopy_nodes::domain::{Item, NextAction, Order};
+use canopy_bridge_ros1::{contract, gated, node, RosRobot};
+use canopy_nodes::domain::{Direction, Item, NextAction, Order};
 use canopy_nodes::env::Env;
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
@@ -130,10 +130,34 @@ fn default_out() -> PathBuf {
     PathBuf::from("runs").join(format!("ros1-{stamp}"))
 }
 
+/// The blackboard types the gated ROS leaves exchange with canopy-nodes'.
+pub struct NodesTypes;
+
+impl gated::GatedTypes for NodesTypes {
+    type Action = NextAction;
+    type Side = Direction;
+    const ACTION: canopy_runtime::BbType = canopy_nodes::types::NEXT_ACTION;
+    const SIDE: canopy_runtime::BbType = canopy_nodes::types::DIRECTION;
+    fn action_parts(a: &NextAction) -> (String, String) {
+        (
+            a.direction.label().to_string(),
+            a.target.label().to_string(),
+        )
+    }
+    fn parse_action(s: &str) -> Option<NextAction> {
+        NextAction::parse_topic(s)
+    }
+    fn parse_side(s: &str) -> Option<Direction> {
+        Direction::from_label(&s.trim().to_lowercase())
+    }
+}
+
 /// The registry of `canopy ros1 run`: every canopy-nodes leaf over the ROS
-/// robot.
+/// robot, plus the gated ROS leaves (`ros_gated_skill`, `ros_topic_is`).
 pub fn registry() -> Registry<Env<RosRobot>> {
-    canopy_nodes::registry::registry::<RosRobot>()
+    let mut reg = canopy_nodes::registry::registry::<RosRobot>();
+    gated::register::<NodesTypes, _>(&mut reg);
+    reg
 }
 
 struct Run {
