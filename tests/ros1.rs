@@ -712,3 +712,104 @@ fn gated_main_controller_drives_nodes_speaking_the_original_protocol() {
     assert_eq!(s["success"], true, "{s}");
     assert_eq!(s["tree_overrides"], 1, "{s}");
 }
+
+#[test]
+fn gated_main_controller_drives_canopy_skill_nodes_through_a_mission() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    let sim_out = d.join("sim");
+    let _sim = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "sim",
+            "--speed",
+            "6",
+            "--out",
+            sim_out.to_str().unwrap_or_default(),
+        ],
+        &d.join("sim.log"),
+        "sim",
+    );
+    let t = Instant::now();
+    while !log_of(&d.join("sim.log")).contains("real time") {
+        assert!(t.elapsed() < Duration::from_secs(30), "sim did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    // The shared order file of the original (grasping writes, the
+    // decision maker reads).
+    let order = d.join("target_object_grasping.json");
+    std::fs::write(
+        &order,
+        r#"{"hamburger": 1, "iced_coffee": 0, "hot_coffee": 0, "medicine": 0}"#,
+    )
+    .expect("order file");
+    let mut skills = Vec::new();
+    for s in [
+        "wall-avoider",
+        "apriltag-approacher",
+        "semantic-mapping",
+        "pre-entering",
+        "entering-store",
+        "object-grasping",
+        "object-pickup",
+    ] {
+        skills.push(m.spawn(
+            canopy(),
+            &[
+                "ros1",
+                "skill",
+                s,
+                "--order-file",
+                order.to_str().unwrap_or_default(),
+            ],
+            &d.join(format!("skill-{s}.log")),
+            "skill",
+        ));
+    }
+    let t = Instant::now();
+    while !std::fs::read_dir(d).is_ok_and(|r| {
+        r.filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with("skill-"))
+            .all(|e| log_of(&e.path()).contains("waiting on"))
+    }) {
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "skill nodes did not start"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let run_out = d.join("run");
+    let tree = repo().join("trees/ros1/main_controller_gated.yaml");
+    let mut run = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "run",
+            "--tree",
+            tree.to_str().unwrap_or_default(),
+            "--out",
+            run_out.to_str().unwrap_or_default(),
+            "_start_active:=true",
+            "_pickup/duration:=1.0",
+        ],
+        &d.join("run.log"),
+        "run",
+    );
+    let status = wait_exit(&mut run.0, Duration::from_secs(180));
+    let runlog = log_of(&d.join("run.log"));
+    let status = status.unwrap_or_else(|| panic!("gated run did not finish:\n{runlog}"));
+    assert!(status.success(), "{status}\n{runlog}");
+    drop(skills);
+    drop(_sim);
+    let truth = read_json(&sim_out.join("ground_truth.json"));
+    assert_eq!(truth["carried"]["hamburger"], 1, "{truth}");
+    assert_eq!(truth["in_pickup_zone"], true, "{truth}");
+    let left = read_json(&order);
+    assert_eq!(
+        left["hamburger"], 0,
+        "the grasping node wrote the order file: {left}"
+    );
+}

@@ -11,6 +11,8 @@ use std::process::ExitCode;
 pub mod run;
 #[path = "ros1_sim.rs"]
 pub mod sim;
+#[path = "ros1_skill.rs"]
+pub mod skill;
 
 /// canopy on ROS 1.
 #[derive(Args, Debug)]
@@ -19,6 +21,7 @@ Examples:
   canopy ros1 sim --speed 10                      # the simulator as a ROS node, 10x real time
   canopy ros1 run --order '2 hamburgers'          # the MainController and every skill in one node
   canopy ros1 run /cmd_vel:=/base/cmd_vel _wall_avoid/forward_speed:=0.3
+  canopy ros1 skill entering-store                # one skill node in place of the original's
   rostopic pub -1 /activate_main_controller std_msgs/Int32 1
 
 Remapping (from:=to), private parameters (_name:=value) and __name:= work as
@@ -36,12 +39,15 @@ pub enum Sub {
     Run(run::Cmd),
     /// Run the built-in simulator as a ROS node (publishes /clock and the sensor topics).
     Sim(sim::Cmd),
+    /// Run one of canopy's primitives as a gated skill node on the original's topics.
+    Skill(skill::Cmd),
 }
 
 pub fn run(cmd: Cmd) -> ExitCode {
     match cmd.command {
         Sub::Run(c) => run::run(c),
         Sub::Sim(c) => sim::run(c),
+        Sub::Skill(c) => skill::run(c),
     }
 }
 

@@ -1,0 +1,439 @@
+//! `canopy ros1 skill NAME`: one of canopy's primitives as a gated ROS node
+//! speaking the original skill node's gate and success topics
+//! (original-stack §1), so each of the authors' Python skill nodes can be
+//! replaced alone, or all of them with canopy's gated MainController
+//! (`trees/ros1/main_controller_gated.yaml`) on top.
+//!
+//! Each skill is a one-leaf tree of canopy-nodes' leaf over [`RosRobot`];
+//! private parameters override the leaf's parameters as under
+//! `canopy ros1 run` (`_wall_avoid/forward_speed:=0.3`). A rising gate (or a
+//! trigger) starts the leaf, gate 0 halts it (the base stops), the result
+//! goes out on the success topic, and the node waits for the next gate.
+//! Unlike the original nodes, failures are reported (`failed`) where the
+//! success topic is a String.
+
+use super::fail2;
+use super::run::registry;
+use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
+use canopy_bridge_ros1::msgs::std_msgs;
+use canopy_bridge_ros1::robot::publisher;
+use canopy_bridge_ros1::{contract, node, BridgeConfig, RosRobot};
+use canopy_nodes::domain::{Direction, NextAction, StoreType, Target};
+use canopy_nodes::env::Env;
+use canopy_nodes::types::WallState;
+use canopy_port::Robot;
+use canopy_runtime::exec::{TickOutcome, Tree};
+use canopy_runtime::Status;
+use clap::{Args, ValueEnum};
+use std::collections::VecDeque;
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+/// The skills, named as the original's nodes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Skill {
+    /// wall_avoid on /activate_wall_avoider; /wall_avoider_state at 10 Hz.
+    WallAvoider,
+    /// tag_approach on /activate_apriltag_approacher → /successful_mark 1 (0 on failure).
+    ApriltagApproacher,
+    /// semantic_mapping + the rule decision on /detecting_sign 1 →
+    /// /semantic_mapping_entries and /next_controller_action (mapper and decision maker).
+    SemanticMapping,
+    /// pre_enter on the /activate_pre_entering trigger → /pre_entering_finished.
+    PreEntering,
+    /// enter_store on /activate_entering_store with /entering_store_target_label →
+    /// /previous_turn_direction and /successful_mark_entering_store.
+    EnteringStore,
+    /// grasp on /activate_object_approaching_grasping_node → /multi_object_task_success 1.
+    ObjectGrasping,
+    /// pickup on /activate_object_pickup (terminal; no success topic, as the original).
+    ObjectPickup,
+}
+
+/// Run one of canopy's primitives as a gated ROS skill node.
+#[derive(Args, Debug)]
+#[command(after_help = "\
+Examples:
+  canopy ros1 skill wall-avoider
+  canopy ros1 skill entering-store _enter_store/side_speed:=0.2
+  canopy ros1 skill object-grasping --order '2 hamburgers'
+
+Exit codes: 0 stopped by a signal, 2 bad input or no ROS master.")]
+pub struct Cmd {
+    /// Which skill.
+    #[arg(value_enum)]
+    pub skill: Skill,
+    /// The order (object-grasping, semantic-mapping) [default: /input_order_list].
+    #[arg(long, value_name = "TEXT")]
+    pub order: Option<String>,
+    /// The shared order file (original `target_object_grasping.json` format):
+    /// read when the gate rises, written by object-grasping when it finishes,
+    /// so the decision maker sees what the grasping node collected.
+    #[arg(long, value_name = "FILE")]
+    pub order_file: Option<std::path::PathBuf>,
+    /// Tick rate, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 20.0)]
+    pub rate: f64,
+    /// ROS arguments: remappings (from:=to), _param:=value, __name:=NAME.
+    #[arg(
+        value_name = "ROS_ARGS",
+        trailing_var_arg = true,
+        allow_hyphen_values = true
+    )]
+    pub ros_args: Vec<String>,
+}
+
+struct Proto {
+    node: &'static str,
+    tree: &'static str,
+    gate: &'static str,
+    /// The gate is a String trigger (a direction), not Int32.
+    string_gate: bool,
+    success: &'static str,
+    string_success: bool,
+}
+
+fn proto(s: Skill) -> Proto {
+    let p = |node, tree, gate, string_gate, success, string_success| Proto {
+        node,
+        tree,
+        gate,
+        string_gate,
+        success,
+        string_success,
+    };
+    match s {
+        Skill::WallAvoider => p("wall_avoider", "wall_avoid: { state: \"{wall_state}\" }", "/activate_wall_avoider", false, "", false),
+        Skill::ApriltagApproacher => p("apriltag_approacher", "tag_approach: { target_distance: 0.32, timeout: 0.5 }", "/activate_apriltag_approacher", false, "/successful_mark", false),
+        Skill::SemanticMapping => p(
+            "semantic_mapper",
+            "sequence: [ { semantic_mapping: { max_duration: 3.0 } }, { decide_next_action: { policy: rule, action: \"{next_action}\" } } ]",
+            "/detecting_sign",
+            false,
+            "/next_controller_action",
+            true,
+        ),
+        Skill::PreEntering => p("pre_entering", "pre_enter: { action: \"{next_action}\" }", "/activate_pre_entering", true, "/pre_entering_finished", true),
+        Skill::EnteringStore => p(
+            "entering_store",
+            "enter_store: { action: \"{next_action}\", side: \"{store_side}\" }",
+            "/activate_entering_store",
+            false,
+            "/successful_mark_entering_store",
+            true,
+        ),
+        Skill::ObjectGrasping => p("object_grasping", "grasp: { timeout: 120 }", "/activate_object_approaching_grasping_node", false, "/multi_object_task_success", false),
+        Skill::ObjectPickup => p("object_pickup", "pickup: {}", "/activate_object_pickup", false, "", false),
+    }
+}
+
+fn wall_label(s: WallState) -> &'static str {
+    match s {
+        WallState::Forward => "FORWARD",
+        WallState::FirstTurn => "FIRST_TURN",
+        WallState::SecondTurn | WallState::ThirdTurn => "SECOND_TURN",
+    }
+}
+
+fn queue<T: rosrust::Message, F>(
+    topic: &'static str,
+    f: F,
+) -> Result<(Arc<Mutex<VecDeque<String>>>, rosrust::Subscriber), String>
+where
+    F: Fn(T) -> String + Send + 'static,
+{
+    let q: Arc<Mutex<VecDeque<String>>> = Arc::default();
+    let q2 = q.clone();
+    let sub = rosrust::subscribe(topic, 10, move |m: T| {
+        q2.lock().unwrap_or_else(|p| p.into_inner()).push_back(f(m));
+    })
+    .map_err(|e| format!("subscribe {topic}: {e}"))?;
+    Ok((q, sub))
+}
+
+fn drain(q: &Arc<Mutex<VecDeque<String>>>) -> Vec<String> {
+    q.lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .drain(..)
+        .collect()
+}
+
+/// The store label list (`["cafe"]`) as a target.
+fn label_target(s: &str) -> Option<Target> {
+    let v: Vec<String> = serde_json::from_str(s).ok()?;
+    let l = v.first()?.trim().to_lowercase();
+    StoreType::ALL
+        .iter()
+        .find(|t| t.label() == l)
+        .map(|t| Target::Store(*t))
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    if let Some(a) = cmd.ros_args.iter().find(|a| !a.contains(":=")) {
+        return fail2(format!(
+            "unexpected argument `{a}` (ROS arguments have the form from:=to or _param:=value)"
+        ));
+    }
+    if !(cmd.rate.is_finite() && cmd.rate > 0.0 && cmd.rate <= 1000.0) {
+        return fail2(format!("--rate must be in (0, 1000] Hz, got {}", cmd.rate));
+    }
+    let order = match cmd
+        .order
+        .as_deref()
+        .map(canopy_nodes::order::parse_order_text)
+    {
+        None => None,
+        Some(Ok(p)) => Some(p.order),
+        Some(Err(e)) => return fail2(format!("--order: {e}")),
+    };
+    let pr = proto(cmd.skill);
+    let reg = registry();
+    let src = format!(
+        "main_tree: {0}\ntrees:\n  {0}:\n    {1}\n",
+        pr.node, pr.tree
+    );
+    let mut set =
+        match canopy_runtime::loader::load_str(std::path::Path::new("<skill>"), &src, &reg) {
+            Ok(s) => s,
+            Err(d) => return fail2(canopy_diag::render_all(&d)),
+        };
+    if let Err(e) = node::init(pr.node) {
+        return fail2(e);
+    }
+    let stop = match node::stop_flag() {
+        Ok(f) => f,
+        Err(e) => return fail2(e),
+    };
+    let params = match node::private_params() {
+        Ok(p) => p,
+        Err(e) => return fail2(e),
+    };
+    let (mut bcfg, overrides): (BridgeConfig, _) = match split_params(&params) {
+        Ok(x) => x,
+        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
+    };
+    bcfg.start_active = true;
+    if let Err(errs) = apply_tree_overrides(&mut set, &reg, &overrides) {
+        return fail2(canopy_bridge_ros1::BridgeError::Params(errs));
+    }
+    let mut tree = match Tree::build(&set, &reg) {
+        Ok(t) => t,
+        Err(e) => return fail2(format!("cannot build the skill: {e}")),
+    };
+    if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
+        return fail2(e);
+    }
+    let robot = match RosRobot::connect(bcfg) {
+        Ok(r) => r,
+        Err(e) => return fail2(e),
+    };
+    let mut env = Env::new(robot);
+    if let Some(o) = order {
+        env.order.set(o);
+    }
+    // Inputs of the protocol.
+    let gate = if pr.string_gate {
+        queue(pr.gate, |m: std_msgs::String| m.data)
+    } else {
+        queue(pr.gate, |m: std_msgs::Int32| m.data.to_string())
+    };
+    let label = if cmd.skill == Skill::EnteringStore {
+        Some(queue(
+            "/entering_store_target_label",
+            |m: std_msgs::String| m.data,
+        ))
+    } else {
+        None
+    };
+    let (gate_q, _gs) = match gate {
+        Ok(x) => x,
+        Err(e) => return fail2(e),
+    };
+    let label_q = match label.transpose() {
+        Ok(x) => x,
+        Err(e) => return fail2(e),
+    };
+    // Outputs of the protocol (latched as the original's, except the
+    // approacher's mark and the state stream).
+    let latched = !matches!(cmd.skill, Skill::ApriltagApproacher);
+    let out_int = if pr.success.is_empty() || pr.string_success {
+        None
+    } else {
+        publisher::<std_msgs::Int32>(pr.success, latched).ok()
+    };
+    let out_str = if pr.string_success && !pr.success.is_empty() {
+        publisher::<std_msgs::String>(pr.success, cmd.skill != Skill::SemanticMapping).ok()
+    } else {
+        None
+    };
+    let side_pub = (cmd.skill == Skill::EnteringStore)
+        .then(|| publisher::<std_msgs::String>("/previous_turn_direction", true).ok())
+        .flatten();
+    let wa_pub = (cmd.skill == Skill::WallAvoider)
+        .then(|| publisher::<std_msgs::String>("/wall_avoider_state", false).ok())
+        .flatten();
+    let entries_pub = (cmd.skill == Skill::SemanticMapping)
+        .then(|| publisher::<std_msgs::String>("/semantic_mapping_entries", true).ok())
+        .flatten();
+    eprintln!("canopy ros1 skill {}: waiting on {}", pr.node, pr.gate);
+
+    let period = 1.0 / cmd.rate;
+    let mut next = env.robot.ros_now();
+    let mut running = false;
+    let mut target: Option<Target> = None;
+    let mut last_state = f64::NEG_INFINITY;
+    while !node::should_stop(&stop) {
+        let now = env.robot.ros_now();
+        if now < next {
+            std::thread::sleep(Duration::from_secs_f64((next - now).clamp(0.0002, 0.005)));
+            continue;
+        }
+        next = (next + period).max(now);
+        env.robot.sync(now);
+        while let Some(t) = env.robot.take_order_text() {
+            if let Ok(p) = canopy_nodes::order::parse_order_text(&t) {
+                env.order.set(p.order);
+            }
+        }
+        if let Some(q) = &label_q {
+            for l in drain(&q.0) {
+                match label_target(&l) {
+                    Some(t) => target = Some(t),
+                    None => eprintln!(
+                        "warning: malformed message on /entering_store_target_label: `{l}`"
+                    ),
+                }
+            }
+        }
+        for g in drain(&gate_q) {
+            let g = g.trim().to_lowercase();
+            if pr.string_gate {
+                // A direction trigger; ignored while busy, as the original.
+                let Some(d) = Direction::from_label(&g) else {
+                    eprintln!("warning: malformed message on {}: `{g}`", pr.gate);
+                    continue;
+                };
+                if !running {
+                    let a = NextAction {
+                        direction: d,
+                        target: Target::Continue,
+                    };
+                    tree.blackboard_mut().set_by_key("next_action", a);
+                    running = true;
+                }
+            } else if g == "1" {
+                if !running {
+                    if let Some(f) = cmd.order_file.as_deref().filter(|f| f.exists()) {
+                        match canopy_nodes::order::read_order_file(f) {
+                            Ok(o) if env.order.requested.is_some() => env.order.remaining = o,
+                            Ok(o) => env.order.set(o),
+                            Err(e) => eprintln!("warning: order file: {e}"),
+                        }
+                    }
+                    if cmd.skill == Skill::EnteringStore {
+                        let Some(t) = target else {
+                            eprintln!(
+                                "warning: {} 1 without a /entering_store_target_label",
+                                pr.gate
+                            );
+                            continue;
+                        };
+                        let a = NextAction {
+                            direction: Direction::Straight,
+                            target: t,
+                        };
+                        tree.blackboard_mut().set_by_key("next_action", a);
+                    }
+                    running = true;
+                }
+            } else if running && cmd.skill != Skill::SemanticMapping {
+                // Gate 0: stop (the mapper finishes its window instead).
+                let _ = tree.halt_all(&mut env, now);
+                env.robot.stop_now();
+                running = false;
+            }
+        }
+        if let Some(p) = &wa_pub {
+            if now - last_state >= 0.1 {
+                last_state = now;
+                let s = tree
+                    .blackboard()
+                    .get_by_key::<WallState>("wall_state")
+                    .copied()
+                    .unwrap_or_default();
+                let _ = p.send(contract::string_msg(wall_label(s)));
+            }
+        }
+        if !running {
+            continue;
+        }
+        let out = tree.tick(&mut env, now);
+        env.robot.ticked();
+        let status = match out {
+            Ok(TickOutcome::Finished(s)) | Ok(TickOutcome::Restarting(s)) => s,
+            Ok(_) => continue,
+            Err(e) => {
+                eprintln!("warning: {}: {e}", pr.node);
+                Status::Failure
+            }
+        };
+        let ok = status == Status::Success;
+        match cmd.skill {
+            Skill::SemanticMapping => {
+                if ok {
+                    if let (Some(p), Some(j)) = (
+                        &entries_pub,
+                        env.current_junction.as_deref().and_then(|n| env.map.get(n)),
+                    ) {
+                        if let Ok(t) = serde_json::to_string(j) {
+                            let _ = p.send(contract::string_msg(t));
+                        }
+                    }
+                    if let (Some(p), Some(a)) = (
+                        &out_str,
+                        tree.blackboard().get_by_key::<NextAction>("next_action"),
+                    ) {
+                        let _ = p.send(contract::string_msg(a.to_string()));
+                    }
+                }
+            }
+            Skill::EnteringStore => {
+                if ok {
+                    if let (Some(p), Some(d)) = (
+                        &side_pub,
+                        tree.blackboard().get_by_key::<Direction>("store_side"),
+                    ) {
+                        let _ = p.send(contract::string_msg(d.label()));
+                    }
+                }
+                if let Some(p) = &out_str {
+                    let _ = p.send(contract::string_msg(if ok { "success" } else { "failed" }));
+                }
+            }
+            _ => {
+                if let Some(p) = &out_str {
+                    let _ = p.send(contract::string_msg(if ok { "success" } else { "failed" }));
+                }
+                if let Some(p) = &out_int {
+                    let _ = p.send(contract::int_msg(ok as i32));
+                }
+            }
+        }
+        if cmd.skill == Skill::ObjectGrasping {
+            if let Some(f) = &cmd.order_file {
+                if let Err(e) = canopy_nodes::order::write_order_file(f, &env.order.remaining) {
+                    eprintln!("warning: order file: {e}");
+                }
+            }
+        }
+        let _ = tree.halt_all(&mut env, now);
+        env.robot.stop_now();
+        running = false;
+    }
+    let now = env.robot.ros_now();
+    let _ = tree.halt_all(&mut env, now);
+    env.robot.stop_now();
+    std::thread::sleep(Duration::from_millis(100));
+    ExitCode::SUCCESS
+}
