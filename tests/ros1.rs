@@ -813,3 +813,60 @@ fn gated_main_controller_drives_canopy_skill_nodes_through_a_mission() {
         "the grasping node wrote the order file: {left}"
     );
 }
+
+#[test]
+fn roslaunch_starts_sim_and_controller_from_the_package_wrapper() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    let out = d.join("run");
+    let log = d.join("launch.log");
+    let mut launch = {
+        let f = std::fs::File::create(&log).expect("log");
+        let child = m
+            .cmd("roslaunch")
+            .args([
+                "canopy_ros1",
+                "sim_and_controller.launch",
+                "speed:=12",
+                "order:=1 hamburger and 1 medicine",
+            ])
+            .arg(format!("out:={}", out.display()))
+            .env("ROS_PACKAGE_PATH", repo().join("ros"))
+            .env("CANOPY_BIN", canopy())
+            .stdout(f.try_clone().expect("log"))
+            .stderr(f)
+            .spawn()
+            .expect("roslaunch (scripts/setup/ros1.sh)");
+        Proc(child, "roslaunch")
+    };
+    let t = Instant::now();
+    while !log_of(&log).contains("waiting for /activate_main_controller 1") {
+        assert!(
+            t.elapsed() < Duration::from_secs(60),
+            "roslaunch:\n{}",
+            log_of(&log)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let ok = m
+        .cmd("rostopic")
+        .args([
+            "pub",
+            "-1",
+            "/activate_main_controller",
+            "std_msgs/Int32",
+            "1",
+        ])
+        .stdout(Stdio::null())
+        .status()
+        .expect("rostopic");
+    assert!(ok.success());
+    // The controller is `required`: roslaunch stops everything when it ends.
+    let st = wait_exit(&mut launch.0, Duration::from_secs(200));
+    assert!(st.is_some(), "roslaunch did not end:\n{}", log_of(&log));
+    let s = read_json(&out.join("summary.json"));
+    assert_eq!(s["success"], true, "{s}\n{}", log_of(&log));
+    assert_eq!(s["sim_time"], true, "{s}");
+}
