@@ -18,6 +18,10 @@
 //! - `/yolo_usb/detections_2d`: `class_id,x1,y1,x2,y2,conf`, one box per
 //!   line (or `;`-separated); one message is one image.
 
+// Generated ROS messages have many fields; filling a default one field by
+// field reads like the message definition.
+#![allow(clippy::field_reassign_with_default)]
+
 use crate::msgs::{apriltag_ros, geometry_msgs, nav_msgs, std_msgs};
 use canopy_port::{BBox, Costmap, DetClass, Detection, Pose2D, TagDetection, Twist};
 

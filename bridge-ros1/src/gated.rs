@@ -60,6 +60,7 @@ struct TopicLog {
 }
 
 type Shared<T> = Arc<Mutex<T>>;
+type Links = (Option<Shared<TopicLog>>, Option<Shared<TopicLog>>);
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
@@ -298,7 +299,8 @@ pub struct RosGatedSkill<T: GatedTypes> {
     action: InPort<T::Action>,
     result: OutPort<T::Action>,
     side: OutPort<T::Side>,
-    connected: Option<(Option<Shared<TopicLog>>, Option<Shared<TopicLog>>)>,
+    /// (success topic, side topic) logs, once connected.
+    connected: Option<Links>,
     started: f64,
     baseline: u64,
     side_baseline: u64,
@@ -335,11 +337,10 @@ impl<T: GatedTypes> RosGatedSkill<T> {
             ("success_topic", &p.success_topic),
             ("side_topic", &p.side_topic),
         ] {
-            if !t.is_empty()
-                && !(t.starts_with('/')
-                    || t.starts_with('~')
-                    || t.chars().next().is_some_and(|c| c.is_ascii_alphabetic()))
-            {
+            let named = t.starts_with('/')
+                || t.starts_with('~')
+                || t.chars().next().is_some_and(|c| c.is_ascii_alphabetic());
+            if !t.is_empty() && !named {
                 return Err(bad(name, format!("`{t}` is not a ROS topic name")));
             }
         }

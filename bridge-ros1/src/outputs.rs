@@ -5,6 +5,9 @@
 //! `/semantic_map_markers` (latched MarkerArray in frame `world`) and
 //! `~status` (String, JSON: active node path, last failure, counters).
 
+// Markers are filled field by field from a default, like the message definition.
+#![allow(clippy::field_reassign_with_default)]
+
 use crate::contract::{self, topics};
 use crate::msgs::{std_msgs, visualization_msgs};
 use crate::robot::publisher;

@@ -538,16 +538,13 @@ fn main_loop(
         if !active {
             continue;
         }
-        if parses_order && cmd.order.is_none() && env.order.requested.is_none() {
-            if !env.robot.has_order_text() {
-                if !waiting_logged && !cmd.quiet {
-                    eprintln!(
-                        "canopy ros1 run: gate open; waiting for an order on /input_order_list"
-                    );
-                    waiting_logged = true;
-                }
-                continue;
+        let no_order = parses_order && cmd.order.is_none() && env.order.requested.is_none();
+        if no_order && !env.robot.has_order_text() {
+            if !waiting_logged && !cmd.quiet {
+                eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
+                waiting_logged = true;
             }
+            continue;
         }
         let t_run = now - run.t_gate.unwrap_or(now);
         if t_run >= cmd.max_time {

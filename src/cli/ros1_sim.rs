@@ -15,6 +15,9 @@
 //! when commands go stale). Ground truth goes to `/canopy_sim/ground_truth`
 //! (JSON, for evaluation only) and, with `--out`, to `ground_truth.json`.
 
+// Messages are filled field by field from a default, like their definitions.
+#![allow(clippy::field_reassign_with_default)]
+
 use super::fail2;
 use canopy_bridge_ros1::contract::{self, topics};
 use canopy_bridge_ros1::msgs::{apriltag_ros, geometry_msgs, nav_msgs, rosgraph_msgs, std_msgs};

@@ -136,10 +136,13 @@ fn wall_label(s: WallState) -> &'static str {
     }
 }
 
+/// Messages of one topic, as text, in arrival order.
+type Queue = Arc<Mutex<VecDeque<String>>>;
+
 fn queue<T: rosrust::Message, F>(
     topic: &'static str,
     f: F,
-) -> Result<(Arc<Mutex<VecDeque<String>>>, rosrust::Subscriber), String>
+) -> Result<(Queue, rosrust::Subscriber), String>
 where
     F: Fn(T) -> String + Send + 'static,
 {
@@ -152,7 +155,7 @@ where
     Ok((q, sub))
 }
 
-fn drain(q: &Arc<Mutex<VecDeque<String>>>) -> Vec<String> {
+fn drain(q: &Queue) -> Vec<String> {
     q.lock()
         .unwrap_or_else(|p| p.into_inner())
         .drain(..)
