@@ -1,0 +1,320 @@
+//! canopy on ROS 1, measured over loopback against a real master
+//! (Debian's `rosmaster`, scripts/setup/ros1.sh):
+//!
+//! 1. **latency**: a local grid that blocks the way arrives → the first
+//!    `/cmd_vel` that turns instead of driving on, with `canopy ros1 run
+//!    --rate 100` on real time (p50/p99 over many trials; each trial
+//!    re-opens the gate so wall_avoid starts in FORWARD again);
+//! 2. **tick jitter** at 100 Hz: |interval − 10 ms| between consecutive
+//!    `/cmd_vel` messages while driving (one per tick; transport included);
+//! 3. **mission over ROS**: `canopy ros1 sim --speed X` + `canopy ros1 run`
+//!    on `/clock`, wall time and real-time factor, beside `canopy run` on the
+//!    same world and seed.
+//!
+//! `cargo bench --bench ros1` (release). A custom harness: the figures are
+//! distributions of events, not of a closure's run time.
+
+use canopy_bridge_ros1::contract;
+use canopy_bridge_ros1::msgs::{geometry_msgs, nav_msgs, std_msgs};
+use canopy_port::{Costmap, Pose2D};
+use std::net::{TcpListener, TcpStream};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+fn canopy() -> &'static str {
+    env!("CARGO_BIN_EXE_canopy")
+}
+
+struct Kill(Child);
+
+impl Drop for Kill {
+    fn drop(&mut self) {
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.0.id().to_string()])
+            .status();
+        let t = Instant::now();
+        while t.elapsed() < Duration::from_secs(5) {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn master() -> (String, Kill) {
+    let port = TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("free port");
+    let child = Command::new("rosmaster")
+        .args(["--core", "-p", &port.to_string()])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("rosmaster (scripts/setup/ros1.sh)");
+    let k = Kill(child);
+    let t = Instant::now();
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t.elapsed() < Duration::from_secs(20), "rosmaster did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    (format!("http://127.0.0.1:{port}/"), k)
+}
+
+fn spawn(uri: &str, args: &[&str], log: &Path) -> Kill {
+    let f = std::fs::File::create(log).expect("log");
+    let child = Command::new(canopy())
+        .args(args)
+        .env("ROS_MASTER_URI", uri)
+        .env("ROS_HOSTNAME", "127.0.0.1")
+        .stdout(f.try_clone().expect("log"))
+        .stderr(f)
+        .spawn()
+        .expect("canopy");
+    Kill(child)
+}
+
+fn pct(v: &mut [f64], p: f64) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let i = ((v.len() as f64 - 1.0) * p).round() as usize;
+    v[i.min(v.len() - 1)]
+}
+
+fn grid(blocked: bool) -> Costmap {
+    // The original's grid: 200x200 of 0.1 m, robot at cell (50, 100).
+    let mut data = vec![0i8; 200 * 200];
+    if blocked {
+        for row in 95..=105 {
+            for col in 52..=56 {
+                data[row * 200 + col] = 100;
+            }
+        }
+    }
+    Costmap {
+        width: 200,
+        height: 200,
+        resolution: 0.1,
+        origin_x: -5.05,
+        origin_y: -10.05,
+        data,
+    }
+}
+
+/// Figures 1 and 2 in one session of `canopy ros1 run --rate 100`.
+fn latency_and_jitter(uri: &str, dir: &Path) {
+    let _run = spawn(
+        uri,
+        &[
+            "ros1",
+            "run",
+            "--rate",
+            "100",
+            "--order",
+            "1 hamburger",
+            "--no-trace",
+            "--quiet",
+            "--out",
+            dir.join("run").to_str().unwrap_or_default(),
+        ],
+        &dir.join("run.log"),
+    );
+    let twists: Arc<Mutex<Vec<(Instant, f64, f64)>>> = Arc::default();
+    let t2 = twists.clone();
+    let _sub = rosrust::subscribe("/cmd_vel", 100, move |m: geometry_msgs::Twist| {
+        if let Ok(mut v) = t2.lock() {
+            v.push((Instant::now(), m.linear.x, m.angular.z));
+        }
+    })
+    .expect("subscribe");
+    let mut gate = rosrust::publish::<std_msgs::Int32>("/activate_main_controller", 10).expect("pub");
+    gate.set_latching(true);
+    let pose_pub = rosrust::publish::<geometry_msgs::PoseStamped>("/orb_slam3/pose_corrected", 10).expect("pub");
+    let grid_pub = rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
+    let free = grid(false);
+    let blocked = grid(true);
+    let blocked_now = Arc::new(Mutex::new(false));
+    // Pose at 50 Hz and the grid at 20 Hz, in a thread, like a robot.
+    let b2 = blocked_now.clone();
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s2 = stop.clone();
+    let feeder = std::thread::spawn(move || {
+        let mut k = 0u64;
+        while !s2.load(std::sync::atomic::Ordering::Relaxed) {
+            let st = rosrust::now();
+            let mut p = geometry_msgs::PoseStamped::default();
+            p.header.stamp = st;
+            p.pose = contract::pose3d(Pose2D::default());
+            let _ = pose_pub.send(p);
+            if k % 5 == 0 {
+                let b = b2.lock().map(|b| *b).unwrap_or(false);
+                let _ = grid_pub.send(contract::grid_of(if b { &blocked } else { &free }, st, "camera_link"));
+            }
+            k += 1;
+            std::thread::sleep(Duration::from_millis(4));
+        }
+    });
+    // Wait for the node.
+    let t = Instant::now();
+    while !rosrust::topics().is_ok_and(|ts| ts.iter().any(|x| x.name == "/canopy/status")) {
+        assert!(t.elapsed() < Duration::from_secs(30), "canopy ros1 run did not come up");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let block_pub = rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
+    let blocked_msg = grid(true);
+    let mut lat = Vec::new();
+    let mut jitter = Vec::new();
+    let trials = 150;
+    for _ in 0..trials {
+        if let Ok(mut b) = blocked_now.lock() {
+            *b = false;
+        }
+        let _ = gate.send(contract::int_msg(1));
+        // Drive forward for a while (the jitter sample).
+        let t_on = Instant::now();
+        loop {
+            std::thread::sleep(Duration::from_millis(5));
+            let moving = twists
+                .lock()
+                .map(|v| v.iter().rev().take(20).filter(|t| t.0 > t_on && t.1 > 0.0).count())
+                .unwrap_or(0);
+            if moving >= 20 || t_on.elapsed() > Duration::from_secs(3) {
+                break;
+            }
+        }
+        if let Ok(v) = twists.lock() {
+            let fwd: Vec<Instant> = v.iter().filter(|t| t.0 > t_on && t.1 > 0.0).map(|t| t.0).collect();
+            for w in fwd.windows(2) {
+                jitter.push(((w[1] - w[0]).as_secs_f64() - 0.01).abs() * 1e3);
+            }
+        }
+        // The stimulus: a blocked grid, published now.
+        let mut g = contract::grid_of(&blocked_msg, rosrust::now(), "camera_link");
+        g.header.stamp = rosrust::now();
+        if let Ok(mut b) = blocked_now.lock() {
+            *b = true;
+        }
+        let t0 = Instant::now();
+        let _ = block_pub.send(g);
+        let mut got = None;
+        while t0.elapsed() < Duration::from_millis(500) {
+            if let Some(t) = twists
+                .lock()
+                .ok()
+                .and_then(|v| v.iter().find(|t| t.0 > t0 && t.1 == 0.0 && t.2 != 0.0).map(|t| t.0))
+            {
+                got = Some(t - t0);
+                break;
+            }
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        if let Some(d) = got {
+            lat.push(d.as_secs_f64() * 1e3);
+        }
+        let _ = gate.send(contract::int_msg(0));
+        std::thread::sleep(Duration::from_millis(60));
+    }
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let _ = feeder.join();
+    let n = lat.len();
+    println!(
+        "ros1 latency (blocked grid -> turning /cmd_vel, --rate 100, loopback): n={n}/{trials} p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        pct(&mut lat, 0.5),
+        pct(&mut lat, 0.99),
+        pct(&mut lat, 1.0)
+    );
+    let m = jitter.len();
+    println!(
+        "ros1 tick jitter at 100 Hz (|/cmd_vel interval - 10 ms|): n={m} p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+        pct(&mut jitter, 0.5),
+        pct(&mut jitter, 0.99),
+        pct(&mut jitter, 1.0)
+    );
+}
+
+/// Figure 3: the default mission over ROS at `speed`, beside `canopy run`.
+fn mission(uri: &str, dir: &Path, speed: f64) {
+    let sim_dir = dir.join(format!("sim-{speed}"));
+    let run_dir = dir.join(format!("run-{speed}"));
+    let _sim = spawn(
+        uri,
+        &["ros1", "sim", "--speed", &speed.to_string(), "--seed", "1", "--out", sim_dir.to_str().unwrap_or_default()],
+        &dir.join(format!("sim-{speed}.log")),
+    );
+    std::thread::sleep(Duration::from_secs(2));
+    let t0 = Instant::now();
+    let mut run = spawn(
+        uri,
+        &[
+            "ros1",
+            "run",
+            "--order",
+            "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine",
+            "--quiet",
+            "--no-trace",
+            "--out",
+            run_dir.to_str().unwrap_or_default(),
+            "_start_active:=true",
+        ],
+        &dir.join(format!("run-{speed}.log")),
+    );
+    let limit = Duration::from_secs_f64(900.0 / speed + 30.0);
+    while t0.elapsed() < limit {
+        if let Ok(Some(_)) = run.0.try_wait() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let s: serde_json::Value = std::fs::read_to_string(run_dir.join("summary.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default();
+    println!(
+        "mission over ROS (/clock at {speed}x): success {}, {:.1} s ROS time in {:.1} s wall = {:.1}x real time",
+        s["success"],
+        s["ros_time_s"].as_f64().unwrap_or(0.0),
+        s["wall_time_s"].as_f64().unwrap_or(0.0),
+        s["real_time_factor"].as_f64().unwrap_or(0.0)
+    );
+}
+
+fn main() {
+    // `cargo bench` passes --bench; `cargo test --benches` passes nothing
+    // useful: run only when benchmarking.
+    if !std::env::args().any(|a| a == "--bench") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (uri, _m) = master();
+    std::env::set_var("ROS_MASTER_URI", &uri);
+    std::env::set_var("ROS_HOSTNAME", "127.0.0.1");
+    rosrust::try_init_with_options("canopy_bench", false).expect("rosrust init");
+    latency_and_jitter(&uri, dir.path());
+    // The same world and seed in the built-in simulator, no ROS.
+    let t = Instant::now();
+    let out = Command::new(canopy())
+        .args(["run", "--json", "--no-trace", "--quiet", "--seed", "1", "--out"])
+        .arg(dir.path().join("plain"))
+        .output()
+        .expect("canopy run");
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    println!(
+        "canopy run (no ROS, same world and seed): success {}, {:.1} s simulated in {:.3} s wall = {:.0}x real time (process {:.2} s)",
+        s["success"],
+        s["sim_time_s"].as_f64().unwrap_or(0.0),
+        s["wall_time_s"].as_f64().unwrap_or(0.0),
+        s["real_time_factor"].as_f64().unwrap_or(0.0),
+        t.elapsed().as_secs_f64()
+    );
+    for speed in [20.0, 50.0] {
+        mission(&uri, dir.path(), speed);
+    }
+}
