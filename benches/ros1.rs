@@ -60,7 +60,10 @@ fn master() -> (String, Kill) {
     let k = Kill(child);
     let t = Instant::now();
     while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(t.elapsed() < Duration::from_secs(20), "rosmaster did not start");
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "rosmaster did not start"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     (format!("http://127.0.0.1:{port}/"), k)
@@ -134,10 +137,13 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
         }
     })
     .expect("subscribe");
-    let mut gate = rosrust::publish::<std_msgs::Int32>("/activate_main_controller", 10).expect("pub");
+    let mut gate =
+        rosrust::publish::<std_msgs::Int32>("/activate_main_controller", 10).expect("pub");
     gate.set_latching(true);
-    let pose_pub = rosrust::publish::<geometry_msgs::PoseStamped>("/orb_slam3/pose_corrected", 10).expect("pub");
-    let grid_pub = rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
+    let pose_pub = rosrust::publish::<geometry_msgs::PoseStamped>("/orb_slam3/pose_corrected", 10)
+        .expect("pub");
+    let grid_pub =
+        rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
     let free = grid(false);
     let blocked = grid(true);
     let blocked_now = Arc::new(Mutex::new(false));
@@ -155,7 +161,11 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
             let _ = pose_pub.send(p);
             if k % 5 == 0 {
                 let b = b2.lock().map(|b| *b).unwrap_or(false);
-                let _ = grid_pub.send(contract::grid_of(if b { &blocked } else { &free }, st, "camera_link"));
+                let _ = grid_pub.send(contract::grid_of(
+                    if b { &blocked } else { &free },
+                    st,
+                    "camera_link",
+                ));
             }
             k += 1;
             std::thread::sleep(Duration::from_millis(4));
@@ -164,11 +174,15 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
     // Wait for the node.
     let t = Instant::now();
     while !rosrust::topics().is_ok_and(|ts| ts.iter().any(|x| x.name == "/canopy/status")) {
-        assert!(t.elapsed() < Duration::from_secs(30), "canopy ros1 run did not come up");
+        assert!(
+            t.elapsed() < Duration::from_secs(30),
+            "canopy ros1 run did not come up"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     std::thread::sleep(Duration::from_millis(500));
-    let block_pub = rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
+    let block_pub =
+        rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
     let blocked_msg = grid(true);
     let mut lat = Vec::new();
     let mut jitter = Vec::new();
@@ -184,14 +198,24 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
             std::thread::sleep(Duration::from_millis(5));
             let moving = twists
                 .lock()
-                .map(|v| v.iter().rev().take(20).filter(|t| t.0 > t_on && t.1 > 0.0).count())
+                .map(|v| {
+                    v.iter()
+                        .rev()
+                        .take(20)
+                        .filter(|t| t.0 > t_on && t.1 > 0.0)
+                        .count()
+                })
                 .unwrap_or(0);
             if moving >= 20 || t_on.elapsed() > Duration::from_secs(3) {
                 break;
             }
         }
         if let Ok(v) = twists.lock() {
-            let fwd: Vec<Instant> = v.iter().filter(|t| t.0 > t_on && t.1 > 0.0).map(|t| t.0).collect();
+            let fwd: Vec<Instant> = v
+                .iter()
+                .filter(|t| t.0 > t_on && t.1 > 0.0)
+                .map(|t| t.0)
+                .collect();
             for w in fwd.windows(2) {
                 jitter.push(((w[1] - w[0]).as_secs_f64() - 0.01).abs() * 1e3);
             }
@@ -206,11 +230,11 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
         let _ = block_pub.send(g);
         let mut got = None;
         while t0.elapsed() < Duration::from_millis(500) {
-            if let Some(t) = twists
-                .lock()
-                .ok()
-                .and_then(|v| v.iter().find(|t| t.0 > t0 && t.1 == 0.0 && t.2 != 0.0).map(|t| t.0))
-            {
+            if let Some(t) = twists.lock().ok().and_then(|v| {
+                v.iter()
+                    .find(|t| t.0 > t0 && t.1 == 0.0 && t.2 != 0.0)
+                    .map(|t| t.0)
+            }) {
                 got = Some(t - t0);
                 break;
             }
@@ -246,7 +270,16 @@ fn mission(uri: &str, dir: &Path, speed: f64) {
     let run_dir = dir.join(format!("run-{speed}"));
     let _sim = spawn(
         uri,
-        &["ros1", "sim", "--speed", &speed.to_string(), "--seed", "1", "--out", sim_dir.to_str().unwrap_or_default()],
+        &[
+            "ros1",
+            "sim",
+            "--speed",
+            &speed.to_string(),
+            "--seed",
+            "1",
+            "--out",
+            sim_dir.to_str().unwrap_or_default(),
+        ],
         &dir.join(format!("sim-{speed}.log")),
     );
     std::thread::sleep(Duration::from_secs(2));
@@ -301,7 +334,15 @@ fn main() {
     // The same world and seed in the built-in simulator, no ROS.
     let t = Instant::now();
     let out = Command::new(canopy())
-        .args(["run", "--json", "--no-trace", "--quiet", "--seed", "1", "--out"])
+        .args([
+            "run",
+            "--json",
+            "--no-trace",
+            "--quiet",
+            "--seed",
+            "1",
+            "--out",
+        ])
         .arg(dir.path().join("plain"))
         .output()
         .expect("canopy run");

@@ -19,7 +19,7 @@ use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
 use canopy_bridge_ros1::outputs::{JunctionMarker, Outputs};
 use canopy_bridge_ros1::{contract, gated, node, RosRobot};
 use canopy_nodes::domain::{Direction, Item, NextAction, Order};
-use canopy_nodes::env::Env;
+use canopy_nodes::env::{Env, Owner};
 use canopy_nodes::llm::{LlmClient, LlmConfig, LlmSettings};
 use canopy_nodes::semantic_map::SemanticMap;
 use canopy_port::Robot;
@@ -163,6 +163,8 @@ pub fn registry() -> Registry<Env<RosRobot>> {
 struct Run {
     tree: Tree<Env<RosRobot>>,
     env: Env<RosRobot>,
+    /// The key to the robot (syncing it, stopping the base).
+    owner: Owner,
     out: PathBuf,
     started: Instant,
     rate: f64,
@@ -360,7 +362,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let unix = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64());
-    let mut env = match Env::with_out_dir(robot, &out, unix) {
+    let (mut env, owner) = match Env::with_out_dir(robot, &out, unix) {
         Ok(e) => e,
         Err(e) => return fail2(e),
     };
@@ -398,6 +400,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let mut run = Run {
         tree,
         env,
+        owner,
         out: out.clone(),
         started: Instant::now(),
         rate: cmd.rate,
@@ -424,7 +427,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let (success, finished, reason) = main_loop(&mut run, &outputs, &stop, &cmd, parses_order);
     let now = run.env.robot.ros_now();
     let _ = run.tree.halt_all(&mut run.env, now);
-    run.env.robot.stop_now();
+    run.env.robot_mut(&run.owner).stop_now();
     let s = run.summary(success, finished, &reason);
     run.finish(&s);
     if !cmd.quiet {
@@ -485,8 +488,8 @@ fn main_loop(
             next = now + period;
         }
         let env = &mut run.env;
-        env.robot.sync(now);
-        for on in env.robot.take_gate_events() {
+        env.robot_mut(&run.owner).sync(now);
+        for on in env.robot_mut(&run.owner).take_gate_events() {
             if on {
                 // 1: activate and reset (a running mission starts over).
                 if !run.tree.running().is_empty() {
@@ -508,7 +511,7 @@ fn main_loop(
             } else if active {
                 // 0: every skill halted and one zero Twist at once.
                 let _ = run.tree.halt_all(env, now);
-                env.robot.stop_now();
+                env.robot_mut(&run.owner).stop_now();
                 active = false;
                 halted = true;
             }

@@ -21,7 +21,6 @@ use canopy_bridge_ros1::{contract, node, BridgeConfig, RosRobot};
 use canopy_nodes::domain::{Direction, NextAction, StoreType, Target};
 use canopy_nodes::env::Env;
 use canopy_nodes::types::WallState;
-use canopy_port::Robot;
 use canopy_runtime::exec::{TickOutcome, Tree};
 use canopy_runtime::Status;
 use clap::{Args, ValueEnum};
@@ -231,7 +230,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Ok(r) => r,
         Err(e) => return fail2(e),
     };
-    let mut env = Env::new(robot);
+    let (mut env, owner) = Env::with_owner(robot);
     if let Some(o) = order {
         env.order.set(o);
     }
@@ -293,7 +292,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
             continue;
         }
         next = (next + period).max(now);
-        env.robot.sync(now);
+        env.robot_mut(&owner).sync(now);
         while let Some(t) = env.robot.take_order_text() {
             if let Ok(p) = canopy_nodes::order::parse_order_text(&t) {
                 env.order.set(p.order);
@@ -353,7 +352,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
             } else if running && cmd.skill != Skill::SemanticMapping {
                 // Gate 0: stop (the mapper finishes its window instead).
                 let _ = tree.halt_all(&mut env, now);
-                env.robot.stop_now();
+                env.robot_mut(&owner).stop_now();
                 running = false;
             }
         }
@@ -431,12 +430,12 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
         }
         let _ = tree.halt_all(&mut env, now);
-        env.robot.stop_now();
+        env.robot_mut(&owner).stop_now();
         running = false;
     }
     let now = env.robot.ros_now();
     let _ = tree.halt_all(&mut env, now);
-    env.robot.stop_now();
+    env.robot_mut(&owner).stop_now();
     std::thread::sleep(Duration::from_millis(100));
     ExitCode::SUCCESS
 }
