@@ -191,6 +191,8 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
         if let Ok(mut b) = blocked_now.lock() {
             *b = false;
         }
+        // Let a free grid arrive before the gate opens.
+        std::thread::sleep(Duration::from_millis(50));
         let _ = gate.send(contract::int_msg(1));
         // Drive forward for a while (the jitter sample).
         let t_on = Instant::now();
@@ -223,11 +225,23 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
         // The stimulus: a blocked grid, published now.
         let mut g = contract::grid_of(&blocked_msg, rosrust::now(), "camera_link");
         g.header.stamp = rosrust::now();
-        if let Ok(mut b) = blocked_now.lock() {
-            *b = true;
+        // Only a trial that was driving forward measures anything.
+        let driving = twists
+            .lock()
+            .ok()
+            .and_then(|v| v.last().map(|t| t.1 > 0.0))
+            .unwrap_or(false);
+        if !driving {
+            let _ = gate.send(contract::int_msg(0));
+            std::thread::sleep(Duration::from_millis(60));
+            continue;
         }
         let t0 = Instant::now();
         let _ = block_pub.send(g);
+        // The feeder keeps the way blocked from now on (after the stimulus).
+        if let Ok(mut b) = blocked_now.lock() {
+            *b = true;
+        }
         let mut got = None;
         while t0.elapsed() < Duration::from_millis(500) {
             if let Some(t) = twists.lock().ok().and_then(|v| {
