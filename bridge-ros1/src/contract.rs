@@ -128,7 +128,9 @@ pub fn pose3d(p: Pose2D) -> geometry_msgs::Pose {
 /// The port's costmap from an OccupancyGrid (robot frame, no rotation).
 pub fn costmap_of(m: &nav_msgs::OccupancyGrid) -> Result<Costmap, ContractError> {
     let i = &m.info;
-    let res = i.resolution as f64;
+    // float32 on the wire: take the shortest decimal that is this f32
+    // (0.1, not 0.10000000149), so cell arithmetic matches the sender's.
+    let res = i.resolution.to_string().parse::<f64>().unwrap_or(f64::NAN);
     if !(res.is_finite() && res > 0.0) {
         return bad(format!("resolution {res} is not a positive number"));
     }
