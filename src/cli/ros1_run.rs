@@ -298,22 +298,22 @@ pub fn run(cmd: Cmd) -> ExitCode {
             Err(e) => return fail2(format!("semantic map {}: {e}", p.display())),
         },
     };
-    let llm_client = match cmd.policy {
-        PolicyChoice::Rule => None,
-        PolicyChoice::Llm => {
-            let settings = LlmSettings {
-                url: cmd.llm_url.clone(),
-                model: cmd.llm_model.clone(),
-                ..LlmSettings::default()
-            };
-            match LlmConfig::from_env_and(&settings) {
+    // Only the llm policy needs a client (rule and any offline policy do not).
+    let llm_client = if cmd.policy != PolicyChoice::Llm {
+        None
+    } else {
+        let settings = LlmSettings {
+            url: cmd.llm_url.clone(),
+            model: cmd.llm_model.clone(),
+            ..LlmSettings::default()
+        };
+        match LlmConfig::from_env_and(&settings) {
+            Err(e) => return fail2(format!("LLM configuration: {e}")),
+            Ok(None) => None,
+            Ok(Some(c)) => match LlmClient::new(c) {
+                Ok(c) => Some(Arc::new(c)),
                 Err(e) => return fail2(format!("LLM configuration: {e}")),
-                Ok(None) => None,
-                Ok(Some(c)) => match LlmClient::new(c) {
-                    Ok(c) => Some(Arc::new(c)),
-                    Err(e) => return fail2(format!("LLM configuration: {e}")),
-                },
-            }
+            },
         }
     };
 
