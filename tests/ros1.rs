@@ -829,7 +829,7 @@ fn roslaunch_starts_sim_and_controller_from_the_package_wrapper() {
             .args([
                 "canopy_ros1",
                 "sim_and_controller.launch",
-                "speed:=12",
+                "speed:=8",
                 "order:=1 hamburger and 1 medicine",
             ])
             .arg(format!("out:={}", out.display()))
