@@ -11,6 +11,7 @@ pub mod extra;
 pub mod nodes_cmd;
 pub mod picture;
 pub mod replay;
+pub mod ros1;
 pub mod run;
 pub mod schema;
 pub mod test_cmd;
@@ -60,6 +61,8 @@ pub enum Command {
     View(picture::ViewCmd),
     /// Run many missions in parallel and report success rates.
     Eval(eval::Cmd),
+    /// canopy on ROS 1: run a tree as a node, or the simulator as a node.
+    Ros1(ros1::Cmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -82,12 +85,19 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         #[cfg(feature = "view")]
         Some(Command::View(c)) => picture::view(c),
         Some(Command::Eval(c)) => eval::run(c),
+        Some(Command::Ros1(c)) => ros1::run(c),
     }
 }
 
 /// The leaf registry every command validates trees against and generates
 /// the schema and reference from: all of canopy-nodes' leaves, over the
 /// built-in simulator's robot.
+///
+/// The gated ROS leaves (`ros_gated_skill`, `ros_topic_is`) are declared
+/// too, so trees that use them check, and the schema and reference
+/// document them; they connect to ROS only under `canopy ros1 run`.
 pub fn registry() -> canopy_runtime::Registry<canopy_nodes::env::Env<canopy_sim::Sim>> {
-    canopy_nodes::registry::registry()
+    let mut reg = canopy_nodes::registry::registry();
+    canopy_bridge_ros1::gated::register::<ros1::run::NodesTypes, _>(&mut reg);
+    reg
 }
