@@ -31,6 +31,17 @@ pub struct Faults {
     /// Seconds the base ignores commands, once, starting at a random moment
     /// in [`STUCK_WINDOW`]. 0 = off.
     pub stuck: f64,
+    /// Rendered frames only (the pixel path, docs/perception.md): σ of the
+    /// per-pixel Gaussian noise, in units of full scale (0.02 = 5 levels).
+    pub image_noise: f64,
+    /// Rendered frames only: box-blur radius, px (rounded).
+    pub blur: f64,
+    /// Rendered frames only: each frame's brightness is scaled by a factor
+    /// drawn uniformly from 1 ± `exposure`.
+    pub exposure: f64,
+    /// Rendered frames only: probability per frame that a dark object
+    /// covers part of the image (10–40% of its width), 0–1.
+    pub occlusion: f64,
 }
 
 /// Mean time between tag-loss bursts, s.
@@ -40,7 +51,7 @@ pub const TAG_BURST_MEAN_GAP: f64 = 10.0;
 pub const STUCK_WINDOW: (f64, f64) = (5.0, 60.0);
 
 /// The fault names, in documentation order.
-pub const FAULT_NAMES: [&str; 9] = [
+pub const FAULT_NAMES: [&str; 13] = [
     "tag_dropout",
     "tag_burst",
     "pose_noise",
@@ -50,6 +61,10 @@ pub const FAULT_NAMES: [&str; 9] = [
     "odom_drift",
     "grasp_fail",
     "stuck",
+    "image_noise",
+    "blur",
+    "exposure",
+    "occlusion",
 ];
 
 /// A bad `NAME=VALUE` fault setting.
@@ -104,7 +119,12 @@ pub fn parse_fault(s: &str) -> Result<(String, f64), FaultError> {
 fn is_probability(name: &str) -> bool {
     matches!(
         name,
-        "tag_dropout" | "detection_miss" | "detection_swap" | "false_positive" | "grasp_fail"
+        "tag_dropout"
+            | "detection_miss"
+            | "detection_swap"
+            | "false_positive"
+            | "grasp_fail"
+            | "occlusion"
     )
 }
 
@@ -163,12 +183,16 @@ impl Faults {
             "odom_drift" => &mut self.odom_drift,
             "grasp_fail" => &mut self.grasp_fail,
             "stuck" => &mut self.stuck,
+            "image_noise" => &mut self.image_noise,
+            "blur" => &mut self.blur,
+            "exposure" => &mut self.exposure,
+            "occlusion" => &mut self.occlusion,
             _ => return None,
         })
     }
 
     /// Every (name, value) pair, in [`FAULT_NAMES`] order.
-    pub fn entries(&self) -> [(&'static str, f64); 9] {
+    pub fn entries(&self) -> [(&'static str, f64); 13] {
         FAULT_NAMES.map(|n| (n, self.get(n).unwrap_or(0.0)))
     }
 

@@ -19,6 +19,7 @@
 
 #![allow(clippy::result_large_err)]
 
+pub mod camera;
 pub mod config;
 pub mod faults;
 pub mod gen;

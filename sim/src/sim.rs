@@ -2,6 +2,7 @@
 //! produced at their own rates, a gripper, faults, and the ground truth kept
 //! apart from what the robot sees. Implements [`canopy_port::Robot`].
 
+use crate::camera::{Frame, FrameDetector, Renderer};
 use crate::config::{RobotConfig, SensorConfig};
 use crate::faults::{Faults, STUCK_WINDOW, TAG_BURST_MEAN_GAP};
 use crate::geom::{wrap_angle, Obb, Segment, Vec2};
@@ -142,6 +143,7 @@ struct Rngs {
     odom: ChaCha8Rng,
     grasp: ChaCha8Rng,
     faults: ChaCha8Rng,
+    camera: ChaCha8Rng,
 }
 
 impl Rngs {
@@ -158,6 +160,7 @@ impl Rngs {
             odom: mk(4),
             grasp: mk(5),
             faults: mk(6),
+            camera: mk(7),
         }
     }
 }
@@ -199,6 +202,16 @@ pub struct Sim {
     orders: VecDeque<String>,
     near: Vec<Segment>,
     caster: sensors::CostmapCaster,
+    /// The pixel path: rendered frames through a detector instead of the
+    /// synthetic boxes (`None`: the default, fast path).
+    pixels: Option<PixelPath>,
+}
+
+/// A detector fed with rendered frames, and the renderer's buffers.
+struct PixelPath {
+    detector: Box<dyn FrameDetector>,
+    renderer: Renderer,
+    frame: Frame,
 }
 
 impl Sim {
@@ -262,6 +275,7 @@ impl Sim {
             orders: VecDeque::new(),
             near: Vec::with_capacity(world.segments.len()),
             caster: sensors::CostmapCaster::new(&cfg.sensors.costmap),
+            pixels: None,
             world,
             cfg,
         };
@@ -305,6 +319,43 @@ impl Sim {
     /// Items still on the shelves.
     pub fn objects(&self) -> &[Object] {
         &self.objects
+    }
+
+    /// Switches the sign and object detections to the pixel path: from
+    /// now on every frame of those streams is rendered
+    /// ([`crate::camera::Renderer`]) and handed to `detector`; the image
+    /// faults apply. The current frames are replaced at once.
+    pub fn set_frame_detector(&mut self, detector: Box<dyn FrameDetector>) {
+        self.pixels = Some(PixelPath {
+            detector,
+            renderer: Renderer::new(),
+            frame: Frame::default(),
+        });
+        self.set_pose(self.truth.pose);
+    }
+
+    /// Whether detections come from rendered frames.
+    pub fn uses_pixels(&self) -> bool {
+        self.pixels.is_some()
+    }
+
+    /// Renders camera `cfg` at the robot's true pose (with depth when
+    /// `with_depth`), image faults included; the simulator's own streams
+    /// are untouched.
+    pub fn render(&mut self, cfg: &crate::config::CameraConfig, with_depth: bool) -> Frame {
+        let mut out = Frame::default();
+        let mut r = Renderer::new();
+        r.render(
+            &self.world,
+            &self.objects,
+            self.truth.pose,
+            cfg,
+            with_depth,
+            &self.cfg.faults,
+            &mut self.rng.camera,
+            &mut out,
+        );
+        out
     }
 
     /// Queues an order text for [`Robot::take_order_text`].
@@ -526,15 +577,29 @@ impl Sim {
                 let msg = self.signs.get_or_insert_with(Stamped::default);
                 msg.seq = n;
                 msg.stamp = t;
-                sensors::detect_signs(
-                    &self.world,
-                    &self.near,
-                    &cam,
-                    &s.signs,
-                    &self.cfg.faults,
-                    &mut self.rng.signs,
-                    &mut msg.data,
-                );
+                if let Some(px) = &mut self.pixels {
+                    px.renderer.render(
+                        &self.world,
+                        &self.objects,
+                        pose,
+                        &s.sign_camera,
+                        false,
+                        &self.cfg.faults,
+                        &mut self.rng.camera,
+                        &mut px.frame,
+                    );
+                    msg.data = px.detector.sign_frame(&px.frame);
+                } else {
+                    sensors::detect_signs(
+                        &self.world,
+                        &self.near,
+                        &cam,
+                        &s.signs,
+                        &self.cfg.faults,
+                        &mut self.rng.signs,
+                        &mut msg.data,
+                    );
+                }
             }
         }
         if due_o {
@@ -543,15 +608,29 @@ impl Sim {
             let msg = self.objdets.get_or_insert_with(Stamped::default);
             msg.seq = n;
             msg.stamp = t;
-            sensors::detect_objects(
-                &self.objects,
-                &self.near,
-                &cam,
-                &s.objects,
-                &self.cfg.faults,
-                &mut self.rng.objects,
-                &mut msg.data,
-            );
+            if let Some(px) = &mut self.pixels {
+                px.renderer.render(
+                    &self.world,
+                    &self.objects,
+                    pose,
+                    &s.object_camera,
+                    true,
+                    &self.cfg.faults,
+                    &mut self.rng.camera,
+                    &mut px.frame,
+                );
+                msg.data = px.detector.object_frame(&px.frame);
+            } else {
+                sensors::detect_objects(
+                    &self.objects,
+                    &self.near,
+                    &cam,
+                    &s.objects,
+                    &self.cfg.faults,
+                    &mut self.rng.objects,
+                    &mut msg.data,
+                );
+            }
         }
     }
 

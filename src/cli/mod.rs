@@ -3,8 +3,10 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod camera;
 pub mod check;
 pub mod decide;
+pub mod detect;
 pub mod nodes_cmd;
 pub mod replay;
 pub mod run;
@@ -41,6 +43,10 @@ pub enum Command {
     Decide(decide::Cmd),
     /// Work with simulator world files.
     World(world::Cmd),
+    /// Run a YOLO11 ONNX detector on images (PNG/JPEG).
+    Detect(detect::Cmd),
+    /// Render a simulated camera image from a pose.
+    Camera(camera::Cmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -55,6 +61,8 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::Replay(c)) => replay::run(c),
         Some(Command::Decide(c)) => decide::run(c),
         Some(Command::World(c)) => world::run(c),
+        Some(Command::Detect(c)) => detect::run(c),
+        Some(Command::Camera(c)) => camera::run(c),
     }
 }
 

@@ -53,6 +53,33 @@ pub struct Cmd {
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Where sign and item detections come from: `synthetic` boxes from the
+    /// geometry (fast), or `onnx`: rendered camera frames through --model
+    /// (docs/perception.md).
+    #[arg(long, value_enum, default_value_t = Perception::Synthetic)]
+    pub perception: Perception,
+    /// YOLO11 ONNX detect model, for --perception onnx.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// Class names, one a line, instead of the model's `names` metadata.
+    #[arg(long, value_name = "FILE")]
+    pub labels: Option<PathBuf>,
+    /// Detector confidence threshold, for --perception onnx.
+    #[arg(long, value_name = "P", default_value_t = 0.25)]
+    pub conf: f32,
+    /// Detector NMS IoU threshold, for --perception onnx.
+    #[arg(long, value_name = "P", default_value_t = 0.45)]
+    pub iou: f64,
+}
+
+/// The source of detections.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum Perception {
+    /// Boxes synthesised from the world geometry.
+    #[default]
+    Synthetic,
+    /// A YOLO11 ONNX model on rendered frames.
+    Onnx,
 }
 
 impl Default for Cmd {
@@ -73,6 +100,11 @@ impl Default for Cmd {
             no_trace: false,
             json: false,
             quiet: false,
+            perception: Perception::Synthetic,
+            model: None,
+            labels: None,
+            conf: 0.25,
+            iou: 0.45,
         }
     }
 }
@@ -83,7 +115,34 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
     for f in &cmd.faults {
         faults.push(canopy_sim::parse_fault(f)?);
     }
+    let perception = match (cmd.perception, &cmd.model) {
+        (Perception::Synthetic, None) => {
+            if cmd.labels.is_some() {
+                return Err(MissionError::Config(
+                    "--labels needs --perception onnx --model FILE".into(),
+                ));
+            }
+            None
+        }
+        (Perception::Synthetic, Some(_)) => {
+            return Err(MissionError::Config(
+                "--model is for --perception onnx; add `--perception onnx`".into(),
+            ))
+        }
+        (Perception::Onnx, None) => {
+            return Err(MissionError::Config(
+                "--perception onnx needs --model FILE (a YOLO11 ONNX export)".into(),
+            ))
+        }
+        (Perception::Onnx, Some(m)) => Some(mission::PerceptionSpec {
+            model: m.clone(),
+            labels: cmd.labels.clone(),
+            conf: cmd.conf,
+            iou: cmd.iou,
+        }),
+    };
     Ok(MissionConfig {
+        perception,
         tree: cmd
             .tree
             .clone()

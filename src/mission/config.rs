@@ -62,6 +62,44 @@ pub struct MissionConfig {
     pub map: Option<PathBuf>,
     /// Bound on simulated time, s.
     pub max_time: f64,
+    /// `--perception onnx`: detections from rendered frames through this
+    /// model; `None` (the default) keeps the synthetic boxes.
+    pub perception: Option<PerceptionSpec>,
+}
+
+/// The pixel path's model and thresholds (docs/perception.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerceptionSpec {
+    /// A YOLO11 ONNX detect model.
+    pub model: PathBuf,
+    /// Class names instead of the model's `names` metadata.
+    pub labels: Option<PathBuf>,
+    /// Confidence threshold.
+    pub conf: f32,
+    /// NMS IoU threshold.
+    pub iou: f64,
+}
+
+impl PerceptionSpec {
+    fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "model": self.model.display().to_string(),
+            "labels": self.labels.as_ref().map(|p| p.display().to_string()),
+            "conf": self.conf,
+            "iou": self.iou,
+        })
+    }
+
+    fn from_json(v: &serde_json::Value) -> Result<PerceptionSpec, String> {
+        let bad = || format!("the trace header's config has a bad `perception`: {v}");
+        let model = v.get("model").and_then(|x| x.as_str()).ok_or_else(bad)?;
+        Ok(PerceptionSpec {
+            model: PathBuf::from(model),
+            labels: v.get("labels").and_then(|x| x.as_str()).map(PathBuf::from),
+            conf: v.get("conf").and_then(|x| x.as_f64()).ok_or_else(bad)? as f32,
+            iou: v.get("iou").and_then(|x| x.as_f64()).ok_or_else(bad)?,
+        })
+    }
 }
 
 impl Default for MissionConfig {
@@ -77,6 +115,7 @@ impl Default for MissionConfig {
             faults: Vec::new(),
             map: None,
             max_time: DEFAULT_MAX_TIME,
+            perception: None,
         }
     }
 }
@@ -84,7 +123,7 @@ impl Default for MissionConfig {
 impl MissionConfig {
     /// The configuration as the trace header records it.
     pub fn to_json(&self) -> serde_json::Value {
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "tree": self.tree.display().to_string(),
             "world": self.world.as_ref().map_or(BUILTIN_WORLD.to_string(), |p| p.display().to_string()),
             "order": self.order,
@@ -95,7 +134,12 @@ impl MissionConfig {
             "faults": self.faults.iter().map(|(k, v)| serde_json::json!([k, v])).collect::<Vec<_>>(),
             "map": self.map.as_ref().map(|p| p.display().to_string()),
             "max_time": self.max_time,
-        })
+        });
+        // Only pixel-path runs carry the key: default traces are unchanged.
+        if let (Some(p), Some(o)) = (&self.perception, v.as_object_mut()) {
+            o.insert("perception".into(), p.to_json());
+        }
+        v
     }
 
     /// Rebuilds a configuration from a trace header's `config`.
@@ -154,6 +198,10 @@ impl MissionConfig {
             faults,
             map: s("map").map(PathBuf::from),
             max_time,
+            perception: match obj.get("perception") {
+                None | Some(serde_json::Value::Null) => None,
+                Some(p) => Some(PerceptionSpec::from_json(p)?),
+            },
         })
     }
 }

@@ -18,7 +18,7 @@
 pub mod config;
 pub mod summary;
 
-pub use config::{MissionConfig, PolicyChoice, DEFAULT_ORDER, TICK_HZ};
+pub use config::{MissionConfig, PerceptionSpec, PolicyChoice, DEFAULT_ORDER, TICK_HZ};
 pub use summary::Summary;
 
 use canopy_diag::Diagnostic;
@@ -61,6 +61,8 @@ pub enum MissionError {
     Io(String),
     #[error("bad configuration: {0}")]
     Config(String),
+    #[error("perception: {0}")]
+    Perception(String),
 }
 
 /// Where a run writes and how much it records.
@@ -172,6 +174,12 @@ impl Mission {
         let mut sim_cfg = SimConfig::for_world(&world).with_seed(config.seed);
         sim_cfg.faults = faults;
         let mut sim = Sim::new(world, sim_cfg);
+        if let Some(p) = &config.perception {
+            // Loaded (and checked) before anything moves.
+            let d = crate::pixels::OnnxFrameDetector::load(p)
+                .map_err(|e| MissionError::Perception(e.to_string()))?;
+            sim.set_frame_detector(Box::new(d));
+        }
         sim.push_order_text(config.order.clone());
 
         let started = Instant::now();

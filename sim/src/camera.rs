@@ -1,0 +1,494 @@
+//! The simulated cameras as images: a column ray-caster over the 2-D world
+//! with walls, floor and ceiling, and vertical "billboards" for signboards
+//! (arrow and icon glyphs), AprilTags, store fronts, shelves and items.
+//! RGB8 for both cameras, and metric depth (optical z) for the object
+//! camera, with the intrinsics of [`CameraConfig`].
+//!
+//! Glyphs are drawn exactly where the synthetic detector puts its boxes
+//! (`sensors::ARROW_HALF`, `sensors::ROW_OFFSET`, store fronts, items), each
+//! class in its own saturated hue ([`glyph_colour`]) with a pictogram in a
+//! darker shade of the same hue, so a hue-keyed detector can find them
+//! (docs/perception.md). Lighting varies along the corridors; the image
+//! faults (`image_noise`, `blur`, `exposure`, `occlusion`) are seeded.
+
+use crate::config::CameraConfig;
+use crate::faults::Faults;
+use crate::geom::{Segment, Vec2};
+use crate::sensors::{gauss, Camera, ARROW_HALF, ITEM_HALF, ROW_OFFSET};
+use crate::world::{Object, World};
+use canopy_port::{DetClass, Detection, Pose2D};
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
+/// Height of walls (and of the ceiling), m.
+pub const WALL_HEIGHT: f64 = 1.2;
+/// Depth reported where nothing is hit within [`MAX_RANGE`], m (0 = none).
+pub const MAX_RANGE: f64 = 12.0;
+/// Brightness of a glyph's pictogram relative to its field.
+pub const PICTOGRAM_SHADE: f64 = 0.55;
+/// Brightest channel of a glyph's field (headroom for lighting).
+pub const GLYPH_LEVEL: f64 = 0.9;
+
+/// The hue pattern of a class's glyph: channel values in steps of 0.5 of
+/// the brightest channel, one channel at 1 and one at 0, so any two classes
+/// differ by at least 0.5 in a channel. `None` for AprilTags (drawn as tags).
+pub fn glyph_colour(c: DetClass) -> Option<[f64; 3]> {
+    Some(match c {
+        DetClass::Left => [1.0, 0.0, 0.0],
+        DetClass::Right => [0.0, 0.0, 1.0],
+        DetClass::Straight => [0.0, 1.0, 0.0],
+        DetClass::Pickup => [1.0, 1.0, 0.0],
+        DetClass::Cafe => [1.0, 0.5, 0.0],
+        DetClass::ConvenienceStore => [0.0, 1.0, 1.0],
+        DetClass::HamburgerStore => [1.0, 0.0, 1.0],
+        DetClass::Pharmacy => [0.0, 1.0, 0.5],
+        DetClass::Hamburger => [1.0, 0.0, 0.5],
+        DetClass::IcedCoffee => [0.0, 0.5, 1.0],
+        DetClass::HotCoffee => [0.5, 0.0, 1.0],
+        DetClass::Medicine => [0.5, 1.0, 0.0],
+        DetClass::Apriltag => return None,
+    })
+}
+
+/// A rendered frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Frame {
+    pub width: u32,
+    pub height: u32,
+    /// RGB8, row-major.
+    pub rgb: Vec<u8>,
+    /// Optical-frame depth per pixel, m (0: no reading); empty when the
+    /// camera has no depth.
+    pub depth: Vec<f32>,
+    /// Pinhole intrinsics, px.
+    pub focal: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+/// Detects objects in rendered frames (the pixel path of a mission). The
+/// simulator calls it once per camera frame; it returns detections in
+/// frame pixels (object-camera ones with 3-D points from `frame.depth`).
+pub trait FrameDetector {
+    /// The sign camera's frame (RGB only).
+    fn sign_frame(&mut self, frame: &Frame) -> Vec<Detection>;
+    /// The object camera's frame (RGB and depth).
+    fn object_frame(&mut self, frame: &Frame) -> Vec<Detection>;
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Skin {
+    Board { board: usize },
+    BoardBack,
+    Tag { id: u32 },
+    Panel { class: DetClass },
+    Shelf,
+}
+
+/// A vertical textured rectangle: centre, unit axis (texture s grows
+/// along it), half width, z range.
+#[derive(Clone, Copy, Debug)]
+struct Billboard {
+    c: Vec2,
+    axis: Vec2,
+    half_w: f64,
+    z0: f64,
+    z1: f64,
+    skin: Skin,
+}
+
+/// Reusable buffers of the renderer.
+#[derive(Clone, Debug, Default)]
+pub struct Renderer {
+    near: Vec<Segment>,
+    bills: Vec<Billboard>,
+    hits: Vec<(f64, usize, f64)>,
+    scratch: Vec<u8>,
+}
+
+fn to_u8(v: f64) -> u8 {
+    (v * 255.0).round().clamp(0.0, 255.0) as u8
+}
+
+/// Corridor lighting: a slow variation with position, 0.8–1.0.
+fn light(p: Vec2) -> f64 {
+    0.9 + 0.1 * (1.3 * p.x).cos() * (1.1 * p.y + 0.5).cos()
+}
+
+impl Renderer {
+    pub fn new() -> Renderer {
+        Renderer::default()
+    }
+
+    /// Renders camera `cfg` on a robot at `pose` into `out` (depth too when
+    /// `with_depth`). `objects` are the items still on the shelves.
+    #[allow(clippy::too_many_arguments)]
+    pub fn render(
+        &mut self,
+        world: &World,
+        objects: &[Object],
+        pose: Pose2D,
+        cfg: &CameraConfig,
+        with_depth: bool,
+        faults: &Faults,
+        rng: &mut ChaCha8Rng,
+        out: &mut Frame,
+    ) {
+        let cam = Camera::at(pose, cfg);
+        let (w, h) = (cfg.width as usize, cfg.height as usize);
+        out.width = cfg.width;
+        out.height = cfg.height;
+        out.focal = cam.focal;
+        out.cx = cam.cx;
+        out.cy = cam.cy;
+        out.rgb.clear();
+        out.rgb.resize(w * h * 3, 0);
+        out.depth.clear();
+        if with_depth {
+            out.depth.resize(w * h, 0.0);
+        }
+        crate::sensors::cull(world, cam.pos, MAX_RANGE, &mut self.near);
+        self.collect(world, objects, &cam);
+        let f = cam.focal;
+        let hc = cam.mount_height;
+        for u in 0..w {
+            let a = (u as f64 + 0.5 - cam.cx) / f;
+            // Unnormalised: the ray parameter is the optical depth z.
+            let dir = cam.fwd.plus(cam.right.scale(a));
+            let mut zw = f64::INFINITY;
+            for s in &self.near {
+                if let Some(t) = s.ray_hit(cam.pos, dir) {
+                    if t < zw {
+                        zw = t;
+                    }
+                }
+            }
+            let wall_hit = cam.pos.plus(dir.scale(zw.min(MAX_RANGE)));
+            let wall_light = light(wall_hit) / (1.0 + 0.06 * zw.min(MAX_RANGE));
+            // Rows: ceiling above the wall top, wall, floor below its foot.
+            let v_top = cam.cy - f * (WALL_HEIGHT - hc) / zw;
+            let v_bot = cam.cy + f * hc / zw;
+            for v in 0..h {
+                let vc = v as f64 + 0.5;
+                let (col, z) = if vc < v_top {
+                    let z = f * (WALL_HEIGHT - hc) / (cam.cy - vc);
+                    ([0.86, 0.86, 0.88].map(|c| c * wall_light.max(0.8)), z)
+                } else if vc > v_bot {
+                    let z = f * hc / (vc - cam.cy);
+                    let p = cam.pos.plus(dir.scale(z));
+                    let tile = ((p.x / 0.5).floor() as i64 + (p.y / 0.5).floor() as i64) & 1;
+                    let g = if tile == 0 { 0.50 } else { 0.44 };
+                    let k = light(p) / (1.0 + 0.04 * z);
+                    ([g * k, g * k, (g + 0.03) * k], z)
+                } else {
+                    let zh = hc - (vc - cam.cy) * zw / f;
+                    let base = if zh < 0.06 {
+                        [0.40, 0.38, 0.36]
+                    } else {
+                        [0.80, 0.77, 0.72]
+                    };
+                    (base.map(|c| c * wall_light), zw)
+                };
+                let i = (v * w + u) * 3;
+                out.rgb[i] = to_u8(col[0]);
+                out.rgb[i + 1] = to_u8(col[1]);
+                out.rgb[i + 2] = to_u8(col[2]);
+                if with_depth {
+                    out.depth[v * w + u] = if z.is_finite() && z <= MAX_RANGE { z as f32 } else { 0.0 };
+                }
+            }
+            // Billboards in front of the wall, far to near.
+            self.hits.clear();
+            for (k, b) in self.bills.iter().enumerate() {
+                let seg = Segment::new(b.c.minus(b.axis.scale(b.half_w)), b.c.plus(b.axis.scale(b.half_w)));
+                if let Some(t) = seg.ray_hit(cam.pos, dir) {
+                    if t > 1e-3 && t < zw {
+                        let p = cam.pos.plus(dir.scale(t));
+                        let s = (p.minus(seg.a).dot(b.axis) / (2.0 * b.half_w)).clamp(0.0, 1.0);
+                        self.hits.push((t, k, s));
+                    }
+                }
+            }
+            self.hits.sort_by(|x, y| y.0.total_cmp(&x.0));
+            for &(t, k, s) in &self.hits {
+                let b = self.bills[k];
+                let vt = (cam.cy + f * (hc - b.z1) / t).max(0.0);
+                let vb = (cam.cy + f * (hc - b.z0) / t).min(h as f64);
+                if vb <= vt {
+                    continue;
+                }
+                let lk = light(b.c) / (1.0 + 0.03 * t);
+                for v in (vt.round() as usize)..(vb.round() as usize).min(h) {
+                    let z = hc - (v as f64 + 0.5 - cam.cy) * t / f;
+                    let r = ((b.z1 - z) / (b.z1 - b.z0)).clamp(0.0, 1.0);
+                    let col = texel(world, &b.skin, s, r);
+                    let i = (v * w + u) * 3;
+                    out.rgb[i] = to_u8(col[0] * lk);
+                    out.rgb[i + 1] = to_u8(col[1] * lk);
+                    out.rgb[i + 2] = to_u8(col[2] * lk);
+                    if with_depth {
+                        out.depth[v * w + u] = t as f32;
+                    }
+                }
+            }
+        }
+        self.apply_faults(out, faults, rng);
+    }
+
+    fn collect(&mut self, world: &World, objects: &[Object], cam: &Camera) {
+        self.bills.clear();
+        let visible = |c: Vec2, r: f64| {
+            let d = c.minus(cam.pos);
+            d.norm() < MAX_RANGE && d.dot(cam.fwd) > -r
+        };
+        for (i, b) in world.boards.iter().enumerate() {
+            if !visible(b.center, b.width) {
+                continue;
+            }
+            let normal = Vec2::from_angle(b.read_heading + std::f64::consts::PI);
+            let front = normal.dot(cam.pos.minus(b.center)) > 0.0;
+            let right = b.right();
+            self.bills.push(Billboard {
+                c: b.center,
+                axis: right,
+                half_w: b.width * 0.5,
+                z0: b.z - b.height * 0.5,
+                z1: b.z + b.height * 0.5,
+                skin: if front { Skin::Board { board: i } } else { Skin::BoardBack },
+            });
+        }
+        for t in &world.tags {
+            if !visible(t.center, t.size) {
+                continue;
+            }
+            let normal = Vec2::from_angle(t.read_heading + std::f64::consts::PI);
+            if normal.dot(cam.pos.minus(t.center)) <= 0.0 {
+                continue;
+            }
+            let right = Vec2::from_angle(t.read_heading - std::f64::consts::FRAC_PI_2);
+            // A white margin of a quarter tag around the black-bordered code.
+            let m = t.size * 1.5;
+            self.bills.push(Billboard {
+                c: t.center.plus(normal.scale(0.001)),
+                axis: right,
+                half_w: m * 0.5,
+                z0: t.z - m * 0.5,
+                z1: t.z + m * 0.5,
+                skin: Skin::Tag { id: t.id },
+            });
+        }
+        for st in &world.stores {
+            let out_n = Vec2::from_angle(st.facing);
+            if !visible(st.pos, st.sign_width) || out_n.dot(cam.pos.minus(st.pos)) <= 0.0 {
+                continue;
+            }
+            let along = Vec2::new(out_n.y, -out_n.x);
+            self.bills.push(Billboard {
+                c: st.pos.plus(out_n.scale(0.005)),
+                axis: along,
+                half_w: st.sign_width * 0.5,
+                z0: st.sign_z - st.sign_height * 0.5,
+                z1: st.sign_z + st.sign_height * 0.5,
+                skin: Skin::Panel { class: st.kind },
+            });
+            let sh = &st.shelf;
+            self.bills.push(Billboard {
+                c: sh.center,
+                axis: along,
+                half_w: sh.width * 0.5,
+                z0: 0.0,
+                z1: (sh.z - ITEM_HALF.1 - 0.005).max(0.01),
+                skin: Skin::Shelf,
+            });
+        }
+        for ob in objects {
+            if !visible(ob.pos, ITEM_HALF.0) {
+                continue;
+            }
+            // Items face the camera, as the synthetic detector's boxes do.
+            self.bills.push(Billboard {
+                c: ob.pos,
+                axis: cam.right,
+                half_w: ITEM_HALF.0,
+                z0: ob.z - ITEM_HALF.1,
+                z1: ob.z + ITEM_HALF.1,
+                skin: Skin::Panel { class: ob.class },
+            });
+        }
+    }
+
+    fn apply_faults(&mut self, out: &mut Frame, faults: &Faults, rng: &mut ChaCha8Rng) {
+        let (w, h) = (out.width as usize, out.height as usize);
+        // Every draw happens whatever the settings, so one seed's stream is
+        // the same across fault levels.
+        let gain = 1.0 + faults.exposure * (2.0 * rng.gen::<f64>() - 1.0);
+        let occ = rng.gen::<f64>() < faults.occlusion;
+        let ow = rng.gen_range(0.1..0.4) * w as f64;
+        let oh = rng.gen_range(0.2..0.7) * h as f64;
+        let ox = rng.gen::<f64>() * (w as f64 - ow);
+        let oy = rng.gen::<f64>() * (h as f64 - oh);
+        if faults.exposure > 0.0 {
+            let g = gain.max(0.05);
+            for p in out.rgb.iter_mut() {
+                *p = (*p as f64 * g).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        if occ {
+            // Something dark and near passes in front of the lens.
+            for y in oy as usize..((oy + oh) as usize).min(h) {
+                for x in ox as usize..((ox + ow) as usize).min(w) {
+                    let i = (y * w + x) * 3;
+                    out.rgb[i..i + 3].copy_from_slice(&[38, 34, 30]);
+                    if !out.depth.is_empty() {
+                        out.depth[y * w + x] = 0.25;
+                    }
+                }
+            }
+        }
+        let r = faults.blur.round() as usize;
+        if r > 0 {
+            box_blur(&mut out.rgb, &mut self.scratch, w, h, r);
+        }
+        if faults.image_noise > 0.0 {
+            let s = faults.image_noise * 255.0;
+            for p in out.rgb.iter_mut() {
+                *p = (*p as f64 + s * gauss(rng)).round().clamp(0.0, 255.0) as u8;
+            }
+        }
+    }
+}
+
+/// A separable box blur of radius `r` (window 2r+1), edges clamped.
+fn box_blur(rgb: &mut [u8], tmp: &mut Vec<u8>, w: usize, h: usize, r: usize) {
+    tmp.clear();
+    tmp.resize(rgb.len(), 0);
+    let n = (2 * r + 1) as u32;
+    for y in 0..h {
+        for c in 0..3 {
+            let at = |x: isize| rgb[(y * w + x.clamp(0, w as isize - 1) as usize) * 3 + c] as u32;
+            let mut sum: u32 = (-(r as isize)..=r as isize).map(at).sum();
+            for x in 0..w {
+                tmp[(y * w + x) * 3 + c] = ((sum + n / 2) / n) as u8;
+                sum += at(x as isize + r as isize + 1);
+                sum -= at(x as isize - r as isize);
+            }
+        }
+    }
+    for x in 0..w {
+        for c in 0..3 {
+            let at = |y: isize| tmp[(y.clamp(0, h as isize - 1) as usize * w + x) * 3 + c] as u32;
+            let mut sum: u32 = (-(r as isize)..=r as isize).map(at).sum();
+            for y in 0..h {
+                rgb[(y * w + x) * 3 + c] = ((sum + n / 2) / n) as u8;
+                sum += at(y as isize + r as isize + 1);
+                sum -= at(y as isize - r as isize);
+            }
+        }
+    }
+}
+
+/// 5x5 letters of the icon pictograms, rows top down, bit 4 = left.
+fn letter(c: DetClass) -> [u8; 5] {
+    match c {
+        DetClass::Pickup => [0b11110, 0b10001, 0b11110, 0b10000, 0b10000], // P
+        DetClass::Cafe => [0b01111, 0b10000, 0b10000, 0b10000, 0b01111],   // C
+        DetClass::ConvenienceStore => [0b01111, 0b10000, 0b01110, 0b00001, 0b11110], // S
+        DetClass::HamburgerStore => [0b10001, 0b10001, 0b11111, 0b10001, 0b10001], // H
+        DetClass::Pharmacy => [0b00100, 0b00100, 0b11111, 0b00100, 0b00100], // +
+        DetClass::Hamburger => [0b11110, 0b10001, 0b11110, 0b10001, 0b11110], // B
+        DetClass::IcedCoffee => [0b11111, 0b00100, 0b00100, 0b00100, 0b11111], // I
+        DetClass::HotCoffee => [0b11111, 0b00100, 0b00100, 0b00100, 0b00100], // T
+        DetClass::Medicine => [0b10001, 0b11011, 0b10101, 0b10001, 0b10001], // M
+        _ => [0; 5],
+    }
+}
+
+/// Whether texture point (s, r) of a glyph of `c` is in its pictogram.
+fn pictogram(c: DetClass, s: f64, r: f64) -> bool {
+    match c {
+        DetClass::Left | DetClass::Right => {
+            let s = if c == DetClass::Right { 1.0 - s } else { s };
+            let head = (0.08..0.45).contains(&s) && (r - 0.5).abs() <= 0.42 * (s - 0.08) / 0.37;
+            let shaft = (0.45..0.92).contains(&s) && (r - 0.5).abs() <= 0.14;
+            head || shaft
+        }
+        DetClass::Straight => {
+            let head = (0.08..0.5).contains(&r) && (s - 0.5).abs() <= 0.24 * (r - 0.08) / 0.42;
+            let shaft = (0.5..0.92).contains(&r) && (s - 0.5).abs() <= 0.07;
+            head || shaft
+        }
+        _ => {
+            // The letter in the middle 60% (square cells on wide glyphs too).
+            let (x, y) = ((s - 0.2) / 0.6, (r - 0.2) / 0.6);
+            if !(0.0..1.0).contains(&x) || !(0.0..1.0).contains(&y) {
+                return false;
+            }
+            let row = letter(c)[(y * 5.0) as usize];
+            row & (0b10000 >> ((x * 5.0) as usize)) != 0
+        }
+    }
+}
+
+fn glyph_texel(c: DetClass, s: f64, r: f64) -> [f64; 3] {
+    let Some(base) = glyph_colour(c) else {
+        return [0.5, 0.5, 0.5];
+    };
+    let k = if pictogram(c, s, r) {
+        GLYPH_LEVEL * PICTOGRAM_SHADE
+    } else {
+        GLYPH_LEVEL
+    };
+    base.map(|v| v * k)
+}
+
+fn texel(world: &World, skin: &Skin, s: f64, r: f64) -> [f64; 3] {
+    const WHITE: [f64; 3] = [0.94, 0.94, 0.93];
+    match *skin {
+        Skin::BoardBack => [0.55, 0.55, 0.56],
+        Skin::Shelf => {
+            if r < 0.08 {
+                [0.62, 0.46, 0.30]
+            } else {
+                [0.46, 0.33, 0.22]
+            }
+        }
+        Skin::Panel { class } => glyph_texel(class, s, r),
+        Skin::Tag { id } => {
+            // Margin, black border, 4x4 code from the id, as a tag family
+            // would lay it out (not a decodable AprilTag).
+            let (x, y) = ((s - 1.0 / 6.0) * 1.5, (r - 1.0 / 6.0) * 1.5);
+            if !(0.0..1.0).contains(&x) || !(0.0..1.0).contains(&y) {
+                return WHITE;
+            }
+            let (cx, cy) = ((x * 6.0) as u32, (y * 6.0) as u32);
+            if cx == 0 || cy == 0 || cx == 5 || cy == 5 {
+                return [0.05, 0.05, 0.05];
+            }
+            let bit = (cy - 1) * 4 + (cx - 1);
+            let code = id.wrapping_mul(2_654_435_761) ^ 0x5a5a;
+            if code >> bit & 1 == 1 {
+                [0.05, 0.05, 0.05]
+            } else {
+                WHITE
+            }
+        }
+        Skin::Board { board } => {
+            let b = &world.boards[board];
+            let x = (s - 0.5) * b.width;
+            let z = (0.5 - r) * b.height;
+            if (b.width * 0.5 - x.abs()) < 0.003 || (b.height * 0.5 - z.abs()) < 0.003 {
+                return [0.25, 0.25, 0.27];
+            }
+            for a in &b.arrows {
+                for (class, zc) in [(a.dir, ROW_OFFSET), (a.poi, -ROW_OFFSET)] {
+                    let gx = (x - a.slot) / (2.0 * ARROW_HALF.0) + 0.5;
+                    let gr = (zc - z) / (2.0 * ARROW_HALF.1) + 0.5;
+                    if (0.0..1.0).contains(&gx) && (0.0..1.0).contains(&gr) {
+                        return glyph_texel(class, gx, gr);
+                    }
+                }
+            }
+            WHITE
+        }
+    }
+}
