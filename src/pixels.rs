@@ -9,7 +9,9 @@
 
 use crate::mission::PerceptionSpec;
 use canopy_perception::track::Tracker;
-use canopy_perception::{Detector, DetectorConfig, DepthFrame, Intrinsics, PerceptionError, RgbFrame};
+use canopy_perception::{
+    DepthFrame, Detector, DetectorConfig, Intrinsics, PerceptionError, RgbFrame,
+};
 use canopy_port::Detection;
 use canopy_sim::camera::{Frame, FrameDetector};
 

@@ -69,7 +69,7 @@ pub struct Frame {
 /// Detects objects in rendered frames (the pixel path of a mission). The
 /// simulator calls it once per camera frame; it returns detections in
 /// frame pixels (object-camera ones with 3-D points from `frame.depth`).
-pub trait FrameDetector {
+pub trait FrameDetector: Send {
     /// The sign camera's frame (RGB only).
     fn sign_frame(&mut self, frame: &Frame) -> Vec<Detection>;
     /// The object camera's frame (RGB and depth).
@@ -194,13 +194,20 @@ impl Renderer {
                 out.rgb[i + 1] = to_u8(col[1]);
                 out.rgb[i + 2] = to_u8(col[2]);
                 if with_depth {
-                    out.depth[v * w + u] = if z.is_finite() && z <= MAX_RANGE { z as f32 } else { 0.0 };
+                    out.depth[v * w + u] = if z.is_finite() && z <= MAX_RANGE {
+                        z as f32
+                    } else {
+                        0.0
+                    };
                 }
             }
             // Billboards in front of the wall, far to near.
             self.hits.clear();
             for (k, b) in self.bills.iter().enumerate() {
-                let seg = Segment::new(b.c.minus(b.axis.scale(b.half_w)), b.c.plus(b.axis.scale(b.half_w)));
+                let seg = Segment::new(
+                    b.c.minus(b.axis.scale(b.half_w)),
+                    b.c.plus(b.axis.scale(b.half_w)),
+                );
                 if let Some(t) = seg.ray_hit(cam.pos, dir) {
                     if t > 1e-3 && t < zw {
                         let p = cam.pos.plus(dir.scale(t));
@@ -254,7 +261,11 @@ impl Renderer {
                 half_w: b.width * 0.5,
                 z0: b.z - b.height * 0.5,
                 z1: b.z + b.height * 0.5,
-                skin: if front { Skin::Board { board: i } } else { Skin::BoardBack },
+                skin: if front {
+                    Skin::Board { board: i }
+                } else {
+                    Skin::BoardBack
+                },
             });
         }
         for t in &world.tags {

@@ -33,15 +33,25 @@ pub struct Faults {
     pub stuck: f64,
     /// Rendered frames only (the pixel path, docs/perception.md): σ of the
     /// per-pixel Gaussian noise, in units of full scale (0.02 = 5 levels).
+    #[serde(skip_serializing_if = "is_zero")]
     pub image_noise: f64,
     /// Rendered frames only: box-blur radius, px (rounded).
+    #[serde(skip_serializing_if = "is_zero")]
     pub blur: f64,
     /// Rendered frames only: each frame's brightness is scaled by a factor
     /// drawn uniformly from 1 ± `exposure`.
+    #[serde(skip_serializing_if = "is_zero")]
     pub exposure: f64,
     /// Rendered frames only: probability per frame that a dark object
     /// covers part of the image (10–40% of its width), 0–1.
+    #[serde(skip_serializing_if = "is_zero")]
     pub occlusion: f64,
+}
+
+// The image faults are left out of written worlds while off, so worlds
+// written before they existed read back byte for byte.
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 /// Mean time between tag-loss bursts, s.

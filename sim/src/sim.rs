@@ -14,6 +14,7 @@ use canopy_port::{
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::cell::{OnceCell, RefCell};
 use std::collections::VecDeque;
 
 /// How far the base must back off a wall before a new contact counts, m.
@@ -208,10 +209,76 @@ pub struct Sim {
 }
 
 /// A detector fed with rendered frames, and the renderer's buffers.
+///
+/// Frames are captured on the streams' schedules (seq, stamp, pose and the
+/// items then on the shelves) but rendered and detected only when a leaf
+/// first reads them: most frames of a mission are never looked at, and a
+/// frame read later shows exactly what the camera saw at its stamp.
 struct PixelPath {
+    work: RefCell<PixelWork>,
+    signs: Option<Capture>,
+    objects: Option<Capture>,
+    sign_out: OnceCell<Stamped<Vec<Detection>>>,
+    object_out: OnceCell<Stamped<Vec<Detection>>>,
+}
+
+struct PixelWork {
     detector: Box<dyn FrameDetector>,
     renderer: Renderer,
     frame: Frame,
+    rng: ChaCha8Rng,
+    /// Frames rendered and detected so far.
+    frames: u64,
+}
+
+/// What a camera saw at a frame's stamp.
+struct Capture {
+    seq: u64,
+    stamp: f64,
+    pose: Pose2D,
+    objects: Vec<Object>,
+}
+
+impl PixelPath {
+    fn get<'a>(
+        &'a self,
+        cell: &'a OnceCell<Stamped<Vec<Detection>>>,
+        cap: &Capture,
+        world: &World,
+        cfg: &SimConfig,
+        object: bool,
+    ) -> &'a Stamped<Vec<Detection>> {
+        cell.get_or_init(|| {
+            let mut w = self.work.borrow_mut();
+            let w = &mut *w;
+            let cam = if object {
+                &cfg.sensors.object_camera
+            } else {
+                &cfg.sensors.sign_camera
+            };
+            w.renderer.render(
+                world,
+                &cap.objects,
+                cap.pose,
+                cam,
+                object,
+                &cfg.faults,
+                &mut w.rng,
+                &mut w.frame,
+            );
+            w.frames += 1;
+            let data = if object {
+                w.detector.object_frame(&w.frame)
+            } else {
+                w.detector.sign_frame(&w.frame)
+            };
+            Stamped {
+                seq: cap.seq,
+                stamp: cap.stamp,
+                data,
+            }
+        })
+    }
 }
 
 impl Sim {
@@ -326,12 +393,27 @@ impl Sim {
     /// ([`crate::camera::Renderer`]) and handed to `detector`; the image
     /// faults apply. The current frames are replaced at once.
     pub fn set_frame_detector(&mut self, detector: Box<dyn FrameDetector>) {
+        let rng = self.rng.camera.clone();
         self.pixels = Some(PixelPath {
-            detector,
-            renderer: Renderer::new(),
-            frame: Frame::default(),
+            work: RefCell::new(PixelWork {
+                detector,
+                renderer: Renderer::new(),
+                frame: Frame::default(),
+                rng,
+                frames: 0,
+            }),
+            signs: None,
+            objects: None,
+            sign_out: OnceCell::new(),
+            object_out: OnceCell::new(),
         });
         self.set_pose(self.truth.pose);
+    }
+
+    /// Camera frames rendered and run through the detector so far (the
+    /// pixel path renders a frame only when a leaf reads it).
+    pub fn frames_detected(&self) -> u64 {
+        self.pixels.as_ref().map_or(0, |p| p.work.borrow().frames)
     }
 
     /// Whether detections come from rendered frames.
@@ -578,17 +660,13 @@ impl Sim {
                 msg.seq = n;
                 msg.stamp = t;
                 if let Some(px) = &mut self.pixels {
-                    px.renderer.render(
-                        &self.world,
-                        &self.objects,
+                    px.signs = Some(Capture {
+                        seq: n,
+                        stamp: t,
                         pose,
-                        &s.sign_camera,
-                        false,
-                        &self.cfg.faults,
-                        &mut self.rng.camera,
-                        &mut px.frame,
-                    );
-                    msg.data = px.detector.sign_frame(&px.frame);
+                        objects: self.objects.clone(),
+                    });
+                    px.sign_out = OnceCell::new();
                 } else {
                     sensors::detect_signs(
                         &self.world,
@@ -609,17 +687,13 @@ impl Sim {
             msg.seq = n;
             msg.stamp = t;
             if let Some(px) = &mut self.pixels {
-                px.renderer.render(
-                    &self.world,
-                    &self.objects,
+                px.objects = Some(Capture {
+                    seq: n,
+                    stamp: t,
                     pose,
-                    &s.object_camera,
-                    true,
-                    &self.cfg.faults,
-                    &mut self.rng.camera,
-                    &mut px.frame,
-                );
-                msg.data = px.detector.object_frame(&px.frame);
+                    objects: self.objects.clone(),
+                });
+                px.object_out = OnceCell::new();
             } else {
                 sensors::detect_objects(
                     &self.objects,
@@ -720,7 +794,13 @@ impl Robot for Sim {
     }
 
     fn sign_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
-        self.signs.as_ref()
+        match &self.pixels {
+            None => self.signs.as_ref(),
+            Some(px) => {
+                let cap = px.signs.as_ref()?;
+                Some(px.get(&px.sign_out, cap, &self.world, &self.cfg, false))
+            }
+        }
     }
 
     fn object_camera(&self) -> CameraInfo {
@@ -728,7 +808,13 @@ impl Robot for Sim {
     }
 
     fn object_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
-        self.objdets.as_ref()
+        match &self.pixels {
+            None => self.objdets.as_ref(),
+            Some(px) => {
+                let cap = px.objects.as_ref()?;
+                Some(px.get(&px.object_out, cap, &self.world, &self.cfg, true))
+            }
+        }
     }
 
     /// Non-finite components are read as 0 (a bad command stops that axis).

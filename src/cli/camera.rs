@@ -76,7 +76,9 @@ pub fn parse_pose(s: &str) -> Result<Pose2D, String> {
             y: *y,
             yaw: d.to_radians(),
         }),
-        _ => Err(format!("--pose `{s}`: expected three finite numbers X,Y,HEADING_DEG")),
+        _ => Err(format!(
+            "--pose `{s}`: expected three finite numbers X,Y,HEADING_DEG"
+        )),
     }
 }
 
@@ -127,7 +129,9 @@ pub fn run(cmd: Cmd) -> ExitCode {
             .iter()
             .map(|d| (d * 1000.0).round().clamp(0.0, 65535.0) as u16)
             .collect();
-        let Some(di) = image::ImageBuffer::<image::Luma<u16>, _>::from_raw(frame.width, frame.height, mm) else {
+        let Some(di) =
+            image::ImageBuffer::<image::Luma<u16>, _>::from_raw(frame.width, frame.height, mm)
+        else {
             return bad("the depth frame has the wrong size");
         };
         if let Err(e) = di.save_with_format(dp, image::ImageFormat::Png) {

@@ -149,8 +149,12 @@ fn annotate_path(out: &Path, image: &Path, many: bool) -> PathBuf {
     if !many {
         return out.to_path_buf();
     }
-    let stem = out.file_stem().map_or("annotated".into(), |s| s.to_string_lossy().into_owned());
-    let img = image.file_stem().map_or("image".into(), |s| s.to_string_lossy().into_owned());
+    let stem = out
+        .file_stem()
+        .map_or("annotated".into(), |s| s.to_string_lossy().into_owned());
+    let img = image
+        .file_stem()
+        .map_or("image".into(), |s| s.to_string_lossy().into_owned());
     out.with_file_name(format!("{stem}_{img}.png"))
 }
 

@@ -44,7 +44,12 @@ pub fn median_depth(depth: &DepthFrame<'_>, b: &BBox, scratch: &mut Vec<f32>) ->
     scratch.clear();
     for y in y0..y1 {
         let row = &depth.data[y * depth.width as usize..(y + 1) * depth.width as usize];
-        scratch.extend(row[x0..x1].iter().copied().filter(|d| d.is_finite() && *d > 0.0));
+        scratch.extend(
+            row[x0..x1]
+                .iter()
+                .copied()
+                .filter(|d| d.is_finite() && *d > 0.0),
+        );
     }
     if scratch.is_empty() {
         return None;
@@ -74,17 +79,40 @@ mod tests {
             }
         }
         d[4 * 10 + 4] = 0.0;
-        let f = DepthFrame { width: 10, height: 10, data: &d };
-        let b = BBox { x1: 1.0, y1: 1.0, x2: 9.0, y2: 9.0 };
+        let f = DepthFrame {
+            width: 10,
+            height: 10,
+            data: &d,
+        };
+        let b = BBox {
+            x1: 1.0,
+            y1: 1.0,
+            x2: 9.0,
+            y2: 9.0,
+        };
         let mut s = Vec::new();
         assert_eq!(median_depth(&f, &b, &mut s), Some(0.5));
-        let k = Intrinsics { fx: 100.0, fy: 100.0, cx: 5.0, cy: 5.0 };
+        let k = Intrinsics {
+            fx: 100.0,
+            fy: 100.0,
+            cx: 5.0,
+            cy: 5.0,
+        };
         assert_eq!(back_project(&b, 0.5, &k), [0.0, 0.0, 0.5]);
-        let b2 = BBox { x1: 5.0, y1: 3.0, x2: 9.0, y2: 9.0 };
+        let b2 = BBox {
+            x1: 5.0,
+            y1: 3.0,
+            x2: 9.0,
+            y2: 9.0,
+        };
         let p = back_project(&b2, 2.0, &k);
         assert!((p[0] - 0.04).abs() < 1e-12 && (p[1] - 0.02).abs() < 1e-12);
         let empty = vec![0.0f32; 100];
-        let f = DepthFrame { width: 10, height: 10, data: &empty };
+        let f = DepthFrame {
+            width: 10,
+            height: 10,
+            data: &empty,
+        };
         assert_eq!(median_depth(&f, &b, &mut s), None);
     }
 }

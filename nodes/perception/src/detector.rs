@@ -57,7 +57,9 @@ impl DetectorConfig {
             )));
         }
         if self.max_det == 0 {
-            return Err(PerceptionError::Config("max detections must be at least 1".into()));
+            return Err(PerceptionError::Config(
+                "max detections must be at least 1".into(),
+            ));
         }
         Ok(())
     }
@@ -95,7 +97,9 @@ pub struct Detector {
 
 impl std::fmt::Debug for Detector {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Detector").field("info", &self.info).finish()
+        f.debug_struct("Detector")
+            .field("info", &self.info)
+            .finish()
     }
 }
 
@@ -124,10 +128,12 @@ impl Detector {
                     path: lp.clone(),
                     message: e.to_string(),
                 })?;
-                Some(parse_labels(&text).map_err(|message| PerceptionError::Labels {
-                    path: lp.clone(),
-                    message,
-                })?)
+                Some(
+                    parse_labels(&text).map_err(|message| PerceptionError::Labels {
+                        path: lp.clone(),
+                        message,
+                    })?,
+                )
             }
         };
         runtime::init()?;
@@ -164,7 +170,9 @@ impl Detector {
             {
                 let d: &[i64] = shape;
                 match d {
-                    [b, 3, h, w] if (*b == 1 || *b == -1) && *h > 0 && *w > 0 => (*w as u32, *h as u32),
+                    [b, 3, h, w] if (*b == 1 || *b == -1) && *h > 0 && *w > 0 => {
+                        (*w as u32, *h as u32)
+                    }
                     _ => {
                         return Err(shape_err(format!(
                             "input `{}` has shape {d:?}; expected [1, 3, H, W] (RGB, fixed size)",
@@ -199,29 +207,35 @@ impl Detector {
         };
 
         let names_from;
-        let names = match labels {
-            Some(n) => {
-                names_from = format!("labels file {}", cfg.labels.as_ref().map_or(String::new(), |p| p.display().to_string()));
-                n
-            }
-            None => {
-                names_from = "metadata".into();
-                let meta = session.metadata().map_err(|e| model_err(e.to_string()))?;
-                let text = meta.custom("names").map_err(|e| model_err(e.to_string()))?;
-                match text {
-                    None => {
-                        return Err(PerceptionError::Names {
-                            path: path.to_path_buf(),
-                            message: "the model has no `names` metadata; give a labels file (--labels)".into(),
-                        })
-                    }
-                    Some(t) => parse_names(&t).map_err(|message| PerceptionError::Names {
-                        path: path.to_path_buf(),
-                        message,
-                    })?,
+        let names =
+            match labels {
+                Some(n) => {
+                    names_from = format!(
+                        "labels file {}",
+                        cfg.labels
+                            .as_ref()
+                            .map_or(String::new(), |p| p.display().to_string())
+                    );
+                    n
                 }
-            }
-        };
+                None => {
+                    names_from = "metadata".into();
+                    let meta = session.metadata().map_err(|e| model_err(e.to_string()))?;
+                    let text = meta.custom("names").map_err(|e| model_err(e.to_string()))?;
+                    match text {
+                        None => return Err(PerceptionError::Names {
+                            path: path.to_path_buf(),
+                            message:
+                                "the model has no `names` metadata; give a labels file (--labels)"
+                                    .into(),
+                        }),
+                        Some(t) => parse_names(&t).map_err(|message| PerceptionError::Names {
+                            path: path.to_path_buf(),
+                            message,
+                        })?,
+                    }
+                }
+            };
         let nc = names.len();
         let f = 4 + nc as i64;
         let (layout, anchors) = match oshape.as_slice() {
@@ -331,7 +345,8 @@ impl Detector {
                 continue;
             };
             let point = depth.and_then(|(df, k)| {
-                median_depth(df, &d.bbox, &mut self.depth_scratch).map(|z| back_project(&d.bbox, z, k))
+                median_depth(df, &d.bbox, &mut self.depth_scratch)
+                    .map(|z| back_project(&d.bbox, z, k))
             });
             out.push(Detection {
                 class,

@@ -97,9 +97,7 @@ pub fn letterbox(src: RgbFrame<'_>, dst_w: u32, dst_h: u32, out: &mut Vec<f32>) 
     // one (OpenCV: x = (dx + 0.5) * sw / nw - 0.5, clamped at the borders).
     let fx = sw as f64 / nw as f64;
     let fy = sh as f64 / nh as f64;
-    let cols: Vec<(usize, usize, f32)> = (0..nw as usize)
-        .map(|dx| tap(dx, fx, sw))
-        .collect();
+    let cols: Vec<(usize, usize, f32)> = (0..nw as usize).map(|dx| tap(dx, fx, sw)).collect();
     const K: f32 = 1.0 / 255.0;
     for dy in 0..(nh as usize).min(dh.saturating_sub(py)) {
         let (y0, y1, wy) = tap(dy, fy, sh);

@@ -46,7 +46,12 @@ pub fn parse_names(text: &str) -> Result<Vec<String>, String> {
         match p.peek() {
             Some(b',') => p.i += 1,
             Some(c) if c == close => {}
-            _ => return Err(format!("expected `,` or `{}` at byte {}", close as char, p.i)),
+            _ => {
+                return Err(format!(
+                    "expected `,` or `{}` at byte {}",
+                    close as char, p.i
+                ))
+            }
         }
     }
     p.ws();
@@ -216,7 +221,10 @@ mod tests {
     fn paper_spellings_map() {
         assert_eq!(class_of("Direction-Left"), Some(DetClass::Left));
         assert_eq!(class_of("Pickup point"), Some(DetClass::Pickup));
-        assert_eq!(class_of("Convenience store"), Some(DetClass::ConvenienceStore));
+        assert_eq!(
+            class_of("Convenience store"),
+            Some(DetClass::ConvenienceStore)
+        );
         assert_eq!(class_of("hot_coffee"), Some(DetClass::HotCoffee));
         assert_eq!(class_of("Negative"), None);
         assert_eq!(class_of("Cup"), None);

@@ -122,10 +122,8 @@ pub fn init() -> Result<PathBuf, PerceptionError> {
             )),
         }
     });
-    r.clone().map_err(|reason| PerceptionError::RuntimeMissing {
-        path: None,
-        reason,
-    })
+    r.clone()
+        .map_err(|reason| PerceptionError::RuntimeMissing { path: None, reason })
 }
 
 /// Opens the library and checks its entry point and version.
@@ -139,8 +137,8 @@ fn probe(path: &Path) -> Result<(), PerceptionError> {
     let lib = unsafe { libloading::Library::new(path) }.map_err(|e| err(e.to_string()))?;
     type Base = unsafe extern "C" fn() -> *const ort::sys::OrtApiBase;
     // SAFETY: the symbol's type is the ONNX Runtime C API's.
-    let get: libloading::Symbol<Base> =
-        unsafe { lib.get(b"OrtGetApiBase") }.map_err(|_| err("not an ONNX Runtime library (no OrtGetApiBase)".into()))?;
+    let get: libloading::Symbol<Base> = unsafe { lib.get(b"OrtGetApiBase") }
+        .map_err(|_| err("not an ONNX Runtime library (no OrtGetApiBase)".into()))?;
     // SAFETY: OrtGetApiBase takes no arguments and returns a static table.
     let base = unsafe { get() };
     if base.is_null() {
@@ -150,7 +148,11 @@ fn probe(path: &Path) -> Result<(), PerceptionError> {
     let v = unsafe { std::ffi::CStr::from_ptr(((*base).GetVersionString)()) }
         .to_string_lossy()
         .into_owned();
-    let minor = v.split('.').nth(1).and_then(|m| m.parse::<u32>().ok()).unwrap_or(0);
+    let minor = v
+        .split('.')
+        .nth(1)
+        .and_then(|m| m.parse::<u32>().ok())
+        .unwrap_or(0);
     if minor < ort::MINOR_VERSION {
         return Err(err(format!(
             "version {v} is older than the 1.{} this build needs",

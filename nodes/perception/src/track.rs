@@ -66,9 +66,9 @@ impl Tracker {
 
 fn distance(a: &Detection, b: &Detection) -> Option<f64> {
     match (a.point, b.point) {
-        (Some(p), Some(q)) => Some(
-            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt(),
-        ),
+        (Some(p), Some(q)) => {
+            Some(((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt())
+        }
         (None, None) => None,
         _ => None,
     }
@@ -96,7 +96,10 @@ mod tests {
         t.update(&mut a);
         assert_eq!((a[0].track_id, a[1].track_id), (Some(1), Some(2)));
         // Both moved 1 cm, listed in the other order: ids follow.
-        let mut b = vec![det(DetClass::Hamburger, 0.11), det(DetClass::Hamburger, 0.01)];
+        let mut b = vec![
+            det(DetClass::Hamburger, 0.11),
+            det(DetClass::Hamburger, 0.01),
+        ];
         t.update(&mut b);
         assert_eq!((b[0].track_id, b[1].track_id), (Some(2), Some(1)));
         // A jump beyond max_step is a new object; another class never matches.

@@ -38,7 +38,9 @@ fn close(a: BBox, b: [f64; 4]) {
 /// under the 0.25 threshold; anchor 4 is `cafe` (0.7 beats pickup's 0.3).
 fn check_const(det: &mut Detector) {
     let img = vec![0u8; 640 * 640 * 3];
-    let d = det.detect_raw(RgbFrame::new(640, 640, &img).unwrap()).unwrap();
+    let d = det
+        .detect_raw(RgbFrame::new(640, 640, &img).unwrap())
+        .unwrap();
     let got: Vec<(usize, f32)> = d.raw.iter().map(|r| (r.class, r.confidence)).collect();
     assert_eq!(got, vec![(0, 0.9), (1, 0.8), (4, 0.7)]);
     close(d.raw[0].bbox, [80.0, 190.0, 120.0, 210.0]);
@@ -47,7 +49,9 @@ fn check_const(det: &mut Detector) {
     // A 1280x720 frame is letterboxed at 0.5 with 140 px above: boxes map
     // back x2, minus the padding; the cafe box is clipped at the bottom.
     let img = vec![0u8; 1280 * 720 * 3];
-    let d = det.detect_raw(RgbFrame::new(1280, 720, &img).unwrap()).unwrap();
+    let d = det
+        .detect_raw(RgbFrame::new(1280, 720, &img).unwrap())
+        .unwrap();
     assert_eq!(d.letterbox.pad_y, 140.0);
     close(d.raw[0].bbox, [160.0, 100.0, 240.0, 140.0]);
     close(d.raw[2].bbox, [576.0, 688.0, 704.0, 720.0]);
@@ -121,23 +125,39 @@ fn bad_models_are_clear_errors() {
     let e = err("not_a_model.onnx");
     assert!(e.contains("not a loadable ONNX model"), "{e}");
     let e = err("bad_output.onnx");
-    assert!(e.contains("[1, 7, 8]") && e.contains("[1, 18, N] or [1, N, 18]"), "{e}");
+    assert!(
+        e.contains("[1, 7, 8]") && e.contains("[1, 18, N] or [1, N, 18]"),
+        "{e}"
+    );
     let e = err("bad_input.onnx");
     assert!(e.contains("expected [1, 3, H, W]"), "{e}");
     let e = err("const_nonames.onnx");
-    assert!(e.contains("no `names` metadata") && e.contains("--labels"), "{e}");
+    assert!(
+        e.contains("no `names` metadata") && e.contains("--labels"),
+        "{e}"
+    );
     let e = err("const_fewnames.onnx");
-    assert!(e.contains("lack classes") && e.contains("left, right, straight"), "{e}");
+    assert!(
+        e.contains("lack classes") && e.contains("left, right, straight"),
+        "{e}"
+    );
     let cfg = DetectorConfig {
         labels: Some(models().join("missing_labels.txt")),
         ..DetectorConfig::default()
     };
-    let e = Detector::load(&models().join("const.onnx"), cfg).unwrap_err().to_string();
-    assert!(e.contains("labels file") && e.contains("missing_labels.txt"), "{e}");
+    let e = Detector::load(&models().join("const.onnx"), cfg)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("labels file") && e.contains("missing_labels.txt"),
+        "{e}"
+    );
     let cfg = DetectorConfig {
         conf: 1.5,
         ..DetectorConfig::default()
     };
-    let e = Detector::load(&models().join("const.onnx"), cfg).unwrap_err().to_string();
+    let e = Detector::load(&models().join("const.onnx"), cfg)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("confidence threshold"), "{e}");
 }
