@@ -11,6 +11,9 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
+# onnxruntime, numpy, onnx (PyPI) and the test models; exports ORT_DYLIB_PATH.
+source scripts/setup/perception.sh
+
 echo "==> cargo fmt --check"
 cargo fmt --all --check
 echo "==> cargo clippy"

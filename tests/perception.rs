@@ -70,7 +70,10 @@ fn score(expected: &[Detection], found: &[Detection], tol_px: f64) -> (usize, us
 
 #[test]
 fn the_glyph_model_reads_rendered_signboards_at_known_poses() {
-    let world = builtin_world().unwrap();
+    // Boards only: store fronts (half hidden by shelves) are not signboards.
+    let mut world = builtin_world().unwrap();
+    world.stores.clear();
+    world.objects.clear();
     let mut ideal = Sim::new(world.clone(), SimConfig::ideal(&world));
     let mut det = detector();
     let (mut matched, mut total, mut errs) = (0, 0, Vec::new());
@@ -93,13 +96,22 @@ fn the_glyph_model_reads_rendered_signboards_at_known_poses() {
                     .unwrap_or_default()
                     .into_iter()
                     .filter(|d| d.class.is_direction() || d.class.is_poi())
-                    // Store fronts partly hidden by shelves are not boards.
-                    .filter(|d| d.bbox.x2 - d.bbox.x1 < 120.0)
                     .collect();
                 let cam = ideal.config().sensors.sign_camera.clone();
                 let frame = ideal.render(&cam, false);
                 let found = detect(&mut det, &frame, false);
                 let (m, t, e) = score(&expected, &found, 4.0);
+                if m < t && std::env::var_os("CANOPY_DEBUG_MISSES").is_some() {
+                    eprintln!(
+                        "{} d={dist} off={off_deg}: expected {:?}\n  found {:?}",
+                        b.name,
+                        expected
+                            .iter()
+                            .map(|d| (d.class, d.bbox))
+                            .collect::<Vec<_>>(),
+                        found.iter().map(|d| (d.class, d.bbox)).collect::<Vec<_>>()
+                    );
+                }
                 matched += m;
                 total += t;
                 errs.extend(e);

@@ -4,16 +4,18 @@
 usage: make_models.py OUT_DIR
 
 - glyph.onnx: a YOLO11-layout detector whose weights are computed, not
-  trained. It finds the simulator's colour-keyed glyphs (every class is
-  painted in its own saturated hue, its pictogram in a darker shade of the
-  same hue): per-pixel hue classification, then for cells every 4 px the
-  first and last pixel of that class along the cell's row and column (max
-  pooling over coordinate-weighted edge maps), so a box is exact for a
-  rectangle even beside another of the same class. A coarse level (4x
-  pooled) covers big glyphs. Input images [1,3,640,640], output output0
-  [1,18,27200] (cx, cy, w, h in input pixels, then 14 class scores), and
-  ultralytics' metadata (names, imgsz, stride, task).
-- glyph_t.onnx: the same with the output transposed, [1,27200,18].
+  trained. It finds the simulator's hue-keyed glyphs (every class painted
+  in its own saturated hue, its pictogram in a darker shade of the same
+  hue): per-pixel hue quantisation on the rows and columns through cell
+  centres every 4 px, then along that row and column the first and last
+  pixel of the run of the centre's class (max pooling of
+  coordinate-weighted run starts/ends), so a box is exact for a rectangle
+  even beside another of its class. A coarse level on the 4-px samples
+  (cells every 16 px, runs up to 192 px each way) covers big glyphs.
+  Input images [1,3,384,640] (ultralytics' rectangular imgsz=(384, 640)),
+  output output0 [1,18,16320] (cx, cy, w, h in input pixels, then 14
+  class scores), and ultralytics' metadata (names, imgsz, stride, task).
+- glyph_t.onnx: the same with the output transposed, [1,16320,18].
 - const_*.onnx: tiny models whose output is a constant (decoding and NMS
   unit tests), one per layout, plus models with broken shapes or metadata.
 
@@ -199,7 +201,13 @@ def boxes(g, lab_c, xr, yr, scale, score, min_px):
     nc = len(NAMES)
     codes = np.array([i + 1 if n in PALETTE else -1 for i, n in enumerate(NAMES)], np.float32)
     onehot = g.op("Cast", [g.op("Equal", [lab_c, g.const(codes.reshape(1, nc, 1, 1))])], to=TensorProto.FLOAT)
-    scores = g.op("Mul", [onehot, g.op("Mul", [valid, g.f(score)])])
+    # Among the cells of one glyph the biggest box scores highest, so NMS
+    # keeps the full extent of a glyph seen at an angle (a trapezoid whose
+    # top rows are short): score + 0.1 * A / (A + 400), A the box area.
+    area = g.op("Mul", [w, h])
+    bonus = g.op("Mul", [g.op("Div", [area, g.op("Add", [area, g.f(400.0)])]), g.f(0.1)])
+    conf = g.op("Add", [bonus, g.f(score)])
+    scores = g.op("Mul", [onehot, g.op("Mul", [valid, conf])])
     both = g.op("Concat", [box, scores], axis=1)  # [1,4+nc,a,b]
     return g.op("Reshape", [both, g.i64([1, 4 + nc, -1])])
 
@@ -213,14 +221,14 @@ def glyph_model(path, transposed, hh=384, ww=640):
     centre = g.slice(rows, 3, off, ww, st)  # [1,1,hh/4,ww/4]
     fine = boxes(g, centre,
                  runs_1d(g, rows, 3, ww, st, off, 32),
-                 runs_1d(g, cols, 2, hh, st, off, 32), 1.0, 0.9, 2.5)
+                 runs_1d(g, cols, 2, hh, st, off, 32), 1.0, 0.85, 2.5)
     # Coarse level on the 4-px label samples: cells every 16 px, runs up to
     # 192 px each way, boxes to 4 px.
     a, b = hh // st, ww // st
     ccentre = g.slice(g.slice(centre, 2, off, a, st), 3, off, b, st)
     coarse_x = runs_1d(g, g.slice(centre, 2, off, a, st), 3, b, st, off, 48)
     coarse_y = runs_1d(g, g.slice(centre, 3, off, b, st), 2, a, st, off, 48)
-    coarse = boxes(g, ccentre, coarse_x, coarse_y, 4.0, 0.8, 12.0)
+    coarse = boxes(g, ccentre, coarse_x, coarse_y, 4.0, 0.75, 12.0)
     out = g.op("Concat", [fine, coarse], axis=2)
     nanch = (hh // 4) * (ww // 4) + (hh // 16) * (ww // 16)
     nc = len(NAMES)

@@ -7,6 +7,12 @@
 set -euo pipefail
 _canopy_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 _canopy_py="${PYTHON:-python3}"
+if ! command -v "$_canopy_py" >/dev/null 2>&1 || ! "$_canopy_py" -m pip --version >/dev/null 2>&1; then
+    if ! "$_canopy_py" -c 'import numpy, onnx, onnxruntime' >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+        echo "==> apt-get install python3 python3-pip" >&2
+        apt-get update -qq >&2 && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3 python3-pip >&2
+    fi
+fi
 if ! "$_canopy_py" -c 'import numpy, onnx, onnxruntime' >/dev/null 2>&1; then
     echo "==> pip install numpy onnx onnxruntime" >&2
     "$_canopy_py" -m pip install --quiet --disable-pip-version-check numpy onnx onnxruntime >&2 \
