@@ -57,6 +57,8 @@ fn noisy(seed: u64) -> SimConfig {
         odom_drift: 0.02,
         grasp_fail: 0.1,
         stuck: 1.0,
+        // The image faults act on rendered frames only (the pixel path).
+        ..Faults::default()
     };
     cfg
 }
