@@ -252,7 +252,7 @@ def glyph_model(path, transposed, hh=384, ww=640):
     onnx.save(model, path)
 
 
-def const_model(path, out, in_shape, names, out_dtype=TensorProto.FLOAT, meta=True):
+def const_model(path, out, in_shape, names, out_dtype=TensorProto.FLOAT, meta=True, dynamic=False):
     """A model whose output0 is `out` whatever the input (input x 0 + c)."""
     g = G()
     c = g.const(out.astype(np.float32))
@@ -263,10 +263,13 @@ def const_model(path, out, in_shape, names, out_dtype=TensorProto.FLOAT, meta=Tr
     if out_dtype != TensorProto.FLOAT:
         y = g.op("Cast", [y], to=out_dtype)
     g.nodes.append(helper.make_node("Identity", [y], ["output0"]))
+    # A dynamic export (ultralytics dynamic=True) declares symbolic sizes.
+    decl_in = [1, 3, "height", "width"] if dynamic else in_shape
+    decl_out = [1, out.shape[1], "anchors"] if dynamic else list(out.shape)
     graph = helper.make_graph(
         g.nodes, "canopy_const",
-        [helper.make_tensor_value_info("images", TensorProto.FLOAT, in_shape)],
-        [helper.make_tensor_value_info("output0", out_dtype, list(out.shape))],
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, decl_in)],
+        [helper.make_tensor_value_info("output0", out_dtype, decl_out)],
         initializer=g.inits,
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", OPSET)],
@@ -315,6 +318,7 @@ def main():
     out = const_output(8)
     const_model(os.path.join(d, "const.onnx"), out, [1, 3, 640, 640], NAMES)
     const_model(os.path.join(d, "const_t.onnx"), out.transpose(0, 2, 1).copy(), [1, 3, 640, 640], NAMES)
+    const_model(os.path.join(d, "const_dynamic.onnx"), out, [1, 3, 640, 640], NAMES, dynamic=True)
     # No names metadata: the labels file must supply them.
     const_model(os.path.join(d, "const_nonames.onnx"), out, [1, 3, 640, 640], NAMES, meta=False)
     # Names lacking the classes the trees need (only two classes).

@@ -75,7 +75,7 @@ pub struct ModelInfo {
     pub height: u32,
     pub output: String,
     pub layout: Layout,
-    /// Anchors per frame.
+    /// Anchors per frame (0: dynamic, known per frame).
     pub anchors: usize,
     /// The model's class names, index = class channel.
     pub names: Vec<String>,
@@ -83,6 +83,22 @@ pub struct ModelInfo {
     pub classes: Vec<Option<DetClass>>,
     /// Where the names came from (`metadata` or the labels file).
     pub names_from: String,
+}
+
+/// ultralytics' `imgsz` metadata, `[h, w]` (or one number), as (h, w).
+fn parse_imgsz(t: &str) -> Option<(u32, u32)> {
+    let v: Vec<u32> = t
+        .trim()
+        .trim_start_matches('[')
+        .trim_end_matches(']')
+        .split(',')
+        .map(|p| p.trim().parse().ok())
+        .collect::<Option<_>>()?;
+    match v.as_slice() {
+        [s] if *s > 0 => Some((*s, *s)),
+        [h, w] if *h > 0 && *w > 0 => Some((*h, *w)),
+        _ => None,
+    }
 }
 
 /// A loaded YOLO11 detector.
@@ -173,6 +189,26 @@ impl Detector {
                     [b, 3, h, w] if (*b == 1 || *b == -1) && *h > 0 && *w > 0 => {
                         (*w as u32, *h as u32)
                     }
+                    // A dynamic export: the size it was exported at.
+                    [b, 3, h, w] if (*b == 1 || *b == -1) && (*h <= 0 || *w <= 0) => {
+                        let meta = session.metadata().map_err(|e| model_err(e.to_string()))?;
+                        let sz = meta
+                            .custom("imgsz")
+                            .map_err(|e| model_err(e.to_string()))?
+                            .and_then(|t| parse_imgsz(&t));
+                        match sz {
+                            Some((mh, mw)) => (
+                                if *w > 0 { *w as u32 } else { mw },
+                                if *h > 0 { *h as u32 } else { mh },
+                            ),
+                            None => {
+                                return Err(shape_err(format!(
+                                    "input `{}` has dynamic shape {d:?} and no `imgsz` metadata to size it",
+                                    inp.name
+                                )))
+                            }
+                        }
+                    }
                     _ => {
                         return Err(shape_err(format!(
                             "input `{}` has shape {d:?}; expected [1, 3, H, W] (RGB, fixed size)",
@@ -239,8 +275,8 @@ impl Detector {
         let nc = names.len();
         let f = 4 + nc as i64;
         let (layout, anchors) = match oshape.as_slice() {
-            [1 | -1, a, n] if *a == f && *n > 0 && *n != f => (Layout::FieldsFirst, *n),
-            [1 | -1, n, a] if *a == f && *n > 0 => (Layout::AnchorsFirst, *n),
+            [1 | -1, a, n] if *a == f && *n != f => (Layout::FieldsFirst, (*n).max(0)),
+            [1 | -1, n, a] if *a == f => (Layout::AnchorsFirst, (*n).max(0)),
             [1 | -1, a, n] if *a == f && *n == f => (Layout::FieldsFirst, *n),
             _ => {
                 return Err(shape_err(format!(
@@ -302,7 +338,6 @@ impl Detector {
         let tensor = Tensor::from_array(([1usize, 3, h as usize, w as usize], data))
             .map_err(|e| PerceptionError::Run(e.to_string()))?;
         let nc = self.info.names.len();
-        let n = self.info.anchors;
         let outputs = self
             .session
             .run(ort::inputs![self.info.input.as_str() => tensor])
@@ -310,11 +345,19 @@ impl Detector {
         let (shape, out) = outputs[0]
             .try_extract_tensor::<f32>()
             .map_err(|e| PerceptionError::Run(e.to_string()))?;
-        if out.len() != (4 + nc) * n {
+        let dims: &[i64] = shape;
+        let n = match (self.info.layout, dims) {
+            (Layout::FieldsFirst, [1, a, n]) if *a as usize == 4 + nc => *n as usize,
+            (Layout::AnchorsFirst, [1, n, a]) if *a as usize == 4 + nc => *n as usize,
+            _ => usize::MAX,
+        };
+        if n == usize::MAX
+            || (self.info.anchors > 0 && n != self.info.anchors)
+            || out.len() != (4 + nc) * n
+        {
             return Err(PerceptionError::Run(format!(
-                "output has shape {:?}, not the {} values the model declared",
-                &**shape,
-                (4 + nc) * n
+                "output has shape {dims:?}, not the layout the model declared ({:?}, {} anchors)",
+                self.info.layout, self.info.anchors
             )));
         }
         decode(out, self.info.layout, nc, n, self.cfg.conf, &mut self.raw);

@@ -73,6 +73,13 @@ fn both_layouts_decode_the_same() {
 }
 
 #[test]
+fn a_dynamic_export_is_sized_by_its_imgsz_metadata() {
+    let mut d = load("const_dynamic.onnx").unwrap();
+    assert_eq!((d.info().width, d.info().height), (640, 640));
+    check_const(&mut d);
+}
+
+#[test]
 fn thresholds_are_settings() {
     let cfg = DetectorConfig {
         conf: 0.1,
