@@ -77,6 +77,7 @@ fn the_glyph_model_reads_rendered_signboards_at_known_poses() {
     let mut ideal = Sim::new(world.clone(), SimConfig::ideal(&world));
     let mut det = detector();
     let (mut matched, mut total, mut errs) = (0, 0, Vec::new());
+    let (mut found_n, mut spurious) = (0, 0);
     let boards = world.boards.clone();
     for b in &boards {
         let normal = Vec2::from_angle(b.read_heading + std::f64::consts::PI);
@@ -101,7 +102,18 @@ fn the_glyph_model_reads_rendered_signboards_at_known_poses() {
                 let frame = ideal.render(&cam, false);
                 let found = detect(&mut det, &frame, false);
                 let (m, t, e) = score(&expected, &found, 4.0);
-                if m < t && std::env::var_os("CANOPY_DEBUG_MISSES").is_some() {
+                // Found boxes that match no expected one (duplicates,
+                // fragments); boxes under 8 px (boards beyond the synthetic
+                // detector's 2.5 m range, which it does not report) are left out.
+                let big: Vec<Detection> = found
+                    .iter()
+                    .filter(|d| (d.bbox.x2 - d.bbox.x1).min(d.bbox.y2 - d.bbox.y1) >= 8.0)
+                    .copied()
+                    .collect();
+                let (ok, n, _) = score(&big, &expected, 4.0);
+                found_n += n;
+                spurious += n - ok;
+                if (m < t || ok < n) && std::env::var_os("CANOPY_DEBUG_MISSES").is_some() {
                     eprintln!(
                         "{} d={dist} off={off_deg}: expected {:?}\n  found {:?}",
                         b.name,
@@ -121,12 +133,15 @@ fn the_glyph_model_reads_rendered_signboards_at_known_poses() {
     let recall = matched as f64 / total as f64;
     let mean = errs.iter().sum::<f64>() / errs.len().max(1) as f64;
     let max = errs.iter().cloned().fold(0.0, f64::max);
+    let precision = 1.0 - spurious as f64 / found_n.max(1) as f64;
     println!(
-        "signboard glyphs: recall {matched}/{total} = {recall:.3}, centre error mean {mean:.2} px, max {max:.2} px"
+        "signboard glyphs: recall {matched}/{total} = {recall:.3}, precision {:.3} ({spurious} of {found_n} boxes match nothing), centre error mean {mean:.2} px, max {max:.2} px",
+        precision
     );
     assert!(total > 100, "too few expected glyphs: {total}");
     assert!(recall >= 0.95, "recall {recall:.3}");
     assert!(mean <= 1.5, "mean centre error {mean:.2} px");
+    assert!(precision >= 0.95, "precision {precision:.3}");
 }
 
 #[test]

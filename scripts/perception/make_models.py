@@ -179,9 +179,10 @@ def labels(g, x):
     return g.op("Mul", [lab, g.op("Cast", [ok], to=TensorProto.FLOAT)])
 
 
-def boxes(g, lab_c, xr, yr, scale, score, min_px):
+def boxes(g, lab_c, xr, yr, scale, score, min_px, cell_y):
     """One level's output [1,4+nc,n]: `lab_c` the label at the cell
-    centres [1,1,a,b], `xr`/`yr` the runs through them."""
+    centres [1,1,a,b], `xr`/`yr` the runs through them, `cell_y` the cell
+    centres' y in input pixels [a]."""
     (x_first, x_last, fx), (y_first, y_last, fy) = xr, yr
     sc = g.f(scale)
     x1 = g.op("Mul", [x_first, sc])
@@ -195,6 +196,17 @@ def boxes(g, lab_c, xr, yr, scale, score, min_px):
         g.op("Cast", [g.op("Greater", [h, g.f(min_px)])], to=TensorProto.FLOAT),
     ])
     valid = g.op("Mul", [g.op("Mul", [fx, fy]), big_enough])
+    # A row near the top or bottom of a glyph seen at an angle (its top and
+    # bottom edges slant) crosses only part of it: cells must lie
+    # 1 + 0.2 * max(h - 8, 0) px inside the vertical run (never on its
+    # first or last row).
+    cy_c = g.const(np.asarray(cell_y, np.float32).reshape(1, 1, -1, 1))
+    margin = g.op("Add", [g.op("Mul", [g.op("Relu", [g.op("Sub", [h, g.f(8.0)])]), g.f(0.2)]), g.f(1.0)])
+    inside = g.op("Mul", [
+        g.op("Cast", [g.op("Not", [g.op("Less", [g.op("Sub", [cy_c, y1]), margin])])], to=TensorProto.FLOAT),
+        g.op("Cast", [g.op("Not", [g.op("Less", [g.op("Sub", [y2, cy_c]), margin])])], to=TensorProto.FLOAT),
+    ])
+    valid = g.op("Mul", [valid, inside])
     cx = g.op("Mul", [g.op("Add", [x1, x2]), g.f(0.5)])
     cy = g.op("Mul", [g.op("Add", [y1, y2]), g.f(0.5)])
     box = g.op("Concat", [cx, cy, w, h], axis=1)  # [1,4,a,b]
@@ -221,14 +233,16 @@ def glyph_model(path, transposed, hh=384, ww=640):
     centre = g.slice(rows, 3, off, ww, st)  # [1,1,hh/4,ww/4]
     fine = boxes(g, centre,
                  runs_1d(g, rows, 3, ww, st, off, 32),
-                 runs_1d(g, cols, 2, hh, st, off, 32), 1.0, 0.85, 2.5)
+                 runs_1d(g, cols, 2, hh, st, off, 32), 1.0, 0.85, 2.5,
+                 [off + st * i + 0.5 for i in range(hh // st)])
     # Coarse level on the 4-px label samples: cells every 16 px, runs up to
     # 192 px each way, boxes to 4 px.
     a, b = hh // st, ww // st
     ccentre = g.slice(g.slice(centre, 2, off, a, st), 3, off, b, st)
     coarse_x = runs_1d(g, g.slice(centre, 2, off, a, st), 3, b, st, off, 48)
     coarse_y = runs_1d(g, g.slice(centre, 3, off, b, st), 2, a, st, off, 48)
-    coarse = boxes(g, ccentre, coarse_x, coarse_y, 4.0, 0.75, 12.0)
+    coarse = boxes(g, ccentre, coarse_x, coarse_y, 4.0, 0.75, 12.0,
+                   [4.0 * (off + st * i) + 2.0 for i in range(a // st)])
     out = g.op("Concat", [fine, coarse], axis=2)
     nanch = (hh // 4) * (ww // 4) + (hh // 16) * (ww // 16)
     nc = len(NAMES)
