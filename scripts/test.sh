@@ -16,6 +16,9 @@ echo "==> setup: check-jsonschema (schema tests)"
 export PATH="$HOME/.local/bin:$PATH"
 bash scripts/setup/jsonschema.sh
 
+# onnxruntime, numpy, onnx (PyPI) and the test models; exports ORT_DYLIB_PATH.
+source scripts/setup/perception.sh
+
 echo "==> cargo fmt --check"
 cargo fmt --all --check
 echo "==> cargo clippy"

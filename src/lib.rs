@@ -7,4 +7,5 @@
 pub mod cli;
 pub mod eval;
 pub mod mission;
+pub mod pixels;
 pub mod shipped;

@@ -2,6 +2,7 @@
 //! produced at their own rates, a gripper, faults, and the ground truth kept
 //! apart from what the robot sees. Implements [`canopy_port::Robot`].
 
+use crate::camera::{Frame, FrameDetector, Renderer};
 use crate::config::{RobotConfig, SensorConfig};
 use crate::faults::{Faults, STUCK_WINDOW, TAG_BURST_MEAN_GAP};
 use crate::geom::{wrap_angle, Obb, Segment, Vec2};
@@ -13,6 +14,7 @@ use canopy_port::{
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::cell::{OnceCell, RefCell};
 use std::collections::VecDeque;
 
 /// How far the base must back off a wall before a new contact counts, m.
@@ -145,6 +147,7 @@ struct Rngs {
     odom: ChaCha8Rng,
     grasp: ChaCha8Rng,
     faults: ChaCha8Rng,
+    camera: ChaCha8Rng,
 }
 
 impl Rngs {
@@ -161,6 +164,7 @@ impl Rngs {
             odom: mk(4),
             grasp: mk(5),
             faults: mk(6),
+            camera: mk(7),
         }
     }
 }
@@ -204,6 +208,82 @@ pub struct Sim {
     caster: sensors::CostmapCaster,
     /// `boards_seen[i]`: board `i` was in the sign camera's view once.
     boards_seen: Vec<bool>,
+    /// The pixel path: rendered frames through a detector instead of the
+    /// synthetic boxes (`None`: the default, fast path).
+    pixels: Option<PixelPath>,
+}
+
+/// A detector fed with rendered frames, and the renderer's buffers.
+///
+/// Frames are captured on the streams' schedules (seq, stamp, pose and the
+/// items then on the shelves) but rendered and detected only when a leaf
+/// first reads them: most frames of a mission are never looked at, and a
+/// frame read later shows exactly what the camera saw at its stamp.
+struct PixelPath {
+    work: RefCell<PixelWork>,
+    signs: Option<Capture>,
+    objects: Option<Capture>,
+    sign_out: OnceCell<Stamped<Vec<Detection>>>,
+    object_out: OnceCell<Stamped<Vec<Detection>>>,
+}
+
+struct PixelWork {
+    detector: Box<dyn FrameDetector>,
+    renderer: Renderer,
+    frame: Frame,
+    rng: ChaCha8Rng,
+    /// Frames rendered and detected so far.
+    frames: u64,
+}
+
+/// What a camera saw at a frame's stamp.
+struct Capture {
+    seq: u64,
+    stamp: f64,
+    pose: Pose2D,
+    objects: Vec<Object>,
+}
+
+impl PixelPath {
+    fn get<'a>(
+        &'a self,
+        cell: &'a OnceCell<Stamped<Vec<Detection>>>,
+        cap: &Capture,
+        world: &World,
+        cfg: &SimConfig,
+        object: bool,
+    ) -> &'a Stamped<Vec<Detection>> {
+        cell.get_or_init(|| {
+            let mut w = self.work.borrow_mut();
+            let w = &mut *w;
+            let cam = if object {
+                &cfg.sensors.object_camera
+            } else {
+                &cfg.sensors.sign_camera
+            };
+            w.renderer.render(
+                world,
+                &cap.objects,
+                cap.pose,
+                cam,
+                object,
+                &cfg.faults,
+                &mut w.rng,
+                &mut w.frame,
+            );
+            w.frames += 1;
+            let data = if object {
+                w.detector.object_frame(&w.frame)
+            } else {
+                w.detector.sign_frame(&w.frame)
+            };
+            Stamped {
+                seq: cap.seq,
+                stamp: cap.stamp,
+                data,
+            }
+        })
+    }
 }
 
 impl Sim {
@@ -269,6 +349,7 @@ impl Sim {
             orders: VecDeque::new(),
             near: Vec::with_capacity(world.segments.len()),
             caster: sensors::CostmapCaster::new(&cfg.sensors.costmap),
+            pixels: None,
             world,
             cfg,
         };
@@ -319,6 +400,58 @@ impl Sim {
     /// Items still on the shelves.
     pub fn objects(&self) -> &[Object] {
         &self.objects
+    }
+
+    /// Switches the sign and object detections to the pixel path: from
+    /// now on every frame of those streams is rendered
+    /// ([`crate::camera::Renderer`]) and handed to `detector`; the image
+    /// faults apply. The current frames are replaced at once.
+    pub fn set_frame_detector(&mut self, detector: Box<dyn FrameDetector>) {
+        let rng = self.rng.camera.clone();
+        self.pixels = Some(PixelPath {
+            work: RefCell::new(PixelWork {
+                detector,
+                renderer: Renderer::new(),
+                frame: Frame::default(),
+                rng,
+                frames: 0,
+            }),
+            signs: None,
+            objects: None,
+            sign_out: OnceCell::new(),
+            object_out: OnceCell::new(),
+        });
+        self.set_pose(self.truth.pose);
+    }
+
+    /// Camera frames rendered and run through the detector so far (the
+    /// pixel path renders a frame only when a leaf reads it).
+    pub fn frames_detected(&self) -> u64 {
+        self.pixels.as_ref().map_or(0, |p| p.work.borrow().frames)
+    }
+
+    /// Whether detections come from rendered frames.
+    pub fn uses_pixels(&self) -> bool {
+        self.pixels.is_some()
+    }
+
+    /// Renders camera `cfg` at the robot's true pose (with depth when
+    /// `with_depth`), image faults included; the simulator's own streams
+    /// are untouched.
+    pub fn render(&mut self, cfg: &crate::config::CameraConfig, with_depth: bool) -> Frame {
+        let mut out = Frame::default();
+        let mut r = Renderer::new();
+        r.render(
+            &self.world,
+            &self.objects,
+            self.truth.pose,
+            cfg,
+            with_depth,
+            &self.cfg.faults,
+            &mut self.rng.camera,
+            &mut out,
+        );
+        out
     }
 
     /// Queues an order text for [`Robot::take_order_text`].
@@ -540,15 +673,25 @@ impl Sim {
                 let msg = self.signs.get_or_insert_with(Stamped::default);
                 msg.seq = n;
                 msg.stamp = t;
-                sensors::detect_signs(
-                    &self.world,
-                    &self.near,
-                    &cam,
-                    &s.signs,
-                    &self.cfg.faults,
-                    &mut self.rng.signs,
-                    &mut msg.data,
-                );
+                if let Some(px) = &mut self.pixels {
+                    px.signs = Some(Capture {
+                        seq: n,
+                        stamp: t,
+                        pose,
+                        objects: self.objects.clone(),
+                    });
+                    px.sign_out = OnceCell::new();
+                } else {
+                    sensors::detect_signs(
+                        &self.world,
+                        &self.near,
+                        &cam,
+                        &s.signs,
+                        &self.cfg.faults,
+                        &mut self.rng.signs,
+                        &mut msg.data,
+                    );
+                }
                 for (i, b) in self.world.boards.iter().enumerate() {
                     if !self.boards_seen[i]
                         && sensors::board_in_view(&self.near, &cam, &s.signs, b).is_some()
@@ -565,15 +708,25 @@ impl Sim {
             let msg = self.objdets.get_or_insert_with(Stamped::default);
             msg.seq = n;
             msg.stamp = t;
-            sensors::detect_objects(
-                &self.objects,
-                &self.near,
-                &cam,
-                &s.objects,
-                &self.cfg.faults,
-                &mut self.rng.objects,
-                &mut msg.data,
-            );
+            if let Some(px) = &mut self.pixels {
+                px.objects = Some(Capture {
+                    seq: n,
+                    stamp: t,
+                    pose,
+                    objects: self.objects.clone(),
+                });
+                px.object_out = OnceCell::new();
+            } else {
+                sensors::detect_objects(
+                    &self.objects,
+                    &self.near,
+                    &cam,
+                    &s.objects,
+                    &self.cfg.faults,
+                    &mut self.rng.objects,
+                    &mut msg.data,
+                );
+            }
         }
     }
 
@@ -663,7 +816,13 @@ impl Robot for Sim {
     }
 
     fn sign_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
-        self.signs.as_ref()
+        match &self.pixels {
+            None => self.signs.as_ref(),
+            Some(px) => {
+                let cap = px.signs.as_ref()?;
+                Some(px.get(&px.sign_out, cap, &self.world, &self.cfg, false))
+            }
+        }
     }
 
     fn object_camera(&self) -> CameraInfo {
@@ -671,7 +830,13 @@ impl Robot for Sim {
     }
 
     fn object_detections(&self) -> Option<&Stamped<Vec<Detection>>> {
-        self.objdets.as_ref()
+        match &self.pixels {
+            None => self.objdets.as_ref(),
+            Some(px) => {
+                let cap = px.objects.as_ref()?;
+                Some(px.get(&px.object_out, cap, &self.world, &self.cfg, true))
+            }
+        }
     }
 
     /// Non-finite components are read as 0 (a bad command stops that axis).

@@ -3,9 +3,11 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+pub mod camera;
 pub mod check;
 pub mod color;
 pub mod decide;
+pub mod detect;
 pub mod eval;
 pub mod extra;
 pub mod nodes_cmd;
@@ -63,6 +65,10 @@ pub enum Command {
     Eval(eval::Cmd),
     /// canopy on ROS 1: run a tree as a node, or the simulator as a node.
     Ros1(ros1::Cmd),
+    /// Run a YOLO11 ONNX detector on images (PNG/JPEG).
+    Detect(detect::Cmd),
+    /// Render a simulated camera image from a pose.
+    Camera(camera::Cmd),
 }
 
 pub fn dispatch(cli: Cli) -> ExitCode {
@@ -86,6 +92,8 @@ pub fn dispatch(cli: Cli) -> ExitCode {
         Some(Command::View(c)) => picture::view(c),
         Some(Command::Eval(c)) => eval::run(c),
         Some(Command::Ros1(c)) => ros1::run(c),
+        Some(Command::Detect(c)) => detect::run(c),
+        Some(Command::Camera(c)) => camera::run(c),
     }
 }
 

@@ -148,6 +148,7 @@ impl Sweep {
             map: None,
             max_time: self.max_time,
             set: Vec::new(),
+            perception: None,
         }
     }
 }

@@ -68,6 +68,44 @@ pub struct MissionConfig {
     /// Parameter overrides, `PATH.PARAM=VALUE`, in the order given (`--set`;
     /// see `canopy_runtime::loader::overrides`).
     pub set: Vec<String>,
+    /// `--perception onnx`: detections from rendered frames through this
+    /// model; `None` (the default) keeps the synthetic boxes.
+    pub perception: Option<PerceptionSpec>,
+}
+
+/// The pixel path's model and thresholds (docs/perception.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PerceptionSpec {
+    /// A YOLO11 ONNX detect model.
+    pub model: PathBuf,
+    /// Class names instead of the model's `names` metadata.
+    pub labels: Option<PathBuf>,
+    /// Confidence threshold.
+    pub conf: f32,
+    /// NMS IoU threshold.
+    pub iou: f64,
+}
+
+impl PerceptionSpec {
+    fn to_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "model": self.model.display().to_string(),
+            "labels": self.labels.as_ref().map(|p| p.display().to_string()),
+            "conf": self.conf,
+            "iou": self.iou,
+        })
+    }
+
+    fn from_json(v: &serde_json::Value) -> Result<PerceptionSpec, String> {
+        let bad = || format!("the trace header's config has a bad `perception`: {v}");
+        let model = v.get("model").and_then(|x| x.as_str()).ok_or_else(bad)?;
+        Ok(PerceptionSpec {
+            model: PathBuf::from(model),
+            labels: v.get("labels").and_then(|x| x.as_str()).map(PathBuf::from),
+            conf: v.get("conf").and_then(|x| x.as_f64()).ok_or_else(bad)? as f32,
+            iou: v.get("iou").and_then(|x| x.as_f64()).ok_or_else(bad)?,
+        })
+    }
 }
 
 impl Default for MissionConfig {
@@ -84,6 +122,7 @@ impl Default for MissionConfig {
             map: None,
             max_time: DEFAULT_MAX_TIME,
             set: Vec::new(),
+            perception: None,
         }
     }
 }
@@ -106,6 +145,10 @@ impl MissionConfig {
         // Only when given, so traces of runs without overrides keep their header.
         if let (false, Some(o)) = (self.set.is_empty(), v.as_object_mut()) {
             o.insert("set".into(), serde_json::json!(self.set));
+        }
+        // Only pixel-path runs carry the key: default traces are unchanged.
+        if let (Some(p), Some(o)) = (&self.perception, v.as_object_mut()) {
+            o.insert("perception".into(), p.to_json());
         }
         v
     }
@@ -182,6 +225,10 @@ impl MissionConfig {
             map: s("map").map(PathBuf::from),
             max_time,
             set,
+            perception: match obj.get("perception") {
+                None | Some(serde_json::Value::Null) => None,
+                Some(p) => Some(PerceptionSpec::from_json(p)?),
+            },
         })
     }
 }
