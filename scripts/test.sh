@@ -11,6 +11,9 @@ if ! command -v cargo >/dev/null 2>&1; then
 fi
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
+echo "==> setup: local LLM (llama-server + Gemma 3 270M, cached)"
+bash scripts/setup/llm.sh
+
 echo "==> cargo fmt --check"
 cargo fmt --all --check
 echo "==> cargo clippy"

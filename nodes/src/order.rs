@@ -32,6 +32,21 @@
 //! - An order whose counts are all zero is an error ([`OrderError::Empty`]):
 //!   sending the robot straight to pickup is never the answer (original bug 8).
 //!
+//! ## How sure the parse is ([`OrderAnalysis`])
+//!
+//! The text is cut into clauses at the separators. A clause is *unclear*
+//! when it holds a word the parser did not understand (neither item,
+//! number, unit, filler nor separator: `those`, `friend`, `not`) or a
+//! quantity that never reached an item (`2 or 3 burgers`, `burgers, three
+//! of them`). The parse is **complete** when no clause is unclear: it then
+//! accounted for every word. An item's count is **certain** when every
+//! mention of it sits in a clear clause and no neighbouring unclear clause
+//! without an item of its own could be about it. For each item the
+//! analysis lists the counts the text could mean (the numbers in its
+//! clauses and in such neighbours, 1 for a bare mention, 0 where a negation
+//! is near). The LLM order parser uses this to decide where the model may
+//! differ from the rules ([`crate::llm::order`]).
+//!
 //! # The order file
 //!
 //! `{"hamburger": 3, "iced_coffee": 2, "hot_coffee": 3, "medicine": 1}`, keys
@@ -65,6 +80,84 @@ pub struct ParsedOrder {
     pub ignored: Vec<String>,
     /// Counts that exceeded 20.
     pub clamped: Vec<Clamp>,
+    /// How sure the parse is (module docs).
+    pub analysis: OrderAnalysis,
+}
+
+/// How sure a rule parse is, item by item (module docs). Arrays follow
+/// [`Item::ALL`].
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct OrderAnalysis {
+    /// Every word understood and every quantity attached to an item.
+    pub complete: bool,
+    /// Quantities that reached no item, as written.
+    pub dangling: Vec<String>,
+    /// The item is named somewhere, under any known synonym.
+    pub mentioned: [bool; 4],
+    /// Every mention of the item is in a clear clause, with no unclear
+    /// item-less clause beside it.
+    pub certain: [bool; 4],
+    /// Counts the text could mean for the item, ascending (empty when the
+    /// item is never mentioned).
+    pub supported: [Vec<u32>; 4],
+}
+
+impl OrderAnalysis {
+    /// Whether the text supports `n` of `item`.
+    pub fn supports(&self, item: Item, n: u32) -> bool {
+        self.supported[item_index(item)].contains(&n)
+    }
+
+    /// Whether the rule count of `item` is certain.
+    pub fn is_certain(&self, item: Item) -> bool {
+        self.certain[item_index(item)]
+    }
+
+    /// Whether the text names `item`.
+    pub fn is_mentioned(&self, item: Item) -> bool {
+        self.mentioned[item_index(item)]
+    }
+}
+
+fn item_index(item: Item) -> usize {
+    Item::ALL.iter().position(|&x| x == item).unwrap_or(0)
+}
+
+/// Words that negate what is near them: they make a rule count uncertain
+/// and let 0 be what the text means.
+fn is_negation(w: &str) -> bool {
+    matches!(
+        w,
+        "not"
+            | "no"
+            | "none"
+            | "zero"
+            | "don"
+            | "dont"
+            | "t"
+            | "without"
+            | "except"
+            | "cancel"
+            | "skip"
+            | "instead"
+            | "never"
+            | "nothing"
+            | "forget"
+            | "nor"
+            | "neither"
+            | "minus"
+            | "remove"
+            | "drop"
+    )
+}
+
+/// One clause of the text (between separators), for the analysis.
+#[derive(Default)]
+struct Clause {
+    unclear: bool,
+    negated: bool,
+    items: Vec<usize>,
+    numbers: Vec<u64>,
 }
 
 /// Errors of order text and order files.
@@ -414,15 +507,35 @@ fn postfix_count(tokens: &[String], i: usize) -> Option<(u64, usize)> {
 }
 
 /// Parses a natural-language order with the built-in rules (module docs).
+/// An order naming nothing is an error ([`OrderError::Empty`]).
 pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
+    let parsed = analyse_order_text(text);
+    if parsed.order.is_complete() {
+        return Err(OrderError::Empty {
+            unknown: parsed.unknown,
+        });
+    }
+    Ok(parsed)
+}
+
+/// [`parse_order_text`] without the emptiness check: the counts (all zero
+/// when nothing is named) and the [`OrderAnalysis`].
+pub fn analyse_order_text(text: &str) -> ParsedOrder {
     let tokens = tokenize(text);
     let mut sums = [0u64; 4];
     let mut unknown = Vec::new();
     let mut ignored = Vec::new();
-    let mut pending: Option<u64> = None;
+    let mut dangling = Vec::new();
+    let mut clauses = vec![Clause::default()];
+    // The pending quantity and the token it was written as.
+    let mut pending: Option<(u64, String)> = None;
     let mut i = 0;
     while i < tokens.len() {
         let w = tokens[i].as_str();
+        let clause = clauses.len() - 1;
+        if is_negation(w) {
+            clauses[clause].negated = true;
+        }
         if let Some((what, span)) = item_at(&tokens, i) {
             let item = match what {
                 Ok(item) => item,
@@ -438,26 +551,39 @@ pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
                     }
                 }
             };
-            let idx = Item::ALL.iter().position(|&x| x == item).unwrap_or(0);
+            let idx = item_index(item);
             i += span;
             let count = match pending.take() {
-                Some(n) => n,
+                Some((n, _)) => n,
                 // A count written after the item ("hamburger: 3", "meds x2"),
                 // unless it starts the next mention ("burger 2 coffees").
                 None => match postfix_count(&tokens, i) {
                     Some((n, used)) => {
                         i += used;
+                        clauses[clause].numbers.push(n);
                         n
                     }
                     None => 1,
                 },
             };
+            clauses[clause].items.push(idx);
             sums[idx] = sums[idx].saturating_add(count);
             continue;
         }
+        let mut set_pending = |n: u64, written: String, clauses: &mut Vec<Clause>| {
+            if let Some((_, old)) = pending.replace((n, written)) {
+                dangling.push(old);
+                clauses[clause].unclear = true;
+            }
+            clauses[clause].numbers.push(n);
+        };
         if w.chars().all(|c| c.is_ascii_digit()) {
             // Saturate absurd digit strings; the clamp reports them.
-            pending = Some(w.parse::<u64>().unwrap_or(u64::MAX));
+            set_pending(
+                w.parse::<u64>().unwrap_or(u64::MAX),
+                w.to_owned(),
+                &mut clauses,
+            );
         } else if let Some(n) = number_word(w) {
             // `twenty one`: a tens word followed by a unit word.
             let unit = tokens
@@ -466,7 +592,7 @@ pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
                 .filter(|&u| (1..=9).contains(&u));
             match (tens_word(w), unit) {
                 (Some(t), Some(u)) if t < 100 => {
-                    pending = Some(t + u);
+                    set_pending(t + u, format!("{w} {}", tokens[i + 1]), &mut clauses);
                     i += 1;
                 }
                 _ => {
@@ -476,22 +602,34 @@ pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
                         Some("couple" | "pair" | "dozen")
                     );
                     if !(multiplier_follows && matches!(w, "a" | "an")) {
-                        pending = Some(n);
+                        set_pending(n, w.to_owned(), &mut clauses);
                     }
                 }
             }
         } else if is_separator(w) {
-            pending = None;
+            if let Some((_, old)) = pending.take() {
+                dangling.push(old);
+                clauses[clause].unclear = true;
+            }
+            clauses.push(Clause::default());
         } else if is_unit_or_adjective(w) {
             // Keeps the pending quantity: "two cups of iced coffee".
         } else if is_filler(w) {
             // No content; a pending quantity survives ("two please burgers").
         } else if pending.take().is_some() {
+            clauses[clause].unclear = true;
             unknown.push(w.to_string());
         } else {
+            clauses[clause].unclear = true;
             ignored.push(w.to_string());
         }
         i += 1;
+    }
+    if let Some((_, old)) = pending.take() {
+        dangling.push(old);
+        if let Some(c) = clauses.last_mut() {
+            c.unclear = true;
+        }
     }
     let mut order = Order::default();
     let mut clamped = Vec::new();
@@ -502,15 +640,73 @@ pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
         }
         *order.get_mut(item) = n.min(u64::from(MAX_COUNT)) as u32;
     }
-    if order.is_complete() {
-        return Err(OrderError::Empty { unknown });
-    }
-    Ok(ParsedOrder {
+    let analysis = analyse(&clauses, &order, dangling);
+    ParsedOrder {
         order,
         unknown,
         ignored,
         clamped,
-    })
+        analysis,
+    }
+}
+
+/// The per-item analysis from the clauses (module docs).
+fn analyse(clauses: &[Clause], order: &Order, dangling: Vec<String>) -> OrderAnalysis {
+    let mut a = OrderAnalysis {
+        complete: clauses.iter().all(|c| !c.unclear),
+        dangling,
+        certain: [true; 4],
+        ..OrderAnalysis::default()
+    };
+    let clamp = |n: u64| n.min(u64::from(MAX_COUNT)) as u32;
+    // An unclear clause without items may be about a neighbour's items
+    // (skipping empty clauses, such as the one between "," and "and").
+    let neighbours = |k: usize| -> Vec<usize> {
+        let mut out = Vec::new();
+        let before = (0..k)
+            .rev()
+            .find(|&j| !clauses[j].items.is_empty() || clauses[j].unclear);
+        let after =
+            (k + 1..clauses.len()).find(|&j| !clauses[j].items.is_empty() || clauses[j].unclear);
+        for j in [before, after].into_iter().flatten() {
+            if clauses[j].items.is_empty() && clauses[j].unclear {
+                out.push(j);
+            }
+        }
+        out
+    };
+    for (k, c) in clauses.iter().enumerate() {
+        let near = neighbours(k);
+        for &idx in &c.items {
+            a.mentioned[idx] = true;
+            let mut unclear = c.unclear;
+            let mut negated = c.negated;
+            let sup = &mut a.supported[idx];
+            sup.push(1);
+            sup.extend(c.numbers.iter().map(|&n| clamp(n)));
+            for &j in &near {
+                unclear = true;
+                negated |= clauses[j].negated;
+                sup.extend(clauses[j].numbers.iter().map(|&n| clamp(n)));
+            }
+            if negated {
+                sup.push(0);
+            }
+            if unclear {
+                a.certain[idx] = false;
+            }
+        }
+    }
+    for (idx, &item) in Item::ALL.iter().enumerate() {
+        if !a.mentioned[idx] {
+            // Never named: 0 is certain.
+            continue;
+        }
+        a.supported[idx].push(order.get(item));
+        a.supported[idx].sort_unstable();
+        a.supported[idx].dedup();
+    }
+    a
 }
 
 /// Parses the order file's JSON; `path` names the source in errors.

@@ -53,7 +53,14 @@ fn run(svc: &LlmServices) -> Vec<bool> {
             facts: HistoryFacts::default(),
             pose: None,
         };
-        let out = policy.decide_blocking(&input, 1.0);
+        // As a leaf does: start, then poll until ready.
+        let mut pending = policy.start(&input, 1.0);
+        let out = loop {
+            if let std::task::Poll::Ready(o) = pending.poll() {
+                break o;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        };
         let d = out.decision.unwrap();
         validate(&d.action, &input.junction, &input.order).unwrap();
         fell_back.push(out.fault.is_some());

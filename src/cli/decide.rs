@@ -8,13 +8,14 @@
 
 use canopy_nodes::domain::Order;
 use canopy_nodes::history::{self, HistoryFacts};
-use canopy_nodes::llm::{LlmConfig, LlmLog, LlmServices, LlmSettings};
+use canopy_nodes::llm::{LlmConfig, LlmLog, LlmPolicy, LlmServices, LlmSettings};
 use canopy_nodes::order::{order_from_json_str, parse_order_text, read_order_file};
-use canopy_nodes::policy::{self, DecisionInput, Policy};
+use canopy_nodes::policy::{self, Decision, DecisionInput, Policy};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::task::Poll;
 
 /// Print the decision a policy makes at one junction.
 #[derive(Args, Debug)]
@@ -63,17 +64,50 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
 }
 
+/// A policy this command can run.
+enum Chosen {
+    Sync(Box<dyn Policy + Send>),
+    /// `llm` with an endpoint: started, then polled here (off any tick).
+    Llm(LlmPolicy),
+}
+
+impl Chosen {
+    fn name(&self) -> &str {
+        match self {
+            Chosen::Sync(p) => p.name(),
+            Chosen::Llm(_) => "llm",
+        }
+    }
+
+    fn decide(&mut self, input: &DecisionInput) -> Result<Decision, String> {
+        match self {
+            Chosen::Sync(p) => p.decide(input).map_err(|e| e.to_string()),
+            Chosen::Llm(p) => {
+                let mut pending = p.start(input, 0.0);
+                loop {
+                    if let Poll::Ready(o) = pending.poll() {
+                        return o.decision.map_err(|e| e.to_string());
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(5));
+                }
+            }
+        }
+    }
+}
+
 /// Builds the named policy. New policies add an arm here.
-fn make_policy(name: &str, cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
+fn make_policy(name: &str, cmd: &Cmd) -> Result<Chosen, String> {
     if name == "llm" {
         return make_llm_policy(cmd);
     }
-    policy::builtin(name).ok_or_else(|| format!("unknown policy {name:?} (available: rule, llm)"))
+    policy::builtin(name)
+        .map(Chosen::Sync)
+        .ok_or_else(|| format!("unknown policy {name:?} (available: rule, llm)"))
 }
 
 /// `--policy llm`: the endpoint from the flags over the environment; none
 /// configured → the rule policy, with a note on stderr.
-fn make_llm_policy(cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
+fn make_llm_policy(cmd: &Cmd) -> Result<Chosen, String> {
     let settings = LlmSettings {
         url: cmd.llm_url.clone(),
         model: cmd.llm_model.clone(),
@@ -83,11 +117,13 @@ fn make_llm_policy(cmd: &Cmd) -> Result<Box<dyn Policy + Send>, String> {
         Some(cfg) => LlmServices::new(Some(cfg), LlmLog::memory()).map_err(|e| e.to_string())?,
         None => {
             eprintln!("note: {}", LlmServices::offline().describe());
-            return policy::builtin("rule").ok_or_else(|| "the rule policy is missing".into());
+            return policy::builtin("rule")
+                .map(Chosen::Sync)
+                .ok_or_else(|| "the rule policy is missing".into());
         }
     };
     eprintln!("note: {}", services.describe());
-    Ok(Box::new(services.policy()))
+    Ok(Chosen::Llm(services.policy()))
 }
 
 fn find_junction<'m>(
@@ -178,7 +214,7 @@ fn decide(cmd: &Cmd) -> Result<String, String> {
         facts,
         pose: None,
     };
-    let d = policy.decide(&input).map_err(|e| e.to_string())?;
+    let d = policy.decide(&input)?;
     if cmd.json {
         let v = serde_json::json!({
             "direction": d.action.direction.label(),

@@ -48,6 +48,20 @@ pub struct Summary {
     pub agreement_rate: Option<f64>,
     /// Whether an LLM endpoint was configured (`--policy llm` only).
     pub llm_endpoint: bool,
+    /// Whose counts the order used: `rule` (the rule parser), `llm` (the
+    /// model's, checked against the text) or `rule+llm` (gaps filled by the
+    /// model); null for a tree without `parse_order`.
+    pub order_source: Option<String>,
+    /// Where the model's order counts were overruled, and why.
+    pub order_disagreement: Option<String>,
+    /// Decision requests whose model answer was valid and used, over all
+    /// decision requests (null without any).
+    pub llm_decision_valid_rate: Option<f64>,
+    /// Answers from structured-output (JSON Schema) requests.
+    pub llm_structured_answers: u32,
+    /// Latency per exchange, median and 95th percentile, ms.
+    pub llm_latency_p50_ms: Option<f64>,
+    pub llm_latency_p95_ms: Option<f64>,
     pub seed: u64,
     /// Fault settings in force (non-zero ones).
     pub faults: BTreeMap<&'static str, f64>,
@@ -121,6 +135,15 @@ impl Summary {
                 .collect(),
             agreement_rate: llm.agreement_rate,
             llm_endpoint: env.llm_client.is_some(),
+            order_source: llm
+                .order_source
+                .clone()
+                .or_else(|| m.parses_order.then(|| "rule".to_owned())),
+            order_disagreement: llm.order_disagreement.clone(),
+            llm_decision_valid_rate: llm.decision_valid_rate,
+            llm_structured_answers: llm.structured_answers,
+            llm_latency_p50_ms: llm.latency_p50_ms,
+            llm_latency_p95_ms: llm.latency_p95_ms,
             seed: m.config.seed,
             faults,
             failures: env.failures.clone(),
@@ -184,6 +207,12 @@ impl Summary {
             s.push_str(&format!(" (faults: {})", f.join(", ")));
         }
         s.push('\n');
+        if let Some(d) = &self.order_disagreement {
+            s.push_str(&format!(
+                "  order: the model's counts were overruled ({d}); counts from {}\n",
+                self.order_source.as_deref().unwrap_or("rule")
+            ));
+        }
         if self.policy == "llm" && !self.llm_endpoint {
             s.push_str("  no LLM endpoint configured (--llm-url or CANOPY_LLM_URL): every decision came from the rule policy fallback\n");
         }

@@ -73,7 +73,10 @@ impl Reply {
 #[derive(Clone, Debug)]
 pub struct RecordedRequest {
     pub method: String,
+    /// The request target without its query string.
     pub path: String,
+    /// The query string (without `?`), if the target had one.
+    pub query: Option<String>,
     /// Header names lower-cased, in arrival order.
     pub headers: Vec<(String, String)>,
     pub body: String,
@@ -351,7 +354,11 @@ fn read_request(reader: &mut BufReader<TcpStream>) -> Option<RecordedRequest> {
     reader.read_line(&mut line).ok()?;
     let mut parts = line.split_whitespace();
     let method = parts.next()?.to_owned();
-    let path = parts.next()?.to_owned();
+    let target = parts.next()?;
+    let (path, query) = match target.split_once('?') {
+        Some((p, q)) => (p.to_owned(), Some(q.to_owned())),
+        None => (target.to_owned(), None),
+    };
     let mut headers = Vec::new();
     loop {
         let mut h = String::new();
@@ -379,6 +386,7 @@ fn read_request(reader: &mut BufReader<TcpStream>) -> Option<RecordedRequest> {
     Some(RecordedRequest {
         method,
         path,
+        query,
         headers,
         body: String::from_utf8_lossy(&body).into_owned(),
     })

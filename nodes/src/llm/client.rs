@@ -13,13 +13,23 @@
 //! after which the outcome is a [`FaultKind::Deadline`] fault. Attempts are
 //! retried, with exponential backoff, on 429 (honouring `Retry-After` up to
 //! a cap), 5xx, timeouts and transport errors; never when the remaining
-//! time could not cover the wait.
+//! time could not cover the wait. `Retry-After` may be seconds or an
+//! HTTP date.
+//!
+//! **Structured output, detected once per client.** A request may carry a
+//! `response_format` (a JSON Schema). The first time a server answers such a
+//! request with 400, 415, 422 or 501, the client sends the same messages
+//! without it; when that succeeds it remembers that the endpoint has no
+//! structured output ([`StructuredOutput::Unsupported`]) and sends later
+//! requests in text mode directly. Callers parse both forms (see
+//! [`Exchange::structured`]).
 
 use super::config::LlmConfig;
 use super::log::{truncate, Fault, FaultKind};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::HashMap;
+use std::sync::atomic::{AtomicU8, Ordering};
 use std::sync::{Arc, Mutex};
 use std::task::Poll;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
@@ -106,6 +116,8 @@ pub struct Exchange {
     pub latency: Duration,
     /// Wall-clock start, Unix seconds.
     pub started_unix: Option<f64>,
+    /// The answer came from a request that carried `response_format`.
+    pub structured: bool,
 }
 
 impl Exchange {
@@ -118,6 +130,38 @@ impl Exchange {
             attempts: 0,
             latency: Duration::ZERO,
             started_unix: None,
+            structured: false,
+        }
+    }
+}
+
+/// What the client knows of the endpoint's structured output
+/// (`response_format` with a JSON Schema).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StructuredOutput {
+    /// Not tried yet.
+    Unknown,
+    /// A request with `response_format` was answered.
+    Supported,
+    /// The server rejected `response_format` and answered without it:
+    /// requests go in text mode.
+    Unsupported,
+}
+
+impl StructuredOutput {
+    fn from_u8(v: u8) -> StructuredOutput {
+        match v {
+            1 => StructuredOutput::Supported,
+            2 => StructuredOutput::Unsupported,
+            _ => StructuredOutput::Unknown,
+        }
+    }
+
+    fn as_u8(self) -> u8 {
+        match self {
+            StructuredOutput::Unknown => 0,
+            StructuredOutput::Supported => 1,
+            StructuredOutput::Unsupported => 2,
         }
     }
 }
@@ -147,6 +191,8 @@ pub struct LlmClient {
     http: reqwest::Client,
     rt: Option<tokio::runtime::Runtime>,
     pending: Mutex<(u64, HashMap<u64, Pending>)>,
+    /// [`StructuredOutput`] as a u8, shared with the worker's tasks.
+    structured: Arc<AtomicU8>,
 }
 
 impl std::fmt::Debug for LlmClient {
@@ -177,6 +223,7 @@ impl LlmClient {
             http,
             rt: Some(rt),
             pending: Mutex::new((0, HashMap::new())),
+            structured: Arc::new(AtomicU8::new(StructuredOutput::Unknown.as_u8())),
         })
     }
 
@@ -185,11 +232,17 @@ impl LlmClient {
         &self.cfg
     }
 
+    /// What the client learned of the endpoint's structured output.
+    pub fn structured_output(&self) -> StructuredOutput {
+        StructuredOutput::from_u8(self.structured.load(Ordering::Relaxed))
+    }
+
     /// Starts an exchange on the worker; returns at once.
     pub fn start(&self, req: ChatRequest) -> Ticket {
         let (tx, rx) = oneshot::channel();
         let cfg = self.cfg.clone();
         let http = self.http.clone();
+        let structured = self.structured.clone();
         let mut guard = lock(&self.pending);
         let (next, map) = &mut *guard;
         let id = *next;
@@ -204,7 +257,7 @@ impl LlmClient {
             return Ticket(id);
         };
         let task = rt.spawn(async move {
-            let ex = run_exchange(&http, &cfg, &req).await;
+            let ex = run_exchange(&http, &cfg, &req, &structured).await;
             let _ = tx.send(ex);
         });
         map.insert(
@@ -285,9 +338,16 @@ struct Progress {
     http_status: Option<u16>,
     raw: Option<String>,
     last_fault: Option<Fault>,
+    /// The last attempt carried `response_format`.
+    structured: bool,
 }
 
-async fn run_exchange(http: &reqwest::Client, cfg: &LlmConfig, req: &ChatRequest) -> Exchange {
+async fn run_exchange(
+    http: &reqwest::Client,
+    cfg: &LlmConfig,
+    req: &ChatRequest,
+    structured: &AtomicU8,
+) -> Exchange {
     let started_unix = SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .ok()
@@ -295,8 +355,11 @@ async fn run_exchange(http: &reqwest::Client, cfg: &LlmConfig, req: &ChatRequest
     let start = tokio::time::Instant::now();
     let deadline = start + cfg.deadline;
     let mut progress = Progress::default();
-    let result =
-        tokio::time::timeout_at(deadline, attempts(http, cfg, req, deadline, &mut progress)).await;
+    let result = tokio::time::timeout_at(
+        deadline,
+        attempts(http, cfg, req, deadline, structured, &mut progress),
+    )
+    .await;
     let content = match result {
         Ok(r) => r,
         Err(_) => Err(Fault::new(
@@ -320,6 +383,7 @@ async fn run_exchange(http: &reqwest::Client, cfg: &LlmConfig, req: &ChatRequest
         attempts: progress.attempts,
         latency: start.elapsed(),
         started_unix,
+        structured: progress.structured,
     }
 }
 
@@ -328,27 +392,56 @@ async fn attempts(
     cfg: &LlmConfig,
     req: &ChatRequest,
     deadline: tokio::time::Instant,
+    structured: &AtomicU8,
     progress: &mut Progress,
 ) -> Result<String, Fault> {
-    let body = WireRequest {
-        model: &cfg.model,
-        messages: &req.messages,
-        temperature: cfg.temperature,
-        max_tokens: req.max_tokens,
-        response_format: req.response_format.as_ref(),
-        stream: false,
+    let encode = |with_format: bool| {
+        let body = WireRequest {
+            model: &cfg.model,
+            messages: &req.messages,
+            temperature: cfg.temperature,
+            max_tokens: req.max_tokens,
+            response_format: req.response_format.as_ref().filter(|_| with_format),
+            stream: false,
+        };
+        serde_json::to_vec(&body)
+            .map_err(|e| Fault::new(FaultKind::Transport, format!("cannot encode request: {e}")))
     };
-    let body = serde_json::to_vec(&body)
-        .map_err(|e| Fault::new(FaultKind::Transport, format!("cannot encode request: {e}")))?;
+    let state = || StructuredOutput::from_u8(structured.load(Ordering::Relaxed));
+    let mut with_format = req.response_format.is_some()
+        && cfg.structured_output
+        && state() != StructuredOutput::Unsupported;
+    let mut body = encode(with_format)?;
+    // Set while the text-mode retry after a rejected `response_format` runs.
+    let mut probing = false;
     let mut attempt = 0u32;
     loop {
         progress.attempts += 1;
+        progress.structured = with_format;
         let out = attempt_once(http, cfg, &body, progress).await;
         let (fault, retry_after) = match out {
-            Ok(content) => return Ok(content),
+            Ok(content) => {
+                if with_format {
+                    structured.store(StructuredOutput::Supported.as_u8(), Ordering::Relaxed);
+                } else if probing {
+                    structured.store(StructuredOutput::Unsupported.as_u8(), Ordering::Relaxed);
+                }
+                return Ok(content);
+            }
             Err(x) => x,
         };
         progress.last_fault = Some(fault.clone());
+        if with_format
+            && rejects_format(progress.http_status)
+            && state() != StructuredOutput::Supported
+        {
+            // Perhaps the server has no structured output: the same
+            // messages in text mode, once, right away.
+            with_format = false;
+            probing = true;
+            body = encode(false)?;
+            continue;
+        }
         if !retryable(&fault, progress.http_status) || attempt >= cfg.max_retries {
             return Err(fault);
         }
@@ -363,6 +456,11 @@ async fn attempts(
         tokio::time::sleep(wait).await;
         attempt += 1;
     }
+}
+
+/// Statuses with which servers refuse a request field they do not know.
+fn rejects_format(status: Option<u16>) -> bool {
+    matches!(status, Some(400 | 415 | 422 | 501))
 }
 
 fn retryable(f: &Fault, status: Option<u16>) -> bool {
@@ -506,9 +604,21 @@ fn error_text(e: &reqwest::Error) -> String {
     }
 }
 
-/// `Retry-After` in seconds (integer or decimal). HTTP-dates are ignored
-/// (the backoff applies instead).
+/// `Retry-After` as seconds (integer or decimal) or as an HTTP date (the
+/// wait until then; zero for a date in the past). Capped at a day; the
+/// caller caps it further.
 pub(crate) fn parse_retry_after(v: &str) -> Option<Duration> {
-    let secs: f64 = v.trim().parse().ok()?;
-    (secs.is_finite() && secs >= 0.0).then(|| Duration::from_secs_f64(secs.min(86_400.0)))
+    parse_retry_after_at(v, SystemTime::now())
+}
+
+/// [`parse_retry_after`] with the current time given.
+pub fn parse_retry_after_at(v: &str, now: SystemTime) -> Option<Duration> {
+    let v = v.trim();
+    let day = Duration::from_secs(86_400);
+    if let Ok(secs) = v.parse::<f64>() {
+        return (secs.is_finite() && secs >= 0.0)
+            .then(|| Duration::from_secs_f64(secs.min(day.as_secs_f64())));
+    }
+    let at = httpdate::parse_http_date(v).ok()?;
+    Some(at.duration_since(now).unwrap_or(Duration::ZERO).min(day))
 }

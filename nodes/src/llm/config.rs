@@ -97,8 +97,11 @@ impl LlmSettings {
 /// A complete, checked configuration.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LlmConfig {
-    /// Base URL without a trailing slash (user info removed).
+    /// Base URL without a trailing slash, user info or query string.
     pub base_url: String,
+    /// The base URL's query string without `?` (e.g. `api-version=2024-06-01`
+    /// for Azure OpenAI), sent with every request.
+    pub query: Option<String>,
     pub model: String,
     pub api_key: Option<ApiKey>,
     pub temperature: f64,
@@ -164,7 +167,7 @@ impl LlmConfig {
         api_key: Option<ApiKey>,
         settings: &LlmSettings,
     ) -> Result<LlmConfig, LlmConfigError> {
-        let base_url = normalise_url(url)?;
+        let (base_url, query) = normalise_url(url)?;
         let model = model.trim().to_owned();
         if model.is_empty() {
             return Err(LlmConfigError::EmptyModel);
@@ -219,6 +222,7 @@ impl LlmConfig {
         }
         Ok(LlmConfig {
             base_url,
+            query,
             model,
             api_key,
             temperature,
@@ -235,9 +239,37 @@ impl LlmConfig {
         })
     }
 
-    /// `POST` target: `{base}/chat/completions`.
+    /// `POST` target: `{base}/chat/completions`, then the base URL's query.
     pub fn endpoint(&self) -> String {
-        format!("{}/chat/completions", self.base_url)
+        match &self.query {
+            Some(q) => format!("{}/chat/completions?{q}", self.base_url),
+            None => format!("{}/chat/completions", self.base_url),
+        }
+    }
+
+    /// [`LlmConfig::endpoint`] for logs and messages: the values of query
+    /// parameters that could hold a secret (`key`, `token`, `secret`,
+    /// `password`, `sig`, `auth` in the name) read `<redacted>`.
+    pub fn endpoint_for_log(&self) -> String {
+        let Some(q) = &self.query else {
+            return self.endpoint();
+        };
+        let shown: Vec<String> = q
+            .split('&')
+            .map(|pair| {
+                let (k, v) = pair.split_once('=').unwrap_or((pair, ""));
+                let lk = k.to_ascii_lowercase();
+                let secret = ["key", "token", "secret", "password", "sig", "auth"]
+                    .iter()
+                    .any(|w| lk.contains(w));
+                if secret && !v.is_empty() {
+                    format!("{k}=<redacted>")
+                } else {
+                    pair.to_owned()
+                }
+            })
+            .collect();
+        format!("{}/chat/completions?{}", self.base_url, shown.join("&"))
     }
 
     /// The delay before retry `attempt` (0-based): `base * 2^attempt`,
@@ -250,9 +282,10 @@ impl LlmConfig {
     }
 }
 
-/// Checks the scheme, drops user info, a trailing slash and a trailing
-/// `/chat/completions` (users paste either form).
-fn normalise_url(url: &str) -> Result<String, LlmConfigError> {
+/// Checks the scheme, drops user info, a fragment, a trailing slash and a
+/// trailing `/chat/completions` (users paste either form); keeps the query
+/// string apart (returned second) so the path can be appended before it.
+fn normalise_url(url: &str) -> Result<(String, Option<String>), LlmConfigError> {
     let trimmed = url.trim();
     let mut u = reqwest::Url::parse(trimmed).map_err(|e| LlmConfigError::BadUrl {
         url: redact_userinfo(trimmed),
@@ -273,10 +306,12 @@ fn normalise_url(url: &str) -> Result<String, LlmConfigError> {
     // User info could hold a secret; it is never needed for these APIs.
     let _ = u.set_username("");
     let _ = u.set_password(None);
+    let query = u.query().filter(|q| !q.is_empty()).map(str::to_owned);
     u.set_query(None);
     u.set_fragment(None);
     let s = u.as_str().trim_end_matches('/').to_owned();
-    Ok(s.strip_suffix("/chat/completions").unwrap_or(&s).to_owned())
+    let base = s.strip_suffix("/chat/completions").unwrap_or(&s).to_owned();
+    Ok((base, query))
 }
 
 /// `scheme://user:pass@host` → `scheme://<redacted>@host`: a URL as given

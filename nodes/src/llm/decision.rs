@@ -2,8 +2,22 @@
 //!
 //! The model answers in the paper's constrained form `<d>|||<a>` (d: 1
 //! left, 2 straight, 3 right; a: 1 convenience_store, 2 hamburger_store,
-//! 3 pharmacy, 4 cafe, 5 continue or pickup). The reply is parsed strictly
-//! — exactly one digit, `|||`, one digit, after trimming — and validated:
+//! 3 pharmacy, 4 cafe, 5 continue or pickup).
+//!
+//! **Constrained output.** Each request carries a `response_format` JSON
+//! Schema ([`decision_response_format`]): an object whose one key,
+//! `decision`, is a string from the enum of the junction's valid replies
+//! ([`valid_replies`]: every `<d>|||<a>` that passes the checks below), so
+//! a server with structured output (llama.cpp's grammar, OpenAI's strict
+//! schemas) can only produce a valid choice. A server without it is asked
+//! in text mode (the client detects that once, see
+//! [`super::client`]); the prompt lists the same valid replies either way.
+//!
+//! The reply — `{"decision": "<d>|||<a>"}` or the bare text — is parsed
+//! strictly after chat-template tokens at its ends are taken off
+//! ([`super::template`]; a reply of nothing else is a
+//! [`FaultKind::TemplateTokens`] fault): exactly one digit, `|||`, one
+//! digit. Then it is validated (whatever the server claims to enforce):
 //!
 //! - the codes are in range ([`FaultKind::InvalidCode`]);
 //! - the direction exists at the junction ([`FaultKind::InvalidDirection`]);
@@ -33,12 +47,14 @@ use super::client::{ChatMessage, ChatRequest, Exchange, LlmClient, Ticket};
 use super::log::{
     append_shared, prompt_digest, Fault, FaultKind, LlmLogRecord, Purpose, SharedLlmLog,
 };
+use super::template::{strip_template_tokens, template_only};
 use crate::domain::{Direction, NextAction, Order, Poi, StoreType, Target};
 use crate::history::HistoryFacts;
 use crate::policy::rule::{heading_direction, relative_bearing};
 use crate::policy::{
     validate, Decision, DecisionInput, InvalidAction, Policy, PolicyError, RulePolicy,
 };
+use serde_json::{json, Value};
 use std::fmt::Write as _;
 use std::sync::Arc;
 use std::task::Poll;
@@ -51,7 +67,9 @@ junctions. At each junction you choose one branch and whether to enter the \
 store signed on that branch. You never control motion: you only pick one of \
 the options offered.
 
-Answer with exactly one line `<DIRECTION>|||<STORE_ACTION>` and nothing else.
+Answer with exactly one line `<DIRECTION>|||<STORE_ACTION>` and nothing else \
+(when a JSON object is required: {\"decision\": \"<DIRECTION>|||<STORE_ACTION>\"}). \
+Choose one of the valid answers listed in the user message.
 - DIRECTION: 1 = left, 2 = straight, 3 = right. Only a direction listed as \
 available at the current junction may be chosen.
 - STORE_ACTION: 1 = enter the convenience_store, 2 = enter the \
@@ -210,6 +228,10 @@ pub fn decision_prompt(input: &DecisionInput) -> DecisionPrompt {
             recent.join(", ")
         }
     );
+    let _ = writeln!(u, "Valid answers here:");
+    for r in valid_replies(input) {
+        let _ = writeln!(u, "  {r} = {}", describe_reply(&r, input));
+    }
     let _ = write!(u, "Answer with <DIRECTION>|||<STORE_ACTION> only.");
     DecisionPrompt {
         system: DECISION_SYSTEM_PROMPT.to_owned(),
@@ -217,10 +239,105 @@ pub fn decision_prompt(input: &DecisionInput) -> DecisionPrompt {
     }
 }
 
-/// Strictly parses a reply: after trimming, exactly `<digit>|||<digit>`.
-/// Returns the direction and the action code (1..=5).
+/// Every `<d>|||<a>` that [`check_reply`] accepts at this junction with
+/// this order, direction by direction (left, straight, right), then by
+/// action code.
+pub fn valid_replies(input: &DecisionInput) -> Vec<String> {
+    let mut out = Vec::new();
+    for d in input.junction.directions() {
+        for a in 1..=5u8 {
+            let r = format!("{}|||{a}", d.code());
+            if check_reply(&r, input).is_ok() {
+                out.push(r);
+            }
+        }
+    }
+    out
+}
+
+/// `left, enter pharmacy` for `1|||3`.
+fn describe_reply(r: &str, input: &DecisionInput) -> String {
+    match check_reply(r, input) {
+        Ok(a) => match a.target {
+            Target::Store(s) => format!("{}, enter {s}", a.direction.label()),
+            Target::Pickup => format!("{}, go to pickup", a.direction.label()),
+            Target::Continue => format!("{}, continue", a.direction.label()),
+        },
+        Err(_) => "invalid".into(),
+    }
+}
+
+/// The JSON Schema of a constrained reply: `{"decision": one of replies}`.
+pub fn decision_schema(replies: &[String]) -> Value {
+    json!({
+        "type": "object",
+        "properties": { "decision": { "type": "string", "enum": replies } },
+        "required": ["decision"],
+        "additionalProperties": false
+    })
+}
+
+/// The `response_format` of a decision request; `None` when no reply is
+/// valid (then nothing is asked).
+pub fn decision_response_format(input: &DecisionInput) -> Option<Value> {
+    let replies = valid_replies(input);
+    (!replies.is_empty()).then(|| {
+        json!({
+            "type": "json_schema",
+            "json_schema": {
+                "name": "junction_decision",
+                "strict": true,
+                "schema": decision_schema(&replies)
+            }
+        })
+    })
+}
+
+/// The `<d>|||<a>` text of a reply: template tokens at the ends off, and
+/// the `decision` string of a JSON object reply.
+fn reply_text(raw: &str) -> Result<String, Fault> {
+    if template_only(raw) {
+        return Err(Fault::new(
+            FaultKind::TemplateTokens,
+            format!(
+                "only chat-template tokens: {:?}",
+                raw.trim().chars().take(64).collect::<String>()
+            ),
+        ));
+    }
+    let t = strip_template_tokens(raw);
+    if t.starts_with('{') {
+        let v: Value = serde_json::from_str(t).map_err(|e| {
+            Fault::new(
+                FaultKind::Malformed,
+                format!("reply JSON does not parse: {e}"),
+            )
+        })?;
+        let d = v
+            .as_object()
+            .filter(|o| o.len() == 1)
+            .and_then(|o| o.get("decision"))
+            .and_then(Value::as_str)
+            .ok_or_else(|| {
+                Fault::new(
+                    FaultKind::Malformed,
+                    format!(
+                        "expected {{\"decision\": \"<digit>|||<digit>\"}}, got {}",
+                        t.chars().take(64).collect::<String>()
+                    ),
+                )
+            })?;
+        return Ok(d.to_owned());
+    }
+    Ok(t.to_owned())
+}
+
+/// Strictly parses a reply: after trimming (and taking chat-template tokens
+/// off its ends; a JSON reply's `decision` string), exactly
+/// `<digit>|||<digit>`. Returns the direction and the action code (1..=5).
 pub fn parse_reply(raw: &str) -> Result<(Direction, u8), Fault> {
-    let t = raw.trim();
+    let text = reply_text(raw)?;
+    let t = text.trim();
     let b = t.as_bytes();
     let shape =
         b.len() == 5 && b[0].is_ascii_digit() && &b[1..4] == b"|||" && b[4].is_ascii_digit();
@@ -319,6 +436,22 @@ pub struct DecisionOutcome {
 
 /// The `llm` policy: asks the model, validates, falls back to `rule`.
 /// Share one [`LlmClient`] and one log between the leaves of a run.
+///
+/// It offers only the non-blocking [`LlmPolicy::start`] / poll / cancel: it
+/// is not a [`Policy`] (whose `decide` returns at once) and has no blocking
+/// call a leaf could make by mistake. A caller off the tick thread (the
+/// `canopy decide` command) polls the [`PendingDecision`] itself.
+///
+/// ```compile_fail
+/// fn needs_policy<P: canopy_nodes::policy::Policy>() {}
+/// needs_policy::<canopy_nodes::llm::LlmPolicy>();
+/// ```
+///
+/// ```compile_fail
+/// # fn f(p: &mut canopy_nodes::llm::LlmPolicy, i: &canopy_nodes::policy::DecisionInput) {
+/// let _ = p.decide_blocking(i, 0.0);
+/// # }
+/// ```
 #[derive(Debug)]
 pub struct LlmPolicy {
     client: Option<Arc<LlmClient>>,
@@ -389,7 +522,7 @@ impl LlmPolicy {
                         ChatMessage::user(p.prompt.user.clone()),
                     ],
                     max_tokens,
-                    response_format: None,
+                    response_format: decision_response_format(input),
                 }));
             }
             None => {
@@ -401,30 +534,6 @@ impl LlmPolicy {
             }
         }
         p
-    }
-
-    /// Decides synchronously, waiting (sleeping) for the exchange. For
-    /// callers off the tick thread only (the `canopy decide` command).
-    pub fn decide_blocking(&mut self, input: &DecisionInput, time_s: f64) -> DecisionOutcome {
-        let mut p = self.start(input, time_s);
-        loop {
-            if let Poll::Ready(o) = p.poll() {
-                return o;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(5));
-        }
-    }
-}
-
-impl Policy for LlmPolicy {
-    fn name(&self) -> &str {
-        "llm"
-    }
-
-    /// Blocks until the model answers or the deadline passes; use
-    /// [`LlmPolicy::start`] from a leaf.
-    fn decide(&mut self, input: &DecisionInput) -> Result<Decision, PolicyError> {
-        self.decide_blocking(input, 0.0).decision
     }
 }
 
@@ -566,7 +675,7 @@ impl PendingDecision {
     ) -> LlmLogRecord {
         let (chars, sha) = prompt_digest(&self.prompt.system, &self.prompt.user);
         let (model, endpoint) = match &self.client {
-            Some(c) => (c.config().model.clone(), c.config().endpoint()),
+            Some(c) => (c.config().model.clone(), c.config().endpoint_for_log()),
             None => (String::new(), String::new()),
         };
         LlmLogRecord {
@@ -590,6 +699,9 @@ impl PendingDecision {
             rule_answer: self.rule.as_ref().ok().map(|d| d.action.to_string()),
             answer,
             agrees,
+            structured: ex.structured,
+            order_source: None,
+            order_disagreement: None,
         }
     }
 }

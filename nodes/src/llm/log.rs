@@ -6,7 +6,7 @@
 
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -35,7 +35,12 @@ pub enum FaultKind {
     BadResponse,
     /// A chat completion with an empty `choices` array.
     EmptyChoices,
-    /// A decision reply that is not exactly `<digit>|||<digit>`.
+    /// A reply made only of chat-template tokens (`<end_of_turn>`,
+    /// `<|im_end|>user`, ...): the server's chat template does not fit the
+    /// model, or the model ended its turn at once.
+    TemplateTokens,
+    /// A decision reply that is not exactly `<digit>|||<digit>` (or the
+    /// structured `{"decision": "<digit>|||<digit>"}`).
     Malformed,
     /// A decision reply with a direction code outside 1..=3 or an action
     /// code outside 1..=5.
@@ -55,6 +60,10 @@ pub enum FaultKind {
     /// An order reply with every count zero (the original's bug 8 would
     /// send the robot straight to pickup).
     EmptyOrder,
+    /// A schema-valid order the text does not support (an item never
+    /// mentioned, a number that does not appear, or a disagreement with a
+    /// rule parse that understood every word); see [`crate::llm::order`].
+    OrderDisagreement,
     /// The overall decision deadline passed before an answer.
     Deadline,
     /// The request was cancelled (the leaf was halted).
@@ -74,6 +83,7 @@ impl FaultKind {
             FaultKind::Transport => "transport",
             FaultKind::BadResponse => "bad_response",
             FaultKind::EmptyChoices => "empty_choices",
+            FaultKind::TemplateTokens => "template_tokens",
             FaultKind::Malformed => "malformed",
             FaultKind::InvalidCode => "invalid_code",
             FaultKind::InvalidDirection => "invalid_direction",
@@ -83,6 +93,7 @@ impl FaultKind {
             FaultKind::InvalidAction => "invalid_action",
             FaultKind::SchemaInvalid => "schema_invalid",
             FaultKind::EmptyOrder => "empty_order",
+            FaultKind::OrderDisagreement => "order_disagreement",
             FaultKind::Deadline => "deadline",
             FaultKind::Cancelled => "cancelled",
         }
@@ -167,6 +178,18 @@ pub struct LlmLogRecord {
     /// The valid LLM answer equals the rule answer (false when the LLM
     /// gave no valid answer).
     pub agrees: bool,
+    /// The request that answered carried `response_format` (structured
+    /// output); false in text mode.
+    #[serde(default)]
+    pub structured: bool,
+    /// Orders only: whose counts were used, `llm` (the model's, checked
+    /// against the text), `rule` (the rule parser's) or `rule+llm` (the
+    /// rule parse with gaps filled by the model); see [`crate::llm::order`].
+    #[serde(default)]
+    pub order_source: Option<String>,
+    /// Orders only: where the model's counts were not used and why.
+    #[serde(default)]
+    pub order_disagreement: Option<String>,
 }
 
 /// The prompt's size in characters and its SHA-256 (hex). The hashed text
@@ -207,6 +230,48 @@ pub struct LlmSummary {
     pub agreements: u32,
     /// agreements / compared; null when nothing was compared.
     pub agreement_rate: Option<f64>,
+    /// Decision exchanges whose model answer was valid and used.
+    #[serde(default)]
+    pub decision_valid: u32,
+    /// Decision exchanges that sent a request (not cancelled): the
+    /// denominator of [`LlmSummary::decision_valid_rate`].
+    #[serde(default)]
+    pub decision_calls: u32,
+    /// decision_valid / decision_calls; null without decision calls.
+    #[serde(default)]
+    pub decision_valid_rate: Option<f64>,
+    /// Answers that came from structured-output (JSON Schema) requests.
+    #[serde(default)]
+    pub structured_answers: u32,
+    /// Latency of the exchanges that sent a request, median, ms.
+    #[serde(default)]
+    pub latency_p50_ms: Option<f64>,
+    /// Latency, 95th percentile (nearest rank), ms.
+    #[serde(default)]
+    pub latency_p95_ms: Option<f64>,
+    /// Whose order counts were used (the last order exchange).
+    #[serde(default)]
+    pub order_source: Option<String>,
+    /// Why the model's order counts were not used, if they were not.
+    #[serde(default)]
+    pub order_disagreement: Option<String>,
+    /// Latencies kept for the percentiles (the first [`MAX_LATENCIES`]).
+    #[serde(skip)]
+    latencies_ms: Vec<f64>,
+}
+
+/// Latencies kept for the summary's percentiles.
+pub const MAX_LATENCIES: usize = 100_000;
+
+/// The nearest-rank percentile `p` (0..=100) of `v`.
+fn percentile(v: &[f64], p: f64) -> Option<f64> {
+    if v.is_empty() {
+        return None;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let rank = ((p / 100.0) * s.len() as f64).ceil().max(1.0) as usize;
+    s.get(rank.min(s.len()) - 1).copied()
 }
 
 impl LlmSummary {
@@ -238,6 +303,28 @@ impl LlmSummary {
         }
         self.agreement_rate =
             (self.compared > 0).then(|| f64::from(self.agreements) / f64::from(self.compared));
+        if r.purpose == Purpose::Decision && r.attempts > 0 {
+            self.decision_calls += 1;
+            if r.valid && !r.fallback_used {
+                self.decision_valid += 1;
+            }
+            self.decision_valid_rate =
+                Some(f64::from(self.decision_valid) / f64::from(self.decision_calls));
+        }
+        if r.valid && r.structured {
+            self.structured_answers += 1;
+        }
+        if let (Some(ms), true) = (r.latency_ms, r.attempts > 0) {
+            if self.latencies_ms.len() < MAX_LATENCIES {
+                self.latencies_ms.push(ms);
+                self.latency_p50_ms = percentile(&self.latencies_ms, 50.0);
+                self.latency_p95_ms = percentile(&self.latencies_ms, 95.0);
+            }
+        }
+        if r.purpose == Purpose::Order && r.order_source.is_some() {
+            self.order_source = r.order_source.clone();
+            self.order_disagreement = r.order_disagreement.clone();
+        }
     }
 }
 
@@ -252,16 +339,37 @@ pub enum LlmLogError {
     },
 }
 
+/// Records kept in memory by default (the file keeps every one).
+pub const DEFAULT_MEMORY_RECORDS: usize = 256;
+
 /// The LLM log of one run: appends each record to `llm_log.jsonl` (one
 /// `write` per line, so a killed run leaves whole lines) and keeps the
-/// records and the summary in memory.
-#[derive(Debug, Default)]
+/// summary and the latest records in memory — at most
+/// [`DEFAULT_MEMORY_RECORDS`] (or the capacity given), so a long run's memory
+/// stays flat; the summary counts every record.
+#[derive(Debug)]
 pub struct LlmLog {
     file: Option<(PathBuf, File)>,
-    records: Vec<LlmLogRecord>,
+    records: VecDeque<LlmLogRecord>,
+    capacity: usize,
+    /// Records dropped from memory (still in the file, still counted).
+    dropped: u64,
     summary: LlmSummary,
     /// The first write error, kept so a failing disk does not stop the robot.
     write_error: Option<String>,
+}
+
+impl Default for LlmLog {
+    fn default() -> LlmLog {
+        LlmLog {
+            file: None,
+            records: VecDeque::new(),
+            capacity: DEFAULT_MEMORY_RECORDS,
+            dropped: 0,
+            summary: LlmSummary::default(),
+            write_error: None,
+        }
+    }
 }
 
 /// The log, shared by the order and decision leaves of a run.
@@ -289,6 +397,16 @@ impl LlmLog {
         })
     }
 
+    /// The same log keeping at most `n` records in memory (at least 1).
+    pub fn with_memory_capacity(mut self, n: usize) -> LlmLog {
+        self.capacity = n.max(1);
+        while self.records.len() > self.capacity {
+            self.records.pop_front();
+            self.dropped += 1;
+        }
+        self
+    }
+
     /// Wraps the log for sharing between leaves.
     pub fn shared(self) -> SharedLlmLog {
         Arc::new(Mutex::new(self))
@@ -311,12 +429,22 @@ impl LlmLog {
             }
         }
         self.summary.add(&record);
-        self.records.push(record);
+        if self.records.len() >= self.capacity {
+            self.records.pop_front();
+            self.dropped += 1;
+        }
+        self.records.push_back(record);
     }
 
-    /// Every record so far.
-    pub fn records(&self) -> &[LlmLogRecord] {
+    /// The latest records, oldest first (at most the memory capacity; the
+    /// file has them all).
+    pub fn records(&self) -> &VecDeque<LlmLogRecord> {
         &self.records
+    }
+
+    /// Records no longer kept in memory.
+    pub fn dropped(&self) -> u64 {
+        self.dropped
     }
 
     /// The counters so far.

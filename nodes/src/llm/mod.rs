@@ -15,6 +15,7 @@
 //! - [`services`]: one run's client + log, shared by its leaves; pacing
 //!   (`in_flight`) and the summary for the mission runner.
 //! - [`log`]: `llm_log.jsonl` records, fault kinds and the run summary.
+//! - [`template`]: chat-template tokens in replies.
 //!
 //! The model only ever chooses among discrete, validated answers; every
 //! fault falls back to the deterministic rule parser or policy, and every
@@ -58,18 +59,21 @@ pub mod decision;
 pub mod log;
 pub mod order;
 pub mod services;
+pub mod template;
 
-pub use client::{ChatMessage, ChatRequest, Exchange, LlmClient, LlmClientError, Ticket};
+pub use client::{
+    ChatMessage, ChatRequest, Exchange, LlmClient, LlmClientError, StructuredOutput, Ticket,
+};
 pub use config::{ApiKey, LlmConfig, LlmConfigError, LlmSettings};
 pub use decision::{
-    check_reply, decision_prompt, parse_reply, AnswerSource, DecisionOutcome, DecisionPrompt,
-    LlmPolicy, PendingDecision,
+    check_reply, decision_prompt, decision_response_format, decision_schema, parse_reply,
+    valid_replies, AnswerSource, DecisionOutcome, DecisionPrompt, LlmPolicy, PendingDecision,
 };
 pub use log::{
     Fault, FaultKind, LlmLog, LlmLogError, LlmLogRecord, LlmSummary, Purpose, SharedLlmLog,
 };
 pub use order::{
-    check_order_reply, order_response_format, order_schema, order_user_message, LlmOrderParser,
-    NoOrder, OrderOutcome, PendingOrder,
+    check_order_reply, order_response_format, order_schema, order_user_message, reconcile,
+    LlmOrderParser, NoOrder, OrderOutcome, OrderSource, PendingOrder, Reconciled,
 };
 pub use services::LlmServices;

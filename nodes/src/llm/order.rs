@@ -13,6 +13,27 @@
 //! all zeros. When the rule parser finds nothing either, the outcome is an
 //! error: the mission cannot start without an order.
 //!
+//! **A schema-valid answer is still checked against the text**
+//! ([`reconcile`]), item by item, with the rule parser's
+//! [`OrderAnalysis`](crate::order::OrderAnalysis):
+//!
+//! 1. the model's count equals the rule count: taken;
+//! 2. the text never names the item (under any synonym the rule parser
+//!    knows): the rule count (0) wins;
+//! 3. the rule count is certain (the words around every mention were all
+//!    understood — in a complete rule parse every count is): the rule count
+//!    wins;
+//! 4. otherwise the model fills the gap if the text supports its count (a
+//!    number near a mention, 1 for a bare mention, 0 near a negation); if
+//!    not, the rule count wins.
+//!
+//! Where the rule count wins over a different model count, the answer is a
+//! [`FaultKind::OrderDisagreement`] and the disagreement is logged
+//! (`order_disagreement`) and reported in the run summary with the
+//! `order_source`: `llm` (the model's counts, all checked), `rule+llm`
+//! (rule counts with gaps the model filled) or `rule`. A reconciled order
+//! that names nothing is no order: the mission does not start moving.
+//!
 //! **The order text is data.** It goes into the user message JSON-encoded
 //! between markers, and the system prompt says so; whatever it says, the
 //! validated result is four counts in 0..=20, so an injection can at most
@@ -24,8 +45,9 @@ use super::decision::AnswerSource;
 use super::log::{
     append_shared, prompt_digest, Fault, FaultKind, LlmLogRecord, Purpose, SharedLlmLog,
 };
+use super::template::{strip_template_tokens, template_only};
 use crate::domain::{Item, Order, MAX_COUNT};
-use crate::order::parse_order_text;
+use crate::order::{analyse_order_text, ParsedOrder};
 use serde_json::{json, Value};
 use std::sync::Arc;
 use std::task::Poll;
@@ -96,9 +118,21 @@ pub fn order_user_message(text: &str) -> String {
 }
 
 /// Validates a reply against [`order_schema`] (and rejects all zeros).
+/// Chat-template tokens at the reply's ends are taken off first; a reply of
+/// nothing else is a [`FaultKind::TemplateTokens`] fault.
 pub fn check_order_reply(raw: &str) -> Result<Order, Fault> {
     let bad = |why: String| Fault::new(FaultKind::SchemaInvalid, why);
-    let v: Value = serde_json::from_str(raw.trim()).map_err(|e| bad(format!("not JSON: {e}")))?;
+    if template_only(raw) {
+        return Err(Fault::new(
+            FaultKind::TemplateTokens,
+            format!(
+                "only chat-template tokens: {:?}",
+                raw.trim().chars().take(64).collect::<String>()
+            ),
+        ));
+    }
+    let v: Value = serde_json::from_str(strip_template_tokens(raw))
+        .map_err(|e| bad(format!("not JSON: {e}")))?;
     let obj = v
         .as_object()
         .ok_or_else(|| bad("not a JSON object".into()))?;
@@ -129,6 +163,83 @@ pub fn check_order_reply(raw: &str) -> Result<Order, Fault> {
     Ok(order)
 }
 
+/// Whose counts an order parse used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OrderSource {
+    /// The model's counts, every one checked against the text.
+    Llm,
+    /// The rule parse with some gaps filled by the model.
+    RuleAndLlm,
+    /// The rule parser's counts (the model failed or disagreed).
+    Rule,
+}
+
+impl OrderSource {
+    /// `llm`, `rule+llm` or `rule`, as in the log and the summary.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            OrderSource::Llm => "llm",
+            OrderSource::RuleAndLlm => "rule+llm",
+            OrderSource::Rule => "rule",
+        }
+    }
+}
+
+/// The model's counts checked against the text ([`reconcile`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Reconciled {
+    /// The counts to use (all zero: no order).
+    pub order: Order,
+    pub source: OrderSource,
+    /// Per item where a model count was not used: `item: model N, why`.
+    pub disagreements: Vec<String>,
+}
+
+/// Checks the model's counts against the text's rule parse, item by item
+/// (the policy in the module docs).
+pub fn reconcile(model: &Order, rule: &ParsedOrder) -> Reconciled {
+    let a = &rule.analysis;
+    let mut order = Order::default();
+    let mut disagreements = Vec::new();
+    let mut filled = false;
+    for item in Item::ALL {
+        let (m, r) = (model.get(item), rule.order.get(item));
+        let why = if m == r {
+            None
+        } else if !a.is_mentioned(item) {
+            Some("the text never names it".to_owned())
+        } else if a.is_certain(item) {
+            Some(format!("the text says {r}"))
+        } else if a.supports(item, m) {
+            None
+        } else {
+            Some(format!("no {m} near its mention; the rules read {r}"))
+        };
+        match why {
+            None => {
+                filled |= m != r;
+                *order.get_mut(item) = m;
+            }
+            Some(w) => {
+                disagreements.push(format!("{}: model {m}, {w}", item.key()));
+                *order.get_mut(item) = r;
+            }
+        }
+    }
+    let source = if disagreements.is_empty() {
+        OrderSource::Llm
+    } else if filled {
+        OrderSource::RuleAndLlm
+    } else {
+        OrderSource::Rule
+    };
+    Reconciled {
+        order,
+        source,
+        disagreements,
+    }
+}
+
 /// No order could be read, by the model or by the rules.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("no order: {rule}{}", .llm.as_ref().map(|f| format!(" (LLM: {f})")).unwrap_or_default())]
@@ -143,7 +254,12 @@ pub struct NoOrder {
 #[derive(Clone, Debug, PartialEq)]
 pub struct OrderOutcome {
     pub order: Result<Order, NoOrder>,
+    /// `Llm` when the model's counts were used unchanged.
     pub source: AnswerSource,
+    /// Whose counts were used.
+    pub order_source: OrderSource,
+    /// Where the model's counts were overruled, `; `-separated.
+    pub disagreement: Option<String>,
     pub fault: Option<Fault>,
     /// The line written to the LLM log.
     pub record: Option<LlmLogRecord>,
@@ -163,6 +279,7 @@ pub struct PendingOrder {
     log: SharedLlmLog,
     ticket: Option<Ticket>,
     rule: Result<Order, String>,
+    parsed: ParsedOrder,
     user: String,
     time_s: f64,
     done: Option<OrderOutcome>,
@@ -177,15 +294,22 @@ impl LlmOrderParser {
 
     /// Starts parsing `text`; never blocks.
     pub fn start(&self, text: &str, time_s: f64) -> PendingOrder {
-        let rule = parse_order_text(text)
-            .map(|p| p.order)
-            .map_err(|e| e.to_string());
+        let parsed = analyse_order_text(text);
+        let rule = if parsed.order.is_complete() {
+            Err(crate::order::OrderError::Empty {
+                unknown: parsed.unknown.clone(),
+            }
+            .to_string())
+        } else {
+            Ok(parsed.order)
+        };
         let user = order_user_message(text);
         let mut p = PendingOrder {
             client: self.client.clone(),
             log: self.log.clone(),
             ticket: None,
             rule,
+            parsed,
             user,
             time_s,
             done: None,
@@ -265,6 +389,7 @@ impl PendingOrder {
             false,
             None,
             Some(&f),
+            None,
         );
         append_shared(&self.log, rec);
     }
@@ -274,8 +399,33 @@ impl PendingOrder {
             Ok(text) => check_order_reply(text),
             Err(f) => Err(f.clone()),
         };
-        let (order, source, fault, parsed) = match checked {
-            Ok(o) => (Ok(o), AnswerSource::Llm, None, Some(o)),
+        let (order, source, fault, parsed, order_source, disagreement) = match checked {
+            Ok(model) => {
+                let r = reconcile(&model, &self.parsed);
+                let disagreement =
+                    (!r.disagreements.is_empty()).then(|| r.disagreements.join("; "));
+                let fault = disagreement
+                    .as_ref()
+                    .map(|d| Fault::new(FaultKind::OrderDisagreement, d.clone()));
+                let order = if r.order.is_complete() {
+                    Err(NoOrder {
+                        rule: self
+                            .rule
+                            .clone()
+                            .err()
+                            .unwrap_or_else(|| "the order names nothing".into()),
+                        llm: fault.clone(),
+                    })
+                } else {
+                    Ok(r.order)
+                };
+                let source = if r.source == OrderSource::Llm {
+                    AnswerSource::Llm
+                } else {
+                    AnswerSource::Fallback
+                };
+                (order, source, fault, Some(model), r.source, disagreement)
+            }
             Err(f) => {
                 let o = self.rule.clone().map_err(|rule| NoOrder {
                     rule,
@@ -283,21 +433,32 @@ impl PendingOrder {
                 });
                 // A schema-valid all-zero reply still parsed.
                 let parsed = (f.kind == FaultKind::EmptyOrder).then(Order::default);
-                (o, AnswerSource::Fallback, Some(f), parsed)
+                (
+                    o,
+                    AnswerSource::Fallback,
+                    Some(f),
+                    parsed,
+                    OrderSource::Rule,
+                    None,
+                )
             }
         };
         let answer = order.as_ref().ok().copied();
-        let rec = self.record(
+        let mut rec = self.record(
             &ex,
             parsed,
             source == AnswerSource::Llm,
             answer,
             fault.as_ref(),
+            Some(order_source),
         );
+        rec.order_disagreement = disagreement.clone();
         append_shared(&self.log, rec.clone());
         self.done = Some(OrderOutcome {
             order,
             source,
+            order_source,
+            disagreement,
             fault,
             record: Some(rec),
         });
@@ -310,10 +471,11 @@ impl PendingOrder {
         valid: bool,
         answer: Option<Order>,
         fault: Option<&Fault>,
+        order_source: Option<OrderSource>,
     ) -> LlmLogRecord {
         let (chars, sha) = prompt_digest(ORDER_SYSTEM_PROMPT, &self.user);
         let (model, endpoint) = match &self.client {
-            Some(c) => (c.config().model.clone(), c.config().endpoint()),
+            Some(c) => (c.config().model.clone(), c.config().endpoint_for_log()),
             None => (String::new(), String::new()),
         };
         let js = |o: &Order| serde_json::to_string(o).unwrap_or_default();
@@ -339,6 +501,9 @@ impl PendingOrder {
             rule_answer: rule.map(js),
             answer: answer.as_ref().map(js),
             agrees: valid && parsed.is_some() && parsed.as_ref() == rule,
+            structured: ex.structured,
+            order_source: order_source.map(|s| s.as_str().to_owned()),
+            order_disagreement: None,
         }
     }
 }

@@ -88,7 +88,7 @@ impl LlmServices {
             Some(c) => format!(
                 "LLM policy: model {} at {} (deadline {:.1} s; faults fall back to the rule policy)",
                 c.config().model,
-                c.config().endpoint(),
+                c.config().endpoint_for_log(),
                 c.config().deadline.as_secs_f64()
             ),
             None => "no LLM endpoint configured (--llm-url or CANOPY_LLM_URL): the rule policy and the rule order parser answer instead".to_owned(),
