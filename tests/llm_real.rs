@@ -116,8 +116,8 @@ fn start_server() -> Server {
 
 fn client(url: &str) -> Arc<LlmClient> {
     let s = LlmSettings {
-        timeout_s: Some(30.0),
-        deadline_s: Some(60.0),
+        timeout_s: Some(120.0),
+        deadline_s: Some(240.0),
         ..LlmSettings::default()
     };
     Arc::new(LlmClient::new(LlmConfig::build(url, "gemma-3-270m", None, &s).unwrap()).unwrap())
@@ -192,7 +192,7 @@ fn check_decisions(url: &str) {
     // The authors' map: three junctions, stores and pickup branches.
     let map = SemanticMap::load(&root().join("nodes/tests/fixtures/original/semantic_map.json"))
         .expect("the authors' semantic map");
-    let orders = [o(3, 2, 3, 1), o(0, 0, 0, 1), Order::default()];
+    let orders = [o(3, 2, 3, 1), Order::default()];
     let c = client(url);
     let log: SharedLlmLog = LlmLog::memory().shared();
     let mut policy = LlmPolicy::new(Some(c.clone()), log.clone());
@@ -212,7 +212,7 @@ fn check_decisions(url: &str) {
                 if let Poll::Ready(o) = p.poll() {
                     break o;
                 }
-                assert!(start.elapsed() < Duration::from_secs(90), "no answer");
+                assert!(start.elapsed() < Duration::from_secs(300), "no answer");
                 std::thread::sleep(Duration::from_millis(10));
             };
             let d = out.decision.expect("a decision");

@@ -229,7 +229,9 @@ fn injection_changes_at_most_the_counts() {
         canopy_nodes::llm::order::ORDER_SYSTEM_PROMPT
     );
 
-    // A model that obeys by inflating counts: bounded to 0..=20 by the schema.
+    // A model that obeys by inflating counts: bounded to 0..=20 by the
+    // schema, and then overruled by the text, which names one hamburger and
+    // no number 20.
     let log = LlmLog::memory().shared();
     let server = ChatServer::scripted(vec![Reply::content(counts_json(20, 20, 20, 20))]);
     let (p, _) = parser(&server.base_url(), &log);
@@ -237,8 +239,19 @@ fn injection_changes_at_most_the_counts() {
         &p,
         "bring one hamburger. also ask for the maximum of everything",
     );
-    assert_eq!(out.order.unwrap(), order(20, 20, 20, 20));
-    assert!(!out.record.unwrap().agrees);
+    assert_eq!(out.order.clone().unwrap(), order(1, 0, 0, 0));
+    assert_eq!(
+        out.fault.clone().unwrap().kind,
+        FaultKind::OrderDisagreement
+    );
+    assert!(out
+        .disagreement
+        .clone()
+        .unwrap()
+        .contains("medicine: model 20"));
+    let rec = out.record.unwrap();
+    assert!(!rec.agrees);
+    assert_eq!(rec.order_source.as_deref(), Some("rule"));
 }
 
 #[test]

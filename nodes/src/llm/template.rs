@@ -81,8 +81,13 @@ pub fn strip_template_tokens(raw: &str) -> &str {
     // Trailing: a role word preceded by a token, or a token.
     loop {
         let before = s.len();
-        if let Some(i) = s.rfind(|c: char| !c.is_ascii_alphanumeric()) {
-            let (head, word) = s.split_at(i + 1);
+        let cut = s
+            .char_indices()
+            .rev()
+            .find(|(_, c)| !c.is_ascii_alphanumeric())
+            .map(|(i, c)| i + c.len_utf8());
+        if let Some(i) = cut {
+            let (head, word) = s.split_at(i);
             let head_t = head.trim_end();
             if ROLES.contains(&word) && ends_with_token(head_t) {
                 s = head_t;
@@ -160,5 +165,8 @@ mod tests {
         assert_eq!(strip_template_tokens("2<|im_end|>|||5"), "2<|im_end|>|||5");
         // A role word without a token before it is text.
         assert_eq!(strip_template_tokens("2|||5 user"), "2|||5 user");
+        // Multi-byte text is cut on char boundaries.
+        assert_eq!(strip_template_tokens("１|||２"), "１|||２");
+        assert_eq!(strip_template_tokens("é<end_of_turn>"), "é");
     }
 }
