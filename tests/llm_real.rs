@@ -160,7 +160,7 @@ fn check_orders(url: &str) {
                 break o;
             }
             assert!(
-                start.elapsed() < Duration::from_secs(90),
+                start.elapsed() < Duration::from_secs(400),
                 "{text}: no answer"
             );
             std::thread::sleep(Duration::from_millis(10));

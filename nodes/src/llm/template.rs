@@ -66,17 +66,12 @@ fn role_at(s: &str) -> Option<usize> {
 pub fn strip_template_tokens(raw: &str) -> &str {
     let mut s = raw.trim();
     // Leading: tokens, each possibly followed by a role word.
-    loop {
-        match token_at(s) {
-            Some(n) => {
-                s = &s[n..];
-                if let Some(r) = role_at(s) {
-                    s = &s[r..];
-                }
-                s = s.trim_start();
-            }
-            None => break,
+    while let Some(n) = token_at(s) {
+        s = &s[n..];
+        if let Some(r) = role_at(s) {
+            s = &s[r..];
         }
+        s = s.trim_start();
     }
     // Trailing: a role word preceded by a token, or a token.
     loop {
