@@ -476,7 +476,7 @@ fn request_carries_the_rules_and_the_situation() {
     decide(&mut p, &i);
     let req = &server.requests()[0];
     let body = req.json().unwrap();
-    assert_eq!(body["max_tokens"], 48);
+    assert_eq!(body["max_tokens"], 160);
     // Constrained to the junction's valid replies (llm_structured.rs has more).
     assert_eq!(body["response_format"]["type"], "json_schema");
     let sys = req.message("system").unwrap();
