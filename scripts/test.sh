@@ -19,6 +19,9 @@ bash scripts/setup/jsonschema.sh
 # onnxruntime, numpy, onnx (PyPI) and the test models; exports ORT_DYLIB_PATH.
 source scripts/setup/perception.sh
 
+echo "==> setup: local LLM (llama-server + Gemma 3 270M, cached)"
+bash scripts/setup/llm.sh
+
 echo "==> cargo fmt --check"
 cargo fmt --all --check
 echo "==> cargo clippy"
