@@ -139,14 +139,6 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
             action: act(Direction::Left, Target::Continue),
         },
         Case {
-            name: "pickup when complete",
-            replies: vec![Reply::content("3|||5")],
-            order: Order::default(),
-            fault: None,
-            source: AnswerSource::Llm,
-            action: act(Direction::Right, Target::Pickup),
-        },
-        Case {
             name: "malformed text",
             replies: vec![Reply::content(
                 "I would turn left into the hamburger store.",
@@ -211,14 +203,6 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
             fault: Some(FaultKind::PickupWhileShopping),
             source: AnswerSource::Fallback,
             action: enter_burger,
-        },
-        Case {
-            name: "store when the order is complete",
-            replies: vec![Reply::content("1|||2")],
-            order: Order::default(),
-            fault: Some(FaultKind::StoreWhenComplete),
-            source: AnswerSource::Fallback,
-            action: act(Direction::Right, Target::Pickup),
         },
         Case {
             name: "empty choices",
@@ -430,6 +414,25 @@ fn junction_without_pairs_asks_nothing() {
     assert!(matches!(out.decision, Err(PolicyError::NoPairs { .. })));
     assert_eq!(server.request_count(), 0);
     assert!(log.lock().unwrap().records().is_empty());
+}
+
+#[test]
+fn a_complete_order_asks_nothing_and_the_rules_lead_back() {
+    // Whatever the model would say (a store, a wrong turn), it is not asked:
+    // the rule policy leads back to the pickup.
+    for reply in ["1|||2", "1|||5", "3|||5"] {
+        let log = LlmLog::memory().shared();
+        let server = ChatServer::scripted(vec![Reply::content(reply)]);
+        let (mut p, _) = policy(&server.base_url(), &log);
+        let i = input(order(0, 0, 0, 0));
+        let (out, _) = decide(&mut p, &i);
+        assert_eq!(out.source, AnswerSource::Rule);
+        let d = out.decision.as_ref().unwrap();
+        assert_eq!(d.action, act(Direction::Right, Target::Pickup));
+        assert_eq!(out.decision, p.start(&i, 0.0).rule_answer().clone());
+        assert_eq!(server.request_count(), 0);
+        assert!(log.lock().unwrap().records().is_empty());
+    }
 }
 
 #[test]

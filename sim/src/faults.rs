@@ -79,7 +79,7 @@ pub const FAULT_NAMES: [&str; 13] = [
 
 /// `(name, value range, effect)` of every fault, in [`FAULT_NAMES`] order:
 /// what `canopy faults` and `canopy run --help` print.
-pub const FAULT_CATALOGUE: [(&str, &str, &str); 9] = [
+pub const FAULT_CATALOGUE: [(&str, &str, &str); FAULT_NAMES.len()] = [
     (
         "tag_dropout",
         "0..=1",
@@ -120,6 +120,22 @@ pub const FAULT_CATALOGUE: [(&str, &str, &str); 9] = [
         "stuck",
         ">= 0 s",
         "seconds the base ignores commands, once, starting between 5 and 60 s",
+    ),
+    (
+        "image_noise",
+        ">= 0",
+        "rendered frames only: sigma of per-pixel Gaussian noise, in full scale",
+    ),
+    ("blur", ">= 0 px", "rendered frames only: box-blur radius"),
+    (
+        "exposure",
+        ">= 0",
+        "rendered frames only: brightness scaled by a factor in 1 +- value",
+    ),
+    (
+        "occlusion",
+        "0..=1",
+        "rendered frames only: probability per frame of a dark occluder",
     ),
 ];
 
@@ -335,5 +351,16 @@ mod tests {
             parse_fault("odom_drift=inf").unwrap_err(),
             FaultError::OutOfRange { .. }
         ));
+    }
+}
+
+#[cfg(test)]
+mod catalogue_tests {
+    use super::*;
+
+    #[test]
+    fn the_catalogue_lists_every_fault_in_name_order() {
+        let names: Vec<&str> = FAULT_CATALOGUE.iter().map(|(n, _, _)| *n).collect();
+        assert_eq!(names, FAULT_NAMES);
     }
 }

@@ -452,6 +452,11 @@ pub enum AnswerSource {
     Llm,
     /// The rule policy, after a fault.
     Fallback,
+    /// The rule policy by design, with no model call: the order is complete,
+    /// and the way back to the pickup is planned, not chosen (a model that
+    /// keeps choosing legal `continue` moves would otherwise wander until
+    /// the mission's time bound).
+    Rule,
 }
 
 /// The end of one decision.
@@ -552,6 +557,15 @@ impl LlmPolicy {
             p.done = Some(DecisionOutcome {
                 decision: p.rule.clone(),
                 source: AnswerSource::Fallback,
+                fault: None,
+                record: None,
+            });
+            return p;
+        }
+        if input.order.is_complete() {
+            p.done = Some(DecisionOutcome {
+                decision: p.rule.clone(),
+                source: AnswerSource::Rule,
                 fault: None,
                 record: None,
             });
