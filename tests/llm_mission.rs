@@ -49,9 +49,10 @@ fn a_model_that_answers_well_completes_the_mission_and_agrees_with_the_rules() {
     assert_eq!(s.order["hamburger"], 2);
     assert_eq!(s.order["medicine"], 1);
     assert!(s.llm_endpoint);
-    // The order and every junction decision went to the model.
+    // The order and the junction decisions while shopping went to the model;
+    // once the order is complete the rule policy leads back without a call.
     assert!(
-        s.llm_calls > s.decisions,
+        s.llm_calls >= 2 && s.llm_calls <= s.decisions,
         "{} calls, {} decisions",
         s.llm_calls,
         s.decisions
@@ -88,7 +89,14 @@ fn without_an_endpoint_the_llm_policy_completes_on_the_rules_and_says_so() {
     assert!(s.success, "{}", s.reason);
     assert!(!s.llm_endpoint);
     assert_eq!(s.llm_calls, 0);
-    assert_eq!(s.policy_fallbacks, s.decisions);
+    // Every decision while shopping fell back; after the last item the rule
+    // policy answers by design (no fallback, no call).
+    assert!(
+        s.policy_fallbacks > 0 && s.policy_fallbacks < s.decisions,
+        "{} fallbacks, {} decisions",
+        s.policy_fallbacks,
+        s.decisions
+    );
     assert!(
         s.llm_faults.contains_key("not_configured"),
         "{:?}",

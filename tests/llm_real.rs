@@ -192,7 +192,9 @@ fn check_decisions(url: &str) {
     // The authors' map: three junctions, stores and pickup branches.
     let map = SemanticMap::load(&root().join("nodes/tests/fixtures/original/semantic_map.json"))
         .expect("the authors' semantic map");
-    let orders = [o(3, 2, 3, 1), Order::default()];
+    // Two orders still being shopped (a complete order is not sent to the
+    // model: the rule policy leads back to the pickup, checked below).
+    let orders = [o(3, 2, 3, 1), o(0, 1, 0, 1)];
     let c = client(url);
     let log: SharedLlmLog = LlmLog::memory().shared();
     let mut policy = LlmPolicy::new(Some(c.clone()), log.clone());
@@ -219,6 +221,19 @@ fn check_decisions(url: &str) {
             validate(&d.action, &input.junction, &order)
                 .unwrap_or_else(|e| panic!("{}: {e}", j.name));
             asked += 1;
+            let done = Order::default();
+            let mut back = policy.start(
+                &DecisionInput {
+                    order: done,
+                    ..input.clone()
+                },
+                0.0,
+            );
+            assert!(
+                matches!(back.poll(), Poll::Ready(b) if b.source == AnswerSource::Rule),
+                "{}: a complete order went to the model",
+                j.name
+            );
             if out.source == AnswerSource::Llm {
                 valid += 1;
             } else {
@@ -262,7 +277,14 @@ fn check_mission(url: &str) {
     assert_eq!(s.collected["medicine"], 1);
     assert_eq!(s.collected["iced_coffee"], 0);
     assert_eq!(s.collected["hot_coffee"], 0);
-    assert!(s.llm_calls > s.decisions, "{} calls", s.llm_calls);
+    // The order and the decisions while shopping went to the model; once the
+    // order is complete the rule policy leads back without a call.
+    assert!(
+        s.llm_calls >= 2 && s.llm_calls <= s.decisions,
+        "{} calls, {} decisions",
+        s.llm_calls,
+        s.decisions
+    );
     assert!(s.order_source.is_some());
     let log = std::fs::read_to_string(dir.path().join("llm_log.jsonl")).unwrap();
     assert_eq!(log.lines().count() as u32, s.llm_exchanges);

@@ -24,6 +24,11 @@ import sys
 import threading
 import time
 
+
+def in_motion(twists):
+    """Mid-motion: the last command drives or turns the base (any component)."""
+    return bool(twists) and any(abs(c) > 1e-9 for c in twists[-1][1:])
+
 import rospy
 from apriltag_ros.msg import AprilTagDetection, AprilTagDetectionArray
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
@@ -176,7 +181,7 @@ time.sleep(1.5)
 
 # --- gate off mid-motion ----------------------------------------------
 with lock:
-    rep["moving_before_gate_off"] = bool(twists) and twists[-1][1] > 0
+    rep["moving_before_gate_off"] = in_motion(twists)
 gate_pub.publish(Int32(0))
 t_off = time.time()
 time.sleep(1.5)
@@ -193,7 +198,7 @@ with lock:
 
 # --- clock stops: the watchdog ----------------------------------------
 with lock:
-    rep["moving_before_clock_stop"] = bool(twists) and twists[-1][1] > 0
+    rep["moving_before_clock_stop"] = in_motion(twists)
 state["clock"] = False
 time.sleep(0.05)
 t_last_clock = state["last_clock_wall"]
@@ -208,7 +213,7 @@ time.sleep(1.0)
 
 # --- SIGTERM mid-run ------------------------------------------------
 with lock:
-    rep["moving_before_sigterm"] = bool(twists) and twists[-1][1] > 0
+    rep["moving_before_sigterm"] = in_motion(twists)
 with open(pid_file) as f:
     pid = int(f.read().strip())
 os.kill(pid, signal.SIGTERM)
