@@ -158,10 +158,23 @@ fn a_failed_summary_write_is_reported_with_a_nonzero_exit() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("nosummary");
     let child = start_long_run(&out);
-    // summary.json becomes a directory: every later replacement fails.
+    // summary.json becomes a directory: every later replacement fails
+    // (rename onto a directory is refused). The run replaces the file
+    // periodically, so one may land between our remove and create: retry.
     let summary = out.join("summary.json");
-    std::fs::remove_file(&summary).unwrap();
-    std::fs::create_dir(&summary).unwrap();
+    let mut made = false;
+    for _ in 0..100 {
+        let _ = std::fs::remove_file(&summary);
+        match std::fs::create_dir(&summary) {
+            Ok(()) => {
+                made = true;
+                break;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => panic!("cannot create {}: {e}", summary.display()),
+        }
+    }
+    assert!(made, "the run kept replacing summary.json");
     let o = child.wait_with_output().expect("wait");
     assert_ne!(o.status.code(), Some(0));
     let err = text(&o.stderr);
