@@ -128,6 +128,15 @@ fn report_schema() {
     assert_eq!(recs.len(), 16);
     for r in &recs {
         assert!(r.sim_time_s >= 30.0 - 0.1 && r.sim_time_s < 31.0, "{r:?}");
+        // Every world here has an oracle route, computed from its file.
+        let od = r.oracle_distance_m.expect("oracle distance");
+        assert!(
+            od > 0.0 && r.oracle_time_s.is_some_and(|t| t > 0.0),
+            "{r:?}"
+        );
+        if r.world == "default" {
+            assert!((od - 10.25).abs() < 1e-6, "{r:?}");
+        }
         assert_eq!(r.tree_success, None);
         if r.world.starts_with("gen:") {
             let f = r.world_file.as_deref().expect("world file");
@@ -142,6 +151,45 @@ fn report_schema() {
         table.contains("gen:2x3") && table.contains("paired rule vs llm"),
         "{table}"
     );
+}
+
+/// A finished mission is measured against the oracle route of its world:
+/// the ratios in the report are the record's distance and time over the
+/// oracle's, and the table shows them.
+#[test]
+fn oracle_ratios() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = canopy(&[
+        "eval",
+        "--worlds",
+        "default",
+        "--seeds",
+        "1",
+        "--jobs",
+        "1",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("x oracle dist"), "{table}");
+    let rep: Report = serde_json::from_value(report(dir.path())).unwrap();
+    let lines = std::fs::read_to_string(dir.path().join("episodes.jsonl")).unwrap();
+    let r: Record = serde_json::from_str(lines.lines().next().unwrap()).unwrap();
+    assert!(r.success, "{r:?}");
+    let m = &rep.policies["rule"];
+    let dr = m.distance_ratio.median.expect("a distance ratio");
+    let tr = m.time_ratio.median.expect("a time ratio");
+    assert!((dr - r.distance_m / 10.25).abs() < 1e-9, "{dr} {r:?}");
+    assert!((tr - r.sim_time_s / r.oracle_time_s.unwrap()).abs() < 1e-9);
+    // The oracle is a lower bound on the corridor distance.
+    assert!(dr > 1.0 && tr > 0.5, "{dr} {tr}");
+    assert!(table.contains(&format!("{dr:.2}/{dr:.2}")), "{table}");
 }
 
 #[test]

@@ -12,6 +12,7 @@
 //! reproduced with `canopy run --world W --seed S` (generated worlds are
 //! written under `worlds/` in the output directory).
 
+pub mod oracle;
 pub mod report;
 pub mod spec;
 
@@ -197,13 +198,38 @@ pub struct Record {
     pub policy_fallbacks: u32,
     pub agreement_rate: Option<f64>,
     pub ticks: u64,
+    /// The oracle route's distance for this world and order, m (`None`:
+    /// the oracle has no route there; absent in records of older sweeps).
+    #[serde(default)]
+    pub oracle_distance_m: Option<f64>,
+    /// The oracle route's estimated time, s.
+    #[serde(default)]
+    pub oracle_time_s: Option<f64>,
     /// Wall-clock seconds the episode took (not part of a merged report's
     /// comparison: it depends on the machine).
     pub wall_time_s: f64,
 }
 
 impl Record {
-    fn of(sweep: &Sweep, out: &Path, e: &Episode, s: &Summary) -> Record {
+    /// Distance driven over the oracle route's distance.
+    pub fn distance_ratio(&self) -> Option<f64> {
+        self.oracle_distance_m.map(|o| self.distance_m / o)
+    }
+
+    /// Sim time over the oracle route's estimated time.
+    pub fn time_ratio(&self) -> Option<f64> {
+        self.oracle_time_s.map(|o| self.sim_time_s / o)
+    }
+}
+
+impl Record {
+    fn of(
+        sweep: &Sweep,
+        out: &Path,
+        e: &Episode,
+        s: &Summary,
+        bound: Option<oracle::Bound>,
+    ) -> Record {
         let tree_success =
             if s.reason.starts_with("time limit") || s.reason.starts_with("tick error") {
                 None
@@ -240,6 +266,8 @@ impl Record {
             policy_fallbacks: s.policy_fallbacks,
             agreement_rate: s.agreement_rate,
             ticks: s.ticks,
+            oracle_distance_m: bound.map(|b| b.distance_m),
+            oracle_time_s: bound.map(|b| b.time_s),
             wall_time_s: s.wall_time_s,
         }
     }
@@ -502,6 +530,7 @@ pub fn run(
         .num_threads(jobs.max(1))
         .build()
         .map_err(|e| EvalError::Mismatch(format!("cannot start {jobs} workers: {e}")))?;
+    let oracles = oracle::OracleCache::default();
     let started = Instant::now();
     progress.start(mine.len(), mine.len() - todo.len());
     pool.install(|| {
@@ -522,7 +551,8 @@ pub fn run(
                     return;
                 }
             };
-            let rec = Record::of(sweep, out, e, &outcome.summary);
+            let bound = oracles.bound(sweep.world_file(out, e).as_ref(), &sweep.orders[e.order]);
+            let rec = Record::of(sweep, out, e, &outcome.summary, bound);
             let line = serde_json::to_string(&rec).unwrap_or_default();
             {
                 let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());

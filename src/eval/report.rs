@@ -24,6 +24,11 @@ pub struct Dist {
 }
 
 impl Dist {
+    /// The distribution of no sample.
+    pub fn empty() -> Dist {
+        Dist::of(Vec::new())
+    }
+
     pub fn of(mut v: Vec<f64>) -> Dist {
         v.retain(|x| x.is_finite());
         v.sort_by(f64::total_cmp);
@@ -69,6 +74,13 @@ pub struct Metrics {
     pub sim_time_s: Dist,
     /// Distance driven in the successful episodes, m.
     pub distance_m: Dist,
+    /// Distance driven over the oracle route's, successful episodes whose
+    /// world has an oracle route (absent in reports of older sweeps).
+    #[serde(default = "Dist::empty")]
+    pub distance_ratio: Dist,
+    /// Sim time over the oracle route's estimated time, likewise.
+    #[serde(default = "Dist::empty")]
+    pub time_ratio: Dist,
     pub collisions: u32,
     pub episodes_with_collisions: usize,
     pub recoveries: u32,
@@ -98,6 +110,8 @@ impl Metrics {
             success_ci95: wilson95(k, n),
             sim_time_s: Dist::of(ok.iter().map(|r| r.sim_time_s).collect()),
             distance_m: Dist::of(ok.iter().map(|r| r.distance_m).collect()),
+            distance_ratio: Dist::of(ok.iter().filter_map(|r| r.distance_ratio()).collect()),
+            time_ratio: Dist::of(ok.iter().filter_map(|r| r.time_ratio()).collect()),
             collisions: rs.iter().map(|r| r.collisions).sum(),
             episodes_with_collisions: rs.iter().filter(|r| r.collisions > 0).count(),
             recoveries: rs.iter().map(|r| r.recoveries).sum(),
@@ -327,6 +341,8 @@ impl Report {
             "95% CI",
             "time med/p95 s",
             "dist med/p95 m",
+            "x oracle dist",
+            "x oracle time",
             "coll",
             "recov",
             "grasps (fail)",
@@ -334,6 +350,10 @@ impl Report {
         ];
         let fmt_d = |d: &Dist| match (d.median, d.p95) {
             (Some(m), Some(p)) => format!("{m:.0}/{p:.0}"),
+            _ => "-".into(),
+        };
+        let fmt_r = |d: &Dist| match (d.median, d.p95) {
+            (Some(m), Some(p)) => format!("{m:.2}/{p:.2}"),
             _ => "-".into(),
         };
         let mut rows: Vec<Vec<String>> = vec![head.iter().map(|h| h.to_string()).collect()];
@@ -352,6 +372,8 @@ impl Report {
                 ),
                 fmt_d(&m.sim_time_s),
                 fmt_d(&m.distance_m),
+                fmt_r(&m.distance_ratio),
+                fmt_r(&m.time_ratio),
                 m.collisions.to_string(),
                 m.recoveries.to_string(),
                 format!("{} ({})", m.grasp_attempts, m.grasp_failures),

@@ -1,0 +1,79 @@
+//! Each episode measured against the full-knowledge bound of its world
+//! (`canopy_sim::oracle`): the distance driven and the sim time as ratios
+//! to the shortest route that fills the order and ends in the pickup zone.
+//!
+//! The route depends only on the world file and the order, so it is
+//! computed once per (world, order) of a sweep and shared by every seed,
+//! fault setting and policy that runs there. A world the oracle cannot
+//! plan on (no junction graph, an unfillable order) gives no ratio; the
+//! episode itself still counts.
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+/// The bound for one world and order.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bound {
+    /// Corridor centre-line length of the oracle route, m.
+    pub distance_m: f64,
+    /// Its estimated mission time, s.
+    pub time_s: f64,
+}
+
+/// Oracle routes by (world file, order text); `None` world: the built-in mall.
+#[derive(Default)]
+pub struct OracleCache {
+    routes: Mutex<HashMap<(Option<PathBuf>, String), Option<Bound>>>,
+}
+
+impl OracleCache {
+    /// The bound for `world` and `order`, computed on first use. `None`
+    /// when the world does not load, the order does not parse, or the
+    /// oracle finds no route.
+    pub fn bound(&self, world: Option<&PathBuf>, order: &str) -> Option<Bound> {
+        let key = (world.cloned(), order.to_string());
+        if let Some(b) = self.lock().get(&key) {
+            return *b;
+        }
+        // Computed outside the lock: two workers may both compute a new
+        // world's route once, which is cheaper than serialising them.
+        let b = compute(world, order);
+        self.lock().insert(key, b);
+        b
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<(Option<PathBuf>, String), Option<Bound>>> {
+        self.routes.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+fn compute(world: Option<&PathBuf>, order: &str) -> Option<Bound> {
+    let w = crate::mission::load_world(world.map(PathBuf::as_path)).ok()?;
+    let parsed = canopy_nodes::order::parse_order_text(order).ok()?;
+    let want = crate::cli::world::oracle_order(&parsed.order);
+    let r = canopy_sim::oracle::shortest_fill_route(&w, &want).ok()?;
+    (r.distance_m > 0.0 && r.time_s > 0.0).then_some(Bound {
+        distance_m: r.distance_m,
+        time_s: r.time_s,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_mall_bound_is_cached() {
+        let c = OracleCache::default();
+        let b = c
+            .bound(None, crate::mission::DEFAULT_ORDER)
+            .expect("the default mall has an oracle route");
+        assert!((b.distance_m - 10.25).abs() < 1e-6, "{b:?}");
+        assert_eq!(c.lock().len(), 1);
+        assert_eq!(c.bound(None, crate::mission::DEFAULT_ORDER), Some(b));
+        assert_eq!(c.lock().len(), 1);
+        // An order the parser rejects has no bound.
+        assert_eq!(c.bound(None, "??"), None);
+    }
+}
