@@ -11,10 +11,23 @@
 //! ```
 //!
 //! `poi_pairs` are kept sorted as strings (as the original does). A revisit
-//! of the same junction with the same heading (within [`MERGE_DIST_M`] and
-//! [`MERGE_YAW_DEG`]) merges into the existing record: the union of the
-//! pairs, the first `created_at_unix` and the first pose (the anchor does not
-//! drift with repeated visits).
+//! of the same junction with the same heading merges into the existing
+//! record: the union of the pairs, the first `created_at_unix` and the first
+//! pose (the anchor does not drift with repeated visits).
+//!
+//! # Junction identity
+//! A record is one signboard read from one heading. Its identity is the set
+//! of AprilTag ids seen on that board (the original localised on tag
+//! bundles), kept in the optional `tag_ids` field: an observation that sees
+//! any of a record's tags *is* that record, wherever odometry puts it (the
+//! same board revisited under drift, or approached from another standoff,
+//! is recorded 0.5–0.9 m apart). The pose is only the fallback: an
+//! observation without tags merges into a record within [`MERGE_DIST_M`] and
+//! [`MERGE_YAW_DEG`], and a tagged observation falls back to the pose only
+//! against records that have no tags (the authors' files, or a board whose
+//! tags were all missed); a record whose tags are known and disjoint is
+//! another board. Files without `tag_ids` (the original's) load unchanged,
+//! and a record without tags is written without the field.
 
 use crate::domain::{Direction, Poi};
 use crate::files::{self, FileError};
@@ -100,6 +113,10 @@ pub struct JunctionRecord {
     pub poi_pairs: Vec<String>,
     pub created_at_unix: f64,
     pub robot_pose_2d: RobotPose2d,
+    /// AprilTag ids seen on this board, sorted (canopy's addition to the
+    /// original format; absent in the authors' files).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tag_ids: Vec<u32>,
 }
 
 impl JunctionRecord {
@@ -273,17 +290,62 @@ impl SemanticMap {
             .map(|(i, _)| i)
     }
 
-    /// Adds one mapping observation: merges it into the matching junction
-    /// (union of pairs; first `created_at_unix` and pose kept) or creates
-    /// `junction_<len+1>` (the next free number if that name is taken).
+    /// The record an observation of the board with `tags` (any order) at
+    /// `pose` belongs to: the record sharing the most tag ids (the first of
+    /// equals); with no shared tag, the pose match ([`Self::find_match`])
+    /// among the records that could be this board (any record when `tags`
+    /// is empty, else only records without tags).
+    pub fn find_match_tagged(&self, pose: Pose2D, tags: &[u32]) -> Option<usize> {
+        if !tags.is_empty() {
+            let by_tags = self
+                .junctions
+                .iter()
+                .enumerate()
+                .map(|(i, j)| (i, j.tag_ids.iter().filter(|t| tags.contains(t)).count()))
+                .filter(|(_, n)| *n > 0)
+                // max_by_key keeps the last of equals; reversed, the first.
+                .rev()
+                .max_by_key(|(_, n)| *n)
+                .map(|(i, _)| i);
+            if by_tags.is_some() {
+                return by_tags;
+            }
+        }
+        let i = self.find_match(pose)?;
+        (tags.is_empty() || self.junctions[i].tag_ids.is_empty()).then_some(i)
+    }
+
+    /// Adds one mapping observation without tags (pose identity only): see
+    /// [`Self::merge_observation_tagged`].
     pub fn merge_observation(
         &mut self,
         pose: Pose2D,
         pairs: &[(Direction, Poi)],
         now_unix: f64,
     ) -> (String, MergeKind) {
-        if let Some(i) = self.find_match(pose) {
+        self.merge_observation_tagged(pose, pairs, &[], now_unix)
+    }
+
+    /// Adds one mapping observation of a board whose tags `tags` were seen:
+    /// merges it into the matching record ([`Self::find_match_tagged`]:
+    /// union of pairs and tags; first `created_at_unix` and pose kept) or
+    /// creates `junction_<len+1>` (the next free number if that name is
+    /// taken).
+    pub fn merge_observation_tagged(
+        &mut self,
+        pose: Pose2D,
+        pairs: &[(Direction, Poi)],
+        tags: &[u32],
+        now_unix: f64,
+    ) -> (String, MergeKind) {
+        if let Some(i) = self.find_match_tagged(pose, tags) {
             let j = &mut self.junctions[i];
+            for t in tags {
+                if !j.tag_ids.contains(t) {
+                    j.tag_ids.push(*t);
+                }
+            }
+            j.tag_ids.sort_unstable();
             let mut all = j.pairs();
             all.extend_from_slice(pairs);
             // Keep strings that did not parse too: they came from the file.
@@ -307,6 +369,12 @@ impl SemanticMap {
             poi_pairs: pair_strings(pairs),
             created_at_unix: now_unix,
             robot_pose_2d: pose.into(),
+            tag_ids: {
+                let mut t = tags.to_vec();
+                t.sort_unstable();
+                t.dedup();
+                t
+            },
         });
         (name, MergeKind::New)
     }

@@ -56,6 +56,50 @@ fn authors_map_round_trips_byte_for_byte() {
     assert_eq!(SemanticMap::load(&p).unwrap(), m);
 }
 
+/// Junction identity: shared tag ids beat the pose; the pose is the
+/// fallback only where tags cannot tell; tags round-trip in the file.
+#[test]
+fn tags_key_the_junction_and_the_pose_is_the_fallback() {
+    let mut m = SemanticMap::new();
+    m.merge_observation_tagged(
+        pose(0.0, 0.0, 0.0),
+        &[(Direction::Left, CAFE)],
+        &[5, 4],
+        1.0,
+    );
+    assert_eq!(m.junctions[0].tag_ids, [4, 5]);
+    // 0.9 m away, 90° off (drift): the same board by its tag 5.
+    let (n, k) = m.merge_observation_tagged(
+        pose(0.9, 0.0, 1.57),
+        &[(Direction::Right, PHARMACY)],
+        &[5, 6],
+        2.0,
+    );
+    assert_eq!((n.as_str(), k), ("junction_1", MergeKind::Updated));
+    assert_eq!(m.junctions[0].tag_ids, [4, 5, 6]);
+    assert_eq!(m.junctions[0].robot_pose_2d.x, 0.0, "the anchor stays");
+    // At the same pose, other tags: another board.
+    let (n, k) = m.merge_observation_tagged(pose(0.0, 0.0, 0.0), &[], &[9], 3.0);
+    assert_eq!((n.as_str(), k), ("junction_2", MergeKind::New));
+    // No tags seen (dropout): the pose decides, against any record.
+    let (n, k) = m.merge_observation_tagged(pose(0.1, 0.0, 0.0), &[], &[], 4.0);
+    assert_eq!((n.as_str(), k), ("junction_1", MergeKind::Updated));
+    // A record without tags (the authors' files) is matched by pose and
+    // learns the tags.
+    m.merge_observation(pose(5.0, 5.0, 0.0), &[], 5.0);
+    let (n, _) = m.merge_observation_tagged(pose(5.1, 5.0, 0.0), &[], &[11], 6.0);
+    assert_eq!(n, "junction_3");
+    assert_eq!(m.get("junction_3").unwrap().tag_ids, [11]);
+    // The field is written only when there are tags, and reads back.
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("semantic_map.json");
+    m.merge_observation(pose(-5.0, 5.0, 0.0), &[], 7.0);
+    m.save(&p).unwrap();
+    let text = std::fs::read_to_string(&p).unwrap();
+    assert_eq!(text.matches("\"tag_ids\"").count(), 3, "{text}");
+    assert_eq!(SemanticMap::load(&p).unwrap(), m);
+}
+
 #[test]
 fn new_junctions_are_numbered_and_pairs_sorted() {
     let mut m = SemanticMap::new();

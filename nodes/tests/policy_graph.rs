@@ -31,6 +31,7 @@ fn j(name: &str, p: RobotPose2d, pairs: &[&str]) -> JunctionRecord {
         poi_pairs: v,
         created_at_unix: 0.0,
         robot_pose_2d: p,
+        tag_ids: Vec::new(),
     }
 }
 

@@ -28,6 +28,7 @@ fn j(name: &str, x: f64, y: f64, yaw: f64, pairs: &[&str]) -> JunctionRecord {
         poi_pairs: p,
         created_at_unix: 0.0,
         robot_pose_2d: RobotPose2d { x, y, z: 0.0, yaw },
+        tag_ids: Vec::new(),
     }
 }
 
@@ -866,6 +867,7 @@ mod properties {
                     poi_pairs: p,
                     created_at_unix: 0.0,
                     robot_pose_2d: RobotPose2d { x, y, z: 0.0, yaw },
+                    tag_ids: Vec::new(),
                 }
             })
     }

@@ -10,6 +10,7 @@ fn junction(pairs: &[&str]) -> JunctionRecord {
         poi_pairs: pairs.iter().map(|s| s.to_string()).collect(),
         created_at_unix: 0.0,
         robot_pose_2d: RobotPose2d::default(),
+        tag_ids: Vec::new(),
     }
 }
 

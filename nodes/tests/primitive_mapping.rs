@@ -7,6 +7,7 @@ use canopy_nodes::domain::{Direction, NextAction, Order, StoreType, Target};
 use canopy_nodes::history::{read_jsonl, EventKind};
 use canopy_nodes::semantic_map::SemanticMap;
 use canopy_runtime::Status;
+use canopy_sim::builtin_world;
 use primitive_common::*;
 use std::f64::consts::FRAC_PI_2;
 
@@ -79,6 +80,63 @@ fn a_revisit_of_the_same_junction_and_heading_merges() {
         j2.poi_pairs,
         ["left --- cafe", "straight --- convenience_store"]
     );
+}
+
+/// Junction identity by tag ids (issue 12, mechanism 3): the board's record
+/// was anchored 0.6 m off (odometry drift, or another standoff), so the pose
+/// rule alone makes a second record of the same board; its AprilTags say it
+/// is the same one.
+#[test]
+fn a_drifted_revisit_of_the_same_board_merges_by_its_tags() {
+    let mut s = Scene::new("semantic_mapping: {}", ideal_sim());
+    at_sb09(&mut s);
+    assert_eq!(s.run(10.0), Some(Status::Success));
+    let tags = s.env.map.junctions[0].tag_ids.clone();
+    assert!(!tags.is_empty(), "the board's tags key the record");
+    // SB09's tags, and no tag of another board.
+    let world = builtin_world().unwrap();
+    let sb09 = world.boards.iter().position(|b| b.name == "SB09").unwrap();
+    let want: Vec<u32> = world
+        .tags
+        .iter()
+        .filter(|t| t.board == sb09)
+        .map(|t| t.id)
+        .collect();
+    assert!(
+        tags.iter().all(|t| want.contains(t)),
+        "{tags:?} vs {want:?}"
+    );
+    let mut drifted = s.env.map.clone();
+    drifted.junctions[0].robot_pose_2d.x += 0.6;
+    let mut s2 = Scene::new("semantic_mapping: {}", ideal_sim());
+    s2.env.map = drifted.clone();
+    at_sb09(&mut s2);
+    assert_eq!(s2.run(10.0), Some(Status::Success));
+    assert_eq!(s2.env.map.len(), 1, "{:?}", s2.env.map);
+    assert_eq!(s2.env.current_junction.as_deref(), Some("junction_1"));
+    // The anchor pose stays the first one.
+    assert!((s2.env.map.junctions[0].robot_pose_2d.x - 0.6).abs() < 1e-9);
+    // The same scene with tags off (tag_range 0): the pose fallback.
+    let mut s3 = Scene::new("semantic_mapping: { tag_range: 0.0 }", ideal_sim());
+    s3.env.map = drifted;
+    at_sb09(&mut s3);
+    assert_eq!(s3.run(10.0), Some(Status::Success));
+    assert_eq!(s3.env.map.len(), 2);
+    // A record with tags is never merged into by pose from another board:
+    // SB09's record moved onto SB11's reading spot stays apart from SB11.
+    let mut m = s.env.map.clone();
+    m.junctions[0].robot_pose_2d = canopy_nodes::semantic_map::RobotPose2d {
+        x: 0.44,
+        y: 0.75,
+        z: 0.0,
+        yaw: std::f64::consts::PI,
+    };
+    let mut s4 = Scene::new("semantic_mapping: {}", ideal_sim());
+    s4.env.map = m;
+    s4.place(0.44, 0.75, std::f64::consts::PI);
+    assert_eq!(s4.run(10.0), Some(Status::Success));
+    assert_eq!(s4.env.map.len(), 2);
+    assert_eq!(s4.env.current_junction.as_deref(), Some("junction_2"));
 }
 
 #[test]

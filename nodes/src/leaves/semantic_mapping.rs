@@ -1,12 +1,17 @@
 //! `semantic_mapping` (original SM + HM): hold the base still for a window,
 //! collect the signboard detections, pair each arrow with its icon
 //! ([`crate::signboard::pair_window`]), merge the junction into the map
-//! (same junction and heading: 0.3 m / 20°), save `semantic_map.json`
+//! (the same board by its AprilTag ids, else by pose: 0.3 m / 20°), save `semantic_map.json`
 //! atomically, log the visit, and write the junction name to a port.
 //!
 //! Only the nearest signboard counts: in each frame, arrow and icon boxes
 //! smaller than `near_ratio` times the largest arrow box belong to boards
 //! farther down the corridor (another junction) and are dropped.
+//!
+//! The AprilTags of the board in front (within `tag_range`, and no more
+//! than [`BOARD_DEPTH_M`] behind the nearest tag of the frame) are the
+//! junction's identity in the map (docs: `semantic_map` module, "Junction
+//! identity"); the odometry pose is only the fallback when no tag was seen.
 //!
 //! Fails cleanly when nothing usable was seen (the original SIM node waited
 //! forever, bug 3); either way the approach cooldown starts when it ends.
@@ -17,12 +22,20 @@ use crate::primitives::{claim_base, halt_stop, odom, stop};
 use crate::registry::{fparam, iparam, out_port};
 use crate::signboard::{pair_window, PairingConfig, SignFrame};
 use crate::types::STRING;
-use canopy_port::{Detection, Robot};
+use canopy_port::{Detection, Robot, TagDetection};
 use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+
+/// Tags this far behind the nearest tag of a frame are on another board, m
+/// (the tags of one board hang in one plane).
+pub const BOARD_DEPTH_M: f64 = 0.15;
 
 /// The `semantic_mapping` leaf.
 pub struct SemanticMappingLeaf {
     duration: f64,
+    tag_range: f64,
+    last_tag_seq: Option<u64>,
+    /// Tag ids seen on the board in front during the window, sorted.
+    tags: Vec<u32>,
     max_duration: f64,
     pairing: PairingConfig,
     near_ratio: f64,
@@ -42,6 +55,9 @@ impl SemanticMappingLeaf {
         };
         Ok(SemanticMappingLeaf {
             duration: cfg.f64("duration")?,
+            tag_range: cfg.f64("tag_range")?,
+            last_tag_seq: None,
+            tags: Vec::with_capacity(8),
             max_duration: cfg.f64("max_duration")?,
             pairing,
             near_ratio: cfg.f64("near_ratio")?,
@@ -53,6 +69,12 @@ impl SemanticMappingLeaf {
     }
 
     fn collect<R: Robot>(&mut self, env: &Env<R>) {
+        if let Some(f) = env.robot.tags() {
+            if self.last_tag_seq != Some(f.seq) && f.stamp >= self.started_at {
+                self.last_tag_seq = Some(f.seq);
+                board_tags(&f.data, self.tag_range, &mut self.tags);
+            }
+        }
         if let Some(f) = env.robot.sign_detections() {
             // Only frames captured inside the window, each once.
             if self.last_seq != Some(f.seq) && f.stamp >= self.started_at {
@@ -83,7 +105,10 @@ impl SemanticMappingLeaf {
         };
         let pairs = pairing.pair_values();
         let unix = ctx.env.clock.run_start_unix + now;
-        let (name, _kind) = ctx.env.map.merge_observation(pose, &pairs, unix);
+        let (name, _kind) = ctx
+            .env
+            .map
+            .merge_observation_tagged(pose, &pairs, &self.tags, unix);
         ctx.env.save_map();
         let (rec_pose, rec_pairs) = match ctx.env.map.get(&name) {
             Some(j) => (j.robot_pose_2d, j.poi_pairs.clone()),
@@ -108,7 +133,9 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         self.started_at = ctx.now();
         self.last_seq = None;
+        self.last_tag_seq = None;
         self.frames.clear();
+        self.tags.clear();
         self.on_running(ctx)
     }
 
@@ -153,6 +180,24 @@ pub fn nearest_board(dets: &[Detection], ratio: f64) -> Vec<Detection> {
         .collect()
 }
 
+/// Adds the ids of the nearest board's tags in `frame` (depth at most
+/// `range`, and within [`BOARD_DEPTH_M`] of the nearest) to `ids`, kept
+/// sorted and unique.
+pub fn board_tags(frame: &[TagDetection], range: f64, ids: &mut Vec<u32>) {
+    let nearest = frame
+        .iter()
+        .map(|t| t.z)
+        .filter(|z| z.is_finite() && *z <= range)
+        .fold(f64::INFINITY, f64::min);
+    for t in frame {
+        if t.z <= range && t.z <= nearest + BOARD_DEPTH_M {
+            if let Err(i) = ids.binary_search(&t.id) {
+                ids.insert(i, t.id);
+            }
+        }
+    }
+}
+
 /// The registry entry.
 pub fn spec() -> NodeSpec {
     NodeSpec {
@@ -166,6 +211,7 @@ pub fn spec() -> NodeSpec {
             iparam("min_votes", 1, 1, 1000, "frames a direction's winning POI needs"),
             fparam("min_share", 0.3, 0.0, 1.0, "share of sign frames a direction's winner needs"),
             fparam("near_ratio", 0.5, 0.0, 1.0, "drop sign boxes smaller than this share of the tallest arrow (farther boards)"),
+            fparam("tag_range", 1.0, 0.0, 10.0, "tags nearer than this key the junction (its identity in the map); 0: pose only, m"),
         ],
         ports: vec![out_port(
             "junction",
@@ -194,6 +240,34 @@ mod tests {
             point: None,
             track_id: None,
         }
+    }
+
+    fn tag(id: u32, z: f64) -> TagDetection {
+        TagDetection {
+            id,
+            z,
+            ..TagDetection::default()
+        }
+    }
+
+    #[test]
+    fn board_tags_are_the_nearest_boards() {
+        let mut ids = vec![7];
+        // 31 and 30 on the board in front; 50 on a board down the corridor;
+        // 60 beyond the range.
+        board_tags(
+            &[tag(31, 0.33), tag(50, 0.7), tag(30, 0.35), tag(60, 2.0)],
+            1.0,
+            &mut ids,
+        );
+        assert_eq!(ids, [7, 30, 31]);
+        board_tags(&[tag(31, 0.3)], 1.0, &mut ids);
+        assert_eq!(ids, [7, 30, 31]);
+        board_tags(&[tag(60, 2.0)], 1.0, &mut ids);
+        assert_eq!(ids, [7, 30, 31]);
+        let mut none = Vec::new();
+        board_tags(&[tag(31, 0.3)], 0.0, &mut none);
+        assert!(none.is_empty(), "range 0: pose identity only");
     }
 
     #[test]
