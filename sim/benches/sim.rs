@@ -97,6 +97,35 @@ fn benches(c: &mut Criterion) {
     black_box(&mut sim);
 }
 
+/// A generated mall of `rows` x `cols` blocks with every sensor at its own
+/// rate, the robot at the start.
+fn grid_sim(rows: usize, cols: usize) -> Sim {
+    let p = canopy_sim::gen::GenParams::new(rows, cols, 1);
+    let text = canopy_sim::gen::generate_yaml(&p).unwrap_or_else(|e| panic!("{e:?}"));
+    let w = canopy_sim::world::load_str("grid", &text)
+        .unwrap_or_else(|d| panic!("{}", canopy_diag::render_all(&d)));
+    let cfg = SimConfig::for_world(&w).with_seed(1);
+    Sim::new(w, cfg)
+}
+
+/// Cost per physics step (every sensor at its rate) by mall size: the
+/// spatial index keeps it flat (goal: 40x40 at most 1.5x 8x8).
+fn by_size(c: &mut Criterion) {
+    let mut g = c.benchmark_group("step_by_mall_size");
+    for (r, k) in [(8, 8), (20, 20), (40, 40)] {
+        let mut sim = grid_sim(r, k);
+        g.bench_function(format!("{r}x{k}"), |b| {
+            b.iter(|| {
+                let cmd = lap_command(sim.time());
+                sim.command_velocity(cmd);
+                sim.step();
+                black_box(sim.ground_truth().distance)
+            })
+        });
+    }
+    g.finish();
+}
+
 /// CPU time consumed by the calling thread.
 fn thread_cpu_time() -> Duration {
     let mut ts = libc::timespec {
@@ -117,6 +146,6 @@ criterion_group! {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
         .sample_size(20);
-    targets = benches
+    targets = benches, by_size
 }
 criterion_main!(sim);

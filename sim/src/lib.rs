@@ -26,6 +26,7 @@ pub mod config;
 pub mod faults;
 pub mod gen;
 pub mod geom;
+pub mod index;
 pub mod oracle;
 mod reach;
 pub mod sensors;

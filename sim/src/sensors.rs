@@ -147,7 +147,15 @@ pub(crate) fn cull(world: &World, p: Vec2, range: f64, near: &mut Vec<Segment>) 
             near.push(s);
         }
     }
-    for b in &world.blocks {
+    // Only the blocks and thin walls the index finds near `p`; the order
+    // of `near` does not matter to its users (occlusion, nearest hits).
+    let area = crate::index::square(p, range);
+    for b in world
+        .index
+        .blocks
+        .meeting_iter(&area)
+        .map(|i| &world.blocks[i])
+    {
         if b.distance_to(p) > range {
             continue;
         }
@@ -159,7 +167,12 @@ pub(crate) fn cull(world: &World, p: Vec2, range: f64, near: &mut Vec<Segment>) 
             }
         }
     }
-    for s in &world.thin_walls {
+    for s in world
+        .index
+        .thin_walls
+        .meeting_iter(&area)
+        .map(|i| &world.thin_walls[i])
+    {
         if s.bounds().distance_to(p) <= range {
             near.push(*s);
         }
@@ -382,13 +395,20 @@ pub(crate) fn detect_tags(
     faults: &Faults,
     ff: FrameFaults,
     rng: &mut ChaCha8Rng,
+    scratch: &mut Vec<usize>,
     out: &mut Vec<TagDetection>,
 ) {
     out.clear();
     let cos_inc = cfg.max_incidence_deg.to_radians().cos();
     let p_drop = 1.0 - (1.0 - cfg.dropout) * (1.0 - faults.tag_dropout);
     let noise_k = 1.0 + faults.pose_noise;
-    for tag in &world.tags {
+    // A tag at depth `range` inside the field of view lies within
+    // `range / cos` of the camera; twice the range covers any lens.
+    world
+        .index
+        .tags
+        .near(cam.pos, 2.0 * cfg.range + 0.1, scratch);
+    for tag in scratch.iter().map(|&i| &world.tags[i]) {
         let o = cam.optical(tag.center, tag.z);
         if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {
             continue;
@@ -495,11 +515,13 @@ pub(crate) fn detect_signs(
     cfg: &SignConfig,
     faults: &Faults,
     rng: &mut ChaCha8Rng,
+    scratch: &mut Vec<usize>,
     out: &mut Vec<Detection>,
 ) {
     out.clear();
     let cos_lim = cfg.max_incidence_deg.to_radians().cos();
-    for board in &world.boards {
+    world.index.boards.near(cam.pos, cfg.range + 0.01, scratch);
+    for board in scratch.iter().map(|&i| &world.boards[i]) {
         let Some((d, cos_inc)) = board_in_view(near, cam, cfg, board) else {
             continue;
         };
@@ -533,7 +555,9 @@ pub(crate) fn detect_signs(
             }
         }
     }
-    for st in &world.stores {
+    // Store fronts and signs sit 0.02 m in front of their position.
+    world.index.stores.near(cam.pos, cfg.range + 0.05, scratch);
+    for st in scratch.iter().map(|&i| &world.stores[i]) {
         let out_n = Vec2::from_angle(st.facing);
         let face = st.pos.plus(out_n.scale(0.02));
         let to_cam = cam.pos.minus(face);
@@ -567,6 +591,53 @@ pub(crate) fn detect_signs(
             swapped(st.kind, rng)
         } else {
             st.kind
+        };
+        out.push(Detection {
+            class,
+            confidence: conf,
+            bbox: b,
+            point: None,
+            track_id: None,
+        });
+    }
+    // The pickup zone's signs: the same model as a store front.
+    world
+        .index
+        .pickup_signs
+        .near(cam.pos, cfg.range + 0.05, scratch);
+    for ps in scratch.iter().map(|&i| &world.pickup_signs[i]) {
+        let out_n = Vec2::from_angle(ps.facing);
+        let to_cam = cam.pos.minus(ps.pos);
+        let d = to_cam.norm();
+        if d > cfg.range || d <= 1e-9 {
+            continue;
+        }
+        let cos_inc = out_n.dot(to_cam) / d;
+        if cos_inc < cos_lim || occluded(near, cam.pos, ps.pos) {
+            continue;
+        }
+        let along = Vec2::new(out_n.y, -out_n.x);
+        let u: f64 = rng.gen();
+        let us: f64 = rng.gen();
+        let conf = confidence(d, cos_inc, rng);
+        let Some(b) = cam.rect_box(
+            ps.pos,
+            ps.z,
+            along,
+            ps.width * 0.5,
+            ps.height * 0.5,
+            cfg.min_box_px,
+        ) else {
+            continue;
+        };
+        let b = jitter(b, cfg.box_sigma_px, rng, cam);
+        if u < faults.detection_miss {
+            continue;
+        }
+        let class = if us < faults.detection_swap {
+            swapped(DetClass::Pickup, rng)
+        } else {
+            DetClass::Pickup
         };
         out.push(Detection {
             class,
@@ -642,6 +713,7 @@ pub const ITEM_HALF: (f64, f64) = (0.03, 0.04);
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn detect_objects(
     objects: &[Object],
+    candidates: &[usize],
     near: &[Segment],
     cam: &Camera,
     cfg: &ObjectConfig,
@@ -650,7 +722,7 @@ pub(crate) fn detect_objects(
     out: &mut Vec<Detection>,
 ) {
     out.clear();
-    for ob in objects {
+    for ob in candidates.iter().map(|&i| &objects[i]) {
         let o = cam.optical(ob.pos, ob.z);
         if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {
             continue;

@@ -5,7 +5,8 @@
 use crate::camera::{Frame, FrameDetector, Renderer};
 use crate::config::{RobotConfig, SensorConfig};
 use crate::faults::{Faults, STUCK_WINDOW, TAG_BURST_MEAN_GAP};
-use crate::geom::{wrap_angle, Obb, Segment, Vec2};
+use crate::geom::{wrap_angle, Aabb, Obb, Segment, Vec2};
+use crate::index::{square, PointIndex};
 use crate::sensors::{self, gauss, Camera, FrameFaults};
 use crate::world::{footprint_collides, item_index, Object, World, ITEMS};
 use canopy_port::{
@@ -205,6 +206,14 @@ pub struct Sim {
     job: Option<GraspJob>,
     orders: VecDeque<String>,
     near: Vec<Segment>,
+    /// The shelf objects left ([`Sim::objects`]) by position, rebuilt when
+    /// one is taken.
+    object_index: PointIndex,
+    /// Index query results (reused: no allocation per frame).
+    scratch: Vec<usize>,
+    /// Blocks and thin walls near the footprint, for the collision check.
+    blocks_near: Vec<Aabb>,
+    thin_near: Vec<Segment>,
     caster: sensors::CostmapCaster,
     /// `boards_seen[i]`: board `i` was in the sign camera's view once.
     boards_seen: Vec<bool>,
@@ -312,6 +321,7 @@ impl Sim {
         };
         let start = world.start;
         let objects = world.objects.clone();
+        let object_index = PointIndex::new(objects.iter().map(|o| o.pos));
         let boards_seen = vec![false; world.boards.len()];
         let mut sim = Sim {
             truth: GroundTruth {
@@ -347,7 +357,11 @@ impl Sim {
             gripper: GripperState::Idle,
             job: None,
             orders: VecDeque::new(),
-            near: Vec::with_capacity(world.segments.len()),
+            near: Vec::with_capacity(world.segments.len().min(256)),
+            object_index,
+            scratch: Vec::with_capacity(64),
+            blocks_near: Vec::with_capacity(16),
+            thin_near: Vec::with_capacity(16),
             caster: sensors::CostmapCaster::new(&cfg.sensors.costmap),
             pixels: None,
             world,
@@ -530,14 +544,10 @@ impl Sim {
             hl: r.length * 0.5,
             hw: r.width * 0.5,
         };
-        if moving
-            && footprint_collides(
-                &fp,
-                &self.world.arena,
-                &self.world.blocks,
-                &self.world.thin_walls,
-            )
-        {
+        if moving && {
+            self.walls_near(&fp, CONTACT_MARGIN);
+            footprint_collides(&fp, &self.world.arena, &self.blocks_near, &self.thin_near)
+        } {
             if !self.truth.in_contact {
                 self.truth.collisions += 1;
             }
@@ -555,8 +565,8 @@ impl Sim {
                 self.truth.in_contact = footprint_collides(
                     &clear,
                     &self.world.arena,
-                    &self.world.blocks,
-                    &self.world.thin_walls,
+                    &self.blocks_near,
+                    &self.thin_near,
                 );
             }
             self.truth.velocity = vel;
@@ -665,6 +675,7 @@ impl Sim {
                     &self.cfg.faults,
                     ff,
                     &mut self.rng.tags,
+                    &mut self.scratch,
                     &mut msg.data,
                 );
             }
@@ -689,10 +700,16 @@ impl Sim {
                         &s.signs,
                         &self.cfg.faults,
                         &mut self.rng.signs,
+                        &mut self.scratch,
                         &mut msg.data,
                     );
                 }
-                for (i, b) in self.world.boards.iter().enumerate() {
+                self.world
+                    .index
+                    .boards
+                    .near(cam.pos, s.signs.range + 0.01, &mut self.scratch);
+                for &i in &self.scratch {
+                    let b = &self.world.boards[i];
                     if !self.boards_seen[i]
                         && sensors::board_in_view(&self.near, &cam, &s.signs, b).is_some()
                     {
@@ -717,8 +734,12 @@ impl Sim {
                 });
                 px.object_out = OnceCell::new();
             } else {
+                // Twice the range covers any lens (see detect_tags).
+                self.object_index
+                    .near(cam.pos, 2.0 * s.objects.range + 0.1, &mut self.scratch);
                 sensors::detect_objects(
                     &self.objects,
+                    &self.scratch,
                     &self.near,
                     &cam,
                     &s.objects,
@@ -728,6 +749,23 @@ impl Sim {
                 );
             }
         }
+    }
+
+    /// Fills the collision buffers with the blocks and thin walls that
+    /// could touch `fp` grown by `margin`.
+    fn walls_near(&mut self, fp: &Obb, margin: f64) {
+        let r = fp.hl.hypot(fp.hw) + margin + 1e-6;
+        let area = square(fp.c, r);
+        self.blocks_near.clear();
+        self.thin_near.clear();
+        let idx = &self.world.index;
+        self.blocks_near
+            .extend(idx.blocks.meeting_iter(&area).map(|i| self.world.blocks[i]));
+        self.thin_near.extend(
+            idx.thin_walls
+                .meeting_iter(&area)
+                .map(|i| self.world.thin_walls[i]),
+        );
     }
 
     fn update_grasp(&mut self) {
@@ -765,6 +803,7 @@ impl Sim {
         };
         if let (true, Some(i)) = (ok, job.target) {
             let ob = self.objects.remove(i);
+            self.object_index = PointIndex::new(self.objects.iter().map(|o| o.pos));
             if let Some(ix) = item_index(ob.class) {
                 self.truth.carried[ix] += 1;
             }

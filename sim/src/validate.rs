@@ -333,6 +333,8 @@ pub(crate) fn build(spec: WorldFile) -> Result<World, Vec<Issue>> {
         stores: Vec::new(),
         objects: Vec::new(),
         pickup: spec.pickup.aabb(),
+        pickup_signs: Vec::new(),
+        index: Default::default(),
         start: Pose2D {
             x: spec.start.pos[0],
             y: spec.start.pos[1],
@@ -980,6 +982,10 @@ pub(crate) fn build(spec: WorldFile) -> Result<World, Vec<Issue>> {
             );
         }
     }
+
+    world.pickup_signs =
+        crate::world::pickup_signs(&world.segments, &world.pickup, |p| world.is_free(p));
+    world.index = crate::index::WorldIndex::new(&world);
 
     if c.issues.is_empty() {
         Ok(world)

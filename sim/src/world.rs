@@ -438,6 +438,85 @@ pub struct Store {
     pub inventory: [u32; 4],
 }
 
+/// A pickup sign: the pickup icon (the detector's `pickup` class) on a
+/// wall face inside the pickup zone, as the zone's own marking (the
+/// original world's "pickup_wall"). Derived from the world: every wall face
+/// that bounds the zone carries one every [`PICKUP_SIGN_SPACING_M`]
+/// ([`pickup_signs`]), so a robot stopped at any wall of the zone, facing
+/// it, has one in view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PickupSign {
+    /// Centre, just in front of the wall face.
+    pub pos: Vec2,
+    /// The heading the sign looks along (into the zone).
+    pub facing: f64,
+    pub width: f64,
+    pub height: f64,
+    pub z: f64,
+}
+
+/// The largest gap between pickup signs along a wall of the zone, m.
+pub const PICKUP_SIGN_SPACING_M: f64 = 0.4;
+
+/// The pickup signs of a world with wall surfaces `segments`, free space
+/// `is_free` and pickup zone `zone`: the part of every wall segment inside
+/// the zone, on the side facing free space in the zone, gets signs at most
+/// [`PICKUP_SIGN_SPACING_M`] apart (the store-sign size and height).
+pub fn pickup_signs(
+    segments: &[Segment],
+    zone: &Aabb,
+    is_free: impl Fn(Vec2) -> bool,
+) -> Vec<PickupSign> {
+    let mut out = Vec::new();
+    for s in segments {
+        // Clip the segment to the zone (parametric, Liang–Barsky).
+        let d = s.b.minus(s.a);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let mut inside = true;
+        for (p, q) in [
+            (-d.x, s.a.x - zone.min.x),
+            (d.x, zone.max.x - s.a.x),
+            (-d.y, s.a.y - zone.min.y),
+            (d.y, zone.max.y - s.a.y),
+        ] {
+            if p.abs() < 1e-12 {
+                if q < -1e-9 {
+                    inside = false;
+                }
+            } else {
+                let r = q / p;
+                if p < 0.0 {
+                    t0 = t0.max(r);
+                } else {
+                    t1 = t1.min(r);
+                }
+            }
+        }
+        let len = d.norm() * (t1 - t0);
+        if !inside || len < 0.1 {
+            continue;
+        }
+        let (a, u) = (s.a.plus(d.scale(t0)), d.scale(1.0 / d.norm()));
+        let n = ((len / PICKUP_SIGN_SPACING_M).ceil() as usize).max(1);
+        for k in 0..n {
+            let c = a.plus(u.scale(len * (k as f64 + 0.5) / n as f64));
+            for normal in [Vec2::new(-u.y, u.x), Vec2::new(u.y, -u.x)] {
+                let front = c.plus(normal.scale(0.1));
+                if zone.contains(front) && is_free(front) {
+                    out.push(PickupSign {
+                        pos: c.plus(normal.scale(0.02)),
+                        facing: normal.y.atan2(normal.x),
+                        width: d_sign_w(),
+                        height: d_sign_h(),
+                        z: d_sign_z(),
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
 /// An item on a shelf.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Object {
@@ -501,7 +580,11 @@ pub struct World {
     /// Every item on every shelf (hand-placed first, then auto-placed).
     pub objects: Vec<Object>,
     pub pickup: Aabb,
+    /// The pickup zone's signs ([`pickup_signs`]).
+    pub pickup_signs: Vec<PickupSign>,
     pub start: Pose2D,
+    /// Spatial indexes of the lists above (built once, when loaded).
+    pub index: crate::index::WorldIndex,
 }
 
 impl World {

@@ -106,3 +106,25 @@ fn mall_round_trips_through_yaml() {
     assert_eq!(again.spec, w.spec);
     assert_eq!(again.objects, w.objects);
 }
+
+/// The pickup zone is marked by its own signs: on every wall face that
+/// bounds it, facing into it, at most 0.4 m apart; none outside it.
+#[test]
+fn the_pickup_zone_carries_pickup_signs() {
+    let w = mall();
+    assert!(!w.pickup_signs.is_empty());
+    for s in &w.pickup_signs {
+        assert!(w.pickup.contains(s.pos), "{s:?}");
+        let front = s
+            .pos
+            .plus(canopy_sim::geom::Vec2::from_angle(s.facing).scale(0.1));
+        assert!(w.is_free(front) && w.pickup.contains(front), "{s:?}");
+    }
+    // The far (north) wall y = 3.5 from x = -2.75 to 2.75: 14 signs.
+    let north = w
+        .pickup_signs
+        .iter()
+        .filter(|s| (s.pos.y - 3.48).abs() < 1e-9)
+        .count();
+    assert_eq!(north, 14);
+}
