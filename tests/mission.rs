@@ -103,6 +103,46 @@ fn mission_succeeds_through_recovery_with_tag_dropout_bursts_and_arrow_misdetect
     }
 }
 
+/// Ground truth agrees with the tree (issue 12): under the fault levels
+/// that once ended runs in the tree's Success at a wall outside the pickup
+/// zone, no run reports Success unless every item was delivered and the
+/// robot stands in the pickup zone (the pickup leaf confirms the zone by
+/// its sign). Under odometry drift the semantic map keys junctions on their
+/// tags, so it holds no more records than the mall has boards.
+#[test]
+fn no_faulted_run_ends_in_the_trees_success_unless_ground_truth_agrees() {
+    fn faulted(key: u64) -> MissionConfig {
+        let (name, level) = [
+            ("pose_noise", 10.0),
+            ("detection_miss", 0.6),
+            ("false_positive", 0.6),
+            ("odom_drift", 0.2),
+        ][(key % 4) as usize];
+        MissionConfig {
+            faults: vec![(name.into(), level)],
+            ..config(key / 4 + 1)
+        }
+    }
+    let results = run_seeds((0..8).collect(), faulted);
+    let boards = canopy_sim::builtin_world().unwrap().boards.len();
+    for (key, s) in &results {
+        let what = format!("faults {:?} seed {}: {}", s.faults, key / 4 + 1, s.reason);
+        let tree_success = s.reason.contains("tree ended with success")
+            || s.reason.starts_with("every item collected and")
+            || s.reason.starts_with("nothing to collect");
+        assert!(!tree_success || s.success, "{what}");
+        assert!(
+            s.success || !s.reason.contains("ended with success"),
+            "{what}"
+        );
+        assert!(
+            s.map_junctions <= boards,
+            "{what}: {} records",
+            s.map_junctions
+        );
+    }
+}
+
 #[test]
 fn explore_mission_maps_the_mall_and_returns_to_pickup() {
     let s = run(MissionConfig {

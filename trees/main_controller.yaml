@@ -202,13 +202,15 @@ trees:
       - note_recovery: { name: recovery, reason: "junction cycle failed: back to exploring" }
       - stop_base: {}
       # Escape first: a robot pinned against a wall cannot turn away from
-      # it (the footprint sweeps into the wall); backing off frees it.
+      # it (the footprint sweeps into the wall); moving off along the
+      # costmap's free side (back, back-left, back-right, left or right)
+      # frees it, then exploring re-plans.
       - force_success:
           child:
             timeout:
               seconds: 3
               child:
-                backup: { name: recovery_back_off, distance: 0.25, speed: 0.2 }
+                escape: { name: recovery_back_off, distance: 0.25, speed: 0.2 }
       - force_success:
           child:
             timeout:

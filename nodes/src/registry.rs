@@ -168,6 +168,9 @@ pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
     add(reg, p::backup::spec(), |cfg| {
         Ok(Box::new(p::backup::BackupLeaf::from_config(cfg)?))
     });
+    add(reg, p::escape::spec(), |cfg| {
+        Ok(Box::new(p::escape::EscapeLeaf::from_config(cfg)?))
+    });
     add(reg, p::enter_store::spec(), |cfg| {
         Ok(Box::new(p::enter_store::EnterStoreLeaf::from_config(cfg)?))
     });

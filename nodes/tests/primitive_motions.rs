@@ -100,12 +100,70 @@ fn pickup_drives_into_the_zone_and_stops() {
     );
 }
 
+/// Pickup confirmation (issue 12, mechanism 5): a wall outside the pickup
+/// zone stops the drive, but without the zone's pickup sign in view the
+/// leaf fails instead of reporting Success there.
+#[test]
+fn pickup_at_a_wall_outside_the_zone_is_not_confirmed() {
+    // Heading south on x = -2: the wall ahead is the mall's south wall.
+    let mut s = Scene::new("pickup: {}", ideal_sim());
+    s.place(-2.0, -1.0, -FRAC_PI_2);
+    assert_eq!(s.run(60.0), Some(Status::Failure));
+    let gt = s.env.robot.sim.ground_truth();
+    assert!(!gt.in_pickup_zone, "{:?}", gt.pose);
+    assert!(gt.velocity.is_zero());
+    assert!(
+        s.env
+            .failures
+            .iter()
+            .any(|f| f.contains("pickup zone not confirmed")),
+        "{:?}",
+        s.env.failures
+    );
+    // It did reach the wall: without the check it stops there with Success.
+    let mut s = Scene::new("pickup: { confirm: false }", ideal_sim());
+    s.place(-2.0, -1.0, -FRAC_PI_2);
+    assert_eq!(s.run(60.0), Some(Status::Success));
+    assert!(!s.env.robot.sim.ground_truth().in_pickup_zone);
+}
+
+/// The free-side escape (issue 12, mechanism 2): with a wall right behind
+/// the base, backing off straight goes nowhere; `escape` reads the costmap
+/// and moves off along the free side.
+#[test]
+fn escape_moves_off_along_the_free_side_when_the_back_is_walled() {
+    // Facing north at the south wall of the mall (y = -3.5), 0.03 m of room
+    // behind the base; the corridor runs east-west here.
+    let y0 = -3.5 + 0.16 + 0.03;
+    let mut s = Scene::new(
+        "timeout: { seconds: 3, child: { backup: { distance: 0.25, speed: 0.2 } } }",
+        ideal_sim(),
+    );
+    s.place(0.0, y0, FRAC_PI_2);
+    s.run(5.0);
+    let p = s.truth();
+    assert!((p.x.hypot(p.y - y0)) < 0.05, "backup got out: {p:?}");
+    let mut s = Scene::new("escape: { distance: 0.25, speed: 0.2 }", ideal_sim());
+    s.place(0.0, y0, FRAC_PI_2);
+    let before = s.env.robot.sim.ground_truth().collisions;
+    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
+    let p = s.truth();
+    assert!(p.x.abs() >= 0.2, "moved sideways off the wall: {p:?}");
+    assert!(p.y >= y0 - 0.02, "{p:?}");
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, before);
+    assert!(
+        s.last_cmd().is_some_and(|c| c.is_zero()),
+        "stopped at the end"
+    );
+}
+
 #[test]
 fn halted_motions_stop_the_base_within_one_tick() {
     for body in [
         "timeout: { seconds: 0.5, child: { backup: { distance: 2.0 } } }",
         "timeout: { seconds: 0.5, child: { post_grasp_turn: {} } }",
         "timeout: { seconds: 0.5, child: { pickup: {} } }",
+        "timeout: { seconds: 0.5, child: { escape: { distance: 2.0 } } }",
         "timeout: { seconds: 0.5, child: { sequence: [ { set_next_action: { action: \"left---continue\" } }, { pre_enter: {} } ] } }",
     ] {
         let mut s = Scene::new(body, ideal_sim());

@@ -19,6 +19,7 @@
 
 pub mod backup;
 pub mod enter_store;
+pub mod escape;
 pub mod grasp;
 pub mod pickup;
 pub mod post_grasp_turn;

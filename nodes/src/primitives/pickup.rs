@@ -6,12 +6,23 @@
 //! The original's cue ("costmap all zeros for 3 frames") relied on its
 //! point-cloud cutoff hiding near walls (bug 19); this one reads the real
 //! distance ahead, and fails after `max_distance` or `timeout`.
+//!
+//! **Zone confirmation**: any wall stops the drive, so stopping proves
+//! nothing (a misread board sends the robot to a wall that is not the
+//! pickup zone). The zone is marked by its own sign, the detector's
+//! `pickup` class at sign size: stopped at the wall, the leaf holds still
+//! until the sign camera has shown a pickup icon at least `confirm_min_px`
+//! tall (a sign within about 1.7 m, not the small icon of a junction board)
+//! in `confirm_frames` frames, and fails ("pickup zone not confirmed") when
+//! that has not happened within `confirm_wait`. Counting frames rather than
+//! a run of them keeps the check sure under heavy detection misses. `confirm: false` turns the check off (worlds with
+//! an unmarked zone).
 
 use super::wall_avoid::dist_ahead;
 use super::{claim_base, halt_stop, odom, stop, BaseClaim, Motion, Turn};
 use crate::env::Env;
-use crate::registry::{fparam, iparam};
-use canopy_port::{Pose2D, Robot, Twist};
+use crate::registry::{bparam, fparam, iparam};
+use canopy_port::{DetClass, Detection, Pose2D, Robot, Twist};
 use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
 
 /// Parameters (defaults: the original's SIM launch where it has them).
@@ -27,6 +38,12 @@ pub struct PickupParams {
     pub max_distance: f64,
     pub timeout: f64,
     pub costmap_timeout: f64,
+    /// Require the pickup sign at the wall.
+    pub confirm: bool,
+    pub confirm_frames: u32,
+    pub confirm_min_px: f64,
+    pub confirm_wait: f64,
+    pub min_confidence: f64,
 }
 
 impl Default for PickupParams {
@@ -42,6 +59,11 @@ impl Default for PickupParams {
             max_distance: 8.0,
             timeout: 60.0,
             costmap_timeout: 1.0,
+            confirm: true,
+            confirm_frames: 3,
+            confirm_min_px: 80.0,
+            confirm_wait: 5.0,
+            min_confidence: 0.3,
         }
     }
 }
@@ -49,6 +71,10 @@ impl Default for PickupParams {
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
     Forward,
+    /// Stopped at the wall, waiting for the pickup sign.
+    Confirming {
+        since: f64,
+    },
     Rotate(Turn),
     /// Stopped; waiting until odometry shows the base at rest.
     Settling {
@@ -64,8 +90,23 @@ pub struct Pickup {
     start: Option<Pose2D>,
     started_at: f64,
     last_pose: Option<Pose2D>,
+    last_sign_seq: Option<u64>,
+    /// Sign frames since the wall stop with the pickup sign in view.
+    sightings: u32,
+    /// Whether the zone was confirmed at the wall.
+    pub confirmed: bool,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
+}
+
+/// Whether a sign frame shows the pickup zone's sign: a `pickup` icon at
+/// least `min_px` tall with at least `min_conf` confidence.
+pub fn shows_pickup_sign(dets: &[Detection], min_px: f64, min_conf: f64) -> bool {
+    dets.iter().any(|d| {
+        d.class == DetClass::Pickup
+            && f64::from(d.confidence) >= min_conf
+            && d.bbox.y2 - d.bbox.y1 >= min_px
+    })
 }
 
 impl Pickup {
@@ -76,6 +117,9 @@ impl Pickup {
             start: None,
             started_at: 0.0,
             last_pose: None,
+            last_sign_seq: None,
+            sightings: 0,
+            confirmed: false,
             failure: None,
         }
     }
@@ -85,7 +129,37 @@ impl Pickup {
         self.start = None;
         self.started_at = now;
         self.last_pose = None;
+        self.last_sign_seq = None;
+        self.sightings = 0;
+        self.confirmed = false;
         self.failure = None;
+    }
+
+    /// Counts the latest sign frame (once each, taken at the wall).
+    fn watch_sign<R: Robot>(&mut self, env: &Env<R>, since: f64) {
+        let p = self.params;
+        if let Some(f) = env.robot.sign_detections() {
+            if self.last_sign_seq != Some(f.seq) && f.stamp >= since {
+                self.last_sign_seq = Some(f.seq);
+                if shows_pickup_sign(&f.data, p.confirm_min_px, p.min_confidence) {
+                    self.sightings += 1;
+                }
+            }
+        }
+    }
+
+    /// After the wall stop (or the confirmation): turn, or settle.
+    fn after_stop(&mut self, now: f64) -> Phase {
+        let p = self.params;
+        if p.rotate_degrees.abs() > 0.0 {
+            Phase::Rotate(Turn::with_default_timeout(
+                p.rotate_degrees.to_radians(),
+                p.rotate_speed,
+                now,
+            ))
+        } else {
+            Phase::Settling { since: now }
+        }
     }
 
     fn fail(&mut self, r: &'static str) -> Status {
@@ -126,14 +200,10 @@ impl Pickup {
                 );
                 if d.is_some_and(|d| d <= p.stop_distance) {
                     stop(env, base);
-                    self.phase = if p.rotate_degrees.abs() > 0.0 {
-                        Phase::Rotate(Turn::with_default_timeout(
-                            p.rotate_degrees.to_radians(),
-                            p.rotate_speed,
-                            now,
-                        ))
+                    self.phase = if p.confirm {
+                        Phase::Confirming { since: now }
                     } else {
-                        Phase::Settling { since: now }
+                        self.after_stop(now)
                     };
                     return Status::Running;
                 }
@@ -150,6 +220,20 @@ impl Pickup {
                     None => p.forward_speed,
                 };
                 env.robot.command_velocity(base, Twist::new(v, 0.0, 0.0));
+                Status::Running
+            }
+            Phase::Confirming { since } => {
+                stop(env, base);
+                self.watch_sign(env, since);
+                if self.sightings >= p.confirm_frames.max(1) {
+                    self.confirmed = true;
+                    self.phase = self.after_stop(now);
+                    return Status::Running;
+                }
+                if now - since > p.confirm_wait {
+                    return self
+                        .fail("pickup zone not confirmed: no pickup sign in view at the wall");
+                }
                 Status::Running
             }
             Phase::Rotate(mut t) => match t.step(Some(pose.yaw), now) {
@@ -204,6 +288,11 @@ impl PickupLeaf {
                 max_distance: cfg.f64("max_distance")?,
                 timeout: cfg.f64("timeout")?,
                 costmap_timeout: cfg.f64("costmap_timeout")?,
+                confirm: cfg.bool("confirm")?,
+                confirm_frames: cfg.i64("confirm_frames")?.clamp(1, 1000) as u32,
+                confirm_min_px: cfg.f64("confirm_min_px")?,
+                confirm_wait: cfg.f64("confirm_wait")?,
+                min_confidence: cfg.f64("min_confidence")?,
             }),
         })
     }
@@ -240,7 +329,7 @@ pub fn spec() -> NodeSpec {
     NodeSpec {
         type_name: "pickup",
         category: LeafCategory::Action,
-        doc: "Drive into the pickup zone until the far wall is close on the costmap, turn as the original, stop; Success when stopped",
+        doc: "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there",
         params: vec![
             fparam("forward_speed", 0.3, 0.01, 1.0, "forward speed, m/s"),
             fparam("stop_distance", 0.35, 0.0, 5.0, "stop when the wall ahead is this close, m"),
@@ -252,6 +341,11 @@ pub fn spec() -> NodeSpec {
             fparam("max_distance", 8.0, 0.1, 100.0, "fail when no wall was reached after this far, m"),
             fparam("timeout", 60.0, 1.0, 3600.0, "fail after this long, s"),
             fparam("costmap_timeout", 1.0, 0.05, 60.0, "fail when the costmap is older than this, s"),
+            bparam("confirm", true, "at the wall, require the pickup zone's sign (fail: pickup zone not confirmed)"),
+            iparam("confirm_frames", 3, 1, 1000, "sign frames at the wall with the pickup sign that confirm the zone"),
+            fparam("confirm_min_px", 80.0, 1.0, 2000.0, "least height of a pickup icon that counts as the zone's sign (not a board's icon), px"),
+            fparam("confirm_wait", 5.0, 0.0, 60.0, "how long to wait at the wall for the sign, s"),
+            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore icon detections below this confidence"),
         ],
         ports: vec![],
     }
