@@ -21,10 +21,13 @@ pub struct Bound {
     pub time_s: f64,
 }
 
-/// Oracle routes by (world file, order text); `None` world: the built-in mall.
+/// (world file, order text); `None` world: the built-in mall.
+type Key = (Option<PathBuf>, String);
+
+/// Oracle routes by world and order.
 #[derive(Default)]
 pub struct OracleCache {
-    routes: Mutex<HashMap<(Option<PathBuf>, String), Option<Bound>>>,
+    routes: Mutex<HashMap<Key, Option<Bound>>>,
 }
 
 impl OracleCache {
@@ -43,7 +46,7 @@ impl OracleCache {
         b
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<(Option<PathBuf>, String), Option<Bound>>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<Key, Option<Bound>>> {
         self.routes.lock().unwrap_or_else(|p| p.into_inner())
     }
 }
