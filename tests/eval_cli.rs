@@ -58,9 +58,25 @@ fn report(dir: &Path) -> Value {
     serde_json::from_str(&text).expect("report.json is JSON")
 }
 
-/// The report less what measures the machine.
+/// The report less what measures the machine (throughput, and the wall
+/// time per mission among the LLM figures).
 fn comparable(mut v: Value) -> Value {
     v.as_object_mut().expect("object").remove("throughput");
+    fn drop_wall(v: &mut Value) {
+        match v {
+            Value::Object(m) => {
+                m.remove("wall_time_s");
+                m.values_mut().for_each(drop_wall);
+            }
+            Value::Array(a) => a.iter_mut().for_each(drop_wall),
+            _ => {}
+        }
+    }
+    for key in ["policies", "groups", "llm_runs"] {
+        if let Some(x) = v.get_mut(key) {
+            drop_wall(x);
+        }
+    }
     v["sweep"].as_object_mut().expect("sweep").remove("shard");
     v.as_object_mut().expect("object").remove("planned");
     v

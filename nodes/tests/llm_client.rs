@@ -398,6 +398,44 @@ fn config_precedence_and_defaults() {
 }
 
 #[test]
+fn timeouts_for_a_slow_local_model_come_from_the_environment_below_the_settings() {
+    let url = ("CANOPY_LLM_URL", "http://127.0.0.1:8080/v1");
+    let c = LlmConfig::from_lookup(
+        &LlmSettings::default(),
+        env(&[
+            url,
+            ("CANOPY_LLM_TIMEOUT_S", " 120 "),
+            ("CANOPY_LLM_DEADLINE_S", "300"),
+        ]),
+    )
+    .unwrap()
+    .unwrap();
+    assert_eq!(c.request_timeout, Duration::from_secs(120));
+    assert_eq!(c.deadline, Duration::from_secs(300));
+    // Explicit settings win; unset variables leave the defaults.
+    let s = LlmSettings {
+        timeout_s: Some(5.0),
+        ..LlmSettings::default()
+    };
+    let c = LlmConfig::from_lookup(&s, env(&[url, ("CANOPY_LLM_TIMEOUT_S", "120")]))
+        .unwrap()
+        .unwrap();
+    assert_eq!(c.request_timeout, Duration::from_secs(5));
+    assert_eq!(c.deadline, Duration::from_secs(20));
+    // A bad value names its variable.
+    for (k, v) in [
+        ("CANOPY_LLM_TIMEOUT_S", "soon"),
+        ("CANOPY_LLM_DEADLINE_S", "-1"),
+        ("CANOPY_LLM_TIMEOUT_S", "0"),
+    ] {
+        let e = LlmConfig::from_lookup(&LlmSettings::default(), env(&[url, (k, v)]))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(k) && e.contains(v), "{k}={v}: {e}");
+    }
+}
+
+#[test]
 fn config_errors_name_the_setting() {
     let e = LlmConfig::build("ftp://x/v1", "m", None, &LlmSettings::default()).unwrap_err();
     assert!(matches!(e, LlmConfigError::BadUrl { .. }), "{e}");

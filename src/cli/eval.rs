@@ -19,6 +19,8 @@ Examples:
   canopy eval --worlds default --seeds 20 --faults none --faults pose_noise=10 \\
       --faults detection_miss=0.6 --out evals/faults
   canopy eval --worlds 'worlds/*.yaml' --policy rule --policy llm --out evals/pair
+  canopy eval --seeds 10 --policy llm --llm-url http://127.0.0.1:8080/v1 \
+      --llm-model gemma-3-270m --out evals/llm      # LLM figures (docs/eval.md)
   canopy eval --worlds gen:10x10 --seeds 100 --shard $SLURM_ARRAY_TASK_ID/8 --out evals/s$SLURM_ARRAY_TASK_ID
   canopy eval merge --out evals/all evals/s0 evals/s1 ...
 
@@ -78,7 +80,9 @@ pub struct SweepArgs {
     /// Mission tree [default: trees/shopping_mission.yaml].
     #[arg(long, value_name = "FILE")]
     pub tree: Option<PathBuf>,
-    /// Episodes run at once [default: the number of CPUs].
+    /// Episodes run at once [default: the number of CPUs; 1 when a policy is
+    /// llm: while a request is in flight simulated time follows wall time,
+    /// so episodes queueing at one model server would wait for each other].
     #[arg(long, value_name = "J")]
     pub jobs: Option<usize>,
     /// Output directory (rerun with the same one to resume).
@@ -90,6 +94,11 @@ pub struct SweepArgs {
     /// Bound on each episode's simulated time, seconds.
     #[arg(long, value_name = "S", default_value_t = mission::config::DEFAULT_MAX_TIME)]
     pub max_time: f64,
+    /// Override a node parameter in every episode, PATH.PARAM=VALUE
+    /// (repeatable; as `canopy run --set`), e.g. `--set
+    /// wait_next_action/timeout.seconds=300` for a slow local model.
+    #[arg(long = "set", value_name = "PATH.PARAM=VALUE")]
+    pub set: Vec<String>,
     /// OpenAI-compatible base URL (else CANOPY_LLM_URL), for --policy llm.
     #[arg(long, value_name = "URL")]
     pub llm_url: Option<String>,
@@ -148,6 +157,7 @@ pub fn sweep_of(a: &SweepArgs) -> Result<(Sweep, Shard), eval::EvalError> {
             max_time: a.max_time,
             llm_url: a.llm_url.clone(),
             llm_model: a.llm_model.clone(),
+            set: a.set.clone(),
         },
         shard,
     ))
@@ -212,6 +222,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let jobs = match a.jobs {
         Some(0) => return bad("--jobs `0`: at least one job"),
         Some(j) => j,
+        // LLM episodes share one model server: run them one at a time, so
+        // that no request waits behind another episode's and counts as the
+        // robot's waiting time (sim time follows wall time in flight).
+        None if sweep.policies.contains(&PolicyChoice::Llm) => 1,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };
     let stop = stop_flag();

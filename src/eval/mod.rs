@@ -12,6 +12,7 @@
 //! reproduced with `canopy run --world W --seed S` (generated worlds are
 //! written under `worlds/` in the output directory).
 
+pub mod llm;
 pub mod report;
 pub mod spec;
 
@@ -70,6 +71,9 @@ pub struct Sweep {
     pub max_time: f64,
     pub llm_url: Option<String>,
     pub llm_model: Option<String>,
+    /// Parameter overrides for every episode, `PATH.PARAM=VALUE` (`--set`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set: Vec<String>,
 }
 
 /// One episode of a sweep.
@@ -147,7 +151,7 @@ impl Sweep {
             faults: self.faults[e.faults].clone(),
             map: None,
             max_time: self.max_time,
-            set: Vec::new(),
+            set: self.set.clone(),
             perception: None,
         }
     }
@@ -200,10 +204,14 @@ pub struct Record {
     /// Wall-clock seconds the episode took (not part of a merged report's
     /// comparison: it depends on the machine).
     pub wall_time_s: f64,
+    /// `--policy llm` episodes: the LLM layer's figures (docs/eval.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub llm: Option<llm::LlmFigures>,
 }
 
 impl Record {
-    fn of(sweep: &Sweep, out: &Path, e: &Episode, s: &Summary) -> Record {
+    fn of(sweep: &Sweep, out: &Path, e: &Episode, outcome: &mission::Outcome) -> Record {
+        let s: &Summary = &outcome.summary;
         let tree_success =
             if s.reason.starts_with("time limit") || s.reason.starts_with("tick error") {
                 None
@@ -241,6 +249,8 @@ impl Record {
             agreement_rate: s.agreement_rate,
             ticks: s.ticks,
             wall_time_s: s.wall_time_s,
+            llm: (e.policy == PolicyChoice::Llm)
+                .then(|| llm::LlmFigures::of(&outcome.llm, s.decisions)),
         }
     }
 }
@@ -379,7 +389,13 @@ pub fn read_records(path: &Path, repair: bool) -> Result<Vec<Record>, EvalError>
 /// tree, world file, fault or LLM setting is one error up front.
 fn preflight(sweep: &Sweep) -> Result<(), EvalError> {
     let reg = mission::registry();
-    canopy_runtime::loader::load_file(&sweep.tree, &reg).map_err(mission::MissionError::Tree)?;
+    let mut set = canopy_runtime::loader::load_file(&sweep.tree, &reg)
+        .map_err(mission::MissionError::Tree)?;
+    if !sweep.set.is_empty() {
+        use canopy_runtime::loader::overrides;
+        let o = overrides::parse_all(&sweep.set, "--set").map_err(mission::MissionError::Tree)?;
+        overrides::apply(&mut set, &o, &reg).map_err(mission::MissionError::Tree)?;
+    }
     for w in &sweep.worlds {
         let world = match w {
             WorldSource::Default => mission::load_world(None)?,
@@ -522,7 +538,7 @@ pub fn run(
                     return;
                 }
             };
-            let rec = Record::of(sweep, out, e, &outcome.summary);
+            let rec = Record::of(sweep, out, e, &outcome);
             let line = serde_json::to_string(&rec).unwrap_or_default();
             {
                 let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());

@@ -83,6 +83,10 @@ pub struct Metrics {
     pub false_successes: usize,
     /// Episodes that ran into the time bound.
     pub timeouts: usize,
+    /// The LLM layer's figures over the `--policy llm` episodes (absent
+    /// without any).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub llm: Option<super::llm::LlmMetrics>,
 }
 
 impl Metrics {
@@ -112,6 +116,7 @@ impl Metrics {
                 .filter(|r| !r.success && r.tree_success == Some(true))
                 .count(),
             timeouts: rs.iter().filter(|r| r.tree_success.is_none()).count(),
+            llm: super::llm::LlmMetrics::of(rs),
         }
     }
 }
@@ -182,6 +187,9 @@ pub struct Report {
     /// Ids of the episodes whose tree reported Success against ground truth.
     pub false_successes: Vec<String>,
     pub throughput: Option<Throughput>,
+    /// Every `--policy llm` episode's LLM figures, in sweep order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub llm_runs: Vec<super::llm::LlmRun>,
 }
 
 fn binom_two_sided(k: usize, n: usize) -> f64 {
@@ -301,6 +309,7 @@ impl Report {
                 .map(|r| r.id.clone())
                 .collect(),
             throughput: None,
+            llm_runs: super::llm::LlmRun::list(&rs),
         }
     }
 
@@ -415,6 +424,12 @@ impl Report {
                 ));
             }
         }
+        for (p, m) in &self.policies {
+            if let Some(l) = &m.llm {
+                s.push_str(&l.render(p));
+            }
+        }
+        s.push_str(&super::llm::render_runs(&self.llm_runs));
         if let Some(t) = &self.throughput {
             s.push_str(&format!(
                 "{} episodes in {:.1} s wall on {} jobs: {:.2} episodes/s, {:.0}x real time\n",

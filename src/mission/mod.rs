@@ -191,6 +191,9 @@ pub struct Outcome {
     /// The final `summary.json` could not be written (the run's result is
     /// then only what was printed).
     pub summary_error: Option<String>,
+    /// The LLM log's counters, with every exchange's latency (what
+    /// `canopy eval` pools over episodes).
+    pub llm: canopy_nodes::llm::LlmSummary,
 }
 
 impl Mission {
@@ -444,11 +447,16 @@ impl Mission {
         let sim_time = self.env.robot.time();
         let summary = self.summary(success, &reason, sim_time);
         let summary_error = self.write_summary(&summary, true).err();
+        let llm = match self.env.llm_log.lock() {
+            Ok(l) => l.summary().clone(),
+            Err(p) => p.into_inner().summary().clone(),
+        };
         Outcome {
             summary,
             out: self.opts.out.clone(),
             interrupted,
             summary_error,
+            llm,
         }
     }
 

@@ -2,8 +2,9 @@
 //!
 //! Values come from, highest first: explicit settings (tree parameters or
 //! CLI flags, as an [`LlmSettings`]), the environment (`CANOPY_LLM_URL`,
-//! `CANOPY_LLM_MODEL`, the key in `CANOPY_LLM_API_KEY` or `OPENAI_API_KEY`),
-//! then defaults. Without a URL there is no endpoint, and the callers fall
+//! `CANOPY_LLM_MODEL`, the key in `CANOPY_LLM_API_KEY` or `OPENAI_API_KEY`,
+//! `CANOPY_LLM_TIMEOUT_S` and `CANOPY_LLM_DEADLINE_S` for a slow local
+//! model), then defaults. Without a URL there is no endpoint, and the callers fall
 //! back to the deterministic policy.
 
 use serde::Deserialize;
@@ -18,6 +19,10 @@ pub const ENV_URL: &str = "CANOPY_LLM_URL";
 pub const ENV_MODEL: &str = "CANOPY_LLM_MODEL";
 /// Environment variables for the API key, first match wins.
 pub const ENV_KEYS: [&str; 2] = ["CANOPY_LLM_API_KEY", "OPENAI_API_KEY"];
+/// Environment variable for [`LlmSettings::timeout_s`] (seconds).
+pub const ENV_TIMEOUT: &str = "CANOPY_LLM_TIMEOUT_S";
+/// Environment variable for [`LlmSettings::deadline_s`] (seconds).
+pub const ENV_DEADLINE: &str = "CANOPY_LLM_DEADLINE_S";
 
 /// An API key. It is only ever sent in the `Authorization` header: it has
 /// no `Display` or `Serialize`, and its `Debug` prints `<redacted>`.
@@ -156,7 +161,28 @@ impl LlmConfig {
             .or_else(|| nonblank(ENV_MODEL))
             .unwrap_or_else(|| DEFAULT_MODEL.to_owned());
         let api_key = ENV_KEYS.iter().find_map(|k| env(k).and_then(ApiKey::new));
-        LlmConfig::build(&url, &model, api_key, settings).map(Some)
+        // A number of seconds from the environment, named by its variable
+        // when it is bad.
+        let secs = |k: &'static str| -> Result<Option<f64>, LlmConfigError> {
+            let Some(v) = nonblank(k) else {
+                return Ok(None);
+            };
+            match v.trim().parse::<f64>() {
+                Ok(x) if x.is_finite() && x > 0.0 && x <= 3600.0 => Ok(Some(x)),
+                _ => Err(LlmConfigError::BadValue {
+                    field: k,
+                    value: v.clone(),
+                    reason: "must be a number of seconds within (0, 3600]",
+                }),
+            }
+        };
+        let from_env = LlmSettings {
+            timeout_s: secs(ENV_TIMEOUT)?,
+            deadline_s: secs(ENV_DEADLINE)?,
+            ..LlmSettings::default()
+        };
+        let settings = from_env.overlay(settings);
+        LlmConfig::build(&url, &model, api_key, &settings).map(Some)
     }
 
     /// A configuration for `url` and `model` with `settings` over the

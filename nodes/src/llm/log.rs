@@ -247,6 +247,16 @@ pub struct LlmSummary {
     /// decision_valid / decision_calls; null without decision calls.
     #[serde(default)]
     pub decision_valid_rate: Option<f64>,
+    /// Decision exchanges with a valid model answer and a rule answer.
+    #[serde(default)]
+    pub decision_compared: u32,
+    /// Of those, how many chose what the rule policy chose.
+    #[serde(default)]
+    pub decision_agreements: u32,
+    /// Decision exchanges halted before the answer (the tree's bound on
+    /// the wait ran out, or the mission ended): sent, never answered.
+    #[serde(default)]
+    pub decision_halted: u32,
     /// Answers that came from structured-output (JSON Schema) requests.
     #[serde(default)]
     pub structured_answers: u32,
@@ -282,6 +292,13 @@ fn percentile(v: &[f64], p: f64) -> Option<f64> {
 }
 
 impl LlmSummary {
+    /// The latency of each exchange that sent a request, in log order, ms
+    /// (the first [`MAX_LATENCIES`]): what the percentiles are taken over,
+    /// kept so that figures over many runs pool exchanges, not medians.
+    pub fn latencies_ms(&self) -> &[f64] {
+        &self.latencies_ms
+    }
+
     /// Counts one record.
     pub fn add(&mut self, r: &LlmLogRecord) {
         self.exchanges += 1;
@@ -317,6 +334,15 @@ impl LlmSummary {
             }
             self.decision_valid_rate =
                 Some(f64::from(self.decision_valid) / f64::from(self.decision_calls));
+        }
+        if r.purpose == Purpose::Decision && r.fault == Some(FaultKind::Cancelled) {
+            self.decision_halted += 1;
+        }
+        if r.purpose == Purpose::Decision && r.valid && r.rule_answer.is_some() {
+            self.decision_compared += 1;
+            if r.agrees {
+                self.decision_agreements += 1;
+            }
         }
         if r.valid && r.structured {
             self.structured_answers += 1;
