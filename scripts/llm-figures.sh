@@ -15,9 +15,10 @@
 # per exchange instead of seconds), so the waits are raised here: request
 # timeout CANOPY_LLM_TIMEOUT_S (default 600 s; canopy's own is 10 s),
 # deadline CANOPY_LLM_DEADLINE_S (900 s; canopy's 20 s), the tree's bound
-# on a decision LLM_WAIT_S (900 s; the tree's 30 s) and the simulated time
-# bound MAX_TIME (14400 s), since simulated time follows wall time while a
-# request is in flight. Exit code: that
+# on a decision LLM_WAIT_S (900 s; the tree's 30 s), the tree's bound on the
+# whole mission MISSION_S (14000 s; the tree's 1500 s) and the simulated
+# time bound MAX_TIME (14400 s), since simulated time follows wall time
+# while a request is in flight. Exit code: that
 # of `canopy eval` (0 finished, 1 stopped, 2 bad input), 2 when the server
 # does not come up.
 set -euo pipefail
@@ -43,6 +44,7 @@ done
 export CANOPY_LLM_TIMEOUT_S="${CANOPY_LLM_TIMEOUT_S:-600}"
 export CANOPY_LLM_DEADLINE_S="${CANOPY_LLM_DEADLINE_S:-900}"
 "$bin" eval --seeds "$seeds" --orders "$order" --policy llm --jobs 1 --quiet \
-    --set "wait_next_action/timeout.seconds=${LLM_WAIT_S:-900}" --max-time "${MAX_TIME:-14400}" \
+    --set "wait_next_action/timeout.seconds=${LLM_WAIT_S:-900}" \
+    --set "mission_bound.seconds=${MISSION_S:-14000}" --max-time "${MAX_TIME:-14400}" \
     --llm-url "http://127.0.0.1:$port/v1" --llm-model gemma-3-270m \
     --out "$out/eval"

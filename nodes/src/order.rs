@@ -14,7 +14,7 @@
 //!   A quantity applies to the next item; a count right after an item
 //!   applies to it when no other item follows (`hamburger: 3`, `meds x2`);
 //!   an item without either counts 1.
-//!   `and`, `plus`, commas and full stops end a pending quantity.
+//!   `and`, `plus`, `but`, commas and full stops end a pending quantity.
 //! - **Items and synonyms**: burger(s), hamburger(s), cheeseburger(s) →
 //!   hamburger; coffee, americano, latte, espresso, cappuccino, mocha →
 //!   hot_coffee, unless `iced`/`ice`/`cold` qualifies it (within the two
@@ -23,7 +23,19 @@
 //!   medication(s), pill(s), painkiller(s), tablet(s), aspirin,
 //!   `first aid (kit)`, `emergency medicine` → medicine.
 //! - Unit and filler words (`cups of`, `boxes`, `please`, `bring me`…) are
-//!   skipped.
+//!   skipped. `half a dozen` = 6.
+//! - **Negations** (`not`, `don't`, `without`, `instead of`, `skip`…) that
+//!   reach an item in their clause make it 0 (`I don't want medicine`,
+//!   `not a coffee`); one that reaches none, or one before a number (`not 3
+//!   burgers`), leaves the clause unclear.
+//! - **Qualifiers that refer back** to a coffee: `two coffees, hot ones`
+//!   says which coffee the last one was; `and one iced`, `a hot one` are new
+//!   coffee mentions (only once a coffee was named).
+//! - **Typos**: a word of five letters or more that is no other known word,
+//!   one edit (two from eight letters) from the words of exactly one item,
+//!   reads as that item (`hamburgrs`, `cofee`, `expresso`, `medecine`) and
+//!   is listed in [`ParsedOrder::corrected`]; a few ordinary words near item
+//!   words (`table`, `toffee`, `later`) never are.
 //! - Repeated mentions add up; each count is then clamped to 0..=20 and
 //!   every clamp is reported.
 //! - A word in an item slot (right after a quantity) that is not understood
@@ -43,8 +55,8 @@
 //! mention of it sits in a clear clause and no neighbouring unclear clause
 //! without an item of its own could be about it. For each item the
 //! analysis lists the counts the text could mean (the numbers in its
-//! clauses and in such neighbours, 1 for a bare mention, 0 where a negation
-//! is near). The LLM order parser uses this to decide where the model may
+//! clauses and in such neighbours, 1 for a mention without a count of its
+//! own, 0 where a negation is near). The LLM order parser uses this to decide where the model may
 //! differ from the rules ([`crate::llm::order`]).
 //!
 //! # The order file
@@ -70,6 +82,13 @@ pub struct Clamp {
     pub requested: u64,
 }
 
+/// A misspelt item word and the word it was read as.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct Correction {
+    pub written: String,
+    pub read_as: String,
+}
+
 /// The result of parsing order text.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize)]
 pub struct ParsedOrder {
@@ -80,6 +99,8 @@ pub struct ParsedOrder {
     pub ignored: Vec<String>,
     /// Counts that exceeded 20.
     pub clamped: Vec<Clamp>,
+    /// Misspelt item words read as the item they are one edit from.
+    pub corrected: Vec<Correction>,
     /// How sure the parse is (module docs).
     pub analysis: OrderAnalysis,
 }
@@ -157,6 +178,8 @@ struct Clause {
     unclear: bool,
     negated: bool,
     items: Vec<usize>,
+    /// Per entry of `items`: the mention had no count of its own.
+    bare: Vec<bool>,
     numbers: Vec<u64>,
 }
 
@@ -247,7 +270,7 @@ fn tens_word(w: &str) -> Option<u64> {
     })
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Coffee {
     Plain,
     Iced,
@@ -357,6 +380,11 @@ fn is_unit_or_adjective(w: &str) -> bool {
             | "regular"
             | "black"
             | "extra"
+            | "cheese"
+            | "double"
+            | "beef"
+            | "veggie"
+            | "vegan"
             | "kit"
             | "kits"
             | "emergency"
@@ -374,7 +402,7 @@ fn is_unit_or_adjective(w: &str) -> bool {
 fn is_separator(w: &str) -> bool {
     matches!(
         w,
-        "," | "." | ";" | "!" | "?" | "and" | "plus" | "then" | "also" | "or"
+        "," | "." | ";" | "!" | "?" | "and" | "plus" | "then" | "also" | "or" | "but"
     )
 }
 
@@ -423,6 +451,10 @@ fn is_filler(w: &str) -> bool {
             | "well"
             | "just"
             | "only"
+            | "any"
+            | "do"
+            | "does"
+            | "did"
             | "order"
             | "hi"
             | "hello"
@@ -526,9 +558,16 @@ pub fn analyse_order_text(text: &str) -> ParsedOrder {
     let mut unknown = Vec::new();
     let mut ignored = Vec::new();
     let mut dangling = Vec::new();
+    let mut corrected = Vec::new();
     let mut clauses = vec![Clause::default()];
     // The pending quantity and the token it was written as.
     let mut pending: Option<(u64, String)> = None;
+    // A negation ("not", "don't", "without") waiting for the item it negates.
+    let mut negation: Option<String> = None;
+    // The latest coffee mention, for a qualifier that refers back to it
+    // ("two coffees, hot ones", "one iced"): (clause, position in the
+    // clause, count, whether it was qualified).
+    let mut last_coffee: Option<(usize, usize, u64, bool)> = None;
     let mut i = 0;
     while i < tokens.len() {
         let w = tokens[i].as_str();
@@ -536,39 +575,116 @@ pub fn analyse_order_text(text: &str) -> ParsedOrder {
         if is_negation(w) {
             clauses[clause].negated = true;
         }
-        if let Some((what, span)) = item_at(&tokens, i) {
-            let item = match what {
-                Ok(item) => item,
+        let found = match item_at(&tokens, i) {
+            Some((what, span)) => Some((what, span)),
+            None => typo_item(w).map(|(what, word)| {
+                corrected.push(Correction {
+                    written: w.to_owned(),
+                    read_as: word.to_owned(),
+                });
+                (what, 1)
+            }),
+        };
+        if let Some((what, span)) = found {
+            let (item, qualified) = match what {
+                Ok(item) => (item, item == Item::IcedCoffee),
                 Err(_) => {
                     // The nearest qualifier within the two words before decides.
                     let q = (i.saturating_sub(2)..i)
                         .rev()
                         .find_map(|k| coffee_qualifier(&tokens[k]));
-                    if q == Some(Coffee::Iced) {
+                    let item = if q == Some(Coffee::Iced) {
                         Item::IcedCoffee
                     } else {
                         Item::HotCoffee
-                    }
+                    };
+                    (item, q.is_some())
                 }
             };
             let idx = item_index(item);
             i += span;
-            let count = match pending.take() {
-                Some((n, _)) => n,
+            let (count, bare) = match pending.take() {
+                Some((n, written)) => (n, negation.is_some() && is_article(&written)),
                 // A count written after the item ("hamburger: 3", "meds x2"),
                 // unless it starts the next mention ("burger 2 coffees").
                 None => match postfix_count(&tokens, i) {
                     Some((n, used)) => {
                         i += used;
                         clauses[clause].numbers.push(n);
-                        n
+                        (n, false)
                     }
-                    None => 1,
+                    None => (1, true),
                 },
             };
-            clauses[clause].items.push(idx);
-            sums[idx] = sums[idx].saturating_add(count);
+            let count = mention(
+                &mut clauses[clause],
+                &mut negation,
+                &mut sums,
+                idx,
+                count,
+                bare,
+            );
+            last_coffee = matches!(item, Item::HotCoffee | Item::IcedCoffee)
+                .then(|| (clause, clauses[clause].items.len() - 1, count, qualified));
             continue;
+        }
+        if is_negation(w) && number_word(w).is_none() {
+            // Understood once it reaches an item; a separator first makes
+            // the clause unclear.
+            negation.get_or_insert_with(|| w.to_owned());
+            i += 1;
+            continue;
+        }
+        if let Some(q) = coffee_qualifier(w) {
+            let pronoun = matches!(tokens.get(i + 1).map(String::as_str), Some("one" | "ones"));
+            let after = i + 1 + usize::from(pronoun);
+            let item_follows = !pronoun
+                && (i + 1..(i + 3).min(tokens.len())).any(|j| item_at(&tokens, j).is_some());
+            let ends = after >= tokens.len() || is_separator(&tokens[after]);
+            let refers = !item_follows && (pronoun || ends);
+            let new_mention = pending.is_some() && coffee_seen(&clauses);
+            let requalify = pending.is_none() && last_coffee.is_some();
+            if refers && (new_mention || requalify) {
+                let kind = if q == Coffee::Iced {
+                    Item::IcedCoffee
+                } else {
+                    Item::HotCoffee
+                };
+                match pending.take() {
+                    // "one iced", "two hot ones", "a hot one": a new coffee mention.
+                    Some((n, written)) => {
+                        let bare = negation.is_some() && is_article(&written);
+                        let idx = item_index(kind);
+                        let count =
+                            mention(&mut clauses[clause], &mut negation, &mut sums, idx, n, bare);
+                        last_coffee = Some((clause, clauses[clause].items.len() - 1, count, true));
+                    }
+                    // "two coffees, hot ones": says which coffee the last one was.
+                    None => {
+                        let idx = item_index(kind);
+                        match last_coffee {
+                            Some((c, pos, n, qualified))
+                                if !qualified || clauses[c].items[pos] == idx =>
+                            {
+                                let old = clauses[c].items[pos];
+                                if old != idx {
+                                    sums[old] = sums[old].saturating_sub(n);
+                                    sums[idx] = sums[idx].saturating_add(n);
+                                    clauses[c].items[pos] = idx;
+                                }
+                                last_coffee = Some((c, pos, n, true));
+                            }
+                            // "two iced coffees, hot ones": which is it?
+                            _ => {
+                                clauses[clause].unclear = true;
+                                ignored.push(w.to_owned());
+                            }
+                        }
+                    }
+                }
+                i = after;
+                continue;
+            }
         }
         let mut set_pending = |n: u64, written: String, clauses: &mut Vec<Clause>| {
             if let Some((_, old)) = pending.replace((n, written)) {
@@ -577,6 +693,14 @@ pub fn analyse_order_text(text: &str) -> ParsedOrder {
             }
             clauses[clause].numbers.push(n);
         };
+        if w == "half"
+            && tokens.get(i + 1).is_some_and(|t| t == "a")
+            && tokens.get(i + 2).is_some_and(|t| t == "dozen")
+        {
+            set_pending(6, "half a dozen".into(), &mut clauses);
+            i += 3;
+            continue;
+        }
         if w.chars().all(|c| c.is_ascii_digit()) {
             // Saturate absurd digit strings; the clamp reports them.
             set_pending(
@@ -611,6 +735,10 @@ pub fn analyse_order_text(text: &str) -> ParsedOrder {
                 dangling.push(old);
                 clauses[clause].unclear = true;
             }
+            if let Some(neg) = negation.take() {
+                clauses[clause].unclear = true;
+                ignored.push(neg);
+            }
             clauses.push(Clause::default());
         } else if is_unit_or_adjective(w) {
             // Keeps the pending quantity: "two cups of iced coffee".
@@ -631,6 +759,12 @@ pub fn analyse_order_text(text: &str) -> ParsedOrder {
             c.unclear = true;
         }
     }
+    if let Some(neg) = negation.take() {
+        ignored.push(neg);
+        if let Some(c) = clauses.last_mut() {
+            c.unclear = true;
+        }
+    }
     let mut order = Order::default();
     let mut clamped = Vec::new();
     for (idx, &item) in Item::ALL.iter().enumerate() {
@@ -646,7 +780,125 @@ pub fn analyse_order_text(text: &str) -> ParsedOrder {
         unknown,
         ignored,
         clamped,
+        corrected,
         analysis,
+    }
+}
+
+/// `a`, `an`: a count that a negation before it cancels ("not a coffee").
+fn is_article(written: &str) -> bool {
+    matches!(written, "a" | "an")
+}
+
+/// Whether a coffee was named in an earlier clause or this one.
+fn coffee_seen(clauses: &[Clause]) -> bool {
+    let (hot, iced) = (item_index(Item::HotCoffee), item_index(Item::IcedCoffee));
+    clauses
+        .iter()
+        .any(|c| c.items.iter().any(|&x| x == hot || x == iced))
+}
+
+/// Records one mention of item `idx` with `count` in `clause`; a pending
+/// negation makes a bare mention (or one counted by an article) 0 and is
+/// spent. Returns the count added.
+fn mention(
+    clause: &mut Clause,
+    negation: &mut Option<String>,
+    sums: &mut [u64; 4],
+    idx: usize,
+    count: u64,
+    bare: bool,
+) -> u64 {
+    let (count, bare) = match negation.take() {
+        // "don't want medicine", "without coffee", "not a burger": none.
+        Some(_) if bare || count == 0 => (0, false),
+        // "not 3 burgers": which number is meant is unclear.
+        Some(_) => {
+            clause.unclear = true;
+            (count, false)
+        }
+        None => (count, bare),
+    };
+    clause.items.push(idx);
+    clause.bare.push(bare);
+    sums[idx] = sums[idx].saturating_add(count);
+    count
+}
+
+/// Item words a misspelling may stand for (words of five letters or more:
+/// shorter ones are too close to ordinary words).
+const TYPO_VOCABULARY: &[(&str, Result<Item, Coffee>)] = &[
+    ("burger", Ok(Item::Hamburger)),
+    ("burgers", Ok(Item::Hamburger)),
+    ("hamburger", Ok(Item::Hamburger)),
+    ("hamburgers", Ok(Item::Hamburger)),
+    ("cheeseburger", Ok(Item::Hamburger)),
+    ("cheeseburgers", Ok(Item::Hamburger)),
+    ("coffee", Err(Coffee::Plain)),
+    ("coffees", Err(Coffee::Plain)),
+    ("latte", Err(Coffee::Plain)),
+    ("lattes", Err(Coffee::Plain)),
+    ("espresso", Err(Coffee::Plain)),
+    ("espressos", Err(Coffee::Plain)),
+    ("cappuccino", Err(Coffee::Plain)),
+    ("cappuccinos", Err(Coffee::Plain)),
+    ("americano", Err(Coffee::Plain)),
+    ("americanos", Err(Coffee::Plain)),
+    ("frappe", Ok(Item::IcedCoffee)),
+    ("frappes", Ok(Item::IcedCoffee)),
+    ("medicine", Ok(Item::Medicine)),
+    ("medicines", Ok(Item::Medicine)),
+    ("medication", Ok(Item::Medicine)),
+    ("medications", Ok(Item::Medicine)),
+    ("painkiller", Ok(Item::Medicine)),
+    ("painkillers", Ok(Item::Medicine)),
+    ("tablets", Ok(Item::Medicine)),
+    ("aspirin", Ok(Item::Medicine)),
+    ("aspirins", Ok(Item::Medicine)),
+];
+
+/// Ordinary words one letter away from an item word: never read as items.
+const NOT_TYPOS: &[&str] = &[
+    "toffee", "toffees", "table", "tables", "burner", "burners", "later", "latter", "tablet",
+    "letter", "lotte", "copper",
+];
+
+/// A misspelt item word (`hamburgr`, `cofee`, `expresso`, `medecine`):
+/// within one edit (two for words of eight letters or more) of exactly one
+/// item's words, and no word the parser knows otherwise.
+fn typo_item(w: &str) -> Option<(Result<Item, Coffee>, &'static str)> {
+    if w.chars().count() < 5
+        || !w.chars().all(|c| c.is_alphabetic())
+        || NOT_TYPOS.contains(&w)
+        || number_word(w).is_some()
+        || is_separator(w)
+        || is_unit_or_adjective(w)
+        || is_filler(w)
+        || is_negation(w)
+        || coffee_qualifier(w).is_some()
+    {
+        return None;
+    }
+    let max = if w.chars().count() >= 8 { 2 } else { 1 };
+    let mut best: Option<(usize, Result<Item, Coffee>, &'static str)> = None;
+    let mut tie = false;
+    for &(word, what) in TYPO_VOCABULARY {
+        let d = strsim::damerau_levenshtein(w, word);
+        if d == 0 || d > max {
+            continue;
+        }
+        match best {
+            Some((bd, bw, _)) if d == bd => tie |= bw != what,
+            Some((bd, _, _)) if d > bd => {}
+            _ => {
+                best = Some((d, what, word));
+                tie = false;
+            }
+        }
+    }
+    match best {
+        Some((_, what, word)) if !tie => Some((what, word)),
+        _ => None,
     }
 }
 
@@ -677,12 +929,16 @@ fn analyse(clauses: &[Clause], order: &Order, dangling: Vec<String>) -> OrderAna
     };
     for (k, c) in clauses.iter().enumerate() {
         let near = neighbours(k);
-        for &idx in &c.items {
+        for (pos, &idx) in c.items.iter().enumerate() {
             a.mentioned[idx] = true;
             let mut unclear = c.unclear;
             let mut negated = c.negated;
             let sup = &mut a.supported[idx];
-            sup.push(1);
+            // 1 only for a mention without a count of its own: "3 burgers
+            // for my kids" supports 3, not 1.
+            if c.bare.get(pos).copied().unwrap_or(true) {
+                sup.push(1);
+            }
             sup.extend(c.numbers.iter().map(|&n| clamp(n)));
             for &j in &near {
                 unclear = true;

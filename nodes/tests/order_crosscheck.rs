@@ -45,18 +45,19 @@ const COMPLETE: &[(&str, [u32; 4])] = &[
     ("5 x burger; 1 x aspirin", [5, 0, 0, 1]),
     ("a burger and another burger", [2, 0, 0, 0]),
     ("pills", [0, 0, 0, 1]),
+    // Negations that reach an item are understood: that item is 0.
+    ("two burgers but not the coffee", [2, 0, 0, 0]),
+    ("I don't want coffee, just a burger", [1, 0, 0, 0]),
 ];
 
 /// Orders with words the parser does not understand (distractors,
 /// negations, dangling quantities): never complete.
 const INCOMPLETE: &[&str] = &[
     "my friend already has a burger, I need two lattes",
-    "two burgers but not the coffee",
     "2 or 3 burgers",
     "burgers, three of them",
     "three of those burgers",
     "a burger, no wait, two burgers",
-    "I don't want coffee, just a burger",
     "two whoppers and a medicine",
     "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine, have a nice day",
     "one burger for me and one for my wife",
@@ -74,10 +75,11 @@ fn complete_orders_are_judged_complete_and_counted_right() {
         );
         for item in Item::ALL {
             assert!(p.analysis.is_certain(item), "{text}: {item}");
-            let named_as_none = item == Item::Hamburger && text.contains("no burgers");
-            assert_eq!(
-                p.analysis.is_mentioned(item),
-                p.order.get(item) > 0 || named_as_none,
+            // Named with a negation ("no burgers", "not the coffee"): 0.
+            let negated = ["no ", "not ", "don't "].iter().any(|n| text.contains(n));
+            let mentioned = p.analysis.is_mentioned(item);
+            assert!(
+                mentioned == (p.order.get(item) > 0) || (mentioned && negated),
                 "{text}: {item}"
             );
         }

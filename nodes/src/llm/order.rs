@@ -24,7 +24,7 @@
 //!    understood — in a complete rule parse every count is): the rule count
 //!    wins;
 //! 4. otherwise the model fills the gap if the text supports its count (a
-//!    number near a mention, 1 for a bare mention, 0 near a negation); if
+//!    number near a mention, 1 for a mention without a count, 0 near a negation); if
 //!    not, the rule count wins.
 //!
 //! Where the rule count wins over a different model count, the answer is a
