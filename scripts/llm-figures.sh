@@ -8,8 +8,8 @@
 #
 #   scripts/llm-figures.sh [SEEDS] [ORDER]      e.g. scripts/llm-figures.sh 10
 #
-# Needs `scripts/local-llm.sh install` and a built `canopy` (target/debug,
-# or CANOPY_BIN). Episodes run one at a time (they share the server). On a
+# Needs `scripts/local-llm.sh install` and a built `canopy` (CANOPY_BIN, else
+# target/release, target/debug, or canopy on PATH). Episodes run one at a time (they share the server). On a
 # shared machine run it as `nice scripts/llm-figures.sh 10`. A loaded CPU
 # slows the model many times over (2 cores shared with compilers: minutes
 # per exchange instead of seconds), so the waits are raised here: request
@@ -25,8 +25,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds="${1:-10}"
 order="${2:-default}"
-bin="${CANOPY_BIN:-target/debug/canopy}"
-[ -x "$bin" ] || { echo "no $bin: cargo build first (or set CANOPY_BIN)" >&2; exit 2; }
+bin="${CANOPY_BIN:-}"
+if [ -z "$bin" ]; then
+    for b in target/release/canopy target/debug/canopy "$(command -v canopy || true)"; do
+        if [ -n "$b" ] && [ -x "$b" ]; then bin="$b"; break; fi
+    done
+fi
+[ -n "$bin" ] && [ -x "$bin" ] || { echo "no canopy binary: cargo build --release first (or set CANOPY_BIN)" >&2; exit 2; }
 bash scripts/local-llm.sh paths >/dev/null
 port="$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])')"
 out=target/llm-figures
@@ -34,13 +39,7 @@ rm -rf "$out" && mkdir -p "$out"
 bash scripts/local-llm.sh serve "$port" >"$out/llama-server.log" 2>&1 &
 server=$!
 trap 'kill "$server" 2>/dev/null || true; wait "$server" 2>/dev/null || true' EXIT
-ready=""
-for _ in $(seq 600); do
-    if curl -fs "http://127.0.0.1:$port/health" >/dev/null 2>&1; then ready=1; break; fi
-    kill -0 "$server" 2>/dev/null || break
-    sleep 0.2
-done
-[ -n "$ready" ] || { echo "llama-server did not come up; see $out/llama-server.log" >&2; exit 2; }
+bash scripts/local-llm.sh wait "$port" 300 || { echo "llama-server did not come up; see $out/llama-server.log" >&2; exit 2; }
 export CANOPY_LLM_TIMEOUT_S="${CANOPY_LLM_TIMEOUT_S:-600}"
 export CANOPY_LLM_DEADLINE_S="${CANOPY_LLM_DEADLINE_S:-900}"
 "$bin" eval --seeds "$seeds" --orders "$order" --policy llm --jobs 1 --quiet \

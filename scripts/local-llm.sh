@@ -6,6 +6,7 @@
 #   scripts/local-llm.sh install      build/assemble what is missing (idempotent)
 #   scripts/local-llm.sh paths        print `server=...` and `model=...`; exit 1 if not installed
 #   scripts/local-llm.sh serve [PORT] run llama-server on 127.0.0.1:PORT (default 8080), foreground
+#   scripts/local-llm.sh wait [PORT] [S] wait until it answers /health (default 180 s); exit 1 if not
 #
 # Everything lives under $CANOPY_CACHE (default ~/.cache/canopy):
 #   venv/                  the Python environment holding both packages
@@ -89,6 +90,26 @@ paths() {
     echo "model=$MODEL"
 }
 
+wait_ready() {
+    local port="${1:-8080}" secs="${2:-180}" py=python3
+    [ -x "$PY" ] && py="$PY"
+    "$py" - "$port" "$secs" <<'PYEOF'
+import sys, time, urllib.request
+port, secs = sys.argv[1], float(sys.argv[2])
+end = time.time() + secs
+while time.time() < end:
+    try:
+        with urllib.request.urlopen(f"http://127.0.0.1:{port}/health", timeout=2) as r:
+            if r.status == 200:
+                sys.exit(0)
+    except Exception:
+        pass
+    time.sleep(0.3)
+sys.stderr.write(f"local-llm: nothing answers http://127.0.0.1:{port}/health after {secs:.0f} s\n")
+sys.exit(1)
+PYEOF
+}
+
 case "${1:-}" in
     install)
         venv
@@ -105,8 +126,9 @@ case "${1:-}" in
         # into the first user turn).
         exec "$local_server" -m "$local_model" --host 127.0.0.1 --port "$port" -c 8192 --jinja
         ;;
+    wait) wait_ready "${2:-8080}" "${3:-180}" ;;
     *)
-        sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'
+        sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'
         exit 2
         ;;
 esac
