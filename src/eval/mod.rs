@@ -12,6 +12,7 @@
 //! reproduced with `canopy run --world W --seed S` (generated worlds are
 //! written under `worlds/` in the output directory).
 
+pub mod llm;
 pub mod oracle;
 pub mod report;
 pub mod spec;
@@ -71,6 +72,9 @@ pub struct Sweep {
     pub max_time: f64,
     pub llm_url: Option<String>,
     pub llm_model: Option<String>,
+    /// Parameter overrides for every episode, `PATH.PARAM=VALUE` (`--set`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub set: Vec<String>,
 }
 
 /// One episode of a sweep.
@@ -148,7 +152,7 @@ impl Sweep {
             faults: self.faults[e.faults].clone(),
             map: None,
             max_time: self.max_time,
-            set: Vec::new(),
+            set: self.set.clone(),
             perception: None,
         }
     }
@@ -208,6 +212,9 @@ pub struct Record {
     /// Wall-clock seconds the episode took (not part of a merged report's
     /// comparison: it depends on the machine).
     pub wall_time_s: f64,
+    /// `--policy llm` episodes: the LLM layer's figures (docs/eval.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub llm: Option<llm::LlmFigures>,
 }
 
 impl Record {
@@ -227,9 +234,10 @@ impl Record {
         sweep: &Sweep,
         out: &Path,
         e: &Episode,
-        s: &Summary,
+        outcome: &mission::Outcome,
         bound: Option<oracle::Bound>,
     ) -> Record {
+        let s: &Summary = &outcome.summary;
         let tree_success =
             if s.reason.starts_with("time limit") || s.reason.starts_with("tick error") {
                 None
@@ -269,6 +277,8 @@ impl Record {
             oracle_distance_m: bound.map(|b| b.distance_m),
             oracle_time_s: bound.map(|b| b.time_s),
             wall_time_s: s.wall_time_s,
+            llm: (e.policy == PolicyChoice::Llm)
+                .then(|| llm::LlmFigures::of(&outcome.llm, s.decisions)),
         }
     }
 }
@@ -407,7 +417,13 @@ pub fn read_records(path: &Path, repair: bool) -> Result<Vec<Record>, EvalError>
 /// tree, world file, fault or LLM setting is one error up front.
 fn preflight(sweep: &Sweep) -> Result<(), EvalError> {
     let reg = mission::registry();
-    canopy_runtime::loader::load_file(&sweep.tree, &reg).map_err(mission::MissionError::Tree)?;
+    let mut set = canopy_runtime::loader::load_file(&sweep.tree, &reg)
+        .map_err(mission::MissionError::Tree)?;
+    if !sweep.set.is_empty() {
+        use canopy_runtime::loader::overrides;
+        let o = overrides::parse_all(&sweep.set, "--set").map_err(mission::MissionError::Tree)?;
+        overrides::apply(&mut set, &o, &reg).map_err(mission::MissionError::Tree)?;
+    }
     for w in &sweep.worlds {
         let world = match w {
             WorldSource::Default => mission::load_world(None)?,
@@ -552,7 +568,7 @@ pub fn run(
                 }
             };
             let bound = oracles.bound(sweep.world_file(out, e).as_ref(), &sweep.orders[e.order]);
-            let rec = Record::of(sweep, out, e, &outcome.summary, bound);
+            let rec = Record::of(sweep, out, e, &outcome, bound);
             let line = serde_json::to_string(&rec).unwrap_or_default();
             {
                 let mut w = writer.lock().unwrap_or_else(|p| p.into_inner());
