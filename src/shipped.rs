@@ -42,6 +42,18 @@ pub const SCENARIO: (&str, &str) = (
     include_str!("../tests/scenarios/shopping-mission.yaml"),
 );
 
+/// The world-file schema, beside the world (its modeline names it).
+pub const WORLD_SCHEMA: (&str, &str) = (
+    "worlds/world.schema.json",
+    include_str!("../sim/worlds/world.schema.json"),
+);
+
+/// The scenario-file schema, beside the scenario.
+pub const SCENARIO_SCHEMA: (&str, &str) = (
+    "scenarios/scenario.schema.json",
+    include_str!("../tests/scenarios/scenario.schema.json"),
+);
+
 /// The embedded file `rel` (e.g. `trees/shopping_mission.yaml`).
 pub fn embedded(rel: &str) -> Option<&'static str> {
     TREES.iter().find(|(p, _)| *p == rel).map(|(_, t)| *t)
@@ -102,6 +114,9 @@ Made by `canopy init`. What is here:
 - `worlds/mall.yaml`: the simulated mall (the built-in world).
 - `scenarios/shopping-mission.yaml`: scripted leaf outcomes and expectations
   for `canopy test`.
+- The world and the scenario carry the modeline too, naming
+  `worlds/world.schema.json` and `scenarios/scenario.schema.json`
+  (`canopy schema --kind world|scenario` prints them).
 
 Try:
 
@@ -136,6 +151,9 @@ pub fn init(dir: &Path) -> Result<Vec<String>, String> {
         TREES.iter().map(|(p, t)| (*p, (*t).to_string())).collect();
     files.push((WORLD.0, WORLD.1.to_string()));
     files.push((SCENARIO.0, scenario));
+    // The schemas the world's and the scenario's modelines name.
+    files.push((WORLD_SCHEMA.0, WORLD_SCHEMA.1.to_string()));
+    files.push((SCENARIO_SCHEMA.0, SCENARIO_SCHEMA.1.to_string()));
     files.push(("README.md", README.to_string()));
     let mut written = Vec::new();
     for (rel, text) in files {

@@ -23,6 +23,69 @@ fn text(b: &[u8]) -> String {
 }
 
 #[test]
+fn world_and_scenario_schemas_are_current() {
+    for (kind, rel) in [
+        ("world", "sim/worlds/world.schema.json"),
+        ("scenario", "tests/scenarios/scenario.schema.json"),
+    ] {
+        let out = canopy(&["schema", "--kind", kind]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let shipped = std::fs::read_to_string(root().join(rel)).expect("the schema is checked in");
+        assert!(
+            shipped == text(&out.stdout),
+            "{rel} is stale: run `canopy schema --kind {kind} --out {rel}`"
+        );
+        let v: serde_json::Value = serde_json::from_str(&shipped).expect("schema is JSON");
+        assert_eq!(v["$schema"], "http://json-schema.org/draft-07/schema#");
+        assert_eq!(
+            v["additionalProperties"], false,
+            "{rel}: unknown keys are errors"
+        );
+    }
+}
+
+/// Every shipped tree, world and scenario starts with the editor modeline,
+/// and the schema it names exists beside it.
+#[test]
+fn shipped_files_carry_the_modeline() {
+    let mut files: Vec<PathBuf> = vec![root().join("sim/worlds/mall.yaml")];
+    for dir in ["trees", "trees/ros1"] {
+        for e in std::fs::read_dir(root().join(dir)).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "yaml") {
+                files.push(p);
+            }
+        }
+    }
+    for s in [
+        "shopping-mission",
+        "main-controller-gate",
+        "main-controller-pickup",
+        "main-controller-recovery",
+        "main-controller-store",
+        "explore-mission",
+        "fetch-one",
+    ] {
+        files.push(root().join(format!("tests/scenarios/{s}.yaml")));
+    }
+    assert!(files.len() >= 13);
+    for f in files {
+        let t = std::fs::read_to_string(&f).unwrap();
+        let first = t.lines().next().unwrap_or_default();
+        let schema = first
+            .strip_prefix("# yaml-language-server: $schema=")
+            .unwrap_or_else(|| panic!("{}: no modeline on line 1: {first}", f.display()));
+        let target = f.parent().unwrap().join(schema);
+        assert!(
+            target.is_file(),
+            "{}: names {}, which does not exist",
+            f.display(),
+            target.display()
+        );
+    }
+}
+
+#[test]
 fn shipped_schema_is_current() {
     let out = canopy(&["schema"]);
     assert!(out.status.success(), "{}", text(&out.stderr));

@@ -212,6 +212,7 @@ fn port(name: &'static str, dir: PortDir, ty: BbType, doc: &'static str) -> Port
         required: false,
         default_key: None,
         doc,
+        choices: &[],
     }
 }
 

@@ -112,6 +112,7 @@ pub fn in_port(
         required: false,
         default_key,
         doc,
+        choices: &[],
     }
 }
 

@@ -83,6 +83,9 @@ pub struct PortSpec {
     /// braces), e.g. `next_action`; `None` leaves the port unbound.
     pub default_key: Option<&'static str>,
     pub doc: &'static str,
+    /// The literals a tree may write (an input port of a string type);
+    /// empty: any literal of the type. The schema offers them as an enum.
+    pub choices: &'static [&'static str],
 }
 
 /// Actions do things over time; conditions answer at once.

@@ -58,9 +58,9 @@ pub const TOP_LEVEL_KEYS: &[&str] = &[
     "expect",
 ];
 
-const SUBSTITUTE_KEYS: &[&str] = &["match", "script", "running_for", "then", "writes"];
-const MATCH_KEYS: &[&str] = &["path", "leaf"];
-const EXPECT_KEYS: &[&str] = &[
+pub(crate) const SUBSTITUTE_KEYS: &[&str] = &["match", "script", "running_for", "then", "writes"];
+pub(crate) const MATCH_KEYS: &[&str] = &["path", "leaf"];
+pub(crate) const EXPECT_KEYS: &[&str] = &[
     "status",
     "reached",
     "not_reached",
@@ -70,8 +70,8 @@ const EXPECT_KEYS: &[&str] = &[
     "ticks_at_least",
     "blackboard",
 ];
-const STATUS_WORDS: &[&str] = &["success", "failure", "running"];
-const FINAL_WORDS: &[&str] = &["success", "failure", "running", "error"];
+pub(crate) const STATUS_WORDS: &[&str] = &["success", "failure", "running"];
+pub(crate) const FINAL_WORDS: &[&str] = &["success", "failure", "running", "error"];
 
 /// A value with where it was written.
 #[derive(Clone, Debug, PartialEq)]

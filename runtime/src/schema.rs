@@ -116,7 +116,11 @@ fn port_schema(p: &PortSpec) -> J {
     );
     if p.dir == PortDir::In && p.ty.from_literal.is_some() {
         // A string starting with a brace is always read as a key.
-        let mut s = key_or(literal_schema(p.ty.name));
+        let mut literal = literal_schema(p.ty.name);
+        if !p.choices.is_empty() {
+            literal["enum"] = json!(p.choices);
+        }
+        let mut s = key_or(literal);
         s["description"] = json!(description);
         s
     } else {
@@ -447,6 +451,99 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
 /// `canopy schema` prints and `trees/tree-language.schema.json` holds.
 pub fn json_schema_text<C>(registry: &Registry<C>) -> String {
     let mut s = serde_json::to_string_pretty(&json_schema(registry)).unwrap_or_default();
+    s.push('\n');
+    s
+}
+
+/// The `$id` of the scenario schema.
+pub const SCENARIO_SCHEMA_ID: &str = "urn:canopy:scenario";
+
+/// The JSON Schema of a scenario file (`canopy test`, docs/scenarios.md),
+/// from the keys and status words the scenario parser accepts and
+/// `registry`'s leaf types (for `match: { leaf: ... }`).
+///
+/// The schema offers the status words in lower case (the parser also
+/// accepts other cases). Whether a `path` names a leaf of the tree and a
+/// `writes` key a port or entry, only `canopy test` can tell.
+pub fn scenario_schema<C>(registry: &Registry<C>) -> J {
+    use crate::scenario::{
+        EXPECT_KEYS, FINAL_WORDS, MATCH_KEYS, MIN_RATE_HZ, STATUS_WORDS, SUBSTITUTE_KEYS,
+        TOP_LEVEL_KEYS,
+    };
+    let leaves: Vec<&str> = registry.specs().map(|s| s.type_name).collect();
+    let strings = json!({ "type": "array", "items": { "type": "string", "minLength": 1 } });
+    let ticks = json!({ "type": "integer", "minimum": 0 });
+    let entries = json!({ "type": ["object", "null"] });
+    let described = |keys: &[&str], mut p: Map<String, J>| -> Map<String, J> {
+        // Every key the parser knows has a schema; a new key without one
+        // still validates (as anything) rather than being refused.
+        for k in keys {
+            p.entry(k.to_string()).or_insert(json!({}));
+        }
+        p
+    };
+    let matcher = json!({
+        "description": "Which leaves: `path` (a node path, exact or a unique ` > `-suffix) or `leaf` (every leaf of a type), not both.",
+        "type": "object",
+        "properties": described(MATCH_KEYS, props(&[
+            ("path", json!({ "type": "string", "minLength": 1 })),
+            ("leaf", json!({ "enum": leaves })),
+        ])),
+        "minProperties": 1,
+        "maxProperties": 1,
+        "additionalProperties": false,
+    });
+    let substitution = json!({
+        "description": "A leaf replaced by a script: `script` (one status per tick) or `running_for` ticks then `then`.",
+        "type": "object",
+        "properties": described(SUBSTITUTE_KEYS, props(&[
+            ("match", matcher),
+            ("script", json!({ "type": "array", "minItems": 1, "items": { "enum": STATUS_WORDS } })),
+            ("running_for", json!({ "type": "integer", "minimum": 0, "maximum": u32::MAX })),
+            ("then", json!({ "enum": ["success", "failure"], "default": "success" })),
+            ("writes", json!({ "description": "Written when the leaf finishes: port names or blackboard keys.", "type": "object" })),
+        ])),
+        "required": ["match"],
+        "additionalProperties": false,
+    });
+    let expect = json!({
+        "description": "What must hold when the run ends.",
+        "type": "object",
+        "properties": described(EXPECT_KEYS, props(&[
+            ("status", json!({ "description": "The root's final status (`error`: a tick raised an error).", "enum": FINAL_WORDS })),
+            ("reached", strings.clone()),
+            ("not_reached", strings.clone()),
+            ("halted", strings.clone()),
+            ("not_halted", strings),
+            ("ticks_at_most", ticks.clone()),
+            ("ticks_at_least", ticks),
+            ("blackboard", json!({ "description": "Final blackboard entries (JSON values).", "type": "object" })),
+        ])),
+        "additionalProperties": false,
+    });
+    json!({
+        "$schema": "http://json-schema.org/draft-07/schema#",
+        "$id": SCENARIO_SCHEMA_ID,
+        "title": "canopy scenario file",
+        "description": "Scripted leaf outcomes and expectations for `canopy test` (docs/scenarios.md).",
+        "type": "object",
+        "properties": described(TOP_LEVEL_KEYS, props(&[
+            ("tree", json!({ "description": "The tree to tick (default: the file's main tree).", "type": "string", "minLength": 1 })),
+            ("rate_hz", json!({ "type": "number", "minimum": MIN_RATE_HZ, "maximum": 10_000.0, "default": 20.0 })),
+            ("max_ticks", json!({ "type": "integer", "minimum": 1 })),
+            ("max_time", json!({ "type": "number", "minimum": 0, "maximum": 1e9 })),
+            ("seed", json!({ "type": "integer", "minimum": 0, "default": 0 })),
+            ("blackboard", json!({ "description": "Entries set before the first tick, after the ones `canopy run` seeds.", "allOf": [entries] })),
+            ("substitute", json!({ "type": "array", "items": substitution })),
+            ("expect", expect),
+        ])),
+        "additionalProperties": false,
+    })
+}
+
+/// [`scenario_schema`] pretty-printed with a trailing newline.
+pub fn scenario_schema_text<C>(registry: &Registry<C>) -> String {
+    let mut s = serde_json::to_string_pretty(&scenario_schema(registry)).unwrap_or_default();
     s.push('\n');
     s
 }

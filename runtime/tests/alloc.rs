@@ -118,6 +118,7 @@ fn registry() -> Registry<Env> {
                 required: true,
                 default_key: None,
                 doc: "time",
+                choices: &[],
             }],
         },
         Box::new(|cfg| {

@@ -121,6 +121,7 @@ fn port(name: &'static str, dir: PortDir) -> PortSpec {
         required: false,
         default_key: None,
         doc: "test port",
+        choices: &[],
     }
 }
 

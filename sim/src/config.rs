@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 /// The base: footprint, limits, physics rate. Defaults follow the SIM nexus
 /// mecanum base of the original (0.6 m/s, 0.25 s command timeout) except the
 /// yaw limit, which is symmetric here (original-stack §7.17 capped only +yaw).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotConfig {
     /// Footprint length along the heading, m.
@@ -46,7 +46,7 @@ impl Default for RobotConfig {
 }
 
 /// A pinhole camera on the robot, looking along the robot's heading.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct CameraConfig {
     /// Image width, px.
@@ -102,7 +102,7 @@ impl Default for CameraConfig {
 }
 
 /// The local costmap synthesiser.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct CostmapConfig {
     /// Frames per second.
@@ -139,7 +139,7 @@ impl Default for CostmapConfig {
 }
 
 /// The AprilTag detector (on the sign camera).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct TagConfig {
     pub rate: f64,
@@ -172,7 +172,7 @@ impl Default for TagConfig {
 }
 
 /// The signboard / store-icon detector (boxes on the sign camera).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SignConfig {
     pub rate: f64,
@@ -199,7 +199,7 @@ impl Default for SignConfig {
 }
 
 /// The item detector with depth (on the object camera).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct ObjectConfig {
     pub rate: f64,
@@ -223,7 +223,7 @@ impl Default for ObjectConfig {
 }
 
 /// The arm: how long a grasp takes and what makes it fail.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct GraspConfig {
     /// Seconds from `start_grasp` to the outcome.
@@ -262,7 +262,7 @@ impl Default for GraspConfig {
 }
 
 /// All sensor settings (the `sensors:` section).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct SensorConfig {
     /// Odometry messages per second.

@@ -5,7 +5,7 @@ use canopy_diag::did_you_mean;
 use serde::{Deserialize, Serialize};
 
 /// Every fault the simulator knows, all off (0) by default.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct Faults {
     /// Probability a visible tag is lost in a frame, 0–1.
@@ -188,7 +188,7 @@ pub fn parse_fault(s: &str) -> Result<(String, f64), FaultError> {
 }
 
 /// Whether `name` takes a probability (0–1) rather than a non-negative amount.
-fn is_probability(name: &str) -> bool {
+pub(crate) fn is_probability(name: &str) -> bool {
     matches!(
         name,
         "tag_dropout"

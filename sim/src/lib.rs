@@ -28,6 +28,7 @@ pub mod gen;
 pub mod geom;
 pub mod oracle;
 mod reach;
+pub mod schema;
 pub mod sensors;
 pub mod sim;
 mod validate;

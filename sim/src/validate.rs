@@ -171,7 +171,7 @@ fn class_named(name: &str, pred: fn(DetClass) -> bool) -> Option<DetClass> {
     DetClass::from_label(name).filter(|c| pred(*c))
 }
 
-fn labels(pred: fn(DetClass) -> bool) -> Vec<&'static str> {
+pub(crate) fn labels(pred: fn(DetClass) -> bool) -> Vec<&'static str> {
     DetClass::ALL
         .iter()
         .filter(|c| pred(**c))
@@ -179,7 +179,7 @@ fn labels(pred: fn(DetClass) -> bool) -> Vec<&'static str> {
         .collect()
 }
 
-fn is_store_type(c: DetClass) -> bool {
+pub(crate) fn is_store_type(c: DetClass) -> bool {
     c.is_poi() && c != DetClass::Pickup
 }
 

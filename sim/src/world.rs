@@ -122,7 +122,7 @@ impl<'de> Deserialize<'de> for Heading {
 }
 
 /// An axis-aligned rectangle `{ min: [x, y], max: [x, y] }`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RectSpec {
     pub min: [f64; 2],
@@ -136,7 +136,7 @@ impl RectSpec {
 }
 
 /// A solid block (the walls around it are its four faces).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct BlockSpec {
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -146,7 +146,7 @@ pub struct BlockSpec {
 }
 
 /// A thin wall from one point to another.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WallSpec {
     pub from: [f64; 2],
@@ -154,24 +154,27 @@ pub struct WallSpec {
 }
 
 /// A junction: where corridors meet (signboards belong to one).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct JunctionSpec {
     pub name: String,
     pub pos: [f64; 2],
     /// Informational shape: `L`, `T`, `X` or `end`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[schemars(schema_with = "crate::schema::junction_kind")]
     pub kind: Option<String>,
 }
 
 /// One arrow of a signboard: its direction, the POI icon under it, and the
 /// AprilTag in its slot.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ArrowSpec {
     /// `left`, `straight` or `right`, as read facing the board.
+    #[schemars(schema_with = "crate::schema::direction")]
     pub dir: String,
     /// `pickup`, `cafe`, `convenience_store`, `hamburger_store`, `pharmacy`.
+    #[schemars(schema_with = "crate::schema::poi")]
     pub poi: String,
     /// AprilTag id in this arrow's slot.
     pub tag: u32,
@@ -183,7 +186,7 @@ pub struct ArrowSpec {
 
 /// A signboard hanging at a junction, read by a robot with heading
 /// `read_heading`.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SignboardSpec {
     pub name: String,
@@ -244,7 +247,7 @@ fn d_sign_z() -> f64 {
 }
 
 /// The shelf (table) in front of a store front holding its items.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ShelfSpec {
     /// Centre of the shelf's front line, m.
@@ -261,12 +264,13 @@ pub struct ShelfSpec {
 }
 
 /// A store: its front (with the type icon), entrance, shelf and stock.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StoreSpec {
     pub name: String,
     /// `cafe`, `convenience_store`, `hamburger_store` or `pharmacy`.
     #[serde(rename = "type")]
+    #[schemars(schema_with = "crate::schema::store_type")]
     pub kind: String,
     /// Centre of the store front on a wall face.
     pub pos: [f64; 2],
@@ -287,14 +291,16 @@ pub struct StoreSpec {
     pub shelf: Option<ShelfSpec>,
     /// Items on the shelf: `{ hamburger: 2, ... }`.
     #[serde(default)]
+    #[schemars(schema_with = "crate::schema::inventory")]
     pub inventory: BTreeMap<String, u32>,
 }
 
 /// A hand-placed item on a store's shelf.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     /// `hamburger`, `iced_coffee`, `hot_coffee` or `medicine`.
+    #[schemars(schema_with = "crate::schema::item")]
     pub class: String,
     pub pos: [f64; 2],
     pub store: String,
@@ -303,7 +309,7 @@ pub struct ObjectSpec {
 }
 
 /// The robot's start pose.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StartSpec {
     pub pos: [f64; 2],
@@ -311,7 +317,7 @@ pub struct StartSpec {
 }
 
 /// A whole world file, as written.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WorldFile {
     pub name: String,

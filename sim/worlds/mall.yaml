@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=world.schema.json
 # The paper's corridor mall (original-stack §5): the SIM world of the
 # authors' Gazebo stack, rebuilt for canopy's 2-D simulator.
 #

@@ -34,7 +34,7 @@ pub enum Command {
     Run(run::Cmd),
     /// Validate tree and world files without running them.
     Check(check::Cmd),
-    /// Print the JSON Schema of the tree language.
+    /// Print the JSON Schema of tree, world or scenario files.
     Schema(schema::Cmd),
     /// List the registered node types (the tree-language reference).
     Nodes(nodes_cmd::Cmd),

@@ -1,24 +1,51 @@
-//! `canopy schema`: print the JSON Schema of the tree language, generated
-//! from the leaf registry, for editors (YAML language server: add
-//! `# yaml-language-server: $schema=<path>` at the top of a tree file).
+//! `canopy schema`: print the JSON Schema of a tree file (generated from
+//! the leaf registry), a world file (from the simulator's file-format
+//! types) or a scenario file, for editors (YAML language server: add
+//! `# yaml-language-server: $schema=<path>` at the top of the file) and CI
+//! validators. The shipped copies are `trees/tree-language.schema.json`,
+//! `sim/worlds/world.schema.json` and `tests/scenarios/scenario.schema.json`
+//! (a test keeps them current).
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Print the JSON Schema of the tree language.
+/// Which file format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Kind {
+    /// A tree file (trees/*.yaml).
+    Tree,
+    /// A world file (sim/worlds/mall.yaml, `canopy world gen`).
+    World,
+    /// A scenario file (`canopy test --scenario`).
+    Scenario,
+}
+
+/// Print the JSON Schema of tree, world or scenario files.
 #[derive(Args, Debug)]
 #[command(
-    after_help = "Examples:\n  canopy schema > tree-language.schema.json\n  canopy schema --out trees/tree-language.schema.json\n\nExit codes: 0 written, 2 the file cannot be written."
+    after_help = "Examples:\n  canopy schema > tree-language.schema.json\n  canopy schema --out trees/tree-language.schema.json\n  canopy schema --kind world --out sim/worlds/world.schema.json\n  canopy schema --kind scenario --out tests/scenarios/scenario.schema.json\n\nWhat a schema cannot check (subtree names that exist, world geometry, node paths\nof a scenario), `canopy check` and `canopy test` do.\nExit codes: 0 written, 2 the file cannot be written."
 )]
 pub struct Cmd {
+    /// Which file format.
+    #[arg(long, value_enum, default_value_t = Kind::Tree)]
+    pub kind: Kind,
     /// Write the schema to this file (atomically) instead of stdout.
     #[arg(long, value_name = "FILE")]
     pub out: Option<PathBuf>,
 }
 
+/// The schema text of `kind`, as `canopy schema --kind` prints it.
+pub fn text_of(kind: Kind) -> String {
+    match kind {
+        Kind::Tree => canopy_runtime::schema::json_schema_text(&super::registry()),
+        Kind::World => canopy_sim::schema::world_schema_text(),
+        Kind::Scenario => canopy_runtime::schema::scenario_schema_text(&super::registry()),
+    }
+}
+
 pub fn run(cmd: Cmd) -> ExitCode {
-    let text = canopy_runtime::schema::json_schema_text(&super::registry());
+    let text = text_of(cmd.kind);
     match cmd.out {
         None => emit(&text),
         Some(path) => match write_atomic(&path, &text) {

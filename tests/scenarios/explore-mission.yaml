@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # The exploration mission (trees/explore_mission.yaml): signboards are
 # mapped one after another with no decision and no store; when the
 # exploration time is up, the robot heads home: the rule policy (scripted

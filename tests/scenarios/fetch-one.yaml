@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # The fetch-one mission (trees/fetch_one.yaml): the order written in the
 # tree ("one medicine") is parsed for real; one junction leads into the
 # pharmacy (scripted visit), the grasp is scripted too, so the order stays

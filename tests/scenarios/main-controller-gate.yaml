@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # The MainController while exploring: no tag in view, so wall_avoid drives
 # (scripted: it never finishes by itself). At tick 5 the main gate closes:
 # the reactive root fails at once and wall_avoid is halted (it must stop

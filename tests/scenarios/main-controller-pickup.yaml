@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # The MainController (trees/main_controller.yaml) through one junction
 # whose decision is "go to pickup" with the order complete: the robot
 # approaches the tag, maps, decides, pre-enters, and drives into the

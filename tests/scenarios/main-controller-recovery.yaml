@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # Alg. 3: STORE_ENTERING fails → WALL_AVOID. Here the store icon is never
 # found: the junction cycle fails, the recovery branch counts itself,
 # stops the base and drives on with the wall avoider, and the next cycle

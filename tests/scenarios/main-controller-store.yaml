@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # The MainController (trees/main_controller.yaml) through a junction whose
 # decision is a store: pre-enter, enter the store, grasp, turn away from
 # the store side, back up, and start the next cycle (exploring again).

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=scenario.schema.json
 # The shipped shopping mission (trees/shopping_mission.yaml): the order is
 # parsed, the MainController runs one junction that decides "pickup" with
 # the order complete, and the final order check succeeds.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../tree-language.schema.json
 # The MainController alone (paper Alg. 3, original-stack §3 "MC") over the
 # original skill nodes' exact topics (§1): canopy takes the place of
 # main_controller_node and drives the authors' (or canopy's own,

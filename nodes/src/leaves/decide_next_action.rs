@@ -18,7 +18,7 @@ use crate::registry::{in_port, out_port};
 use crate::types::{NEXT_ACTION, STRING};
 use canopy_port::Robot;
 use canopy_runtime::{
-    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status,
+    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, PortSpec, Status,
 };
 use std::task::Poll;
 
@@ -152,12 +152,15 @@ pub fn spec() -> NodeSpec {
         doc: "Decide <direction>---<target> at the current junction with the rule, graph or llm policy",
         params: vec![],
         ports: vec![
-            in_port(
-                "policy",
-                STRING,
-                Some("policy"),
-                "rule (Alg. 4, deterministic), graph (shortest paths on the topological map) or llm (the model, validated, rule fallback); unset: rule",
-            ),
+            PortSpec {
+                choices: &super::POLICIES,
+                ..in_port(
+                    "policy",
+                    STRING,
+                    Some("policy"),
+                    "rule (Alg. 4, deterministic), graph (shortest paths on the topological map) or llm (the model, validated, rule fallback); unset: rule",
+                )
+            },
             in_port(
                 "junction",
                 STRING,

@@ -17,7 +17,7 @@ use crate::registry::{in_port, out_port, sparam};
 use crate::types::{ORDER, STRING};
 use canopy_port::Robot;
 use canopy_runtime::{
-    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status,
+    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, PortSpec, Status,
 };
 use std::task::Poll;
 
@@ -125,12 +125,15 @@ pub fn spec() -> NodeSpec {
             sparam("text", "", &[], "the order text; when given it wins over the text_in port (the run's --order) and the robot's"),
         ],
         ports: vec![
-            in_port(
-                "source",
-                STRING,
-                Some("policy"),
-                "who reads the text: rule (the built-in parser) or llm (rule fallback); unset: rule",
-            ),
+            PortSpec {
+                choices: &super::POLICIES,
+                ..in_port(
+                    "source",
+                    STRING,
+                    Some("policy"),
+                    "who reads the text: rule (the built-in parser) or llm (rule fallback); unset: rule",
+                )
+            },
             in_port("text_in", STRING, Some("order_text"), "the order text"),
             out_port("order", ORDER, Some("order"), "the parsed counts"),
         ],

@@ -437,6 +437,7 @@ pub fn registry() -> Registry<Env> {
                 required: true,
                 default_key: None,
                 doc: "where",
+                choices: &[],
             }],
         ),
         factory(|cfg| {
@@ -458,6 +459,7 @@ pub fn registry() -> Registry<Env> {
                 required: true,
                 default_key: None,
                 doc: "what",
+                choices: &[],
             }],
         ),
         factory(|cfg| {
@@ -479,6 +481,7 @@ pub fn registry() -> Registry<Env> {
                 required: true,
                 default_key: None,
                 doc: "where",
+                choices: &[],
             }],
         ),
         factory(|cfg| {

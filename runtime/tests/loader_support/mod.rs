@@ -85,6 +85,7 @@ fn port(
         required,
         default_key,
         doc: "a test port",
+        choices: &[],
     }
 }
 
