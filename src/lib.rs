@@ -9,3 +9,4 @@ pub mod eval;
 pub mod mission;
 pub mod pixels;
 pub mod shipped;
+pub mod status;

@@ -189,7 +189,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 Err(d) => (false, None, d.iter().map(diagnostic_json).collect()),
             };
             json_files.push(serde_json::json!({
-                "file": path.display().to_string(), "ok": ok,
+                "file": path.display().to_string(),
+                "status": crate::status::of(ok), "ok": ok,
                 "summary": summary, "diagnostics": diags,
             }));
         }
@@ -217,7 +218,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
     if cmd.format == Format::Json {
         let doc = serde_json::json!({
-            "ok": bad_files == 0, "problems": problems, "files": json_files,
+            "status": crate::status::of(bad_files == 0), "ok": bad_files == 0, "problems": problems, "files": json_files,
         });
         let _ = writeln!(
             stdout,

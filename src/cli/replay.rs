@@ -188,7 +188,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
         }
     };
     if cmd.json {
-        match serde_json::to_string_pretty(&report) {
+        let mut v = serde_json::to_value(&report).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("status".into(), crate::status::of(report.identical).into());
+        }
+        match serde_json::to_string_pretty(&v) {
             Ok(j) => println!("{j}"),
             Err(e) => eprintln!("error: {e}"),
         }

@@ -95,6 +95,9 @@ pub struct Cmd {
 /// `summary.json` of a ROS run (no ground truth: the robot's own view).
 #[derive(Clone, Debug, Serialize)]
 pub struct RosSummary {
+    /// The vocabulary of every `--json` output (docs/json-output.md):
+    /// `running` while the node runs, `interrupted` when stopped first.
+    pub status: &'static str,
     pub success: bool,
     pub reason: String,
     pub finished: bool,
@@ -197,6 +200,12 @@ impl Run {
         let wall = self.started.elapsed().as_secs_f64();
         let c = env.counters;
         RosSummary {
+            status: match (success, finished) {
+                (true, _) => crate::status::SUCCESS,
+                (false, true) => crate::status::FAILURE,
+                (false, false) if reason == "in progress" => crate::status::RUNNING,
+                (false, false) => crate::status::INTERRUPTED,
+            },
             success,
             reason: reason.to_string(),
             finished,

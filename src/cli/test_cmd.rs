@@ -181,6 +181,12 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if cmd.json {
         let mut v = serde_json::to_value(&report).unwrap_or_default();
         if let Some(o) = v.as_object_mut() {
+            // `status` is the verdict (the exit code's answer), as in every
+            // `--json` output; the root's own status is `tree_status`.
+            if let Some(tree) = o.remove("status") {
+                o.insert("tree_status".into(), tree);
+            }
+            o.insert("status".into(), crate::status::of(report.passed()).into());
             o.insert("passed".into(), report.passed().into());
             o.insert("trace".into(), trace_path.display().to_string().into());
         }

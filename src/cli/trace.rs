@@ -444,7 +444,11 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
             warn_truncated(&rb);
             let d = d?;
             if json {
-                print_json(&d)?;
+                let mut v = serde_json::to_value(&d)?;
+                if let Some(o) = v.as_object_mut() {
+                    o.insert("status".into(), crate::status::of(d.identical).into());
+                }
+                print_json(&v)?;
             } else {
                 print!(
                     "{}",

@@ -174,6 +174,10 @@ pub struct Record {
     pub faults: String,
     pub seed: u64,
     pub policy: String,
+    /// The episode's status word, as in `summary.json`
+    /// (docs/json-output.md); files written before it read as empty.
+    #[serde(default)]
+    pub status: String,
     /// Ground truth: every item delivered and the robot in the pickup zone.
     pub success: bool,
     /// What the tree itself reported at the end (`None`: it did not finish).
@@ -222,6 +226,7 @@ impl Record {
             faults: spec::faults_label(&sweep.faults[e.faults]),
             seed: e.seed,
             policy: e.policy.label().to_string(),
+            status: s.status.to_string(),
             success: s.success,
             tree_success,
             reason: s.reason.clone(),

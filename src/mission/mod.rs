@@ -49,7 +49,7 @@ use std::time::{Duration, Instant};
 pub type SimEnv = Env<Sim>;
 
 /// The summary's `reason` while the run goes on.
-const IN_PROGRESS: &str = "in progress";
+pub(crate) const IN_PROGRESS: &str = "in progress";
 
 /// How often the in-progress summary is rewritten: once per simulated second.
 const SUMMARY_EVERY_TICKS: u64 = TICK_HZ as u64;

@@ -8,6 +8,10 @@ use std::collections::BTreeMap;
 /// The run summary (DESIGN.md "The CLI", `canopy run`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
+    /// `success`, `failure`, `running` (written while the run goes on; a
+    /// killed run leaves it) or `interrupted` (Ctrl-C, SIGTERM): the
+    /// vocabulary of every `--json` output (docs/json-output.md).
+    pub status: &'static str,
     /// Every requested item collected and the robot in the pickup zone
     /// (simulator ground truth).
     pub success: bool,
@@ -110,7 +114,17 @@ impl Summary {
             .into_iter()
             .filter(|(_, v)| *v != 0.0)
             .collect();
+        let status = if success {
+            crate::status::SUCCESS
+        } else if reason == super::INTERRUPTED {
+            crate::status::INTERRUPTED
+        } else if reason == super::IN_PROGRESS {
+            crate::status::RUNNING
+        } else {
+            crate::status::FAILURE
+        };
         Summary {
+            status,
             success,
             reason: reason.to_string(),
             sim_time_s: sim_time,
