@@ -467,6 +467,27 @@ impl<R: Robot> Env<R> {
         self.failures.push(format!("t={t:.2} {path}: {reason}"));
     }
 
+    /// Records a recovery (`note_recovery`) beside the failures it
+    /// recovers from, stamped and bounded like them:
+    /// `t=12.35 main > ... > note_recovery: recovery: <reason>`. A node
+    /// whose own name already says so (`recovery`, `recover_x`) is not
+    /// followed by a second `recovery:`.
+    pub fn note_recovery(&mut self, path: &str, reason: &str) {
+        self.counters.recoveries += 1;
+        if self.failures.len() >= MAX_FAILURES {
+            self.failures.remove(0);
+            self.failures_dropped += 1;
+        }
+        let last = path.rsplit(" > ").next().unwrap_or(path);
+        let named = last.to_ascii_lowercase().starts_with("recover");
+        let t = self.robot.now();
+        self.failures.push(match (named, reason.is_empty()) {
+            (true, false) => format!("t={t:.2} {path}: {reason}"),
+            (true, true) => format!("t={t:.2} {path}"),
+            (false, _) => format!("t={t:.2} {path}: recovery: {reason}"),
+        });
+    }
+
     /// Records a failed file write.
     pub fn note_io_error(&mut self, message: String) {
         if self.io_errors.len() < MAX_FAILURES {

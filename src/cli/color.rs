@@ -53,3 +53,78 @@ pub fn paint(text: &str) -> String {
 pub fn eprint_diags(text: &str) {
     anstream::eprint!("{}", paint(text));
 }
+
+/// The style of a status word in human output: upper case (this tick,
+/// the run's verdict) bold, lower case (an earlier tick) plain.
+fn status_style(word: &str) -> Option<Style> {
+    let colour = match word.to_ascii_lowercase().as_str() {
+        "success" | "succeeded" | "identical" => AnsiColor::Green,
+        "failure" | "failed" | "differs" => AnsiColor::Red,
+        "running" => AnsiColor::Yellow,
+        "halted" | "interrupted" => AnsiColor::Magenta,
+        _ => return None,
+    };
+    let s = Style::new().fg_color(Some(colour.into()));
+    Some(if word.chars().all(|c| c.is_ascii_uppercase()) {
+        s.bold()
+    } else {
+        s
+    })
+}
+
+/// Paints the status words of human output (trace tools, the run
+/// summary) and each `because: ...` reason; printed through `anstream`,
+/// which drops the colour off a terminal or with `NO_COLOR`.
+pub fn statuses(text: &str) -> String {
+    let reason = Style::new().fg_color(Some(AnsiColor::Red.into()));
+    let mut out = String::with_capacity(text.len() + text.len() / 4);
+    for line in text.split_inclusive('\n') {
+        let (body, because) = match line.find("because: ") {
+            Some(i) => line.split_at(i),
+            None => (line, ""),
+        };
+        let mut word = String::new();
+        let flush = |word: &mut String, out: &mut String| {
+            match status_style(word) {
+                Some(s) => out.push_str(&styled(s, word)),
+                None => out.push_str(word),
+            }
+            word.clear();
+        };
+        for c in body.chars() {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                word.push(c);
+            } else {
+                flush(&mut word, &mut out);
+                out.push(c);
+            }
+        }
+        flush(&mut word, &mut out);
+        if !because.is_empty() {
+            let (text, nl) = match because.strip_suffix('\n') {
+                Some(t) => (t, "\n"),
+                None => (because, ""),
+            };
+            out.push_str(&styled(reason, text));
+            out.push_str(nl);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::statuses;
+
+    #[test]
+    fn paints_whole_status_words_only() {
+        let s = statuses("  approach  FAILURE  because: tag lost\n  success_rate success\n");
+        assert!(s.contains("\u{1b}[1m\u{1b}[31mFAILURE") || s.contains("FAILURE\u{1b}[0m"));
+        assert!(s.contains("success_rate "), "{s:?}");
+        assert!(s.contains("because: tag lost\u{1b}[0m\n"), "{s:?}");
+        assert_eq!(
+            anstream::adapter::strip_str(&s).to_string(),
+            "  approach  FAILURE  because: tag lost\n  success_rate success\n"
+        );
+    }
+}

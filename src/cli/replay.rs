@@ -197,16 +197,22 @@ pub fn run(cmd: Cmd) -> ExitCode {
             Err(e) => eprintln!("error: {e}"),
         }
     } else if report.identical {
-        println!(
-            "replay identical: {} tick lines, byte for byte ({})",
-            report.ticks_compared, report.original
+        anstream::println!(
+            "replay {}: {} tick lines, byte for byte ({})",
+            super::color::statuses("identical"),
+            report.ticks_compared,
+            report.original
         );
     } else {
-        println!("replay DIFFERS from {}", report.original);
+        anstream::println!(
+            "replay {} from {}",
+            super::color::statuses("DIFFERS"),
+            report.original
+        );
         if let Some(d) = &report.diff {
-            print!(
+            anstream::print!(
                 "{}",
-                analyze::render_diff(d, &report.original, &report.replay)
+                super::color::statuses(&analyze::render_diff(d, &report.original, &report.replay))
             );
             if d.identical {
                 // Same records, different bytes (e.g. float formatting).

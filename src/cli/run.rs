@@ -273,6 +273,13 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
     let outcome = m.run();
     let s = &outcome.summary;
+    // Everything is written before stdout is: `canopy run | head` ends
+    // the program at its first write to the closed pipe (SIGPIPE, quietly),
+    // so nothing may be left to do after it.
+    let snapshot = cmd.snapshot.as_ref().map(|p| {
+        let size = super::picture::DEFAULT_SIZE;
+        super::picture::snapshot_to(&out, canopy_viz::Moment::End, p, size).map(|()| p)
+    });
     if cmd.json {
         match serde_json::to_string_pretty(s) {
             Ok(j) => println!("{j}"),
@@ -282,18 +289,16 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
         }
     } else {
-        print!("{}", s.render());
+        anstream::print!("{}", super::color::statuses(&s.render()));
         println!("  files in {}", out.display());
     }
-    if let Some(p) = &cmd.snapshot {
-        let size = super::picture::DEFAULT_SIZE;
-        if let Err(e) = super::picture::snapshot_to(&out, canopy_viz::Moment::End, p, size) {
+    match snapshot {
+        Some(Err(e)) => {
             eprintln!("error: --snapshot: {e}");
             return ExitCode::from(2);
         }
-        if !cmd.quiet && !cmd.json {
-            println!("  snapshot   {}", p.display());
-        }
+        Some(Ok(p)) if !cmd.quiet && !cmd.json => println!("  snapshot   {}", p.display()),
+        _ => {}
     }
     if let Some(e) = &outcome.summary_error {
         eprintln!("error: cannot write the run summary: {e}");

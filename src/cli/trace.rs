@@ -275,14 +275,23 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                     )?;
                 } else {
                     if evs.is_empty() {
-                        println!("no node {} in this window", NodeState::from(status).word());
+                        let word = NodeState::from(status).word();
+                        if status == StatusArg::Failure && !all_nodes {
+                            // Conditions answering "no" are routine: say
+                            // where they went rather than "nothing".
+                            anstream::println!(
+                                "no failure started in this window (conditions that answered no without a reason are left out: --all-nodes lists them)"
+                            );
+                        } else {
+                            anstream::println!("no node {word} in this window");
+                        }
                     }
                     for e in &evs {
-                        println!(
-                            "tick {:>6}  t = {:>9.3} s  {:<8} {}{}",
+                        anstream::println!(
+                            "tick {:>6}  t = {:>9.3} s  {} {}{}",
                             e.tick,
                             e.t,
-                            e.status.word(),
+                            super::color::statuses(&format!("{:<8}", e.status.word())),
                             e.path,
                             reason_suffix(&e.reason)
                         );
@@ -330,10 +339,13 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                     "nodes": nodes, "bb": snap.bb, "robot": snap.robot,
                 }))?;
             } else {
-                print!("{}", analyze::render_snapshot(r.header(), &snap));
+                anstream::print!(
+                    "{}",
+                    super::color::statuses(&analyze::render_snapshot(r.header(), &snap))
+                );
                 if let Some(robot) = &snap.robot {
                     let nodes = &r.header().nodes;
-                    print!("{}", crate::mission::robot_trace::render(robot, nodes));
+                    anstream::print!("{}", crate::mission::robot_trace::render(robot, nodes));
                 }
             }
             Ok(ExitCode::SUCCESS)
@@ -356,17 +368,20 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
             if json {
                 print_json(&serde_json::json!({ "node": path, "id": id, "transitions": ts }))?;
             } else {
-                println!("{path}");
+                anstream::println!("{path}");
                 if ts.is_empty() {
-                    println!("  no activation in this window");
+                    anstream::println!("  no activation in this window");
                 }
                 for t in &ts {
-                    println!(
-                        "  tick {:>6}  t = {:>9.3} s  {:>8} -> {}{}",
+                    anstream::println!(
+                        "  tick {:>6}  t = {:>9.3} s  {} -> {}{}",
                         t.tick,
                         t.t,
-                        t.from.map(|s| s.word()).unwrap_or("(start)"),
-                        t.to.word(),
+                        super::color::statuses(&format!(
+                            "{:>8}",
+                            t.from.map(|s| s.word()).unwrap_or("(start)")
+                        )),
+                        super::color::statuses(t.to.word()),
                         reason_suffix(&t.reason)
                     );
                 }
@@ -386,7 +401,10 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
             if json {
                 print_json(&s)?;
             } else {
-                print!("{}", analyze::render_stats(r.header(), &s));
+                anstream::print!(
+                    "{}",
+                    super::color::statuses(&analyze::render_stats(r.header(), &s))
+                );
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -418,9 +436,9 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
             if json {
                 print_json(&serde_json::json!({ "key": key, "writes": hist }))?;
             } else {
-                println!("{key}");
+                anstream::println!("{key}");
                 if hist.is_empty() {
-                    println!("  not written in this window");
+                    anstream::println!("  not written in this window");
                 }
                 for h in &hist {
                     let by = if h.writers.is_empty() {
@@ -428,9 +446,11 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                     } else {
                         format!("by {}", h.writers.join(", "))
                     };
-                    println!(
+                    anstream::println!(
                         "  tick {:>6}  t = {:>9.3} s  = {}  {by}",
-                        h.tick, h.t, h.value
+                        h.tick,
+                        h.t,
+                        h.value
                     );
                 }
             }
@@ -450,9 +470,13 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                 }
                 print_json(&v)?;
             } else {
-                print!(
+                anstream::print!(
                     "{}",
-                    analyze::render_diff(&d, &a.display().to_string(), &b.display().to_string())
+                    super::color::statuses(&analyze::render_diff(
+                        &d,
+                        &a.display().to_string(),
+                        &b.display().to_string()
+                    ))
                 );
             }
             Ok(if d.identical {

@@ -41,13 +41,9 @@ pub struct NoteRecovery {
 
 impl<R: Robot> Leaf<Env<R>> for NoteRecovery {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        ctx.env.counters.recoveries += 1;
-        let path = ctx.node_path().to_string();
-        let msg = format!("recovery: {}", self.reason);
         // Kept with the failures so the summary tells what was recovered from.
-        if ctx.env.failures.len() < 64 {
-            ctx.env.failures.push(format!("{path}: {msg}"));
-        }
+        let path = ctx.node_path().to_string();
+        ctx.env.note_recovery(&path, &self.reason);
         Status::Success
     }
 }
