@@ -305,3 +305,74 @@ fn scenario_schema_passes_shipped_scenarios_and_flags_one_error_per_mistake() {
         ],
     );
 }
+
+/// The generic schema checks a subtree name's form only (it cannot know a
+/// project's trees); `canopy schema --for FILE` knows them, and `canopy
+/// check` catches the typo either way.
+#[test]
+fn subtree_typos_caught_by_the_project_schema_and_by_check() {
+    let dir = tempfile::tempdir().unwrap();
+    let project = dir.path().join("project.schema.json");
+    let o = Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args(["schema", "--for", "trees/shopping_mission.yaml", "--out"])
+        .arg(&project)
+        .current_dir(repo("."))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let project = project.display().to_string();
+
+    let shipped: Vec<PathBuf> = ["shopping_mission", "main_controller"]
+        .iter()
+        .map(|n| repo(&format!("trees/{n}.yaml")))
+        .collect();
+    let (ok, text) = validate_with(&project, &shipped);
+    assert!(ok, "{text}");
+
+    // A file of the project (it includes main_controller.yaml) with a typo.
+    let typo = dir.path().join("typo.yaml");
+    std::fs::write(
+        &typo,
+        format!(
+            "include: [\"{}\"]\ntrees:\n  main:\n    sequence:\n      - subtree: main_controler\n      - subtree: {{ tree: approach_tag }}\n",
+            repo("trees/main_controller.yaml").display()
+        ),
+    )
+    .unwrap();
+    let (ok, text) = validate_with(&project, std::slice::from_ref(&typo));
+    let errs: Vec<String> = errors_for(&text, &typo)
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    // The generic schema cannot tell; check can, with a suggestion.
+    let (generic_ok, generic) = validate(std::slice::from_ref(&typo));
+    let check = Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args(["check", "--format", "json"])
+        .arg(&typo)
+        .output()
+        .unwrap();
+    assert!(!ok, "{text}");
+    assert_eq!(errs.len(), 1, "{errs:?}");
+    assert!(
+        errs[0].contains("'main_controler' is not one of"),
+        "{}",
+        errs[0]
+    );
+    assert!(
+        generic_ok,
+        "the generic schema only checks the form: {generic}"
+    );
+    assert_eq!(check.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&check.stdout).unwrap();
+    let d = &v["files"][0]["diagnostics"][0];
+    assert_eq!(d["code"], "undefined-subtree", "{v}");
+    assert_eq!(d["help"], "did you mean `main_controller`?", "{v}");
+
+    // A missing file is a clear error, exit 2.
+    let o = Command::new(env!("CARGO_BIN_EXE_canopy"))
+        .args(["schema", "--for", "no/such.yaml"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no/such.yaml"));
+}

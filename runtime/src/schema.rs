@@ -177,6 +177,15 @@ fn props(entries: &[(&str, J)]) -> Map<String, J> {
 
 /// The JSON Schema of a tree file for `registry`'s leaf types.
 pub fn json_schema<C>(registry: &Registry<C>) -> J {
+    json_schema_for(registry, None)
+}
+
+/// [`json_schema`] for one project: a subtree must name one of `trees`
+/// (the trees a project's files define), so an editor flags a misspelt
+/// subtree name and offers the real ones. A generic schema cannot know
+/// them (they are keys of the file being checked and of its includes);
+/// `canopy schema --for FILE` collects them.
+pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J {
     let mut defs = Map::new();
     // (keyword, definition name) of every kind, for the node's dispatch.
     let mut kinds: Vec<(String, String)> = Vec::new();
@@ -289,12 +298,12 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
             json!({
                 "description": doc_of("subtree"),
                 "if": { "type": "string" },
-                "then": r("tree_name"),
+                "then": r("subtree_name"),
                 "else": {
                     "type": "object",
                     "properties": {
                         "name": r("name"),
-                        "tree": r("tree_name"),
+                        "tree": r("subtree_name"),
                         "ports": {
                             "type": "object",
                             "additionalProperties": { "type": ["string", "number", "boolean"] },
@@ -379,6 +388,16 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
             "pattern": "^[A-Za-z_][A-Za-z0-9_]*$",
         }),
     );
+    let mut subtree_name = json!({
+        "description": "The tree a subtree runs: one defined in this file or an included one (`canopy check` checks it).",
+        "allOf": [r("tree_name")],
+    });
+    if let Some(names) = trees {
+        subtree_name["enum"] = json!(names);
+        subtree_name["description"] =
+            json!("The tree a subtree runs: one of the project's trees (`canopy schema --for`).");
+    }
+    defs.insert("subtree_name".into(), subtree_name);
     defs.insert(
         "key".into(),
         json!({
@@ -450,7 +469,11 @@ pub fn json_schema<C>(registry: &Registry<C>) -> J {
 /// [`json_schema`] as pretty-printed JSON with a trailing newline, the form
 /// `canopy schema` prints and `trees/tree-language.schema.json` holds.
 pub fn json_schema_text<C>(registry: &Registry<C>) -> String {
-    let mut s = serde_json::to_string_pretty(&json_schema(registry)).unwrap_or_default();
+    pretty(&json_schema(registry))
+}
+
+fn pretty(v: &J) -> String {
+    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
     s.push('\n');
     s
 }
