@@ -36,6 +36,21 @@ fn init_writes_a_project_that_checks_runs_and_tests() {
     let first = std::fs::read_to_string(p.join("trees/shopping_mission.yaml")).unwrap();
     assert!(first.starts_with("# yaml-language-server: $schema=tree-language.schema.json\n"));
     assert!(p.join("trees/tree-language.schema.json").exists());
+    // The world's and the scenario's modelines name schemas written beside them.
+    for (file, schema) in [
+        ("worlds/mall.yaml", "worlds/world.schema.json"),
+        (
+            "scenarios/shopping-mission.yaml",
+            "scenarios/scenario.schema.json",
+        ),
+    ] {
+        let first = std::fs::read_to_string(p.join(file)).unwrap();
+        assert!(
+            first.starts_with("# yaml-language-server: $schema="),
+            "{file}"
+        );
+        assert!(p.join(schema).is_file(), "{schema}");
+    }
     assert!(p.join("README.md").exists());
     let o = canopy_env(
         Some(&p),
