@@ -95,19 +95,12 @@ pub struct NodeInfo {
 }
 
 impl NodeInfo {
-    /// What to call the node in listings: its name, else its leaf type,
-    /// else (an unnamed subtree) the tree it runs, as its path says since
-    /// version 2, else its kind.
+    /// What to call the node in listings: its name, else its leaf type, else its kind.
     pub fn label(&self) -> &str {
-        if let Some(l) = self.name.as_deref().or(self.leaf_type.as_deref()) {
-            return l;
-        }
-        if self.kind == "subtree" {
-            if let Some(last) = self.path.rsplit(" > ").next().filter(|s| !s.is_empty()) {
-                return last;
-            }
-        }
-        &self.kind
+        self.name
+            .as_deref()
+            .or(self.leaf_type.as_deref())
+            .unwrap_or(&self.kind)
     }
 }
 
