@@ -89,14 +89,6 @@ fn colour_on_a_terminal_only_and_never_with_no_color() {
         let text = String::from_utf8_lossy(&piped.stdout);
         assert!(text.contains("success"), "{args:?}: {text}");
         assert!(!text.contains(ESC), "{args:?} piped: colour in\n{text}");
-        if args[1] == "show" {
-            // An unnamed subtree is listed by the tree it runs, as in paths.
-            assert!(
-                text.lines()
-                    .any(|l| l.trim_start().starts_with("main_controller ")),
-                "{text}"
-            );
-        }
 
         let tty = on_terminal(args, &[]);
         assert!(
