@@ -29,6 +29,7 @@ pub mod geom;
 pub mod index;
 pub mod oracle;
 mod reach;
+pub mod schema;
 pub mod sensors;
 pub mod sim;
 mod validate;

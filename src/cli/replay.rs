@@ -188,21 +188,31 @@ pub fn run(cmd: Cmd) -> ExitCode {
         }
     };
     if cmd.json {
-        match serde_json::to_string_pretty(&report) {
+        let mut v = serde_json::to_value(&report).unwrap_or_default();
+        if let Some(o) = v.as_object_mut() {
+            o.insert("status".into(), crate::status::of(report.identical).into());
+        }
+        match serde_json::to_string_pretty(&v) {
             Ok(j) => println!("{j}"),
             Err(e) => eprintln!("error: {e}"),
         }
     } else if report.identical {
-        println!(
-            "replay identical: {} tick lines, byte for byte ({})",
-            report.ticks_compared, report.original
+        anstream::println!(
+            "replay {}: {} tick lines, byte for byte ({})",
+            super::color::statuses("identical"),
+            report.ticks_compared,
+            report.original
         );
     } else {
-        println!("replay DIFFERS from {}", report.original);
+        anstream::println!(
+            "replay {} from {}",
+            super::color::statuses("DIFFERS"),
+            report.original
+        );
         if let Some(d) = &report.diff {
-            print!(
+            anstream::print!(
                 "{}",
-                analyze::render_diff(d, &report.original, &report.replay)
+                super::color::statuses(&analyze::render_diff(d, &report.original, &report.replay))
             );
             if d.identical {
                 // Same records, different bytes (e.g. float formatting).
