@@ -23,7 +23,9 @@ Examples:
   canopy eval merge --out evals/all evals/s0 evals/s1 ...
 
 Files in --out: sweep.json (the sweep), episodes.jsonl (one line per finished
-episode, appended as they finish), report.json, worlds/ (generated malls).
+episode, appended as they finish), report.json, worlds/ (generated malls),
+plots/ (success.png, sim_time.png, and BASELINE_vs_OTHER.png when --policy
+is repeated: the first policy against each other on the same episodes).
 Rerunning with the same flags and --out resumes: finished episodes are kept.
 Reproduce an episode: canopy run --world <world_file> --seed <seed> (see episodes.jsonl).
 
@@ -247,6 +249,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         }
         print!("{}", r.report.render());
         println!("report in {}", out.join(eval::REPORT_FILE).display());
+        println!("plots in {}", out.join(eval::plots::PLOTS_DIR).display());
     }
     if r.complete {
         ExitCode::SUCCESS
@@ -268,6 +271,7 @@ fn merge(m: MergeArgs) -> ExitCode {
     } else {
         print!("{}", report.render());
         println!("report in {}", m.out.join(eval::REPORT_FILE).display());
+        println!("plots in {}", m.out.join(eval::plots::PLOTS_DIR).display());
     }
     ExitCode::SUCCESS
 }

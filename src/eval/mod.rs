@@ -12,6 +12,7 @@
 //! reproduced with `canopy run --world W --seed S` (generated worlds are
 //! written under `worlds/` in the output directory).
 
+pub mod plots;
 pub mod report;
 pub mod spec;
 
@@ -565,6 +566,7 @@ pub fn run(
     });
     let rp = out.join(REPORT_FILE);
     canopy_nodes::files::write_json_atomic(&rp, &report).map_err(|e| file_err(&rp, e))?;
+    plots::write(out, &header, &records)?;
     Ok(RunResult {
         report,
         ran,
@@ -637,6 +639,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Report, EvalError> {
     let report = Report::build(&header, &records);
     let rp = out.join(REPORT_FILE);
     canopy_nodes::files::write_json_atomic(&rp, &report).map_err(|e| file_err(&rp, e))?;
+    plots::write(out, &header, &records)?;
     Ok(report)
 }
 

@@ -226,7 +226,33 @@ fn triangle(
     // The font atlas's white pixel: most meshes sample only it.
     let flat_uv = v[0].uv == v[1].uv && v[1].uv == v[2].uv;
     let flat_tex = flat_uv.then(|| tex.sample(tex_id, v[0].uv.x, v[0].uv.y));
-    let inv = 1.0 / area;
+    // Edge functions on a 1/256-pixel grid, in integers: exact, so a pixel
+    // centre on an edge two triangles share is decided the same way by both
+    // (the top-left rule below takes it for exactly one). Floating-point
+    // barycentrics left holes along shared edges.
+    const SUB: f32 = 256.0;
+    // Beyond this the products could overflow; nothing drawn is that far.
+    if p.iter().any(|q| q.0.abs() > 4.0e6 || q.1.abs() > 4.0e6) {
+        return;
+    }
+    let q = p.map(|(x, y)| ((x * SUB).round() as i64, (y * SUB).round() as i64));
+    let edge = |a: (i64, i64), b: (i64, i64), c: (i64, i64)| {
+        (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0)
+    };
+    let area2 = edge(q[0], q[1], q[2]);
+    if area2 == 0 {
+        return;
+    }
+    let sign = area2.signum();
+    // Edge i is the one opposite vertex i, directed as the positively
+    // oriented triangle runs; a centre exactly on it belongs to this
+    // triangle when the edge points into one fixed half of directions.
+    let owns = |a: (i64, i64), b: (i64, i64)| {
+        let (dx, dy) = ((b.0 - a.0) * sign, (b.1 - a.1) * sign);
+        dy > 0 || (dy == 0 && dx > 0)
+    };
+    let own = [owns(q[1], q[2]), owns(q[2], q[0]), owns(q[0], q[1])];
+    let inv = 1.0 / (area2 * sign) as f32;
     let w = img.width as usize;
     for y in y0.max(0)..y1.min(img.height as i64) {
         let py = y as f32 + 0.5;
@@ -238,13 +264,21 @@ fn triangle(
             if px < clip.min.x || px >= clip.max.x {
                 continue;
             }
-            // Barycentric weights; the sign of `area` fixes the winding.
-            let w0 = ((p[1].0 - px) * (p[2].1 - py) - (p[1].1 - py) * (p[2].0 - px)) * inv;
-            let w1 = ((p[2].0 - px) * (p[0].1 - py) - (p[2].1 - py) * (p[0].0 - px)) * inv;
-            let w2 = 1.0 - w0 - w1;
-            if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+            let c = (
+                x * SUB as i64 + SUB as i64 / 2,
+                y * SUB as i64 + SUB as i64 / 2,
+            );
+            let e = [
+                edge(q[1], q[2], c) * sign,
+                edge(q[2], q[0], c) * sign,
+                edge(q[0], q[1], c) * sign,
+            ];
+            if (0..3).any(|i| e[i] < 0 || (e[i] == 0 && !own[i])) {
                 continue;
             }
+            // Barycentric weights.
+            let (w0, w1) = (e[0] as f32 * inv, e[1] as f32 * inv);
+            let w2 = 1.0 - w0 - w1;
             let t = match flat_tex {
                 Some(t) => t,
                 None => {
@@ -364,5 +398,46 @@ mod tests {
         assert_eq!(dark(0, 55, 35, 60), 0);
         let back = Image::from_png(&img.to_png().unwrap()).unwrap();
         assert_eq!(back, img);
+    }
+
+    #[test]
+    fn triangles_sharing_edges_cover_each_pixel_exactly_once() {
+        // A square cut into a fan of eight triangles around its centre, all
+        // corners on pixel centres (the worst case for edge decisions), in
+        // a half-transparent colour: a hole shows white, a pixel drawn twice
+        // shows darker.
+        let mut mesh = egui::Mesh::default();
+        let c = Color32::from_rgba_premultiplied(0, 0, 100, 128);
+        let ring = [
+            (10.5, 10.5),
+            (30.5, 10.5),
+            (50.5, 10.5),
+            (50.5, 30.5),
+            (50.5, 50.5),
+            (30.5, 50.5),
+            (10.5, 50.5),
+            (10.5, 30.5),
+        ];
+        mesh.colored_vertex(Pos2::new(30.5, 30.5), c);
+        for (x, y) in ring {
+            mesh.colored_vertex(Pos2::new(x, y), c);
+        }
+        for i in 0..8u32 {
+            mesh.add_triangle(0, 1 + i, 1 + (i + 1) % 8);
+        }
+        let prims = vec![ClippedPrimitive {
+            clip_rect: Rect::from_min_max(Pos2::ZERO, Pos2::new(64.0, 64.0)),
+            primitive: Primitive::Mesh(mesh),
+        }];
+        let mut img = Image::filled(64, 64, Color32::WHITE);
+        rasterise(&mut img, &prims, &Textures::default(), 1.0);
+        let inside = img.pixel(20, 40).unwrap();
+        assert_ne!(inside, [255, 255, 255, 255]);
+        for y in 11..50 {
+            for x in 11..50 {
+                assert_eq!(img.pixel(x, y), Some(inside), "pixel ({x}, {y})");
+            }
+        }
+        assert_eq!(img.pixel(5, 5), Some([255, 255, 255, 255]));
     }
 }

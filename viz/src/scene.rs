@@ -349,7 +349,9 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
     // The robot: costmap window, camera fields of view, footprint, heading.
     if let Some(r) = robot {
         if let Some(p) = r.truth {
-            draw_robot(&painter, &view, run, p);
+            // The cameras and the costmap end at the mall's outer walls:
+            // beyond them is margin (and, at the right, the tree panel).
+            draw_robot(&painter.with_clip_rect(floor.expand(1.0)), &view, run, p);
         }
         if let Some(o) = r.odom {
             let c = view.p(o[0], o[1]);

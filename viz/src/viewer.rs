@@ -4,7 +4,8 @@
 //! around it is `canopy view` (feature `view`).
 //!
 //! Keys: ← / → one tick, Page Up / Page Down 100 ticks, Home / End, Space
-//! plays and pauses (20 ticks per second of wall time, the tick rate).
+//! plays and pauses (20 ticks per second of wall time, the tick rate), Q or
+//! Escape closes the window.
 
 use crate::run::Run;
 use crate::scene;
@@ -71,7 +72,7 @@ pub fn tick_lines(run: &Run, k: usize) -> Vec<String> {
 
 /// One frame of the viewer; `dt` the wall seconds since the last frame.
 pub fn ui(ctx: &egui::Context, run: &Run, st: &mut ViewerState, dt: f64) {
-    let (left, right, pgup, pgdn, home, end, space) = ctx.input(|i| {
+    let (left, right, pgup, pgdn, home, end, space, quit) = ctx.input(|i| {
         (
             i.key_pressed(Key::ArrowLeft),
             i.key_pressed(Key::ArrowRight),
@@ -80,8 +81,12 @@ pub fn ui(ctx: &egui::Context, run: &Run, st: &mut ViewerState, dt: f64) {
             i.key_pressed(Key::Home),
             i.key_pressed(Key::End),
             i.key_pressed(Key::Space),
+            i.key_pressed(Key::Q) || i.key_pressed(Key::Escape),
         )
     });
+    if quit {
+        ctx.send_viewport_cmd(egui::ViewportCommand::Close);
+    }
     if left {
         st.step(run, -1);
     }
@@ -140,7 +145,8 @@ pub fn ui(ctx: &egui::Context, run: &Run, st: &mut ViewerState, dt: f64) {
         .default_height(170.0)
         .show(ctx, |ui| {
             ui.label(RichText::new("trace lines of this tick").strong());
-            egui::ScrollArea::vertical()
+            // Both ways: a node's full path is often wider than the window.
+            egui::ScrollArea::both()
                 .auto_shrink([false, false])
                 .show(ui, |ui| {
                     for l in tick_lines(run, st.k) {
