@@ -28,3 +28,6 @@ echo "==> cargo clippy"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 echo "==> cargo test"
 cargo test --workspace --locked --no-fail-fast
+echo "==> canopy view in a real window (Xvfb, xdotool, xwd; cargo feature view)"
+bash scripts/setup/x11.sh
+cargo test --locked --features view --test view_window

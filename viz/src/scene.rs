@@ -526,6 +526,8 @@ fn map_legend(painter: &Painter, rect: Rect) {
         },
         "mapped junction, decision",
     );
+    // Store fronts and items share colours by type: say which row is which.
+    item(&|_| {}, "stores:");
     for (c, name) in [
         (DetClass::Cafe, "cafe"),
         (DetClass::ConvenienceStore, "convenience"),
@@ -544,6 +546,10 @@ fn map_legend(painter: &Painter, rect: Rect) {
     }
     let y2 = y + 17.0;
     let mut x2 = rect.left() + 12.0;
+    let g = painter.layout_no_wrap("items:".into(), font.clone(), Color32::from_gray(80));
+    let w = g.size().x;
+    painter.galley(Pos2::new(x2, y2 - g.size().y / 2.0), g, INK);
+    x2 += w + 6.0;
     for (c, name) in [
         (DetClass::Hamburger, "hamburger"),
         (DetClass::IcedCoffee, "iced coffee"),
