@@ -159,7 +159,7 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
             p.header.stamp = st;
             p.pose = contract::pose3d(Pose2D::default());
             let _ = pose_pub.send(p);
-            if k % 5 == 0 {
+            if k.is_multiple_of(5) {
                 let b = b2.lock().map(|b| *b).unwrap_or(false);
                 let _ = grid_pub.send(contract::grid_of(
                     if b { &blocked } else { &free },

@@ -308,7 +308,7 @@ fn snippet(
             } else {
                 (' ', c.width().unwrap_or(0))
             };
-            std::iter::repeat(ch).take(n)
+            std::iter::repeat_n(ch, n)
         })
         .collect();
     // Past the end of the line (a missing value) a caret is one column.

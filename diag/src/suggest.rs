@@ -23,7 +23,7 @@ where
             strsim::damerau_levenshtein(word, c)
         };
         let close = dist <= max_dist || strsim::normalized_damerau_levenshtein(word, c) >= 0.8;
-        if close && best.as_ref().map_or(true, |(d, _)| dist < *d) {
+        if close && best.as_ref().is_none_or(|(d, _)| dist < *d) {
             best = Some((dist, c.to_string()));
         }
     }

@@ -126,7 +126,7 @@ impl<R: Robot> Leaf<Env<R>> for TagFar {
             }
         };
         // Unknown counts as far, as the original MC.
-        status(d.map_or(true, |d| d > self.threshold))
+        status(d.is_none_or(|d| d > self.threshold))
     }
 }
 
@@ -197,7 +197,7 @@ impl<R: Robot> Leaf<Env<R>> for CooldownElapsed {
         status(
             ctx.env
                 .last_mapping_end
-                .map_or(true, |t| now - t >= self.cooldown),
+                .is_none_or(|t| now - t >= self.cooldown),
         )
     }
 }

@@ -88,7 +88,7 @@ impl TagMemory {
         let mut best: Option<TagDetection> = None;
         for d in &frame.data {
             self.seen.insert(d.id, (frame.stamp, d.z));
-            if best.map_or(true, |b| d.z < b.z) {
+            if best.is_none_or(|b| d.z < b.z) {
                 best = Some(*d);
             }
         }

@@ -70,7 +70,7 @@ fn fails_after_two_missed_scans() {
         "{:?}",
         s.env.failures
     );
-    assert!(s.last_cmd().map_or(true, |c| c.is_zero()));
+    assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
     // It advanced forward_distance (1.5 m) between the two scans.
     assert!((s.truth().y - (-0.1)).abs() < 0.05, "{:?}", s.truth());
     assert_eq!(s.env.counters.stores_entered, 0);

@@ -107,7 +107,7 @@ fn gives_up_after_the_attempt_limit() {
     assert!(c.grasp_attempts >= 3 && c.grasp_attempts <= 6, "{c:?}");
     assert_eq!(c.grasps_verified, 0);
     assert_eq!(s.env.order.remaining, medicine(1));
-    assert!(s.last_cmd().map_or(true, |c| c.is_zero()));
+    assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
 }
 
 #[test]

@@ -98,7 +98,7 @@ fn fails_when_no_tag_is_in_view() {
     assert_eq!(s.run(5.0), Some(Status::Failure));
     // Failed within the detection timeout (0.5 s) plus a tick or two.
     assert!(s.now() <= 0.7, "{}", s.now());
-    assert!(s.last_cmd().map_or(true, |c| c.is_zero()));
+    assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
     assert!(
         s.env.failures.iter().any(|f| f.contains("tag lost")),
         "{:?}",

@@ -334,7 +334,7 @@ fn run_once() -> Vec<u8> {
         .run(&mut tree, &mut env, &clock, |env, step| {
             // A scripted, seeded-looking pattern of flag flips.
             k = k.wrapping_mul(1103515245).wrapping_add(12345);
-            env.set_flag("ok", (k >> 16) % 3 != 0);
+            env.set_flag("ok", !(k >> 16).is_multiple_of(3));
             clock.advance(step.period);
             std::ops::ControlFlow::Continue(())
         })

@@ -23,10 +23,11 @@ fi
 # figures are of the release build).
 if [ -n "${CANOPY_BIN:-}" ]; then
     bin="$CANOPY_BIN"
-    echo "note: measuring $bin, not the release build" >&2
+    build="$bin (not the release build)"
 else
     cargo build --release --locked --bin canopy >&2
     bin="$PWD/target/release/canopy"
+    build="release build"
 fi
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
@@ -59,7 +60,7 @@ peak() {
     echo "$m"
 }
 
-echo "canopy snapshot of the default run (end, 1600x1000), release, whole process:"
+echo "canopy snapshot of the default run (end, 1600x1000), $build, whole process:"
 if command -v hyperfine >/dev/null; then
     hyperfine --warmup 1 --runs "$runs" --style basic -N "${snap[*]}"
 else
@@ -67,7 +68,7 @@ else
 fi
 echo "  peak memory (max RSS): $(($(peak "${snap[@]}") / 1024)) MiB"
 echo
-echo "canopy tree render trees/shopping_mission.yaml (PNG), release, whole process:"
+echo "canopy tree render trees/shopping_mission.yaml (PNG), $build, whole process:"
 if command -v hyperfine >/dev/null; then
     hyperfine --warmup 1 --runs "$runs" --style basic -N "${tree[*]}"
 else

@@ -542,7 +542,7 @@ pub fn shortest_fill_route_with(
             let c = s.cost + to_pickup[s.at];
             if c.is_finite() {
                 let key = (usize::MAX, s.mask);
-                if best.get(&key).map_or(true, |&b| c < b) {
+                if best.get(&key).is_none_or(|&b| c < b) {
                     best.insert(key, c);
                     parent.insert(key, (s.at, s.mask));
                     heap.push(State {
@@ -568,7 +568,7 @@ pub fn shortest_fill_route_with(
             };
             let c = s.cost + d;
             let key = (k, s.mask | bit);
-            if best.get(&key).map_or(true, |&b| c < b) {
+            if best.get(&key).is_none_or(|&b| c < b) {
                 best.insert(key, c);
                 parent.insert(key, (s.at, s.mask));
                 heap.push(State {

@@ -210,7 +210,7 @@ impl Report {
             let mut sorted: Vec<&Record> = records.iter().collect();
             sorted.sort_by_key(|r| r.index);
             for r in sorted {
-                if rs.last().map_or(true, |l: &&Record| l.index != r.index) {
+                if rs.last().is_none_or(|l: &&Record| l.index != r.index) {
                     rs.push(r);
                 }
             }

@@ -377,7 +377,7 @@ impl Mission {
                 }
                 Ok(_) => {}
             }
-            if self.tree.ticks() % SUMMARY_EVERY_TICKS == 0 {
+            if self.tree.ticks().is_multiple_of(SUMMARY_EVERY_TICKS) {
                 // A killed run leaves counters at most a simulated second old.
                 let s = self.summary(false, IN_PROGRESS, now);
                 if let Err(e) = self.write_summary(&s, false) {

@@ -55,7 +55,7 @@ fn role_at(s: &str) -> Option<usize> {
         let boundary = after
             .chars()
             .next()
-            .map_or(true, |c| !c.is_ascii_alphanumeric());
+            .is_none_or(|c| !c.is_ascii_alphanumeric());
         boundary.then_some(skipped + r.len())
     })
 }

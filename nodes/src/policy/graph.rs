@@ -337,7 +337,7 @@ impl GraphPolicy {
             let (s, co) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
             let (px, py) = (cx + co * c.edge_len, cy + s * c.edge_len);
             let cost = to_a + c.edge_len + (tx - px).hypot(ty - py) + self.params.unknown_penalty_m;
-            if best.as_ref().map_or(true, |b| cost < b.0) {
+            if best.as_ref().is_none_or(|b| cost < b.0) {
                 best = Some((cost, (r.name.clone(), d)));
             }
         }

@@ -107,7 +107,7 @@ pub fn approach_command(p: &TagApproachParams, d: &TagDetection) -> Option<Twist
 pub fn nearest_tag(frame: &[TagDetection], id: Option<u32>) -> Option<TagDetection> {
     frame
         .iter()
-        .filter(|d| id.map_or(true, |w| w == d.id))
+        .filter(|d| id.is_none_or(|w| w == d.id))
         .min_by(|a, b| a.z.total_cmp(&b.z))
         .copied()
 }

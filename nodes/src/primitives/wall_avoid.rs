@@ -78,7 +78,7 @@ pub fn dist_ahead(
             match map.get(col, row) {
                 Some(v) if i64::from(v) >= threshold => {
                     let d = (col - cx) as f64 * res;
-                    if best.map_or(true, |b| d < b) {
+                    if best.is_none_or(|b| d < b) {
                         best = Some(d);
                     }
                     // Farther cells of this row cannot be nearer.
@@ -256,7 +256,7 @@ impl WallAvoid {
             Phase::Checking { since } => {
                 stop(env, base);
                 // Only a costmap captured after the turn stopped tells what is ahead now.
-                if stamp.map_or(true, |s| s <= since) {
+                if stamp.is_none_or(|s| s <= since) {
                     if now - since > p.costmap_timeout {
                         return self.fail("no costmap after the turn");
                     }

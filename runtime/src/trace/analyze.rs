@@ -57,10 +57,10 @@ impl Window {
 
     /// Whether the tick is inside the window.
     pub fn contains(&self, tick: u64, t: f64) -> bool {
-        self.from_t.map_or(true, |f| t + TIME_EPS >= f)
-            && self.to_t.map_or(true, |x| t <= x + TIME_EPS)
-            && self.from_tick.map_or(true, |f| tick >= f)
-            && self.to_tick.map_or(true, |x| tick <= x)
+        self.from_t.is_none_or(|f| t + TIME_EPS >= f)
+            && self.to_t.is_none_or(|x| t <= x + TIME_EPS)
+            && self.from_tick.is_none_or(|f| tick >= f)
+            && self.to_tick.is_none_or(|x| tick <= x)
     }
 
     /// Whether every later tick is past the window (reading may stop).
@@ -600,7 +600,7 @@ pub fn transitions<R: BufRead>(
 ) -> Result<Vec<Transition>, TraceError> {
     let mut out = Vec::new();
     let mut state: Option<NodeState> = None;
-    let keep = |to: NodeState| status.map_or(true, |s| s == to);
+    let keep = |to: NodeState| status.is_none_or(|s| s == to);
     while let Some(tk) = r.next_tick()? {
         if window.is_past(tk.tick, tk.t) {
             break;
