@@ -14,6 +14,7 @@
 
 pub mod llm;
 pub mod oracle;
+pub mod plots;
 pub mod report;
 pub mod spec;
 
@@ -616,6 +617,7 @@ pub fn run(
     });
     let rp = out.join(REPORT_FILE);
     canopy_nodes::files::write_json_atomic(&rp, &report).map_err(|e| file_err(&rp, e))?;
+    plots::write(out, &header, &records)?;
     Ok(RunResult {
         report,
         ran,
@@ -688,6 +690,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<Report, EvalError> {
     let report = Report::build(&header, &records);
     let rp = out.join(REPORT_FILE);
     canopy_nodes::files::write_json_atomic(&rp, &report).map_err(|e| file_err(&rp, e))?;
+    plots::write(out, &header, &records)?;
     Ok(report)
 }
 

@@ -349,7 +349,9 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
     // The robot: costmap window, camera fields of view, footprint, heading.
     if let Some(r) = robot {
         if let Some(p) = r.truth {
-            draw_robot(&painter, &view, run, p);
+            // The cameras and the costmap end at the mall's outer walls:
+            // beyond them is margin (and, at the right, the tree panel).
+            draw_robot(&painter.with_clip_rect(floor.expand(1.0)), &view, run, p);
         }
         if let Some(o) = r.odom {
             let c = view.p(o[0], o[1]);
@@ -524,6 +526,8 @@ fn map_legend(painter: &Painter, rect: Rect) {
         },
         "mapped junction, decision",
     );
+    // Store fronts and items share colours by type: say which row is which.
+    item(&|_| {}, "stores:");
     for (c, name) in [
         (DetClass::Cafe, "cafe"),
         (DetClass::ConvenienceStore, "convenience"),
@@ -542,6 +546,10 @@ fn map_legend(painter: &Painter, rect: Rect) {
     }
     let y2 = y + 17.0;
     let mut x2 = rect.left() + 12.0;
+    let g = painter.layout_no_wrap("items:".into(), font.clone(), Color32::from_gray(80));
+    let w = g.size().x;
+    painter.galley(Pos2::new(x2, y2 - g.size().y / 2.0), g, INK);
+    x2 += w + 6.0;
     for (c, name) in [
         (DetClass::Hamburger, "hamburger"),
         (DetClass::IcedCoffee, "iced coffee"),
