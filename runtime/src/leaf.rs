@@ -250,6 +250,13 @@ impl Blackboard {
     pub fn keys(&self) -> &[String] {
         &self.keys
     }
+
+    /// How many entries hold a value. An entry's first value is boxed (one
+    /// allocation per entry per run); later writes of the same type reuse
+    /// the box.
+    pub fn entries_set(&self) -> usize {
+        self.slots.iter().filter(|s| s.is_some()).count()
+    }
 }
 
 /// What a leaf sees while it is ticked or halted.

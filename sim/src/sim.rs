@@ -348,7 +348,11 @@ impl Sim {
             job: None,
             orders: VecDeque::new(),
             near: Vec::with_capacity(world.segments.len()),
-            caster: sensors::CostmapCaster::new(&cfg.sensors.costmap),
+            caster: {
+                let mut c = sensors::CostmapCaster::new(&cfg.sensors.costmap);
+                c.reserve(world.segments.len());
+                c
+            },
             pixels: None,
             world,
             cfg,

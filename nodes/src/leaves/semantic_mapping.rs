@@ -29,8 +29,17 @@ pub struct SemanticMappingLeaf {
     junction_out: OutPort<String>,
     started_at: f64,
     last_seq: Option<u64>,
+    /// The window's frames are `frames[..used]`; the rest keep their
+    /// buffers for the next window, so collecting a frame allocates nothing
+    /// once the buffers have grown to the window's size.
     frames: Vec<SignFrame>,
+    used: usize,
 }
+
+/// Frames and detections per frame the buffers are made for up front (a
+/// 2.2 s window at the sign camera's 10 Hz is 22 frames of a dozen boxes).
+const FRAMES_RESERVED: usize = 64;
+const DETECTIONS_RESERVED: usize = 24;
 
 impl SemanticMappingLeaf {
     pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
@@ -48,7 +57,13 @@ impl SemanticMappingLeaf {
             junction_out: cfg.output("junction")?,
             started_at: 0.0,
             last_seq: None,
-            frames: Vec::with_capacity(64),
+            frames: (0..FRAMES_RESERVED)
+                .map(|_| SignFrame {
+                    stamp: 0.0,
+                    detections: Vec::with_capacity(DETECTIONS_RESERVED),
+                })
+                .collect(),
+            used: 0,
         })
     }
 
@@ -57,10 +72,16 @@ impl SemanticMappingLeaf {
             // Only frames captured inside the window, each once.
             if self.last_seq != Some(f.seq) && f.stamp >= self.started_at {
                 self.last_seq = Some(f.seq);
-                self.frames.push(SignFrame {
-                    stamp: f.stamp,
-                    detections: nearest_board(&f.data, self.near_ratio),
-                });
+                if self.used == self.frames.len() {
+                    self.frames.push(SignFrame {
+                        stamp: 0.0,
+                        detections: Vec::with_capacity(DETECTIONS_RESERVED),
+                    });
+                }
+                let frame = &mut self.frames[self.used];
+                frame.stamp = f.stamp;
+                nearest_board_into(&f.data, self.near_ratio, &mut frame.detections);
+                self.used += 1;
             }
         }
     }
@@ -68,7 +89,7 @@ impl SemanticMappingLeaf {
     fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         let now = ctx.now();
         ctx.env.last_mapping_end = Some(now);
-        let pairing = match pair_window(&self.frames, &self.pairing) {
+        let pairing = match pair_window(&self.frames[..self.used], &self.pairing) {
             Ok(p) => p,
             Err(e) => {
                 ctx.env.counters.mapping_failures += 1;
@@ -108,7 +129,7 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         self.started_at = ctx.now();
         self.last_seq = None;
-        self.frames.clear();
+        self.used = 0;
         self.on_running(ctx)
     }
 
@@ -120,8 +141,7 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
         stop(ctx.env, &base);
         self.collect(ctx.env);
         let elapsed = ctx.now() - self.started_at;
-        let seen_any = self
-            .frames
+        let seen_any = self.frames[..self.used]
             .iter()
             .any(|f| f.detections.iter().any(|d| d.class.is_direction()));
         // The window may run on to max_duration only while nothing was seen.
@@ -133,7 +153,7 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
 
     fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
         halt_stop(ctx);
-        self.frames.clear();
+        self.used = 0;
     }
 }
 
@@ -141,16 +161,25 @@ impl<R: Robot> Leaf<Env<R>> for SemanticMappingLeaf {
 /// least `ratio` times as tall as the tallest arrow (all of them when no
 /// arrow is seen); other classes pass.
 pub fn nearest_board(dets: &[Detection], ratio: f64) -> Vec<Detection> {
+    let mut out = Vec::new();
+    nearest_board_into(dets, ratio, &mut out);
+    out
+}
+
+/// [`nearest_board`] into `out` (cleared first; its buffer is reused).
+pub fn nearest_board_into(dets: &[Detection], ratio: f64, out: &mut Vec<Detection>) {
     let h = |d: &Detection| d.bbox.y2 - d.bbox.y1;
     let tallest = dets
         .iter()
         .filter(|d| d.class.is_direction())
         .map(h)
         .fold(0.0f64, f64::max);
-    dets.iter()
-        .filter(|d| !(d.class.is_direction() || d.class.is_poi()) || h(d) >= ratio * tallest)
-        .copied()
-        .collect()
+    out.clear();
+    out.extend(
+        dets.iter()
+            .filter(|d| !(d.class.is_direction() || d.class.is_poi()) || h(d) >= ratio * tallest)
+            .copied(),
+    );
 }
 
 /// The registry entry.
