@@ -23,7 +23,7 @@ pub use diagnostic::{
 pub use fields::{
     found_text, missing_key, out_of_range, quoted_list, unknown_key, wrong_type, Fields,
 };
-pub use source::{ReadError, SourceFile, Span, MAX_FILE_BYTES};
+pub use source::{check_input_file, ReadError, SourceFile, Span, MAX_FILE_BYTES};
 pub use suggest::did_you_mean;
 pub use yaml::{Key, Scalar, Yaml, YamlKind, YamlType};
 

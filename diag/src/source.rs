@@ -63,6 +63,31 @@ pub enum ReadError {
 /// world file, low enough that a wrong path cannot exhaust memory.
 pub const MAX_FILE_BYTES: u64 = 16 * 1024 * 1024;
 
+/// Checks that `path` is an input file canopy may read whole: a regular
+/// file (devices and FIFOs are refused: `/dev/zero` would never end) of at
+/// most `limit` bytes. Returns its size. Readers that do not go through
+/// [`SourceFile::read`] (images, traces) call this first, so every input
+/// gets the same messages.
+pub fn check_input_file(path: &Path, limit: u64) -> Result<u64, ReadError> {
+    let meta = std::fs::metadata(path).map_err(|source| ReadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    if !meta.is_file() {
+        return Err(ReadError::NotAFile {
+            path: path.to_path_buf(),
+        });
+    }
+    if meta.len() > limit {
+        return Err(ReadError::TooLarge {
+            path: path.to_path_buf(),
+            size: meta.len(),
+            limit,
+        });
+    }
+    Ok(meta.len())
+}
+
 impl SourceFile {
     /// Wraps in-memory text (tests, stdin) under a display path.
     pub fn new(path: impl Into<PathBuf>, text: impl Into<String>) -> Arc<SourceFile> {
@@ -84,21 +109,13 @@ impl SourceFile {
             path: path.to_path_buf(),
             source,
         };
-        let meta = std::fs::metadata(path).map_err(io)?;
-        if !meta.is_file() {
-            return Err(ReadError::NotAFile {
-                path: path.to_path_buf(),
-            });
-        }
+        let len = check_input_file(path, MAX_FILE_BYTES)?;
         let too_large = |size| ReadError::TooLarge {
             path: path.to_path_buf(),
             size,
             limit: MAX_FILE_BYTES,
         };
-        if meta.len() > MAX_FILE_BYTES {
-            return Err(too_large(meta.len()));
-        }
-        let mut bytes = Vec::with_capacity(meta.len() as usize);
+        let mut bytes = Vec::with_capacity(len as usize);
         std::fs::File::open(path)
             .map_err(io)?
             .take(MAX_FILE_BYTES + 1)

@@ -246,8 +246,27 @@ pub fn parse(file: &SourceFile) -> Result<Yaml, Diagnostic> {
 /// [`parse`] with an explicit nesting limit (mappings and lists count one
 /// level each).
 pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Diagnostic> {
-    if let Err(e) = serde_yaml::from_str::<serde_yaml::Value>(&file.text) {
+    // The syntax pass counts values instead of building them, and stops at
+    // the bound: a huge file costs a bounded prefix, not its whole size
+    // twice over in memory.
+    let count = std::cell::Cell::new(0usize);
+    let seed = Count {
+        n: &count,
+        limit: MAX_VALUES,
+    };
+    if let Err(e) = serde::de::DeserializeSeed::deserialize(
+        seed,
+        serde_yaml::Deserializer::from_str(&file.text),
+    ) {
         let msg = e.to_string();
+        if msg.contains(TOO_MANY_VALUES) {
+            let at = e.location().map_or(0, |l| l.index().min(file.text.len()));
+            return Err(Diagnostic::error(format!(
+                "this file holds more than {MAX_VALUES} YAML values; no tree or world is \
+                 that large (a generated file? split it into files that `include` each other)"
+            ))
+            .at(file, Span::point(at)));
+        }
         // serde_yaml's own recursion limit is lower than ours, and it
         // reports duplicate keys and extra documents without a precise
         // place; the event pass below reports those with locations.
@@ -264,6 +283,85 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
         }
     }
     Builder::new(file, max_depth).run()
+}
+
+/// The most YAML values (scalars, lists, mappings) one file may hold:
+/// far above any tree or world a person writes (a tree load holds at most
+/// 100,000 nodes), low enough that parsing a wrong file stays cheap.
+pub const MAX_VALUES: usize = 1_000_000;
+
+const TOO_MANY_VALUES: &str = "canopy: too many YAML values";
+
+/// Counts the values of a document without building them, failing past
+/// `limit`.
+#[derive(Clone, Copy)]
+struct Count<'a> {
+    n: &'a std::cell::Cell<usize>,
+    limit: usize,
+}
+
+impl Count<'_> {
+    fn bump<E: serde::de::Error>(self) -> Result<(), E> {
+        self.n.set(self.n.get() + 1);
+        if self.n.get() > self.limit {
+            return Err(E::custom(TOO_MANY_VALUES));
+        }
+        Ok(())
+    }
+}
+
+impl<'de> serde::de::DeserializeSeed<'de> for Count<'_> {
+    type Value = ();
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+}
+
+macro_rules! count_scalar {
+    ($($f:ident: $t:ty),*) => {
+        $(fn $f<E: serde::de::Error>(self, _: $t) -> Result<(), E> {
+            self.bump()
+        })*
+    };
+}
+
+impl<'de> serde::de::Visitor<'de> for Count<'_> {
+    type Value = ();
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        f.write_str("any YAML value")
+    }
+    count_scalar!(visit_bool: bool, visit_i64: i64, visit_u64: u64, visit_i128: i128,
+        visit_u128: u128, visit_f64: f64, visit_str: &str, visit_bytes: &[u8]);
+    fn visit_unit<E: serde::de::Error>(self) -> Result<(), E> {
+        self.bump()
+    }
+    fn visit_none<E: serde::de::Error>(self) -> Result<(), E> {
+        self.bump()
+    }
+    fn visit_some<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+    fn visit_newtype_struct<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
+        d.deserialize_any(self)
+    }
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
+        self.bump()?;
+        while seq.next_element_seed(self)?.is_some() {}
+        Ok(())
+    }
+    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
+        self.bump()?;
+        while map.next_key_seed(self)?.is_some() {
+            map.next_value_seed(self)?;
+        }
+        Ok(())
+    }
+    fn visit_enum<A: serde::de::EnumAccess<'de>>(self, data: A) -> Result<(), A::Error> {
+        // A tagged value (`!tag x`): the event pass refuses tags with a place.
+        use serde::de::VariantAccess;
+        let ((), v) = data.variant_seed(self)?;
+        v.newtype_variant_seed(self)
+    }
 }
 
 fn serde_error(file: &SourceFile, e: &serde_yaml::Error) -> Diagnostic {

@@ -138,18 +138,30 @@ impl Default for CostmapConfig {
     }
 }
 
+/// The tag side [`TagConfig`]'s `range` and `position_sigma` are given
+/// for, m (the original stack's 21 mm tags, the world's default
+/// `tag_size`).
+pub const REFERENCE_TAG_SIZE: f64 = 0.021;
+
 /// The AprilTag detector (on the sign camera).
+///
+/// A tag's side sets how far it can be read and how well: a detector needs
+/// the tag to cover enough pixels, so the maximum depth scales with
+/// `size / REFERENCE_TAG_SIZE`, and the position noise (a pixel error over
+/// the tag's apparent size) with its inverse. A 42 mm tag is read twice as
+/// far as a 21 mm one, with half the noise at the same depth.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TagConfig {
     pub rate: f64,
-    /// Maximum depth, m.
+    /// Maximum depth for a tag of [`REFERENCE_TAG_SIZE`], m.
     pub range: f64,
     /// Minimum depth, m.
     pub min_range: f64,
     /// Largest angle between the tag normal and the line of sight, degrees.
     pub max_incidence_deg: f64,
-    /// Position noise σ at 1 m depth (grows linearly with depth), m.
+    /// Position noise σ at 1 m depth (grows linearly with depth) for a
+    /// tag of [`REFERENCE_TAG_SIZE`], m.
     pub position_sigma: f64,
     /// Relative-yaw noise σ, rad.
     pub yaw_sigma: f64,

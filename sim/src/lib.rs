@@ -35,7 +35,7 @@ pub mod world;
 
 pub use config::{
     CameraConfig, CostmapConfig, GraspConfig, ObjectConfig, RobotConfig, SensorConfig, SignConfig,
-    TagConfig,
+    TagConfig, REFERENCE_TAG_SIZE,
 };
 pub use faults::{parse_fault, FaultError, Faults, FAULT_NAMES};
 pub use sim::{GroundTruth, Sim, SimConfig};

@@ -267,6 +267,12 @@ impl CostmapCaster {
         }
     }
 
+    /// Room for `segments` wall segments (the world's count), so a cast
+    /// never grows its buffers.
+    pub fn reserve(&mut self, segments: usize) {
+        self.segs.reserve(segments);
+    }
+
     /// An empty grid of the configured shape.
     pub fn shell(&self) -> Costmap {
         costmap_shell(&self.cfg)
@@ -276,6 +282,8 @@ impl CostmapCaster {
     pub fn cast(&mut self, near: &[Segment], pose: Pose2D, out: &mut Costmap) {
         out.data.fill(occupancy::UNKNOWN);
         self.segs.clear();
+        // `near` is bounded by the world's segments ([`Self::reserve`]).
+        self.segs.reserve(near.len());
         for sg in near {
             let (wx, wy) = (sg.a.x - pose.x, sg.a.y - pose.y);
             let (ex, ey) = (sg.b.x - sg.a.x, sg.b.y - sg.a.y);
@@ -385,12 +393,17 @@ pub(crate) fn detect_tags(
     out: &mut Vec<TagDetection>,
 ) {
     out.clear();
+    // Room for every tag at once: a frame never grows the buffer (the
+    // zero-allocation tick covers the simulator's steps too).
+    out.reserve(world.tags.len());
     let cos_inc = cfg.max_incidence_deg.to_radians().cos();
     let p_drop = 1.0 - (1.0 - cfg.dropout) * (1.0 - faults.tag_dropout);
     let noise_k = 1.0 + faults.pose_noise;
     for tag in &world.tags {
         let o = cam.optical(tag.center, tag.z);
-        if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {
+        // The tag's side scales what the detector can do (TagConfig docs).
+        let scale = tag.size / crate::config::REFERENCE_TAG_SIZE;
+        if o[2] < cfg.min_range || o[2] > cfg.range * scale || !cam.in_fov(o) {
             continue;
         }
         let normal = Vec2::from_angle(tag.read_heading + std::f64::consts::PI);
@@ -409,7 +422,7 @@ pub(crate) fn detect_tags(
         if ff.tag_burst || u < p_drop {
             continue;
         }
-        let sp = cfg.position_sigma * o[2] * noise_k + faults.pose_noise * 0.005;
+        let sp = cfg.position_sigma * o[2] * noise_k / scale + faults.pose_noise * 0.005;
         let sy = cfg.yaw_sigma * noise_k + faults.pose_noise * 0.02;
         out.push(TagDetection {
             id: tag.id,
@@ -498,6 +511,16 @@ pub(crate) fn detect_signs(
     out: &mut Vec<Detection>,
 ) {
     out.clear();
+    // Room for the most a frame can hold (an arrow and its icon per arrow,
+    // every store front, a false positive): reserved once, never grown.
+    let most = world
+        .boards
+        .iter()
+        .map(|b| 2 * b.arrows.len())
+        .sum::<usize>()
+        + world.stores.len()
+        + 1;
+    out.reserve(most);
     let cos_lim = cfg.max_incidence_deg.to_radians().cos();
     for board in &world.boards {
         let Some((d, cos_inc)) = board_in_view(near, cam, cfg, board) else {
@@ -650,6 +673,8 @@ pub(crate) fn detect_objects(
     out: &mut Vec<Detection>,
 ) {
     out.clear();
+    // Every object and a false positive: reserved once, never grown.
+    out.reserve(objects.len() + 1);
     for ob in objects {
         let o = cam.optical(ob.pos, ob.z);
         if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {

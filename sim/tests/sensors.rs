@@ -165,6 +165,70 @@ fn tag_range_and_incidence_limits() {
     }
 }
 
+/// The mall with every tag's side set to `size`, robot at `(x, y, yaw)`.
+fn ideal_with_tag_size(size: f64, x: f64, y: f64, yaw: f64) -> canopy_sim::Sim {
+    let mut w = mall();
+    for t in &mut w.tags {
+        t.size = size;
+    }
+    let cfg = canopy_sim::SimConfig::ideal(&w);
+    let mut sim = canopy_sim::Sim::new(w, cfg);
+    sim.set_pose(canopy_port::Pose2D { x, y, yaw });
+    sim
+}
+
+#[test]
+fn a_tags_side_scales_its_detection_range_and_noise() {
+    // Range 2.0 m is for a 21 mm tag: a 10.5 mm tag is read to 1.0 m, a
+    // 31.5 mm one to 3.0 m.
+    let seen = |size: f64, depth: f64| {
+        let sim = ideal_with_tag_size(size, 0.0879, 0.629 - depth, N);
+        let t = sim
+            .tags()
+            .unwrap()
+            .data
+            .iter()
+            .find(|t| t.id == 16)
+            .copied();
+        if let Some(t) = t {
+            assert_eq!(t.size, size, "the detection reports the tag's side");
+        }
+        t.is_some()
+    };
+    assert_eq!(canopy_sim::REFERENCE_TAG_SIZE, 0.021);
+    assert!(seen(0.0105, 0.95));
+    assert!(!seen(0.0105, 1.05));
+    assert!(seen(0.021, 1.95));
+    assert!(!seen(0.021, 2.05));
+    assert!(seen(0.0315, 2.9));
+    // Noise: the spread of the depth estimate at 0.9 m shrinks with the side.
+    let spread = |size: f64| {
+        let mut w = mall();
+        for t in &mut w.tags {
+            t.size = size;
+        }
+        let cfg = canopy_sim::SimConfig::for_world(&w).with_seed(7);
+        let mut sim = canopy_sim::Sim::new(w, cfg);
+        sim.set_pose(canopy_port::Pose2D {
+            x: 0.0879,
+            y: 0.629 - 0.9,
+            yaw: N,
+        });
+        let mut zs = Vec::new();
+        for _ in 0..400 {
+            sim.step();
+            if let Some(t) = sim.tags().unwrap().data.iter().find(|t| t.id == 16) {
+                zs.push(t.z);
+            }
+        }
+        assert!(zs.len() > 20, "{} detections", zs.len());
+        let m = zs.iter().sum::<f64>() / zs.len() as f64;
+        (zs.iter().map(|z| (z - m).powi(2)).sum::<f64>() / zs.len() as f64).sqrt()
+    };
+    let (small, big) = (spread(0.0105), spread(0.042));
+    assert!(small > 2.5 * big, "σ {small} (10.5 mm) vs {big} (42 mm)");
+}
+
 #[test]
 fn tags_behind_walls_are_not_seen() {
     // SB04 (-1.879, -2.75), read heading W, tag 6. From (-0.6, -2.4) the
