@@ -7,6 +7,7 @@
 //! `canopy decide` need no files.
 
 use crate::domain::Order;
+use crate::files::{FileError, FileQueue};
 use crate::history::{EventKind, HistoryClock, HistoryFacts, HistoryWriter};
 use crate::llm::{LlmClient, LlmLog, SharedLlmLog};
 use crate::semantic_map::SemanticMap;
@@ -161,6 +162,8 @@ pub struct Counters {
     pub decisions: u32,
     /// Primitive failures (timeouts, lost sensors, ...).
     pub primitive_failures: u32,
+    /// History events recorded ([`Env::record_event`]).
+    pub history_events: u32,
 }
 
 /// Proof that the leaf being ticked holds the base channel in this tick:
@@ -306,6 +309,10 @@ pub struct Env<R> {
     pub facts: HistoryFacts,
     /// The LLM endpoint (`None`: the llm policy and parser fall back to rules).
     pub llm_client: Option<Arc<LlmClient>>,
+    /// The writer thread every run file goes through (`None`: no out
+    /// directory). Its failures reach `io_errors` through
+    /// [`Env::collect_file_errors`].
+    pub files: Option<FileQueue>,
     /// The LLM log (`llm_log.jsonl`, or memory only).
     pub llm_log: SharedLlmLog,
     /// Decisions that were meant to come from the LLM but came from the rules.
@@ -369,6 +376,7 @@ impl<R: Robot> Env<R> {
             history: None,
             facts: HistoryFacts::default(),
             llm_client: None,
+            files: None,
             llm_log: LlmLog::memory().shared(),
             policy_fallbacks: 0,
             order_text: None,
@@ -391,13 +399,16 @@ impl<R: Robot> Env<R> {
         let mut env = Env::new(robot);
         env.out = OutPaths::new(dir);
         env.clock = HistoryClock::new(run_start_unix);
+        let files = FileQueue::start().map_err(|e| EnvError::File(e.to_string()))?;
         if let (Some(p), Some(text)) = (env.out.history(), env.out.history_text()) {
             env.history = Some(
                 HistoryWriter::create(&p, env.clock)
                     .and_then(|w| w.with_text(&text))
+                    .and_then(|w| w.queued(&files))
                     .map_err(|e| EnvError::File(e.to_string()))?,
             );
         }
+        env.files = Some(files);
         if let Some(p) = env.out.llm_log() {
             env.llm_log = LlmLog::create(&p)
                 .map_err(|e| EnvError::File(e.to_string()))?
@@ -410,6 +421,7 @@ impl<R: Robot> Env<R> {
     /// `history.jsonl` when writing files (a write error is kept, not fatal).
     pub fn record_event(&mut self, t: f64, kind: EventKind) {
         let ev = self.clock.event(t, kind);
+        self.counters.history_events += 1;
         self.facts.apply(&ev);
         if self.topo.apply(&ev) {
             self.save_topo();
@@ -421,30 +433,63 @@ impl<R: Robot> Env<R> {
         }
     }
 
+    /// Replaces a run file with `bytes`, fsync'ed: through the writer
+    /// thread when there is one (the tick goes on at once), else directly.
+    fn replace_file(&mut self, path: PathBuf, bytes: Result<Vec<u8>, FileError>) {
+        let result = bytes.and_then(|b| match &self.files {
+            Some(q) => {
+                q.replace(path, b, true);
+                Ok(())
+            }
+            None => crate::files::write_atomic(&path, &b),
+        });
+        if let Err(e) = result {
+            self.note_io_error(e.to_string());
+        }
+    }
+
     /// Saves the semantic map into the out directory (no-op without one).
     pub fn save_map(&mut self) {
         if let Some(p) = self.out.semantic_map() {
-            if let Err(e) = self.map.save(&p) {
-                self.note_io_error(e.to_string());
-            }
+            let bytes = crate::files::json_bytes(&p, &self.map);
+            self.replace_file(p, bytes);
         }
     }
 
     /// Saves the topological map into the out directory (no-op without one).
     pub fn save_topo(&mut self) {
         if let Some(p) = self.out.topo_map() {
-            if let Err(e) = self.topo.save(&p) {
-                self.note_io_error(e.to_string());
-            }
+            let bytes = crate::files::json_bytes(&p, &self.topo);
+            self.replace_file(p, bytes);
         }
     }
 
     /// Writes the remaining order into the out directory's order file.
     pub fn save_order(&mut self) {
         if let Some(p) = self.out.order() {
-            if let Err(e) = crate::order::write_order_file(&p, &self.order.remaining) {
-                self.note_io_error(e.to_string());
-            }
+            let bytes = crate::order::order_file_bytes(&self.order.remaining);
+            self.replace_file(p, Ok(bytes));
+        }
+    }
+
+    /// Waits until every queued file write is done, then takes its
+    /// failures into `io_errors` (the end of a run, a signal).
+    pub fn flush_files(&mut self) {
+        if let Some(q) = &self.files {
+            q.flush();
+        }
+        self.collect_file_errors();
+    }
+
+    /// Takes the writer thread's failures so far into `io_errors`
+    /// (between ticks; a failed write is never silent).
+    pub fn collect_file_errors(&mut self) {
+        let errors = match &self.files {
+            Some(q) => q.take_errors(),
+            None => return,
+        };
+        for e in errors {
+            self.note_io_error(e);
         }
     }
 

@@ -19,7 +19,7 @@
 //!   used in prompts instead of the ever-growing log (original bug 6).
 
 use crate::domain::{Direction, Item, NextAction, Order, Poi, StoreType, Target};
-use crate::files::{FileError, JsonlWriter};
+use crate::files::{FileError, FileQueue, JsonlWriter, LineWriter};
 use crate::semantic_map::{junction_number, parse_pair, RobotPose2d, StoreInstance};
 use chrono::{DateTime, FixedOffset, NaiveDateTime};
 use serde::{Deserialize, Serialize};
@@ -105,7 +105,7 @@ pub struct HistoryWriter {
     out: JsonlWriter,
     facts: HistoryFacts,
     /// The original text form, appended per event (times in UTC).
-    text: Option<(PathBuf, std::io::BufWriter<std::fs::File>)>,
+    text: Option<LineWriter>,
 }
 
 impl HistoryWriter {
@@ -123,8 +123,18 @@ impl HistoryWriter {
     /// at `path` (created, truncated), one line per event as it happens, so
     /// a killed run leaves it as current as `history.jsonl`.
     pub fn with_text(mut self, path: &Path) -> Result<Self, FileError> {
-        let f = std::fs::File::create(path).map_err(|e| FileError::new("create", path, e))?;
-        self.text = Some((path.to_path_buf(), std::io::BufWriter::new(f)));
+        self.text = Some(LineWriter::create(path)?);
+        Ok(self)
+    }
+
+    /// From now on both files are written through `queue` (the writer
+    /// thread: a tick recording an event does not wait on the disk).
+    pub fn queued(mut self, queue: &FileQueue) -> Result<Self, FileError> {
+        self.out = self.out.queued(queue)?;
+        self.text = match self.text.take() {
+            Some(t) => Some(t.queued(queue)?),
+            None => None,
+        };
         Ok(self)
     }
 
@@ -148,13 +158,9 @@ impl HistoryWriter {
         let ev = self.clock.event(t, kind);
         self.out.append(&ev)?;
         self.facts.apply(&ev);
-        if let Some((path, w)) = self.text.as_mut() {
+        if let Some(w) = self.text.as_mut() {
             if let Some(line) = render_line(&ev, utc()) {
-                use std::io::Write;
-                w.write_all(line.as_bytes())
-                    .and_then(|_| w.write_all(b"\n"))
-                    .and_then(|_| w.flush())
-                    .map_err(|e| FileError::new("append to", path, e))?;
+                w.line(&line)?;
             }
         }
         Ok(ev)

@@ -167,6 +167,9 @@ pub enum OrderError {
     Empty { unknown: Vec<String> },
     #[error(transparent)]
     File(#[from] FileError),
+    /// Not a readable input file (a device, too large, not UTF-8).
+    #[error("order file: {0}")]
+    Read(#[from] canopy_diag::ReadError),
     #[error("order file {path}: invalid JSON at line {line}, column {column}: {message}")]
     Json {
         path: PathBuf,
@@ -769,7 +772,8 @@ pub fn order_from_json_str(text: &str, path: &Path) -> Result<Order, OrderError>
 
 /// Reads and validates an order file.
 pub fn read_order_file(path: &Path) -> Result<Order, OrderError> {
-    let text = std::fs::read_to_string(path).map_err(|e| FileError::new("read", path, e))?;
+    // The limits tree and world files have (a device, a huge file).
+    let text = files::read_text(path)?;
     order_from_json_str(&text, path)
 }
 
@@ -788,9 +792,14 @@ pub fn order_to_json_string(order: &Order) -> String {
 
 /// Writes an order file atomically.
 pub fn write_order_file(path: &Path, order: &Order) -> Result<(), FileError> {
+    files::write_atomic(path, &order_file_bytes(order))
+}
+
+/// The order file's bytes ([`order_to_json_string`] and a newline).
+pub fn order_file_bytes(order: &Order) -> Vec<u8> {
     let mut s = order_to_json_string(order);
     s.push('\n');
-    files::write_atomic(path, s.as_bytes())
+    s.into_bytes()
 }
 
 #[cfg(test)]

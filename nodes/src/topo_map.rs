@@ -149,6 +149,9 @@ impl Default for TopoMap {
 pub enum TopoMapError {
     #[error(transparent)]
     File(#[from] FileError),
+    /// Not a readable input file (a device, too large, not UTF-8).
+    #[error("topological map: {0}")]
+    Read(#[from] canopy_diag::ReadError),
     #[error("topological map {path}: invalid JSON at line {line}, column {column}: {message}")]
     Json {
         path: PathBuf,
@@ -407,7 +410,8 @@ impl TopoMap {
 
     /// Loads a map file.
     pub fn load(path: &Path) -> Result<Self, TopoMapError> {
-        let text = std::fs::read_to_string(path).map_err(|e| FileError::new("read", path, e))?;
+        // The limits tree and world files have (a device, a huge file).
+        let text = files::read_text(path)?;
         Self::from_json_str(&text, path)
     }
 

@@ -45,7 +45,7 @@ pub struct Cmd {
     #[arg(long = "fault", value_name = "NAME=VALUE")]
     pub faults: Vec<String>,
     /// Seed of the image faults.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(long, value_name = "N", default_value_t = 1, allow_hyphen_values = true, value_parser = crate::cli::run::parse_seed)]
     pub seed: u64,
 }
 

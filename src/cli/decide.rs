@@ -179,7 +179,9 @@ fn find_junction<'m>(
 
 fn load_order(arg: &str) -> Result<Order, String> {
     let p = Path::new(arg);
-    if p.is_file() {
+    // Anything that exists is a file to read, under the input limits (a
+    // device or a directory is refused there, not parsed as order text).
+    if std::fs::metadata(p).is_ok() {
         return read_order_file(p).map_err(|e| e.to_string());
     }
     if arg.trim_start().starts_with('{') {

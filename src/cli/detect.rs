@@ -52,6 +52,9 @@ pub struct Cmd {
     pub annotate: Option<PathBuf>,
 }
 
+/// The largest image file `canopy detect` reads (a 4K PNG is far below).
+const MAX_IMAGE_BYTES: u64 = 256 * 1024 * 1024;
+
 fn bad(msg: impl std::fmt::Display) -> ExitCode {
     eprintln!("error: {msg}");
     ExitCode::from(2)
@@ -61,6 +64,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
     // Every image is checked first: nothing runs on a bad command line.
     let mut images = Vec::new();
     for p in &cmd.images {
+        // A device or a huge file is refused before decoding (the decoder's
+        // own limits then bound the pixels).
+        if let Err(e) = canopy_diag::check_input_file(p, MAX_IMAGE_BYTES) {
+            return bad(format!("image: {e}"));
+        }
         match image::open(p) {
             Ok(i) => images.push(i.to_rgb8()),
             Err(e) => return bad(format!("image {}: {e}", p.display())),

@@ -112,10 +112,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let Some(path) = cmd.update_doc else {
         return super::schema::emit(&md);
     };
-    let doc = match std::fs::read_to_string(&path) {
+    let doc = match canopy_nodes::files::read_text(&path) {
         Ok(d) => d,
         Err(e) => {
-            eprintln!("error: cannot read `{}`: {e}", path.display());
+            eprintln!("error: {e}");
             return ExitCode::from(2);
         }
     };

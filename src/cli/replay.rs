@@ -125,10 +125,8 @@ pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayR
     }
     m.run();
     let new_trace = out.join("trace.jsonl");
-    let a = std::fs::read(trace).map_err(|e| format!("read {}: {e}", trace.display()))?;
-    let b = std::fs::read(&new_trace).map_err(|e| format!("read {}: {e}", new_trace.display()))?;
-    let lines = a.iter().filter(|&&c| c == b'\n').count() as u64;
-    if a == b {
+    let (same, lines) = same_bytes(trace, &new_trace)?;
+    if same {
         return Ok(ReplayReport {
             identical: true,
             original: trace.display().to_string(),
@@ -151,6 +149,47 @@ pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayR
         tree_edited,
         diff: Some(d),
     })
+}
+
+/// Whether two files hold the same bytes, and the first's line count,
+/// read in chunks (a trace of a long run never sits in memory whole).
+fn same_bytes(a: &Path, b: &Path) -> Result<(bool, u64), String> {
+    use std::io::Read;
+    let open = |p: &Path| {
+        std::fs::File::open(p)
+            .map(|f| std::io::BufReader::with_capacity(1 << 16, f))
+            .map_err(|e| format!("read {}: {e}", p.display()))
+    };
+    let (mut ra, mut rb) = (open(a)?, open(b)?);
+    let (mut ba, mut bb) = (vec![0u8; 1 << 16], vec![0u8; 1 << 16]);
+    let mut lines = 0u64;
+    loop {
+        let n = ra
+            .read(&mut ba)
+            .map_err(|e| format!("read {}: {e}", a.display()))?;
+        lines += ba[..n].iter().filter(|&&c| c == b'\n').count() as u64;
+        // Fill the same length from b (reads may come back short).
+        let mut m = 0;
+        while m < n {
+            let k = rb
+                .read(&mut bb[m..n])
+                .map_err(|e| format!("read {}: {e}", b.display()))?;
+            if k == 0 {
+                break;
+            }
+            m += k;
+        }
+        if m != n || ba[..n] != bb[..n] {
+            return Ok((false, lines));
+        }
+        if n == 0 {
+            // a ended: the same only if b ends too.
+            let k = rb
+                .read(&mut bb[..1])
+                .map_err(|e| format!("read {}: {e}", b.display()))?;
+            return Ok((k == 0, lines));
+        }
+    }
 }
 
 pub fn run(cmd: Cmd) -> ExitCode {

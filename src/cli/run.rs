@@ -64,7 +64,7 @@ pub struct Cmd {
     #[arg(long, value_name = "NAME")]
     pub llm_model: Option<String>,
     /// Seed of every noise source.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(long, value_name = "N", default_value_t = 1, allow_hyphen_values = true, value_parser = crate::cli::run::parse_seed)]
     pub seed: u64,
     /// Run directory [default: runs/<timestamp>/]; must be empty or new.
     #[arg(long, value_name = "DIR")]
@@ -341,4 +341,15 @@ pub(crate) fn bad_input(e: &MissionError) -> ExitCode {
         super::color::eprint_diags(&format!("error: {text}\n"));
     }
     ExitCode::from(2)
+}
+
+/// `--seed N`: a whole number from 0 to 2^64 - 1. Said plainly (clap's own
+/// message for `-1` suggested `-- -1`, which does not work for an option).
+pub(crate) fn parse_seed(s: &str) -> Result<u64, String> {
+    s.trim().parse::<u64>().map_err(|_| {
+        format!(
+            "the seed is a whole number from 0 to {}, got `{s}`",
+            u64::MAX
+        )
+    })
 }

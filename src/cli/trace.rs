@@ -293,7 +293,11 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
             let moment = match (tick, time) {
                 (Some(n), _) => Moment::Tick(n),
                 (None, Some(t)) if t.is_finite() => Moment::Time(t),
-                (None, Some(t)) => return Err(Bad(format!("--time {t} is not a number"))),
+                (None, Some(t)) => {
+                    return Err(Bad(format!(
+                        "--time must be a finite number of seconds, got {t}"
+                    )))
+                }
                 (None, None) => Moment::Last,
             };
             let mut r = open(&trace)?;

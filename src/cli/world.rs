@@ -64,7 +64,7 @@ pub struct GenArgs {
     #[arg(long)]
     pub cols: usize,
     /// Seed of the random store placement (same seed, same world).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = crate::cli::run::parse_seed)]
     pub seed: u64,
     /// Write the world here instead of standard output.
     #[arg(long)]

@@ -190,7 +190,7 @@ pub fn parse_orders(values: &[String]) -> Result<Vec<String>, SpecError> {
         if v == "default" {
             out.push(DEFAULT_ORDER.to_string());
         } else if let Some(path) = v.strip_prefix('@') {
-            let text = std::fs::read_to_string(path)
+            let text = canopy_nodes::files::read_text(std::path::Path::new(path))
                 .map_err(|e| err(F, v, format!("cannot read the order file: {e}")))?;
             let before = out.len();
             for (n, line) in text.lines().enumerate() {

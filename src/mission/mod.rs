@@ -38,8 +38,6 @@ use canopy_runtime::exec::{TickOutcome, TraceMeta, Tree};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Registry, Status};
 use canopy_sim::{Faults, Sim, SimConfig, World};
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -316,14 +314,23 @@ impl Mission {
         if opts.trace {
             if let Some(dir) = &opts.out {
                 let path = dir.join("trace.jsonl");
-                let f = File::create(&path)
-                    .map_err(|e| MissionError::Io(format!("create {}: {e}", path.display())))?;
+                // The tick hands its line to the writer thread: byte for
+                // byte the same file, in the same order.
+                let f = match &env.files {
+                    Some(q) => canopy_nodes::files::QueuedFile::create(&path, q),
+                    None => Err(canopy_nodes::files::FileError::new(
+                        "create",
+                        &path,
+                        std::io::Error::other("no writer thread"),
+                    )),
+                }
+                .map_err(|e| MissionError::Io(e.to_string()))?;
                 let meta = TraceMeta {
                     config: config.to_json(),
                     seed: config.seed,
                     rate_hz: TICK_HZ,
                 };
-                tree.set_trace(Box::new(JsonlWriter::new(BufWriter::new(f))), &meta)
+                tree.set_trace(Box::new(JsonlWriter::new(f)), &meta)
                     .map_err(|e| MissionError::Io(e.to_string()))?;
                 tree.set_tick_probe(robot_trace::probe());
             }
@@ -346,8 +353,7 @@ impl Mission {
     /// Runs to the end and writes the summary.
     pub fn run(mut self) -> Outcome {
         let period = 1.0 / TICK_HZ;
-        let dt = self.env.robot.physics_dt();
-        let steps = ((period / dt).round() as u64).max(1);
+        let steps = self.steps_per_tick();
         let mut last_progress = Instant::now();
         let mut progress_shown = false;
         // Wall-clock anchor for LLM pacing: (wall instant, sim time) when a
@@ -369,7 +375,7 @@ impl Mission {
                     format!("time limit of {} s reached", self.config.max_time),
                 );
             }
-            match self.tree.tick(&mut self.env, now) {
+            match self.step(steps) {
                 Err(e) => break (false, format!("tick error: {e}")),
                 Ok(TickOutcome::Finished(s)) => {
                     let tree_ok = s == Status::Success;
@@ -379,14 +385,11 @@ impl Mission {
             }
             if self.tree.ticks() % SUMMARY_EVERY_TICKS == 0 {
                 // A killed run leaves counters at most a simulated second old.
+                self.env.collect_file_errors();
                 let s = self.summary(false, IN_PROGRESS, now);
-                if let Err(e) = self.write_summary(&s, false) {
+                if let Err(e) = self.queue_summary(&s) {
                     self.env.note_io_error(e);
                 }
-            }
-            let sim = self.env.robot_mut(&self.owner);
-            for _ in 0..steps {
-                sim.step();
             }
             let busy = self.env.llm_client.as_ref().is_some_and(|c| c.in_flight());
             if busy {
@@ -441,6 +444,11 @@ impl Mission {
             self.env.save_map();
             self.env.save_topo();
         }
+        // The trace's end line and every queued write reach the disk
+        // before the final summary, written here directly so that its own
+        // failure is known (exit 1).
+        drop(self.tree.take_trace());
+        self.env.flush_files();
         let sim_time = self.env.robot.time();
         let summary = self.summary(success, &reason, sim_time);
         let summary_error = self.write_summary(&summary, true).err();
@@ -450,6 +458,27 @@ impl Mission {
             interrupted,
             summary_error,
         }
+    }
+
+    /// The simulator steps per tick (the tick period over the physics step).
+    pub fn steps_per_tick(&self) -> u64 {
+        ((1.0 / TICK_HZ / self.env.robot.physics_dt()).round() as u64).max(1)
+    }
+
+    /// One period of the run: ticks the tree at the simulator's time, then
+    /// steps the simulator `steps` times (unless the tree finished). The run
+    /// loop is this plus the checks between ticks (time bound, interrupt,
+    /// summary, pacing); tests drive it directly.
+    pub fn step(&mut self, steps: u64) -> Result<TickOutcome, canopy_runtime::TickError> {
+        let now = self.env.robot.time();
+        let out = self.tree.tick(&mut self.env, now)?;
+        if !matches!(out, TickOutcome::Finished(_)) {
+            let sim = self.env.robot_mut(&self.owner);
+            for _ in 0..steps {
+                sim.step();
+            }
+        }
+        Ok(out)
     }
 
     /// Success from ground truth: every requested item carried and the
@@ -498,16 +527,27 @@ impl Mission {
         Summary::collect(self, success, reason, sim_time)
     }
 
-    /// Replaces `summary.json` (`sync`: forced to disk, for the final one).
+    /// Replaces `summary.json` now (`sync`: forced to disk, for the final one).
     fn write_summary(&self, s: &Summary, sync: bool) -> Result<(), String> {
         let Some(dir) = &self.opts.out else {
             return Ok(());
         };
         let path = dir.join("summary.json");
-        let mut bytes =
-            serde_json::to_vec_pretty(s).map_err(|e| format!("{}: {e}", path.display()))?;
-        bytes.push(b'\n');
+        let bytes = canopy_nodes::files::json_bytes(&path, s).map_err(|e| e.to_string())?;
         canopy_nodes::files::replace_file(&path, &bytes, sync).map_err(|e| e.to_string())
+    }
+
+    /// Queues the in-progress `summary.json` on the writer thread (not
+    /// synced: it is replaced every simulated second; a failure comes back
+    /// through [`Env::collect_file_errors`]).
+    fn queue_summary(&self, s: &Summary) -> Result<(), String> {
+        let (Some(dir), Some(q)) = (&self.opts.out, &self.env.files) else {
+            return self.write_summary(s, false);
+        };
+        let path = dir.join("summary.json");
+        let bytes = canopy_nodes::files::json_bytes(&path, s).map_err(|e| e.to_string())?;
+        q.replace(path, bytes, false);
+        Ok(())
     }
 
     /// What the mission must deliver: the order the tree's `parse_order`

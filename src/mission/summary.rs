@@ -78,6 +78,11 @@ pub struct Summary {
     pub failures_dropped: u32,
     /// File writes that failed during the run.
     pub io_errors: Vec<String>,
+    /// The writer thread's counters (every run file but the final summary
+    /// goes through it, so a tick never waits on the disk): writes queued,
+    /// writes that found the queue full and waited (back-pressure: a disk
+    /// slower than the run), writes that failed. Null without files.
+    pub file_writes: Option<canopy_nodes::files::QueueStats>,
     pub tree: String,
     pub world: String,
     pub order_text: String,
@@ -164,6 +169,7 @@ impl Summary {
             failures: env.failures.clone(),
             failures_dropped: env.failures_dropped,
             io_errors: env.io_errors.clone(),
+            file_writes: env.files.as_ref().map(|q| q.stats()),
             tree: m.config.tree.display().to_string(),
             world: m
                 .config

@@ -73,6 +73,17 @@ pub fn load_source<C>(
     l.finish()
 }
 
+/// Nodes in a raw tree, the root included (iterative: any depth).
+fn count_nodes(root: &RawNode) -> usize {
+    let mut n = 0;
+    let mut stack = vec![root];
+    while let Some(r) = stack.pop() {
+        n += 1;
+        stack.extend(r.children.iter());
+    }
+    n
+}
+
 /// `"{key}"` → `Some(Ok(key))`; a string in braces that is not a valid key
 /// → `Some(Err(()))`; anything else (a literal) → `None`.
 pub(crate) fn key_of(s: &str) -> Option<Result<String, ()>> {
@@ -358,6 +369,20 @@ impl<C> Loader<'_, C> {
                     on_finish: t.on_finish,
                 },
             );
+        }
+        // Nodes written out, before any expansion: a file with too many of
+        // them is said to be too large as written (the expansion's bound
+        // below speaks of subtrees used many times, which would mislead).
+        let written: usize = raw.values().map(|t| count_nodes(&t.root)).sum();
+        if written > MAX_EXPANDED_NODES {
+            let mut d = Diagnostic::error(format!(
+                "the trees define {written} nodes, more than the {MAX_EXPANDED_NODES} one load may hold"
+            ))
+            .help("split the mission into smaller trees, and reuse parts with `subtree`");
+            if let Some(t) = raw.values().next() {
+                d = d.at(&t.file, t.key_span);
+            }
+            return Err(vec![d]);
         }
         self.cycles(&raw);
         let mut trees = BTreeMap::new();

@@ -485,6 +485,20 @@ fn view(visit: Option<(u64, TraceStatus)>, halt: Option<u64>, now: u64) -> NodeV
     }
 }
 
+/// Indentation levels drawn in full; deeper rows say their depth instead,
+/// so a row costs at most this much whatever the depth (a trace whose node
+/// table is a chain 100,000 deep renders in linear time and space).
+pub const MAX_INDENT: usize = 32;
+
+/// `label` indented for depth `d` (two spaces a level, up to [`MAX_INDENT`]).
+fn indent(d: usize, label: &str) -> String {
+    if d <= MAX_INDENT {
+        format!("{}{label}", "  ".repeat(d))
+    } else {
+        format!("{}[depth {d}] {label}", "  ".repeat(MAX_INDENT))
+    }
+}
+
 /// Renders a snapshot as an indented tree plus the blackboard.
 pub fn render_snapshot(header: &Header, s: &Snapshot) -> String {
     use std::fmt::Write;
@@ -505,11 +519,7 @@ pub fn render_snapshot(header: &Header, s: &Snapshot) -> String {
         .into_iter()
         .map(|(id, d)| {
             let node = &header.nodes[id as usize];
-            (
-                format!("{}{}", "  ".repeat(d), node.label()),
-                node,
-                &s.nodes[id as usize],
-            )
+            (indent(d, node.label()), node, &s.nodes[id as usize])
         })
         .collect();
     let width = rows.iter().map(|r| r.0.chars().count()).max().unwrap_or(0);
@@ -941,7 +951,7 @@ pub fn render_stats(header: &Header, s: &TraceStats) -> String {
         .into_iter()
         .map(|(id, d)| {
             (
-                format!("{}{}", "  ".repeat(d), header.nodes[id as usize].label()),
+                indent(d, header.nodes[id as usize].label()),
                 &s.nodes[id as usize],
             )
         })
