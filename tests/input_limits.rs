@@ -178,3 +178,125 @@ fn canopy_test_keeps_the_simulator_on_the_tree_clock_at_any_rate() {
         );
     }
 }
+
+/// A sparse file of `len` bytes (no disk cost).
+fn sparse(dir: &Path, name: &str, len: u64) -> String {
+    let f = dir.join(name);
+    std::fs::File::create(&f).unwrap().set_len(len).unwrap();
+    p(&f)
+}
+
+#[test]
+fn every_file_decide_reads_is_bounded_devices_and_huge_files_alike() {
+    let dir = tempfile::tempdir().unwrap();
+    let huge = sparse(dir.path(), "huge.json", 17 * 1024 * 1024);
+    let map = "nodes/tests/fixtures/original/semantic_map.json";
+    for (flag, bad) in [
+        ("--order", "/dev/zero"),
+        ("--order", huge.as_str()),
+        ("--topo", "/dev/zero"),
+        ("--topo", huge.as_str()),
+        ("--history", huge.as_str()),
+        ("--map", huge.as_str()),
+    ] {
+        let mut args = vec!["decide", "--junction", "junction_1", "--policy", "graph"];
+        if flag != "--map" {
+            args.extend(["--map", map]);
+        }
+        if flag != "--order" {
+            args.extend(["--order", "a hamburger"]);
+        }
+        args.extend([flag, bad]);
+        let o = canopy(&args);
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{flag} {bad}: {err}");
+        let want = if bad == "/dev/zero" {
+            "`/dev/zero` is not a regular file".to_string()
+        } else {
+            format!("`{bad}` is too large (17825792 bytes; the limit is 16777216)")
+        };
+        assert!(err.contains(&want), "{flag} {bad}: {err}");
+    }
+}
+
+#[test]
+fn images_and_doc_files_are_bounded_too() {
+    let o = canopy(&["detect", "/dev/zero", "--model", "/nonexistent.onnx"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("`/dev/zero` is not a regular file"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = canopy(&["nodes", "--update-doc", "/dev/zero"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        text(&o.stderr).contains("`/dev/zero` is not a regular file"),
+        "{}",
+        text(&o.stderr)
+    );
+}
+
+#[test]
+fn a_huge_generated_tree_is_refused_early_and_named_for_what_it_is() {
+    // On main a 15 MB tree took 7-10 s and 1 GB, then blamed "subtrees used
+    // many times inside each other".
+    let dir = tempfile::tempdir().unwrap();
+    let mut t = String::from("trees:\n  main:\n    sequence:\n");
+    while t.len() < 15_000_000 {
+        t.push_str("      - wait: { seconds: 1 }\n");
+    }
+    let f = dir.path().join("huge.yaml");
+    std::fs::write(&f, &t).unwrap();
+    let o = canopy(&["check", &p(&f)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(err.contains("more than 1000000 YAML values"), "{err}");
+    assert!(!err.contains("subtrees used many times"), "{err}");
+
+    // Fewer values, but more nodes than one load may hold, as written.
+    let mut t = String::from("trees:\n  main:\n    sequence:\n");
+    for _ in 0..100_500 {
+        t.push_str("      - wait: { seconds: 1 }\n");
+    }
+    std::fs::write(&f, &t).unwrap();
+    let o = canopy(&["check", &p(&f)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("the trees define 100502 nodes, more than the 100000 one load may hold"),
+        "{err}"
+    );
+    assert!(!err.contains("subtrees used many times"), "{err}");
+}
+
+#[test]
+fn a_negative_seed_is_refused_with_a_usable_message() {
+    for cmd in [
+        vec!["run", "--seed", "-1", "--max-time", "1"],
+        vec!["world", "gen", "--rows", "2", "--cols", "2", "--seed", "-1"],
+    ] {
+        let o = canopy(&cmd);
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}");
+        let err = text(&o.stderr);
+        assert!(
+            err.contains("the seed is a whole number from 0 to 18446744073709551615, got `-1`"),
+            "{cmd:?}: {err}"
+        );
+        assert!(
+            !err.contains("-- -1"),
+            "{cmd:?}: the unusable tip is gone: {err}"
+        );
+    }
+}
+
+#[test]
+fn trace_show_time_inf_says_it_must_be_finite() {
+    let o = canopy(&["trace", "show", "tests/traces/small.jsonl", "--time", "inf"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = text(&o.stderr);
+    assert!(
+        err.contains("--time must be a finite number of seconds, got inf"),
+        "{err}"
+    );
+}

@@ -256,3 +256,38 @@ fn replay_never_contacts_the_endpoint_a_trace_names() {
         .header("authorization")
         .is_none_or(|a| !a.contains("sk-users-own-key"))));
 }
+
+#[test]
+fn a_runs_files_go_through_the_writer_thread_which_reports_its_counters() {
+    // Every tick line, history event and map replacement is a job on the
+    // writer thread (ticks never wait on the disk); the summary says how
+    // many there were, how often the bounded queue made a writer wait
+    // (back-pressure) and how many failed. The trace is complete at exit.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("queued");
+    let o = canopy(&["run", "--quiet", "--max-time", "30", "--out", &p(&out)]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let s = read_json(&out.join("summary.json"));
+    let fw = &s["file_writes"];
+    let trace_lines = lines(&out.join("trace.jsonl")) as u64;
+    let events = lines(&out.join("history.jsonl")) as u64;
+    assert!(events > 0);
+    let jobs = fw["jobs"].as_u64().unwrap();
+    assert!(
+        jobs >= trace_lines + events,
+        "{jobs} jobs for {trace_lines} trace lines and {events} events"
+    );
+    assert!(fw["waits"].as_u64().is_some(), "{fw}");
+    assert_eq!(fw["failed"], 0, "{fw}");
+    assert_eq!(s["io_errors"].as_array().map(Vec::len), Some(0), "{s}");
+    let trace = std::fs::read_to_string(out.join("trace.jsonl")).unwrap();
+    let last: serde_json::Value = serde_json::from_str(trace.lines().last().unwrap()).unwrap();
+    assert_eq!(last["type"], "end", "the queue was flushed before exit");
+    let temps: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp."))
+        .collect();
+    assert!(temps.is_empty(), "{temps:?}");
+}

@@ -246,13 +246,23 @@ pub fn parse(file: &SourceFile) -> Result<Yaml, Diagnostic> {
 /// [`parse`] with an explicit nesting limit (mappings and lists count one
 /// level each).
 pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Diagnostic> {
+    parse_with_limits(file, max_depth, MAX_VALUES)
+}
+
+/// [`parse_with_depth`] with an explicit bound on the values (scalars,
+/// lists, mappings and mapping keys, each counting one).
+pub fn parse_with_limits(
+    file: &SourceFile,
+    max_depth: usize,
+    max_values: usize,
+) -> Result<Yaml, Diagnostic> {
     // The syntax pass counts values instead of building them, and stops at
     // the bound: a huge file costs a bounded prefix, not its whole size
     // twice over in memory.
     let count = std::cell::Cell::new(0usize);
     let seed = Count {
         n: &count,
-        limit: MAX_VALUES,
+        limit: max_values,
     };
     if let Err(e) = serde::de::DeserializeSeed::deserialize(
         seed,
@@ -260,12 +270,9 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
     ) {
         let msg = e.to_string();
         if msg.contains(TOO_MANY_VALUES) {
-            let at = e.location().map_or(0, |l| l.index().min(file.text.len()));
-            return Err(Diagnostic::error(format!(
-                "this file holds more than {MAX_VALUES} YAML values; no tree or world is \
-                 that large (a generated file? split it into files that `include` each other)"
-            ))
-            .at(file, Span::point(at)));
+            // The event pass stops at the same bound, or earlier at what it
+            // refuses anyway (an alias: serde_yaml expanded it).
+            return Builder::new(file, max_depth, max_values).run();
         }
         // serde_yaml's own recursion limit is lower than ours, and it
         // reports duplicate keys and extra documents without a precise
@@ -282,7 +289,7 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
             return Err(serde_error(file, &e));
         }
     }
-    Builder::new(file, max_depth).run()
+    Builder::new(file, max_depth, max_values).run()
 }
 
 /// The most YAML values (scalars, lists, mappings) one file may hold:
@@ -291,6 +298,14 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
 pub const MAX_VALUES: usize = 1_000_000;
 
 const TOO_MANY_VALUES: &str = "canopy: too many YAML values";
+
+fn too_many_values(file: &SourceFile, max_values: usize, at: usize) -> Diagnostic {
+    Diagnostic::error(format!(
+        "this file holds more than {max_values} YAML values; no tree or world is \
+         that large (a generated file? split it into files that `include` each other)"
+    ))
+    .at(file, Span::point(at))
+}
 
 /// Counts the values of a document without building them, failing past
 /// `limit`.
@@ -434,17 +449,31 @@ struct Builder<'a> {
     stack: Vec<Frame>,
     root: Option<Yaml>,
     documents: usize,
+    /// Values (scalars, keys included, lists, mappings) so far, and the bound.
+    values: usize,
+    max_values: usize,
 }
 
 impl<'a> Builder<'a> {
-    fn new(file: &'a SourceFile, max_depth: usize) -> Self {
+    fn new(file: &'a SourceFile, max_depth: usize, max_values: usize) -> Self {
         Builder {
             file,
             max_depth,
             stack: Vec::new(),
             root: None,
             documents: 0,
+            values: 0,
+            max_values,
         }
+    }
+
+    /// Counts one value; past the bound, the error.
+    fn count(&mut self, at: usize) -> Result<(), Diagnostic> {
+        self.values += 1;
+        if self.values > self.max_values {
+            return Err(too_many_values(self.file, self.max_values, at));
+        }
+        Ok(())
     }
 
     fn offset(&self, m: &Marker) -> usize {
@@ -512,6 +541,7 @@ impl<'a> Builder<'a> {
                 }
                 Event::Scalar(value, style, anchor, tag) => {
                     self.check_anchor_tag(anchor, tag.is_some(), at)?;
+                    self.count(at)?;
                     let span = self.scalar_span(at, &value, style);
                     let quoted = !matches!(style, TScalarStyle::Plain);
                     self.push_value(
@@ -524,6 +554,7 @@ impl<'a> Builder<'a> {
                 }
                 Event::SequenceStart(anchor, tag) => {
                     self.check_anchor_tag(anchor, tag.is_some(), at)?;
+                    self.count(at)?;
                     self.open(
                         Frame::Seq {
                             start: at,
@@ -534,6 +565,7 @@ impl<'a> Builder<'a> {
                 }
                 Event::MappingStart(anchor, tag) => {
                     self.check_anchor_tag(anchor, tag.is_some(), at)?;
+                    self.count(at)?;
                     self.open(
                         Frame::Map {
                             start: at,

@@ -29,6 +29,8 @@ fn maps_the_junction_writes_the_map_and_logs_the_visit() {
         s.now() - t0
     );
     assert!(s.env.robot.cmds.iter().all(|(_, c)| c.is_zero()));
+    // Files are written by the writer thread: wait for it, as a run's end does.
+    s.env.flush_files();
     let map = SemanticMap::load(&dir.path().join("semantic_map.json")).unwrap();
     assert_eq!(map.len(), 1);
     let j = &map.junctions[0];
@@ -121,6 +123,7 @@ fn parse_then_map_then_decide_with_the_rule_policy() {
             ..Order::default()
         })
     );
+    s.env.flush_files();
     let file = std::fs::read_to_string(dir.path().join("order.json")).unwrap();
     assert!(file.contains("\"medicine\": 1"), "{file}");
     let events = read_jsonl(&dir.path().join("history.jsonl")).unwrap();

@@ -276,6 +276,77 @@ mod fuzz {
         }
     }
 
+    /// A trace whose node table has `parents` (`None`: a root), and one
+    /// tick visiting every node.
+    fn table_trace(parents: &[Option<usize>]) -> String {
+        let nodes: Vec<serde_json::Value> = parents
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                serde_json::json!({"id": i, "parent": p, "kind": "sequence", "leaf_type": null,
+                    "name": null, "path": format!("n{i}"), "file": "t.yaml", "line": 1, "col": 1})
+            })
+            .collect();
+        let h = serde_json::json!({"type": "header", "format": "canopy-trace", "version": 1,
+            "main": "main", "nodes": nodes, "config": {}, "seed": 0, "rate_hz": 20.0});
+        let visits: Vec<serde_json::Value> = (0..parents.len())
+            .map(|i| serde_json::json!([i, "R"]))
+            .collect();
+        let t = serde_json::json!({"type": "tick", "tick": 0, "t": 0.0, "nodes": visits,
+            "halted": [], "bb": {}});
+        format!("{h}\n{t}\n")
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(9), ..ProptestConfig::default() })]
+
+        /// Node tables of any shape (long chains, bushes, forests, cycles,
+        /// forward parents): a table is accepted iff it is one tree, and
+        /// what is accepted renders in space linear in the node count,
+        /// whatever the depth.
+        #[test]
+        fn any_node_table_is_judged_and_rendered_linearly(
+            n in 1usize..3000,
+            chain in 0.0f64..1.0,
+            picks in proptest::collection::vec((any::<u32>(), 0.0f64..1.0), 3000),
+            roots in 0usize..3,
+            cycle in any::<bool>(),
+        ) {
+            let mut parents: Vec<Option<usize>> = (0..n)
+                .map(|i| match i {
+                    0 => None,
+                    // Mostly a chain (deep), else any earlier node (a bush).
+                    _ if picks[i].1 < chain => Some(i - 1),
+                    _ => Some(picks[i].0 as usize % i),
+                })
+                .collect();
+            for r in 0..roots.min(n - 1) {
+                parents[n - 1 - r] = None;
+            }
+            if cycle && n > 1 {
+                parents[0] = Some(n - 1);
+            }
+            let is_tree = {
+                let root_count = parents.iter().filter(|p| p.is_none()).count();
+                // Built from earlier parents only, the table is a forest; the
+                // cycle (when added) takes node 0's root away.
+                root_count == 1
+            };
+            let text = table_trace(&parents);
+            match TraceReader::new(text.as_bytes(), "table.jsonl") {
+                Ok(mut r) => {
+                    prop_assert!(is_tree, "accepted a table with {} roots", parents.iter().filter(|p| p.is_none()).count());
+                    let snap = analyze::snapshot(&mut r, analyze::Moment::Last).unwrap();
+                    let shown = analyze::render_snapshot(r.header(), &snap);
+                    let bound = 2 * analyze::MAX_INDENT + 64;
+                    prop_assert!(shown.len() <= (n + 2) * bound, "{} bytes for {n} nodes", shown.len());
+                    prop_assert_eq!(shown.lines().count(), n + 2);
+                }
+                Err(e) => prop_assert!(!is_tree, "refused a tree: {e}"),
+            }
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(7), ..ProptestConfig::default() })]
 

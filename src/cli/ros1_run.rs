@@ -234,6 +234,8 @@ impl Run {
             self.env.save_order();
         }
         self.env.save_map();
+        // The writer thread's queue reaches the disk before the history is read back.
+        self.env.flush_files();
         if let (Some(src), Some(dst)) = (self.env.out.history(), self.env.out.history_text()) {
             if let Ok(events) = canopy_nodes::history::read_jsonl(&src) {
                 let utc = chrono::FixedOffset::east_opt(0);

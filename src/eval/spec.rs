@@ -306,6 +306,15 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_order_file_is_read_under_the_input_limits() {
+        let e = parse_orders(&["@/dev/zero".to_string()]).unwrap_err();
+        assert!(
+            e.to_string().contains("`/dev/zero` is not a regular file"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn gen_families() {
         let w = parse_worlds("gen:2x2..4x4,default").unwrap();
         assert_eq!(w.len(), 4);
