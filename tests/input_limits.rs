@@ -251,20 +251,20 @@ fn a_huge_generated_tree_is_refused_early_and_named_for_what_it_is() {
     let o = canopy(&["check", &p(&f)]);
     assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
-    assert!(err.contains("more than 1000000 YAML values"), "{err}");
+    assert!(err.contains("more than 500000 YAML values"), "{err}");
     assert!(!err.contains("subtrees used many times"), "{err}");
 
     // Fewer values, but more nodes than one load may hold, as written.
     let mut t = String::from("trees:\n  main:\n    sequence:\n");
     for _ in 0..100_500 {
-        t.push_str("      - wait: { seconds: 1 }\n");
+        t.push_str("      - stop_base: {}\n");
     }
     std::fs::write(&f, &t).unwrap();
     let o = canopy(&["check", &p(&f)]);
     assert_eq!(o.status.code(), Some(2));
     let err = text(&o.stderr);
     assert!(
-        err.contains("the trees define 100502 nodes, more than the 100000 one load may hold"),
+        err.contains("the trees define 100501 nodes, more than the 100000 one load may hold"),
         "{err}"
     );
     assert!(!err.contains("subtrees used many times"), "{err}");

@@ -256,24 +256,14 @@ pub fn parse_with_limits(
     max_depth: usize,
     max_values: usize,
 ) -> Result<Yaml, Diagnostic> {
-    // The syntax pass counts values instead of building them, and stops at
-    // the bound: a huge file costs a bounded prefix, not its whole size
-    // twice over in memory.
-    let count = std::cell::Cell::new(0usize);
-    let seed = Count {
-        n: &count,
-        limit: max_values,
-    };
-    if let Err(e) = serde::de::DeserializeSeed::deserialize(
-        seed,
-        serde_yaml::Deserializer::from_str(&file.text),
-    ) {
+    // The value bound first, by a scan of the events that builds nothing
+    // and stops at the bound: a huge file costs a bounded prefix (the
+    // syntax pass below loads a whole document's events at once).
+    if let Some(d) = past_value_bound(file, max_values) {
+        return Err(d);
+    }
+    if let Err(e) = serde_yaml::from_str::<serde::de::IgnoredAny>(&file.text) {
         let msg = e.to_string();
-        if msg.contains(TOO_MANY_VALUES) {
-            // The event pass stops at the same bound, or earlier at what it
-            // refuses anyway (an alias: serde_yaml expanded it).
-            return Builder::new(file, max_depth, max_values).run();
-        }
         // serde_yaml's own recursion limit is lower than ours, and it
         // reports duplicate keys and extra documents without a precise
         // place; the event pass below reports those with locations.
@@ -292,12 +282,10 @@ pub fn parse_with_limits(
     Builder::new(file, max_depth, max_values).run()
 }
 
-/// The most YAML values (scalars, lists, mappings) one file may hold:
-/// far above any tree or world a person writes (a tree load holds at most
-/// 100,000 nodes), low enough that parsing a wrong file stays cheap.
-pub const MAX_VALUES: usize = 1_000_000;
-
-const TOO_MANY_VALUES: &str = "canopy: too many YAML values";
+/// The most YAML values (scalars, lists, mappings, keys) one file may hold:
+/// far above any tree or world a person writes (a big generated mall has
+/// tens of thousands), low enough that refusing a wrong file stays cheap.
+pub const MAX_VALUES: usize = 500_000;
 
 fn too_many_values(file: &SourceFile, max_values: usize, at: usize) -> Diagnostic {
     Diagnostic::error(format!(
@@ -307,75 +295,25 @@ fn too_many_values(file: &SourceFile, max_values: usize, at: usize) -> Diagnosti
     .at(file, Span::point(at))
 }
 
-/// Counts the values of a document without building them, failing past
-/// `limit`.
-#[derive(Clone, Copy)]
-struct Count<'a> {
-    n: &'a std::cell::Cell<usize>,
-    limit: usize,
-}
-
-impl Count<'_> {
-    fn bump<E: serde::de::Error>(self) -> Result<(), E> {
-        self.n.set(self.n.get() + 1);
-        if self.n.get() > self.limit {
-            return Err(E::custom(TOO_MANY_VALUES));
+/// The error for a document holding more than `max_values` values
+/// (scalars, keys included, lists and mappings), found by a scan of its
+/// events that builds nothing; `None` when it holds fewer, or when the scan
+/// meets what the passes after it explain better (a syntax error, an alias).
+fn past_value_bound(file: &SourceFile, max_values: usize) -> Option<Diagnostic> {
+    let mut parser = Parser::new_from_str(&file.text);
+    let mut values = 0usize;
+    loop {
+        match parser.next_token() {
+            Ok((Event::Alias(_) | Event::StreamEnd, _)) | Err(_) => return None,
+            Ok((Event::Scalar(..) | Event::SequenceStart(..) | Event::MappingStart(..), m)) => {
+                values += 1;
+                if values > max_values {
+                    let at = file.offset_of(m.line(), m.col());
+                    return Some(too_many_values(file, max_values, at));
+                }
+            }
+            Ok(_) => {}
         }
-        Ok(())
-    }
-}
-
-impl<'de> serde::de::DeserializeSeed<'de> for Count<'_> {
-    type Value = ();
-    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
-        d.deserialize_any(self)
-    }
-}
-
-macro_rules! count_scalar {
-    ($($f:ident: $t:ty),*) => {
-        $(fn $f<E: serde::de::Error>(self, _: $t) -> Result<(), E> {
-            self.bump()
-        })*
-    };
-}
-
-impl<'de> serde::de::Visitor<'de> for Count<'_> {
-    type Value = ();
-    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        f.write_str("any YAML value")
-    }
-    count_scalar!(visit_bool: bool, visit_i64: i64, visit_u64: u64, visit_i128: i128,
-        visit_u128: u128, visit_f64: f64, visit_str: &str, visit_bytes: &[u8]);
-    fn visit_unit<E: serde::de::Error>(self) -> Result<(), E> {
-        self.bump()
-    }
-    fn visit_none<E: serde::de::Error>(self) -> Result<(), E> {
-        self.bump()
-    }
-    fn visit_some<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
-        d.deserialize_any(self)
-    }
-    fn visit_newtype_struct<D: serde::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
-        d.deserialize_any(self)
-    }
-    fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<(), A::Error> {
-        self.bump()?;
-        while seq.next_element_seed(self)?.is_some() {}
-        Ok(())
-    }
-    fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<(), A::Error> {
-        self.bump()?;
-        while map.next_key_seed(self)?.is_some() {
-            map.next_value_seed(self)?;
-        }
-        Ok(())
-    }
-    fn visit_enum<A: serde::de::EnumAccess<'de>>(self, data: A) -> Result<(), A::Error> {
-        // A tagged value (`!tag x`): the event pass refuses tags with a place.
-        use serde::de::VariantAccess;
-        let ((), v) = data.variant_seed(self)?;
-        v.newtype_variant_seed(self)
     }
 }
 
