@@ -246,7 +246,23 @@ pub fn parse(file: &SourceFile) -> Result<Yaml, Diagnostic> {
 /// [`parse`] with an explicit nesting limit (mappings and lists count one
 /// level each).
 pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Diagnostic> {
-    if let Err(e) = serde_yaml::from_str::<serde_yaml::Value>(&file.text) {
+    parse_with_limits(file, max_depth, MAX_VALUES)
+}
+
+/// [`parse_with_depth`] with an explicit bound on the values (scalars,
+/// lists, mappings and mapping keys, each counting one).
+pub fn parse_with_limits(
+    file: &SourceFile,
+    max_depth: usize,
+    max_values: usize,
+) -> Result<Yaml, Diagnostic> {
+    // The value bound first, by a scan of the events that builds nothing
+    // and stops at the bound: a huge file costs a bounded prefix (the
+    // syntax pass below loads a whole document's events at once).
+    if let Some(d) = past_value_bound(file, max_values) {
+        return Err(d);
+    }
+    if let Err(e) = serde_yaml::from_str::<serde::de::IgnoredAny>(&file.text) {
         let msg = e.to_string();
         // serde_yaml's own recursion limit is lower than ours, and it
         // reports duplicate keys and extra documents without a precise
@@ -263,7 +279,42 @@ pub fn parse_with_depth(file: &SourceFile, max_depth: usize) -> Result<Yaml, Dia
             return Err(serde_error(file, &e));
         }
     }
-    Builder::new(file, max_depth).run()
+    Builder::new(file, max_depth, max_values).run()
+}
+
+/// The most YAML values (scalars, lists, mappings, keys) one file may hold:
+/// far above any tree or world a person writes (a big generated mall has
+/// tens of thousands), low enough that refusing a wrong file stays cheap.
+pub const MAX_VALUES: usize = 500_000;
+
+fn too_many_values(file: &SourceFile, max_values: usize, at: usize) -> Diagnostic {
+    Diagnostic::error(format!(
+        "this file holds more than {max_values} YAML values; no tree or world is \
+         that large (a generated file? split it into files that `include` each other)"
+    ))
+    .at(file, Span::point(at))
+}
+
+/// The error for a document holding more than `max_values` values
+/// (scalars, keys included, lists and mappings), found by a scan of its
+/// events that builds nothing; `None` when it holds fewer, or when the scan
+/// meets what the passes after it explain better (a syntax error, an alias).
+fn past_value_bound(file: &SourceFile, max_values: usize) -> Option<Diagnostic> {
+    let mut parser = Parser::new_from_str(&file.text);
+    let mut values = 0usize;
+    loop {
+        match parser.next_token() {
+            Ok((Event::Alias(_) | Event::StreamEnd, _)) | Err(_) => return None,
+            Ok((Event::Scalar(..) | Event::SequenceStart(..) | Event::MappingStart(..), m)) => {
+                values += 1;
+                if values > max_values {
+                    let at = file.offset_of(m.line(), m.col());
+                    return Some(too_many_values(file, max_values, at));
+                }
+            }
+            Ok(_) => {}
+        }
+    }
 }
 
 fn serde_error(file: &SourceFile, e: &serde_yaml::Error) -> Diagnostic {
@@ -336,17 +387,31 @@ struct Builder<'a> {
     stack: Vec<Frame>,
     root: Option<Yaml>,
     documents: usize,
+    /// Values (scalars, keys included, lists, mappings) so far, and the bound.
+    values: usize,
+    max_values: usize,
 }
 
 impl<'a> Builder<'a> {
-    fn new(file: &'a SourceFile, max_depth: usize) -> Self {
+    fn new(file: &'a SourceFile, max_depth: usize, max_values: usize) -> Self {
         Builder {
             file,
             max_depth,
             stack: Vec::new(),
             root: None,
             documents: 0,
+            values: 0,
+            max_values,
         }
+    }
+
+    /// Counts one value; past the bound, the error.
+    fn count(&mut self, at: usize) -> Result<(), Diagnostic> {
+        self.values += 1;
+        if self.values > self.max_values {
+            return Err(too_many_values(self.file, self.max_values, at));
+        }
+        Ok(())
     }
 
     fn offset(&self, m: &Marker) -> usize {
@@ -414,6 +479,7 @@ impl<'a> Builder<'a> {
                 }
                 Event::Scalar(value, style, anchor, tag) => {
                     self.check_anchor_tag(anchor, tag.is_some(), at)?;
+                    self.count(at)?;
                     let span = self.scalar_span(at, &value, style);
                     let quoted = !matches!(style, TScalarStyle::Plain);
                     self.push_value(
@@ -426,6 +492,7 @@ impl<'a> Builder<'a> {
                 }
                 Event::SequenceStart(anchor, tag) => {
                     self.check_anchor_tag(anchor, tag.is_some(), at)?;
+                    self.count(at)?;
                     self.open(
                         Frame::Seq {
                             start: at,
@@ -436,6 +503,7 @@ impl<'a> Builder<'a> {
                 }
                 Event::MappingStart(anchor, tag) => {
                     self.check_anchor_tag(anchor, tag.is_some(), at)?;
+                    self.count(at)?;
                     self.open(
                         Frame::Map {
                             start: at,

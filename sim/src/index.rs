@@ -80,6 +80,13 @@ pub struct WorldIndex {
     pub boards: PointIndex,
     pub stores: PointIndex,
     pub pickup_signs: PointIndex,
+    /// The largest tag side in the world, m: it bounds how far any tag can
+    /// be read (the range scales with the side, `TagConfig` docs).
+    pub max_tag_size: f64,
+    /// The most sign detections one frame can hold (an arrow and its icon
+    /// per arrow, every store front and pickup sign, a false positive), so
+    /// a frame's buffer is reserved once and never grows.
+    pub max_sign_detections: usize,
 }
 
 impl WorldIndex {
@@ -93,6 +100,11 @@ impl WorldIndex {
             boards: PointIndex::new(world.boards.iter().map(|b| b.center)),
             stores: PointIndex::new(world.stores.iter().map(|s| s.pos)),
             pickup_signs: PointIndex::new(world.pickup_signs.iter().map(|s| s.pos)),
+            max_tag_size: world.tags.iter().map(|t| t.size).fold(0.0, f64::max),
+            max_sign_detections: world.boards.iter().map(|b| 2 * b.arrows.len()).sum::<usize>()
+                + world.stores.len()
+                + world.pickup_signs.len()
+                + 1,
         }
     }
 }

@@ -280,6 +280,12 @@ impl CostmapCaster {
         }
     }
 
+    /// Room for `segments` wall segments (the world's count), so a cast
+    /// never grows its buffers.
+    pub fn reserve(&mut self, segments: usize) {
+        self.segs.reserve(segments);
+    }
+
     /// An empty grid of the configured shape.
     pub fn shell(&self) -> Costmap {
         costmap_shell(&self.cfg)
@@ -289,6 +295,8 @@ impl CostmapCaster {
     pub fn cast(&mut self, near: &[Segment], pose: Pose2D, out: &mut Costmap) {
         out.data.fill(occupancy::UNKNOWN);
         self.segs.clear();
+        // `near` is bounded by the world's segments ([`Self::reserve`]).
+        self.segs.reserve(near.len());
         for sg in near {
             let (wx, wy) = (sg.a.x - pose.x, sg.a.y - pose.y);
             let (ex, ey) = (sg.b.x - sg.a.x, sg.b.y - sg.a.y);
@@ -399,18 +407,25 @@ pub(crate) fn detect_tags(
     out: &mut Vec<TagDetection>,
 ) {
     out.clear();
+    // Room for every tag at once: a frame never grows the buffer (the
+    // zero-allocation tick covers the simulator's steps too).
+    out.reserve(world.tags.len());
     let cos_inc = cfg.max_incidence_deg.to_radians().cos();
     let p_drop = 1.0 - (1.0 - cfg.dropout) * (1.0 - faults.tag_dropout);
     let noise_k = 1.0 + faults.pose_noise;
     // A tag at depth `range` inside the field of view lies within
-    // `range / cos` of the camera; twice the range covers any lens.
+    // `range / cos` of the camera; twice the range covers any lens. The
+    // range grows with the tag's side, so the largest side bounds it.
+    let max_scale = (world.index.max_tag_size / crate::config::REFERENCE_TAG_SIZE).max(1.0);
     world
         .index
         .tags
-        .near(cam.pos, 2.0 * cfg.range + 0.1, scratch);
+        .near(cam.pos, 2.0 * cfg.range * max_scale + 0.1, scratch);
     for tag in scratch.iter().map(|&i| &world.tags[i]) {
         let o = cam.optical(tag.center, tag.z);
-        if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {
+        // The tag's side scales what the detector can do (TagConfig docs).
+        let scale = tag.size / crate::config::REFERENCE_TAG_SIZE;
+        if o[2] < cfg.min_range || o[2] > cfg.range * scale || !cam.in_fov(o) {
             continue;
         }
         let normal = Vec2::from_angle(tag.read_heading + std::f64::consts::PI);
@@ -429,7 +444,7 @@ pub(crate) fn detect_tags(
         if ff.tag_burst || u < p_drop {
             continue;
         }
-        let sp = cfg.position_sigma * o[2] * noise_k + faults.pose_noise * 0.005;
+        let sp = cfg.position_sigma * o[2] * noise_k / scale + faults.pose_noise * 0.005;
         let sy = cfg.yaw_sigma * noise_k + faults.pose_noise * 0.02;
         out.push(TagDetection {
             id: tag.id,
@@ -519,6 +534,8 @@ pub(crate) fn detect_signs(
     out: &mut Vec<Detection>,
 ) {
     out.clear();
+    // Room for the most a frame can hold: reserved once, never grown.
+    out.reserve(world.index.max_sign_detections);
     let cos_lim = cfg.max_incidence_deg.to_radians().cos();
     world.index.boards.near(cam.pos, cfg.range + 0.01, scratch);
     for board in scratch.iter().map(|&i| &world.boards[i]) {
@@ -722,6 +739,8 @@ pub(crate) fn detect_objects(
     out: &mut Vec<Detection>,
 ) {
     out.clear();
+    // Every object and a false positive: reserved once, never grown.
+    out.reserve(objects.len() + 1);
     for ob in candidates.iter().map(|&i| &objects[i]) {
         let o = cam.optical(ob.pos, ob.z);
         if o[2] < cfg.min_range || o[2] > cfg.range || !cam.in_fov(o) {

@@ -357,12 +357,16 @@ impl Sim {
             gripper: GripperState::Idle,
             job: None,
             orders: VecDeque::new(),
-            near: Vec::with_capacity(world.segments.len().min(256)),
+            near: Vec::with_capacity(world.segments.len()),
             object_index,
             scratch: Vec::with_capacity(64),
             blocks_near: Vec::with_capacity(16),
             thin_near: Vec::with_capacity(16),
-            caster: sensors::CostmapCaster::new(&cfg.sensors.costmap),
+            caster: {
+                let mut c = sensors::CostmapCaster::new(&cfg.sensors.costmap);
+                c.reserve(world.segments.len());
+                c
+            },
             pixels: None,
             world,
             cfg,
