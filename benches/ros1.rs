@@ -4,15 +4,22 @@
 //! 1. **latency**: a local grid that blocks the way arrives → the first
 //!    `/cmd_vel` that turns instead of driving on, with `canopy ros1 run
 //!    --rate 100` on real time (p50/p99 over many trials; each trial
-//!    re-opens the gate so wall_avoid starts in FORWARD again);
+//!    re-opens the gate so wall_avoid starts in FORWARD again). Measured
+//!    with the default tick on input (the grid's arrival is ticked on at
+//!    once) and, for comparison, with periodic ticks only;
 //! 2. **tick jitter** at 100 Hz: |interval − 10 ms| between consecutive
-//!    `/cmd_vel` messages while driving (one per tick; transport included);
-//! 3. **mission over ROS**: `canopy ros1 sim --speed X` + `canopy ros1 run`
-//!    on `/clock`, wall time and real-time factor, beside `canopy run` on the
-//!    same world and seed.
+//!    `/cmd_vel` messages while driving with periodic ticks only (one per
+//!    tick; transport included), and how late the periodic ticks started
+//!    inside the node with tick on input (`tick_lateness_ms` of its
+//!    summary.json);
+//! 3. **mission over ROS at full speed**: `canopy ros1 sim --lockstep` +
+//!    `canopy ros1 run` on `/clock` (the clock advances as the controller
+//!    ticks), ROS time, wall time and real-time factor, beside `canopy run`
+//!    on the same world, seed and tick rate.
 //!
 //! `cargo bench --bench ros1` (release). A custom harness: the figures are
-//! distributions of events, not of a closure's run time.
+//! distributions of events, not of a closure's run time. Sensors are fed
+//! like a robot's: pose at 50 Hz, the local grid at 20 Hz.
 
 use canopy_bridge_ros1::contract;
 use canopy_bridge_ros1::msgs::{geometry_msgs, nav_msgs, std_msgs};
@@ -111,9 +118,25 @@ fn grid(blocked: bool) -> Costmap {
     }
 }
 
-/// Figures 1 and 2 in one session of `canopy ros1 run --rate 100`.
-fn latency_and_jitter(uri: &str, dir: &Path) {
-    let _run = spawn(
+/// What one session of `canopy ros1 run --rate 100` measured.
+struct Session {
+    latency_ms: Vec<f64>,
+    jitter_ms: Vec<f64>,
+    trials: usize,
+    /// The node's own summary.json after SIGTERM.
+    summary: serde_json::Value,
+}
+
+/// Figures 1 and 2: one session of `canopy ros1 run --rate 100`, with
+/// `_tick_on_input:=` as given.
+fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
+    let name = if tick_on_input {
+        "on-input"
+    } else {
+        "periodic"
+    };
+    let out = dir.join(format!("run-{name}"));
+    let run = spawn(
         uri,
         &[
             "ros1",
@@ -125,9 +148,14 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
             "--no-trace",
             "--quiet",
             "--out",
-            dir.join("run").to_str().unwrap_or_default(),
+            out.to_str().unwrap_or_default(),
+            if tick_on_input {
+                "_tick_on_input:=true"
+            } else {
+                "_tick_on_input:=false"
+            },
         ],
-        &dir.join("run.log"),
+        &dir.join(format!("run-{name}.log")),
     );
     let twists: Arc<Mutex<Vec<(Instant, f64, f64)>>> = Arc::default();
     let t2 = twists.clone();
@@ -155,10 +183,12 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
         let mut k = 0u64;
         while !s2.load(std::sync::atomic::Ordering::Relaxed) {
             let st = rosrust::now();
-            let mut p = geometry_msgs::PoseStamped::default();
-            p.header.stamp = st;
-            p.pose = contract::pose3d(Pose2D::default());
-            let _ = pose_pub.send(p);
+            if k % 2 == 0 {
+                let mut p = geometry_msgs::PoseStamped::default();
+                p.header.stamp = st;
+                p.pose = contract::pose3d(Pose2D::default());
+                let _ = pose_pub.send(p);
+            }
             if k % 5 == 0 {
                 let b = b2.lock().map(|b| *b).unwrap_or(false);
                 let _ = grid_pub.send(contract::grid_of(
@@ -168,7 +198,7 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
                 ));
             }
             k += 1;
-            std::thread::sleep(Duration::from_millis(4));
+            std::thread::sleep(Duration::from_millis(10));
         }
     });
     // Wait for the node.
@@ -262,74 +292,126 @@ fn latency_and_jitter(uri: &str, dir: &Path) {
     }
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let _ = feeder.join();
-    let n = lat.len();
-    println!(
-        "ros1 latency (blocked grid -> turning /cmd_vel, --rate 100, loopback): n={n}/{trials} p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms",
-        pct(&mut lat, 0.5),
-        pct(&mut lat, 0.99),
-        pct(&mut lat, 1.0)
-    );
-    let m = jitter.len();
-    println!(
-        "ros1 tick jitter at 100 Hz (|/cmd_vel interval - 10 ms|): n={m} p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
-        pct(&mut jitter, 0.5),
-        pct(&mut jitter, 0.99),
-        pct(&mut jitter, 1.0)
-    );
+    // SIGTERM: the node writes its summary and exits.
+    drop(run);
+    Session {
+        latency_ms: lat,
+        jitter_ms: jitter,
+        trials,
+        summary: read_json(&out.join("summary.json")),
+    }
 }
 
-/// Figure 3: the default mission over ROS at `speed`, beside `canopy run`.
-fn mission(uri: &str, dir: &Path, speed: f64) {
-    let sim_dir = dir.join(format!("sim-{speed}"));
-    let run_dir = dir.join(format!("run-{speed}"));
-    let _sim = spawn(
+fn read_json(p: &Path) -> serde_json::Value {
+    std::fs::read_to_string(p)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default()
+}
+
+/// `n=.. p50 .. p99 .. max ..` of `v`, in ms.
+fn dist(v: &mut [f64]) -> String {
+    format!(
+        "n={} p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+        v.len(),
+        pct(v, 0.5),
+        pct(v, 0.99),
+        pct(v, 1.0)
+    )
+}
+
+const ORDER: &str = "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine";
+
+/// Figure 3: the default mission over ROS with the simulator in lockstep
+/// (`/clock` at full speed), beside `canopy run` on the same world and seed.
+fn mission(uri: &str, dir: &Path, seed: u64) {
+    let sim_dir = dir.join(format!("sim-{seed}"));
+    let run_dir = dir.join(format!("mission-{seed}"));
+    let seed_s = seed.to_string();
+    let sim = spawn(
         uri,
         &[
             "ros1",
             "sim",
-            "--speed",
-            &speed.to_string(),
+            "--lockstep",
             "--seed",
-            "1",
+            &seed_s,
             "--out",
             sim_dir.to_str().unwrap_or_default(),
         ],
-        &dir.join(format!("sim-{speed}.log")),
+        &dir.join(format!("sim-{seed}.log")),
     );
-    std::thread::sleep(Duration::from_secs(2));
-    let t0 = Instant::now();
+    std::thread::sleep(Duration::from_secs(1));
     let mut run = spawn(
         uri,
         &[
             "ros1",
             "run",
             "--order",
-            "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine",
+            ORDER,
             "--quiet",
             "--no-trace",
             "--out",
             run_dir.to_str().unwrap_or_default(),
             "_start_active:=true",
         ],
-        &dir.join(format!("run-{speed}.log")),
+        &dir.join(format!("mission-{seed}.log")),
     );
-    let limit = Duration::from_secs_f64(900.0 / speed + 30.0);
-    while t0.elapsed() < limit {
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(600) {
         if let Ok(Some(_)) = run.0.try_wait() {
             break;
         }
-        std::thread::sleep(Duration::from_millis(50));
+        std::thread::sleep(Duration::from_millis(20));
     }
-    let s: serde_json::Value = std::fs::read_to_string(run_dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok())
-        .unwrap_or_default();
+    drop(run);
+    drop(sim);
+    let s = read_json(&run_dir.join("summary.json"));
+    let truth = read_json(&sim_dir.join("ground_truth.json"));
     println!(
-        "mission over ROS (/clock at {speed}x): success {}, {:.1} s ROS time in {:.1} s wall = {:.1}x real time",
+        "mission over ROS, /clock at full speed (ros1 sim --lockstep, seed {seed}, 20 Hz): success {} (ground truth: at pickup {}, carried {}), {:.1} s ROS time in {:.2} s wall = {:.1}x real time, {} ticks, {} lockstep messages lost",
         s["success"],
-        s["ros_time_s"].as_f64().unwrap_or(0.0),
-        s["wall_time_s"].as_f64().unwrap_or(0.0),
-        s["real_time_factor"].as_f64().unwrap_or(0.0)
+        truth["in_pickup_zone"],
+        truth["carried"],
+        s["ros_time_s"].as_f64().unwrap_or(f64::NAN),
+        s["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        s["real_time_factor"].as_f64().unwrap_or(f64::NAN),
+        s["ticks"],
+        s["lockstep_lost"],
+    );
+    if s.is_null() {
+        println!(
+            "  (no summary.json: see {})",
+            dir.join(format!("mission-{seed}.log")).display()
+        );
+    }
+}
+
+/// `canopy run` on the built-in simulator, no ROS.
+fn plain(dir: &Path, seed: u64) {
+    let out = Command::new(canopy())
+        .args([
+            "run",
+            "--json",
+            "--no-trace",
+            "--quiet",
+            "--order",
+            ORDER,
+            "--seed",
+        ])
+        .arg(seed.to_string())
+        .arg("--out")
+        .arg(dir.join(format!("plain-{seed}")))
+        .output()
+        .expect("canopy run");
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    println!(
+        "canopy run (no ROS, same world and seed {seed}, 20 Hz): success {}, {:.1} s simulated in {:.3} s wall = {:.0}x real time, {} ticks",
+        s["success"],
+        s["sim_time_s"].as_f64().unwrap_or(f64::NAN),
+        s["wall_time_s"].as_f64().unwrap_or(f64::NAN),
+        s["real_time_factor"].as_f64().unwrap_or(f64::NAN),
+        s["ticks"],
     );
 }
 
@@ -344,32 +426,34 @@ fn main() {
     std::env::set_var("ROS_MASTER_URI", &uri);
     std::env::set_var("ROS_HOSTNAME", "127.0.0.1");
     rosrust::try_init_with_options("canopy_bench", false).expect("rosrust init");
-    latency_and_jitter(&uri, dir.path());
-    // The same world and seed in the built-in simulator, no ROS.
-    let t = Instant::now();
-    let out = Command::new(canopy())
-        .args([
-            "run",
-            "--json",
-            "--no-trace",
-            "--quiet",
-            "--seed",
-            "1",
-            "--out",
-        ])
-        .arg(dir.path().join("plain"))
-        .output()
-        .expect("canopy run");
-    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+    let mut on = latency_and_jitter(&uri, dir.path(), true);
+    let mut periodic = latency_and_jitter(&uri, dir.path(), false);
     println!(
-        "canopy run (no ROS, same world and seed): success {}, {:.1} s simulated in {:.3} s wall = {:.0}x real time (process {:.2} s)",
-        s["success"],
-        s["sim_time_s"].as_f64().unwrap_or(0.0),
-        s["wall_time_s"].as_f64().unwrap_or(0.0),
-        s["real_time_factor"].as_f64().unwrap_or(0.0),
-        t.elapsed().as_secs_f64()
+        "ros1 latency, blocked grid -> turning /cmd_vel (--rate 100, real time, loopback), tick on input (default): {} [{} trials]",
+        dist(&mut on.latency_ms),
+        on.trials
     );
-    for speed in [20.0, 50.0] {
-        mission(&uri, dir.path(), speed);
+    println!(
+        "ros1 latency, same, periodic ticks only (_tick_on_input:=false): {} [{} trials]",
+        dist(&mut periodic.latency_ms),
+        periodic.trials
+    );
+    println!(
+        "ros1 tick jitter at 100 Hz, |/cmd_vel interval - 10 ms| while driving, periodic ticks only: {}",
+        dist(&mut periodic.jitter_ms)
+    );
+    let l = &on.summary["tick_lateness_ms"];
+    println!(
+        "ros1 tick lateness at 100 Hz inside the node (periodic ticks, tick on input on): n={} p50 {} ms, p99 {} ms, max {} ms ({} ticks on input)",
+        l["n"], l["p50"], l["p99"], l["max"], on.summary["input_ticks"]
+    );
+    let l = &periodic.summary["tick_lateness_ms"];
+    println!(
+        "ros1 tick lateness at 100 Hz inside the node (periodic ticks only): n={} p50 {} ms, p99 {} ms, max {} ms",
+        l["n"], l["p50"], l["p99"], l["max"]
+    );
+    for seed in [1, 2] {
+        plain(dir.path(), seed);
+        mission(&uri, dir.path(), seed);
     }
 }

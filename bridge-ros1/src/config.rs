@@ -52,6 +52,11 @@ pub struct BridgeConfig {
     pub sign_camera: canopy_port::CameraInfo,
     /// `~object_camera/width|height|hfov`.
     pub object_camera: canopy_port::CameraInfo,
+    /// `~tick_on_input`: tick as soon as an input arrives, besides the
+    /// periodic ticks, so its effect is published without waiting for the
+    /// next period. Unset: on under real time, off under `/use_sim_time`
+    /// (where ticks follow `/clock`, so a run is reproducible).
+    pub tick_on_input: Option<bool>,
 }
 
 impl Default for BridgeConfig {
@@ -75,6 +80,7 @@ impl Default for BridgeConfig {
                 height: 480,
                 hfov: 69.4f64.to_radians(),
             },
+            tick_on_input: None,
         }
     }
 }
@@ -118,6 +124,7 @@ pub const BRIDGE_PARAMS: &[&str] = &[
     "object_camera/width",
     "object_camera/height",
     "object_camera/hfov",
+    "tick_on_input",
 ];
 
 fn num(p: &RosParam) -> Result<f64, ParamError> {
@@ -128,6 +135,14 @@ fn num(p: &RosParam) -> Result<f64, ParamError> {
             &p.name,
             format!("expected a number, got {:?}", p.value),
         )),
+    }
+}
+
+fn boolean(p: &RosParam) -> Result<bool, ParamError> {
+    match p.value {
+        Value::Bool(b) => Ok(b),
+        Value::Int(i) => Ok(i != 0),
+        ref v => Err(perr(&p.name, format!("expected a boolean, got {v:?}"))),
     }
 }
 
@@ -175,15 +190,8 @@ pub fn split_params(params: &[RosParam]) -> Result<(BridgeConfig, Vec<RosParam>)
                         }
                     }
                 }
-                "start_active" => {
-                    c.start_active = match p.value {
-                        Value::Bool(b) => b,
-                        Value::Int(i) => i != 0,
-                        ref v => {
-                            return Err(perr(&p.name, format!("expected a boolean, got {v:?}")))
-                        }
-                    }
-                }
+                "start_active" => c.start_active = boolean(p)?,
+                "tick_on_input" => c.tick_on_input = Some(boolean(p)?),
                 "max_age/pose" => c.max_age_pose = pos(p)?,
                 "max_age/costmap" => c.max_age_costmap = pos(p)?,
                 "watchdog_timeout" => c.watchdog_timeout = pos(p)?,

@@ -11,9 +11,9 @@
 //!   (`/semantic_mapping_entries`, `/next_controller_action`, markers, `~status`);
 //! - [`config`]: the node's private parameters, and private parameters as
 //!   overrides of tree parameters;
-
-//!   external ROS skill node through gate and success topics) and the
-//!   skill side of the same protocol;
+//! - [`lockstep`]: the controller and a simulator advancing `/clock`
+//!   together (a mission on sim time as fast as both can go), and the
+//!   wake-up the controller's loop sleeps on;
 //! - [`gated`]: the `ros_gated_skill` leaf (drives an external ROS skill node
 //!   through gate and success topics) and the `ros_topic_is` condition;
 //! - [`node`]: node start-up (name, signals, time).
@@ -26,6 +26,7 @@
 pub mod config;
 pub mod contract;
 pub mod gated;
+pub mod lockstep;
 pub mod msgs;
 pub mod node;
 pub mod outputs;

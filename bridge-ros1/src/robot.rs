@@ -13,7 +13,8 @@
 
 use crate::config::{BridgeConfig, PoseSource, SignSource};
 use crate::contract::{self, topics, ContractError};
-use crate::msgs::{apriltag_ros, geometry_msgs, nav_msgs, std_msgs};
+use crate::lockstep::{self, Announce, Barrier, Counts, Events, Wake};
+use crate::msgs::{apriltag_ros, geometry_msgs, nav_msgs, rosgraph_msgs, std_msgs};
 use crate::watchdog::Watchdog;
 use crate::BridgeError;
 use canopy_port::{
@@ -22,6 +23,7 @@ use canopy_port::{
 };
 use std::collections::{BTreeMap, VecDeque};
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::time::{Duration, Instant};
 
 /// Malformed-message counts per topic, shared with the callbacks.
 #[derive(Clone, Default)]
@@ -142,16 +144,42 @@ pub struct RosRobot {
     cmd_pub: rosrust::Publisher<geometry_msgs::Twist>,
     grasp_pub: rosrust::Publisher<std_msgs::Int32>,
     watchdog: Watchdog,
+    /// Notified by every callback: the runner sleeps on it.
+    wake: Arc<Wake>,
+    /// Messages received per input topic (contract names), for lockstep.
+    received: Counts,
+    /// Messages sent per output topic (`/cmd_vel`, the arm trigger).
+    sent: Counts,
+    /// The simulator's latest lockstep announcement and when it came.
+    sim_step: Arc<Mutex<Option<(Announce, Instant)>>>,
+    barrier: Barrier,
+    /// The latest `/clock` (s), read by our own subscription: rosrust's
+    /// clock is updated on another thread and may lag behind the wake-up.
+    clock: Arc<Mutex<f64>>,
+    tick_done_pub: rosrust::Publisher<std_msgs::String>,
     _subs: Vec<rosrust::Subscriber>,
 }
 
-fn sub<T, F>(topic: &'static str, f: F) -> Result<rosrust::Subscriber, BridgeError>
+/// Subscribes to an input: every message is counted (lockstep) and wakes
+/// the runner once `f` has taken it in.
+fn sub<T, F>(
+    topic: &'static str,
+    received: &Counts,
+    wake: &Arc<Wake>,
+    f: F,
+) -> Result<rosrust::Subscriber, BridgeError>
 where
     T: rosrust::Message,
     F: Fn(T) + Send + 'static,
 {
-    rosrust::subscribe(topic, 10, f)
-        .map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
+    let (rx, w) = (received.clone(), wake.clone());
+    rx.track(topic);
+    rosrust::subscribe(topic, 10, move |m: T| {
+        f(m);
+        rx.add(topic);
+        w.input();
+    })
+    .map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
 }
 
 /// A publisher (`latched` as the contract says).
@@ -171,9 +199,17 @@ impl RosRobot {
     pub fn connect(cfg: BridgeConfig) -> Result<RosRobot, BridgeError> {
         let inbox = Arc::new(Mutex::new(Inbox::default()));
         let malformed = Malformed::default();
+        let wake = Wake::new();
+        let received = Counts::default();
         let mut subs = Vec::new();
+        // `sub` for this robot's counters and wake-up.
+        macro_rules! sub {
+            ($topic:expr, $f:expr $(,)?) => {
+                sub($topic, &received, &wake, $f)
+            };
+        }
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(topics::MAIN_GATE, move |m: std_msgs::Int32| {
+        subs.push(sub!(topics::MAIN_GATE, move |m: std_msgs::Int32| {
             match m.data {
                 0 | 1 => lock(&ib).gate_events.push(m.data == 1),
                 v => bad.note(
@@ -183,7 +219,7 @@ impl RosRobot {
             }
         })?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
+        subs.push(sub!(
             topics::ORDER,
             move |m: std_msgs::String| match contract::order_of(&m) {
                 Ok(t) => lock(&ib).orders.push_back(t),
@@ -192,7 +228,7 @@ impl RosRobot {
         )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
         match cfg.pose_source {
-            PoseSource::Odometry => subs.push(sub(
+            PoseSource::Odometry => subs.push(sub!(
                 topics::ODOMETRY,
                 move |m: nav_msgs::Odometry| match contract::pose2d(&m.pose.pose) {
                     Ok(p) => {
@@ -204,7 +240,7 @@ impl RosRobot {
                 },
             )?),
             PoseSource::PoseStamped => {
-                subs.push(sub(topics::POSE, move |m: geometry_msgs::PoseStamped| {
+                subs.push(sub!(topics::POSE, move |m: geometry_msgs::PoseStamped| {
                     match contract::pose2d(&m.pose) {
                         Ok(p) => {
                             let mut i = lock(&ib);
@@ -217,7 +253,7 @@ impl RosRobot {
             }
         }
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
+        subs.push(sub!(
             topics::COSTMAP,
             move |m: nav_msgs::OccupancyGrid| match contract::costmap_of(&m) {
                 Ok(c) => {
@@ -229,7 +265,7 @@ impl RosRobot {
             },
         )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
+        subs.push(sub!(
             topics::TAGS,
             move |m: apriltag_ros::AprilTagDetectionArray| match contract::tags_of(&m) {
                 Ok(t) => {
@@ -248,7 +284,7 @@ impl RosRobot {
                 } else {
                     topics::SIGNS_CENTER
                 };
-                subs.push(sub(topic, move |m: geometry_msgs::PointStamped| {
+                subs.push(sub!(topic, move |m: geometry_msgs::PointStamped| {
                     match contract::sign_of_point(&m) {
                         Ok(d) => {
                             let now = contract::secs(rosrust::now());
@@ -259,7 +295,7 @@ impl RosRobot {
                 })?);
             }
             SignSource::Detections2d => {
-                subs.push(sub(topics::SIGNS_2D, move |m: std_msgs::String| {
+                subs.push(sub!(topics::SIGNS_2D, move |m: std_msgs::String| {
                     match contract::signs_of_2d(&m.data, &DetClass::ALL) {
                         Ok(d) => {
                             let now = contract::secs(rosrust::now());
@@ -271,7 +307,7 @@ impl RosRobot {
             }
         }
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
+        subs.push(sub!(
             topics::OBJECTS,
             move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
                 Ok(d) => {
@@ -282,7 +318,7 @@ impl RosRobot {
             },
         )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
+        subs.push(sub!(
             topics::OBJECT_DETECTED,
             move |m: std_msgs::Int32| match m.data {
                 0 => {
@@ -297,7 +333,7 @@ impl RosRobot {
             },
         )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
+        subs.push(sub!(
             topics::GRASP_SUCCESS,
             move |m: std_msgs::Int32| match m.data {
                 1 => lock(&ib).grasp_success += 1,
@@ -307,9 +343,45 @@ impl RosRobot {
                 ),
             },
         )?);
+        // Lockstep: the simulator's announcements, and our own view of
+        // `/clock` (both wake the runner).
+        let sim_step: Arc<Mutex<Option<(Announce, Instant)>>> = Arc::default();
+        let (st, w) = (sim_step.clone(), wake.clone());
+        subs.push(
+            rosrust::subscribe(
+                lockstep::topics::SIM_STEP,
+                10,
+                move |m: std_msgs::String| {
+                    if let Some(a) = Announce::parse(&m.data) {
+                        *lock(&st) = Some((a, Instant::now()));
+                        w.other();
+                    }
+                },
+            )
+            .map_err(|e| {
+                BridgeError::Ros(format!("subscribe {}: {e}", lockstep::topics::SIM_STEP))
+            })?,
+        );
+        let clock = Arc::new(Mutex::new(0.0f64));
+        let (c2, w) = (clock.clone(), wake.clone());
+        subs.push(
+            rosrust::subscribe(topics::CLOCK, 10, move |m: rosgraph_msgs::Clock| {
+                let t = contract::secs(m.clock);
+                {
+                    let mut c = lock(&c2);
+                    *c = c.max(t);
+                }
+                w.other();
+            })
+            .map_err(|e| BridgeError::Ros(format!("subscribe {}: {e}", topics::CLOCK)))?,
+        );
+        let sent = Counts::default();
+        sent.track(topics::CMD_VEL);
+        sent.track(topics::GRASP_TRIGGER);
         let cmd_pub = publisher::<geometry_msgs::Twist>(topics::CMD_VEL, false)?;
         let grasp_pub = publisher::<std_msgs::Int32>(topics::GRASP_TRIGGER, false)?;
-        let watchdog = Watchdog::start(cmd_pub.clone(), cfg.watchdog_timeout);
+        let tick_done_pub = publisher::<std_msgs::String>(lockstep::topics::TICK_DONE, false)?;
+        let watchdog = Watchdog::start(cmd_pub.clone(), cfg.watchdog_timeout, sent.clone());
         let t0 = contract::secs(rosrust::now());
         Ok(RosRobot {
             gate: cfg.start_active,
@@ -338,6 +410,13 @@ impl RosRobot {
             cmd_pub,
             grasp_pub,
             watchdog,
+            wake,
+            received,
+            sent,
+            sim_step,
+            barrier: Barrier::default(),
+            clock,
+            tick_done_pub,
             _subs: subs,
         })
     }
@@ -354,7 +433,56 @@ impl RosRobot {
 
     /// Port time now, read from ROS (not the snapshot).
     pub fn ros_now(&self) -> f64 {
-        contract::secs(rosrust::now()) - self.t0
+        contract::secs(rosrust::now()).max(*lock(&self.clock)) - self.t0
+    }
+
+    /// Every wake-up event so far (inputs, clock steps, announcements).
+    pub fn events(&self) -> Events {
+        self.wake.events()
+    }
+
+    /// Sleeps until an event newer than `seen`, or `timeout`.
+    pub fn wait(&self, seen: Events, timeout: Duration) -> Events {
+        self.wake.wait(seen, timeout)
+    }
+
+    /// Whether a simulator runs in lockstep with this node (it announced
+    /// a step within [`lockstep::PEER_TIMEOUT`]).
+    pub fn lockstep_peer(&self) -> bool {
+        lock(&self.sim_step)
+            .as_ref()
+            .is_some_and(|(_, at)| at.elapsed() < lockstep::PEER_TIMEOUT)
+    }
+
+    /// Whether the tick due at port time `due` may run: without a lockstep
+    /// peer, always; with one, once the simulator has reached `due` and
+    /// every message it sent until then has arrived.
+    pub fn lockstep_ready(&mut self, due: f64) -> bool {
+        let step = lock(&self.sim_step).clone();
+        let peer = step
+            .as_ref()
+            .is_some_and(|(_, at)| at.elapsed() < lockstep::PEER_TIMEOUT);
+        self.watchdog.hold(peer);
+        let Some((a, _)) = step.filter(|_| peer) else {
+            return true;
+        };
+        a.t + lockstep::EPS >= due + self.t0
+            && self.barrier.ready(&a.sent, &self.received.snapshot())
+    }
+
+    /// Messages a lockstep barrier took as lost.
+    pub fn lockstep_lost(&self) -> u64 {
+        self.barrier.lost_total
+    }
+
+    /// Announces, after a tick, the port time the next one is due and the
+    /// messages sent so far ([`lockstep`]).
+    pub fn tick_done(&self, next: f64) {
+        let a = Announce {
+            t: next + self.t0,
+            sent: self.sent.snapshot(),
+        };
+        let _ = self.tick_done_pub.send(contract::string_msg(a.to_json()));
     }
 
     /// Takes in everything that arrived; `now` is port time.
@@ -462,6 +590,7 @@ impl RosRobot {
         self.last_cmd = Twist::ZERO;
         self.watchdog.commanded(false);
         let _ = self.cmd_pub.send(contract::twist_msg(Twist::ZERO));
+        self.sent.add(topics::CMD_VEL);
     }
 
     /// Tells the watchdog a tick happened.
@@ -529,6 +658,7 @@ impl Robot for RosRobot {
         self.last_cmd = cmd;
         self.watchdog.commanded(!cmd.is_zero());
         let _ = self.cmd_pub.send(contract::twist_msg(cmd));
+        self.sent.add(topics::CMD_VEL);
     }
 
     /// Sends `/activate_object_grasping` 1; the outcome is the next
@@ -550,6 +680,7 @@ impl Robot for RosRobot {
         self.grasp_pub
             .send(contract::int_msg(1))
             .map_err(|e| PortError::Disconnected(e.to_string()))?;
+        self.sent.add(topics::GRASP_TRIGGER);
         self.gripper = GripperState::Busy;
         self.grasp_started = self.now;
         Ok(())

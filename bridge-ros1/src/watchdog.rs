@@ -4,7 +4,8 @@
 //! node stuck in a callback). It polls every 10 ms, so the base is zeroed
 //! within timeout + 10 ms of the last tick.
 
-use crate::contract;
+use crate::contract::{self, topics};
+use crate::lockstep::Counts;
 use crate::msgs::geometry_msgs;
 use canopy_port::Twist;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -14,6 +15,10 @@ use std::time::{Duration, Instant};
 struct State {
     last_tick: Mutex<Instant>,
     moving: AtomicBool,
+    /// A simulator in lockstep does not move the robot between ticks: a
+    /// slow tick is no danger there, and a zero between ticks would change
+    /// the run.
+    held: AtomicBool,
     stop: AtomicBool,
     trips: AtomicU64,
 }
@@ -24,11 +29,16 @@ pub struct Watchdog {
 }
 
 impl Watchdog {
-    /// Starts the thread.
-    pub fn start(publisher: rosrust::Publisher<geometry_msgs::Twist>, timeout: f64) -> Watchdog {
+    /// Starts the thread; what it publishes is counted in `sent` (lockstep).
+    pub fn start(
+        publisher: rosrust::Publisher<geometry_msgs::Twist>,
+        timeout: f64,
+        sent: Counts,
+    ) -> Watchdog {
         let state = Arc::new(State {
             last_tick: Mutex::new(Instant::now()),
             moving: AtomicBool::new(false),
+            held: AtomicBool::new(false),
             stop: AtomicBool::new(false),
             trips: AtomicU64::new(0),
         });
@@ -38,8 +48,12 @@ impl Watchdog {
             while !s.stop.load(Ordering::Relaxed) {
                 std::thread::sleep(Duration::from_millis(10));
                 let since = s.last_tick.lock().map(|t| t.elapsed()).unwrap_or_default();
-                if since > timeout && s.moving.swap(false, Ordering::SeqCst) {
+                if since > timeout
+                    && !s.held.load(Ordering::SeqCst)
+                    && s.moving.swap(false, Ordering::SeqCst)
+                {
                     let _ = publisher.send(contract::twist_msg(Twist::ZERO));
+                    sent.add(topics::CMD_VEL);
                     s.trips.fetch_add(1, Ordering::Relaxed);
                     eprintln!(
                         "warning: watchdog: no tick for {:.0} ms, /cmd_vel zeroed",
@@ -61,6 +75,12 @@ impl Watchdog {
     /// The last command was (not) a motion.
     pub fn commanded(&self, moving: bool) {
         self.state.moving.store(moving, Ordering::SeqCst);
+    }
+
+    /// Whether a lockstep simulator holds the world between ticks (no
+    /// trips while it does).
+    pub fn hold(&self, held: bool) {
+        self.state.held.store(held, Ordering::SeqCst);
     }
 
     /// Times it zeroed the base.

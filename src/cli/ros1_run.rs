@@ -98,7 +98,9 @@ pub struct RosSummary {
     pub success: bool,
     pub reason: String,
     pub finished: bool,
+    /// ROS time since the gate opened.
     pub ros_time_s: f64,
+    /// Wall time since the gate opened.
     pub wall_time_s: f64,
     pub real_time_factor: f64,
     pub ticks: u64,
@@ -114,11 +116,76 @@ pub struct RosSummary {
     pub malformed: BTreeMap<String, u64>,
     pub watchdog_trips: u64,
     pub stale_ticks: u64,
+    /// Ticks run on an input's arrival, between the periodic ones.
+    pub input_ticks: u64,
+    pub tick_on_input: bool,
+    /// Messages a lockstep barrier gave up waiting for.
+    pub lockstep_lost: u64,
+    /// How late the periodic ticks started (real time only), ms.
+    pub tick_lateness_ms: Option<LatenessSummary>,
     pub tree_overrides: usize,
     pub failures: Vec<String>,
     pub io_errors: Vec<String>,
     pub tree: String,
     pub policy: &'static str,
+}
+
+/// Percentiles of [`Lateness`].
+#[derive(Clone, Debug, Serialize)]
+pub struct LatenessSummary {
+    pub n: u64,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// How late each periodic tick started, in bins of 10 µs up to 100 ms (a
+/// fixed table: no allocation per tick).
+struct Lateness {
+    bins: Vec<u32>,
+    n: u64,
+    max: f64,
+}
+
+impl Lateness {
+    const BIN_MS: f64 = 0.01;
+
+    fn new() -> Lateness {
+        Lateness {
+            bins: vec![0; 10_000],
+            n: 0,
+            max: 0.0,
+        }
+    }
+
+    fn add(&mut self, ms: f64) {
+        let ms = ms.max(0.0);
+        let i = ((ms / Self::BIN_MS) as usize).min(self.bins.len() - 1);
+        self.bins[i] += 1;
+        self.n += 1;
+        self.max = self.max.max(ms);
+    }
+
+    fn pct(&self, p: f64) -> f64 {
+        let want = ((self.n as f64) * p).ceil().max(1.0) as u64;
+        let mut acc = 0u64;
+        for (i, &c) in self.bins.iter().enumerate() {
+            acc += c as u64;
+            if acc >= want {
+                return ((i + 1) as f64 * Self::BIN_MS).min(self.max);
+            }
+        }
+        self.max
+    }
+
+    fn summary(&self) -> Option<LatenessSummary> {
+        (self.n > 0).then(|| LatenessSummary {
+            n: self.n,
+            p50: self.pct(0.5),
+            p99: self.pct(0.99),
+            max: self.max,
+        })
+    }
 }
 
 fn order_map(o: &Order) -> BTreeMap<&'static str, u32> {
@@ -166,14 +233,18 @@ struct Run {
     /// The key to the robot (syncing it, stopping the base).
     owner: Owner,
     out: PathBuf,
-    started: Instant,
     rate: f64,
     sim_time: bool,
     overrides: usize,
     stale_ticks: u64,
+    input_ticks: u64,
+    tick_on_input: bool,
     tree_path: PathBuf,
     policy: PolicyChoice,
     t_gate: Option<f64>,
+    /// Wall time the gate first opened.
+    wall_gate: Option<Instant>,
+    lateness: Lateness,
     /// Each activation of the gate after a halt is traced into its own
     /// file (`trace.1.jsonl`, ...): halting ends a trace.
     trace_meta: Option<TraceMeta>,
@@ -194,7 +265,7 @@ impl Run {
     fn summary(&self, success: bool, finished: bool, reason: &str) -> RosSummary {
         let env = &self.env;
         let ros_t = self.t_gate.map_or(0.0f64, |t| env.robot.now() - t).max(0.0);
-        let wall = self.started.elapsed().as_secs_f64();
+        let wall = self.wall_gate.map_or(0.0, |t| t.elapsed().as_secs_f64());
         let c = env.counters;
         RosSummary {
             success,
@@ -216,6 +287,10 @@ impl Run {
             malformed: env.robot.malformed().counts(),
             watchdog_trips: env.robot.watchdog_trips(),
             stale_ticks: self.stale_ticks,
+            input_ticks: self.input_ticks,
+            tick_on_input: self.tick_on_input,
+            lockstep_lost: env.robot.lockstep_lost(),
+            tick_lateness_ms: self.lateness.summary(),
             tree_overrides: self.overrides,
             failures: env.failures.clone(),
             io_errors: env.io_errors.clone(),
@@ -350,6 +425,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
         return fail2(e);
     }
+    let tick_on_input = bcfg.tick_on_input.unwrap_or(!sim_time);
     let robot = match RosRobot::connect(bcfg) {
         Ok(r) => r,
         Err(e) => return fail2(e),
@@ -387,6 +463,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
             "policy": cmd.policy.label(),
             "rate_hz": cmd.rate,
             "sim_time": sim_time,
+            "tick_on_input": tick_on_input,
             "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
         }),
         seed: 0,
@@ -402,23 +479,27 @@ pub fn run(cmd: Cmd) -> ExitCode {
         env,
         owner,
         out: out.clone(),
-        started: Instant::now(),
         rate: cmd.rate,
         sim_time,
         overrides: n_over,
         stale_ticks: 0,
+        input_ticks: 0,
+        tick_on_input,
         tree_path: tree_path.clone(),
         policy: cmd.policy,
         t_gate: None,
+        wall_gate: None,
+        lateness: Lateness::new(),
         trace_meta: (!cmd.no_trace).then_some(trace_meta),
         segments: 0,
     };
     run.write_summary(&run.summary(false, false, "in progress"));
     if !cmd.quiet {
         eprintln!(
-            "canopy ros1 run: {} ({} Hz, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
+            "canopy ros1 run: {} ({} Hz{}, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
             tree_path.display(),
             cmd.rate,
+            if tick_on_input { " and on input" } else { "" },
             if sim_time { "sim" } else { "ROS" },
             n_over,
             out.display()
@@ -449,8 +530,27 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
 }
 
+/// The loop's state between iterations.
+struct LoopState {
+    active: bool,
+    halted: bool,
+    published_junctions: u32,
+    published_decisions: u32,
+    last_status: f64,
+    waiting_logged: bool,
+    last_progress: Instant,
+}
+
 /// Ticks until the tree finishes, a signal, or the time bound:
 /// (success, finished, reason).
+///
+/// Periodic ticks are due every `1/rate` s of ROS time. The loop sleeps on
+/// the robot's wake-up (every callback notifies it), so under
+/// `~tick_on_input` a message is ticked on as soon as it arrives (at most
+/// one such tick a millisecond), and under `/use_sim_time` a tick follows
+/// the `/clock` step that makes it due. With a simulator in lockstep
+/// (`canopy ros1 sim --lockstep`) a due tick also waits for the frames of
+/// its instant, and each is announced on `/canopy/tick_done`.
 fn main_loop(
     run: &mut Run,
     outputs: &Outputs,
@@ -458,159 +558,207 @@ fn main_loop(
     cmd: &Cmd,
     parses_order: bool,
 ) -> (bool, bool, String) {
+    use canopy_bridge_ros1::lockstep::EPS;
+    const MIN_GAP: Duration = Duration::from_millis(1);
     let period = 1.0 / cmd.rate;
-    let mut active = run.env.robot.main_gate();
+    let on_input = run.tick_on_input;
+    let mut st = LoopState {
+        active: run.env.robot.main_gate(),
+        halted: false,
+        published_junctions: run.env.counters.junctions_mapped,
+        published_decisions: run.env.counters.decisions,
+        last_status: f64::NEG_INFINITY,
+        waiting_logged: false,
+        last_progress: Instant::now(),
+    };
     let mut next = run.env.robot.ros_now();
-    let mut published_junctions = run.env.counters.junctions_mapped;
-    let mut published_decisions = run.env.counters.decisions;
-    let mut last_status = f64::NEG_INFINITY;
-    let mut waiting_logged = false;
-    let mut halted = false;
-    let mut last_progress = Instant::now();
+    let mut inputs_seen = run.env.robot.events().inputs;
+    let mut last_tick = Instant::now();
     loop {
         if node::should_stop(stop) {
             return (false, false, "stopped by a signal".into());
         }
+        let ev = run.env.robot.events();
         let now = run.env.robot.ros_now();
-        if now < next {
-            // Sleep most of the way on wall time, then poll the clock.
-            let ahead = next - now;
-            let nap = if run.sim_time {
-                0.0002
+        let due = now + EPS >= next;
+        let input = on_input && ev.inputs != inputs_seen;
+        if !due && !(input && last_tick.elapsed() >= MIN_GAP) {
+            // Until the next tick is due, an input (past the gap) or any
+            // other event; on sim time, the clock's next step wakes it.
+            let until_due = Duration::from_secs_f64((next - now).clamp(0.0, 0.01));
+            let t = if input {
+                until_due.min(MIN_GAP.saturating_sub(last_tick.elapsed()))
+            } else if run.sim_time {
+                Duration::from_millis(10)
             } else {
-                (ahead - 0.0015).max(0.0001)
+                until_due
             };
-            std::thread::sleep(Duration::from_secs_f64(nap.min(0.01)));
+            run.env.robot.wait(ev, t);
             continue;
         }
-        next += period;
-        if now - next > period {
-            next = now + period;
+        if due && !run.env.robot_mut(&run.owner).lockstep_ready(next) {
+            run.env.robot.wait(ev, Duration::from_millis(5));
+            continue;
         }
-        let env = &mut run.env;
-        env.robot_mut(&run.owner).sync(now);
-        for on in env.robot_mut(&run.owner).take_gate_events() {
-            if on {
-                // 1: activate and reset (a running mission starts over).
-                if !run.tree.running().is_empty() {
-                    let _ = run.tree.halt_all(env, now);
-                    halted = true;
-                }
-                if halted {
-                    halted = false;
-                    if let Some(meta) = &run.trace_meta {
-                        run.segments += 1;
-                        let p = run.out.join(format!("trace.{}.jsonl", run.segments));
-                        if let Err(e) = attach_trace(&mut run.tree, &p, meta) {
-                            env.note_io_error(e);
-                        }
+        inputs_seen = ev.inputs;
+        last_tick = Instant::now();
+        if !due {
+            run.input_ticks += 1;
+        } else if !run.sim_time {
+            // ROS time is wall time here: how late this tick starts.
+            let late = run.env.robot.ros_now() - next;
+            run.lateness.add(late * 1e3);
+        }
+        let r = step(run, outputs, cmd, parses_order, now, &mut st);
+        if due {
+            next += period;
+            if next <= now + EPS {
+                // Late by a period or more: skip the missed ticks.
+                next = now + period;
+            }
+            run.env.robot.tick_done(next);
+        }
+        if let Some(r) = r {
+            return r;
+        }
+    }
+}
+
+/// One pass at ROS time `now`: gate events, status, and a tick while the
+/// gate is open. `Some` when the run ends.
+fn step(
+    run: &mut Run,
+    outputs: &Outputs,
+    cmd: &Cmd,
+    parses_order: bool,
+    now: f64,
+    st: &mut LoopState,
+) -> Option<(bool, bool, String)> {
+    let env = &mut run.env;
+    env.robot_mut(&run.owner).sync(now);
+    for on in env.robot_mut(&run.owner).take_gate_events() {
+        if on {
+            // 1: activate and reset (a running mission starts over).
+            if !run.tree.running().is_empty() {
+                let _ = run.tree.halt_all(env, now);
+                st.halted = true;
+            }
+            if st.halted {
+                st.halted = false;
+                if let Some(meta) = &run.trace_meta {
+                    run.segments += 1;
+                    let p = run.out.join(format!("trace.{}.jsonl", run.segments));
+                    if let Err(e) = attach_trace(&mut run.tree, &p, meta) {
+                        env.note_io_error(e);
                     }
                 }
-                active = true;
-                run.t_gate.get_or_insert(now);
-            } else if active {
-                // 0: every skill halted and one zero Twist at once.
-                let _ = run.tree.halt_all(env, now);
-                env.robot_mut(&run.owner).stop_now();
-                active = false;
-                halted = true;
+            }
+            st.active = true;
+            run.t_gate.get_or_insert(now);
+            run.wall_gate.get_or_insert_with(Instant::now);
+        } else if st.active {
+            // 0: every skill halted and one zero Twist at once.
+            let _ = run.tree.halt_all(env, now);
+            env.robot_mut(&run.owner).stop_now();
+            st.active = false;
+            st.halted = true;
+        }
+    }
+    if st.active && run.t_gate.is_none() {
+        run.t_gate = Some(now);
+        run.wall_gate = Some(Instant::now());
+    }
+    if now - st.last_status >= 0.5 {
+        st.last_status = now;
+        let active_path = run
+            .tree
+            .running()
+            .last()
+            .and_then(|id| run.tree.nodes().get(*id as usize))
+            .map(|n| n.path.clone());
+        let status = serde_json::json!({
+            "t": now,
+            "active": st.active,
+            "node": active_path,
+            "last_failure": env.failures.last(),
+            "stale_inputs": env.robot.stale_inputs(),
+            "malformed": env.robot.malformed().total(),
+            "watchdog_trips": env.robot.watchdog_trips(),
+        });
+        outputs.status(&status.to_string());
+    }
+    if !st.active {
+        return None;
+    }
+    let no_order = parses_order && cmd.order.is_none() && env.order.requested.is_none();
+    if no_order && !env.robot.has_order_text() {
+        if !st.waiting_logged && !cmd.quiet {
+            eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
+            st.waiting_logged = true;
+        }
+        return None;
+    }
+    let t_run = now - run.t_gate.unwrap_or(now);
+    if t_run >= cmd.max_time {
+        return Some((
+            false,
+            true,
+            format!("time limit of {} s reached", cmd.max_time),
+        ));
+    }
+    if !env.robot.stale_inputs().is_empty() {
+        run.stale_ticks += 1;
+    }
+    let outcome = run.tree.tick(env, now);
+    env.robot.ticked();
+    if env.counters.junctions_mapped != st.published_junctions {
+        st.published_junctions = env.counters.junctions_mapped;
+        if let Some(j) = env.current_junction.as_deref().and_then(|n| env.map.get(n)) {
+            if let Ok(text) = serde_json::to_string(j) {
+                outputs.semantic_entry(&text);
             }
         }
-        if active && run.t_gate.is_none() {
-            run.t_gate = Some(now);
+        outputs.markers(
+            &markers(&env.map),
+            contract::time_of(now + env.robot.epoch()),
+        );
+    }
+    if env.counters.decisions != st.published_decisions {
+        st.published_decisions = env.counters.decisions;
+        if let Some(a) = run
+            .tree
+            .blackboard()
+            .get_by_key::<NextAction>("next_action")
+        {
+            outputs.next_action(&a.to_string());
         }
-        if now - last_status >= 0.5 {
-            last_status = now;
-            let active_path = run
-                .tree
-                .running()
-                .last()
-                .and_then(|id| run.tree.nodes().get(*id as usize))
-                .map(|n| n.path.clone());
-            let st = serde_json::json!({
-                "t": now,
-                "active": active,
-                "node": active_path,
-                "last_failure": env.failures.last(),
-                "stale_inputs": env.robot.stale_inputs(),
-                "malformed": env.robot.malformed().total(),
-                "watchdog_trips": env.robot.watchdog_trips(),
-            });
-            outputs.status(&st.to_string());
+    }
+    if !cmd.quiet && st.last_progress.elapsed() > Duration::from_secs(5) {
+        st.last_progress = Instant::now();
+        eprintln!(
+            "  t = {:7.1} s  collected {}  junctions {}",
+            t_run,
+            env.order.collected.total(),
+            env.counters.junctions_mapped
+        );
+    }
+    match outcome {
+        Err(e) => Some((false, true, format!("tick error: {e}"))),
+        Ok(TickOutcome::Finished(s)) => {
+            let ok = s == Status::Success;
+            let why = if ok {
+                "the tree succeeded".to_string()
+            } else {
+                format!(
+                    "the tree failed{}",
+                    env.failures
+                        .last()
+                        .map(|f| format!(" (last failure: {f})"))
+                        .unwrap_or_default()
+                )
+            };
+            Some((ok, true, why))
         }
-        if !active {
-            continue;
-        }
-        let no_order = parses_order && cmd.order.is_none() && env.order.requested.is_none();
-        if no_order && !env.robot.has_order_text() {
-            if !waiting_logged && !cmd.quiet {
-                eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
-                waiting_logged = true;
-            }
-            continue;
-        }
-        let t_run = now - run.t_gate.unwrap_or(now);
-        if t_run >= cmd.max_time {
-            return (
-                false,
-                true,
-                format!("time limit of {} s reached", cmd.max_time),
-            );
-        }
-        if !env.robot.stale_inputs().is_empty() {
-            run.stale_ticks += 1;
-        }
-        let outcome = run.tree.tick(env, now);
-        env.robot.ticked();
-        if env.counters.junctions_mapped != published_junctions {
-            published_junctions = env.counters.junctions_mapped;
-            if let Some(j) = env.current_junction.as_deref().and_then(|n| env.map.get(n)) {
-                if let Ok(text) = serde_json::to_string(j) {
-                    outputs.semantic_entry(&text);
-                }
-            }
-            outputs.markers(
-                &markers(&env.map),
-                contract::time_of(now + env.robot.epoch()),
-            );
-        }
-        if env.counters.decisions != published_decisions {
-            published_decisions = env.counters.decisions;
-            if let Some(a) = run
-                .tree
-                .blackboard()
-                .get_by_key::<NextAction>("next_action")
-            {
-                outputs.next_action(&a.to_string());
-            }
-        }
-        if !cmd.quiet && last_progress.elapsed() > Duration::from_secs(5) {
-            last_progress = Instant::now();
-            eprintln!(
-                "  t = {:7.1} s  collected {}  junctions {}",
-                t_run,
-                env.order.collected.total(),
-                env.counters.junctions_mapped
-            );
-        }
-        match outcome {
-            Err(e) => return (false, true, format!("tick error: {e}")),
-            Ok(TickOutcome::Finished(s)) => {
-                let ok = s == Status::Success;
-                let why = if ok {
-                    "the tree succeeded".to_string()
-                } else {
-                    format!(
-                        "the tree failed{}",
-                        env.failures
-                            .last()
-                            .map(|f| format!(" (last failure: {f})"))
-                            .unwrap_or_default()
-                    )
-                };
-                return (ok, true, why);
-            }
-            Ok(_) => {}
-        }
+        Ok(_) => None,
     }
 }

@@ -14,12 +14,17 @@
 //! `/activate_object_grasping`. Obeys `/cmd_vel` (the base stops by itself
 //! when commands go stale). Ground truth goes to `/canopy_sim/ground_truth`
 //! (JSON, for evaluation only) and, with `--out`, to `ground_truth.json`.
+//!
+//! With `--lockstep` the clock advances only as the controller ticks
+//! (`canopy_bridge_ros1::lockstep`): a mission on sim time runs as fast as
+//! both nodes can go, and each tick sees the sensor frames of its instant.
 
 // Messages are filled field by field from a default, like their definitions.
 #![allow(clippy::field_reassign_with_default)]
 
 use super::fail2;
 use canopy_bridge_ros1::contract::{self, topics};
+use canopy_bridge_ros1::lockstep::{self, Announce, Barrier, Counts, Wake};
 use canopy_bridge_ros1::msgs::{apriltag_ros, geometry_msgs, nav_msgs, rosgraph_msgs, std_msgs};
 use canopy_bridge_ros1::node;
 use canopy_bridge_ros1::robot::publisher;
@@ -38,8 +43,15 @@ Examples:
   canopy ros1 sim                         # the default mall, real time
   canopy ros1 sim --speed 20 --seed 3     # 20x real time
   canopy ros1 sim --world my_mall.yaml --out runs/sim1
+  canopy ros1 sim --lockstep              # /clock as fast as canopy ros1 run ticks
 
-Sets /use_sim_time to true (unless --no-sim-time) before it publishes /clock.")]
+Sets /use_sim_time to true (unless --no-sim-time) before it publishes /clock.
+With --lockstep, /clock advances only once the controller (canopy ros1 run)
+has ticked and its commands have arrived; while no controller answers (for
+2 s) it runs at --speed (default 1) until one does.
+
+Exit codes: 0 done or stopped by a signal, 1 ground_truth.json not written,
+2 bad input or no ROS master.")]
 pub struct Cmd {
     /// World file [default: the built-in mall].
     #[arg(long, value_name = "FILE")]
@@ -47,9 +59,13 @@ pub struct Cmd {
     /// Seed of every noise source.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
-    /// Simulated seconds per wall second (1 = real time).
-    #[arg(long, value_name = "X", default_value_t = 1.0)]
-    pub speed: f64,
+    /// Simulated seconds per wall second [default: 1 = real time; with
+    /// --lockstep and a controller ticking, no limit].
+    #[arg(long, value_name = "X")]
+    pub speed: Option<f64>,
+    /// Advance /clock in lockstep with `canopy ros1 run` (see below).
+    #[arg(long)]
+    pub lockstep: bool,
     /// A fault knob, NAME=VALUE (repeatable).
     #[arg(long = "fault", value_name = "NAME=VALUE")]
     pub faults: Vec<String>,
@@ -80,34 +96,103 @@ fn ros_args_ok(args: &[String]) -> Result<(), String> {
     }
 }
 
+/// A publisher whose messages are counted (the lockstep barrier).
+struct Out<T: rosrust::Message> {
+    p: rosrust::Publisher<T>,
+    topic: &'static str,
+    sent: Counts,
+}
+
+impl<T: rosrust::Message> Out<T> {
+    fn new(
+        topic: &'static str,
+        latched: bool,
+        sent: &Counts,
+    ) -> Result<Self, canopy_bridge_ros1::BridgeError> {
+        sent.track(topic);
+        Ok(Out {
+            p: publisher(topic, latched)?,
+            topic,
+            sent: sent.clone(),
+        })
+    }
+
+    fn send(&self, m: T) {
+        let _ = self.p.send(m);
+        self.sent.add(self.topic);
+    }
+}
+
 struct Pubs {
     clock: rosrust::Publisher<rosgraph_msgs::Clock>,
-    odom: rosrust::Publisher<nav_msgs::Odometry>,
-    pose: rosrust::Publisher<geometry_msgs::PoseStamped>,
-    costmap: rosrust::Publisher<nav_msgs::OccupancyGrid>,
-    tags: rosrust::Publisher<apriltag_ros::AprilTagDetectionArray>,
-    xy: rosrust::Publisher<geometry_msgs::PointStamped>,
-    det2d: rosrust::Publisher<std_msgs::String>,
-    depth: rosrust::Publisher<geometry_msgs::PointStamped>,
-    detected: rosrust::Publisher<std_msgs::Int32>,
-    grasp_ok: rosrust::Publisher<std_msgs::Int32>,
+    step: rosrust::Publisher<std_msgs::String>,
+    odom: Out<nav_msgs::Odometry>,
+    pose: Out<geometry_msgs::PoseStamped>,
+    costmap: Out<nav_msgs::OccupancyGrid>,
+    tags: Out<apriltag_ros::AprilTagDetectionArray>,
+    xy: Out<geometry_msgs::PointStamped>,
+    det2d: Out<std_msgs::String>,
+    depth: Out<geometry_msgs::PointStamped>,
+    detected: Out<std_msgs::Int32>,
+    grasp_ok: Out<std_msgs::Int32>,
     truth: rosrust::Publisher<std_msgs::String>,
 }
 
-fn pubs() -> Result<Pubs, canopy_bridge_ros1::BridgeError> {
+fn pubs(sent: &Counts) -> Result<Pubs, canopy_bridge_ros1::BridgeError> {
     Ok(Pubs {
         clock: publisher(topics::CLOCK, false)?,
-        odom: publisher(topics::ODOMETRY, false)?,
-        pose: publisher(topics::POSE, false)?,
-        costmap: publisher(topics::COSTMAP, false)?,
-        tags: publisher(topics::TAGS, false)?,
-        xy: publisher(topics::SIGNS_XY, false)?,
-        det2d: publisher(topics::SIGNS_2D, false)?,
-        depth: publisher(topics::OBJECTS, false)?,
-        detected: publisher(topics::OBJECT_DETECTED, false)?,
-        grasp_ok: publisher(topics::GRASP_SUCCESS, true)?,
+        step: publisher(lockstep::topics::SIM_STEP, false)?,
+        odom: Out::new(topics::ODOMETRY, false, sent)?,
+        pose: Out::new(topics::POSE, false, sent)?,
+        costmap: Out::new(topics::COSTMAP, false, sent)?,
+        tags: Out::new(topics::TAGS, false, sent)?,
+        xy: Out::new(topics::SIGNS_XY, false, sent)?,
+        det2d: Out::new(topics::SIGNS_2D, false, sent)?,
+        depth: Out::new(topics::OBJECTS, false, sent)?,
+        detected: Out::new(topics::OBJECT_DETECTED, false, sent)?,
+        grasp_ok: Out::new(topics::GRASP_SUCCESS, true, sent)?,
         truth: publisher(topics::GROUND_TRUTH, true)?,
     })
+}
+
+/// The simulator's side of the lockstep: the controller's latest
+/// announcement, and what arrived from it.
+struct Lockstep {
+    tick: Arc<Mutex<Option<(Announce, Instant)>>>,
+    received: Counts,
+    wake: Arc<Wake>,
+    barrier: Barrier,
+}
+
+impl Lockstep {
+    /// The controller's announcement, while it is alive.
+    fn peer(&self) -> Option<Announce> {
+        self.tick
+            .lock()
+            .unwrap_or_else(|p| p.into_inner())
+            .as_ref()
+            .filter(|(_, at)| at.elapsed() < lockstep::PEER_TIMEOUT)
+            .map(|(a, _)| a.clone())
+    }
+
+    /// Waits until the world may step from `t`: the controller's next tick
+    /// is later and its commands have arrived. `false`: no controller (or
+    /// it went quiet), step freely.
+    fn wait_turn(&mut self, t: f64, stop: &std::sync::atomic::AtomicBool) -> bool {
+        loop {
+            let seen = self.wake.events();
+            let Some(a) = self.peer() else {
+                return false;
+            };
+            if t + lockstep::EPS < a.t && self.barrier.ready(&a.sent, &self.received.snapshot()) {
+                return true;
+            }
+            if node::should_stop(stop) {
+                return false;
+            }
+            self.wake.wait(seen, Duration::from_millis(10));
+        }
+    }
 }
 
 fn truth_json(sim: &Sim) -> serde_json::Value {
@@ -133,11 +218,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if let Err(e) = ros_args_ok(&cmd.ros_args) {
         return fail2(e);
     }
-    if !(cmd.speed.is_finite() && cmd.speed > 0.0) {
-        return fail2(format!(
-            "--speed must be a positive number, got {}",
-            cmd.speed
-        ));
+    if let Some(x) = cmd.speed.filter(|x| !(x.is_finite() && *x > 0.0)) {
+        return fail2(format!("--speed must be a positive number, got {x}"));
     }
     let world = match crate::mission::load_world(cmd.world.as_deref()) {
         Ok(w) => w,
@@ -177,21 +259,34 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
         }
     }
-    let p = match pubs() {
+    let sent = Counts::default();
+    let p = match pubs(&sent) {
         Ok(p) => p,
         Err(e) => return fail2(e),
     };
     let cmd_in: Arc<Mutex<Option<Twist>>> = Arc::new(Mutex::new(None));
     let grasp_in: Arc<Mutex<u32>> = Arc::new(Mutex::new(0));
     let bad = canopy_bridge_ros1::robot::Malformed::default();
+    let mut ls = Lockstep {
+        tick: Arc::default(),
+        received: Counts::default(),
+        wake: Wake::new(),
+        barrier: Barrier::default(),
+    };
+    ls.received.track(topics::CMD_VEL);
+    ls.received.track(topics::GRASP_TRIGGER);
     let (c2, b2) = (cmd_in.clone(), bad.clone());
+    let (r2, w2) = (ls.received.clone(), ls.wake.clone());
     let _s1 = rosrust::subscribe(topics::CMD_VEL, 10, move |m: geometry_msgs::Twist| {
         match contract::twist_of(&m) {
             Ok(t) => *c2.lock().unwrap_or_else(|p| p.into_inner()) = Some(t),
             Err(e) => b2.note(topics::CMD_VEL, &e),
         }
+        r2.add(topics::CMD_VEL);
+        w2.input();
     });
     let (g2, b3) = (grasp_in.clone(), bad.clone());
+    let (r3, w3) = (ls.received.clone(), ls.wake.clone());
     let _s2 = rosrust::subscribe(topics::GRASP_TRIGGER, 10, move |m: std_msgs::Int32| {
         if m.data == 1 {
             *g2.lock().unwrap_or_else(|p| p.into_inner()) += 1;
@@ -201,25 +296,51 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 &contract::ContractError::Bad(format!("value {} (expected 1)", m.data)),
             );
         }
+        r3.add(topics::GRASP_TRIGGER);
+        w3.input();
     });
-    if _s1.is_err() || _s2.is_err() {
-        return fail2("cannot subscribe to /cmd_vel or /activate_object_grasping");
+    let (t4, w4) = (ls.tick.clone(), ls.wake.clone());
+    let _s3 = rosrust::subscribe(
+        lockstep::topics::TICK_DONE,
+        10,
+        move |m: std_msgs::String| {
+            if let Some(a) = Announce::parse(&m.data) {
+                *t4.lock().unwrap_or_else(|p| p.into_inner()) = Some((a, Instant::now()));
+                w4.other();
+            }
+        },
+    );
+    if _s1.is_err() || _s2.is_err() || _s3.is_err() {
+        return fail2(
+            "cannot subscribe to /cmd_vel, /activate_object_grasping or /canopy/tick_done",
+        );
     }
 
-    let dt = sim.physics_dt();
-    let start = Instant::now();
+    // Pacing: `speed` x wall time, measured from the last change of mode
+    // (a lockstep run that falls back must not race to catch up).
+    let mut pace_from = (Instant::now(), 0.0f64);
+    let mut was_locked = false;
     let (mut s_odom, mut s_cost, mut s_tags, mut s_signs, mut s_obj) =
         (None, None, None, None, None);
     let mut last_truth = -1.0;
     let mut grasping = false;
     eprintln!(
-        "canopy ros1 sim: {} at {}x real time",
+        "canopy ros1 sim: {} {}",
         cmd.world
             .as_ref()
             .map_or("the built-in mall".to_string(), |p| p.display().to_string()),
-        cmd.speed
+        match (cmd.lockstep, cmd.speed) {
+            (true, Some(x)) => format!("in lockstep with the controller, at most {x}x real time"),
+            (true, None) => "in lockstep with the controller (1x real time until it ticks)".into(),
+            (false, x) => format!("at {}x real time", x.unwrap_or(1.0)),
+        }
     );
     while !node::should_stop(&stop) && sim.time() < cmd.max_time {
+        let locked = cmd.lockstep && ls.wait_turn(sim.time(), &stop);
+        if locked != was_locked {
+            was_locked = locked;
+            pace_from = (Instant::now(), sim.time());
+        }
         if let Some(t) = cmd_in.lock().unwrap_or_else(|p| p.into_inner()).take() {
             sim.command_velocity(t);
         }
@@ -244,12 +365,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
         }
         sim.step();
         let t = sim.time();
-        let stamp = contract::time_of(t);
-        let _ = p.clock.send(rosgraph_msgs::Clock { clock: stamp });
         if grasping && sim.gripper() != GripperState::Busy {
             grasping = false;
             if sim.gripper() == GripperState::Succeeded {
-                let _ = p.grasp_ok.send(contract::int_msg(1));
+                p.grasp_ok.send(contract::int_msg(1));
             }
             sim.reset_gripper();
         }
@@ -262,18 +381,18 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 m.header.frame_id = "odom".into();
                 m.child_frame_id = "base_link".into();
                 m.pose.pose = contract::pose3d(o.data);
-                let _ = p.odom.send(m);
+                p.odom.send(m);
                 let mut ps = geometry_msgs::PoseStamped::default();
                 ps.header.stamp = st;
                 ps.header.frame_id = "world".into();
                 ps.pose = contract::pose3d(o.data);
-                let _ = p.pose.send(ps);
+                p.pose.send(ps);
             }
         }
         if let Some(c) = sim.costmap() {
             if s_cost != Some(c.seq) {
                 s_cost = Some(c.seq);
-                let _ = p.costmap.send(contract::grid_of(
+                p.costmap.send(contract::grid_of(
                     &c.data,
                     contract::time_of(c.stamp),
                     "camera_link",
@@ -283,7 +402,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         if let Some(f) = sim.tags() {
             if s_tags != Some(f.seq) {
                 s_tags = Some(f.seq);
-                let _ = p.tags.send(contract::tag_array_of(
+                p.tags.send(contract::tag_array_of(
                     &f.data,
                     contract::time_of(f.stamp),
                     "camera_color_optical_frame",
@@ -295,10 +414,9 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 s_signs = Some(f.seq);
                 let st = contract::time_of(f.stamp);
                 for d in &f.data {
-                    let _ = p.xy.send(contract::point_of_sign(d, st));
+                    p.xy.send(contract::point_of_sign(d, st));
                 }
-                let _ = p
-                    .det2d
+                p.det2d
                     .send(contract::string_msg(contract::text_of_2d(&f.data)));
             }
         }
@@ -309,12 +427,25 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 let mut any = false;
                 for d in f.data.iter().filter(|d| d.class.is_item()) {
                     if let Some(m) = contract::point_of_object(d, st) {
-                        let _ = p.depth.send(m);
+                        p.depth.send(m);
                         any = true;
                     }
                 }
-                let _ = p.detected.send(contract::int_msg(any as i32));
+                p.detected.send(contract::int_msg(any as i32));
             }
+        }
+        // The clock after the step's sensor frames, so a node that wakes
+        // on it has (almost always) got them; in lockstep, then the counts
+        // that make "almost" sure.
+        let _ = p.clock.send(rosgraph_msgs::Clock {
+            clock: contract::time_of(t),
+        });
+        if locked && ls.peer().is_some_and(|a| t + lockstep::EPS >= a.t) {
+            let a = Announce {
+                t,
+                sent: sent.snapshot(),
+            };
+            let _ = p.step.send(contract::string_msg(a.to_json()));
         }
         if t - last_truth >= 0.5 {
             last_truth = t;
@@ -322,13 +453,19 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 .truth
                 .send(contract::string_msg(truth_json(&sim).to_string()));
         }
-        // Pace simulated time to `speed` x wall time.
-        let due = Duration::from_secs_f64(t / cmd.speed);
-        let el = start.elapsed();
-        if due > el {
-            std::thread::sleep(due - el);
+        // Pace simulated time to `speed` x wall time (in lockstep only when
+        // --speed is given: the controller sets the pace).
+        let speed = match (locked, cmd.speed) {
+            (true, None) => None,
+            (_, x) => Some(x.unwrap_or(1.0)),
+        };
+        if let Some(x) = speed {
+            let due = Duration::from_secs_f64((t - pace_from.1) / x);
+            let el = pace_from.0.elapsed();
+            if due > el {
+                std::thread::sleep(due - el);
+            }
         }
-        let _ = dt;
     }
     let truth = truth_json(&sim);
     let _ = p.truth.send(contract::string_msg(truth.to_string()));
