@@ -564,7 +564,7 @@ fn a_bad_ros_parameter_exits_2_before_anything_moves() {
             "_wall_avoid/forward_sped:=0.2",
             "has no parameter `forward_sped`",
         ),
-        ("_no_such_leaf/speed:=0.2", "no leaf of type `no_such_leaf`"),
+        ("_no_such_leaf/speed:=0.2", "no node matches `no_such_leaf`"),
         ("_watchdog_timeout:=-1", "~watchdog_timeout"),
     ] {
         let out = m

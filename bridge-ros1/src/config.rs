@@ -1,12 +1,15 @@
 //! The bridge's own settings, read from the node's private ROS parameters,
 //! and the mapping of the remaining private parameters onto tree
-//! parameters (`~wall_avoid/forward_speed`, `~explore/safe_distance`).
+//! parameter overrides (`~wall_avoid/forward_speed`, `~explore/safe_distance`)
+//! through `canopy_runtime::loader::overrides`, as `canopy run --set`.
 //!
 //! Topic names are not parameters: they are ROS names, remapped as in any
 //! ROS node (`/cmd_vel:=/base/cmd_vel`).
 
-use canopy_runtime::ir::{NodeDef, NodeKind, TreeSet, Value};
-use canopy_runtime::{ParamType, Registry};
+use canopy_diag::Diagnostic;
+use canopy_runtime::ir::{TreeSet, Value};
+use canopy_runtime::loader::overrides::{self, Override};
+use canopy_runtime::Registry;
 
 /// Where the robot pose comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -218,155 +221,57 @@ pub fn split_params(params: &[RosParam]) -> Result<(BridgeConfig, Vec<RosParam>)
     }
 }
 
-/// Applies private parameters to the loaded tree: `SELECTOR/PARAM`, where
-/// SELECTOR is a leaf type (`wall_avoid`: every node of that type) or a
-/// node's `name:` (`explore_wall`: that node only). Each value is checked
-/// against the registry's declaration of the parameter, the same type and
-/// range rules as a tree file. A parameter that matches no node is an error
-/// (a typo must not pass silently). Returns how many nodes of the main
-/// tree were changed.
-///
-/// This is canopy's one place where parameters override a loaded tree; a
-/// loader-level `--set PATH.PARAM=VALUE` can replace its body later.
-pub fn apply_tree_overrides<C>(
-    set: &mut TreeSet,
-    registry: &Registry<C>,
-    overrides: &[RosParam],
-) -> Result<usize, Vec<ParamError>> {
+/// Where a tree override from a private parameter came from, as
+/// diagnostics name it (`--> ROS parameter ~wall_avoid/forward_speed:1:…`).
+pub const ORIGIN: &str = "ROS parameter";
+
+/// The private parameters that are not the bridge's as tree overrides:
+/// `~SELECTOR/PARAM`, where SELECTOR is a leaf type (`wall_avoid`: every
+/// leaf of that type) or a node path as `canopy run --set` takes it (a
+/// node's `name:`, `approach/tag_approach`). This is
+/// `canopy_runtime::loader::overrides`, the mechanism behind `--set`: the
+/// same type and range checks as a tree file, the same located
+/// diagnostics, shown on the parameter as a parameter file writes it.
+pub fn tree_overrides(params: &[RosParam]) -> Result<Vec<Override>, Vec<Diagnostic>> {
+    let mut out = Vec::new();
     let mut errs = Vec::new();
-    let mut applied = 0;
-    for o in overrides {
-        let Some((selector, param)) = o.name.rsplit_once('/') else {
-            errs.push(perr(
-                &o.name,
-                "not a bridge parameter, and not of the form LEAF_TYPE/PARAM or NODE_NAME/PARAM",
-            ));
-            continue;
-        };
-        let mut hits = 0;
-        let mut err: Option<ParamError> = None;
-        let main = set.main.clone();
-        for tree in set.trees.values_mut() {
-            let in_main = tree.name == main;
-            walk(&mut tree.root, &mut |node| {
-                let NodeKind::Leaf {
-                    type_name, params, ..
-                } = &mut node.kind
-                else {
-                    return;
-                };
-                if type_name != selector && node.name.as_deref() != Some(selector) {
-                    return;
-                }
-                let Some(spec) = registry.spec(type_name) else {
-                    return;
-                };
-                let Some(ps) = spec.params.iter().find(|p| p.name == param) else {
-                    let known: Vec<&str> = spec.params.iter().map(|p| p.name).collect();
-                    err = Some(perr(
-                        &o.name,
-                        format!(
-                            "`{type_name}` has no parameter `{param}` (it has: {})",
-                            known.join(", ")
-                        ),
-                    ));
-                    return;
-                };
-                match check_value(&ps.ty, &o.value) {
-                    Ok(v) => {
-                        params.insert(param.to_string(), v);
-                        // Counted once: in the main tree, where subtrees
-                        // are expanded (the named trees hold copies).
-                        hits += in_main as usize;
-                    }
-                    Err(m) => {
-                        err = Some(perr(
-                            &o.name,
-                            format!("parameter `{param}` of `{type_name}`: {m}"),
-                        ))
-                    }
-                }
-            });
-        }
-        if let Some(e) = err {
-            errs.push(e);
-        } else if hits == 0 {
-            errs.push(perr(
-                &o.name,
-                format!("no leaf of type `{selector}` and no node named `{selector}` in the tree"),
-            ));
-        } else {
-            applied += hits;
+    for p in params {
+        match Override::keyed(&format!("~{}", p.name), &yaml_scalar(&p.value), ORIGIN) {
+            Ok(o) => out.push(o.leaf_type_or_node()),
+            Err(d) => errs.push(d.note(
+                "a private parameter that is not the bridge's own sets a tree parameter: ~LEAF_TYPE/PARAM or ~NODE/PARAM",
+            )),
         }
     }
     if errs.is_empty() {
-        Ok(applied)
+        Ok(out)
     } else {
         Err(errs)
     }
 }
 
-fn walk(n: &mut NodeDef, f: &mut dyn FnMut(&mut NodeDef)) {
-    f(n);
-    for c in &mut n.children {
-        walk(c, f);
-    }
+/// Applies [`tree_overrides`] to the loaded tree; returns how many node
+/// parameters were set. A parameter that matches no node is an error (a
+/// typo must not pass silently).
+pub fn apply_tree_overrides<C>(
+    set: &mut TreeSet,
+    registry: &Registry<C>,
+    params: &[RosParam],
+) -> Result<usize, Vec<Diagnostic>> {
+    let o = tree_overrides(params)?;
+    overrides::apply_counted(set, &o, registry)
 }
 
-/// The tree-file rules for a parameter value.
-fn check_value(ty: &ParamType, v: &Value) -> Result<Value, String> {
-    match (ty, v) {
-        (ParamType::Bool, Value::Bool(_)) => Ok(v.clone()),
-        (ParamType::Int { min, max }, Value::Int(i)) => {
-            if min.is_some_and(|m| *i < m) || max.is_some_and(|m| *i > m) {
-                return Err(format!("{i} is outside {}", range(min, max)));
-            }
-            Ok(v.clone())
-        }
-        (ParamType::Float { min, max }, Value::Float(_) | Value::Int(_)) => {
-            let f = match v {
-                Value::Int(i) => *i as f64,
-                Value::Float(f) => *f,
-                _ => f64::NAN,
-            };
-            if f.is_nan() {
-                return Err("NaN is not allowed".into());
-            }
-            if min.is_some_and(|m| f < m) || max.is_some_and(|m| f > m) {
-                return Err(format!("{f} is outside {}", range(min, max)));
-            }
-            Ok(Value::Float(f))
-        }
-        (ParamType::Str { choices }, Value::Str(s)) => {
-            if let Some(ch) = choices {
-                if !ch.contains(&s.as_str()) {
-                    return Err(format!(
-                        "`{s}` is not one of the accepted values ({})",
-                        ch.join(", ")
-                    ));
-                }
-            }
-            Ok(v.clone())
-        }
-        (t, v) => Err(format!("expected {}, got {v:?}", type_word(t))),
-    }
-}
-
-fn range<T: std::fmt::Display>(min: &Option<T>, max: &Option<T>) -> String {
-    match (min, max) {
-        (Some(a), Some(b)) => format!("the range [{a}, {b}]"),
-        (Some(a), None) => format!("the range [{a}, ∞)"),
-        (None, Some(b)) => format!("the range (-∞, {b}]"),
-        (None, None) => "the range".into(),
-    }
-}
-
-fn type_word(t: &ParamType) -> &'static str {
-    match t {
-        ParamType::Bool => "a boolean",
-        ParamType::Int { .. } => "an integer",
-        ParamType::Float { .. } => "a number",
-        ParamType::Str { .. } => "a string",
+/// A parameter server value as the YAML scalar an override reads (a string
+/// stays a string: `"0.3"` is not a number).
+fn yaml_scalar(v: &Value) -> String {
+    match v {
+        Value::Bool(b) => b.to_string(),
+        Value::Int(i) => i.to_string(),
+        Value::Float(f) if f.is_nan() => ".nan".into(),
+        Value::Float(f) if f.is_infinite() => if *f > 0.0 { ".inf" } else { "-.inf" }.into(),
+        Value::Float(f) => format!("{f:?}"),
+        Value::Str(s) => serde_json::to_string(s).unwrap_or_default(),
     }
 }
 
@@ -394,5 +299,25 @@ mod tests {
         assert_eq!(rest.len(), 1);
         let e = split_params(&[p("watchdog_timeout", Value::Float(-1.0))]).unwrap_err();
         assert!(e[0].to_string().contains("~watchdog_timeout"), "{e:?}");
+    }
+
+    #[test]
+    fn parameter_values_become_the_yaml_scalars_they_were() {
+        assert_eq!(yaml_scalar(&Value::Float(0.3)), "0.3");
+        assert_eq!(yaml_scalar(&Value::Float(1.0)), "1.0");
+        assert_eq!(yaml_scalar(&Value::Float(f64::NAN)), ".nan");
+        assert_eq!(yaml_scalar(&Value::Int(-2)), "-2");
+        assert_eq!(yaml_scalar(&Value::Bool(true)), "true");
+        assert_eq!(yaml_scalar(&Value::Str("0.3".into())), "\"0.3\"");
+        assert_eq!(
+            yaml_scalar(&Value::Str("a \"b\"".into())),
+            "\"a \\\"b\\\"\""
+        );
+        let o = tree_overrides(&[p("wall_avoid/forward_speed", Value::Float(0.3))]).unwrap();
+        assert_eq!(
+            (o[0].path.as_str(), o[0].param.as_str()),
+            ("wall_avoid", "forward_speed")
+        );
+        assert!(tree_overrides(&[p("forward_speed", Value::Float(0.3))]).is_err());
     }
 }

@@ -13,6 +13,7 @@
 //! the tree file's rules; a bad one exits 2 before anything moves.
 
 use super::fail2;
+use crate::cli::run::TreeArgs;
 use crate::mission::config::{shipped, DEFAULT_TREE};
 use crate::mission::PolicyChoice;
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
@@ -50,30 +51,19 @@ without --order, for a text on /input_order_list.
 Exit codes: 0 the tree succeeded or a signal stopped the node, 1 the tree
 failed, 2 bad input (tree, parameters, arguments) or no ROS master.")]
 pub struct Cmd {
-    /// Mission tree file [default: trees/shopping_mission.yaml].
-    #[arg(long, value_name = "FILE")]
-    pub tree: Option<PathBuf>,
+    /// The tree, --set, the policy and the map, as for `canopy run`; the
+    /// private ROS parameters override the tree after --set.
+    #[command(flatten)]
+    pub tree_args: TreeArgs,
     /// The order text [default: the first /input_order_list message].
     #[arg(long, value_name = "TEXT")]
     pub order: Option<String>,
-    /// Junction decision policy.
-    #[arg(long, value_enum, default_value_t = PolicyChoice::Rule)]
-    pub policy: PolicyChoice,
-    /// OpenAI-compatible base URL (else CANOPY_LLM_URL), for --policy llm.
-    #[arg(long, value_name = "URL")]
-    pub llm_url: Option<String>,
-    /// Model name (else CANOPY_LLM_MODEL), for --policy llm.
-    #[arg(long, value_name = "NAME")]
-    pub llm_model: Option<String>,
     /// Tick rate, Hz.
     #[arg(long, value_name = "HZ", default_value_t = 20.0)]
     pub rate: f64,
     /// Run directory [default: runs/ros1-<timestamp>/].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Start from an existing semantic map (original format).
-    #[arg(long, value_name = "FILE")]
-    pub map: Option<PathBuf>,
     /// Bound on ROS time since the gate opened, s.
     #[arg(long, value_name = "S", default_value_t = 1800.0)]
     pub max_time: f64,
@@ -355,18 +345,31 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if !(cmd.max_time.is_finite() && cmd.max_time > 0.0) {
         return fail2(format!("--max-time must be positive, got {}", cmd.max_time));
     }
-    let tree_path = cmd.tree.clone().unwrap_or_else(|| shipped(DEFAULT_TREE));
+    let tree_path = cmd
+        .tree_args
+        .tree
+        .clone()
+        .unwrap_or_else(|| shipped(DEFAULT_TREE));
     let reg = registry();
     let mut set = match canopy_runtime::loader::load_file(&tree_path, &reg) {
         Ok(s) => s,
         Err(d) => return fail2(canopy_diag::render_all(&d)),
+    };
+    let n_set = {
+        use canopy_runtime::loader::overrides;
+        match overrides::parse_all(&cmd.tree_args.set, "--set")
+            .and_then(|o| overrides::apply_counted(&mut set, &o, &reg))
+        {
+            Ok(n) => n,
+            Err(d) => return fail2(canopy_diag::render_all(&d)),
+        }
     };
     if let Some(o) = &cmd.order {
         if let Err(e) = canopy_nodes::order::parse_order_text(o) {
             return fail2(format!("--order: {e}"));
         }
     }
-    let map = match &cmd.map {
+    let map = match &cmd.tree_args.map {
         None => None,
         Some(p) => match SemanticMap::load(p) {
             Ok(m) => Some(m),
@@ -374,12 +377,12 @@ pub fn run(cmd: Cmd) -> ExitCode {
         },
     };
     // Only the llm policy needs a client (rule and any offline policy do not).
-    let llm_client = if cmd.policy != PolicyChoice::Llm {
+    let llm_client = if cmd.tree_args.policy != PolicyChoice::Llm {
         None
     } else {
         let settings = LlmSettings {
-            url: cmd.llm_url.clone(),
-            model: cmd.llm_model.clone(),
+            url: cmd.tree_args.llm_url.clone(),
+            model: cmd.tree_args.llm_model.clone(),
             ..LlmSettings::default()
         };
         match LlmConfig::from_env_and(&settings) {
@@ -410,8 +413,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
     };
     let n_over = match apply_tree_overrides(&mut set, &reg, &overrides) {
-        Ok(n) => n,
-        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
+        Ok(n) => n + n_set,
+        Err(errs) => return fail2(canopy_diag::render_all(&errs)),
     };
     let mut tree = match Tree::build(&set, &reg) {
         Ok(t) => t,
@@ -450,7 +453,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
     {
         let bb = tree.blackboard_mut();
-        bb.set_by_key("policy", cmd.policy.label().to_string());
+        bb.set_by_key("policy", cmd.tree_args.policy.label().to_string());
         if let Some(o) = &cmd.order {
             bb.set_by_key("order_text", o.clone());
         }
@@ -460,10 +463,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
             "tree": tree_path.display().to_string(),
             "ros1": true,
             "order": cmd.order,
-            "policy": cmd.policy.label(),
+            "policy": cmd.tree_args.policy.label(),
             "rate_hz": cmd.rate,
             "sim_time": sim_time,
             "tick_on_input": tick_on_input,
+            "set": cmd.tree_args.set,
             "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
         }),
         seed: 0,
@@ -486,7 +490,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         input_ticks: 0,
         tick_on_input,
         tree_path: tree_path.clone(),
-        policy: cmd.policy,
+        policy: cmd.tree_args.policy,
         t_gate: None,
         wall_gate: None,
         lateness: Lateness::new(),
@@ -574,6 +578,9 @@ fn main_loop(
     let mut next = run.env.robot.ros_now();
     let mut inputs_seen = run.env.robot.events().inputs;
     let mut last_tick = Instant::now();
+    // When the last tick was announced (lockstep), to say it again to a
+    // simulator that connects later: announcements are not latched.
+    let mut announced: Option<Instant> = None;
     loop {
         if node::should_stop(stop) {
             return (false, false, "stopped by a signal".into());
@@ -593,6 +600,10 @@ fn main_loop(
             } else {
                 until_due
             };
+            if announced.is_some_and(|at| at.elapsed() > Duration::from_millis(100)) {
+                run.env.robot.tick_done(next);
+                announced = Some(Instant::now());
+            }
             run.env.robot.wait(ev, t);
             continue;
         }
@@ -617,6 +628,7 @@ fn main_loop(
                 next = now + period;
             }
             run.env.robot.tick_done(next);
+            announced = Some(Instant::now());
         }
         if let Some(r) = r {
             return r;

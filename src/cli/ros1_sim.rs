@@ -47,8 +47,9 @@ Examples:
 
 Sets /use_sim_time to true (unless --no-sim-time) before it publishes /clock.
 With --lockstep, /clock advances only once the controller (canopy ros1 run)
-has ticked and its commands have arrived; while no controller answers (for
-2 s) it runs at --speed (default 1) until one does.
+has ticked and its commands have arrived: it holds at the first step until a
+controller ticks, and runs at --speed (default 1) if the controller goes
+quiet for 2 s, until it ticks again.
 
 Exit codes: 0 done or stopped by a signal, 1 ground_truth.json not written,
 2 bad input or no ROS master.")]
@@ -155,9 +156,23 @@ fn pubs(sent: &Counts) -> Result<Pubs, canopy_bridge_ros1::BridgeError> {
     })
 }
 
+/// What the world may do next in lockstep.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Turn {
+    /// A step: the controller has ticked.
+    Step,
+    /// Wait: no controller has ticked yet, so the run starts from the same
+    /// world state whenever it comes.
+    Hold,
+    /// Free-running: the controller went quiet.
+    Free,
+}
+
 /// The simulator's side of the lockstep: the controller's latest
 /// announcement, and what arrived from it.
 struct Lockstep {
+    /// A controller has announced a tick (before that the clock holds).
+    seen_peer: bool,
     tick: Arc<Mutex<Option<(Announce, Instant)>>>,
     received: Counts,
     wake: Arc<Wake>,
@@ -176,19 +191,28 @@ impl Lockstep {
     }
 
     /// Waits until the world may step from `t`: the controller's next tick
-    /// is later and its commands have arrived. `false`: no controller (or
-    /// it went quiet), step freely.
-    fn wait_turn(&mut self, t: f64, stop: &std::sync::atomic::AtomicBool) -> bool {
+    /// is later and its commands have arrived. `Free`: the controller went
+    /// quiet, step freely; `Hold`: none has ticked yet (waited 100 ms).
+    fn wait_turn(&mut self, t: f64, stop: &std::sync::atomic::AtomicBool) -> Turn {
+        let t_in = Instant::now();
         loop {
             let seen = self.wake.events();
             let Some(a) = self.peer() else {
-                return false;
+                if self.seen_peer {
+                    return Turn::Free;
+                }
+                if node::should_stop(stop) || t_in.elapsed() > Duration::from_millis(100) {
+                    return Turn::Hold;
+                }
+                self.wake.wait(seen, Duration::from_millis(10));
+                continue;
             };
+            self.seen_peer = true;
             if t + lockstep::EPS < a.t && self.barrier.ready(&a.sent, &self.received.snapshot()) {
-                return true;
+                return Turn::Step;
             }
             if node::should_stop(stop) {
-                return false;
+                return Turn::Free;
             }
             self.wake.wait(seen, Duration::from_millis(10));
         }
@@ -268,6 +292,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let grasp_in: Arc<Mutex<u32>> = Arc::new(Mutex::new(0));
     let bad = canopy_bridge_ros1::robot::Malformed::default();
     let mut ls = Lockstep {
+        seen_peer: false,
         tick: Arc::default(),
         received: Counts::default(),
         wake: Wake::new(),
@@ -331,12 +356,27 @@ pub fn run(cmd: Cmd) -> ExitCode {
             .map_or("the built-in mall".to_string(), |p| p.display().to_string()),
         match (cmd.lockstep, cmd.speed) {
             (true, Some(x)) => format!("in lockstep with the controller, at most {x}x real time"),
-            (true, None) => "in lockstep with the controller (1x real time until it ticks)".into(),
+            (true, None) =>
+                "in lockstep with the controller (no faster than real time while it is quiet)"
+                    .into(),
             (false, x) => format!("at {}x real time", x.unwrap_or(1.0)),
         }
     );
     while !node::should_stop(&stop) && sim.time() < cmd.max_time {
-        let locked = cmd.lockstep && ls.wait_turn(sim.time(), &stop);
+        let turn = if cmd.lockstep && sim.time() > 0.0 {
+            ls.wait_turn(sim.time(), &stop)
+        } else {
+            Turn::Free
+        };
+        if turn == Turn::Hold {
+            // /clock is not latched: say the held time again for a
+            // controller that starts now.
+            let _ = p.clock.send(rosgraph_msgs::Clock {
+                clock: contract::time_of(sim.time()),
+            });
+            continue;
+        }
+        let locked = turn == Turn::Step;
         if locked != was_locked {
             was_locked = locked;
             pace_from = (Instant::now(), sim.time());

@@ -217,7 +217,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     };
     bcfg.start_active = true;
     if let Err(errs) = apply_tree_overrides(&mut set, &reg, &overrides) {
-        return fail2(canopy_bridge_ros1::BridgeError::Params(errs));
+        return fail2(canopy_diag::render_all(&errs));
     }
     let mut tree = match Tree::build(&set, &reg) {
         Ok(t) => t,

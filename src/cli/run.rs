@@ -41,19 +41,13 @@ Exit codes: 0 the mission succeeded (simulator ground truth), 1 it failed
     )
 }
 
-/// Run a mission in the built-in simulator.
-#[derive(Args, Debug, Clone)]
-#[command(after_help = after_help())]
-pub struct Cmd {
+/// The flags `canopy run` and `canopy ros1 run` share: the tree, its
+/// parameter overrides, the decision policy and the starting map.
+#[derive(Args, Debug, Clone, Default)]
+pub struct TreeArgs {
     /// Mission tree file [default: trees/shopping_mission.yaml].
     #[arg(long, value_name = "FILE")]
     pub tree: Option<PathBuf>,
-    /// World file [default: the built-in mall, sim/worlds/mall.yaml].
-    #[arg(long, value_name = "FILE")]
-    pub world: Option<PathBuf>,
-    /// The order in natural language [default: the original's example order].
-    #[arg(long, value_name = "TEXT")]
-    pub order: Option<String>,
     /// Junction decision policy.
     #[arg(long, value_enum, default_value_t = PolicyChoice::Rule)]
     pub policy: PolicyChoice,
@@ -63,6 +57,29 @@ pub struct Cmd {
     /// Model name (else CANOPY_LLM_MODEL), for --policy llm.
     #[arg(long, value_name = "NAME")]
     pub llm_model: Option<String>,
+    /// Start from an existing semantic map (original format).
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// Override a node parameter, PATH.PARAM=VALUE (repeatable; PATH a
+    /// node path or name as `canopy trace` takes it), e.g.
+    /// `--set approach/tag_approach.timeout=30`. Checked like the tree
+    /// file; recorded in the trace header.
+    #[arg(long = "set", value_name = "PATH.PARAM=VALUE")]
+    pub set: Vec<String>,
+}
+
+/// Run a mission in the built-in simulator.
+#[derive(Args, Debug, Clone)]
+#[command(after_help = after_help())]
+pub struct Cmd {
+    #[command(flatten)]
+    pub tree_args: TreeArgs,
+    /// World file [default: the built-in mall, sim/worlds/mall.yaml].
+    #[arg(long, value_name = "FILE")]
+    pub world: Option<PathBuf>,
+    /// The order in natural language [default: the original's example order].
+    #[arg(long, value_name = "TEXT")]
+    pub order: Option<String>,
     /// Seed of every noise source.
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
@@ -76,15 +93,6 @@ pub struct Cmd {
     /// knobs and their ranges are listed below and by `canopy faults`.
     #[arg(long = "fault", value_name = "NAME=VALUE")]
     pub faults: Vec<String>,
-    /// Start from an existing semantic map (original format).
-    #[arg(long, value_name = "FILE")]
-    pub map: Option<PathBuf>,
-    /// Override a node parameter, PATH.PARAM=VALUE (repeatable; PATH a
-    /// node path or name as `canopy trace` takes it), e.g.
-    /// `--set approach/tag_approach.timeout=30`. Checked like the tree
-    /// file; recorded in the trace header.
-    #[arg(long = "set", value_name = "PATH.PARAM=VALUE")]
-    pub set: Vec<String>,
     /// Bound on simulated time, seconds.
     #[arg(long, value_name = "S", default_value_t = mission::config::DEFAULT_MAX_TIME)]
     pub max_time: f64,
@@ -133,18 +141,13 @@ impl Default for Cmd {
     /// `canopy` with no arguments: the same as `canopy run`.
     fn default() -> Self {
         Cmd {
-            tree: None,
+            tree_args: TreeArgs::default(),
             world: None,
             order: None,
-            policy: PolicyChoice::Rule,
-            llm_url: None,
-            llm_model: None,
             seed: 1,
             out: None,
             force: false,
             faults: Vec::new(),
-            map: None,
-            set: Vec::new(),
             max_time: mission::config::DEFAULT_MAX_TIME,
             no_trace: false,
             snapshot: None,
@@ -194,6 +197,7 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
     Ok(MissionConfig {
         perception,
         tree: cmd
+            .tree_args
             .tree
             .clone()
             .unwrap_or_else(mission::config::default_tree_path),
@@ -202,14 +206,14 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
             .order
             .clone()
             .unwrap_or_else(|| mission::DEFAULT_ORDER.to_string()),
-        policy: cmd.policy,
-        llm_url: cmd.llm_url.clone(),
-        llm_model: cmd.llm_model.clone(),
+        policy: cmd.tree_args.policy,
+        llm_url: cmd.tree_args.llm_url.clone(),
+        llm_model: cmd.tree_args.llm_model.clone(),
         seed: cmd.seed,
         faults,
-        map: cmd.map.clone(),
+        map: cmd.tree_args.map.clone(),
         max_time: cmd.max_time,
-        set: cmd.set.clone(),
+        set: cmd.tree_args.set.clone(),
     })
 }
 

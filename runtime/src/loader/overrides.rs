@@ -2,8 +2,9 @@
 //! [`TreeSet`] before it is built, validated like the tree file itself.
 //!
 //! `canopy run --set` is one front end; a ROS node maps its private
-//! parameters onto the same mechanism (one [`Override`] per parameter, with
-//! its own `origin` so errors say where the value came from).
+//! parameters onto the same mechanism (one [`Override::keyed`] per
+//! parameter, `wall_avoid/forward_speed: 0.3`, with its own `origin` so
+//! errors say where the value came from).
 //!
 //! - `PATH` names one node of the main tree, as `canopy trace` does: a full
 //!   path, a unique suffix (a bare `name:` or leaf type is one), or the
@@ -12,6 +13,8 @@
 //! - `PARAM` is a parameter the node's leaf type declares (`canopy nodes`),
 //!   or the number of a control node: `seconds` (timeout, wait), `attempts`
 //!   (retry), `count` (repeat).
+//! - or, for an override made [`Override::leaf_type_or_node`], a leaf type
+//!   (`wall_avoid`: every leaf of that type) before a node path.
 //! - `VALUE` is a YAML scalar (`3.5`, `true`, `rule`, `"a b"`), checked
 //!   against the parameter's type and range exactly as in a tree file.
 //!
@@ -63,6 +66,8 @@ pub struct Override {
     path_span: Span,
     param_span: Span,
     value_span: Span,
+    /// The path may name a leaf type: every leaf of it.
+    by_type: bool,
 }
 
 impl Override {
@@ -111,7 +116,58 @@ impl Override {
             path_span: Span::new(0, dot),
             param_span: Span::new(dot + 1, eq),
             value_span: Span::new(eq + 1, text.len()),
+            by_type: false,
         })
+    }
+
+    /// A setting in the form of a parameter file, `KEY: VALUE` (what ROS
+    /// private parameters are): the last `/` of `KEY` splits path and
+    /// parameter, and leading `~` or `/` namespace marks are not part of
+    /// the path (`~approach/tag_approach/timeout`). `value` is a YAML scalar.
+    pub fn keyed(key: &str, value: &str, origin: &str) -> Result<Override, Diagnostic> {
+        let text = format!("{key}: {value}");
+        let file = SourceFile::new(origin, text.as_str());
+        let start = key.len() - key.trim_start_matches(['~', '/']).len();
+        let bad = |msg: &str, span: Span| {
+            Diagnostic::error(msg.to_string())
+                .at(&file, span)
+                .help("name a node and a parameter, e.g. `approach/tag_approach/timeout`")
+        };
+        let Some(slash) = key[start..].rfind('/').map(|i| i + start) else {
+            return Err(bad(
+                "an override names a node and a parameter: PATH/PARAM",
+                Span::new(start, key.len().max(start + 1)),
+            ));
+        };
+        if key[slash + 1..].trim().is_empty() {
+            return Err(bad(
+                "the parameter name is empty",
+                Span::new(slash, key.len()),
+            ));
+        }
+        if value.trim().is_empty() {
+            return Err(bad("the value is empty", Span::new(key.len(), text.len())));
+        }
+        Ok(Override {
+            path: key[start..slash].to_string(),
+            param: key[slash + 1..].to_string(),
+            value: value.to_string(),
+            origin: origin.to_string(),
+            path_span: Span::new(start, slash),
+            param_span: Span::new(slash + 1, key.len()),
+            value_span: Span::new(key.len() + 2, text.len()),
+            text,
+            by_type: false,
+        })
+    }
+
+    /// Lets the path name a leaf type: the override then sets the
+    /// parameter on every leaf of that type in the main tree (a ROS node's
+    /// `~wall_avoid/forward_speed`). A path that is no leaf type is
+    /// resolved as a node path.
+    pub fn leaf_type_or_node(mut self) -> Override {
+        self.by_type = true;
+        self
     }
 
     fn file(&self) -> Arc<SourceFile> {
@@ -126,38 +182,81 @@ pub fn apply<C>(
     overrides: &[Override],
     registry: &Registry<C>,
 ) -> Result<(), Vec<Diagnostic>> {
+    apply_counted(set, overrides, registry).map(|_| ())
+}
+
+/// [`apply`], returning how many node parameters were set (a leaf-type
+/// override counts each leaf).
+pub fn apply_counted<C>(
+    set: &mut TreeSet,
+    overrides: &[Override],
+    registry: &Registry<C>,
+) -> Result<usize, Vec<Diagnostic>> {
     let mut diags = Vec::new();
+    let mut applied = 0;
     let main = set.main.clone();
     let Some(tree) = set.trees.get_mut(&main) else {
         return Err(vec![Diagnostic::error(format!(
             "no main tree `{main}` to override"
         ))]);
     };
+    // Every node's path and leaf type (`None`: a control node), in preorder.
     let mut paths = Vec::new();
-    path::walk(&main, &tree.root, &mut |_, p| paths.push(p.to_string()));
+    let mut types: Vec<Option<String>> = Vec::new();
+    path::walk(&main, &tree.root, &mut |n, p| {
+        paths.push(p.to_string());
+        types.push(match &n.kind {
+            NodeKind::Leaf { type_name, .. } => Some(type_name.clone()),
+            NodeKind::Control(_) => None,
+        });
+    });
     for o in overrides {
         let file = o.file();
-        let refs: Vec<&str> = paths.iter().map(String::as_str).collect();
-        let idx = match crate::trace::analyze::resolve_path(&refs, &o.path) {
-            Ok(i) => i,
-            Err(e) => {
-                diags.push(
-                    Diagnostic::error(format!("--set: {e}"))
+        let by_type: Vec<usize> = if o.by_type && registry.spec(&o.path).is_some() {
+            (0..types.len())
+                .filter(|&i| types[i].as_deref() == Some(o.path.as_str()))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let targets = if !by_type.is_empty() {
+            by_type
+        } else {
+            let refs: Vec<&str> = paths.iter().map(String::as_str).collect();
+            match crate::trace::analyze::resolve_path(&refs, &o.path) {
+                Ok(i) => vec![i],
+                Err(e) => {
+                    let mut d = Diagnostic::error(format!("{}: {e}", o.origin))
                         .at(&file, o.path_span)
-                        .note(format!("paths start with the main tree, `{main}`")),
-                );
-                continue;
+                        .note(format!("paths start with the main tree, `{main}`"));
+                    if o.by_type {
+                        d = d.note(if registry.spec(&o.path).is_some() {
+                            format!("the tree has no leaf of type `{}`", o.path)
+                        } else {
+                            format!("`{}` is no leaf type either (`canopy nodes`)", o.path)
+                        });
+                    }
+                    diags.push(d);
+                    continue;
+                }
             }
         };
-        let Some(node) = nth_preorder(&mut tree.root, idx) else {
-            continue;
-        };
-        if let Err(d) = set_one(node, &paths[idx], o, &file, registry) {
-            diags.push(d);
+        for idx in targets {
+            let Some(node) = nth_preorder(&mut tree.root, idx) else {
+                continue;
+            };
+            match set_one(node, &paths[idx], o, &file, registry) {
+                Ok(()) => applied += 1,
+                Err(d) => {
+                    diags.push(d);
+                    // One report per override, not one per leaf.
+                    break;
+                }
+            }
         }
     }
     if diags.is_empty() {
-        Ok(())
+        Ok(applied)
     } else {
         Err(diags)
     }
