@@ -298,8 +298,8 @@ fn default_mission_over_ros_succeeds_observed_by_rospy() {
         &[
             "ros1",
             "sim",
-            "--speed",
-            "8",
+            // The clock at full speed, as the controller ticks.
+            "--lockstep",
             "--seed",
             "1",
             "--out",
@@ -405,7 +405,7 @@ fn default_mission_over_ros_succeeds_observed_by_rospy() {
     let entries = o["entries"].as_array().cloned().unwrap_or_default();
     assert!(entries.len() >= 4, "{o}");
     assert_eq!(entries[0]["name"], "junction_1");
-    // /cmd_vel: at least the tick rate while driving (20 Hz of sim time at 8x).
+    // /cmd_vel: at least the tick rate while driving (20 Hz of sim time, faster than real time).
     let rate = o["cmd_vel_rate_hz"].as_f64().unwrap_or(0.0);
     assert!(rate > 60.0, "/cmd_vel at {rate} msg/s");
     assert!(o["cmd_vel_nonzero"].as_u64().unwrap_or(0) > 1000, "{o}");
@@ -488,6 +488,9 @@ fn safety_gate_watchdog_staleness_malformed_overrides_remap_and_sigterm() {
         "SIGTERM is a clean stop\n{runlog}"
     );
     assert_eq!(r["canopy_seen"], true, "{r}");
+    // The base really drove: the scripted pose follows /cmd_vel.
+    let moved = r["distance_after_motion_m"].as_f64().unwrap_or(0.0);
+    assert!(moved > 0.05, "drove {moved} m: {r}");
     // The override reached wall_avoid; the remapped /cmd_vel carried it.
     assert_eq!(
         r["forward_speeds"],
@@ -869,4 +872,161 @@ fn roslaunch_starts_sim_and_controller_from_the_package_wrapper() {
     let s = read_json(&out.join("summary.json"));
     assert_eq!(s["success"], true, "{s}\n{}", log_of(&log));
     assert_eq!(s["sim_time"], true, "{s}");
+}
+
+/// One lockstep mission: `canopy ros1 sim --lockstep` + `canopy ros1 run`
+/// started active with its order. (summary.json, ground_truth.json)
+fn lockstep_mission(m: &Master, d: &Path, seed: &str) -> (serde_json::Value, serde_json::Value) {
+    let (sim_out, run_out) = (d.join("sim"), d.join("run"));
+    let _sim = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "sim",
+            "--lockstep",
+            "--seed",
+            seed,
+            "--out",
+            sim_out.to_str().unwrap_or_default(),
+        ],
+        &d.join("sim.log"),
+        "sim",
+    );
+    // The simulator sets /use_sim_time before the controller reads it.
+    let t = Instant::now();
+    while !log_of(&d.join("sim.log")).contains("lockstep") {
+        assert!(t.elapsed() < Duration::from_secs(30), "sim did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let mut run = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "run",
+            "--order",
+            "2 hamburgers and 1 medicine",
+            "--no-trace",
+            "--out",
+            run_out.to_str().unwrap_or_default(),
+            "_start_active:=true",
+        ],
+        &d.join("run.log"),
+        "run",
+    );
+    let st = wait_exit(&mut run.0, Duration::from_secs(120));
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "lockstep run: {st:?}\n{}\n{}",
+        log_of(&d.join("run.log")),
+        log_of(&d.join("sim.log"))
+    );
+    drop(_sim);
+    (
+        read_json(&run_out.join("summary.json")),
+        read_json(&sim_out.join("ground_truth.json")),
+    )
+}
+
+#[test]
+fn lockstep_mission_runs_at_full_speed_and_is_reproducible() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let m = Master::start(&dir.path().join("master.log"));
+    let mut runs = Vec::new();
+    for k in 0..2 {
+        let d = dir.path().join(format!("try{k}"));
+        std::fs::create_dir_all(&d).expect("dir");
+        runs.push(lockstep_mission(&m, &d, "4"));
+    }
+    for (s, truth) in &runs {
+        assert_eq!(s["success"], true, "{s}");
+        assert_eq!(s["sim_time"], true, "{s}");
+        assert_eq!(truth["in_pickup_zone"], true, "{truth}");
+        assert_eq!(truth["carried"]["hamburger"], 2, "{truth}");
+        assert_eq!(truth["carried"]["medicine"], 1, "{truth}");
+        // Not paced: the clock advanced as fast as the controller ticked.
+        let (ros, wall) = (
+            s["ros_time_s"].as_f64().unwrap_or(0.0),
+            s["wall_time_s"].as_f64().unwrap_or(f64::INFINITY),
+        );
+        assert!(ros > wall, "{ros} s ROS time in {wall} s wall: {s}");
+        // The watchdog held: the world does not move between ticks.
+        assert_eq!(s["watchdog_trips"], 0, "{s}");
+    }
+    // Every tick saw the frames of its instant and every command was
+    // applied before the world moved on: the same run, to the last bit.
+    let ((a, ta), (b, tb)) = (&runs[0], &runs[1]);
+    assert_eq!(a["ticks"], b["ticks"], "{a}\n{b}");
+    assert_eq!(a["ros_time_s"], b["ros_time_s"], "{a}\n{b}");
+    assert_eq!(ta["pose"], tb["pose"], "{ta}\n{tb}");
+    assert_eq!(ta["distance_m"], tb["distance_m"], "{ta}\n{tb}");
+}
+
+#[test]
+fn a_message_is_ticked_on_at_once_not_at_the_next_period() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    let run_out = d.join("run");
+    // One periodic tick every 20 s: anything faster is a tick on input.
+    let mut run = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "run",
+            "--rate",
+            "0.05",
+            "--order",
+            "1 hamburger",
+            "--no-trace",
+            "--out",
+            run_out.to_str().unwrap_or_default(),
+            "_tick_on_input:=true",
+            "_max_age/pose:=5",
+            "_max_age/costmap:=5",
+            // Ticks come seconds apart here: not a stall.
+            "_watchdog_timeout:=30",
+        ],
+        &d.join("run.log"),
+        "run",
+    );
+    let report = d.join("report.json");
+    let mut script = m.spawn(
+        PY,
+        &[
+            repo()
+                .join("tests/ros1/tick_on_input.py")
+                .to_str()
+                .unwrap_or_default(),
+            report.to_str().unwrap_or_default(),
+            "3",
+        ],
+        &d.join("script.log"),
+        "tick_on_input.py",
+    );
+    let st = wait_exit(&mut script.0, Duration::from_secs(90));
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "script: {}\n{}",
+        log_of(&d.join("script.log")),
+        log_of(&d.join("run.log"))
+    );
+    sigterm(&run.0);
+    assert!(wait_exit(&mut run.0, Duration::from_secs(10)).is_some());
+    let r = read_json(&report);
+    assert_eq!(r["canopy_seen"], true, "{r}");
+    for key in ["forward_after_s", "turn_after_s"] {
+        let v = r[key].as_array().cloned().unwrap_or_default();
+        assert_eq!(v.len(), 3, "{r}");
+        for x in v {
+            // Well inside the 20 s period, with room for a loaded machine.
+            let s = x.as_f64().unwrap_or(f64::INFINITY);
+            assert!(s < 2.0, "{key}: {s} s\n{r}\n{}", log_of(&d.join("run.log")));
+        }
+    }
+    let s = read_json(&run_out.join("summary.json"));
+    assert_eq!(s["tick_on_input"], true, "{s}");
+    assert!(s["input_ticks"].as_u64().unwrap_or(0) > 3, "{s}");
 }

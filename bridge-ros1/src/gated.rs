@@ -27,10 +27,10 @@
 
 use crate::contract;
 use crate::msgs::std_msgs;
-use canopy_runtime::ir::Value;
+use canopy_runtime::registry::{fparam, in_port, out_port, sparam};
 use canopy_runtime::{
     BbType, BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, ParamSpec,
-    ParamType, PortDir, PortSpec, Registry, Status,
+    Registry, Status,
 };
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -172,49 +172,6 @@ fn advertise(topic: &str, ty: MsgType) -> Result<(), String> {
     Ok(())
 }
 
-fn sparam(
-    name: &'static str,
-    default: &str,
-    choices: &'static [&'static str],
-    doc: &'static str,
-) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Str {
-            choices: if choices.is_empty() {
-                None
-            } else {
-                Some(choices)
-            },
-        },
-        default: Some(Value::Str(default.to_string())),
-        doc,
-    }
-}
-
-fn fparam(name: &'static str, default: f64, min: f64, max: f64, doc: &'static str) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Float {
-            min: Some(min),
-            max: Some(max),
-        },
-        default: Some(Value::Float(default)),
-        doc,
-    }
-}
-
-fn port(name: &'static str, dir: PortDir, ty: BbType, doc: &'static str) -> PortSpec {
-    PortSpec {
-        name,
-        dir,
-        ty,
-        required: false,
-        default_key: None,
-        doc,
-    }
-}
-
 /// The registry entry of `ros_gated_skill`.
 pub fn gated_spec<T: GatedTypes>() -> NodeSpec {
     NodeSpec {
@@ -241,9 +198,9 @@ pub fn gated_spec<T: GatedTypes>() -> NodeSpec {
             fparam("timeout", 60.0, 0.01, 86400.0, "fail when no result came in this many seconds"),
         ],
         ports: vec![
-            port("action", PortDir::In, T::ACTION, "the next action, for the $direction/$target templates"),
-            port("result", PortDir::Out, T::ACTION, "the result message parsed as a next action (with success_values: \"*\")"),
-            port("side", PortDir::Out, T::SIDE, "the side read on side_topic"),
+            in_port("action", T::ACTION, None, "the next action, for the $direction/$target templates"),
+            out_port("result", T::ACTION, None, "the result message parsed as a next action (with success_values: \"*\")"),
+            out_port("side", T::SIDE, None, "the side read on side_topic"),
         ],
     }
 }

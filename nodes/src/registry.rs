@@ -11,122 +11,13 @@ use crate::env::Env;
 use crate::leaves as l;
 use crate::primitives as p;
 use canopy_port::Robot;
-use canopy_runtime::ir::Value;
-use canopy_runtime::{
-    BbType, BuildError, Leaf, LeafConfig, NodeSpec, ParamSpec, ParamType, PortDir, PortSpec,
-    Registry,
+use canopy_runtime::{BuildError, Leaf, LeafConfig, NodeSpec, Registry};
+
+// The parameter and port builders are the runtime's (the ROS bridge's
+// leaves use them too); re-exported so leaves import them from here.
+pub use canopy_runtime::registry::{
+    bparam, fparam, in_port, iparam, out_port, sparam, sparam_required,
 };
-
-/// A float parameter with a default and an inclusive range.
-pub fn fparam(
-    name: &'static str,
-    default: f64,
-    min: f64,
-    max: f64,
-    doc: &'static str,
-) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Float {
-            min: Some(min),
-            max: Some(max),
-        },
-        default: Some(Value::Float(default)),
-        doc,
-    }
-}
-
-/// An integer parameter with a default and an inclusive range.
-pub fn iparam(
-    name: &'static str,
-    default: i64,
-    min: i64,
-    max: i64,
-    doc: &'static str,
-) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Int {
-            min: Some(min),
-            max: Some(max),
-        },
-        default: Some(Value::Int(default)),
-        doc,
-    }
-}
-
-/// A boolean parameter with a default.
-pub fn bparam(name: &'static str, default: bool, doc: &'static str) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Bool,
-        default: Some(Value::Bool(default)),
-        doc,
-    }
-}
-
-/// A string parameter with a default, restricted to `choices` when not empty.
-pub fn sparam(
-    name: &'static str,
-    default: &str,
-    choices: &'static [&'static str],
-    doc: &'static str,
-) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Str {
-            choices: if choices.is_empty() {
-                None
-            } else {
-                Some(choices)
-            },
-        },
-        default: Some(Value::Str(default.to_string())),
-        doc,
-    }
-}
-
-/// A required string parameter restricted to `choices` when not empty.
-pub fn sparam_required(
-    name: &'static str,
-    choices: &'static [&'static str],
-    doc: &'static str,
-) -> ParamSpec {
-    ParamSpec {
-        default: None,
-        ..sparam(name, "", choices, doc)
-    }
-}
-
-/// An optional input port, bound to `default_key` when the tree leaves it out.
-pub fn in_port(
-    name: &'static str,
-    ty: BbType,
-    default_key: Option<&'static str>,
-    doc: &'static str,
-) -> PortSpec {
-    PortSpec {
-        name,
-        dir: PortDir::In,
-        ty,
-        required: false,
-        default_key,
-        doc,
-    }
-}
-
-/// An optional output port, bound to `default_key` when the tree leaves it out.
-pub fn out_port(
-    name: &'static str,
-    ty: BbType,
-    default_key: Option<&'static str>,
-    doc: &'static str,
-) -> PortSpec {
-    PortSpec {
-        dir: PortDir::Out,
-        ..in_port(name, ty, default_key, doc)
-    }
-}
 
 type Built<R> = Result<Box<dyn Leaf<Env<R>>>, BuildError>;
 
@@ -237,6 +128,8 @@ pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
 mod tests {
     use super::*;
     use canopy_port::*;
+    use canopy_runtime::ir::Value;
+    use canopy_runtime::ParamType;
 
     /// A robot with no sensors: enough to instantiate the registry.
     struct NullRobot;

@@ -149,3 +149,116 @@ impl<C> Registry<C> {
         self.entries.keys().copied()
     }
 }
+
+// Builders for the specs leaves declare (canopy-nodes and the ROS bridge).
+
+/// A float parameter with a default and an inclusive range.
+pub fn fparam(
+    name: &'static str,
+    default: f64,
+    min: f64,
+    max: f64,
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Float {
+            min: Some(min),
+            max: Some(max),
+        },
+        default: Some(Value::Float(default)),
+        doc,
+    }
+}
+
+/// An integer parameter with a default and an inclusive range.
+pub fn iparam(
+    name: &'static str,
+    default: i64,
+    min: i64,
+    max: i64,
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Int {
+            min: Some(min),
+            max: Some(max),
+        },
+        default: Some(Value::Int(default)),
+        doc,
+    }
+}
+
+/// A boolean parameter with a default.
+pub fn bparam(name: &'static str, default: bool, doc: &'static str) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Bool,
+        default: Some(Value::Bool(default)),
+        doc,
+    }
+}
+
+/// A string parameter with a default, restricted to `choices` when not empty.
+pub fn sparam(
+    name: &'static str,
+    default: &str,
+    choices: &'static [&'static str],
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Str {
+            choices: if choices.is_empty() {
+                None
+            } else {
+                Some(choices)
+            },
+        },
+        default: Some(Value::Str(default.to_string())),
+        doc,
+    }
+}
+
+/// A required string parameter restricted to `choices` when not empty.
+pub fn sparam_required(
+    name: &'static str,
+    choices: &'static [&'static str],
+    doc: &'static str,
+) -> ParamSpec {
+    ParamSpec {
+        default: None,
+        ..sparam(name, "", choices, doc)
+    }
+}
+
+/// An optional input port, bound to `default_key` when the tree leaves it out.
+pub fn in_port(
+    name: &'static str,
+    ty: BbType,
+    default_key: Option<&'static str>,
+    doc: &'static str,
+) -> PortSpec {
+    PortSpec {
+        name,
+        dir: PortDir::In,
+        ty,
+        required: false,
+        default_key,
+        doc,
+    }
+}
+
+/// An optional output port, bound to `default_key` when the tree leaves it out.
+pub fn out_port(
+    name: &'static str,
+    ty: BbType,
+    default_key: Option<&'static str>,
+    doc: &'static str,
+) -> PortSpec {
+    PortSpec {
+        dir: PortDir::Out,
+        ..in_port(name, ty, default_key, doc)
+    }
+}

@@ -44,6 +44,7 @@ Examples:
   canopy ros1 run --order '3 hamburgers and 1 medicine' --out runs/ros1
   canopy ros1 run --tree trees/ros1/main_controller_gated.yaml
   canopy ros1 run /cmd_vel:=/nexus/cmd_vel _wall_avoid/forward_speed:=0.3 _start_active:=true
+  canopy ros1 run --set approach/tag_approach.timeout=30 _tick_on_input:=false
 
 The node waits for /activate_main_controller 1 (or _start_active:=true) and,
 without --order, for a text on /input_order_list.
@@ -600,7 +601,8 @@ fn main_loop(
             } else {
                 until_due
             };
-            if announced.is_some_and(|at| at.elapsed() > Duration::from_millis(100)) {
+            if run.sim_time && announced.is_some_and(|at| at.elapsed() > Duration::from_millis(100))
+            {
                 run.env.robot.tick_done(next);
                 announced = Some(Instant::now());
             }
@@ -627,8 +629,11 @@ fn main_loop(
                 // Late by a period or more: skip the missed ticks.
                 next = now + period;
             }
-            run.env.robot.tick_done(next);
-            announced = Some(Instant::now());
+            // Only a node on sim time can be in lockstep with a simulator.
+            if run.sim_time {
+                run.env.robot.tick_done(next);
+                announced = Some(Instant::now());
+            }
         }
         if let Some(r) = r {
             return r;

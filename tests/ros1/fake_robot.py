@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """A scripted robot for `canopy ros1 run` safety tests (Debian's rospy).
 
-Publishes /clock (sim time, paced to wall time), a pose and a free local
-grid, so canopy's wall_avoid drives forward, then in phases:
+Publishes /clock (sim time, paced to wall time), a pose that follows the
+commanded /cmd_vel (a kinematic base, so driving forward makes progress and
+canopy has no reason to recover) and a free local grid, so canopy's
+wall_avoid drives forward, then in phases:
 
   malformed  one out-of-contract message on every input topic
   motion     records the forward speed canopy commands
@@ -26,7 +28,10 @@ import time
 
 
 def in_motion(twists):
-    """Mid-motion: the last command drives or turns the base (any component)."""
+    """Mid-motion: the last command moves the base (any component). Forward
+    in the motion phase; after the stale-grid phase canopy's recovery backs
+    off (1.5 s without progress is a stall), which must be stopped too. The
+    report's distances show the base really moved."""
     return bool(twists) and any(abs(c) > 1e-9 for c in twists[-1][1:])
 
 import rospy
@@ -65,7 +70,8 @@ depth_pub = P("/yolo_rs/depth_xyz", PointStamped)
 det_pub = P("/yolo_rs/object_detected", Int32)
 grasp_pub = P("/grasping_success_mark", Int32)
 
-state = {"clock": True, "grid": True, "sim_t": 1.0, "last_clock_wall": time.time()}
+state = {"clock": True, "grid": True, "sim_t": 1.0, "last_clock_wall": time.time(),
+         "x": 0.0, "y": 0.0, "yaw": 0.0, "dist": 0.0}
 
 
 def stamp():
@@ -98,12 +104,23 @@ def pump():
             state["sim_t"] += 0.01
             clock_pub.publish(Clock(clock=stamp()))
             state["last_clock_wall"] = time.time()
+            # The base follows the latest command for this 10 ms step.
+            with lock:
+                _, vx, vy, wz = twists[-1] if twists else (0, 0.0, 0.0, 0.0)
+            c, s_ = math.cos(state["yaw"]), math.sin(state["yaw"])
+            state["x"] += (vx * c - vy * s_) * 0.01
+            state["y"] += (vx * s_ + vy * c) * 0.01
+            state["yaw"] += wz * 0.01
+            state["dist"] += math.hypot(vx, vy) * 0.01
         k += 1
         if k % 2 == 0:
             p = PoseStamped()
             p.header.stamp = stamp()
             p.header.frame_id = "world"
-            p.pose.orientation.w = 1.0
+            p.pose.position.x = state["x"]
+            p.pose.position.y = state["y"]
+            p.pose.orientation.z = math.sin(state["yaw"] / 2)
+            p.pose.orientation.w = math.cos(state["yaw"] / 2)
             pose_pub.publish(p)
         if k % 10 == 0 and state["grid"]:
             GRID.header.stamp = stamp()
@@ -166,6 +183,7 @@ with lock:
     moving = [t for t in twists if t[0] > t_gate and t[1] > 0]
 rep["forward_speeds"] = sorted({round(t[1], 4) for t in moving})
 rep["moved"] = bool(moving)
+rep["distance_after_motion_m"] = state["dist"]
 
 # --- stale grid -------------------------------------------------------
 state["grid"] = False
@@ -223,6 +241,8 @@ with lock:
     after = [t for t in twists if t[0] > t_term]
 rep["sigterm_last_twist_zero"] = bool(after) and after[-1][1:] == (0.0, 0.0, 0.0)
 rep["twists_total"] = len(twists)
+rep["distance_m"] = state["dist"]
+rep["reverse_commands"] = sum(1 for t in twists if t[1] < -1e-9)
 state["quit"] = True
 with open(report_path, "w") as f:
     json.dump(rep, f, indent=1)
