@@ -590,7 +590,8 @@ fn main_loop(
         let now = run.env.robot.ros_now();
         let due = now + EPS >= next;
         let input = on_input && ev.inputs != inputs_seen;
-        if !due && !(input && last_tick.elapsed() >= MIN_GAP) {
+        let input_due = input && last_tick.elapsed() >= MIN_GAP;
+        if !(due || input_due) {
             // Until the next tick is due, an input (past the gap) or any
             // other event; on sim time, the clock's next step wakes it.
             let until_due = Duration::from_secs_f64((next - now).clamp(0.0, 0.01));
