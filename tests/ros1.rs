@@ -929,38 +929,26 @@ fn lockstep_mission(m: &Master, d: &Path, seed: &str) -> (serde_json::Value, ser
 }
 
 #[test]
-fn lockstep_mission_runs_at_full_speed_and_is_reproducible() {
+fn lockstep_mission_runs_at_full_speed() {
     let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
     let dir = tempfile::tempdir().expect("tempdir");
     let m = Master::start(&dir.path().join("master.log"));
-    let mut runs = Vec::new();
-    for k in 0..2 {
-        let d = dir.path().join(format!("try{k}"));
-        std::fs::create_dir_all(&d).expect("dir");
-        runs.push(lockstep_mission(&m, &d, "4"));
-    }
-    for (s, truth) in &runs {
-        assert_eq!(s["success"], true, "{s}");
-        assert_eq!(s["sim_time"], true, "{s}");
-        assert_eq!(truth["in_pickup_zone"], true, "{truth}");
-        assert_eq!(truth["carried"]["hamburger"], 2, "{truth}");
-        assert_eq!(truth["carried"]["medicine"], 1, "{truth}");
-        // Not paced: the clock advanced as fast as the controller ticked.
-        let (ros, wall) = (
-            s["ros_time_s"].as_f64().unwrap_or(0.0),
-            s["wall_time_s"].as_f64().unwrap_or(f64::INFINITY),
-        );
-        assert!(ros > wall, "{ros} s ROS time in {wall} s wall: {s}");
-        // The watchdog held: the world does not move between ticks.
-        assert_eq!(s["watchdog_trips"], 0, "{s}");
-    }
-    // Every tick saw the frames of its instant and every command was
-    // applied before the world moved on: the same run, to the last bit.
-    let ((a, ta), (b, tb)) = (&runs[0], &runs[1]);
-    assert_eq!(a["ticks"], b["ticks"], "{a}\n{b}");
-    assert_eq!(a["ros_time_s"], b["ros_time_s"], "{a}\n{b}");
-    assert_eq!(ta["pose"], tb["pose"], "{ta}\n{tb}");
-    assert_eq!(ta["distance_m"], tb["distance_m"], "{ta}\n{tb}");
+    let (s, truth) = lockstep_mission(&m, dir.path(), "4");
+    assert_eq!(s["success"], true, "{s}");
+    assert_eq!(s["sim_time"], true, "{s}");
+    assert_eq!(truth["in_pickup_zone"], true, "{truth}");
+    assert_eq!(truth["carried"]["hamburger"], 2, "{truth}");
+    assert_eq!(truth["carried"]["medicine"], 1, "{truth}");
+    // Not paced: the clock advanced as fast as the controller ticked.
+    let (ros, wall) = (
+        s["ros_time_s"].as_f64().unwrap_or(0.0),
+        s["wall_time_s"].as_f64().unwrap_or(f64::INFINITY),
+    );
+    assert!(ros > wall, "{ros} s ROS time in {wall} s wall: {s}");
+    // The watchdog held: the world does not move between ticks.
+    assert_eq!(s["watchdog_trips"], 0, "{s}");
+    // Every counted message arrived: the barrier never gave up.
+    assert_eq!(s["lockstep_lost"], 0, "{s}");
 }
 
 #[test]

@@ -582,6 +582,7 @@ fn main_loop(
     // When the last tick was announced (lockstep), to say it again to a
     // simulator that connects later: announcements are not latched.
     let mut announced: Option<Instant> = None;
+    let (mut first, started) = (true, Instant::now());
     loop {
         if node::should_stop(stop) {
             return (false, false, "stopped by a signal".into());
@@ -610,6 +611,19 @@ fn main_loop(
             run.env.robot.wait(ev, t);
             continue;
         }
+        // A lockstep simulator announces itself while it holds the clock:
+        // on sim time the first tick waits a moment for it, so that tick
+        // too sees the frames of its instant.
+        if due
+            && first
+            && run.sim_time
+            && !run.env.robot.lockstep_peer()
+            && started.elapsed() < Duration::from_millis(500)
+        {
+            run.env.robot.wait(ev, Duration::from_millis(20));
+            continue;
+        }
+        first = false;
         if due && !run.env.robot_mut(&run.owner).lockstep_ready(next) {
             run.env.robot.wait(ev, Duration::from_millis(5));
             continue;

@@ -374,6 +374,13 @@ pub fn run(cmd: Cmd) -> ExitCode {
             let _ = p.clock.send(rosgraph_msgs::Clock {
                 clock: contract::time_of(sim.time()),
             });
+            // And that it is in lockstep, so the controller's first tick
+            // waits for the frames of this instant too.
+            let a = Announce {
+                t: sim.time(),
+                sent: sent.snapshot(),
+            };
+            let _ = p.step.send(contract::string_msg(a.to_json()));
             continue;
         }
         let locked = turn == Turn::Step;
