@@ -13,6 +13,7 @@
 //! the tree file's rules; a bad one exits 2 before anything moves.
 
 use super::fail2;
+use crate::cli::run::TreeArgs;
 use crate::mission::config::{shipped, DEFAULT_TREE};
 use crate::mission::PolicyChoice;
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
@@ -43,6 +44,7 @@ Examples:
   canopy ros1 run --order '3 hamburgers and 1 medicine' --out runs/ros1
   canopy ros1 run --tree trees/ros1/main_controller_gated.yaml
   canopy ros1 run /cmd_vel:=/nexus/cmd_vel _wall_avoid/forward_speed:=0.3 _start_active:=true
+  canopy ros1 run --set approach/tag_approach.timeout=30 _tick_on_input:=false
 
 The node waits for /activate_main_controller 1 (or _start_active:=true) and,
 without --order, for a text on /input_order_list.
@@ -50,30 +52,19 @@ without --order, for a text on /input_order_list.
 Exit codes: 0 the tree succeeded or a signal stopped the node, 1 the tree
 failed, 2 bad input (tree, parameters, arguments) or no ROS master.")]
 pub struct Cmd {
-    /// Mission tree file [default: trees/shopping_mission.yaml].
-    #[arg(long, value_name = "FILE")]
-    pub tree: Option<PathBuf>,
+    /// The tree, --set, the policy and the map, as for `canopy run`; the
+    /// private ROS parameters override the tree after --set.
+    #[command(flatten)]
+    pub tree_args: TreeArgs,
     /// The order text [default: the first /input_order_list message].
     #[arg(long, value_name = "TEXT")]
     pub order: Option<String>,
-    /// Junction decision policy.
-    #[arg(long, value_enum, default_value_t = PolicyChoice::Rule)]
-    pub policy: PolicyChoice,
-    /// OpenAI-compatible base URL (else CANOPY_LLM_URL), for --policy llm.
-    #[arg(long, value_name = "URL")]
-    pub llm_url: Option<String>,
-    /// Model name (else CANOPY_LLM_MODEL), for --policy llm.
-    #[arg(long, value_name = "NAME")]
-    pub llm_model: Option<String>,
     /// Tick rate, Hz.
     #[arg(long, value_name = "HZ", default_value_t = 20.0)]
     pub rate: f64,
     /// Run directory [default: runs/ros1-<timestamp>/].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Start from an existing semantic map (original format).
-    #[arg(long, value_name = "FILE")]
-    pub map: Option<PathBuf>,
     /// Bound on ROS time since the gate opened, s.
     #[arg(long, value_name = "S", default_value_t = 1800.0)]
     pub max_time: f64,
@@ -101,7 +92,9 @@ pub struct RosSummary {
     pub success: bool,
     pub reason: String,
     pub finished: bool,
+    /// ROS time since the gate opened.
     pub ros_time_s: f64,
+    /// Wall time since the gate opened.
     pub wall_time_s: f64,
     pub real_time_factor: f64,
     pub ticks: u64,
@@ -117,11 +110,76 @@ pub struct RosSummary {
     pub malformed: BTreeMap<String, u64>,
     pub watchdog_trips: u64,
     pub stale_ticks: u64,
+    /// Ticks run on an input's arrival, between the periodic ones.
+    pub input_ticks: u64,
+    pub tick_on_input: bool,
+    /// Messages a lockstep barrier gave up waiting for.
+    pub lockstep_lost: u64,
+    /// How late the periodic ticks started (real time only), ms.
+    pub tick_lateness_ms: Option<LatenessSummary>,
     pub tree_overrides: usize,
     pub failures: Vec<String>,
     pub io_errors: Vec<String>,
     pub tree: String,
     pub policy: &'static str,
+}
+
+/// Percentiles of [`Lateness`].
+#[derive(Clone, Debug, Serialize)]
+pub struct LatenessSummary {
+    pub n: u64,
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
+}
+
+/// How late each periodic tick started, in bins of 10 µs up to 100 ms (a
+/// fixed table: no allocation per tick).
+struct Lateness {
+    bins: Vec<u32>,
+    n: u64,
+    max: f64,
+}
+
+impl Lateness {
+    const BIN_MS: f64 = 0.01;
+
+    fn new() -> Lateness {
+        Lateness {
+            bins: vec![0; 10_000],
+            n: 0,
+            max: 0.0,
+        }
+    }
+
+    fn add(&mut self, ms: f64) {
+        let ms = ms.max(0.0);
+        let i = ((ms / Self::BIN_MS) as usize).min(self.bins.len() - 1);
+        self.bins[i] += 1;
+        self.n += 1;
+        self.max = self.max.max(ms);
+    }
+
+    fn pct(&self, p: f64) -> f64 {
+        let want = ((self.n as f64) * p).ceil().max(1.0) as u64;
+        let mut acc = 0u64;
+        for (i, &c) in self.bins.iter().enumerate() {
+            acc += c as u64;
+            if acc >= want {
+                return ((i + 1) as f64 * Self::BIN_MS).min(self.max);
+            }
+        }
+        self.max
+    }
+
+    fn summary(&self) -> Option<LatenessSummary> {
+        (self.n > 0).then(|| LatenessSummary {
+            n: self.n,
+            p50: self.pct(0.5),
+            p99: self.pct(0.99),
+            max: self.max,
+        })
+    }
 }
 
 fn order_map(o: &Order) -> BTreeMap<&'static str, u32> {
@@ -169,14 +227,18 @@ struct Run {
     /// The key to the robot (syncing it, stopping the base).
     owner: Owner,
     out: PathBuf,
-    started: Instant,
     rate: f64,
     sim_time: bool,
     overrides: usize,
     stale_ticks: u64,
+    input_ticks: u64,
+    tick_on_input: bool,
     tree_path: PathBuf,
     policy: PolicyChoice,
     t_gate: Option<f64>,
+    /// Wall time the gate first opened.
+    wall_gate: Option<Instant>,
+    lateness: Lateness,
     /// Each activation of the gate after a halt is traced into its own
     /// file (`trace.1.jsonl`, ...): halting ends a trace.
     trace_meta: Option<TraceMeta>,
@@ -197,7 +259,7 @@ impl Run {
     fn summary(&self, success: bool, finished: bool, reason: &str) -> RosSummary {
         let env = &self.env;
         let ros_t = self.t_gate.map_or(0.0f64, |t| env.robot.now() - t).max(0.0);
-        let wall = self.started.elapsed().as_secs_f64();
+        let wall = self.wall_gate.map_or(0.0, |t| t.elapsed().as_secs_f64());
         let c = env.counters;
         RosSummary {
             status: match (success, finished) {
@@ -225,6 +287,10 @@ impl Run {
             malformed: env.robot.malformed().counts(),
             watchdog_trips: env.robot.watchdog_trips(),
             stale_ticks: self.stale_ticks,
+            input_ticks: self.input_ticks,
+            tick_on_input: self.tick_on_input,
+            lockstep_lost: env.robot.lockstep_lost(),
+            tick_lateness_ms: self.lateness.summary(),
             tree_overrides: self.overrides,
             failures: env.failures.clone(),
             io_errors: env.io_errors.clone(),
@@ -291,18 +357,31 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if !(cmd.max_time.is_finite() && cmd.max_time > 0.0) {
         return fail2(format!("--max-time must be positive, got {}", cmd.max_time));
     }
-    let tree_path = cmd.tree.clone().unwrap_or_else(|| shipped(DEFAULT_TREE));
+    let tree_path = cmd
+        .tree_args
+        .tree
+        .clone()
+        .unwrap_or_else(|| shipped(DEFAULT_TREE));
     let reg = registry();
     let mut set = match canopy_runtime::loader::load_file(&tree_path, &reg) {
         Ok(s) => s,
         Err(d) => return fail2(canopy_diag::render_all(&d)),
+    };
+    let n_set = {
+        use canopy_runtime::loader::overrides;
+        match overrides::parse_all(&cmd.tree_args.set, "--set")
+            .and_then(|o| overrides::apply_counted(&mut set, &o, &reg))
+        {
+            Ok(n) => n,
+            Err(d) => return fail2(canopy_diag::render_all(&d)),
+        }
     };
     if let Some(o) = &cmd.order {
         if let Err(e) = canopy_nodes::order::parse_order_text(o) {
             return fail2(format!("--order: {e}"));
         }
     }
-    let map = match &cmd.map {
+    let map = match &cmd.tree_args.map {
         None => None,
         Some(p) => match SemanticMap::load(p) {
             Ok(m) => Some(m),
@@ -310,12 +389,12 @@ pub fn run(cmd: Cmd) -> ExitCode {
         },
     };
     // Only the llm policy needs a client (rule and any offline policy do not).
-    let llm_client = if cmd.policy != PolicyChoice::Llm {
+    let llm_client = if cmd.tree_args.policy != PolicyChoice::Llm {
         None
     } else {
         let settings = LlmSettings {
-            url: cmd.llm_url.clone(),
-            model: cmd.llm_model.clone(),
+            url: cmd.tree_args.llm_url.clone(),
+            model: cmd.tree_args.llm_model.clone(),
             ..LlmSettings::default()
         };
         match LlmConfig::from_env_and(&settings) {
@@ -346,8 +425,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
     };
     let n_over = match apply_tree_overrides(&mut set, &reg, &overrides) {
-        Ok(n) => n,
-        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
+        Ok(n) => n + n_set,
+        Err(errs) => return fail2(canopy_diag::render_all(&errs)),
     };
     let mut tree = match Tree::build(&set, &reg) {
         Ok(t) => t,
@@ -361,6 +440,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
         return fail2(e);
     }
+    let tick_on_input = bcfg.tick_on_input.unwrap_or(!sim_time);
     let robot = match RosRobot::connect(bcfg) {
         Ok(r) => r,
         Err(e) => return fail2(e),
@@ -385,7 +465,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
     {
         let bb = tree.blackboard_mut();
-        bb.set_by_key("policy", cmd.policy.label().to_string());
+        bb.set_by_key("policy", cmd.tree_args.policy.label().to_string());
         if let Some(o) = &cmd.order {
             bb.set_by_key("order_text", o.clone());
         }
@@ -395,9 +475,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
             "tree": tree_path.display().to_string(),
             "ros1": true,
             "order": cmd.order,
-            "policy": cmd.policy.label(),
+            "policy": cmd.tree_args.policy.label(),
             "rate_hz": cmd.rate,
             "sim_time": sim_time,
+            "tick_on_input": tick_on_input,
+            "set": cmd.tree_args.set,
             "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
         }),
         seed: 0,
@@ -413,23 +495,27 @@ pub fn run(cmd: Cmd) -> ExitCode {
         env,
         owner,
         out: out.clone(),
-        started: Instant::now(),
         rate: cmd.rate,
         sim_time,
         overrides: n_over,
         stale_ticks: 0,
+        input_ticks: 0,
+        tick_on_input,
         tree_path: tree_path.clone(),
-        policy: cmd.policy,
+        policy: cmd.tree_args.policy,
         t_gate: None,
+        wall_gate: None,
+        lateness: Lateness::new(),
         trace_meta: (!cmd.no_trace).then_some(trace_meta),
         segments: 0,
     };
     run.write_summary(&run.summary(false, false, "in progress"));
     if !cmd.quiet {
         eprintln!(
-            "canopy ros1 run: {} ({} Hz, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
+            "canopy ros1 run: {} ({} Hz{}, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
             tree_path.display(),
             cmd.rate,
+            if tick_on_input { " and on input" } else { "" },
             if sim_time { "sim" } else { "ROS" },
             n_over,
             out.display()
@@ -460,8 +546,27 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
 }
 
+/// The loop's state between iterations.
+struct LoopState {
+    active: bool,
+    halted: bool,
+    published_junctions: u32,
+    published_decisions: u32,
+    last_status: f64,
+    waiting_logged: bool,
+    last_progress: Instant,
+}
+
 /// Ticks until the tree finishes, a signal, or the time bound:
 /// (success, finished, reason).
+///
+/// Periodic ticks are due every `1/rate` s of ROS time. The loop sleeps on
+/// the robot's wake-up (every callback notifies it), so under
+/// `~tick_on_input` a message is ticked on as soon as it arrives (at most
+/// one such tick a millisecond), and under `/use_sim_time` a tick follows
+/// the `/clock` step that makes it due. With a simulator in lockstep
+/// (`canopy ros1 sim --lockstep`) a due tick also waits for the frames of
+/// its instant, and each is announced on `/canopy/tick_done`.
 fn main_loop(
     run: &mut Run,
     outputs: &Outputs,
@@ -469,159 +574,234 @@ fn main_loop(
     cmd: &Cmd,
     parses_order: bool,
 ) -> (bool, bool, String) {
+    use canopy_bridge_ros1::lockstep::EPS;
+    const MIN_GAP: Duration = Duration::from_millis(1);
     let period = 1.0 / cmd.rate;
-    let mut active = run.env.robot.main_gate();
+    let on_input = run.tick_on_input;
+    let mut st = LoopState {
+        active: run.env.robot.main_gate(),
+        halted: false,
+        published_junctions: run.env.counters.junctions_mapped,
+        published_decisions: run.env.counters.decisions,
+        last_status: f64::NEG_INFINITY,
+        waiting_logged: false,
+        last_progress: Instant::now(),
+    };
     let mut next = run.env.robot.ros_now();
-    let mut published_junctions = run.env.counters.junctions_mapped;
-    let mut published_decisions = run.env.counters.decisions;
-    let mut last_status = f64::NEG_INFINITY;
-    let mut waiting_logged = false;
-    let mut halted = false;
-    let mut last_progress = Instant::now();
+    let mut inputs_seen = run.env.robot.events().inputs;
+    let mut last_tick = Instant::now();
+    // When the last tick was announced (lockstep), to say it again to a
+    // simulator that connects later: announcements are not latched.
+    let mut announced: Option<Instant> = None;
+    let (mut first, started) = (true, Instant::now());
     loop {
         if node::should_stop(stop) {
             return (false, false, "stopped by a signal".into());
         }
+        let ev = run.env.robot.events();
         let now = run.env.robot.ros_now();
-        if now < next {
-            // Sleep most of the way on wall time, then poll the clock.
-            let ahead = next - now;
-            let nap = if run.sim_time {
-                0.0002
+        let due = now + EPS >= next;
+        let input = on_input && ev.inputs != inputs_seen;
+        let input_due = input && last_tick.elapsed() >= MIN_GAP;
+        if !(due || input_due) {
+            // Until the next tick is due, an input (past the gap) or any
+            // other event; on sim time, the clock's next step wakes it.
+            let until_due = Duration::from_secs_f64((next - now).clamp(0.0, 0.01));
+            let t = if input {
+                until_due.min(MIN_GAP.saturating_sub(last_tick.elapsed()))
+            } else if run.sim_time {
+                Duration::from_millis(10)
             } else {
-                (ahead - 0.0015).max(0.0001)
+                until_due
             };
-            std::thread::sleep(Duration::from_secs_f64(nap.min(0.01)));
+            if run.sim_time && announced.is_some_and(|at| at.elapsed() > Duration::from_millis(100))
+            {
+                run.env.robot.tick_done(next);
+                announced = Some(Instant::now());
+            }
+            run.env.robot.wait(ev, t);
             continue;
         }
-        next += period;
-        if now - next > period {
-            next = now + period;
+        // A lockstep simulator announces itself while it holds the clock:
+        // on sim time the first tick waits a moment for it, so that tick
+        // too sees the frames of its instant.
+        if due
+            && first
+            && run.sim_time
+            && !run.env.robot.lockstep_peer()
+            && started.elapsed() < Duration::from_millis(500)
+        {
+            run.env.robot.wait(ev, Duration::from_millis(20));
+            continue;
         }
-        let env = &mut run.env;
-        env.robot_mut(&run.owner).sync(now);
-        for on in env.robot_mut(&run.owner).take_gate_events() {
-            if on {
-                // 1: activate and reset (a running mission starts over).
-                if !run.tree.running().is_empty() {
-                    let _ = run.tree.halt_all(env, now);
-                    halted = true;
-                }
-                if halted {
-                    halted = false;
-                    if let Some(meta) = &run.trace_meta {
-                        run.segments += 1;
-                        let p = run.out.join(format!("trace.{}.jsonl", run.segments));
-                        if let Err(e) = attach_trace(&mut run.tree, &p, meta) {
-                            env.note_io_error(e);
-                        }
+        first = false;
+        if due && !run.env.robot_mut(&run.owner).lockstep_ready(next) {
+            run.env.robot.wait(ev, Duration::from_millis(5));
+            continue;
+        }
+        inputs_seen = ev.inputs;
+        last_tick = Instant::now();
+        if !due {
+            run.input_ticks += 1;
+        } else if !run.sim_time {
+            // ROS time is wall time here: how late this tick starts.
+            let late = run.env.robot.ros_now() - next;
+            run.lateness.add(late * 1e3);
+        }
+        let r = step(run, outputs, cmd, parses_order, now, &mut st);
+        if due {
+            next += period;
+            if next <= now + EPS {
+                // Late by a period or more: skip the missed ticks.
+                next = now + period;
+            }
+            // Only a node on sim time can be in lockstep with a simulator.
+            if run.sim_time {
+                run.env.robot.tick_done(next);
+                announced = Some(Instant::now());
+            }
+        }
+        if let Some(r) = r {
+            return r;
+        }
+    }
+}
+
+/// One pass at ROS time `now`: gate events, status, and a tick while the
+/// gate is open. `Some` when the run ends.
+fn step(
+    run: &mut Run,
+    outputs: &Outputs,
+    cmd: &Cmd,
+    parses_order: bool,
+    now: f64,
+    st: &mut LoopState,
+) -> Option<(bool, bool, String)> {
+    let env = &mut run.env;
+    env.robot_mut(&run.owner).sync(now);
+    for on in env.robot_mut(&run.owner).take_gate_events() {
+        if on {
+            // 1: activate and reset (a running mission starts over).
+            if !run.tree.running().is_empty() {
+                let _ = run.tree.halt_all(env, now);
+                st.halted = true;
+            }
+            if st.halted {
+                st.halted = false;
+                if let Some(meta) = &run.trace_meta {
+                    run.segments += 1;
+                    let p = run.out.join(format!("trace.{}.jsonl", run.segments));
+                    if let Err(e) = attach_trace(&mut run.tree, &p, meta) {
+                        env.note_io_error(e);
                     }
                 }
-                active = true;
-                run.t_gate.get_or_insert(now);
-            } else if active {
-                // 0: every skill halted and one zero Twist at once.
-                let _ = run.tree.halt_all(env, now);
-                env.robot_mut(&run.owner).stop_now();
-                active = false;
-                halted = true;
+            }
+            st.active = true;
+            run.t_gate.get_or_insert(now);
+            run.wall_gate.get_or_insert_with(Instant::now);
+        } else if st.active {
+            // 0: every skill halted and one zero Twist at once.
+            let _ = run.tree.halt_all(env, now);
+            env.robot_mut(&run.owner).stop_now();
+            st.active = false;
+            st.halted = true;
+        }
+    }
+    if st.active && run.t_gate.is_none() {
+        run.t_gate = Some(now);
+        run.wall_gate = Some(Instant::now());
+    }
+    if now - st.last_status >= 0.5 {
+        st.last_status = now;
+        let active_path = run
+            .tree
+            .running()
+            .last()
+            .and_then(|id| run.tree.nodes().get(*id as usize))
+            .map(|n| n.path.clone());
+        let status = serde_json::json!({
+            "t": now,
+            "active": st.active,
+            "node": active_path,
+            "last_failure": env.failures.last(),
+            "stale_inputs": env.robot.stale_inputs(),
+            "malformed": env.robot.malformed().total(),
+            "watchdog_trips": env.robot.watchdog_trips(),
+        });
+        outputs.status(&status.to_string());
+    }
+    if !st.active {
+        return None;
+    }
+    let no_order = parses_order && cmd.order.is_none() && env.order.requested.is_none();
+    if no_order && !env.robot.has_order_text() {
+        if !st.waiting_logged && !cmd.quiet {
+            eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
+            st.waiting_logged = true;
+        }
+        return None;
+    }
+    let t_run = now - run.t_gate.unwrap_or(now);
+    if t_run >= cmd.max_time {
+        return Some((
+            false,
+            true,
+            format!("time limit of {} s reached", cmd.max_time),
+        ));
+    }
+    if !env.robot.stale_inputs().is_empty() {
+        run.stale_ticks += 1;
+    }
+    let outcome = run.tree.tick(env, now);
+    env.robot.ticked();
+    if env.counters.junctions_mapped != st.published_junctions {
+        st.published_junctions = env.counters.junctions_mapped;
+        if let Some(j) = env.current_junction.as_deref().and_then(|n| env.map.get(n)) {
+            if let Ok(text) = serde_json::to_string(j) {
+                outputs.semantic_entry(&text);
             }
         }
-        if active && run.t_gate.is_none() {
-            run.t_gate = Some(now);
+        outputs.markers(
+            &markers(&env.map),
+            contract::time_of(now + env.robot.epoch()),
+        );
+    }
+    if env.counters.decisions != st.published_decisions {
+        st.published_decisions = env.counters.decisions;
+        if let Some(a) = run
+            .tree
+            .blackboard()
+            .get_by_key::<NextAction>("next_action")
+        {
+            outputs.next_action(&a.to_string());
         }
-        if now - last_status >= 0.5 {
-            last_status = now;
-            let active_path = run
-                .tree
-                .running()
-                .last()
-                .and_then(|id| run.tree.nodes().get(*id as usize))
-                .map(|n| n.path.clone());
-            let st = serde_json::json!({
-                "t": now,
-                "active": active,
-                "node": active_path,
-                "last_failure": env.failures.last(),
-                "stale_inputs": env.robot.stale_inputs(),
-                "malformed": env.robot.malformed().total(),
-                "watchdog_trips": env.robot.watchdog_trips(),
-            });
-            outputs.status(&st.to_string());
+    }
+    if !cmd.quiet && st.last_progress.elapsed() > Duration::from_secs(5) {
+        st.last_progress = Instant::now();
+        eprintln!(
+            "  t = {:7.1} s  collected {}  junctions {}",
+            t_run,
+            env.order.collected.total(),
+            env.counters.junctions_mapped
+        );
+    }
+    match outcome {
+        Err(e) => Some((false, true, format!("tick error: {e}"))),
+        Ok(TickOutcome::Finished(s)) => {
+            let ok = s == Status::Success;
+            let why = if ok {
+                "the tree succeeded".to_string()
+            } else {
+                format!(
+                    "the tree failed{}",
+                    env.failures
+                        .last()
+                        .map(|f| format!(" (last failure: {f})"))
+                        .unwrap_or_default()
+                )
+            };
+            Some((ok, true, why))
         }
-        if !active {
-            continue;
-        }
-        let no_order = parses_order && cmd.order.is_none() && env.order.requested.is_none();
-        if no_order && !env.robot.has_order_text() {
-            if !waiting_logged && !cmd.quiet {
-                eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
-                waiting_logged = true;
-            }
-            continue;
-        }
-        let t_run = now - run.t_gate.unwrap_or(now);
-        if t_run >= cmd.max_time {
-            return (
-                false,
-                true,
-                format!("time limit of {} s reached", cmd.max_time),
-            );
-        }
-        if !env.robot.stale_inputs().is_empty() {
-            run.stale_ticks += 1;
-        }
-        let outcome = run.tree.tick(env, now);
-        env.robot.ticked();
-        if env.counters.junctions_mapped != published_junctions {
-            published_junctions = env.counters.junctions_mapped;
-            if let Some(j) = env.current_junction.as_deref().and_then(|n| env.map.get(n)) {
-                if let Ok(text) = serde_json::to_string(j) {
-                    outputs.semantic_entry(&text);
-                }
-            }
-            outputs.markers(
-                &markers(&env.map),
-                contract::time_of(now + env.robot.epoch()),
-            );
-        }
-        if env.counters.decisions != published_decisions {
-            published_decisions = env.counters.decisions;
-            if let Some(a) = run
-                .tree
-                .blackboard()
-                .get_by_key::<NextAction>("next_action")
-            {
-                outputs.next_action(&a.to_string());
-            }
-        }
-        if !cmd.quiet && last_progress.elapsed() > Duration::from_secs(5) {
-            last_progress = Instant::now();
-            eprintln!(
-                "  t = {:7.1} s  collected {}  junctions {}",
-                t_run,
-                env.order.collected.total(),
-                env.counters.junctions_mapped
-            );
-        }
-        match outcome {
-            Err(e) => return (false, true, format!("tick error: {e}")),
-            Ok(TickOutcome::Finished(s)) => {
-                let ok = s == Status::Success;
-                let why = if ok {
-                    "the tree succeeded".to_string()
-                } else {
-                    format!(
-                        "the tree failed{}",
-                        env.failures
-                            .last()
-                            .map(|f| format!(" (last failure: {f})"))
-                            .unwrap_or_default()
-                    )
-                };
-                return (ok, true, why);
-            }
-            Ok(_) => {}
-        }
+        Ok(_) => None,
     }
 }
