@@ -16,6 +16,8 @@
 //!   skill side of the same protocol;
 //! - [`gated`]: the `ros_gated_skill` leaf (drives an external ROS skill node
 //!   through gate and success topics) and the `ros_topic_is` condition;
+//! - [`detect`]: camera images in, the original YOLO node's topics out
+//!   (the camera side of `canopy ros1 detect`);
 //! - [`node`]: node start-up (name, signals, time).
 //!
 //! Dependencies: this crate depends on `canopy-port` (the robot port) and
@@ -25,6 +27,7 @@
 
 pub mod config;
 pub mod contract;
+pub mod detect;
 pub mod gated;
 pub mod msgs;
 pub mod node;

@@ -114,6 +114,25 @@ fn stamp_or(h: &std_msgs::Header) -> f64 {
     }
 }
 
+/// Detection frames handed to a [`RosRobot`] in-process; each call is one
+/// camera frame (`stamp`: the image's ROS time, s), replacing the last.
+#[derive(Clone)]
+pub struct DetectionFeed(Arc<Mutex<Inbox>>);
+
+impl DetectionFeed {
+    /// One sign-camera frame (arrows, POI icons).
+    pub fn signs(&self, stamp: f64, dets: Vec<Detection>) {
+        let now = contract::secs(rosrust::now());
+        lock(&self.0).signs.replace(stamp, dets, now);
+    }
+
+    /// One object-camera frame (items with 3-D points).
+    pub fn objects(&self, stamp: f64, dets: Vec<Detection>) {
+        let now = contract::secs(rosrust::now());
+        lock(&self.0).objects.replace(stamp, dets, now);
+    }
+}
+
 /// The robot port over ROS topics.
 pub struct RosRobot {
     cfg: BridgeConfig,
@@ -169,6 +188,20 @@ impl RosRobot {
     /// Subscribes to every input and advertises `/cmd_vel` and the arm
     /// trigger (rosrust must be initialised).
     pub fn connect(cfg: BridgeConfig) -> Result<RosRobot, BridgeError> {
+        Self::connect_with(cfg, true)
+    }
+
+    /// As [`RosRobot::connect`], but the sign and object detections come
+    /// from the returned feed (a detector in the same process, `canopy ros1
+    /// run --perception onnx`) instead of the detection topics, which are
+    /// not subscribed.
+    pub fn connect_fed(cfg: BridgeConfig) -> Result<(RosRobot, DetectionFeed), BridgeError> {
+        let r = Self::connect_with(cfg, false)?;
+        let feed = DetectionFeed(r.inbox.clone());
+        Ok((r, feed))
+    }
+
+    fn connect_with(cfg: BridgeConfig, detection_topics: bool) -> Result<RosRobot, BridgeError> {
         let inbox = Arc::new(Mutex::new(Inbox::default()));
         let malformed = Malformed::default();
         let mut subs = Vec::new();
@@ -240,62 +273,64 @@ impl RosRobot {
                 Err(e) => bad.note(topics::TAGS, &e),
             },
         )?);
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        match cfg.sign_source {
-            SignSource::Xy | SignSource::CenterPoint => {
-                let topic = if cfg.sign_source == SignSource::Xy {
-                    topics::SIGNS_XY
-                } else {
-                    topics::SIGNS_CENTER
-                };
-                subs.push(sub(topic, move |m: geometry_msgs::PointStamped| {
-                    match contract::sign_of_point(&m) {
-                        Ok(d) => {
-                            let now = contract::secs(rosrust::now());
-                            lock(&ib).signs.add(stamp_or(&m.header), Some(d), now);
+        if detection_topics {
+            let (ib, bad) = (inbox.clone(), malformed.clone());
+            match cfg.sign_source {
+                SignSource::Xy | SignSource::CenterPoint => {
+                    let topic = if cfg.sign_source == SignSource::Xy {
+                        topics::SIGNS_XY
+                    } else {
+                        topics::SIGNS_CENTER
+                    };
+                    subs.push(sub(topic, move |m: geometry_msgs::PointStamped| {
+                        match contract::sign_of_point(&m) {
+                            Ok(d) => {
+                                let now = contract::secs(rosrust::now());
+                                lock(&ib).signs.add(stamp_or(&m.header), Some(d), now);
+                            }
+                            Err(e) => bad.note(topic, &e),
                         }
-                        Err(e) => bad.note(topic, &e),
-                    }
-                })?);
-            }
-            SignSource::Detections2d => {
-                subs.push(sub(topics::SIGNS_2D, move |m: std_msgs::String| {
-                    match contract::signs_of_2d(&m.data, &DetClass::ALL) {
-                        Ok(d) => {
-                            let now = contract::secs(rosrust::now());
-                            lock(&ib).signs.replace(now, d, now);
+                    })?);
+                }
+                SignSource::Detections2d => {
+                    subs.push(sub(topics::SIGNS_2D, move |m: std_msgs::String| {
+                        match contract::signs_of_2d(&m.data, &DetClass::ALL) {
+                            Ok(d) => {
+                                let now = contract::secs(rosrust::now());
+                                lock(&ib).signs.replace(now, d, now);
+                            }
+                            Err(e) => bad.note(topics::SIGNS_2D, &e),
                         }
-                        Err(e) => bad.note(topics::SIGNS_2D, &e),
-                    }
-                })?);
+                    })?);
+                }
             }
+            let (ib, bad) = (inbox.clone(), malformed.clone());
+            subs.push(sub(
+                topics::OBJECTS,
+                move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
+                    Ok(d) => {
+                        let now = contract::secs(rosrust::now());
+                        lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
+                    }
+                    Err(e) => bad.note(topics::OBJECTS, &e),
+                },
+            )?);
+            let (ib, bad) = (inbox.clone(), malformed.clone());
+            subs.push(sub(
+                topics::OBJECT_DETECTED,
+                move |m: std_msgs::Int32| match m.data {
+                    0 => {
+                        let now = contract::secs(rosrust::now());
+                        lock(&ib).objects.replace(now, Vec::new(), now);
+                    }
+                    1 => {}
+                    v => bad.note(
+                        topics::OBJECT_DETECTED,
+                        &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
+                    ),
+                },
+            )?);
         }
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
-            topics::OBJECTS,
-            move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
-                Ok(d) => {
-                    let now = contract::secs(rosrust::now());
-                    lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
-                }
-                Err(e) => bad.note(topics::OBJECTS, &e),
-            },
-        )?);
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub(
-            topics::OBJECT_DETECTED,
-            move |m: std_msgs::Int32| match m.data {
-                0 => {
-                    let now = contract::secs(rosrust::now());
-                    lock(&ib).objects.replace(now, Vec::new(), now);
-                }
-                1 => {}
-                v => bad.note(
-                    topics::OBJECT_DETECTED,
-                    &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
-                ),
-            },
-        )?);
         let (ib, bad) = (inbox.clone(), malformed.clone());
         subs.push(sub(
             topics::GRASP_SUCCESS,

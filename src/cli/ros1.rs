@@ -7,6 +7,8 @@
 use clap::{Args, Subcommand};
 use std::process::ExitCode;
 
+#[path = "ros1_detect.rs"]
+pub mod detect;
 #[path = "ros1_run.rs"]
 pub mod run;
 #[path = "ros1_sim.rs"]
@@ -22,6 +24,7 @@ Examples:
   canopy ros1 run --order '2 hamburgers'          # the MainController and every skill in one node
   canopy ros1 run /cmd_vel:=/base/cmd_vel _wall_avoid/forward_speed:=0.3
   canopy ros1 skill entering-store                # one skill node in place of the original's
+  canopy ros1 detect --model best.onnx            # the YOLO node: camera images -> /yolo_rs/*
   rostopic pub -1 /activate_main_controller std_msgs/Int32 1
 
 Remapping (from:=to), private parameters (_name:=value) and __name:= work as
@@ -41,6 +44,8 @@ pub enum Sub {
     Sim(sim::Cmd),
     /// Run one of canopy's primitives as a gated skill node on the original's topics.
     Skill(skill::Cmd),
+    /// Run a YOLO11 ONNX model on camera images, publishing the original YOLO node's topics.
+    Detect(detect::Cmd),
 }
 
 pub fn run(cmd: Cmd) -> ExitCode {
@@ -48,6 +53,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Sub::Run(c) => run::run(c),
         Sub::Sim(c) => sim::run(c),
         Sub::Skill(c) => skill::run(c),
+        Sub::Detect(c) => detect::run(c),
     }
 }
 
