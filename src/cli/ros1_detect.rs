@@ -440,3 +440,206 @@ pub fn run(cmd: Cmd) -> ExitCode {
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|p| p.into_inner())
 }
+
+/// Where `canopy ros1 run` takes sign and item detections from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum RunPerception {
+    /// The detection topics (/yolo_rs/xy, /yolo_rs/depth_xyz, ...), from a
+    /// detector node such as `canopy ros1 detect` or the authors'.
+    #[default]
+    Topics,
+    /// Camera images through --model in this process (the detection topics
+    /// are not subscribed).
+    Onnx,
+}
+
+/// Default camera topics of `canopy ros1 run --perception onnx`.
+pub mod run_topics {
+    /// The sign camera (colour only).
+    pub const SIGN_COLOR: &str = "/sign_camera/image_raw";
+    /// The object camera: the detector node's camera topics.
+    pub const OBJECT_COLOR: &str = canopy_bridge_ros1::detect::topics::COLOR;
+    pub const OBJECT_DEPTH: &str = canopy_bridge_ros1::detect::topics::DEPTH;
+    pub const OBJECT_INFO: &str = canopy_bridge_ros1::detect::topics::INFO;
+}
+
+/// The pixel-path flags of `canopy ros1 run`.
+#[derive(Args, Debug, Clone, Default)]
+pub struct RunPixels {
+    /// Where sign and item detections come from: `topics` (a detector
+    /// node) or `onnx` (camera images through --model in this process:
+    /// /sign_camera/image_raw for signs, /camera/color/image_raw +
+    /// /camera/depth/image_raw + /camera/depth/camera_info for items).
+    #[arg(long, value_enum, default_value_t = RunPerception::Topics)]
+    pub perception: RunPerception,
+    /// YOLO11 ONNX detect model, for --perception onnx.
+    #[arg(long, value_name = "FILE")]
+    pub model: Option<PathBuf>,
+    /// Class names, one a line, instead of the model's `names` metadata.
+    #[arg(long, value_name = "FILE")]
+    pub labels: Option<PathBuf>,
+    /// Detector confidence threshold, for --perception onnx.
+    #[arg(long, value_name = "P", default_value_t = 0.25)]
+    pub conf: f32,
+    /// Detector NMS IoU threshold, for --perception onnx.
+    #[arg(long, value_name = "P", default_value_t = 0.45)]
+    pub iou: f64,
+    /// Largest stamp difference between a colour and its depth image, s.
+    #[arg(long, value_name = "S", default_value_t = 0.1)]
+    pub slop: f64,
+}
+
+/// The loaded models of `--perception onnx` (one per camera).
+pub struct RunModels {
+    sign: PixelPipeline,
+    object: PixelPipeline,
+    slop: f64,
+}
+
+impl RunPixels {
+    /// Checks the flags and loads the model (twice: each camera has its
+    /// own session and tracker). `None` for `--perception topics`.
+    pub fn load(&self) -> Result<Option<RunModels>, String> {
+        let model = match (self.perception, &self.model) {
+            (RunPerception::Topics, None) => {
+                if self.labels.is_some() {
+                    return Err("--labels needs --perception onnx --model FILE".into());
+                }
+                return Ok(None);
+            }
+            (RunPerception::Topics, Some(_)) => {
+                return Err("--model is for --perception onnx; add `--perception onnx`".into())
+            }
+            (RunPerception::Onnx, None) => {
+                return Err("--perception onnx needs --model FILE (a YOLO11 ONNX export)".into())
+            }
+            (RunPerception::Onnx, Some(m)) => m.clone(),
+        };
+        check_thresholds(self.conf, self.iou, self.slop)?;
+        let spec = PipelineSpec {
+            model,
+            labels: self.labels.clone(),
+            conf: self.conf,
+            iou: self.iou,
+            required: canopy_perception::names::required_classes(),
+        };
+        Ok(Some(RunModels {
+            sign: PixelPipeline::load(&spec)?,
+            object: PixelPipeline::load(&spec)?,
+            slop: self.slop,
+        }))
+    }
+}
+
+/// The in-process detector of `canopy ros1 run --perception onnx`:
+/// dropping it unsubscribes the cameras.
+pub struct InProcess {
+    sign: detect::CameraSubscription,
+    object: detect::CameraSubscription,
+    models: [Arc<Mutex<PixelPipeline>>; 2],
+}
+
+impl InProcess {
+    /// Frames and failures per camera, for `summary.json`.
+    pub fn stats(&self) -> serde_json::Value {
+        let cam = |s: detect::SyncStats, p: &Arc<Mutex<PixelPipeline>>| {
+            let p = lock(p);
+            serde_json::json!({
+                "frames": s.frames,
+                "frames_with_depth": s.with_depth,
+                "frames_without_matching_depth": s.unsynced,
+                "failed_frames": p.failures,
+                "mean_inference_ms": if p.frames > 0 { 1e3 * p.busy_s / p.frames as f64 } else { 0.0 },
+            })
+        };
+        serde_json::json!({
+            "sign_camera": cam(self.sign.stats(), &self.models[0]),
+            "object_camera": cam(self.object.stats(), &self.models[1]),
+        })
+    }
+}
+
+fn stamp_of(h: &canopy_bridge_ros1::msgs::std_msgs::Header) -> f64 {
+    let s = canopy_bridge_ros1::contract::secs(h.stamp);
+    if s > 0.0 {
+        s
+    } else {
+        canopy_bridge_ros1::contract::secs(rosrust::now())
+    }
+}
+
+/// Connects the robot: over the detection topics without models, else fed
+/// by the models on the camera topics. A camera image whose size is not
+/// the bridge's `~sign_camera` / `~object_camera` size is malformed (the
+/// leaves read boxes in those pixels).
+pub fn connect_robot(
+    cfg: canopy_bridge_ros1::BridgeConfig,
+    models: Option<RunModels>,
+) -> Result<(canopy_bridge_ros1::RosRobot, Option<InProcess>), String> {
+    let Some(m) = models else {
+        return canopy_bridge_ros1::RosRobot::connect(cfg)
+            .map(|r| (r, None))
+            .map_err(|e| e.to_string());
+    };
+    let (sign_size, object_size) = (cfg.sign_camera, cfg.object_camera);
+    let (robot, feed) =
+        canopy_bridge_ros1::RosRobot::connect_fed(cfg).map_err(|e| e.to_string())?;
+    let malformed = robot.malformed().clone();
+    let sign = Arc::new(Mutex::new(m.sign));
+    let object = Arc::new(Mutex::new(m.object));
+    let sign_topics = CameraTopics {
+        color: run_topics::SIGN_COLOR.into(),
+        depth: None,
+        info: None,
+    };
+    let size_ok = |f: &CameraFrame, want: canopy_port::CameraInfo, topic: &str, bad: &Malformed| {
+        let ok = f.rgb.width == want.width && f.rgb.height == want.height;
+        if !ok {
+            bad.note(
+                topic,
+                &canopy_bridge_ros1::contract::ContractError::Bad(format!(
+                    "image is {}x{} but the camera is configured as {}x{} (set ~{}/width and ~{}/height)",
+                    f.rgb.width,
+                    f.rgb.height,
+                    want.width,
+                    want.height,
+                    if topic == run_topics::SIGN_COLOR { "sign_camera" } else { "object_camera" },
+                    if topic == run_topics::SIGN_COLOR { "sign_camera" } else { "object_camera" },
+                )),
+            );
+        }
+        ok
+    };
+    let (pl, fd, bad) = (sign.clone(), feed.clone(), malformed.clone());
+    let sign_sub = detect::subscribe_camera(&sign_topics, m.slop, malformed.clone(), move |f| {
+        if !size_ok(&f, sign_size, run_topics::SIGN_COLOR, &bad) {
+            return;
+        }
+        let mut r = lock(&pl).run(&f, false);
+        r.detections
+            .retain(|d| d.class.is_direction() || d.class.is_poi());
+        fd.signs(stamp_of(&f.header), r.detections);
+    })
+    .map_err(|e| e.to_string())?;
+    let (pl, fd, bad) = (object.clone(), feed, malformed.clone());
+    let object_sub =
+        detect::subscribe_camera(&CameraTopics::default(), m.slop, malformed, move |f| {
+            if !size_ok(&f, object_size, run_topics::OBJECT_COLOR, &bad) {
+                return;
+            }
+            let mut r = lock(&pl).run(&f, false);
+            // A grasp needs a point: items without a depth reading are dropped.
+            r.detections
+                .retain(|d| d.class.is_item() && d.point.is_some());
+            fd.objects(stamp_of(&f.header), r.detections);
+        })
+        .map_err(|e| e.to_string())?;
+    Ok((
+        robot,
+        Some(InProcess {
+            sign: sign_sub,
+            object: object_sub,
+            models: [sign, object],
+        }),
+    ))
+}

@@ -83,6 +83,8 @@ pub struct Cmd {
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub pixels: super::detect::RunPixels,
     /// ROS arguments: remappings (from:=to), _param:=value, __name:=NAME.
     #[arg(
         value_name = "ROS_ARGS",
@@ -119,6 +121,9 @@ pub struct RosSummary {
     pub io_errors: Vec<String>,
     pub tree: String,
     pub policy: &'static str,
+    /// `--perception onnx`: frames per camera (absent otherwise).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub perception: Option<serde_json::Value>,
 }
 
 fn order_map(o: &Order) -> BTreeMap<&'static str, u32> {
@@ -178,6 +183,8 @@ struct Run {
     /// file (`trace.1.jsonl`, ...): halting ends a trace.
     trace_meta: Option<TraceMeta>,
     segments: u32,
+    /// The in-process detector (`--perception onnx`).
+    pixels: Option<super::detect::InProcess>,
 }
 
 fn attach_trace(
@@ -221,6 +228,7 @@ impl Run {
             io_errors: env.io_errors.clone(),
             tree: self.tree_path.display().to_string(),
             policy: self.policy.label(),
+            perception: self.pixels.as_ref().map(|p| p.stats()),
         }
     }
 
@@ -280,6 +288,11 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if !(cmd.max_time.is_finite() && cmd.max_time > 0.0) {
         return fail2(format!("--max-time must be positive, got {}", cmd.max_time));
     }
+    // The model is checked before anything connects.
+    let models = match cmd.pixels.load() {
+        Ok(m) => m,
+        Err(e) => return fail2(e),
+    };
     let tree_path = cmd.tree.clone().unwrap_or_else(|| shipped(DEFAULT_TREE));
     let reg = registry();
     let mut set = match canopy_runtime::loader::load_file(&tree_path, &reg) {
@@ -350,7 +363,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
         return fail2(e);
     }
-    let robot = match RosRobot::connect(bcfg) {
+    let (robot, pixels) = match super::detect::connect_robot(bcfg, models) {
         Ok(r) => r,
         Err(e) => return fail2(e),
     };
@@ -387,6 +400,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
             "policy": cmd.policy.label(),
             "rate_hz": cmd.rate,
             "sim_time": sim_time,
+            "perception": cmd.pixels.model.as_ref().map(|m| m.display().to_string()),
             "overrides": overrides.iter().map(|p| format!("~{}={:?}", p.name, p.value)).collect::<Vec<_>>(),
         }),
         seed: 0,
@@ -412,6 +426,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         t_gate: None,
         trace_meta: (!cmd.no_trace).then_some(trace_meta),
         segments: 0,
+        pixels,
     };
     run.write_summary(&run.summary(false, false, "in progress"));
     if !cmd.quiet {
