@@ -552,6 +552,7 @@ pub fn generate(p: &GenParams) -> Result<WorldFile, GenError> {
         robot: RobotConfig::default(),
         sensors: SensorConfig::default(),
         faults: Faults::default(),
+        perception: None,
     })
 }
 

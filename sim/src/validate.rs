@@ -941,6 +941,41 @@ pub(crate) fn build(spec: WorldFile) -> Result<World, Vec<Issue>> {
         c.err(path, e.to_string());
     }
 
+    // Perception.
+    if let Some(pc) = &spec.perception {
+        use crate::world::DetectorKind;
+        match (pc.detector, &pc.model) {
+            (DetectorKind::Onnx, None) => c.err_help(
+                p!["perception", "model"],
+                "`detector: onnx` needs a `model` (a YOLO11 ONNX export)",
+                Some("give the model's path relative to the world file".into()),
+            ),
+            (DetectorKind::Onnx, Some(m)) if m.trim().is_empty() => {
+                c.err(p!["perception", "model"], "the model path is empty")
+            }
+            (DetectorKind::Synthetic, Some(_)) => c.err_help(
+                p!["perception", "model"],
+                "a model is only used with `detector: onnx`",
+                Some("set `detector: onnx`, or remove `model`".into()),
+            ),
+            _ => {}
+        }
+        if pc.labels.is_some() && pc.detector != DetectorKind::Onnx {
+            c.err(
+                p!["perception", "labels"],
+                "labels are only used with `detector: onnx`",
+            );
+        }
+        for (k, v) in [("conf", pc.conf), ("iou", pc.iou)] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                c.err(
+                    p!["perception", k],
+                    format!("`{k}` must be in 0..=1, got {v}"),
+                );
+            }
+        }
+    }
+
     // Start pose.
     let start: Vec2 = spec.start.pos.into();
     if c.finite(p!["start", "pos"], &spec.start.pos) {

@@ -340,6 +340,49 @@ pub struct WorldFile {
     pub sensors: SensorConfig,
     #[serde(default)]
     pub faults: Faults,
+    /// Where a mission in this world takes its sign and item detections
+    /// from (default: the synthetic boxes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub perception: Option<PerceptionSpec>,
+}
+
+/// The detector of a world's missions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorKind {
+    /// Boxes synthesised from the geometry (fast).
+    #[default]
+    Synthetic,
+    /// Rendered camera frames through a YOLO11 ONNX model.
+    Onnx,
+}
+
+/// `perception:` of a world file (docs/world-format.md): the pixel path
+/// as the world's default for `canopy run` (its flags override it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PerceptionSpec {
+    pub detector: DetectorKind,
+    /// The model file, relative to the world file's directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// A labels file (one class name a line), relative like `model`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub labels: Option<String>,
+    /// Confidence threshold, 0..=1.
+    #[serde(default = "d_conf")]
+    pub conf: f64,
+    /// NMS IoU threshold, 0..=1.
+    #[serde(default = "d_iou")]
+    pub iou: f64,
+}
+
+fn d_conf() -> f64 {
+    0.25
+}
+
+fn d_iou() -> f64 {
+    0.45
 }
 
 // ---------------------------------------------------------------------------

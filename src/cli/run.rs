@@ -102,9 +102,10 @@ pub struct Cmd {
     pub quiet: bool,
     /// Where sign and item detections come from: `synthetic` boxes from the
     /// geometry (fast), or `onnx`: rendered camera frames through --model
-    /// (docs/perception.md).
-    #[arg(long, value_enum, default_value_t = Perception::Synthetic)]
-    pub perception: Perception,
+    /// (docs/perception.md) [default: the world's `perception:`, else
+    /// synthetic].
+    #[arg(long, value_enum)]
+    pub perception: Option<Perception>,
     /// YOLO11 ONNX detect model, for --perception onnx.
     #[arg(long, value_name = "FILE")]
     pub model: Option<PathBuf>,
@@ -150,7 +151,7 @@ impl Default for Cmd {
             snapshot: None,
             json: false,
             quiet: false,
-            perception: Perception::Synthetic,
+            perception: None,
             model: None,
             labels: None,
             conf: 0.25,
@@ -165,8 +166,16 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
     for f in &cmd.faults {
         faults.push(canopy_sim::parse_fault(f)?);
     }
-    let perception = match (cmd.perception, &cmd.model) {
-        (Perception::Synthetic, None) => {
+    let chosen = match (cmd.perception, &cmd.model) {
+        (Some(p), _) => Some(p),
+        // --model alone is an error below, as with --perception synthetic.
+        (None, Some(_)) => Some(Perception::Synthetic),
+        (None, None) if cmd.labels.is_some() => Some(Perception::Synthetic),
+        (None, None) => None,
+    };
+    let perception = match (chosen, &cmd.model) {
+        (None, _) => world_perception(cmd.world.as_deref())?,
+        (Some(Perception::Synthetic), None) => {
             if cmd.labels.is_some() {
                 return Err(MissionError::Config(
                     "--labels needs --perception onnx --model FILE".into(),
@@ -174,17 +183,17 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
             }
             None
         }
-        (Perception::Synthetic, Some(_)) => {
+        (Some(Perception::Synthetic), Some(_)) => {
             return Err(MissionError::Config(
                 "--model is for --perception onnx; add `--perception onnx`".into(),
             ))
         }
-        (Perception::Onnx, None) => {
+        (Some(Perception::Onnx), None) => {
             return Err(MissionError::Config(
                 "--perception onnx needs --model FILE (a YOLO11 ONNX export)".into(),
             ))
         }
-        (Perception::Onnx, Some(m)) => Some(mission::PerceptionSpec {
+        (Some(Perception::Onnx), Some(m)) => Some(mission::PerceptionSpec {
             model: m.clone(),
             labels: cmd.labels.clone(),
             conf: cmd.conf,
@@ -211,6 +220,33 @@ pub fn config_of(cmd: &Cmd) -> Result<MissionConfig, MissionError> {
         max_time: cmd.max_time,
         set: cmd.set.clone(),
     })
+}
+
+/// The pixel path a world file asks for (`perception:`, paths relative to
+/// the world file), checked with the rest of the world.
+fn world_perception(
+    world: Option<&std::path::Path>,
+) -> Result<Option<mission::PerceptionSpec>, MissionError> {
+    let Some(path) = world else {
+        return Ok(None);
+    };
+    let w = canopy_sim::world::load_file(path).map_err(MissionError::World)?;
+    let Some(p) = &w.spec.perception else {
+        return Ok(None);
+    };
+    if p.detector != canopy_sim::world::DetectorKind::Onnx {
+        return Ok(None);
+    }
+    let dir = path.parent().unwrap_or(std::path::Path::new(""));
+    let model = p.model.as_deref().ok_or_else(|| {
+        MissionError::Config(format!("{}: perception.model is missing", path.display()))
+    })?;
+    Ok(Some(mission::PerceptionSpec {
+        model: dir.join(model),
+        labels: p.labels.as_deref().map(|l| dir.join(l)),
+        conf: p.conf as f32,
+        iou: p.iou,
+    }))
 }
 
 /// `runs/<UTC timestamp>` (with a suffix when it exists already).
