@@ -91,12 +91,10 @@ fn figures(c: &mut Criterion) {
     });
 
     let model = models().join("glyph.onnx");
+    // A missing model or runtime is an error, not a shorter report.
     let mut det = match Detector::load(&model, DetectorConfig::default()) {
         Ok(d) => d,
-        Err(e) => {
-            eprintln!("skipping the model figures: {e} (source scripts/setup/perception.sh)");
-            return;
-        }
+        Err(e) => panic!("the model figures need the test model and ONNX Runtime: {e} (source scripts/setup/perception.sh)"),
     };
     c.bench_function("glyph_model_sign_frame", |b| {
         b.iter(|| {
@@ -126,7 +124,7 @@ fn figures(c: &mut Criterion) {
                 o.summary.sim_time_s / wall
             );
         }
-        Err(e) => eprintln!("the pixel-path mission cannot start: {e}"),
+        Err(e) => panic!("the pixel-path mission cannot start: {e}"),
     }
 }
 

@@ -14,7 +14,7 @@
 use crate::config::CameraConfig;
 use crate::faults::Faults;
 use crate::geom::{Segment, Vec2};
-use crate::sensors::{gauss, Camera, ARROW_HALF, ITEM_HALF, ROW_OFFSET};
+use crate::sensors::{Camera, ARROW_HALF, ITEM_HALF, ROW_OFFSET};
 use crate::world::{Object, World};
 use canopy_port::{DetClass, Detection, Pose2D};
 use rand::Rng;
@@ -356,16 +356,37 @@ impl Renderer {
                 }
             }
         }
+        let noise_seed: u64 = rng.gen();
         let r = faults.blur.round() as usize;
         if r > 0 {
             box_blur(&mut out.rgb, &mut self.scratch, w, h, r);
         }
         if faults.image_noise > 0.0 {
-            let s = faults.image_noise * 255.0;
-            for p in out.rgb.iter_mut() {
-                *p = (*p as f64 + s * gauss(rng)).round().clamp(0.0, 255.0) as u8;
-            }
+            add_noise(&mut out.rgb, faults.image_noise * 255.0, noise_seed);
         }
+    }
+}
+
+/// Adds zero-mean noise of standard deviation `sd` (levels) to every byte.
+///
+/// Per byte, one SplitMix64 step from `seed` (one draw of the camera's
+/// generator per frame) gives four 16-bit uniforms whose centred sum is
+/// scaled to unit variance (Irwin–Hall, n = 4: close to Gaussian, tails cut
+/// at ±3.46 σ). A cryptographic generator per byte made one noisy frame
+/// cost about a second in test builds; this is a few integer operations.
+fn add_noise(rgb: &mut [u8], sd: f64, seed: u64) {
+    let mut state = seed;
+    // Sum of four U(0, 1) has mean 2 and variance 1/3.
+    let k = sd * 3f64.sqrt() / 65536.0;
+    for p in rgb.iter_mut() {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        let sum = (z & 0xFFFF) + ((z >> 16) & 0xFFFF) + ((z >> 32) & 0xFFFF) + (z >> 48);
+        let g = (sum as f64 + 2.0) * k - 2.0 * 65536.0 * k;
+        *p = (*p as f64 + g).round().clamp(0.0, 255.0) as u8;
     }
 }
 
@@ -501,5 +522,27 @@ fn texel(world: &World, skin: &Skin, s: f64, r: f64) -> [f64; 3] {
             }
             WHITE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::add_noise;
+
+    #[test]
+    fn image_noise_has_the_asked_spread_and_is_seeded() {
+        let mut a = vec![128u8; 300_000];
+        add_noise(&mut a, 10.0, 42);
+        let n = a.len() as f64;
+        let mean = a.iter().map(|&v| v as f64).sum::<f64>() / n;
+        let var = a.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / n;
+        assert!((mean - 128.0).abs() < 0.1, "mean {mean}");
+        // Rounding to levels adds 1/12 to the variance.
+        assert!((var.sqrt() - 10.0).abs() < 0.2, "sd {}", var.sqrt());
+        let mut b = vec![128u8; 300_000];
+        add_noise(&mut b, 10.0, 42);
+        assert_eq!(a, b);
+        add_noise(&mut b, 10.0, 43);
+        assert_ne!(a, b);
     }
 }

@@ -435,6 +435,22 @@ impl Sim {
         self.pixels.is_some()
     }
 
+    /// Whether the latest sign-camera (`object` false) or object-camera
+    /// frame is captured but not yet rendered: on the pixel path a frame is
+    /// rendered when a leaf reads it, so an observer (the trace's robot
+    /// state) must not read it and make the simulator render frames nobody
+    /// looks at. Always false on the synthetic path.
+    pub fn frame_pending(&self, object: bool) -> bool {
+        self.pixels.as_ref().is_some_and(|px| {
+            let (cap, out) = if object {
+                (&px.objects, &px.object_out)
+            } else {
+                (&px.signs, &px.sign_out)
+            };
+            cap.is_some() && out.get().is_none()
+        })
+    }
+
     /// Renders camera `cfg` at the robot's true pose (with depth when
     /// `with_depth`), image faults included; the simulator's own streams
     /// are untouched.

@@ -13,7 +13,8 @@
 //! to claim the base). `odom` is the robot's belief (absent before the
 //! first odometry message), `truth` the simulator's ground truth,
 //! `collisions` the count so far, `det` the detections in each sensor's
-//! latest frame, `carried` the items in the basket (the order file's item
+//! latest frame (on the pixel path only frames a leaf has read: the others
+//! are never rendered, and their key is left out), `carried` the items in the basket (the order file's item
 //! order), `taken` the world's object ids no longer on a shelf. Numbers are
 //! rounded to 0.1 mm / 0.1 mrad so lines stay short; they are still a pure
 //! function of the run, so traces stay byte-identical.
@@ -58,14 +59,27 @@ fn state(env: &SimEnv, info: &TickInfo<'_>) -> Value {
     m.insert("cmd_by".into(), json!(info.commander(BASE)));
     m.insert("collisions".into(), json!(truth.collisions));
     m.insert("contact".into(), json!(truth.in_contact));
-    m.insert(
-        "det".into(),
-        json!({
-            "tags": count(sim.tags().map(|f| f.data.len())),
-            "signs": count(sim.sign_detections().map(|f| f.data.len())),
-            "objects": count(sim.object_detections().map(|f| f.data.len())),
-        }),
+    let mut det = serde_json::Map::new();
+    det.insert(
+        "tags".into(),
+        json!(count(sim.tags().map(|f| f.data.len()))),
     );
+    // On the pixel path a frame no leaf has read is not rendered for the
+    // trace (rendering every frame would cost the whole pixel path); its
+    // count is left out.
+    if !sim.frame_pending(false) {
+        det.insert(
+            "signs".into(),
+            json!(count(sim.sign_detections().map(|f| f.data.len()))),
+        );
+    }
+    if !sim.frame_pending(true) {
+        det.insert(
+            "objects".into(),
+            json!(count(sim.object_detections().map(|f| f.data.len()))),
+        );
+    }
+    m.insert("det".into(), Value::Object(det));
     m.insert("carried".into(), json!(truth.carried));
     let left = sim.objects();
     if left.len() < sim.world().objects.len() {
