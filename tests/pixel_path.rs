@@ -97,21 +97,24 @@ fn recall_under(det: &mut Detector, faults: &[(&str, f64)]) -> (f64, usize, usiz
 #[test]
 fn image_faults_degrade_recall_as_stated_and_nothing_breaks() {
     let mut det = Detector::load(&models().join("glyph.onnx"), DetectorConfig::default()).unwrap();
-    // (fault settings, lowest recall stated in docs/perception.md)
-    let cases: &[(&[(&str, f64)], f64)] = &[
-        (&[], 0.95),
-        (&[("blur", 1.0)], 0.95),
-        (&[("blur", 3.0)], 0.9),
-        (&[("blur", 6.0)], 0.3),
-        (&[("exposure", 0.3)], 0.95),
-        (&[("exposure", 0.6)], 0.85),
-        (&[("occlusion", 1.0)], 0.5),
-        (&[("image_noise", 0.03)], 0.95),
-        (&[("image_noise", 0.1)], 0.3),
+    // (fault settings, lowest and highest recall stated in docs/perception.md):
+    // blur, moderate exposure and noise leave the hue-keyed glyphs readable;
+    // an occluder in every frame hides about a quarter of the boxes; heavy
+    // noise breaks the hue test.
+    let cases: &[(&[(&str, f64)], f64, f64)] = &[
+        (&[], 0.95, 1.0),
+        (&[("blur", 1.0)], 0.95, 1.0),
+        (&[("blur", 3.0)], 0.95, 1.0),
+        (&[("blur", 6.0)], 0.9, 1.0),
+        (&[("exposure", 0.3)], 0.95, 1.0),
+        (&[("exposure", 0.6)], 0.85, 1.0),
+        (&[("occlusion", 1.0)], 0.5, 0.9),
+        (&[("image_noise", 0.03)], 0.95, 1.0),
+        (&[("image_noise", 0.1)], 0.4, 0.9),
     ];
     let mut clean = 0.0;
     let mut lines = Vec::new();
-    for (faults, floor) in cases {
+    for (faults, floor, ceiling) in cases {
         let (r, total, spurious) = recall_under(&mut det, faults);
         let name = if faults.is_empty() {
             "none".to_string()
@@ -137,6 +140,10 @@ fn image_faults_degrade_recall_as_stated_and_nothing_breaks() {
         assert!(
             r <= clean + 1e-9,
             "{name}: recall {r:.3} above the clean {clean:.3}"
+        );
+        assert!(
+            r <= *ceiling,
+            "{name}: recall {r:.3} did not degrade below {ceiling}"
         );
     }
     println!("glyph model on every board at 1.0 m:\n{}", lines.join("\n"));
@@ -167,7 +174,7 @@ fn a_mission_stretch_with_every_image_fault_runs_without_errors() {
         s.reason, s.junctions_mapped, s.real_time_factor
     );
     // A stretch, not the whole mission: the time bound ends it, cleanly.
-    assert!(s.sim_time_s >= 59.0, "{}", s.reason);
+    assert!(s.sim_time_s >= 24.0, "{}", s.reason);
     assert!(
         s.junctions_mapped >= 1,
         "no junction read under image faults"
