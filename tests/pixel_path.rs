@@ -94,6 +94,9 @@ fn recall_under(det: &mut Detector, faults: &[(&str, f64)]) -> (f64, usize, usiz
     (m as f64 / t.max(1) as f64, t, sp)
 }
 
+/// Fault settings, lowest and highest recall.
+type Case = (&'static [(&'static str, f64)], f64, f64);
+
 #[test]
 fn image_faults_degrade_recall_as_stated_and_nothing_breaks() {
     let mut det = Detector::load(&models().join("glyph.onnx"), DetectorConfig::default()).unwrap();
@@ -101,7 +104,7 @@ fn image_faults_degrade_recall_as_stated_and_nothing_breaks() {
     // blur, moderate exposure and noise leave the hue-keyed glyphs readable;
     // an occluder in every frame hides about a quarter of the boxes; heavy
     // noise breaks the hue test.
-    let cases: &[(&[(&str, f64)], f64, f64)] = &[
+    let cases: &[Case] = &[
         (&[], 0.95, 1.0),
         (&[("blur", 1.0)], 0.95, 1.0),
         (&[("blur", 3.0)], 0.95, 1.0),

@@ -307,7 +307,7 @@ pub fn check_thresholds(conf: f32, iou: f64, slop: f64) -> Result<(), String> {
     if !(iou.is_finite() && (0.0..=1.0).contains(&iou)) {
         return Err(format!("--iou must be in 0..1, got {iou}"));
     }
-    if !(slop.is_finite() && slop >= 0.0 && slop <= 5.0) {
+    if !(slop.is_finite() && (0.0..=5.0).contains(&slop)) {
         return Err(format!("--slop must be in 0..5 s, got {slop}"));
     }
     Ok(())
