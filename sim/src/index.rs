@@ -101,7 +101,11 @@ impl WorldIndex {
             stores: PointIndex::new(world.stores.iter().map(|s| s.pos)),
             pickup_signs: PointIndex::new(world.pickup_signs.iter().map(|s| s.pos)),
             max_tag_size: world.tags.iter().map(|t| t.size).fold(0.0, f64::max),
-            max_sign_detections: world.boards.iter().map(|b| 2 * b.arrows.len()).sum::<usize>()
+            max_sign_detections: world
+                .boards
+                .iter()
+                .map(|b| 2 * b.arrows.len())
+                .sum::<usize>()
                 + world.stores.len()
                 + world.pickup_signs.len()
                 + 1,

@@ -353,7 +353,9 @@ pub struct WorldFile {
 }
 
 /// The detector of a world's missions.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum DetectorKind {
     /// Boxes synthesised from the geometry (fast).
@@ -365,7 +367,7 @@ pub enum DetectorKind {
 
 /// `perception:` of a world file (docs/world-format.md): the pixel path
 /// as the world's default for `canopy run` (its flags override it).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PerceptionSpec {
     pub detector: DetectorKind,
