@@ -275,6 +275,8 @@ fn a_negative_seed_is_refused_with_a_usable_message() {
     for cmd in [
         vec!["run", "--seed", "-1", "--max-time", "1"],
         vec!["world", "gen", "--rows", "2", "--cols", "2", "--seed", "-1"],
+        vec!["camera", "--seed", "-1"],
+        vec!["ros1", "sim", "--seed", "-1"],
     ] {
         let o = canopy(&cmd);
         assert_eq!(o.status.code(), Some(2), "{cmd:?}");

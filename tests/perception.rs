@@ -74,6 +74,8 @@ fn the_glyph_model_reads_rendered_signboards_at_known_poses() {
     let mut world = builtin_world().unwrap();
     world.stores.clear();
     world.objects.clear();
+    world.pickup_signs.clear();
+    world.reindex();
     let mut ideal = Sim::new(world.clone(), SimConfig::ideal(&world));
     let mut det = detector();
     let (mut matched, mut total, mut errs) = (0, 0, Vec::new());

@@ -59,6 +59,8 @@ fn recall_under(det: &mut Detector, faults: &[(&str, f64)]) -> (f64, usize, usiz
     let mut world = builtin_world().unwrap();
     world.stores.clear();
     world.objects.clear();
+    world.pickup_signs.clear();
+    world.reindex();
     let mut cfg = SimConfig::ideal(&world).with_seed(7);
     for (k, v) in faults {
         cfg.faults.set(k, *v).unwrap();

@@ -253,6 +253,8 @@ fn ros1_detect_publishes_the_original_yolo_topics_from_camera_images() {
     let mut boards_only = world.clone();
     boards_only.stores.clear();
     boards_only.objects.clear();
+    boards_only.pickup_signs.clear();
+    boards_only.reindex();
     let mut sim_a = Sim::new(boards_only.clone(), SimConfig::ideal(&boards_only));
     sim_a.set_pose(board_pose);
     let fa = sim_a.render(&sign_cam, true);

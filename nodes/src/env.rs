@@ -410,9 +410,13 @@ impl<R: Robot> Env<R> {
         }
         env.files = Some(files);
         if let Some(p) = env.out.llm_log() {
-            env.llm_log = LlmLog::create(&p)
-                .map_err(|e| EnvError::File(e.to_string()))?
-                .shared();
+            let mut log = LlmLog::create(&p).map_err(|e| EnvError::File(e.to_string()))?;
+            if let Some(files) = &env.files {
+                log = log
+                    .queued(files)
+                    .map_err(|e| EnvError::File(e.to_string()))?;
+            }
+            env.llm_log = log.shared();
         }
         Ok((env, Owner { _private: () }))
     }

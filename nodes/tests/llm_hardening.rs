@@ -84,6 +84,27 @@ fn the_file_log_keeps_every_record_while_memory_stays_bounded() {
     assert_eq!(text.lines().count(), 500);
 }
 
+#[test]
+fn a_queued_log_writes_every_record_in_order_through_the_writer_thread() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("llm_log.jsonl");
+    let queue = canopy_nodes::files::FileQueue::start().unwrap();
+    let mut log = LlmLog::create(&path).unwrap().queued(&queue).unwrap();
+    assert_eq!(log.path(), Some(path.as_path()));
+    for i in 0..50 {
+        log.append(record(i));
+    }
+    queue.flush();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let times: Vec<f64> = text
+        .lines()
+        .map(|l| serde_json::from_str::<LlmLogRecord>(l).unwrap().time_s)
+        .collect();
+    assert_eq!(times, (0..50).map(|i| i as f64).collect::<Vec<_>>());
+    assert!(log.write_error().is_none());
+    assert!(queue.take_errors().is_empty());
+}
+
 fn wait(client: &LlmClient, t: &canopy_nodes::llm::Ticket) -> canopy_nodes::llm::Exchange {
     let start = Instant::now();
     loop {

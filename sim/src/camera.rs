@@ -312,6 +312,24 @@ impl Renderer {
                 skin: Skin::Shelf,
             });
         }
+        // The pickup zone's signs, drawn like a store's sign panel with the
+        // pickup icon (the synthetic detector reports them as `pickup`).
+        for ps in &world.pickup_signs {
+            let out_n = Vec2::from_angle(ps.facing);
+            if !visible(ps.pos, ps.width) || out_n.dot(cam.pos.minus(ps.pos)) <= 0.0 {
+                continue;
+            }
+            self.bills.push(Billboard {
+                c: ps.pos.plus(out_n.scale(0.005)),
+                axis: Vec2::new(out_n.y, -out_n.x),
+                half_w: ps.width * 0.5,
+                z0: ps.z - ps.height * 0.5,
+                z1: ps.z + ps.height * 0.5,
+                skin: Skin::Panel {
+                    class: DetClass::Pickup,
+                },
+            });
+        }
         for ob in objects {
             if !visible(ob.pos, ITEM_HALF.0) {
                 continue;

@@ -206,9 +206,15 @@ pub struct Sim {
     job: Option<GraspJob>,
     orders: VecDeque<String>,
     near: Vec<Segment>,
-    /// The shelf objects left ([`Sim::objects`]) by position, rebuilt when
-    /// one is taken.
+    /// The world's shelf objects by position, keyed by their place in the
+    /// world's list; never rebuilt (a grasp must not allocate), so taken
+    /// objects are filtered through `object_slot`.
     object_index: PointIndex,
+    /// For each of the world's objects, its place in [`Sim::objects`] now
+    /// (`None` once taken).
+    object_slot: Vec<Option<usize>>,
+    /// For each object left, its place in the world's list.
+    object_ids: Vec<usize>,
     /// Index query results (reused: no allocation per frame).
     scratch: Vec<usize>,
     /// Blocks and thin walls near the footprint, for the collision check.
@@ -322,6 +328,8 @@ impl Sim {
         let start = world.start;
         let objects = world.objects.clone();
         let object_index = PointIndex::new(objects.iter().map(|o| o.pos));
+        let object_slot = (0..objects.len()).map(Some).collect();
+        let object_ids = (0..objects.len()).collect();
         let boards_seen = vec![false; world.boards.len()];
         let mut sim = Sim {
             truth: GroundTruth {
@@ -359,6 +367,8 @@ impl Sim {
             orders: VecDeque::new(),
             near: Vec::with_capacity(world.segments.len()),
             object_index,
+            object_slot,
+            object_ids,
             scratch: Vec::with_capacity(64),
             blocks_near: Vec::with_capacity(16),
             thin_near: Vec::with_capacity(16),
@@ -757,6 +767,16 @@ impl Sim {
                 // Twice the range covers any lens (see detect_tags).
                 self.object_index
                     .near(cam.pos, 2.0 * s.objects.range + 0.1, &mut self.scratch);
+                // World ids to places in `objects`; ascending order is kept
+                // (taking an object keeps the others' order).
+                let slots = &self.object_slot;
+                self.scratch.retain_mut(|k| match slots[*k] {
+                    Some(at) => {
+                        *k = at;
+                        true
+                    }
+                    None => false,
+                });
                 sensors::detect_objects(
                     &self.objects,
                     &self.scratch,
@@ -823,7 +843,13 @@ impl Sim {
         };
         if let (true, Some(i)) = (ok, job.target) {
             let ob = self.objects.remove(i);
-            self.object_index = PointIndex::new(self.objects.iter().map(|o| o.pos));
+            let id = self.object_ids.remove(i);
+            self.object_slot[id] = None;
+            for at in self.object_slot.iter_mut().flatten() {
+                if *at > i {
+                    *at -= 1;
+                }
+            }
             if let Some(ix) = item_index(ob.class) {
                 self.truth.carried[ix] += 1;
             }

@@ -493,8 +493,9 @@ pub struct Store {
 /// wall face inside the pickup zone, as the zone's own marking (the
 /// original world's "pickup_wall"). Derived from the world: every wall face
 /// that bounds the zone carries one every [`PICKUP_SIGN_SPACING_M`]
-/// ([`pickup_signs`]), so a robot stopped at any wall of the zone, facing
-/// it, has one in view.
+/// ([`pickup_signs`]), so a robot driving at any wall of the zone sees one
+/// on its approach. The signs are apart, not a band: a detector finds a
+/// sign by its edges, and panels edge to edge have none between them.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PickupSign {
     /// Centre, just in front of the wall face.
@@ -506,8 +507,9 @@ pub struct PickupSign {
     pub z: f64,
 }
 
-/// The largest gap between pickup signs along a wall of the zone, m.
-pub const PICKUP_SIGN_SPACING_M: f64 = 0.4;
+/// The largest distance between pickup sign centres along a wall of the
+/// zone, m (twice a sign's width: a sign's width of wall between signs).
+pub const PICKUP_SIGN_SPACING_M: f64 = 0.8;
 
 /// The pickup signs of a world with wall surfaces `segments`, free space
 /// `is_free` and pickup zone `zone`: the part of every wall segment inside
@@ -634,11 +636,18 @@ pub struct World {
     /// The pickup zone's signs ([`pickup_signs`]).
     pub pickup_signs: Vec<PickupSign>,
     pub start: Pose2D,
-    /// Spatial indexes of the lists above (built once, when loaded).
+    /// Spatial indexes of the lists above (built once, when loaded; call
+    /// [`World::reindex`] after changing the lists).
     pub index: crate::index::WorldIndex,
 }
 
 impl World {
+    /// Rebuilds [`World::index`] from the lists (after a program changed
+    /// them: queries of a stale index miss or name the wrong things).
+    pub fn reindex(&mut self) {
+        self.index = crate::index::WorldIndex::new(self);
+    }
+
     /// Whether `p` lies in free space (inside the arena, outside every block,
     /// not on a thin wall).
     pub fn is_free(&self, p: Vec2) -> bool {

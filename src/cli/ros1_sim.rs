@@ -58,7 +58,7 @@ pub struct Cmd {
     #[arg(long, value_name = "FILE")]
     pub world: Option<PathBuf>,
     /// Seed of every noise source.
-    #[arg(long, value_name = "N", default_value_t = 1)]
+    #[arg(long, value_name = "N", default_value_t = 1, allow_hyphen_values = true, value_parser = crate::cli::run::parse_seed)]
     pub seed: u64,
     /// Simulated seconds per wall second [default: 1 = real time; with
     /// --lockstep and a controller ticking, no limit].

@@ -4,11 +4,10 @@
 //! A record never holds the API key: the endpoint is written without user
 //! info, and the key only ever lives in a request header.
 
+use crate::files::{FileQueue, JsonlWriter};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, VecDeque};
-use std::fs::{File, OpenOptions};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -364,25 +363,23 @@ impl LlmSummary {
 /// Errors opening or writing the log file.
 #[derive(Debug, thiserror::Error)]
 pub enum LlmLogError {
-    #[error("LLM log `{path}`: {source}")]
-    Io {
-        path: PathBuf,
-        #[source]
-        source: std::io::Error,
-    },
+    #[error("LLM log: {0}")]
+    File(#[from] crate::files::FileError),
 }
 
 /// Records kept in memory by default (the file keeps every one).
 pub const DEFAULT_MEMORY_RECORDS: usize = 256;
 
 /// The LLM log of one run: appends each record to `llm_log.jsonl` (one
-/// `write` per line, so a killed run leaves whole lines) and keeps the
+/// `write` per line, so a killed run leaves whole lines; through the run's
+/// writer thread once [`LlmLog::queued`], so a tick that records an answer
+/// never waits on the disk) and keeps the
 /// summary and the latest records in memory — at most
 /// [`DEFAULT_MEMORY_RECORDS`] (or the capacity given), so a long run's memory
 /// stays flat; the summary counts every record.
 #[derive(Debug)]
 pub struct LlmLog {
-    file: Option<(PathBuf, File)>,
+    file: Option<JsonlWriter>,
     records: VecDeque<LlmLogRecord>,
     capacity: usize,
     /// Records dropped from memory (still in the file, still counted).
@@ -416,18 +413,25 @@ impl LlmLog {
 
     /// A log appending to `path` (created if missing).
     pub fn create(path: &Path) -> Result<LlmLog, LlmLogError> {
-        let file = OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(path)
-            .map_err(|source| LlmLogError::Io {
-                path: path.to_owned(),
-                source,
-            })?;
         Ok(LlmLog {
-            file: Some((path.to_owned(), file)),
+            file: Some(JsonlWriter::open_append(path)?),
             ..LlmLog::default()
         })
+    }
+
+    /// From now on records go to the file through `queue` (in order, whole
+    /// lines; a failed write is reported by the queue, in the run's
+    /// `io_errors`).
+    pub fn queued(mut self, queue: &FileQueue) -> Result<LlmLog, LlmLogError> {
+        if let Some(w) = self.file.take() {
+            self.file = Some(w.queued(queue)?);
+        }
+        Ok(self)
+    }
+
+    /// The file the log appends to, if any.
+    pub fn path(&self) -> Option<&Path> {
+        self.file.as_ref().map(JsonlWriter::path)
     }
 
     /// The same log keeping at most `n` records in memory (at least 1).
@@ -447,18 +451,9 @@ impl LlmLog {
 
     /// Appends one record (and counts it).
     pub fn append(&mut self, record: LlmLogRecord) {
-        if let Some((path, f)) = &mut self.file {
-            match serde_json::to_string(&record) {
-                Ok(mut line) => {
-                    line.push('\n');
-                    if let Err(e) = f.write_all(line.as_bytes()).and_then(|_| f.flush()) {
-                        self.write_error
-                            .get_or_insert_with(|| format!("{}: {e}", path.display()));
-                    }
-                }
-                Err(e) => {
-                    self.write_error.get_or_insert_with(|| e.to_string());
-                }
+        if let Some(w) = &mut self.file {
+            if let Err(e) = w.append(&record) {
+                self.write_error.get_or_insert_with(|| e.to_string());
             }
         }
         self.summary.add(&record);

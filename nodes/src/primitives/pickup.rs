@@ -15,8 +15,13 @@
 //! tall (a sign within about 1.7 m, not the small icon of a junction board)
 //! in `confirm_frames` frames, and fails ("pickup zone not confirmed") when
 //! that has not happened within `confirm_wait`. Counting frames rather than
-//! a run of them keeps the check sure under heavy detection misses. `confirm: false` turns the check off (worlds with
-//! an unmarked zone).
+//! a run of them keeps the check sure under heavy detection misses. A real
+//! detector does not find a sign that fills the whole view (as the zone's
+//! sign does from the stop distance), so sightings during the final
+//! approach count too: frames taken while the wall ahead is on the costmap.
+//! Once a frame at the wall shows no pickup icon, `confirm_frames` such
+//! approach sightings confirm the zone; a wall without the sign has neither.
+//! `confirm: false` turns the check off (worlds with an unmarked zone).
 
 use super::wall_avoid::dist_ahead;
 use super::{claim_base, halt_stop, odom, stop, BaseClaim, Motion, Turn};
@@ -93,6 +98,9 @@ pub struct Pickup {
     last_sign_seq: Option<u64>,
     /// Sign frames since the wall stop with the pickup sign in view.
     sightings: u32,
+    /// Sign frames with the pickup sign in view while the wall ahead was on
+    /// the costmap (the final approach).
+    approach_sightings: u32,
     /// Whether the zone was confirmed at the wall.
     pub confirmed: bool,
     /// Why it failed, when it did.
@@ -119,6 +127,7 @@ impl Pickup {
             last_pose: None,
             last_sign_seq: None,
             sightings: 0,
+            approach_sightings: 0,
             confirmed: false,
             failure: None,
         }
@@ -131,21 +140,25 @@ impl Pickup {
         self.last_pose = None;
         self.last_sign_seq = None;
         self.sightings = 0;
+        self.approach_sightings = 0;
         self.confirmed = false;
         self.failure = None;
     }
 
-    /// Counts the latest sign frame (once each, taken at the wall).
-    fn watch_sign<R: Robot>(&mut self, env: &Env<R>, since: f64) {
+    /// Whether the latest sign frame (taken at or after `since`, each once)
+    /// shows the pickup sign; `None` when there is no new frame.
+    fn watch_sign<R: Robot>(&mut self, env: &Env<R>, since: f64) -> Option<bool> {
         let p = self.params;
-        if let Some(f) = env.robot.sign_detections() {
-            if self.last_sign_seq != Some(f.seq) && f.stamp >= since {
-                self.last_sign_seq = Some(f.seq);
-                if shows_pickup_sign(&f.data, p.confirm_min_px, p.min_confidence) {
-                    self.sightings += 1;
-                }
-            }
+        let f = env.robot.sign_detections()?;
+        if self.last_sign_seq == Some(f.seq) || f.stamp < since {
+            return None;
         }
+        self.last_sign_seq = Some(f.seq);
+        Some(shows_pickup_sign(
+            &f.data,
+            p.confirm_min_px,
+            p.min_confidence,
+        ))
     }
 
     /// After the wall stop (or the confirmation): turn, or settle.
@@ -198,6 +211,9 @@ impl Pickup {
                     p.lateral_width,
                     p.obstacle_threshold,
                 );
+                if p.confirm && d.is_some() && self.watch_sign(env, self.started_at) == Some(true) {
+                    self.approach_sightings += 1;
+                }
                 if d.is_some_and(|d| d <= p.stop_distance) {
                     stop(env, base);
                     self.phase = if p.confirm {
@@ -224,8 +240,14 @@ impl Pickup {
             }
             Phase::Confirming { since } => {
                 stop(env, base);
-                self.watch_sign(env, since);
-                if self.sightings >= p.confirm_frames.max(1) {
+                let need = p.confirm_frames.max(1);
+                match self.watch_sign(env, since) {
+                    Some(true) => self.sightings += 1,
+                    // Too close to read: the approach's sightings decide.
+                    Some(false) if self.approach_sightings >= need => self.sightings = need,
+                    _ => {}
+                }
+                if self.sightings >= need {
                     self.confirmed = true;
                     self.phase = self.after_stop(now);
                     return Status::Running;
