@@ -8,7 +8,7 @@ use crate::files::{FileQueue, JsonlWriter};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::collections::{BTreeMap, VecDeque};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 /// Why an exchange did not give a usable answer.
