@@ -108,7 +108,8 @@ fn mall_round_trips_through_yaml() {
 }
 
 /// The pickup zone is marked by its own signs: on every wall face that
-/// bounds it, facing into it, at most 0.4 m apart; none outside it.
+/// bounds it, facing into it, centres at most 0.8 m apart (separate panels);
+/// none outside it.
 #[test]
 fn the_pickup_zone_carries_pickup_signs() {
     let w = mall();
@@ -120,11 +121,12 @@ fn the_pickup_zone_carries_pickup_signs() {
             .plus(canopy_sim::geom::Vec2::from_angle(s.facing).scale(0.1));
         assert!(w.is_free(front) && w.pickup.contains(front), "{s:?}");
     }
-    // The far (north) wall y = 3.5 from x = -2.75 to 2.75: 14 signs.
+    // The far (north) wall y = 3.5 from x = -2.75 to 2.75: 5.5 m / 0.8 m,
+    // 7 signs.
     let north = w
         .pickup_signs
         .iter()
         .filter(|s| (s.pos.y - 3.48).abs() < 1e-9)
         .count();
-    assert_eq!(north, 14);
+    assert_eq!(north, 7);
 }

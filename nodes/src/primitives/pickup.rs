@@ -19,8 +19,9 @@
 //! detector does not find a sign that fills the whole view (as the zone's
 //! sign does from the stop distance), so sightings during the final
 //! approach count too: frames taken while the wall ahead is on the costmap.
-//! Once a frame at the wall shows no pickup icon, `confirm_frames` such
-//! approach sightings confirm the zone; a wall without the sign has neither.
+//! Once a frame at the wall shows no pickup icon (or `confirm_wait` passes
+//! with no frame that shows one), `confirm_frames` such approach sightings
+//! confirm the zone; a wall without the sign has neither.
 //! `confirm: false` turns the check off (worlds with an unmarked zone).
 
 use super::wall_avoid::dist_ahead;
@@ -253,6 +254,13 @@ impl Pickup {
                     return Status::Running;
                 }
                 if now - since > p.confirm_wait {
+                    // Nothing readable at the wall (no frame, or none with
+                    // the sign): the approach's sightings decide.
+                    if self.approach_sightings >= need {
+                        self.confirmed = true;
+                        self.phase = self.after_stop(now);
+                        return Status::Running;
+                    }
                     return self
                         .fail("pickup zone not confirmed: no pickup sign in view at the wall");
                 }
