@@ -213,8 +213,6 @@ pub struct Sim {
     /// For each of the world's objects, its place in [`Sim::objects`] now
     /// (`None` once taken).
     object_slot: Vec<Option<usize>>,
-    /// For each object left, its place in the world's list.
-    object_ids: Vec<usize>,
     /// Index query results (reused: no allocation per frame).
     scratch: Vec<usize>,
     /// Blocks and thin walls near the footprint, for the collision check.
@@ -329,7 +327,6 @@ impl Sim {
         let objects = world.objects.clone();
         let object_index = PointIndex::new(objects.iter().map(|o| o.pos));
         let object_slot = (0..objects.len()).map(Some).collect();
-        let object_ids = (0..objects.len()).collect();
         let boards_seen = vec![false; world.boards.len()];
         let mut sim = Sim {
             truth: GroundTruth {
@@ -368,7 +365,6 @@ impl Sim {
             near: Vec::with_capacity(world.segments.len()),
             object_index,
             object_slot,
-            object_ids,
             scratch: Vec::with_capacity(64),
             blocks_near: Vec::with_capacity(16),
             thin_near: Vec::with_capacity(16),
@@ -843,11 +839,11 @@ impl Sim {
         };
         if let (true, Some(i)) = (ok, job.target) {
             let ob = self.objects.remove(i);
-            let id = self.object_ids.remove(i);
-            self.object_slot[id] = None;
-            for at in self.object_slot.iter_mut().flatten() {
-                if *at > i {
-                    *at -= 1;
+            for slot in &mut self.object_slot {
+                match *slot {
+                    Some(at) if at == i => *slot = None,
+                    Some(at) if at > i => *slot = Some(at - 1),
+                    _ => {}
                 }
             }
             if let Some(ix) = item_index(ob.class) {
