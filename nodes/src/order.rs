@@ -224,7 +224,7 @@ pub enum OrderError {
     },
 }
 
-fn unknown_note(u: &[String]) -> String {
+pub(crate) fn unknown_note(u: &[String]) -> String {
     if u.is_empty() {
         String::new()
     } else {
@@ -557,234 +557,321 @@ pub fn parse_order_text(text: &str) -> Result<ParsedOrder, OrderError> {
 /// when nothing is named) and the [`OrderAnalysis`].
 pub fn analyse_order_text(text: &str) -> ParsedOrder {
     let tokens = tokenize(text);
-    let mut sums = [0u64; 4];
-    let mut unknown = Vec::new();
-    let mut ignored = Vec::new();
-    let mut dangling = Vec::new();
-    let mut corrected = Vec::new();
-    let mut clauses = vec![Clause::default()];
-    // The pending quantity and the token it was written as.
-    let mut pending: Option<(u64, String)> = None;
-    // A negation ("not", "don't", "without") waiting for the item it negates.
-    let mut negation: Option<String> = None;
-    // The latest coffee mention, for a qualifier that refers back to it
-    // ("two coffees, hot ones", "one iced"): (clause, position in the
-    // clause, count, whether it was qualified).
-    let mut last_coffee: Option<(usize, usize, u64, bool)> = None;
-    let mut i = 0;
-    while i < tokens.len() {
-        let w = tokens[i].as_str();
-        let clause = clauses.len() - 1;
-        if is_negation(w) {
-            clauses[clause].negated = true;
+    let mut scan = Scan::new(&tokens);
+    while scan.i < tokens.len() {
+        scan.step();
+    }
+    scan.finish()
+}
+
+/// One left-to-right pass over an order's tokens: the cursor, the running
+/// counts and everything the analysis reports.
+struct Scan<'t> {
+    tokens: &'t [String],
+    /// The cursor: the next token to read.
+    i: usize,
+    sums: [u64; 4],
+    unknown: Vec<String>,
+    ignored: Vec<String>,
+    dangling: Vec<String>,
+    corrected: Vec<Correction>,
+    clauses: Vec<Clause>,
+    /// The pending quantity and the token it was written as.
+    pending: Option<(u64, String)>,
+    /// A negation ("not", "don't", "without") waiting for the item it negates.
+    negation: Option<String>,
+    /// The latest coffee mention, for a qualifier that refers back to it
+    /// ("two coffees, hot ones", "one iced"): (clause, position in the
+    /// clause, count, whether it was qualified).
+    last_coffee: Option<(usize, usize, u64, bool)>,
+}
+
+impl<'t> Scan<'t> {
+    fn new(tokens: &'t [String]) -> Self {
+        Scan {
+            tokens,
+            i: 0,
+            sums: [0; 4],
+            unknown: Vec::new(),
+            ignored: Vec::new(),
+            dangling: Vec::new(),
+            corrected: Vec::new(),
+            clauses: vec![Clause::default()],
+            pending: None,
+            negation: None,
+            last_coffee: None,
         }
-        let found = match item_at(&tokens, i) {
+    }
+
+    /// Reads the token at the cursor (and whatever it spans) and moves on.
+    fn step(&mut self) {
+        let tokens = self.tokens;
+        let w = tokens[self.i].as_str();
+        let clause = self.clauses.len() - 1;
+        if is_negation(w) {
+            self.clauses[clause].negated = true;
+        }
+        if self.item(w, clause) {
+            return;
+        }
+        if is_negation(w) && number_word(w).is_none() {
+            // Understood once it reaches an item; a separator first makes
+            // the clause unclear.
+            self.negation.get_or_insert_with(|| w.to_owned());
+            self.i += 1;
+            return;
+        }
+        if let Some(q) = coffee_qualifier(w) {
+            if self.qualifier(w, q, clause) {
+                return;
+            }
+        }
+        if w == "half"
+            && tokens.get(self.i + 1).is_some_and(|t| t == "a")
+            && tokens.get(self.i + 2).is_some_and(|t| t == "dozen")
+        {
+            self.set_pending(6, "half a dozen".into(), clause);
+            self.i += 3;
+            return;
+        }
+        if w.chars().all(|c| c.is_ascii_digit()) {
+            // Saturate absurd digit strings; the clamp reports them.
+            self.set_pending(w.parse::<u64>().unwrap_or(u64::MAX), w.to_owned(), clause);
+        } else if let Some(n) = number_word(w) {
+            self.spelled_count(w, n, clause);
+        } else if is_separator(w) {
+            self.separator(clause);
+        } else if is_unit_or_adjective(w) {
+            // Keeps the pending quantity: "two cups of iced coffee".
+        } else if is_filler(w) {
+            // No content; a pending quantity survives ("two please burgers").
+        } else if self.pending.take().is_some() {
+            self.clauses[clause].unclear = true;
+            self.unknown.push(w.to_string());
+        } else {
+            self.clauses[clause].unclear = true;
+            self.ignored.push(w.to_string());
+        }
+        self.i += 1;
+    }
+
+    /// An item mention (or a typo of one) at the cursor: counts it with the
+    /// pending quantity or a count written after it. False when there is none.
+    fn item(&mut self, w: &str, clause: usize) -> bool {
+        let tokens = self.tokens;
+        let i = self.i;
+        let found = match item_at(tokens, i) {
             Some((what, span)) => Some((what, span)),
             None => typo_item(w).map(|(what, word)| {
-                corrected.push(Correction {
+                self.corrected.push(Correction {
                     written: w.to_owned(),
                     read_as: word.to_owned(),
                 });
                 (what, 1)
             }),
         };
-        if let Some((what, span)) = found {
-            let (item, qualified) = match what {
-                Ok(item) => (item, item == Item::IcedCoffee),
-                Err(_) => {
-                    // The nearest qualifier within the two words before decides.
-                    let q = (i.saturating_sub(2)..i)
-                        .rev()
-                        .find_map(|k| coffee_qualifier(&tokens[k]));
-                    let item = if q == Some(Coffee::Iced) {
-                        Item::IcedCoffee
-                    } else {
-                        Item::HotCoffee
-                    };
-                    (item, q.is_some())
-                }
-            };
-            let idx = item_index(item);
-            i += span;
-            let (count, bare) = match pending.take() {
-                Some((n, written)) => (n, negation.is_some() && is_article(&written)),
-                // A count written after the item ("hamburger: 3", "meds x2"),
-                // unless it starts the next mention ("burger 2 coffees").
-                None => match postfix_count(&tokens, i) {
-                    Some((n, used)) => {
-                        i += used;
-                        clauses[clause].numbers.push(n);
-                        (n, false)
-                    }
-                    None => (1, true),
-                },
-            };
-            let count = mention(
-                &mut clauses[clause],
-                &mut negation,
-                &mut sums,
-                idx,
-                count,
-                bare,
-            );
-            last_coffee = matches!(item, Item::HotCoffee | Item::IcedCoffee)
-                .then(|| (clause, clauses[clause].items.len() - 1, count, qualified));
-            continue;
-        }
-        if is_negation(w) && number_word(w).is_none() {
-            // Understood once it reaches an item; a separator first makes
-            // the clause unclear.
-            negation.get_or_insert_with(|| w.to_owned());
-            i += 1;
-            continue;
-        }
-        if let Some(q) = coffee_qualifier(w) {
-            let pronoun = matches!(tokens.get(i + 1).map(String::as_str), Some("one" | "ones"));
-            let after = i + 1 + usize::from(pronoun);
-            let item_follows = !pronoun
-                && (i + 1..(i + 3).min(tokens.len())).any(|j| item_at(&tokens, j).is_some());
-            let ends = after >= tokens.len() || is_separator(&tokens[after]);
-            let refers = !item_follows && (pronoun || ends);
-            let new_mention = pending.is_some() && coffee_seen(&clauses);
-            let requalify = pending.is_none() && last_coffee.is_some();
-            if refers && (new_mention || requalify) {
-                let kind = if q == Coffee::Iced {
+        let Some((what, span)) = found else {
+            return false;
+        };
+        let (item, qualified) = match what {
+            Ok(item) => (item, item == Item::IcedCoffee),
+            Err(_) => {
+                // The nearest qualifier within the two words before decides.
+                let q = (i.saturating_sub(2)..i)
+                    .rev()
+                    .find_map(|k| coffee_qualifier(&tokens[k]));
+                let item = if q == Some(Coffee::Iced) {
                     Item::IcedCoffee
                 } else {
                     Item::HotCoffee
                 };
-                match pending.take() {
-                    // "one iced", "two hot ones", "a hot one": a new coffee mention.
-                    Some((n, written)) => {
-                        let bare = negation.is_some() && is_article(&written);
-                        let idx = item_index(kind);
-                        let count =
-                            mention(&mut clauses[clause], &mut negation, &mut sums, idx, n, bare);
-                        last_coffee = Some((clause, clauses[clause].items.len() - 1, count, true));
-                    }
-                    // "two coffees, hot ones": says which coffee the last one was.
-                    None => {
-                        let idx = item_index(kind);
-                        match last_coffee {
-                            Some((c, pos, n, qualified))
-                                if !qualified || clauses[c].items[pos] == idx =>
-                            {
-                                let old = clauses[c].items[pos];
-                                if old != idx {
-                                    sums[old] = sums[old].saturating_sub(n);
-                                    sums[idx] = sums[idx].saturating_add(n);
-                                    clauses[c].items[pos] = idx;
-                                }
-                                last_coffee = Some((c, pos, n, true));
-                            }
-                            // "two iced coffees, hot ones": which is it?
-                            _ => {
-                                clauses[clause].unclear = true;
-                                ignored.push(w.to_owned());
-                            }
-                        }
-                    }
-                }
-                i = after;
-                continue;
+                (item, q.is_some())
             }
-        }
-        let mut set_pending = |n: u64, written: String, clauses: &mut Vec<Clause>| {
-            if let Some((_, old)) = pending.replace((n, written)) {
-                dangling.push(old);
-                clauses[clause].unclear = true;
-            }
-            clauses[clause].numbers.push(n);
         };
-        if w == "half"
-            && tokens.get(i + 1).is_some_and(|t| t == "a")
-            && tokens.get(i + 2).is_some_and(|t| t == "dozen")
-        {
-            set_pending(6, "half a dozen".into(), &mut clauses);
-            i += 3;
-            continue;
+        let idx = item_index(item);
+        self.i += span;
+        let (count, bare) = match self.pending.take() {
+            Some((n, written)) => (n, self.negation.is_some() && is_article(&written)),
+            // A count written after the item ("hamburger: 3", "meds x2"),
+            // unless it starts the next mention ("burger 2 coffees").
+            None => match postfix_count(tokens, self.i) {
+                Some((n, used)) => {
+                    self.i += used;
+                    self.clauses[clause].numbers.push(n);
+                    (n, false)
+                }
+                None => (1, true),
+            },
+        };
+        let count = self.mention(clause, idx, count, bare);
+        self.last_coffee = matches!(item, Item::HotCoffee | Item::IcedCoffee).then(|| {
+            (
+                clause,
+                self.clauses[clause].items.len() - 1,
+                count,
+                qualified,
+            )
+        });
+        true
+    }
+
+    /// A coffee qualifier (`q`, written `w`) that refers to a coffee instead
+    /// of preceding one: a new mention ("one iced", "two hot ones") or which
+    /// coffee the last one was ("two coffees, hot ones"). False when the
+    /// word is no such reference.
+    fn qualifier(&mut self, w: &str, q: Coffee, clause: usize) -> bool {
+        let tokens = self.tokens;
+        let i = self.i;
+        let pronoun = matches!(tokens.get(i + 1).map(String::as_str), Some("one" | "ones"));
+        let after = i + 1 + usize::from(pronoun);
+        let item_follows =
+            !pronoun && (i + 1..(i + 3).min(tokens.len())).any(|j| item_at(tokens, j).is_some());
+        let ends = after >= tokens.len() || is_separator(&tokens[after]);
+        let refers = !item_follows && (pronoun || ends);
+        let new_mention = self.pending.is_some() && coffee_seen(&self.clauses);
+        let requalify = self.pending.is_none() && self.last_coffee.is_some();
+        if !(refers && (new_mention || requalify)) {
+            return false;
         }
-        if w.chars().all(|c| c.is_ascii_digit()) {
-            // Saturate absurd digit strings; the clamp reports them.
-            set_pending(
-                w.parse::<u64>().unwrap_or(u64::MAX),
-                w.to_owned(),
-                &mut clauses,
-            );
-        } else if let Some(n) = number_word(w) {
-            // `twenty one`: a tens word followed by a unit word.
-            let unit = tokens
-                .get(i + 1)
-                .and_then(|t| number_word(t))
-                .filter(|&u| (1..=9).contains(&u));
-            match (tens_word(w), unit) {
-                (Some(t), Some(u)) if t < 100 => {
-                    set_pending(t + u, format!("{w} {}", tokens[i + 1]), &mut clauses);
-                    i += 1;
-                }
-                _ => {
-                    // `a couple of`, `a pair of`, `a dozen`: the article does not add.
-                    let multiplier_follows = matches!(
-                        tokens.get(i + 1).map(String::as_str),
-                        Some("couple" | "pair" | "dozen")
-                    );
-                    if !(multiplier_follows && matches!(w, "a" | "an")) {
-                        set_pending(n, w.to_owned(), &mut clauses);
-                    }
-                }
-            }
-        } else if is_separator(w) {
-            if let Some((_, old)) = pending.take() {
-                dangling.push(old);
-                clauses[clause].unclear = true;
-            }
-            if let Some(neg) = negation.take() {
-                clauses[clause].unclear = true;
-                ignored.push(neg);
-            }
-            clauses.push(Clause::default());
-        } else if is_unit_or_adjective(w) {
-            // Keeps the pending quantity: "two cups of iced coffee".
-        } else if is_filler(w) {
-            // No content; a pending quantity survives ("two please burgers").
-        } else if pending.take().is_some() {
-            clauses[clause].unclear = true;
-            unknown.push(w.to_string());
+        let idx = item_index(if q == Coffee::Iced {
+            Item::IcedCoffee
         } else {
-            clauses[clause].unclear = true;
-            ignored.push(w.to_string());
+            Item::HotCoffee
+        });
+        match self.pending.take() {
+            // "one iced", "two hot ones", "a hot one": a new coffee mention.
+            Some((n, written)) => {
+                let bare = self.negation.is_some() && is_article(&written);
+                let count = self.mention(clause, idx, n, bare);
+                self.last_coffee =
+                    Some((clause, self.clauses[clause].items.len() - 1, count, true));
+            }
+            // "two coffees, hot ones": says which coffee the last one was.
+            None => match self.last_coffee {
+                Some((c, pos, n, qualified)) if !qualified || self.clauses[c].items[pos] == idx => {
+                    let old = self.clauses[c].items[pos];
+                    if old != idx {
+                        self.sums[old] = self.sums[old].saturating_sub(n);
+                        self.sums[idx] = self.sums[idx].saturating_add(n);
+                        self.clauses[c].items[pos] = idx;
+                    }
+                    self.last_coffee = Some((c, pos, n, true));
+                }
+                // "two iced coffees, hot ones": which is it?
+                _ => {
+                    self.clauses[clause].unclear = true;
+                    self.ignored.push(w.to_owned());
+                }
+            },
         }
-        i += 1;
+        self.i = after;
+        true
     }
-    if let Some((_, old)) = pending.take() {
-        dangling.push(old);
-        if let Some(c) = clauses.last_mut() {
-            c.unclear = true;
+
+    /// A number word `w` (worth `n`) at the cursor.
+    fn spelled_count(&mut self, w: &str, n: u64, clause: usize) {
+        let tokens = self.tokens;
+        // `twenty one`: a tens word followed by a unit word.
+        let unit = tokens
+            .get(self.i + 1)
+            .and_then(|t| number_word(t))
+            .filter(|&u| (1..=9).contains(&u));
+        match (tens_word(w), unit) {
+            (Some(t), Some(u)) if t < 100 => {
+                self.set_pending(t + u, format!("{w} {}", tokens[self.i + 1]), clause);
+                self.i += 1;
+            }
+            _ => {
+                // `a couple of`, `a pair of`, `a dozen`: the article does not add.
+                let multiplier_follows = matches!(
+                    tokens.get(self.i + 1).map(String::as_str),
+                    Some("couple" | "pair" | "dozen")
+                );
+                if !(multiplier_follows && matches!(w, "a" | "an")) {
+                    self.set_pending(n, w.to_owned(), clause);
+                }
+            }
         }
     }
-    if let Some(neg) = negation.take() {
-        ignored.push(neg);
-        if let Some(c) = clauses.last_mut() {
-            c.unclear = true;
+
+    /// A separator ends the clause; a quantity or negation left waiting
+    /// makes it unclear.
+    fn separator(&mut self, clause: usize) {
+        if let Some((_, old)) = self.pending.take() {
+            self.dangling.push(old);
+            self.clauses[clause].unclear = true;
         }
-    }
-    let mut order = Order::default();
-    let mut clamped = Vec::new();
-    for (idx, &item) in Item::ALL.iter().enumerate() {
-        let n = sums[idx];
-        if n > u64::from(MAX_COUNT) {
-            clamped.push(Clamp { item, requested: n });
+        if let Some(neg) = self.negation.take() {
+            self.clauses[clause].unclear = true;
+            self.ignored.push(neg);
         }
-        *order.get_mut(item) = n.min(u64::from(MAX_COUNT)) as u32;
+        self.clauses.push(Clause::default());
     }
-    let analysis = analyse(&clauses, &order, dangling);
-    ParsedOrder {
-        order,
-        unknown,
-        ignored,
-        clamped,
-        corrected,
-        analysis,
+
+    /// A quantity waits for its item; one that replaces another leaves the
+    /// first dangling.
+    fn set_pending(&mut self, n: u64, written: String, clause: usize) {
+        if let Some((_, old)) = self.pending.replace((n, written)) {
+            self.dangling.push(old);
+            self.clauses[clause].unclear = true;
+        }
+        self.clauses[clause].numbers.push(n);
+    }
+
+    /// Records one mention of item `idx` with `count` in `clause`; a pending
+    /// negation makes a bare mention (or one counted by an article) 0 and is
+    /// spent. Returns the count added.
+    fn mention(&mut self, clause: usize, idx: usize, count: u64, bare: bool) -> u64 {
+        let clause = &mut self.clauses[clause];
+        let (count, bare) = match self.negation.take() {
+            // "don't want medicine", "without coffee", "not a burger": none.
+            Some(_) if bare || count == 0 => (0, false),
+            // "not 3 burgers": which number is meant is unclear.
+            Some(_) => {
+                clause.unclear = true;
+                (count, false)
+            }
+            None => (count, bare),
+        };
+        clause.items.push(idx);
+        clause.bare.push(bare);
+        self.sums[idx] = self.sums[idx].saturating_add(count);
+        count
+    }
+
+    /// What is left waiting at the end makes the last clause unclear; the
+    /// sums become the (clamped) order.
+    fn finish(mut self) -> ParsedOrder {
+        if let Some((_, old)) = self.pending.take() {
+            self.dangling.push(old);
+            if let Some(c) = self.clauses.last_mut() {
+                c.unclear = true;
+            }
+        }
+        if let Some(neg) = self.negation.take() {
+            self.ignored.push(neg);
+            if let Some(c) = self.clauses.last_mut() {
+                c.unclear = true;
+            }
+        }
+        let mut order = Order::default();
+        let mut clamped = Vec::new();
+        for (idx, &item) in Item::ALL.iter().enumerate() {
+            let n = self.sums[idx];
+            if n > u64::from(MAX_COUNT) {
+                clamped.push(Clamp { item, requested: n });
+            }
+            *order.get_mut(item) = n.min(u64::from(MAX_COUNT)) as u32;
+        }
+        let analysis = analyse(&self.clauses, &order, self.dangling);
+        ParsedOrder {
+            order,
+            unknown: self.unknown,
+            ignored: self.ignored,
+            clamped,
+            corrected: self.corrected,
+            analysis,
+        }
     }
 }
 
@@ -799,33 +886,6 @@ fn coffee_seen(clauses: &[Clause]) -> bool {
     clauses
         .iter()
         .any(|c| c.items.iter().any(|&x| x == hot || x == iced))
-}
-
-/// Records one mention of item `idx` with `count` in `clause`; a pending
-/// negation makes a bare mention (or one counted by an article) 0 and is
-/// spent. Returns the count added.
-fn mention(
-    clause: &mut Clause,
-    negation: &mut Option<String>,
-    sums: &mut [u64; 4],
-    idx: usize,
-    count: u64,
-    bare: bool,
-) -> u64 {
-    let (count, bare) = match negation.take() {
-        // "don't want medicine", "without coffee", "not a burger": none.
-        Some(_) if bare || count == 0 => (0, false),
-        // "not 3 burgers": which number is meant is unclear.
-        Some(_) => {
-            clause.unclear = true;
-            (count, false)
-        }
-        None => (count, bare),
-    };
-    clause.items.push(idx);
-    clause.bare.push(bare);
-    sums[idx] = sums[idx].saturating_add(count);
-    count
 }
 
 /// Item words a misspelling may stand for (words of five letters or more:
