@@ -240,12 +240,25 @@ pub fn reconcile(model: &Order, rule: &ParsedOrder) -> Reconciled {
     }
 }
 
+/// Why the rule parser's reading gives no order.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RuleNoOrder {
+    /// The text names nothing the rule parser knows (its
+    /// [`OrderError::Empty`](crate::order::OrderError::Empty)).
+    #[error("the order names nothing to collect{}", crate::order::unknown_note(.unknown))]
+    Empty { unknown: Vec<String> },
+    /// The rule parser read counts, but reconciling them with the model's
+    /// answer left every count zero.
+    #[error("the order names nothing")]
+    NothingLeft,
+}
+
 /// No order could be read, by the model or by the rules.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("no order: {rule}{}", .llm.as_ref().map(|f| format!(" (LLM: {f})")).unwrap_or_default())]
 pub struct NoOrder {
     /// Why the rule parser found nothing.
-    pub rule: String,
+    pub rule: RuleNoOrder,
     /// Why the model's answer was not used.
     pub llm: Option<Fault>,
 }
@@ -278,7 +291,7 @@ pub struct PendingOrder {
     client: Option<Arc<LlmClient>>,
     log: SharedLlmLog,
     ticket: Option<Ticket>,
-    rule: Result<Order, String>,
+    rule: Result<Order, RuleNoOrder>,
     parsed: ParsedOrder,
     user: String,
     time_s: f64,
@@ -296,10 +309,9 @@ impl LlmOrderParser {
     pub fn start(&self, text: &str, time_s: f64) -> PendingOrder {
         let parsed = analyse_order_text(text);
         let rule = if parsed.order.is_complete() {
-            Err(crate::order::OrderError::Empty {
+            Err(RuleNoOrder::Empty {
                 unknown: parsed.unknown.clone(),
-            }
-            .to_string())
+            })
         } else {
             Ok(parsed.order)
         };
@@ -370,7 +382,7 @@ impl PendingOrder {
     }
 
     /// The rule parser's answer for this text.
-    pub fn rule_answer(&self) -> &Result<Order, String> {
+    pub fn rule_answer(&self) -> &Result<Order, RuleNoOrder> {
         &self.rule
     }
 
@@ -413,7 +425,7 @@ impl PendingOrder {
                             .rule
                             .clone()
                             .err()
-                            .unwrap_or_else(|| "the order names nothing".into()),
+                            .unwrap_or(RuleNoOrder::NothingLeft),
                         llm: fault.clone(),
                     })
                 } else {
