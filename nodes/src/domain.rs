@@ -62,6 +62,17 @@ pub struct Order {
 }
 
 impl Order {
+    /// An order of `hamburger`, `iced_coffee`, `hot_coffee` and `medicine`
+    /// (the field order, which is [`Item::ALL`]'s).
+    pub const fn new(hamburger: u32, iced_coffee: u32, hot_coffee: u32, medicine: u32) -> Order {
+        Order {
+            hamburger,
+            iced_coffee,
+            hot_coffee,
+            medicine,
+        }
+    }
+
     /// The original's example order.
     pub const EXAMPLE: Order = Order {
         hamburger: 3,

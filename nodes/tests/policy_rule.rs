@@ -1,47 +1,22 @@
 //! The rule policy against hand-worked junction cases.
 //!
-//! Each expected answer below was worked out by hand from the rules in
-//! `policy/rule.rs` (scores, tie-breaks, bearings); the comments show the sums.
+//! The single decisions are a case table, `tests/cases/policy_rule.yaml`
+//! (each expected answer worked out by hand from the rules in
+//! `policy/rule.rs`; its notes show the sums), with every decision in full
+//! in `policy_rule.out.json` (`CANOPY_BLESS=1` rewrites it). Here: the
+//! sequences (re-entry bounds, the watchdog), errors and properties.
+
+mod common;
 
 use canopy_nodes::domain::{Direction, NextAction, Order, Target};
-use canopy_nodes::history::{parse_text_log, EventKind, HistoryClock, HistoryFacts};
+use canopy_nodes::history::{EventKind, HistoryFacts};
 use canopy_nodes::policy::{validate, Decision, DecisionInput, Policy, PolicyError, RulePolicy};
 use canopy_nodes::semantic_map::{JunctionRecord, RobotPose2d, SemanticMap};
 use canopy_port::Pose2D;
-use std::f64::consts::{FRAC_PI_2, PI};
-use std::path::Path;
+use common::{act, authors_events, authors_map, facts_of, junction as j, took, Named};
+use serde::Deserialize;
 
-const MAP: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/tests/fixtures/original/semantic_map.json"
-);
-const HISTORY: &str = concat!(
-    env!("CARGO_MANIFEST_DIR"),
-    "/tests/fixtures/original/historical_robot_trajectory.json"
-);
-
-fn j(name: &str, x: f64, y: f64, yaw: f64, pairs: &[&str]) -> JunctionRecord {
-    let mut p: Vec<String> = pairs.iter().map(|s| s.to_string()).collect();
-    p.sort();
-    JunctionRecord {
-        name: name.into(),
-        poi_pairs: p,
-        created_at_unix: 0.0,
-        robot_pose_2d: RobotPose2d { x, y, z: 0.0, yaw },
-        tag_ids: Vec::new(),
-    }
-}
-
-fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
-}
-
-/// Decides at `here` (the first junction of `all`).
+/// Decides at `here` (the first junction of `all`), validated.
 fn decide_with(
     all: Vec<JunctionRecord>,
     o: Order,
@@ -61,134 +36,195 @@ fn decide_with(
     d
 }
 
-fn decide(all: Vec<JunctionRecord>, o: Order) -> Decision {
-    decide_with(all, o, HistoryFacts::default(), None)
-}
-
 fn rule_of(d: &Decision) -> &str {
     let end = d.reason.find(']').unwrap();
     &d.reason[1..end]
 }
 
-fn act(s: &str) -> NextAction {
-    NextAction::parse_topic(s).unwrap()
+fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
+    Order::new(h, ic, hc, m)
 }
 
-fn facts_of(kinds: Vec<EventKind>) -> HistoryFacts {
-    let clock = HistoryClock::new(0.0);
-    let events: Vec<_> = kinds
-        .into_iter()
-        .enumerate()
-        .map(|(i, k)| clock.event(i as f64, k))
-        .collect();
-    HistoryFacts::from_events(&events)
+// ---------------------------------------------------------------- the table
+
+/// A junction of a case: `[name, x, y, yaw, pairs]`, or placed by distance
+/// and bearing (degrees) from the origin, facing 0.
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum CaseJunction {
+    At(String, f64, f64, f64, Vec<String>),
+    Polar {
+        name: String,
+        polar: [f64; 2],
+        pairs: Vec<String>,
+    },
 }
 
-fn took(junction: &str, a: &str) -> EventKind {
-    EventKind::Decision {
-        junction: junction.into(),
-        action: act(a),
-        policy: "rule".into(),
-        reason: String::new(),
+impl CaseJunction {
+    fn record(&self) -> JunctionRecord {
+        fn pairs(p: &[String]) -> Vec<&str> {
+            p.iter().map(String::as_str).collect()
+        }
+        match self {
+            CaseJunction::At(name, x, y, yaw, p) => j(name, *x, *y, *yaw, &pairs(p)),
+            CaseJunction::Polar {
+                name,
+                polar,
+                pairs: p,
+            } => {
+                let [r, deg] = *polar;
+                let a = deg.to_radians();
+                j(name, r * a.cos(), r * a.sin(), 0.0, &pairs(p))
+            }
+        }
     }
 }
 
-// ---------------------------------------------------------------- enter here
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct Expect {
+    action: Option<String>,
+    code: Option<String>,
+    rule: Option<String>,
+    #[serde(default)]
+    reason_has: Vec<String>,
+    not_direction: Option<Direction>,
+}
 
-#[test]
-fn enters_a_useful_store_at_this_junction() {
-    let d = decide(
-        vec![j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["left --- hamburger_store", "right --- pharmacy"],
-        )],
-        order(2, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("left---hamburger_store"));
-    assert_eq!(d.code, "1|||2");
-    assert_eq!(rule_of(&d), "enter-here");
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Case {
+    name: String,
+    #[serde(default)]
+    #[allow(dead_code)]
+    note: String,
+    #[serde(default)]
+    map: Vec<CaseJunction>,
+    /// A junction of the authors' map instead of `map`.
+    authors: Option<String>,
+    order: [u32; 4],
+    /// `took JUNCTION ACTION` lines.
+    #[serde(default)]
+    history: Vec<String>,
+    #[serde(default)]
+    authors_history: bool,
+    pose: Option<[f64; 3]>,
+    expect: Expect,
+}
+
+impl Named for Case {
+    fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// The authors' log as facts. It logged hundreds of decisions without a
+/// new junction or item (the wandering the progress watchdog now stops):
+/// the cases check the rules beneath the watchdog, so it starts over.
+fn authors_facts() -> HistoryFacts {
+    let mut f = HistoryFacts::from_events(&authors_events());
+    assert!(f.stalled(), "the authors' log ends stalled");
+    f.decisions_at_progress = f.decisions;
+    f
+}
+
+impl Case {
+    fn input(&self) -> DecisionInput {
+        let (junction, map) = match &self.authors {
+            Some(at) => {
+                let map = authors_map();
+                let here = map
+                    .get(at)
+                    .unwrap_or_else(|| panic!("no {at} in the authors' map"));
+                (here.clone(), map)
+            }
+            None => {
+                let all: Vec<JunctionRecord> = self.map.iter().map(CaseJunction::record).collect();
+                (all[0].clone(), SemanticMap { junctions: all })
+            }
+        };
+        let facts = if self.authors_history {
+            authors_facts()
+        } else {
+            facts_of(
+                self.history
+                    .iter()
+                    .map(
+                        |line| match line.split_whitespace().collect::<Vec<_>>()[..] {
+                            ["took", at, a] => took(at, a),
+                            _ => panic!("history line {line:?}: want `took JUNCTION ACTION`"),
+                        },
+                    )
+                    .collect(),
+            )
+        };
+        let [h, ic, hc, m] = self.order;
+        DecisionInput {
+            order: Order::new(h, ic, hc, m),
+            junction,
+            map,
+            facts,
+            pose: self.pose.map(|[x, y, yaw]| Pose2D { x, y, yaw }),
+        }
+    }
+
+    fn check(&self, d: &Decision) -> Result<(), String> {
+        let e = &self.expect;
+        let want = |what: &str, ok: bool| {
+            common::ensure(ok, || {
+                format!("{what}: got {} ({:?}) {}", d.action, d.code, d.reason)
+            })
+        };
+        if let Some(a) = &e.action {
+            want(&format!("action {a}"), d.action == act(a))?;
+        }
+        if let Some(c) = &e.code {
+            want(&format!("code {c}"), &d.code == c)?;
+        }
+        if let Some(r) = &e.rule {
+            want(&format!("rule {r}"), rule_of(d) == r)?;
+        }
+        for part in &e.reason_has {
+            want(
+                &format!("reason with {part:?}"),
+                d.reason.contains(part.as_str()),
+            )?;
+        }
+        if let Some(dir) = e.not_direction {
+            want(
+                &format!("a direction other than {dir}"),
+                d.action.direction != dir,
+            )?;
+        }
+        Ok(())
+    }
 }
 
 #[test]
-fn equal_scores_prefer_the_store_here() {
-    // Cafe here (score 2) and a cafe 1 m away (score 2): tie-break (a).
-    let d = decide(
-        vec![
-            j("junction_1", 0.0, 0.0, 0.0, &["right --- cafe"]),
-            j("junction_2", 1.0, 0.0, 0.0, &["straight --- cafe"]),
-        ],
-        order(0, 1, 1, 0),
-    );
-    assert_eq!(d.action, act("right---cafe"));
-    assert_eq!(d.code, "3|||4");
+fn the_hand_worked_cases() {
+    let cases: Vec<Case> = common::load_cases("policy_rule.yaml");
+    let mut out = serde_json::Map::new();
+    let n = common::run_cases(&cases, |c| {
+        let input = c.input();
+        let d = RulePolicy::default()
+            .decide(&input)
+            .map_err(|e| format!("no decision: {e}"))?;
+        validate(&d.action, &input.junction, &input.order).map_err(|e| format!("{e}"))?;
+        common::ensure(d.code == d.action.code(), || {
+            format!("code {} for {}", d.code, d.action)
+        })?;
+        out.insert(
+            c.name.clone(),
+            serde_json::json!({"action": d.action.to_string(), "code": d.code, "reason": d.reason}),
+        );
+        c.check(&d)
+    });
+    assert_eq!(n, 42, "cases in policy_rule.yaml");
+    let text = serde_json::to_string_pretty(&out).unwrap() + "\n";
+    common::check_expected("policy_rule.out.json", &text);
 }
 
-#[test]
-fn a_higher_score_elsewhere_beats_a_store_here() {
-    // Convenience here: 0.5 × 3 = 1.5; hamburger store ahead: 1 × 3 = 3.
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- convenience_store", "straight --- pharmacy"],
-            ),
-            j("junction_2", 3.0, 0.0, 0.0, &["left --- hamburger_store"]),
-        ],
-        order(3, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("straight---continue"));
-    assert_eq!(rule_of(&d), "head-to-store");
-    assert!(
-        d.reason.contains("(junction_2, left, hamburger_store)"),
-        "{}",
-        d.reason
-    );
-}
-
-#[test]
-fn convenience_store_serves_everything_at_half_weight() {
-    // Only medicine wanted; no pharmacy known: convenience (0.5) is useful.
-    let d = decide(
-        vec![j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["left --- cafe", "right --- convenience_store"],
-        )],
-        order(0, 0, 0, 1),
-    );
-    assert_eq!(d.action, act("right---convenience_store"));
-}
-
-#[test]
-fn a_visited_instance_is_not_entered_again() {
-    let facts = facts_of(vec![took("junction_1", "left---hamburger_store")]);
-    let d = decide_with(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- hamburger_store", "right --- pharmacy"],
-            ),
-            j("junction_2", 0.0, -3.0, 0.0, &["left --- hamburger_store"]),
-        ],
-        order(1, 0, 0, 0),
-        facts,
-        None,
-    );
-    // junction_2 lies at bearing −90° → right.
-    assert_eq!(d.action, act("right---continue"));
-    assert!(d.reason.contains("junction_2"), "{}", d.reason);
-}
+// ------------------------------------------------------------ sequences
 
 /// A visit to (junction_1, left, cafe): entered, `got` items collected,
 /// then the grasp ended with `shelf_done`.
@@ -322,363 +358,7 @@ fn the_progress_watchdog_breaks_a_loop_around_a_block() {
     assert_eq!(rule_of(&d), "head-to-pickup", "{}", d.reason);
 }
 
-// ------------------------------------------------------------- heading rule
-
-/// A four-way junction at the origin facing `yaw`, and one hamburger store at (x, y).
-fn heading_case(yaw: f64, x: f64, y: f64) -> Decision {
-    decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                yaw,
-                &[
-                    "left --- pharmacy",
-                    "right --- pharmacy",
-                    "straight --- pharmacy",
-                ],
-            ),
-            j("junction_2", x, y, 0.0, &["left --- hamburger_store"]),
-        ],
-        order(1, 0, 0, 0),
-    )
-}
-
-#[test]
-fn heading_rule_straight_left_right() {
-    assert_eq!(
-        heading_case(0.0, 3.0, 0.5).action,
-        act("straight---continue")
-    ); // +9.5°
-    assert_eq!(heading_case(0.0, 0.0, 3.0).action, act("left---continue")); // +90°
-    assert_eq!(heading_case(0.0, 0.0, -3.0).action, act("right---continue")); // −90°
-    let (c29, s29) = (29f64.to_radians().cos(), 29f64.to_radians().sin());
-    let (c31, s31) = (31f64.to_radians().cos(), 31f64.to_radians().sin());
-    assert_eq!(
-        heading_case(0.0, 3.0 * c29, 3.0 * s29).action,
-        act("straight---continue")
-    );
-    assert_eq!(
-        heading_case(0.0, 3.0 * c31, 3.0 * s31).action,
-        act("left---continue")
-    );
-    assert_eq!(
-        heading_case(0.0, 3.0 * c31, -3.0 * s31).action,
-        act("right---continue")
-    );
-    assert_eq!(
-        heading_case(0.0, 3.0 * c29, -3.0 * s29).action,
-        act("straight---continue")
-    );
-    let d = heading_case(0.0, 0.0, 3.0);
-    assert_eq!(rule_of(&d), "head-to-store");
-    assert!(d.reason.contains("+90°"), "{}", d.reason);
-}
-
-#[test]
-fn heading_rule_behind_goes_by_the_sign() {
-    assert_eq!(heading_case(0.0, -3.0, 0.1).action, act("left---continue")); // +178°
-    assert_eq!(
-        heading_case(0.0, -3.0, -0.1).action,
-        act("right---continue")
-    ); // −178°
-}
-
-#[test]
-fn heading_rule_is_relative_to_the_heading_and_wraps() {
-    // Facing +y: a target at −x is 90° to the left.
-    assert_eq!(
-        heading_case(FRAC_PI_2, -3.0, 0.0).action,
-        act("left---continue")
-    );
-    // Facing west (yaw 3.0): a target at bearing −3.0 is 0.28 rad (16°) to the left: straight.
-    let (x, y) = (3.0 * (-3.0f64).cos(), 3.0 * (-3.0f64).sin());
-    assert_eq!(heading_case(3.0, x, y).action, act("straight---continue"));
-    // Facing −π (same as π): a target at +y is 90° to the right.
-    assert_eq!(heading_case(-PI, 0.0, 3.0).action, act("right---continue"));
-}
-
-#[test]
-fn the_robot_pose_overrides_the_junction_pose() {
-    let all = vec![
-        j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &[
-                "left --- pharmacy",
-                "right --- pharmacy",
-                "straight --- pharmacy",
-            ],
-        ),
-        j("junction_2", 0.0, 3.0, 0.0, &["left --- hamburger_store"]),
-    ];
-    // The junction faces +x (target left), but the robot actually faces +y.
-    let d = decide_with(
-        all,
-        order(1, 0, 0, 0),
-        HistoryFacts::default(),
-        Some(Pose2D {
-            x: 0.0,
-            y: 0.0,
-            yaw: FRAC_PI_2,
-        }),
-    );
-    assert_eq!(d.action, act("straight---continue"));
-}
-
-#[test]
-fn a_co_located_record_uses_the_world_direction_of_its_branch() {
-    // The same junction mapped facing π: its right branch points to +y
-    // (π − π/2), which is 90° left of a robot facing +x.
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- pharmacy", "right --- pharmacy"],
-            ),
-            j("junction_2", 0.1, 0.0, PI, &["right --- hamburger_store"]),
-        ],
-        order(1, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("left---continue"));
-}
-
-#[test]
-fn tie_break_nearest_junction_then_direction_order() {
-    // Two cafes of equal score: the nearer junction wins.
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- pharmacy", "right --- pharmacy"],
-            ),
-            j("junction_2", 0.0, -5.0, 0.0, &["left --- cafe"]),
-            j("junction_3", 0.0, 2.0, 0.0, &["left --- cafe"]),
-        ],
-        order(0, 1, 0, 0),
-    );
-    assert!(
-        d.reason.contains("(junction_3, left, cafe)"),
-        "{}",
-        d.reason
-    );
-    assert_eq!(d.action, act("left---continue"));
-    // Two cafes at one junction: straight before left before right.
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- pharmacy", "straight --- pharmacy"],
-            ),
-            j(
-                "junction_2",
-                3.0,
-                0.0,
-                0.0,
-                &["left --- cafe", "right --- cafe", "straight --- cafe"],
-            ),
-        ],
-        order(0, 0, 1, 0),
-    );
-    assert!(
-        d.reason.contains("(junction_2, straight, cafe)"),
-        "{}",
-        d.reason
-    );
-    assert_eq!(d.action, act("straight---continue"));
-}
-
-// -------------------------------------------------------------- exploration
-
-#[test]
-fn no_branch_toward_the_target_falls_back_to_an_untried_branch() {
-    // The target is straight ahead but this junction has only left and right.
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- pharmacy", "right --- pharmacy"],
-            ),
-            j("junction_2", 3.0, 0.0, 0.0, &["left --- hamburger_store"]),
-        ],
-        order(1, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("left---continue"));
-    assert_eq!(rule_of(&d), "explore-untried");
-    assert!(d.reason.contains("no straight branch"), "{}", d.reason);
-}
-
-#[test]
-fn untried_branches_straight_then_left_then_right_then_least_recent() {
-    let here = || {
-        vec![j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &[
-                "left --- pharmacy",
-                "right --- cafe",
-                "straight --- pharmacy",
-            ],
-        )]
-    };
-    let hamburgers = order(2, 0, 0, 0); // nothing useful is known
-    let d = decide(here(), hamburgers);
-    assert_eq!(
-        (d.action, rule_of(&d)),
-        (act("straight---continue"), "explore-untried")
-    );
-    let f = facts_of(vec![took("junction_1", "straight---continue")]);
-    assert_eq!(
-        decide_with(here(), hamburgers, f, None).action,
-        act("left---continue")
-    );
-    let f = facts_of(vec![
-        took("junction_1", "straight---continue"),
-        took("junction_1", "left---continue"),
-    ]);
-    assert_eq!(
-        decide_with(here(), hamburgers, f, None).action,
-        act("right---continue")
-    );
-    // All tried: the least recently taken (left, then straight, then right → left).
-    let f = facts_of(vec![
-        took("junction_1", "left---continue"),
-        took("junction_1", "straight---continue"),
-        took("junction_1", "right---continue"),
-    ]);
-    let d = decide_with(here(), hamburgers, f, None);
-    assert_eq!(
-        (d.action, rule_of(&d)),
-        (act("left---continue"), "explore-least-recent")
-    );
-    // Branches tried at other junctions do not count here.
-    let f = facts_of(vec![took("junction_9", "straight---continue")]);
-    assert_eq!(
-        decide_with(here(), hamburgers, f, None).action,
-        act("straight---continue")
-    );
-}
-
-// ---------------------------------------------------------------- pickup
-
-#[test]
-fn pickup_directions_are_avoided_while_shopping() {
-    let d = decide(
-        vec![j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["straight --- pickup", "right --- pharmacy"],
-        )],
-        order(1, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("right---continue"));
-    assert!(
-        d.reason.contains("pickup directions avoided"),
-        "{}",
-        d.reason
-    );
-    // Also when the bearing to the target points down the pickup branch.
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["straight --- pickup", "left --- pharmacy"],
-            ),
-            j("junction_2", 3.0, 0.0, 0.0, &["left --- hamburger_store"]),
-        ],
-        order(1, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("left---continue"));
-    assert!(
-        d.reason.contains("avoided while items remain"),
-        "{}",
-        d.reason
-    );
-}
-
-#[test]
-fn only_pickup_here_while_shopping_passes_through_with_continue() {
-    let d = decide(
-        vec![j("junction_1", 0.0, 0.0, 0.0, &["left --- pickup"])],
-        order(1, 0, 0, 0),
-    );
-    assert_eq!(d.action, act("left---continue"));
-    assert_eq!(d.code, "1|||5");
-    assert_eq!(rule_of(&d), "pickup-only");
-}
-
-#[test]
-fn pickup_once_the_order_is_complete() {
-    let d = decide(
-        vec![j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["right --- pickup", "left --- hamburger_store"],
-        )],
-        Order::default(),
-    );
-    assert_eq!(d.action, act("right---pickup"));
-    assert_eq!(d.code, "3|||5");
-    assert_eq!(rule_of(&d), "pickup-here");
-}
-
-#[test]
-fn complete_order_heads_for_the_nearest_pickup_junction() {
-    let d = decide(
-        vec![
-            j(
-                "junction_1",
-                0.0,
-                0.0,
-                0.0,
-                &["left --- cafe", "right --- pharmacy"],
-            ),
-            j("junction_2", 0.0, 5.0, 0.0, &["left --- pickup"]),
-            j("junction_3", 0.0, -2.0, 0.0, &["straight --- pickup"]),
-        ],
-        Order::default(),
-    );
-    assert_eq!(d.action, act("right---continue"));
-    assert_eq!(rule_of(&d), "head-to-pickup");
-    assert!(d.reason.contains("junction_3"), "{}", d.reason);
-    // No pickup known: explore, never a store.
-    let d = decide(
-        vec![j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["left --- cafe", "straight --- pharmacy"],
-        )],
-        Order::default(),
-    );
-    assert_eq!(d.action, act("straight---continue"));
-    assert_eq!(rule_of(&d), "explore-untried");
-}
+// ---------------------------------------------------------------- errors
 
 #[test]
 fn a_junction_without_pairs_is_an_error() {
@@ -698,109 +378,6 @@ fn a_junction_without_pairs_is_an_error() {
 }
 
 // ------------------------------------------------- the authors' own files
-
-fn authors_map() -> SemanticMap {
-    SemanticMap::load(Path::new(MAP)).unwrap()
-}
-
-fn authors_facts() -> HistoryFacts {
-    let log = parse_text_log(&std::fs::read_to_string(HISTORY).unwrap());
-    let mut f = HistoryFacts::from_events(&log.events);
-    // The authors' robot logged hundreds of decisions without a new
-    // junction or item (the wandering the progress watchdog now stops):
-    // these cases check the rules beneath the watchdog, so it starts over.
-    assert!(f.stalled(), "the authors' log ends stalled");
-    f.decisions_at_progress = f.decisions;
-    f
-}
-
-fn decide_authors(junction: &str, o: Order, facts: HistoryFacts) -> Decision {
-    let map = authors_map();
-    let input = DecisionInput {
-        order: o,
-        junction: map.get(junction).unwrap().clone(),
-        map,
-        facts,
-        pose: None,
-    };
-    RulePolicy::default().decide(&input).unwrap()
-}
-
-#[test]
-fn authors_map_fresh_start_at_junction_1() {
-    // Scores for (3, 2, 3, 1): cafe 5, convenience 4.5, hamburger 3, pharmacy 1.
-    // Cafes at junction_4/7/9/13, none here; nearest to junction_1 is
-    // junction_7 (0.628 m; junction_13 is 0.633 m). Bearing 46.7°, heading
-    // 88.9° → Δ −42° → right, which junction_1 has.
-    let d = decide_authors("junction_1", Order::EXAMPLE, HistoryFacts::default());
-    assert_eq!(d.action, act("right---continue"));
-    assert!(
-        d.reason.contains("(junction_7, left, cafe)"),
-        "{}",
-        d.reason
-    );
-    assert!(d.reason.contains("-42°"), "{}", d.reason);
-}
-
-#[test]
-fn authors_map_enters_the_cafe_at_junction_4() {
-    // Cafe straight at junction_4 ties with the other cafes at score 5: here wins.
-    let d = decide_authors("junction_4", Order::EXAMPLE, HistoryFacts::default());
-    assert_eq!(d.action, act("straight---cafe"));
-    assert_eq!(d.code, "2|||4");
-}
-
-#[test]
-fn authors_history_marks_the_cafe_at_junction_4_visited() {
-    // The log entered (junction_4, straight, cafe) and (junction_9, right, cafe).
-    // Left: junction_7 (3.63 m) and junction_13 (3.50 m) → junction_13,
-    // bearing 90.0°, heading −0.9° → Δ +91° → left.
-    let d = decide_authors("junction_4", Order::EXAMPLE, authors_facts());
-    assert_eq!(d.action, act("left---continue"));
-    assert!(
-        d.reason.contains("(junction_13, right, cafe)"),
-        "{}",
-        d.reason
-    );
-}
-
-#[test]
-fn authors_history_at_junction_10_and_junction_8() {
-    // junction_10 faces west (−179.6°); nearest unvisited cafe junction_7 at
-    // bearing 90.0° → Δ −90.4° → right.
-    let d = decide_authors("junction_10", Order::EXAMPLE, authors_facts());
-    assert_eq!(d.action, act("right---continue"));
-    assert!(d.reason.contains("junction_7"), "{}", d.reason);
-    // One hamburger left; junction_8's own hamburger store was entered, so
-    // head for junction_5 (3.52 m, bearing −90°, heading 0.3°) → right, past it.
-    let d = decide_authors("junction_8", order(1, 0, 0, 0), authors_facts());
-    assert_eq!(d.action, act("right---continue"));
-    assert!(
-        d.reason.contains("(junction_5, left, hamburger_store)"),
-        "{}",
-        d.reason
-    );
-}
-
-#[test]
-fn authors_map_pickup_when_complete() {
-    assert_eq!(
-        decide_authors("junction_12", Order::default(), HistoryFacts::default()).action,
-        act("straight---pickup")
-    );
-    assert_eq!(
-        decide_authors("junction_2", Order::default(), HistoryFacts::default()).code,
-        "3|||5"
-    );
-    // From junction_1 the nearest pickup junction is junction_8 (1.60 m vs
-    // 1.63 m for junction_2): bearing 15.7°, heading 88.9° → Δ −73° → right.
-    let d = decide_authors("junction_1", Order::default(), HistoryFacts::default());
-    assert_eq!(d.action, act("right---continue"));
-    assert!(d.reason.contains("junction_8"), "{}", d.reason);
-    // While shopping, junction_12's pickup branch is avoided.
-    let d = decide_authors("junction_12", order(0, 0, 0, 1), HistoryFacts::default());
-    assert_ne!(d.action.direction, Direction::Straight);
-}
 
 #[test]
 fn every_authors_junction_and_many_orders_give_valid_actions() {
