@@ -421,11 +421,7 @@ impl PendingOrder {
                     .map(|d| Fault::new(FaultKind::OrderDisagreement, d.clone()));
                 let order = if r.order.is_complete() {
                     Err(NoOrder {
-                        rule: self
-                            .rule
-                            .clone()
-                            .err()
-                            .unwrap_or(RuleNoOrder::NothingLeft),
+                        rule: self.rule.clone().err().unwrap_or(RuleNoOrder::NothingLeft),
                         llm: fault.clone(),
                     })
                 } else {
