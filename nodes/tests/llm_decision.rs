@@ -2,6 +2,8 @@
 //! every scripted fault ends in a valid action within the deadline, logged
 //! with the right fault kind; the prompt stays bounded.
 
+mod common;
+
 use canopy_nodes::domain::{Direction, NextAction, Order, StoreType, Target};
 use canopy_nodes::history::{EventKind, HistoryClock, HistoryFacts};
 use canopy_nodes::llm::{
@@ -11,6 +13,8 @@ use canopy_nodes::llm::{
 use canopy_nodes::policy::{validate, DecisionInput, PolicyError};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use canopy_testkit::{refused_base_url, ChatServer, Reply};
+use common::{Named, ReplySpec};
+use serde::Deserialize;
 use serde_json::json;
 use std::sync::Arc;
 use std::task::Poll;
@@ -29,12 +33,7 @@ fn junction(name: &str, pairs: &[&str], x: f64, y: f64, yaw: f64) -> JunctionRec
 }
 
 fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
+    Order::new(h, ic, hc, m)
 }
 
 /// junction_2 of the authors' map: left hamburger_store, right pickup.
@@ -96,13 +95,20 @@ fn decide(p: &mut LlmPolicy, i: &DecisionInput) -> (DecisionOutcome, Duration) {
     }
 }
 
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Case {
-    name: &'static str,
-    replies: Vec<Reply>,
-    order: Order,
+    name: String,
+    replies: Vec<ReplySpec>,
     fault: Option<FaultKind>,
     source: AnswerSource,
-    action: NextAction,
+    action: String,
+}
+
+impl Named for Case {
+    fn name(&self) -> &str {
+        &self.name
+    }
 }
 
 fn act(d: Direction, t: Target) -> NextAction {
@@ -111,201 +117,33 @@ fn act(d: Direction, t: Target) -> NextAction {
 
 #[test]
 fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
-    let shopping = order(2, 0, 0, 1);
-    let enter_burger = act(Direction::Left, Target::Store(StoreType::HamburgerStore));
-    let cases = vec![
-        Case {
-            name: "valid reply",
-            replies: vec![Reply::content("1|||2")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "valid reply with surrounding whitespace",
-            replies: vec![Reply::content("  1|||2\n")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "valid, disagreeing",
-            replies: vec![Reply::content("1|||5")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: act(Direction::Left, Target::Continue),
-        },
-        Case {
-            name: "malformed text",
-            replies: vec![Reply::content(
-                "I would turn left into the hamburger store.",
-            )],
-            order: shopping,
-            fault: Some(FaultKind::Malformed),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "code with trailing words",
-            replies: vec![Reply::content("1|||2 because burgers")],
-            order: shopping,
-            fault: Some(FaultKind::Malformed),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "topic form instead of codes",
-            replies: vec![Reply::content("left---hamburger_store")],
-            order: shopping,
-            fault: Some(FaultKind::Malformed),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "codes out of range",
-            replies: vec![Reply::content("9|||9")],
-            order: shopping,
-            fault: Some(FaultKind::InvalidCode),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "impossible direction",
-            replies: vec![Reply::content("2|||5")],
-            order: shopping,
-            fault: Some(FaultKind::InvalidDirection),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "store that does not match the POI",
-            replies: vec![Reply::content("1|||3")],
-            order: shopping,
-            fault: Some(FaultKind::StoreMismatch),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "store code toward the pickup branch",
-            replies: vec![Reply::content("3|||2")],
-            order: shopping,
-            fault: Some(FaultKind::StoreMismatch),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "pickup while shopping",
-            replies: vec![Reply::content("3|||5")],
-            order: shopping,
-            fault: Some(FaultKind::PickupWhileShopping),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "empty choices",
-            replies: vec![Reply::EmptyChoices],
-            order: shopping,
-            fault: Some(FaultKind::EmptyChoices),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "500",
-            replies: vec![Reply::Status(500)],
-            order: shopping,
-            fault: Some(FaultKind::HttpStatus),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "500 then valid",
-            replies: vec![Reply::Status(502), Reply::content("1|||2")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "429 with Retry-After, then valid",
-            replies: vec![
-                Reply::RateLimited {
-                    retry_after: "2".into(),
-                },
-                Reply::content("1|||2"),
-            ],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "429 every time",
-            replies: vec![Reply::RateLimited {
-                retry_after: "1".into(),
-            }],
-            order: shopping,
-            fault: Some(FaultKind::RateLimited),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "reply slower than the timeout",
-            replies: vec![Reply::delayed(
-                Duration::from_secs(3),
-                Reply::content("1|||2"),
-            )],
-            order: shopping,
-            fault: Some(FaultKind::Timeout),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "closes mid-response",
-            replies: vec![Reply::CloseMidResponse],
-            order: shopping,
-            fault: Some(FaultKind::ClosedMidResponse),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-    ];
-    for c in cases {
+    let cases: Vec<Case> = common::load_cases("llm_decision.yaml");
+    let n = common::run_cases(&cases, |c| {
+        let action = common::act(&c.action);
         let log = LlmLog::memory().shared();
-        let server = ChatServer::scripted(c.replies.clone());
+        let server = ChatServer::scripted(c.replies.iter().map(ReplySpec::reply).collect());
         let (mut p, cfg) = policy(&server.base_url(), &log);
-        let i = input(c.order);
+        let i = input(order(2, 0, 0, 1));
         let (out, elapsed) = decide(&mut p, &i);
-        let d = out
-            .decision
-            .as_ref()
-            .unwrap_or_else(|e| panic!("{}: {e}", c.name));
-        assert_eq!(d.action, c.action, "{}", c.name);
-        assert_eq!(d.code, c.action.code(), "{}", c.name);
-        validate(&d.action, &i.junction, &i.order)
-            .unwrap_or_else(|e| panic!("{}: invalid action {e}", c.name));
-        assert_eq!(out.source, c.source, "{}", c.name);
-        assert_eq!(out.fault.as_ref().map(|f| f.kind), c.fault, "{}", c.name);
+        let d = out.decision.as_ref().map_err(|e| e.to_string())?;
+        assert_eq!(d.action, action);
+        assert_eq!(d.code, action.code());
+        validate(&d.action, &i.junction, &i.order).map_err(|e| format!("invalid action {e}"))?;
+        assert_eq!(out.source, c.source);
+        assert_eq!(out.fault.as_ref().map(|f| f.kind), c.fault);
         assert!(
             elapsed < cfg.deadline + Duration::from_secs(2),
-            "{}: took {elapsed:?}",
-            c.name
+            "took {elapsed:?}"
         );
         // Logged, with the right fault.
         let l = log.lock().unwrap();
-        assert_eq!(l.records().len(), 1, "{}", c.name);
+        assert_eq!(l.records().len(), 1);
         let r = &l.records()[0];
         assert_eq!(r.purpose, Purpose::Decision);
-        assert_eq!(r.fault, c.fault, "{}", c.name);
-        assert_eq!(r.valid, c.source == AnswerSource::Llm, "{}", c.name);
-        assert_eq!(
-            r.fallback_used,
-            c.source == AnswerSource::Fallback,
-            "{}",
-            c.name
-        );
-        assert_eq!(r.answer.as_deref(), Some(c.action.to_string().as_str()));
+        assert_eq!(r.fault, c.fault);
+        assert_eq!(r.valid, c.source == AnswerSource::Llm);
+        assert_eq!(r.fallback_used, c.source == AnswerSource::Fallback);
+        assert_eq!(r.answer.as_deref(), Some(c.action.as_str()));
         assert_eq!(r.junction.as_deref(), Some("junction_2"));
         assert_eq!(r.model, "test-model");
         assert_eq!(
@@ -320,8 +158,10 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
             r.agrees,
             r.valid && r.answer.as_deref() == Some(rule.as_str())
         );
-        assert_eq!(out.record.as_ref(), Some(r), "{}", c.name);
-    }
+        assert_eq!(out.record.as_ref(), Some(r));
+        Ok(())
+    });
+    assert_eq!(n, 18, "cases in llm_decision.yaml");
 }
 
 #[test]

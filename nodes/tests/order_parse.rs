@@ -1,7 +1,10 @@
 //! The built-in rule parser for order text.
 
+mod common;
+
 use canopy_nodes::domain::{Item, Order};
 use canopy_nodes::order::{parse_order_text, OrderError};
+use common::NUMBER_WORDS;
 
 fn counts(text: &str) -> Order {
     match parse_order_text(text) {
@@ -11,12 +14,7 @@ fn counts(text: &str) -> Order {
 }
 
 fn o(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
+    Order::new(h, ic, hc, m)
 }
 
 #[test]
@@ -97,30 +95,7 @@ fn medicine_synonyms() {
 
 #[test]
 fn number_words() {
-    let words = [
-        "zero",
-        "one",
-        "two",
-        "three",
-        "four",
-        "five",
-        "six",
-        "seven",
-        "eight",
-        "nine",
-        "ten",
-        "eleven",
-        "twelve",
-        "thirteen",
-        "fourteen",
-        "fifteen",
-        "sixteen",
-        "seventeen",
-        "eighteen",
-        "nineteen",
-        "twenty",
-    ];
-    for (n, w) in words.iter().enumerate().skip(1) {
+    for (n, w) in NUMBER_WORDS.iter().enumerate().skip(1) {
         let text = format!("{w} burgers and a latte");
         assert_eq!(counts(&text), o(n as u32, 0, 1, 0), "{text}");
     }

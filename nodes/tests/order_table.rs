@@ -6,41 +6,16 @@
 //! the text asked, or the disagreement is reported and the rule parser's
 //! answer is used; a wrong model answer is never taken silently.
 
+mod common;
+
 use canopy_nodes::domain::{Item, Order};
 use canopy_nodes::llm::{reconcile, OrderSource};
 use canopy_nodes::order::analyse_order_text;
+use common::NUMBER_WORDS;
 
-fn o(c: [u32; 4]) -> Order {
-    Order {
-        hamburger: c[0],
-        iced_coffee: c[1],
-        hot_coffee: c[2],
-        medicine: c[3],
-    }
+fn o([h, ic, hc, m]: [u32; 4]) -> Order {
+    Order::new(h, ic, hc, m)
 }
-
-const WORDS: [&str; 20] = [
-    "one",
-    "two",
-    "three",
-    "four",
-    "five",
-    "six",
-    "seven",
-    "eight",
-    "nine",
-    "ten",
-    "eleven",
-    "twelve",
-    "thirteen",
-    "fourteen",
-    "fifteen",
-    "sixteen",
-    "seventeen",
-    "eighteen",
-    "nineteen",
-    "twenty",
-];
 
 /// (text, counts: hamburger, iced_coffee, hot_coffee, medicine).
 fn table() -> Vec<(String, [u32; 4])> {
@@ -48,7 +23,7 @@ fn table() -> Vec<(String, [u32; 4])> {
     // Every count 1..=20, as digits and as words, for each kind of item
     // under one of its names (plural and singular).
     for n in 1..=20u32 {
-        let w = WORDS[n as usize - 1];
+        let w = NUMBER_WORDS[n as usize];
         let pl = |one: &str, many: &str| {
             if n == 1 {
                 one.to_owned()
@@ -69,75 +44,16 @@ fn table() -> Vec<(String, [u32; 4])> {
         t.push((format!("{w} {} please", pl("pill", "pills")), [0, 0, 0, n]));
         t.push((format!("{n} cheeseburgers and {w} medicines"), [n, 0, 0, n]));
     }
-    let fixed: &[(&str, [u32; 4])] = &[
-        // Multipliers and number phrases.
-        ("a couple of burgers", [2, 0, 0, 0]),
-        ("a pair of iced lattes", [0, 2, 0, 0]),
-        ("a dozen painkillers", [0, 0, 0, 12]),
-        ("half a dozen burgers", [6, 0, 0, 0]),
-        ("twenty one burgers", [20, 0, 0, 0]),
-        ("twenty-two hot coffees", [0, 0, 20, 0]),
-        ("an espresso and a cappuccino", [0, 0, 2, 0]),
-        // Repeated mentions add up.
-        ("1 hamburger and 2 more hamburgers", [3, 0, 0, 0]),
-        ("a burger and another burger", [2, 0, 0, 0]),
-        ("a burger, a burger and a burger", [3, 0, 0, 0]),
-        // Qualifiers that refer back to the coffee.
-        ("two coffees, hot ones, and one iced", [0, 1, 2, 0]),
-        ("an iced coffee and a hot one", [0, 1, 1, 0]),
-        ("two coffees, iced ones", [0, 2, 0, 0]),
-        ("one coffee, iced, and a burger", [1, 1, 0, 0]),
-        ("a latte and two iced ones", [0, 2, 1, 0]),
-        // Negations.
-        ("I don't want medicine, just 3 hamburgers", [3, 0, 0, 0]),
-        ("3 hamburgers, no medicine", [3, 0, 0, 0]),
-        ("two burgers but not the coffee", [2, 0, 0, 0]),
-        ("I do not want any coffee, only a burger", [1, 0, 0, 0]),
-        ("two lattes without medicine", [0, 0, 2, 0]),
-        ("no hamburgers, two iced coffees", [0, 2, 0, 0]),
-        ("a burger instead of a coffee", [1, 0, 0, 0]),
-        ("zero burgers and 4 meds", [0, 0, 0, 4]),
-        // Postfix counts and list formats.
-        ("burgers x3, meds x2", [3, 0, 0, 2]),
-        ("hamburger: 2, iced coffee: 1", [2, 1, 0, 0]),
-        (
-            "Two hamburgers. Three iced coffees. One aspirin.",
-            [2, 3, 0, 1],
-        ),
-        ("5 x burger; 1 x first aid kit", [5, 0, 0, 1]),
-        // Synonyms.
-        ("a cheese burger and a cold brew", [1, 1, 0, 0]),
-        ("two frappes and an americano", [0, 2, 1, 0]),
-        ("three mochas and a medication", [0, 0, 3, 1]),
-        ("an emergency medicine and two tablets", [0, 0, 0, 3]),
-        ("a chilled latte and a warm latte", [0, 1, 1, 0]),
-        // Distractors around a clear order.
-        (
-            "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine, have a nice day",
-            [3, 2, 3, 1],
-        ),
-        (
-            "3 hamburgers for my kids and 1 medicine for grandma",
-            [3, 0, 0, 1],
-        ),
-        (
-            "I need 2 burgers and my friend needs 1 medicine",
-            [2, 0, 0, 1],
-        ),
-        (
-            "Hello robot, could you please bring me 2 hot coffees? Thank you so much!",
-            [0, 0, 2, 0],
-        ),
-        // Typos.
-        ("2 hamburgrs", [2, 0, 0, 0]),
-        ("three burgres", [3, 0, 0, 0]),
-        ("a cofee", [0, 0, 1, 0]),
-        ("two capuccinos and an expresso", [0, 0, 3, 0]),
-        ("one medecine", [0, 0, 0, 1]),
-        ("3 hamburguers and two ice cofees", [3, 2, 0, 0]),
-        ("an asprin", [0, 0, 0, 1]),
-    ];
-    t.extend(fixed.iter().map(|(s, c)| (s.to_string(), *c)));
+    // The orders as written, from the case file.
+    for (group, cases) in cases().iter() {
+        let group = group.as_str().unwrap_or_default();
+        if group == "distracted" {
+            continue;
+        }
+        let cases: Vec<(String, [u32; 4])> = serde_yaml::from_value(cases.clone())
+            .unwrap_or_else(|e| panic!("order_table.yaml, {group}: {e}"));
+        t.extend(cases);
+    }
     t
 }
 
@@ -171,21 +87,27 @@ fn answers(truth: Order) -> Vec<Order> {
     v
 }
 
+/// The case file `tests/cases/order_table.yaml`: groups of `[text, counts]`.
+fn cases() -> serde_yaml::Mapping {
+    common::load_cases("order_table.yaml")
+}
+
 /// Orders of the table with words that carry no order (the parse is
 /// right but rightly not complete: those words were not understood).
-const DISTRACTED: &[&str] = &[
-    "3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine, have a nice day",
-    "3 hamburgers for my kids and 1 medicine for grandma",
-    "I need 2 burgers and my friend needs 1 medicine",
-    "Hello robot, could you please bring me 2 hot coffees? Thank you so much!",
-];
+fn distracted() -> Vec<String> {
+    serde_yaml::from_value(cases()["distracted"].clone()).expect("order_table.yaml: distracted")
+}
 
 #[test]
 fn the_rule_parser_reads_every_order_of_the_table_exactly_and_completely() {
     let mut wrong = Vec::new();
-    for (text, c) in table() {
+    let distracted = distracted();
+    assert_eq!(distracted.len(), 4);
+    let table = table();
+    assert_eq!(table.len(), 20 * 6 + 43, "generated and written orders");
+    for (text, c) in table {
         let p = analyse_order_text(&text);
-        let complete = p.analysis.complete || DISTRACTED.contains(&text.as_str());
+        let complete = p.analysis.complete || distracted.contains(&text);
         if p.order != o(c) || !complete {
             wrong.push(format!(
                 "{text:?}: read {:?} (complete {}), want {c:?}; ignored {:?} unknown {:?} dangling {:?}",

@@ -446,7 +446,8 @@ fn invalid_to_fault(e: InvalidAction) -> Fault {
 }
 
 /// Where a decision came from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum AnswerSource {
     /// The model's reply, parsed and validated.
     Llm,

@@ -18,6 +18,31 @@ use canopy_nodes::semantic_map::{JunctionRecord, RobotPose2d, SemanticMap};
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
+/// The number words the order parser knows, `NUMBER_WORDS[n]` for `n` in 0..=20.
+pub const NUMBER_WORDS: [&str; 21] = [
+    "zero",
+    "one",
+    "two",
+    "three",
+    "four",
+    "five",
+    "six",
+    "seven",
+    "eight",
+    "nine",
+    "ten",
+    "eleven",
+    "twelve",
+    "thirteen",
+    "fourteen",
+    "fifteen",
+    "sixteen",
+    "seventeen",
+    "eighteen",
+    "nineteen",
+    "twenty",
+];
+
 /// A file of the authors' run under `tests/fixtures/original/`.
 pub fn original(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -171,5 +196,38 @@ pub fn check_expected(name: &str, actual: &str) {
             expected.lines().nth(line).unwrap_or("<end of file>"),
             actual.lines().nth(line).unwrap_or("<end of output>"),
         );
+    }
+}
+
+/// A scripted server reply as a case file writes it (see
+/// `canopy_testkit::Reply`).
+#[derive(serde::Deserialize, Clone, Debug)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ReplySpec {
+    Content(String),
+    EmptyChoices,
+    Status(u16),
+    RateLimited(String),
+    Delayed { secs: f64, then: Box<ReplySpec> },
+    CloseMidResponse,
+    CloseWithoutResponse,
+}
+
+impl ReplySpec {
+    pub fn reply(&self) -> canopy_testkit::Reply {
+        use canopy_testkit::Reply;
+        match self {
+            ReplySpec::Content(s) => Reply::content(s.clone()),
+            ReplySpec::EmptyChoices => Reply::EmptyChoices,
+            ReplySpec::Status(s) => Reply::Status(*s),
+            ReplySpec::RateLimited(r) => Reply::RateLimited {
+                retry_after: r.clone(),
+            },
+            ReplySpec::Delayed { secs, then } => {
+                Reply::delayed(std::time::Duration::from_secs_f64(*secs), then.reply())
+            }
+            ReplySpec::CloseMidResponse => Reply::CloseMidResponse,
+            ReplySpec::CloseWithoutResponse => Reply::CloseWithoutResponse,
+        }
     }
 }
