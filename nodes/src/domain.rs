@@ -99,6 +99,17 @@ impl Order {
         }
     }
 
+    /// The items with a count, as `2 hamburger, 1 medicine` (keys in
+    /// [`Item::ALL`] order); empty when nothing is counted.
+    pub fn summary(&self) -> String {
+        let parts: Vec<String> = Item::ALL
+            .iter()
+            .filter(|&&i| self.get(i) > 0)
+            .map(|&i| format!("{} {}", self.get(i), i.key()))
+            .collect();
+        parts.join(", ")
+    }
+
     /// Total number of items still wanted.
     pub fn total(&self) -> u32 {
         Item::ALL.iter().map(|&i| self.get(i)).sum()

@@ -141,8 +141,7 @@ pub fn write_json_atomic<T: serde::Serialize + ?Sized>(
 /// loses at most the line being written.
 #[derive(Debug)]
 pub struct JsonlWriter {
-    path: PathBuf,
-    out: LineOut,
+    lines: LineWriter,
 }
 
 impl JsonlWriter {
@@ -154,46 +153,41 @@ impl JsonlWriter {
             .open(path)
             .map_err(|e| FileError::new("open", path, e))?;
         Ok(JsonlWriter {
-            path: path.to_path_buf(),
-            out: LineOut::Direct(BufWriter::new(f)),
+            lines: LineWriter::direct(path, f),
         })
     }
 
     /// Creates `path` empty (truncating an existing file) for appending.
     pub fn create(path: &Path) -> Result<Self, FileError> {
-        let f = File::create(path).map_err(|e| FileError::new("create", path, e))?;
         Ok(JsonlWriter {
-            path: path.to_path_buf(),
-            out: LineOut::Direct(BufWriter::new(f)),
+            lines: LineWriter::create(path)?,
         })
     }
 
     /// From now on lines go through `queue` (after what was written).
-    pub fn queued(mut self, queue: &FileQueue) -> Result<Self, FileError> {
-        if let LineOut::Direct(out) = &mut self.out {
-            out.flush()
-                .map_err(|e| FileError::new("append to", &self.path, e))?;
-        }
-        self.out = LineOut::Queued(queue.clone(), Arc::new(self.path.clone()));
-        Ok(self)
+    pub fn queued(self, queue: &FileQueue) -> Result<Self, FileError> {
+        Ok(JsonlWriter {
+            lines: self.lines.queued(queue)?,
+        })
     }
 
     /// The file being written.
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.lines.path
     }
 
     /// Appends one value as a single JSON line and flushes (or queues it).
     pub fn append<T: serde::Serialize + ?Sized>(&mut self, value: &T) -> Result<(), FileError> {
+        let path = &self.lines.path;
         let mut line = serde_json::to_vec(value).map_err(|e| {
             FileError::new(
                 "serialise",
-                &self.path,
+                path,
                 io::Error::new(io::ErrorKind::InvalidData, e),
             )
         })?;
         line.push(b'\n');
-        self.out.write_line(&self.path, line)
+        self.lines.out.write_line(path, line)
     }
 }
 
@@ -447,10 +441,15 @@ impl LineWriter {
     /// Creates (truncates) `path`.
     pub fn create(path: &Path) -> Result<Self, FileError> {
         let f = File::create(path).map_err(|e| FileError::new("create", path, e))?;
-        Ok(LineWriter {
+        Ok(LineWriter::direct(path, f))
+    }
+
+    /// Writes `f`, opened at `path`, directly.
+    fn direct(path: &Path, f: File) -> Self {
+        LineWriter {
             path: path.to_path_buf(),
             out: LineOut::Direct(BufWriter::new(f)),
-        })
+        }
     }
 
     /// From now on lines go through `queue` (after what was written).

@@ -2,6 +2,8 @@
 //! request shape, retries, timeouts, the deadline, transport faults,
 //! cancellation, and configuration (key redaction included).
 
+mod common;
+
 use canopy_nodes::llm::{
     ApiKey, ChatMessage, ChatRequest, Exchange, FaultKind, LlmClient, LlmConfig, LlmConfigError,
     LlmSettings,
@@ -118,11 +120,7 @@ fn no_key_sends_no_authorization() {
     let (ex, _) = wait(&client, &t);
     assert_eq!(ex.content.as_deref(), Ok("ok"));
     assert!(server.requests()[0].header("authorization").is_none());
-    assert!(server.requests()[0]
-        .json()
-        .unwrap()
-        .get("response_format")
-        .is_none());
+    assert!(common::first_request_field(&server, "response_format").is_none());
 }
 
 #[test]

@@ -7,8 +7,8 @@ mod common;
 use canopy_nodes::domain::{Direction, NextAction, Order, StoreType, Target};
 use canopy_nodes::history::{EventKind, HistoryClock, HistoryFacts};
 use canopy_nodes::llm::{
-    check_reply, decision_prompt, parse_reply, AnswerSource, ApiKey, DecisionOutcome, FaultKind,
-    LlmClient, LlmConfig, LlmLog, LlmLogRecord, LlmPolicy, LlmSettings, Purpose, SharedLlmLog,
+    check_reply, decision_prompt, parse_reply, AnswerSource, ApiKey, FaultKind, LlmClient,
+    LlmConfig, LlmLog, LlmLogRecord, LlmPolicy, LlmSettings, Purpose, SharedLlmLog,
 };
 use canopy_nodes::policy::{validate, DecisionInput, PolicyError};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
@@ -17,8 +17,7 @@ use common::{Named, ReplySpec};
 use serde::Deserialize;
 use serde_json::json;
 use std::sync::Arc;
-use std::task::Poll;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const KEY: &str = "sk-decision-SECRET-fedcba9876543210";
 
@@ -82,19 +81,6 @@ fn policy(url: &str, log: &SharedLlmLog) -> (LlmPolicy, LlmConfig) {
     (LlmPolicy::new(Some(client), log.clone()), cfg)
 }
 
-/// Starts and polls like a leaf does (one poll per 5 ms "tick").
-fn decide(p: &mut LlmPolicy, i: &DecisionInput) -> (DecisionOutcome, Duration) {
-    let start = Instant::now();
-    let mut pending = p.start(i, 12.5);
-    loop {
-        if let Poll::Ready(o) = pending.poll() {
-            return (o, start.elapsed());
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "never finished");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Case {
@@ -124,7 +110,7 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
         let server = ChatServer::scripted(c.replies.iter().map(ReplySpec::reply).collect());
         let (mut p, cfg) = policy(&server.base_url(), &log);
         let i = input(order(2, 0, 0, 1));
-        let (out, elapsed) = decide(&mut p, &i);
+        let (out, elapsed) = common::decide_polling(&mut p, &i, 12.5);
         let d = out.decision.as_ref().map_err(|e| e.to_string())?;
         assert_eq!(d.action, action);
         assert_eq!(d.code, action.code());
@@ -170,8 +156,8 @@ fn agreement_is_recorded() {
     let server = ChatServer::scripted(vec![Reply::content("1|||2"), Reply::content("1|||5")]);
     let (mut p, _) = policy(&server.base_url(), &log);
     let i = input(order(2, 0, 0, 1));
-    let (a, _) = decide(&mut p, &i);
-    let (b, _) = decide(&mut p, &i);
+    let (a, _) = common::decide_polling(&mut p, &i, 12.5);
+    let (b, _) = common::decide_polling(&mut p, &i, 12.5);
     assert!(a.record.unwrap().agrees);
     let rb = b.record.unwrap();
     assert!(rb.valid && !rb.agrees);
@@ -190,7 +176,7 @@ fn connection_refused_falls_back() {
     let log = LlmLog::memory().shared();
     let (mut p, cfg) = policy(&refused_base_url(), &log);
     let i = input(order(2, 0, 0, 1));
-    let (out, elapsed) = decide(&mut p, &i);
+    let (out, elapsed) = common::decide_polling(&mut p, &i, 12.5);
     assert_eq!(out.source, AnswerSource::Fallback);
     assert_eq!(out.fault.unwrap().kind, FaultKind::Connect);
     let d = out.decision.unwrap();
@@ -204,21 +190,28 @@ fn connection_refused_falls_back() {
     assert_eq!(log.lock().unwrap().records()[0].http_status, None);
 }
 
-#[test]
-fn deadline_gives_the_rule_answer() {
-    let log = LlmLog::memory().shared();
+/// A server that answers after 5 s, and a client for it (a 10 s request
+/// timeout) that gives up after `deadline_s`.
+fn slow_server(deadline_s: f64) -> (ChatServer, Arc<LlmClient>) {
     let server = ChatServer::scripted(vec![Reply::delayed(
         Duration::from_secs(5),
         Reply::content("1|||2"),
     )]);
     let s = LlmSettings {
         timeout_s: Some(10.0),
-        deadline_s: Some(0.4),
+        deadline_s: Some(deadline_s),
         ..settings()
     };
     let cfg = LlmConfig::build(&server.base_url(), "m", None, &s).unwrap();
-    let mut p = LlmPolicy::new(Some(Arc::new(LlmClient::new(cfg).unwrap())), log.clone());
-    let (out, elapsed) = decide(&mut p, &input(order(1, 0, 0, 0)));
+    (server, Arc::new(LlmClient::new(cfg).unwrap()))
+}
+
+#[test]
+fn deadline_gives_the_rule_answer() {
+    let log = LlmLog::memory().shared();
+    let (_server, client) = slow_server(0.4);
+    let mut p = LlmPolicy::new(Some(client), log.clone());
+    let (out, elapsed) = common::decide_polling(&mut p, &input(order(1, 0, 0, 0)), 12.5);
     assert_eq!(out.fault.unwrap().kind, FaultKind::Deadline);
     assert_eq!(out.source, AnswerSource::Fallback);
     assert!(out.decision.is_ok());
@@ -230,7 +223,7 @@ fn no_endpoint_uses_the_rule_policy_and_says_so() {
     let log = LlmLog::memory().shared();
     let mut p = LlmPolicy::new(None, log.clone());
     assert!(!p.has_endpoint());
-    let (out, _) = decide(&mut p, &input(order(2, 0, 0, 1)));
+    let (out, _) = common::decide_polling(&mut p, &input(order(2, 0, 0, 1)), 12.5);
     assert_eq!(out.source, AnswerSource::Fallback);
     assert_eq!(out.fault.unwrap().kind, FaultKind::NotConfigured);
     assert_eq!(
@@ -250,7 +243,7 @@ fn junction_without_pairs_asks_nothing() {
     let (mut p, _) = policy(&server.base_url(), &log);
     let mut i = input(order(1, 0, 0, 0));
     i.junction = junction("junction_9", &[], 5.0, 5.0, 0.0);
-    let (out, _) = decide(&mut p, &i);
+    let (out, _) = common::decide_polling(&mut p, &i, 12.5);
     assert!(matches!(out.decision, Err(PolicyError::NoPairs { .. })));
     assert_eq!(server.request_count(), 0);
     assert!(log.lock().unwrap().records().is_empty());
@@ -265,7 +258,7 @@ fn a_complete_order_asks_nothing_and_the_rules_lead_back() {
         let server = ChatServer::scripted(vec![Reply::content(reply)]);
         let (mut p, _) = policy(&server.base_url(), &log);
         let i = input(order(0, 0, 0, 0));
-        let (out, _) = decide(&mut p, &i);
+        let (out, _) = common::decide_polling(&mut p, &i, 12.5);
         assert_eq!(out.source, AnswerSource::Rule);
         let d = out.decision.as_ref().unwrap();
         assert_eq!(d.action, act(Direction::Right, Target::Pickup));
@@ -278,17 +271,7 @@ fn a_complete_order_asks_nothing_and_the_rules_lead_back() {
 #[test]
 fn cancel_aborts_and_logs() {
     let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::delayed(
-        Duration::from_secs(5),
-        Reply::content("1|||2"),
-    )]);
-    let s = LlmSettings {
-        timeout_s: Some(10.0),
-        deadline_s: Some(10.0),
-        ..settings()
-    };
-    let cfg = LlmConfig::build(&server.base_url(), "m", None, &s).unwrap();
-    let client = Arc::new(LlmClient::new(cfg).unwrap());
+    let (_server, client) = slow_server(10.0);
     let mut p = LlmPolicy::new(Some(client.clone()), log.clone());
     let mut pending = p.start(&input(order(1, 0, 0, 0)), 0.0);
     assert!(client.in_flight());
@@ -316,7 +299,7 @@ fn request_carries_the_rules_and_the_situation() {
             reason: "test".into(),
         },
     ));
-    decide(&mut p, &i);
+    common::decide_polling(&mut p, &i, 12.5);
     let req = &server.requests()[0];
     let body = req.json().unwrap();
     assert_eq!(body["max_tokens"], 160);
@@ -400,7 +383,7 @@ fn log_file_lines_and_no_key() {
     let (mut p, _) = policy(&server.base_url(), &log);
     let i = input(order(2, 0, 0, 1));
     for _ in 0..3 {
-        decide(&mut p, &i);
+        common::decide_polling(&mut p, &i, 12.5);
     }
     let text = std::fs::read_to_string(&path).unwrap();
     let lines: Vec<&str> = text.lines().collect();

@@ -2,6 +2,8 @@
 //! JSON Schema request, strict validation, the rule-parser fallback (never
 //! all zeros) and injection attempts.
 
+mod common;
+
 use canopy_nodes::domain::Order;
 use canopy_nodes::llm::{
     check_order_reply, order_schema, AnswerSource, ApiKey, FaultKind, LlmClient, LlmConfig, LlmLog,
@@ -17,12 +19,7 @@ const KEY: &str = "sk-order-SECRET-00112233445566";
 const TEXT: &str = "bring two hamburgers and one emergency medicine";
 
 fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
+    Order::new(h, ic, hc, m)
 }
 
 fn parser(url: &str, log: &SharedLlmLog) -> (LlmOrderParser, LlmConfig) {
@@ -289,11 +286,7 @@ fn structured_output_can_be_switched_off() {
     let p = LlmOrderParser::new(Some(Arc::new(LlmClient::new(cfg).unwrap())), log);
     let out = p.parse_blocking(TEXT, 0.0);
     assert_eq!(out.source, AnswerSource::Llm);
-    assert!(server.requests()[0]
-        .json()
-        .unwrap()
-        .get("response_format")
-        .is_none());
+    assert!(common::first_request_field(&server, "response_format").is_none());
 }
 
 #[test]

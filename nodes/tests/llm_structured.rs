@@ -3,18 +3,19 @@
 //! `response_format` is asked in text mode, and the client remembers it;
 //! replies of chat-template tokens only are classified as such.
 
+mod common;
+
 use canopy_nodes::domain::Order;
 use canopy_nodes::history::HistoryFacts;
 use canopy_nodes::llm::{
-    check_reply, valid_replies, AnswerSource, ApiKey, DecisionOutcome, FaultKind, LlmClient,
-    LlmConfig, LlmLog, LlmOrderParser, LlmPolicy, LlmSettings, SharedLlmLog, StructuredOutput,
+    check_reply, valid_replies, AnswerSource, ApiKey, FaultKind, LlmClient, LlmConfig, LlmLog,
+    LlmOrderParser, LlmPolicy, LlmSettings, SharedLlmLog, StructuredOutput,
 };
 use canopy_nodes::policy::DecisionInput;
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use canopy_testkit::{ChatServer, RecordedRequest, Reply};
 use serde_json::{json, Value};
 use std::sync::Arc;
-use std::task::Poll;
 use std::time::{Duration, Instant};
 
 fn junction(name: &str, pairs: &[&str]) -> JunctionRecord {
@@ -46,12 +47,7 @@ fn input(o: Order) -> DecisionInput {
 }
 
 fn shopping() -> Order {
-    Order {
-        hamburger: 2,
-        iced_coffee: 0,
-        hot_coffee: 0,
-        medicine: 1,
-    }
+    Order::new(2, 0, 0, 1)
 }
 
 fn client(url: &str) -> Arc<LlmClient> {
@@ -64,18 +60,6 @@ fn client(url: &str) -> Arc<LlmClient> {
     };
     let cfg = LlmConfig::build(url, "m", ApiKey::new("k"), &s).unwrap();
     Arc::new(LlmClient::new(cfg).unwrap())
-}
-
-fn decide(p: &mut LlmPolicy, i: &DecisionInput) -> DecisionOutcome {
-    let start = Instant::now();
-    let mut pending = p.start(i, 1.0);
-    loop {
-        if let Poll::Ready(o) = pending.poll() {
-            return o;
-        }
-        assert!(start.elapsed() < Duration::from_secs(20), "never finished");
-        std::thread::sleep(Duration::from_millis(2));
-    }
 }
 
 fn schema_enum(req: &RecordedRequest) -> Option<Vec<String>> {
@@ -118,7 +102,7 @@ fn a_structured_reply_is_parsed_and_logged_as_structured() {
     let log: SharedLlmLog = LlmLog::memory().shared();
     let c = client(&server.base_url());
     let mut p = LlmPolicy::new(Some(c.clone()), log.clone());
-    let out = decide(&mut p, &input(shopping()));
+    let out = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
     assert_eq!(out.source, AnswerSource::Llm, "{:?}", out.fault);
     assert_eq!(
         out.decision.unwrap().action.to_string(),
@@ -165,12 +149,12 @@ fn a_server_without_structured_output_is_asked_in_text_mode_once_detected() {
     let log: SharedLlmLog = LlmLog::memory().shared();
     let c = client(&server.base_url());
     let mut p = LlmPolicy::new(Some(c.clone()), log.clone());
-    let first = decide(&mut p, &input(shopping()));
+    let first = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
     assert_eq!(first.source, AnswerSource::Llm, "{:?}", first.fault);
     assert_eq!(server.request_count(), 2, "one rejected, one in text mode");
     assert_eq!(c.structured_output(), StructuredOutput::Unsupported);
     // Later requests go in text mode directly, orders included.
-    let second = decide(&mut p, &input(shopping()));
+    let second = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
     assert_eq!(second.source, AnswerSource::Llm);
     assert_eq!(server.request_count(), 3);
     let reqs = server.requests();
@@ -201,7 +185,7 @@ fn a_rejected_request_that_fails_in_text_mode_too_leaves_support_unknown() {
     let log: SharedLlmLog = LlmLog::memory().shared();
     let c = client(&server.base_url());
     let mut p = LlmPolicy::new(Some(c.clone()), log.clone());
-    let out = decide(&mut p, &input(shopping()));
+    let out = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
     assert_eq!(out.source, AnswerSource::Fallback);
     assert_eq!(out.fault.unwrap().kind, FaultKind::HttpStatus);
     assert_eq!(c.structured_output(), StructuredOutput::Unknown);
@@ -217,7 +201,7 @@ fn replies_of_template_tokens_only_are_classified_as_such() {
         let server = ChatServer::scripted(vec![Reply::content(raw)]);
         let log: SharedLlmLog = LlmLog::memory().shared();
         let mut p = LlmPolicy::new(Some(client(&server.base_url())), log.clone());
-        let out = decide(&mut p, &input(shopping()));
+        let out = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
         assert_eq!(out.source, AnswerSource::Fallback, "{raw:?}");
         assert_eq!(
             out.fault.unwrap().kind,
@@ -232,7 +216,7 @@ fn replies_of_template_tokens_only_are_classified_as_such() {
     let server = ChatServer::scripted(vec![Reply::content("1|||2<end_of_turn>")]);
     let log: SharedLlmLog = LlmLog::memory().shared();
     let mut p = LlmPolicy::new(Some(client(&server.base_url())), log.clone());
-    let out = decide(&mut p, &input(shopping()));
+    let out = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
     assert_eq!(out.source, AnswerSource::Llm, "{:?}", out.fault);
 }
 
@@ -248,7 +232,7 @@ fn malformed_structured_replies_fall_back() {
         let server = ChatServer::scripted(vec![Reply::content(raw)]);
         let log: SharedLlmLog = LlmLog::memory().shared();
         let mut p = LlmPolicy::new(Some(client(&server.base_url())), log.clone());
-        let out = decide(&mut p, &input(shopping()));
+        let out = common::decide_polling(&mut p, &input(shopping()), 1.0).0;
         assert_eq!(out.source, AnswerSource::Fallback, "{raw}");
         assert!(out.decision.is_ok(), "{raw}");
     }

@@ -2,6 +2,8 @@
 //! the log says whether the model followed it (a scripted
 //! OpenAI-compatible server answers).
 
+mod common;
+
 use canopy_nodes::domain::{Direction, NextAction, Order, StoreType, Target};
 use canopy_nodes::history::HistoryFacts;
 use canopy_nodes::llm::{ApiKey, LlmClient, LlmConfig, LlmLog, LlmPolicy, LlmSettings};
@@ -10,8 +12,6 @@ use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use canopy_testkit::{ChatServer, Reply};
 use serde_json::json;
 use std::sync::Arc;
-use std::task::Poll;
-use std::time::{Duration, Instant};
 
 fn input() -> DecisionInput {
     let j: JunctionRecord = serde_json::from_value(json!({
@@ -47,18 +47,6 @@ fn policy(url: &str) -> (LlmPolicy, canopy_nodes::llm::SharedLlmLog) {
     (LlmPolicy::new(Some(client), log.clone()), log)
 }
 
-fn decide(p: &mut LlmPolicy, i: &DecisionInput) -> canopy_nodes::llm::DecisionOutcome {
-    let start = Instant::now();
-    let mut pending = p.start(i, 1.0);
-    loop {
-        if let Poll::Ready(o) = pending.poll() {
-            return o;
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "never finished");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
 #[test]
 fn the_prompt_carries_the_suggestion_and_the_log_says_whether_it_was_followed() {
     let server = ChatServer::scripted(vec![
@@ -76,13 +64,13 @@ fn the_prompt_carries_the_suggestion_and_the_log_says_whether_it_was_followed() 
         ),
     );
     p.set_suggestion(Some(suggestion));
-    let followed = decide(&mut p, &i).record.unwrap();
+    let followed = common::decide_polling(&mut p, &i, 1.0).0.record.unwrap();
     assert_eq!(
         followed.suggestion.as_deref(),
         Some("left---hamburger_store")
     );
     assert_eq!(followed.followed_suggestion, Some(true));
-    let ignored = decide(&mut p, &i).record.unwrap();
+    let ignored = common::decide_polling(&mut p, &i, 1.0).0.record.unwrap();
     assert!(ignored.valid);
     assert_eq!(ignored.followed_suggestion, Some(false));
 
@@ -102,7 +90,7 @@ fn the_prompt_carries_the_suggestion_and_the_log_says_whether_it_was_followed() 
 
     // Without a suggestion: no such line, nothing logged about it.
     p.set_suggestion(None);
-    let plain = decide(&mut p, &i).record.unwrap();
+    let plain = common::decide_polling(&mut p, &i, 1.0).0.record.unwrap();
     assert_eq!((plain.suggestion, plain.followed_suggestion), (None, None));
     let user = server.requests()[2].message("user").unwrap();
     assert!(!user.contains("Planner suggestion"));

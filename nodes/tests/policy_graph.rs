@@ -71,12 +71,7 @@ fn entry(t: f64, junction: &str, d: Direction, s: StoreType, ok: bool) -> Event 
 }
 
 fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
+    Order::new(h, ic, hc, m)
 }
 
 fn input(

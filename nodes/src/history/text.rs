@@ -65,15 +65,11 @@ pub fn render_line(ev: &Event, offset: FixedOffset) -> Option<String> {
         ),
         EventKind::Decision { action, .. } => action_text(action),
         EventKind::Collected { items } => {
-            let parts: Vec<String> = Item::ALL
-                .iter()
-                .filter(|&&i| items.get(i) > 0)
-                .map(|&i| format!("{} {}", items.get(i), i.key()))
-                .collect();
+            let parts = items.summary();
             if parts.is_empty() {
                 return None;
             }
-            format!("the robot successfully retrieved {}.", parts.join(", "))
+            format!("the robot successfully retrieved {parts}.")
         }
         EventKind::OrderReceived { text } => {
             format!("The robot receives a command from the user: {text}")

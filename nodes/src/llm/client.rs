@@ -304,6 +304,34 @@ impl LlmClient {
         }
     }
 
+    /// Polls the request in `ticket` (if any) on `client` (if any): a
+    /// request answered clears the ticket; no request in flight answers at
+    /// once with a `Cancelled` fault (unreachable by construction in the
+    /// pending decisions and orders; answer rather than hang).
+    pub(crate) fn poll_slot(
+        client: Option<&LlmClient>,
+        ticket: &mut Option<Ticket>,
+    ) -> Poll<Exchange> {
+        let (Some(c), Some(t)) = (client, ticket.as_ref()) else {
+            return Poll::Ready(Exchange::without_request(Fault::new(
+                FaultKind::Cancelled,
+                "no request in flight",
+            )));
+        };
+        let polled = c.poll(t);
+        if polled.is_ready() {
+            *ticket = None;
+        }
+        polled
+    }
+
+    /// Aborts the request in `ticket`, if any, and clears it.
+    pub(crate) fn cancel_slot(client: Option<&LlmClient>, ticket: &mut Option<Ticket>) {
+        if let (Some(c), Some(t)) = (client, ticket.take()) {
+            c.cancel(t);
+        }
+    }
+
     /// Some exchange is still running (not merely waiting to be polled).
     /// The mission runner keeps simulated time from outrunning wall time
     /// while this holds.

@@ -238,15 +238,7 @@ fn decision_prompt_base(input: &DecisionInput) -> DecisionPrompt {
         .iter()
         .map(|v| format!("{}/{}/{}", v.junction, v.direction, v.poi))
         .collect();
-    let _ = writeln!(
-        u,
-        "Visited store instances: {}",
-        if visited.is_empty() {
-            "none".to_owned()
-        } else {
-            visited.join(", ")
-        }
-    );
+    let _ = writeln!(u, "Visited store instances: {}", list_or_none(&visited));
     let recent: Vec<String> = facts
         .recent_decisions
         .iter()
@@ -255,11 +247,7 @@ fn decision_prompt_base(input: &DecisionInput) -> DecisionPrompt {
     let _ = writeln!(
         u,
         "Recent decisions, oldest first: {}",
-        if recent.is_empty() {
-            "none".to_owned()
-        } else {
-            recent.join(", ")
-        }
+        list_or_none(&recent)
     );
     let _ = writeln!(u, "Valid answers here:");
     for r in valid_replies(input) {
@@ -269,6 +257,15 @@ fn decision_prompt_base(input: &DecisionInput) -> DecisionPrompt {
     DecisionPrompt {
         system: DECISION_SYSTEM_PROMPT.to_owned(),
         user: u,
+    }
+}
+
+/// `a, b, c`, or `none` for an empty list (the prompt's wording).
+fn list_or_none(v: &[String]) -> String {
+    if v.is_empty() {
+        "none".to_owned()
+    } else {
+        v.join(", ")
     }
 }
 
@@ -607,18 +604,9 @@ impl PendingDecision {
         if let Some(o) = &self.done {
             return Poll::Ready(o.clone());
         }
-        let (Some(c), Some(t)) = (&self.client, &self.ticket) else {
-            // Unreachable by construction; answer rather than hang.
-            self.finish(Exchange::without_request(Fault::new(
-                FaultKind::Cancelled,
-                "no request in flight",
-            )));
-            return self.done.clone().map_or(Poll::Pending, Poll::Ready);
-        };
-        match c.poll(t) {
+        match LlmClient::poll_slot(self.client.as_deref(), &mut self.ticket) {
             Poll::Pending => Poll::Pending,
             Poll::Ready(ex) => {
-                self.ticket = None;
                 self.finish(ex);
                 self.done.clone().map_or(Poll::Pending, Poll::Ready)
             }
@@ -641,9 +629,7 @@ impl PendingDecision {
         if self.done.is_some() {
             return;
         }
-        if let (Some(c), Some(t)) = (&self.client, self.ticket.take()) {
-            c.cancel(t);
-        }
+        LlmClient::cancel_slot(self.client.as_deref(), &mut self.ticket);
         let rec = self.record(
             &Exchange::without_request(Fault::new(
                 FaultKind::Cancelled,

@@ -364,17 +364,9 @@ impl PendingOrder {
         if let Some(o) = &self.done {
             return Poll::Ready(o.clone());
         }
-        let polled = match (&self.client, &self.ticket) {
-            (Some(c), Some(t)) => c.poll(t),
-            _ => Poll::Ready(Exchange::without_request(Fault::new(
-                FaultKind::Cancelled,
-                "no request in flight",
-            ))),
-        };
-        match polled {
+        match LlmClient::poll_slot(self.client.as_deref(), &mut self.ticket) {
             Poll::Pending => Poll::Pending,
             Poll::Ready(ex) => {
-                self.ticket = None;
                 self.finish(ex);
                 self.done.clone().map_or(Poll::Pending, Poll::Ready)
             }
@@ -391,9 +383,7 @@ impl PendingOrder {
         if self.done.is_some() {
             return;
         }
-        if let (Some(c), Some(t)) = (&self.client, self.ticket.take()) {
-            c.cancel(t);
-        }
+        LlmClient::cancel_slot(self.client.as_deref(), &mut self.ticket);
         let f = Fault::new(FaultKind::Cancelled, "halted before the answer");
         let rec = self.record(
             &Exchange::without_request(f.clone()),

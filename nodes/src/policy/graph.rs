@@ -40,7 +40,7 @@
 
 use super::rule::{RulePolicy, WeightTable, PREFERENCE};
 use super::{validate, Decision, DecisionInput, Policy, PolicyError};
-use crate::domain::{Direction, Item, NextAction, Order, Poi, StoreType, Target};
+use crate::domain::{Direction, Item, NextAction, Poi, StoreType, Target};
 use crate::semantic_map::{JunctionRecord, RobotPose2d};
 use crate::topo_map::{branch_heading, TopoMap};
 use petgraph::algo::{astar, dijkstra};
@@ -204,15 +204,6 @@ struct Costs {
 
 fn pref_rank(d: Direction) -> usize {
     PREFERENCE.iter().position(|&p| p == d).unwrap_or(3)
-}
-
-fn order_summary(o: &Order) -> String {
-    let parts: Vec<String> = Item::ALL
-        .iter()
-        .filter(|&&i| o.get(i) > 0)
-        .map(|&i| format!("{} {}", o.get(i), i.key()))
-        .collect();
-    parts.join(", ")
 }
 
 impl GraphPolicy {
@@ -531,7 +522,7 @@ impl GraphPolicy {
         }
         let c = self.costs(input);
         let shopping = !input.order.is_complete();
-        let remaining = order_summary(&input.order);
+        let remaining = input.order.summary();
         // Tiers, first non-empty wins: goals proper, then exploration, then
         // (shopping) re-entering a store that had some of it, then
         // branches to pickup.

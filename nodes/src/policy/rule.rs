@@ -333,15 +333,6 @@ fn explore(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) 
     )
 }
 
-fn order_summary(o: &Order) -> String {
-    let parts: Vec<String> = Item::ALL
-        .iter()
-        .filter(|&&i| o.get(i) > 0)
-        .map(|&i| format!("{} {}", o.get(i), i.key()))
-        .collect();
-    parts.join(", ")
-}
-
 impl RulePolicy {
     fn decide_inner(&self, input: &DecisionInput) -> Result<Decision, PolicyError> {
         let j = &input.junction;
@@ -416,7 +407,7 @@ impl RulePolicy {
             ));
         }
 
-        let remaining = order_summary(&input.order);
+        let remaining = input.order.summary();
         // Rule 4.
         let Some(best) = self.best(input) else {
             return Ok(explore(

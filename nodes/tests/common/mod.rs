@@ -231,3 +231,33 @@ impl ReplySpec {
         }
     }
 }
+
+/// `key` of the JSON body of the first request `server` received.
+pub fn first_request_field(
+    server: &canopy_testkit::ChatServer,
+    key: &str,
+) -> Option<serde_json::Value> {
+    let reqs = server.requests();
+    let body = reqs.first()?.json()?;
+    body.get(key).cloned()
+}
+
+/// Starts a decision at robot time `time_s` and polls it as a leaf does
+/// (one poll per 5 ms "tick") until it ends: the outcome and how long it
+/// took. Fails after 30 s.
+pub fn decide_polling(
+    p: &mut canopy_nodes::llm::LlmPolicy,
+    i: &canopy_nodes::policy::DecisionInput,
+    time_s: f64,
+) -> (canopy_nodes::llm::DecisionOutcome, std::time::Duration) {
+    use std::time::{Duration, Instant};
+    let start = Instant::now();
+    let mut pending = p.start(i, time_s);
+    loop {
+        if let std::task::Poll::Ready(o) = pending.poll() {
+            return (o, start.elapsed());
+        }
+        assert!(start.elapsed() < Duration::from_secs(30), "never finished");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
