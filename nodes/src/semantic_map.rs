@@ -32,6 +32,7 @@
 use crate::domain::{Direction, Poi};
 use crate::files::{self, FileError};
 use canopy_port::Pose2D;
+use nalgebra::{Isometry2, Point2, Vector2};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -65,6 +66,17 @@ pub struct RobotPose2d {
 }
 
 impl RobotPose2d {
+    /// The record's frame in the world: a planar rigid transform.
+    pub fn isometry(self) -> Isometry2<f64> {
+        Isometry2::new(Vector2::new(self.x, self.y), self.yaw)
+    }
+
+    /// The point `dist` ahead of the pose along heading `yaw` (which may
+    /// differ from the pose's own, e.g. a branch's heading).
+    pub fn ahead(self, yaw: f64, dist: f64) -> Point2<f64> {
+        RobotPose2d { yaw, ..self }.isometry() * Point2::new(dist, 0.0)
+    }
+
     pub fn to_pose(self) -> Pose2D {
         Pose2D {
             x: self.x,

@@ -33,6 +33,7 @@ use crate::domain::{Direction, Item, Order, StoreType, Target};
 use crate::files::{self, FileError};
 use crate::history::{Event, EventKind};
 use crate::semantic_map::{parse_pair, wrap_angle, RobotPose2d};
+use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -165,11 +166,12 @@ pub enum TopoMapError {
 
 /// Odometry distance from pose `a` to pose `b` along a's heading and across it.
 pub fn drive_distance(a: RobotPose2d, b: RobotPose2d) -> f64 {
-    let (dx, dy) = (b.x - a.x, b.y - a.y);
-    let (s, c) = a.yaw.sin_cos();
-    let fwd = c * dx + s * dy;
-    let lat = -s * dx + c * dy;
-    fwd.abs() + lat.abs()
+    // The offset in a's frame: (forward, lateral).
+    let v = a
+        .isometry()
+        .rotation
+        .inverse_transform_vector(&Vector2::new(b.x - a.x, b.y - a.y));
+    v.x.abs() + v.y.abs()
 }
 
 /// The world heading of branch `d` at a record with heading `yaw`.
@@ -423,5 +425,79 @@ impl TopoMap {
     /// The `topo_map.json` that belongs with a semantic map file.
     pub fn path_beside(semantic_map: &Path) -> PathBuf {
         semantic_map.with_file_name(TOPO_MAP_FILE)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// Poses over the whole plane and every heading, with the special values.
+    fn poses(n: usize) -> Vec<RobotPose2d> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let special = [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            std::f64::consts::PI,
+            -std::f64::consts::PI,
+        ];
+        let mut v: Vec<RobotPose2d> = special
+            .iter()
+            .flat_map(|&a| {
+                special.iter().map(move |&b| RobotPose2d {
+                    x: a,
+                    y: b,
+                    z: 0.0,
+                    yaw: a,
+                })
+            })
+            .collect();
+        v.extend((0..n).map(|_| RobotPose2d {
+            x: rng.gen_range(-50.0..50.0),
+            y: rng.gen_range(-50.0..50.0),
+            z: 0.0,
+            yaw: rng.gen_range(-7.0..7.0),
+        }));
+        v
+    }
+
+    /// nalgebra's rotation gives the very bits of the hand-written one it
+    /// replaced (traces depend on them).
+    #[test]
+    fn drive_distance_is_bit_identical_to_the_hand_written_rotation() {
+        let ps = poses(5000);
+        for (a, b) in ps.iter().zip(ps.iter().rev()) {
+            let (dx, dy) = (b.x - a.x, b.y - a.y);
+            let (s, c) = a.yaw.sin_cos();
+            let old = (c * dx + s * dy).abs() + (-s * dx + c * dy).abs();
+            assert_eq!(
+                drive_distance(*a, *b).to_bits(),
+                old.to_bits(),
+                "{a:?} {b:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_point_ahead_is_bit_identical_to_the_hand_written_one() {
+        for p in poses(5000) {
+            for (yaw, dist) in [(p.yaw, 0.35), (p.yaw + 1.0, 2.0), (p.yaw, 0.0)] {
+                let (s, c) = yaw.sin_cos();
+                let q = p.ahead(yaw, dist);
+                let (x, y) = (p.x + c * dist, p.y + s * dist);
+                // Equal as numbers (a zero's sign may differ: the points
+                // only enter distances).
+                assert!(
+                    q.x == x && q.y == y,
+                    "{p:?} {yaw} {dist}: {q:?} vs ({x}, {y})"
+                );
+                if x != 0.0 && y != 0.0 {
+                    assert_eq!((q.x.to_bits(), q.y.to_bits()), (x.to_bits(), y.to_bits()));
+                }
+            }
+        }
     }
 }

@@ -7,7 +7,7 @@ mod primitive_common;
 
 use canopy_nodes::domain::Order;
 use canopy_port::DetClass;
-use canopy_runtime::{Status, TickOutcome};
+use canopy_runtime::Status;
 use primitive_common::*;
 
 fn medicine(n: u32) -> Order {
@@ -118,21 +118,8 @@ fn a_halted_grasp_stops_the_base_and_cancels_the_arm() {
     );
     s.place(0.0, -1.15, 0.0);
     s.env.order.set(medicine(1));
-    let mut halted_at = None;
-    for _ in 0..200 {
-        let t = s.now();
-        if let TickOutcome::Finished(st) = s.tick() {
-            assert_eq!(st, Status::Failure);
-            halted_at = Some(t);
-            break;
-        }
-    }
-    let t = halted_at.expect("the timeout fired");
-    let (at, last) = *s.env.robot.cmds.last().unwrap();
-    assert!(
-        last.is_zero() && (at - t).abs() < 1e-9,
-        "{last:?} at {at}, halted {t}"
-    );
+    let t = s.run_until_halted(200, "grasp");
+    s.assert_stopped_at(t, "grasp");
     assert_eq!(s.env.order.remaining, medicine(1));
 }
 

@@ -3,7 +3,7 @@
 
 mod primitive_common;
 
-use canopy_runtime::{Status, TickOutcome};
+use canopy_runtime::Status;
 use primitive_common::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -168,24 +168,11 @@ fn halted_motions_stop_the_base_within_one_tick() {
     ] {
         let mut s = Scene::new(body, ideal_sim());
         s.place(0.0, -1.0, FRAC_PI_2);
-        let mut halted_at = None;
-        for _ in 0..40 {
-            let t = s.now();
-            if let TickOutcome::Finished(st) = s.tick() {
-                assert_eq!(st, Status::Failure, "{body}");
-                halted_at = Some(t);
-                break;
-            }
-        }
-        let t = halted_at.expect("the timeout fired");
+        let t = s.run_until_halted(40, body);
         assert!(
             s.env.robot.cmds.iter().any(|(_, c)| !c.is_zero()),
             "{body}: never moved"
         );
-        let (at, last) = *s.env.robot.cmds.last().unwrap();
-        assert!(
-            last.is_zero() && (at - t).abs() < 1e-9,
-            "{body}: {last:?} at {at}, halted {t}"
-        );
+        s.assert_stopped_at(t, body);
     }
 }

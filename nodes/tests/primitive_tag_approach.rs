@@ -5,7 +5,7 @@
 mod primitive_common;
 
 use canopy_port::Robot;
-use canopy_runtime::{Status, TickOutcome};
+use canopy_runtime::Status;
 use primitive_common::*;
 use std::f64::consts::FRAC_PI_2;
 
@@ -130,22 +130,11 @@ fn a_halted_approach_stops_the_base_within_one_tick() {
         ideal_sim(),
     );
     s.place(0.1, -0.8, FRAC_PI_2);
-    let mut halted_at = None;
-    for _ in 0..40 {
-        let t = s.now();
-        if let TickOutcome::Finished(st) = s.tick() {
-            assert_eq!(st, Status::Failure);
-            halted_at = Some(t);
-            break;
-        }
-    }
-    let t = halted_at.expect("the timeout fired");
+    let t = s.run_until_halted(40, "tag_approach");
     assert!(
         s.env.robot.cmds.iter().any(|(_, c)| !c.is_zero()),
         "the approach never moved"
     );
     // The tick that halted the approach sent the stop.
-    let (at, last) = *s.env.robot.cmds.last().unwrap();
-    assert!(last.is_zero(), "{last:?}");
-    assert!((at - t).abs() < 1e-9, "stop sent at {at}, halted at {t}");
+    s.assert_stopped_at(t, "tag_approach");
 }

@@ -5,7 +5,7 @@
 mod primitive_common;
 
 use canopy_nodes::types::WallState;
-use canopy_runtime::{Status, TickOutcome};
+use canopy_runtime::TickOutcome;
 use primitive_common::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -156,21 +156,8 @@ fn a_halted_wall_avoider_stops_the_base_within_one_tick() {
         "timeout: { seconds: 1.0, child: { wall_avoid: {} } }",
         ideal_sim(),
     );
-    let mut halted_at = None;
-    for _ in 0..40 {
-        let t = s.now();
-        if let TickOutcome::Finished(st) = s.tick() {
-            assert_eq!(st, Status::Failure);
-            halted_at = Some(t);
-            break;
-        }
-    }
-    let t = halted_at.expect("the timeout fired");
-    let (at, last) = *s.env.robot.cmds.last().unwrap();
-    assert!(
-        last.is_zero() && (at - t).abs() < 1e-9,
-        "{last:?} at {at}, halted {t}"
-    );
+    let t = s.run_until_halted(40, "wall_avoid");
+    s.assert_stopped_at(t, "wall_avoid");
     assert_eq!(state(&s), WallState::Forward);
     // And the base really stops (acceleration-limited) soon after.
     s.env.robot_mut(&s.owner).sim.run_for(0.3);

@@ -215,22 +215,29 @@ impl GraphPolicy {
         }
     }
 
+    /// The junction's centre: the stand-off ahead of where it was mapped.
     fn centre(&self, pose: RobotPose2d) -> (f64, f64) {
-        let (s, c) = pose.yaw.sin_cos();
-        (
-            pose.x + c * self.params.stand_off_m,
-            pose.y + s * self.params.stand_off_m,
-        )
+        let c = pose.ahead(pose.yaw, self.params.stand_off_m);
+        (c.x, c.y)
+    }
+
+    /// The point `dist` beyond the centre of `r` along its branch `d`.
+    fn beyond(&self, r: &JunctionRecord, d: Direction, dist: f64) -> (f64, f64) {
+        let (x, y) = self.centre(r.robot_pose_2d);
+        let heading = branch_heading(r.robot_pose_2d.yaw, d);
+        let centre = RobotPose2d {
+            x,
+            y,
+            z: 0.0,
+            yaw: heading,
+        };
+        let p = centre.ahead(heading, dist);
+        (p.x, p.y)
     }
 
     /// Where the store behind `(record, d)` probably is.
     fn store_estimate(&self, r: &JunctionRecord, d: Direction) -> (f64, f64) {
-        let (cx, cy) = self.centre(r.robot_pose_2d);
-        let (s, c) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
-        (
-            cx + c * self.params.store_offset_m,
-            cy + s * self.params.store_offset_m,
-        )
+        self.beyond(r, d, self.params.store_offset_m)
     }
 
     fn costs(&self, input: &DecisionInput) -> Costs {
@@ -324,9 +331,7 @@ impl GraphPolicy {
             let Some(&to_a) = c.dist.get(&a) else {
                 continue;
             };
-            let (cx, cy) = self.centre(r.robot_pose_2d);
-            let (s, co) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
-            let (px, py) = (cx + co * c.edge_len, cy + s * c.edge_len);
+            let (px, py) = self.beyond(r, d, c.edge_len);
             let cost = to_a + c.edge_len + (tx - px).hypot(ty - py) + self.params.unknown_penalty_m;
             if best.as_ref().is_none_or(|b| cost < b.0) {
                 best = Some((cost, (r.name.clone(), d)));

@@ -175,6 +175,29 @@ impl Scene {
         false
     }
 
+    /// Ticks (at most `max_ticks`) until the tree ends, which must be a
+    /// failure (the timeout halting the primitive): the time of the tick
+    /// that ended it. `what` names the scene in failures.
+    pub fn run_until_halted(&mut self, max_ticks: usize, what: &str) -> f64 {
+        for _ in 0..max_ticks {
+            let t = self.now();
+            if let TickOutcome::Finished(st) = self.tick() {
+                assert_eq!(st, Status::Failure, "{what}");
+                return t;
+            }
+        }
+        panic!("{what}: the timeout never fired in {max_ticks} ticks");
+    }
+
+    /// The last command sent is a stop, sent by the tick at `t`.
+    pub fn assert_stopped_at(&self, t: f64, what: &str) {
+        let (at, last) = *self.env.robot.cmds.last().expect("a command was sent");
+        assert!(
+            last.is_zero() && (at - t).abs() < 1e-9,
+            "{what}: {last:?} at {at}, halted {t}"
+        );
+    }
+
     /// The true pose.
     pub fn truth(&self) -> Pose2D {
         self.env.robot.sim.ground_truth().pose
