@@ -17,80 +17,46 @@ fn o(h: u32, ic: u32, hc: u32, m: u32) -> Order {
     Order::new(h, ic, hc, m)
 }
 
-#[test]
-fn the_papers_example() {
-    assert_eq!(
-        counts("bring two hamburgers and one emergency medicine"),
-        o(2, 0, 0, 1)
-    );
+/// `tests/cases/order_parse.yaml`: groups of `[text, counts]`, and `empty`.
+fn cases() -> serde_yaml::Mapping {
+    common::load_cases("order_parse.yaml")
+}
+
+/// A written order and the counts it must give.
+struct Written {
+    name: String,
+    text: String,
+    counts: [u32; 4],
+}
+
+impl common::Named for Written {
+    fn name(&self) -> &str {
+        &self.name
+    }
 }
 
 #[test]
-fn the_original_example_order() {
-    assert_eq!(
-        counts("3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine"),
-        Order::EXAMPLE
-    );
-}
-
-#[test]
-fn hamburger_synonyms() {
-    for t in [
-        "a burger",
-        "one hamburger",
-        "1 cheeseburger",
-        "an hamburger",
-        "Burger please",
-    ] {
-        assert_eq!(counts(t), o(1, 0, 0, 0), "{t}");
+fn the_written_orders_of_the_case_file() {
+    let mut all = Vec::new();
+    for (group, list) in &cases() {
+        let group = group.as_str().unwrap_or_default();
+        if group == "empty" {
+            continue;
+        }
+        let list: Vec<(String, [u32; 4])> = serde_yaml::from_value(list.clone())
+            .unwrap_or_else(|e| panic!("order_parse.yaml, {group}: {e}"));
+        all.extend(list.into_iter().map(|(text, counts)| Written {
+            name: format!("{group}: {text}"),
+            text,
+            counts,
+        }));
     }
-    assert_eq!(counts("two burgers"), o(2, 0, 0, 0));
-    assert_eq!(counts("3 cheeseburgers"), o(3, 0, 0, 0));
-}
-
-#[test]
-fn coffee_is_hot_unless_iced_or_cold() {
-    for t in [
-        "an americano",
-        "a coffee",
-        "one latte",
-        "a hot coffee",
-        "1 espresso",
-    ] {
-        assert_eq!(counts(t), o(0, 0, 1, 0), "{t}");
-    }
-    for t in [
-        "an iced americano",
-        "one iced coffee",
-        "a cold coffee",
-        "1 ice latte",
-        "a cold brew",
-        "one iced latte",
-    ] {
-        assert_eq!(counts(t), o(0, 1, 0, 0), "{t}");
-    }
-    assert_eq!(counts("two cups of iced coffee"), o(0, 2, 0, 0));
-    assert_eq!(counts("a cup of hot coffee"), o(0, 0, 1, 0));
-    assert_eq!(counts("one hot coffee and two iced coffees"), o(0, 2, 1, 0));
-}
-
-#[test]
-fn medicine_synonyms() {
-    for t in [
-        "meds",
-        "some medicine",
-        "one medication",
-        "pills",
-        "a first aid kit",
-        "first-aid",
-        "emergency medicine",
-        "a painkiller",
-        "an aspirin",
-    ] {
-        assert_eq!(counts(t), o(0, 0, 0, 1), "{t}");
-    }
-    assert_eq!(counts("two first aid kits"), o(0, 0, 0, 2));
-    assert_eq!(counts("3 meds"), o(0, 0, 0, 3));
+    let n = common::run_cases(&all, |c| {
+        let got = parse_order_text(&c.text).map_err(|e| e.to_string())?.order;
+        let [h, ic, hc, m] = c.counts;
+        common::ensure(got == o(h, ic, hc, m), || format!("counted {got:?}"))
+    });
+    assert_eq!(n, 49, "written orders in order_parse.yaml");
 }
 
 #[test]
@@ -99,27 +65,6 @@ fn number_words() {
         let text = format!("{w} burgers and a latte");
         assert_eq!(counts(&text), o(n as u32, 0, 1, 0), "{text}");
     }
-    assert_eq!(counts("a couple of burgers"), o(2, 0, 0, 0));
-    assert_eq!(counts("a pair of lattes"), o(0, 0, 2, 0));
-    assert_eq!(counts("a dozen meds"), o(0, 0, 0, 12));
-    assert_eq!(counts("zero burgers and one latte"), o(0, 0, 1, 0));
-}
-
-#[test]
-fn postfix_counts() {
-    assert_eq!(counts("hamburger: 3, medicine: 1"), o(3, 0, 0, 1));
-    assert_eq!(counts("meds x2"), o(0, 0, 0, 2));
-    // A number that begins the next mention is not a postfix count.
-    assert_eq!(counts("a burger 2 lattes"), o(1, 0, 2, 0));
-}
-
-#[test]
-fn repeated_mentions_add_up() {
-    assert_eq!(counts("two burgers and another burger"), o(3, 0, 0, 0));
-    assert_eq!(
-        counts("a latte, an iced coffee, one more latte and 2 meds, plus a burger and meds"),
-        o(1, 1, 2, 3)
-    );
 }
 
 #[test]
@@ -147,14 +92,9 @@ fn unknown_items_are_reported() {
 
 #[test]
 fn an_order_with_nothing_in_it_is_an_error() {
-    for t in [
-        "",
-        "   ",
-        "hello robot",
-        "zero burgers",
-        "no meds please",
-        "two pizzas",
-    ] {
+    let empty: Vec<String> = serde_yaml::from_value(cases()["empty"].clone()).unwrap();
+    assert_eq!(empty.len(), 6);
+    for t in &empty {
         match parse_order_text(t) {
             Err(OrderError::Empty { .. }) => {}
             other => panic!("{t:?}: expected Empty, got {other:?}"),
@@ -231,17 +171,4 @@ mod properties {
             }
         }
     }
-}
-
-#[test]
-fn everyday_phrasings() {
-    assert_eq!(
-        counts("Could you get me 2 iced americanos, a hot latte and some painkillers?"),
-        o(0, 2, 1, 1)
-    );
-    assert_eq!(counts("I'd like three cheeseburgers."), o(3, 0, 0, 0));
-    assert_eq!(counts("bring 2x burger"), o(2, 0, 0, 0));
-    assert_eq!(counts("two cold coffees"), o(0, 2, 0, 0));
-    assert_eq!(counts("burgers: 2; iced coffee: 1"), o(2, 1, 0, 0));
-    assert_eq!(counts("HAMBURGER AND MEDS"), o(1, 0, 0, 1));
 }

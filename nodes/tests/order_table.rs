@@ -47,7 +47,7 @@ fn table() -> Vec<(String, [u32; 4])> {
     // The orders as written, from the case file.
     for (group, cases) in cases().iter() {
         let group = group.as_str().unwrap_or_default();
-        if group == "distracted" {
+        if matches!(group, "distracted" | "no_order" | "not_items") {
             continue;
         }
         let cases: Vec<(String, [u32; 4])> = serde_yaml::from_value(cases.clone())
@@ -95,7 +95,13 @@ fn cases() -> serde_yaml::Mapping {
 /// Orders of the table with words that carry no order (the parse is
 /// right but rightly not complete: those words were not understood).
 fn distracted() -> Vec<String> {
-    serde_yaml::from_value(cases()["distracted"].clone()).expect("order_table.yaml: distracted")
+    list("distracted")
+}
+
+/// A list of texts of the case file.
+fn list(name: &str) -> Vec<String> {
+    serde_yaml::from_value(cases()[name].clone())
+        .unwrap_or_else(|e| panic!("order_table.yaml: {name}: {e}"))
 }
 
 #[test]
@@ -143,15 +149,9 @@ fn a_wrong_model_answer_is_never_taken_silently_on_any_order_of_the_table() {
 
 #[test]
 fn orders_that_name_nothing_to_fetch_are_no_order_whatever_the_model_says() {
-    for text in [
-        "no hamburgers",
-        "no medicine please",
-        "I don't want any coffee",
-        "two whoppers",
-        "a table for two",
-        "a toffee",
-        "nothing today, thanks",
-    ] {
+    let texts = list("no_order");
+    assert_eq!(texts.len(), 7);
+    for text in &texts {
         let rule = analyse_order_text(text);
         assert!(rule.order.is_complete(), "{text}: {:?}", rule.order);
         for model in answers(Order::default()) {
@@ -172,14 +172,9 @@ fn typos_are_read_only_when_one_item_is_near() {
         .collect();
     assert_eq!(fixed, [("hamburgrs", "hamburgers"), ("cofee", "coffee")]);
     // Ordinary words near item words, and short words, are not items.
-    for text in [
-        "a table",
-        "copper",
-        "later",
-        "a toffee",
-        "pull",
-        "a burner phone",
-    ] {
+    let texts = list("not_items");
+    assert_eq!(texts.len(), 6);
+    for text in &texts {
         let p = analyse_order_text(text);
         assert!(p.order.is_complete(), "{text}: {:?}", p.order);
         assert!(p.corrected.is_empty(), "{text}: {:?}", p.corrected);

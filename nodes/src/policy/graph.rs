@@ -516,6 +516,77 @@ impl GraphPolicy {
         v.into_iter().next().map(|c| (c, n))
     }
 
+    /// The tiers of goals, first non-empty wins: goals proper, then
+    /// exploration, then (shopping) re-entering a store that had some of
+    /// it, then branches to pickup. Each: rule, context, candidates.
+    fn tiers(
+        &self,
+        input: &DecisionInput,
+        c: &Costs,
+    ) -> Vec<(&'static str, String, Vec<Candidate>)> {
+        let shopping = !input.order.is_complete();
+        let remaining = input.order.summary();
+        if shopping {
+            vec![
+                (
+                    "graph-store",
+                    format!("the remaining {remaining}"),
+                    self.store_candidates(input, c, false),
+                ),
+                (
+                    "graph-explore",
+                    format!("no known store can still supply the remaining {remaining}"),
+                    self.frontier_candidates(input, c, true, false),
+                ),
+                (
+                    "graph-reenter",
+                    format!(
+                        "no known store or untried branch is left for the remaining {remaining}; a store entered once had some"
+                    ),
+                    self.store_candidates(input, c, true),
+                ),
+                (
+                    "graph-explore",
+                    format!(
+                        "nothing else is left for the remaining {remaining}: a branch signed pickup"
+                    ),
+                    self.frontier_candidates(input, c, true, true),
+                ),
+            ]
+        } else {
+            vec![
+                (
+                    "graph-pickup",
+                    "every item is collected".to_string(),
+                    self.pickup_candidates(input, c),
+                ),
+                (
+                    "graph-explore",
+                    "every item is collected but no pickup point is known".to_string(),
+                    self.frontier_candidates(input, c, false, false),
+                ),
+            ]
+        }
+    }
+
+    /// The plan's route as text: `junction_1 -left-> junction_4`, ending in
+    /// `?` through an untried branch.
+    fn route_text(path: &[PlanStep], frontier: bool, goal_junction: &str) -> String {
+        if path.is_empty() {
+            return "it is here".to_string();
+        }
+        let mut s = String::new();
+        for st in path {
+            s.push_str(&format!("{} -{}-> ", st.junction, st.direction));
+        }
+        if frontier {
+            s.push('?');
+        } else {
+            s.push_str(goal_junction);
+        }
+        s
+    }
+
     /// The plan at `input.junction`; `None` when there is nothing to plan
     /// on (no goal and no reachable frontier).
     pub fn plan(&self, input: &DecisionInput) -> Result<Option<Plan>, PolicyError> {
@@ -526,54 +597,8 @@ impl GraphPolicy {
             });
         }
         let c = self.costs(input);
-        let shopping = !input.order.is_complete();
-        let remaining = input.order.summary();
-        // Tiers, first non-empty wins: goals proper, then exploration, then
-        // (shopping) re-entering a store that had some of it, then
-        // branches to pickup.
-        let tiers: Vec<(&str, String, Vec<Candidate>)> = if shopping {
-            vec![
-                (
-                    "graph-store",
-                    format!("the remaining {remaining}"),
-                    self.store_candidates(input, &c, false),
-                ),
-                (
-                    "graph-explore",
-                    format!("no known store can still supply the remaining {remaining}"),
-                    self.frontier_candidates(input, &c, true, false),
-                ),
-                (
-                    "graph-reenter",
-                    format!(
-                        "no known store or untried branch is left for the remaining {remaining}; a store entered once had some"
-                    ),
-                    self.store_candidates(input, &c, true),
-                ),
-                (
-                    "graph-explore",
-                    format!(
-                        "nothing else is left for the remaining {remaining}: a branch signed pickup"
-                    ),
-                    self.frontier_candidates(input, &c, true, true),
-                ),
-            ]
-        } else {
-            vec![
-                (
-                    "graph-pickup",
-                    "every item is collected".to_string(),
-                    self.pickup_candidates(input, &c),
-                ),
-                (
-                    "graph-explore",
-                    "every item is collected but no pickup point is known".to_string(),
-                    self.frontier_candidates(input, &c, false, false),
-                ),
-            ]
-        };
         let mut found = None;
-        for (rule, context, cands) in tiers {
+        for (rule, context, cands) in self.tiers(input, &c) {
             if let Some((cand, n)) = Self::best(cands) {
                 found = Some((cand, n, rule, context));
                 break;
@@ -611,20 +636,7 @@ impl GraphPolicy {
                 }
             }
         };
-        let route = if path.is_empty() {
-            "it is here".to_string()
-        } else {
-            let mut s = String::new();
-            for st in &path {
-                s.push_str(&format!("{} -{}-> ", st.junction, st.direction));
-            }
-            if frontier.is_some() {
-                s.push('?');
-            } else {
-                s.push_str(&goal_junction);
-            }
-            s
-        };
+        let route = Self::route_text(&path, frontier.is_some(), &goal_junction);
         let how = if chosen.estimated() {
             format!(
                 "an estimated {:.1} m through the untried branch (the goal has no driven path yet)",

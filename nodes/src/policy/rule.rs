@@ -342,80 +342,90 @@ impl RulePolicy {
             });
         }
         let from = input.reference_pose();
-        let facts = &input.facts;
+        Ok(if input.order.is_complete() {
+            self.homeward(input, from)
+        } else {
+            self.shopping(input, from)
+        })
+    }
 
-        if input.order.is_complete() {
-            // Rule 1.
-            if let Some(&d) = by_preference(j.directions())
-                .iter()
-                .find(|&&d| j.is_pickup_direction(d))
-            {
-                return Ok(Decision::new(
-                    NextAction::new(d, Target::Pickup),
-                    format!(
-                        "[pickup-here] every item is collected and {d} leads to the pickup point"
-                    ),
-                ));
-            }
-            // Rule 2.
-            let target = input
-                .map
-                .junctions
-                .iter()
-                .filter(|o| o.name != j.name && o.has_pickup())
-                .min_by(|a, b| dist(from, a.pose()).total_cmp(&dist(from, b.pose())));
-            if let Some(t) = target {
-                let via = by_preference(t.directions())
-                    .into_iter()
-                    .find(|&d| t.is_pickup_direction(d));
-                let delta = relative_bearing(from, t, via);
-                let d = heading_direction(delta);
-                if facts.stalled() {
-                    return Ok(watchdog(
-                        j,
-                        facts,
-                        false,
-                        &format!("heading for pickup at {}", t.name),
-                    ));
-                }
-                if j.directions().contains(&d) {
-                    return Ok(Decision::new(
-                        NextAction::new(d, Target::Continue),
-                        format!(
-                            "[head-to-pickup] every item is collected; the nearest junction signed pickup is {} (relative bearing {:+.0}°), so head {d}",
-                            t.name,
-                            delta.to_degrees()
-                        ),
-                    ));
-                }
-                return Ok(explore(
+    /// Rules 1–3: every item is collected, so to the pickup point.
+    fn homeward(&self, input: &DecisionInput, from: Pose2D) -> Decision {
+        let j = &input.junction;
+        let facts = &input.facts;
+        // Rule 1.
+        if let Some(&d) = by_preference(j.directions())
+            .iter()
+            .find(|&&d| j.is_pickup_direction(d))
+        {
+            return Decision::new(
+                NextAction::new(d, Target::Pickup),
+                format!("[pickup-here] every item is collected and {d} leads to the pickup point"),
+            );
+        }
+        // Rule 2.
+        let target = input
+            .map
+            .junctions
+            .iter()
+            .filter(|o| o.name != j.name && o.has_pickup())
+            .min_by(|a, b| dist(from, a.pose()).total_cmp(&dist(from, b.pose())));
+        if let Some(t) = target {
+            let via = by_preference(t.directions())
+                .into_iter()
+                .find(|&d| t.is_pickup_direction(d));
+            let delta = relative_bearing(from, t, via);
+            let d = heading_direction(delta);
+            if facts.stalled() {
+                return watchdog(
                     j,
                     facts,
                     false,
-                    &format!(
-                        "every item is collected; the pickup junction {} lies {d} (relative bearing {:+.0}°) but there is no {d} branch here",
+                    &format!("heading for pickup at {}", t.name),
+                );
+            }
+            if j.directions().contains(&d) {
+                return Decision::new(
+                    NextAction::new(d, Target::Continue),
+                    format!(
+                        "[head-to-pickup] every item is collected; the nearest junction signed pickup is {} (relative bearing {:+.0}°), so head {d}",
                         t.name,
                         delta.to_degrees()
                     ),
-                ));
+                );
             }
-            return Ok(explore(
+            return explore(
                 j,
                 facts,
                 false,
-                "every item is collected but no pickup point is mapped yet",
-            ));
+                &format!(
+                    "every item is collected; the pickup junction {} lies {d} (relative bearing {:+.0}°) but there is no {d} branch here",
+                    t.name,
+                    delta.to_degrees()
+                ),
+            );
         }
+        explore(
+            j,
+            facts,
+            false,
+            "every item is collected but no pickup point is mapped yet",
+        )
+    }
 
+    /// Rules 4–5: a store for the remaining items, here or toward it.
+    fn shopping(&self, input: &DecisionInput, from: Pose2D) -> Decision {
+        let j = &input.junction;
+        let facts = &input.facts;
         let remaining = input.order.summary();
         // Rule 4.
         let Some(best) = self.best(input) else {
-            return Ok(explore(
+            return explore(
                 j,
                 facts,
                 true,
                 &format!("no unvisited store in the map is useful for the remaining {remaining}"),
-            ));
+            );
         };
         let what = format!(
             "the best {} store instance for the remaining {remaining} is ({}, {}, {}) with score {}",
@@ -430,43 +440,43 @@ impl RulePolicy {
             best.score
         );
         if best.here {
-            return Ok(Decision::new(
+            return Decision::new(
                 NextAction::new(best.direction, Target::Store(best.store)),
                 format!("[enter-here] {what}, at this junction: enter it"),
-            ));
+            );
         }
         // Rule 5 (after the watchdog).
         if facts.stalled() {
-            return Ok(watchdog(
+            return watchdog(
                 j,
                 facts,
                 true,
                 &format!("heading for {}", best.junction.name),
-            ));
+            );
         }
         let delta = relative_bearing(from, best.junction, Some(best.direction));
         let d = heading_direction(delta);
         let bearing = format!("relative bearing {:+.0}°", delta.to_degrees());
         if !j.directions().contains(&d) {
-            return Ok(explore(
+            return explore(
                 j,
                 facts,
                 true,
                 &format!("{what}; it lies {d} ({bearing}) but there is no {d} branch here"),
-            ));
+            );
         }
         if j.is_pickup_direction(d) && movable(j, true).iter().any(|&m| m != d) {
-            return Ok(explore(
+            return explore(
                 j,
                 facts,
                 true,
                 &format!("{what}; it lies {d} ({bearing}), which leads to pickup: avoided while items remain"),
-            ));
+            );
         }
-        Ok(Decision::new(
+        Decision::new(
             NextAction::new(d, Target::Continue),
             format!("[head-to-store] {what}; head {d} toward it ({bearing})"),
-        ))
+        )
     }
 }
 

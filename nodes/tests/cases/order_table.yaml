@@ -68,3 +68,17 @@ distracted:
   - "3 hamburgers for my kids and 1 medicine for grandma"
   - "I need 2 burgers and my friend needs 1 medicine"
   - "Hello robot, could you please bring me 2 hot coffees? Thank you so much!"
+
+# Texts that name nothing to fetch: no order, whatever the model says.
+no_order:
+  - no hamburgers
+  - no medicine please
+  - I don't want any coffee
+  - two whoppers
+  - a table for two
+  - a toffee
+  - "nothing today, thanks"
+
+# Ordinary words near item words, and short words: not items (no typo
+# correction either).
+not_items: [a table, copper, later, a toffee, pull, a burner phone]
