@@ -109,6 +109,15 @@ fn remove_stale_temps(dir: &Path, name: &str) {
     }
 }
 
+/// A value that could not be written as JSON, for `path`.
+fn serialise_error(path: &Path, e: serde_json::Error) -> FileError {
+    FileError::new(
+        "serialise",
+        path,
+        io::Error::new(io::ErrorKind::InvalidData, e),
+    )
+}
+
 /// `value` as pretty JSON (2-space indent, trailing newline, as the
 /// original Python `json.dump(..., indent=2)` files); `path` names the file
 /// in the error.
@@ -116,13 +125,7 @@ pub fn json_bytes<T: serde::Serialize + ?Sized>(
     path: &Path,
     value: &T,
 ) -> Result<Vec<u8>, FileError> {
-    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| {
-        FileError::new(
-            "serialise",
-            path,
-            io::Error::new(io::ErrorKind::InvalidData, e),
-        )
-    })?;
+    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| serialise_error(path, e))?;
     bytes.push(b'\n');
     Ok(bytes)
 }
@@ -179,13 +182,7 @@ impl JsonlWriter {
     /// Appends one value as a single JSON line and flushes (or queues it).
     pub fn append<T: serde::Serialize + ?Sized>(&mut self, value: &T) -> Result<(), FileError> {
         let path = &self.lines.path;
-        let mut line = serde_json::to_vec(value).map_err(|e| {
-            FileError::new(
-                "serialise",
-                path,
-                io::Error::new(io::ErrorKind::InvalidData, e),
-            )
-        })?;
+        let mut line = serde_json::to_vec(value).map_err(|e| serialise_error(path, e))?;
         line.push(b'\n');
         self.lines.out.write_line(path, line)
     }

@@ -75,6 +75,14 @@ fn settings() -> LlmSettings {
     }
 }
 
+/// A policy against a server scripted with `replies`, logging to memory.
+fn scripted(replies: Vec<Reply>) -> (ChatServer, LlmPolicy, SharedLlmLog, LlmConfig) {
+    let log = LlmLog::memory().shared();
+    let server = ChatServer::scripted(replies);
+    let (p, cfg) = policy(&server.base_url(), &log);
+    (server, p, log, cfg)
+}
+
 fn policy(url: &str, log: &SharedLlmLog) -> (LlmPolicy, LlmConfig) {
     let cfg = LlmConfig::build(url, "test-model", ApiKey::new(KEY), &settings()).unwrap();
     let client = Arc::new(LlmClient::new(cfg.clone()).unwrap());
@@ -106,9 +114,7 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
     let cases: Vec<Case> = common::load_cases("llm_decision.yaml");
     let n = common::run_cases(&cases, |c| {
         let action = common::act(&c.action);
-        let log = LlmLog::memory().shared();
-        let server = ChatServer::scripted(c.replies.iter().map(ReplySpec::reply).collect());
-        let (mut p, cfg) = policy(&server.base_url(), &log);
+        let (server, mut p, log, cfg) = scripted(c.replies.iter().map(ReplySpec::reply).collect());
         let i = input(order(2, 0, 0, 1));
         let (out, elapsed) = common::decide_polling(&mut p, &i, 12.5);
         let d = out.decision.as_ref().map_err(|e| e.to_string())?;
@@ -152,9 +158,7 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
 
 #[test]
 fn agreement_is_recorded() {
-    let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::content("1|||2"), Reply::content("1|||5")]);
-    let (mut p, _) = policy(&server.base_url(), &log);
+    let (_server, mut p, log, _) = scripted(vec![Reply::content("1|||2"), Reply::content("1|||5")]);
     let i = input(order(2, 0, 0, 1));
     let (a, _) = common::decide_polling(&mut p, &i, 12.5);
     let (b, _) = common::decide_polling(&mut p, &i, 12.5);
@@ -238,9 +242,7 @@ fn no_endpoint_uses_the_rule_policy_and_says_so() {
 
 #[test]
 fn junction_without_pairs_asks_nothing() {
-    let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::content("1|||2")]);
-    let (mut p, _) = policy(&server.base_url(), &log);
+    let (server, mut p, log, _) = scripted(vec![Reply::content("1|||2")]);
     let mut i = input(order(1, 0, 0, 0));
     i.junction = junction("junction_9", &[], 5.0, 5.0, 0.0);
     let (out, _) = common::decide_polling(&mut p, &i, 12.5);
@@ -254,9 +256,7 @@ fn a_complete_order_asks_nothing_and_the_rules_lead_back() {
     // Whatever the model would say (a store, a wrong turn), it is not asked:
     // the rule policy leads back to the pickup.
     for reply in ["1|||2", "1|||5", "3|||5"] {
-        let log = LlmLog::memory().shared();
-        let server = ChatServer::scripted(vec![Reply::content(reply)]);
-        let (mut p, _) = policy(&server.base_url(), &log);
+        let (server, mut p, log, _) = scripted(vec![Reply::content(reply)]);
         let i = input(order(0, 0, 0, 0));
         let (out, _) = common::decide_polling(&mut p, &i, 12.5);
         assert_eq!(out.source, AnswerSource::Rule);
@@ -285,9 +285,7 @@ fn cancel_aborts_and_logs() {
 
 #[test]
 fn request_carries_the_rules_and_the_situation() {
-    let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::content("1|||2")]);
-    let (mut p, _) = policy(&server.base_url(), &log);
+    let (server, mut p, log, _) = scripted(vec![Reply::content("1|||2")]);
     let mut i = input(order(2, 0, 0, 1));
     let clock = HistoryClock::new(0.0);
     i.facts.apply(&clock.event(

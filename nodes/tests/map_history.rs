@@ -100,6 +100,18 @@ fn renders_the_original_line_formats() {
         .starts_with("[2025-12-26T21:29:03]"));
 }
 
+/// `ev` is a decision at `junction` to take `action`.
+fn assert_decision(ev: &Event, junction: &str, action: &str) {
+    match &ev.kind {
+        EventKind::Decision {
+            junction: j,
+            action: a,
+            ..
+        } => assert_eq!((j.as_str(), a.to_string().as_str()), (junction, action)),
+        other => panic!("{other:?}"),
+    }
+}
+
 #[test]
 fn reads_the_authors_text_log() {
     let text = std::fs::read_to_string(AUTHORS).unwrap();
@@ -124,15 +136,7 @@ fn reads_the_authors_text_log() {
         }
         other => panic!("{other:?}"),
     }
-    match &log.events[1].kind {
-        EventKind::Decision {
-            junction, action, ..
-        } => {
-            assert_eq!(junction, "junction_1");
-            assert_eq!(action.to_string(), "left---convenience_store");
-        }
-        other => panic!("{other:?}"),
-    }
+    assert_decision(&log.events[1], "junction_1", "left---convenience_store");
     let facts = HistoryFacts::from_events(&log.events);
     // Each "enter the …" line is a visited instance.
     let enters = text.matches("and then enter the").count();
@@ -185,15 +189,7 @@ garbage ] [ ) (pose: observes:
     let warned: Vec<usize> = log.warnings.iter().map(|w| w.line).collect();
     assert_eq!(warned, vec![1, 2, 4, 5, 6, 8, 11, 12, 13, 14, 15, 16]);
     assert_eq!(log.events.len(), 4);
-    match &log.events[1].kind {
-        EventKind::Decision {
-            junction, action, ..
-        } => {
-            assert_eq!(junction, "junction_1");
-            assert_eq!(action.to_string(), "right---cafe");
-        }
-        other => panic!("{other:?}"),
-    }
+    assert_decision(&log.events[1], "junction_1", "right---cafe");
     assert!(
         matches!(&log.events[2].kind, EventKind::OrderReceived { text } if text == "two burgers")
     );

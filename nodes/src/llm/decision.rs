@@ -550,20 +550,17 @@ impl LlmPolicy {
             done: None,
             suggestion: self.suggestion.as_ref().map(|d| d.action),
         };
-        if let Err(PolicyError::NoPairs { .. }) = &p.rule {
-            // No action can be valid: nothing to ask.
+        // Nothing to ask: no action can be valid (a fallback), or the order
+        // is complete (the rules lead back by design).
+        let settled = match &p.rule {
+            Err(PolicyError::NoPairs { .. }) => Some(AnswerSource::Fallback),
+            _ if input.order.is_complete() => Some(AnswerSource::Rule),
+            _ => None,
+        };
+        if let Some(source) = settled {
             p.done = Some(DecisionOutcome {
                 decision: p.rule.clone(),
-                source: AnswerSource::Fallback,
-                fault: None,
-                record: None,
-            });
-            return p;
-        }
-        if input.order.is_complete() {
-            p.done = Some(DecisionOutcome {
-                decision: p.rule.clone(),
-                source: AnswerSource::Rule,
+                source,
                 fault: None,
                 record: None,
             });
