@@ -109,6 +109,29 @@ fn remove_stale_temps(dir: &Path, name: &str) {
     }
 }
 
+/// A JSON input file that does not parse: which, where, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{}: invalid JSON at line {line}, column {column}: {message}", .path.display())]
+pub struct JsonSyntaxError {
+    pub path: PathBuf,
+    pub line: usize,
+    pub column: usize,
+    /// serde_json's message.
+    pub message: String,
+}
+
+impl JsonSyntaxError {
+    /// The error `e` of parsing the file at `path`.
+    pub fn new(path: &Path, e: &serde_json::Error) -> Self {
+        JsonSyntaxError {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        }
+    }
+}
+
 /// A value that could not be written as JSON, for `path`.
 fn serialise_error(path: &Path, e: serde_json::Error) -> FileError {
     FileError::new(

@@ -193,13 +193,8 @@ pub enum OrderError {
     /// Not a readable input file (a device, too large, not UTF-8).
     #[error("order file: {0}")]
     Read(#[from] canopy_diag::ReadError),
-    #[error("order file {path}: invalid JSON at line {line}, column {column}: {message}")]
-    Json {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error("order file {0}")]
+    Json(crate::files::JsonSyntaxError),
     #[error("order file {path}: expected a JSON object of item counts")]
     NotObject { path: PathBuf },
     #[error("order file {path}: unknown item {key:?} (expected hamburger, iced_coffee, hot_coffee, medicine)")]
@@ -1030,12 +1025,8 @@ fn analyse(clauses: &[Clause], order: &Order, dangling: Vec<String>) -> OrderAna
 
 /// Parses the order file's JSON; `path` names the source in errors.
 pub fn order_from_json_str(text: &str, path: &Path) -> Result<Order, OrderError> {
-    let v: serde_json::Value = serde_json::from_str(text).map_err(|e| OrderError::Json {
-        path: path.to_path_buf(),
-        line: e.line(),
-        column: e.column(),
-        message: e.to_string(),
-    })?;
+    let v: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| OrderError::Json(crate::files::JsonSyntaxError::new(path, &e)))?;
     let obj = v.as_object().ok_or_else(|| OrderError::NotObject {
         path: path.to_path_buf(),
     })?;

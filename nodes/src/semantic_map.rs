@@ -215,13 +215,8 @@ pub enum MapError {
     Missing { path: PathBuf },
     #[error("semantic map {path} is empty")]
     Empty { path: PathBuf },
-    #[error("semantic map {path}: invalid JSON at line {line}, column {column}: {message}")]
-    Json {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error("semantic map {0}")]
+    Json(crate::files::JsonSyntaxError),
     #[error("semantic map {path}: junction #{index} ({name}): {message}")]
     Invalid {
         path: PathBuf,
@@ -393,12 +388,8 @@ impl SemanticMap {
 
     /// Parses a map from JSON text; `path` names the source in errors.
     pub fn from_json_str(text: &str, path: &Path) -> Result<Self, MapError> {
-        let map: SemanticMap = serde_json::from_str(text).map_err(|e| MapError::Json {
-            path: path.to_path_buf(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let map: SemanticMap = serde_json::from_str(text)
+            .map_err(|e| MapError::Json(crate::files::JsonSyntaxError::new(path, &e)))?;
         map.validate(path)?;
         Ok(map)
     }

@@ -153,13 +153,8 @@ pub enum TopoMapError {
     /// Not a readable input file (a device, too large, not UTF-8).
     #[error("topological map: {0}")]
     Read(#[from] canopy_diag::ReadError),
-    #[error("topological map {path}: invalid JSON at line {line}, column {column}: {message}")]
-    Json {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error("topological map {0}")]
+    Json(crate::files::JsonSyntaxError),
     #[error("topological map {path}: {message}")]
     Invalid { path: PathBuf, message: String },
 }
@@ -365,12 +360,8 @@ impl TopoMap {
 
     /// Parses a map from JSON text; `path` names the source in errors.
     pub fn from_json_str(text: &str, path: &Path) -> Result<Self, TopoMapError> {
-        let mut m: TopoMap = serde_json::from_str(text).map_err(|e| TopoMapError::Json {
-            path: path.to_path_buf(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let mut m: TopoMap = serde_json::from_str(text)
+            .map_err(|e| TopoMapError::Json(crate::files::JsonSyntaxError::new(path, &e)))?;
         let invalid = |message: String| TopoMapError::Invalid {
             path: path.to_path_buf(),
             message,

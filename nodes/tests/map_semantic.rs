@@ -222,7 +222,7 @@ fn malformed_files_give_file_and_json_location() {
     .unwrap();
     let e = SemanticMap::load(&p).unwrap_err();
     match &e {
-        MapError::Json { line, .. } => assert_eq!(*line, 3),
+        MapError::Json(j) => assert_eq!(j.line, 3),
         other => panic!("{other:?}"),
     }
     assert!(e.to_string().contains("bad.json"), "{e}");
@@ -237,7 +237,7 @@ fn malformed_files_give_file_and_json_location() {
     assert!(e.contains("junction_1") && e.contains("up --- mars"), "{e}");
 
     std::fs::write(&p, "{\"name\": 1}").unwrap();
-    assert!(matches!(SemanticMap::load(&p), Err(MapError::Json { .. })));
+    assert!(matches!(SemanticMap::load(&p), Err(MapError::Json(_))));
 }
 
 #[test]

@@ -82,7 +82,7 @@ fn malformed_json_reports_line_and_column() {
     let e =
         order_from_json_str("{\n  \"hamburger\": 3,\n  oops\n}", Path::new("o.json")).unwrap_err();
     match e {
-        OrderError::Json { line, .. } => assert_eq!(line, 3),
+        OrderError::Json(j) => assert_eq!(j.line, 3),
         other => panic!("{other:?}"),
     }
 }

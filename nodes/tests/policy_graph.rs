@@ -548,7 +548,7 @@ fn the_file_round_trips_and_bad_files_are_located_errors() {
 
     std::fs::write(&p, "{\"version\": 1, \"nodes\": {}, \"edges\": [").unwrap();
     match TopoMap::load(&p) {
-        Err(TopoMapError::Json { line, .. }) => assert_eq!(line, 1),
+        Err(TopoMapError::Json(j)) => assert_eq!(j.line, 1),
         other => panic!("{other:?}"),
     }
     let mut bad = m.clone();
