@@ -4,6 +4,9 @@
 
 mod common;
 
+use common::{Named, ReplySpec};
+use serde::Deserialize;
+
 use canopy_nodes::llm::{
     ApiKey, ChatMessage, ChatRequest, Exchange, FaultKind, LlmClient, LlmConfig, LlmConfigError,
     LlmSettings,
@@ -123,140 +126,100 @@ fn no_key_sends_no_authorization() {
     assert!(common::first_request_field(&server, "response_format").is_none());
 }
 
-#[test]
-fn server_error_is_retried_then_succeeds() {
-    let server = ChatServer::scripted(vec![
-        Reply::Status(500),
-        Reply::Status(503),
-        Reply::content("1|||2"),
-    ]);
-    let (ex, _, _) = exchange(&server.base_url(), &settings());
-    assert_eq!(ex.content.as_deref(), Ok("1|||2"));
-    assert_eq!(ex.attempts, 3);
-    assert_eq!(server.request_count(), 3);
+/// What a case of `cases/llm_client.yaml` expects of the exchange.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ExchangeExpect {
+    content: Option<String>,
+    fault: Option<FaultKind>,
+    /// A status, or `none` for no response.
+    http_status: Option<serde_yaml::Value>,
+    attempts: Option<u32>,
+    requests: Option<usize>,
+    raw_has: Option<String>,
+    #[serde(default)]
+    within_deadline: bool,
+    #[serde(default)]
+    before_deadline: bool,
+    under_s: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ExchangeCase {
+    name: String,
+    #[serde(default)]
+    #[allow(dead_code)]
+    note: String,
+    #[serde(default)]
+    replies: Vec<ReplySpec>,
+    #[serde(default)]
+    settings: LlmSettings,
+    #[serde(default)]
+    refused: bool,
+    expect: ExchangeExpect,
+}
+
+impl Named for ExchangeCase {
+    fn name(&self) -> &str {
+        &self.name
+    }
 }
 
 #[test]
-fn persistent_500_gives_http_status_after_bounded_retries() {
-    let server = ChatServer::scripted(vec![Reply::Status(500)]);
-    let (ex, el, cfg) = exchange(&server.base_url(), &settings());
-    assert_eq!(fault(&ex), FaultKind::HttpStatus);
-    assert_eq!(ex.http_status, Some(500));
-    assert_eq!(ex.attempts, 3, "1 + max_retries");
-    assert_eq!(server.request_count(), 3);
-    assert!(ex.raw.as_deref().unwrap().contains("scripted error"));
-    assert!(el < cfg.deadline + Duration::from_secs(2));
-}
-
-#[test]
-fn client_error_4xx_is_not_retried() {
-    let server = ChatServer::scripted(vec![Reply::Status(401)]);
-    let (ex, _, _) = exchange(&server.base_url(), &settings());
-    assert_eq!(fault(&ex), FaultKind::HttpStatus);
-    assert_eq!(ex.http_status, Some(401));
-    assert_eq!(ex.attempts, 1);
-}
-
-#[test]
-fn rate_limit_honours_retry_after_up_to_the_cap() {
-    // The server asks for 30 s; the cap (0.1 s) applies, so the retry comes
-    // long before the 3 s deadline.
-    let server = ChatServer::scripted(vec![
-        Reply::RateLimited {
-            retry_after: "30".into(),
-        },
-        Reply::content("3|||3"),
-    ]);
-    let (ex, el, cfg) = exchange(&server.base_url(), &settings());
-    assert_eq!(ex.content.as_deref(), Ok("3|||3"));
-    assert_eq!(ex.attempts, 2);
-    assert!(el < cfg.deadline, "retry waited past the deadline: {el:?}");
-}
-
-#[test]
-fn rate_limit_longer_than_the_deadline_gives_up_at_once() {
-    let mut s = settings();
-    s.retry_after_cap_s = Some(60.0);
-    s.deadline_s = Some(1.0);
-    let server = ChatServer::scripted(vec![
-        Reply::RateLimited {
-            retry_after: "30".into(),
-        },
-        Reply::content("3|||3"),
-    ]);
-    let (ex, _, _) = exchange(&server.base_url(), &s);
-    assert_eq!(fault(&ex), FaultKind::RateLimited);
-    assert_eq!(ex.http_status, Some(429));
-    assert_eq!(ex.attempts, 1);
-    assert_eq!(server.request_count(), 1);
-}
-
-#[test]
-fn slow_reply_times_out() {
-    let mut s = settings();
-    s.timeout_s = Some(0.2);
-    s.max_retries = Some(1);
-    let server = ChatServer::scripted(vec![Reply::delayed(
-        Duration::from_secs(2),
-        Reply::content("2|||5"),
-    )]);
-    let (ex, el, cfg) = exchange(&server.base_url(), &s);
-    assert_eq!(fault(&ex), FaultKind::Timeout);
-    assert_eq!(ex.attempts, 2);
-    assert_eq!(ex.http_status, None);
-    assert!(el < cfg.deadline + Duration::from_secs(2));
-}
-
-#[test]
-fn deadline_bounds_the_whole_exchange() {
-    let mut s = settings();
-    s.timeout_s = Some(10.0);
-    s.deadline_s = Some(0.3);
-    let server = ChatServer::scripted(vec![Reply::delayed(
-        Duration::from_secs(5),
-        Reply::content("2|||5"),
-    )]);
-    let (ex, el, _) = exchange(&server.base_url(), &s);
-    assert_eq!(fault(&ex), FaultKind::Deadline);
-    assert_eq!(ex.attempts, 1);
-    assert!(el < Duration::from_secs(3), "deadline not enforced: {el:?}");
-}
-
-#[test]
-fn connection_refused() {
-    let (ex, el, cfg) = exchange(&refused_base_url(), &settings());
-    assert_eq!(fault(&ex), FaultKind::Connect);
-    assert_eq!(ex.attempts, 3);
-    assert_eq!(ex.http_status, None);
-    assert!(el < cfg.deadline + Duration::from_secs(2));
-}
-
-#[test]
-fn close_mid_response() {
-    let mut s = settings();
-    s.max_retries = Some(0);
-    let server = ChatServer::scripted(vec![Reply::CloseMidResponse]);
-    let (ex, _, _) = exchange(&server.base_url(), &s);
-    assert_eq!(fault(&ex), FaultKind::ClosedMidResponse);
-    assert_eq!(ex.http_status, Some(200));
-}
-
-#[test]
-fn close_mid_response_is_retried() {
-    let server = ChatServer::scripted(vec![Reply::CloseMidResponse, Reply::content("1|||1")]);
-    let (ex, _, _) = exchange(&server.base_url(), &settings());
-    assert_eq!(ex.content.as_deref(), Ok("1|||1"));
-    assert_eq!(ex.attempts, 2);
-}
-
-#[test]
-fn close_without_response_is_a_transport_fault() {
-    let mut s = settings();
-    s.max_retries = Some(0);
-    let server = ChatServer::scripted(vec![Reply::CloseWithoutResponse]);
-    let (ex, _, _) = exchange(&server.base_url(), &s);
-    assert_eq!(fault(&ex), FaultKind::Transport);
-    assert_eq!(ex.http_status, None);
+fn exchanges_retry_time_out_and_fault_as_the_case_file_says() {
+    let cases: Vec<ExchangeCase> = common::load_cases("llm_client.yaml");
+    let n = common::run_cases(&cases, |c| {
+        let server = ChatServer::scripted(c.replies.iter().map(ReplySpec::reply).collect());
+        let url = if c.refused {
+            refused_base_url()
+        } else {
+            server.base_url()
+        };
+        let (ex, el, cfg) = exchange(&url, &settings().overlay(&c.settings));
+        let e = &c.expect;
+        if let Some(want) = &e.content {
+            assert_eq!(ex.content.as_deref(), Ok(want.as_str()));
+        }
+        if let Some(want) = e.fault {
+            assert_eq!(fault(&ex), want);
+        }
+        match &e.http_status {
+            None => {}
+            Some(serde_yaml::Value::String(s)) if s == "none" => assert_eq!(ex.http_status, None),
+            Some(v) => assert_eq!(ex.http_status, v.as_u64().map(|s| s as u16), "http_status"),
+        }
+        if let Some(want) = e.attempts {
+            assert_eq!(ex.attempts, want, "attempts");
+        }
+        if let Some(want) = e.requests {
+            assert_eq!(server.request_count(), want, "requests");
+        }
+        if let Some(part) = &e.raw_has {
+            assert!(
+                ex.raw
+                    .as_deref()
+                    .unwrap_or_default()
+                    .contains(part.as_str()),
+                "raw {:?}",
+                ex.raw
+            );
+        }
+        if e.within_deadline {
+            assert!(el < cfg.deadline + Duration::from_secs(2), "took {el:?}");
+        }
+        if e.before_deadline {
+            assert!(el < cfg.deadline, "waited past the deadline: {el:?}");
+        }
+        if let Some(s) = e.under_s {
+            assert!(
+                el < Duration::from_secs_f64(s),
+                "deadline not enforced: {el:?}"
+            );
+        }
+        Ok(())
+    });
+    assert_eq!(n, 11, "cases in llm_client.yaml");
 }
 
 #[test]
