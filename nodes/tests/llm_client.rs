@@ -4,7 +4,7 @@
 
 mod common;
 
-use common::{Named, ReplySpec};
+use common::ReplySpec;
 use serde::Deserialize;
 
 use canopy_nodes::llm::{
@@ -160,11 +160,7 @@ struct ExchangeCase {
     expect: ExchangeExpect,
 }
 
-impl Named for ExchangeCase {
-    fn name(&self) -> &str {
-        &self.name
-    }
-}
+common::named!(ExchangeCase);
 
 #[test]
 fn exchanges_retry_time_out_and_fault_as_the_case_file_says() {

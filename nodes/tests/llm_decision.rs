@@ -13,7 +13,7 @@ use canopy_nodes::llm::{
 use canopy_nodes::policy::{validate, DecisionInput, PolicyError};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use canopy_testkit::{refused_base_url, ChatServer, Reply};
-use common::{Named, ReplySpec};
+use common::ReplySpec;
 use serde::Deserialize;
 use serde_json::json;
 use std::sync::Arc;
@@ -99,11 +99,7 @@ struct Case {
     action: String,
 }
 
-impl Named for Case {
-    fn name(&self) -> &str {
-        &self.name
-    }
-}
+common::named!(Case);
 
 fn act(d: Direction, t: Target) -> NextAction {
     NextAction::new(d, t)

@@ -9,7 +9,7 @@ mod common;
 use canopy_nodes::domain::{Item, Order};
 use canopy_nodes::llm::{reconcile, OrderSource};
 use canopy_nodes::order::{analyse_order_text, parse_order_text};
-use common::{ensure, Named};
+use common::ensure;
 use serde::Deserialize;
 
 fn o([h, ic, hc, m]: [u32; 4]) -> Order {
@@ -23,6 +23,8 @@ struct Counted {
     text: String,
     counts: [u32; 4],
 }
+
+common::named!(Counted, Unclear, Gap);
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,22 +51,6 @@ struct Table {
     incomplete: Vec<Unclear>,
     wrong_answers: Vec<[u32; 4]>,
     gaps: Vec<Gap>,
-}
-
-impl Named for Counted {
-    fn name(&self) -> &str {
-        &self.name
-    }
-}
-impl Named for Unclear {
-    fn name(&self) -> &str {
-        &self.name
-    }
-}
-impl Named for Gap {
-    fn name(&self) -> &str {
-        &self.name
-    }
 }
 
 fn table() -> Table {

@@ -29,11 +29,7 @@ struct Written {
     counts: [u32; 4],
 }
 
-impl common::Named for Written {
-    fn name(&self) -> &str {
-        &self.name
-    }
-}
+common::named!(Written);
 
 #[test]
 fn the_written_orders_of_the_case_file() {

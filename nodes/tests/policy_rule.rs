@@ -13,7 +13,7 @@ use canopy_nodes::history::{EventKind, HistoryFacts};
 use canopy_nodes::policy::{validate, Decision, DecisionInput, Policy, PolicyError, RulePolicy};
 use canopy_nodes::semantic_map::{JunctionRecord, RobotPose2d, SemanticMap};
 use canopy_port::Pose2D;
-use common::{act, authors_events, authors_map, facts_of, junction as j, took, Named};
+use common::{act, authors_events, authors_map, facts_of, junction as j, took};
 use serde::Deserialize;
 
 /// Decides at `here` (the first junction of `all`), validated.
@@ -112,11 +112,7 @@ struct Case {
     expect: Expect,
 }
 
-impl Named for Case {
-    fn name(&self) -> &str {
-        &self.name
-    }
-}
+common::named!(Case);
 
 /// The authors' log as facts. It logged hundreds of decisions without a
 /// new junction or item (the wandering the progress watchdog now stops):

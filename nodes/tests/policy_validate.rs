@@ -1,8 +1,11 @@
 //! Validation of actions against a junction, and the `<d>|||<a>` code form.
 
+mod common;
+
 use canopy_nodes::domain::{Direction, NextAction, Order, StoreType};
 use canopy_nodes::policy::{parse_code, resolve_code, validate, InvalidAction};
 use canopy_nodes::semantic_map::{JunctionRecord, RobotPose2d};
+use serde::Deserialize;
 
 fn junction(pairs: &[&str]) -> JunctionRecord {
     JunctionRecord {
@@ -19,25 +22,86 @@ fn act(s: &str) -> NextAction {
 }
 
 const SHOPPING: Order = Order::EXAMPLE;
-const DONE: Order = Order {
-    hamburger: 0,
-    iced_coffee: 0,
-    hot_coffee: 0,
-    medicine: 0,
-};
+const DONE: Order = Order::new(0, 0, 0, 0);
+
+/// `tests/cases/policy_validate.yaml`.
+fn cases() -> serde_yaml::Mapping {
+    common::load_cases("policy_validate.yaml")
+}
+
+fn order_named(name: &str) -> Order {
+    match name {
+        "shopping" => SHOPPING,
+        "done" => DONE,
+        _ => panic!("order {name:?}: want shopping or done"),
+    }
+}
+
+/// `ok`, or the variant name of the error (its `Debug` form begins with it).
+fn outcome<T>(r: Result<T, InvalidAction>, ok: impl FnOnce(T) -> String) -> String {
+    match r {
+        Ok(v) => ok(v),
+        Err(e) => {
+            let d = format!("{e:?}");
+            d.split([' ', '{', '('])
+                .next()
+                .unwrap_or_default()
+                .to_string()
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ValidateCase {
+    name: String,
+    pairs: Option<Vec<String>>,
+    action: String,
+    order: String,
+    expect: String,
+}
+
+common::named!(ValidateCase, ResolveCase);
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResolveCase {
+    name: String,
+    code: String,
+    order: String,
+    expect: String,
+}
+
+fn default_pairs() -> Vec<String> {
+    vec!["left --- pharmacy".into(), "right --- pickup".into()]
+}
 
 #[test]
-fn valid_actions() {
+fn validation_cases() {
+    let cases: Vec<ValidateCase> = serde_yaml::from_value(cases()["validate"].clone()).unwrap();
+    let n = common::run_cases(&cases, |c| {
+        let pairs = c.pairs.clone().unwrap_or_else(default_pairs);
+        let j = junction(&pairs.iter().map(String::as_str).collect::<Vec<_>>());
+        let got = outcome(
+            validate(&act(&c.action), &j, &order_named(&c.order)),
+            |()| "ok".into(),
+        );
+        common::ensure(got == c.expect, || format!("got {got}"))
+    });
+    assert_eq!(n, 10, "validate cases in policy_validate.yaml");
+}
+
+#[test]
+fn resolve_cases() {
+    let cases: Vec<ResolveCase> = serde_yaml::from_value(cases()["resolve"].clone()).unwrap();
     let j = junction(&["left --- pharmacy", "right --- pickup"]);
-    for (a, o) in [
-        ("left---pharmacy", SHOPPING),
-        ("left---continue", SHOPPING),
-        ("right---continue", SHOPPING), // discouraged, not forbidden
-        ("right---pickup", DONE),
-        ("left---continue", DONE),
-    ] {
-        assert_eq!(validate(&act(a), &j, &o), Ok(()), "{a}");
-    }
+    let n = common::run_cases(&cases, |c| {
+        let got = outcome(resolve_code(&c.code, &j, &order_named(&c.order)), |a| {
+            a.to_string()
+        });
+        common::ensure(got == c.expect, || format!("got {got}"))
+    });
+    assert_eq!(n, 6, "resolve cases in policy_validate.yaml");
 }
 
 #[test]
@@ -63,11 +127,6 @@ fn store_must_match_the_poi_in_that_direction() {
         e,
         InvalidAction::StoreMismatch { requested: StoreType::Cafe, ref present, .. } if present == "pharmacy"
     ));
-    // A store in the pickup direction is a mismatch too.
-    assert!(matches!(
-        validate(&act("right---pharmacy"), &j, &SHOPPING),
-        Err(InvalidAction::StoreMismatch { .. })
-    ));
 }
 
 #[test]
@@ -80,10 +139,6 @@ fn no_store_once_complete_and_no_pickup_while_shopping() {
         })
     );
     assert!(matches!(
-        validate(&act("right---pickup"), &j, &SHOPPING),
-        Err(InvalidAction::PickupWhileShopping { .. })
-    ));
-    assert!(matches!(
         validate(&act("left---pickup"), &j, &DONE),
         Err(InvalidAction::PickupNotThere {
             direction: Direction::Left,
@@ -93,43 +148,12 @@ fn no_store_once_complete_and_no_pickup_while_shopping() {
 }
 
 #[test]
-fn a_junction_without_pairs_has_no_valid_action() {
-    let j = junction(&[]);
-    assert!(matches!(
-        validate(&act("straight---continue"), &j, &SHOPPING),
-        Err(InvalidAction::NoPairs { .. })
-    ));
-}
-
-#[test]
-fn merged_junctions_may_sign_two_pois_in_one_direction() {
-    let j = junction(&["left --- cafe", "left --- pharmacy"]);
-    assert_eq!(validate(&act("left---cafe"), &j, &SHOPPING), Ok(()));
-    assert_eq!(validate(&act("left---pharmacy"), &j, &SHOPPING), Ok(()));
-}
-
-#[test]
 fn codes_parse_strictly() {
     assert_eq!(parse_code("3|||3"), Ok((Direction::Right, 3)));
     assert_eq!(parse_code(" 2|||5\n"), Ok((Direction::Straight, 5)));
-    for bad in [
-        "",
-        "9|||9",
-        "0|||1",
-        "1|||0",
-        "1|||6",
-        "1||1",
-        "1|||",
-        "|||1",
-        "a|||b",
-        "12|||1",
-        "1|||12",
-        "1|||2|||3",
-        "left|||1",
-        "1 ||| 2 extra",
-        "-1|||2",
-        "１|||２",
-    ] {
+    let bad: Vec<String> = serde_yaml::from_value(cases()["malformed_codes"].clone()).unwrap();
+    assert_eq!(bad.len(), 16);
+    for bad in &bad {
         assert!(
             matches!(parse_code(bad), Err(InvalidAction::MalformedCode { .. })),
             "{bad:?} accepted"
@@ -138,27 +162,8 @@ fn codes_parse_strictly() {
 }
 
 #[test]
-fn code_5_means_pickup_only_in_a_pickup_direction_with_the_order_complete() {
+fn an_actions_own_code_resolves_back_to_it() {
     let j = junction(&["left --- pharmacy", "right --- pickup"]);
-    assert_eq!(resolve_code("3|||5", &j, &DONE), Ok(act("right---pickup")));
-    assert_eq!(
-        resolve_code("3|||5", &j, &SHOPPING),
-        Ok(act("right---continue"))
-    );
-    assert_eq!(resolve_code("1|||5", &j, &DONE), Ok(act("left---continue")));
-    assert_eq!(
-        resolve_code("1|||3", &j, &SHOPPING),
-        Ok(act("left---pharmacy"))
-    );
-    assert!(matches!(
-        resolve_code("1|||4", &j, &SHOPPING),
-        Err(InvalidAction::StoreMismatch { .. })
-    ));
-    assert!(matches!(
-        resolve_code("2|||5", &j, &SHOPPING),
-        Err(InvalidAction::DirectionUnavailable { .. })
-    ));
-    // An action's own code resolves back to it.
     for a in ["left---pharmacy", "left---continue", "right---continue"] {
         assert_eq!(resolve_code(&act(a).code(), &j, &SHOPPING), Ok(act(a)));
     }

@@ -122,6 +122,18 @@ pub trait Named {
     fn name(&self) -> &str;
 }
 
+/// Implements [`Named`] for case types with a `name: String` field.
+macro_rules! named {
+    ($($t:ty),+ $(,)?) => {
+        $(impl crate::common::Named for $t {
+            fn name(&self) -> &str {
+                &self.name
+            }
+        })+
+    };
+}
+pub(crate) use named;
+
 /// Runs `check` on every case (a failed check returns its complaint, or
 /// panics), then fails once, naming every case that failed. Returns how many
 /// cases ran, so a test can assert that the file was not emptied.
