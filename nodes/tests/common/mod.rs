@@ -123,6 +123,7 @@ pub trait Named {
 }
 
 /// Implements [`Named`] for case types with a `name: String` field.
+#[allow(unused_macros)] // not every test crate has case types
 macro_rules! named {
     ($($t:ty),+ $(,)?) => {
         $(impl crate::common::Named for $t {
@@ -132,6 +133,7 @@ macro_rules! named {
         })+
     };
 }
+#[allow(unused_imports)]
 pub(crate) use named;
 
 /// Runs `check` on every case (a failed check returns its complaint, or
