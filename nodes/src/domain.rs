@@ -62,6 +62,17 @@ pub struct Order {
 }
 
 impl Order {
+    /// An order of `hamburger`, `iced_coffee`, `hot_coffee` and `medicine`
+    /// (the field order, which is [`Item::ALL`]'s).
+    pub const fn new(hamburger: u32, iced_coffee: u32, hot_coffee: u32, medicine: u32) -> Order {
+        Order {
+            hamburger,
+            iced_coffee,
+            hot_coffee,
+            medicine,
+        }
+    }
+
     /// The original's example order.
     pub const EXAMPLE: Order = Order {
         hamburger: 3,
@@ -86,6 +97,17 @@ impl Order {
             Item::HotCoffee => &mut self.hot_coffee,
             Item::Medicine => &mut self.medicine,
         }
+    }
+
+    /// The items with a count, as `2 hamburger, 1 medicine` (keys in
+    /// [`Item::ALL`] order); empty when nothing is counted.
+    pub fn summary(&self) -> String {
+        let parts: Vec<String> = Item::ALL
+            .iter()
+            .filter(|&&i| self.get(i) > 0)
+            .map(|&i| format!("{} {}", self.get(i), i.key()))
+            .collect();
+        parts.join(", ")
     }
 
     /// Total number of items still wanted.

@@ -109,6 +109,38 @@ fn remove_stale_temps(dir: &Path, name: &str) {
     }
 }
 
+/// A JSON input file that does not parse: which, where, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{}: invalid JSON at line {line}, column {column}: {message}", .path.display())]
+pub struct JsonSyntaxError {
+    pub path: PathBuf,
+    pub line: usize,
+    pub column: usize,
+    /// serde_json's message.
+    pub message: String,
+}
+
+impl JsonSyntaxError {
+    /// The error `e` of parsing the file at `path`.
+    pub fn new(path: &Path, e: &serde_json::Error) -> Self {
+        JsonSyntaxError {
+            path: path.to_path_buf(),
+            line: e.line(),
+            column: e.column(),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// A value that could not be written as JSON, for `path`.
+fn serialise_error(path: &Path, e: serde_json::Error) -> FileError {
+    FileError::new(
+        "serialise",
+        path,
+        io::Error::new(io::ErrorKind::InvalidData, e),
+    )
+}
+
 /// `value` as pretty JSON (2-space indent, trailing newline, as the
 /// original Python `json.dump(..., indent=2)` files); `path` names the file
 /// in the error.
@@ -116,13 +148,7 @@ pub fn json_bytes<T: serde::Serialize + ?Sized>(
     path: &Path,
     value: &T,
 ) -> Result<Vec<u8>, FileError> {
-    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| {
-        FileError::new(
-            "serialise",
-            path,
-            io::Error::new(io::ErrorKind::InvalidData, e),
-        )
-    })?;
+    let mut bytes = serde_json::to_vec_pretty(value).map_err(|e| serialise_error(path, e))?;
     bytes.push(b'\n');
     Ok(bytes)
 }
@@ -141,8 +167,7 @@ pub fn write_json_atomic<T: serde::Serialize + ?Sized>(
 /// loses at most the line being written.
 #[derive(Debug)]
 pub struct JsonlWriter {
-    path: PathBuf,
-    out: LineOut,
+    lines: LineWriter,
 }
 
 impl JsonlWriter {
@@ -154,46 +179,35 @@ impl JsonlWriter {
             .open(path)
             .map_err(|e| FileError::new("open", path, e))?;
         Ok(JsonlWriter {
-            path: path.to_path_buf(),
-            out: LineOut::Direct(BufWriter::new(f)),
+            lines: LineWriter::direct(path, f),
         })
     }
 
     /// Creates `path` empty (truncating an existing file) for appending.
     pub fn create(path: &Path) -> Result<Self, FileError> {
-        let f = File::create(path).map_err(|e| FileError::new("create", path, e))?;
         Ok(JsonlWriter {
-            path: path.to_path_buf(),
-            out: LineOut::Direct(BufWriter::new(f)),
+            lines: LineWriter::create(path)?,
         })
     }
 
     /// From now on lines go through `queue` (after what was written).
-    pub fn queued(mut self, queue: &FileQueue) -> Result<Self, FileError> {
-        if let LineOut::Direct(out) = &mut self.out {
-            out.flush()
-                .map_err(|e| FileError::new("append to", &self.path, e))?;
-        }
-        self.out = LineOut::Queued(queue.clone(), Arc::new(self.path.clone()));
-        Ok(self)
+    pub fn queued(self, queue: &FileQueue) -> Result<Self, FileError> {
+        Ok(JsonlWriter {
+            lines: self.lines.queued(queue)?,
+        })
     }
 
     /// The file being written.
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.lines.path
     }
 
     /// Appends one value as a single JSON line and flushes (or queues it).
     pub fn append<T: serde::Serialize + ?Sized>(&mut self, value: &T) -> Result<(), FileError> {
-        let mut line = serde_json::to_vec(value).map_err(|e| {
-            FileError::new(
-                "serialise",
-                &self.path,
-                io::Error::new(io::ErrorKind::InvalidData, e),
-            )
-        })?;
+        let path = &self.lines.path;
+        let mut line = serde_json::to_vec(value).map_err(|e| serialise_error(path, e))?;
         line.push(b'\n');
-        self.out.write_line(&self.path, line)
+        self.lines.out.write_line(path, line)
     }
 }
 
@@ -447,10 +461,15 @@ impl LineWriter {
     /// Creates (truncates) `path`.
     pub fn create(path: &Path) -> Result<Self, FileError> {
         let f = File::create(path).map_err(|e| FileError::new("create", path, e))?;
-        Ok(LineWriter {
+        Ok(LineWriter::direct(path, f))
+    }
+
+    /// Writes `f`, opened at `path`, directly.
+    fn direct(path: &Path, f: File) -> Self {
+        LineWriter {
             path: path.to_path_buf(),
             out: LineOut::Direct(BufWriter::new(f)),
-        })
+        }
     }
 
     /// From now on lines go through `queue` (after what was written).

@@ -32,6 +32,7 @@
 use crate::domain::{Direction, Poi};
 use crate::files::{self, FileError};
 use canopy_port::Pose2D;
+use nalgebra::{Isometry2, Point2, Vector2};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -65,6 +66,17 @@ pub struct RobotPose2d {
 }
 
 impl RobotPose2d {
+    /// The record's frame in the world: a planar rigid transform.
+    pub fn isometry(self) -> Isometry2<f64> {
+        Isometry2::new(Vector2::new(self.x, self.y), self.yaw)
+    }
+
+    /// The point `dist` ahead of the pose along heading `yaw` (which may
+    /// differ from the pose's own, e.g. a branch's heading).
+    pub fn ahead(self, yaw: f64, dist: f64) -> Point2<f64> {
+        RobotPose2d { yaw, ..self }.isometry() * Point2::new(dist, 0.0)
+    }
+
     pub fn to_pose(self) -> Pose2D {
         Pose2D {
             x: self.x,
@@ -203,13 +215,8 @@ pub enum MapError {
     Missing { path: PathBuf },
     #[error("semantic map {path} is empty")]
     Empty { path: PathBuf },
-    #[error("semantic map {path}: invalid JSON at line {line}, column {column}: {message}")]
-    Json {
-        path: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    #[error("semantic map {0}")]
+    Json(crate::files::JsonSyntaxError),
     #[error("semantic map {path}: junction #{index} ({name}): {message}")]
     Invalid {
         path: PathBuf,
@@ -381,12 +388,8 @@ impl SemanticMap {
 
     /// Parses a map from JSON text; `path` names the source in errors.
     pub fn from_json_str(text: &str, path: &Path) -> Result<Self, MapError> {
-        let map: SemanticMap = serde_json::from_str(text).map_err(|e| MapError::Json {
-            path: path.to_path_buf(),
-            line: e.line(),
-            column: e.column(),
-            message: e.to_string(),
-        })?;
+        let map: SemanticMap = serde_json::from_str(text)
+            .map_err(|e| MapError::Json(crate::files::JsonSyntaxError::new(path, &e)))?;
         map.validate(path)?;
         Ok(map)
     }

@@ -2,19 +2,22 @@
 //! every scripted fault ends in a valid action within the deadline, logged
 //! with the right fault kind; the prompt stays bounded.
 
+mod common;
+
 use canopy_nodes::domain::{Direction, NextAction, Order, StoreType, Target};
 use canopy_nodes::history::{EventKind, HistoryClock, HistoryFacts};
 use canopy_nodes::llm::{
-    check_reply, decision_prompt, parse_reply, AnswerSource, ApiKey, DecisionOutcome, FaultKind,
-    LlmClient, LlmConfig, LlmLog, LlmLogRecord, LlmPolicy, LlmSettings, Purpose, SharedLlmLog,
+    check_reply, decision_prompt, parse_reply, AnswerSource, ApiKey, FaultKind, LlmClient,
+    LlmConfig, LlmLog, LlmLogRecord, LlmPolicy, LlmSettings, Purpose, SharedLlmLog,
 };
 use canopy_nodes::policy::{validate, DecisionInput, PolicyError};
 use canopy_nodes::semantic_map::{JunctionRecord, SemanticMap};
 use canopy_testkit::{refused_base_url, ChatServer, Reply};
+use common::ReplySpec;
+use serde::Deserialize;
 use serde_json::json;
 use std::sync::Arc;
-use std::task::Poll;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 const KEY: &str = "sk-decision-SECRET-fedcba9876543210";
 
@@ -29,12 +32,7 @@ fn junction(name: &str, pairs: &[&str], x: f64, y: f64, yaw: f64) -> JunctionRec
 }
 
 fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
+    Order::new(h, ic, hc, m)
 }
 
 /// junction_2 of the authors' map: left hamburger_store, right pickup.
@@ -77,33 +75,31 @@ fn settings() -> LlmSettings {
     }
 }
 
+/// A policy against a server scripted with `replies`, logging to memory.
+fn scripted(replies: Vec<Reply>) -> (ChatServer, LlmPolicy, SharedLlmLog, LlmConfig) {
+    let log = LlmLog::memory().shared();
+    let server = ChatServer::scripted(replies);
+    let (p, cfg) = policy(&server.base_url(), &log);
+    (server, p, log, cfg)
+}
+
 fn policy(url: &str, log: &SharedLlmLog) -> (LlmPolicy, LlmConfig) {
     let cfg = LlmConfig::build(url, "test-model", ApiKey::new(KEY), &settings()).unwrap();
     let client = Arc::new(LlmClient::new(cfg.clone()).unwrap());
     (LlmPolicy::new(Some(client), log.clone()), cfg)
 }
 
-/// Starts and polls like a leaf does (one poll per 5 ms "tick").
-fn decide(p: &mut LlmPolicy, i: &DecisionInput) -> (DecisionOutcome, Duration) {
-    let start = Instant::now();
-    let mut pending = p.start(i, 12.5);
-    loop {
-        if let Poll::Ready(o) = pending.poll() {
-            return (o, start.elapsed());
-        }
-        assert!(start.elapsed() < Duration::from_secs(30), "never finished");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-}
-
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Case {
-    name: &'static str,
-    replies: Vec<Reply>,
-    order: Order,
+    name: String,
+    replies: Vec<ReplySpec>,
     fault: Option<FaultKind>,
     source: AnswerSource,
-    action: NextAction,
+    action: String,
 }
+
+common::named!(Case);
 
 fn act(d: Direction, t: Target) -> NextAction {
     NextAction::new(d, t)
@@ -111,201 +107,31 @@ fn act(d: Direction, t: Target) -> NextAction {
 
 #[test]
 fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
-    let shopping = order(2, 0, 0, 1);
-    let enter_burger = act(Direction::Left, Target::Store(StoreType::HamburgerStore));
-    let cases = vec![
-        Case {
-            name: "valid reply",
-            replies: vec![Reply::content("1|||2")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "valid reply with surrounding whitespace",
-            replies: vec![Reply::content("  1|||2\n")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "valid, disagreeing",
-            replies: vec![Reply::content("1|||5")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: act(Direction::Left, Target::Continue),
-        },
-        Case {
-            name: "malformed text",
-            replies: vec![Reply::content(
-                "I would turn left into the hamburger store.",
-            )],
-            order: shopping,
-            fault: Some(FaultKind::Malformed),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "code with trailing words",
-            replies: vec![Reply::content("1|||2 because burgers")],
-            order: shopping,
-            fault: Some(FaultKind::Malformed),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "topic form instead of codes",
-            replies: vec![Reply::content("left---hamburger_store")],
-            order: shopping,
-            fault: Some(FaultKind::Malformed),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "codes out of range",
-            replies: vec![Reply::content("9|||9")],
-            order: shopping,
-            fault: Some(FaultKind::InvalidCode),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "impossible direction",
-            replies: vec![Reply::content("2|||5")],
-            order: shopping,
-            fault: Some(FaultKind::InvalidDirection),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "store that does not match the POI",
-            replies: vec![Reply::content("1|||3")],
-            order: shopping,
-            fault: Some(FaultKind::StoreMismatch),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "store code toward the pickup branch",
-            replies: vec![Reply::content("3|||2")],
-            order: shopping,
-            fault: Some(FaultKind::StoreMismatch),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "pickup while shopping",
-            replies: vec![Reply::content("3|||5")],
-            order: shopping,
-            fault: Some(FaultKind::PickupWhileShopping),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "empty choices",
-            replies: vec![Reply::EmptyChoices],
-            order: shopping,
-            fault: Some(FaultKind::EmptyChoices),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "500",
-            replies: vec![Reply::Status(500)],
-            order: shopping,
-            fault: Some(FaultKind::HttpStatus),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "500 then valid",
-            replies: vec![Reply::Status(502), Reply::content("1|||2")],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "429 with Retry-After, then valid",
-            replies: vec![
-                Reply::RateLimited {
-                    retry_after: "2".into(),
-                },
-                Reply::content("1|||2"),
-            ],
-            order: shopping,
-            fault: None,
-            source: AnswerSource::Llm,
-            action: enter_burger,
-        },
-        Case {
-            name: "429 every time",
-            replies: vec![Reply::RateLimited {
-                retry_after: "1".into(),
-            }],
-            order: shopping,
-            fault: Some(FaultKind::RateLimited),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "reply slower than the timeout",
-            replies: vec![Reply::delayed(
-                Duration::from_secs(3),
-                Reply::content("1|||2"),
-            )],
-            order: shopping,
-            fault: Some(FaultKind::Timeout),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-        Case {
-            name: "closes mid-response",
-            replies: vec![Reply::CloseMidResponse],
-            order: shopping,
-            fault: Some(FaultKind::ClosedMidResponse),
-            source: AnswerSource::Fallback,
-            action: enter_burger,
-        },
-    ];
-    for c in cases {
-        let log = LlmLog::memory().shared();
-        let server = ChatServer::scripted(c.replies.clone());
-        let (mut p, cfg) = policy(&server.base_url(), &log);
-        let i = input(c.order);
-        let (out, elapsed) = decide(&mut p, &i);
-        let d = out
-            .decision
-            .as_ref()
-            .unwrap_or_else(|e| panic!("{}: {e}", c.name));
-        assert_eq!(d.action, c.action, "{}", c.name);
-        assert_eq!(d.code, c.action.code(), "{}", c.name);
-        validate(&d.action, &i.junction, &i.order)
-            .unwrap_or_else(|e| panic!("{}: invalid action {e}", c.name));
-        assert_eq!(out.source, c.source, "{}", c.name);
-        assert_eq!(out.fault.as_ref().map(|f| f.kind), c.fault, "{}", c.name);
+    let cases: Vec<Case> = common::load_cases("llm_decision.yaml");
+    let n = common::run_cases(&cases, |c| {
+        let action = common::act(&c.action);
+        let (server, mut p, log, cfg) = scripted(c.replies.iter().map(ReplySpec::reply).collect());
+        let i = input(order(2, 0, 0, 1));
+        let (out, elapsed) = common::decide_polling(&mut p, &i, 12.5);
+        let d = out.decision.as_ref().map_err(|e| e.to_string())?;
+        assert_eq!(d.action, action);
+        assert_eq!(d.code, action.code());
+        validate(&d.action, &i.junction, &i.order).map_err(|e| format!("invalid action {e}"))?;
+        assert_eq!(out.source, c.source);
+        assert_eq!(out.fault.as_ref().map(|f| f.kind), c.fault);
         assert!(
             elapsed < cfg.deadline + Duration::from_secs(2),
-            "{}: took {elapsed:?}",
-            c.name
+            "took {elapsed:?}"
         );
         // Logged, with the right fault.
         let l = log.lock().unwrap();
-        assert_eq!(l.records().len(), 1, "{}", c.name);
+        assert_eq!(l.records().len(), 1);
         let r = &l.records()[0];
         assert_eq!(r.purpose, Purpose::Decision);
-        assert_eq!(r.fault, c.fault, "{}", c.name);
-        assert_eq!(r.valid, c.source == AnswerSource::Llm, "{}", c.name);
-        assert_eq!(
-            r.fallback_used,
-            c.source == AnswerSource::Fallback,
-            "{}",
-            c.name
-        );
-        assert_eq!(r.answer.as_deref(), Some(c.action.to_string().as_str()));
+        assert_eq!(r.fault, c.fault);
+        assert_eq!(r.valid, c.source == AnswerSource::Llm);
+        assert_eq!(r.fallback_used, c.source == AnswerSource::Fallback);
+        assert_eq!(r.answer.as_deref(), Some(c.action.as_str()));
         assert_eq!(r.junction.as_deref(), Some("junction_2"));
         assert_eq!(r.model, "test-model");
         assert_eq!(
@@ -320,18 +146,18 @@ fn every_reply_ends_in_a_valid_action_with_the_right_fault() {
             r.agrees,
             r.valid && r.answer.as_deref() == Some(rule.as_str())
         );
-        assert_eq!(out.record.as_ref(), Some(r), "{}", c.name);
-    }
+        assert_eq!(out.record.as_ref(), Some(r));
+        Ok(())
+    });
+    assert_eq!(n, 18, "cases in llm_decision.yaml");
 }
 
 #[test]
 fn agreement_is_recorded() {
-    let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::content("1|||2"), Reply::content("1|||5")]);
-    let (mut p, _) = policy(&server.base_url(), &log);
+    let (_server, mut p, log, _) = scripted(vec![Reply::content("1|||2"), Reply::content("1|||5")]);
     let i = input(order(2, 0, 0, 1));
-    let (a, _) = decide(&mut p, &i);
-    let (b, _) = decide(&mut p, &i);
+    let (a, _) = common::decide_polling(&mut p, &i, 12.5);
+    let (b, _) = common::decide_polling(&mut p, &i, 12.5);
     assert!(a.record.unwrap().agrees);
     let rb = b.record.unwrap();
     assert!(rb.valid && !rb.agrees);
@@ -350,7 +176,7 @@ fn connection_refused_falls_back() {
     let log = LlmLog::memory().shared();
     let (mut p, cfg) = policy(&refused_base_url(), &log);
     let i = input(order(2, 0, 0, 1));
-    let (out, elapsed) = decide(&mut p, &i);
+    let (out, elapsed) = common::decide_polling(&mut p, &i, 12.5);
     assert_eq!(out.source, AnswerSource::Fallback);
     assert_eq!(out.fault.unwrap().kind, FaultKind::Connect);
     let d = out.decision.unwrap();
@@ -364,21 +190,28 @@ fn connection_refused_falls_back() {
     assert_eq!(log.lock().unwrap().records()[0].http_status, None);
 }
 
-#[test]
-fn deadline_gives_the_rule_answer() {
-    let log = LlmLog::memory().shared();
+/// A server that answers after 5 s, and a client for it (a 10 s request
+/// timeout) that gives up after `deadline_s`.
+fn slow_server(deadline_s: f64) -> (ChatServer, Arc<LlmClient>) {
     let server = ChatServer::scripted(vec![Reply::delayed(
         Duration::from_secs(5),
         Reply::content("1|||2"),
     )]);
     let s = LlmSettings {
         timeout_s: Some(10.0),
-        deadline_s: Some(0.4),
+        deadline_s: Some(deadline_s),
         ..settings()
     };
     let cfg = LlmConfig::build(&server.base_url(), "m", None, &s).unwrap();
-    let mut p = LlmPolicy::new(Some(Arc::new(LlmClient::new(cfg).unwrap())), log.clone());
-    let (out, elapsed) = decide(&mut p, &input(order(1, 0, 0, 0)));
+    (server, Arc::new(LlmClient::new(cfg).unwrap()))
+}
+
+#[test]
+fn deadline_gives_the_rule_answer() {
+    let log = LlmLog::memory().shared();
+    let (_server, client) = slow_server(0.4);
+    let mut p = LlmPolicy::new(Some(client), log.clone());
+    let (out, elapsed) = common::decide_polling(&mut p, &input(order(1, 0, 0, 0)), 12.5);
     assert_eq!(out.fault.unwrap().kind, FaultKind::Deadline);
     assert_eq!(out.source, AnswerSource::Fallback);
     assert!(out.decision.is_ok());
@@ -390,7 +223,7 @@ fn no_endpoint_uses_the_rule_policy_and_says_so() {
     let log = LlmLog::memory().shared();
     let mut p = LlmPolicy::new(None, log.clone());
     assert!(!p.has_endpoint());
-    let (out, _) = decide(&mut p, &input(order(2, 0, 0, 1)));
+    let (out, _) = common::decide_polling(&mut p, &input(order(2, 0, 0, 1)), 12.5);
     assert_eq!(out.source, AnswerSource::Fallback);
     assert_eq!(out.fault.unwrap().kind, FaultKind::NotConfigured);
     assert_eq!(
@@ -405,12 +238,10 @@ fn no_endpoint_uses_the_rule_policy_and_says_so() {
 
 #[test]
 fn junction_without_pairs_asks_nothing() {
-    let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::content("1|||2")]);
-    let (mut p, _) = policy(&server.base_url(), &log);
+    let (server, mut p, log, _) = scripted(vec![Reply::content("1|||2")]);
     let mut i = input(order(1, 0, 0, 0));
     i.junction = junction("junction_9", &[], 5.0, 5.0, 0.0);
-    let (out, _) = decide(&mut p, &i);
+    let (out, _) = common::decide_polling(&mut p, &i, 12.5);
     assert!(matches!(out.decision, Err(PolicyError::NoPairs { .. })));
     assert_eq!(server.request_count(), 0);
     assert!(log.lock().unwrap().records().is_empty());
@@ -421,11 +252,9 @@ fn a_complete_order_asks_nothing_and_the_rules_lead_back() {
     // Whatever the model would say (a store, a wrong turn), it is not asked:
     // the rule policy leads back to the pickup.
     for reply in ["1|||2", "1|||5", "3|||5"] {
-        let log = LlmLog::memory().shared();
-        let server = ChatServer::scripted(vec![Reply::content(reply)]);
-        let (mut p, _) = policy(&server.base_url(), &log);
+        let (server, mut p, log, _) = scripted(vec![Reply::content(reply)]);
         let i = input(order(0, 0, 0, 0));
-        let (out, _) = decide(&mut p, &i);
+        let (out, _) = common::decide_polling(&mut p, &i, 12.5);
         assert_eq!(out.source, AnswerSource::Rule);
         let d = out.decision.as_ref().unwrap();
         assert_eq!(d.action, act(Direction::Right, Target::Pickup));
@@ -438,17 +267,7 @@ fn a_complete_order_asks_nothing_and_the_rules_lead_back() {
 #[test]
 fn cancel_aborts_and_logs() {
     let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::delayed(
-        Duration::from_secs(5),
-        Reply::content("1|||2"),
-    )]);
-    let s = LlmSettings {
-        timeout_s: Some(10.0),
-        deadline_s: Some(10.0),
-        ..settings()
-    };
-    let cfg = LlmConfig::build(&server.base_url(), "m", None, &s).unwrap();
-    let client = Arc::new(LlmClient::new(cfg).unwrap());
+    let (_server, client) = slow_server(10.0);
     let mut p = LlmPolicy::new(Some(client.clone()), log.clone());
     let mut pending = p.start(&input(order(1, 0, 0, 0)), 0.0);
     assert!(client.in_flight());
@@ -462,9 +281,7 @@ fn cancel_aborts_and_logs() {
 
 #[test]
 fn request_carries_the_rules_and_the_situation() {
-    let log = LlmLog::memory().shared();
-    let server = ChatServer::scripted(vec![Reply::content("1|||2")]);
-    let (mut p, _) = policy(&server.base_url(), &log);
+    let (server, mut p, log, _) = scripted(vec![Reply::content("1|||2")]);
     let mut i = input(order(2, 0, 0, 1));
     let clock = HistoryClock::new(0.0);
     i.facts.apply(&clock.event(
@@ -476,7 +293,7 @@ fn request_carries_the_rules_and_the_situation() {
             reason: "test".into(),
         },
     ));
-    decide(&mut p, &i);
+    common::decide_polling(&mut p, &i, 12.5);
     let req = &server.requests()[0];
     let body = req.json().unwrap();
     assert_eq!(body["max_tokens"], 160);
@@ -560,7 +377,7 @@ fn log_file_lines_and_no_key() {
     let (mut p, _) = policy(&server.base_url(), &log);
     let i = input(order(2, 0, 0, 1));
     for _ in 0..3 {
-        decide(&mut p, &i);
+        common::decide_polling(&mut p, &i, 12.5);
     }
     let text = std::fs::read_to_string(&path).unwrap();
     let lines: Vec<&str> = text.lines().collect();

@@ -71,12 +71,7 @@ fn entry(t: f64, junction: &str, d: Direction, s: StoreType, ok: bool) -> Event 
 }
 
 fn order(h: u32, ic: u32, hc: u32, m: u32) -> Order {
-    Order {
-        hamburger: h,
-        iced_coffee: ic,
-        hot_coffee: hc,
-        medicine: m,
-    }
+    Order::new(h, ic, hc, m)
 }
 
 fn input(
@@ -553,7 +548,7 @@ fn the_file_round_trips_and_bad_files_are_located_errors() {
 
     std::fs::write(&p, "{\"version\": 1, \"nodes\": {}, \"edges\": [").unwrap();
     match TopoMap::load(&p) {
-        Err(TopoMapError::Json { line, .. }) => assert_eq!(line, 1),
+        Err(TopoMapError::Json(j)) => assert_eq!(j.line, 1),
         other => panic!("{other:?}"),
     }
     let mut bad = m.clone();

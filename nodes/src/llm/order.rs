@@ -240,12 +240,25 @@ pub fn reconcile(model: &Order, rule: &ParsedOrder) -> Reconciled {
     }
 }
 
+/// Why the rule parser's reading gives no order.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum RuleNoOrder {
+    /// The text names nothing the rule parser knows (its
+    /// [`OrderError::Empty`](crate::order::OrderError::Empty)).
+    #[error("the order names nothing to collect{}", crate::order::unknown_note(.unknown))]
+    Empty { unknown: Vec<String> },
+    /// The rule parser read counts, but reconciling them with the model's
+    /// answer left every count zero.
+    #[error("the order names nothing")]
+    NothingLeft,
+}
+
 /// No order could be read, by the model or by the rules.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("no order: {rule}{}", .llm.as_ref().map(|f| format!(" (LLM: {f})")).unwrap_or_default())]
 pub struct NoOrder {
     /// Why the rule parser found nothing.
-    pub rule: String,
+    pub rule: RuleNoOrder,
     /// Why the model's answer was not used.
     pub llm: Option<Fault>,
 }
@@ -278,7 +291,7 @@ pub struct PendingOrder {
     client: Option<Arc<LlmClient>>,
     log: SharedLlmLog,
     ticket: Option<Ticket>,
-    rule: Result<Order, String>,
+    rule: Result<Order, RuleNoOrder>,
     parsed: ParsedOrder,
     user: String,
     time_s: f64,
@@ -296,10 +309,9 @@ impl LlmOrderParser {
     pub fn start(&self, text: &str, time_s: f64) -> PendingOrder {
         let parsed = analyse_order_text(text);
         let rule = if parsed.order.is_complete() {
-            Err(crate::order::OrderError::Empty {
+            Err(RuleNoOrder::Empty {
                 unknown: parsed.unknown.clone(),
-            }
-            .to_string())
+            })
         } else {
             Ok(parsed.order)
         };
@@ -352,17 +364,9 @@ impl PendingOrder {
         if let Some(o) = &self.done {
             return Poll::Ready(o.clone());
         }
-        let polled = match (&self.client, &self.ticket) {
-            (Some(c), Some(t)) => c.poll(t),
-            _ => Poll::Ready(Exchange::without_request(Fault::new(
-                FaultKind::Cancelled,
-                "no request in flight",
-            ))),
-        };
-        match polled {
+        match LlmClient::poll_slot(self.client.as_deref(), &mut self.ticket) {
             Poll::Pending => Poll::Pending,
             Poll::Ready(ex) => {
-                self.ticket = None;
                 self.finish(ex);
                 self.done.clone().map_or(Poll::Pending, Poll::Ready)
             }
@@ -370,7 +374,7 @@ impl PendingOrder {
     }
 
     /// The rule parser's answer for this text.
-    pub fn rule_answer(&self) -> &Result<Order, String> {
+    pub fn rule_answer(&self) -> &Result<Order, RuleNoOrder> {
         &self.rule
     }
 
@@ -379,9 +383,7 @@ impl PendingOrder {
         if self.done.is_some() {
             return;
         }
-        if let (Some(c), Some(t)) = (&self.client, self.ticket.take()) {
-            c.cancel(t);
-        }
+        LlmClient::cancel_slot(self.client.as_deref(), &mut self.ticket);
         let f = Fault::new(FaultKind::Cancelled, "halted before the answer");
         let rec = self.record(
             &Exchange::without_request(f.clone()),
@@ -409,11 +411,7 @@ impl PendingOrder {
                     .map(|d| Fault::new(FaultKind::OrderDisagreement, d.clone()));
                 let order = if r.order.is_complete() {
                     Err(NoOrder {
-                        rule: self
-                            .rule
-                            .clone()
-                            .err()
-                            .unwrap_or_else(|| "the order names nothing".into()),
+                        rule: self.rule.clone().err().unwrap_or(RuleNoOrder::NothingLeft),
                         llm: fault.clone(),
                     })
                 } else {

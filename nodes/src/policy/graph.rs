@@ -40,7 +40,7 @@
 
 use super::rule::{RulePolicy, WeightTable, PREFERENCE};
 use super::{validate, Decision, DecisionInput, Policy, PolicyError};
-use crate::domain::{Direction, Item, NextAction, Order, Poi, StoreType, Target};
+use crate::domain::{Direction, Item, NextAction, Poi, StoreType, Target};
 use crate::semantic_map::{JunctionRecord, RobotPose2d};
 use crate::topo_map::{branch_heading, TopoMap};
 use petgraph::algo::{astar, dijkstra};
@@ -206,15 +206,6 @@ fn pref_rank(d: Direction) -> usize {
     PREFERENCE.iter().position(|&p| p == d).unwrap_or(3)
 }
 
-fn order_summary(o: &Order) -> String {
-    let parts: Vec<String> = Item::ALL
-        .iter()
-        .filter(|&&i| o.get(i) > 0)
-        .map(|&i| format!("{} {}", o.get(i), i.key()))
-        .collect();
-    parts.join(", ")
-}
-
 impl GraphPolicy {
     /// A graph policy planning on `topo`.
     pub fn new(topo: TopoMap) -> Self {
@@ -224,22 +215,29 @@ impl GraphPolicy {
         }
     }
 
+    /// The junction's centre: the stand-off ahead of where it was mapped.
     fn centre(&self, pose: RobotPose2d) -> (f64, f64) {
-        let (s, c) = pose.yaw.sin_cos();
-        (
-            pose.x + c * self.params.stand_off_m,
-            pose.y + s * self.params.stand_off_m,
-        )
+        let c = pose.ahead(pose.yaw, self.params.stand_off_m);
+        (c.x, c.y)
+    }
+
+    /// The point `dist` beyond the centre of `r` along its branch `d`.
+    fn beyond(&self, r: &JunctionRecord, d: Direction, dist: f64) -> (f64, f64) {
+        let (x, y) = self.centre(r.robot_pose_2d);
+        let heading = branch_heading(r.robot_pose_2d.yaw, d);
+        let centre = RobotPose2d {
+            x,
+            y,
+            z: 0.0,
+            yaw: heading,
+        };
+        let p = centre.ahead(heading, dist);
+        (p.x, p.y)
     }
 
     /// Where the store behind `(record, d)` probably is.
     fn store_estimate(&self, r: &JunctionRecord, d: Direction) -> (f64, f64) {
-        let (cx, cy) = self.centre(r.robot_pose_2d);
-        let (s, c) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
-        (
-            cx + c * self.params.store_offset_m,
-            cy + s * self.params.store_offset_m,
-        )
+        self.beyond(r, d, self.params.store_offset_m)
     }
 
     fn costs(&self, input: &DecisionInput) -> Costs {
@@ -333,9 +331,7 @@ impl GraphPolicy {
             let Some(&to_a) = c.dist.get(&a) else {
                 continue;
             };
-            let (cx, cy) = self.centre(r.robot_pose_2d);
-            let (s, co) = branch_heading(r.robot_pose_2d.yaw, d).sin_cos();
-            let (px, py) = (cx + co * c.edge_len, cy + s * c.edge_len);
+            let (px, py) = self.beyond(r, d, c.edge_len);
             let cost = to_a + c.edge_len + (tx - px).hypot(ty - py) + self.params.unknown_penalty_m;
             if best.as_ref().is_none_or(|b| cost < b.0) {
                 best = Some((cost, (r.name.clone(), d)));
@@ -520,6 +516,77 @@ impl GraphPolicy {
         v.into_iter().next().map(|c| (c, n))
     }
 
+    /// The tiers of goals, first non-empty wins: goals proper, then
+    /// exploration, then (shopping) re-entering a store that had some of
+    /// it, then branches to pickup. Each: rule, context, candidates.
+    fn tiers(
+        &self,
+        input: &DecisionInput,
+        c: &Costs,
+    ) -> Vec<(&'static str, String, Vec<Candidate>)> {
+        let shopping = !input.order.is_complete();
+        let remaining = input.order.summary();
+        if shopping {
+            vec![
+                (
+                    "graph-store",
+                    format!("the remaining {remaining}"),
+                    self.store_candidates(input, c, false),
+                ),
+                (
+                    "graph-explore",
+                    format!("no known store can still supply the remaining {remaining}"),
+                    self.frontier_candidates(input, c, true, false),
+                ),
+                (
+                    "graph-reenter",
+                    format!(
+                        "no known store or untried branch is left for the remaining {remaining}; a store entered once had some"
+                    ),
+                    self.store_candidates(input, c, true),
+                ),
+                (
+                    "graph-explore",
+                    format!(
+                        "nothing else is left for the remaining {remaining}: a branch signed pickup"
+                    ),
+                    self.frontier_candidates(input, c, true, true),
+                ),
+            ]
+        } else {
+            vec![
+                (
+                    "graph-pickup",
+                    "every item is collected".to_string(),
+                    self.pickup_candidates(input, c),
+                ),
+                (
+                    "graph-explore",
+                    "every item is collected but no pickup point is known".to_string(),
+                    self.frontier_candidates(input, c, false, false),
+                ),
+            ]
+        }
+    }
+
+    /// The plan's route as text: `junction_1 -left-> junction_4`, ending in
+    /// `?` through an untried branch.
+    fn route_text(path: &[PlanStep], frontier: bool, goal_junction: &str) -> String {
+        if path.is_empty() {
+            return "it is here".to_string();
+        }
+        let mut s = String::new();
+        for st in path {
+            s.push_str(&format!("{} -{}-> ", st.junction, st.direction));
+        }
+        if frontier {
+            s.push('?');
+        } else {
+            s.push_str(goal_junction);
+        }
+        s
+    }
+
     /// The plan at `input.junction`; `None` when there is nothing to plan
     /// on (no goal and no reachable frontier).
     pub fn plan(&self, input: &DecisionInput) -> Result<Option<Plan>, PolicyError> {
@@ -530,54 +597,8 @@ impl GraphPolicy {
             });
         }
         let c = self.costs(input);
-        let shopping = !input.order.is_complete();
-        let remaining = order_summary(&input.order);
-        // Tiers, first non-empty wins: goals proper, then exploration, then
-        // (shopping) re-entering a store that had some of it, then
-        // branches to pickup.
-        let tiers: Vec<(&str, String, Vec<Candidate>)> = if shopping {
-            vec![
-                (
-                    "graph-store",
-                    format!("the remaining {remaining}"),
-                    self.store_candidates(input, &c, false),
-                ),
-                (
-                    "graph-explore",
-                    format!("no known store can still supply the remaining {remaining}"),
-                    self.frontier_candidates(input, &c, true, false),
-                ),
-                (
-                    "graph-reenter",
-                    format!(
-                        "no known store or untried branch is left for the remaining {remaining}; a store entered once had some"
-                    ),
-                    self.store_candidates(input, &c, true),
-                ),
-                (
-                    "graph-explore",
-                    format!(
-                        "nothing else is left for the remaining {remaining}: a branch signed pickup"
-                    ),
-                    self.frontier_candidates(input, &c, true, true),
-                ),
-            ]
-        } else {
-            vec![
-                (
-                    "graph-pickup",
-                    "every item is collected".to_string(),
-                    self.pickup_candidates(input, &c),
-                ),
-                (
-                    "graph-explore",
-                    "every item is collected but no pickup point is known".to_string(),
-                    self.frontier_candidates(input, &c, false, false),
-                ),
-            ]
-        };
         let mut found = None;
-        for (rule, context, cands) in tiers {
+        for (rule, context, cands) in self.tiers(input, &c) {
             if let Some((cand, n)) = Self::best(cands) {
                 found = Some((cand, n, rule, context));
                 break;
@@ -615,20 +636,7 @@ impl GraphPolicy {
                 }
             }
         };
-        let route = if path.is_empty() {
-            "it is here".to_string()
-        } else {
-            let mut s = String::new();
-            for st in &path {
-                s.push_str(&format!("{} -{}-> ", st.junction, st.direction));
-            }
-            if frontier.is_some() {
-                s.push('?');
-            } else {
-                s.push_str(&goal_junction);
-            }
-            s
-        };
+        let route = Self::route_text(&path, frontier.is_some(), &goal_junction);
         let how = if chosen.estimated() {
             format!(
                 "an estimated {:.1} m through the untried branch (the goal has no driven path yet)",
