@@ -3,97 +3,13 @@
 //! prints it; `docs/tree-language.md` carries it between markers, checked
 //! by a test so it cannot go stale.
 
-use crate::ir::Value;
+use crate::ir::{Value, CONTROLS};
 use crate::registry::{LeafCategory, ParamType, PortDir, Registry};
 
 /// The marker lines around the generated section of
 /// `docs/tree-language.md`.
 pub const BEGIN_MARKER: &str = "<!-- BEGIN GENERATED: `canopy nodes` -->";
 pub const END_MARKER: &str = "<!-- END GENERATED -->";
-
-/// One control or decorator kind, for docs and schema.
-#[derive(Clone, Copy, Debug)]
-pub struct ControlDoc {
-    pub keyword: &'static str,
-    /// How it is written.
-    pub form: &'static str,
-    /// What it does.
-    pub doc: &'static str,
-}
-
-/// Every control and decorator kind, in the order the docs list them.
-pub const CONTROL_DOCS: &[ControlDoc] = &[
-    ControlDoc {
-        keyword: "sequence",
-        form: "`sequence: [child, ...]` or `{ name, children }`",
-        doc: "Ticks children in order; fails at the first failure, succeeds when all succeed. A running child is resumed on the next tick (earlier children are not re-ticked).",
-    },
-    ControlDoc {
-        keyword: "reactive_sequence",
-        form: "`reactive_sequence: [child, ...]` or `{ name, children }`",
-        doc: "Like `sequence`, but re-ticks every child from the first on each tick; a child that fails halts the running one.",
-    },
-    ControlDoc {
-        keyword: "fallback",
-        form: "`fallback: [child, ...]` or `{ name, children }`",
-        doc: "Ticks children in order until one succeeds; fails when all fail. A running child is resumed on the next tick.",
-    },
-    ControlDoc {
-        keyword: "reactive_fallback",
-        form: "`reactive_fallback: [child, ...]` or `{ name, children }`",
-        doc: "Like `fallback`, but re-ticks from the first child on each tick; a higher-priority child that succeeds halts the running one.",
-    },
-    ControlDoc {
-        keyword: "parallel",
-        form: "`parallel: { success_threshold: N, failure_threshold: M, children: [...] }` (or a plain list)",
-        doc: "Ticks all children each tick; succeeds once N succeeded (default: all), fails once M failed (default: 1); the others are halted. Thresholds are 1..=number of children.",
-    },
-    ControlDoc {
-        keyword: "inverter",
-        form: "`inverter: <child>` or `{ child, name }`",
-        doc: "Success becomes Failure and Failure becomes Success; Running stays.",
-    },
-    ControlDoc {
-        keyword: "force_success",
-        form: "`force_success: <child>` or `{ child, name }`",
-        doc: "Success once the child finishes, whatever its result.",
-    },
-    ControlDoc {
-        keyword: "force_failure",
-        form: "`force_failure: <child>` or `{ child, name }`",
-        doc: "Failure once the child finishes, whatever its result.",
-    },
-    ControlDoc {
-        keyword: "timeout",
-        form: "`timeout: { seconds: S, child }`",
-        doc: "Fails, halting the child, once the child has been running S seconds (S > 0) of tree time.",
-    },
-    ControlDoc {
-        keyword: "retry",
-        form: "`retry: { attempts: N, child }`",
-        doc: "Re-runs a failing child up to N times in all (N >= 1); fails when the last attempt fails.",
-    },
-    ControlDoc {
-        keyword: "repeat",
-        form: "`repeat: { count: N, child }` (`count` optional: forever)",
-        doc: "Re-runs a succeeding child N times in all (N >= 1), or forever; fails as soon as the child fails.",
-    },
-    ControlDoc {
-        keyword: "wait",
-        form: "`wait: { seconds: S }`",
-        doc: "Running for S seconds of tree time (S >= 0), then Success.",
-    },
-    ControlDoc {
-        keyword: "if_then_else",
-        form: "`if_then_else: [condition, then, else]` (else optional)",
-        doc: "Ticks the condition; then the then-branch on Success, the else-branch (or Failure) on Failure.",
-    },
-    ControlDoc {
-        keyword: "subtree",
-        form: "`subtree: NAME` or `{ tree: NAME, ports: { key: \"{parent_key}\" | literal } }`",
-        doc: "Runs the tree NAME in place. `ports` renames the subtree's blackboard keys to the parent's (or gives input ports a literal); keys not listed are shared under the same name.",
-    },
-];
 
 /// A literal as written in a tree file.
 pub fn value_text(v: &Value) -> String {
@@ -158,7 +74,7 @@ pub fn markdown<C>(registry: &Registry<C>) -> String {
     let mut out = String::new();
     out.push_str("## Control and decorator kinds\n\n");
     out.push_str("| kind | written as | what it does |\n|---|---|---|\n");
-    for c in CONTROL_DOCS {
+    for c in CONTROLS {
         out.push_str(&format!(
             "| `{}` | {} | {} |\n",
             c.keyword,
@@ -256,14 +172,6 @@ pub fn generated_section(doc: &str) -> Option<&str> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::loader::CONTROL_KINDS;
-
-    #[test]
-    fn every_control_kind_is_documented() {
-        let documented: Vec<&str> = CONTROL_DOCS.iter().map(|c| c.keyword).collect();
-        assert_eq!(documented, CONTROL_KINDS);
-    }
-
     #[test]
     fn splice_round_trips() {
         let doc = format!("# T\n\nintro\n\n{BEGIN_MARKER}\nold\n{END_MARKER}\n\ntail\n");

@@ -11,8 +11,8 @@
 //! reports one error where the problem is, not one per alternative, and an
 //! editor offers each kind once.
 
-use crate::docs::{dir_name, param_range, CONTROL_DOCS};
-use crate::ir::Value;
+use crate::docs::{dir_name, param_range};
+use crate::ir::{Arity, ControlDefault, ControlParamType, ControlSpec, Value, CONTROLS};
 use crate::registry::{ParamType, PortDir, PortSpec, Registry};
 use serde_json::{json, Map, Value as J};
 
@@ -21,14 +21,6 @@ pub const SCHEMA_ID: &str = "urn:canopy:tree-language";
 
 fn r(name: &str) -> J {
     json!({ "$ref": format!("#/definitions/{name}") })
-}
-
-fn doc_of(keyword: &str) -> String {
-    CONTROL_DOCS
-        .iter()
-        .find(|c| c.keyword == keyword)
-        .map(|c| c.doc.to_string())
-        .unwrap_or_default()
 }
 
 /// `{ "<keyword>": <value schema> }` with that one key required.
@@ -129,7 +121,8 @@ fn port_schema(p: &PortSpec) -> J {
 }
 
 /// The list-or-mapping form of a composite.
-fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -> J {
+fn composite(c: &ControlSpec, min: usize, max: Option<usize>) -> J {
+    let (keyword, doc, extra) = (c.keyword, c.doc, control_params(c));
     let mut list = json!({ "type": "array", "items": r("node"), "minItems": min });
     if let Some(m) = max {
         list["maxItems"] = json!(m);
@@ -141,7 +134,7 @@ fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -
     single_key(
         keyword,
         json!({
-            "description": doc_of(keyword),
+            "description": doc,
             "if": { "type": "array" },
             "then": list,
             "else": { "type": "object", "properties": props, "required": ["children"], "additionalProperties": false },
@@ -149,23 +142,107 @@ fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -
     )
 }
 
-fn decorator(keyword: &str, extra: Map<String, J>, required: &[&str]) -> J {
+fn decorator(c: &ControlSpec) -> J {
+    let (keyword, doc, extra) = (c.keyword, c.doc, control_params(c));
     let mut props = Map::new();
     props.insert("name".into(), r("name"));
     props.insert("child".into(), r("node"));
     props.extend(extra);
     let mut req = vec![json!("child")];
-    req.extend(required.iter().map(|s| json!(s)));
+    req.extend(required_params(c));
     single_key(
         keyword,
         json!({
-            "description": doc_of(keyword),
+            "description": doc,
             "type": "object",
             "properties": props,
             "required": req,
             "additionalProperties": false,
         }),
     )
+}
+
+/// The schema of a control kind's parameter.
+fn control_param_schema(ty: ControlParamType) -> J {
+    match ty {
+        ControlParamType::Count | ControlParamType::Threshold => {
+            json!({ "type": "integer", "minimum": 1 })
+        }
+        ControlParamType::Seconds { zero_ok: false } => {
+            json!({ "type": "number", "exclusiveMinimum": 0 })
+        }
+        ControlParamType::Seconds { zero_ok: true } => json!({ "type": "number", "minimum": 0 }),
+    }
+}
+
+fn control_params(c: &ControlSpec) -> Map<String, J> {
+    c.params
+        .iter()
+        .map(|p| (p.name.to_string(), control_param_schema(p.ty)))
+        .collect()
+}
+
+fn required_params(c: &ControlSpec) -> impl Iterator<Item = J> {
+    c.params
+        .iter()
+        .filter(|p| p.default == ControlDefault::Required)
+        .map(|p| json!(p.name))
+}
+
+/// `{ "<keyword>": ... }` for one control kind, from its arity and
+/// parameters.
+fn control_schema(c: &ControlSpec) -> J {
+    let kw = c.keyword;
+    match c.arity {
+        Arity::Children { min, max, .. } => composite(c, min, max),
+        Arity::Child { bare: false } => decorator(c),
+        Arity::Child { bare: true } => single_key(
+            kw,
+            json!({
+                "description": c.doc,
+                // `{child: X}` / `{name: n, child: X}`, else the child itself.
+                "if": { "type": "object", "anyOf": [{ "required": ["child"] }, { "required": ["name"] }] },
+                "then": decorator(c)["properties"][kw].clone(),
+                "else": r("node"),
+            }),
+        ),
+        Arity::Leaf => {
+            let mut props = Map::new();
+            props.insert("name".into(), r("name"));
+            props.extend(control_params(c));
+            single_key(
+                kw,
+                json!({
+                    "description": c.doc,
+                    "type": "object",
+                    "properties": props,
+                    "required": required_params(c).collect::<Vec<_>>(),
+                    "additionalProperties": false,
+                }),
+            )
+        }
+        Arity::Tree => single_key(
+            kw,
+            json!({
+                "description": c.doc,
+                "if": { "type": "string" },
+                "then": r("subtree_name"),
+                "else": {
+                    "type": "object",
+                    "properties": {
+                        "name": r("name"),
+                        "tree": r("subtree_name"),
+                        "ports": {
+                            "type": "object",
+                            "additionalProperties": { "type": ["string", "number", "boolean"] },
+                        },
+                    },
+                    "required": ["tree"],
+                    "additionalProperties": false,
+                },
+            }),
+        ),
+    }
 }
 
 fn props(entries: &[(&str, J)]) -> Map<String, J> {
@@ -198,124 +275,9 @@ pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J
         defs.insert(name, schema);
     };
 
-    for kw in [
-        "sequence",
-        "reactive_sequence",
-        "fallback",
-        "reactive_fallback",
-    ] {
-        add(
-            format!("kind_{kw}"),
-            composite(kw, Map::new(), 1, None),
-            &mut defs,
-        );
+    for c in CONTROLS {
+        add(format!("kind_{}", c.keyword), control_schema(c), &mut defs);
     }
-    let threshold = json!({ "type": "integer", "minimum": 1 });
-    add(
-        "kind_parallel".into(),
-        composite(
-            "parallel",
-            props(&[
-                ("success_threshold", threshold.clone()),
-                ("failure_threshold", threshold),
-            ]),
-            1,
-            None,
-        ),
-        &mut defs,
-    );
-    for kw in ["inverter", "force_success", "force_failure"] {
-        let wrapped = decorator(kw, Map::new(), &[]);
-        let direct = r("node");
-        add(
-            format!("kind_{kw}"),
-            single_key(
-                kw,
-                json!({
-                    "description": doc_of(kw),
-                    // `{child: X}` / `{name: n, child: X}`, else the child itself.
-                    "if": { "type": "object", "anyOf": [{ "required": ["child"] }, { "required": ["name"] }] },
-                    "then": wrapped["properties"][kw].clone(),
-                    "else": direct,
-                }),
-            ),
-            &mut defs,
-        );
-    }
-    add(
-        "kind_timeout".into(),
-        decorator(
-            "timeout",
-            props(&[(
-                "seconds",
-                json!({ "type": "number", "exclusiveMinimum": 0 }),
-            )]),
-            &["seconds"],
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_retry".into(),
-        decorator(
-            "retry",
-            props(&[("attempts", json!({ "type": "integer", "minimum": 1 }))]),
-            &["attempts"],
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_repeat".into(),
-        decorator(
-            "repeat",
-            props(&[("count", json!({ "type": "integer", "minimum": 1 }))]),
-            &[],
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_wait".into(),
-        single_key(
-            "wait",
-            json!({
-                "description": doc_of("wait"),
-                "type": "object",
-                "properties": { "name": r("name"), "seconds": { "type": "number", "minimum": 0 } },
-                "required": ["seconds"],
-                "additionalProperties": false,
-            }),
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_if_then_else".into(),
-        composite("if_then_else", Map::new(), 2, Some(3)),
-        &mut defs,
-    );
-    add(
-        "kind_subtree".into(),
-        single_key(
-            "subtree",
-            json!({
-                "description": doc_of("subtree"),
-                "if": { "type": "string" },
-                "then": r("subtree_name"),
-                "else": {
-                    "type": "object",
-                    "properties": {
-                        "name": r("name"),
-                        "tree": r("subtree_name"),
-                        "ports": {
-                            "type": "object",
-                            "additionalProperties": { "type": ["string", "number", "boolean"] },
-                        },
-                    },
-                    "required": ["tree"],
-                    "additionalProperties": false,
-                },
-            }),
-        ),
-        &mut defs,
-    );
 
     for spec in registry.specs() {
         let mut p = Map::new();

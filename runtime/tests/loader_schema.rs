@@ -109,7 +109,7 @@ fn schema_carries_registry_details() {
 fn reference_lists_everything() {
     let reg = loader_support::registry();
     let md = docs::markdown(&reg);
-    for c in docs::CONTROL_DOCS {
+    for c in canopy_runtime::ir::CONTROLS {
         assert!(
             md.contains(&format!("| `{}` |", c.keyword)),
             "{}",

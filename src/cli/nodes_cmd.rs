@@ -36,7 +36,7 @@ fn value_json(v: &canopy_runtime::ir::Value) -> J {
 
 /// The registry as JSON: control kinds and leaf specs.
 pub fn reference_json<C>(reg: &Registry<C>) -> J {
-    let controls: Vec<J> = docs::CONTROL_DOCS
+    let controls: Vec<J> = canopy_runtime::ir::CONTROLS
         .iter()
         .map(|c| json!({ "kind": c.keyword, "form": c.form, "doc": c.doc }))
         .collect();

@@ -13,9 +13,11 @@
 //! the recording (its digest differs from the header's `tree_hash`) is
 //! said so before the comparison.
 
-use crate::mission::{Mission, MissionConfig, PolicyChoice, RunOptions};
+use crate::mission::{
+    HeaderConfigError, Mission, MissionConfig, MissionError, PolicyChoice, RunOptions,
+};
 use canopy_runtime::trace::analyze;
-use canopy_runtime::trace::reader::TraceReader;
+use canopy_runtime::trace::reader::{TraceError, TraceReader};
 use clap::Args;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -58,10 +60,51 @@ pub struct ReplayReport {
     pub diff: Option<analyze::DiffReport>,
 }
 
+/// Why a replay could not run (bad input: exit code 2).
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// A trace (the original or the new one) does not read.
+    #[error(transparent)]
+    Trace(#[from] TraceError),
+    /// The header's configuration does not rebuild a run.
+    #[error("{}: {source}", path.display())]
+    Header {
+        path: PathBuf,
+        source: HeaderConfigError,
+    },
+    /// The recorded run does not start any more (a tree or world that no
+    /// longer loads, ...).
+    #[error(transparent)]
+    Mission(#[from] MissionError),
+    #[error("cd {}: {source}", dir.display())]
+    Chdir {
+        dir: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("read {}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+impl ReplayError {
+    /// The error as the CLI prints it (see [`MissionError::report`]).
+    pub fn report(&self) -> String {
+        match self {
+            ReplayError::Mission(m) => m.report(),
+            other => format!("error: {}", other.to_string().trim_end()),
+        }
+    }
+}
+
 /// Reads the run configuration from a trace header.
-pub fn config_from_trace(path: &Path) -> Result<MissionConfig, String> {
-    let r = TraceReader::open(path).map_err(|e| e.to_string())?;
-    MissionConfig::from_json(&r.header().config).map_err(|e| format!("{}: {e}", path.display()))
+pub fn config_from_trace(path: &Path) -> Result<MissionConfig, ReplayError> {
+    let r = TraceReader::open(path)?;
+    MissionConfig::from_json(&r.header().config).map_err(|source| ReplayError::Header {
+        path: path.to_path_buf(),
+        source,
+    })
 }
 
 /// Where the header's relative paths resolve: the current directory, else
@@ -80,7 +123,11 @@ fn base_dir(trace: &Path, config: &MissionConfig) -> Option<PathBuf> {
 /// Replays `trace` into `out` and compares the traces.
 /// `llm_url` is the only endpoint the replay may contact (the header's is
 /// ignored).
-pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayReport, String> {
+pub fn replay(
+    trace: &Path,
+    out: &Path,
+    llm_url: Option<&str>,
+) -> Result<ReplayReport, ReplayError> {
     let mut config = config_from_trace(trace)?;
     config.llm_url = llm_url.map(str::to_string);
     // Absolute before any change of directory.
@@ -92,13 +139,12 @@ pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayR
             "note: replaying from {} (where the trace's relative paths resolve)",
             dir.display()
         );
-        std::env::set_current_dir(&dir).map_err(|e| format!("cd {}: {e}", dir.display()))?;
+        std::env::set_current_dir(&dir).map_err(|source| ReplayError::Chdir {
+            dir: dir.clone(),
+            source,
+        })?;
     }
-    let recorded_hash = TraceReader::open(trace)
-        .map_err(|e| e.to_string())?
-        .header()
-        .tree_hash
-        .clone();
+    let recorded_hash = TraceReader::open(trace)?.header().tree_hash.clone();
     if config.policy == PolicyChoice::Llm {
         eprintln!(
             "note: this run used --policy llm; a model's answers (and the wall-clock pacing \
@@ -112,7 +158,7 @@ pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayR
         llm_url_from_env: false,
         interrupt: None,
     };
-    let m = Mission::prepare(config, opts).map_err(|e| e.to_string())?;
+    let m = Mission::prepare(config, opts)?;
     let tree_edited = match (&recorded_hash, m.tree.tree_hash()) {
         (Some(a), Some(b)) => a != b,
         _ => false,
@@ -136,11 +182,9 @@ pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayR
             diff: None,
         });
     }
-    let mut ra = TraceReader::open(trace)
-        .map_err(|e| e.to_string())?
-        .allow_truncated_tail(true);
-    let mut rb = TraceReader::open(&new_trace).map_err(|e| e.to_string())?;
-    let d = analyze::diff(&mut ra, &mut rb).map_err(|e| e.to_string())?;
+    let mut ra = TraceReader::open(trace)?.allow_truncated_tail(true);
+    let mut rb = TraceReader::open(&new_trace)?;
+    let d = analyze::diff(&mut ra, &mut rb)?;
     Ok(ReplayReport {
         identical: false,
         original: trace.display().to_string(),
@@ -153,27 +197,27 @@ pub fn replay(trace: &Path, out: &Path, llm_url: Option<&str>) -> Result<ReplayR
 
 /// Whether two files hold the same bytes, and the first's line count,
 /// read in chunks (a trace of a long run never sits in memory whole).
-fn same_bytes(a: &Path, b: &Path) -> Result<(bool, u64), String> {
+fn same_bytes(a: &Path, b: &Path) -> Result<(bool, u64), ReplayError> {
     use std::io::Read;
+    let failed = |p: &Path| {
+        let path = p.to_path_buf();
+        move |source| ReplayError::Read { path, source }
+    };
     let open = |p: &Path| {
         std::fs::File::open(p)
             .map(|f| std::io::BufReader::with_capacity(1 << 16, f))
-            .map_err(|e| format!("read {}: {e}", p.display()))
+            .map_err(failed(p))
     };
     let (mut ra, mut rb) = (open(a)?, open(b)?);
     let (mut ba, mut bb) = (vec![0u8; 1 << 16], vec![0u8; 1 << 16]);
     let mut lines = 0u64;
     loop {
-        let n = ra
-            .read(&mut ba)
-            .map_err(|e| format!("read {}: {e}", a.display()))?;
+        let n = ra.read(&mut ba).map_err(failed(a))?;
         lines += ba[..n].iter().filter(|&&c| c == b'\n').count() as u64;
         // Fill the same length from b (reads may come back short).
         let mut m = 0;
         while m < n {
-            let k = rb
-                .read(&mut bb[m..n])
-                .map_err(|e| format!("read {}: {e}", b.display()))?;
+            let k = rb.read(&mut bb[m..n]).map_err(failed(b))?;
             if k == 0 {
                 break;
             }
@@ -184,9 +228,7 @@ fn same_bytes(a: &Path, b: &Path) -> Result<(bool, u64), String> {
         }
         if n == 0 {
             // a ended: the same only if b ends too.
-            let k = rb
-                .read(&mut bb[..1])
-                .map_err(|e| format!("read {}: {e}", b.display()))?;
+            let k = rb.read(&mut bb[..1]).map_err(failed(b))?;
             return Ok((k == 0, lines));
         }
     }
@@ -216,13 +258,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let report = match replay(&cmd.trace, &out, cmd.llm_url.as_deref()) {
         Ok(r) => r,
         Err(e) => {
-            // Diagnostics come rendered with their own `error:`.
-            let e = e.trim_end();
-            if e.starts_with("error") {
-                eprintln!("{e}");
-            } else {
-                eprintln!("error: {e}");
-            }
+            eprintln!("{}", e.report());
             return ExitCode::from(2);
         }
     };

@@ -378,13 +378,7 @@ fn llm_line(c: &MissionConfig) -> String {
 }
 
 pub(crate) fn bad_input(e: &MissionError) -> ExitCode {
-    let text = e.to_string();
-    let text = text.trim_end();
-    if text.starts_with("error") {
-        super::color::eprint_diags(&format!("{text}\n"));
-    } else {
-        super::color::eprint_diags(&format!("error: {text}\n"));
-    }
+    super::color::eprint_diags(&format!("{}\n", e.report()));
     ExitCode::from(2)
 }
 

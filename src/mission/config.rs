@@ -73,6 +73,23 @@ pub struct MissionConfig {
     pub perception: Option<PerceptionSpec>,
 }
 
+/// Why a trace header's `config` does not rebuild a [`MissionConfig`].
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum HeaderConfigError {
+    #[error("the trace header's `config` is not an object")]
+    NotAnObject,
+    #[error("the trace header's config has no `{0}`")]
+    Missing(&'static str),
+    /// `value` as recorded.
+    #[error("the trace header's config has a bad `{key}`: {value}")]
+    Bad { key: &'static str, value: String },
+    #[error("the trace header's config has a bad `set` (not a list)")]
+    SetNotAList,
+    /// An item of the `faults` or `set` list.
+    #[error("the trace header's config has a bad {list} entry: {value}")]
+    BadEntry { list: &'static str, value: String },
+}
+
 /// The pixel path's model and thresholds (docs/perception.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PerceptionSpec {
@@ -96,8 +113,11 @@ impl PerceptionSpec {
         })
     }
 
-    fn from_json(v: &serde_json::Value) -> Result<PerceptionSpec, String> {
-        let bad = || format!("the trace header's config has a bad `perception`: {v}");
+    fn from_json(v: &serde_json::Value) -> Result<PerceptionSpec, HeaderConfigError> {
+        let bad = || HeaderConfigError::Bad {
+            key: "perception",
+            value: v.to_string(),
+        };
         let model = v.get("model").and_then(|x| x.as_str()).ok_or_else(bad)?;
         Ok(PerceptionSpec {
             model: PathBuf::from(model),
@@ -154,32 +174,32 @@ impl MissionConfig {
     }
 
     /// Rebuilds a configuration from a trace header's `config`.
-    pub fn from_json(v: &serde_json::Value) -> Result<MissionConfig, String> {
-        let obj = v
-            .as_object()
-            .ok_or("the trace header's `config` is not an object")?;
+    pub fn from_json(v: &serde_json::Value) -> Result<MissionConfig, HeaderConfigError> {
+        use HeaderConfigError::Missing;
+        let obj = v.as_object().ok_or(HeaderConfigError::NotAnObject)?;
         let s = |k: &str| obj.get(k).and_then(|x| x.as_str()).map(str::to_string);
-        let tree = s("tree").ok_or("the trace header's config has no `tree`")?;
+        let tree = s("tree").ok_or(Missing("tree"))?;
         let world = match s("world") {
-            None => return Err("the trace header's config has no `world`".into()),
+            None => return Err(Missing("world")),
             Some(w) if w == BUILTIN_WORLD => None,
             Some(w) => Some(PathBuf::from(w)),
         };
-        let order = s("order").ok_or("the trace header's config has no `order`")?;
+        let order = s("order").ok_or(Missing("order"))?;
         let policy = match s("policy").as_deref() {
             Some("rule") => PolicyChoice::Rule,
             Some("graph") => PolicyChoice::Graph,
             Some("llm") => PolicyChoice::Llm,
             other => {
-                return Err(format!(
-                    "the trace header's config has a bad `policy`: {other:?}"
-                ))
+                return Err(HeaderConfigError::Bad {
+                    key: "policy",
+                    value: format!("{other:?}"),
+                })
             }
         };
         let seed = obj
             .get("seed")
             .and_then(|x| x.as_u64())
-            .ok_or("the trace header's config has no `seed`")?;
+            .ok_or(Missing("seed"))?;
         let mut faults = Vec::new();
         if let Some(list) = obj.get("faults").and_then(|x| x.as_array()) {
             for f in list {
@@ -188,9 +208,10 @@ impl MissionConfig {
                     pair.and_then(|a| a[0].as_str()),
                     pair.and_then(|a| a[1].as_f64()),
                 ) else {
-                    return Err(format!(
-                        "the trace header's config has a bad fault entry: {f}"
-                    ));
+                    return Err(HeaderConfigError::BadEntry {
+                        list: "fault",
+                        value: f.to_string(),
+                    });
                 };
                 faults.push((name.to_string(), val));
             }
@@ -198,13 +219,14 @@ impl MissionConfig {
         let mut set = Vec::new();
         if let Some(list) = obj.get("set") {
             let Some(items) = list.as_array() else {
-                return Err("the trace header's config has a bad `set` (not a list)".into());
+                return Err(HeaderConfigError::SetNotAList);
             };
             for i in items {
                 let Some(s) = i.as_str() else {
-                    return Err(format!(
-                        "the trace header's config has a bad `set` entry: {i}"
-                    ));
+                    return Err(HeaderConfigError::BadEntry {
+                        list: "`set`",
+                        value: i.to_string(),
+                    });
                 };
                 set.push(s.to_string());
             }

@@ -25,7 +25,9 @@ pub mod config;
 pub mod robot_trace;
 pub mod summary;
 
-pub use config::{MissionConfig, PerceptionSpec, PolicyChoice, DEFAULT_ORDER, TICK_HZ};
+pub use config::{
+    HeaderConfigError, MissionConfig, PerceptionSpec, PolicyChoice, DEFAULT_ORDER, TICK_HZ,
+};
 pub use summary::Summary;
 
 use canopy_diag::Diagnostic;
@@ -76,6 +78,20 @@ pub enum MissionError {
     Config(String),
     #[error("perception: {0}")]
     Perception(String),
+}
+
+impl MissionError {
+    /// The error as the CLI prints it: located diagnostics as rendered
+    /// (each with its own `error:`), any other error after `error: `; no
+    /// trailing newline.
+    pub fn report(&self) -> String {
+        match self {
+            MissionError::Tree(d) | MissionError::World(d) => {
+                canopy_diag::render_all(d).trim_end().to_string()
+            }
+            other => format!("error: {}", other.to_string().trim_end()),
+        }
+    }
 }
 
 /// Where a run writes and how much it records.

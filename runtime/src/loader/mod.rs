@@ -11,8 +11,6 @@ mod node;
 pub mod overrides;
 pub mod path;
 
-pub use node::CONTROL_KINDS;
-
 use crate::ir::{OnFinish, TreeSet};
 use crate::registry::Registry;
 use canopy_diag::{

@@ -3,31 +3,16 @@
 //! past errors so one run reports as many as it can.
 
 use super::{key_of, MAX_TREE_DEPTH};
-use crate::ir::{ControlKind, Value};
+use crate::ir::{
+    control_spec, is_control, Arity, ControlDefault, ControlKind, ControlParam, ControlParamType,
+    ControlSpec, Value, CONTROLS,
+};
 use crate::registry::{NodeSpec, ParamSpec, ParamType, PortDir, PortSpec, Registry};
 use canopy_diag::{
     did_you_mean, found_text, quoted_list, unknown_key, wrong_type, Diagnostic, SourceFile, Span,
     Yaml,
 };
 use std::collections::{BTreeMap, BTreeSet};
-
-/// Every control and decorator keyword.
-pub const CONTROL_KINDS: &[&str] = &[
-    "sequence",
-    "reactive_sequence",
-    "fallback",
-    "reactive_fallback",
-    "parallel",
-    "inverter",
-    "force_success",
-    "force_failure",
-    "timeout",
-    "retry",
-    "repeat",
-    "wait",
-    "if_then_else",
-    "subtree",
-];
 
 /// A port binding or subtree remap value as written (keys not yet
 /// resolved through subtree scopes).
@@ -96,15 +81,7 @@ impl RawNode {
     }
 
     pub fn indexes_children(&self) -> bool {
-        matches!(
-            self.keyword.as_str(),
-            "sequence"
-                | "reactive_sequence"
-                | "fallback"
-                | "reactive_fallback"
-                | "parallel"
-                | "if_then_else"
-        ) && matches!(self.kind, RawKind::Control(_))
+        matches!(&self.kind, RawKind::Control(k) if k.spec().indexes_children())
     }
 
     /// What the node is called in paths (see `loader::path::label`).
@@ -133,26 +110,6 @@ pub(crate) struct NodeParser<'a, C> {
     pub file: &'a SourceFile,
     pub tree_names: &'a BTreeSet<String>,
     pub diags: &'a mut Vec<Diagnostic>,
-}
-
-/// The composite kinds that take a list of children.
-fn composite(keyword: &str) -> Option<ControlKind> {
-    Some(match keyword {
-        "sequence" => ControlKind::Sequence,
-        "reactive_sequence" => ControlKind::ReactiveSequence,
-        "fallback" => ControlKind::Fallback,
-        "reactive_fallback" => ControlKind::ReactiveFallback,
-        _ => return None,
-    })
-}
-
-fn simple_decorator(keyword: &str) -> Option<ControlKind> {
-    Some(match keyword {
-        "inverter" => ControlKind::Inverter,
-        "force_success" => ControlKind::ForceSuccess,
-        "force_failure" => ControlKind::ForceFailure,
-        _ => return None,
-    })
 }
 
 impl<'a, C> NodeParser<'a, C> {
@@ -246,87 +203,19 @@ impl<'a, C> NodeParser<'a, C> {
             children: Vec::new(),
             path: path.clone(),
         };
-        if let Some(kind) = composite(keyword) {
-            let (name, children) = self.children_form(value, keyword, &path, depth, &[]);
-            node.name = name;
-            node.kind = RawKind::Control(kind);
-            if children.is_empty() && children_given(value) {
-                let d = self.at(format!("`{keyword}` has no children"), key.span);
-                self.err(d, &path);
-            }
-            node.children = children;
-        } else if keyword == "parallel" {
-            self.parallel(&mut node, value, depth);
-        } else if keyword == "if_then_else" {
-            let (name, children) = self.children_form(value, keyword, &path, depth, &[]);
-            node.name = name;
-            node.kind = RawKind::Control(ControlKind::IfThenElse);
-            if !(2..=3).contains(&children.len()) && children_given(value) {
-                let d = self
-                    .at(
-                        format!(
-                            "`if_then_else` takes 2 or 3 children (condition, then, else), found {}",
-                            children.len()
-                        ),
-                        key.span,
-                    )
-                    .note("with 2 children the else branch is Failure");
-                self.err(d, &path);
-            }
-            node.children = children;
-        } else if let Some(kind) = simple_decorator(keyword) {
-            // `{child: X}` / `{name: n, child: X}` or the child node itself.
-            let wrapped = value
-                .as_map()
-                .is_some_and(|m| m.iter().any(|(k, _)| k.text == "child" || k.text == "name"));
-            if wrapped {
-                self.decorator(&mut node, value, &[], depth);
-            } else {
-                node.children = vec![self.node(value, &path, depth + 1)];
-            }
-            node.kind = RawKind::Control(kind);
-        } else if keyword == "retry" {
-            if let Some(f) = self.decorator(&mut node, value, &["attempts"], depth) {
-                let attempts = self.int_field(f, "attempts", 1, u32::MAX as i64, true, &path);
-                node.kind = match attempts {
-                    Some(a) => RawKind::Control(ControlKind::Retry { attempts: a as u32 }),
-                    None => RawKind::Invalid,
-                };
-            }
-        } else if keyword == "repeat" {
-            if let Some(f) = self.decorator(&mut node, value, &["count"], depth) {
-                let bad = f.get("count").is_some();
-                let count = self.int_field(f, "count", 1, u32::MAX as i64, false, &path);
-                node.kind = if bad && count.is_none() {
-                    RawKind::Invalid
-                } else {
-                    RawKind::Control(ControlKind::Repeat {
-                        count: count.map(|c| c as u32),
-                    })
-                };
-            }
-        } else if keyword == "timeout" {
-            if let Some(f) = self.decorator(&mut node, value, &["seconds"], depth) {
-                node.kind = match self.seconds(f, &path, false) {
-                    Some(seconds) => RawKind::Control(ControlKind::Timeout { seconds }),
-                    None => RawKind::Invalid,
-                };
-            }
-        } else if keyword == "wait" {
-            self.wait(&mut node, value, &path);
-        } else if keyword == "subtree" {
-            self.subtree(&mut node, value, &path);
+        if let Some(spec) = control_spec(keyword) {
+            self.control(&mut node, spec, value, depth);
         } else if let Some(spec) = self.reg.spec(keyword) {
             let spec = spec.clone();
             self.leaf(&mut node, &spec, value, &path);
         } else {
-            let candidates: Vec<&str> = CONTROL_KINDS
+            let candidates: Vec<&str> = CONTROLS
                 .iter()
-                .copied()
+                .map(|c| c.keyword)
                 .chain(self.reg.type_names())
                 .collect();
             let sugg = did_you_mean(keyword, candidates.iter().copied());
-            let control = sugg.as_deref().is_some_and(|s| CONTROL_KINDS.contains(&s));
+            let control = sugg.as_deref().is_some_and(is_control);
             let msg = if control {
                 format!("unknown node kind `{keyword}`")
             } else {
@@ -342,7 +231,7 @@ impl<'a, C> NodeParser<'a, C> {
     }
 
     fn is_kind(&self, s: &str) -> bool {
-        CONTROL_KINDS.contains(&s) || self.reg.spec(s).is_some()
+        is_control(s) || self.reg.spec(s).is_some()
     }
 
     /// `- a` list, or `{name: ..., children: [...]}`.
@@ -399,61 +288,157 @@ impl<'a, C> NodeParser<'a, C> {
             .collect()
     }
 
-    fn parallel(&mut self, node: &mut RawNode, value: &Yaml, depth: usize) {
+    /// A control or decorator node, read as its [`ControlSpec`] says.
+    fn control(&mut self, node: &mut RawNode, spec: &ControlSpec, value: &Yaml, depth: usize) {
         let path = node.path.clone();
-        let (name, children) = self.children_form(
-            value,
-            "parallel",
-            &path,
-            depth,
-            &["success_threshold", "failure_threshold"],
-        );
-        node.name = name;
-        let n = children.len();
-        if n == 0 && children_given(value) {
-            let d = self.at("`parallel` has no children", node.span);
-            self.err(d, &path);
+        let names: Vec<&str> = spec.params.iter().map(|p| p.name).collect();
+        let keyword = spec.keyword;
+        match spec.arity {
+            Arity::Tree => return self.subtree(node, value, &path),
+            Arity::Children { .. } => {
+                let (name, children) = self.children_form(value, keyword, &path, depth, &names);
+                node.name = name;
+                if children_given(value) {
+                    self.check_count(spec, children.len(), node.span, &path);
+                }
+                node.children = children;
+            }
+            Arity::Child { bare } => {
+                // `{child: X}` / `{name: n, child: X}` or the child node itself.
+                let wrapped = value
+                    .as_map()
+                    .is_some_and(|m| m.iter().any(|(k, _)| k.text == "child" || k.text == "name"));
+                if bare && !wrapped {
+                    node.children = vec![self.node(value, &path, depth + 1)];
+                } else if self.decorator(node, value, &names, depth).is_none() {
+                    return;
+                }
+            }
+            Arity::Leaf => {
+                if value.as_map().is_none() {
+                    let fields: Vec<String> = spec
+                        .params
+                        .iter()
+                        .map(|p| format!("{}: {}", p.name, placeholder(p)))
+                        .collect();
+                    let expected = format!("a mapping `{{ {} }}`", fields.join(", "));
+                    let d = wrong_type(self.file, value, &format!("`{keyword}`"), &expected);
+                    self.err(d, &path);
+                    return;
+                }
+                let mut allowed = vec!["name"];
+                allowed.extend_from_slice(&names);
+                self.check_keys(value, &allowed, &path);
+                node.name = self.name(value, &path);
+            }
         }
-        node.children = children;
-        let mut ok = true;
-        let mut threshold = |this: &mut Self, key: &str, default: usize| -> usize {
-            match value.get(key) {
-                None => default,
-                Some(v) => match v.as_i64() {
-                    Some(t) if t >= 1 && (t as usize) <= n.max(1) => t as usize,
-                    Some(t) => {
-                        let d = canopy_diag::out_of_range(
-                            this.file,
-                            v,
-                            &format!("`{key}`"),
-                            t,
-                            Some(1),
-                            Some(n as i64),
-                        )
-                        .note(format!("the parallel has {n} children"));
-                        this.err(d, &path);
-                        ok = false;
-                        default
-                    }
-                    None => {
-                        let d = wrong_type(this.file, v, &format!("`{key}`"), "an integer");
-                        this.err(d, &path);
-                        ok = false;
-                        default
-                    }
-                },
+        let n = node.children.len();
+        let mut args = [None; MAX_CONTROL_PARAMS];
+        let mut ok = spec.params.len() <= MAX_CONTROL_PARAMS;
+        for (p, arg) in spec.params.iter().zip(args.iter_mut()) {
+            let given = value.get(p.name).is_some();
+            let v = self.control_param(value, p, n, &path);
+            if v.is_none() && (given || p.default == ControlDefault::Required) {
+                ok = false;
+            }
+            *arg = v.or(match p.default {
+                ControlDefault::One => Some(1.0),
+                ControlDefault::AllChildren => Some(n.max(1) as f64),
+                ControlDefault::Required | ControlDefault::Absent => None,
+            });
+        }
+        node.kind = match spec.build {
+            Some(build) if ok => RawKind::Control(build(&args[..spec.params.len()])),
+            _ => RawKind::Invalid,
+        };
+    }
+
+    /// Reports a child count outside the kind's arity.
+    fn check_count(&mut self, spec: &ControlSpec, n: usize, span: Span, path: &str) {
+        let Arity::Children {
+            min,
+            max,
+            roles,
+            note,
+        } = spec.arity
+        else {
+            return;
+        };
+        if n >= min && max.is_none_or(|m| n <= m) {
+            return;
+        }
+        let keyword = spec.keyword;
+        let d = match max {
+            None if n == 0 => self.at(format!("`{keyword}` has no children"), span),
+            None => self.at(
+                format!("`{keyword}` takes at least {min} children, found {n}"),
+                span,
+            ),
+            Some(m) => {
+                let range = if m == min + 1 {
+                    format!("{min} or {m}")
+                } else {
+                    format!("{min} to {m}")
+                };
+                let d = self.at(
+                    format!("`{keyword}` takes {range} children ({roles}), found {n}"),
+                    span,
+                );
+                if note.is_empty() {
+                    d
+                } else {
+                    d.note(note)
+                }
             }
         };
-        let success_threshold = threshold(self, "success_threshold", n.max(1));
-        let failure_threshold = threshold(self, "failure_threshold", 1);
-        node.kind = if ok {
-            RawKind::Control(ControlKind::Parallel {
-                success_threshold,
-                failure_threshold,
-            })
-        } else {
-            RawKind::Invalid
-        };
+        self.err(d, path);
+    }
+
+    /// One parameter of a control node; `None` when absent or wrong
+    /// (reported).
+    fn control_param(
+        &mut self,
+        map: &Yaml,
+        p: &ControlParam,
+        children: usize,
+        path: &str,
+    ) -> Option<f64> {
+        let required = p.default == ControlDefault::Required;
+        match p.ty {
+            ControlParamType::Count => self
+                .int_field(map, p.name, 1, u32::MAX as i64, required, path)
+                .map(|i| i as f64),
+            ControlParamType::Seconds { zero_ok } => {
+                self.seconds(map, p.name, required, path, zero_ok)
+            }
+            ControlParamType::Threshold => self.threshold(map, p.name, children, path),
+        }
+    }
+
+    /// A parallel threshold: 1 to the number of children.
+    fn threshold(&mut self, map: &Yaml, key: &str, n: usize, path: &str) -> Option<f64> {
+        let v = map.get(key)?;
+        match v.as_i64() {
+            Some(t) if t >= 1 && (t as usize) <= n.max(1) => Some(t as f64),
+            Some(t) => {
+                let d = canopy_diag::out_of_range(
+                    self.file,
+                    v,
+                    &format!("`{key}`"),
+                    t,
+                    Some(1),
+                    Some(n as i64),
+                )
+                .note(format!("the parallel has {n} children"));
+                self.err(d, path);
+                None
+            }
+            None => {
+                let d = wrong_type(self.file, v, &format!("`{key}`"), "an integer");
+                self.err(d, path);
+                None
+            }
+        }
     }
 
     /// `{child: X, name: n, <extra>...}`; returns the mapping for the
@@ -538,10 +523,19 @@ impl<'a, C> NodeParser<'a, C> {
         }
     }
 
-    fn seconds(&mut self, map: &Yaml, path: &str, zero_ok: bool) -> Option<f64> {
-        let Some(v) = map.get("seconds") else {
-            let d = canopy_diag::missing_key(self.file, map, "seconds", "key");
-            self.err(d, path);
+    fn seconds(
+        &mut self,
+        map: &Yaml,
+        key: &str,
+        required: bool,
+        path: &str,
+        zero_ok: bool,
+    ) -> Option<f64> {
+        let Some(v) = map.get(key) else {
+            if required {
+                let d = canopy_diag::missing_key(self.file, map, key, "key");
+                self.err(d, path);
+            }
             return None;
         };
         match v.as_f64() {
@@ -553,30 +547,17 @@ impl<'a, C> NodeParser<'a, C> {
                     "greater than 0"
                 };
                 let d = self.at(
-                    format!("`seconds`: {s} is out of range (must be finite and {bound})"),
+                    format!("`{key}`: {s} is out of range (must be finite and {bound})"),
                     v.span,
                 );
                 self.err(d, path);
                 None
             }
             None => {
-                let d = wrong_type(self.file, v, "`seconds`", "a number");
+                let d = wrong_type(self.file, v, &format!("`{key}`"), "a number");
                 self.err(d, path);
                 None
             }
-        }
-    }
-
-    fn wait(&mut self, node: &mut RawNode, value: &Yaml, path: &str) {
-        if value.as_map().is_none() {
-            let d = wrong_type(self.file, value, "`wait`", "a mapping `{ seconds: S }`");
-            self.err(d, path);
-            return;
-        }
-        self.check_keys(value, &["name", "seconds"], path);
-        node.name = self.name(value, path);
-        if let Some(seconds) = self.seconds(value, path, true) {
-            node.kind = RawKind::Control(ControlKind::Wait { seconds });
         }
     }
 
@@ -969,6 +950,17 @@ impl<'a, C> NodeParser<'a, C> {
                 }
             }
         }
+    }
+}
+
+/// The most parameters a control kind takes.
+const MAX_CONTROL_PARAMS: usize = 2;
+
+/// How a parameter's value is written in a form (`{ seconds: S }`).
+fn placeholder(p: &ControlParam) -> &'static str {
+    match p.ty {
+        ControlParamType::Seconds { .. } => "S",
+        ControlParamType::Count | ControlParamType::Threshold => "N",
     }
 }
 

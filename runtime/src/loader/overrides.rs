@@ -44,7 +44,7 @@
 #![allow(clippy::result_large_err)]
 
 use super::node::NodeParser;
-use crate::ir::{ControlKind, NodeDef, NodeKind, TreeSet, Value};
+use crate::ir::{control_spec, ControlKind, ControlParamType, NodeDef, NodeKind, TreeSet, Value};
 use crate::loader::path;
 use crate::registry::{LeafCategory, NodeSpec, ParamSpec, ParamType, Registry};
 use canopy_diag::{did_you_mean, quoted_list, Diagnostic, SourceFile, Span};
@@ -305,33 +305,32 @@ fn count(n: &NodeDef) -> usize {
     1 + n.children.iter().map(count).sum::<usize>()
 }
 
-/// The numbers a control node takes, as parameter specs.
+/// The numbers a control node takes, as parameter specs. A parallel's
+/// thresholds depend on its children and are not overridable.
 fn control_params(c: &ControlKind) -> Vec<ParamSpec> {
-    let secs = |doc| ParamSpec {
-        name: "seconds",
-        ty: ParamType::Float {
-            min: Some(0.0),
-            max: None,
-        },
-        default: None,
-        doc,
-    };
-    let int = |name, doc| ParamSpec {
-        name,
-        ty: ParamType::Int {
-            min: Some(1),
-            max: Some(u32::MAX as i64),
-        },
-        default: None,
-        doc,
-    };
-    match c {
-        ControlKind::Timeout { .. } => vec![secs("seconds before the child is halted")],
-        ControlKind::Wait { .. } => vec![secs("seconds to wait")],
-        ControlKind::Retry { .. } => vec![int("attempts", "attempts in all")],
-        ControlKind::Repeat { .. } => vec![int("count", "iterations in all")],
-        _ => Vec::new(),
-    }
+    c.spec()
+        .params
+        .iter()
+        .filter_map(|p| {
+            let ty = match p.ty {
+                ControlParamType::Seconds { .. } => ParamType::Float {
+                    min: Some(0.0),
+                    max: None,
+                },
+                ControlParamType::Count => ParamType::Int {
+                    min: Some(1),
+                    max: Some(u32::MAX as i64),
+                },
+                ControlParamType::Threshold => return None,
+            };
+            Some(ParamSpec {
+                name: p.name,
+                ty,
+                default: None,
+                doc: p.doc,
+            })
+        })
+        .collect()
 }
 
 fn set_one<C>(
@@ -440,13 +439,7 @@ fn set_one<C>(
 fn spec_named(spec: &NodeSpec, name: &str) -> NodeSpec {
     let mut s = spec.clone();
     if s.type_name.is_empty() {
-        s.type_name = match name {
-            "timeout" => "timeout",
-            "wait" => "wait",
-            "retry" => "retry",
-            "repeat" => "repeat",
-            _ => "node",
-        };
+        s.type_name = control_spec(name).map_or("node", |c| c.keyword);
     }
     s
 }

@@ -21,17 +21,7 @@ use crate::ir::{ControlKind, NodeDef, NodeKind};
 /// Whether children of this kind are indexed in paths (composites) or not
 /// (decorators and subtrees, which have exactly one child).
 pub fn indexes_children(kind: &NodeKind) -> bool {
-    matches!(
-        kind,
-        NodeKind::Control(
-            ControlKind::Sequence
-                | ControlKind::ReactiveSequence
-                | ControlKind::Fallback
-                | ControlKind::ReactiveFallback
-                | ControlKind::Parallel { .. }
-                | ControlKind::IfThenElse
-        )
-    )
+    matches!(kind, NodeKind::Control(c) if c.spec().indexes_children())
 }
 
 /// What a node is called in paths: its `name:`, else (a subtree) the tree

@@ -155,7 +155,7 @@ fn seg_matches(query: &str, seg: &str) -> bool {
 /// A segment that stands for an unnamed node (`sequence[1]`, `repeat`).
 fn is_positional(seg: &str) -> bool {
     let base = seg.split('[').next().unwrap_or(seg);
-    crate::loader::CONTROL_KINDS.contains(&base)
+    crate::ir::is_control(base)
 }
 
 /// Whether the typed segments `q` occur in `path` in order, the last one

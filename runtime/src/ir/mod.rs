@@ -7,6 +7,12 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
 
+mod control;
+pub use control::{
+    control_spec, is_control, Arity, ControlArgs, ControlDefault, ControlParam, ControlParamType,
+    ControlSpec, CONTROLS,
+};
+
 /// Where a node was written.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SourceLoc {
@@ -82,28 +88,6 @@ pub enum ControlKind {
         tree: String,
         remap: BTreeMap<String, PortBinding>,
     },
-}
-
-impl ControlKind {
-    /// The keyword used in tree files.
-    pub fn keyword(&self) -> &'static str {
-        match self {
-            ControlKind::Sequence => "sequence",
-            ControlKind::ReactiveSequence => "reactive_sequence",
-            ControlKind::Fallback => "fallback",
-            ControlKind::ReactiveFallback => "reactive_fallback",
-            ControlKind::Parallel { .. } => "parallel",
-            ControlKind::Inverter => "inverter",
-            ControlKind::ForceSuccess => "force_success",
-            ControlKind::ForceFailure => "force_failure",
-            ControlKind::Timeout { .. } => "timeout",
-            ControlKind::Retry { .. } => "retry",
-            ControlKind::Repeat { .. } => "repeat",
-            ControlKind::Wait { .. } => "wait",
-            ControlKind::IfThenElse => "if_then_else",
-            ControlKind::Subtree { .. } => "subtree",
-        }
-    }
 }
 
 /// One node of a loaded tree.
