@@ -24,7 +24,7 @@ pub use fields::{
     found_text, missing_key, out_of_range, quoted_list, unknown_key, wrong_type, Fields,
 };
 pub use source::{check_input_file, ReadError, SourceFile, Span, MAX_FILE_BYTES};
-pub use suggest::did_you_mean;
+pub use suggest::{did_you_mean, did_you_mean_clause, near_paths};
 pub use yaml::{Key, Scalar, Yaml, YamlKind, YamlType};
 
 /// Reads and parses a YAML file in one step; any failure (unreadable,

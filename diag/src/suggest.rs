@@ -30,6 +30,48 @@ where
     best.map(|(_, c)| c)
 }
 
+/// Up to three node paths close to `query` (paths are segments joined by
+/// ` > `), best first: whole paths by edit distance, and paths whose last
+/// segments (as many as the query has) are close to it. For a query that
+/// names a node of a tree or a trace, where [`did_you_mean`]'s one word
+/// would miss a path that ends right.
+pub fn near_paths(paths: &[&str], query: &str) -> Vec<String> {
+    let q_segs = query.split(" > ").count();
+    let mut scored: Vec<(f64, &str)> = paths
+        .iter()
+        .map(|p| {
+            let whole = strsim::normalized_levenshtein(p, query);
+            let segs: Vec<&str> = p.split(" > ").collect();
+            let tail = segs[segs.len().saturating_sub(q_segs)..].join(" > ");
+            let part = strsim::normalized_levenshtein(&tail, query);
+            (whole.max(part), *p)
+        })
+        .filter(|(s, _)| *s >= 0.75)
+        .collect();
+    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(b.1)));
+    scored
+        .into_iter()
+        .take(3)
+        .map(|(_, p)| p.to_string())
+        .collect()
+}
+
+/// The suggestions as a clause to end a one-line message: empty for none,
+/// `` ; did you mean `x`? `` for one, else a list of them, one a line.
+pub fn did_you_mean_clause<S: AsRef<str>>(suggestions: &[S]) -> String {
+    match suggestions {
+        [] => String::new(),
+        [one] => format!("; did you mean `{}`?", one.as_ref()),
+        many => format!(
+            "; did you mean one of:\n{}",
+            many.iter()
+                .map(|c| format!("  {}", c.as_ref()))
+                .collect::<Vec<_>>()
+                .join("\n")
+        ),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -53,5 +95,26 @@ mod tests {
         assert_eq!(did_you_mean("banana", kinds), None);
         assert_eq!(did_you_mean("x", kinds), None);
         assert_eq!(did_you_mean("sequence", kinds), None);
+    }
+
+    #[test]
+    fn paths_close_by_their_tail() {
+        let paths = ["main > fetch > grasp", "main > fetch > place", "main > go"];
+        assert_eq!(near_paths(&paths, "grap"), vec!["main > fetch > grasp"]);
+        assert_eq!(
+            near_paths(&paths, "fetch > grasp")[0],
+            "main > fetch > grasp"
+        );
+        assert!(near_paths(&paths, "zzz").is_empty());
+    }
+
+    #[test]
+    fn clauses() {
+        assert_eq!(did_you_mean_clause::<&str>(&[]), "");
+        assert_eq!(did_you_mean_clause(&["a"]), "; did you mean `a`?");
+        assert_eq!(
+            did_you_mean_clause(&["a", "b"]),
+            "; did you mean one of:\n  a\n  b"
+        );
     }
 }

@@ -1117,10 +1117,8 @@ fn check_hits<C>(
                         n.path, n.kind
                     ));
                 } else {
-                    let sugg = crate::trace::analyze::suggest(&leaf_paths, p);
-                    if let Some(first) = sugg.first() {
-                        d = d.help(format!("did you mean `{first}`?"));
-                    }
+                    let sugg = canopy_diag::near_paths(&leaf_paths, p);
+                    d = d.suggest(sugg.into_iter().next());
                 }
                 diags.push(d);
             }
@@ -1145,9 +1143,7 @@ fn check_hits<C>(
                     s.match_span,
                     format!("tree `{}` has no leaf of type `{t}`", tree.name()),
                 );
-                if let Some(m) = did_you_mean(t, used.iter().copied()) {
-                    d = d.help(format!("did you mean `{m}`?"));
-                }
+                d = d.suggest(did_you_mean(t, used.iter().copied()));
                 diags.push(d);
             }
             _ => {}
@@ -1228,9 +1224,7 @@ fn plan_checks<C>(
                         q.span,
                         format!("no node of tree `{}` matches `{}`", tree.name(), q.value),
                     );
-                    if let Some(first) = suggestions.first() {
-                        d = d.help(format!("did you mean `{first}`?"));
-                    }
+                    d = d.suggest(suggestions.into_iter().next());
                     diags.push(d);
                 }
                 Err(LookupError::Ambiguous { candidates, .. }) => diags.push(

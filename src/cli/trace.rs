@@ -429,9 +429,8 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
                     "{}: no blackboard key `{key}` is written in this trace",
                     trace.display()
                 );
-                if let Some(s) = canopy_diag::did_you_mean(&key, known.iter()) {
-                    msg.push_str(&format!("; did you mean `{s}`?"));
-                }
+                let sugg = canopy_diag::did_you_mean(&key, known.iter());
+                msg.push_str(&canopy_diag::did_you_mean_clause(sugg.as_slice()));
                 if !known.is_empty() {
                     msg.push_str(&format!("\nkeys the leaves write: {}", known.join(", ")));
                 }

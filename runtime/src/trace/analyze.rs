@@ -97,7 +97,10 @@ pub enum AnalyzeError {
 /// A node query that names no node, or several.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LookupError {
-    #[error("no node matches `{query}`{}", did_you_mean(suggestions))]
+    #[error(
+        "no node matches `{query}`{}",
+        canopy_diag::did_you_mean_clause(suggestions)
+    )]
     Unknown {
         query: String,
         suggestions: Vec<String>,
@@ -107,14 +110,6 @@ pub enum LookupError {
         query: String,
         candidates: Vec<String>,
     },
-}
-
-fn did_you_mean(s: &[String]) -> String {
-    match s {
-        [] => String::new(),
-        [one] => format!("; did you mean `{one}`?"),
-        many => format!("; did you mean one of:\n{}", list(many)),
-    }
 }
 
 fn list(items: &[String]) -> String {
@@ -251,31 +246,8 @@ pub fn resolve_path(paths: &[&str], query: &str) -> Result<usize, LookupError> {
     }
     Err(LookupError::Unknown {
         query: query.to_string(),
-        suggestions: suggest(paths, &q),
+        suggestions: canopy_diag::near_paths(paths, &q),
     })
-}
-
-/// Up to three paths close to `q`: whole paths by edit distance, and paths
-/// whose last segments are close to the query's.
-pub fn suggest(paths: &[&str], q: &str) -> Vec<String> {
-    let q_segs = q.split(" > ").count();
-    let mut scored: Vec<(f64, &str)> = paths
-        .iter()
-        .map(|p| {
-            let whole = strsim::normalized_levenshtein(p, q);
-            let segs: Vec<&str> = p.split(" > ").collect();
-            let tail = segs[segs.len().saturating_sub(q_segs)..].join(" > ");
-            let part = strsim::normalized_levenshtein(&tail, q);
-            (whole.max(part), *p)
-        })
-        .filter(|(s, _)| *s >= 0.75)
-        .collect();
-    scored.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(b.1)));
-    scored
-        .into_iter()
-        .take(3)
-        .map(|(_, p)| p.to_string())
-        .collect()
 }
 
 /// Finds a node of a trace by path (see [`resolve_path`]).
