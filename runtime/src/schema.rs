@@ -13,7 +13,7 @@
 
 use crate::docs::{dir_name, param_range};
 use crate::ir::{Arity, ControlDefault, ControlParamType, ControlSpec, Value, CONTROLS};
-use crate::registry::{ParamType, PortDir, PortSpec, Registry};
+use crate::registry::{NodeSpec, ParamType, PortDir, PortSpec, Registry};
 use serde_json::{json, Map, Value as J};
 
 /// The `$id` of the generated schema.
@@ -252,96 +252,9 @@ fn props(entries: &[(&str, J)]) -> Map<String, J> {
         .collect()
 }
 
-/// The JSON Schema of a tree file for `registry`'s leaf types.
-pub fn json_schema<C>(registry: &Registry<C>) -> J {
-    json_schema_for(registry, None)
-}
-
-/// [`json_schema`] for one project: a subtree must name one of `trees`
-/// (the trees a project's files define), so an editor flags a misspelt
-/// subtree name and offers the real ones. A generic schema cannot know
-/// them (they are keys of the file being checked and of its includes);
-/// `canopy schema --for FILE` collects them.
-pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J {
-    let mut defs = Map::new();
-    // (keyword, definition name) of every kind, for the node's dispatch.
-    let mut kinds: Vec<(String, String)> = Vec::new();
-    let mut add = |name: String, schema: J, defs: &mut Map<String, J>| {
-        let keyword = schema["required"][0]
-            .as_str()
-            .unwrap_or_default()
-            .to_string();
-        kinds.push((keyword, name.clone()));
-        defs.insert(name, schema);
-    };
-
-    for c in CONTROLS {
-        add(format!("kind_{}", c.keyword), control_schema(c), &mut defs);
-    }
-
-    for spec in registry.specs() {
-        let mut p = Map::new();
-        p.insert("name".into(), r("name"));
-        let mut required = Vec::new();
-        for param in &spec.params {
-            let mut s = param_schema(&param.ty);
-            let range = param_range(&param.ty);
-            let mut description = param.doc.to_string();
-            if !range.is_empty() {
-                description.push_str(&format!(" ({})", range.replace("\\|", "|")));
-            }
-            s["description"] = json!(description);
-            match &param.default {
-                Some(d) => s["default"] = json_value(d),
-                None => required.push(json!(param.name)),
-            }
-            p.insert(param.name.to_string(), s);
-        }
-        for port in &spec.ports {
-            if port.required {
-                required.push(json!(port.name));
-            }
-            p.insert(port.name.to_string(), port_schema(port));
-        }
-        let args = json!({
-            "type": "object",
-            "properties": p,
-            "required": required,
-            "additionalProperties": false,
-        });
-        // `leaf: {}` and `leaf:` (null) both mean "no arguments".
-        let value = if required.is_empty() {
-            json!({ "description": spec.doc, "if": { "type": "null" }, "else": args })
-        } else {
-            let mut a = args;
-            a["description"] = json!(spec.doc);
-            a
-        };
-        add(
-            format!("leaf_{}", spec.type_name),
-            single_key(spec.type_name, value),
-            &mut defs,
-        );
-    }
-
-    // One key, its kind, chosen from the known ones (a typo is one error,
-    // at the key); the kind's own schema then checks the value.
-    let names: Vec<&str> = kinds.iter().map(|(k, _)| k.as_str()).collect();
-    let dispatch: Vec<J> = kinds
-        .iter()
-        .map(|(k, def)| json!({ "if": { "required": [k] }, "then": r(def) }))
-        .collect();
-    defs.insert(
-        "node".into(),
-        json!({
-            "description": "A node: a mapping with exactly one key, its kind (a control kind or a leaf type).",
-            "type": "object",
-            "minProperties": 1,
-            "maxProperties": 1,
-            "propertyNames": { "enum": names },
-            "allOf": dispatch,
-        }),
-    );
+/// The definitions every tree file's schema shares: names, keys, the
+/// long form of a tree.
+fn shared_definitions(defs: &mut Map<String, J>, trees: Option<&[String]>) {
     defs.insert(
         "tree_name".into(),
         json!({
@@ -398,6 +311,103 @@ pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J
             },
         }),
     );
+}
+
+/// The value schema of a leaf: its parameters and ports.
+fn leaf_schema(spec: &NodeSpec) -> J {
+    let mut p = Map::new();
+    p.insert("name".into(), r("name"));
+    let mut required = Vec::new();
+    for param in &spec.params {
+        let mut s = param_schema(&param.ty);
+        let range = param_range(&param.ty);
+        let mut description = param.doc.to_string();
+        if !range.is_empty() {
+            description.push_str(&format!(" ({})", range.replace("\\|", "|")));
+        }
+        s["description"] = json!(description);
+        match &param.default {
+            Some(d) => s["default"] = json_value(d),
+            None => required.push(json!(param.name)),
+        }
+        p.insert(param.name.to_string(), s);
+    }
+    for port in &spec.ports {
+        if port.required {
+            required.push(json!(port.name));
+        }
+        p.insert(port.name.to_string(), port_schema(port));
+    }
+    let args = json!({
+        "type": "object",
+        "properties": p,
+        "required": required,
+        "additionalProperties": false,
+    });
+    // `leaf: {}` and `leaf:` (null) both mean "no arguments".
+    if required.is_empty() {
+        json!({ "description": spec.doc, "if": { "type": "null" }, "else": args })
+    } else {
+        let mut a = args;
+        a["description"] = json!(spec.doc);
+        a
+    }
+}
+
+/// The JSON Schema of a tree file for `registry`'s leaf types.
+pub fn json_schema<C>(registry: &Registry<C>) -> J {
+    json_schema_for(registry, None)
+}
+
+/// [`json_schema`] for one project: a subtree must name one of `trees`
+/// (the trees a project's files define), so an editor flags a misspelt
+/// subtree name and offers the real ones. A generic schema cannot know
+/// them (they are keys of the file being checked and of its includes);
+/// `canopy schema --for FILE` collects them.
+pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J {
+    let mut defs = Map::new();
+    // (keyword, definition name) of every kind, for the node's dispatch.
+    let mut kinds: Vec<(String, String)> = Vec::new();
+    let mut add = |name: String, schema: J, defs: &mut Map<String, J>| {
+        let keyword = schema["required"][0]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        kinds.push((keyword, name.clone()));
+        defs.insert(name, schema);
+    };
+
+    for c in CONTROLS {
+        add(format!("kind_{}", c.keyword), control_schema(c), &mut defs);
+    }
+
+    for spec in registry.specs() {
+        add(
+            format!("leaf_{}", spec.type_name),
+            single_key(spec.type_name, leaf_schema(spec)),
+            &mut defs,
+        );
+    }
+
+    // One key, its kind, chosen from the known ones (a typo is one error,
+    // at the key); the kind's own schema then checks the value.
+    let names: Vec<&str> = kinds.iter().map(|(k, _)| k.as_str()).collect();
+    let dispatch: Vec<J> = kinds
+        .iter()
+        .map(|(k, def)| json!({ "if": { "required": [k] }, "then": r(def) }))
+        .collect();
+    defs.insert(
+        "node".into(),
+        json!({
+            "description": "A node: a mapping with exactly one key, its kind (a control kind or a leaf type).",
+            "type": "object",
+            "minProperties": 1,
+            "maxProperties": 1,
+            "propertyNames": { "enum": names },
+            "allOf": dispatch,
+        }),
+    );
+    shared_definitions(&mut defs, trees);
     let description = "A canopy tree file: named behavior trees (see `canopy nodes`).";
     json!({
         "$schema": "http://json-schema.org/draft-07/schema#",

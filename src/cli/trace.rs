@@ -256,237 +256,269 @@ fn run_inner(cmd: Cmd) -> Result<ExitCode, Bad> {
     match cmd.action {
         Action::Show {
             trace,
-            tick,
-            time,
-            status,
+            status: Some(status),
             all_nodes,
             window,
             json,
-        } => {
-            if let Some(status) = status {
-                let w = window.window()?;
-                let mut r = open(&trace)?;
-                let evs = analyze::events(&mut r, status.into(), w, !all_nodes);
-                warn_truncated(&r);
-                let evs = evs?;
-                if json {
-                    print_json(
-                        &serde_json::json!({ "status": NodeState::from(status), "events": evs }),
-                    )?;
-                } else {
-                    if evs.is_empty() {
-                        let word = NodeState::from(status).word();
-                        if status == StatusArg::Failure && !all_nodes {
-                            // Conditions answering "no" are routine: say
-                            // where they went rather than "nothing".
-                            anstream::println!(
-                                "no failure started in this window (conditions that answered no without a reason are left out: --all-nodes lists them)"
-                            );
-                        } else {
-                            anstream::println!("no node {word} in this window");
-                        }
-                    }
-                    for e in &evs {
-                        anstream::println!(
-                            "tick {:>6}  t = {:>9.3} s  {} {}{}",
-                            e.tick,
-                            e.t,
-                            super::color::statuses(&format!("{:<8}", e.status.word())),
-                            e.path,
-                            reason_suffix(&e.reason)
-                        );
-                    }
-                }
-                return Ok(ExitCode::SUCCESS);
-            }
-            let moment = match (tick, time) {
-                (Some(n), _) => Moment::Tick(n),
-                (None, Some(t)) if t.is_finite() => Moment::Time(t),
-                (None, Some(t)) => {
-                    return Err(Bad(format!(
-                        "--time must be a finite number of seconds, got {t}"
-                    )))
-                }
-                (None, None) => Moment::Last,
-            };
-            let mut r = open(&trace)?;
-            let snap = analyze::snapshot(&mut r, moment);
-            warn_truncated(&r);
-            let snap = snap?;
-            if snap.past_end {
-                eprintln!(
-                    "note: {moment} is past the end of the trace; showing its last tick ({} at {:.3} s)",
-                    snap.tick, snap.t
-                );
-            }
-            if json {
-                let nodes: Vec<serde_json::Value> = r
-                    .header()
-                    .nodes
-                    .iter()
-                    .zip(&snap.nodes)
-                    .map(|(n, v)| {
-                        let mut o = serde_json::json!({ "id": n.id, "path": n.path });
-                        if let (Some(o), serde_json::Value::Object(v)) =
-                            (o.as_object_mut(), serde_json::to_value(v)?)
-                        {
-                            o.extend(v);
-                            if let Some(why) = snap.reasons.get(&n.id) {
-                                o.insert("reason".into(), why.clone().into());
-                            }
-                        }
-                        Ok(o)
-                    })
-                    .collect::<Result<_, serde_json::Error>>()?;
-                print_json(&serde_json::json!({
-                    "tick": snap.tick, "t": snap.t, "past_end": snap.past_end,
-                    "nodes": nodes, "bb": snap.bb, "robot": snap.robot,
-                }))?;
-            } else {
-                anstream::print!(
-                    "{}",
-                    super::color::statuses(&analyze::render_snapshot(r.header(), &snap))
-                );
-                if let Some(robot) = &snap.robot {
-                    let nodes = &r.header().nodes;
-                    anstream::print!("{}", crate::mission::robot_trace::render(robot, nodes));
-                }
-            }
-            Ok(ExitCode::SUCCESS)
-        }
+            ..
+        } => show_events(&trace, status, all_nodes, &window, json),
+        Action::Show {
+            trace,
+            tick,
+            time,
+            json,
+            ..
+        } => show_snapshot(&trace, tick, time, json),
         Action::Transitions {
             trace,
             node,
             status,
             window,
             json,
-        } => {
-            let w = window.window()?;
-            let mut r = open(&trace)?;
-            let id = analyze::resolve_node(r.header(), &node)
-                .map_err(|e| Bad(format!("{}: {e}", trace.display())))?;
-            let path = r.header().nodes[id as usize].path.clone();
-            let ts = analyze::transitions(&mut r, id, w, status.map(Into::into));
-            warn_truncated(&r);
-            let ts = ts?;
-            if json {
-                print_json(&serde_json::json!({ "node": path, "id": id, "transitions": ts }))?;
-            } else {
-                anstream::println!("{path}");
-                if ts.is_empty() {
-                    anstream::println!("  no activation in this window");
-                }
-                for t in &ts {
-                    anstream::println!(
-                        "  tick {:>6}  t = {:>9.3} s  {} -> {}{}",
-                        t.tick,
-                        t.t,
-                        super::color::statuses(&format!(
-                            "{:>8}",
-                            t.from.map(|s| s.word()).unwrap_or("(start)")
-                        )),
-                        super::color::statuses(t.to.word()),
-                        reason_suffix(&t.reason)
-                    );
-                }
-            }
-            Ok(ExitCode::SUCCESS)
-        }
+        } => transitions(&trace, &node, status, &window, json),
         Action::Stats {
             trace,
             window,
             json,
-        } => {
-            let w = window.window()?;
-            let mut r = open(&trace)?;
-            let s = analyze::stats(&mut r, w);
-            warn_truncated(&r);
-            let s = s?;
-            if json {
-                print_json(&s)?;
-            } else {
-                anstream::print!(
-                    "{}",
-                    super::color::statuses(&analyze::render_stats(r.header(), &s))
-                );
-            }
-            Ok(ExitCode::SUCCESS)
-        }
+        } => stats(&trace, &window, json),
         Action::Bb {
             trace,
             key,
             window,
             json,
-        } => {
-            let w = window.window()?;
-            let mut r = open(&trace)?;
-            let known = analyze::bb_keys(r.header());
-            let hist = analyze::bb_history(&mut r, &key, w);
-            warn_truncated(&r);
-            let hist = hist?;
-            if hist.is_empty() && !known.contains(&key) && w == Window::all() {
-                let mut msg = format!(
-                    "{}: no blackboard key `{key}` is written in this trace",
-                    trace.display()
+        } => bb(&trace, &key, &window, json),
+        Action::Diff { a, b, json } => diff(&a, &b, json),
+    }
+}
+
+fn show_events(
+    trace: &Path,
+    status: StatusArg,
+    all_nodes: bool,
+    window: &WindowArgs,
+    json: bool,
+) -> Result<ExitCode, Bad> {
+    let w = window.window()?;
+    let mut r = open(trace)?;
+    let evs = analyze::events(&mut r, status.into(), w, !all_nodes);
+    warn_truncated(&r);
+    let evs = evs?;
+    if json {
+        print_json(&serde_json::json!({ "status": NodeState::from(status), "events": evs }))?;
+    } else {
+        if evs.is_empty() {
+            let word = NodeState::from(status).word();
+            if status == StatusArg::Failure && !all_nodes {
+                // Conditions answering "no" are routine: say
+                // where they went rather than "nothing".
+                anstream::println!(
+                    "no failure started in this window (conditions that answered no without a reason are left out: --all-nodes lists them)"
                 );
-                let sugg = canopy_diag::did_you_mean(&key, known.iter());
-                msg.push_str(&canopy_diag::did_you_mean_clause(sugg.as_slice()));
-                if !known.is_empty() {
-                    msg.push_str(&format!("\nkeys the leaves write: {}", known.join(", ")));
-                }
-                return Err(Bad(msg));
-            }
-            if json {
-                print_json(&serde_json::json!({ "key": key, "writes": hist }))?;
             } else {
-                anstream::println!("{key}");
-                if hist.is_empty() {
-                    anstream::println!("  not written in this window");
-                }
-                for h in &hist {
-                    let by = if h.writers.is_empty() {
-                        "(set by the program)".to_string()
-                    } else {
-                        format!("by {}", h.writers.join(", "))
-                    };
-                    anstream::println!(
-                        "  tick {:>6}  t = {:>9.3} s  = {}  {by}",
-                        h.tick,
-                        h.t,
-                        h.value
-                    );
-                }
+                anstream::println!("no node {word} in this window");
             }
-            Ok(ExitCode::SUCCESS)
         }
-        Action::Diff { a, b, json } => {
-            let mut ra = open(&a)?;
-            let mut rb = open(&b)?;
-            let d = analyze::diff(&mut ra, &mut rb);
-            warn_truncated(&ra);
-            warn_truncated(&rb);
-            let d = d?;
-            if json {
-                let mut v = serde_json::to_value(&d)?;
-                if let Some(o) = v.as_object_mut() {
-                    o.insert("status".into(), crate::status::of(d.identical).into());
-                }
-                print_json(&v)?;
-            } else {
-                anstream::print!(
-                    "{}",
-                    super::color::statuses(&analyze::render_diff(
-                        &d,
-                        &a.display().to_string(),
-                        &b.display().to_string()
-                    ))
-                );
-            }
-            Ok(if d.identical {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(1)
-            })
+        for e in &evs {
+            anstream::println!(
+                "tick {:>6}  t = {:>9.3} s  {} {}{}",
+                e.tick,
+                e.t,
+                super::color::statuses(&format!("{:<8}", e.status.word())),
+                e.path,
+                reason_suffix(&e.reason)
+            );
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn show_snapshot(
+    trace: &Path,
+    tick: Option<u64>,
+    time: Option<f64>,
+    json: bool,
+) -> Result<ExitCode, Bad> {
+    let moment = match (tick, time) {
+        (Some(n), _) => Moment::Tick(n),
+        (None, Some(t)) if t.is_finite() => Moment::Time(t),
+        (None, Some(t)) => {
+            return Err(Bad(format!(
+                "--time must be a finite number of seconds, got {t}"
+            )))
+        }
+        (None, None) => Moment::Last,
+    };
+    let mut r = open(trace)?;
+    let snap = analyze::snapshot(&mut r, moment);
+    warn_truncated(&r);
+    let snap = snap?;
+    if snap.past_end {
+        eprintln!(
+            "note: {moment} is past the end of the trace; showing its last tick ({} at {:.3} s)",
+            snap.tick, snap.t
+        );
+    }
+    if json {
+        let nodes: Vec<serde_json::Value> = r
+            .header()
+            .nodes
+            .iter()
+            .zip(&snap.nodes)
+            .map(|(n, v)| {
+                let mut o = serde_json::json!({ "id": n.id, "path": n.path });
+                if let (Some(o), serde_json::Value::Object(v)) =
+                    (o.as_object_mut(), serde_json::to_value(v)?)
+                {
+                    o.extend(v);
+                    if let Some(why) = snap.reasons.get(&n.id) {
+                        o.insert("reason".into(), why.clone().into());
+                    }
+                }
+                Ok(o)
+            })
+            .collect::<Result<_, serde_json::Error>>()?;
+        print_json(&serde_json::json!({
+            "tick": snap.tick, "t": snap.t, "past_end": snap.past_end,
+            "nodes": nodes, "bb": snap.bb, "robot": snap.robot,
+        }))?;
+    } else {
+        anstream::print!(
+            "{}",
+            super::color::statuses(&analyze::render_snapshot(r.header(), &snap))
+        );
+        if let Some(robot) = &snap.robot {
+            let nodes = &r.header().nodes;
+            anstream::print!("{}", crate::mission::robot_trace::render(robot, nodes));
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn transitions(
+    trace: &Path,
+    node: &str,
+    status: Option<StatusArg>,
+    window: &WindowArgs,
+    json: bool,
+) -> Result<ExitCode, Bad> {
+    let w = window.window()?;
+    let mut r = open(trace)?;
+    let id = analyze::resolve_node(r.header(), node)
+        .map_err(|e| Bad(format!("{}: {e}", trace.display())))?;
+    let path = r.header().nodes[id as usize].path.clone();
+    let ts = analyze::transitions(&mut r, id, w, status.map(Into::into));
+    warn_truncated(&r);
+    let ts = ts?;
+    if json {
+        print_json(&serde_json::json!({ "node": path, "id": id, "transitions": ts }))?;
+    } else {
+        anstream::println!("{path}");
+        if ts.is_empty() {
+            anstream::println!("  no activation in this window");
+        }
+        for t in &ts {
+            anstream::println!(
+                "  tick {:>6}  t = {:>9.3} s  {} -> {}{}",
+                t.tick,
+                t.t,
+                super::color::statuses(&format!(
+                    "{:>8}",
+                    t.from.map(|s| s.word()).unwrap_or("(start)")
+                )),
+                super::color::statuses(t.to.word()),
+                reason_suffix(&t.reason)
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn stats(trace: &Path, window: &WindowArgs, json: bool) -> Result<ExitCode, Bad> {
+    let w = window.window()?;
+    let mut r = open(trace)?;
+    let s = analyze::stats(&mut r, w);
+    warn_truncated(&r);
+    let s = s?;
+    if json {
+        print_json(&s)?;
+    } else {
+        anstream::print!(
+            "{}",
+            super::color::statuses(&analyze::render_stats(r.header(), &s))
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn bb(trace: &Path, key: &str, window: &WindowArgs, json: bool) -> Result<ExitCode, Bad> {
+    let w = window.window()?;
+    let mut r = open(trace)?;
+    let known = analyze::bb_keys(r.header());
+    let hist = analyze::bb_history(&mut r, key, w);
+    warn_truncated(&r);
+    let hist = hist?;
+    if hist.is_empty() && !known.iter().any(|k| k == key) && w == Window::all() {
+        let mut msg = format!(
+            "{}: no blackboard key `{key}` is written in this trace",
+            trace.display()
+        );
+        let sugg = canopy_diag::did_you_mean(key, known.iter());
+        msg.push_str(&canopy_diag::did_you_mean_clause(sugg.as_slice()));
+        if !known.is_empty() {
+            msg.push_str(&format!("\nkeys the leaves write: {}", known.join(", ")));
+        }
+        return Err(Bad(msg));
+    }
+    if json {
+        print_json(&serde_json::json!({ "key": key, "writes": hist }))?;
+    } else {
+        anstream::println!("{key}");
+        if hist.is_empty() {
+            anstream::println!("  not written in this window");
+        }
+        for h in &hist {
+            let by = if h.writers.is_empty() {
+                "(set by the program)".to_string()
+            } else {
+                format!("by {}", h.writers.join(", "))
+            };
+            anstream::println!(
+                "  tick {:>6}  t = {:>9.3} s  = {}  {by}",
+                h.tick,
+                h.t,
+                h.value
+            );
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn diff(a: &Path, b: &Path, json: bool) -> Result<ExitCode, Bad> {
+    let mut ra = open(a)?;
+    let mut rb = open(b)?;
+    let d = analyze::diff(&mut ra, &mut rb);
+    warn_truncated(&ra);
+    warn_truncated(&rb);
+    let d = d?;
+    if json {
+        let mut v = serde_json::to_value(&d)?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("status".into(), crate::status::of(d.identical).into());
+        }
+        print_json(&v)?;
+    } else {
+        anstream::print!(
+            "{}",
+            super::color::statuses(&analyze::render_diff(
+                &d,
+                &a.display().to_string(),
+                &b.display().to_string()
+            ))
+        );
+    }
+    Ok(if d.identical {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
 }

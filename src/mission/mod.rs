@@ -54,6 +54,36 @@ pub(crate) const IN_PROGRESS: &str = "in progress";
 /// How often the in-progress summary is rewritten: once per simulated second.
 const SUMMARY_EVERY_TICKS: u64 = TICK_HZ as u64;
 
+/// The semantic map a run starts from, and the topological map saved
+/// beside it when there is one.
+fn load_maps(
+    map_path: Option<&Path>,
+) -> Result<(Option<SemanticMap>, Option<TopoMap>), MissionError> {
+    let map = match map_path {
+        None => None,
+        Some(p) => Some(SemanticMap::load(p).map_err(|e| MissionError::Map {
+            path: p.to_path_buf(),
+            message: e.to_string(),
+        })?),
+    };
+    // The topological map saved beside the semantic map, when there is one.
+    let topo = match map_path {
+        None => None,
+        Some(p) => {
+            let t = TopoMap::path_beside(p);
+            if t.is_file() {
+                Some(TopoMap::load(&t).map_err(|e| MissionError::Map {
+                    path: t.clone(),
+                    message: e.to_string(),
+                })?)
+            } else {
+                None
+            }
+        }
+    };
+    Ok((map, topo))
+}
+
 /// Why a mission could not start (bad input: exit code 2).
 #[derive(Debug, thiserror::Error)]
 pub enum MissionError {
@@ -236,28 +266,7 @@ impl Mission {
         let parsed = canopy_nodes::order::parse_order_text(&config.order)
             .map_err(|e| MissionError::Order(e.to_string()))?;
         let requested = parsed.order;
-        let map = match &config.map {
-            None => None,
-            Some(p) => Some(SemanticMap::load(p).map_err(|e| MissionError::Map {
-                path: p.clone(),
-                message: e.to_string(),
-            })?),
-        };
-        // The topological map saved beside the semantic map, when there is one.
-        let topo = match &config.map {
-            None => None,
-            Some(p) => {
-                let t = TopoMap::path_beside(p);
-                if t.is_file() {
-                    Some(TopoMap::load(&t).map_err(|e| MissionError::Map {
-                        path: t.clone(),
-                        message: e.to_string(),
-                    })?)
-                } else {
-                    None
-                }
-            }
-        };
+        let (map, topo) = load_maps(config.map.as_deref())?;
         let llm_client = match config.policy {
             PolicyChoice::Rule | PolicyChoice::Graph => None,
             PolicyChoice::Llm => {

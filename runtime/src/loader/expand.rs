@@ -2,7 +2,7 @@
 //! single child, with port keys remapped; then blackboard types are checked
 //! across the whole expanded tree.
 
-use super::node::{literal_for, RawBinding, RawKind, RawNode, RawRemap};
+use super::node::{literal_for, RawBinding, RawKind, RawNode, RawPort, RawRemap};
 use super::{RawTree, MAX_EXPANDED_NODES, MAX_TREE_DEPTH};
 use crate::ir::{ControlKind, NodeDef, NodeKind, PortBinding, SourceLoc, TreeDef, Value};
 use crate::registry::{BbType, PortDir};
@@ -202,139 +202,169 @@ impl<'a> Expander<'a> {
                 type_name,
                 params,
                 ports,
-            } => {
-                let mut out = BTreeMap::new();
-                let mut ok = true;
-                for (pname, port) in ports {
-                    let b = match &port.binding {
-                        RawBinding::Literal(v) => PortBinding::Literal(v.clone()),
-                        RawBinding::Key(k) => match Self::resolve(k, scopes) {
-                            Resolved::Key(k) => {
-                                self.record(&k, port.spec.ty, &tree.file, port.span, &path);
-                                PortBinding::Key(k)
-                            }
-                            Resolved::Literal { value, scope, key } => {
-                                let s = &scopes[scope];
-                                let Some(r) = s.remap.get(&key) else {
-                                    ok = false;
-                                    continue;
-                                };
-                                if port.spec.dir != PortDir::In {
-                                    self.diags.push(
-                                        Diagnostic::error(format!(
-                                            "subtree port `{key}` of `{}` is given a literal, but port `{pname}` of `{type_name}` writes it",
-                                            s.tree
-                                        ))
-                                        .at(s.file, r.span)
-                                        .help(format!("bind it to a blackboard key: `{key}: \"{{{key}}}\"`"))
-                                        .related(
-                                            format!("`{{{key}}}` is bound to an output port here"),
-                                            &tree.file,
-                                            port.span,
-                                            Some(&path),
-                                        ),
-                                    );
-                                    ok = false;
-                                    continue;
-                                }
-                                match literal_for(&port.spec, &value, r.text.as_deref()) {
-                                    Ok(v) => PortBinding::Literal(v),
-                                    Err(msg) => {
-                                        self.diags.push(
-                                            Diagnostic::error(format!(
-                                                "subtree port `{key}` of `{}`: {msg} (port `{pname}` of `{type_name}`)",
-                                                s.tree
-                                            ))
-                                            .at(s.file, r.span)
-                                            .related(
-                                                format!("`{{{key}}}` is used here"),
-                                                &tree.file,
-                                                port.span,
-                                                Some(&path),
-                                            ),
-                                        );
-                                        ok = false;
-                                        continue;
-                                    }
-                                }
-                            }
-                        },
-                    };
-                    out.insert(pname.clone(), b);
-                }
-                ok.then(|| NodeDef {
-                    kind: NodeKind::Leaf {
-                        type_name: type_name.clone(),
-                        params: params.clone(),
-                        ports: out,
-                    },
-                    name: raw.name.clone(),
-                    children: Vec::new(),
-                    loc,
-                })
-            }
+            } => self.leaf(raw, tree, type_name, params, ports, &path, scopes, loc),
             RawKind::Subtree {
                 tree: target,
                 ports,
                 ..
-            } => {
-                // Cycles were reported from the reference graph already.
-                if stack.iter().any(|t| t == target) {
-                    return None;
-                }
-                let sub = self.raw.get(target)?;
-                let mut remap = BTreeMap::new();
-                for (k, r) in ports {
-                    let b = match &r.binding {
-                        RawBinding::Literal(v) => PortBinding::Literal(v.clone()),
-                        RawBinding::Key(pk) => match Self::resolve(pk, scopes) {
-                            Resolved::Key(k2) => PortBinding::Key(k2),
-                            Resolved::Literal { value, .. } => PortBinding::Literal(value),
-                        },
-                    };
-                    remap.insert(k.clone(), b);
-                }
-                scopes.push(Scope {
-                    tree: &sub.name,
-                    remap: ports,
-                    file: &tree.file,
-                    used: BTreeSet::new(),
-                });
-                stack.push(target.clone());
-                let child = self.node(&sub.root, sub, &path, scopes, stack, depth + 1);
-                stack.pop();
-                let scope = scopes.pop()?;
-                if child.is_some() {
-                    for (k, r) in ports {
-                        if !scope.used.contains(k) {
-                            let used: Vec<&String> = scope.used.iter().collect();
-                            let mut d = Diagnostic::error(format!(
-                                "subtree `{target}` has no port bound to `{{{k}}}`"
-                            ))
-                            .at(&tree.file, r.key_span)
-                            .node(path.clone())
-                            .suggest(did_you_mean(k, used.iter().map(|s| s.as_str())));
-                            if !used.is_empty() {
-                                d = d.note(format!(
-                                    "keys used in `{target}`: {}",
-                                    canopy_diag::quoted_list(&used)
-                                ));
+            } => self.subtree(raw, tree, target, ports, &path, scopes, stack, depth, loc),
+        }
+    }
+
+    /// A leaf, its port keys resolved through the subtree scopes.
+    #[allow(clippy::too_many_arguments)]
+    fn leaf(
+        &mut self,
+        raw: &'a RawNode,
+        tree: &'a RawTree,
+        type_name: &String,
+        params: &BTreeMap<String, Value>,
+        ports: &BTreeMap<String, RawPort>,
+        path: &str,
+        scopes: &mut [Scope<'a>],
+        loc: SourceLoc,
+    ) -> Option<NodeDef> {
+        let mut out = BTreeMap::new();
+        let mut ok = true;
+        for (pname, port) in ports {
+            let b = match &port.binding {
+                RawBinding::Literal(v) => PortBinding::Literal(v.clone()),
+                RawBinding::Key(k) => match Self::resolve(k, scopes) {
+                    Resolved::Key(k) => {
+                        self.record(&k, port.spec.ty, &tree.file, port.span, path);
+                        PortBinding::Key(k)
+                    }
+                    Resolved::Literal { value, scope, key } => {
+                        let s = &scopes[scope];
+                        let Some(r) = s.remap.get(&key) else {
+                            ok = false;
+                            continue;
+                        };
+                        if port.spec.dir != PortDir::In {
+                            self.diags.push(
+                                Diagnostic::error(format!(
+                                    "subtree port `{key}` of `{}` is given a literal, but port `{pname}` of `{type_name}` writes it",
+                                    s.tree
+                                ))
+                                .at(s.file, r.span)
+                                .help(format!("bind it to a blackboard key: `{key}: \"{{{key}}}\"`"))
+                                .related(
+                                    format!("`{{{key}}}` is bound to an output port here"),
+                                    &tree.file,
+                                    port.span,
+                                    Some(path),
+                                ),
+                            );
+                            ok = false;
+                            continue;
+                        }
+                        match literal_for(&port.spec, &value, r.text.as_deref()) {
+                            Ok(v) => PortBinding::Literal(v),
+                            Err(msg) => {
+                                self.diags.push(
+                                    Diagnostic::error(format!(
+                                        "subtree port `{key}` of `{}`: {msg} (port `{pname}` of `{type_name}`)",
+                                        s.tree
+                                    ))
+                                    .at(s.file, r.span)
+                                    .related(
+                                        format!("`{{{key}}}` is used here"),
+                                        &tree.file,
+                                        port.span,
+                                        Some(path),
+                                    ),
+                                );
+                                ok = false;
+                                continue;
                             }
-                            self.diags.push(d);
                         }
                     }
+                },
+            };
+            out.insert(pname.clone(), b);
+        }
+        ok.then(|| NodeDef {
+            kind: NodeKind::Leaf {
+                type_name: type_name.clone(),
+                params: params.clone(),
+                ports: out,
+            },
+            name: raw.name.clone(),
+            children: Vec::new(),
+            loc,
+        })
+    }
+
+    /// A subtree: the named tree expanded under a new scope, and every
+    /// remapped key checked to be used by it.
+    #[allow(clippy::too_many_arguments)]
+    fn subtree(
+        &mut self,
+        raw: &'a RawNode,
+        tree: &'a RawTree,
+        target: &String,
+        ports: &'a BTreeMap<String, RawRemap>,
+        path: &str,
+        scopes: &mut Vec<Scope<'a>>,
+        stack: &mut Vec<String>,
+        depth: usize,
+        loc: SourceLoc,
+    ) -> Option<NodeDef> {
+        // Cycles were reported from the reference graph already.
+        if stack.iter().any(|t| t == target) {
+            return None;
+        }
+        let sub = self.raw.get(target)?;
+        let mut remap = BTreeMap::new();
+        for (k, r) in ports {
+            let b = match &r.binding {
+                RawBinding::Literal(v) => PortBinding::Literal(v.clone()),
+                RawBinding::Key(pk) => match Self::resolve(pk, scopes) {
+                    Resolved::Key(k2) => PortBinding::Key(k2),
+                    Resolved::Literal { value, .. } => PortBinding::Literal(value),
+                },
+            };
+            remap.insert(k.clone(), b);
+        }
+        scopes.push(Scope {
+            tree: &sub.name,
+            remap: ports,
+            file: &tree.file,
+            used: BTreeSet::new(),
+        });
+        stack.push(target.clone());
+        let child = self.node(&sub.root, sub, path, scopes, stack, depth + 1);
+        stack.pop();
+        let scope = scopes.pop()?;
+        if child.is_some() {
+            for (k, r) in ports {
+                if !scope.used.contains(k) {
+                    let used: Vec<&String> = scope.used.iter().collect();
+                    let mut d = Diagnostic::error(format!(
+                        "subtree `{target}` has no port bound to `{{{k}}}`"
+                    ))
+                    .at(&tree.file, r.key_span)
+                    .node(path)
+                    .suggest(did_you_mean(k, used.iter().map(|s| s.as_str())));
+                    if !used.is_empty() {
+                        d = d.note(format!(
+                            "keys used in `{target}`: {}",
+                            canopy_diag::quoted_list(&used)
+                        ));
+                    }
+                    self.diags.push(d);
                 }
-                let child = child?;
-                Some(NodeDef {
-                    kind: NodeKind::Control(ControlKind::Subtree {
-                        tree: target.clone(),
-                        remap,
-                    }),
-                    name: raw.name.clone(),
-                    children: vec![child],
-                    loc,
-                })
             }
         }
+        let child = child?;
+        Some(NodeDef {
+            kind: NodeKind::Control(ControlKind::Subtree {
+                tree: target.clone(),
+                remap,
+            }),
+            name: raw.name.clone(),
+            children: vec![child],
+            loc,
+        })
     }
 }
