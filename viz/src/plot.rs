@@ -644,50 +644,7 @@ pub fn draw_pair(
         FontId::proportional(14.0),
         INK,
     );
-    let both: Vec<f64> = ps
-        .iter()
-        .filter(|x| x.2 == PairOutcome::Both)
-        .map(|x| x.1 - x.0)
-        .collect();
-    let mut lines = vec![
-        format!("{} episodes ran under both policies.", ps.len()),
-        format!(
-            "Successes: {a} {}, {b} {}.",
-            count(PairOutcome::Both) + count(PairOutcome::OnlyA),
-            count(PairOutcome::Both) + count(PairOutcome::OnlyB)
-        ),
-    ];
-    if !both.is_empty() {
-        let faster = |f: fn(&f64) -> bool| both.iter().filter(|d| f(d)).count();
-        let mut d = both.clone();
-        d.sort_by(f64::total_cmp);
-        lines.push(format!(
-            "Where both succeeded ({}): {b} faster in {}, {a} faster in {}, equal in {}.",
-            both.len(),
-            faster(|d| *d < -0.05),
-            faster(|d| *d > 0.05),
-            faster(|d| d.abs() <= 0.05),
-        ));
-        lines.push(format!(
-            "Median time {b} − {a}: {:+.1} s.",
-            d[(d.len() - 1) / 2]
-        ));
-    }
-    let text_left = inner.right() + 40.0;
-    if rect.right() - 16.0 - text_left > 120.0 {
-        let mut y = inner.top() + 10.0;
-        for l in lines {
-            let g = p.layout(
-                l,
-                FontId::proportional(14.0),
-                INK,
-                rect.right() - 16.0 - text_left,
-            );
-            let h = g.size().y;
-            p.galley(Pos2::new(text_left, y), g, INK);
-            y += h + 8.0;
-        }
-    }
+    pair_summary(p, rect, inner, &ps, a, b);
     let tmax = ps
         .iter()
         .flat_map(|x| [x.0, x.1])
@@ -695,31 +652,7 @@ pub fn draw_pair(
         .fold(0.0, f64::max);
     let (top, step) = nice_axis(tmax * 1.02);
     y_axis(p, inner, top, step, |v| fmt_tick(v, step));
-    let n = (top / step).round() as usize;
-    for i in 0..=n {
-        let v = step * i as f64;
-        let x = inner.left() + inner.width() * (v / top) as f32;
-        if i > 0 {
-            p.line_segment(
-                [Pos2::new(x, inner.top()), Pos2::new(x, inner.bottom())],
-                Stroke::new(1.0, GRID),
-            );
-        }
-        p.line_segment(
-            [
-                Pos2::new(x, inner.bottom()),
-                Pos2::new(x, inner.bottom() + 5.0),
-            ],
-            Stroke::new(1.0, Color32::from_gray(60)),
-        );
-        p.text(
-            Pos2::new(x, inner.bottom() + 7.0),
-            Align2::CENTER_TOP,
-            fmt_tick(v, step),
-            FontId::proportional(13.0),
-            MUTED,
-        );
-    }
+    x_axis(p, inner, top, step);
     let pos = |ta: f64, tb: f64| {
         Pos2::new(
             inner.left() + inner.width() * (ta.clamp(0.0, top) / top) as f32,
@@ -774,6 +707,92 @@ pub fn draw_pair(
         }
     }
     (inner, top)
+}
+
+/// The numbers of a pair comparison, as lines right of the plot when
+/// there is room.
+fn pair_summary(
+    p: &Painter,
+    rect: Rect,
+    inner: Rect,
+    ps: &[(f64, f64, PairOutcome)],
+    a: &str,
+    b: &str,
+) {
+    let count = |o: PairOutcome| ps.iter().filter(|x| x.2 == o).count();
+    let both: Vec<f64> = ps
+        .iter()
+        .filter(|x| x.2 == PairOutcome::Both)
+        .map(|x| x.1 - x.0)
+        .collect();
+    let mut lines = vec![
+        format!("{} episodes ran under both policies.", ps.len()),
+        format!(
+            "Successes: {a} {}, {b} {}.",
+            count(PairOutcome::Both) + count(PairOutcome::OnlyA),
+            count(PairOutcome::Both) + count(PairOutcome::OnlyB)
+        ),
+    ];
+    if !both.is_empty() {
+        let faster = |f: fn(&f64) -> bool| both.iter().filter(|d| f(d)).count();
+        let mut d = both.clone();
+        d.sort_by(f64::total_cmp);
+        lines.push(format!(
+            "Where both succeeded ({}): {b} faster in {}, {a} faster in {}, equal in {}.",
+            both.len(),
+            faster(|d| *d < -0.05),
+            faster(|d| *d > 0.05),
+            faster(|d| d.abs() <= 0.05),
+        ));
+        lines.push(format!(
+            "Median time {b} − {a}: {:+.1} s.",
+            d[(d.len() - 1) / 2]
+        ));
+    }
+    let text_left = inner.right() + 40.0;
+    if rect.right() - 16.0 - text_left > 120.0 {
+        let mut y = inner.top() + 10.0;
+        for l in lines {
+            let g = p.layout(
+                l,
+                FontId::proportional(14.0),
+                INK,
+                rect.right() - 16.0 - text_left,
+            );
+            let h = g.size().y;
+            p.galley(Pos2::new(text_left, y), g, INK);
+            y += h + 8.0;
+        }
+    }
+}
+
+/// Ticks, labels and vertical grid lines of an x axis from 0 to `top`.
+fn x_axis(p: &Painter, inner: Rect, top: f64, step: f64) {
+    let n = (top / step).round() as usize;
+    for i in 0..=n {
+        let v = step * i as f64;
+        let x = inner.left() + inner.width() * (v / top) as f32;
+        if i > 0 {
+            p.line_segment(
+                [Pos2::new(x, inner.top()), Pos2::new(x, inner.bottom())],
+                Stroke::new(1.0, GRID),
+            );
+        }
+        p.line_segment(
+            [
+                Pos2::new(x, inner.bottom()),
+                Pos2::new(x, inner.bottom() + 5.0),
+            ],
+            Stroke::new(1.0, Color32::from_gray(60)),
+        );
+        p.text(
+            Pos2::new(x, inner.bottom() + 7.0),
+            Align2::CENTER_TOP,
+            fmt_tick(v, step),
+            FontId::proportional(13.0),
+            MUTED,
+        );
+    }
 }
 
 /// The pair chart as a picture; `ia`/`ib` are the policies' palette

@@ -168,6 +168,35 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
     let t = tick.t;
 
     // Floor, pickup zone, walls.
+    let floor = draw_floor(&painter, &view, run, &small);
+    let robot = tick.robot.as_ref();
+    let taken: &[u32] = robot.map_or(&[], |r| &r.taken);
+    draw_stores(&painter, &view, run, taken);
+    draw_boards(&painter, &view, run);
+    draw_paths(&painter, &view, run, k);
+    draw_semantic_map(&painter, &view, run, t, &small, rect);
+
+    // The robot: costmap window, camera fields of view, footprint, heading.
+    if let Some(r) = robot {
+        if let Some(p) = r.truth {
+            // The cameras and the costmap end at the mall's outer walls:
+            // beyond them is margin (and, at the right, the tree panel).
+            draw_robot(&painter.with_clip_rect(floor.expand(1.0)), &view, run, p);
+        }
+        if let Some(o) = r.odom {
+            let c = view.p(o[0], o[1]);
+            painter.circle_stroke(c, 4.0, Stroke::new(1.5, ODOM));
+        }
+    }
+
+    scale_bar(&painter, &view, rect);
+    let strip = Rect::from_min_max(Pos2::new(full.left(), rect.bottom()), full.max);
+    map_legend(&outer.with_clip_rect(strip), strip);
+}
+
+/// Floor, pickup zone, blocks and walls; returns the floor's rectangle.
+fn draw_floor(painter: &Painter, view: &View, run: &Run, small: &FontId) -> Rect {
+    let w = &run.world;
     let floor = Rect::from_two_pos(
         view.p(w.arena.min.x, w.arena.min.y),
         view.p(w.arena.max.x, w.arena.max.y),
@@ -207,11 +236,13 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
         Stroke::new(3.0, Color32::from_gray(60)),
         egui::StrokeKind::Outside,
     );
+    floor
+}
 
-    // Stores: a thick front in the type's colour, the shelf, the items.
-    let robot = tick.robot.as_ref();
-    let taken: &[u32] = robot.map_or(&[], |r| &r.taken);
-    let mut labels = Labels::default();
+/// Stores: a thick front in the type's colour, the shelf, the items
+/// (`taken` ones hollow).
+fn draw_stores(painter: &Painter, view: &View, run: &Run, taken: &[u32]) {
+    let w = &run.world;
     for s in &w.stores {
         let c = class_colour(s.kind);
         let along = Vec2::new(-(s.facing.sin() as f32), -(s.facing.cos() as f32));
@@ -237,8 +268,11 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
             painter.circle_filled(p, 3.5, c);
         }
     }
+}
 
-    // Signboards: the board and one small arrow per sign, coloured by POI.
+/// Signboards: the board and one small arrow per sign, coloured by POI.
+fn draw_boards(painter: &Painter, view: &View, run: &Run) {
+    let w = &run.world;
     for b in &w.boards {
         let c = view.p(b.center.x, b.center.y);
         let right = b.right();
@@ -252,15 +286,17 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
             let d = Vec2::new(h.cos() as f32, -(h.sin() as f32));
             let base = c + rv * view.len(a.slot) + back * (7.0 + 9.0 * i as f32);
             arrow(
-                &painter,
+                painter,
                 base - d * 5.0,
                 base + d * 6.0,
                 Stroke::new(2.0, class_colour(a.poi)),
             );
         }
     }
+}
 
-    // Paths so far.
+/// The ground-truth and odometry paths up to tick index `k`.
+fn draw_paths(painter: &Painter, view: &View, run: &Run, k: usize) {
     let mut truth = Vec::new();
     let mut odom = Vec::new();
     for tk in &run.ticks[..=k] {
@@ -281,9 +317,19 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
     if truth.len() > 1 {
         painter.add(Shape::line(truth, Stroke::new(2.0, TRUTH)));
     }
+}
 
-    // The semantic map so far: junctions at their recorded poses, their POI
-    // pairs, and the decision taken there.
+/// The semantic map at time `t`: junctions at their recorded poses, their
+/// POI pairs, and the decision taken there.
+fn draw_semantic_map(
+    painter: &Painter,
+    view: &View,
+    run: &Run,
+    t: f64,
+    small: &FontId,
+    rect: Rect,
+) {
+    let mut labels = Labels::default();
     let mut seen: Vec<(String, [f64; 3], Vec<String>)> = Vec::new();
     let mut decisions: Vec<(String, canopy_nodes::domain::NextAction)> = Vec::new();
     for e in run.events_until(t) {
@@ -315,7 +361,7 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
             let h = heading_of(a.direction, p[2]);
             let d = Vec2::new(h.cos() as f32, -(h.sin() as f32));
             arrow(
-                &painter,
+                painter,
                 c + d * 6.0,
                 c + d * 30.0,
                 Stroke::new(3.0, DECISION),
@@ -343,25 +389,8 @@ pub fn draw_map(painter: &Painter, rect: Rect, run: &Run, k: usize) {
                 a.target.label()
             ));
         }
-        labels.put(&painter, c, &text, &small, INK, rect);
+        labels.put(painter, c, &text, small, INK, rect);
     }
-
-    // The robot: costmap window, camera fields of view, footprint, heading.
-    if let Some(r) = robot {
-        if let Some(p) = r.truth {
-            // The cameras and the costmap end at the mall's outer walls:
-            // beyond them is margin (and, at the right, the tree panel).
-            draw_robot(&painter.with_clip_rect(floor.expand(1.0)), &view, run, p);
-        }
-        if let Some(o) = r.odom {
-            let c = view.p(o[0], o[1]);
-            painter.circle_stroke(c, 4.0, Stroke::new(1.5, ODOM));
-        }
-    }
-
-    scale_bar(&painter, &view, rect);
-    let strip = Rect::from_min_max(Pos2::new(full.left(), rect.bottom()), full.max);
-    map_legend(&outer.with_clip_rect(strip), strip);
 }
 
 /// Keeps a point only when it moved half a point from the last kept one.
@@ -675,12 +704,11 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
     let title = FontId::proportional(15.0);
     let body = FontId::proportional(12.0);
     let mono = FontId::monospace(11.5);
-    let mut y = side.top();
-    let line = |y: &mut f32, text: String, font: &FontId, ink: Color32| {
-        let g = painter.layout(text, font.clone(), ink, side.width());
-        let h = g.size().y;
-        painter.galley(Pos2::new(side.left(), *y), g, ink);
-        *y += h + 2.0;
+    let mut col = Column {
+        painter,
+        left: side.left(),
+        width: side.width(),
+        y: side.top(),
     };
     let last = run.ticks.last().map_or(0, |t| t.tick);
     let state = match (&run.end, &run.truncated) {
@@ -688,8 +716,7 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
         (None, Some(_)) => "killed: the trace's last line is cut".into(),
         (None, None) => "no end line (killed or still running)".into(),
     };
-    line(
-        &mut y,
+    col.line(
         format!(
             "{}  ·  tick {} of {}  ·  t = {:.2} s",
             run.header.main, tick.tick, last, tick.t
@@ -697,16 +724,76 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
         &title,
         INK,
     );
-    line(
-        &mut y,
+    col.line(
         // The directory's own name: the picture is the same wherever the run lies.
         format!("run {}  ·  {state}", dir_name(&run.dir)),
         &body,
         Color32::from_gray(90),
     );
-    y += 4.0;
+    col.y += 4.0;
 
     // The order.
+    order_lines(&mut col, run, k, &mono, &body);
+    // The robot.
+    robot_lines(&mut col, run, k, &mono, &body);
+    col.y += 4.0;
+
+    // The tree.
+    let (rows, running) = tree_rows(run, k);
+    col.line("Behaviour tree".into(), &body, INK);
+    if let Some(id) = running {
+        let path = &run.header.nodes[id as usize].path;
+        col.line(
+            format!("running: {path}"),
+            &FontId::proportional(11.0),
+            Color32::from_gray(70),
+        );
+    }
+    let x_end = outline::legend(
+        painter,
+        Pos2::new(side.left(), col.y),
+        &[
+            Tone::Running,
+            Tone::Success,
+            Tone::Failure,
+            Tone::Halted,
+            Tone::Idle,
+        ],
+    );
+    outline::legend(
+        painter,
+        Pos2::new(x_end + 8.0, col.y),
+        &[Tone::EarlierSuccess, Tone::EarlierFailure],
+    );
+    col.y += 20.0;
+    outline::draw(
+        painter,
+        Rect::from_min_max(Pos2::new(side.left(), col.y), side.max),
+        &rows,
+    );
+}
+
+/// A column of text lines drawn top-down.
+struct Column<'p> {
+    painter: &'p Painter,
+    left: f32,
+    width: f32,
+    y: f32,
+}
+
+impl Column<'_> {
+    fn line(&mut self, text: String, font: &FontId, ink: Color32) {
+        let g = self.painter.layout(text, font.clone(), ink, self.width);
+        let h = g.size().y;
+        self.painter.galley(Pos2::new(self.left, self.y), g, ink);
+        self.y += h + 2.0;
+    }
+}
+
+/// The order at tick index `k`: collected/requested per item, what is
+/// left, and the basket's ground truth when it disagrees.
+fn order_lines(col: &mut Column<'_>, run: &Run, k: usize, mono: &FontId, body: &FontId) {
+    let tick = &run.ticks[k];
     let order = run.bb_at("order", k).cloned();
     let requested: [u32; 4] = canopy_nodes::domain::Item::ALL.map(|i| {
         order
@@ -726,41 +813,38 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
             remaining.push(format!("{left} {}", item.key()));
         }
     }
-    line(&mut y, "Order (collected/requested)".into(), &body, INK);
+    col.line("Order (collected/requested)".into(), body, INK);
     if order.is_none() {
-        line(
-            &mut y,
-            "  not parsed yet".into(),
-            &mono,
-            Color32::from_gray(90),
-        );
+        col.line("  not parsed yet".into(), mono, Color32::from_gray(90));
     } else {
-        line(&mut y, format!("  {}", parts.join("   ")), &mono, INK);
+        col.line(format!("  {}", parts.join("   ")), mono, INK);
         let rem = if remaining.is_empty() {
             "nothing".to_string()
         } else {
             remaining.join(", ")
         };
-        line(&mut y, format!("  remaining: {rem}"), &mono, INK);
+        col.line(format!("  remaining: {rem}"), mono, INK);
     }
     if let Some(c) = carried {
         if c != collected {
-            line(
-                &mut y,
+            col.line(
                 format!("  in the basket (ground truth): {c:?}"),
-                &mono,
+                mono,
                 Color32::from_rgb(190, 20, 20),
             );
         }
     }
+}
 
-    // The robot.
+/// The robot at tick index `k`: pose, command, collisions, detections.
+fn robot_lines(col: &mut Column<'_>, run: &Run, k: usize, mono: &FontId, body: &FontId) {
+    let tick = &run.ticks[k];
     if let Some(r) = &tick.robot {
         let by = r
             .cmd_by
             .and_then(|id| run.header.nodes.get(id as usize))
             .map_or("-".to_string(), |n| n.label().to_string());
-        line(&mut y, "Robot".into(), &body, INK);
+        col.line("Robot".into(), body, INK);
         if let Some(p) = r.truth {
             let drift = r.odom.map_or(String::new(), |o| {
                 format!(
@@ -768,37 +852,34 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
                     ((o[0] - p[0]).powi(2) + (o[1] - p[1]).powi(2)).sqrt()
                 )
             });
-            line(
-                &mut y,
+            col.line(
                 format!(
                     "  at ({:.2}, {:.2}) m, heading {:.0}°{drift}",
                     p[0],
                     p[1],
                     p[2].to_degrees().round() + 0.0
                 ),
-                &mono,
+                mono,
                 INK,
             );
         }
-        line(
-            &mut y,
+        col.line(
             format!(
                 "  cmd vx {:.2} vy {:.2} wz {:.2}  by {by}",
                 r.cmd[0], r.cmd[1], r.cmd[2]
             ),
-            &mono,
+            mono,
             INK,
         );
         let det: Vec<String> = r.det.iter().map(|(k, n)| format!("{k} {n}")).collect();
-        let col = if r.contact { "  IN CONTACT" } else { "" };
-        line(
-            &mut y,
+        let contact = if r.contact { "  IN CONTACT" } else { "" };
+        col.line(
             format!(
-                "  collisions {}{col}   detections {}",
+                "  collisions {}{contact}   detections {}",
                 r.collisions,
                 det.join(", ")
             ),
-            &mono,
+            mono,
             if r.contact {
                 Color32::from_rgb(190, 20, 20)
             } else {
@@ -806,49 +887,12 @@ pub fn draw_run(painter: &Painter, rect: Rect, run: &Run, k: usize) {
             },
         );
     } else {
-        line(
-            &mut y,
+        col.line(
             "Robot: not recorded in this trace".into(),
-            &body,
+            body,
             Color32::from_gray(90),
         );
     }
-    y += 4.0;
-
-    // The tree.
-    let (rows, running) = tree_rows(run, k);
-    line(&mut y, "Behaviour tree".into(), &body, INK);
-    if let Some(id) = running {
-        let path = &run.header.nodes[id as usize].path;
-        line(
-            &mut y,
-            format!("running: {path}"),
-            &FontId::proportional(11.0),
-            Color32::from_gray(70),
-        );
-    }
-    let x_end = outline::legend(
-        painter,
-        Pos2::new(side.left(), y),
-        &[
-            Tone::Running,
-            Tone::Success,
-            Tone::Failure,
-            Tone::Halted,
-            Tone::Idle,
-        ],
-    );
-    outline::legend(
-        painter,
-        Pos2::new(x_end + 8.0, y),
-        &[Tone::EarlierSuccess, Tone::EarlierFailure],
-    );
-    y += 20.0;
-    outline::draw(
-        painter,
-        Rect::from_min_max(Pos2::new(side.left(), y), side.max),
-        &rows,
-    );
 }
 
 fn dir_name(dir: &std::path::Path) -> String {
