@@ -91,40 +91,49 @@ impl ControlSpec {
     }
 }
 
-const fn composite(
+/// Any number of children, at least one.
+const LIST: Arity = Arity::Children {
+    min: 1,
+    max: None,
+    roles: "",
+    note: "",
+};
+
+/// One child, optionally written bare.
+const BARE: Arity = Arity::Child { bare: true };
+
+/// One child under `child:`, beside the parameters.
+const WRAPPED: Arity = Arity::Child { bare: false };
+
+const fn spec(
     keyword: &'static str,
+    arity: Arity,
+    params: &'static [ControlParam],
     form: &'static str,
     doc: &'static str,
     build: fn(ControlArgs) -> ControlKind,
 ) -> ControlSpec {
     ControlSpec {
         keyword,
-        arity: Arity::Children {
-            min: 1,
-            max: None,
-            roles: "",
-            note: "",
-        },
-        params: &[],
+        arity,
+        params,
         form,
         doc,
         build: Some(build),
     }
 }
 
-const fn bare_decorator(
-    keyword: &'static str,
-    form: &'static str,
+const fn param(
+    name: &'static str,
+    ty: ControlParamType,
+    default: ControlDefault,
     doc: &'static str,
-    build: fn(ControlArgs) -> ControlKind,
-) -> ControlSpec {
-    ControlSpec {
-        keyword,
-        arity: Arity::Child { bare: true },
-        params: &[],
-        form,
+) -> ControlParam {
+    ControlParam {
+        name,
+        ty,
+        default,
         doc,
-        build: Some(build),
     }
 }
 
@@ -136,152 +145,128 @@ fn seconds(a: ControlArgs) -> f64 {
     a.first().copied().flatten().unwrap_or(0.0)
 }
 
+use ControlDefault::{Absent, AllChildren, One, Required};
+use ControlParamType::{Count, Seconds, Threshold};
+
 /// Every control and decorator kind, in the order the docs list them.
 pub static CONTROLS: &[ControlSpec] = &[
-    composite(
+    spec(
         "sequence",
+        LIST,
+        &[],
         "`sequence: [child, ...]` or `{ name, children }`",
         "Ticks children in order; fails at the first failure, succeeds when all succeed. A running child is resumed on the next tick (earlier children are not re-ticked).",
         |_| ControlKind::Sequence,
     ),
-    composite(
+    spec(
         "reactive_sequence",
+        LIST,
+        &[],
         "`reactive_sequence: [child, ...]` or `{ name, children }`",
         "Like `sequence`, but re-ticks every child from the first on each tick; a child that fails halts the running one.",
         |_| ControlKind::ReactiveSequence,
     ),
-    composite(
+    spec(
         "fallback",
+        LIST,
+        &[],
         "`fallback: [child, ...]` or `{ name, children }`",
         "Ticks children in order until one succeeds; fails when all fail. A running child is resumed on the next tick.",
         |_| ControlKind::Fallback,
     ),
-    composite(
+    spec(
         "reactive_fallback",
+        LIST,
+        &[],
         "`reactive_fallback: [child, ...]` or `{ name, children }`",
         "Like `fallback`, but re-ticks from the first child on each tick; a higher-priority child that succeeds halts the running one.",
         |_| ControlKind::ReactiveFallback,
     ),
-    ControlSpec {
-        keyword: "parallel",
-        arity: Arity::Children {
-            min: 1,
-            max: None,
-            roles: "",
-            note: "",
-        },
-        params: &[
-            ControlParam {
-                name: "success_threshold",
-                ty: ControlParamType::Threshold,
-                default: ControlDefault::AllChildren,
-                doc: "children that must succeed",
-            },
-            ControlParam {
-                name: "failure_threshold",
-                ty: ControlParamType::Threshold,
-                default: ControlDefault::One,
-                doc: "children whose failure fails the node",
-            },
+    spec(
+        "parallel",
+        LIST,
+        &[
+            param("success_threshold", Threshold, AllChildren, "children that must succeed"),
+            param("failure_threshold", Threshold, One, "children whose failure fails the node"),
         ],
-        form: "`parallel: { success_threshold: N, failure_threshold: M, children: [...] }` (or a plain list)",
-        doc: "Ticks all children each tick; succeeds once N succeeded (default: all), fails once M failed (default: 1); the others are halted. Thresholds are 1..=number of children.",
-        build: Some(|a| ControlKind::Parallel {
+        "`parallel: { success_threshold: N, failure_threshold: M, children: [...] }` (or a plain list)",
+        "Ticks all children each tick; succeeds once N succeeded (default: all), fails once M failed (default: 1); the others are halted. Thresholds are 1..=number of children.",
+        |a| ControlKind::Parallel {
             success_threshold: count(a, 0) as usize,
             failure_threshold: count(a, 1) as usize,
-        }),
-    },
-    bare_decorator(
+        },
+    ),
+    spec(
         "inverter",
+        BARE,
+        &[],
         "`inverter: <child>` or `{ child, name }`",
         "Success becomes Failure and Failure becomes Success; Running stays.",
         |_| ControlKind::Inverter,
     ),
-    bare_decorator(
+    spec(
         "force_success",
+        BARE,
+        &[],
         "`force_success: <child>` or `{ child, name }`",
         "Success once the child finishes, whatever its result.",
         |_| ControlKind::ForceSuccess,
     ),
-    bare_decorator(
+    spec(
         "force_failure",
+        BARE,
+        &[],
         "`force_failure: <child>` or `{ child, name }`",
         "Failure once the child finishes, whatever its result.",
         |_| ControlKind::ForceFailure,
     ),
-    ControlSpec {
-        keyword: "timeout",
-        arity: Arity::Child { bare: false },
-        params: &[ControlParam {
-            name: "seconds",
-            ty: ControlParamType::Seconds { zero_ok: false },
-            default: ControlDefault::Required,
-            doc: "seconds before the child is halted",
-        }],
-        form: "`timeout: { seconds: S, child }`",
-        doc: "Fails, halting the child, once the child has been running S seconds (S > 0) of tree time.",
-        build: Some(|a| ControlKind::Timeout {
-            seconds: seconds(a),
-        }),
-    },
-    ControlSpec {
-        keyword: "retry",
-        arity: Arity::Child { bare: false },
-        params: &[ControlParam {
-            name: "attempts",
-            ty: ControlParamType::Count,
-            default: ControlDefault::Required,
-            doc: "attempts in all",
-        }],
-        form: "`retry: { attempts: N, child }`",
-        doc: "Re-runs a failing child up to N times in all (N >= 1); fails when the last attempt fails.",
-        build: Some(|a| ControlKind::Retry {
-            attempts: count(a, 0),
-        }),
-    },
-    ControlSpec {
-        keyword: "repeat",
-        arity: Arity::Child { bare: false },
-        params: &[ControlParam {
-            name: "count",
-            ty: ControlParamType::Count,
-            default: ControlDefault::Absent,
-            doc: "iterations in all",
-        }],
-        form: "`repeat: { count: N, child }` (`count` optional: forever)",
-        doc: "Re-runs a succeeding child N times in all (N >= 1), or forever; fails as soon as the child fails.",
-        build: Some(|a| ControlKind::Repeat {
+    spec(
+        "timeout",
+        WRAPPED,
+        &[param("seconds", Seconds { zero_ok: false }, Required, "seconds before the child is halted")],
+        "`timeout: { seconds: S, child }`",
+        "Fails, halting the child, once the child has been running S seconds (S > 0) of tree time.",
+        |a| ControlKind::Timeout { seconds: seconds(a) },
+    ),
+    spec(
+        "retry",
+        WRAPPED,
+        &[param("attempts", Count, Required, "attempts in all")],
+        "`retry: { attempts: N, child }`",
+        "Re-runs a failing child up to N times in all (N >= 1); fails when the last attempt fails.",
+        |a| ControlKind::Retry { attempts: count(a, 0) },
+    ),
+    spec(
+        "repeat",
+        WRAPPED,
+        &[param("count", Count, Absent, "iterations in all")],
+        "`repeat: { count: N, child }` (`count` optional: forever)",
+        "Re-runs a succeeding child N times in all (N >= 1), or forever; fails as soon as the child fails.",
+        |a| ControlKind::Repeat {
             count: a.first().copied().flatten().map(|c| c as u32),
-        }),
-    },
-    ControlSpec {
-        keyword: "wait",
-        arity: Arity::Leaf,
-        params: &[ControlParam {
-            name: "seconds",
-            ty: ControlParamType::Seconds { zero_ok: true },
-            default: ControlDefault::Required,
-            doc: "seconds to wait",
-        }],
-        form: "`wait: { seconds: S }`",
-        doc: "Running for S seconds of tree time (S >= 0), then Success.",
-        build: Some(|a| ControlKind::Wait {
-            seconds: seconds(a),
-        }),
-    },
-    ControlSpec {
-        keyword: "if_then_else",
-        arity: Arity::Children {
+        },
+    ),
+    spec(
+        "wait",
+        Arity::Leaf,
+        &[param("seconds", Seconds { zero_ok: true }, Required, "seconds to wait")],
+        "`wait: { seconds: S }`",
+        "Running for S seconds of tree time (S >= 0), then Success.",
+        |a| ControlKind::Wait { seconds: seconds(a) },
+    ),
+    spec(
+        "if_then_else",
+        Arity::Children {
             min: 2,
             max: Some(3),
             roles: "condition, then, else",
             note: "with 2 children the else branch is Failure",
         },
-        params: &[],
-        form: "`if_then_else: [condition, then, else]` (else optional)",
-        doc: "Ticks the condition; then the then-branch on Success, the else-branch (or Failure) on Failure.",
-        build: Some(|_| ControlKind::IfThenElse),
-    },
+        &[],
+        "`if_then_else: [condition, then, else]` (else optional)",
+        "Ticks the condition; then the then-branch on Success, the else-branch (or Failure) on Failure.",
+        |_| ControlKind::IfThenElse,
+    ),
     ControlSpec {
         keyword: "subtree",
         arity: Arity::Tree,

@@ -404,32 +404,61 @@ impl<'a, C> NodeParser<'a, C> {
         path: &str,
     ) -> Option<f64> {
         let required = p.default == ControlDefault::Required;
-        match p.ty {
-            ControlParamType::Count => self
-                .int_field(map, p.name, 1, u32::MAX as i64, required, path)
-                .map(|i| i as f64),
-            ControlParamType::Seconds { zero_ok } => {
-                self.seconds(map, p.name, required, path, zero_ok)
-            }
-            ControlParamType::Threshold => self.threshold(map, p.name, children, path),
-        }
+        let v = self.field(map, p.name, required, path)?;
+        let (range, shown_max, note) = match p.ty {
+            ControlParamType::Seconds { zero_ok } => return self.seconds(v, p.name, path, zero_ok),
+            ControlParamType::Count => ((1, u32::MAX as i64), None, None),
+            ControlParamType::Threshold => (
+                (1, children.max(1) as i64),
+                Some(children as i64),
+                Some(format!("the parallel has {children} children")),
+            ),
+        };
+        self.int_value(v, p.name, range, shown_max, note, path)
+            .map(|i| i as f64)
     }
 
-    /// A parallel threshold: 1 to the number of children.
-    fn threshold(&mut self, map: &Yaml, key: &str, n: usize, path: &str) -> Option<f64> {
-        let v = map.get(key)?;
+    /// `map`'s `key`; its absence reported when `required`.
+    fn field<'y>(
+        &mut self,
+        map: &'y Yaml,
+        key: &str,
+        required: bool,
+        path: &str,
+    ) -> Option<&'y Yaml> {
+        let v = map.get(key);
+        if v.is_none() && required {
+            let d = canopy_diag::missing_key(self.file, map, key, "key");
+            self.err(d, path);
+        }
+        v
+    }
+
+    /// An integer in `range`; out of it, the error shows `min` and
+    /// `shown_max` as the bounds and says `note`.
+    fn int_value(
+        &mut self,
+        v: &Yaml,
+        key: &str,
+        (min, max): (i64, i64),
+        shown_max: Option<i64>,
+        note: Option<String>,
+        path: &str,
+    ) -> Option<i64> {
         match v.as_i64() {
-            Some(t) if t >= 1 && (t as usize) <= n.max(1) => Some(t as f64),
-            Some(t) => {
-                let d = canopy_diag::out_of_range(
+            Some(i) if (min..=max).contains(&i) => Some(i),
+            Some(i) => {
+                let mut d = canopy_diag::out_of_range(
                     self.file,
                     v,
                     &format!("`{key}`"),
-                    t,
-                    Some(1),
-                    Some(n as i64),
-                )
-                .note(format!("the parallel has {n} children"));
+                    i,
+                    Some(min),
+                    shown_max,
+                );
+                if let Some(n) = note {
+                    d = d.note(n);
+                }
                 self.err(d, path);
                 None
             }
@@ -485,59 +514,8 @@ impl<'a, C> NodeParser<'a, C> {
         Some(value)
     }
 
-    fn int_field(
-        &mut self,
-        map: &Yaml,
-        key: &str,
-        min: i64,
-        max: i64,
-        required: bool,
-        path: &str,
-    ) -> Option<i64> {
-        let Some(v) = map.get(key) else {
-            if required {
-                let d = canopy_diag::missing_key(self.file, map, key, "key");
-                self.err(d, path);
-            }
-            return None;
-        };
-        match v.as_i64() {
-            Some(i) if (min..=max).contains(&i) => Some(i),
-            Some(i) => {
-                let d = canopy_diag::out_of_range(
-                    self.file,
-                    v,
-                    &format!("`{key}`"),
-                    i,
-                    Some(min),
-                    None,
-                );
-                self.err(d, path);
-                None
-            }
-            None => {
-                let d = wrong_type(self.file, v, &format!("`{key}`"), "an integer");
-                self.err(d, path);
-                None
-            }
-        }
-    }
-
-    fn seconds(
-        &mut self,
-        map: &Yaml,
-        key: &str,
-        required: bool,
-        path: &str,
-        zero_ok: bool,
-    ) -> Option<f64> {
-        let Some(v) = map.get(key) else {
-            if required {
-                let d = canopy_diag::missing_key(self.file, map, key, "key");
-                self.err(d, path);
-            }
-            return None;
-        };
+    /// Seconds: finite and above 0 (or at least 0 with `zero_ok`).
+    fn seconds(&mut self, v: &Yaml, key: &str, path: &str, zero_ok: bool) -> Option<f64> {
         match v.as_f64() {
             Some(s) if s.is_finite() && (s > 0.0 || (zero_ok && s == 0.0)) => Some(s),
             Some(s) => {
