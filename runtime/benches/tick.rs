@@ -9,14 +9,12 @@
 //! the canopy/raw ratio is printed at the end (goals: <= 2x tracing off,
 //! <= 5x tracing on).
 
-use std::collections::BTreeMap;
 use std::hint::black_box;
-use std::path::PathBuf;
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use bonsai_bt::{Action, Behavior, Event, Sequence, UpdateArgs, BT};
-use canopy_runtime::ir::{ControlKind, NodeDef, NodeKind, OnFinish, SourceLoc, TreeDef, TreeSet};
+use canopy_runtime::ir::{ControlKind, NodeDef, OnFinish, TreeSet};
+use canopy_runtime::testing::{self, control, tree_set};
 use canopy_runtime::trace::writer::JsonlWriter;
 use canopy_runtime::{Ctx, Leaf, LeafCategory, NodeSpec, Registry, Status, TraceMeta, Tree};
 use criterion::Criterion;
@@ -48,6 +46,14 @@ impl Leaf<Env> for Run {
     }
 }
 
+fn leaf(t: &str) -> NodeDef {
+    testing::leaf(t, &[], &[])
+}
+
+fn set(root: NodeDef) -> TreeSet {
+    tree_set(root, OnFinish::Restart)
+}
+
 fn registry() -> Registry<Env> {
     let spec = |t, category| NodeSpec {
         type_name: t,
@@ -72,60 +78,13 @@ fn registry() -> Registry<Env> {
     r
 }
 
-fn loc() -> SourceLoc {
-    SourceLoc {
-        file: Arc::new(PathBuf::from("bench.yaml")),
-        line: 1,
-        col: 1,
-    }
-}
-
-fn node(kind: NodeKind, children: Vec<NodeDef>) -> NodeDef {
-    NodeDef {
-        kind,
-        name: None,
-        children,
-        loc: loc(),
-    }
-}
-
-fn leaf(t: &str) -> NodeDef {
-    node(
-        NodeKind::Leaf {
-            type_name: t.into(),
-            params: BTreeMap::new(),
-            ports: BTreeMap::new(),
-        },
-        vec![],
-    )
-}
-
-fn set(root: NodeDef) -> TreeSet {
-    let mut trees = BTreeMap::new();
-    trees.insert(
-        "main".to_string(),
-        TreeDef {
-            name: "main".into(),
-            root,
-            on_finish: OnFinish::Restart,
-            loc: loc(),
-        },
-    );
-    TreeSet {
-        trees,
-        main: "main".into(),
-        files: vec![],
-        digest: None,
-    }
-}
-
 const SEQ_LEAVES: usize = 1000;
 const REACTIVE_CONDS: usize = 9;
 
 /// (a): canopy's tree and the same behaviour for raw bonsai.
 fn seq_trees() -> (TreeSet, Behavior<u32>) {
-    let canopy = set(node(
-        NodeKind::Control(ControlKind::Sequence),
+    let canopy = set(control(
+        ControlKind::Sequence,
         (0..SEQ_LEAVES).map(|_| leaf("instant")).collect(),
     ));
     let raw = Sequence((0..SEQ_LEAVES as u32).map(Action).collect());
@@ -136,7 +95,7 @@ fn seq_trees() -> (TreeSet, Behavior<u32>) {
 fn reactive_trees() -> (TreeSet, Behavior<u32>) {
     let mut kids: Vec<NodeDef> = (0..REACTIVE_CONDS).map(|_| leaf("check")).collect();
     kids.push(leaf("run"));
-    let canopy = set(node(NodeKind::Control(ControlKind::ReactiveSequence), kids));
+    let canopy = set(control(ControlKind::ReactiveSequence, kids));
     let raw = Sequence((0..=REACTIVE_CONDS as u32).map(Action).collect()).memory(false);
     (canopy, raw)
 }

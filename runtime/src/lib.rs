@@ -22,3 +22,5 @@ pub mod docs;
 pub mod loader;
 pub mod scenario;
 pub mod schema;
+#[doc(hidden)]
+pub mod testing;

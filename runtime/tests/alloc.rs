@@ -3,14 +3,10 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::collections::BTreeMap;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::Arc;
 
-use canopy_runtime::ir::{
-    ControlKind, NodeDef, NodeKind, OnFinish, PortBinding, SourceLoc, TreeDef, TreeSet,
-};
+use canopy_runtime::ir::{ControlKind, NodeDef, OnFinish, PortBinding, TreeSet};
+use canopy_runtime::testing::{self, control, tree_set};
 use canopy_runtime::{
     bb_type, Channel, Ctx, Leaf, LeafCategory, NodeSpec, OutPort, PortDir, PortSpec, Registry,
     Status, TickOutcome, Tree,
@@ -130,91 +126,51 @@ fn registry() -> Registry<Env> {
     r
 }
 
-fn loc() -> SourceLoc {
-    SourceLoc {
-        file: Arc::new(PathBuf::from("alloc.yaml")),
-        line: 1,
-        col: 1,
-    }
-}
-
-fn ctl(kind: ControlKind, children: Vec<NodeDef>) -> NodeDef {
-    NodeDef {
-        kind: NodeKind::Control(kind),
-        name: None,
-        children,
-        loc: loc(),
-    }
-}
-
 fn leaf(t: &str, ports: &[(&str, &str)]) -> NodeDef {
-    NodeDef {
-        kind: NodeKind::Leaf {
-            type_name: t.into(),
-            params: BTreeMap::new(),
-            ports: ports
-                .iter()
-                .map(|(p, k)| (p.to_string(), PortBinding::Key(k.to_string())))
-                .collect(),
-        },
-        name: None,
-        children: vec![],
-        loc: loc(),
-    }
+    let ports: Vec<(&str, PortBinding)> = ports
+        .iter()
+        .map(|(p, k)| (*p, PortBinding::Key(k.to_string())))
+        .collect();
+    testing::leaf(t, &[], &ports)
 }
 
 /// A reactive tree whose steady state has a running leaf under a memory
 /// sequence, a timeout, a parallel and a wait, below two reactive nodes.
 fn tree() -> TreeSet {
-    let work = ctl(
+    let work = control(
         ControlKind::Sequence,
         vec![
             leaf("flag", &[]),
-            ctl(
+            control(
                 ControlKind::Timeout { seconds: 1e6 },
-                vec![ctl(
+                vec![control(
                     ControlKind::Parallel {
                         success_threshold: 2,
                         failure_threshold: 1,
                     },
                     vec![
                         leaf("spin", &[("out", "t")]),
-                        ctl(ControlKind::Wait { seconds: 1e6 }, vec![]),
+                        control(ControlKind::Wait { seconds: 1e6 }, vec![]),
                     ],
                 )],
             ),
         ],
     );
-    let root = ctl(
+    let root = control(
         ControlKind::ReactiveFallback,
         vec![
             // A guard of conditions, re-evaluated (and failing) every tick.
-            ctl(
+            control(
                 ControlKind::Fallback,
                 vec![
-                    ctl(ControlKind::Inverter, vec![leaf("flag", &[])]),
-                    ctl(ControlKind::ForceFailure, vec![leaf("flag", &[])]),
+                    control(ControlKind::Inverter, vec![leaf("flag", &[])]),
+                    control(ControlKind::ForceFailure, vec![leaf("flag", &[])]),
                 ],
             ),
-            ctl(ControlKind::ReactiveSequence, vec![leaf("flag", &[]), work]),
+            control(ControlKind::ReactiveSequence, vec![leaf("flag", &[]), work]),
         ],
     );
-    let mut trees = BTreeMap::new();
-    trees.insert(
-        "main".to_string(),
-        TreeDef {
-            name: "main".into(),
-            root,
-            on_finish: OnFinish::Restart,
-            loc: loc(),
-        },
-    );
-    TreeSet {
-        trees,
-        main: "main".into(),
-        files: vec![],
-        digest: None,
-    }
+    tree_set(root, OnFinish::Restart)
 }
 
 #[test]

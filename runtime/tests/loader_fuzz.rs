@@ -24,6 +24,8 @@ fn check(text: &str) {
     }
 }
 
+/// Words the fuzzer writes, besides every control keyword (from the
+/// table the loader reads, so a new kind is fuzzed too).
 const WORDS: &[&str] = &[
     "trees",
     "main",
@@ -33,20 +35,6 @@ const WORDS: &[&str] = &[
     "root",
     "restart",
     "end",
-    "sequence",
-    "reactive_sequence",
-    "fallback",
-    "reactive_fallback",
-    "parallel",
-    "inverter",
-    "force_success",
-    "force_failure",
-    "timeout",
-    "retry",
-    "repeat",
-    "wait",
-    "if_then_else",
-    "subtree",
     "tree",
     "ports",
     "child",
@@ -86,6 +74,12 @@ const WORDS: &[&str] = &[
     "",
 ];
 
+fn words() -> Vec<&'static str> {
+    let mut w = WORDS.to_vec();
+    w.extend(canopy_runtime::ir::CONTROLS.iter().map(|c| c.keyword));
+    w
+}
+
 fn yaml_value() -> impl Strategy<Value = serde_yaml::Value> {
     use serde_yaml::Value as V;
     let leaf = prop_oneof![
@@ -93,12 +87,12 @@ fn yaml_value() -> impl Strategy<Value = serde_yaml::Value> {
         any::<bool>().prop_map(V::Bool),
         (-5i64..70).prop_map(|i| V::Number(i.into())),
         (-3.0f64..3.0).prop_map(|f| V::Number(f.into())),
-        proptest::sample::select(WORDS).prop_map(|w| V::String(w.to_string())),
+        proptest::sample::select(words()).prop_map(|w| V::String(w.to_string())),
     ];
     leaf.prop_recursive(8, 96, 5, |inner| {
         prop_oneof![
             proptest::collection::vec(inner.clone(), 0..5).prop_map(V::Sequence),
-            proptest::collection::vec((proptest::sample::select(WORDS), inner), 0..4).prop_map(
+            proptest::collection::vec((proptest::sample::select(words()), inner), 0..4).prop_map(
                 |kv| {
                     let mut m = serde_yaml::Mapping::new();
                     for (k, v) in kv {
@@ -114,7 +108,7 @@ fn yaml_value() -> impl Strategy<Value = serde_yaml::Value> {
 /// Mostly tree-shaped documents: `trees:` with a few named roots.
 fn tree_doc() -> impl Strategy<Value = String> {
     (
-        proptest::collection::vec((proptest::sample::select(WORDS), yaml_value()), 1..4),
+        proptest::collection::vec((proptest::sample::select(words()), yaml_value()), 1..4),
         yaml_value(),
     )
         .prop_map(|(trees, extra)| {

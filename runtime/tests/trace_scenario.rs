@@ -4,14 +4,14 @@
 //! which were scripted.
 
 use canopy_runtime::ir::Value;
-use canopy_runtime::registry::Factory;
 use canopy_runtime::scenario::{self, RunSetup, Scenario, ScenarioReport};
+use canopy_runtime::testing::{factory, spec};
 use canopy_runtime::trace::reader::TraceReader;
 use canopy_runtime::trace::writer::{JsonlWriter, SharedBuffer};
 use canopy_runtime::trace::TraceStatus;
 use canopy_runtime::{
-    bb_type, BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, ParamSpec,
-    ParamType, PortDir, PortSpec, Registry, Status,
+    bb_type, Ctx, InPort, Leaf, LeafCategory, OutPort, ParamSpec, ParamType, PortDir, PortSpec,
+    Registry, Status,
 };
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -123,28 +123,6 @@ fn port(name: &'static str, dir: PortDir) -> PortSpec {
         doc: "test port",
         choices: &[],
     }
-}
-
-fn spec(
-    type_name: &'static str,
-    category: LeafCategory,
-    params: Vec<ParamSpec>,
-    ports: Vec<PortSpec>,
-) -> NodeSpec {
-    NodeSpec {
-        type_name,
-        category,
-        doc: "test leaf",
-        params,
-        ports,
-    }
-}
-
-fn factory<F>(f: F) -> Factory<Env>
-where
-    F: Fn(&LeafConfig) -> Result<Box<dyn Leaf<Env>>, BuildError> + Send + Sync + 'static,
-{
-    Box::new(f)
 }
 
 fn registry() -> Registry<Env> {

@@ -4,17 +4,14 @@
 #![allow(dead_code)]
 
 use std::collections::BTreeMap;
-use std::path::PathBuf;
-use std::sync::Arc;
 
-use canopy_runtime::ir::{
-    ControlKind, NodeDef, NodeKind, OnFinish, PortBinding, SourceLoc, TreeDef, TreeSet, Value,
-};
-use canopy_runtime::registry::Factory;
+use canopy_runtime::ir::{ControlKind, NodeDef, OnFinish, PortBinding, Value};
 use canopy_runtime::{
-    bb_type, BuildError, Channel, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort,
-    ParamSpec, ParamType, PortDir, PortSpec, Registry, Status,
+    bb_type, BuildError, Channel, Ctx, InPort, Leaf, LeafCategory, LeafConfig, OutPort, ParamSpec,
+    ParamType, PortDir, PortSpec, Registry, Status,
 };
+
+pub use canopy_runtime::testing::{control, factory, leaf, named, spec, tree_set};
 
 pub const BASE: Channel = Channel("base");
 
@@ -59,23 +56,6 @@ impl Env {
     /// Takes the log so far.
     pub fn take_log(&mut self) -> Vec<String> {
         std::mem::take(&mut self.log)
-    }
-}
-
-pub fn loc() -> SourceLoc {
-    SourceLoc {
-        file: Arc::new(PathBuf::from("trees/test.yaml")),
-        line: 1,
-        col: 1,
-    }
-}
-
-pub fn control(kind: ControlKind, children: Vec<NodeDef>) -> NodeDef {
-    NodeDef {
-        kind: NodeKind::Control(kind),
-        name: None,
-        children,
-        loc: loc(),
     }
 }
 
@@ -138,30 +118,6 @@ pub fn subtree(tree: &str, remap: &[(&str, &str)], child: NodeDef) -> NodeDef {
     )
 }
 
-pub fn named(mut n: NodeDef, name: &str) -> NodeDef {
-    n.name = Some(name.to_string());
-    n
-}
-
-pub fn leaf(type_name: &str, params: &[(&str, Value)], ports: &[(&str, PortBinding)]) -> NodeDef {
-    NodeDef {
-        kind: NodeKind::Leaf {
-            type_name: type_name.to_string(),
-            params: params
-                .iter()
-                .map(|(k, v)| (k.to_string(), v.clone()))
-                .collect(),
-            ports: ports
-                .iter()
-                .map(|(k, v)| (k.to_string(), v.clone()))
-                .collect(),
-        },
-        name: None,
-        children: vec![],
-        loc: loc(),
-    }
-}
-
 fn s(v: &str) -> Value {
     Value::Str(v.to_string())
 }
@@ -219,25 +175,6 @@ pub fn writer(name: &str, key: &str, value: i64) -> NodeDef {
 /// Reads its `in` port (a key or a literal) into `env.seen`.
 pub fn reader(name: &str, binding: PortBinding) -> NodeDef {
     named(leaf("reader", &[], &[("in", binding)]), name)
-}
-
-pub fn tree_set(root: NodeDef, on_finish: OnFinish) -> TreeSet {
-    let mut trees = BTreeMap::new();
-    trees.insert(
-        "main".to_string(),
-        TreeDef {
-            name: "main".into(),
-            root,
-            on_finish,
-            loc: loc(),
-        },
-    );
-    TreeSet {
-        trees,
-        main: "main".into(),
-        files: vec![PathBuf::from("trees/test.yaml")],
-        digest: None,
-    }
 }
 
 fn parse_script(cfg: &LeafConfig) -> Result<Vec<Status>, BuildError> {
@@ -353,28 +290,6 @@ pub fn i64_type() -> canopy_runtime::BbType {
 
 pub fn f64_type() -> canopy_runtime::BbType {
     bb_type!(f64)
-}
-
-fn spec(
-    type_name: &'static str,
-    category: LeafCategory,
-    params: Vec<ParamSpec>,
-    ports: Vec<PortSpec>,
-) -> NodeSpec {
-    NodeSpec {
-        type_name,
-        category,
-        doc: "test leaf",
-        params,
-        ports,
-    }
-}
-
-fn factory<F>(f: F) -> Factory<Env>
-where
-    F: Fn(&LeafConfig) -> Result<Box<dyn Leaf<Env>>, BuildError> + Send + Sync + 'static,
-{
-    Box::new(f)
 }
 
 pub fn registry() -> Registry<Env> {

@@ -1,0 +1,107 @@
+//! Builders for tests and benchmarks: trees written as IR (no loader,
+//! no file) and test leaf specs. The runtime's own tests, its benchmark and
+//! other crates' tests build their mock registries from these instead of
+//! each keeping a copy.
+//!
+//! Hidden from the docs and outside the semver promise: it is test
+//! scaffolding, compiled always because it is a few small functions with
+//! no dependencies (a cargo feature would need a self dev-dependency in
+//! every crate that tests with it) and nothing on the tick path uses it.
+
+use crate::ir::{
+    ControlKind, NodeDef, NodeKind, OnFinish, PortBinding, SourceLoc, TreeDef, TreeSet, Value,
+};
+use crate::leaf::{BuildError, Leaf, LeafConfig};
+use crate::registry::{Factory, LeafCategory, NodeSpec, ParamSpec, PortSpec};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// The place every built node claims to come from.
+pub fn loc() -> SourceLoc {
+    SourceLoc {
+        file: Arc::new(PathBuf::from("trees/test.yaml")),
+        line: 1,
+        col: 1,
+    }
+}
+
+/// A control node over `children`.
+pub fn control(kind: ControlKind, children: Vec<NodeDef>) -> NodeDef {
+    NodeDef {
+        kind: NodeKind::Control(kind),
+        name: None,
+        children,
+        loc: loc(),
+    }
+}
+
+/// A leaf of type `type_name` with these parameters and port bindings.
+pub fn leaf(type_name: &str, params: &[(&str, Value)], ports: &[(&str, PortBinding)]) -> NodeDef {
+    fn owned<V: Clone>(entries: &[(&str, V)]) -> BTreeMap<String, V> {
+        entries
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.clone()))
+            .collect()
+    }
+    NodeDef {
+        kind: NodeKind::Leaf {
+            type_name: type_name.to_string(),
+            params: owned(params),
+            ports: owned(ports),
+        },
+        name: None,
+        children: vec![],
+        loc: loc(),
+    }
+}
+
+/// `n` with a `name:`.
+pub fn named(mut n: NodeDef, name: &str) -> NodeDef {
+    n.name = Some(name.to_string());
+    n
+}
+
+/// A set of one tree, `main`, over `root`.
+pub fn tree_set(root: NodeDef, on_finish: OnFinish) -> TreeSet {
+    let mut trees = BTreeMap::new();
+    trees.insert(
+        "main".to_string(),
+        TreeDef {
+            name: "main".into(),
+            root,
+            on_finish,
+            loc: loc(),
+        },
+    );
+    TreeSet {
+        trees,
+        main: "main".into(),
+        files: vec![],
+        digest: None,
+    }
+}
+
+/// A test leaf's spec (documented as such).
+pub fn spec(
+    type_name: &'static str,
+    category: LeafCategory,
+    params: Vec<ParamSpec>,
+    ports: Vec<PortSpec>,
+) -> NodeSpec {
+    NodeSpec {
+        type_name,
+        category,
+        doc: "test leaf",
+        params,
+        ports,
+    }
+}
+
+/// A boxed factory from a closure (names the type the registry wants).
+pub fn factory<C, F>(f: F) -> Factory<C>
+where
+    F: Fn(&LeafConfig) -> Result<Box<dyn Leaf<C>>, BuildError> + Send + Sync + 'static,
+{
+    Box::new(f)
+}
