@@ -3,24 +3,9 @@
 //! reference section of `docs/tree-language.md`) against what the binary
 //! generates now, so neither can go stale.
 
+mod common;
+use common::{canopy, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("canopy runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 #[test]
 fn world_and_scenario_schemas_are_current() {
@@ -30,7 +15,8 @@ fn world_and_scenario_schemas_are_current() {
     ] {
         let out = canopy(&["schema", "--kind", kind]);
         assert!(out.status.success(), "{}", text(&out.stderr));
-        let shipped = std::fs::read_to_string(root().join(rel)).expect("the schema is checked in");
+        let shipped =
+            std::fs::read_to_string(common::repo().join(rel)).expect("the schema is checked in");
         assert!(
             shipped == text(&out.stdout),
             "{rel} is stale: run `canopy schema --kind {kind} --out {rel}`"
@@ -48,9 +34,9 @@ fn world_and_scenario_schemas_are_current() {
 /// and the schema it names exists beside it.
 #[test]
 fn shipped_files_carry_the_modeline() {
-    let mut files: Vec<PathBuf> = vec![root().join("sim/worlds/mall.yaml")];
+    let mut files: Vec<PathBuf> = vec![common::repo().join("sim/worlds/mall.yaml")];
     for dir in ["trees", "trees/ros1"] {
-        for e in std::fs::read_dir(root().join(dir)).unwrap() {
+        for e in std::fs::read_dir(common::repo().join(dir)).unwrap() {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "yaml") {
                 files.push(p);
@@ -66,7 +52,7 @@ fn shipped_files_carry_the_modeline() {
         "explore-mission",
         "fetch-one",
     ] {
-        files.push(root().join(format!("tests/scenarios/{s}.yaml")));
+        files.push(common::repo().join(format!("tests/scenarios/{s}.yaml")));
     }
     assert!(files.len() >= 13);
     for f in files {
@@ -89,7 +75,7 @@ fn shipped_files_carry_the_modeline() {
 fn shipped_schema_is_current() {
     let out = canopy(&["schema"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let shipped = std::fs::read_to_string(root().join("trees/tree-language.schema.json"))
+    let shipped = std::fs::read_to_string(common::repo().join("trees/tree-language.schema.json"))
         .expect("trees/tree-language.schema.json exists");
     assert!(
         shipped == text(&out.stdout),
@@ -112,7 +98,8 @@ fn shipped_schema_is_current() {
 fn docs_reference_is_current() {
     let out = canopy(&["nodes"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let doc = std::fs::read_to_string(root().join("docs/tree-language.md")).expect("docs exist");
+    let doc =
+        std::fs::read_to_string(common::repo().join("docs/tree-language.md")).expect("docs exist");
     let section = canopy_runtime::docs::generated_section(&doc).expect("doc has the markers");
     assert!(
         section == text(&out.stdout).trim(),

@@ -2,6 +2,8 @@
 //! diagnostic codes, colour, `--help` on every command, completions,
 //! `faults`, YAML syntax errors located at their cause.
 
+mod common;
+use common::{canopy, text};
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -17,14 +19,6 @@ fn canopy_env(dir: Option<&Path>, env: &[(&str, &str)], args: &[&str]) -> Output
         c.current_dir(d);
     }
     c.output().expect("run canopy")
-}
-
-fn canopy(args: &[&str]) -> Output {
-    canopy_env(None, &[], args)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 #[test]

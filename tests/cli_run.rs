@@ -1,21 +1,10 @@
 //! `canopy run` and `canopy replay` through the binary: exit codes, bad
 //! input, the JSON summary, the output files, determinism and replay.
 
+mod common;
+use common::{canopy, text};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("CANOPY_LLM_URL")
-        .output()
-        .expect("run canopy")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use std::process::Command;
 
 fn out_arg(dir: &Path) -> String {
     dir.display().to_string()

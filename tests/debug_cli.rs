@@ -3,32 +3,9 @@
 //! `trace bb`, `run --set`, replay of an edited tree and from elsewhere,
 //! the parse_order literal, `canopy test` seeding the blackboard.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn canopy_in(dir: Option<&Path>, args: &[&str]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_canopy"));
-    c.args(args).env("NO_COLOR", "1");
-    if let Some(d) = dir {
-        c.current_dir(d);
-    }
-    c.output().expect("run canopy")
-}
-
-fn canopy(args: &[&str]) -> Output {
-    canopy_in(None, args)
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn repo(rel: &str) -> String {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join(rel)
-        .display()
-        .to_string()
-}
+mod common;
+use common::{canopy, canopy_in, repo_path as repo, text};
+use std::path::Path;
 
 fn header(trace: &Path) -> serde_json::Value {
     let t = std::fs::read_to_string(trace).unwrap();

@@ -3,19 +3,13 @@
 //! message. Episodes are bounded to a short simulated time so the tests
 //! stay quick; what is checked is the bookkeeping, not mission quality.
 
+mod common;
 use canopy::eval::{Record, Report, REPORT_SCHEMA};
+use common::canopy;
 use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run canopy")
-}
 
 /// A small sweep: two worlds (the default mall and a generated 2x3), two
 /// seeds, two fault settings, two policies = 16 episodes of 30 s each.

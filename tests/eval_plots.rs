@@ -4,19 +4,13 @@
 //! none where they all failed), are written again by `eval merge`, and an
 //! output that cannot be written is exit 2 naming it.
 
+mod common;
 use canopy::eval::plots::{PLOTS_DIR, PLOT_SIZE};
 use canopy_viz::plot::policy_colour;
 use canopy_viz::Image;
+use common::canopy;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run canopy")
-}
+use std::process::Output;
 
 fn sweep(out: &Path, max_time: &str) -> Output {
     canopy(&[

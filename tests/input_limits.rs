@@ -4,21 +4,9 @@
 //! numbers are refused plainly, and `canopy test` keeps the simulator on
 //! the tree's clock at any rate.
 
+mod common;
+use common::{canopy, text};
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("CANOPY_LLM_URL")
-        .output()
-        .expect("run canopy")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 fn p(d: &Path) -> String {
     d.display().to_string()

@@ -3,21 +3,11 @@
 //! agrees with the exit code, and every status-valued field anywhere (node
 //! states, a tree's end, transitions) is one of the same words.
 
+mod common;
+use common::canopy;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("canopy runs")
-}
+use std::path::Path;
+use std::process::Output;
 
 fn json_of(o: &Output) -> Value {
     serde_json::from_slice(&o.stdout).unwrap_or_else(|e| {
@@ -31,7 +21,7 @@ fn json_of(o: &Output) -> Value {
 
 /// The documented words, read from the doc itself so doc and code agree.
 fn words() -> Vec<String> {
-    let doc = std::fs::read_to_string(root().join("docs/json-output.md")).unwrap();
+    let doc = std::fs::read_to_string(common::repo().join("docs/json-output.md")).unwrap();
     let table = doc
         .split("| word | meaning |")
         .nth(1)
@@ -166,9 +156,10 @@ fn every_json_output_speaks_one_status_vocabulary() {
     outcome("test --json (pass)", &o, &w, "success", 0);
     assert_eq!(json_of(&o)["tree_status"], "success");
     let failing = dir.path().join("fail.yaml");
-    let text = std::fs::read_to_string(root().join("tests/scenarios/shopping-mission.yaml"))
-        .unwrap()
-        .replace("  status: success", "  status: failure");
+    let text =
+        std::fs::read_to_string(common::repo().join("tests/scenarios/shopping-mission.yaml"))
+            .unwrap()
+            .replace("  status: success", "  status: failure");
     std::fs::write(&failing, text).unwrap();
     let o = canopy(&[
         "test",

@@ -9,23 +9,16 @@
 //! `UPDATE_SNAPSHOTS=1 cargo test --test pictures`; a failing comparison
 //! writes the new picture beside the golden as `*.new.png` to look at.
 
+mod common;
 use canopy_viz::egui;
 use canopy_viz::raster::{diff_fraction, Image};
+use common::canopy;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::OnceLock;
 
 const MAX_DIFF_SHARE: f64 = 0.005;
 const CHANNEL_TOLERANCE: u8 = 24;
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("CANOPY_LLM_URL")
-        .output()
-        .expect("run canopy")
-}
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

@@ -2,17 +2,9 @@
 //! poses, the command and its leaf, collisions, detections, the basket;
 //! and `canopy trace show` printing it.
 
+mod common;
+use common::canopy;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("CANOPY_LLM_URL")
-        .output()
-        .expect("run canopy")
-}
 
 fn ticks(p: &Path) -> (serde_json::Value, Vec<serde_json::Value>) {
     let t = std::fs::read_to_string(p).unwrap();

@@ -4,29 +4,13 @@
 //! reported, URL credentials are never recorded, and replay contacts only
 //! an endpoint named on its own command line.
 
+mod common;
 use canopy_testkit::oracle::mission_handler;
 use canopy_testkit::ChatServer;
+use common::{canopy, command as cmd, text};
 use std::path::Path;
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::Duration;
-
-fn cmd(args: &[&str]) -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_canopy"));
-    c.args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .env_remove("CANOPY_LLM_URL")
-        .env_remove("CANOPY_LLM_API_KEY")
-        .env_remove("OPENAI_API_KEY");
-    c
-}
-
-fn canopy(args: &[&str]) -> Output {
-    cmd(args).output().expect("run canopy")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
 
 fn p(d: &Path) -> String {
     d.display().to_string()

@@ -1,8 +1,9 @@
 //! `canopy test TREE --scenario FILE` end to end over the real leaf
 //! library and the simulator: exit codes, the PASS/FAIL report, the trace.
 
+mod common;
+use common::{canopy, text};
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 fn fixture(name: &str) -> String {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -10,17 +11,6 @@ fn fixture(name: &str) -> String {
         .join(name)
         .display()
         .to_string()
-}
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .output()
-        .expect("run canopy")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
 }
 
 #[test]

@@ -1,15 +1,8 @@
 //! The shipped trees: `canopy check trees/*.yaml` passes, and each tree's
 //! `canopy test` scenarios (tests/scenarios/) pass.
 
-use std::process::{Command, Output};
-
-fn canopy(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_canopy"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run canopy")
-}
+mod common;
+use common::canopy;
 
 #[test]
 fn every_shipped_tree_checks_clean() {

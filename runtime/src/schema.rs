@@ -44,29 +44,23 @@ fn json_value(v: &Value) -> J {
     }
 }
 
+/// `{ "type": ty }` with the bounds that are given.
+fn bounded(ty: &str, min: Option<J>, max: Option<J>) -> J {
+    let mut m = json!({ "type": ty });
+    if let Some(a) = min {
+        m["minimum"] = a;
+    }
+    if let Some(b) = max {
+        m["maximum"] = b;
+    }
+    m
+}
+
 fn param_schema(ty: &ParamType) -> J {
     match ty {
         ParamType::Bool => json!({ "type": "boolean" }),
-        ParamType::Int { min, max } => {
-            let mut m = json!({ "type": "integer" });
-            if let Some(a) = min {
-                m["minimum"] = json!(a);
-            }
-            if let Some(b) = max {
-                m["maximum"] = json!(b);
-            }
-            m
-        }
-        ParamType::Float { min, max } => {
-            let mut m = json!({ "type": "number" });
-            if let Some(a) = min {
-                m["minimum"] = json!(a);
-            }
-            if let Some(b) = max {
-                m["maximum"] = json!(b);
-            }
-            m
-        }
+        ParamType::Int { min, max } => bounded("integer", min.map(J::from), max.map(J::from)),
+        ParamType::Float { min, max } => bounded("number", min.map(J::from), max.map(J::from)),
         ParamType::Str { choices } => match choices {
             Some(c) => json!({ "type": "string", "enum": c }),
             None => json!({ "type": "string" }),

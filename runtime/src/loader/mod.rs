@@ -8,6 +8,7 @@
 
 mod expand;
 mod node;
+pub(crate) use node::scalar_value;
 pub mod overrides;
 pub mod path;
 

@@ -4,30 +4,17 @@
 use super::*;
 
 pub(super) fn yaml_value(file: &SourceFile, y: &Yaml, what: &str) -> Result<Value, Diagnostic> {
-    let Some(s) = y.as_scalar() else {
+    if y.as_scalar().is_none() {
         return Err(canopy_diag::wrong_type(
             file,
             y,
             what,
             "a scalar (bool, number or string)",
         ));
-    };
-    if s.quoted {
-        return Ok(Value::Str(s.raw.clone()));
     }
-    if let Some(b) = s.as_bool() {
-        return Ok(Value::Bool(b));
-    }
-    if let Some(i) = s.as_i64() {
-        return Ok(Value::Int(i));
-    }
-    if let Some(f) = s.as_f64() {
-        return Ok(Value::Float(f));
-    }
-    if s.is_null() {
-        return Err(canopy_diag::wrong_type(file, y, what, "a value"));
-    }
-    Ok(Value::Str(s.raw.clone()))
+    // A tree file's literal rules: quoted is a string, else bool, number,
+    // string; null is no value.
+    crate::loader::scalar_value(y).ok_or_else(|| canopy_diag::wrong_type(file, y, what, "a value"))
 }
 
 pub(super) fn yaml_json(y: &Yaml) -> serde_json::Value {

@@ -1,0 +1,51 @@
+//! Helpers every CLI test shares: the built binary, run from the
+//! repository root with no LLM endpoint, key or colour setting from the
+//! caller's environment (a test that wants one sets it), and its output as
+//! text.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root (the package's manifest directory).
+pub fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `rel` under the repository root, as a command-line argument.
+pub fn repo_path(rel: &str) -> String {
+    repo().join(rel).display().to_string()
+}
+
+/// `canopy ARGS`, ready to run from the repository root.
+pub fn command(args: &[&str]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_canopy"));
+    c.args(args)
+        .current_dir(repo())
+        .env_remove("CANOPY_LLM_URL")
+        .env_remove("CANOPY_LLM_API_KEY")
+        .env_remove("OPENAI_API_KEY")
+        // Plain output whatever the caller's terminal settings.
+        .env_remove("CLICOLOR_FORCE")
+        .env_remove("NO_COLOR");
+    c
+}
+
+/// `canopy ARGS` run from `dir` (the repository root when `None`).
+pub fn canopy_in(dir: Option<&Path>, args: &[&str]) -> Output {
+    let mut c = command(args);
+    if let Some(d) = dir {
+        c.current_dir(d);
+    }
+    c.output().expect("run canopy")
+}
+
+/// `canopy ARGS` run from the repository root.
+pub fn canopy(args: &[&str]) -> Output {
+    canopy_in(None, args)
+}
+
+/// Output bytes as text.
+pub fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
