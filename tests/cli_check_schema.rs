@@ -4,6 +4,7 @@
 //! generates now, so neither can go stale.
 
 mod common;
+use canopy_runtime::testing::expect_text;
 use common::{canopy, text};
 use std::path::{Path, PathBuf};
 
@@ -15,12 +16,9 @@ fn world_and_scenario_schemas_are_current() {
     ] {
         let out = canopy(&["schema", "--kind", kind]);
         assert!(out.status.success(), "{}", text(&out.stderr));
-        let shipped =
-            std::fs::read_to_string(common::repo().join(rel)).expect("the schema is checked in");
-        assert!(
-            shipped == text(&out.stdout),
-            "{rel} is stale: run `canopy schema --kind {kind} --out {rel}`"
-        );
+        // Stale: `canopy schema --kind KIND --out FILE`, or CANOPY_BLESS=1.
+        expect_text(&common::repo().join(rel), &text(&out.stdout));
+        let shipped = std::fs::read_to_string(common::repo().join(rel)).expect("checked in");
         let v: serde_json::Value = serde_json::from_str(&shipped).expect("schema is JSON");
         assert_eq!(v["$schema"], "http://json-schema.org/draft-07/schema#");
         assert_eq!(
@@ -75,12 +73,10 @@ fn shipped_files_carry_the_modeline() {
 fn shipped_schema_is_current() {
     let out = canopy(&["schema"]);
     assert!(out.status.success(), "{}", text(&out.stderr));
-    let shipped = std::fs::read_to_string(common::repo().join("trees/tree-language.schema.json"))
-        .expect("trees/tree-language.schema.json exists");
-    assert!(
-        shipped == text(&out.stdout),
-        "trees/tree-language.schema.json is stale: run `canopy schema --out trees/tree-language.schema.json`"
-    );
+    // Stale: `canopy schema --out trees/tree-language.schema.json`, or CANOPY_BLESS=1.
+    let path = common::repo().join("trees/tree-language.schema.json");
+    expect_text(&path, &text(&out.stdout));
+    let shipped = std::fs::read_to_string(&path).expect("checked in");
     let v: serde_json::Value = serde_json::from_str(&shipped).expect("schema is JSON");
     assert_eq!(v["$schema"], "http://json-schema.org/draft-07/schema#");
     // One dispatch per kind, selected by the node's single key.

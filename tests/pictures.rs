@@ -6,7 +6,7 @@
 //! channel (rendering is on the CPU and deterministic, so in practice the
 //! bytes are equal; the tolerance absorbs nothing but future rounding
 //! changes in egui's tessellator). After an intended change, bless with
-//! `UPDATE_SNAPSHOTS=1 cargo test --test pictures`; a failing comparison
+//! `CANOPY_BLESS=1 cargo test --test pictures`; a failing comparison
 //! writes the new picture beside the golden as `*.new.png` to look at.
 
 mod common;
@@ -42,17 +42,13 @@ fn golden(name: &str, png: &Path) {
     let want_path = dir.join(format!("{name}.png"));
     let got_bytes = std::fs::read(png).unwrap();
     let got = Image::from_png(&got_bytes).expect("the output is a PNG");
-    if std::env::var_os("UPDATE_SNAPSHOTS").is_some() {
+    if canopy_runtime::testing::blessing() {
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(&want_path, &got_bytes).unwrap();
         return;
     }
-    let want = std::fs::read(&want_path).unwrap_or_else(|e| {
-        panic!(
-            "{}: {e}; bless with UPDATE_SNAPSHOTS=1",
-            want_path.display()
-        )
-    });
+    let want = std::fs::read(&want_path)
+        .unwrap_or_else(|e| panic!("{}: {e}; bless with CANOPY_BLESS=1", want_path.display()));
     let want = Image::from_png(&want).unwrap();
     let share = diff_fraction(&got, &want, CHANNEL_TOLERANCE);
     if !matches!(share, Some(s) if s <= MAX_DIFF_SHARE) {
@@ -60,7 +56,7 @@ fn golden(name: &str, png: &Path) {
         std::fs::write(&new, &got_bytes).unwrap();
         panic!(
             "{name}: {} differs from the golden {} ({}x{} vs {}x{}, {:?} of the pixels); \
-             look at it, then bless with UPDATE_SNAPSHOTS=1 if intended",
+             look at it, then bless with CANOPY_BLESS=1 if intended",
             new.display(),
             want_path.display(),
             got.width,

@@ -105,3 +105,46 @@ where
 {
     Box::new(f)
 }
+
+/// The environment variable that turns every expected-output check into a
+/// rewrite of the expected file (`CANOPY_BLESS=1 cargo test ...`), after
+/// an intended change.
+pub const BLESS_VAR: &str = "CANOPY_BLESS";
+
+/// Whether this run blesses expected outputs instead of checking them.
+pub fn blessing() -> bool {
+    std::env::var_os(BLESS_VAR).is_some_and(|v| v == "1")
+}
+
+/// Checks `got` against the expected file at `path`, or (when
+/// [`blessing`]) writes it there. Panics naming the file and how to bless
+/// it when they differ.
+pub fn expect_text(path: &std::path::Path, got: &str) {
+    if blessing() {
+        if let Some(dir) = path.parent() {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        if let Err(e) = std::fs::write(path, got) {
+            panic!("cannot bless {}: {e}", path.display());
+        }
+        return;
+    }
+    let want = std::fs::read_to_string(path).unwrap_or_else(|e| {
+        panic!(
+            "{}: {e}; write it with {BLESS_VAR}=1 and the same test",
+            path.display()
+        )
+    });
+    if want != got {
+        let line = want
+            .lines()
+            .zip(got.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or_else(|| want.lines().count().min(got.lines().count()));
+        panic!(
+            "{} is stale (first difference on line {}): look at the change, then bless it with {BLESS_VAR}=1 and the same test",
+            path.display(),
+            line + 1
+        );
+    }
+}
