@@ -243,7 +243,17 @@ pub(super) fn evaluate<C>(
         format!("{}:{l}:{c}", scenario.path().display())
     };
     let path = |id: u32| tree.nodes()[id as usize].path.clone();
-    let count = |v: &[u64], id: u32| v.get(id as usize).copied().unwrap_or(0);
+    // `what` node `id` was (`reached`, `not halted`): `counts[id]` above
+    // zero, or zero when not `wanted`.
+    let visits = |what: &str, verb: &str, counts: &[u64], id: u32, wanted: bool, span: Span| {
+        let n = counts.get(id as usize).copied().unwrap_or(0);
+        Check {
+            what: format!("{what} {}", path(id)),
+            passed: (n > 0) == wanted,
+            detail: times(verb, n),
+            at: at(span),
+        }
+    };
     plan.iter()
         .map(|p| match p {
             Planned::Status(want, span) => Check {
@@ -253,40 +263,14 @@ pub(super) fn evaluate<C>(
                 at: at(*span),
             },
             Planned::Reached(id, span) => {
-                let n = count(&seen.visits, *id);
-                Check {
-                    what: format!("reached {}", path(*id)),
-                    passed: n > 0,
-                    detail: times("ticked", n),
-                    at: at(*span),
-                }
+                visits("reached", "ticked", &seen.visits, *id, true, *span)
             }
             Planned::NotReached(id, span) => {
-                let n = count(&seen.visits, *id);
-                Check {
-                    what: format!("not reached {}", path(*id)),
-                    passed: n == 0,
-                    detail: times("ticked", n),
-                    at: at(*span),
-                }
+                visits("not reached", "ticked", &seen.visits, *id, false, *span)
             }
-            Planned::Halted(id, span) => {
-                let n = count(&seen.halts, *id);
-                Check {
-                    what: format!("halted {}", path(*id)),
-                    passed: n > 0,
-                    detail: times("halted", n),
-                    at: at(*span),
-                }
-            }
+            Planned::Halted(id, span) => visits("halted", "halted", &seen.halts, *id, true, *span),
             Planned::NotHalted(id, span) => {
-                let n = count(&seen.halts, *id);
-                Check {
-                    what: format!("not halted {}", path(*id)),
-                    passed: n == 0,
-                    detail: times("halted", n),
-                    at: at(*span),
-                }
+                visits("not halted", "halted", &seen.halts, *id, false, *span)
             }
             Planned::TicksAtMost(n, span) => Check {
                 what: format!("ticks at most {n}"),

@@ -161,23 +161,11 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
         line.push(b']');
     }
     line.extend_from_slice(b"],\"halted\":[");
-    for (i, &id) in v.halted.iter().enumerate() {
-        if i > 0 {
-            line.push(b',');
-        }
-        line.extend_from_slice(num.format(id).as_bytes());
-    }
-    line.push(b']');
+    push_ids(line, &mut num, v.halted);
     if !v.restarted.is_empty() {
         // Only when there are any: traces without restarts keep their bytes.
         line.extend_from_slice(b",\"restarted\":[");
-        for (i, &id) in v.restarted.iter().enumerate() {
-            if i > 0 {
-                line.push(b',');
-            }
-            line.extend_from_slice(num.format(id).as_bytes());
-        }
-        line.push(b']');
+        push_ids(line, &mut num, v.restarted);
     }
     line.extend_from_slice(b",\"bb\":{");
     for (i, (k, val)) in v.bb.iter().enumerate() {
@@ -209,6 +197,18 @@ pub fn format_tick(line: &mut Vec<u8>, v: &TickView<'_>) -> io::Result<()> {
     }
     line.extend_from_slice(b"}\n");
     Ok(())
+}
+
+/// `1,2,3]`: the ids, comma-separated, and the closing bracket.
+#[inline]
+fn push_ids(line: &mut Vec<u8>, num: &mut itoa::Buffer, ids: &[u32]) {
+    for (i, &id) in ids.iter().enumerate() {
+        if i > 0 {
+            line.push(b',');
+        }
+        line.extend_from_slice(num.format(id).as_bytes());
+    }
+    line.push(b']');
 }
 
 impl<W: Write + Send> TraceSink for JsonlWriter<W> {

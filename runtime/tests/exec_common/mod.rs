@@ -122,37 +122,24 @@ fn s(v: &str) -> Value {
     Value::Str(v.to_string())
 }
 
+fn scripted(name: &str, script: &str, claim: bool) -> NodeDef {
+    let params = [
+        ("name", s(name)),
+        ("script", s(script)),
+        ("claim", Value::Bool(claim)),
+    ];
+    named(leaf("mock", &params, &[]), name)
+}
+
 /// A scripted action named `name`: each tick (start or running) returns the
 /// next status of `script` (`"R,R,S"`; the last one repeats).
 pub fn mock(name: &str, script: &str) -> NodeDef {
-    named(
-        leaf(
-            "mock",
-            &[
-                ("name", s(name)),
-                ("script", s(script)),
-                ("claim", Value::Bool(false)),
-            ],
-            &[],
-        ),
-        name,
-    )
+    scripted(name, script, false)
 }
 
 /// Like [`mock`], but claims the base (and logs `name:cmd`) every tick.
 pub fn mover(name: &str, script: &str) -> NodeDef {
-    named(
-        leaf(
-            "mock",
-            &[
-                ("name", s(name)),
-                ("script", s(script)),
-                ("claim", Value::Bool(true)),
-            ],
-            &[],
-        ),
-        name,
-    )
+    scripted(name, script, true)
 }
 
 /// A condition: Success while `env.flags[flag]` is true.
