@@ -11,9 +11,9 @@
 //! reports one error where the problem is, not one per alternative, and an
 //! editor offers each kind once.
 
-use crate::docs::{dir_name, param_range, CONTROL_DOCS};
-use crate::ir::Value;
-use crate::registry::{ParamType, PortDir, PortSpec, Registry};
+use crate::docs::{dir_name, param_range};
+use crate::ir::{Arity, ControlDefault, ControlParamType, ControlSpec, Value, CONTROLS};
+use crate::registry::{NodeSpec, ParamType, PortDir, PortSpec, Registry};
 use serde_json::{json, Map, Value as J};
 
 /// The `$id` of the generated schema.
@@ -21,14 +21,6 @@ pub const SCHEMA_ID: &str = "urn:canopy:tree-language";
 
 fn r(name: &str) -> J {
     json!({ "$ref": format!("#/definitions/{name}") })
-}
-
-fn doc_of(keyword: &str) -> String {
-    CONTROL_DOCS
-        .iter()
-        .find(|c| c.keyword == keyword)
-        .map(|c| c.doc.to_string())
-        .unwrap_or_default()
 }
 
 /// `{ "<keyword>": <value schema> }` with that one key required.
@@ -52,29 +44,23 @@ fn json_value(v: &Value) -> J {
     }
 }
 
+/// `{ "type": ty }` with the bounds that are given.
+fn bounded(ty: &str, min: Option<J>, max: Option<J>) -> J {
+    let mut m = json!({ "type": ty });
+    if let Some(a) = min {
+        m["minimum"] = a;
+    }
+    if let Some(b) = max {
+        m["maximum"] = b;
+    }
+    m
+}
+
 fn param_schema(ty: &ParamType) -> J {
     match ty {
         ParamType::Bool => json!({ "type": "boolean" }),
-        ParamType::Int { min, max } => {
-            let mut m = json!({ "type": "integer" });
-            if let Some(a) = min {
-                m["minimum"] = json!(a);
-            }
-            if let Some(b) = max {
-                m["maximum"] = json!(b);
-            }
-            m
-        }
-        ParamType::Float { min, max } => {
-            let mut m = json!({ "type": "number" });
-            if let Some(a) = min {
-                m["minimum"] = json!(a);
-            }
-            if let Some(b) = max {
-                m["maximum"] = json!(b);
-            }
-            m
-        }
+        ParamType::Int { min, max } => bounded("integer", min.map(J::from), max.map(J::from)),
+        ParamType::Float { min, max } => bounded("number", min.map(J::from), max.map(J::from)),
         ParamType::Str { choices } => match choices {
             Some(c) => json!({ "type": "string", "enum": c }),
             None => json!({ "type": "string" }),
@@ -129,7 +115,8 @@ fn port_schema(p: &PortSpec) -> J {
 }
 
 /// The list-or-mapping form of a composite.
-fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -> J {
+fn composite(c: &ControlSpec, min: usize, max: Option<usize>) -> J {
+    let (keyword, doc, extra) = (c.keyword, c.doc, control_params(c));
     let mut list = json!({ "type": "array", "items": r("node"), "minItems": min });
     if let Some(m) = max {
         list["maxItems"] = json!(m);
@@ -141,7 +128,7 @@ fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -
     single_key(
         keyword,
         json!({
-            "description": doc_of(keyword),
+            "description": doc,
             "if": { "type": "array" },
             "then": list,
             "else": { "type": "object", "properties": props, "required": ["children"], "additionalProperties": false },
@@ -149,17 +136,18 @@ fn composite(keyword: &str, extra: Map<String, J>, min: u64, max: Option<u64>) -
     )
 }
 
-fn decorator(keyword: &str, extra: Map<String, J>, required: &[&str]) -> J {
+fn decorator(c: &ControlSpec) -> J {
+    let (keyword, doc, extra) = (c.keyword, c.doc, control_params(c));
     let mut props = Map::new();
     props.insert("name".into(), r("name"));
     props.insert("child".into(), r("node"));
     props.extend(extra);
     let mut req = vec![json!("child")];
-    req.extend(required.iter().map(|s| json!(s)));
+    req.extend(required_params(c));
     single_key(
         keyword,
         json!({
-            "description": doc_of(keyword),
+            "description": doc,
             "type": "object",
             "properties": props,
             "required": req,
@@ -168,135 +156,69 @@ fn decorator(keyword: &str, extra: Map<String, J>, required: &[&str]) -> J {
     )
 }
 
-fn props(entries: &[(&str, J)]) -> Map<String, J> {
-    entries
+/// The schema of a control kind's parameter.
+fn control_param_schema(ty: ControlParamType) -> J {
+    match ty {
+        ControlParamType::Count | ControlParamType::Threshold => {
+            json!({ "type": "integer", "minimum": 1 })
+        }
+        ControlParamType::Seconds { zero_ok: false } => {
+            json!({ "type": "number", "exclusiveMinimum": 0 })
+        }
+        ControlParamType::Seconds { zero_ok: true } => json!({ "type": "number", "minimum": 0 }),
+    }
+}
+
+fn control_params(c: &ControlSpec) -> Map<String, J> {
+    c.params
         .iter()
-        .map(|(k, v)| (k.to_string(), v.clone()))
+        .map(|p| (p.name.to_string(), control_param_schema(p.ty)))
         .collect()
 }
 
-/// The JSON Schema of a tree file for `registry`'s leaf types.
-pub fn json_schema<C>(registry: &Registry<C>) -> J {
-    json_schema_for(registry, None)
+fn required_params(c: &ControlSpec) -> impl Iterator<Item = J> {
+    c.params
+        .iter()
+        .filter(|p| p.default == ControlDefault::Required)
+        .map(|p| json!(p.name))
 }
 
-/// [`json_schema`] for one project: a subtree must name one of `trees`
-/// (the trees a project's files define), so an editor flags a misspelt
-/// subtree name and offers the real ones. A generic schema cannot know
-/// them (they are keys of the file being checked and of its includes);
-/// `canopy schema --for FILE` collects them.
-pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J {
-    let mut defs = Map::new();
-    // (keyword, definition name) of every kind, for the node's dispatch.
-    let mut kinds: Vec<(String, String)> = Vec::new();
-    let mut add = |name: String, schema: J, defs: &mut Map<String, J>| {
-        let keyword = schema["required"][0]
-            .as_str()
-            .unwrap_or_default()
-            .to_string();
-        kinds.push((keyword, name.clone()));
-        defs.insert(name, schema);
-    };
-
-    for kw in [
-        "sequence",
-        "reactive_sequence",
-        "fallback",
-        "reactive_fallback",
-    ] {
-        add(
-            format!("kind_{kw}"),
-            composite(kw, Map::new(), 1, None),
-            &mut defs,
-        );
-    }
-    let threshold = json!({ "type": "integer", "minimum": 1 });
-    add(
-        "kind_parallel".into(),
-        composite(
-            "parallel",
-            props(&[
-                ("success_threshold", threshold.clone()),
-                ("failure_threshold", threshold),
-            ]),
-            1,
-            None,
+/// `{ "<keyword>": ... }` for one control kind, from its arity and
+/// parameters.
+fn control_schema(c: &ControlSpec) -> J {
+    let kw = c.keyword;
+    match c.arity {
+        Arity::Children { min, max, .. } => composite(c, min, max),
+        Arity::Child { bare: false } => decorator(c),
+        Arity::Child { bare: true } => single_key(
+            kw,
+            json!({
+                "description": c.doc,
+                // `{child: X}` / `{name: n, child: X}`, else the child itself.
+                "if": { "type": "object", "anyOf": [{ "required": ["child"] }, { "required": ["name"] }] },
+                "then": decorator(c)["properties"][kw].clone(),
+                "else": r("node"),
+            }),
         ),
-        &mut defs,
-    );
-    for kw in ["inverter", "force_success", "force_failure"] {
-        let wrapped = decorator(kw, Map::new(), &[]);
-        let direct = r("node");
-        add(
-            format!("kind_{kw}"),
+        Arity::Leaf => {
+            let mut props = Map::new();
+            props.insert("name".into(), r("name"));
+            props.extend(control_params(c));
             single_key(
                 kw,
                 json!({
-                    "description": doc_of(kw),
-                    // `{child: X}` / `{name: n, child: X}`, else the child itself.
-                    "if": { "type": "object", "anyOf": [{ "required": ["child"] }, { "required": ["name"] }] },
-                    "then": wrapped["properties"][kw].clone(),
-                    "else": direct,
+                    "description": c.doc,
+                    "type": "object",
+                    "properties": props,
+                    "required": required_params(c).collect::<Vec<_>>(),
+                    "additionalProperties": false,
                 }),
-            ),
-            &mut defs,
-        );
-    }
-    add(
-        "kind_timeout".into(),
-        decorator(
-            "timeout",
-            props(&[(
-                "seconds",
-                json!({ "type": "number", "exclusiveMinimum": 0 }),
-            )]),
-            &["seconds"],
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_retry".into(),
-        decorator(
-            "retry",
-            props(&[("attempts", json!({ "type": "integer", "minimum": 1 }))]),
-            &["attempts"],
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_repeat".into(),
-        decorator(
-            "repeat",
-            props(&[("count", json!({ "type": "integer", "minimum": 1 }))]),
-            &[],
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_wait".into(),
-        single_key(
-            "wait",
+            )
+        }
+        Arity::Tree => single_key(
+            kw,
             json!({
-                "description": doc_of("wait"),
-                "type": "object",
-                "properties": { "name": r("name"), "seconds": { "type": "number", "minimum": 0 } },
-                "required": ["seconds"],
-                "additionalProperties": false,
-            }),
-        ),
-        &mut defs,
-    );
-    add(
-        "kind_if_then_else".into(),
-        composite("if_then_else", Map::new(), 2, Some(3)),
-        &mut defs,
-    );
-    add(
-        "kind_subtree".into(),
-        single_key(
-            "subtree",
-            json!({
-                "description": doc_of("subtree"),
+                "description": c.doc,
                 "if": { "type": "string" },
                 "then": r("subtree_name"),
                 "else": {
@@ -314,72 +236,19 @@ pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J
                 },
             }),
         ),
-        &mut defs,
-    );
-
-    for spec in registry.specs() {
-        let mut p = Map::new();
-        p.insert("name".into(), r("name"));
-        let mut required = Vec::new();
-        for param in &spec.params {
-            let mut s = param_schema(&param.ty);
-            let range = param_range(&param.ty);
-            let mut description = param.doc.to_string();
-            if !range.is_empty() {
-                description.push_str(&format!(" ({})", range.replace("\\|", "|")));
-            }
-            s["description"] = json!(description);
-            match &param.default {
-                Some(d) => s["default"] = json_value(d),
-                None => required.push(json!(param.name)),
-            }
-            p.insert(param.name.to_string(), s);
-        }
-        for port in &spec.ports {
-            if port.required {
-                required.push(json!(port.name));
-            }
-            p.insert(port.name.to_string(), port_schema(port));
-        }
-        let args = json!({
-            "type": "object",
-            "properties": p,
-            "required": required,
-            "additionalProperties": false,
-        });
-        // `leaf: {}` and `leaf:` (null) both mean "no arguments".
-        let value = if required.is_empty() {
-            json!({ "description": spec.doc, "if": { "type": "null" }, "else": args })
-        } else {
-            let mut a = args;
-            a["description"] = json!(spec.doc);
-            a
-        };
-        add(
-            format!("leaf_{}", spec.type_name),
-            single_key(spec.type_name, value),
-            &mut defs,
-        );
     }
+}
 
-    // One key, its kind, chosen from the known ones (a typo is one error,
-    // at the key); the kind's own schema then checks the value.
-    let names: Vec<&str> = kinds.iter().map(|(k, _)| k.as_str()).collect();
-    let dispatch: Vec<J> = kinds
+fn props(entries: &[(&str, J)]) -> Map<String, J> {
+    entries
         .iter()
-        .map(|(k, def)| json!({ "if": { "required": [k] }, "then": r(def) }))
-        .collect();
-    defs.insert(
-        "node".into(),
-        json!({
-            "description": "A node: a mapping with exactly one key, its kind (a control kind or a leaf type).",
-            "type": "object",
-            "minProperties": 1,
-            "maxProperties": 1,
-            "propertyNames": { "enum": names },
-            "allOf": dispatch,
-        }),
-    );
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect()
+}
+
+/// The definitions every tree file's schema shares: names, keys, the
+/// long form of a tree.
+fn shared_definitions(defs: &mut Map<String, J>, trees: Option<&[String]>) {
     defs.insert(
         "tree_name".into(),
         json!({
@@ -436,6 +305,103 @@ pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J
             },
         }),
     );
+}
+
+/// The value schema of a leaf: its parameters and ports.
+fn leaf_schema(spec: &NodeSpec) -> J {
+    let mut p = Map::new();
+    p.insert("name".into(), r("name"));
+    let mut required = Vec::new();
+    for param in &spec.params {
+        let mut s = param_schema(&param.ty);
+        let range = param_range(&param.ty);
+        let mut description = param.doc.to_string();
+        if !range.is_empty() {
+            description.push_str(&format!(" ({})", range.replace("\\|", "|")));
+        }
+        s["description"] = json!(description);
+        match &param.default {
+            Some(d) => s["default"] = json_value(d),
+            None => required.push(json!(param.name)),
+        }
+        p.insert(param.name.to_string(), s);
+    }
+    for port in &spec.ports {
+        if port.required {
+            required.push(json!(port.name));
+        }
+        p.insert(port.name.to_string(), port_schema(port));
+    }
+    let args = json!({
+        "type": "object",
+        "properties": p,
+        "required": required,
+        "additionalProperties": false,
+    });
+    // `leaf: {}` and `leaf:` (null) both mean "no arguments".
+    if required.is_empty() {
+        json!({ "description": spec.doc, "if": { "type": "null" }, "else": args })
+    } else {
+        let mut a = args;
+        a["description"] = json!(spec.doc);
+        a
+    }
+}
+
+/// The JSON Schema of a tree file for `registry`'s leaf types.
+pub fn json_schema<C>(registry: &Registry<C>) -> J {
+    json_schema_for(registry, None)
+}
+
+/// [`json_schema`] for one project: a subtree must name one of `trees`
+/// (the trees a project's files define), so an editor flags a misspelt
+/// subtree name and offers the real ones. A generic schema cannot know
+/// them (they are keys of the file being checked and of its includes);
+/// `canopy schema --for FILE` collects them.
+pub fn json_schema_for<C>(registry: &Registry<C>, trees: Option<&[String]>) -> J {
+    let mut defs = Map::new();
+    // (keyword, definition name) of every kind, for the node's dispatch.
+    let mut kinds: Vec<(String, String)> = Vec::new();
+    let mut add = |name: String, schema: J, defs: &mut Map<String, J>| {
+        let keyword = schema["required"][0]
+            .as_str()
+            .unwrap_or_default()
+            .to_string();
+        kinds.push((keyword, name.clone()));
+        defs.insert(name, schema);
+    };
+
+    for c in CONTROLS {
+        add(format!("kind_{}", c.keyword), control_schema(c), &mut defs);
+    }
+
+    for spec in registry.specs() {
+        add(
+            format!("leaf_{}", spec.type_name),
+            single_key(spec.type_name, leaf_schema(spec)),
+            &mut defs,
+        );
+    }
+
+    // One key, its kind, chosen from the known ones (a typo is one error,
+    // at the key); the kind's own schema then checks the value.
+    let names: Vec<&str> = kinds.iter().map(|(k, _)| k.as_str()).collect();
+    let dispatch: Vec<J> = kinds
+        .iter()
+        .map(|(k, def)| json!({ "if": { "required": [k] }, "then": r(def) }))
+        .collect();
+    defs.insert(
+        "node".into(),
+        json!({
+            "description": "A node: a mapping with exactly one key, its kind (a control kind or a leaf type).",
+            "type": "object",
+            "minProperties": 1,
+            "maxProperties": 1,
+            "propertyNames": { "enum": names },
+            "allOf": dispatch,
+        }),
+    );
+    shared_definitions(&mut defs, trees);
     let description = "A canopy tree file: named behavior trees (see `canopy nodes`).";
     json!({
         "$schema": "http://json-schema.org/draft-07/schema#",

@@ -8,10 +8,9 @@
 
 mod expand;
 mod node;
+pub(crate) use node::scalar_value;
 pub mod overrides;
 pub mod path;
-
-pub use node::CONTROL_KINDS;
 
 use crate::ir::{OnFinish, TreeSet};
 use crate::registry::Registry;
