@@ -17,6 +17,18 @@
 //! - the controller ticks at `t` once it has received every message counted
 //!   there (so the tick sees the sensor frames of that instant).
 //!
+//! Start-up (so that two runs of one world and seed are identical): a
+//! simulator in lockstep steps once and then holds its clock without
+//! publishing a sensor frame. The controller, before its first tick,
+//! announces a [`Hello`] (its node name, the inputs it subscribes, whether
+//! its outputs reach the simulator); once the simulator's publishers of
+//! those inputs list the controller as a subscriber, it publishes the
+//! frames of its instant and announces itself `synced` with that
+//! controller. Only then does the controller tick, on exactly those
+//! frames: nothing can have been lost or have arrived early. A handshake
+//! that does not complete within [`SYNC_TIMEOUT`] falls back to counting
+//! from the first announcement.
+//!
 //! Messages on one topic from one publisher arrive in order, so counts are
 //! a complete barrier across topics. A message lost before a connection was
 //! up is never received: a side that waits more than [`RESYNC_AFTER`] for
@@ -42,6 +54,9 @@ pub mod topics {
 
 /// How long a side waits for counted messages before taking them as lost.
 pub const RESYNC_AFTER: Duration = Duration::from_secs(1);
+/// How long a controller waits for the start-up handshake before it ticks
+/// anyway (a simulator that never syncs).
+pub const SYNC_TIMEOUT: Duration = Duration::from_secs(5);
 /// A peer silent this long (wall time) is taken as gone.
 pub const PEER_TIMEOUT: Duration = Duration::from_secs(2);
 /// Times within this of each other are equal (float seconds of ROS time).
@@ -55,6 +70,30 @@ pub struct Announce {
     /// Messages sent so far per topic (the contract's default names).
     #[serde(default)]
     pub sent: BTreeMap<String, u64>,
+    /// The sender's node name.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub node: String,
+    /// Controller, before its first tick: the start-up handshake.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hello: Option<Hello>,
+    /// Simulator: the controller it is synchronised with (its publishers
+    /// reach that node, and the first frames went out after they did).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub synced: String,
+    /// Simulator, with `synced`: what it had sent before the first frames
+    /// (not to be waited for).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub since: Option<BTreeMap<String, u64>>,
+}
+
+/// A controller's start-up handshake ([`Announce::hello`]).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    /// The input topics it subscribes (the contract's default names).
+    pub inputs: Vec<String>,
+    /// Whether its output publishers (`/cmd_vel`, the arm trigger,
+    /// [`topics::TICK_DONE`]) reach the simulator that announced itself.
+    pub outputs_connected: bool,
 }
 
 impl Announce {
@@ -225,7 +264,40 @@ impl Wake {
             .unwrap_or_else(|p| p.into_inner());
         *g
     }
+
+    /// Sleeps until the wall-clock `deadline` or an event newer than
+    /// `seen`, whichever comes first; returns the events then.
+    ///
+    /// The condition variable sleeps until [`SPIN`] before the deadline and
+    /// the rest is spent yielding: a thread woken by a timer starts late by
+    /// the scheduler's wake-up latency (a few hundred µs on a busy machine),
+    /// so a periodic tick woken by one would start late by that much. The
+    /// deadline is absolute: the lateness of one tick never delays the
+    /// next.
+    pub fn wait_until(&self, seen: Events, deadline: Instant) -> Events {
+        loop {
+            let now = Instant::now();
+            if now >= deadline {
+                return self.events();
+            }
+            let left = deadline - now;
+            let e = if left > SPIN {
+                self.wait(seen, left - SPIN)
+            } else {
+                std::thread::yield_now();
+                self.events()
+            };
+            if e != seen {
+                return e;
+            }
+        }
+    }
 }
+
+/// How long before a periodic deadline [`Wake::wait_until`] stops sleeping
+/// and yields instead: 3% of a 100 Hz period, above a loaded machine's
+/// typical wake-up latency.
+pub const SPIN: Duration = Duration::from_micros(300);
 
 #[cfg(test)]
 mod tests {
@@ -270,6 +342,7 @@ mod tests {
         let a = Announce {
             t: 12.5,
             sent: m(&[("/cmd_vel", 7)]),
+            ..Announce::default()
         };
         assert_eq!(Announce::parse(&a.to_json()), Some(a));
         assert_eq!(Announce::parse("{\"t\": 1}").map(|a| a.t), Some(1.0));
@@ -291,5 +364,22 @@ mod tests {
         let t = Instant::now();
         assert_eq!(w.wait(e, Duration::from_millis(30)), e);
         assert!(t.elapsed() >= Duration::from_millis(25));
+    }
+
+    #[test]
+    fn wait_until_returns_at_the_deadline_not_before_or_on_an_event() {
+        let w = Wake::new();
+        let seen = w.events();
+        let deadline = Instant::now() + Duration::from_millis(20);
+        assert_eq!(w.wait_until(seen, deadline), seen);
+        assert!(Instant::now() >= deadline);
+        let w2 = w.clone();
+        let h = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(20));
+            w2.other();
+        });
+        let e = w.wait_until(seen, Instant::now() + Duration::from_secs(5));
+        assert_eq!(e.other, 1);
+        let _ = h.join();
     }
 }

@@ -135,6 +135,15 @@ impl DetectionFeed {
     }
 }
 
+/// Where the lockstep start-up handshake stands.
+#[derive(Default)]
+struct SyncState {
+    done: bool,
+    /// When the first hello went out, and the latest.
+    since: Option<Instant>,
+    hello_at: Option<Instant>,
+}
+
 /// The robot port over ROS topics.
 pub struct RosRobot {
     cfg: BridgeConfig,
@@ -172,6 +181,8 @@ pub struct RosRobot {
     /// The simulator's latest lockstep announcement and when it came.
     sim_step: Arc<Mutex<Option<(Announce, Instant)>>>,
     barrier: Barrier,
+    /// The lockstep start-up handshake.
+    sync: SyncState,
     /// The latest `/clock` (s), read by our own subscription: rosrust's
     /// clock is updated on another thread and may lag behind the wake-up.
     clock: Arc<Mutex<f64>>,
@@ -212,6 +223,226 @@ pub fn publisher<T: rosrust::Message>(
     Ok(p)
 }
 
+/// The lockstep subscriptions' state: the peer's latest announcement, the clock.
+type LockstepInputs = (
+    Arc<Mutex<Option<(Announce, Instant)>>>,
+    Arc<Mutex<f64>>,
+    Vec<rosrust::Subscriber>,
+);
+
+/// Subscribes to every input but the detectors (gate, order, pose, grid,
+/// tags, arm) and, with `detection_topics`, to those too.
+fn subscribe_inputs(
+    cfg: &BridgeConfig,
+    detection_topics: bool,
+    inbox: &Arc<Mutex<Inbox>>,
+    malformed: &Malformed,
+    received: &Counts,
+    wake: &Arc<Wake>,
+) -> Result<Vec<rosrust::Subscriber>, BridgeError> {
+    // `sub` for this robot's counters and wake-up.
+    macro_rules! sub {
+        ($topic:expr, $f:expr $(,)?) => {
+            sub($topic, received, wake, $f)
+        };
+    }
+    let mut subs = Vec::new();
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(topics::MAIN_GATE, move |m: std_msgs::Int32| {
+        match m.data {
+            0 | 1 => lock(&ib).gate_events.push(m.data == 1),
+            v => bad.note(
+                topics::MAIN_GATE,
+                &ContractError::Bad(format!("gate value {v} (expected 0 or 1)")),
+            ),
+        }
+    })?);
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(
+        topics::ORDER,
+        move |m: std_msgs::String| match contract::order_of(&m) {
+            Ok(t) => lock(&ib).orders.push_back(t),
+            Err(e) => bad.note(topics::ORDER, &e),
+        },
+    )?);
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    match cfg.pose_source {
+        PoseSource::Odometry => {
+            subs.push(sub!(
+                topics::ODOMETRY,
+                move |m: nav_msgs::Odometry| match contract::pose2d(&m.pose.pose) {
+                    Ok(p) => {
+                        let mut i = lock(&ib);
+                        i.pose = Some((stamp_or(&m.header), p));
+                        i.pose_n += 1;
+                    }
+                    Err(e) => bad.note(topics::ODOMETRY, &e),
+                },
+            )?)
+        }
+        PoseSource::PoseStamped => {
+            subs.push(sub!(topics::POSE, move |m: geometry_msgs::PoseStamped| {
+                match contract::pose2d(&m.pose) {
+                    Ok(p) => {
+                        let mut i = lock(&ib);
+                        i.pose = Some((stamp_or(&m.header), p));
+                        i.pose_n += 1;
+                    }
+                    Err(e) => bad.note(topics::POSE, &e),
+                }
+            })?)
+        }
+    }
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(
+        topics::COSTMAP,
+        move |m: nav_msgs::OccupancyGrid| match contract::costmap_of(&m) {
+            Ok(c) => {
+                let mut i = lock(&ib);
+                i.costmap = Some((stamp_or(&m.header), c));
+                i.costmap_n += 1;
+            }
+            Err(e) => bad.note(topics::COSTMAP, &e),
+        },
+    )?);
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(
+        topics::TAGS,
+        move |m: apriltag_ros::AprilTagDetectionArray| match contract::tags_of(&m) {
+            Ok(t) => {
+                let mut i = lock(&ib);
+                i.tags = Some((stamp_or(&m.header), t));
+                i.tags_n += 1;
+            }
+            Err(e) => bad.note(topics::TAGS, &e),
+        },
+    )?);
+    if detection_topics {
+        subs.extend(detection_inputs(cfg, inbox, malformed, received, wake)?);
+    }
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(
+        topics::GRASP_SUCCESS,
+        move |m: std_msgs::Int32| match m.data {
+            1 => lock(&ib).grasp_success += 1,
+            v => bad.note(
+                topics::GRASP_SUCCESS,
+                &ContractError::Bad(format!("value {v} (the arm only ever sends 1)")),
+            ),
+        },
+    )?);
+    Ok(subs)
+}
+
+/// The detectors' topics: signboards (as `~sign_source` says) and objects.
+fn detection_inputs(
+    cfg: &BridgeConfig,
+    inbox: &Arc<Mutex<Inbox>>,
+    malformed: &Malformed,
+    received: &Counts,
+    wake: &Arc<Wake>,
+) -> Result<Vec<rosrust::Subscriber>, BridgeError> {
+    // `sub` for this robot's counters and wake-up.
+    macro_rules! sub {
+        ($topic:expr, $f:expr $(,)?) => {
+            sub($topic, received, wake, $f)
+        };
+    }
+    let mut subs = Vec::new();
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    match cfg.sign_source {
+        SignSource::Xy | SignSource::CenterPoint => {
+            let topic = if cfg.sign_source == SignSource::Xy {
+                topics::SIGNS_XY
+            } else {
+                topics::SIGNS_CENTER
+            };
+            subs.push(sub!(topic, move |m: geometry_msgs::PointStamped| {
+                match contract::sign_of_point(&m) {
+                    Ok(d) => {
+                        let now = contract::secs(rosrust::now());
+                        lock(&ib).signs.add(stamp_or(&m.header), Some(d), now);
+                    }
+                    Err(e) => bad.note(topic, &e),
+                }
+            })?);
+        }
+        SignSource::Detections2d => {
+            subs.push(sub!(topics::SIGNS_2D, move |m: std_msgs::String| {
+                match contract::signs_of_2d(&m.data, &DetClass::ALL) {
+                    Ok(d) => {
+                        let now = contract::secs(rosrust::now());
+                        lock(&ib).signs.replace(now, d, now);
+                    }
+                    Err(e) => bad.note(topics::SIGNS_2D, &e),
+                }
+            })?);
+        }
+    }
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(
+        topics::OBJECTS,
+        move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
+            Ok(d) => {
+                let now = contract::secs(rosrust::now());
+                lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
+            }
+            Err(e) => bad.note(topics::OBJECTS, &e),
+        },
+    )?);
+    let (ib, bad) = (inbox.clone(), malformed.clone());
+    subs.push(sub!(
+        topics::OBJECT_DETECTED,
+        move |m: std_msgs::Int32| match m.data {
+            0 => {
+                let now = contract::secs(rosrust::now());
+                lock(&ib).objects.replace(now, Vec::new(), now);
+            }
+            1 => {}
+            v => bad.note(
+                topics::OBJECT_DETECTED,
+                &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
+            ),
+        },
+    )?);
+    Ok(subs)
+}
+
+/// The lockstep peer's announcements and our own view of `/clock`
+/// (both wake the runner, neither is an input).
+fn subscribe_lockstep(wake: &Arc<Wake>) -> Result<LockstepInputs, BridgeError> {
+    let mut subs = Vec::new();
+    let sim_step: Arc<Mutex<Option<(Announce, Instant)>>> = Arc::default();
+    let (st, w) = (sim_step.clone(), wake.clone());
+    subs.push(
+        rosrust::subscribe(
+            lockstep::topics::SIM_STEP,
+            10,
+            move |m: std_msgs::String| {
+                if let Some(a) = Announce::parse(&m.data) {
+                    *lock(&st) = Some((a, Instant::now()));
+                    w.other();
+                }
+            },
+        )
+        .map_err(|e| BridgeError::Ros(format!("subscribe {}: {e}", lockstep::topics::SIM_STEP)))?,
+    );
+    let clock = Arc::new(Mutex::new(0.0f64));
+    let (c2, w) = (clock.clone(), wake.clone());
+    subs.push(
+        rosrust::subscribe(topics::CLOCK, 10, move |m: rosgraph_msgs::Clock| {
+            let t = contract::secs(m.clock);
+            {
+                let mut c = lock(&c2);
+                *c = c.max(t);
+            }
+            w.other();
+        })
+        .map_err(|e| BridgeError::Ros(format!("subscribe {}: {e}", topics::CLOCK)))?,
+    );
+    Ok((sim_step, clock, subs))
+}
+
 impl RosRobot {
     /// Subscribes to every input and advertises `/cmd_vel` and the arm
     /// trigger (rosrust must be initialised).
@@ -234,182 +465,10 @@ impl RosRobot {
         let malformed = Malformed::default();
         let wake = Wake::new();
         let received = Counts::default();
-        let mut subs = Vec::new();
-        // `sub` for this robot's counters and wake-up.
-        macro_rules! sub {
-            ($topic:expr, $f:expr $(,)?) => {
-                sub($topic, &received, &wake, $f)
-            };
-        }
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub!(topics::MAIN_GATE, move |m: std_msgs::Int32| {
-            match m.data {
-                0 | 1 => lock(&ib).gate_events.push(m.data == 1),
-                v => bad.note(
-                    topics::MAIN_GATE,
-                    &ContractError::Bad(format!("gate value {v} (expected 0 or 1)")),
-                ),
-            }
-        })?);
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub!(
-            topics::ORDER,
-            move |m: std_msgs::String| match contract::order_of(&m) {
-                Ok(t) => lock(&ib).orders.push_back(t),
-                Err(e) => bad.note(topics::ORDER, &e),
-            },
-        )?);
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        match cfg.pose_source {
-            PoseSource::Odometry => subs.push(sub!(
-                topics::ODOMETRY,
-                move |m: nav_msgs::Odometry| match contract::pose2d(&m.pose.pose) {
-                    Ok(p) => {
-                        let mut i = lock(&ib);
-                        i.pose = Some((stamp_or(&m.header), p));
-                        i.pose_n += 1;
-                    }
-                    Err(e) => bad.note(topics::ODOMETRY, &e),
-                },
-            )?),
-            PoseSource::PoseStamped => {
-                subs.push(sub!(topics::POSE, move |m: geometry_msgs::PoseStamped| {
-                    match contract::pose2d(&m.pose) {
-                        Ok(p) => {
-                            let mut i = lock(&ib);
-                            i.pose = Some((stamp_or(&m.header), p));
-                            i.pose_n += 1;
-                        }
-                        Err(e) => bad.note(topics::POSE, &e),
-                    }
-                })?)
-            }
-        }
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub!(
-            topics::COSTMAP,
-            move |m: nav_msgs::OccupancyGrid| match contract::costmap_of(&m) {
-                Ok(c) => {
-                    let mut i = lock(&ib);
-                    i.costmap = Some((stamp_or(&m.header), c));
-                    i.costmap_n += 1;
-                }
-                Err(e) => bad.note(topics::COSTMAP, &e),
-            },
-        )?);
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub!(
-            topics::TAGS,
-            move |m: apriltag_ros::AprilTagDetectionArray| match contract::tags_of(&m) {
-                Ok(t) => {
-                    let mut i = lock(&ib);
-                    i.tags = Some((stamp_or(&m.header), t));
-                    i.tags_n += 1;
-                }
-                Err(e) => bad.note(topics::TAGS, &e),
-            },
-        )?);
-        if detection_topics {
-            let (ib, bad) = (inbox.clone(), malformed.clone());
-            match cfg.sign_source {
-                SignSource::Xy | SignSource::CenterPoint => {
-                    let topic = if cfg.sign_source == SignSource::Xy {
-                        topics::SIGNS_XY
-                    } else {
-                        topics::SIGNS_CENTER
-                    };
-                    subs.push(sub!(topic, move |m: geometry_msgs::PointStamped| {
-                        match contract::sign_of_point(&m) {
-                            Ok(d) => {
-                                let now = contract::secs(rosrust::now());
-                                lock(&ib).signs.add(stamp_or(&m.header), Some(d), now);
-                            }
-                            Err(e) => bad.note(topic, &e),
-                        }
-                    })?);
-                }
-                SignSource::Detections2d => {
-                    subs.push(sub!(topics::SIGNS_2D, move |m: std_msgs::String| {
-                        match contract::signs_of_2d(&m.data, &DetClass::ALL) {
-                            Ok(d) => {
-                                let now = contract::secs(rosrust::now());
-                                lock(&ib).signs.replace(now, d, now);
-                            }
-                            Err(e) => bad.note(topics::SIGNS_2D, &e),
-                        }
-                    })?);
-                }
-            }
-            let (ib, bad) = (inbox.clone(), malformed.clone());
-            subs.push(sub!(
-                topics::OBJECTS,
-                move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
-                    Ok(d) => {
-                        let now = contract::secs(rosrust::now());
-                        lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
-                    }
-                    Err(e) => bad.note(topics::OBJECTS, &e),
-                },
-            )?);
-            let (ib, bad) = (inbox.clone(), malformed.clone());
-            subs.push(sub!(
-                topics::OBJECT_DETECTED,
-                move |m: std_msgs::Int32| match m.data {
-                    0 => {
-                        let now = contract::secs(rosrust::now());
-                        lock(&ib).objects.replace(now, Vec::new(), now);
-                    }
-                    1 => {}
-                    v => bad.note(
-                        topics::OBJECT_DETECTED,
-                        &ContractError::Bad(format!("value {v} (expected 0 or 1)")),
-                    ),
-                },
-            )?);
-        }
-        let (ib, bad) = (inbox.clone(), malformed.clone());
-        subs.push(sub!(
-            topics::GRASP_SUCCESS,
-            move |m: std_msgs::Int32| match m.data {
-                1 => lock(&ib).grasp_success += 1,
-                v => bad.note(
-                    topics::GRASP_SUCCESS,
-                    &ContractError::Bad(format!("value {v} (the arm only ever sends 1)")),
-                ),
-            },
-        )?);
-        // Lockstep: the simulator's announcements, and our own view of
-        // `/clock` (both wake the runner).
-        let sim_step: Arc<Mutex<Option<(Announce, Instant)>>> = Arc::default();
-        let (st, w) = (sim_step.clone(), wake.clone());
-        subs.push(
-            rosrust::subscribe(
-                lockstep::topics::SIM_STEP,
-                10,
-                move |m: std_msgs::String| {
-                    if let Some(a) = Announce::parse(&m.data) {
-                        *lock(&st) = Some((a, Instant::now()));
-                        w.other();
-                    }
-                },
-            )
-            .map_err(|e| {
-                BridgeError::Ros(format!("subscribe {}: {e}", lockstep::topics::SIM_STEP))
-            })?,
-        );
-        let clock = Arc::new(Mutex::new(0.0f64));
-        let (c2, w) = (clock.clone(), wake.clone());
-        subs.push(
-            rosrust::subscribe(topics::CLOCK, 10, move |m: rosgraph_msgs::Clock| {
-                let t = contract::secs(m.clock);
-                {
-                    let mut c = lock(&c2);
-                    *c = c.max(t);
-                }
-                w.other();
-            })
-            .map_err(|e| BridgeError::Ros(format!("subscribe {}: {e}", topics::CLOCK)))?,
-        );
+        let mut subs =
+            subscribe_inputs(&cfg, detection_topics, &inbox, &malformed, &received, &wake)?;
+        let (sim_step, clock, more) = subscribe_lockstep(&wake)?;
+        subs.extend(more);
         let sent = Counts::default();
         sent.track(topics::CMD_VEL);
         sent.track(topics::GRASP_TRIGGER);
@@ -450,6 +509,7 @@ impl RosRobot {
             sent,
             sim_step,
             barrier: Barrier::default(),
+            sync: SyncState::default(),
             clock,
             tick_done_pub,
             _subs: subs,
@@ -481,6 +541,18 @@ impl RosRobot {
         self.wake.wait(seen, timeout)
     }
 
+    /// Sleeps until the wall-clock `deadline` or an event newer than
+    /// `seen` ([`Wake::wait_until`]: no wake-up latency at the deadline).
+    pub fn wait_until(&self, seen: Events, deadline: Instant) -> Events {
+        self.wake.wait_until(seen, deadline)
+    }
+
+    /// The wake-up this robot's loop sleeps on, for a node's own
+    /// subscriptions (a skill's gate) to notify as inputs.
+    pub fn waker(&self) -> Arc<Wake> {
+        self.wake.clone()
+    }
+
     /// Whether a simulator runs in lockstep with this node (it announced
     /// a step within [`lockstep::PEER_TIMEOUT`]).
     pub fn lockstep_peer(&self) -> bool {
@@ -501,8 +573,73 @@ impl RosRobot {
         let Some((a, _)) = step.filter(|_| peer) else {
             return true;
         };
+        if !self.synced(&a) {
+            return false;
+        }
         a.t + lockstep::EPS >= due + self.t0
             && self.barrier.ready(&a.sent, &self.received.snapshot())
+    }
+
+    /// The start-up handshake ([`lockstep`]): whether the simulator that
+    /// announced `a` has synchronised with this node; until then a
+    /// [`lockstep::Hello`] goes out every 20 ms. After
+    /// [`lockstep::SYNC_TIMEOUT`] it gives up (and counts from the next
+    /// announcement, as with a peer that joins late).
+    fn synced(&mut self, a: &Announce) -> bool {
+        if self.sync.done {
+            return true;
+        }
+        let me = rosrust::name();
+        let since = *self.sync.since.get_or_insert_with(Instant::now);
+        if a.synced == me {
+            self.sync.done = true;
+            // Counted from what the simulator had sent before its first
+            // frames: every later message is waited for.
+            self.barrier = Barrier::default();
+            let base = a.since.clone().unwrap_or_default();
+            self.barrier.ready(&base, &self.received.snapshot());
+            return true;
+        }
+        if since.elapsed() > lockstep::SYNC_TIMEOUT {
+            eprintln!(
+                "warning: lockstep: no start-up handshake with {} within {} s; going on without it",
+                if a.node.is_empty() {
+                    "the simulator"
+                } else {
+                    &a.node
+                },
+                lockstep::SYNC_TIMEOUT.as_secs()
+            );
+            self.sync.done = true;
+            self.barrier = Barrier::default();
+            return true;
+        }
+        if self
+            .sync
+            .hello_at
+            .is_none_or(|t| t.elapsed() >= Duration::from_millis(20))
+        {
+            self.sync.hello_at = Some(Instant::now());
+            let reaches = |names: Vec<String>| names.iter().any(|n| *n == a.node);
+            let hello = Announce {
+                // The simulator's own time: a hello never lets it step.
+                t: a.t,
+                sent: self.sent.snapshot(),
+                node: me,
+                hello: Some(lockstep::Hello {
+                    inputs: self.received.snapshot().into_keys().collect(),
+                    outputs_connected: !a.node.is_empty()
+                        && reaches(self.cmd_pub.subscriber_names())
+                        && reaches(self.grasp_pub.subscriber_names())
+                        && reaches(self.tick_done_pub.subscriber_names()),
+                }),
+                ..Announce::default()
+            };
+            let _ = self
+                .tick_done_pub
+                .send(contract::string_msg(hello.to_json()));
+        }
+        false
     }
 
     /// Messages a lockstep barrier took as lost.
@@ -516,6 +653,8 @@ impl RosRobot {
         let a = Announce {
             t: next + self.t0,
             sent: self.sent.snapshot(),
+            node: rosrust::name(),
+            ..Announce::default()
         };
         let _ = self.tick_done_pub.send(contract::string_msg(a.to_json()));
     }

@@ -355,121 +355,176 @@ fn ros_args_ok(args: &[String]) -> Result<(), String> {
     }
 }
 
+/// What `run` checks and loads before it connects to ROS.
+struct Loaded {
+    reg: Registry<Env<RosRobot>>,
+    set: canopy_runtime::ir::TreeSet,
+    /// Overrides `--set` applied.
+    n_set: usize,
+    tree_path: PathBuf,
+    map: Option<SemanticMap>,
+    llm_client: Option<Arc<LlmClient>>,
+    models: Option<super::detect::RunModels>,
+}
+
 pub fn run(cmd: Cmd) -> ExitCode {
-    if let Err(e) = ros_args_ok(&cmd.ros_args) {
-        return fail2(e);
+    let loaded = match load(&cmd) {
+        Ok(l) => l,
+        Err(code) => return code,
+    };
+    let (mut run, outputs, stop, parses_order) = match connect(&cmd, loaded) {
+        Ok(x) => x,
+        Err(code) => return code,
+    };
+    run.write_summary(&run.summary(false, false, "in progress"));
+    if !cmd.quiet {
+        eprintln!(
+            "canopy ros1 run: {} ({} Hz{}, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
+            run.tree_path.display(),
+            cmd.rate,
+            if run.tick_on_input { " and on input" } else { "" },
+            if run.sim_time { "sim" } else { "ROS" },
+            run.overrides,
+            run.out.display()
+        );
     }
+    let (success, finished, reason) = main_loop(&mut run, &outputs, &stop, &cmd, parses_order);
+    let now = run.env.robot.ros_now();
+    let _ = run.tree.halt_all(&mut run.env, now);
+    run.env.robot_mut(&run.owner).stop_now();
+    let s = run.summary(success, finished, &reason);
+    run.finish(&s);
+    if !cmd.quiet {
+        eprintln!(
+            "canopy ros1 run: {}: {reason} ({} ticks, {:.1} s ROS time in {:.1} s wall); files in {}",
+            if success { "SUCCEEDED" } else if finished { "FAILED" } else { "stopped" },
+            s.ticks,
+            s.ros_time_s,
+            s.wall_time_s,
+            run.out.display()
+        );
+    }
+    // Let the last zero Twist and latched outputs reach subscribers.
+    std::thread::sleep(Duration::from_millis(100));
+    if success || !finished {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Everything checked before the node connects: arguments, the model, the
+/// tree with `--set`, the map and the LLM configuration (exit 2 on any).
+fn load(cmd: &Cmd) -> Result<Loaded, ExitCode> {
+    ros_args_ok(&cmd.ros_args).map_err(fail2)?;
     if !(cmd.rate.is_finite() && cmd.rate > 0.0 && cmd.rate <= 1000.0) {
-        return fail2(format!("--rate must be in (0, 1000] Hz, got {}", cmd.rate));
+        return Err(fail2(format!(
+            "--rate must be in (0, 1000] Hz, got {}",
+            cmd.rate
+        )));
     }
     if !(cmd.max_time.is_finite() && cmd.max_time > 0.0) {
-        return fail2(format!("--max-time must be positive, got {}", cmd.max_time));
+        return Err(fail2(format!(
+            "--max-time must be positive, got {}",
+            cmd.max_time
+        )));
     }
     // The model is checked before anything connects.
-    let models = match cmd.pixels.load() {
-        Ok(m) => m,
-        Err(e) => return fail2(e),
-    };
+    let models = cmd.pixels.load().map_err(fail2)?;
     let tree_path = cmd
         .tree_args
         .tree
         .clone()
         .unwrap_or_else(|| shipped(DEFAULT_TREE));
     let reg = registry();
-    let mut set = match canopy_runtime::loader::load_file(&tree_path, &reg) {
-        Ok(s) => s,
-        Err(d) => return fail2(canopy_diag::render_all(&d)),
-    };
+    let mut set = canopy_runtime::loader::load_file(&tree_path, &reg)
+        .map_err(|d| fail2(canopy_diag::render_all(&d)))?;
     let n_set = {
         use canopy_runtime::loader::overrides;
-        match overrides::parse_all(&cmd.tree_args.set, "--set")
+        overrides::parse_all(&cmd.tree_args.set, "--set")
             .and_then(|o| overrides::apply_counted(&mut set, &o, &reg))
-        {
-            Ok(n) => n,
-            Err(d) => return fail2(canopy_diag::render_all(&d)),
-        }
+            .map_err(|d| fail2(canopy_diag::render_all(&d)))?
     };
     if let Some(o) = &cmd.order {
-        if let Err(e) = canopy_nodes::order::parse_order_text(o) {
-            return fail2(format!("--order: {e}"));
-        }
+        canopy_nodes::order::parse_order_text(o).map_err(|e| fail2(format!("--order: {e}")))?;
     }
     let map = match &cmd.tree_args.map {
         None => None,
-        Some(p) => match SemanticMap::load(p) {
-            Ok(m) => Some(m),
-            Err(e) => return fail2(format!("semantic map {}: {e}", p.display())),
-        },
+        Some(p) => Some(
+            SemanticMap::load(p)
+                .map_err(|e| fail2(format!("semantic map {}: {e}", p.display())))?,
+        ),
     };
-    // Only the llm policy needs a client (rule and any offline policy do not).
-    let llm_client = if cmd.tree_args.policy != PolicyChoice::Llm {
-        None
-    } else {
-        let settings = LlmSettings {
-            url: cmd.tree_args.llm_url.clone(),
-            model: cmd.tree_args.llm_model.clone(),
-            ..LlmSettings::default()
-        };
-        match LlmConfig::from_env_and(&settings) {
-            Err(e) => return fail2(format!("LLM configuration: {e}")),
-            Ok(None) => None,
-            Ok(Some(c)) => match LlmClient::new(c) {
-                Ok(c) => Some(Arc::new(c)),
-                Err(e) => return fail2(format!("LLM configuration: {e}")),
-            },
-        }
-    };
+    Ok(Loaded {
+        reg,
+        set,
+        n_set,
+        tree_path,
+        map,
+        llm_client: llm_client(cmd)?,
+        models,
+    })
+}
 
-    if let Err(e) = node::init("canopy") {
-        return fail2(e);
+/// The LLM client of `--policy llm` (none for the other policies).
+fn llm_client(cmd: &Cmd) -> Result<Option<Arc<LlmClient>>, ExitCode> {
+    if cmd.tree_args.policy != PolicyChoice::Llm {
+        return Ok(None);
     }
-    let stop = match node::stop_flag() {
-        Ok(f) => f,
-        Err(e) => return fail2(e),
+    let settings = LlmSettings {
+        url: cmd.tree_args.llm_url.clone(),
+        model: cmd.tree_args.llm_model.clone(),
+        ..LlmSettings::default()
     };
-    // Parameters: the bridge's own, then the tree's. Bad ones stop here,
-    // before anything is advertised or moves.
-    let params = match node::private_params() {
-        Ok(p) => p,
-        Err(e) => return fail2(e),
-    };
-    let (bcfg, overrides) = match split_params(&params) {
-        Ok(x) => x,
-        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
-    };
-    let n_over = match apply_tree_overrides(&mut set, &reg, &overrides) {
-        Ok(n) => n + n_set,
-        Err(errs) => return fail2(canopy_diag::render_all(&errs)),
-    };
-    let mut tree = match Tree::build(&set, &reg) {
-        Ok(t) => t,
-        Err(e) => return fail2(format!("cannot build the tree: {e}")),
-    };
+    match LlmConfig::from_env_and(&settings) {
+        Err(e) => Err(fail2(format!("LLM configuration: {e}"))),
+        Ok(None) => Ok(None),
+        Ok(Some(c)) => LlmClient::new(c)
+            .map(|c| Some(Arc::new(c)))
+            .map_err(|e| fail2(format!("LLM configuration: {e}"))),
+    }
+}
+
+/// Connects: the node, its parameters (bad ones stop here, before anything
+/// is advertised or moves), the tree, the robot, the outputs and the run
+/// directory. (run, outputs, stop flag, whether the tree parses the order)
+fn connect(
+    cmd: &Cmd,
+    loaded: Loaded,
+) -> Result<(Run, Outputs, Arc<std::sync::atomic::AtomicBool>, bool), ExitCode> {
+    let Loaded {
+        reg,
+        mut set,
+        n_set,
+        tree_path,
+        map,
+        llm_client,
+        models,
+    } = loaded;
+    node::init("canopy").map_err(fail2)?;
+    let stop = node::stop_flag().map_err(fail2)?;
+    let params = node::private_params().map_err(fail2)?;
+    let (bcfg, overrides) = split_params(&params)
+        .map_err(|errs| fail2(canopy_bridge_ros1::BridgeError::Params(errs)))?;
+    let n_over = apply_tree_overrides(&mut set, &reg, &overrides)
+        .map_err(|errs| fail2(canopy_diag::render_all(&errs)))?
+        + n_set;
+    let mut tree =
+        Tree::build(&set, &reg).map_err(|e| fail2(format!("cannot build the tree: {e}")))?;
     let parses_order = tree
         .nodes()
         .iter()
         .any(|n| n.leaf_type.as_deref() == Some("parse_order"));
     let sim_time = node::use_sim_time();
-    if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
-        return fail2(e);
-    }
+    node::wait_for_clock(&stop, Duration::from_secs(30)).map_err(fail2)?;
     let tick_on_input = bcfg.tick_on_input.unwrap_or(!sim_time);
-    let (robot, pixels) = match super::detect::connect_robot(bcfg, models) {
-        Ok(r) => r,
-        Err(e) => return fail2(e),
-    };
-    let outputs = match Outputs::advertise() {
-        Ok(o) => o,
-        Err(e) => return fail2(e),
-    };
+    let (robot, pixels) = super::detect::connect_robot(bcfg, models).map_err(fail2)?;
+    let outputs = Outputs::advertise().map_err(fail2)?;
     let out = cmd.out.clone().unwrap_or_else(default_out);
     let unix = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64());
-    let (mut env, owner) = match Env::with_out_dir(robot, &out, unix) {
-        Ok(e) => e,
-        Err(e) => return fail2(e),
-    };
+    let (mut env, owner) = Env::with_out_dir(robot, &out, unix).map_err(fail2)?;
     env.order_text = cmd.order.clone();
     env.llm_client = llm_client;
     if let Some(m) = map {
@@ -500,22 +555,20 @@ pub fn run(cmd: Cmd) -> ExitCode {
         rate_hz: cmd.rate,
     };
     if !cmd.no_trace {
-        if let Err(e) = attach_trace(&mut tree, &out.join("trace.jsonl"), &trace_meta) {
-            return fail2(e);
-        }
+        attach_trace(&mut tree, &out.join("trace.jsonl"), &trace_meta).map_err(fail2)?;
     }
-    let mut run = Run {
+    let run = Run {
         tree,
         env,
         owner,
-        out: out.clone(),
+        out,
         rate: cmd.rate,
         sim_time,
         overrides: n_over,
         stale_ticks: 0,
         input_ticks: 0,
         tick_on_input,
-        tree_path: tree_path.clone(),
+        tree_path,
         policy: cmd.tree_args.policy,
         t_gate: None,
         wall_gate: None,
@@ -524,41 +577,45 @@ pub fn run(cmd: Cmd) -> ExitCode {
         segments: 0,
         pixels,
     };
-    run.write_summary(&run.summary(false, false, "in progress"));
-    if !cmd.quiet {
-        eprintln!(
-            "canopy ros1 run: {} ({} Hz{}, {} time, {} tree override(s)) -> {}; waiting for /activate_main_controller 1",
-            tree_path.display(),
-            cmd.rate,
-            if tick_on_input { " and on input" } else { "" },
-            if sim_time { "sim" } else { "ROS" },
-            n_over,
-            out.display()
-        );
+    Ok((run, outputs, stop, parses_order))
+}
+
+/// The least time between two ticks on input.
+pub(super) const MIN_GAP: Duration = Duration::from_millis(1);
+
+/// Sleeps until the next periodic tick is due (`to_due` s of ROS time
+/// away), an input at `gap` (an input that arrived before the least gap
+/// between ticks), or any event.
+///
+/// On sim time the clock's next step wakes it. On real time ROS time is
+/// wall time: it sleeps to the absolute deadline, and the last moments are
+/// yielded rather than slept ([`canopy_bridge_ros1::lockstep::Wake::wait_until`]),
+/// so a periodic tick starts on time and its lateness never delays the next.
+pub(super) fn wait_for_tick(
+    robot: &RosRobot,
+    ev: canopy_bridge_ros1::lockstep::Events,
+    to_due: f64,
+    sim_time: bool,
+    gap: Option<Instant>,
+) {
+    if sim_time {
+        let t = gap.map_or(Duration::from_millis(10), |g| {
+            g.saturating_duration_since(Instant::now())
+        });
+        robot.wait(ev, t);
+        return;
     }
-    let (success, finished, reason) = main_loop(&mut run, &outputs, &stop, &cmd, parses_order);
-    let now = run.env.robot.ros_now();
-    let _ = run.tree.halt_all(&mut run.env, now);
-    run.env.robot_mut(&run.owner).stop_now();
-    let s = run.summary(success, finished, &reason);
-    run.finish(&s);
-    if !cmd.quiet {
-        eprintln!(
-            "canopy ros1 run: {}: {reason} ({} ticks, {:.1} s ROS time in {:.1} s wall); files in {}",
-            if success { "SUCCEEDED" } else if finished { "FAILED" } else { "stopped" },
-            s.ticks,
-            s.ros_time_s,
-            s.wall_time_s,
-            out.display()
-        );
+    let to_due = Duration::from_secs_f64(to_due.max(0.0));
+    if to_due > Duration::from_millis(100) && gap.is_none() {
+        // Far off: sleep in steps (ROS time may be set back or forth).
+        robot.wait(ev, Duration::from_millis(100));
+        return;
     }
-    // Let the last zero Twist and latched outputs reach subscribers.
-    std::thread::sleep(Duration::from_millis(100));
-    if success || !finished {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
+    let mut deadline = Instant::now() + to_due.min(Duration::from_millis(100));
+    if let Some(g) = gap {
+        deadline = deadline.min(g);
     }
+    robot.wait_until(ev, deadline);
 }
 
 /// The loop's state between iterations.
@@ -590,7 +647,6 @@ fn main_loop(
     parses_order: bool,
 ) -> (bool, bool, String) {
     use canopy_bridge_ros1::lockstep::EPS;
-    const MIN_GAP: Duration = Duration::from_millis(1);
     let period = 1.0 / cmd.rate;
     let on_input = run.tick_on_input;
     let mut st = LoopState {
@@ -619,22 +675,13 @@ fn main_loop(
         let input = on_input && ev.inputs != inputs_seen;
         let input_due = input && last_tick.elapsed() >= MIN_GAP;
         if !(due || input_due) {
-            // Until the next tick is due, an input (past the gap) or any
-            // other event; on sim time, the clock's next step wakes it.
-            let until_due = Duration::from_secs_f64((next - now).clamp(0.0, 0.01));
-            let t = if input {
-                until_due.min(MIN_GAP.saturating_sub(last_tick.elapsed()))
-            } else if run.sim_time {
-                Duration::from_millis(10)
-            } else {
-                until_due
-            };
             if run.sim_time && announced.is_some_and(|at| at.elapsed() > Duration::from_millis(100))
             {
                 run.env.robot.tick_done(next);
                 announced = Some(Instant::now());
             }
-            run.env.robot.wait(ev, t);
+            let gap = input.then(|| last_tick + MIN_GAP);
+            wait_for_tick(&run.env.robot, ev, next - now, run.sim_time, gap);
             continue;
         }
         // A lockstep simulator announces itself while it holds the clock:

@@ -24,7 +24,7 @@
 
 use super::fail2;
 use canopy_bridge_ros1::contract::{self, topics};
-use canopy_bridge_ros1::lockstep::{self, Announce, Barrier, Counts, Wake};
+use canopy_bridge_ros1::lockstep::{self, Announce, Barrier, Counts, Hello, Wake};
 use canopy_bridge_ros1::msgs::{apriltag_ros, geometry_msgs, nav_msgs, rosgraph_msgs, std_msgs};
 use canopy_bridge_ros1::node;
 use canopy_bridge_ros1::robot::publisher;
@@ -139,6 +139,26 @@ struct Pubs {
     truth: rosrust::Publisher<std_msgs::String>,
 }
 
+impl Pubs {
+    /// Each sensor topic (contract name) and the nodes it reaches now.
+    fn sensors(&self) -> Vec<(&'static str, Vec<String>)> {
+        fn of<T: rosrust::Message>(o: &Out<T>) -> (&'static str, Vec<String>) {
+            (o.topic, o.p.subscriber_names())
+        }
+        vec![
+            of(&self.odom),
+            of(&self.pose),
+            of(&self.costmap),
+            of(&self.tags),
+            of(&self.xy),
+            of(&self.det2d),
+            of(&self.depth),
+            of(&self.detected),
+            of(&self.grasp_ok),
+        ]
+    }
+}
+
 fn pubs(sent: &Counts) -> Result<Pubs, canopy_bridge_ros1::BridgeError> {
     Ok(Pubs {
         clock: publisher(topics::CLOCK, false)?,
@@ -157,7 +177,7 @@ fn pubs(sent: &Counts) -> Result<Pubs, canopy_bridge_ros1::BridgeError> {
 }
 
 /// What the world may do next in lockstep.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 enum Turn {
     /// A step: the controller has ticked.
     Step,
@@ -166,6 +186,8 @@ enum Turn {
     Hold,
     /// Free-running: the controller went quiet.
     Free,
+    /// A controller asks for the start-up handshake.
+    Hello(Announce, Hello),
 }
 
 /// The simulator's side of the lockstep: the controller's latest
@@ -177,27 +199,32 @@ struct Lockstep {
     received: Counts,
     wake: Arc<Wake>,
     barrier: Barrier,
+    /// The controller the start-up handshake completed with.
+    synced: Option<String>,
+    /// When the latest hello taken up arrived (each is taken up once).
+    hello_at: Option<Instant>,
 }
 
 impl Lockstep {
-    /// The controller's announcement, while it is alive.
-    fn peer(&self) -> Option<Announce> {
+    /// The controller's announcement and when it came, while it is alive.
+    fn peer(&self) -> Option<(Announce, Instant)> {
         self.tick
             .lock()
             .unwrap_or_else(|p| p.into_inner())
             .as_ref()
             .filter(|(_, at)| at.elapsed() < lockstep::PEER_TIMEOUT)
-            .map(|(a, _)| a.clone())
+            .cloned()
     }
 
     /// Waits until the world may step from `t`: the controller's next tick
     /// is later and its commands have arrived. `Free`: the controller went
-    /// quiet, step freely; `Hold`: none has ticked yet (waited 100 ms).
+    /// quiet, step freely; `Hold`: none has ticked yet (waited 100 ms);
+    /// `Hello`: a controller waits for the start-up handshake.
     fn wait_turn(&mut self, t: f64, stop: &std::sync::atomic::AtomicBool) -> Turn {
         let t_in = Instant::now();
         loop {
             let seen = self.wake.events();
-            let Some(a) = self.peer() else {
+            let Some((a, at)) = self.peer() else {
                 if self.seen_peer {
                     return Turn::Free;
                 }
@@ -208,6 +235,12 @@ impl Lockstep {
                 continue;
             };
             self.seen_peer = true;
+            if let Some(h) = a.hello.clone() {
+                if self.synced.is_none() && self.hello_at != Some(at) {
+                    self.hello_at = Some(at);
+                    return Turn::Hello(a, h);
+                }
+            }
             if t + lockstep::EPS < a.t && self.barrier.ready(&a.sent, &self.received.snapshot()) {
                 return Turn::Step;
             }
@@ -216,6 +249,24 @@ impl Lockstep {
             }
             self.wake.wait(seen, Duration::from_millis(10));
         }
+    }
+
+    /// Completes the handshake with the controller of `a` when its outputs
+    /// reach this node and every publisher of an input it subscribes
+    /// reaches it; the controller's messages are counted from its hello.
+    fn try_sync(&mut self, a: &Announce, h: &Hello, p: &Pubs) -> bool {
+        if !h.outputs_connected || a.node.is_empty() {
+            return false;
+        }
+        if !p.sensors().iter().all(|(topic, names)| {
+            !h.inputs.iter().any(|i| i == topic) || names.iter().any(|n| *n == a.node)
+        }) {
+            return false;
+        }
+        self.barrier = Barrier::default();
+        self.barrier.ready(&a.sent, &self.received.snapshot());
+        self.synced = Some(a.node.clone());
+        true
     }
 }
 
@@ -238,28 +289,18 @@ fn truth_json(sim: &Sim) -> serde_json::Value {
     })
 }
 
-pub fn run(cmd: Cmd) -> ExitCode {
-    if let Err(e) = ros_args_ok(&cmd.ros_args) {
-        return fail2(e);
-    }
+/// The world of `cmd`: its file, seed and faults, sensors as the original's.
+fn load(cmd: &Cmd) -> Result<Sim, ExitCode> {
+    ros_args_ok(&cmd.ros_args).map_err(fail2)?;
     if let Some(x) = cmd.speed.filter(|x| !(x.is_finite() && *x > 0.0)) {
-        return fail2(format!("--speed must be a positive number, got {x}"));
+        return Err(fail2(format!("--speed must be a positive number, got {x}")));
     }
-    let world = match crate::mission::load_world(cmd.world.as_deref()) {
-        Ok(w) => w,
-        Err(e) => return fail2(e),
-    };
+    let world = crate::mission::load_world(cmd.world.as_deref()).map_err(fail2)?;
     let mut settings = Vec::new();
     for f in &cmd.faults {
-        match canopy_sim::parse_fault(f) {
-            Ok(s) => settings.push(s),
-            Err(e) => return fail2(e),
-        }
+        settings.push(canopy_sim::parse_fault(f).map_err(fail2)?);
     }
-    let faults = match crate::mission::faults_for(&world, &settings) {
-        Ok(f) => f,
-        Err(e) => return fail2(e),
-    };
+    let faults = crate::mission::faults_for(&world, &settings).map_err(fail2)?;
     let mut cfg = SimConfig::for_world(&world).with_seed(cmd.seed);
     cfg.faults = faults;
     // The original's local grid: 200x200 cells of 0.1 m, robot at (50, 100).
@@ -267,8 +308,214 @@ pub fn run(cmd: Cmd) -> ExitCode {
     cfg.sensors.costmap.height = 200;
     cfg.sensors.costmap.resolution = 0.1;
     cfg.sensors.costmap.robot_cell = Some([50, 100]);
-    let mut sim = Sim::new(world, cfg);
+    Ok(Sim::new(world, cfg))
+}
 
+/// What the simulator receives: the base command, arm triggers, the
+/// controller's lockstep announcements.
+struct Inputs {
+    cmd_in: Arc<Mutex<Option<Twist>>>,
+    grasp_in: Arc<Mutex<u32>>,
+    bad: canopy_bridge_ros1::robot::Malformed,
+    ls: Lockstep,
+    _subs: Vec<rosrust::Subscriber>,
+}
+
+fn subscribe() -> Result<Inputs, ExitCode> {
+    let cmd_in: Arc<Mutex<Option<Twist>>> = Arc::new(Mutex::new(None));
+    let grasp_in: Arc<Mutex<u32>> = Arc::new(Mutex::new(0));
+    let bad = canopy_bridge_ros1::robot::Malformed::default();
+    let ls = Lockstep {
+        seen_peer: false,
+        tick: Arc::default(),
+        received: Counts::default(),
+        wake: Wake::new(),
+        barrier: Barrier::default(),
+        synced: None,
+        hello_at: None,
+    };
+    ls.received.track(topics::CMD_VEL);
+    ls.received.track(topics::GRASP_TRIGGER);
+    let (c2, b2) = (cmd_in.clone(), bad.clone());
+    let (r2, w2) = (ls.received.clone(), ls.wake.clone());
+    let s1 = rosrust::subscribe(topics::CMD_VEL, 10, move |m: geometry_msgs::Twist| {
+        match contract::twist_of(&m) {
+            Ok(t) => *c2.lock().unwrap_or_else(|p| p.into_inner()) = Some(t),
+            Err(e) => b2.note(topics::CMD_VEL, &e),
+        }
+        r2.add(topics::CMD_VEL);
+        w2.input();
+    });
+    let (g2, b3) = (grasp_in.clone(), bad.clone());
+    let (r3, w3) = (ls.received.clone(), ls.wake.clone());
+    let s2 = rosrust::subscribe(topics::GRASP_TRIGGER, 10, move |m: std_msgs::Int32| {
+        if m.data == 1 {
+            *g2.lock().unwrap_or_else(|p| p.into_inner()) += 1;
+        } else {
+            b3.note(
+                topics::GRASP_TRIGGER,
+                &contract::ContractError::Bad(format!("value {} (expected 1)", m.data)),
+            );
+        }
+        r3.add(topics::GRASP_TRIGGER);
+        w3.input();
+    });
+    let (t4, w4) = (ls.tick.clone(), ls.wake.clone());
+    let s3 = rosrust::subscribe(
+        lockstep::topics::TICK_DONE,
+        10,
+        move |m: std_msgs::String| {
+            if let Some(a) = Announce::parse(&m.data) {
+                *t4.lock().unwrap_or_else(|p| p.into_inner()) = Some((a, Instant::now()));
+                w4.other();
+            }
+        },
+    );
+    let (Ok(s1), Ok(s2), Ok(s3)) = (s1, s2, s3) else {
+        return Err(fail2(
+            "cannot subscribe to /cmd_vel, /activate_object_grasping or /canopy/tick_done",
+        ));
+    };
+    Ok(Inputs {
+        cmd_in,
+        grasp_in,
+        bad,
+        ls,
+        _subs: vec![s1, s2, s3],
+    })
+}
+
+/// The sequence numbers of the frames published last, per sensor.
+#[derive(Default)]
+struct Published {
+    odom: Option<u64>,
+    cost: Option<u64>,
+    tags: Option<u64>,
+    signs: Option<u64>,
+    obj: Option<u64>,
+}
+
+/// Publishes every sensor frame newer than `seen`, stamped with its time.
+fn publish_frames(sim: &Sim, p: &Pubs, seen: &mut Published) {
+    if let Some(o) = sim.odometry() {
+        if seen.odom != Some(o.seq) {
+            seen.odom = Some(o.seq);
+            let st = contract::time_of(o.stamp);
+            let mut m = nav_msgs::Odometry::default();
+            m.header.stamp = st;
+            m.header.frame_id = "odom".into();
+            m.child_frame_id = "base_link".into();
+            m.pose.pose = contract::pose3d(o.data);
+            p.odom.send(m);
+            let mut ps = geometry_msgs::PoseStamped::default();
+            ps.header.stamp = st;
+            ps.header.frame_id = "world".into();
+            ps.pose = contract::pose3d(o.data);
+            p.pose.send(ps);
+        }
+    }
+    if let Some(c) = sim.costmap() {
+        if seen.cost != Some(c.seq) {
+            seen.cost = Some(c.seq);
+            p.costmap.send(contract::grid_of(
+                &c.data,
+                contract::time_of(c.stamp),
+                "camera_link",
+            ));
+        }
+    }
+    if let Some(f) = sim.tags() {
+        if seen.tags != Some(f.seq) {
+            seen.tags = Some(f.seq);
+            p.tags.send(contract::tag_array_of(
+                &f.data,
+                contract::time_of(f.stamp),
+                "camera_color_optical_frame",
+            ));
+        }
+    }
+    if let Some(f) = sim.sign_detections() {
+        if seen.signs != Some(f.seq) {
+            seen.signs = Some(f.seq);
+            let st = contract::time_of(f.stamp);
+            for d in &f.data {
+                p.xy.send(contract::point_of_sign(d, st));
+            }
+            p.det2d
+                .send(contract::string_msg(contract::text_of_2d(&f.data)));
+        }
+    }
+    if let Some(f) = sim.object_detections() {
+        if seen.obj != Some(f.seq) {
+            seen.obj = Some(f.seq);
+            let st = contract::time_of(f.stamp);
+            let mut any = false;
+            for d in f.data.iter().filter(|d| d.class.is_item()) {
+                if let Some(m) = contract::point_of_object(d, st) {
+                    p.depth.send(m);
+                    any = true;
+                }
+            }
+            p.detected.send(contract::int_msg(any as i32));
+        }
+    }
+}
+
+/// Applies what arrived: the latest base command, and a grasp on a
+/// trigger. Whether a grasp is under way.
+fn apply_inputs(sim: &mut Sim, inputs: &Inputs, grasping: bool) -> bool {
+    if let Some(t) = inputs
+        .cmd_in
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .take()
+    {
+        sim.command_velocity(t);
+    }
+    let triggers = std::mem::take(&mut *inputs.grasp_in.lock().unwrap_or_else(|p| p.into_inner()));
+    if triggers == 0 || sim.gripper() == GripperState::Busy {
+        return grasping;
+    }
+    // The trigger carries nothing: grasp the item the gripper is aligned
+    // with, the most central one of the latest frame.
+    let target = sim.object_detections().and_then(|f| {
+        f.data
+            .iter()
+            .filter(|d| d.class.is_item() && d.point.is_some())
+            .min_by(|a, b| {
+                let ax = a.point.map_or(f64::INFINITY, |p| p[0].abs());
+                let bx = b.point.map_or(f64::INFINITY, |p| p[0].abs());
+                ax.total_cmp(&bx)
+            })
+            .map(|d| (d.class, d.point.unwrap_or([0.0; 3])))
+    });
+    match target {
+        Some((class, point)) => sim.start_grasp(class, point).is_ok(),
+        None => grasping,
+    }
+}
+
+fn mode_line(cmd: &Cmd) -> String {
+    format!(
+        "canopy ros1 sim: {} {}",
+        cmd.world
+            .as_ref()
+            .map_or("the built-in mall".to_string(), |p| p.display().to_string()),
+        match (cmd.lockstep, cmd.speed) {
+            (true, Some(x)) => format!("in lockstep with the controller, at most {x}x real time"),
+            (true, None) =>
+                "in lockstep with the controller (no faster than real time while it is quiet)"
+                    .into(),
+            (false, x) => format!("at {}x real time", x.unwrap_or(1.0)),
+        }
+    )
+}
+
+pub fn run(cmd: Cmd) -> ExitCode {
+    let mut sim = match load(&cmd) {
+        Ok(s) => s,
+        Err(code) => return code,
+    };
     if let Err(e) = node::init("canopy_sim") {
         return fail2(e);
     }
@@ -288,128 +535,105 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Ok(p) => p,
         Err(e) => return fail2(e),
     };
-    let cmd_in: Arc<Mutex<Option<Twist>>> = Arc::new(Mutex::new(None));
-    let grasp_in: Arc<Mutex<u32>> = Arc::new(Mutex::new(0));
-    let bad = canopy_bridge_ros1::robot::Malformed::default();
-    let mut ls = Lockstep {
-        seen_peer: false,
-        tick: Arc::default(),
-        received: Counts::default(),
-        wake: Wake::new(),
-        barrier: Barrier::default(),
+    let mut inputs = match subscribe() {
+        Ok(i) => i,
+        Err(code) => return code,
     };
-    ls.received.track(topics::CMD_VEL);
-    ls.received.track(topics::GRASP_TRIGGER);
-    let (c2, b2) = (cmd_in.clone(), bad.clone());
-    let (r2, w2) = (ls.received.clone(), ls.wake.clone());
-    let _s1 = rosrust::subscribe(topics::CMD_VEL, 10, move |m: geometry_msgs::Twist| {
-        match contract::twist_of(&m) {
-            Ok(t) => *c2.lock().unwrap_or_else(|p| p.into_inner()) = Some(t),
-            Err(e) => b2.note(topics::CMD_VEL, &e),
+    eprintln!("{}", mode_line(&cmd));
+    simulate(&cmd, &mut sim, &p, &sent, &mut inputs, &stop);
+    let truth = truth_json(&sim);
+    let _ = p.truth.send(contract::string_msg(truth.to_string()));
+    if let Some(dir) = &cmd.out {
+        let mut j = truth.clone();
+        j["malformed"] = serde_json::json!(inputs.bad.counts());
+        if let Err(e) = std::fs::create_dir_all(dir)
+            .map_err(|e| e.to_string())
+            .and_then(|_| {
+                canopy_nodes::files::write_json_atomic(&dir.join("ground_truth.json"), &j)
+                    .map_err(|e| e.to_string())
+            })
+        {
+            eprintln!("error: cannot write ground_truth.json: {e}");
+            return ExitCode::from(1);
         }
-        r2.add(topics::CMD_VEL);
-        w2.input();
-    });
-    let (g2, b3) = (grasp_in.clone(), bad.clone());
-    let (r3, w3) = (ls.received.clone(), ls.wake.clone());
-    let _s2 = rosrust::subscribe(topics::GRASP_TRIGGER, 10, move |m: std_msgs::Int32| {
-        if m.data == 1 {
-            *g2.lock().unwrap_or_else(|p| p.into_inner()) += 1;
-        } else {
-            b3.note(
-                topics::GRASP_TRIGGER,
-                &contract::ContractError::Bad(format!("value {} (expected 1)", m.data)),
-            );
-        }
-        r3.add(topics::GRASP_TRIGGER);
-        w3.input();
-    });
-    let (t4, w4) = (ls.tick.clone(), ls.wake.clone());
-    let _s3 = rosrust::subscribe(
-        lockstep::topics::TICK_DONE,
-        10,
-        move |m: std_msgs::String| {
-            if let Some(a) = Announce::parse(&m.data) {
-                *t4.lock().unwrap_or_else(|p| p.into_inner()) = Some((a, Instant::now()));
-                w4.other();
-            }
-        },
-    );
-    if _s1.is_err() || _s2.is_err() || _s3.is_err() {
-        return fail2(
-            "cannot subscribe to /cmd_vel, /activate_object_grasping or /canopy/tick_done",
-        );
     }
+    // Give subscribers a moment to take the last latched message.
+    std::thread::sleep(Duration::from_millis(100));
+    ExitCode::SUCCESS
+}
 
+/// Steps the world until a signal or `--max-time`: obeys the inputs,
+/// publishes the frames and `/clock`, paces or keeps lockstep.
+fn simulate(
+    cmd: &Cmd,
+    sim: &mut Sim,
+    p: &Pubs,
+    sent: &Counts,
+    inputs: &mut Inputs,
+    stop: &std::sync::atomic::AtomicBool,
+) {
+    let me = rosrust::name();
+    let announce = |t: f64, extra: Announce| {
+        let a = Announce {
+            t,
+            sent: sent.snapshot(),
+            node: me.clone(),
+            ..extra
+        };
+        let _ = p.step.send(contract::string_msg(a.to_json()));
+    };
     // Pacing: `speed` x wall time, measured from the last change of mode
     // (a lockstep run that falls back must not race to catch up).
     let mut pace_from = (Instant::now(), 0.0f64);
     let mut was_locked = false;
-    let (mut s_odom, mut s_cost, mut s_tags, mut s_signs, mut s_obj) =
-        (None, None, None, None, None);
+    let mut seen = Published::default();
     let mut last_truth = -1.0;
     let mut grasping = false;
-    eprintln!(
-        "canopy ros1 sim: {} {}",
-        cmd.world
-            .as_ref()
-            .map_or("the built-in mall".to_string(), |p| p.display().to_string()),
-        match (cmd.lockstep, cmd.speed) {
-            (true, Some(x)) => format!("in lockstep with the controller, at most {x}x real time"),
-            (true, None) =>
-                "in lockstep with the controller (no faster than real time while it is quiet)"
-                    .into(),
-            (false, x) => format!("at {}x real time", x.unwrap_or(1.0)),
-        }
-    );
-    while !node::should_stop(&stop) && sim.time() < cmd.max_time {
+    while !node::should_stop(stop) && sim.time() < cmd.max_time {
         let turn = if cmd.lockstep && sim.time() > 0.0 {
-            ls.wait_turn(sim.time(), &stop)
+            inputs.ls.wait_turn(sim.time(), stop)
         } else {
             Turn::Free
         };
-        if turn == Turn::Hold {
-            // /clock is not latched: say the held time again for a
-            // controller that starts now.
-            let _ = p.clock.send(rosgraph_msgs::Clock {
-                clock: contract::time_of(sim.time()),
-            });
-            // And that it is in lockstep, so the controller's first tick
-            // waits for the frames of this instant too.
-            let a = Announce {
-                t: sim.time(),
-                sent: sent.snapshot(),
-            };
-            let _ = p.step.send(contract::string_msg(a.to_json()));
-            continue;
+        match turn {
+            Turn::Hold => {
+                // /clock is not latched: say the held time again for a
+                // controller that starts now, and that this node is in
+                // lockstep (its first tick waits for the handshake).
+                let _ = p.clock.send(rosgraph_msgs::Clock {
+                    clock: contract::time_of(sim.time()),
+                });
+                announce(sim.time(), Announce::default());
+                continue;
+            }
+            Turn::Hello(a, h) => {
+                if inputs.ls.try_sync(&a, &h, p) {
+                    // The frames of this instant, to a controller that
+                    // receives every one of them; then say so.
+                    let since = sent.snapshot();
+                    publish_frames(sim, p, &mut seen);
+                    announce(
+                        sim.time(),
+                        Announce {
+                            synced: a.node.clone(),
+                            since: Some(since),
+                            ..Announce::default()
+                        },
+                    );
+                }
+                continue;
+            }
+            Turn::Step | Turn::Free => {}
         }
         let locked = turn == Turn::Step;
         if locked != was_locked {
             was_locked = locked;
             pace_from = (Instant::now(), sim.time());
         }
-        if let Some(t) = cmd_in.lock().unwrap_or_else(|p| p.into_inner()).take() {
-            sim.command_velocity(t);
-        }
-        let triggers = std::mem::take(&mut *grasp_in.lock().unwrap_or_else(|p| p.into_inner()));
-        if triggers > 0 && sim.gripper() != GripperState::Busy {
-            // The trigger carries nothing: grasp the item the gripper is
-            // aligned with, the most central one of the latest frame.
-            let target = sim.object_detections().and_then(|f| {
-                f.data
-                    .iter()
-                    .filter(|d| d.class.is_item() && d.point.is_some())
-                    .min_by(|a, b| {
-                        let ax = a.point.map_or(f64::INFINITY, |p| p[0].abs());
-                        let bx = b.point.map_or(f64::INFINITY, |p| p[0].abs());
-                        ax.total_cmp(&bx)
-                    })
-                    .map(|d| (d.class, d.point.unwrap_or([0.0; 3])))
-            });
-            if let Some((class, point)) = target {
-                grasping = sim.start_grasp(class, point).is_ok();
-            }
-        }
+        grasping = apply_inputs(sim, inputs, grasping);
+        // In lockstep the first step's frames wait for the handshake: a
+        // controller connecting now would get some of them, or none.
+        let first_held = cmd.lockstep && sim.time() == 0.0;
         sim.step();
         let t = sim.time();
         if grasping && sim.gripper() != GripperState::Busy {
@@ -419,67 +643,8 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
             sim.reset_gripper();
         }
-        if let Some(o) = sim.odometry() {
-            if s_odom != Some(o.seq) {
-                s_odom = Some(o.seq);
-                let st = contract::time_of(o.stamp);
-                let mut m = nav_msgs::Odometry::default();
-                m.header.stamp = st;
-                m.header.frame_id = "odom".into();
-                m.child_frame_id = "base_link".into();
-                m.pose.pose = contract::pose3d(o.data);
-                p.odom.send(m);
-                let mut ps = geometry_msgs::PoseStamped::default();
-                ps.header.stamp = st;
-                ps.header.frame_id = "world".into();
-                ps.pose = contract::pose3d(o.data);
-                p.pose.send(ps);
-            }
-        }
-        if let Some(c) = sim.costmap() {
-            if s_cost != Some(c.seq) {
-                s_cost = Some(c.seq);
-                p.costmap.send(contract::grid_of(
-                    &c.data,
-                    contract::time_of(c.stamp),
-                    "camera_link",
-                ));
-            }
-        }
-        if let Some(f) = sim.tags() {
-            if s_tags != Some(f.seq) {
-                s_tags = Some(f.seq);
-                p.tags.send(contract::tag_array_of(
-                    &f.data,
-                    contract::time_of(f.stamp),
-                    "camera_color_optical_frame",
-                ));
-            }
-        }
-        if let Some(f) = sim.sign_detections() {
-            if s_signs != Some(f.seq) {
-                s_signs = Some(f.seq);
-                let st = contract::time_of(f.stamp);
-                for d in &f.data {
-                    p.xy.send(contract::point_of_sign(d, st));
-                }
-                p.det2d
-                    .send(contract::string_msg(contract::text_of_2d(&f.data)));
-            }
-        }
-        if let Some(f) = sim.object_detections() {
-            if s_obj != Some(f.seq) {
-                s_obj = Some(f.seq);
-                let st = contract::time_of(f.stamp);
-                let mut any = false;
-                for d in f.data.iter().filter(|d| d.class.is_item()) {
-                    if let Some(m) = contract::point_of_object(d, st) {
-                        p.depth.send(m);
-                        any = true;
-                    }
-                }
-                p.detected.send(contract::int_msg(any as i32));
-            }
+        if !first_held {
+            publish_frames(sim, p, &mut seen);
         }
         // The clock after the step's sensor frames, so a node that wakes
         // on it has (almost always) got them; in lockstep, then the counts
@@ -487,18 +652,19 @@ pub fn run(cmd: Cmd) -> ExitCode {
         let _ = p.clock.send(rosgraph_msgs::Clock {
             clock: contract::time_of(t),
         });
-        if locked && ls.peer().is_some_and(|a| t + lockstep::EPS >= a.t) {
-            let a = Announce {
-                t,
-                sent: sent.snapshot(),
-            };
-            let _ = p.step.send(contract::string_msg(a.to_json()));
+        if locked
+            && inputs
+                .ls
+                .peer()
+                .is_some_and(|(a, _)| t + lockstep::EPS >= a.t)
+        {
+            announce(t, Announce::default());
         }
         if t - last_truth >= 0.5 {
             last_truth = t;
             let _ = p
                 .truth
-                .send(contract::string_msg(truth_json(&sim).to_string()));
+                .send(contract::string_msg(truth_json(sim).to_string()));
         }
         // Pace simulated time to `speed` x wall time (in lockstep only when
         // --speed is given: the controller sets the pace).
@@ -514,23 +680,4 @@ pub fn run(cmd: Cmd) -> ExitCode {
             }
         }
     }
-    let truth = truth_json(&sim);
-    let _ = p.truth.send(contract::string_msg(truth.to_string()));
-    if let Some(dir) = &cmd.out {
-        let mut j = truth.clone();
-        j["malformed"] = serde_json::json!(bad.counts());
-        if let Err(e) = std::fs::create_dir_all(dir)
-            .map_err(|e| e.to_string())
-            .and_then(|_| {
-                canopy_nodes::files::write_json_atomic(&dir.join("ground_truth.json"), &j)
-                    .map_err(|e| e.to_string())
-            })
-        {
-            eprintln!("error: cannot write ground_truth.json: {e}");
-            return ExitCode::from(1);
-        }
-    }
-    // Give subscribers a moment to take the last latched message.
-    std::thread::sleep(Duration::from_millis(100));
-    ExitCode::SUCCESS
 }

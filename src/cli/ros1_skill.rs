@@ -13,13 +13,14 @@
 //! success topic is a String.
 
 use super::fail2;
-use super::run::registry;
+use super::run::{registry, MIN_GAP};
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
+use canopy_bridge_ros1::lockstep::{Wake, EPS};
 use canopy_bridge_ros1::msgs::std_msgs;
 use canopy_bridge_ros1::robot::publisher;
 use canopy_bridge_ros1::{contract, node, BridgeConfig, RosRobot};
 use canopy_nodes::domain::{Direction, NextAction, StoreType, Target};
-use canopy_nodes::env::Env;
+use canopy_nodes::env::{Env, Owner};
 use canopy_nodes::types::WallState;
 use canopy_runtime::exec::{TickOutcome, Tree};
 use canopy_runtime::Status;
@@ -57,6 +58,9 @@ Examples:
   canopy ros1 skill wall-avoider
   canopy ros1 skill entering-store _enter_store/side_speed:=0.2
   canopy ros1 skill object-grasping --order '2 hamburgers'
+
+It acts on a gate (and, on real time, on every input: _tick_on_input:=false
+for periodic ticks only) as it arrives, and ticks at --rate between.
 
 Exit codes: 0 stopped by a signal, 2 bad input or no ROS master.")]
 pub struct Cmd {
@@ -138,17 +142,21 @@ fn wall_label(s: WallState) -> &'static str {
 /// Messages of one topic, as text, in arrival order.
 type Queue = Arc<Mutex<VecDeque<String>>>;
 
+/// Subscribes `topic` into a queue; every message wakes the loop as an
+/// input.
 fn queue<T: rosrust::Message, F>(
     topic: &'static str,
+    wake: &Arc<Wake>,
     f: F,
 ) -> Result<(Queue, rosrust::Subscriber), String>
 where
     F: Fn(T) -> String + Send + 'static,
 {
     let q: Arc<Mutex<VecDeque<String>>> = Arc::default();
-    let q2 = q.clone();
+    let (q2, w) = (q.clone(), wake.clone());
     let sub = rosrust::subscribe(topic, 10, move |m: T| {
         q2.lock().unwrap_or_else(|p| p.into_inner()).push_back(f(m));
+        w.input();
     })
     .map_err(|e| format!("subscribe {topic}: {e}"))?;
     Ok((q, sub))
@@ -171,14 +179,140 @@ fn label_target(s: &str) -> Option<Target> {
         .map(|t| Target::Store(*t))
 }
 
+/// The skill's side of the original protocol: the gate and label queues
+/// it reads, the topics it answers on.
+struct Io {
+    gate_q: Queue,
+    label_q: Option<Queue>,
+    out_int: Option<rosrust::Publisher<std_msgs::Int32>>,
+    out_str: Option<rosrust::Publisher<std_msgs::String>>,
+    side_pub: Option<rosrust::Publisher<std_msgs::String>>,
+    wa_pub: Option<rosrust::Publisher<std_msgs::String>>,
+    entries_pub: Option<rosrust::Publisher<std_msgs::String>>,
+    _subs: Vec<rosrust::Subscriber>,
+}
+
+fn io(skill: Skill, pr: &Proto, wake: &Arc<Wake>) -> Result<Io, String> {
+    let (gate_q, gs) = if pr.string_gate {
+        queue(pr.gate, wake, |m: std_msgs::String| m.data)?
+    } else {
+        queue(pr.gate, wake, |m: std_msgs::Int32| m.data.to_string())?
+    };
+    let mut subs = vec![gs];
+    let label_q = if skill == Skill::EnteringStore {
+        let (q, s) = queue(
+            "/entering_store_target_label",
+            wake,
+            |m: std_msgs::String| m.data,
+        )?;
+        subs.push(s);
+        Some(q)
+    } else {
+        None
+    };
+    // Outputs of the protocol (latched as the original's, except the
+    // approacher's mark and the state stream).
+    let latched = !matches!(skill, Skill::ApriltagApproacher);
+    let out_int = if pr.success.is_empty() || pr.string_success {
+        None
+    } else {
+        publisher::<std_msgs::Int32>(pr.success, latched).ok()
+    };
+    let out_str = if pr.string_success && !pr.success.is_empty() {
+        publisher::<std_msgs::String>(pr.success, skill != Skill::SemanticMapping).ok()
+    } else {
+        None
+    };
+    let side_pub = (skill == Skill::EnteringStore)
+        .then(|| publisher::<std_msgs::String>("/previous_turn_direction", true).ok())
+        .flatten();
+    let wa_pub = (skill == Skill::WallAvoider)
+        .then(|| publisher::<std_msgs::String>("/wall_avoider_state", false).ok())
+        .flatten();
+    let entries_pub = (skill == Skill::SemanticMapping)
+        .then(|| publisher::<std_msgs::String>("/semantic_mapping_entries", true).ok())
+        .flatten();
+    Ok(Io {
+        gate_q,
+        label_q,
+        out_int,
+        out_str,
+        side_pub,
+        wa_pub,
+        entries_pub,
+        _subs: subs,
+    })
+}
+
+/// A skill node between ticks.
+struct Node {
+    cmd: Cmd,
+    pr: Proto,
+    tree: Tree<Env<RosRobot>>,
+    env: Env<RosRobot>,
+    owner: Owner,
+    io: Io,
+    running: bool,
+    target: Option<Target>,
+    last_state: f64,
+}
+
 pub fn run(cmd: Cmd) -> ExitCode {
+    let (mut n, stop, on_input) = match start(cmd) {
+        Ok(x) => x,
+        Err(code) => return code,
+    };
+    eprintln!(
+        "canopy ros1 skill {}: waiting on {}{}",
+        n.pr.node,
+        n.pr.gate,
+        if on_input { " (ticks on input)" } else { "" }
+    );
+    // Periodic passes at --rate on ROS time; with tick on input (default on
+    // real time) a message is acted on as it arrives, as under `ros1 run`.
+    let period = 1.0 / n.cmd.rate;
+    let sim_time = node::use_sim_time();
+    let mut next = n.env.robot.ros_now();
+    let mut inputs_seen = n.env.robot.events().inputs;
+    let mut last_pass = std::time::Instant::now();
+    while !node::should_stop(&stop) {
+        let ev = n.env.robot.events();
+        let now = n.env.robot.ros_now();
+        let due = now + EPS >= next;
+        let input = on_input && ev.inputs != inputs_seen;
+        if !(due || input && last_pass.elapsed() >= MIN_GAP) {
+            let gap = input.then(|| last_pass + MIN_GAP);
+            super::run::wait_for_tick(&n.env.robot, ev, next - now, sim_time, gap);
+            continue;
+        }
+        inputs_seen = ev.inputs;
+        last_pass = std::time::Instant::now();
+        if due {
+            next = (next + period).max(now);
+        }
+        n.pass(now);
+    }
+    let now = n.env.robot.ros_now();
+    let _ = n.tree.halt_all(&mut n.env, now);
+    n.env.robot_mut(&n.owner).stop_now();
+    std::thread::sleep(Duration::from_millis(100));
+    ExitCode::SUCCESS
+}
+
+/// Checks the command, builds the one-leaf tree with the private
+/// parameters, connects (exit 2 on anything bad). (node, stop flag,
+/// whether it ticks on input)
+fn start(cmd: Cmd) -> Result<(Node, Arc<std::sync::atomic::AtomicBool>, bool), ExitCode> {
     if let Some(a) = cmd.ros_args.iter().find(|a| !a.contains(":=")) {
-        return fail2(format!(
+        return Err(fail2(format!(
             "unexpected argument `{a}` (ROS arguments have the form from:=to or _param:=value)"
-        ));
+        )));
     }
     if !(cmd.rate.is_finite() && cmd.rate > 0.0 && cmd.rate <= 1000.0) {
-        return fail2(format!("--rate must be in (0, 1000] Hz, got {}", cmd.rate));
+        return Err(fail2(format!(
+            "--rate must be in (0, 1000] Hz, got {}",
+            cmd.rate
+        )));
     }
     let order = match cmd
         .order
@@ -187,7 +321,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     {
         None => None,
         Some(Ok(p)) => Some(p.order),
-        Some(Err(e)) => return fail2(format!("--order: {e}")),
+        Some(Err(e)) => return Err(fail2(format!("--order: {e}"))),
     };
     let pr = proto(cmd.skill);
     let reg = registry();
@@ -195,171 +329,68 @@ pub fn run(cmd: Cmd) -> ExitCode {
         "main_tree: {0}\ntrees:\n  {0}:\n    {1}\n",
         pr.node, pr.tree
     );
-    let mut set =
-        match canopy_runtime::loader::load_str(std::path::Path::new("<skill>"), &src, &reg) {
-            Ok(s) => s,
-            Err(d) => return fail2(canopy_diag::render_all(&d)),
-        };
-    if let Err(e) = node::init(pr.node) {
-        return fail2(e);
-    }
-    let stop = match node::stop_flag() {
-        Ok(f) => f,
-        Err(e) => return fail2(e),
-    };
-    let params = match node::private_params() {
-        Ok(p) => p,
-        Err(e) => return fail2(e),
-    };
-    let (mut bcfg, overrides): (BridgeConfig, _) = match split_params(&params) {
-        Ok(x) => x,
-        Err(errs) => return fail2(canopy_bridge_ros1::BridgeError::Params(errs)),
-    };
+    let mut set = canopy_runtime::loader::load_str(std::path::Path::new("<skill>"), &src, &reg)
+        .map_err(|d| fail2(canopy_diag::render_all(&d)))?;
+    node::init(pr.node).map_err(fail2)?;
+    let stop = node::stop_flag().map_err(fail2)?;
+    let params = node::private_params().map_err(fail2)?;
+    let (mut bcfg, overrides): (BridgeConfig, _) = split_params(&params)
+        .map_err(|errs| fail2(canopy_bridge_ros1::BridgeError::Params(errs)))?;
     bcfg.start_active = true;
-    if let Err(errs) = apply_tree_overrides(&mut set, &reg, &overrides) {
-        return fail2(canopy_diag::render_all(&errs));
-    }
-    let mut tree = match Tree::build(&set, &reg) {
-        Ok(t) => t,
-        Err(e) => return fail2(format!("cannot build the skill: {e}")),
-    };
-    if let Err(e) = node::wait_for_clock(&stop, Duration::from_secs(30)) {
-        return fail2(e);
-    }
-    let robot = match RosRobot::connect(bcfg) {
-        Ok(r) => r,
-        Err(e) => return fail2(e),
-    };
+    apply_tree_overrides(&mut set, &reg, &overrides)
+        .map_err(|errs| fail2(canopy_diag::render_all(&errs)))?;
+    let tree =
+        Tree::build(&set, &reg).map_err(|e| fail2(format!("cannot build the skill: {e}")))?;
+    node::wait_for_clock(&stop, Duration::from_secs(30)).map_err(fail2)?;
+    let on_input = bcfg.tick_on_input.unwrap_or(!node::use_sim_time());
+    let robot = RosRobot::connect(bcfg).map_err(fail2)?;
+    let io = io(cmd.skill, &pr, &robot.waker()).map_err(fail2)?;
     let (mut env, owner) = Env::with_owner(robot);
     if let Some(o) = order {
         env.order.set(o);
     }
-    // Inputs of the protocol.
-    let gate = if pr.string_gate {
-        queue(pr.gate, |m: std_msgs::String| m.data)
-    } else {
-        queue(pr.gate, |m: std_msgs::Int32| m.data.to_string())
+    let n = Node {
+        cmd,
+        pr,
+        tree,
+        env,
+        owner,
+        io,
+        running: false,
+        target: None,
+        last_state: f64::NEG_INFINITY,
     };
-    let label = if cmd.skill == Skill::EnteringStore {
-        Some(queue(
-            "/entering_store_target_label",
-            |m: std_msgs::String| m.data,
-        ))
-    } else {
-        None
-    };
-    let (gate_q, _gs) = match gate {
-        Ok(x) => x,
-        Err(e) => return fail2(e),
-    };
-    let label_q = match label.transpose() {
-        Ok(x) => x,
-        Err(e) => return fail2(e),
-    };
-    // Outputs of the protocol (latched as the original's, except the
-    // approacher's mark and the state stream).
-    let latched = !matches!(cmd.skill, Skill::ApriltagApproacher);
-    let out_int = if pr.success.is_empty() || pr.string_success {
-        None
-    } else {
-        publisher::<std_msgs::Int32>(pr.success, latched).ok()
-    };
-    let out_str = if pr.string_success && !pr.success.is_empty() {
-        publisher::<std_msgs::String>(pr.success, cmd.skill != Skill::SemanticMapping).ok()
-    } else {
-        None
-    };
-    let side_pub = (cmd.skill == Skill::EnteringStore)
-        .then(|| publisher::<std_msgs::String>("/previous_turn_direction", true).ok())
-        .flatten();
-    let wa_pub = (cmd.skill == Skill::WallAvoider)
-        .then(|| publisher::<std_msgs::String>("/wall_avoider_state", false).ok())
-        .flatten();
-    let entries_pub = (cmd.skill == Skill::SemanticMapping)
-        .then(|| publisher::<std_msgs::String>("/semantic_mapping_entries", true).ok())
-        .flatten();
-    eprintln!("canopy ros1 skill {}: waiting on {}", pr.node, pr.gate);
+    Ok((n, stop, on_input))
+}
 
-    let period = 1.0 / cmd.rate;
-    let mut next = env.robot.ros_now();
-    let mut running = false;
-    let mut target: Option<Target> = None;
-    let mut last_state = f64::NEG_INFINITY;
-    while !node::should_stop(&stop) {
-        let now = env.robot.ros_now();
-        if now < next {
-            std::thread::sleep(Duration::from_secs_f64((next - now).clamp(0.0002, 0.005)));
-            continue;
-        }
-        next = (next + period).max(now);
-        env.robot_mut(&owner).sync(now);
-        while let Some(t) = env.robot.take_order_text() {
+impl Node {
+    /// One pass at ROS time `now`: what arrived, the gate, the state
+    /// stream, and a tick while the skill runs.
+    fn pass(&mut self, now: f64) {
+        self.env.robot_mut(&self.owner).sync(now);
+        while let Some(t) = self.env.robot.take_order_text() {
             if let Ok(p) = canopy_nodes::order::parse_order_text(&t) {
-                env.order.set(p.order);
+                self.env.order.set(p.order);
             }
         }
-        if let Some(q) = &label_q {
-            for l in drain(&q.0) {
+        if let Some(q) = &self.io.label_q {
+            for l in drain(q) {
                 match label_target(&l) {
-                    Some(t) => target = Some(t),
+                    Some(t) => self.target = Some(t),
                     None => eprintln!(
                         "warning: malformed message on /entering_store_target_label: `{l}`"
                     ),
                 }
             }
         }
-        for g in drain(&gate_q) {
-            let g = g.trim().to_lowercase();
-            if pr.string_gate {
-                // A direction trigger; ignored while busy, as the original.
-                let Some(d) = Direction::from_label(&g) else {
-                    eprintln!("warning: malformed message on {}: `{g}`", pr.gate);
-                    continue;
-                };
-                if !running {
-                    let a = NextAction {
-                        direction: d,
-                        target: Target::Continue,
-                    };
-                    tree.blackboard_mut().set_by_key("next_action", a);
-                    running = true;
-                }
-            } else if g == "1" {
-                if !running {
-                    if let Some(f) = cmd.order_file.as_deref().filter(|f| f.exists()) {
-                        match canopy_nodes::order::read_order_file(f) {
-                            Ok(o) if env.order.requested.is_some() => env.order.remaining = o,
-                            Ok(o) => env.order.set(o),
-                            Err(e) => eprintln!("warning: order file: {e}"),
-                        }
-                    }
-                    if cmd.skill == Skill::EnteringStore {
-                        let Some(t) = target else {
-                            eprintln!(
-                                "warning: {} 1 without a /entering_store_target_label",
-                                pr.gate
-                            );
-                            continue;
-                        };
-                        let a = NextAction {
-                            direction: Direction::Straight,
-                            target: t,
-                        };
-                        tree.blackboard_mut().set_by_key("next_action", a);
-                    }
-                    running = true;
-                }
-            } else if running && cmd.skill != Skill::SemanticMapping {
-                // Gate 0: stop (the mapper finishes its window instead).
-                let _ = tree.halt_all(&mut env, now);
-                env.robot_mut(&owner).stop_now();
-                running = false;
-            }
+        for g in drain(&self.io.gate_q) {
+            self.gate(&g.trim().to_lowercase(), now);
         }
-        if let Some(p) = &wa_pub {
-            if now - last_state >= 0.1 {
-                last_state = now;
-                let s = tree
+        if let Some(p) = &self.io.wa_pub {
+            if now - self.last_state >= 0.1 {
+                self.last_state = now;
+                let s = self
+                    .tree
                     .blackboard()
                     .get_by_key::<WallState>("wall_state")
                     .copied()
@@ -367,75 +398,124 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 let _ = p.send(contract::string_msg(wall_label(s)));
             }
         }
-        if !running {
-            continue;
+        if !self.running {
+            return;
         }
-        let out = tree.tick(&mut env, now);
-        env.robot.ticked();
+        let out = self.tree.tick(&mut self.env, now);
+        self.env.robot.ticked();
         let status = match out {
             Ok(TickOutcome::Finished(s)) | Ok(TickOutcome::Restarting(s)) => s,
-            Ok(_) => continue,
+            Ok(_) => return,
             Err(e) => {
-                eprintln!("warning: {}: {e}", pr.node);
+                eprintln!("warning: {}: {e}", self.pr.node);
                 Status::Failure
             }
         };
-        let ok = status == Status::Success;
-        match cmd.skill {
+        self.report(status == Status::Success);
+        let _ = self.tree.halt_all(&mut self.env, now);
+        self.env.robot_mut(&self.owner).stop_now();
+        self.running = false;
+    }
+
+    /// One gate message (lower-cased).
+    fn gate(&mut self, g: &str, now: f64) {
+        let pr = &self.pr;
+        if pr.string_gate {
+            // A direction trigger; ignored while busy, as the original.
+            let Some(d) = Direction::from_label(g) else {
+                eprintln!("warning: malformed message on {}: `{g}`", pr.gate);
+                return;
+            };
+            if !self.running {
+                let a = NextAction {
+                    direction: d,
+                    target: Target::Continue,
+                };
+                self.tree.blackboard_mut().set_by_key("next_action", a);
+                self.running = true;
+            }
+        } else if g == "1" {
+            if self.running {
+                return;
+            }
+            if let Some(f) = self.cmd.order_file.as_deref().filter(|f| f.exists()) {
+                match canopy_nodes::order::read_order_file(f) {
+                    Ok(o) if self.env.order.requested.is_some() => self.env.order.remaining = o,
+                    Ok(o) => self.env.order.set(o),
+                    Err(e) => eprintln!("warning: order file: {e}"),
+                }
+            }
+            if self.cmd.skill == Skill::EnteringStore {
+                let Some(t) = self.target else {
+                    eprintln!(
+                        "warning: {} 1 without a /entering_store_target_label",
+                        pr.gate
+                    );
+                    return;
+                };
+                let a = NextAction {
+                    direction: Direction::Straight,
+                    target: t,
+                };
+                self.tree.blackboard_mut().set_by_key("next_action", a);
+            }
+            self.running = true;
+        } else if self.running && self.cmd.skill != Skill::SemanticMapping {
+            // Gate 0: stop (the mapper finishes its window instead).
+            let _ = self.tree.halt_all(&mut self.env, now);
+            self.env.robot_mut(&self.owner).stop_now();
+            self.running = false;
+        }
+    }
+
+    /// The result on the original's topics.
+    fn report(&self, ok: bool) {
+        let (io, env, bb) = (&self.io, &self.env, self.tree.blackboard());
+        match self.cmd.skill {
             Skill::SemanticMapping => {
                 if ok {
                     if let (Some(p), Some(j)) = (
-                        &entries_pub,
+                        &io.entries_pub,
                         env.current_junction.as_deref().and_then(|n| env.map.get(n)),
                     ) {
                         if let Ok(t) = serde_json::to_string(j) {
                             let _ = p.send(contract::string_msg(t));
                         }
                     }
-                    if let (Some(p), Some(a)) = (
-                        &out_str,
-                        tree.blackboard().get_by_key::<NextAction>("next_action"),
-                    ) {
+                    if let (Some(p), Some(a)) =
+                        (&io.out_str, bb.get_by_key::<NextAction>("next_action"))
+                    {
                         let _ = p.send(contract::string_msg(a.to_string()));
                     }
                 }
             }
             Skill::EnteringStore => {
                 if ok {
-                    if let (Some(p), Some(d)) = (
-                        &side_pub,
-                        tree.blackboard().get_by_key::<Direction>("store_side"),
-                    ) {
+                    if let (Some(p), Some(d)) =
+                        (&io.side_pub, bb.get_by_key::<Direction>("store_side"))
+                    {
                         let _ = p.send(contract::string_msg(d.label()));
                     }
                 }
-                if let Some(p) = &out_str {
+                if let Some(p) = &io.out_str {
                     let _ = p.send(contract::string_msg(if ok { "success" } else { "failed" }));
                 }
             }
             _ => {
-                if let Some(p) = &out_str {
+                if let Some(p) = &io.out_str {
                     let _ = p.send(contract::string_msg(if ok { "success" } else { "failed" }));
                 }
-                if let Some(p) = &out_int {
+                if let Some(p) = &io.out_int {
                     let _ = p.send(contract::int_msg(ok as i32));
                 }
             }
         }
-        if cmd.skill == Skill::ObjectGrasping {
-            if let Some(f) = &cmd.order_file {
+        if self.cmd.skill == Skill::ObjectGrasping {
+            if let Some(f) = &self.cmd.order_file {
                 if let Err(e) = canopy_nodes::order::write_order_file(f, &env.order.remaining) {
                     eprintln!("warning: order file: {e}");
                 }
             }
         }
-        let _ = tree.halt_all(&mut env, now);
-        env.robot_mut(&owner).stop_now();
-        running = false;
     }
-    let now = env.robot.ros_now();
-    let _ = tree.halt_all(&mut env, now);
-    env.robot_mut(&owner).stop_now();
-    std::thread::sleep(Duration::from_millis(100));
-    ExitCode::SUCCESS
 }
