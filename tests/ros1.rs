@@ -9,122 +9,12 @@
 
 use canopy_bridge_ros1::msgs;
 use std::io::Write;
-use std::net::{TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-static SERIAL: Mutex<()> = Mutex::new(());
-
-const PY: &str = "/usr/bin/python3";
-
-fn canopy() -> &'static str {
-    env!("CARGO_BIN_EXE_canopy")
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn sigterm(child: &Child) {
-    let _ = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status();
-}
-
-/// Waits up to `limit` for the child to exit.
-fn wait_exit(child: &mut Child, limit: Duration) -> Option<std::process::ExitStatus> {
-    let t = Instant::now();
-    while t.elapsed() < limit {
-        if let Ok(Some(s)) = child.try_wait() {
-            return Some(s);
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    None
-}
-
-/// A child process stopped with SIGTERM (then killed) when dropped.
-struct Proc(Child, &'static str);
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        if let Ok(None) = self.0.try_wait() {
-            sigterm(&self.0);
-            if wait_exit(&mut self.0, Duration::from_secs(5)).is_none() {
-                let _ = self.0.kill();
-                let _ = self.0.wait();
-            }
-        }
-        let _ = self.1;
-    }
-}
-
-/// A rosmaster on a free port.
-struct Master {
-    uri: String,
-    _proc: Proc,
-}
-
-impl Master {
-    fn start(log: &Path) -> Master {
-        let port = TcpListener::bind("127.0.0.1:0")
-            .and_then(|l| l.local_addr())
-            .map(|a| a.port())
-            .expect("a free port");
-        let out = std::fs::File::create(log).expect("master log");
-        let child = Command::new("rosmaster")
-            .args(["--core", "-p", &port.to_string()])
-            .stdout(out.try_clone().expect("log"))
-            .stderr(out)
-            .spawn()
-            .expect("rosmaster must be installed (scripts/setup/ros1.sh)");
-        let p = Proc(child, "rosmaster");
-        let t = Instant::now();
-        while TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(
-                t.elapsed() < Duration::from_secs(20),
-                "rosmaster did not listen on port {port}"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        Master {
-            uri: format!("http://127.0.0.1:{port}/"),
-            _proc: p,
-        }
-    }
-
-    fn cmd(&self, program: &str) -> Command {
-        let mut c = Command::new(program);
-        c.env("ROS_MASTER_URI", &self.uri)
-            .env("ROS_HOSTNAME", "127.0.0.1")
-            .env("ROS_LOG_DIR", std::env::temp_dir().join("canopy-ros-logs"));
-        c
-    }
-
-    fn spawn(&self, program: &str, args: &[&str], log: &Path, name: &'static str) -> Proc {
-        let out = std::fs::File::create(log).expect("log file");
-        let child = self
-            .cmd(program)
-            .args(args)
-            .stdout(out.try_clone().expect("log"))
-            .stderr(out)
-            .stdin(Stdio::null())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
-        Proc(child, name)
-    }
-}
-
-fn read_json(p: &Path) -> serde_json::Value {
-    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}\n{text}", p.display()))
-}
-
-fn log_of(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_default()
-}
+mod ros1_common;
+use ros1_common::*;
 
 /// Every line of a JSON Lines file parses.
 fn assert_jsonl(p: &Path) -> usize {
@@ -306,7 +196,6 @@ fn default_mission_over_ros_succeeds_observed_by_rospy() {
             sim_out.to_str().unwrap_or_default(),
         ],
         &d.join("sim.log"),
-        "sim",
     );
     // The simulator sets /use_sim_time and publishes /clock before the
     // controller starts, so the controller runs on sim time.
@@ -324,7 +213,6 @@ fn default_mission_over_ros_succeeds_observed_by_rospy() {
         canopy(),
         &["ros1", "run", "--out", run_out.to_str().unwrap_or_default()],
         &d.join("run.log"),
-        "run",
     );
     let done = d.join("done");
     let mut obs = m.spawn(
@@ -340,7 +228,6 @@ fn default_mission_over_ros_succeeds_observed_by_rospy() {
             done.to_str().unwrap_or_default(),
         ],
         &d.join("obs.log"),
-        "observer",
     );
     let status = wait_exit(&mut run.0, Duration::from_secs(240));
     std::fs::write(&done, "done").expect("done file");
@@ -444,7 +331,7 @@ fn safety_gate_watchdog_staleness_malformed_overrides_remap_and_sigterm() {
             .stderr(out)
             .spawn()
             .expect("python3");
-        Proc(child, "fake robot")
+        Proc(child)
     };
     let t = Instant::now();
     while !ready.exists() {
@@ -469,7 +356,6 @@ fn safety_gate_watchdog_staleness_malformed_overrides_remap_and_sigterm() {
             "_max_age/costmap:=0.5",
         ],
         &d.join("run.log"),
-        "run",
     );
     std::fs::write(&pid_file, run.0.id().to_string()).expect("pid");
     let st = wait_exit(&mut robot.0, Duration::from_secs(90));
@@ -629,7 +515,7 @@ fn gated_main_controller_drives_nodes_speaking_the_original_protocol() {
             .stderr(out)
             .spawn()
             .expect("python3");
-        Proc(child, "original skills")
+        Proc(child)
     };
     std::thread::sleep(Duration::from_secs(2));
     let run_out = d.join("run");
@@ -648,7 +534,6 @@ fn gated_main_controller_drives_nodes_speaking_the_original_protocol() {
             "_pickup/duration:=1.0",
         ],
         &d.join("run.log"),
-        "run",
     );
     let status = wait_exit(&mut run.0, Duration::from_secs(100));
     std::fs::write(&done, "done").expect("done");
@@ -734,7 +619,6 @@ fn gated_main_controller_drives_canopy_skill_nodes_through_a_mission() {
             sim_out.to_str().unwrap_or_default(),
         ],
         &d.join("sim.log"),
-        "sim",
     );
     let t = Instant::now();
     while !log_of(&d.join("sim.log")).contains("real time") {
@@ -769,7 +653,6 @@ fn gated_main_controller_drives_canopy_skill_nodes_through_a_mission() {
                 order.to_str().unwrap_or_default(),
             ],
             &d.join(format!("skill-{s}.log")),
-            "skill",
         ));
     }
     let t = Instant::now();
@@ -799,7 +682,6 @@ fn gated_main_controller_drives_canopy_skill_nodes_through_a_mission() {
             "_pickup/duration:=1.0",
         ],
         &d.join("run.log"),
-        "run",
     );
     let status = wait_exit(&mut run.0, Duration::from_secs(180));
     let runlog = log_of(&d.join("run.log"));
@@ -842,7 +724,7 @@ fn roslaunch_starts_sim_and_controller_from_the_package_wrapper() {
             .stderr(f)
             .spawn()
             .expect("roslaunch (scripts/setup/ros1.sh)");
-        Proc(child, "roslaunch")
+        Proc(child)
     };
     let t = Instant::now();
     while !log_of(&log).contains("waiting for /activate_main_controller 1") {
@@ -875,8 +757,13 @@ fn roslaunch_starts_sim_and_controller_from_the_package_wrapper() {
 }
 
 /// One lockstep mission: `canopy ros1 sim --lockstep` + `canopy ros1 run`
-/// started active with its order. (summary.json, ground_truth.json)
-fn lockstep_mission(m: &Master, d: &Path, seed: &str) -> (serde_json::Value, serde_json::Value) {
+/// started active with its order. (summary.json, ground_truth.json, the
+/// trace)
+fn lockstep_mission(
+    m: &Master,
+    d: &Path,
+    seed: &str,
+) -> (serde_json::Value, serde_json::Value, String) {
     let (sim_out, run_out) = (d.join("sim"), d.join("run"));
     let _sim = m.spawn(
         canopy(),
@@ -890,7 +777,6 @@ fn lockstep_mission(m: &Master, d: &Path, seed: &str) -> (serde_json::Value, ser
             sim_out.to_str().unwrap_or_default(),
         ],
         &d.join("sim.log"),
-        "sim",
     );
     // The simulator sets /use_sim_time before the controller reads it.
     let t = Instant::now();
@@ -906,13 +792,11 @@ fn lockstep_mission(m: &Master, d: &Path, seed: &str) -> (serde_json::Value, ser
             "run",
             "--order",
             "2 hamburgers and 1 medicine",
-            "--no-trace",
             "--out",
             run_out.to_str().unwrap_or_default(),
             "_start_active:=true",
         ],
         &d.join("run.log"),
-        "run",
     );
     let st = wait_exit(&mut run.0, Duration::from_secs(120));
     assert!(
@@ -925,30 +809,108 @@ fn lockstep_mission(m: &Master, d: &Path, seed: &str) -> (serde_json::Value, ser
     (
         read_json(&run_out.join("summary.json")),
         read_json(&sim_out.join("ground_truth.json")),
+        std::fs::read_to_string(run_out.join("trace.jsonl")).unwrap_or_default(),
     )
 }
 
 #[test]
-fn lockstep_mission_runs_at_full_speed() {
+fn lockstep_missions_run_at_full_speed_and_repeat_bit_for_bit() {
     let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
     let dir = tempfile::tempdir().expect("tempdir");
     let m = Master::start(&dir.path().join("master.log"));
-    let (s, truth) = lockstep_mission(&m, dir.path(), "4");
-    assert_eq!(s["success"], true, "{s}");
-    assert_eq!(s["sim_time"], true, "{s}");
-    assert_eq!(truth["in_pickup_zone"], true, "{truth}");
-    assert_eq!(truth["carried"]["hamburger"], 2, "{truth}");
-    assert_eq!(truth["carried"]["medicine"], 1, "{truth}");
-    // Not paced: the clock advanced as fast as the controller ticked.
-    let (ros, wall) = (
-        s["ros_time_s"].as_f64().unwrap_or(0.0),
-        s["wall_time_s"].as_f64().unwrap_or(f64::INFINITY),
+    let mut runs = Vec::new();
+    for k in 0..2 {
+        let d = dir.path().join(format!("try{k}"));
+        std::fs::create_dir_all(&d).expect("dir");
+        let (s, truth, trace) = lockstep_mission(&m, &d, "4");
+        assert_eq!(s["success"], true, "{s}");
+        assert_eq!(s["sim_time"], true, "{s}");
+        assert_eq!(truth["in_pickup_zone"], true, "{truth}");
+        assert_eq!(truth["carried"]["hamburger"], 2, "{truth}");
+        assert_eq!(truth["carried"]["medicine"], 1, "{truth}");
+        // Not paced: the clock advanced as fast as the controller ticked.
+        let (ros, wall) = (
+            s["ros_time_s"].as_f64().unwrap_or(0.0),
+            s["wall_time_s"].as_f64().unwrap_or(f64::INFINITY),
+        );
+        assert!(ros > wall, "{ros} s ROS time in {wall} s wall: {s}");
+        // The watchdog held: the world does not move between ticks.
+        assert_eq!(s["watchdog_trips"], 0, "{s}");
+        // Every counted message arrived: the barrier never gave up.
+        assert_eq!(s["lockstep_lost"], 0, "{s}");
+        assert!(trace.lines().count() > 100, "{trace}");
+        runs.push((s, truth, trace));
+    }
+    // Same world and seed: the same run, tick for tick (the start-up
+    // handshake leaves nothing to the order in which nodes connect).
+    let (a, b) = (&runs[0], &runs[1]);
+    assert_eq!(a.0["ticks"], b.0["ticks"], "{}\n{}", a.0, b.0);
+    assert_eq!(a.1["pose"], b.1["pose"], "{}\n{}", a.1, b.1);
+    if a.2 != b.2 {
+        let (la, lb): (Vec<&str>, Vec<&str>) = (a.2.lines().collect(), b.2.lines().collect());
+        let i = la.iter().zip(&lb).position(|(x, y)| x != y).unwrap_or(la.len().min(lb.len()));
+        panic!(
+            "the traces differ first at line {}:\n{}\n{}",
+            i + 1,
+            la.get(i).unwrap_or(&"<end>"),
+            lb.get(i).unwrap_or(&"<end>")
+        );
+    }
+}
+
+#[test]
+fn a_skill_node_acts_on_its_gate_and_inputs_at_once() {
+    let _g = SERIAL.lock().unwrap_or_else(|p| p.into_inner());
+    let dir = tempfile::tempdir().expect("tempdir");
+    let d = dir.path();
+    let m = Master::start(&d.join("master.log"));
+    // One periodic pass every 20 s: anything faster is on input.
+    let _skill = m.spawn(
+        canopy(),
+        &[
+            "ros1",
+            "skill",
+            "wall-avoider",
+            "--rate",
+            "0.05",
+            "_max_age/pose:=5",
+            "_max_age/costmap:=5",
+            "_watchdog_timeout:=30",
+        ],
+        &d.join("skill.log"),
     );
-    assert!(ros > wall, "{ros} s ROS time in {wall} s wall: {s}");
-    // The watchdog held: the world does not move between ticks.
-    assert_eq!(s["watchdog_trips"], 0, "{s}");
-    // Every counted message arrived: the barrier never gave up.
-    assert_eq!(s["lockstep_lost"], 0, "{s}");
+    let report = d.join("report.json");
+    let mut script = m.spawn(
+        PY,
+        &[
+            repo()
+                .join("tests/ros1/tick_on_input.py")
+                .to_str()
+                .unwrap_or_default(),
+            report.to_str().unwrap_or_default(),
+            "2",
+            "/activate_wall_avoider",
+            "/wall_avoider_state",
+        ],
+        &d.join("script.log"),
+    );
+    let st = wait_exit(&mut script.0, Duration::from_secs(90));
+    assert!(
+        st.is_some_and(|s| s.success()),
+        "script: {}\n{}",
+        log_of(&d.join("script.log")),
+        log_of(&d.join("skill.log"))
+    );
+    let r = read_json(&report);
+    assert_eq!(r["canopy_seen"], true, "{r}");
+    for key in ["forward_after_s", "turn_after_s"] {
+        let v = r[key].as_array().cloned().unwrap_or_default();
+        assert_eq!(v.len(), 2, "{r}");
+        for x in v {
+            let s = x.as_f64().unwrap_or(f64::INFINITY);
+            assert!(s < 2.0, "{key}: {s} s\n{r}\n{}", log_of(&d.join("skill.log")));
+        }
+    }
 }
 
 #[test]
@@ -978,7 +940,6 @@ fn a_message_is_ticked_on_at_once_not_at_the_next_period() {
             "_watchdog_timeout:=30",
         ],
         &d.join("run.log"),
-        "run",
     );
     let report = d.join("report.json");
     let mut script = m.spawn(
@@ -992,7 +953,6 @@ fn a_message_is_ticked_on_at_once_not_at_the_next_period() {
             "3",
         ],
         &d.join("script.log"),
-        "tick_on_input.py",
     );
     let st = wait_exit(&mut script.0, Duration::from_secs(90));
     assert!(
@@ -1017,4 +977,50 @@ fn a_message_is_ticked_on_at_once_not_at_the_next_period() {
     let s = read_json(&run_out.join("summary.json"));
     assert_eq!(s["tick_on_input"], true, "{s}");
     assert!(s["input_ticks"].as_u64().unwrap_or(0) > 3, "{s}");
+}
+
+/// What `roslaunch --args NODE` says the node's command line is.
+fn launch_args(file: &str, node: &str, args: &[&str]) -> String {
+    let out = Command::new("roslaunch")
+        .arg("--args")
+        .arg(node)
+        .arg(repo().join("ros/canopy_ros1/launch").join(file))
+        .args(args)
+        .env("ROS_PACKAGE_PATH", repo().join("ros"))
+        .output()
+        .expect("roslaunch must be installed (scripts/setup/ros1.sh)");
+    assert!(
+        out.status.success(),
+        "roslaunch --args {node} {file} {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+#[test]
+fn launch_files_take_the_lockstep_argument() {
+    // Paced by default; lockstep:=true starts the simulator in lockstep,
+    // without a pace.
+    let sim = "sim_and_controller.launch";
+    let paced = launch_args(sim, "/canopy_sim", &[]);
+    assert!(paced.contains("ros1 sim --speed 1.0"), "{paced}");
+    assert!(!paced.contains("--lockstep"), "{paced}");
+    let locked = launch_args(sim, "/canopy_sim", &["lockstep:=true", "seed:=3"]);
+    assert!(locked.contains("ros1 sim --lockstep --seed 3"), "{locked}");
+    assert!(!locked.contains("--speed"), "{locked}");
+    // start_active:=true is the controller's private parameter.
+    let out = Command::new("roslaunch")
+        .arg("--dump-params")
+        .arg(repo().join("ros/canopy_ros1/launch").join(sim))
+        .arg("start_active:=true")
+        .env("ROS_PACKAGE_PATH", repo().join("ros"))
+        .output()
+        .expect("roslaunch");
+    let params = String::from_utf8_lossy(&out.stdout);
+    assert!(params.contains("/canopy/start_active: true"), "{params}");
+    let gated = "gated_with_skills.launch";
+    let a = launch_args(gated, "/canopy_sim", &["tree:=t.yaml", "lockstep:=true"]);
+    assert!(a.contains("ros1 sim --lockstep"), "{a}");
+    let a = launch_args(gated, "/canopy_sim", &["tree:=t.yaml"]);
+    assert!(a.contains("ros1 sim") && !a.contains("--lockstep"), "{a}");
 }

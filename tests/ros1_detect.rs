@@ -22,23 +22,11 @@ use canopy_port::{DetClass, Detection, Pose2D, Robot};
 use canopy_sim::camera::Frame;
 use canopy_sim::geom::Vec2;
 use canopy_sim::{builtin_world, Sim, SimConfig};
-use std::net::{TcpListener, TcpStream};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-static SERIAL: Mutex<()> = Mutex::new(());
-
-const PY: &str = "/usr/bin/python3";
-
-fn canopy() -> &'static str {
-    env!("CARGO_BIN_EXE_canopy")
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod ros1_common;
+use ros1_common::*;
 
 fn models() -> PathBuf {
     let dir = std::env::var_os("CANOPY_PERCEPTION_MODELS")
@@ -50,105 +38,6 @@ fn models() -> PathBuf {
         dir.display()
     );
     dir
-}
-
-/// A child process stopped with SIGTERM (then killed) when dropped.
-struct Proc(Child);
-
-impl Proc {
-    fn stop(&mut self) -> Option<std::process::ExitStatus> {
-        if let Ok(Some(s)) = self.0.try_wait() {
-            return Some(s);
-        }
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.0.id().to_string()])
-            .status();
-        let t = Instant::now();
-        while t.elapsed() < Duration::from_secs(10) {
-            if let Ok(Some(s)) = self.0.try_wait() {
-                return Some(s);
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        let _ = self.0.kill();
-        self.0.wait().ok()
-    }
-
-    fn wait(&mut self, limit: Duration) -> Option<std::process::ExitStatus> {
-        let t = Instant::now();
-        while t.elapsed() < limit {
-            if let Ok(Some(s)) = self.0.try_wait() {
-                return Some(s);
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        None
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        self.stop();
-    }
-}
-
-struct Master {
-    uri: String,
-    _proc: Proc,
-}
-
-impl Master {
-    fn start(log: &Path) -> Master {
-        let port = TcpListener::bind("127.0.0.1:0")
-            .and_then(|l| l.local_addr())
-            .map(|a| a.port())
-            .expect("a free port");
-        let out = std::fs::File::create(log).expect("master log");
-        let child = Command::new("rosmaster")
-            .args(["--core", "-p", &port.to_string()])
-            .stdout(out.try_clone().expect("log"))
-            .stderr(out)
-            .spawn()
-            .expect("rosmaster must be installed (scripts/setup/ros1.sh)");
-        let p = Proc(child);
-        let t = Instant::now();
-        while TcpStream::connect(("127.0.0.1", port)).is_err() {
-            assert!(
-                t.elapsed() < Duration::from_secs(20),
-                "rosmaster did not listen on port {port}"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        Master {
-            uri: format!("http://127.0.0.1:{port}/"),
-            _proc: p,
-        }
-    }
-
-    fn cmd(&self, program: &str) -> Command {
-        let mut c = Command::new(program);
-        c.env("ROS_MASTER_URI", &self.uri)
-            .env("ROS_HOSTNAME", "127.0.0.1")
-            .env("ROS_LOG_DIR", std::env::temp_dir().join("canopy-ros-logs"));
-        c
-    }
-
-    fn spawn(&self, program: &str, args: &[&str], log: &Path) -> Proc {
-        let out = std::fs::File::create(log).expect("log file");
-        let child = self
-            .cmd(program)
-            .args(args)
-            .stdout(out.try_clone().expect("log"))
-            .stderr(out)
-            .stdin(Stdio::null())
-            .spawn()
-            .unwrap_or_else(|e| panic!("cannot start {program}: {e}"));
-        Proc(child)
-    }
-}
-
-fn log_of(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_default()
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> String {

@@ -5,8 +5,11 @@ grid at 1 Hz, then, per trial, the gate opened (canopy must drive forward)
 and a blocked grid (canopy must turn). With a tick period of 20 s both
 answers can only come from ticks on the messages' arrival.
 
-Usage: tick_on_input.py REPORT.json TRIALS. Writes the report (wall
-seconds from each stimulus to the command it caused; null: none in 5 s).
+Usage: tick_on_input.py REPORT.json TRIALS [GATE_TOPIC [READY_TOPIC]]
+(defaults /activate_main_controller and /canopy/status: the node is up
+once READY_TOPIC speaks; a skill node: its gate and state topics). Writes
+the report (wall seconds from each stimulus to the command it caused;
+null: none in 5 s).
 """
 import json
 import math
@@ -20,6 +23,8 @@ from nav_msgs.msg import OccupancyGrid
 from std_msgs.msg import Int32, String
 
 report_path, trials = sys.argv[1], int(sys.argv[2])
+gate_topic = sys.argv[3] if len(sys.argv) > 3 else "/activate_main_controller"
+ready_topic = sys.argv[4] if len(sys.argv) > 4 else "/canopy/status"
 rospy.init_node("tick_on_input", disable_signals=True)
 
 lock = threading.Lock()
@@ -33,10 +38,10 @@ def on_twist(m):
 
 rospy.Subscriber("/cmd_vel", Twist, on_twist)
 status = {"n": 0}
-rospy.Subscriber("/canopy/status", String, lambda m: status.__setitem__("n", status["n"] + 1))
+rospy.Subscriber(ready_topic, String, lambda m: status.__setitem__("n", status["n"] + 1))
 pose_pub = rospy.Publisher("/orb_slam3/pose_corrected", PoseStamped, queue_size=10)
 grid_pub = rospy.Publisher("/map/local_map/obstacle", OccupancyGrid, queue_size=10)
-gate_pub = rospy.Publisher("/activate_main_controller", Int32, queue_size=10, latch=True)
+gate_pub = rospy.Publisher(gate_topic, Int32, queue_size=10, latch=True)
 
 
 def grid(blocked):

@@ -7,8 +7,11 @@
   <arg name="tree"/>
   <arg name="order_file" default="/tmp/target_object_grasping.json"/>
   <arg name="sim" default="true"/>
+  <!-- With the simulator: /clock advances only as the controller ticks. -->
+  <arg name="lockstep" default="false"/>
   <param name="/use_sim_time" value="$(arg sim)"/>
-  <node if="$(arg sim)" pkg="canopy_ros1" type="canopy" name="canopy_sim" output="screen" args="ros1 sim"/>
+  <node if="$(eval sim and not lockstep)" pkg="canopy_ros1" type="canopy" name="canopy_sim" output="screen" args="ros1 sim"/>
+  <node if="$(eval sim and lockstep)" pkg="canopy_ros1" type="canopy" name="canopy_sim" output="screen" args="ros1 sim --lockstep"/>
   <node pkg="canopy_ros1" type="canopy" name="local_map_wall_avoider" args="ros1 skill wall-avoider"/>
   <node pkg="canopy_ros1" type="canopy" name="apriltag_approach" args="ros1 skill apriltag-approacher"/>
   <node pkg="canopy_ros1" type="canopy" name="semantic_mapper_node" args="ros1 skill semantic-mapping --order-file $(arg order_file)"/>
