@@ -1,12 +1,15 @@
 //! canopy on ROS 1, measured over loopback against a real master
 //! (Debian's `rosmaster`, scripts/setup/ros1.sh):
 //!
-//! 1. **latency**: a local grid that blocks the way arrives → the first
-//!    `/cmd_vel` that turns instead of driving on, with `canopy ros1 run
-//!    --rate 100` on real time (p50/p99 over many trials; each trial
-//!    re-opens the gate so wall_avoid starts in FORWARD again). Measured
-//!    with the default tick on input (the grid's arrival is ticked on at
-//!    once) and, for comparison, with periodic ticks only;
+//! 1. **latency**: a local grid that blocks the way arrives → the
+//!    `/cmd_vel` it causes, with `canopy ros1 run --rate 100` on real time
+//!    (p50/p99 over many trials; each trial re-opens the gate so wall_avoid
+//!    starts in FORWARD again): the first command that no longer drives
+//!    forward (wall_avoid stops on the tick that sees the block). The first
+//!    turning command is reported too: wall_avoid turns from standstill on
+//!    the tick after, so it comes one period later by design. Measured with
+//!    the default tick on input (the grid's arrival is ticked on at once)
+//!    and, for comparison, with periodic ticks only;
 //! 2. **tick jitter** at 100 Hz: |interval − 10 ms| between consecutive
 //!    `/cmd_vel` messages while driving with periodic ticks only (one per
 //!    tick; transport included), and how late the periodic ticks started
@@ -17,8 +20,11 @@
 //!    ticks), ROS time, wall time and real-time factor, beside `canopy run`
 //!    on the same world, seed and tick rate.
 //!
-//! `cargo bench --bench ros1` (release). A custom harness: the figures are
-//! distributions of events, not of a closure's run time. Sensors are fed
+//! `cargo bench --bench ros1` (release); `-- latency` for figures 1 and 2
+//! only. `CANOPY_BIN=PATH` measures another build of canopy (two builds in
+//! one sitting), `CANOPY_BENCH_OUT=DIR` keeps the nodes' logs and run
+//! files. A custom harness: the figures are distributions of events, not
+//! of a closure's run time. Sensors are fed
 //! like a robot's: pose at 50 Hz, the local grid at 20 Hz.
 
 use canopy_bridge_ros1::contract;
@@ -30,8 +36,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-fn canopy() -> &'static str {
-    env!("CARGO_BIN_EXE_canopy")
+/// The binary under test: `CANOPY_BIN` (to compare two builds in one
+/// sitting), else the one cargo built.
+fn canopy() -> String {
+    std::env::var("CANOPY_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_canopy").to_string())
 }
 
 struct Kill(Child);
@@ -121,6 +129,8 @@ fn grid(blocked: bool) -> Costmap {
 /// What one session of `canopy ros1 run --rate 100` measured.
 struct Session {
     latency_ms: Vec<f64>,
+    /// To the first turning command (one tick after the stop).
+    turn_latency_ms: Vec<f64>,
     jitter_ms: Vec<f64>,
     trials: usize,
     /// The node's own summary.json after SIGTERM.
@@ -215,6 +225,7 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
     let blocked_msg = grid(true);
     let mut lat = Vec::new();
+    let mut lat_turn = Vec::new();
     let mut jitter = Vec::new();
     let trials = 150;
     for _ in 0..trials {
@@ -272,20 +283,29 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         if let Ok(mut b) = blocked_now.lock() {
             *b = true;
         }
-        let mut got = None;
-        while t0.elapsed() < Duration::from_millis(500) {
-            if let Some(t) = twists.lock().ok().and_then(|v| {
-                v.iter()
-                    .find(|t| t.0 > t0 && t.1 == 0.0 && t.2 != 0.0)
-                    .map(|t| t.0)
-            }) {
-                got = Some(t - t0);
-                break;
+        // The reaction: the first command that no longer drives forward
+        // (wall_avoid stops on the tick that sees the block), and the
+        // first turning one (the tick after: it turns from standstill).
+        let (mut stop_at, mut turn_at) = (None, None);
+        while t0.elapsed() < Duration::from_millis(500) && turn_at.is_none() {
+            if let Ok(v) = twists.lock() {
+                let after = v.iter().filter(|t| t.0 > t0);
+                for t in after {
+                    if stop_at.is_none() && t.1 == 0.0 {
+                        stop_at = Some(*t);
+                    }
+                    if turn_at.is_none() && t.1 == 0.0 && t.2 != 0.0 {
+                        turn_at = Some(*t);
+                    }
+                }
             }
             std::thread::sleep(Duration::from_micros(200));
         }
-        if let Some(d) = got {
-            lat.push(d.as_secs_f64() * 1e3);
+        if let Some(t) = stop_at {
+            lat.push((t.0 - t0).as_secs_f64() * 1e3);
+        }
+        if let Some(t) = turn_at {
+            lat_turn.push((t.0 - t0).as_secs_f64() * 1e3);
         }
         let _ = gate.send(contract::int_msg(0));
         std::thread::sleep(Duration::from_millis(60));
@@ -296,6 +316,7 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
     drop(run);
     Session {
         latency_ms: lat,
+        turn_latency_ms: lat_turn,
         jitter_ms: jitter,
         trials,
         summary: read_json(&out.join("summary.json")),
@@ -421,17 +442,27 @@ fn main() {
     if !std::env::args().any(|a| a == "--bench") {
         return;
     }
-    let dir = tempfile::tempdir().expect("tempdir");
+    // `CANOPY_BENCH_OUT=DIR` keeps the nodes' logs and run files there.
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let keep = std::env::var_os("CANOPY_BENCH_OUT").map(std::path::PathBuf::from);
+    let dir = keep.as_deref().unwrap_or(tmp.path());
+    let _ = std::fs::create_dir_all(dir);
+    // `cargo bench --bench ros1 -- latency`: figures 1 and 2 only.
+    let only_latency = std::env::args().any(|a| a == "latency");
     let (uri, _m) = master();
     std::env::set_var("ROS_MASTER_URI", &uri);
     std::env::set_var("ROS_HOSTNAME", "127.0.0.1");
     rosrust::try_init_with_options("canopy_bench", false).expect("rosrust init");
-    let mut on = latency_and_jitter(&uri, dir.path(), true);
-    let mut periodic = latency_and_jitter(&uri, dir.path(), false);
+    let mut on = latency_and_jitter(&uri, dir, true);
+    let mut periodic = latency_and_jitter(&uri, dir, false);
     println!(
-        "ros1 latency, blocked grid -> turning /cmd_vel (--rate 100, real time, loopback), tick on input (default): {} [{} trials]",
+        "ros1 latency, blocked grid -> the /cmd_vel it causes (the stop; --rate 100, real time, loopback), tick on input (default): {} [{} trials]",
         dist(&mut on.latency_ms),
         on.trials
+    );
+    println!(
+        "ros1 latency, blocked grid -> first turning /cmd_vel (wall_avoid turns on the tick after it stops), tick on input: {}",
+        dist(&mut on.turn_latency_ms)
     );
     println!(
         "ros1 latency, same, periodic ticks only (_tick_on_input:=false): {} [{} trials]",
@@ -452,8 +483,11 @@ fn main() {
         "ros1 tick lateness at 100 Hz inside the node (periodic ticks only): n={} p50 {} ms, p99 {} ms, max {} ms",
         l["n"], l["p50"], l["p99"], l["max"]
     );
+    if only_latency {
+        return;
+    }
     for seed in [1, 2] {
-        plain(dir.path(), seed);
-        mission(&uri, dir.path(), seed);
+        plain(dir, seed);
+        mission(&uri, dir, seed);
     }
 }

@@ -620,7 +620,7 @@ impl RosRobot {
             .is_none_or(|t| t.elapsed() >= Duration::from_millis(20))
         {
             self.sync.hello_at = Some(Instant::now());
-            let reaches = |names: Vec<String>| names.iter().any(|n| *n == a.node);
+            let reaches = |names: Vec<String>| names.contains(&a.node);
             let hello = Announce {
                 // The simulator's own time: a hello never lets it step.
                 t: a.t,

@@ -580,12 +580,50 @@ fn connect(
     Ok((run, outputs, stop, parses_order))
 }
 
-/// The least time between two ticks on input.
-pub(super) const MIN_GAP: Duration = Duration::from_millis(1);
+/// The rate limit of ticks on input, a token bucket: a message is ticked
+/// on at once unless [`InputBudget::BURST`] input ticks came within the
+/// last few milliseconds; on average at most one a millisecond, so a flood
+/// of messages cannot take the node's time from its periodic ticks.
+/// Periodic ticks cost nothing (an input just after one is not held back).
+pub(super) struct InputBudget {
+    tokens: f64,
+    at: Instant,
+}
+
+impl InputBudget {
+    const BURST: f64 = 4.0;
+    const EVERY: Duration = Duration::from_millis(1);
+
+    pub(super) fn new() -> InputBudget {
+        InputBudget {
+            tokens: Self::BURST,
+            at: Instant::now(),
+        }
+    }
+
+    fn refill(&mut self) {
+        let now = Instant::now();
+        let gained = (now - self.at).as_secs_f64() / Self::EVERY.as_secs_f64();
+        self.tokens = (self.tokens + gained).min(Self::BURST);
+        self.at = now;
+    }
+
+    /// `None`: an input tick may run now; else when it may.
+    pub(super) fn ready_at(&mut self) -> Option<Instant> {
+        self.refill();
+        (self.tokens < 1.0).then(|| self.at + Self::EVERY.mul_f64(1.0 - self.tokens))
+    }
+
+    /// An input tick ran.
+    pub(super) fn spend(&mut self) {
+        self.refill();
+        self.tokens -= 1.0;
+    }
+}
 
 /// Sleeps until the next periodic tick is due (`to_due` s of ROS time
-/// away), an input at `gap` (an input that arrived before the least gap
-/// between ticks), or any event.
+/// away), until `gap` (when a waiting input may be ticked on, see
+/// [`InputBudget`]), or any event.
 ///
 /// On sim time the clock's next step wakes it. On real time ROS time is
 /// wall time: it sleeps to the absolute deadline, and the last moments are
@@ -634,8 +672,8 @@ struct LoopState {
 ///
 /// Periodic ticks are due every `1/rate` s of ROS time. The loop sleeps on
 /// the robot's wake-up (every callback notifies it), so under
-/// `~tick_on_input` a message is ticked on as soon as it arrives (at most
-/// one such tick a millisecond), and under `/use_sim_time` a tick follows
+/// `~tick_on_input` a message is ticked on as soon as it arrives (rate-limited,
+/// [`InputBudget`]), and under `/use_sim_time` a tick follows
 /// the `/clock` step that makes it due. With a simulator in lockstep
 /// (`canopy ros1 sim --lockstep`) a due tick also waits for the frames of
 /// its instant, and each is announced on `/canopy/tick_done`.
@@ -660,7 +698,7 @@ fn main_loop(
     };
     let mut next = run.env.robot.ros_now();
     let mut inputs_seen = run.env.robot.events().inputs;
-    let mut last_tick = Instant::now();
+    let mut budget = InputBudget::new();
     // When the last tick was announced (lockstep), to say it again to a
     // simulator that connects later: announcements are not latched.
     let mut announced: Option<Instant> = None;
@@ -673,15 +711,15 @@ fn main_loop(
         let now = run.env.robot.ros_now();
         let due = now + EPS >= next;
         let input = on_input && ev.inputs != inputs_seen;
-        let input_due = input && last_tick.elapsed() >= MIN_GAP;
+        let input_at = if input { budget.ready_at() } else { None };
+        let input_due = input && input_at.is_none();
         if !(due || input_due) {
             if run.sim_time && announced.is_some_and(|at| at.elapsed() > Duration::from_millis(100))
             {
                 run.env.robot.tick_done(next);
                 announced = Some(Instant::now());
             }
-            let gap = input.then(|| last_tick + MIN_GAP);
-            wait_for_tick(&run.env.robot, ev, next - now, run.sim_time, gap);
+            wait_for_tick(&run.env.robot, ev, next - now, run.sim_time, input_at);
             continue;
         }
         // A lockstep simulator announces itself while it holds the clock:
@@ -702,8 +740,8 @@ fn main_loop(
             continue;
         }
         inputs_seen = ev.inputs;
-        last_tick = Instant::now();
         if !due {
+            budget.spend();
             run.input_ticks += 1;
         } else if !run.sim_time {
             // ROS time is wall time here: how late this tick starts.

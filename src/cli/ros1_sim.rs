@@ -258,9 +258,11 @@ impl Lockstep {
         if !h.outputs_connected || a.node.is_empty() {
             return false;
         }
-        if !p.sensors().iter().all(|(topic, names)| {
-            !h.inputs.iter().any(|i| i == topic) || names.iter().any(|n| *n == a.node)
-        }) {
+        if !p
+            .sensors()
+            .iter()
+            .all(|(topic, names)| !h.inputs.iter().any(|i| i == topic) || names.contains(&a.node))
+        {
             return false;
         }
         self.barrier = Barrier::default();

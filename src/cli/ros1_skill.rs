@@ -13,7 +13,7 @@
 //! success topic is a String.
 
 use super::fail2;
-use super::run::{registry, MIN_GAP};
+use super::run::{registry, InputBudget};
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
 use canopy_bridge_ros1::lockstep::{Wake, EPS};
 use canopy_bridge_ros1::msgs::std_msgs;
@@ -274,21 +274,22 @@ pub fn run(cmd: Cmd) -> ExitCode {
     let sim_time = node::use_sim_time();
     let mut next = n.env.robot.ros_now();
     let mut inputs_seen = n.env.robot.events().inputs;
-    let mut last_pass = std::time::Instant::now();
+    let mut budget = InputBudget::new();
     while !node::should_stop(&stop) {
         let ev = n.env.robot.events();
         let now = n.env.robot.ros_now();
         let due = now + EPS >= next;
         let input = on_input && ev.inputs != inputs_seen;
-        if !(due || input && last_pass.elapsed() >= MIN_GAP) {
-            let gap = input.then(|| last_pass + MIN_GAP);
-            super::run::wait_for_tick(&n.env.robot, ev, next - now, sim_time, gap);
+        let input_at = if input { budget.ready_at() } else { None };
+        if !(due || input && input_at.is_none()) {
+            super::run::wait_for_tick(&n.env.robot, ev, next - now, sim_time, input_at);
             continue;
         }
         inputs_seen = ev.inputs;
-        last_pass = std::time::Instant::now();
         if due {
             next = (next + period).max(now);
+        } else {
+            budget.spend();
         }
         n.pass(now);
     }
