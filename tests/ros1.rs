@@ -848,7 +848,11 @@ fn lockstep_missions_run_at_full_speed_and_repeat_bit_for_bit() {
     assert_eq!(a.1["pose"], b.1["pose"], "{}\n{}", a.1, b.1);
     if a.2 != b.2 {
         let (la, lb): (Vec<&str>, Vec<&str>) = (a.2.lines().collect(), b.2.lines().collect());
-        let i = la.iter().zip(&lb).position(|(x, y)| x != y).unwrap_or(la.len().min(lb.len()));
+        let i = la
+            .iter()
+            .zip(&lb)
+            .position(|(x, y)| x != y)
+            .unwrap_or(la.len().min(lb.len()));
         panic!(
             "the traces differ first at line {}:\n{}\n{}",
             i + 1,
@@ -908,7 +912,11 @@ fn a_skill_node_acts_on_its_gate_and_inputs_at_once() {
         assert_eq!(v.len(), 2, "{r}");
         for x in v {
             let s = x.as_f64().unwrap_or(f64::INFINITY);
-            assert!(s < 2.0, "{key}: {s} s\n{r}\n{}", log_of(&d.join("skill.log")));
+            assert!(
+                s < 2.0,
+                "{key}: {s} s\n{r}\n{}",
+                log_of(&d.join("skill.log"))
+            );
         }
     }
 }
