@@ -126,12 +126,121 @@ fn grid(blocked: bool) -> Costmap {
     }
 }
 
+/// A bare TCPROS subscriber of `/cmd_vel`: one thread, stamping each
+/// message as its bytes come off the socket. Beside the rosrust
+/// subscriber (whose socket-reading thread hands a message through two
+/// more threads before the callback runs), it shows what the node itself
+/// puts on the wire, as a base driver reading its socket would see it.
+mod probe {
+    use std::io::{Read, Write};
+    use std::net::TcpStream;
+    use std::sync::{Arc, Mutex};
+    use std::time::Instant;
+
+    fn xmlrpc(uri: &str, method: &str, params: &str) -> std::io::Result<String> {
+        let hostport = uri
+            .trim_start_matches("http://")
+            .trim_end_matches('/')
+            .to_string();
+        let body = format!(
+            "<?xml version=\"1.0\"?><methodCall><methodName>{method}</methodName><params>{params}</params></methodCall>"
+        );
+        let mut s = TcpStream::connect(&hostport)?;
+        write!(
+            s,
+            "POST /RPC2 HTTP/1.1\r\nHost: {hostport}\r\nContent-Type: text/xml\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        )?;
+        let mut out = String::new();
+        s.read_to_string(&mut out)?;
+        Ok(out)
+    }
+
+    fn string(v: &str) -> String {
+        format!("<param><value><string>{v}</string></value></param>")
+    }
+
+    /// The text between `a` and the next `b` after byte `from`.
+    fn between<'t>(t: &'t str, from: usize, a: &str, b: &str) -> Option<(&'t str, usize)> {
+        let i = t[from..].find(a)? + from + a.len();
+        let j = t[i..].find(b)? + i;
+        Some((&t[i..j], j))
+    }
+
+    /// Subscribes `node`'s `topic` of type `T` directly; every message goes
+    /// into `out` as (arrival, linear.x, angular.z) (a Twist's first and
+    /// last float).
+    pub fn twists<T: rosrust::Message>(
+        master: &str,
+        node: &str,
+        topic: &str,
+        out: Arc<Mutex<Vec<(Instant, f64, f64)>>>,
+    ) -> Result<(), String> {
+        let me = "/canopy_bench_probe";
+        let r = xmlrpc(master, "lookupNode", &(string(me) + &string(node)))
+            .map_err(|e| e.to_string())?;
+        let uri = r
+            .rfind("http://")
+            .and_then(|i| r[i..].find('<').map(|j| &r[i..i + j]))
+            .ok_or(format!("lookupNode {node}: {r}"))?;
+        let protos = "<param><value><array><data><value><array><data><value><string>TCPROS</string></value></data></array></value></data></array></value></param>";
+        let r = xmlrpc(uri, "requestTopic", &(string(me) + &string(topic) + protos))
+            .map_err(|e| e.to_string())?;
+        let at = r.find("TCPROS").ok_or(format!("requestTopic: {r}"))?;
+        let (host, at) = between(&r, at + 6, "<string>", "</string>").ok_or("no host")?;
+        let port = between(&r, at, "<i4>", "</i4>")
+            .or_else(|| between(&r, at, "<int>", "</int>"))
+            .and_then(|(p, _)| p.trim().parse::<u16>().ok())
+            .ok_or(format!("no port: {r}"))?;
+        let mut s = TcpStream::connect((host, port)).map_err(|e| e.to_string())?;
+        let mut hdr = Vec::new();
+        for f in [
+            format!("callerid={me}"),
+            format!("topic={topic}"),
+            format!("md5sum={}", T::md5sum()),
+            format!("type={}", T::msg_type()),
+            "tcp_nodelay=1".to_string(),
+        ] {
+            hdr.extend_from_slice(&(f.len() as u32).to_le_bytes());
+            hdr.extend_from_slice(f.as_bytes());
+        }
+        let mut msg = (hdr.len() as u32).to_le_bytes().to_vec();
+        msg.extend(hdr);
+        s.write_all(&msg).map_err(|e| e.to_string())?;
+        let mut len = [0u8; 4];
+        s.read_exact(&mut len).map_err(|e| e.to_string())?;
+        let mut resp = vec![0u8; u32::from_le_bytes(len) as usize];
+        s.read_exact(&mut resp).map_err(|e| e.to_string())?;
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            while s.read_exact(&mut len).is_ok() {
+                buf.resize(u32::from_le_bytes(len) as usize, 0);
+                if s.read_exact(&mut buf).is_err() || buf.len() < 48 {
+                    break;
+                }
+                let t = Instant::now();
+                let f = |i: usize| {
+                    let mut b = [0u8; 8];
+                    b.copy_from_slice(&buf[i..i + 8]);
+                    f64::from_le_bytes(b)
+                };
+                if let Ok(mut v) = out.lock() {
+                    v.push((t, f(0), f(40)));
+                }
+            }
+        });
+        Ok(())
+    }
+}
+
 /// What one session of `canopy ros1 run --rate 100` measured.
 struct Session {
     latency_ms: Vec<f64>,
     /// To the first turning command (one tick after the stop).
     turn_latency_ms: Vec<f64>,
     jitter_ms: Vec<f64>,
+    /// The same intervals at the bare socket ([`probe`]).
+    socket_jitter_ms: Vec<f64>,
     trials: usize,
     /// The node's own summary.json after SIGTERM.
     summary: serde_json::Value,
@@ -220,6 +329,10 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    let raw: Arc<Mutex<Vec<(Instant, f64, f64)>>> = Arc::default();
+    if let Err(e) = probe::twists::<geometry_msgs::Twist>(uri, "/canopy", "/cmd_vel", raw.clone()) {
+        eprintln!("the socket probe of /cmd_vel failed: {e}");
+    }
     std::thread::sleep(Duration::from_millis(500));
     let block_pub =
         rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
@@ -227,6 +340,7 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
     let mut lat = Vec::new();
     let mut lat_turn = Vec::new();
     let mut jitter = Vec::new();
+    let mut socket_jitter = Vec::new();
     let trials = 150;
     for _ in 0..trials {
         if let Ok(mut b) = blocked_now.lock() {
@@ -253,14 +367,16 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
                 break;
             }
         }
-        if let Ok(v) = twists.lock() {
-            let fwd: Vec<Instant> = v
-                .iter()
-                .filter(|t| t.0 > t_on && t.1 > 0.0)
-                .map(|t| t.0)
-                .collect();
-            for w in fwd.windows(2) {
-                jitter.push(((w[1] - w[0]).as_secs_f64() - 0.01).abs() * 1e3);
+        for (src, out) in [(&twists, &mut jitter), (&raw, &mut socket_jitter)] {
+            if let Ok(v) = src.lock() {
+                let fwd: Vec<Instant> = v
+                    .iter()
+                    .filter(|t| t.0 > t_on && t.1 > 0.0)
+                    .map(|t| t.0)
+                    .collect();
+                for w in fwd.windows(2) {
+                    out.push(((w[1] - w[0]).as_secs_f64() - 0.01).abs() * 1e3);
+                }
             }
         }
         // The stimulus: a blocked grid, published now.
@@ -318,6 +434,7 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         latency_ms: lat,
         turn_latency_ms: lat_turn,
         jitter_ms: jitter,
+        socket_jitter_ms: socket_jitter,
         trials,
         summary: read_json(&out.join("summary.json")),
     }
@@ -472,6 +589,10 @@ fn main() {
     println!(
         "ros1 tick jitter at 100 Hz, |/cmd_vel interval - 10 ms| while driving, periodic ticks only: {}",
         dist(&mut periodic.jitter_ms)
+    );
+    println!(
+        "ros1 tick jitter at 100 Hz, the same intervals read off the socket (a bare TCPROS subscriber, one thread): {}",
+        dist(&mut periodic.socket_jitter_ms)
     );
     let l = &on.summary["tick_lateness_ms"];
     println!(
