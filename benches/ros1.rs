@@ -330,8 +330,16 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         std::thread::sleep(Duration::from_millis(50));
     }
     let raw: Arc<Mutex<Vec<(Instant, f64, f64)>>> = Arc::default();
-    if let Err(e) = probe::twists::<geometry_msgs::Twist>(uri, "/canopy", "/cmd_vel", raw.clone()) {
-        eprintln!("the socket probe of /cmd_vel failed: {e}");
+    // The master may still name the previous session's node for a moment.
+    let t = Instant::now();
+    while let Err(e) =
+        probe::twists::<geometry_msgs::Twist>(uri, "/canopy", "/cmd_vel", raw.clone())
+    {
+        if t.elapsed() > Duration::from_secs(10) {
+            eprintln!("the socket probe of /cmd_vel failed: {e}");
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
     }
     std::thread::sleep(Duration::from_millis(500));
     let block_pub =

@@ -47,9 +47,10 @@ Examples:
 
 Sets /use_sim_time to true (unless --no-sim-time) before it publishes /clock.
 With --lockstep, /clock advances only once the controller (canopy ros1 run)
-has ticked and its commands have arrived: it holds at the first step until a
-controller ticks, and runs at --speed (default 1) if the controller goes
-quiet for 2 s, until it ticks again.
+has ticked and its commands have arrived: it holds at the first step, without
+a sensor frame, until a controller has connected both ways (a handshake: the
+same world and seed then give the same run), and runs at --speed (default 1)
+if the controller goes quiet for 2 s, until it ticks again.
 
 Exit codes: 0 done or stopped by a signal, 1 ground_truth.json not written,
 2 bad input or no ROS master.")]
