@@ -1,12 +1,15 @@
 //! canopy on ROS 1, measured over loopback against a real master
 //! (Debian's `rosmaster`, scripts/setup/ros1.sh):
 //!
-//! 1. **latency**: a local grid that blocks the way arrives → the first
-//!    `/cmd_vel` that turns instead of driving on, with `canopy ros1 run
-//!    --rate 100` on real time (p50/p99 over many trials; each trial
-//!    re-opens the gate so wall_avoid starts in FORWARD again). Measured
-//!    with the default tick on input (the grid's arrival is ticked on at
-//!    once) and, for comparison, with periodic ticks only;
+//! 1. **latency**: a local grid that blocks the way arrives → the
+//!    `/cmd_vel` it causes, with `canopy ros1 run --rate 100` on real time
+//!    (p50/p99 over many trials; each trial re-opens the gate so wall_avoid
+//!    starts in FORWARD again): the first command that no longer drives
+//!    forward (wall_avoid stops on the tick that sees the block). The first
+//!    turning command is reported too: wall_avoid turns from standstill on
+//!    the tick after, so it comes one period later by design. Measured with
+//!    the default tick on input (the grid's arrival is ticked on at once)
+//!    and, for comparison, with periodic ticks only;
 //! 2. **tick jitter** at 100 Hz: |interval − 10 ms| between consecutive
 //!    `/cmd_vel` messages while driving with periodic ticks only (one per
 //!    tick; transport included), and how late the periodic ticks started
@@ -17,8 +20,11 @@
 //!    ticks), ROS time, wall time and real-time factor, beside `canopy run`
 //!    on the same world, seed and tick rate.
 //!
-//! `cargo bench --bench ros1` (release). A custom harness: the figures are
-//! distributions of events, not of a closure's run time. Sensors are fed
+//! `cargo bench --bench ros1` (release); `-- latency` for figures 1 and 2
+//! only. `CANOPY_BIN=PATH` measures another build of canopy (two builds in
+//! one sitting), `CANOPY_BENCH_OUT=DIR` keeps the nodes' logs and run
+//! files. A custom harness: the figures are distributions of events, not
+//! of a closure's run time. Sensors are fed
 //! like a robot's: pose at 50 Hz, the local grid at 20 Hz.
 
 use canopy_bridge_ros1::contract;
@@ -30,8 +36,10 @@ use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-fn canopy() -> &'static str {
-    env!("CARGO_BIN_EXE_canopy")
+/// The binary under test: `CANOPY_BIN` (to compare two builds in one
+/// sitting), else the one cargo built.
+fn canopy() -> String {
+    std::env::var("CANOPY_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_canopy").to_string())
 }
 
 struct Kill(Child);
@@ -118,10 +126,121 @@ fn grid(blocked: bool) -> Costmap {
     }
 }
 
+/// A bare TCPROS subscriber of `/cmd_vel`: one thread, stamping each
+/// message as its bytes come off the socket. Beside the rosrust
+/// subscriber (whose socket-reading thread hands a message through two
+/// more threads before the callback runs), it shows what the node itself
+/// puts on the wire, as a base driver reading its socket would see it.
+mod probe {
+    use std::io::{Read, Write};
+    use std::net::TcpStream;
+    use std::sync::{Arc, Mutex};
+    use std::time::Instant;
+
+    fn xmlrpc(uri: &str, method: &str, params: &str) -> std::io::Result<String> {
+        let hostport = uri
+            .trim_start_matches("http://")
+            .trim_end_matches('/')
+            .to_string();
+        let body = format!(
+            "<?xml version=\"1.0\"?><methodCall><methodName>{method}</methodName><params>{params}</params></methodCall>"
+        );
+        let mut s = TcpStream::connect(&hostport)?;
+        write!(
+            s,
+            "POST /RPC2 HTTP/1.1\r\nHost: {hostport}\r\nContent-Type: text/xml\r\nConnection: close\r\nContent-Length: {}\r\n\r\n{body}",
+            body.len()
+        )?;
+        let mut out = String::new();
+        s.read_to_string(&mut out)?;
+        Ok(out)
+    }
+
+    fn string(v: &str) -> String {
+        format!("<param><value><string>{v}</string></value></param>")
+    }
+
+    /// The text between `a` and the next `b` after byte `from`.
+    fn between<'t>(t: &'t str, from: usize, a: &str, b: &str) -> Option<(&'t str, usize)> {
+        let i = t[from..].find(a)? + from + a.len();
+        let j = t[i..].find(b)? + i;
+        Some((&t[i..j], j))
+    }
+
+    /// Subscribes `node`'s `topic` of type `T` directly; every message goes
+    /// into `out` as (arrival, linear.x, angular.z) (a Twist's first and
+    /// last float).
+    pub fn twists<T: rosrust::Message>(
+        master: &str,
+        node: &str,
+        topic: &str,
+        out: Arc<Mutex<Vec<(Instant, f64, f64)>>>,
+    ) -> Result<(), String> {
+        let me = "/canopy_bench_probe";
+        let r = xmlrpc(master, "lookupNode", &(string(me) + &string(node)))
+            .map_err(|e| e.to_string())?;
+        let uri = r
+            .rfind("http://")
+            .and_then(|i| r[i..].find('<').map(|j| &r[i..i + j]))
+            .ok_or(format!("lookupNode {node}: {r}"))?;
+        let protos = "<param><value><array><data><value><array><data><value><string>TCPROS</string></value></data></array></value></data></array></value></param>";
+        let r = xmlrpc(uri, "requestTopic", &(string(me) + &string(topic) + protos))
+            .map_err(|e| e.to_string())?;
+        let at = r.find("TCPROS").ok_or(format!("requestTopic: {r}"))?;
+        let (host, at) = between(&r, at + 6, "<string>", "</string>").ok_or("no host")?;
+        let port = between(&r, at, "<i4>", "</i4>")
+            .or_else(|| between(&r, at, "<int>", "</int>"))
+            .and_then(|(p, _)| p.trim().parse::<u16>().ok())
+            .ok_or(format!("no port: {r}"))?;
+        let mut s = TcpStream::connect((host, port)).map_err(|e| e.to_string())?;
+        let mut hdr = Vec::new();
+        for f in [
+            format!("callerid={me}"),
+            format!("topic={topic}"),
+            format!("md5sum={}", T::md5sum()),
+            format!("type={}", T::msg_type()),
+            "tcp_nodelay=1".to_string(),
+        ] {
+            hdr.extend_from_slice(&(f.len() as u32).to_le_bytes());
+            hdr.extend_from_slice(f.as_bytes());
+        }
+        let mut msg = (hdr.len() as u32).to_le_bytes().to_vec();
+        msg.extend(hdr);
+        s.write_all(&msg).map_err(|e| e.to_string())?;
+        let mut len = [0u8; 4];
+        s.read_exact(&mut len).map_err(|e| e.to_string())?;
+        let mut resp = vec![0u8; u32::from_le_bytes(len) as usize];
+        s.read_exact(&mut resp).map_err(|e| e.to_string())?;
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            while s.read_exact(&mut len).is_ok() {
+                buf.resize(u32::from_le_bytes(len) as usize, 0);
+                if s.read_exact(&mut buf).is_err() || buf.len() < 48 {
+                    break;
+                }
+                let t = Instant::now();
+                let f = |i: usize| {
+                    let mut b = [0u8; 8];
+                    b.copy_from_slice(&buf[i..i + 8]);
+                    f64::from_le_bytes(b)
+                };
+                if let Ok(mut v) = out.lock() {
+                    v.push((t, f(0), f(40)));
+                }
+            }
+        });
+        Ok(())
+    }
+}
+
 /// What one session of `canopy ros1 run --rate 100` measured.
 struct Session {
     latency_ms: Vec<f64>,
+    /// To the first turning command (one tick after the stop).
+    turn_latency_ms: Vec<f64>,
     jitter_ms: Vec<f64>,
+    /// The same intervals at the bare socket ([`probe`]).
+    socket_jitter_ms: Vec<f64>,
     trials: usize,
     /// The node's own summary.json after SIGTERM.
     summary: serde_json::Value,
@@ -210,12 +329,26 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         );
         std::thread::sleep(Duration::from_millis(50));
     }
+    let raw: Arc<Mutex<Vec<(Instant, f64, f64)>>> = Arc::default();
+    // The master may still name the previous session's node for a moment.
+    let t = Instant::now();
+    while let Err(e) =
+        probe::twists::<geometry_msgs::Twist>(uri, "/canopy", "/cmd_vel", raw.clone())
+    {
+        if t.elapsed() > Duration::from_secs(10) {
+            eprintln!("the socket probe of /cmd_vel failed: {e}");
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
     std::thread::sleep(Duration::from_millis(500));
     let block_pub =
         rosrust::publish::<nav_msgs::OccupancyGrid>("/map/local_map/obstacle", 10).expect("pub");
     let blocked_msg = grid(true);
     let mut lat = Vec::new();
+    let mut lat_turn = Vec::new();
     let mut jitter = Vec::new();
+    let mut socket_jitter = Vec::new();
     let trials = 150;
     for _ in 0..trials {
         if let Ok(mut b) = blocked_now.lock() {
@@ -242,14 +375,16 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
                 break;
             }
         }
-        if let Ok(v) = twists.lock() {
-            let fwd: Vec<Instant> = v
-                .iter()
-                .filter(|t| t.0 > t_on && t.1 > 0.0)
-                .map(|t| t.0)
-                .collect();
-            for w in fwd.windows(2) {
-                jitter.push(((w[1] - w[0]).as_secs_f64() - 0.01).abs() * 1e3);
+        for (src, out) in [(&twists, &mut jitter), (&raw, &mut socket_jitter)] {
+            if let Ok(v) = src.lock() {
+                let fwd: Vec<Instant> = v
+                    .iter()
+                    .filter(|t| t.0 > t_on && t.1 > 0.0)
+                    .map(|t| t.0)
+                    .collect();
+                for w in fwd.windows(2) {
+                    out.push(((w[1] - w[0]).as_secs_f64() - 0.01).abs() * 1e3);
+                }
             }
         }
         // The stimulus: a blocked grid, published now.
@@ -272,20 +407,29 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
         if let Ok(mut b) = blocked_now.lock() {
             *b = true;
         }
-        let mut got = None;
-        while t0.elapsed() < Duration::from_millis(500) {
-            if let Some(t) = twists.lock().ok().and_then(|v| {
-                v.iter()
-                    .find(|t| t.0 > t0 && t.1 == 0.0 && t.2 != 0.0)
-                    .map(|t| t.0)
-            }) {
-                got = Some(t - t0);
-                break;
+        // The reaction: the first command that no longer drives forward
+        // (wall_avoid stops on the tick that sees the block), and the
+        // first turning one (the tick after: it turns from standstill).
+        let (mut stop_at, mut turn_at) = (None, None);
+        while t0.elapsed() < Duration::from_millis(500) && turn_at.is_none() {
+            if let Ok(v) = twists.lock() {
+                let after = v.iter().filter(|t| t.0 > t0);
+                for t in after {
+                    if stop_at.is_none() && t.1 == 0.0 {
+                        stop_at = Some(*t);
+                    }
+                    if turn_at.is_none() && t.1 == 0.0 && t.2 != 0.0 {
+                        turn_at = Some(*t);
+                    }
+                }
             }
             std::thread::sleep(Duration::from_micros(200));
         }
-        if let Some(d) = got {
-            lat.push(d.as_secs_f64() * 1e3);
+        if let Some(t) = stop_at {
+            lat.push((t.0 - t0).as_secs_f64() * 1e3);
+        }
+        if let Some(t) = turn_at {
+            lat_turn.push((t.0 - t0).as_secs_f64() * 1e3);
         }
         let _ = gate.send(contract::int_msg(0));
         std::thread::sleep(Duration::from_millis(60));
@@ -296,7 +440,9 @@ fn latency_and_jitter(uri: &str, dir: &Path, tick_on_input: bool) -> Session {
     drop(run);
     Session {
         latency_ms: lat,
+        turn_latency_ms: lat_turn,
         jitter_ms: jitter,
+        socket_jitter_ms: socket_jitter,
         trials,
         summary: read_json(&out.join("summary.json")),
     }
@@ -421,17 +567,27 @@ fn main() {
     if !std::env::args().any(|a| a == "--bench") {
         return;
     }
-    let dir = tempfile::tempdir().expect("tempdir");
+    // `CANOPY_BENCH_OUT=DIR` keeps the nodes' logs and run files there.
+    let tmp = tempfile::tempdir().expect("tempdir");
+    let keep = std::env::var_os("CANOPY_BENCH_OUT").map(std::path::PathBuf::from);
+    let dir = keep.as_deref().unwrap_or(tmp.path());
+    let _ = std::fs::create_dir_all(dir);
+    // `cargo bench --bench ros1 -- latency`: figures 1 and 2 only.
+    let only_latency = std::env::args().any(|a| a == "latency");
     let (uri, _m) = master();
     std::env::set_var("ROS_MASTER_URI", &uri);
     std::env::set_var("ROS_HOSTNAME", "127.0.0.1");
     rosrust::try_init_with_options("canopy_bench", false).expect("rosrust init");
-    let mut on = latency_and_jitter(&uri, dir.path(), true);
-    let mut periodic = latency_and_jitter(&uri, dir.path(), false);
+    let mut on = latency_and_jitter(&uri, dir, true);
+    let mut periodic = latency_and_jitter(&uri, dir, false);
     println!(
-        "ros1 latency, blocked grid -> turning /cmd_vel (--rate 100, real time, loopback), tick on input (default): {} [{} trials]",
+        "ros1 latency, blocked grid -> the /cmd_vel it causes (the stop; --rate 100, real time, loopback), tick on input (default): {} [{} trials]",
         dist(&mut on.latency_ms),
         on.trials
+    );
+    println!(
+        "ros1 latency, blocked grid -> first turning /cmd_vel (wall_avoid turns on the tick after it stops), tick on input: {}",
+        dist(&mut on.turn_latency_ms)
     );
     println!(
         "ros1 latency, same, periodic ticks only (_tick_on_input:=false): {} [{} trials]",
@@ -441,6 +597,10 @@ fn main() {
     println!(
         "ros1 tick jitter at 100 Hz, |/cmd_vel interval - 10 ms| while driving, periodic ticks only: {}",
         dist(&mut periodic.jitter_ms)
+    );
+    println!(
+        "ros1 tick jitter at 100 Hz, the same intervals read off the socket (a bare TCPROS subscriber, one thread): {}",
+        dist(&mut periodic.socket_jitter_ms)
     );
     let l = &on.summary["tick_lateness_ms"];
     println!(
@@ -452,8 +612,11 @@ fn main() {
         "ros1 tick lateness at 100 Hz inside the node (periodic ticks only): n={} p50 {} ms, p99 {} ms, max {} ms",
         l["n"], l["p50"], l["p99"], l["max"]
     );
+    if only_latency {
+        return;
+    }
     for seed in [1, 2] {
-        plain(dir.path(), seed);
-        mission(&uri, dir.path(), seed);
+        plain(dir, seed);
+        mission(&uri, dir, seed);
     }
 }
