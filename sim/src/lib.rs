@@ -27,6 +27,7 @@ pub mod faults;
 pub mod gen;
 pub mod geom;
 pub mod index;
+pub mod limits;
 pub mod oracle;
 mod reach;
 pub mod schema;

@@ -9,7 +9,7 @@
 //! overlapping, an arrow's POI existing, tags unique) only the validator
 //! knows: `canopy check` stays the authority (docs/world-format.md).
 
-use crate::faults::{is_probability, FAULT_NAMES, MAX_AMOUNT};
+use crate::faults::FAULTS;
 use crate::validate::{is_store_type, labels};
 use crate::world::{Heading, WorldFile};
 use canopy_port::DetClass;
@@ -84,20 +84,15 @@ pub fn world_schema() -> Value {
         .into_generator()
         .into_root_schema_for::<WorldFile>();
     let mut v = serde_json::to_value(root).unwrap_or(Value::Bool(true));
-    // The fault ranges `check_range` enforces.
+    // The fault ranges `FaultSpec::check` enforces (the one table).
     if let Some(props) = v
         .pointer_mut("/definitions/Faults/properties")
         .and_then(Value::as_object_mut)
     {
-        for name in FAULT_NAMES {
-            if let Some(p) = props.get_mut(name).and_then(Value::as_object_mut) {
-                let max = if is_probability(name) {
-                    1.0
-                } else {
-                    MAX_AMOUNT
-                };
+        for f in FAULTS {
+            if let Some(p) = props.get_mut(f.name).and_then(Value::as_object_mut) {
                 p.insert("minimum".into(), json!(0.0));
-                p.insert("maximum".into(), json!(max));
+                p.insert("maximum".into(), json!(f.range.max()));
             }
         }
     }
