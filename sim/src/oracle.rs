@@ -170,167 +170,37 @@ fn clip(a: Vec2, b: Vec2, zone: &Aabb) -> Option<(f64, f64)> {
     (t0 <= t1).then_some((t0, t1))
 }
 
+/// A corridor segment before splitting: its ends with their node kinds.
+type RawSegment = (Vec2, NodeKind, Vec2, NodeKind);
+
+/// The points attached to each segment: (parameter along it, point, kind).
+type Attachments = Vec<Vec<(f64, Vec2, NodeKind)>>;
+
+/// Whether a robot of footprint width `4 * offset` drives from `a` to `b`:
+/// the centre line and both lines `offset` beside it are clear.
+fn corridor_free(world: &World, offset: f64, a: Vec2, b: Vec2) -> bool {
+    let n = b.minus(a);
+    let len = n.norm();
+    if len < 1e-9 {
+        return false;
+    }
+    let side = Vec2::new(-n.y / len, n.x / len).scale(offset);
+    !world.segment_blocked(a, b)
+        && !world.segment_blocked(a.plus(side), b.plus(side))
+        && !world.segment_blocked(a.minus(side), b.minus(side))
+}
+
 impl CorridorGraph {
     /// Builds the graph of `world` (module docs).
     pub fn from_world(world: &World) -> Result<CorridorGraph, OracleError> {
         if world.junctions.is_empty() {
             return Err(OracleError::NoJunctions);
         }
-        let jpos: Vec<Vec2> = world.junctions.iter().map(|j| j.pos).collect();
-        let offset = world.spec.robot.width * 0.25;
-        let free = |a: Vec2, b: Vec2| {
-            let n = b.minus(a);
-            let len = n.norm();
-            if len < 1e-9 {
-                return false;
-            }
-            let side = Vec2::new(-n.y / len, n.x / len).scale(offset);
-            !world.segment_blocked(a, b)
-                && !world.segment_blocked(a.plus(side), b.plus(side))
-                && !world.segment_blocked(a.minus(side), b.minus(side))
-        };
-        // Segments before splitting: (a, b) as positions with node kinds.
-        let mut segs: Vec<(Vec2, NodeKind, Vec2, NodeKind)> = Vec::new();
-        for i in 0..jpos.len() {
-            for j in i + 1..jpos.len() {
-                let (a, b) = (jpos[i], jpos[j]);
-                let through = (0..jpos.len()).any(|k| {
-                    k != i && k != j && {
-                        let (d, t) = project(jpos[k], a, b);
-                        d < JUNCTION_TOL_M && t > 0.0 && t < 1.0
-                    }
-                });
-                if !through && free(a, b) {
-                    segs.push((
-                        a,
-                        NodeKind::Junction(world.junctions[i].name.clone()),
-                        b,
-                        NodeKind::Junction(world.junctions[j].name.clone()),
-                    ));
-                }
-            }
-        }
-        for (i, &p) in jpos.iter().enumerate() {
-            for k in 0..4 {
-                let dir = k as f64 * FRAC_PI_2;
-                let u = Vec2::from_angle(dir);
-                let covered = segs.iter().any(|(a, _, b, _)| {
-                    let other = if a.dist(p) < 1e-9 {
-                        *b
-                    } else if b.dist(p) < 1e-9 {
-                        *a
-                    } else {
-                        return false;
-                    };
-                    let w = other.minus(p);
-                    w.dot(u) / w.norm() > 0.985
-                });
-                if covered {
-                    continue;
-                }
-                let r = world.ray_distance(p, dir);
-                if !r.is_finite() || r < MIN_STUB_M {
-                    continue;
-                }
-                let end = p.plus(u.scale(r - STUB_CLEARANCE_M));
-                if free(p, end) {
-                    segs.push((
-                        p,
-                        NodeKind::Junction(world.junctions[i].name.clone()),
-                        end,
-                        NodeKind::StubEnd,
-                    ));
-                }
-            }
-        }
-        // Attach the start and the store entrances to their nearest segment.
-        let mut attach: Vec<Vec<(f64, Vec2, NodeKind)>> = vec![Vec::new(); segs.len()];
-        let nearest = |p: Vec2| {
-            segs.iter()
-                .enumerate()
-                .map(|(i, (a, _, b, _))| {
-                    let (d, t) = project(p, *a, *b);
-                    (i, d, t)
-                })
-                .min_by(|x, y| x.1.total_cmp(&y.1))
-        };
+        let mut segs = junction_segments(world);
+        stub_segments(world, &mut segs);
+        let attach = attachments(world, &segs)?;
         let start = Vec2::new(world.start.x, world.start.y);
-        match nearest(start) {
-            Some((i, d, t)) if d <= MAX_ATTACH_M => {
-                let (a, _, b, _) = &segs[i];
-                attach[i].push((t, a.plus(b.minus(*a).scale(t)), NodeKind::Start));
-            }
-            _ => {
-                return Err(OracleError::StartOffGraph {
-                    x: start.x,
-                    y: start.y,
-                })
-            }
-        }
-        for (si, s) in world.stores.iter().enumerate() {
-            if let Some((i, d, t)) = nearest(s.entrance) {
-                if d <= MAX_ATTACH_M {
-                    let (a, _, b, _) = &segs[i];
-                    attach[i].push((t, a.plus(b.minus(*a).scale(t)), NodeKind::Store(si)));
-                }
-            }
-        }
-        // Build the graph: shared junction nodes, a chain per segment.
-        let mut graph: UnGraph<GraphNode, f64> = UnGraph::new_undirected();
-        let mut junction_nodes: HashMap<String, NodeIndex> = HashMap::new();
-        let mut node_of = |g: &mut UnGraph<GraphNode, f64>, p: Vec2, k: &NodeKind| match k {
-            NodeKind::Junction(n) => *junction_nodes.entry(n.clone()).or_insert_with(|| {
-                g.add_node(GraphNode {
-                    kind: k.clone(),
-                    pos: arr(p),
-                })
-            }),
-            _ => g.add_node(GraphNode {
-                kind: k.clone(),
-                pos: arr(p),
-            }),
-        };
-        let mut start_node = None;
-        let mut stores = vec![None; world.stores.len()];
-        let mut pickup = Vec::new();
-        for (i, (a, ka, b, kb)) in segs.iter().enumerate() {
-            let na = node_of(&mut graph, *a, ka);
-            let nb = node_of(&mut graph, *b, kb);
-            let mut chain: Vec<(f64, Vec2, NodeIndex)> = vec![(0.0, *a, na)];
-            let mut pts = attach[i].clone();
-            pts.sort_by(|x, y| x.0.total_cmp(&y.0));
-            for (t, p, k) in pts {
-                let n = node_of(&mut graph, p, &k);
-                match k {
-                    NodeKind::Start => start_node = Some(n),
-                    NodeKind::Store(si) => stores[si] = Some(n),
-                    _ => {}
-                }
-                chain.push((t, p, n));
-            }
-            chain.push((1.0, *b, nb));
-            for w in chain.windows(2) {
-                let (p, q) = (w[0].1, w[1].1);
-                graph.add_edge(w[0].2, w[1].2, p.dist(q));
-                // The pickup zone entered along this piece, from either end.
-                if let Some((t0, t1)) = clip(p, q, &world.pickup) {
-                    let len = p.dist(q);
-                    for (from, t) in [(w[0].2, t0), (w[1].2, 1.0 - t1)] {
-                        let at = if from == w[0].2 {
-                            p.plus(q.minus(p).scale(t0))
-                        } else {
-                            p.plus(q.minus(p).scale(t1))
-                        };
-                        let e = graph.add_node(GraphNode {
-                            kind: NodeKind::PickupEntry,
-                            pos: arr(at),
-                        });
-                        graph.add_edge(from, e, t * len);
-                        pickup.push(e);
-                    }
-                }
-            }
-        }
+        let (graph, start_node, stores, pickup) = chain_graph(world, &segs, &attach);
         let start = start_node.ok_or(OracleError::StartOffGraph {
             x: start.x,
             y: start.y,
@@ -342,6 +212,179 @@ impl CorridorGraph {
             pickup,
         })
     }
+}
+
+/// A segment between every two junctions in line of sight with a clear
+/// corridor and no third junction on the way.
+fn junction_segments(world: &World) -> Vec<RawSegment> {
+    let jpos: Vec<Vec2> = world.junctions.iter().map(|j| j.pos).collect();
+    let offset = world.spec.robot.width * 0.25;
+    let mut segs: Vec<RawSegment> = Vec::new();
+    for i in 0..jpos.len() {
+        for j in i + 1..jpos.len() {
+            let (a, b) = (jpos[i], jpos[j]);
+            let through = (0..jpos.len()).any(|k| {
+                k != i && k != j && {
+                    let (d, t) = project(jpos[k], a, b);
+                    d < JUNCTION_TOL_M && t > 0.0 && t < 1.0
+                }
+            });
+            if !through && corridor_free(world, offset, a, b) {
+                segs.push((
+                    a,
+                    NodeKind::Junction(world.junctions[i].name.clone()),
+                    b,
+                    NodeKind::Junction(world.junctions[j].name.clone()),
+                ));
+            }
+        }
+    }
+    segs
+}
+
+/// Dead-end stubs: along each axis direction from a junction that no
+/// segment covers, as far as the wall ahead allows.
+fn stub_segments(world: &World, segs: &mut Vec<RawSegment>) {
+    let offset = world.spec.robot.width * 0.25;
+    for (i, j) in world.junctions.iter().enumerate() {
+        let p = j.pos;
+        for k in 0..4 {
+            let dir = k as f64 * FRAC_PI_2;
+            let u = Vec2::from_angle(dir);
+            let covered = segs.iter().any(|(a, _, b, _)| {
+                let other = if a.dist(p) < 1e-9 {
+                    *b
+                } else if b.dist(p) < 1e-9 {
+                    *a
+                } else {
+                    return false;
+                };
+                let w = other.minus(p);
+                w.dot(u) / w.norm() > 0.985
+            });
+            if covered {
+                continue;
+            }
+            let r = world.ray_distance(p, dir);
+            if !r.is_finite() || r < MIN_STUB_M {
+                continue;
+            }
+            let end = p.plus(u.scale(r - STUB_CLEARANCE_M));
+            if corridor_free(world, offset, p, end) {
+                segs.push((
+                    p,
+                    NodeKind::Junction(world.junctions[i].name.clone()),
+                    end,
+                    NodeKind::StubEnd,
+                ));
+            }
+        }
+    }
+}
+
+/// Attaches the start and the store entrances to their nearest segment.
+fn attachments(world: &World, segs: &[RawSegment]) -> Result<Attachments, OracleError> {
+    let mut attach: Attachments = vec![Vec::new(); segs.len()];
+    let nearest = |p: Vec2| {
+        segs.iter()
+            .enumerate()
+            .map(|(i, (a, _, b, _))| {
+                let (d, t) = project(p, *a, *b);
+                (i, d, t)
+            })
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+    };
+    let start = Vec2::new(world.start.x, world.start.y);
+    match nearest(start) {
+        Some((i, d, t)) if d <= MAX_ATTACH_M => {
+            let (a, _, b, _) = &segs[i];
+            attach[i].push((t, a.plus(b.minus(*a).scale(t)), NodeKind::Start));
+        }
+        _ => {
+            return Err(OracleError::StartOffGraph {
+                x: start.x,
+                y: start.y,
+            })
+        }
+    }
+    for (si, s) in world.stores.iter().enumerate() {
+        if let Some((i, d, t)) = nearest(s.entrance) {
+            if d <= MAX_ATTACH_M {
+                let (a, _, b, _) = &segs[i];
+                attach[i].push((t, a.plus(b.minus(*a).scale(t)), NodeKind::Store(si)));
+            }
+        }
+    }
+    Ok(attach)
+}
+
+/// The graph, the start node, each store's node and the pickup entries.
+type Chained = (
+    UnGraph<GraphNode, f64>,
+    Option<NodeIndex>,
+    Vec<Option<NodeIndex>>,
+    Vec<NodeIndex>,
+);
+
+/// Builds the graph: shared junction nodes, a chain per segment through its
+/// attached points, and a pickup entry node where a piece enters the zone.
+fn chain_graph(world: &World, segs: &[RawSegment], attach: &Attachments) -> Chained {
+    let mut graph: UnGraph<GraphNode, f64> = UnGraph::new_undirected();
+    let mut junction_nodes: HashMap<String, NodeIndex> = HashMap::new();
+    let mut node_of = |g: &mut UnGraph<GraphNode, f64>, p: Vec2, k: &NodeKind| match k {
+        NodeKind::Junction(n) => *junction_nodes.entry(n.clone()).or_insert_with(|| {
+            g.add_node(GraphNode {
+                kind: k.clone(),
+                pos: arr(p),
+            })
+        }),
+        _ => g.add_node(GraphNode {
+            kind: k.clone(),
+            pos: arr(p),
+        }),
+    };
+    let mut start_node = None;
+    let mut stores = vec![None; world.stores.len()];
+    let mut pickup = Vec::new();
+    for (i, (a, ka, b, kb)) in segs.iter().enumerate() {
+        let na = node_of(&mut graph, *a, ka);
+        let nb = node_of(&mut graph, *b, kb);
+        let mut chain: Vec<(f64, Vec2, NodeIndex)> = vec![(0.0, *a, na)];
+        let mut pts = attach[i].clone();
+        pts.sort_by(|x, y| x.0.total_cmp(&y.0));
+        for (t, p, k) in pts {
+            let n = node_of(&mut graph, p, &k);
+            match k {
+                NodeKind::Start => start_node = Some(n),
+                NodeKind::Store(si) => stores[si] = Some(n),
+                _ => {}
+            }
+            chain.push((t, p, n));
+        }
+        chain.push((1.0, *b, nb));
+        for w in chain.windows(2) {
+            let (p, q) = (w[0].1, w[1].1);
+            graph.add_edge(w[0].2, w[1].2, p.dist(q));
+            // The pickup zone entered along this piece, from either end.
+            if let Some((t0, t1)) = clip(p, q, &world.pickup) {
+                let len = p.dist(q);
+                for (from, t) in [(w[0].2, t0), (w[1].2, 1.0 - t1)] {
+                    let at = if from == w[0].2 {
+                        p.plus(q.minus(p).scale(t0))
+                    } else {
+                        p.plus(q.minus(p).scale(t1))
+                    };
+                    let e = graph.add_node(GraphNode {
+                        kind: NodeKind::PickupEntry,
+                        pos: arr(at),
+                    });
+                    graph.add_edge(from, e, t * len);
+                    pickup.push(e);
+                }
+            }
+        }
+    }
+    (graph, start_node, stores, pickup)
 }
 
 /// One store visit of the route.
@@ -448,39 +491,84 @@ pub fn shortest_fill_route_with(
     time: &TimeModel,
 ) -> Result<OracleRoute, OracleError> {
     let cg = CorridorGraph::from_world(world)?;
-    let g = &cg.graph;
-    // Key nodes: the start, then every attached store that sells something wanted.
-    let mut keys: Vec<(NodeIndex, Option<usize>)> = vec![(cg.start, None)];
-    for (si, n) in cg.stores.iter().enumerate() {
-        if let Some(n) = n {
-            let stock = world.stores[si].inventory;
-            if (0..4).any(|i| want[i] > 0 && stock[i] > 0) {
-                keys.push((*n, Some(si)));
+    let fill = Fill::new(world, &cg, want)?;
+    fill.check_fillable()?;
+    let (done, parent) = fill.search()?;
+    let seq = visiting_order(&parent, done.mask);
+    Ok(fill.route(&seq, done.cost, time))
+}
+
+/// The search over (last key visited, set of stores visited) states.
+struct Fill<'a> {
+    world: &'a World,
+    cg: &'a CorridorGraph,
+    want: &'a [u32; 4],
+    /// Key nodes: the start, then every attached store that sells
+    /// something wanted (with its store index).
+    keys: Vec<(NodeIndex, Option<usize>)>,
+    /// Graph distances from each key to every node.
+    dists: Vec<HashMap<NodeIndex, f64>>,
+    /// From each key to the nearest pickup entry.
+    to_pickup: Vec<f64>,
+}
+
+/// Each state's predecessor on its best path.
+type Parents = HashMap<(usize, u128), (usize, u128)>;
+
+impl<'a> Fill<'a> {
+    fn new(
+        world: &'a World,
+        cg: &'a CorridorGraph,
+        want: &'a [u32; 4],
+    ) -> Result<Fill<'a>, OracleError> {
+        let g = &cg.graph;
+        let mut keys: Vec<(NodeIndex, Option<usize>)> = vec![(cg.start, None)];
+        for (si, n) in cg.stores.iter().enumerate() {
+            if let Some(n) = n {
+                let stock = world.stores[si].inventory;
+                if (0..4).any(|i| want[i] > 0 && stock[i] > 0) {
+                    keys.push((*n, Some(si)));
+                }
             }
         }
-    }
-    if keys.len() - 1 > 128 {
-        return Err(OracleError::TooLarge);
-    }
-    let dists: Vec<HashMap<NodeIndex, f64>> = keys
-        .iter()
-        .map(|(n, _)| dijkstra(g, *n, None, |e| *e.weight()).into_iter().collect())
-        .collect();
-    let to_pickup: Vec<f64> = dists
-        .iter()
-        .map(|d| {
-            cg.pickup
-                .iter()
-                .filter_map(|p| d.get(p))
-                .fold(f64::INFINITY, |a, &b| a.min(b))
+        if keys.len() - 1 > 128 {
+            return Err(OracleError::TooLarge);
+        }
+        let dists: Vec<HashMap<NodeIndex, f64>> = keys
+            .iter()
+            .map(|(n, _)| dijkstra(g, *n, None, |e| *e.weight()).into_iter().collect())
+            .collect();
+        let to_pickup: Vec<f64> = dists
+            .iter()
+            .map(|d| {
+                cg.pickup
+                    .iter()
+                    .filter_map(|p| d.get(p))
+                    .fold(f64::INFINITY, |a, &b| a.min(b))
+            })
+            .collect();
+        Ok(Fill {
+            world,
+            cg,
+            want,
+            keys,
+            dists,
+            to_pickup,
         })
-        .collect();
-    let stock_of = |k: usize| keys[k].1.map_or([0; 4], |si| world.stores[si].inventory);
-    let remaining = |mask: u128| {
+    }
+
+    fn stock_of(&self, k: usize) -> [u32; 4] {
+        self.keys[k]
+            .1
+            .map_or([0; 4], |si| self.world.stores[si].inventory)
+    }
+
+    /// What is still wanted after visiting the stores in `mask`.
+    fn remaining(&self, mask: u128) -> [u32; 4] {
         let mut have = [0u32; 4];
-        for k in 1..keys.len() {
+        for k in 1..self.keys.len() {
             if mask & (1u128 << (k - 1)) != 0 {
-                let s = stock_of(k);
+                let s = self.stock_of(k);
                 for i in 0..4 {
                     have[i] = have[i].saturating_add(s[i]);
                 }
@@ -488,16 +576,19 @@ pub fn shortest_fill_route_with(
         }
         let mut r = [0u32; 4];
         for i in 0..4 {
-            r[i] = want[i].saturating_sub(have[i]);
+            r[i] = self.want[i].saturating_sub(have[i]);
         }
         r
-    };
-    // Fillable at all (from stores reachable from the start)?
-    {
+    }
+
+    /// Fillable at all (from stores reachable from the start), and the
+    /// pickup zone reachable?
+    fn check_fillable(&self) -> Result<(), OracleError> {
+        let keys = &self.keys;
         let all: u128 = (1..keys.len())
-            .filter(|&k| dists[0].contains_key(&keys[k].0))
+            .filter(|&k| self.dists[0].contains_key(&keys[k].0))
             .fold(0, |m, k| m | (1u128 << (k - 1)));
-        let r = remaining(all);
+        let r = self.remaining(all);
         if r.iter().any(|&n| n > 0) {
             let missing: Vec<String> = ITEMS
                 .iter()
@@ -509,79 +600,164 @@ pub fn shortest_fill_route_with(
                 missing: missing.join(", "),
             });
         }
-    }
-    if !to_pickup[0].is_finite() && keys.len() == 1 {
-        return Err(OracleError::PickupUnreachable);
-    }
-    let mut best: HashMap<(usize, u128), f64> = HashMap::new();
-    let mut parent: HashMap<(usize, u128), (usize, u128)> = HashMap::new();
-    let mut heap = BinaryHeap::new();
-    heap.push(State {
-        cost: 0.0,
-        at: 0,
-        mask: 0,
-    });
-    best.insert((0, 0), 0.0);
-    let mut states = 0usize;
-    let done = loop {
-        let Some(s) = heap.pop() else {
+        if !self.to_pickup[0].is_finite() && keys.len() == 1 {
             return Err(OracleError::PickupUnreachable);
-        };
-        if s.at == usize::MAX {
-            break s;
         }
-        if best.get(&(s.at, s.mask)).is_some_and(|&c| c < s.cost) {
-            continue;
+        Ok(())
+    }
+
+    /// Dijkstra over the states; the first "done" state popped is the best.
+    fn search(&self) -> Result<(State, Parents), OracleError> {
+        let mut f = Frontier::default();
+        f.heap.push(State {
+            cost: 0.0,
+            at: 0,
+            mask: 0,
+        });
+        f.best.insert((0, 0), 0.0);
+        let mut states = 0usize;
+        loop {
+            let Some(s) = f.heap.pop() else {
+                return Err(OracleError::PickupUnreachable);
+            };
+            if s.at == usize::MAX {
+                return Ok((s, f.parent));
+            }
+            if f.best.get(&(s.at, s.mask)).is_some_and(|&c| c < s.cost) {
+                continue;
+            }
+            states += 1;
+            if states > MAX_STATES {
+                return Err(OracleError::TooLarge);
+            }
+            self.expand(&s, &mut f);
         }
-        states += 1;
-        if states > MAX_STATES {
-            return Err(OracleError::TooLarge);
-        }
-        let r = remaining(s.mask);
+    }
+
+    /// The successors of `s`: the pickup zone once the order is filled,
+    /// else every unvisited store that has something still wanted.
+    fn expand(&self, s: &State, f: &mut Frontier) {
+        let from = (s.at, s.mask);
+        let r = self.remaining(s.mask);
         if r.iter().all(|&n| n == 0) {
-            let c = s.cost + to_pickup[s.at];
+            let c = s.cost + self.to_pickup[s.at];
             if c.is_finite() {
-                let key = (usize::MAX, s.mask);
-                if best.get(&key).is_none_or(|&b| c < b) {
-                    best.insert(key, c);
-                    parent.insert(key, (s.at, s.mask));
-                    heap.push(State {
+                f.offer(
+                    from,
+                    State {
                         cost: c,
                         at: usize::MAX,
                         mask: s.mask,
-                    });
-                }
+                    },
+                );
             }
-            continue;
+            return;
         }
-        for (k, key_node) in keys.iter().enumerate().skip(1) {
+        for (k, key_node) in self.keys.iter().enumerate().skip(1) {
             let bit = 1u128 << (k - 1);
             if s.mask & bit != 0 {
                 continue;
             }
-            let stock = stock_of(k);
+            let stock = self.stock_of(k);
             if !(0..4).any(|i| r[i] > 0 && stock[i] > 0) {
                 continue;
             }
-            let Some(&d) = dists[s.at].get(&key_node.0) else {
+            let Some(&d) = self.dists[s.at].get(&key_node.0) else {
                 continue;
             };
-            let c = s.cost + d;
-            let key = (k, s.mask | bit);
-            if best.get(&key).is_none_or(|&b| c < b) {
-                best.insert(key, c);
-                parent.insert(key, (s.at, s.mask));
-                heap.push(State {
-                    cost: c,
+            f.offer(
+                from,
+                State {
+                    cost: s.cost + d,
                     at: k,
                     mask: s.mask | bit,
-                });
+                },
+            );
+        }
+    }
+
+    /// The route through the stores `seq` (key indices) into the pickup
+    /// zone: legs along the graph for the waypoints and each stop's
+    /// distance, what each stop takes, and the time estimate.
+    fn route(&self, seq: &[usize], distance_m: f64, time: &TimeModel) -> OracleRoute {
+        let (g, cg, world) = (&self.cg.graph, self.cg, self.world);
+        let leg = |a: NodeIndex, goal: &dyn Fn(NodeIndex) -> bool| {
+            astar(g, a, goal, |e| *e.weight(), |_| 0.0)
+        };
+        let mut waypoints: Vec<[f64; 2]> = vec![g[cg.start].pos];
+        let mut stops = Vec::new();
+        let mut at = cg.start;
+        let mut dist = 0.0;
+        let mut rem = *self.want;
+        for &k in seq {
+            let target = self.keys[k].0;
+            if let Some((c, path)) = leg(at, &|n| n == target) {
+                dist += c;
+                waypoints.extend(path.iter().skip(1).map(|n| g[*n].pos));
+            }
+            let si = self.keys[k].1.unwrap_or(0);
+            let st = &world.stores[si];
+            let mut takes = [0u32; 4];
+            for i in 0..4 {
+                takes[i] = rem[i].min(st.inventory[i]);
+                rem[i] -= takes[i];
+            }
+            stops.push(OracleStop {
+                store: st.name.clone(),
+                kind: st.kind.label().to_string(),
+                at: g[target].pos,
+                takes,
+                distance_m: dist,
+            });
+            at = target;
+        }
+        let mut pickup_at = g[at].pos;
+        if let Some((c, path)) = leg(at, &|n| cg.pickup.contains(&n)) {
+            dist += c;
+            waypoints.extend(path.iter().skip(1).map(|n| g[*n].pos));
+            if let Some(last) = path.last() {
+                pickup_at = g[*last].pos;
             }
         }
-    };
-    // Walk back: the visiting order.
+        let items: u32 = self.want.iter().sum();
+        let time_s = dist / time.cruise_mps.max(1e-6)
+            + time.per_store_s * stops.len() as f64
+            + time.per_item_s * f64::from(items);
+        OracleRoute {
+            distance_m,
+            time_s,
+            stops,
+            waypoints,
+            pickup_at,
+        }
+    }
+}
+
+/// The open states of the search, each state's best cost and parent.
+#[derive(Default)]
+struct Frontier {
+    best: HashMap<(usize, u128), f64>,
+    parent: Parents,
+    heap: BinaryHeap<State>,
+}
+
+impl Frontier {
+    /// Queues `next` (reached from state `from`) if it beats its best cost.
+    fn offer(&mut self, from: (usize, u128), next: State) {
+        let key = (next.at, next.mask);
+        if self.best.get(&key).is_none_or(|&b| next.cost < b) {
+            self.best.insert(key, next.cost);
+            self.parent.insert(key, from);
+            self.heap.push(next);
+        }
+    }
+}
+
+/// Walks the parents back from the done state: the stores' key indices in
+/// visiting order.
+fn visiting_order(parent: &Parents, done_mask: u128) -> Vec<usize> {
     let mut seq: Vec<usize> = Vec::new();
-    let mut cur = (usize::MAX, done.mask);
+    let mut cur = (usize::MAX, done_mask);
     while let Some(&p) = parent.get(&cur) {
         if p.0 != 0 || p.1 != 0 {
             seq.push(p.0);
@@ -592,56 +768,7 @@ pub fn shortest_fill_route_with(
         }
     }
     seq.reverse();
-    // Legs along the graph, for the waypoints and each stop's distance.
-    let leg = |a: NodeIndex, goal: &dyn Fn(NodeIndex) -> bool| {
-        astar(g, a, goal, |e| *e.weight(), |_| 0.0)
-    };
-    let mut waypoints: Vec<[f64; 2]> = vec![g[cg.start].pos];
-    let mut stops = Vec::new();
-    let mut at = cg.start;
-    let mut dist = 0.0;
-    let mut rem = *want;
-    for &k in &seq {
-        let target = keys[k].0;
-        if let Some((c, path)) = leg(at, &|n| n == target) {
-            dist += c;
-            waypoints.extend(path.iter().skip(1).map(|n| g[*n].pos));
-        }
-        let si = keys[k].1.unwrap_or(0);
-        let st = &world.stores[si];
-        let mut takes = [0u32; 4];
-        for i in 0..4 {
-            takes[i] = rem[i].min(st.inventory[i]);
-            rem[i] -= takes[i];
-        }
-        stops.push(OracleStop {
-            store: st.name.clone(),
-            kind: st.kind.label().to_string(),
-            at: g[target].pos,
-            takes,
-            distance_m: dist,
-        });
-        at = target;
-    }
-    let mut pickup_at = g[at].pos;
-    if let Some((c, path)) = leg(at, &|n| cg.pickup.contains(&n)) {
-        dist += c;
-        waypoints.extend(path.iter().skip(1).map(|n| g[*n].pos));
-        if let Some(last) = path.last() {
-            pickup_at = g[*last].pos;
-        }
-    }
-    let items: u32 = want.iter().sum();
-    let time_s = dist / time.cruise_mps.max(1e-6)
-        + time.per_store_s * stops.len() as f64
-        + time.per_item_s * f64::from(items);
-    Ok(OracleRoute {
-        distance_m: done.cost,
-        time_s,
-        stops,
-        waypoints,
-        pickup_at,
-    })
+    seq
 }
 
 #[cfg(test)]

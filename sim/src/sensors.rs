@@ -536,7 +536,13 @@ pub(crate) fn detect_signs(
     out.clear();
     // Room for the most a frame can hold: reserved once, never grown.
     out.reserve(world.index.max_sign_detections);
-    let cos_lim = cfg.max_incidence_deg.to_radians().cos();
+    let shot = SignShot {
+        near,
+        cam,
+        cfg,
+        faults,
+        cos_lim: cfg.max_incidence_deg.to_radians().cos(),
+    };
     world.index.boards.near(cam.pos, cfg.range + 0.01, scratch);
     for board in scratch.iter().map(|&i| &world.boards[i]) {
         let Some((d, cos_inc)) = board_in_view(near, cam, cfg, board) else {
@@ -546,29 +552,8 @@ pub(crate) fn detect_signs(
         for a in &board.arrows {
             let c = board.center.plus(right.scale(a.slot));
             for (class, z) in [(a.dir, board.z + ROW_OFFSET), (a.poi, board.z - ROW_OFFSET)] {
-                let u: f64 = rng.gen();
-                let us: f64 = rng.gen();
-                let conf = confidence(d, cos_inc, rng);
-                let Some(b) = cam.rect_box(c, z, right, ARROW_HALF.0, ARROW_HALF.1, cfg.min_box_px)
-                else {
-                    continue;
-                };
-                let b = jitter(b, cfg.box_sigma_px, rng, cam);
-                if u < faults.detection_miss {
-                    continue;
-                }
-                let class = if class.is_poi() && us < faults.detection_swap {
-                    swapped(class, rng)
-                } else {
-                    class
-                };
-                out.push(Detection {
-                    class,
-                    confidence: conf,
-                    bbox: b,
-                    point: None,
-                    track_id: None,
-                });
+                let b = cam.rect_box(c, z, right, ARROW_HALF.0, ARROW_HALF.1, cfg.min_box_px);
+                shot.push(rng, out, (d, cos_inc), b, class);
             }
         }
     }
@@ -577,45 +562,8 @@ pub(crate) fn detect_signs(
     for st in scratch.iter().map(|&i| &world.stores[i]) {
         let out_n = Vec2::from_angle(st.facing);
         let face = st.pos.plus(out_n.scale(0.02));
-        let to_cam = cam.pos.minus(face);
-        let d = to_cam.norm();
-        if d > cfg.range || d <= 1e-9 {
-            continue;
-        }
-        let cos_inc = out_n.dot(to_cam) / d;
-        if cos_inc < cos_lim || occluded(near, cam.pos, face) {
-            continue;
-        }
-        let along = Vec2::new(out_n.y, -out_n.x);
-        let u: f64 = rng.gen();
-        let us: f64 = rng.gen();
-        let conf = confidence(d, cos_inc, rng);
-        let Some(b) = cam.rect_box(
-            st.pos,
-            st.sign_z,
-            along,
-            st.sign_width * 0.5,
-            st.sign_height * 0.5,
-            cfg.min_box_px,
-        ) else {
-            continue;
-        };
-        let b = jitter(b, cfg.box_sigma_px, rng, cam);
-        if u < faults.detection_miss {
-            continue;
-        }
-        let class = if us < faults.detection_swap {
-            swapped(st.kind, rng)
-        } else {
-            st.kind
-        };
-        out.push(Detection {
-            class,
-            confidence: conf,
-            bbox: b,
-            point: None,
-            track_id: None,
-        });
+        let sign = (st.pos, st.sign_z, st.sign_width, st.sign_height);
+        shot.wall_sign(rng, out, face, out_n, sign, st.kind);
     }
     // The pickup zone's signs: the same model as a store front.
     world
@@ -624,45 +572,8 @@ pub(crate) fn detect_signs(
         .near(cam.pos, cfg.range + 0.05, scratch);
     for ps in scratch.iter().map(|&i| &world.pickup_signs[i]) {
         let out_n = Vec2::from_angle(ps.facing);
-        let to_cam = cam.pos.minus(ps.pos);
-        let d = to_cam.norm();
-        if d > cfg.range || d <= 1e-9 {
-            continue;
-        }
-        let cos_inc = out_n.dot(to_cam) / d;
-        if cos_inc < cos_lim || occluded(near, cam.pos, ps.pos) {
-            continue;
-        }
-        let along = Vec2::new(out_n.y, -out_n.x);
-        let u: f64 = rng.gen();
-        let us: f64 = rng.gen();
-        let conf = confidence(d, cos_inc, rng);
-        let Some(b) = cam.rect_box(
-            ps.pos,
-            ps.z,
-            along,
-            ps.width * 0.5,
-            ps.height * 0.5,
-            cfg.min_box_px,
-        ) else {
-            continue;
-        };
-        let b = jitter(b, cfg.box_sigma_px, rng, cam);
-        if u < faults.detection_miss {
-            continue;
-        }
-        let class = if us < faults.detection_swap {
-            swapped(DetClass::Pickup, rng)
-        } else {
-            DetClass::Pickup
-        };
-        out.push(Detection {
-            class,
-            confidence: conf,
-            bbox: b,
-            point: None,
-            track_id: None,
-        });
+        let sign = (ps.pos, ps.z, ps.width, ps.height);
+        shot.wall_sign(rng, out, ps.pos, out_n, sign, DetClass::Pickup);
     }
     false_positive(
         cam,
@@ -681,6 +592,79 @@ pub(crate) fn detect_signs(
         ],
         false,
     );
+}
+
+/// One sign camera frame: what every sign box of it needs.
+struct SignShot<'a> {
+    near: &'a [Segment],
+    cam: &'a Camera,
+    cfg: &'a SignConfig,
+    faults: &'a Faults,
+    /// Cosine of the largest readable incidence.
+    cos_lim: f64,
+}
+
+impl SignShot<'_> {
+    /// A sign on a wall whose face is at `face` looking along `out_n`:
+    /// `(centre, height, width, box height)` of its panel, of class `class`.
+    fn wall_sign(
+        &self,
+        rng: &mut ChaCha8Rng,
+        out: &mut Vec<Detection>,
+        face: Vec2,
+        out_n: Vec2,
+        (pos, z, width, height): (Vec2, f64, f64, f64),
+        class: DetClass,
+    ) {
+        let (cam, cfg) = (self.cam, self.cfg);
+        let to_cam = cam.pos.minus(face);
+        let d = to_cam.norm();
+        if d > cfg.range || d <= 1e-9 {
+            return;
+        }
+        let cos_inc = out_n.dot(to_cam) / d;
+        if cos_inc < self.cos_lim || occluded(self.near, cam.pos, face) {
+            return;
+        }
+        let along = Vec2::new(out_n.y, -out_n.x);
+        let b = cam.rect_box(pos, z, along, width * 0.5, height * 0.5, cfg.min_box_px);
+        self.push(rng, out, (d, cos_inc), b, class);
+    }
+
+    /// One box seen at `(distance, cosine of incidence)`: its draws (made
+    /// whether or not it is kept, so the stream stays aligned across fault
+    /// settings), corner noise, then the miss and swap faults.
+    fn push(
+        &self,
+        rng: &mut ChaCha8Rng,
+        out: &mut Vec<Detection>,
+        (d, cos_inc): (f64, f64),
+        b: Option<BBox>,
+        class: DetClass,
+    ) {
+        let u: f64 = rng.gen();
+        let us: f64 = rng.gen();
+        let conf = confidence(d, cos_inc, rng);
+        let Some(b) = b else {
+            return;
+        };
+        let b = jitter(b, self.cfg.box_sigma_px, rng, self.cam);
+        if u < self.faults.detection_miss {
+            return;
+        }
+        let class = if class.is_poi() && us < self.faults.detection_swap {
+            swapped(class, rng)
+        } else {
+            class
+        };
+        out.push(Detection {
+            class,
+            confidence: conf,
+            bbox: b,
+            point: None,
+            track_id: None,
+        });
+    }
 }
 
 fn false_positive(

@@ -673,118 +673,141 @@ impl Sim {
             &mut self.near,
         );
         if due_c {
-            let n = seq(&self.costmap);
-            let msg = self.costmap.get_or_insert_with(|| Stamped {
-                seq: 0,
-                stamp: t,
-                data: self.caster.shell(),
-            });
-            msg.seq = n;
-            msg.stamp = t;
-            self.caster.cast(&self.near, pose, &mut msg.data);
+            self.sense_costmap(t, pose);
         }
         if due_t || due_s {
-            let cam = Camera::at(pose, &s.sign_camera);
+            let cam = Camera::at(pose, &self.cfg.sensors.sign_camera);
             if due_t {
-                let n = seq(&self.tags);
-                let msg = self.tags.get_or_insert_with(Stamped::default);
-                msg.seq = n;
-                msg.stamp = t;
-                let ff = FrameFaults {
-                    tag_burst: t < self.burst_until,
-                };
-                sensors::detect_tags(
-                    &self.world,
-                    &self.near,
-                    &cam,
-                    &s.tags,
-                    &self.cfg.faults,
-                    ff,
-                    &mut self.rng.tags,
-                    &mut self.scratch,
-                    &mut msg.data,
-                );
+                self.sense_tags(t, &cam);
             }
             if due_s {
-                let n = seq(&self.signs);
-                let msg = self.signs.get_or_insert_with(Stamped::default);
-                msg.seq = n;
-                msg.stamp = t;
-                if let Some(px) = &mut self.pixels {
-                    px.signs = Some(Capture {
-                        seq: n,
-                        stamp: t,
-                        pose,
-                        objects: self.objects.clone(),
-                    });
-                    px.sign_out = OnceCell::new();
-                } else {
-                    sensors::detect_signs(
-                        &self.world,
-                        &self.near,
-                        &cam,
-                        &s.signs,
-                        &self.cfg.faults,
-                        &mut self.rng.signs,
-                        &mut self.scratch,
-                        &mut msg.data,
-                    );
-                }
-                self.world
-                    .index
-                    .boards
-                    .near(cam.pos, s.signs.range + 0.01, &mut self.scratch);
-                for &i in &self.scratch {
-                    let b = &self.world.boards[i];
-                    if !self.boards_seen[i]
-                        && sensors::board_in_view(&self.near, &cam, &s.signs, b).is_some()
-                    {
-                        self.boards_seen[i] = true;
-                        self.truth.signboards_seen += 1;
-                    }
-                }
+                self.sense_signs(t, pose, &cam);
             }
         }
         if due_o {
-            let cam = Camera::at(pose, &s.object_camera);
-            let n = seq(&self.objdets);
-            let msg = self.objdets.get_or_insert_with(Stamped::default);
-            msg.seq = n;
-            msg.stamp = t;
-            if let Some(px) = &mut self.pixels {
-                px.objects = Some(Capture {
-                    seq: n,
-                    stamp: t,
-                    pose,
-                    objects: self.objects.clone(),
-                });
-                px.object_out = OnceCell::new();
-            } else {
-                // Twice the range covers any lens (see detect_tags).
-                self.object_index
-                    .near(cam.pos, 2.0 * s.objects.range + 0.1, &mut self.scratch);
-                // World ids to places in `objects`; ascending order is kept
-                // (taking an object keeps the others' order).
-                let slots = &self.object_slot;
-                self.scratch.retain_mut(|k| match slots[*k] {
-                    Some(at) => {
-                        *k = at;
-                        true
-                    }
-                    None => false,
-                });
-                sensors::detect_objects(
-                    &self.objects,
-                    &self.scratch,
-                    &self.near,
-                    &cam,
-                    &s.objects,
-                    &self.cfg.faults,
-                    &mut self.rng.objects,
-                    &mut msg.data,
-                );
+            self.sense_objects(t, pose);
+        }
+    }
+
+    /// The local costmap, cast into the reused message.
+    fn sense_costmap(&mut self, t: f64, pose: Pose2D) {
+        let n = seq(&self.costmap);
+        let msg = self.costmap.get_or_insert_with(|| Stamped {
+            seq: 0,
+            stamp: t,
+            data: self.caster.shell(),
+        });
+        msg.seq = n;
+        msg.stamp = t;
+        self.caster.cast(&self.near, pose, &mut msg.data);
+    }
+
+    /// The AprilTags the sign camera `cam` sees.
+    fn sense_tags(&mut self, t: f64, cam: &Camera) {
+        let n = seq(&self.tags);
+        let msg = self.tags.get_or_insert_with(Stamped::default);
+        msg.seq = n;
+        msg.stamp = t;
+        let ff = FrameFaults {
+            tag_burst: t < self.burst_until,
+        };
+        sensors::detect_tags(
+            &self.world,
+            &self.near,
+            cam,
+            &self.cfg.sensors.tags,
+            &self.cfg.faults,
+            ff,
+            &mut self.rng.tags,
+            &mut self.scratch,
+            &mut msg.data,
+        );
+    }
+
+    /// The sign boxes the sign camera `cam` sees (or, on the pixel path,
+    /// the capture to render), and the boards seen so far.
+    fn sense_signs(&mut self, t: f64, pose: Pose2D, cam: &Camera) {
+        let s = &self.cfg.sensors;
+        let n = seq(&self.signs);
+        let msg = self.signs.get_or_insert_with(Stamped::default);
+        msg.seq = n;
+        msg.stamp = t;
+        if let Some(px) = &mut self.pixels {
+            px.signs = Some(Capture {
+                seq: n,
+                stamp: t,
+                pose,
+                objects: self.objects.clone(),
+            });
+            px.sign_out = OnceCell::new();
+        } else {
+            sensors::detect_signs(
+                &self.world,
+                &self.near,
+                cam,
+                &s.signs,
+                &self.cfg.faults,
+                &mut self.rng.signs,
+                &mut self.scratch,
+                &mut msg.data,
+            );
+        }
+        self.world
+            .index
+            .boards
+            .near(cam.pos, s.signs.range + 0.01, &mut self.scratch);
+        for &i in &self.scratch {
+            let b = &self.world.boards[i];
+            if !self.boards_seen[i]
+                && sensors::board_in_view(&self.near, cam, &s.signs, b).is_some()
+            {
+                self.boards_seen[i] = true;
+                self.truth.signboards_seen += 1;
             }
         }
+    }
+
+    /// The item boxes the object camera sees (or the capture to render).
+    fn sense_objects(&mut self, t: f64, pose: Pose2D) {
+        let s = &self.cfg.sensors;
+        let cam = Camera::at(pose, &s.object_camera);
+        let n = seq(&self.objdets);
+        let msg = self.objdets.get_or_insert_with(Stamped::default);
+        msg.seq = n;
+        msg.stamp = t;
+        if let Some(px) = &mut self.pixels {
+            px.objects = Some(Capture {
+                seq: n,
+                stamp: t,
+                pose,
+                objects: self.objects.clone(),
+            });
+            px.object_out = OnceCell::new();
+            return;
+        }
+        // Twice the range covers any lens (see detect_tags).
+        self.object_index
+            .near(cam.pos, 2.0 * s.objects.range + 0.1, &mut self.scratch);
+        // World ids to places in `objects`; ascending order is kept
+        // (taking an object keeps the others' order).
+        let slots = &self.object_slot;
+        self.scratch.retain_mut(|k| match slots[*k] {
+            Some(at) => {
+                *k = at;
+                true
+            }
+            None => false,
+        });
+        sensors::detect_objects(
+            &self.objects,
+            &self.scratch,
+            &self.near,
+            &cam,
+            &s.objects,
+            &self.cfg.faults,
+            &mut self.rng.objects,
+            &mut msg.data,
+        );
     }
 
     /// Fills the collision buffers with the blocks and thin walls that

@@ -149,7 +149,7 @@ fn gen(g: GenArgs) -> ExitCode {
     let text = match canopy_sim::gen::generate_yaml(&params) {
         Ok(t) => t,
         Err(errors) => {
-            for e in errors {
+            for e in errors.messages() {
                 eprintln!("error: {e}");
             }
             return ExitCode::from(2);

@@ -480,7 +480,7 @@ fn write_worlds(sweep: &Sweep, out: &Path, todo: &[Episode]) -> Result<(), EvalE
             let p = canopy_sim::gen::GenParams::new(*r, *c, *seed);
             let text = canopy_sim::gen::generate_yaml(&p).map_err(|errs| EvalError::File {
                 path: path.clone(),
-                message: format!("cannot generate the world: {}", errs.join("; ")),
+                message: format!("cannot generate the world: {}", errs.messages().join("; ")),
             })?;
             if std::fs::read_to_string(path).ok().as_deref() == Some(text.as_str()) {
                 return Ok(());
