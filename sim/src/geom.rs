@@ -2,6 +2,7 @@
 //! footprint collision tests. Everything the sensors and the kinematics need,
 //! allocation-free.
 
+use nalgebra::{Point2, UnitComplex, Vector2};
 use serde::{Deserialize, Serialize};
 
 /// A point or vector in the world plane, metres.
@@ -51,10 +52,10 @@ impl Vec2 {
         self.minus(o).norm()
     }
 
-    /// Rotated by `a` radians CCW.
+    /// Rotated by `a` radians CCW (nalgebra's unit complex: `cos a · x −
+    /// sin a · y`, `sin a · x + cos a · y`, the formula this always used).
     pub fn rotate(self, a: f64) -> Vec2 {
-        let (s, c) = a.sin_cos();
-        Vec2::new(c * self.x - s * self.y, s * self.x + c * self.y)
+        (UnitComplex::new(a) * Vector2::from(self)).into()
     }
 
     /// The angle of the vector, radians in (−π, π].
@@ -63,10 +64,56 @@ impl Vec2 {
     }
 }
 
+impl From<Vec2> for Vector2<f64> {
+    fn from(v: Vec2) -> Vector2<f64> {
+        Vector2::new(v.x, v.y)
+    }
+}
+
+impl From<Vector2<f64>> for Vec2 {
+    fn from(v: Vector2<f64>) -> Vec2 {
+        Vec2::new(v.x, v.y)
+    }
+}
+
+impl From<Point2<f64>> for Vec2 {
+    fn from(p: Point2<f64>) -> Vec2 {
+        Vec2::new(p.x, p.y)
+    }
+}
+
 impl From<[f64; 2]> for Vec2 {
     fn from(a: [f64; 2]) -> Vec2 {
         Vec2::new(a[0], a[1])
     }
+}
+
+/// The parameter range `(t0, t1)` ⊆ [0, 1] of the segment `a`–`b` inside
+/// `zone` (Liang–Barsky), if any. A segment parallel to a side (within
+/// 1e-12) counts as inside it up to `slack` beyond it.
+pub fn clip_segment(a: Vec2, b: Vec2, zone: &Aabb, slack: f64) -> Option<(f64, f64)> {
+    let d = b.minus(a);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (p, q) in [
+        (-d.x, a.x - zone.min.x),
+        (d.x, zone.max.x - a.x),
+        (-d.y, a.y - zone.min.y),
+        (d.y, zone.max.y - a.y),
+    ] {
+        if p.abs() < 1e-12 {
+            if q < -slack {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
 }
 
 /// Wraps an angle to (−π, π].

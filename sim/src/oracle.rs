@@ -37,7 +37,7 @@
 //! The time is an estimate from [`TimeModel`]: driving at the cruise speed
 //! plus a fixed cost per store visit and per item grasped.
 
-use crate::geom::{Aabb, Vec2};
+use crate::geom::{clip_segment, Aabb, Vec2};
 use crate::world::{World, ITEMS};
 use petgraph::algo::{astar, dijkstra};
 use petgraph::graph::{NodeIndex, UnGraph};
@@ -143,31 +143,9 @@ fn project(p: Vec2, a: Vec2, b: Vec2) -> (f64, f64) {
     (p.dist(a.plus(ab.scale(t))), t)
 }
 
-/// The parameter range (t0, t1) ⊆ [0, 1] of `a`–`b` inside `zone`, if any
-/// (Liang–Barsky).
+/// The parameter range (t0, t1) ⊆ [0, 1] of `a`–`b` inside `zone`, if any.
 fn clip(a: Vec2, b: Vec2, zone: &Aabb) -> Option<(f64, f64)> {
-    let d = b.minus(a);
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for (p, q) in [
-        (-d.x, a.x - zone.min.x),
-        (d.x, zone.max.x - a.x),
-        (-d.y, a.y - zone.min.y),
-        (d.y, zone.max.y - a.y),
-    ] {
-        if p.abs() < 1e-12 {
-            if q < 0.0 {
-                return None;
-            }
-        } else {
-            let r = q / p;
-            if p < 0.0 {
-                t0 = t0.max(r);
-            } else {
-                t1 = t1.min(r);
-            }
-        }
-    }
-    (t0 <= t1).then_some((t0, t1))
+    clip_segment(a, b, zone, 0.0)
 }
 
 /// A corridor segment before splitting: its ends with their node kinds.

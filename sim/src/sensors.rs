@@ -7,6 +7,7 @@ use crate::faults::Faults;
 use crate::geom::{wrap_angle, Segment, Vec2};
 use crate::world::{Object, World};
 use canopy_port::{occupancy, BBox, Costmap, DetClass, Detection, Pose2D, TagDetection};
+use nalgebra::{UnitComplex, Vector2};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -308,12 +309,12 @@ impl CostmapCaster {
                 wxe: wx * ey - wy * ex,
             });
         }
-        let (sy, cy) = pose.yaw.sin_cos();
+        let heading = UnitComplex::new(pose.yaw);
         let min_range = self.cfg.min_range;
         for (k, &(c, s)) in self.rays.iter().enumerate() {
             // World direction of the ray.
-            let dx = cy * c - sy * s;
-            let dy = sy * c + cy * s;
+            let d = heading * Vector2::new(c, s);
+            let (dx, dy) = (d.x, d.y);
             let mut hit = f64::INFINITY;
             for g in &self.segs {
                 // t = (w × e) / (d × e), u = (w × d) / (d × e), with the

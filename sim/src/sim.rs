@@ -13,6 +13,7 @@ use canopy_port::{
     CameraInfo, Costmap, DetClass, Detection, GripperState, PortError, Pose2D, Robot, Stamped,
     TagDetection, Twist,
 };
+use nalgebra::{Isometry2, Point2, Translation2, UnitComplex, Vector2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::cell::{OnceCell, RefCell};
@@ -255,6 +256,18 @@ struct Capture {
     stamp: f64,
     pose: Pose2D,
     objects: Vec<Object>,
+}
+
+impl Capture {
+    /// Frame `seq` at `stamp` from `pose`, with the items on the shelves now.
+    fn new(seq: u64, stamp: f64, pose: Pose2D, objects: &[Object]) -> Capture {
+        Capture {
+            seq,
+            stamp,
+            pose,
+            objects: objects.to_vec(),
+        }
+    }
 }
 
 impl PixelPath {
@@ -556,13 +569,19 @@ impl Sim {
             vel = Twist::ZERO;
         }
         let p = self.truth.pose;
+        // The body velocity turned into the world at the step's mid heading,
+        // then over dt (rotate, then scale: the order the traces record),
+        // and the position translated by it. The heading stays a scalar sum:
+        // composing rotations would round it differently.
         let mid_yaw = p.yaw + vel.wz * dt * 0.5;
-        let d_world = Vec2::new(vel.vx, vel.vy).rotate(mid_yaw).scale(dt);
+        let d_world: Vector2<f64> = UnitComplex::new(mid_yaw) * Vector2::new(vel.vx, vel.vy) * dt;
+        let at = Translation2::new(p.x, p.y) * Point2::from(d_world);
         let next = Pose2D {
-            x: p.x + d_world.x,
-            y: p.y + d_world.y,
+            x: at.x,
+            y: at.y,
             yaw: wrap_angle(p.yaw + vel.wz * dt),
         };
+        let d_world = Vec2::from(d_world);
         let moving = !vel.is_zero();
         let fp = Obb {
             c: Vec2::new(next.x, next.y),
@@ -623,12 +642,13 @@ impl Sim {
         };
         let o = self.odom_pose;
         let dyaw = vel.wz * dt + yaw_err;
-        let d = Vec2::new(vel.vx, vel.vy)
-            .scale(dt * scale)
-            .rotate(o.yaw + dyaw * 0.5);
+        // The odometry frame at the step's mid heading applied to the
+        // measured body displacement (scaled, then rotated and translated).
+        let frame = Isometry2::new(Vector2::new(o.x, o.y), o.yaw + dyaw * 0.5);
+        let at = frame * Point2::new(vel.vx * (dt * scale), vel.vy * (dt * scale));
         self.odom_pose = Pose2D {
-            x: o.x + d.x,
-            y: o.y + d.y,
+            x: at.x,
+            y: at.y,
             yaw: wrap_angle(o.yaw + dyaw),
         };
     }
@@ -733,12 +753,7 @@ impl Sim {
         msg.seq = n;
         msg.stamp = t;
         if let Some(px) = &mut self.pixels {
-            px.signs = Some(Capture {
-                seq: n,
-                stamp: t,
-                pose,
-                objects: self.objects.clone(),
-            });
+            px.signs = Some(Capture::new(n, t, pose, &self.objects));
             px.sign_out = OnceCell::new();
         } else {
             sensors::detect_signs(
@@ -776,12 +791,7 @@ impl Sim {
         msg.seq = n;
         msg.stamp = t;
         if let Some(px) = &mut self.pixels {
-            px.objects = Some(Capture {
-                seq: n,
-                stamp: t,
-                pose,
-                objects: self.objects.clone(),
-            });
+            px.objects = Some(Capture::new(n, t, pose, &self.objects));
             px.object_out = OnceCell::new();
             return;
         }

@@ -155,6 +155,44 @@ impl Checker {
         }
     }
 
+    /// A name that is none of `names`: `unknown {what} `{name}` (expected
+    /// one of ...)` with a did-you-mean.
+    fn unknown(&mut self, path: Vec<Seg>, what: &str, name: &str, names: &[&str]) -> &mut Issue {
+        self.err_help(
+            path,
+            format!(
+                "unknown {what} `{name}` (expected one of {})",
+                names.join(", ")
+            ),
+            hint(did_you_mean(name, names.iter().copied())),
+        );
+        let last = self.issues.len() - 1;
+        &mut self.issues[last]
+    }
+
+    /// Records the name of entry `i` of `section`, reporting a second use
+    /// (with the first as the related location).
+    fn unique_name<'a>(
+        &mut self,
+        seen: &mut BTreeMap<&'a str, usize>,
+        section: &str,
+        i: usize,
+        name: &'a str,
+        what: &str,
+    ) {
+        let Some(&first) = seen.get(name) else {
+            seen.insert(name, i);
+            return;
+        };
+        self.issues.push(Issue {
+            path: p![section, i, "name"],
+            message: format!("duplicate {what} name `{name}`"),
+            help: None,
+            at_key: false,
+            related: Some(("first defined here".into(), p![section, first, "name"])),
+        });
+    }
+
     /// `v` must satisfy `lo < v <= hi` (or `lo <= v` when `incl`).
     fn range(&mut self, path: Vec<Seg>, v: f64, lo: f64, hi: f64, incl: bool, what: &str) {
         let ok = v.is_finite() && (if incl { v >= lo } else { v > lo }) && v <= hi;
@@ -416,27 +454,12 @@ impl<'s> WorldBuilder<'s> {
         w.segments.extend(w.thin_walls.iter().copied());
     }
 
-    /// Reports a second use of a name.
-    fn dup(&mut self, path: Vec<Seg>, first: Vec<Seg>, what: &str, name: &str) {
-        self.c.issues.push(Issue {
-            path,
-            message: format!("duplicate {what} name `{name}`"),
-            help: None,
-            at_key: false,
-            related: Some(("first defined here".into(), first)),
-        });
-    }
-
     /// `junctions:`: unique names, known kinds, in free space.
     fn junctions(&mut self) {
         const KINDS: [&str; 4] = ["L", "T", "X", "end"];
         for (i, j) in self.spec.junctions.iter().enumerate() {
-            if let Some(first) = self.jnames.get(j.name.as_str()) {
-                let first = p!["junctions", *first, "name"];
-                self.dup(p!["junctions", i, "name"], first, "junction", &j.name);
-            } else {
-                self.jnames.insert(&j.name, i);
-            }
+            self.c
+                .unique_name(&mut self.jnames, "junctions", i, &j.name, "junction");
             if let Some(k) = &j.kind {
                 if !KINDS.contains(&k.as_str()) {
                     self.c.err_help(
@@ -467,12 +490,8 @@ impl<'s> WorldBuilder<'s> {
             .range(p!["tag_size"], spec.tag_size, 0.0, 0.5, false, "tag_size");
         let mut bnames: BTreeMap<&str, usize> = BTreeMap::new();
         for (i, b) in spec.signboards.iter().enumerate() {
-            if let Some(first) = bnames.get(b.name.as_str()) {
-                let first = p!["signboards", *first, "name"];
-                self.dup(p!["signboards", i, "name"], first, "signboard", &b.name);
-            } else {
-                bnames.insert(&b.name, i);
-            }
+            self.c
+                .unique_name(&mut bnames, "signboards", i, &b.name, "signboard");
             self.signboard(i, b);
         }
         self.world.tags.sort_by_key(|t| t.id);
@@ -628,16 +647,8 @@ impl<'s> WorldBuilder<'s> {
         }
         let poi = class_named(&a.poi, DetClass::is_poi);
         if poi.is_none() {
-            let names = labels(DetClass::is_poi);
-            c.err_help(
-                p!["signboards", i, "arrows", k, "poi"],
-                format!(
-                    "unknown point of interest `{}` (expected one of {})",
-                    a.poi,
-                    names.join(", ")
-                ),
-                hint(did_you_mean(&a.poi, names.iter().copied())),
-            );
+            let path = p!["signboards", i, "arrows", k, "poi"];
+            c.unknown(path, "point of interest", &a.poi, &labels(DetClass::is_poi));
         }
         if let Some(&(bi, ki)) = self.tag_at.get(&a.tag) {
             c.issues.push(Issue {
@@ -721,12 +732,8 @@ impl<'s> WorldBuilder<'s> {
     fn stores(&mut self) {
         let mut snames: BTreeMap<&str, usize> = BTreeMap::new();
         for (i, s) in self.spec.stores.iter().enumerate() {
-            if let Some(first) = snames.get(s.name.as_str()) {
-                let first = p!["stores", *first, "name"];
-                self.dup(p!["stores", i, "name"], first, "store", &s.name);
-            } else {
-                snames.insert(&s.name, i);
-            }
+            self.c
+                .unique_name(&mut snames, "stores", i, &s.name, "store");
             self.store(i, s);
         }
         self.placed = vec![[0; 4]; self.world.stores.len()];
@@ -736,15 +743,8 @@ impl<'s> WorldBuilder<'s> {
         let kind = class_named(&s.kind, is_store_type);
         if kind.is_none() {
             let names = labels(is_store_type);
-            self.c.err_help(
-                p!["stores", i, "type"],
-                format!(
-                    "unknown store type `{}` (expected one of {})",
-                    s.kind,
-                    names.join(", ")
-                ),
-                hint(did_you_mean(&s.kind, names.iter().copied())),
-            );
+            self.c
+                .unknown(p!["stores", i, "type"], "store type", &s.kind, &names);
         }
         if !self.c.finite(p!["stores", i, "pos"], &s.pos) {
             return;
@@ -855,11 +855,12 @@ impl<'s> WorldBuilder<'s> {
                     z: sh.height,
                 }
             }
+            // The defaults a written `shelf:` gets, 6 cm in front.
             None => Shelf {
                 center: pos.plus(Vec2::from_angle(facing).scale(0.06)),
-                width: 0.4,
-                spacing: 0.08,
-                z: 0.25,
+                width: d_shelf_w(),
+                spacing: d_shelf_spacing(),
+                z: d_shelf_z(),
             },
         };
         if shelf.center.x.is_finite() && !self.world.is_free(shelf.center) {
@@ -878,16 +879,7 @@ impl<'s> WorldBuilder<'s> {
             let path = p!["stores", i, "inventory", item.clone()];
             let Some(cls) = class_named(item, DetClass::is_item) else {
                 let names = labels(DetClass::is_item);
-                self.c.issues.push(Issue {
-                    path,
-                    message: format!(
-                        "unknown item `{item}` (expected one of {})",
-                        names.join(", ")
-                    ),
-                    help: hint(did_you_mean(item, names.iter().copied())),
-                    at_key: true,
-                    related: None,
-                });
+                self.c.unknown(path, "item", item, &names).at_key = true;
                 continue;
             };
             if let Some(k) = kind {
@@ -927,15 +919,7 @@ impl<'s> WorldBuilder<'s> {
         let class = class_named(&o.class, DetClass::is_item);
         if class.is_none() {
             let names = labels(DetClass::is_item);
-            c.err_help(
-                p!["objects", i, "class"],
-                format!(
-                    "unknown item class `{}` (expected one of {})",
-                    o.class,
-                    names.join(", ")
-                ),
-                hint(did_you_mean(&o.class, names.iter().copied())),
-            );
+            c.unknown(p!["objects", i, "class"], "item class", &o.class, &names);
         }
         let stores = &self.world.stores;
         let store = stores.iter().position(|s| s.name == o.store);

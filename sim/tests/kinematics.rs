@@ -1,7 +1,7 @@
 //! The base: limits, command timeout, collisions, odometry, the gripper.
 
 mod common;
-use canopy_port::{DetClass, GripperState, Pose2D, Robot, Twist};
+use canopy_port::{DetClass, Detection, GripperState, Pose2D, Robot, Twist};
 use canopy_sim::{Sim, SimConfig};
 use common::*;
 
@@ -116,12 +116,10 @@ fn sim_with(f: impl FnOnce(&mut SimConfig)) -> Sim {
 }
 
 /// In front of burger_red's hand-placed burger (track id 1), aimed at it.
-fn grasp_burger(sim: &mut Sim) -> GripperState {
-    sim.set_pose(Pose2D {
-        x: -1.6,
-        y: -1.0,
-        yaw: E,
-    });
+/// From (-1.6, `y`) facing east, starts grasping item 1 (the burger) at
+/// the point its detection gives.
+fn start_burger_grasp(sim: &mut Sim, y: f64) -> Detection {
+    sim.set_pose(Pose2D { x: -1.6, y, yaw: E });
     let det = *sim
         .object_detections()
         .unwrap()
@@ -130,6 +128,11 @@ fn grasp_burger(sim: &mut Sim) -> GripperState {
         .find(|d| d.track_id == Some(1))
         .unwrap();
     sim.start_grasp(det.class, det.point.unwrap()).unwrap();
+    det
+}
+
+fn grasp_burger(sim: &mut Sim) -> GripperState {
+    let det = start_burger_grasp(sim, -1.0);
     assert_eq!(sim.gripper(), GripperState::Busy);
     assert!(
         sim.start_grasp(det.class, det.point.unwrap()).is_err(),
@@ -182,36 +185,12 @@ fn a_crowded_shelf_makes_grasps_fail() {
 fn misaligned_or_moving_grasps_fail() {
     // Aim at the right point but stand 0.1 m off to the side.
     let mut sim = sim_with(|c| c.sensors.grasp.base_success = 1.0);
-    sim.set_pose(Pose2D {
-        x: -1.6,
-        y: -0.92,
-        yaw: E,
-    });
-    let det = *sim
-        .object_detections()
-        .unwrap()
-        .data
-        .iter()
-        .find(|d| d.track_id == Some(1))
-        .unwrap();
-    sim.start_grasp(det.class, det.point.unwrap()).unwrap();
+    start_burger_grasp(&mut sim, -0.92);
     sim.run_for(3.1);
     assert_eq!(sim.gripper(), GripperState::Failed);
     // Aligned, but driving away during the grasp.
     let mut sim = sim_with(|c| c.sensors.grasp.base_success = 1.0);
-    sim.set_pose(Pose2D {
-        x: -1.6,
-        y: -1.0,
-        yaw: E,
-    });
-    let det = *sim
-        .object_detections()
-        .unwrap()
-        .data
-        .iter()
-        .find(|d| d.track_id == Some(1))
-        .unwrap();
-    sim.start_grasp(det.class, det.point.unwrap()).unwrap();
+    start_burger_grasp(&mut sim, -1.0);
     drive(&mut sim, Twist::new(-0.2, 0.0, 0.0), 3.1);
     assert_eq!(sim.gripper(), GripperState::Failed);
     // Not an item.

@@ -166,38 +166,30 @@ pub struct SignboardSpec {
     pub arrows: Vec<ArrowSpec>,
 }
 
-fn d_board_z() -> f64 {
-    0.405
+/// The defaults of optional keys, one function each (serde's `default =`
+/// names a function).
+macro_rules! defaults {
+    ($($vis:vis $name:ident = $v:expr;)*) => {
+        $($vis fn $name() -> f64 {
+            $v
+        })*
+    };
 }
-fn d_board_w() -> f64 {
-    0.23
-}
-fn d_board_h() -> f64 {
-    0.062
-}
-fn d_tag_z() -> f64 {
-    0.325
-}
-fn d_tag_size() -> f64 {
-    0.021
-}
-fn d_shelf_w() -> f64 {
-    0.4
-}
-fn d_shelf_spacing() -> f64 {
-    0.08
-}
-fn d_shelf_z() -> f64 {
-    0.25
-}
-pub(super) fn d_sign_w() -> f64 {
-    0.4
-}
-pub(super) fn d_sign_h() -> f64 {
-    0.3
-}
-pub(super) fn d_sign_z() -> f64 {
-    0.2
+
+defaults! {
+    d_board_z = 0.405;
+    d_board_w = 0.23;
+    d_board_h = 0.062;
+    d_tag_z = 0.325;
+    d_tag_size = 0.021;
+    pub(crate) d_shelf_w = 0.4;
+    pub(crate) d_shelf_spacing = 0.08;
+    pub(crate) d_shelf_z = 0.25;
+    pub(super) d_sign_w = 0.4;
+    pub(super) d_sign_h = 0.3;
+    pub(super) d_sign_z = 0.2;
+    d_conf = 0.25;
+    d_iou = 0.45;
 }
 
 /// The shelf (table) in front of a store front holding its items.
@@ -337,12 +329,4 @@ pub struct PerceptionSpec {
     /// NMS IoU threshold, 0..=1.
     #[serde(default = "d_iou")]
     pub iou: f64,
-}
-
-fn d_conf() -> f64 {
-    0.25
-}
-
-fn d_iou() -> f64 {
-    0.45
 }

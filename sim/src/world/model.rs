@@ -3,7 +3,7 @@
 
 use super::file::{d_sign_h, d_sign_w, d_sign_z, WorldFile};
 use super::text::to_yaml;
-use crate::geom::{wrap_angle, Aabb, Obb, Segment, Vec2};
+use crate::geom::{clip_segment, wrap_angle, Aabb, Obb, Segment, Vec2};
 use canopy_port::{DetClass, Pose2D};
 use std::f64::consts::FRAC_PI_2;
 
@@ -133,31 +133,13 @@ pub fn pickup_signs(
 ) -> Vec<PickupSign> {
     let mut out = Vec::new();
     for s in segments {
-        // Clip the segment to the zone (parametric, Liang–Barsky).
+        // The part inside the zone (a wall along its edge counts, 1 nm of slack).
         let d = s.b.minus(s.a);
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        let mut inside = true;
-        for (p, q) in [
-            (-d.x, s.a.x - zone.min.x),
-            (d.x, zone.max.x - s.a.x),
-            (-d.y, s.a.y - zone.min.y),
-            (d.y, zone.max.y - s.a.y),
-        ] {
-            if p.abs() < 1e-12 {
-                if q < -1e-9 {
-                    inside = false;
-                }
-            } else {
-                let r = q / p;
-                if p < 0.0 {
-                    t0 = t0.max(r);
-                } else {
-                    t1 = t1.min(r);
-                }
-            }
-        }
+        let Some((t0, t1)) = clip_segment(s.a, s.b, zone, 1e-9) else {
+            continue;
+        };
         let len = d.norm() * (t1 - t0);
-        if !inside || len < 0.1 {
+        if len < 0.1 {
             continue;
         }
         let (a, u) = (s.a.plus(d.scale(t0)), d.scale(1.0 / d.norm()));
