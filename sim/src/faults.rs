@@ -378,6 +378,23 @@ mod catalogue_tests {
     }
 
     #[test]
+    fn the_docs_name_every_fault_with_its_range() {
+        // The world format's table lists the mission faults; the pixel
+        // path's page the rendered-frame ones.
+        let world = include_str!("../../docs/world-format.md");
+        let pixels = include_str!("../../docs/perception.md");
+        for f in FAULTS {
+            let row = format!("| `{}` | {} |", f.name, f.range.text());
+            let named = format!("`{}`", f.name);
+            assert!(
+                world.contains(&row) || pixels.contains(&named),
+                "{} is not documented",
+                f.name
+            );
+        }
+    }
+
+    #[test]
     fn ranges_bound_both_ends() {
         for f in FAULTS {
             assert!(f.check(f.range.max()).is_ok());
