@@ -13,6 +13,7 @@ use canopy_port::{
     CameraInfo, Costmap, DetClass, Detection, GripperState, PortError, Pose2D, Robot, Stamped,
     TagDetection, Twist,
 };
+use nalgebra::{Isometry2, Point2, Translation2, UnitComplex, Vector2};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::cell::{OnceCell, RefCell};
@@ -255,6 +256,18 @@ struct Capture {
     stamp: f64,
     pose: Pose2D,
     objects: Vec<Object>,
+}
+
+impl Capture {
+    /// Frame `seq` at `stamp` from `pose`, with the items on the shelves now.
+    fn new(seq: u64, stamp: f64, pose: Pose2D, objects: &[Object]) -> Capture {
+        Capture {
+            seq,
+            stamp,
+            pose,
+            objects: objects.to_vec(),
+        }
+    }
 }
 
 impl PixelPath {
@@ -556,13 +569,19 @@ impl Sim {
             vel = Twist::ZERO;
         }
         let p = self.truth.pose;
+        // The body velocity turned into the world at the step's mid heading,
+        // then over dt (rotate, then scale: the order the traces record),
+        // and the position translated by it. The heading stays a scalar sum:
+        // composing rotations would round it differently.
         let mid_yaw = p.yaw + vel.wz * dt * 0.5;
-        let d_world = Vec2::new(vel.vx, vel.vy).rotate(mid_yaw).scale(dt);
+        let d_world: Vector2<f64> = UnitComplex::new(mid_yaw) * Vector2::new(vel.vx, vel.vy) * dt;
+        let at = Translation2::new(p.x, p.y) * Point2::from(d_world);
         let next = Pose2D {
-            x: p.x + d_world.x,
-            y: p.y + d_world.y,
+            x: at.x,
+            y: at.y,
             yaw: wrap_angle(p.yaw + vel.wz * dt),
         };
+        let d_world = Vec2::from(d_world);
         let moving = !vel.is_zero();
         let fp = Obb {
             c: Vec2::new(next.x, next.y),
@@ -623,12 +642,13 @@ impl Sim {
         };
         let o = self.odom_pose;
         let dyaw = vel.wz * dt + yaw_err;
-        let d = Vec2::new(vel.vx, vel.vy)
-            .scale(dt * scale)
-            .rotate(o.yaw + dyaw * 0.5);
+        // The odometry frame at the step's mid heading applied to the
+        // measured body displacement (scaled, then rotated and translated).
+        let frame = Isometry2::new(Vector2::new(o.x, o.y), o.yaw + dyaw * 0.5);
+        let at = frame * Point2::new(vel.vx * (dt * scale), vel.vy * (dt * scale));
         self.odom_pose = Pose2D {
-            x: o.x + d.x,
-            y: o.y + d.y,
+            x: at.x,
+            y: at.y,
             yaw: wrap_angle(o.yaw + dyaw),
         };
     }
@@ -673,118 +693,131 @@ impl Sim {
             &mut self.near,
         );
         if due_c {
-            let n = seq(&self.costmap);
-            let msg = self.costmap.get_or_insert_with(|| Stamped {
-                seq: 0,
-                stamp: t,
-                data: self.caster.shell(),
-            });
-            msg.seq = n;
-            msg.stamp = t;
-            self.caster.cast(&self.near, pose, &mut msg.data);
+            self.sense_costmap(t, pose);
         }
         if due_t || due_s {
-            let cam = Camera::at(pose, &s.sign_camera);
+            let cam = Camera::at(pose, &self.cfg.sensors.sign_camera);
             if due_t {
-                let n = seq(&self.tags);
-                let msg = self.tags.get_or_insert_with(Stamped::default);
-                msg.seq = n;
-                msg.stamp = t;
-                let ff = FrameFaults {
-                    tag_burst: t < self.burst_until,
-                };
-                sensors::detect_tags(
-                    &self.world,
-                    &self.near,
-                    &cam,
-                    &s.tags,
-                    &self.cfg.faults,
-                    ff,
-                    &mut self.rng.tags,
-                    &mut self.scratch,
-                    &mut msg.data,
-                );
+                self.sense_tags(t, &cam);
             }
             if due_s {
-                let n = seq(&self.signs);
-                let msg = self.signs.get_or_insert_with(Stamped::default);
-                msg.seq = n;
-                msg.stamp = t;
-                if let Some(px) = &mut self.pixels {
-                    px.signs = Some(Capture {
-                        seq: n,
-                        stamp: t,
-                        pose,
-                        objects: self.objects.clone(),
-                    });
-                    px.sign_out = OnceCell::new();
-                } else {
-                    sensors::detect_signs(
-                        &self.world,
-                        &self.near,
-                        &cam,
-                        &s.signs,
-                        &self.cfg.faults,
-                        &mut self.rng.signs,
-                        &mut self.scratch,
-                        &mut msg.data,
-                    );
-                }
-                self.world
-                    .index
-                    .boards
-                    .near(cam.pos, s.signs.range + 0.01, &mut self.scratch);
-                for &i in &self.scratch {
-                    let b = &self.world.boards[i];
-                    if !self.boards_seen[i]
-                        && sensors::board_in_view(&self.near, &cam, &s.signs, b).is_some()
-                    {
-                        self.boards_seen[i] = true;
-                        self.truth.signboards_seen += 1;
-                    }
-                }
+                self.sense_signs(t, pose, &cam);
             }
         }
         if due_o {
-            let cam = Camera::at(pose, &s.object_camera);
-            let n = seq(&self.objdets);
-            let msg = self.objdets.get_or_insert_with(Stamped::default);
-            msg.seq = n;
-            msg.stamp = t;
-            if let Some(px) = &mut self.pixels {
-                px.objects = Some(Capture {
-                    seq: n,
-                    stamp: t,
-                    pose,
-                    objects: self.objects.clone(),
-                });
-                px.object_out = OnceCell::new();
-            } else {
-                // Twice the range covers any lens (see detect_tags).
-                self.object_index
-                    .near(cam.pos, 2.0 * s.objects.range + 0.1, &mut self.scratch);
-                // World ids to places in `objects`; ascending order is kept
-                // (taking an object keeps the others' order).
-                let slots = &self.object_slot;
-                self.scratch.retain_mut(|k| match slots[*k] {
-                    Some(at) => {
-                        *k = at;
-                        true
-                    }
-                    None => false,
-                });
-                sensors::detect_objects(
-                    &self.objects,
-                    &self.scratch,
-                    &self.near,
-                    &cam,
-                    &s.objects,
-                    &self.cfg.faults,
-                    &mut self.rng.objects,
-                    &mut msg.data,
-                );
+            self.sense_objects(t, pose);
+        }
+    }
+
+    /// The local costmap, cast into the reused message.
+    fn sense_costmap(&mut self, t: f64, pose: Pose2D) {
+        let n = seq(&self.costmap);
+        let msg = self.costmap.get_or_insert_with(|| Stamped {
+            seq: 0,
+            stamp: t,
+            data: self.caster.shell(),
+        });
+        msg.seq = n;
+        msg.stamp = t;
+        self.caster.cast(&self.near, pose, &mut msg.data);
+    }
+
+    /// The AprilTags the sign camera `cam` sees.
+    fn sense_tags(&mut self, t: f64, cam: &Camera) {
+        let n = seq(&self.tags);
+        let msg = self.tags.get_or_insert_with(Stamped::default);
+        msg.seq = n;
+        msg.stamp = t;
+        let ff = FrameFaults {
+            tag_burst: t < self.burst_until,
+        };
+        sensors::detect_tags(
+            &self.world,
+            &self.near,
+            cam,
+            &self.cfg.sensors.tags,
+            &self.cfg.faults,
+            ff,
+            &mut self.rng.tags,
+            &mut self.scratch,
+            &mut msg.data,
+        );
+    }
+
+    /// The sign boxes the sign camera `cam` sees (or, on the pixel path,
+    /// the capture to render), and the boards seen so far.
+    fn sense_signs(&mut self, t: f64, pose: Pose2D, cam: &Camera) {
+        let s = &self.cfg.sensors;
+        let n = seq(&self.signs);
+        let msg = self.signs.get_or_insert_with(Stamped::default);
+        msg.seq = n;
+        msg.stamp = t;
+        if let Some(px) = &mut self.pixels {
+            px.signs = Some(Capture::new(n, t, pose, &self.objects));
+            px.sign_out = OnceCell::new();
+        } else {
+            sensors::detect_signs(
+                &self.world,
+                &self.near,
+                cam,
+                &s.signs,
+                &self.cfg.faults,
+                &mut self.rng.signs,
+                &mut self.scratch,
+                &mut msg.data,
+            );
+        }
+        self.world
+            .index
+            .boards
+            .near(cam.pos, s.signs.range + 0.01, &mut self.scratch);
+        for &i in &self.scratch {
+            let b = &self.world.boards[i];
+            if !self.boards_seen[i]
+                && sensors::board_in_view(&self.near, cam, &s.signs, b).is_some()
+            {
+                self.boards_seen[i] = true;
+                self.truth.signboards_seen += 1;
             }
         }
+    }
+
+    /// The item boxes the object camera sees (or the capture to render).
+    fn sense_objects(&mut self, t: f64, pose: Pose2D) {
+        let s = &self.cfg.sensors;
+        let cam = Camera::at(pose, &s.object_camera);
+        let n = seq(&self.objdets);
+        let msg = self.objdets.get_or_insert_with(Stamped::default);
+        msg.seq = n;
+        msg.stamp = t;
+        if let Some(px) = &mut self.pixels {
+            px.objects = Some(Capture::new(n, t, pose, &self.objects));
+            px.object_out = OnceCell::new();
+            return;
+        }
+        // Twice the range covers any lens (see detect_tags).
+        self.object_index
+            .near(cam.pos, 2.0 * s.objects.range + 0.1, &mut self.scratch);
+        // World ids to places in `objects`; ascending order is kept
+        // (taking an object keeps the others' order).
+        let slots = &self.object_slot;
+        self.scratch.retain_mut(|k| match slots[*k] {
+            Some(at) => {
+                *k = at;
+                true
+            }
+            None => false,
+        });
+        sensors::detect_objects(
+            &self.objects,
+            &self.scratch,
+            &self.near,
+            &cam,
+            &s.objects,
+            &self.cfg.faults,
+            &mut self.rng.objects,
+            &mut msg.data,
+        );
     }
 
     /// Fills the collision buffers with the blocks and thin walls that
