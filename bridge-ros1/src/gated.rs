@@ -27,10 +27,10 @@
 
 use crate::contract;
 use crate::msgs::std_msgs;
-use canopy_runtime::registry::{fparam, in_port, out_port, sparam};
+use canopy_runtime::registry::{in_port, out_port};
 use canopy_runtime::{
-    BbType, BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, ParamSpec,
-    Registry, Status,
+    leaf_params, BbType, BuildError, Condition, ConditionLeaf, Ctx, InPort, Leaf, LeafConfig,
+    LeafType, OutPort, PortSpec, Registry, Status,
 };
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -80,17 +80,13 @@ fn hub() -> &'static Mutex<Hub> {
     HUB.get_or_init(|| Mutex::new(Hub::default()))
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum MsgType {
-    Int32,
-    Str,
-}
-
-fn msg_type(s: &str) -> MsgType {
-    if s == "string" {
-        MsgType::Str
-    } else {
-        MsgType::Int32
+canopy_runtime::param_choices! {
+    /// The message type of a gate or result topic.
+    pub enum MsgType {
+        /// `std_msgs/Int32`.
+        Int32 = "int32",
+        /// `std_msgs/String`.
+        Str = "string",
     }
 }
 
@@ -172,65 +168,45 @@ fn advertise(topic: &str, ty: MsgType) -> Result<(), String> {
     Ok(())
 }
 
-/// The registry entry of `ros_gated_skill`.
-pub fn gated_spec<T: GatedTypes>() -> NodeSpec {
-    NodeSpec {
-        type_name: "ros_gated_skill",
-        category: LeafCategory::Action,
-        doc: "Drive an external ROS skill node: publish its gate (and argument), succeed or fail on its success topic, gate off when halted",
-        params: vec![
-            ParamSpec {
-                default: None,
-                ..sparam("gate_topic", "", &[], "the skill's gate topic, e.g. /activate_entering_store")
-            },
-            sparam("gate_type", "int32", &["int32", "string"], "message type of the gate (std_msgs/Int32 or String)"),
-            sparam("gate_on", "1", &[], "value that starts the skill; $direction and $target come from the action port"),
-            sparam("gate_off", "0", &[], "value that stops it (published when halted or done; empty: none)"),
-            sparam("arg_topic", "", &[], "optional String argument topic, published (latched) before the gate, e.g. /entering_store_target_label"),
-            sparam("arg_value", "", &[], "the argument; $direction and $target come from the action port, e.g. [\"$target\"]"),
-            sparam("success_topic", "", &[], "the skill's result topic (empty: the skill runs until halted, or for `duration`)"),
-            sparam("success_type", "int32", &["int32", "string"], "message type of the result topic"),
-            sparam("success_values", "1", &[], "comma-separated values that mean success (`*`: any value the result port parses)"),
-            sparam("failure_values", "", &[], "comma-separated values that mean failure (others are ignored)"),
-            sparam("side_topic", "", &[], "optional String topic whose latest value since the gate goes to the side port, e.g. /previous_turn_direction"),
-            fparam("gate_duration", 0.0, 0.0, 3600.0, "lower the gate after this many seconds while still waiting for the result (0: keep it up)"),
-            fparam("duration", 0.0, 0.0, 3600.0, "without a success topic: succeed after this many seconds (0: run until halted)"),
-            fparam("timeout", 60.0, 0.01, 86400.0, "fail when no result came in this many seconds"),
-        ],
-        ports: vec![
-            in_port("action", T::ACTION, None, "the next action, for the $direction/$target templates"),
-            out_port("result", T::ACTION, None, "the result message parsed as a next action (with success_values: \"*\")"),
-            out_port("side", T::SIDE, None, "the side read on side_topic"),
-        ],
-    }
-}
-
-/// The registry entry of `ros_topic_is`.
-pub fn topic_is_spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "ros_topic_is",
-        category: LeafCategory::Condition,
-        doc: "Success when the latest String on a ROS topic is one of `values` and not older than `max_age`",
-        params: vec![
-            ParamSpec {
-                default: None,
-                ..sparam("topic", "", &[], "a std_msgs/String topic, e.g. /wall_avoider_state")
-            },
-            ParamSpec {
-                default: None,
-                ..sparam("values", "", &[], "comma-separated accepted values, e.g. FORWARD")
-            },
-            fparam("max_age", 1.0, 0.0, 3600.0, "the value must be this fresh, s (ROS time)"),
-        ],
-        ports: vec![],
-    }
-}
-
 fn list(s: &str) -> Vec<String> {
     s.split(',')
         .map(|v| v.trim().to_string())
         .filter(|v| !v.is_empty())
         .collect()
+}
+
+leaf_params! {
+    /// Parameters of `ros_gated_skill`.
+    pub struct GatedParams {
+        /// the skill's gate topic, e.g. /activate_entering_store
+        pub gate_topic: String = required;
+        /// message type of the gate (std_msgs/Int32 or String)
+        pub gate_type: MsgType = (MsgType::Int32);
+        /// value that starts the skill; $direction and $target come from the action port
+        pub gate_on: String = "1";
+        /// value that stops it (published when halted or done; empty: none)
+        pub gate_off: String = "0";
+        /// optional String argument topic, published (latched) before the gate, e.g. /entering_store_target_label
+        pub arg_topic: String = "";
+        /// the argument; $direction and $target come from the action port, e.g. ["$target"]
+        pub arg_value: String = "";
+        /// the skill's result topic (empty: the skill runs until halted, or for `duration`)
+        pub success_topic: String = "";
+        /// message type of the result topic
+        pub success_type: MsgType = (MsgType::Int32);
+        /// comma-separated values that mean success (`*`: any value the result port parses)
+        pub success_values: String = "1";
+        /// comma-separated values that mean failure (others are ignored)
+        pub failure_values: String = "";
+        /// optional String topic whose latest value since the gate goes to the side port, e.g. /previous_turn_direction
+        pub side_topic: String = "";
+        /// lower the gate after this many seconds while still waiting for the result (0: keep it up)
+        pub gate_duration: f64 = 0.0, 0.0..=3600.0;
+        /// without a success topic: succeed after this many seconds (0: run until halted)
+        pub duration: f64 = 0.0, 0.0..=3600.0;
+        /// fail when no result came in this many seconds
+        pub timeout: f64 = 60.0, 0.01..=86400.0;
+    }
 }
 
 struct Params {
@@ -264,24 +240,45 @@ pub struct RosGatedSkill<T: GatedTypes> {
     gate_up: bool,
 }
 
-impl<T: GatedTypes> RosGatedSkill<T> {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let s = |n: &str| cfg.str(n).map(str::to_string);
+impl<T: GatedTypes, C: 'static> LeafType<C> for RosGatedSkill<T> {
+    type Params = GatedParams;
+    const NAME: &'static str = "ros_gated_skill";
+    const DOC: &'static str = "Drive an external ROS skill node: publish its gate (and argument), succeed or fail on its success topic, gate off when halted";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![
+            in_port(
+                "action",
+                T::ACTION,
+                None,
+                "the next action, for the $direction/$target templates",
+            ),
+            out_port(
+                "result",
+                T::ACTION,
+                None,
+                "the result message parsed as a next action (with success_values: \"*\")",
+            ),
+            out_port("side", T::SIDE, None, "the side read on side_topic"),
+        ]
+    }
+
+    fn build(g: GatedParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         let p = Params {
-            gate_topic: s("gate_topic")?,
-            gate_type: msg_type(cfg.str("gate_type")?),
-            gate_on: s("gate_on")?,
-            gate_off: s("gate_off")?,
-            arg_topic: s("arg_topic")?,
-            arg_value: s("arg_value")?,
-            success_topic: s("success_topic")?,
-            success_type: msg_type(cfg.str("success_type")?),
-            success: list(cfg.str("success_values")?),
-            failure: list(cfg.str("failure_values")?),
-            side_topic: s("side_topic")?,
-            gate_duration: cfg.f64("gate_duration")?,
-            duration: cfg.f64("duration")?,
-            timeout: cfg.f64("timeout")?,
+            gate_topic: g.gate_topic,
+            gate_type: g.gate_type,
+            gate_on: g.gate_on,
+            gate_off: g.gate_off,
+            arg_topic: g.arg_topic,
+            arg_value: g.arg_value,
+            success_topic: g.success_topic,
+            success_type: g.success_type,
+            success: list(&g.success_values),
+            failure: list(&g.failure_values),
+            side_topic: g.side_topic,
+            gate_duration: g.gate_duration,
+            duration: g.duration,
+            timeout: g.timeout,
         };
         let bad = |param: &str, message: String| BuildError::Param {
             path: cfg.path.clone(),
@@ -333,7 +330,9 @@ impl<T: GatedTypes> RosGatedSkill<T> {
         }
         Ok(leaf)
     }
+}
 
+impl<T: GatedTypes> RosGatedSkill<T> {
     fn connect(&mut self) -> Result<(), String> {
         if self.connected.is_some() {
             return Ok(());
@@ -469,6 +468,18 @@ impl<T: GatedTypes, C> Leaf<C> for RosGatedSkill<T> {
     }
 }
 
+leaf_params! {
+    /// Parameters of `ros_topic_is`.
+    pub struct TopicIsParams {
+        /// a std_msgs/String topic, e.g. /wall_avoider_state
+        pub topic: String = required;
+        /// comma-separated accepted values, e.g. FORWARD
+        pub values: String = required;
+        /// the value must be this fresh, s (ROS time)
+        pub max_age: f64 = 1.0, 0.0..=3600.0;
+    }
+}
+
 /// `ros_topic_is`.
 pub struct RosTopicIs {
     topic: String,
@@ -477,12 +488,16 @@ pub struct RosTopicIs {
     log: Option<Shared<TopicLog>>,
 }
 
-impl RosTopicIs {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+impl<C> Condition<C> for RosTopicIs {
+    type Params = TopicIsParams;
+    const NAME: &'static str = "ros_topic_is";
+    const DOC: &'static str = "Success when the latest String on a ROS topic is one of `values` and not older than `max_age`";
+
+    fn build(p: TopicIsParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         let mut leaf = RosTopicIs {
-            topic: cfg.str("topic")?.to_string(),
-            values: list(cfg.str("values")?),
-            max_age: cfg.f64("max_age")?,
+            topic: p.topic,
+            values: list(&p.values),
+            max_age: p.max_age,
             log: None,
         };
         if rosrust::is_initialized() {
@@ -496,43 +511,30 @@ impl RosTopicIs {
         }
         Ok(leaf)
     }
-}
 
-impl<C> Leaf<C> for RosTopicIs {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, C>) -> Status {
+    fn check(&mut self, ctx: &mut Ctx<'_, C>) -> bool {
         if self.log.is_none() {
             match subscribe(&self.topic, MsgType::Str) {
                 Ok(l) => self.log = Some(l),
                 Err(e) => {
                     ctx.fail(e);
-                    return Status::Failure;
+                    return false;
                 }
             }
         }
         let Some(l) = &self.log else {
-            return Status::Failure;
+            return false;
         };
         let now = contract::secs(rosrust::now());
-        let ok = lock(l).last.as_ref().is_some_and(|(_, v, at)| {
+        lock(l).last.as_ref().is_some_and(|(_, v, at)| {
             now - at <= self.max_age && self.values.iter().any(|x| x == v.trim())
-        });
-        if ok {
-            Status::Success
-        } else {
-            Status::Failure
-        }
+        })
     }
 }
 
 /// Registers `ros_gated_skill` and `ros_topic_is` into a registry over any
 /// context.
 pub fn register<T: GatedTypes, C: 'static>(reg: &mut Registry<C>) {
-    reg.register(
-        gated_spec::<T>(),
-        Box::new(|cfg| Ok(Box::new(RosGatedSkill::<T>::from_config(cfg)?) as Box<dyn Leaf<C>>)),
-    );
-    reg.register(
-        topic_is_spec(),
-        Box::new(|cfg| Ok(Box::new(RosTopicIs::from_config(cfg)?) as Box<dyn Leaf<C>>)),
-    );
+    reg.add::<RosGatedSkill<T>>();
+    reg.add::<ConditionLeaf<RosTopicIs>>();
 }

@@ -14,89 +14,63 @@
 
 use crate::domain::{NextAction, Target};
 use crate::env::Env;
-use crate::registry::{fparam, in_port, iparam, sparam_required};
+use crate::registry::in_port;
 use crate::types::{WallState, F64, NEXT_ACTION, WALL_STATE};
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
-
-fn status(b: bool) -> Status {
-    if b {
-        Status::Success
-    } else {
-        Status::Failure
-    }
-}
-
-fn cond(type_name: &'static str, doc: &'static str) -> NodeSpec {
-    NodeSpec {
-        type_name,
-        category: LeafCategory::Condition,
-        doc,
-        params: vec![],
-        ports: vec![],
-    }
-}
+use canopy_runtime::{
+    leaf_params, param_choices, BuildError, Condition, Ctx, InPort, LeafConfig, PortSpec,
+};
 
 /// `main_gate_open`.
 pub struct MainGateOpen;
 
-impl<R: Robot> Leaf<Env<R>> for MainGateOpen {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        status(ctx.env.robot.main_gate())
+impl<R: Robot> Condition<Env<R>> for MainGateOpen {
+    type Params = ();
+    const NAME: &'static str = "main_gate_open";
+    const DOC: &'static str = "Success while the operator's main gate is on";
+    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(MainGateOpen)
+    }
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
+        ctx.env.robot.main_gate()
     }
 }
 
-pub fn main_gate_open_spec() -> NodeSpec {
-    cond(
-        "main_gate_open",
-        "Success while the operator's main gate is on",
-    )
+leaf_params! {
+    /// Parameters of `tag_recent`.
+    pub struct TagRecentParams {
+        /// how recent a sighting counts, s
+        pub tag_timeout: f64 = 0.5, 0.0..=60.0;
+        /// only this tag id (-1: any)
+        pub target_id: Option<u32> = None, -1..=1_000_000;
+    }
 }
 
 /// `tag_recent`.
-pub struct TagRecent {
-    pub tag_timeout: f64,
-    pub target_id: Option<u32>,
-}
+pub struct TagRecent(pub TagRecentParams);
 
-impl TagRecent {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(TagRecent {
-            tag_timeout: cfg.f64("tag_timeout")?,
-            target_id: u32::try_from(cfg.i64("target_id")?).ok(),
-        })
+impl<R: Robot> Condition<Env<R>> for TagRecent {
+    type Params = TagRecentParams;
+    const NAME: &'static str = "tag_recent";
+    const DOC: &'static str = "Success when an AprilTag was seen within tag_timeout";
+    fn build(p: TagRecentParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(TagRecent(p))
     }
-}
-
-impl<R: Robot> Leaf<Env<R>> for TagRecent {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         ctx.env.observe_tags();
         let now = ctx.now();
-        status(
-            ctx.env
-                .tags
-                .last_seen(self.target_id)
-                .is_some_and(|(t, _)| now - t <= self.tag_timeout),
-        )
+        ctx.env
+            .tags
+            .last_seen(self.0.target_id)
+            .is_some_and(|(t, _)| now - t <= self.0.tag_timeout)
     }
 }
 
-pub fn tag_recent_spec() -> NodeSpec {
-    NodeSpec {
-        params: vec![
-            fparam(
-                "tag_timeout",
-                0.5,
-                0.0,
-                60.0,
-                "how recent a sighting counts, s",
-            ),
-            iparam("target_id", -1, -1, 1_000_000, "only this tag id (-1: any)"),
-        ],
-        ..cond(
-            "tag_recent",
-            "Success when an AprilTag was seen within tag_timeout",
-        )
+leaf_params! {
+    /// Parameters of `tag_far`.
+    pub struct TagFarParams {
+        /// tag_lost_far_threshold, m (SIM launch 0.4)
+        pub threshold: f64 = 0.4, 0.0..=10.0;
     }
 }
 
@@ -106,17 +80,25 @@ pub struct TagFar {
     distance: InPort<f64>,
 }
 
-impl TagFar {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+impl<R: Robot> Condition<Env<R>> for TagFar {
+    type Params = TagFarParams;
+    const NAME: &'static str = "tag_far";
+    const DOC: &'static str = "Success when the last tag distance is above threshold or unknown";
+    fn ports() -> Vec<PortSpec> {
+        vec![in_port(
+            "distance",
+            F64,
+            Some("tag_distance"),
+            "last tag distance (tag_approach's output)",
+        )]
+    }
+    fn build(p: TagFarParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(TagFar {
-            threshold: cfg.f64("threshold")?,
+            threshold: p.threshold,
             distance: cfg.input("distance")?,
         })
     }
-}
-
-impl<R: Robot> Leaf<Env<R>> for TagFar {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         // The port (the approach's last tracked tag) first, else the tag memory.
         let d = match ctx.get(&self.distance) {
             Some(d) => Some(*d),
@@ -126,29 +108,7 @@ impl<R: Robot> Leaf<Env<R>> for TagFar {
             }
         };
         // Unknown counts as far, as the original MC.
-        status(d.is_none_or(|d| d > self.threshold))
-    }
-}
-
-pub fn tag_far_spec() -> NodeSpec {
-    NodeSpec {
-        params: vec![fparam(
-            "threshold",
-            0.4,
-            0.0,
-            10.0,
-            "tag_lost_far_threshold, m (SIM launch 0.4)",
-        )],
-        ports: vec![in_port(
-            "distance",
-            F64,
-            Some("tag_distance"),
-            "last tag distance (tag_approach's output)",
-        )],
-        ..cond(
-            "tag_far",
-            "Success when the last tag distance is above threshold or unknown",
-        )
+        d.is_none_or(|d| d > self.threshold)
     }
 }
 
@@ -157,32 +117,33 @@ pub struct BaseNotTurning {
     state: InPort<WallState>,
 }
 
-impl BaseNotTurning {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(BaseNotTurning {
-            state: cfg.input("state")?,
-        })
-    }
-}
-
-impl<R: Robot> Leaf<Env<R>> for BaseNotTurning {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        status(!ctx.get(&self.state).is_some_and(|s| s.is_turning()))
-    }
-}
-
-pub fn base_not_turning_spec() -> NodeSpec {
-    NodeSpec {
-        ports: vec![in_port(
+impl<R: Robot> Condition<Env<R>> for BaseNotTurning {
+    type Params = ();
+    const NAME: &'static str = "base_not_turning";
+    const DOC: &'static str = "Success when wall_avoid is in FORWARD (or has not run)";
+    fn ports() -> Vec<PortSpec> {
+        vec![in_port(
             "state",
             WALL_STATE,
             Some("wall_state"),
             "wall_avoid's state port",
-        )],
-        ..cond(
-            "base_not_turning",
-            "Success when wall_avoid is in FORWARD (or has not run)",
-        )
+        )]
+    }
+    fn build(_: (), cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(BaseNotTurning {
+            state: cfg.input("state")?,
+        })
+    }
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
+        !ctx.get(&self.state).is_some_and(|s| s.is_turning())
+    }
+}
+
+leaf_params! {
+    /// Parameters of `cooldown_elapsed`.
+    pub struct CooldownParams {
+        /// approach_cooldown since the last mapping ended, s
+        pub cooldown: f64 = 3.0, 0.0..=600.0;
     }
 }
 
@@ -191,55 +152,48 @@ pub struct CooldownElapsed {
     pub cooldown: f64,
 }
 
-impl<R: Robot> Leaf<Env<R>> for CooldownElapsed {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let now = ctx.now();
-        status(
-            ctx.env
-                .last_mapping_end
-                .is_none_or(|t| now - t >= self.cooldown),
-        )
+impl<R: Robot> Condition<Env<R>> for CooldownElapsed {
+    type Params = CooldownParams;
+    const NAME: &'static str = "cooldown_elapsed";
+    const DOC: &'static str =
+        "Success when cooldown seconds passed since the last mapping window ended";
+    fn build(p: CooldownParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(CooldownElapsed {
+            cooldown: p.cooldown,
+        })
     }
-}
-
-pub fn cooldown_elapsed_spec() -> NodeSpec {
-    NodeSpec {
-        params: vec![fparam(
-            "cooldown",
-            3.0,
-            0.0,
-            600.0,
-            "approach_cooldown since the last mapping ended, s",
-        )],
-        ..cond(
-            "cooldown_elapsed",
-            "Success when cooldown seconds passed since the last mapping window ended",
-        )
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
+        let now = ctx.now();
+        ctx.env
+            .last_mapping_end
+            .is_none_or(|t| now - t >= self.cooldown)
     }
 }
 
 /// `order_complete`.
 pub struct OrderComplete;
 
-impl<R: Robot> Leaf<Env<R>> for OrderComplete {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        status(ctx.env.order.is_complete())
+impl<R: Robot> Condition<Env<R>> for OrderComplete {
+    type Params = ();
+    const NAME: &'static str = "order_complete";
+    const DOC: &'static str = "Success when an order is known and every item was collected";
+    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(OrderComplete)
+    }
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
+        ctx.env.order.is_complete()
     }
 }
 
-pub fn order_complete_spec() -> NodeSpec {
-    cond(
-        "order_complete",
-        "Success when an order is known and every item was collected",
-    )
-}
-
-/// What `next_action_is` compares.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TargetKind {
-    Store,
-    Continue,
-    Pickup,
+param_choices! {
+    /// What `next_action_is` compares.
+    #[derive(Default)]
+    pub enum TargetKind {
+        #[default]
+        Store = "store",
+        Continue = "continue",
+        Pickup = "pickup",
+    }
 }
 
 impl TargetKind {
@@ -253,59 +207,42 @@ impl TargetKind {
     }
 }
 
+leaf_params! {
+    /// Parameters of `next_action_is`.
+    pub struct NextActionIsParams {
+        /// the kind of target to test for
+        pub target: TargetKind = required;
+    }
+}
+
 /// `next_action_is`.
 pub struct NextActionIs {
     pub target: TargetKind,
     action: InPort<NextAction>,
 }
 
-impl NextActionIs {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let target = match cfg.str("target")? {
-            "store" => TargetKind::Store,
-            "continue" => TargetKind::Continue,
-            "pickup" => TargetKind::Pickup,
-            other => {
-                return Err(BuildError::Param {
-                    path: cfg.path.clone(),
-                    param: "target".into(),
-                    message: format!("`{other}` is not one of store, continue, pickup"),
-                })
-            }
-        };
-        Ok(NextActionIs {
-            target,
-            action: cfg.input("action")?,
-        })
-    }
-}
-
-impl<R: Robot> Leaf<Env<R>> for NextActionIs {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        status(
-            ctx.get(&self.action)
-                .is_some_and(|a| self.target.matches(a.target)),
-        )
-    }
-}
-
-pub fn next_action_is_spec() -> NodeSpec {
-    NodeSpec {
-        params: vec![sparam_required(
-            "target",
-            &["store", "continue", "pickup"],
-            "the kind of target to test for",
-        )],
-        ports: vec![in_port(
+impl<R: Robot> Condition<Env<R>> for NextActionIs {
+    type Params = NextActionIsParams;
+    const NAME: &'static str = "next_action_is";
+    const DOC: &'static str =
+        "Success when the next action's target is a store, continue or pickup as asked";
+    fn ports() -> Vec<PortSpec> {
+        vec![in_port(
             "action",
             NEXT_ACTION,
             Some("next_action"),
             "the junction decision",
-        )],
-        ..cond(
-            "next_action_is",
-            "Success when the next action's target is a store, continue or pickup as asked",
-        )
+        )]
+    }
+    fn build(p: NextActionIsParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(NextActionIs {
+            target: p.target,
+            action: cfg.input("action")?,
+        })
+    }
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
+        ctx.get(&self.action)
+            .is_some_and(|a| self.target.matches(a.target))
     }
 }
 

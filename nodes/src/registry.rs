@@ -9,25 +9,15 @@
 use crate::conditions as c;
 use crate::env::Env;
 use crate::leaves as l;
-use crate::primitives as p;
+use crate::primitives::{self as p, MotionLeaf};
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Leaf, LeafConfig, NodeSpec, Registry};
+use canopy_runtime::{ConditionLeaf, Registry};
 
 // The parameter and port builders are the runtime's (the ROS bridge's
 // leaves use them too); re-exported so leaves import them from here.
 pub use canopy_runtime::registry::{
     bparam, fparam, in_port, iparam, out_port, sparam, sparam_required,
 };
-
-type Built<R> = Result<Box<dyn Leaf<Env<R>>>, BuildError>;
-
-fn add<R, F>(reg: &mut Registry<Env<R>>, spec: NodeSpec, build: F)
-where
-    R: Robot + 'static,
-    F: Fn(&LeafConfig) -> Built<R> + Send + Sync + 'static,
-{
-    reg.register(spec, Box::new(build));
-}
 
 /// Every leaf type of canopy-nodes, for an environment over robot `R`.
 pub fn registry<R: Robot + 'static>() -> Registry<Env<R>> {
@@ -40,91 +30,33 @@ pub fn registry<R: Robot + 'static>() -> Registry<Env<R>> {
 /// leaves before or after; a later registration of a name replaces it).
 pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
     // Motion primitives.
-    add(reg, p::wall_avoid::spec(), |cfg| {
-        Ok(Box::new(p::wall_avoid::WallAvoidLeaf::from_config(cfg)?))
-    });
-    add(reg, p::tag_approach::spec(), |cfg| {
-        Ok(Box::new(p::tag_approach::TagApproachLeaf::from_config(
-            cfg,
-        )?))
-    });
-    add(reg, p::pre_enter::spec(), |cfg| {
-        Ok(Box::new(p::pre_enter::PreEnterLeaf::from_config(cfg)?))
-    });
-    add(reg, p::post_grasp_turn::spec(), |cfg| {
-        Ok(Box::new(
-            p::post_grasp_turn::PostGraspTurnLeaf::from_config(cfg)?,
-        ))
-    });
-    add(reg, p::backup::spec(), |cfg| {
-        Ok(Box::new(p::backup::BackupLeaf::from_config(cfg)?))
-    });
-    add(reg, p::escape::spec(), |cfg| {
-        Ok(Box::new(p::escape::EscapeLeaf::from_config(cfg)?))
-    });
-    add(reg, p::enter_store::spec(), |cfg| {
-        Ok(Box::new(p::enter_store::EnterStoreLeaf::from_config(cfg)?))
-    });
-    add(reg, p::grasp::spec(), |cfg| {
-        Ok(Box::new(p::grasp::GraspLeaf::from_config(cfg)?))
-    });
-    add(reg, p::pickup::spec(), |cfg| {
-        Ok(Box::new(p::pickup::PickupLeaf::from_config(cfg)?))
-    });
+    reg.add::<MotionLeaf<p::wall_avoid::WallAvoidLeaf>>();
+    reg.add::<MotionLeaf<p::tag_approach::TagApproachLeaf>>();
+    reg.add::<MotionLeaf<p::pre_enter::PreEnter>>();
+    reg.add::<MotionLeaf<p::post_grasp_turn::PostGraspTurn>>();
+    reg.add::<MotionLeaf<p::backup::Backup>>();
+    reg.add::<MotionLeaf<p::escape::Escape>>();
+    reg.add::<MotionLeaf<p::enter_store::EnterStoreLeaf>>();
+    reg.add::<MotionLeaf<p::grasp::GraspLeaf>>();
+    reg.add::<MotionLeaf<p::pickup::Pickup>>();
 
     // Mission leaves.
-    add(reg, l::semantic_mapping::spec(), |cfg| {
-        Ok(Box::new(
-            l::semantic_mapping::SemanticMappingLeaf::from_config(cfg)?,
-        ))
-    });
-    add(reg, l::parse_order::spec(), |cfg| {
-        Ok(Box::new(l::parse_order::ParseOrderLeaf::from_config(cfg)?))
-    });
-    add(reg, l::decide_next_action::spec(), |cfg| {
-        Ok(Box::new(
-            l::decide_next_action::DecideNextActionLeaf::from_config(cfg)?,
-        ))
-    });
-    add(reg, l::bookkeeping::start_cooldown_spec(), |_| {
-        Ok(Box::new(l::bookkeeping::StartCooldown))
-    });
-    add(reg, l::bookkeeping::note_recovery_spec(), |cfg| {
-        Ok(Box::new(l::bookkeeping::NoteRecovery {
-            reason: cfg.str("reason")?.to_string(),
-        }))
-    });
-    add(reg, l::bookkeeping::stop_base_spec(), |_| {
-        Ok(Box::new(l::bookkeeping::StopBase))
-    });
-    add(reg, l::bookkeeping::set_next_action_spec(), |cfg| {
-        Ok(Box::new(l::bookkeeping::SetNextAction::from_config(cfg)?))
-    });
+    reg.add::<l::semantic_mapping::SemanticMappingLeaf>();
+    reg.add::<l::parse_order::ParseOrderLeaf<R>>();
+    reg.add::<l::decide_next_action::DecideNextActionLeaf<R>>();
+    reg.add::<l::bookkeeping::StartCooldown>();
+    reg.add::<l::bookkeeping::NoteRecovery>();
+    reg.add::<l::bookkeeping::StopBase>();
+    reg.add::<l::bookkeeping::SetNextAction>();
 
     // Conditions.
-    add(reg, c::main_gate_open_spec(), |_| {
-        Ok(Box::new(c::MainGateOpen))
-    });
-    add(reg, c::tag_recent_spec(), |cfg| {
-        Ok(Box::new(c::TagRecent::from_config(cfg)?))
-    });
-    add(reg, c::tag_far_spec(), |cfg| {
-        Ok(Box::new(c::TagFar::from_config(cfg)?))
-    });
-    add(reg, c::base_not_turning_spec(), |cfg| {
-        Ok(Box::new(c::BaseNotTurning::from_config(cfg)?))
-    });
-    add(reg, c::cooldown_elapsed_spec(), |cfg| {
-        Ok(Box::new(c::CooldownElapsed {
-            cooldown: cfg.f64("cooldown")?,
-        }))
-    });
-    add(reg, c::order_complete_spec(), |_| {
-        Ok(Box::new(c::OrderComplete))
-    });
-    add(reg, c::next_action_is_spec(), |cfg| {
-        Ok(Box::new(c::NextActionIs::from_config(cfg)?))
-    });
+    reg.add::<ConditionLeaf<c::MainGateOpen>>();
+    reg.add::<ConditionLeaf<c::TagRecent>>();
+    reg.add::<ConditionLeaf<c::TagFar>>();
+    reg.add::<ConditionLeaf<c::BaseNotTurning>>();
+    reg.add::<ConditionLeaf<c::CooldownElapsed>>();
+    reg.add::<ConditionLeaf<c::OrderComplete>>();
+    reg.add::<ConditionLeaf<c::NextActionIs>>();
 }
 
 #[cfg(test)]
@@ -132,7 +64,7 @@ mod tests {
     use super::*;
     use canopy_port::*;
     use canopy_runtime::ir::Value;
-    use canopy_runtime::ParamType;
+    use canopy_runtime::{LeafConfig, ParamType};
 
     /// A robot with no sensors: enough to instantiate the registry.
     struct NullRobot;
@@ -174,6 +106,40 @@ mod tests {
             GripperState::Idle
         }
         fn reset_gripper(&mut self) {}
+    }
+
+    /// A leaf's defaults are written once (its `leaf_params!`
+    /// declaration): the spec the loader fills in, the params struct's
+    /// `Default` and what `from_config` reads from a tree that sets nothing
+    /// all agree, for every leaf type.
+    #[test]
+    fn no_leaf_has_two_defaults() {
+        let reg = registry::<NullRobot>();
+        for s in reg.specs() {
+            let probe = reg
+                .params_probe(s.type_name)
+                .unwrap_or_else(|| panic!("{} is not declared with Registry::add", s.type_name));
+            let defaults = probe(None).unwrap();
+            let names: Vec<&str> = defaults.iter().map(|(n, _)| *n).collect();
+            let declared: Vec<&str> = s.params.iter().map(|p| p.name).collect();
+            assert_eq!(names, declared, "{}", s.type_name);
+            // What the loader builds for a tree that sets no parameter: the
+            // spec's defaults (a required one takes the struct's value).
+            let mut cfg = LeafConfig {
+                type_name: s.type_name.to_string(),
+                path: s.type_name.to_string(),
+                params: Default::default(),
+                ports: Default::default(),
+            };
+            for (p, (_, d)) in s.params.iter().zip(&defaults) {
+                if let Some(spec_default) = &p.default {
+                    assert_eq!(spec_default, d, "{}.{}", s.type_name, p.name);
+                }
+                let v = p.default.clone().unwrap_or_else(|| d.clone());
+                cfg.params.insert(p.name.to_string(), v);
+            }
+            assert_eq!(probe(Some(&cfg)).unwrap(), defaults, "{}", s.type_name);
+        }
     }
 
     #[test]

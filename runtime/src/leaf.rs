@@ -367,6 +367,11 @@ pub struct LeafConfig {
 }
 
 impl LeafConfig {
+    /// A parameter's value (the loader fills in defaults).
+    pub fn value(&self, name: &str) -> Result<&Value, BuildError> {
+        self.param(name)
+    }
+
     fn param(&self, name: &str) -> Result<&Value, BuildError> {
         self.params.get(name).ok_or_else(|| BuildError::Param {
             path: self.path.clone(),

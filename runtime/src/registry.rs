@@ -4,6 +4,7 @@
 
 use crate::ir::Value;
 use crate::leaf::{BuildError, Leaf, LeafConfig};
+use crate::params::ParamsProbe;
 use std::any::Any;
 use std::collections::BTreeMap;
 
@@ -113,7 +114,7 @@ pub type Factory<C> =
 /// All leaf types a tree may use, for an environment type `C` (the context
 /// the leaves act on: a robot, a test double, ...).
 pub struct Registry<C> {
-    entries: BTreeMap<&'static str, (NodeSpec, Factory<C>)>,
+    entries: BTreeMap<&'static str, (NodeSpec, Factory<C>, Option<ParamsProbe>)>,
 }
 
 impl<C> Default for Registry<C> {
@@ -131,21 +132,42 @@ impl<C> Registry<C> {
 
     /// Registers a leaf type. A second registration of the same name
     /// replaces the first (tests use this to substitute leaves).
+    /// Prefer [`Registry::add`] with a [`LeafType`](crate::params::LeafType),
+    /// which declares the spec and the factory together.
     pub fn register(&mut self, spec: NodeSpec, factory: Factory<C>) {
-        self.entries.insert(spec.type_name, (spec, factory));
+        self.entries.insert(spec.type_name, (spec, factory, None));
+    }
+
+    /// [`Registry::register`] with the probe that reads the leaf's params
+    /// struct (what [`Registry::add`] keeps for the defaults test).
+    pub(crate) fn register_probed(
+        &mut self,
+        spec: NodeSpec,
+        factory: Factory<C>,
+        probe: ParamsProbe,
+    ) {
+        self.entries
+            .insert(spec.type_name, (spec, factory, Some(probe)));
     }
 
     pub fn spec(&self, type_name: &str) -> Option<&NodeSpec> {
-        self.entries.get(type_name).map(|(s, _)| s)
+        self.entries.get(type_name).map(|(s, _, _)| s)
     }
 
     pub fn factory(&self, type_name: &str) -> Option<&Factory<C>> {
-        self.entries.get(type_name).map(|(_, f)| f)
+        self.entries.get(type_name).map(|(_, f, _)| f)
+    }
+
+    /// The parameters a leaf type registered with [`Registry::add`] reads
+    /// from `cfg` (`None`: its params struct's `Default`), as values in
+    /// declaration order; `None` for a type registered by hand.
+    pub fn params_probe(&self, type_name: &str) -> Option<ParamsProbe> {
+        self.entries.get(type_name).and_then(|(_, _, p)| *p)
     }
 
     /// Every spec, sorted by type name.
     pub fn specs(&self) -> impl Iterator<Item = &NodeSpec> {
-        self.entries.values().map(|(s, _)| s)
+        self.entries.values().map(|(s, _, _)| s)
     }
 
     pub fn type_names(&self) -> impl Iterator<Item = &'static str> + '_ {

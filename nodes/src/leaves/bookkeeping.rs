@@ -9,10 +9,12 @@
 use crate::domain::NextAction;
 use crate::env::Env;
 use crate::primitives::{claim_base, stop};
-use crate::registry::{out_port, sparam, sparam_required};
+use crate::registry::out_port;
 use crate::types::NEXT_ACTION;
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+use canopy_runtime::{
+    leaf_params, BuildError, Ctx, Leaf, LeafConfig, LeafType, OutPort, PortSpec, Status,
+};
 
 /// `start_cooldown`.
 pub struct StartCooldown;
@@ -24,13 +26,20 @@ impl<R: Robot> Leaf<Env<R>> for StartCooldown {
     }
 }
 
-pub fn start_cooldown_spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "start_cooldown",
-        category: LeafCategory::Action,
-        doc: "Start the approach cooldown now (cooldown_elapsed counts from here)",
-        params: vec![],
-        ports: vec![],
+impl<R: Robot + 'static> LeafType<Env<R>> for StartCooldown {
+    type Params = ();
+    const NAME: &'static str = "start_cooldown";
+    const DOC: &'static str = "Start the approach cooldown now (cooldown_elapsed counts from here)";
+    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(StartCooldown)
+    }
+}
+
+leaf_params! {
+    /// Parameters of `note_recovery`.
+    pub struct NoteRecoveryParams {
+        /// what is being recovered from
+        pub reason: String = "";
     }
 }
 
@@ -48,13 +57,13 @@ impl<R: Robot> Leaf<Env<R>> for NoteRecovery {
     }
 }
 
-pub fn note_recovery_spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "note_recovery",
-        category: LeafCategory::Action,
-        doc: "Count a recovery for the run summary (put it at the start of a recovery branch)",
-        params: vec![sparam("reason", "", &[], "what is being recovered from")],
-        ports: vec![],
+impl<R: Robot + 'static> LeafType<Env<R>> for NoteRecovery {
+    type Params = NoteRecoveryParams;
+    const NAME: &'static str = "note_recovery";
+    const DOC: &'static str =
+        "Count a recovery for the run summary (put it at the start of a recovery branch)";
+    fn build(p: NoteRecoveryParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(NoteRecovery { reason: p.reason })
     }
 }
 
@@ -71,13 +80,20 @@ impl<R: Robot> Leaf<Env<R>> for StopBase {
     }
 }
 
-pub fn stop_base_spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "stop_base",
-        category: LeafCategory::Action,
-        doc: "Command zero velocity to the base",
-        params: vec![],
-        ports: vec![],
+impl<R: Robot + 'static> LeafType<Env<R>> for StopBase {
+    type Params = ();
+    const NAME: &'static str = "stop_base";
+    const DOC: &'static str = "Command zero velocity to the base";
+    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(StopBase)
+    }
+}
+
+leaf_params! {
+    /// Parameters of `set_next_action`.
+    pub struct SetNextActionParams {
+        /// the action in topic form, <direction>---<target>
+        pub action: String = required;
     }
 }
 
@@ -87,21 +103,6 @@ pub struct SetNextAction {
     out: OutPort<NextAction>,
 }
 
-impl SetNextAction {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let raw = cfg.str("action")?;
-        let action = NextAction::parse_topic(raw).ok_or_else(|| BuildError::Param {
-            path: cfg.path.clone(),
-            param: "action".into(),
-            message: format!("`{raw}` is not an action like `left---continue`"),
-        })?;
-        Ok(SetNextAction {
-            action,
-            out: cfg.output("out")?,
-        })
-    }
-}
-
 impl<R: Robot> Leaf<Env<R>> for SetNextAction {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         ctx.set(&self.out, self.action);
@@ -109,21 +110,28 @@ impl<R: Robot> Leaf<Env<R>> for SetNextAction {
     }
 }
 
-pub fn set_next_action_spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "set_next_action",
-        category: LeafCategory::Action,
-        doc: "Write a fixed next action (e.g. left---continue) to the next_action entry",
-        params: vec![sparam_required(
-            "action",
-            &[],
-            "the action in topic form, <direction>---<target>",
-        )],
-        ports: vec![out_port(
+impl<R: Robot + 'static> LeafType<Env<R>> for SetNextAction {
+    type Params = SetNextActionParams;
+    const NAME: &'static str = "set_next_action";
+    const DOC: &'static str =
+        "Write a fixed next action (e.g. left---continue) to the next_action entry";
+    fn ports() -> Vec<PortSpec> {
+        vec![out_port(
             "out",
             NEXT_ACTION,
             Some("next_action"),
             "where the action goes",
-        )],
+        )]
+    }
+    fn build(p: SetNextActionParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        let action = NextAction::parse_topic(&p.action).ok_or_else(|| BuildError::Param {
+            path: cfg.path.clone(),
+            param: "action".into(),
+            message: format!("`{}` is not an action like `left---continue`", p.action),
+        })?;
+        Ok(SetNextAction {
+            action,
+            out: cfg.output("out")?,
+        })
     }
 }

@@ -6,8 +6,140 @@ pub mod decide_next_action;
 pub mod parse_order;
 pub mod semantic_mapping;
 
+use crate::env::Env;
+use crate::llm::{DecisionOutcome, OrderOutcome, PendingDecision, PendingOrder};
+use canopy_port::Robot;
 use canopy_runtime::ir::Value;
-use canopy_runtime::{BuildError, Ctx, InPort, LeafConfig};
+use canopy_runtime::params::Params;
+use canopy_runtime::{BuildError, Ctx, InPort, Leaf, LeafConfig, LeafType, PortSpec, Status};
+use std::task::Poll;
+
+/// Records why the leaf fails (trace and the run's failure list) and
+/// returns `Failure`.
+pub(crate) fn fail<R: Robot>(ctx: &mut Ctx<'_, Env<R>>, why: &str) -> Status {
+    crate::env::leaf_failed(ctx, why);
+    Status::Failure
+}
+
+/// A request a leaf waits on without blocking the tick (an LLM exchange).
+pub trait Request: Send + 'static {
+    /// What it ends with.
+    type Outcome;
+    /// The outcome once it ended; never blocks.
+    fn poll(&mut self) -> Poll<Self::Outcome>;
+    /// Gives it up (the leaf was halted).
+    fn cancel(self);
+}
+
+impl Request for PendingDecision {
+    type Outcome = DecisionOutcome;
+    fn poll(&mut self) -> Poll<DecisionOutcome> {
+        PendingDecision::poll(self)
+    }
+    fn cancel(self) {
+        PendingDecision::cancel(self)
+    }
+}
+
+impl Request for PendingOrder {
+    type Outcome = OrderOutcome;
+    fn poll(&mut self) -> Poll<OrderOutcome> {
+        PendingOrder::poll(self)
+    }
+    fn cancel(self) {
+        PendingOrder::cancel(self)
+    }
+}
+
+/// How an [`Asking`] leaf's start went.
+pub enum Ask<Q, K> {
+    /// Answered at once.
+    Done(Status),
+    /// Waiting on `Q`; `K` is what the answer needs kept meanwhile.
+    Wait(Q, K),
+}
+
+/// A leaf that answers at once or starts a [`Request`] and waits on it;
+/// [`PendingLeaf`] runs the wait (Running while pending, cancel on halt).
+pub trait Asking<R: Robot>: Send + Sized + 'static {
+    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params), or `()`).
+    type Params: Params;
+    /// The request it may wait on.
+    type Request: Request;
+    /// What the answer needs from the start (the junction, the text).
+    type Key: Send + 'static;
+    /// The name trees use.
+    const NAME: &'static str;
+    /// One line for the language reference.
+    const DOC: &'static str;
+    /// The ports.
+    fn ports() -> Vec<PortSpec>;
+    /// An instance from its parameters; `cfg` resolves the ports.
+    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    /// Answers, or starts the request.
+    fn ask(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Ask<Self::Request, Self::Key>;
+    /// The request ended.
+    fn answer(
+        &mut self,
+        ctx: &mut Ctx<'_, Env<R>>,
+        outcome: <Self::Request as Request>::Outcome,
+        key: Self::Key,
+    ) -> Status;
+}
+
+/// The tree leaf of an [`Asking`] leaf.
+pub struct PendingLeaf<T: Asking<R>, R: Robot> {
+    leaf: T,
+    pending: Option<(T::Request, T::Key)>,
+    _robot: std::marker::PhantomData<fn() -> R>,
+}
+
+impl<R: Robot, T: Asking<R>> Leaf<Env<R>> for PendingLeaf<T, R> {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        match self.leaf.ask(ctx) {
+            Ask::Done(s) => s,
+            Ask::Wait(q, k) => {
+                self.pending = Some((q, k));
+                self.on_running(ctx)
+            }
+        }
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        let Some((q, _)) = self.pending.as_mut() else {
+            return Status::Failure;
+        };
+        match q.poll() {
+            Poll::Pending => Status::Running,
+            Poll::Ready(outcome) => match self.pending.take() {
+                Some((_, key)) => self.leaf.answer(ctx, outcome, key),
+                None => Status::Failure,
+            },
+        }
+    }
+
+    fn on_halted(&mut self, _ctx: &mut Ctx<'_, Env<R>>) {
+        if let Some((q, _)) = self.pending.take() {
+            q.cancel();
+        }
+    }
+}
+
+impl<R: Robot + 'static, T: Asking<R>> LeafType<Env<R>> for PendingLeaf<T, R> {
+    type Params = T::Params;
+    const NAME: &'static str = T::NAME;
+    const DOC: &'static str = T::DOC;
+    fn ports() -> Vec<PortSpec> {
+        T::ports()
+    }
+    fn build(params: T::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(PendingLeaf {
+            leaf: T::build(params, cfg)?,
+            pending: None,
+            _robot: std::marker::PhantomData,
+        })
+    }
+}
 
 /// A `policy` input port: `rule`, `graph` or `llm`. A tree writes a
 /// literal where it must be one (the rule fallback of the MainController);

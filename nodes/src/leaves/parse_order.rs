@@ -7,40 +7,37 @@
 //! else the text the robot received (`/input_order_list`). No text, or an
 //! order that names nothing, is a Failure.
 
-use super::PolicyPort;
+use super::{fail, Ask, Asking, PendingLeaf, PolicyPort};
 use crate::domain::Order;
 use crate::env::Env;
 use crate::history::EventKind;
-use crate::llm::{LlmOrderParser, PendingOrder};
+use crate::llm::{LlmOrderParser, OrderOutcome, PendingOrder};
 use crate::order::parse_order_text;
-use crate::registry::{in_port, out_port, sparam};
+use crate::registry::{in_port, out_port};
 use crate::types::{ORDER, STRING};
 use canopy_port::Robot;
-use canopy_runtime::{
-    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, PortSpec, Status,
-};
-use std::task::Poll;
+use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status};
+
+leaf_params! {
+    /// Parameters of `parse_order`.
+    pub struct ParseOrderParams {
+        /// the order text; when given it wins over the text_in port (the run's --order) and the robot's
+        pub text: String = "";
+    }
+}
 
 /// The `parse_order` leaf.
-pub struct ParseOrderLeaf {
+pub struct ParseOrder {
     source: PolicyPort,
     text_param: String,
     text_in: InPort<String>,
     order_out: OutPort<Order>,
-    pending: Option<(PendingOrder, String)>,
 }
 
-impl ParseOrderLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(ParseOrderLeaf {
-            source: PolicyPort::from_config(cfg, "source")?,
-            text_param: cfg.str("text")?.to_string(),
-            text_in: cfg.input("text_in")?,
-            order_out: cfg.output("order")?,
-            pending: None,
-        })
-    }
+/// The leaf as the tree runs it (an LLM parse is a pending request).
+pub type ParseOrderLeaf<R> = PendingLeaf<ParseOrder, R>;
 
+impl ParseOrder {
     fn accept<R: Robot>(
         &mut self,
         ctx: &mut Ctx<'_, Env<R>>,
@@ -55,76 +52,17 @@ impl ParseOrderLeaf {
         ctx.set(&self.order_out, order);
         Status::Success
     }
-
-    fn reject<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, why: &str) -> Status {
-        crate::env::leaf_failed(ctx, why);
-        Status::Failure
-    }
 }
 
-impl<R: Robot> Leaf<Env<R>> for ParseOrderLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let text = match ctx.get(&self.text_in) {
-            _ if !self.text_param.trim().is_empty() => Some(self.text_param.clone()),
-            Some(t) if !t.trim().is_empty() => Some(t.clone()),
-            _ => ctx
-                .env
-                .robot
-                .take_order_text()
-                .or_else(|| ctx.env.order_text.clone()),
-        };
-        let Some(text) = text else {
-            return self.reject(ctx, "no order text (port, parameter or robot)");
-        };
-        let llm = match self.source.is_llm(ctx) {
-            Ok(llm) => llm,
-            Err(why) => return self.reject(ctx, &why),
-        };
-        if llm {
-            let parser = LlmOrderParser::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
-            let p = parser.start(&text, ctx.now());
-            self.pending = Some((p, text));
-            return self.on_running(ctx);
-        }
-        match parse_order_text(&text) {
-            Ok(parsed) => self.accept(ctx, text, parsed.order),
-            Err(e) => self.reject(ctx, &e.to_string()),
-        }
-    }
+impl<R: Robot> Asking<R> for ParseOrder {
+    type Params = ParseOrderParams;
+    type Request = PendingOrder;
+    type Key = String;
+    const NAME: &'static str = "parse_order";
+    const DOC: &'static str = "Parse the order text (rule parser or LLM with rule fallback), set the order, write the order file";
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some((p, _)) = self.pending.as_mut() else {
-            return Status::Failure;
-        };
-        match p.poll() {
-            Poll::Pending => Status::Running,
-            Poll::Ready(outcome) => {
-                let text = self.pending.take().map(|(_, t)| t).unwrap_or_default();
-                match outcome.order {
-                    Ok(order) => self.accept(ctx, text, order),
-                    Err(e) => self.reject(ctx, &e.to_string()),
-                }
-            }
-        }
-    }
-
-    fn on_halted(&mut self, _ctx: &mut Ctx<'_, Env<R>>) {
-        if let Some((p, _)) = self.pending.take() {
-            p.cancel();
-        }
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "parse_order",
-        category: LeafCategory::Action,
-        doc: "Parse the order text (rule parser or LLM with rule fallback), set the order, write the order file",
-        params: vec![
-            sparam("text", "", &[], "the order text; when given it wins over the text_in port (the run's --order) and the robot's"),
-        ],
-        ports: vec![
+    fn ports() -> Vec<PortSpec> {
+        vec![
             PortSpec {
                 choices: &super::POLICIES,
                 ..in_port(
@@ -136,6 +74,49 @@ pub fn spec() -> NodeSpec {
             },
             in_port("text_in", STRING, Some("order_text"), "the order text"),
             out_port("order", ORDER, Some("order"), "the parsed counts"),
-        ],
+        ]
+    }
+
+    fn build(p: ParseOrderParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(ParseOrder {
+            source: PolicyPort::from_config(cfg, "source")?,
+            text_param: p.text,
+            text_in: cfg.input("text_in")?,
+            order_out: cfg.output("order")?,
+        })
+    }
+
+    fn ask(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Ask<PendingOrder, String> {
+        let text = match ctx.get(&self.text_in) {
+            _ if !self.text_param.trim().is_empty() => Some(self.text_param.clone()),
+            Some(t) if !t.trim().is_empty() => Some(t.clone()),
+            _ => ctx
+                .env
+                .robot
+                .take_order_text()
+                .or_else(|| ctx.env.order_text.clone()),
+        };
+        let Some(text) = text else {
+            return Ask::Done(fail(ctx, "no order text (port, parameter or robot)"));
+        };
+        let llm = match self.source.is_llm(ctx) {
+            Ok(llm) => llm,
+            Err(why) => return Ask::Done(fail(ctx, &why)),
+        };
+        if llm {
+            let parser = LlmOrderParser::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
+            return Ask::Wait(parser.start(&text, ctx.now()), text);
+        }
+        Ask::Done(match parse_order_text(&text) {
+            Ok(parsed) => self.accept(ctx, text, parsed.order),
+            Err(e) => fail(ctx, &e.to_string()),
+        })
+    }
+
+    fn answer(&mut self, ctx: &mut Ctx<'_, Env<R>>, outcome: OrderOutcome, text: String) -> Status {
+        match outcome.order {
+            Ok(order) => self.accept(ctx, text, order),
+            Err(e) => fail(ctx, &e.to_string()),
+        }
     }
 }

@@ -19,15 +19,37 @@
 use crate::env::Env;
 use crate::history::EventKind;
 use crate::primitives::{claim_base, halt_stop, odom, stop};
-use crate::registry::{fparam, iparam, out_port};
+use crate::registry::out_port;
 use crate::signboard::{pair_window, PairingConfig, SignFrame};
 use crate::types::STRING;
 use canopy_port::{Detection, Robot, TagDetection};
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+use canopy_runtime::{
+    leaf_params, BuildError, Ctx, Leaf, LeafConfig, LeafType, OutPort, PortSpec, Status,
+};
 
 /// Tags this far behind the nearest tag of a frame are on another board, m
 /// (the tags of one board hang in one plane).
 pub const BOARD_DEPTH_M: f64 = 0.15;
+
+leaf_params! {
+    /// Parameters of `semantic_mapping`.
+    pub struct SemanticMappingParams {
+        /// mapping window (semantic_mapping_duration), s
+        pub duration: f64 = 2.2, 0.1..=60.0;
+        /// longest window while no arrow was seen, s
+        pub max_duration: f64 = 3.0, 0.1..=60.0;
+        /// ignore detections below this confidence
+        pub min_confidence: f64 = 0.3, 0.0..=1.0;
+        /// frames a direction's winning POI needs
+        pub min_votes: u32 = 1, 1..=1000;
+        /// share of sign frames a direction's winner needs
+        pub min_share: f64 = 0.3, 0.0..=1.0;
+        /// drop sign boxes smaller than this share of the tallest arrow (farther boards)
+        pub near_ratio: f64 = 0.5, 0.0..=1.0;
+        /// tags nearer than this key the junction (its identity in the map); 0: pose only, m
+        pub tag_range: f64 = 1.0, 0.0..=10.0;
+    }
+}
 
 /// The `semantic_mapping` leaf.
 pub struct SemanticMappingLeaf {
@@ -54,22 +76,36 @@ pub struct SemanticMappingLeaf {
 const FRAMES_RESERVED: usize = 64;
 const DETECTIONS_RESERVED: usize = 24;
 
-impl SemanticMappingLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
+impl<R: Robot + 'static> LeafType<Env<R>> for SemanticMappingLeaf {
+    type Params = SemanticMappingParams;
+    const NAME: &'static str = "semantic_mapping";
+    const DOC: &'static str = "Hold still, pair signboard arrows with icons over a window, merge the junction into the map, save it and log the visit";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![out_port(
+            "junction",
+            STRING,
+            Some("junction"),
+            "name of the junction mapped (junction_<n>)",
+        )]
+    }
+
+    fn build(p: SemanticMappingParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         let pairing = PairingConfig {
-            min_confidence: cfg.f64("min_confidence")? as f32,
-            min_votes: cfg.i64("min_votes")?.clamp(1, i64::from(u32::MAX)) as u32,
-            min_share: cfg.f64("min_share")?,
+            // Declared as f64 (the tree language has one number type).
+            min_confidence: p.min_confidence as f32,
+            min_votes: p.min_votes.max(1),
+            min_share: p.min_share,
             ..PairingConfig::default()
         };
         Ok(SemanticMappingLeaf {
-            duration: cfg.f64("duration")?,
-            tag_range: cfg.f64("tag_range")?,
+            duration: p.duration,
+            tag_range: p.tag_range,
             last_tag_seq: None,
             tags: Vec::with_capacity(8),
-            max_duration: cfg.f64("max_duration")?,
+            max_duration: p.max_duration,
             pairing,
-            near_ratio: cfg.f64("near_ratio")?,
+            near_ratio: p.near_ratio,
             junction_out: cfg.output("junction")?,
             started_at: 0.0,
             last_seq: None,
@@ -82,7 +118,9 @@ impl SemanticMappingLeaf {
             used: 0,
         })
     }
+}
 
+impl SemanticMappingLeaf {
     fn collect<R: Robot>(&mut self, env: &Env<R>) {
         if let Some(f) = env.robot.tags() {
             if self.last_tag_seq != Some(f.seq) && f.stamp >= self.started_at {
@@ -224,30 +262,6 @@ pub fn board_tags(frame: &[TagDetection], range: f64, ids: &mut Vec<u32>) {
                 ids.insert(i, t.id);
             }
         }
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "semantic_mapping",
-        category: LeafCategory::Action,
-        doc: "Hold still, pair signboard arrows with icons over a window, merge the junction into the map, save it and log the visit",
-        params: vec![
-            fparam("duration", 2.2, 0.1, 60.0, "mapping window (semantic_mapping_duration), s"),
-            fparam("max_duration", 3.0, 0.1, 60.0, "longest window while no arrow was seen, s"),
-            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore detections below this confidence"),
-            iparam("min_votes", 1, 1, 1000, "frames a direction's winning POI needs"),
-            fparam("min_share", 0.3, 0.0, 1.0, "share of sign frames a direction's winner needs"),
-            fparam("near_ratio", 0.5, 0.0, 1.0, "drop sign boxes smaller than this share of the tallest arrow (farther boards)"),
-            fparam("tag_range", 1.0, 0.0, 10.0, "tags nearer than this key the junction (its identity in the map); 0: pose only, m"),
-        ],
-        ports: vec![out_port(
-            "junction",
-            STRING,
-            Some("junction"),
-            "name of the junction mapped (junction_<n>)",
-        )],
     }
 }
 

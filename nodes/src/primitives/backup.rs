@@ -1,57 +1,50 @@
 //! `backup`: drive backward a distance, closed-loop on odometry (the REAL
 //! stack's POST_GRASP_BACKUP, which was open-loop: −0.25 m/s for 4 s).
 
-use super::{halt_stop, MotionSeq, Segment};
+use super::{BaseClaim, MotionSeq, Primitive, Segment};
 use crate::env::Env;
-use crate::registry::fparam;
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
 
-/// The `backup` leaf.
-pub struct BackupLeaf {
-    distance: f64,
-    speed: f64,
+leaf_params! {
+    /// Parameters of `backup`.
+    pub struct BackupParams {
+        /// how far to back up, m
+        pub distance: f64 = 1.0, 0.0..=10.0;
+        /// backward speed, m/s
+        pub speed: f64 = 0.25, 0.01..=1.0;
+    }
+}
+
+/// The `backup` primitive.
+pub struct Backup {
+    p: BackupParams,
     seq: MotionSeq,
 }
 
-impl BackupLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(BackupLeaf {
-            distance: cfg.f64("distance")?,
-            speed: cfg.f64("speed")?,
+impl Primitive for Backup {
+    type Params = BackupParams;
+    const NAME: &'static str = "backup";
+    const DOC: &'static str = "Drive backward a distance, closed-loop on odometry";
+
+    fn build(p: BackupParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(Backup {
+            p,
             seq: MotionSeq::default(),
         })
     }
-}
 
-impl<R: Robot> Leaf<Env<R>> for BackupLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        self.seq = MotionSeq::new(&[Segment::Advance {
-            distance: -self.distance.abs(),
-            speed: self.speed,
-        }]);
-        self.on_running(ctx)
+    fn start<R: Robot>(&mut self, _: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        let (distance, speed) = (-self.p.distance.abs(), self.p.speed);
+        self.seq = MotionSeq::new(&[Segment::Advance { distance, speed }]);
+        Ok(())
     }
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        self.seq.tick_leaf(ctx)
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.seq.tick(env, base, now)
     }
 
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "backup",
-        category: LeafCategory::Action,
-        doc: "Drive backward a distance, closed-loop on odometry",
-        params: vec![
-            fparam("distance", 1.0, 0.0, 10.0, "how far to back up, m"),
-            fparam("speed", 0.25, 0.01, 1.0, "backward speed, m/s"),
-        ],
-        ports: vec![],
+    fn failure(&self) -> Option<&'static str> {
+        self.seq.failure
     }
 }

@@ -26,59 +26,47 @@
 //! a typed port, not unguarded JSON.
 
 use super::{
-    claim_base, halt_stop, odom, stop, store_class, wrap_angle, Advance, BaseClaim, Motion, Turn,
+    drive, odom, stop, store_class, wrap_angle, Advance, BaseClaim, Drive, Primitive, Turn,
 };
 use crate::domain::{Direction, NextAction, StoreType, Target};
 use crate::env::Env;
 use crate::history::EventKind;
-use crate::registry::{fparam, in_port, out_port, sparam};
+use crate::registry::{in_port, out_port};
 use crate::types::{DIRECTION, NEXT_ACTION};
-use canopy_port::{CameraInfo, DetClass, Detection, Robot, Twist};
-use canopy_runtime::{
-    BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status,
-};
+use canopy_port::{CameraInfo, DetClass, Detection, Pose2D, Robot, Twist};
+use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status};
 
-/// Parameters (defaults: the original's SIM launch; code values where the
-/// launch sets none).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EnterStoreParams {
-    pub center_tolerance: f64,
-    pub rotation_speed: f64,
-    pub forward_speed: f64,
-    pub side_speed: f64,
-    pub scan_angle_deg: f64,
-    pub full_angle_deg: f64,
-    pub forward_distance: f64,
-    /// How long one look waits for a fresh frame showing the icon, s.
-    pub det_timeout: f64,
-    pub sideways_timeout: f64,
-    /// Detections below this confidence are ignored.
-    pub min_confidence: f32,
-    /// Icon boxes shorter than this are ignored (signboard icons are small), px.
-    pub min_box_px: f64,
-    /// Stop strafing when a wall is this close beside the base centre, m.
-    pub side_clearance: f64,
-    /// Fail after strafing this far without centring, m.
-    pub max_strafe_distance: f64,
-}
-
-impl Default for EnterStoreParams {
-    fn default() -> Self {
-        EnterStoreParams {
-            center_tolerance: 20.0,
-            rotation_speed: 0.5,
-            forward_speed: 0.5,
-            side_speed: 0.3,
-            scan_angle_deg: 45.0,
-            full_angle_deg: 90.0,
-            forward_distance: 1.5,
-            det_timeout: 0.5,
-            sideways_timeout: 15.0,
-            min_confidence: 0.3,
-            min_box_px: 30.0,
-            side_clearance: 0.3,
-            max_strafe_distance: 2.0,
-        }
+leaf_params! {
+    /// Parameters of `enter_store` (defaults: the original's SIM launch;
+    /// code values where the launch sets none).
+    #[derive(Copy)]
+    pub struct EnterStoreParams {
+        /// centred when the icon is this close to the image centre, px
+        pub center_tolerance: f64 = 20.0, 1.0..=500.0;
+        /// turn rate, rad/s
+        pub rotation_speed: f64 = 0.5, 0.01..=3.0;
+        /// speed of the advance after a missed scan, m/s
+        pub forward_speed: f64 = 0.5, 0.01..=1.0;
+        /// strafe speed, m/s
+        pub side_speed: f64 = 0.3, 0.01..=1.0;
+        /// look left and right by this much, degrees
+        pub scan_angle_deg: f64 = 45.0, 0.0..=90.0;
+        /// turn to face the store, from the start heading, degrees
+        pub full_angle_deg: f64 = 90.0, 0.0..=180.0;
+        /// advance after the first missed scan, m
+        pub forward_distance: f64 = 1.5, 0.0..=5.0;
+        /// how long each look waits for a fresh sighting, s
+        pub det_timeout: f64 = 0.5, 0.05..=10.0;
+        /// fail when not centred after strafing this long, s
+        pub sideways_timeout: f64 = 15.0, 0.5..=120.0;
+        /// ignore icon detections below this confidence
+        pub min_confidence: f64 = 0.3, 0.0..=1.0;
+        /// ignore icon boxes shorter than this (signboard icons), px
+        pub min_box_px: f64 = 30.0, 0.0..=2000.0;
+        /// fail after strafing this far without centring, m
+        pub max_strafe_distance: f64 = 2.0, 0.1..=20.0;
+        /// fail rather than strafe closer than this to a wall beside the base, m
+        pub side_clearance: f64 = 0.3, 0.0..=2.0;
     }
 }
 
@@ -243,7 +231,9 @@ impl EnterStore {
         best_detection(
             &f.data,
             self.target,
-            self.params.min_confidence,
+            // Declared as f64 (the tree language has one number type),
+            // compared as the detector's f32.
+            self.params.min_confidence as f32,
             self.params.min_box_px,
         )
     }
@@ -258,180 +248,195 @@ impl EnterStore {
 
     /// One tick; commands the base (the caller has claimed it).
     pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        let p = self.params;
         let Some(pose) = odom(env) else {
             stop(env, base);
             return self.fail("no odometry");
         };
         let start_yaw = *self.start_yaw.get_or_insert(pose.yaw);
-        let cam = env.robot.sign_camera();
         match self.phase {
-            Phase::Look { since } => {
-                stop(env, base);
-                if let Some(d) = self.fresh_sighting(env, since) {
-                    let (u, _) = d.bbox.center();
-                    let bearing = wrap_angle(pose.yaw - start_yaw) + pixel_bearing(&cam, u);
-                    let side = if bearing >= 0.0 {
-                        Direction::Left
-                    } else {
-                        Direction::Right
-                    };
-                    self.side = Some(side);
-                    let sgn = if side == Direction::Left { 1.0 } else { -1.0 };
-                    let goal = start_yaw + sgn * p.full_angle_deg.to_radians();
-                    self.blind_dir = (bearing - sgn * p.full_angle_deg.to_radians()).signum();
-                    self.phase = Phase::Face(Turn::with_default_timeout(
-                        wrap_angle(goal - pose.yaw),
-                        p.rotation_speed,
-                        now,
-                    ));
-                    return Status::Running;
+            Phase::Look { since } => self.look(env, base, since, pose, start_yaw, now),
+            Phase::ScanTurn(mut t) => {
+                let m = t.step(Some(pose.yaw), now);
+                self.phase = Phase::ScanTurn(t);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => self.scan_turned(now),
+                    Drive::Failed(r) => self.fail(r),
                 }
-                if now - since < p.det_timeout {
-                    return Status::Running;
-                }
-                // Nothing in this look: next step of the scan.
-                match self.stage {
-                    0 => {
-                        self.stage = 1;
-                        self.scan_turn(p.scan_angle_deg, now);
-                    }
-                    1 => {
-                        self.stage = 2;
-                        self.scan_turn(-2.0 * p.scan_angle_deg, now);
-                    }
-                    _ => {
-                        self.stage = 3;
-                        self.scan_turn(p.scan_angle_deg, now);
-                    }
-                }
-                Status::Running
             }
-            Phase::ScanTurn(mut t) => match t.step(Some(pose.yaw), now) {
-                Motion::Cmd(c) => {
-                    env.robot.command_velocity(base, c);
-                    self.phase = Phase::ScanTurn(t);
-                    Status::Running
-                }
-                Motion::Done => {
-                    stop(env, base);
-                    if self.stage < 3 {
+            Phase::Forward(mut a) => {
+                let m = a.step(Some(pose), now);
+                self.phase = Phase::Forward(a);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
                         self.phase = Phase::Look { since: now };
-                        return Status::Running;
+                        Status::Running
                     }
-                    // Back at the start heading after a full miss.
-                    self.misses += 1;
-                    if self.misses >= 2 {
-                        return self.fail("store icon not found");
+                    Drive::Failed(r) => self.fail(r),
+                }
+            }
+            Phase::Face(mut t) => {
+                let m = t.step(Some(pose.yaw), now);
+                self.phase = Phase::Face(t);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        self.phase = Phase::Strafe { since: now };
+                        self.strafe_origin = Some(pose);
+                        Status::Running
                     }
-                    self.stage = 0;
-                    self.phase = Phase::Forward(Advance::with_default_timeout(
-                        p.forward_distance,
-                        p.forward_speed,
-                        now,
-                    ));
-                    Status::Running
+                    Drive::Failed(r) => self.fail(r),
                 }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    self.fail(r)
-                }
-            },
-            Phase::Forward(mut a) => match a.step(Some(pose), now) {
-                Motion::Cmd(c) => {
-                    env.robot.command_velocity(base, c);
-                    self.phase = Phase::Forward(a);
-                    Status::Running
-                }
-                Motion::Done => {
-                    stop(env, base);
-                    self.phase = Phase::Look { since: now };
-                    Status::Running
-                }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    self.fail(r)
-                }
-            },
-            Phase::Face(mut t) => match t.step(Some(pose.yaw), now) {
-                Motion::Cmd(c) => {
-                    env.robot.command_velocity(base, c);
-                    self.phase = Phase::Face(t);
-                    Status::Running
-                }
-                Motion::Done => {
-                    stop(env, base);
-                    self.phase = Phase::Strafe { since: now };
-                    self.strafe_origin = Some(pose);
-                    Status::Running
-                }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    self.fail(r)
-                }
-            },
-            Phase::Strafe { since } => {
-                if now - since > p.sideways_timeout {
-                    stop(env, base);
-                    return self.fail("could not centre on the store icon");
-                }
-                let origin = *self.strafe_origin.get_or_insert(pose);
-                if (pose.x - origin.x).hypot(pose.y - origin.y) > p.max_strafe_distance {
-                    stop(env, base);
-                    return self.fail("strafed max_strafe_distance without centring the icon");
-                }
-                if let Some(d) = self.fresh_sighting(env, since) {
-                    let (u, _) = d.bbox.center();
-                    let err = u - cam.width as f64 * 0.5;
-                    // A sighting that would reverse the strafe far from the
-                    // centre is another store of the same type down the
-                    // corridor, not an overshoot of this one: ignore it.
-                    let reverses =
-                        -err.signum() != self.blind_dir && err.abs() > 4.0 * p.center_tolerance;
-                    if !reverses {
-                        return match centering_command(
-                            u,
-                            cam.width as f64,
-                            p.center_tolerance,
-                            p.side_speed,
-                        ) {
-                            Some(vy) => {
-                                self.blind_dir = vy.signum();
-                                self.last_seen = Some((now, vy));
-                                env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
-                                Status::Running
-                            }
-                            None => {
-                                stop(env, base);
-                                Status::Success
-                            }
-                        };
-                    }
-                }
-                // No sighting this tick: keep the last command while the
-                // sighting is recent; otherwise strafe toward where the icon
-                // should be (its predicted bearing once facing the wall).
-                let vy = match self.last_seen {
-                    Some((t, vy)) if now - t <= p.det_timeout => vy,
-                    _ => self.blind_dir * p.side_speed,
-                };
-                // Never strafe into a wall: the costmap beside the base.
-                let blocked = env.robot.costmap().is_some_and(|m| {
-                    side_clearance(&m.data, vy > 0.0, 0.2, 50)
-                        .is_some_and(|d| d <= p.side_clearance)
-                });
-                if blocked {
-                    stop(env, base);
-                    return self.fail("blocked sideways before the icon was centred");
-                }
-                env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
-                Status::Running
+            }
+            Phase::Strafe { since } => self.strafe(env, base, since, pose, now),
+        }
+    }
+
+    /// Stopped, looking: a sighting gives the side and starts the turn to
+    /// face it; a look without one moves the scan on.
+    fn look<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        since: f64,
+        pose: Pose2D,
+        start_yaw: f64,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        let cam = env.robot.sign_camera();
+        stop(env, base);
+        if let Some(d) = self.fresh_sighting(env, since) {
+            let (u, _) = d.bbox.center();
+            let bearing = wrap_angle(pose.yaw - start_yaw) + pixel_bearing(&cam, u);
+            let side = if bearing >= 0.0 {
+                Direction::Left
+            } else {
+                Direction::Right
+            };
+            self.side = Some(side);
+            let sgn = if side == Direction::Left { 1.0 } else { -1.0 };
+            let goal = start_yaw + sgn * p.full_angle_deg.to_radians();
+            self.blind_dir = (bearing - sgn * p.full_angle_deg.to_radians()).signum();
+            self.phase = Phase::Face(Turn::with_default_timeout(
+                wrap_angle(goal - pose.yaw),
+                p.rotation_speed,
+                now,
+            ));
+            return Status::Running;
+        }
+        if now - since < p.det_timeout {
+            return Status::Running;
+        }
+        // Nothing in this look: next step of the scan.
+        match self.stage {
+            0 => {
+                self.stage = 1;
+                self.scan_turn(p.scan_angle_deg, now);
+            }
+            1 => {
+                self.stage = 2;
+                self.scan_turn(-2.0 * p.scan_angle_deg, now);
+            }
+            _ => {
+                self.stage = 3;
+                self.scan_turn(p.scan_angle_deg, now);
             }
         }
+        Status::Running
+    }
+
+    /// A scan turn ended: look again, or after a full miss advance once
+    /// (a second full miss fails).
+    fn scan_turned(&mut self, now: f64) -> Status {
+        if self.stage < 3 {
+            self.phase = Phase::Look { since: now };
+            return Status::Running;
+        }
+        // Back at the start heading after a full miss.
+        self.misses += 1;
+        if self.misses >= 2 {
+            return self.fail("store icon not found");
+        }
+        self.stage = 0;
+        self.phase = Phase::Forward(Advance::with_default_timeout(
+            self.params.forward_distance,
+            self.params.forward_speed,
+            now,
+        ));
+        Status::Running
+    }
+
+    /// Facing the store: strafe until the icon is centred.
+    fn strafe<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        since: f64,
+        pose: Pose2D,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        let cam = env.robot.sign_camera();
+        if now - since > p.sideways_timeout {
+            stop(env, base);
+            return self.fail("could not centre on the store icon");
+        }
+        let origin = *self.strafe_origin.get_or_insert(pose);
+        if (pose.x - origin.x).hypot(pose.y - origin.y) > p.max_strafe_distance {
+            stop(env, base);
+            return self.fail("strafed max_strafe_distance without centring the icon");
+        }
+        if let Some(d) = self.fresh_sighting(env, since) {
+            let (u, _) = d.bbox.center();
+            let err = u - cam.width as f64 * 0.5;
+            // A sighting that would reverse the strafe far from the
+            // centre is another store of the same type down the
+            // corridor, not an overshoot of this one: ignore it.
+            let reverses = -err.signum() != self.blind_dir && err.abs() > 4.0 * p.center_tolerance;
+            if !reverses {
+                return match centering_command(
+                    u,
+                    cam.width as f64,
+                    p.center_tolerance,
+                    p.side_speed,
+                ) {
+                    Some(vy) => {
+                        self.blind_dir = vy.signum();
+                        self.last_seen = Some((now, vy));
+                        env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
+                        Status::Running
+                    }
+                    None => {
+                        stop(env, base);
+                        Status::Success
+                    }
+                };
+            }
+        }
+        // No sighting this tick: keep the last command while the
+        // sighting is recent; otherwise strafe toward where the icon
+        // should be (its predicted bearing once facing the wall).
+        let vy = match self.last_seen {
+            Some((t, vy)) if now - t <= p.det_timeout => vy,
+            _ => self.blind_dir * p.side_speed,
+        };
+        // Never strafe into a wall: the costmap beside the base.
+        let blocked = env.robot.costmap().is_some_and(|m| {
+            side_clearance(&m.data, vy > 0.0, 0.2, 50).is_some_and(|d| d <= p.side_clearance)
+        });
+        if blocked {
+            stop(env, base);
+            return self.fail("blocked sideways before the icon was centred");
+        }
+        env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
+        Status::Running
     }
 }
 
-/// The `enter_store` leaf.
+/// The `enter_store` primitive: the entry state, its ports and its
+/// history record.
 pub struct EnterStoreLeaf {
     core: EnterStore,
     store_param: Option<StoreType>,
@@ -442,45 +447,6 @@ pub struct EnterStoreLeaf {
 }
 
 impl EnterStoreLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let store = cfg.str("store")?;
-        let store_param = if store.is_empty() {
-            None
-        } else {
-            Some(
-                StoreType::from_label(store).ok_or_else(|| BuildError::Param {
-                    path: cfg.path.clone(),
-                    param: "store".into(),
-                    message: format!("`{store}` is not a store type"),
-                })?,
-            )
-        };
-        Ok(EnterStoreLeaf {
-            core: EnterStore::new(
-                EnterStoreParams {
-                    center_tolerance: cfg.f64("center_tolerance")?,
-                    rotation_speed: cfg.f64("rotation_speed")?,
-                    forward_speed: cfg.f64("forward_speed")?,
-                    side_speed: cfg.f64("side_speed")?,
-                    scan_angle_deg: cfg.f64("scan_angle_deg")?,
-                    full_angle_deg: cfg.f64("full_angle_deg")?,
-                    forward_distance: cfg.f64("forward_distance")?,
-                    det_timeout: cfg.f64("det_timeout")?,
-                    sideways_timeout: cfg.f64("sideways_timeout")?,
-                    min_confidence: cfg.f64("min_confidence")? as f32,
-                    min_box_px: cfg.f64("min_box_px")?,
-                    side_clearance: cfg.f64("side_clearance")?,
-                    max_strafe_distance: cfg.f64("max_strafe_distance")?,
-                },
-                DetClass::Cafe,
-            ),
-            store_param,
-            action: cfg.input("action")?,
-            side_out: cfg.output("side")?,
-            entry: None,
-        })
-    }
-
     fn record<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, success: bool) {
         let Some((store, dir)) = self.entry.take() else {
             return;
@@ -502,78 +468,94 @@ impl EnterStoreLeaf {
     }
 }
 
-impl<R: Robot> Leaf<Env<R>> for EnterStoreLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+/// The `store` parameter: empty, or a store type's label.
+fn store_param(cfg: &LeafConfig, store: &str) -> Result<Option<StoreType>, BuildError> {
+    if store.is_empty() {
+        return Ok(None);
+    }
+    StoreType::from_label(store)
+        .map(Some)
+        .ok_or_else(|| BuildError::Param {
+            path: cfg.path.clone(),
+            param: "store".into(),
+            message: format!("`{store}` is not a store type"),
+        })
+}
+
+leaf_params! {
+    /// Parameters of the `enter_store` leaf: the store, then the motion's.
+    pub struct EnterStoreLeafParams {
+        /// store type to enter (empty: the next action's store)
+        pub store: String = "";
+    }
+}
+
+impl Primitive for EnterStoreLeaf {
+    type Params = (EnterStoreLeafParams, EnterStoreParams);
+    const NAME: &'static str = "enter_store";
+    const DOC: &'static str = "Scan for the target store's icon, turn to face it, strafe until centred; reports the side it was found on";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![
+            in_port(
+                "action",
+                NEXT_ACTION,
+                Some("next_action"),
+                "the junction decision naming the store",
+            ),
+            out_port(
+                "side",
+                DIRECTION,
+                Some("store_side"),
+                "side the store was found on (left/right)",
+            ),
+        ]
+    }
+
+    fn build(
+        (leaf, motion): (EnterStoreLeafParams, EnterStoreParams),
+        cfg: &LeafConfig,
+    ) -> Result<Self, BuildError> {
+        Ok(EnterStoreLeaf {
+            core: EnterStore::new(motion, DetClass::Cafe),
+            store_param: store_param(cfg, &leaf.store)?,
+            action: cfg.input("action")?,
+            side_out: cfg.output("side")?,
+            entry: None,
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
         let action = ctx.get(&self.action).copied();
         let store = self.store_param.or(match action.map(|a| a.target) {
             Some(Target::Store(s)) => Some(s),
             _ => None,
         });
-        let Some(store) = store else {
-            crate::env::leaf_failed(ctx, "no store to enter (next action is not a store)");
-            return Status::Failure;
-        };
+        let store = store.ok_or("no store to enter (next action is not a store)")?;
         self.entry = Some((store, action.map(|a| a.direction)));
         self.core.reset(store_class(store), ctx.now());
-        self.on_running(ctx)
+        Ok(())
     }
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(base) = claim_base(ctx) else {
-            return Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.core.tick(ctx.env, &base, now);
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.core.tick(env, base, now)
+    }
+
+    fn failure(&self) -> Option<&'static str> {
+        self.core.failure
+    }
+
+    fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, status: Status) {
         if let Some(side) = self.core.side() {
             ctx.set(&self.side_out, side);
         }
-        match s {
-            Status::Running => {}
-            Status::Success => {
-                stop(ctx.env, &base);
-                self.record(ctx, true);
-            }
-            Status::Failure => {
-                stop(ctx.env, &base);
-                crate::env::leaf_failed(ctx, self.core.failure.unwrap_or("failed"));
-                self.record(ctx, false);
-            }
+        if status != Status::Running {
+            self.record(ctx, status == Status::Success);
         }
-        s
     }
 
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
+    fn halted<R: Robot>(&mut self, _: &mut Ctx<'_, Env<R>>) {
         self.entry = None;
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "enter_store",
-        category: LeafCategory::Action,
-        doc: "Scan for the target store's icon, turn to face it, strafe until centred; reports the side it was found on",
-        params: vec![
-            sparam("store", "", &[], "store type to enter (empty: the next action's store)"),
-            fparam("center_tolerance", 20.0, 1.0, 500.0, "centred when the icon is this close to the image centre, px"),
-            fparam("rotation_speed", 0.5, 0.01, 3.0, "turn rate, rad/s"),
-            fparam("forward_speed", 0.5, 0.01, 1.0, "speed of the advance after a missed scan, m/s"),
-            fparam("side_speed", 0.3, 0.01, 1.0, "strafe speed, m/s"),
-            fparam("scan_angle_deg", 45.0, 0.0, 90.0, "look left and right by this much, degrees"),
-            fparam("full_angle_deg", 90.0, 0.0, 180.0, "turn to face the store, from the start heading, degrees"),
-            fparam("forward_distance", 1.5, 0.0, 5.0, "advance after the first missed scan, m"),
-            fparam("det_timeout", 0.5, 0.05, 10.0, "how long each look waits for a fresh sighting, s"),
-            fparam("sideways_timeout", 15.0, 0.5, 120.0, "fail when not centred after strafing this long, s"),
-            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore icon detections below this confidence"),
-            fparam("min_box_px", 30.0, 0.0, 2000.0, "ignore icon boxes shorter than this (signboard icons), px"),
-            fparam("max_strafe_distance", 2.0, 0.1, 20.0, "fail after strafing this far without centring, m"),
-            fparam("side_clearance", 0.3, 0.0, 2.0, "fail rather than strafe closer than this to a wall beside the base, m"),
-        ],
-        ports: vec![
-            in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision naming the store"),
-            out_port("side", DIRECTION, Some("store_side"), "side the store was found on (left/right)"),
-        ],
     }
 }
 

@@ -11,11 +11,10 @@
 //! Success once it moved at least `min_distance`; Failure when no direction
 //! has room, the costmap is missing or stale, or after `timeout`.
 
-use super::{claim_base, halt_stop, odom, stop};
+use super::{odom, BaseClaim, Primitive};
 use crate::env::Env;
-use crate::registry::{fparam, iparam};
 use canopy_port::{Costmap, Pose2D, Robot, Twist};
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 /// Escape directions in the robot frame (radians, CCW from forward), in
@@ -55,139 +54,128 @@ pub fn free_room(map: &Costmap, theta: f64, hl: f64, hw: f64, threshold: i64, ma
     max
 }
 
-/// The `escape` leaf.
-pub struct EscapeLeaf {
-    distance: f64,
-    min_distance: f64,
-    speed: f64,
-    clearance: f64,
-    threshold: i64,
-    margin: f64,
-    length: f64,
-    width: f64,
-    timeout: f64,
-    costmap_timeout: f64,
+leaf_params! {
+    /// Parameters of `escape`.
+    #[derive(Copy)]
+    pub struct EscapeParams {
+        /// how far to move away, m
+        pub distance: f64 = 0.25, 0.01..=5.0;
+        /// least motion that counts as freed, m
+        pub min_distance: f64 = 0.05, 0.0..=5.0;
+        /// speed, m/s
+        pub speed: f64 = 0.2, 0.01..=1.0;
+        /// stop when the room ahead along the escape falls below this, m
+        pub clearance: f64 = 0.03, 0.0..=1.0;
+        /// costmap value counted as an obstacle
+        pub obstacle_threshold: i64 = 50, 1..=100;
+        /// room kept between the footprint and a wall along the escape, m
+        pub margin: f64 = 0.02, 0.0..=0.5;
+        /// footprint length (the base), m
+        pub length: f64 = 0.32, 0.05..=3.0;
+        /// footprint width (the base), m
+        pub width: f64 = 0.28, 0.05..=3.0;
+        /// fail after this long, s
+        pub timeout: f64 = 5.0, 0.1..=60.0;
+        /// fail when the costmap is older than this, s
+        pub costmap_timeout: f64 = 1.0, 0.05..=60.0;
+    }
+}
+
+/// The `escape` primitive.
+pub struct Escape {
+    p: EscapeParams,
     started_at: f64,
     start: Option<Pose2D>,
     theta: Option<f64>,
+    failure: Option<&'static str>,
 }
 
-impl EscapeLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(EscapeLeaf {
-            distance: cfg.f64("distance")?,
-            min_distance: cfg.f64("min_distance")?,
-            speed: cfg.f64("speed")?,
-            clearance: cfg.f64("clearance")?,
-            threshold: cfg.i64("obstacle_threshold")?,
-            margin: cfg.f64("margin")?,
-            length: cfg.f64("length")?,
-            width: cfg.f64("width")?,
-            timeout: cfg.f64("timeout")?,
-            costmap_timeout: cfg.f64("costmap_timeout")?,
-            started_at: 0.0,
-            start: None,
-            theta: None,
-        })
-    }
-
-    fn end<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, moved: f64, why: &str) -> Status {
-        if moved + 1e-9 >= self.min_distance {
+impl Escape {
+    /// Success when it moved far enough to count as freed, else why not.
+    fn end(&mut self, moved: f64, why: &'static str) -> Status {
+        if moved + 1e-9 >= self.p.min_distance {
             Status::Success
         } else {
-            crate::env::leaf_failed(ctx, why);
+            self.failure = Some(why);
             Status::Failure
+        }
+    }
+
+    /// The escape direction and its free room: the one chosen, else the
+    /// roomiest; `None` without a fresh costmap.
+    fn room<R: Robot>(&self, env: &Env<R>, now: f64) -> Option<(f64, f64)> {
+        let p = &self.p;
+        let (hl, hw) = (p.length * 0.5, p.width * 0.5);
+        let m = env
+            .robot
+            .costmap()
+            .filter(|m| now - m.stamp <= p.costmap_timeout)?;
+        let max = p.distance + p.clearance + p.margin;
+        let room_of = |t: f64| free_room(&m.data, t, hl, hw, p.obstacle_threshold, max) - p.margin;
+        match self.theta {
+            Some(t) => Some((t, room_of(t))),
+            None => DIRECTIONS
+                .iter()
+                .map(|&t| (t, room_of(t)))
+                // The first of equals: straight back wins ties.
+                .fold(None, |best: Option<(f64, f64)>, c| match best {
+                    Some(b) if b.1 >= c.1 - 1e-9 => Some(b),
+                    _ => Some(c),
+                }),
         }
     }
 }
 
-impl<R: Robot> Leaf<Env<R>> for EscapeLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+impl Primitive for Escape {
+    type Params = EscapeParams;
+    const NAME: &'static str = "escape";
+    const DOC: &'static str = "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry";
+
+    fn build(p: EscapeParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(Escape {
+            p,
+            started_at: 0.0,
+            start: None,
+            theta: None,
+            failure: None,
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
         self.started_at = ctx.now();
         self.start = None;
         self.theta = None;
-        self.on_running(ctx)
+        self.failure = None;
+        Ok(())
     }
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(base) = claim_base(ctx) else {
-            return Status::Failure;
-        };
-        let now = ctx.now();
-        let Some(pose) = odom(ctx.env) else {
-            stop(ctx.env, &base);
-            crate::env::leaf_failed(ctx, "no odometry");
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        let Some(pose) = odom(env) else {
+            self.failure = Some("no odometry");
             return Status::Failure;
         };
         let start = *self.start.get_or_insert(pose);
         let moved = (pose.x - start.x).hypot(pose.y - start.y);
-        if moved >= self.distance {
-            stop(ctx.env, &base);
+        if moved >= self.p.distance {
             return Status::Success;
         }
-        if now - self.started_at > self.timeout {
-            stop(ctx.env, &base);
-            return self.end(ctx, moved, "escape timed out");
+        if now - self.started_at > self.p.timeout {
+            return self.end(moved, "escape timed out");
         }
-        let (hl, hw) = (self.length * 0.5, self.width * 0.5);
-        let room = match ctx.env.robot.costmap() {
-            Some(m) if now - m.stamp <= self.costmap_timeout => {
-                let max = self.distance + self.clearance + self.margin;
-                let room_of =
-                    |t: f64| free_room(&m.data, t, hl, hw, self.threshold, max) - self.margin;
-                match self.theta {
-                    Some(t) => Some((t, room_of(t))),
-                    None => DIRECTIONS
-                        .iter()
-                        .map(|&t| (t, room_of(t)))
-                        // The first of equals: straight back wins ties.
-                        .fold(None, |best: Option<(f64, f64)>, c| match best {
-                            Some(b) if b.1 >= c.1 - 1e-9 => Some(b),
-                            _ => Some(c),
-                        }),
-                }
-            }
-            _ => None,
+        let Some((theta, free)) = self.room(env, now) else {
+            return self.end(moved, "no fresh costmap to escape by");
         };
-        let Some((theta, free)) = room else {
-            stop(ctx.env, &base);
-            return self.end(ctx, moved, "no fresh costmap to escape by");
-        };
-        if free < self.clearance {
-            stop(ctx.env, &base);
-            return self.end(ctx, moved, "no free side to escape to");
+        if free < self.p.clearance {
+            return self.end(moved, "no free side to escape to");
         }
         self.theta = Some(theta);
-        let v = self.speed;
-        ctx.env
-            .robot
-            .command_velocity(&base, Twist::new(v * theta.cos(), v * theta.sin(), 0.0));
+        let v = self.p.speed;
+        env.robot
+            .command_velocity(base, Twist::new(v * theta.cos(), v * theta.sin(), 0.0));
         Status::Running
     }
 
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "escape",
-        category: LeafCategory::Action,
-        doc: "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry",
-        params: vec![
-            fparam("distance", 0.25, 0.01, 5.0, "how far to move away, m"),
-            fparam("min_distance", 0.05, 0.0, 5.0, "least motion that counts as freed, m"),
-            fparam("speed", 0.2, 0.01, 1.0, "speed, m/s"),
-            fparam("clearance", 0.03, 0.0, 1.0, "stop when the room ahead along the escape falls below this, m"),
-            iparam("obstacle_threshold", 50, 1, 100, "costmap value counted as an obstacle"),
-            fparam("margin", 0.02, 0.0, 0.5, "room kept between the footprint and a wall along the escape, m"),
-            fparam("length", 0.32, 0.05, 3.0, "footprint length (the base), m"),
-            fparam("width", 0.28, 0.05, 3.0, "footprint width (the base), m"),
-            fparam("timeout", 5.0, 0.1, 60.0, "fail after this long, s"),
-            fparam("costmap_timeout", 1.0, 0.05, 60.0, "fail when the costmap is older than this, s"),
-        ],
-        ports: vec![],
+    fn failure(&self) -> Option<&'static str> {
+        self.failure
     }
 }

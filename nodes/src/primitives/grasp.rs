@@ -29,85 +29,75 @@
 //! decrement when the detection stream merely goes silent (bug 11), a
 //! bounded wait on the arm, and an overall `timeout`.
 
-use super::{
-    claim_base, class_item, halt_stop, item_class, odom, sat, stop, Advance, BaseClaim, Motion,
-};
+use super::{class_item, drive, item_class, odom, sat, stop, Advance, BaseClaim, Drive, Primitive};
 use crate::domain::{Item, Order};
 use crate::env::Env;
 use crate::history::EventKind;
-use crate::registry::{bparam, fparam, iparam, out_port};
+use crate::registry::out_port;
 use crate::types::I64;
 use canopy_port::{DetClass, Detection, GripperState, Robot, Twist};
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, OutPort, PortSpec, Status};
 
-/// Parameters (defaults: the original OG's).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct GraspParams {
-    pub target_depth: f64,
-    pub target_x: f64,
-    pub x_tolerance: f64,
-    pub z_tolerance: f64,
-    pub kp_x: f64,
-    pub kp_z: f64,
-    pub max_vx: f64,
-    pub max_vy: f64,
-    pub min_vx: f64,
-    pub min_vy: f64,
-    pub use_ema: bool,
-    pub ema_alpha: f64,
-    pub detection_timeout: f64,
-    pub stable_cycles: u32,
-    pub grasp_timeout: f64,
-    pub verify_absent_cycles: u32,
-    pub verify_timeout: f64,
-    pub removal_region: f64,
-    pub max_attempts: u32,
-    pub min_hits: u32,
-    pub select_timeout: f64,
-    pub search_backup_distance: f64,
-    pub search_backup_speed: f64,
-    /// Lateral stations of the shelf scan (1: no scan).
-    pub scan_stations: u32,
-    /// The outermost stations' offset from the start, m.
-    pub scan_half_width: f64,
-    /// Lateral speed of the scan, m/s.
-    pub scan_speed: f64,
-    pub min_confidence: f32,
-    pub timeout: f64,
-}
-
-impl Default for GraspParams {
-    fn default() -> Self {
-        GraspParams {
-            target_depth: 0.24,
-            target_x: 0.0,
-            x_tolerance: 0.005,
-            z_tolerance: 0.01,
-            kp_x: 1.5,
-            kp_z: 1.2,
-            max_vx: 0.2,
-            max_vy: 0.2,
-            min_vx: 0.03,
-            min_vy: 0.03,
-            use_ema: true,
-            ema_alpha: 0.3,
-            detection_timeout: 0.5,
-            stable_cycles: 5,
-            grasp_timeout: 8.0,
-            verify_absent_cycles: 8,
-            verify_timeout: 2.0,
-            removal_region: 0.06,
-            max_attempts: 3,
-            min_hits: 3,
-            select_timeout: 1.0,
-            search_backup_distance: 0.05,
-            search_backup_speed: 0.1,
-            scan_stations: 3,
-            scan_half_width: 0.25,
-            scan_speed: 0.15,
-            min_confidence: 0.3,
-            timeout: 120.0,
-        }
+leaf_params! {
+    /// Parameters of `grasp` (defaults: the original OG's).
+    #[derive(Copy)]
+    pub struct GraspParams {
+        /// wanted object depth (camera z), m
+        pub target_depth: f64 = 0.24, 0.05..=2.0;
+        /// wanted object lateral x, m
+        pub target_x: f64 = 0.0, -0.5..=0.5;
+        /// lateral tolerance, m
+        pub x_tolerance: f64 = 0.005, 0.0..=0.2;
+        /// depth tolerance, m
+        pub z_tolerance: f64 = 0.01, 0.0..=0.2;
+        /// gain on lateral error
+        pub kp_x: f64 = 1.5, 0.0..=20.0;
+        /// gain on depth error
+        pub kp_z: f64 = 1.2, 0.0..=20.0;
+        /// forward speed limit, m/s
+        pub max_vx: f64 = 0.2, 0.0..=1.0;
+        /// lateral speed limit, m/s
+        pub max_vy: f64 = 0.2, 0.0..=1.0;
+        /// smallest forward speed outside tolerance, m/s
+        pub min_vx: f64 = 0.03, 0.0..=1.0;
+        /// smallest lateral speed outside tolerance, m/s
+        pub min_vy: f64 = 0.03, 0.0..=1.0;
+        /// smooth the object point with an EMA
+        pub use_ema: bool = true;
+        /// EMA weight of the newest point
+        pub ema_alpha: f64 = 0.3, 0.0..=1.0;
+        /// reselect when the target is unseen this long, s
+        pub detection_timeout: f64 = 0.5, 0.05..=10.0;
+        /// in-tolerance frames in a row before grasping
+        pub stable_cycles: u32 = 5, 1..=1000;
+        /// longest wait for the gripper, s
+        pub grasp_timeout: f64 = 8.0, 0.1..=120.0;
+        /// frames in a row without the object to verify a grasp
+        pub verify_absent_cycles: u32 = 8, 1..=1000;
+        /// fail the verification after this long, s
+        pub verify_timeout: f64 = 2.0, 0.1..=60.0;
+        /// a detection this close to the grasped point means it is still there, m
+        pub removal_region: f64 = 0.06, 0.0..=1.0;
+        /// grasp attempts per instance before skipping it
+        pub max_attempts: u32 = 3, 1..=100;
+        /// frames an instance must be seen in before it is selected
+        pub min_hits: u32 = 3, 1..=100;
+        /// look this long for a wanted item before the search backup, s
+        pub select_timeout: f64 = 1.0, 0.05..=60.0;
+        /// back up this far to look again, m (SIM launch)
+        pub search_backup_distance: f64 = 0.05, 0.0..=2.0;
+        /// search backup speed, m/s
+        pub search_backup_speed: f64 = 0.1, 0.01..=1.0;
+        /// lateral stations of the shelf scan (1: no scan)
+        pub scan_stations: u32 = 3, 1..=16;
+        /// outermost scan stations' offset from the start, m
+        pub scan_half_width: f64 = 0.25, 0.0..=2.0;
+        /// lateral speed of the shelf scan, m/s
+        pub scan_speed: f64 = 0.15, 0.01..=1.0;
+        /// ignore detections below this confidence
+        pub min_confidence: f64 = 0.3, 0.0..=1.0;
+        /// fail after this long in one store, s
+        pub timeout: f64 = 120.0, 1.0..=3600.0;
     }
 }
 
@@ -328,7 +318,9 @@ impl Grasp {
     }
 
     fn usable(&self, d: &Detection) -> bool {
-        d.confidence >= self.params.min_confidence
+        // Declared as f64 (the tree language has one number type),
+        // compared as the detector's f32.
+        d.confidence >= self.params.min_confidence as f32
             && d.point.is_some_and(|p| p.iter().all(|v| v.is_finite()))
     }
 
@@ -381,236 +373,293 @@ impl Grasp {
         }
         match self.phase {
             Phase::Select { since, backed_up } => {
-                stop(env, base);
-                let remaining = env.order.remaining;
-                if remaining.is_complete() {
-                    return Status::Success;
-                }
-                if frame_new {
-                    if let Some(t) = self.pick(env, remaining, now) {
-                        self.target = Some(t);
-                        self.phase = Phase::Approach { stable: 0 };
-                        return Status::Running;
-                    }
-                }
-                if now - since < p.select_timeout {
-                    return Status::Running;
-                }
-                if !backed_up {
-                    if let Some(station) = self.next_station(env) {
-                        let far =
-                            (self.station_offset(station) - self.lateral(env).unwrap_or(0.0)).abs();
-                        let speed = p.scan_speed.max(0.01);
-                        self.phase = Phase::ScanMove {
-                            station,
-                            deadline: now + far / speed * 2.0 + 2.0,
-                        };
-                        return Status::Running;
-                    }
-                }
-                if !backed_up && p.search_backup_distance > 0.0 {
-                    self.phase = Phase::SearchBackup(Advance::with_default_timeout(
-                        -p.search_backup_distance,
-                        p.search_backup_speed,
-                        now,
-                    ));
-                    return Status::Running;
-                }
-                // Nothing more wanted here.
-                if self.abandoned > 0 && self.collected.is_complete() {
-                    return self.fail("every wanted item here failed to grasp");
-                }
-                Status::Success
+                self.select(env, base, frame_new, since, backed_up, now)
             }
             Phase::ScanMove { station, deadline } => {
-                let Some(y) = self.lateral(env) else {
-                    stop(env, base);
-                    return self.fail("no odometry for the shelf scan");
-                };
-                let err = self.station_offset(station) - y;
-                // A blocked side (the simulator refuses a colliding step)
-                // ends the move where it is: that station is as far as
-                // the shelf can be seen from.
-                if err.abs() <= 0.01 || now > deadline {
-                    stop(env, base);
-                    if now > deadline {
-                        self.scanned |= 1 << station;
-                    }
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: false,
-                    };
-                    return Status::Running;
-                }
-                let speed = p.scan_speed.max(0.01);
-                let vy = (2.0 * err).clamp(-speed, speed);
-                let vy = if vy.abs() < 0.03 {
-                    0.03 * err.signum()
-                } else {
-                    vy
-                };
-                env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
-                Status::Running
+                self.scan_move(env, base, station, deadline, now)
             }
-            Phase::SearchBackup(mut a) => match a.step(odom(env), now) {
-                Motion::Cmd(c) => {
-                    env.robot.command_velocity(base, c);
-                    self.phase = Phase::SearchBackup(a);
-                    Status::Running
-                }
-                Motion::Done => {
-                    stop(env, base);
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: true,
-                    };
-                    Status::Running
-                }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    self.fail(r)
-                }
-            },
-            Phase::Approach { stable } => {
-                let Some(mut t) = self.target else {
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: false,
-                    };
-                    return Status::Running;
-                };
-                let mut fresh = false;
-                if frame_new {
-                    if let Some(d) = self.track(env, &t) {
-                        if let Some(pt) = d.point {
-                            t.point = if p.use_ema {
-                                let a = p.ema_alpha.clamp(0.0, 1.0);
-                                [
-                                    a * pt[0] + (1.0 - a) * t.point[0],
-                                    a * pt[1] + (1.0 - a) * t.point[1],
-                                    a * pt[2] + (1.0 - a) * t.point[2],
-                                ]
-                            } else {
-                                pt
-                            };
-                            t.seen_at = now;
-                            fresh = true;
-                        }
-                    }
-                }
-                self.target = Some(t);
-                if now - t.seen_at > p.detection_timeout {
-                    stop(env, base);
-                    self.target = None;
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: false,
-                    };
-                    return Status::Running;
-                }
-                match grasp_approach_command(&p, t.point) {
-                    Some(c) => {
-                        env.robot.command_velocity(base, c);
-                        self.phase = Phase::Approach { stable: 0 };
-                        Status::Running
-                    }
-                    None => {
-                        stop(env, base);
-                        let stable = if fresh { stable + 1 } else { stable };
-                        if stable < p.stable_cycles.max(1) {
-                            self.phase = Phase::Approach { stable };
-                            return Status::Running;
-                        }
-                        env.counters.grasp_attempts += 1;
-                        match env.robot.start_grasp(t.class, t.point) {
-                            Ok(()) => {
-                                self.phase = Phase::WaitGripper { since: now };
-                            }
-                            Err(_) => self.attempt_failed(env, now),
-                        }
-                        Status::Running
-                    }
-                }
-            }
-            Phase::WaitGripper { since } => {
-                // The base must stay still while the arm works.
-                stop(env, base);
-                match env.robot.gripper() {
-                    GripperState::Succeeded => {
-                        env.robot.reset_gripper();
-                        self.phase = Phase::Verify {
+            Phase::SearchBackup(mut a) => {
+                let m = a.step(odom(env), now);
+                self.phase = Phase::SearchBackup(a);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        self.phase = Phase::Select {
                             since: now,
-                            absent: 0,
+                            backed_up: true,
                         };
+                        Status::Running
                     }
-                    GripperState::Failed => {
-                        env.robot.reset_gripper();
-                        self.attempt_failed(env, now);
-                    }
-                    GripperState::Busy | GripperState::Idle => {
-                        if now - since > p.grasp_timeout {
-                            env.robot.reset_gripper();
-                            self.attempt_failed(env, now);
-                        }
-                    }
+                    Drive::Failed(r) => self.fail(r),
                 }
+            }
+            Phase::Approach { stable } => self.approach(env, base, frame_new, stable, now),
+            Phase::WaitGripper { since } => self.wait_gripper(env, base, since, now),
+            Phase::Verify { since, absent } => {
+                self.verify(env, base, frame_new, since, absent, now)
+            }
+        }
+    }
+
+    /// Stopped, choosing the next wanted instance in sight; none for
+    /// `select_timeout`: scan the shelf, back up once, or end the visit.
+    fn select<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        frame_new: bool,
+        since: f64,
+        backed_up: bool,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        stop(env, base);
+        let remaining = env.order.remaining;
+        if remaining.is_complete() {
+            return Status::Success;
+        }
+        if frame_new {
+            if let Some(t) = self.pick(env, remaining, now) {
+                self.target = Some(t);
+                self.phase = Phase::Approach { stable: 0 };
+                return Status::Running;
+            }
+        }
+        if now - since < p.select_timeout {
+            return Status::Running;
+        }
+        if !backed_up {
+            if let Some(station) = self.next_station(env) {
+                let far = (self.station_offset(station) - self.lateral(env).unwrap_or(0.0)).abs();
+                let speed = p.scan_speed.max(0.01);
+                self.phase = Phase::ScanMove {
+                    station,
+                    deadline: now + far / speed * 2.0 + 2.0,
+                };
+                return Status::Running;
+            }
+        }
+        if !backed_up && p.search_backup_distance > 0.0 {
+            self.phase = Phase::SearchBackup(Advance::with_default_timeout(
+                -p.search_backup_distance,
+                p.search_backup_speed,
+                now,
+            ));
+            return Status::Running;
+        }
+        // Nothing more wanted here.
+        if self.abandoned > 0 && self.collected.is_complete() {
+            return self.fail("every wanted item here failed to grasp");
+        }
+        Status::Success
+    }
+
+    /// Moving sideways to a scan station.
+    fn scan_move<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        station: usize,
+        deadline: f64,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        let Some(y) = self.lateral(env) else {
+            stop(env, base);
+            return self.fail("no odometry for the shelf scan");
+        };
+        let err = self.station_offset(station) - y;
+        // A blocked side (the simulator refuses a colliding step)
+        // ends the move where it is: that station is as far as
+        // the shelf can be seen from.
+        if err.abs() <= 0.01 || now > deadline {
+            stop(env, base);
+            if now > deadline {
+                self.scanned |= 1 << station;
+            }
+            self.phase = Phase::Select {
+                since: now,
+                backed_up: false,
+            };
+            return Status::Running;
+        }
+        let speed = p.scan_speed.max(0.01);
+        let vy = (2.0 * err).clamp(-speed, speed);
+        let vy = if vy.abs() < 0.03 {
+            0.03 * err.signum()
+        } else {
+            vy
+        };
+        env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
+        Status::Running
+    }
+
+    /// Approaching the target's point; in tolerance long enough: grasp.
+    fn approach<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        frame_new: bool,
+        stable: u32,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        let Some(mut t) = self.target else {
+            self.phase = Phase::Select {
+                since: now,
+                backed_up: false,
+            };
+            return Status::Running;
+        };
+        let mut fresh = false;
+        if frame_new {
+            if let Some(d) = self.track(env, &t) {
+                if let Some(pt) = d.point {
+                    t.point = if p.use_ema {
+                        let a = p.ema_alpha.clamp(0.0, 1.0);
+                        [
+                            a * pt[0] + (1.0 - a) * t.point[0],
+                            a * pt[1] + (1.0 - a) * t.point[1],
+                            a * pt[2] + (1.0 - a) * t.point[2],
+                        ]
+                    } else {
+                        pt
+                    };
+                    t.seen_at = now;
+                    fresh = true;
+                }
+            }
+        }
+        self.target = Some(t);
+        if now - t.seen_at > p.detection_timeout {
+            stop(env, base);
+            self.target = None;
+            self.phase = Phase::Select {
+                since: now,
+                backed_up: false,
+            };
+            return Status::Running;
+        }
+        match grasp_approach_command(&p, t.point) {
+            Some(c) => {
+                env.robot.command_velocity(base, c);
+                self.phase = Phase::Approach { stable: 0 };
                 Status::Running
             }
-            Phase::Verify { since, absent } => {
+            None => {
                 stop(env, base);
-                let Some(t) = self.target else {
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: false,
-                    };
+                let stable = if fresh { stable + 1 } else { stable };
+                if stable < p.stable_cycles.max(1) {
+                    self.phase = Phase::Approach { stable };
                     return Status::Running;
-                };
-                let mut absent = absent;
-                if frame_new {
-                    let gone = env.robot.object_detections().is_some_and(|f| {
-                        !f.data.iter().any(|d| {
-                            d.class == t.class
-                                && (t.track.is_some() && d.track_id == t.track
-                                    || d.point.is_some_and(|q| {
-                                        (q[0] - t.point[0]).hypot(q[2] - t.point[2])
-                                            <= p.removal_region
-                                    }))
-                        })
-                    });
-                    absent = if gone { absent + 1 } else { 0 };
                 }
-                if absent >= p.verify_absent_cycles.max(1) {
-                    if let Some(item) = class_item(t.class) {
-                        let c = env.order.remaining.get_mut(item);
-                        *c = c.saturating_sub(1);
-                        *env.order.collected.get_mut(item) += 1;
-                        *self.collected.get_mut(item) += 1;
-                        env.counters.grasps_verified += 1;
-                        env.record_event(
-                            now,
-                            EventKind::Grasp {
-                                item,
-                                success: true,
-                            },
-                        );
-                        env.save_order();
+                env.counters.grasp_attempts += 1;
+                match env.robot.start_grasp(t.class, t.point) {
+                    Ok(()) => {
+                        self.phase = Phase::WaitGripper { since: now };
                     }
-                    self.target = None;
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: false,
-                    };
-                    return Status::Running;
+                    Err(_) => self.attempt_failed(env, now),
                 }
-                if now - since > p.verify_timeout {
-                    // The gripper said yes but the object is still there.
-                    self.attempt_failed(env, now);
-                    return Status::Running;
-                }
-                self.phase = Phase::Verify { since, absent };
                 Status::Running
             }
         }
+    }
+
+    /// Holding still while the arm works.
+    fn wait_gripper<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        since: f64,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        // The base must stay still while the arm works.
+        stop(env, base);
+        match env.robot.gripper() {
+            GripperState::Succeeded => {
+                env.robot.reset_gripper();
+                self.phase = Phase::Verify {
+                    since: now,
+                    absent: 0,
+                };
+            }
+            GripperState::Failed => {
+                env.robot.reset_gripper();
+                self.attempt_failed(env, now);
+            }
+            GripperState::Busy | GripperState::Idle => {
+                if now - since > p.grasp_timeout {
+                    env.robot.reset_gripper();
+                    self.attempt_failed(env, now);
+                }
+            }
+        }
+        Status::Running
+    }
+
+    /// Checking the grasped object is gone before the order count drops.
+    fn verify<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        frame_new: bool,
+        since: f64,
+        absent: u32,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        stop(env, base);
+        let Some(t) = self.target else {
+            self.phase = Phase::Select {
+                since: now,
+                backed_up: false,
+            };
+            return Status::Running;
+        };
+        let mut absent = absent;
+        if frame_new {
+            let gone = env.robot.object_detections().is_some_and(|f| {
+                !f.data.iter().any(|d| {
+                    d.class == t.class
+                        && (t.track.is_some() && d.track_id == t.track
+                            || d.point.is_some_and(|q| {
+                                (q[0] - t.point[0]).hypot(q[2] - t.point[2]) <= p.removal_region
+                            }))
+                })
+            });
+            absent = if gone { absent + 1 } else { 0 };
+        }
+        if absent >= p.verify_absent_cycles.max(1) {
+            if let Some(item) = class_item(t.class) {
+                let c = env.order.remaining.get_mut(item);
+                *c = c.saturating_sub(1);
+                *env.order.collected.get_mut(item) += 1;
+                *self.collected.get_mut(item) += 1;
+                env.counters.grasps_verified += 1;
+                env.record_event(
+                    now,
+                    EventKind::Grasp {
+                        item,
+                        success: true,
+                    },
+                );
+                env.save_order();
+            }
+            self.target = None;
+            self.phase = Phase::Select {
+                since: now,
+                backed_up: false,
+            };
+            return Status::Running;
+        }
+        if now - since > p.verify_timeout {
+            // The gripper said yes but the object is still there.
+            self.attempt_failed(env, now);
+            return Status::Running;
+        }
+        self.phase = Phase::Verify { since, absent };
+        Status::Running
     }
 
     /// Updates instance hit counts from the newest frame and picks a target.
@@ -702,52 +751,14 @@ impl Grasp {
     }
 }
 
-/// The `grasp` leaf.
+/// The `grasp` primitive: the state machine, its port and the visit's
+/// history records.
 pub struct GraspLeaf {
     core: Grasp,
     collected_out: OutPort<i64>,
 }
 
 impl GraspLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let u = |name: &str| -> Result<u32, BuildError> {
-            Ok(cfg.i64(name)?.clamp(0, i64::from(u32::MAX)) as u32)
-        };
-        Ok(GraspLeaf {
-            core: Grasp::new(GraspParams {
-                target_depth: cfg.f64("target_depth")?,
-                target_x: cfg.f64("target_x")?,
-                x_tolerance: cfg.f64("x_tolerance")?,
-                z_tolerance: cfg.f64("z_tolerance")?,
-                kp_x: cfg.f64("kp_x")?,
-                kp_z: cfg.f64("kp_z")?,
-                max_vx: cfg.f64("max_vx")?,
-                max_vy: cfg.f64("max_vy")?,
-                min_vx: cfg.f64("min_vx")?,
-                min_vy: cfg.f64("min_vy")?,
-                use_ema: cfg.bool("use_ema")?,
-                ema_alpha: cfg.f64("ema_alpha")?,
-                detection_timeout: cfg.f64("detection_timeout")?,
-                stable_cycles: u("stable_cycles")?,
-                grasp_timeout: cfg.f64("grasp_timeout")?,
-                verify_absent_cycles: u("verify_absent_cycles")?,
-                verify_timeout: cfg.f64("verify_timeout")?,
-                removal_region: cfg.f64("removal_region")?,
-                max_attempts: u("max_attempts")?,
-                min_hits: u("min_hits")?,
-                select_timeout: cfg.f64("select_timeout")?,
-                search_backup_distance: cfg.f64("search_backup_distance")?,
-                search_backup_speed: cfg.f64("search_backup_speed")?,
-                scan_stations: u("scan_stations")?,
-                scan_half_width: cfg.f64("scan_half_width")?,
-                scan_speed: cfg.f64("scan_speed")?,
-                min_confidence: cfg.f64("min_confidence")? as f32,
-                timeout: cfg.f64("timeout")?,
-            }),
-            collected_out: cfg.output("collected")?,
-        })
-    }
-
     /// `shelf_done`: the leaf succeeded having looked over the whole shelf
     /// without giving up on a wanted item (else the policy may come back).
     fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, shelf_done: bool) {
@@ -763,80 +774,52 @@ impl GraspLeaf {
     }
 }
 
-impl<R: Robot> Leaf<Env<R>> for GraspLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+impl Primitive for GraspLeaf {
+    type Params = GraspParams;
+    const NAME: &'static str = "grasp";
+    const DOC: &'static str = "Approach each wanted item by its 3-D point, grasp, verify it is gone, decrement the order; Success when nothing wanted is left in sight";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![out_port(
+            "collected",
+            I64,
+            None,
+            "items verified in this store visit",
+        )]
+    }
+
+    fn build(params: GraspParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(GraspLeaf {
+            core: Grasp::new(params),
+            collected_out: cfg.output("collected")?,
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
         self.core.reset(ctx.now());
-        self.on_running(ctx)
+        Ok(())
     }
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(base) = claim_base(ctx) else {
-            return Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.core.tick(ctx.env, &base, now);
-        match s {
-            Status::Running => {}
-            Status::Success => {
-                stop(ctx.env, &base);
-                self.finish(ctx, true);
-            }
-            Status::Failure => {
-                stop(ctx.env, &base);
-                crate::env::leaf_failed(ctx, self.core.failure.unwrap_or("failed"));
-                self.finish(ctx, false);
-            }
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.core.tick(env, base, now)
+    }
+
+    fn failure(&self) -> Option<&'static str> {
+        self.core.failure
+    }
+
+    fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, status: Status) {
+        if status != Status::Running {
+            self.finish(ctx, status == Status::Success);
         }
-        s
     }
 
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
+    fn halted<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
         // Cancels an arm motion in progress.
         if ctx.env.robot.gripper() == GripperState::Busy {
             ctx.env.robot.reset_gripper();
         }
         self.finish(ctx, false);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "grasp",
-        category: LeafCategory::Action,
-        doc: "Approach each wanted item by its 3-D point, grasp, verify it is gone, decrement the order; Success when nothing wanted is left in sight",
-        params: vec![
-            fparam("target_depth", 0.24, 0.05, 2.0, "wanted object depth (camera z), m"),
-            fparam("target_x", 0.0, -0.5, 0.5, "wanted object lateral x, m"),
-            fparam("x_tolerance", 0.005, 0.0, 0.2, "lateral tolerance, m"),
-            fparam("z_tolerance", 0.01, 0.0, 0.2, "depth tolerance, m"),
-            fparam("kp_x", 1.5, 0.0, 20.0, "gain on lateral error"),
-            fparam("kp_z", 1.2, 0.0, 20.0, "gain on depth error"),
-            fparam("max_vx", 0.2, 0.0, 1.0, "forward speed limit, m/s"),
-            fparam("max_vy", 0.2, 0.0, 1.0, "lateral speed limit, m/s"),
-            fparam("min_vx", 0.03, 0.0, 1.0, "smallest forward speed outside tolerance, m/s"),
-            fparam("min_vy", 0.03, 0.0, 1.0, "smallest lateral speed outside tolerance, m/s"),
-            bparam("use_ema", true, "smooth the object point with an EMA"),
-            fparam("ema_alpha", 0.3, 0.0, 1.0, "EMA weight of the newest point"),
-            fparam("detection_timeout", 0.5, 0.05, 10.0, "reselect when the target is unseen this long, s"),
-            iparam("stable_cycles", 5, 1, 1000, "in-tolerance frames in a row before grasping"),
-            fparam("grasp_timeout", 8.0, 0.1, 120.0, "longest wait for the gripper, s"),
-            iparam("verify_absent_cycles", 8, 1, 1000, "frames in a row without the object to verify a grasp"),
-            fparam("verify_timeout", 2.0, 0.1, 60.0, "fail the verification after this long, s"),
-            fparam("removal_region", 0.06, 0.0, 1.0, "a detection this close to the grasped point means it is still there, m"),
-            iparam("max_attempts", 3, 1, 100, "grasp attempts per instance before skipping it"),
-            iparam("min_hits", 3, 1, 100, "frames an instance must be seen in before it is selected"),
-            fparam("select_timeout", 1.0, 0.05, 60.0, "look this long for a wanted item before the search backup, s"),
-            fparam("search_backup_distance", 0.05, 0.0, 2.0, "back up this far to look again, m (SIM launch)"),
-            fparam("search_backup_speed", 0.1, 0.01, 1.0, "search backup speed, m/s"),
-            iparam("scan_stations", 3, 1, 16, "lateral stations of the shelf scan (1: no scan)"),
-            fparam("scan_half_width", 0.25, 0.0, 2.0, "outermost scan stations' offset from the start, m"),
-            fparam("scan_speed", 0.15, 0.01, 1.0, "lateral speed of the shelf scan, m/s"),
-            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore detections below this confidence"),
-            fparam("timeout", 120.0, 1.0, 3600.0, "fail after this long in one store, s"),
-        ],
-        ports: vec![out_port("collected", I64, None, "items verified in this store visit")],
     }
 }
 

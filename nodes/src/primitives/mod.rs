@@ -13,9 +13,13 @@
 //! turn of any size (even > π) ends where it should whatever the base's
 //! real speed; every motion also has a timeout.
 //!
-//! Each primitive has a core (plain struct with `reset` and `tick(env, now)`)
-//! that holds the algorithm, and a thin [`Leaf`](canopy_runtime::Leaf)
-//! wrapper that claims the base and moves data through ports.
+//! # One lifecycle
+//! A primitive implements [`Primitive`]: its parameters (declared once with
+//! [`leaf_params!`](canopy_runtime::leaf_params)), `start`, one control
+//! step on a claimed base, and the ports it writes. [`MotionLeaf`] is the
+//! tree leaf of every primitive: it claims the base on each tick, stops it
+//! when the primitive finishes, halts or fails, and records why it failed
+//! (docs/adding-a-leaf.md).
 
 pub mod backup;
 pub mod enter_store;
@@ -30,7 +34,8 @@ pub mod wall_avoid;
 pub use crate::env::BaseClaim;
 use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
-use canopy_runtime::{Channel, Ctx};
+use canopy_runtime::params::Params;
+use canopy_runtime::{BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status};
 use std::f64::consts::PI;
 
 /// The base: the one exclusive actuator channel.
@@ -68,6 +73,111 @@ pub fn stop<R: Robot>(env: &mut Env<R>, base: &BaseClaim<'_>) {
 pub fn halt_stop<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) {
     if let Some(base) = claim_base(ctx) {
         stop(ctx.env, &base);
+    }
+}
+
+/// A motion primitive's behaviour; [`MotionLeaf`] makes it a tree leaf.
+pub trait Primitive: Send + Sized + 'static {
+    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
+    type Params: Params;
+    /// The name trees use.
+    const NAME: &'static str;
+    /// One line for the language reference.
+    const DOC: &'static str;
+    /// The ports (none by default).
+    fn ports() -> Vec<PortSpec> {
+        Vec::new()
+    }
+    /// An instance from its parameters; `cfg` resolves the ports.
+    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    /// Starts a run (reads the ports, resets the state); `Err(reason)`
+    /// fails the leaf before it moves.
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str>;
+    /// One control step on the claimed base.
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status;
+    /// Why the last step failed.
+    fn failure(&self) -> Option<&'static str>;
+    /// After every step (ports, history), with its status.
+    fn after<R: Robot>(&mut self, _ctx: &mut Ctx<'_, Env<R>>, _status: Status) {}
+    /// After the base was stopped on a halt.
+    fn halted<R: Robot>(&mut self, _ctx: &mut Ctx<'_, Env<R>>) {}
+}
+
+/// The tree leaf of a [`Primitive`]: claims the base on each tick, stops
+/// it when the primitive finishes or is halted, and records why it failed
+/// (trace reason and the run's failure list).
+pub struct MotionLeaf<P>(pub P);
+
+impl<R: Robot, P: Primitive> Leaf<Env<R>> for MotionLeaf<P> {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        if let Err(why) = self.0.start(ctx) {
+            crate::env::leaf_failed(ctx, why);
+            return Status::Failure;
+        }
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        let Some(base) = claim_base(ctx) else {
+            return Status::Failure;
+        };
+        let now = ctx.now();
+        let s = self.0.tick(ctx.env, &base, now);
+        if s != Status::Running {
+            stop(ctx.env, &base);
+        }
+        if s == Status::Failure {
+            crate::env::leaf_failed(ctx, self.0.failure().unwrap_or("failed"));
+        }
+        self.0.after(ctx, s);
+        s
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        halt_stop(ctx);
+        self.0.halted(ctx);
+    }
+}
+
+impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
+    type Params = P::Params;
+    const NAME: &'static str = P::NAME;
+    const DOC: &'static str = P::DOC;
+    fn ports() -> Vec<PortSpec> {
+        P::ports()
+    }
+    fn build(params: P::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(MotionLeaf(P::build(params, cfg)?))
+    }
+}
+
+/// Where one motion step left the base.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Drive {
+    /// Commanded: still moving.
+    Moving,
+    /// Reached the goal; the base is stopped.
+    Done,
+    /// Could not finish (the reason); the base is stopped.
+    Failed(&'static str),
+}
+
+/// Applies one [`Motion`] to the base: a command goes out, `Done` and
+/// `Failed` stop it. The caller picks the next phase from the result.
+pub fn drive<R: Robot>(env: &mut Env<R>, base: &BaseClaim<'_>, m: Motion) -> Drive {
+    match m {
+        Motion::Cmd(c) => {
+            env.robot.command_velocity(base, c);
+            Drive::Moving
+        }
+        Motion::Done => {
+            stop(env, base);
+            Drive::Done
+        }
+        Motion::Failed(r) => {
+            stop(env, base);
+            Drive::Failed(r)
+        }
     }
 }
 
@@ -271,13 +381,7 @@ impl MotionSeq {
 
     /// One tick: commands the base (the caller has claimed it); Success
     /// once every segment is done.
-    pub fn tick<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        now: f64,
-    ) -> canopy_runtime::Status {
-        use canopy_runtime::Status;
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         loop {
             if self.active.is_none() {
                 let Some(Some(seg)) = self.segs.get(self.idx).copied() else {
@@ -315,19 +419,6 @@ impl MotionSeq {
                 }
             }
         }
-    }
-    /// One tick of a leaf that is nothing but this sequence: claims the
-    /// base, steps, and records why it failed.
-    pub fn tick_leaf<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> canopy_runtime::Status {
-        let Some(base) = claim_base(ctx) else {
-            return canopy_runtime::Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.tick(ctx.env, &base, now);
-        if s == canopy_runtime::Status::Failure {
-            crate::env::leaf_failed(ctx, self.failure.unwrap_or("failed"));
-        }
-        s
     }
 }
 

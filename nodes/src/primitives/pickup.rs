@@ -25,52 +25,45 @@
 //! `confirm: false` turns the check off (worlds with an unmarked zone).
 
 use super::wall_avoid::dist_ahead;
-use super::{claim_base, halt_stop, odom, stop, BaseClaim, Motion, Turn};
+use super::{drive, odom, stop, BaseClaim, Drive, Primitive, Turn};
 use crate::env::Env;
-use crate::registry::{bparam, fparam, iparam};
 use canopy_port::{DetClass, Detection, Pose2D, Robot, Twist};
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
 
-/// Parameters (defaults: the original's SIM launch where it has them).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PickupParams {
-    pub forward_speed: f64,
-    pub stop_distance: f64,
-    pub max_scan_distance: f64,
-    pub lateral_width: f64,
-    pub obstacle_threshold: i64,
-    pub rotate_degrees: f64,
-    pub rotate_speed: f64,
-    pub max_distance: f64,
-    pub timeout: f64,
-    pub costmap_timeout: f64,
-    /// Require the pickup sign at the wall.
-    pub confirm: bool,
-    pub confirm_frames: u32,
-    pub confirm_min_px: f64,
-    pub confirm_wait: f64,
-    pub min_confidence: f64,
-}
-
-impl Default for PickupParams {
-    fn default() -> Self {
-        PickupParams {
-            forward_speed: 0.3,
-            stop_distance: 0.35,
-            max_scan_distance: 0.7,
-            lateral_width: 0.3,
-            obstacle_threshold: 50,
-            rotate_degrees: 220.0,
-            rotate_speed: 0.6,
-            max_distance: 8.0,
-            timeout: 60.0,
-            costmap_timeout: 1.0,
-            confirm: true,
-            confirm_frames: 3,
-            confirm_min_px: 80.0,
-            confirm_wait: 5.0,
-            min_confidence: 0.3,
-        }
+leaf_params! {
+    /// Parameters of `pickup` (defaults: the original's SIM launch where it has them).
+    #[derive(Copy)]
+    pub struct PickupParams {
+        /// forward speed, m/s
+        pub forward_speed: f64 = 0.3, 0.01..=1.0;
+        /// stop when the wall ahead is this close, m
+        pub stop_distance: f64 = 0.35, 0.0..=5.0;
+        /// length of the forward scan window, m
+        pub max_scan_distance: f64 = 0.7, 0.0..=10.0;
+        /// width of the forward scan window, m
+        pub lateral_width: f64 = 0.3, 0.0..=2.0;
+        /// costmap value counted as an obstacle
+        pub obstacle_threshold: i64 = 50, 1..=100;
+        /// turn in place once stopped, degrees (CCW +; 0: none)
+        pub rotate_degrees: f64 = 220.0, -360.0..=360.0;
+        /// turn rate, rad/s
+        pub rotate_speed: f64 = 0.6, 0.01..=3.0;
+        /// fail when no wall was reached after this far, m
+        pub max_distance: f64 = 8.0, 0.1..=100.0;
+        /// fail after this long, s
+        pub timeout: f64 = 60.0, 1.0..=3600.0;
+        /// fail when the costmap is older than this, s
+        pub costmap_timeout: f64 = 1.0, 0.05..=60.0;
+        /// at the wall, require the pickup zone's sign (fail: pickup zone not confirmed)
+        pub confirm: bool = true;
+        /// sign frames at the wall with the pickup sign that confirm the zone
+        pub confirm_frames: u32 = 3, 1..=1000;
+        /// least height of a pickup icon that counts as the zone's sign (not a board's icon), px
+        pub confirm_min_px: f64 = 80.0, 1.0..=2000.0;
+        /// how long to wait at the wall for the sign, s
+        pub confirm_wait: f64 = 5.0, 0.0..=60.0;
+        /// ignore icon detections below this confidence
+        pub min_confidence: f64 = 0.3, 0.0..=1.0;
     }
 }
 
@@ -266,23 +259,19 @@ impl Pickup {
                 }
                 Status::Running
             }
-            Phase::Rotate(mut t) => match t.step(Some(pose.yaw), now) {
-                Motion::Cmd(c) => {
-                    env.robot.command_velocity(base, c);
-                    self.phase = Phase::Rotate(t);
-                    Status::Running
+            Phase::Rotate(mut t) => {
+                let m = t.step(Some(pose.yaw), now);
+                self.phase = Phase::Rotate(t);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        self.phase = Phase::Settling { since: now };
+                        self.last_pose = Some(pose);
+                        Status::Running
+                    }
+                    Drive::Failed(r) => self.fail(r),
                 }
-                Motion::Done => {
-                    stop(env, base);
-                    self.phase = Phase::Settling { since: now };
-                    self.last_pose = Some(pose);
-                    Status::Running
-                }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    self.fail(r)
-                }
-            },
+            }
             Phase::Settling { since } => {
                 stop(env, base);
                 let last = self.last_pose.replace(pose);
@@ -299,84 +288,25 @@ impl Pickup {
     }
 }
 
-/// The `pickup` leaf.
-pub struct PickupLeaf {
-    core: Pickup,
-}
+impl Primitive for Pickup {
+    type Params = PickupParams;
+    const NAME: &'static str = "pickup";
+    const DOC: &'static str = "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there";
 
-impl PickupLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(PickupLeaf {
-            core: Pickup::new(PickupParams {
-                forward_speed: cfg.f64("forward_speed")?,
-                stop_distance: cfg.f64("stop_distance")?,
-                max_scan_distance: cfg.f64("max_scan_distance")?,
-                lateral_width: cfg.f64("lateral_width")?,
-                obstacle_threshold: cfg.i64("obstacle_threshold")?,
-                rotate_degrees: cfg.f64("rotate_degrees")?,
-                rotate_speed: cfg.f64("rotate_speed")?,
-                max_distance: cfg.f64("max_distance")?,
-                timeout: cfg.f64("timeout")?,
-                costmap_timeout: cfg.f64("costmap_timeout")?,
-                confirm: cfg.bool("confirm")?,
-                confirm_frames: cfg.i64("confirm_frames")?.clamp(1, 1000) as u32,
-                confirm_min_px: cfg.f64("confirm_min_px")?,
-                confirm_wait: cfg.f64("confirm_wait")?,
-                min_confidence: cfg.f64("min_confidence")?,
-            }),
-        })
-    }
-}
-
-impl<R: Robot> Leaf<Env<R>> for PickupLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        self.core.reset(ctx.now());
-        self.on_running(ctx)
+    fn build(params: PickupParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(Pickup::new(params))
     }
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(base) = claim_base(ctx) else {
-            return Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.core.tick(ctx.env, &base, now);
-        if s != Status::Running {
-            stop(ctx.env, &base);
-        }
-        if s == Status::Failure {
-            crate::env::leaf_failed(ctx, self.core.failure.unwrap_or("failed"));
-        }
-        s
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.reset(ctx.now());
+        Ok(())
     }
 
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        Pickup::tick(self, env, base, now)
     }
-}
 
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "pickup",
-        category: LeafCategory::Action,
-        doc: "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there",
-        params: vec![
-            fparam("forward_speed", 0.3, 0.01, 1.0, "forward speed, m/s"),
-            fparam("stop_distance", 0.35, 0.0, 5.0, "stop when the wall ahead is this close, m"),
-            fparam("max_scan_distance", 0.7, 0.0, 10.0, "length of the forward scan window, m"),
-            fparam("lateral_width", 0.3, 0.0, 2.0, "width of the forward scan window, m"),
-            iparam("obstacle_threshold", 50, 1, 100, "costmap value counted as an obstacle"),
-            fparam("rotate_degrees", 220.0, -360.0, 360.0, "turn in place once stopped, degrees (CCW +; 0: none)"),
-            fparam("rotate_speed", 0.6, 0.01, 3.0, "turn rate, rad/s"),
-            fparam("max_distance", 8.0, 0.1, 100.0, "fail when no wall was reached after this far, m"),
-            fparam("timeout", 60.0, 1.0, 3600.0, "fail after this long, s"),
-            fparam("costmap_timeout", 1.0, 0.05, 60.0, "fail when the costmap is older than this, s"),
-            bparam("confirm", true, "at the wall, require the pickup zone's sign (fail: pickup zone not confirmed)"),
-            iparam("confirm_frames", 3, 1, 1000, "sign frames at the wall with the pickup sign that confirm the zone"),
-            fparam("confirm_min_px", 80.0, 1.0, 2000.0, "least height of a pickup icon that counts as the zone's sign (not a board's icon), px"),
-            fparam("confirm_wait", 5.0, 0.0, 60.0, "how long to wait at the wall for the sign, s"),
-            fparam("min_confidence", 0.3, 0.0, 1.0, "ignore icon detections below this confidence"),
-        ],
-        ports: vec![],
+    fn failure(&self) -> Option<&'static str> {
+        self.failure
     }
 }

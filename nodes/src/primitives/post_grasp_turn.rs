@@ -1,13 +1,13 @@
 //! `post_grasp_turn`: after shopping, turn away from the store, opposite to
 //! the side `enter_store` found it on (none: right), closed-loop on odometry.
 
-use super::{halt_stop, MotionSeq, Segment};
+use super::{BaseClaim, MotionSeq, Primitive, Segment};
 use crate::domain::Direction;
 use crate::env::Env;
-use crate::registry::{fparam, in_port};
+use crate::registry::in_port;
 use crate::types::DIRECTION;
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec, Status};
 
 /// Signed turn angle (CCW +) away from `side`: left → turn right; right,
 /// straight or unknown → turn right, then left for right.
@@ -19,60 +19,61 @@ pub fn post_grasp_angle(side: Option<Direction>, degrees: f64) -> f64 {
     }
 }
 
-/// The `post_grasp_turn` leaf.
-pub struct PostGraspTurnLeaf {
-    degrees: f64,
-    speed: f64,
+leaf_params! {
+    /// Parameters of `post_grasp_turn`.
+    pub struct PostGraspTurnParams {
+        /// turn angle, degrees (SIM launch 90)
+        pub degrees: f64 = 90.0, 0.0..=360.0;
+        /// turn rate, rad/s
+        pub speed: f64 = 0.6, 0.01..=3.0;
+    }
+}
+
+/// The `post_grasp_turn` primitive.
+pub struct PostGraspTurn {
+    p: PostGraspTurnParams,
     side: InPort<Direction>,
     seq: MotionSeq,
 }
 
-impl PostGraspTurnLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(PostGraspTurnLeaf {
-            degrees: cfg.f64("degrees")?,
-            speed: cfg.f64("speed")?,
-            side: cfg.input("side")?,
-            seq: MotionSeq::default(),
-        })
-    }
-}
+impl Primitive for PostGraspTurn {
+    type Params = PostGraspTurnParams;
+    const NAME: &'static str = "post_grasp_turn";
+    const DOC: &'static str =
+        "Turn away from the store: opposite to the side enter_store found it on (unknown: right)";
 
-impl<R: Robot> Leaf<Env<R>> for PostGraspTurnLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let side = ctx.get(&self.side).copied();
-        self.seq = MotionSeq::new(&[Segment::Turn {
-            angle: post_grasp_angle(side, self.degrees),
-            speed: self.speed,
-        }]);
-        self.on_running(ctx)
-    }
-
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        self.seq.tick_leaf(ctx)
-    }
-
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "post_grasp_turn",
-        category: LeafCategory::Action,
-        doc: "Turn away from the store: opposite to the side enter_store found it on (unknown: right)",
-        params: vec![
-            fparam("degrees", 90.0, 0.0, 360.0, "turn angle, degrees (SIM launch 90)"),
-            fparam("speed", 0.6, 0.01, 3.0, "turn rate, rad/s"),
-        ],
-        ports: vec![in_port(
+    fn ports() -> Vec<PortSpec> {
+        vec![in_port(
             "side",
             DIRECTION,
             Some("store_side"),
             "side the store was found on",
-        )],
+        )]
+    }
+
+    fn build(p: PostGraspTurnParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(PostGraspTurn {
+            p,
+            side: cfg.input("side")?,
+            seq: MotionSeq::default(),
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        let side = ctx.get(&self.side).copied();
+        self.seq = MotionSeq::new(&[Segment::Turn {
+            angle: post_grasp_angle(side, self.p.degrees),
+            speed: self.p.speed,
+        }]);
+        Ok(())
+    }
+
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.seq.tick(env, base, now)
+    }
+
+    fn failure(&self) -> Option<&'static str> {
+        self.seq.failure
     }
 }
 

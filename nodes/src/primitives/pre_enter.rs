@@ -3,31 +3,25 @@
 //! Unlike the original it reports failure (no action, no odometry, a
 //! motion timeout).
 
-use super::{halt_stop, MotionSeq, Segment};
+use super::{BaseClaim, MotionSeq, Primitive, Segment};
 use crate::domain::{Direction, NextAction};
 use crate::env::Env;
-use crate::registry::{fparam, in_port};
+use crate::registry::in_port;
 use crate::types::NEXT_ACTION;
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Ctx, InPort, Leaf, LeafCategory, LeafConfig, NodeSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec, Status};
 
-/// Parameters (defaults: the original's SIM launch).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PreEnterParams {
-    pub forward_distance: f64,
-    pub forward_speed: f64,
-    pub rotation_speed: f64,
-    pub rotation_angle_deg: f64,
-}
-
-impl Default for PreEnterParams {
-    fn default() -> Self {
-        PreEnterParams {
-            forward_distance: 0.5,
-            forward_speed: 0.25,
-            rotation_speed: 0.5,
-            rotation_angle_deg: 90.0,
-        }
+leaf_params! {
+    /// Parameters of `pre_enter` (defaults: the original's SIM launch).
+    pub struct PreEnterParams {
+        /// forward advance before the turn, m
+        pub forward_distance: f64 = 0.5, 0.0..=5.0;
+        /// forward speed, m/s
+        pub forward_speed: f64 = 0.25, 0.01..=1.0;
+        /// turn rate, rad/s
+        pub rotation_speed: f64 = 0.5, 0.01..=3.0;
+        /// turn for left/right, degrees
+        pub rotation_angle_deg: f64 = 90.0, 0.0..=180.0;
     }
 }
 
@@ -57,64 +51,50 @@ pub fn pre_enter_plan(p: &PreEnterParams, dir: Direction) -> MotionSeq {
     }
 }
 
-/// The `pre_enter` leaf.
-pub struct PreEnterLeaf {
-    params: PreEnterParams,
+/// The `pre_enter` primitive.
+pub struct PreEnter {
+    p: PreEnterParams,
     action: InPort<NextAction>,
     seq: MotionSeq,
 }
 
-impl PreEnterLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(PreEnterLeaf {
-            params: PreEnterParams {
-                forward_distance: cfg.f64("forward_distance")?,
-                forward_speed: cfg.f64("forward_speed")?,
-                rotation_speed: cfg.f64("rotation_speed")?,
-                rotation_angle_deg: cfg.f64("rotation_angle_deg")?,
-            },
-            action: cfg.input("action")?,
-            seq: MotionSeq::default(),
-        })
-    }
-}
+impl Primitive for PreEnter {
+    type Params = PreEnterParams;
+    const NAME: &'static str = "pre_enter";
+    const DOC: &'static str =
+        "Forward a little, then turn toward the next action's direction (closed-loop on odometry)";
 
-impl<R: Robot> Leaf<Env<R>> for PreEnterLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(a) = ctx.get(&self.action).copied() else {
-            crate::env::leaf_failed(ctx, "no next action to pre-enter for");
-            return Status::Failure;
-        };
-        self.seq = pre_enter_plan(&self.params, a.direction);
-        self.on_running(ctx)
-    }
-
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        self.seq.tick_leaf(ctx)
-    }
-
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "pre_enter",
-        category: LeafCategory::Action,
-        doc: "Forward a little, then turn toward the next action's direction (closed-loop on odometry)",
-        params: vec![
-            fparam("forward_distance", 0.5, 0.0, 5.0, "forward advance before the turn, m"),
-            fparam("forward_speed", 0.25, 0.01, 1.0, "forward speed, m/s"),
-            fparam("rotation_speed", 0.5, 0.01, 3.0, "turn rate, rad/s"),
-            fparam("rotation_angle_deg", 90.0, 0.0, 180.0, "turn for left/right, degrees"),
-        ],
-        ports: vec![in_port(
+    fn ports() -> Vec<PortSpec> {
+        vec![in_port(
             "action",
             NEXT_ACTION,
             Some("next_action"),
             "the junction decision; its direction is taken",
-        )],
+        )]
+    }
+
+    fn build(p: PreEnterParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(PreEnter {
+            p,
+            action: cfg.input("action")?,
+            seq: MotionSeq::default(),
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        let a = ctx
+            .get(&self.action)
+            .copied()
+            .ok_or("no next action to pre-enter for")?;
+        self.seq = pre_enter_plan(&self.p, a.direction);
+        Ok(())
+    }
+
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.seq.tick(env, base, now)
+    }
+
+    fn failure(&self) -> Option<&'static str> {
+        self.seq.failure
     }
 }

@@ -10,60 +10,51 @@
 //! nearest tag (min z) is chosen when the approach starts and followed while
 //! it stays in view.
 
-use super::{claim_base, halt_stop, odom, sat, stop, Advance, BaseClaim, Motion};
+use super::{drive, odom, sat, stop, Advance, BaseClaim, Drive, Motion, Primitive};
 use crate::env::Env;
-use crate::registry::{fparam, iparam, out_port};
+use crate::registry::out_port;
 use crate::types::{F64, I64};
 use canopy_port::{Robot, TagDetection, Twist};
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, OutPort, PortSpec, Status};
 
-/// Parameters (defaults: the original's SIM launch).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TagApproachParams {
-    pub target_distance: f64,
-    pub target_sideways: f64,
-    pub k_side: f64,
-    pub k_forward: f64,
-    pub k_yaw: f64,
-    pub max_side: f64,
-    pub max_forward: f64,
-    pub max_yaw: f64,
-    pub tol_x: f64,
-    pub tol_z: f64,
-    pub tol_yaw: f64,
-    pub advance_distance: f64,
-    pub advance_speed: f64,
-    /// Detection timeout, seconds.
-    pub timeout: f64,
-    /// `None`: any tag (the nearest).
-    pub target_id: Option<u32>,
-    /// Consecutive in-tolerance fresh frames needed (1 = the original).
-    pub stable_frames: u32,
-    /// Give up after this long without converging, seconds.
-    pub max_duration: f64,
-}
-
-impl Default for TagApproachParams {
-    fn default() -> Self {
-        TagApproachParams {
-            target_distance: 0.32,
-            target_sideways: 0.0,
-            k_side: 0.8,
-            k_forward: 0.8,
-            k_yaw: 5.0,
-            max_side: 0.75,
-            max_forward: 0.6,
-            max_yaw: 3.8,
-            tol_x: 0.01,
-            tol_z: 0.02,
-            tol_yaw: 0.02,
-            advance_distance: 0.0,
-            advance_speed: 0.0,
-            timeout: 0.5,
-            target_id: None,
-            stable_frames: 1,
-            max_duration: 30.0,
-        }
+leaf_params! {
+    /// Parameters of `tag_approach` (defaults: the original's SIM launch).
+    #[derive(Copy)]
+    pub struct TagApproachParams {
+        /// wanted tag depth z, m
+        pub target_distance: f64 = 0.32, 0.0..=5.0;
+        /// wanted tag lateral x, m
+        pub target_sideways: f64 = 0.0, -1.0..=1.0;
+        /// gain on x error
+        pub k_side: f64 = 0.8, 0.0..=20.0;
+        /// gain on z error
+        pub k_forward: f64 = 0.8, 0.0..=20.0;
+        /// gain on yaw error
+        pub k_yaw: f64 = 5.0, 0.0..=20.0;
+        /// lateral speed limit, m/s
+        pub max_side: f64 = 0.75, 0.0..=2.0;
+        /// forward speed limit, m/s
+        pub max_forward: f64 = 0.6, 0.0..=2.0;
+        /// yaw rate limit, rad/s
+        pub max_yaw: f64 = 3.8, 0.0..=6.0;
+        /// x tolerance, m
+        pub tol_x: f64 = 0.01, 0.0..=1.0;
+        /// z tolerance, m
+        pub tol_z: f64 = 0.02, 0.0..=1.0;
+        /// yaw tolerance, rad
+        pub tol_yaw: f64 = 0.02, 0.0..=1.0;
+        /// final forward advance once aligned, m (0: none, as SIM)
+        pub advance_distance: f64 = 0.0, 0.0..=5.0;
+        /// speed of the final advance, m/s
+        pub advance_speed: f64 = 0.0, 0.0..=2.0;
+        /// fail when no tag was seen for this long, s
+        pub timeout: f64 = 0.5, 0.01..=60.0;
+        /// approach only this tag id (-1: the nearest tag)
+        pub target_id: Option<u32> = None, -1..=1_000_000;
+        /// consecutive in-tolerance frames before success
+        pub stable_frames: u32 = 1, 1..=1000;
+        /// fail when not converged after this long, s
+        pub max_duration: f64 = 30.0, 0.1..=3600.0;
     }
 }
 
@@ -174,20 +165,12 @@ impl TagApproach {
     pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         if let Phase::Advancing(mut a) = self.phase {
-            return match a.step(odom(env), now) {
-                Motion::Cmd(c) => {
-                    self.phase = Phase::Advancing(a);
-                    env.robot.command_velocity(base, c);
-                    Status::Running
-                }
-                Motion::Done => {
-                    stop(env, base);
-                    Status::Success
-                }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    self.fail(r)
-                }
+            let m = a.step(odom(env), now);
+            self.phase = Phase::Advancing(a);
+            return match drive(env, base, m) {
+                Drive::Moving => Status::Running,
+                Drive::Done => Status::Success,
+                Drive::Failed(r) => self.fail(r),
             };
         }
         env.observe_tags();
@@ -260,7 +243,7 @@ impl TagApproach {
     }
 }
 
-/// The `tag_approach` leaf.
+/// The `tag_approach` primitive: the approach and its ports.
 pub struct TagApproachLeaf {
     core: TagApproach,
     distance_out: OutPort<f64>,
@@ -268,34 +251,6 @@ pub struct TagApproachLeaf {
 }
 
 impl TagApproachLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let id = cfg.i64("target_id")?;
-        let params = TagApproachParams {
-            target_distance: cfg.f64("target_distance")?,
-            target_sideways: cfg.f64("target_sideways")?,
-            k_side: cfg.f64("k_side")?,
-            k_forward: cfg.f64("k_forward")?,
-            k_yaw: cfg.f64("k_yaw")?,
-            max_side: cfg.f64("max_side")?,
-            max_forward: cfg.f64("max_forward")?,
-            max_yaw: cfg.f64("max_yaw")?,
-            tol_x: cfg.f64("tol_x")?,
-            tol_z: cfg.f64("tol_z")?,
-            tol_yaw: cfg.f64("tol_yaw")?,
-            advance_distance: cfg.f64("advance_distance")?,
-            advance_speed: cfg.f64("advance_speed")?,
-            timeout: cfg.f64("timeout")?,
-            target_id: u32::try_from(id).ok(),
-            stable_frames: cfg.i64("stable_frames")?.clamp(1, 1000) as u32,
-            max_duration: cfg.f64("max_duration")?,
-        };
-        Ok(TagApproachLeaf {
-            core: TagApproach::new(params),
-            distance_out: cfg.output("tag_distance")?,
-            id_out: cfg.output("tag_id")?,
-        })
-    }
-
     fn publish<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) {
         if let Some(z) = self.core.last_distance() {
             ctx.set(&self.distance_out, z);
@@ -306,64 +261,50 @@ impl TagApproachLeaf {
     }
 }
 
-impl<R: Robot> Leaf<Env<R>> for TagApproachLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        self.core.reset(ctx.now());
-        self.on_running(ctx)
-    }
+impl Primitive for TagApproachLeaf {
+    type Params = TagApproachParams;
+    const NAME: &'static str = "tag_approach";
+    const DOC: &'static str = "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost";
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(base) = claim_base(ctx) else {
-            return Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.core.tick(ctx.env, &base, now);
-        if s != Status::Running {
-            stop(ctx.env, &base);
-        }
-        if s == Status::Failure {
-            let r = self.core.failure.unwrap_or("failed");
-            crate::env::leaf_failed(ctx, r);
-        }
-        self.publish(ctx);
-        s
-    }
-
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
-        self.publish(ctx);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "tag_approach",
-        category: LeafCategory::Action,
-        doc: "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost",
-        params: vec![
-            fparam("target_distance", 0.32, 0.0, 5.0, "wanted tag depth z, m"),
-            fparam("target_sideways", 0.0, -1.0, 1.0, "wanted tag lateral x, m"),
-            fparam("k_side", 0.8, 0.0, 20.0, "gain on x error"),
-            fparam("k_forward", 0.8, 0.0, 20.0, "gain on z error"),
-            fparam("k_yaw", 5.0, 0.0, 20.0, "gain on yaw error"),
-            fparam("max_side", 0.75, 0.0, 2.0, "lateral speed limit, m/s"),
-            fparam("max_forward", 0.6, 0.0, 2.0, "forward speed limit, m/s"),
-            fparam("max_yaw", 3.8, 0.0, 6.0, "yaw rate limit, rad/s"),
-            fparam("tol_x", 0.01, 0.0, 1.0, "x tolerance, m"),
-            fparam("tol_z", 0.02, 0.0, 1.0, "z tolerance, m"),
-            fparam("tol_yaw", 0.02, 0.0, 1.0, "yaw tolerance, rad"),
-            fparam("advance_distance", 0.0, 0.0, 5.0, "final forward advance once aligned, m (0: none, as SIM)"),
-            fparam("advance_speed", 0.0, 0.0, 2.0, "speed of the final advance, m/s"),
-            fparam("timeout", 0.5, 0.01, 60.0, "fail when no tag was seen for this long, s"),
-            iparam("target_id", -1, -1, 1_000_000, "approach only this tag id (-1: the nearest tag)"),
-            iparam("stable_frames", 1, 1, 1000, "consecutive in-tolerance frames before success"),
-            fparam("max_duration", 30.0, 0.1, 3600.0, "fail when not converged after this long, s"),
-        ],
-        ports: vec![
-            out_port("tag_distance", F64, Some("tag_distance"), "z of the last tracked tag, m"),
+    fn ports() -> Vec<PortSpec> {
+        vec![
+            out_port(
+                "tag_distance",
+                F64,
+                Some("tag_distance"),
+                "z of the last tracked tag, m",
+            ),
             out_port("tag_id", I64, None, "id of the last tracked tag"),
-        ],
+        ]
+    }
+
+    fn build(params: TagApproachParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(TagApproachLeaf {
+            core: TagApproach::new(params),
+            distance_out: cfg.output("tag_distance")?,
+            id_out: cfg.output("tag_id")?,
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.core.reset(ctx.now());
+        Ok(())
+    }
+
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.core.tick(env, base, now)
+    }
+
+    fn failure(&self) -> Option<&'static str> {
+        self.core.failure
+    }
+
+    fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, _: Status) {
+        self.publish(ctx);
+    }
+
+    fn halted<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        self.publish(ctx);
     }
 }
 

@@ -9,44 +9,49 @@
 //! (`FORWARD`, `FIRST_TURN`, ...) goes to the `state` port so a "not
 //! turning" condition can read it.
 
-use super::{claim_base, halt_stop, odom, stop, Advance, BaseClaim, Motion, Turn};
+use super::{drive, odom, stop, Advance, BaseClaim, Drive, Primitive, Turn};
 use crate::env::Env;
-use crate::registry::{fparam, iparam, out_port, sparam};
+use crate::registry::out_port;
 use crate::types::{WallState, WALL_STATE};
 use canopy_port::{Costmap, Robot, Twist};
-use canopy_runtime::{BuildError, Ctx, Leaf, LeafCategory, LeafConfig, NodeSpec, OutPort, Status};
+use canopy_runtime::{
+    leaf_params, param_choices, BuildError, Ctx, LeafConfig, OutPort, PortSpec, Status,
+};
+use std::f64::consts::{FRAC_PI_2, PI};
 
-/// Parameters (defaults: the original's SIM launch).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct WallAvoidParams {
-    pub forward_speed: f64,
-    pub rotation_speed: f64,
-    pub rotation_angle: f64,
-    pub turn_around_angle: f64,
-    pub safe_distance: f64,
-    pub max_scan_distance: f64,
-    pub lateral_width: f64,
-    pub obstacle_threshold: i64,
-    /// `true`: turn left (CCW), as the SIM launch.
-    pub turn_left: bool,
-    /// Fail when the newest costmap is older than this, seconds.
-    pub costmap_timeout: f64,
+param_choices! {
+    /// Which way `wall_avoid` turns at a wall.
+    pub enum TurnDirection {
+        /// Counter-clockwise, as the SIM launch.
+        Left = "left",
+        Right = "right",
+    }
 }
 
-impl Default for WallAvoidParams {
-    fn default() -> Self {
-        WallAvoidParams {
-            forward_speed: 0.25,
-            rotation_speed: 0.4,
-            rotation_angle: std::f64::consts::FRAC_PI_2,
-            turn_around_angle: std::f64::consts::PI,
-            safe_distance: 0.5,
-            max_scan_distance: 0.7,
-            lateral_width: 0.15,
-            obstacle_threshold: 50,
-            turn_left: true,
-            costmap_timeout: 1.0,
-        }
+leaf_params! {
+    /// Parameters of `wall_avoid` (defaults: the original's SIM launch).
+    #[derive(Copy)]
+    pub struct WallAvoidParams {
+        /// forward speed, m/s
+        pub forward_speed: f64 = 0.25, 0.0..=1.0;
+        /// turn rate, rad/s
+        pub rotation_speed: f64 = 0.4, 0.01..=3.0;
+        /// first turn, rad (SIM launch 1.5708)
+        pub rotation_angle: f64 = FRAC_PI_2, 0.0..=3.2;
+        /// turn-around when the first turn is blocked, rad
+        pub turn_around_angle: f64 = PI, 0.0..=6.3;
+        /// turn when an obstacle is this close ahead, m
+        pub safe_distance: f64 = 0.5, 0.0..=5.0;
+        /// length of the forward scan window, m
+        pub max_scan_distance: f64 = 0.7, 0.0..=10.0;
+        /// width of the forward scan window, m
+        pub lateral_width: f64 = 0.15, 0.0..=2.0;
+        /// costmap value counted as an obstacle
+        pub obstacle_threshold: i64 = 50, 1..=100;
+        /// which way to turn at a wall
+        pub turn_direction: TurnDirection = (TurnDirection::Left);
+        /// fail when the costmap is older than this, s
+        pub costmap_timeout: f64 = 1.0, 0.05..=60.0;
     }
 }
 
@@ -151,10 +156,9 @@ impl WallAvoid {
     }
 
     fn turn_sign(&self) -> f64 {
-        if self.params.turn_left {
-            1.0
-        } else {
-            -1.0
+        match self.params.turn_direction {
+            TurnDirection::Left => 1.0,
+            TurnDirection::Right => -1.0,
         }
     }
 
@@ -209,50 +213,42 @@ impl WallAvoid {
                 }
                 Status::Running
             }
-            Phase::Turning(mut t) => match t.step(odom(env).map(|o| o.yaw), now) {
-                Motion::Cmd(c) => {
-                    self.phase = Phase::Turning(t);
-                    env.robot.command_velocity(base, c);
-                    Status::Running
-                }
-                Motion::Done => {
-                    stop(env, base);
-                    self.phase = Phase::Checking { since: now };
-                    Status::Running
-                }
-                Motion::Failed(r) => {
-                    stop(env, base);
-                    if self.backed_off {
-                        return self.fail(r);
+            Phase::Turning(mut t) => {
+                let m = t.step(odom(env).map(|o| o.yaw), now);
+                self.phase = Phase::Turning(t);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        self.phase = Phase::Checking { since: now };
+                        Status::Running
                     }
-                    self.backed_off = true;
-                    self.phase = Phase::BackOff {
-                        adv: Advance::with_default_timeout(-BACK_OFF_M, BACK_OFF_SPEED, now),
-                        remaining: t.remaining(),
-                    };
-                    Status::Running
+                    Drive::Failed(r) if self.backed_off => self.fail(r),
+                    Drive::Failed(_) => {
+                        self.backed_off = true;
+                        self.phase = Phase::BackOff {
+                            adv: Advance::with_default_timeout(-BACK_OFF_M, BACK_OFF_SPEED, now),
+                            remaining: t.remaining(),
+                        };
+                        Status::Running
+                    }
                 }
-            },
-            Phase::BackOff { mut adv, remaining } => match adv.step(odom(env), now) {
-                Motion::Cmd(c) => {
-                    self.phase = Phase::BackOff { adv, remaining };
-                    env.robot.command_velocity(base, c);
-                    Status::Running
+            }
+            Phase::BackOff { mut adv, remaining } => {
+                let m = adv.step(odom(env), now);
+                self.phase = Phase::BackOff { adv, remaining };
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        self.phase = Phase::Turning(Turn::with_default_timeout(
+                            remaining,
+                            p.rotation_speed,
+                            now,
+                        ));
+                        Status::Running
+                    }
+                    Drive::Failed(_) => self.fail("turn timed out, and backing off failed"),
                 }
-                Motion::Done => {
-                    stop(env, base);
-                    self.phase = Phase::Turning(Turn::with_default_timeout(
-                        remaining,
-                        p.rotation_speed,
-                        now,
-                    ));
-                    Status::Running
-                }
-                Motion::Failed(_) => {
-                    stop(env, base);
-                    self.fail("turn timed out, and backing off failed")
-                }
-            },
+            }
             Phase::Checking { since } => {
                 stop(env, base);
                 // Only a costmap captured after the turn stopped tells what is ahead now.
@@ -285,87 +281,56 @@ impl WallAvoid {
     }
 }
 
-/// The `wall_avoid` leaf.
+/// The `wall_avoid` primitive: the state machine and its `state` port.
 pub struct WallAvoidLeaf {
     core: WallAvoid,
     state_out: OutPort<WallState>,
 }
 
-impl WallAvoidLeaf {
-    pub fn from_config(cfg: &LeafConfig) -> Result<Self, BuildError> {
-        let side = cfg.str("turn_direction")?;
-        let params = WallAvoidParams {
-            forward_speed: cfg.f64("forward_speed")?,
-            rotation_speed: cfg.f64("rotation_speed")?,
-            rotation_angle: cfg.f64("rotation_angle")?,
-            turn_around_angle: cfg.f64("turn_around_angle")?,
-            safe_distance: cfg.f64("safe_distance")?,
-            max_scan_distance: cfg.f64("max_scan_distance")?,
-            lateral_width: cfg.f64("lateral_width")?,
-            obstacle_threshold: cfg.i64("obstacle_threshold")?,
-            turn_left: side == "left",
-            costmap_timeout: cfg.f64("costmap_timeout")?,
-        };
+impl Primitive for WallAvoidLeaf {
+    type Params = WallAvoidParams;
+    const NAME: &'static str = "wall_avoid";
+    const DOC: &'static str = "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![out_port(
+            "state",
+            WALL_STATE,
+            Some("wall_state"),
+            "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN",
+        )]
+    }
+
+    fn build(params: WallAvoidParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(WallAvoidLeaf {
             core: WallAvoid::new(params),
             state_out: cfg.output("state")?,
         })
     }
-}
 
-impl<R: Robot> Leaf<Env<R>> for WallAvoidLeaf {
-    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
         self.core.reset(ctx.now());
-        self.on_running(ctx)
+        Ok(())
     }
 
-    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        let Some(base) = claim_base(ctx) else {
-            return Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.core.tick(ctx.env, &base, now);
-        if s == Status::Failure {
-            stop(ctx.env, &base);
-            let r = self.core.failure.unwrap_or("failed");
-            crate::env::leaf_failed(ctx, r);
-            self.core.reset(now);
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.core.tick(env, base, now)
+    }
+
+    fn failure(&self) -> Option<&'static str> {
+        self.core.failure
+    }
+
+    fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, status: Status) {
+        if status == Status::Failure {
+            self.core.reset(ctx.now());
         }
         ctx.set(&self.state_out, self.core.state());
-        s
     }
 
-    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        halt_stop(ctx);
+    fn halted<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
         self.core.reset(ctx.now());
         ctx.set(&self.state_out, WallState::Forward);
-    }
-}
-
-/// The registry entry.
-pub fn spec() -> NodeSpec {
-    NodeSpec {
-        type_name: "wall_avoid",
-        category: LeafCategory::Action,
-        doc: "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted",
-        params: vec![
-            fparam("forward_speed", 0.25, 0.0, 1.0, "forward speed, m/s"),
-            fparam("rotation_speed", 0.4, 0.01, 3.0, "turn rate, rad/s"),
-            fparam("rotation_angle", std::f64::consts::FRAC_PI_2, 0.0, 3.2, "first turn, rad (SIM launch 1.5708)"),
-            fparam("turn_around_angle", std::f64::consts::PI, 0.0, 6.3, "turn-around when the first turn is blocked, rad"),
-            fparam("safe_distance", 0.5, 0.0, 5.0, "turn when an obstacle is this close ahead, m"),
-            fparam("max_scan_distance", 0.7, 0.0, 10.0, "length of the forward scan window, m"),
-            fparam("lateral_width", 0.15, 0.0, 2.0, "width of the forward scan window, m"),
-            iparam("obstacle_threshold", 50, 1, 100, "costmap value counted as an obstacle"),
-            sparam("turn_direction", "left", &["left", "right"], "which way to turn at a wall"),
-            fparam("costmap_timeout", 1.0, 0.05, 60.0, "fail when the costmap is older than this, s"),
-        ],
-        ports: vec![out_port(
-            "state",
-            WALL_STATE,
-            Some("wall_state"),
-            "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN",
-        )],
     }
 }
 
