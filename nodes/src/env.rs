@@ -17,7 +17,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-/// Where a run writes its files (DESIGN.md "canopy run").
+/// Where a run writes its files (README.md, "What a run writes").
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct OutPaths {
     /// The run directory; `None` writes nothing.

@@ -9,7 +9,7 @@
 use crate::conditions as c;
 use crate::env::Env;
 use crate::leaves as l;
-use crate::primitives::{self as p, MotionLeaf};
+use crate::primitives::{self as p, MotionLeaf, Planned};
 use canopy_port::Robot;
 use canopy_runtime::{ConditionLeaf, Registry};
 
@@ -30,11 +30,11 @@ pub fn registry<R: Robot + 'static>() -> Registry<Env<R>> {
 /// leaves before or after; a later registration of a name replaces it).
 pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
     // Motion primitives.
-    reg.add::<MotionLeaf<p::wall_avoid::WallAvoidLeaf>>();
-    reg.add::<MotionLeaf<p::tag_approach::TagApproachLeaf>>();
-    reg.add::<MotionLeaf<p::pre_enter::PreEnter>>();
-    reg.add::<MotionLeaf<p::post_grasp_turn::PostGraspTurn>>();
-    reg.add::<MotionLeaf<p::backup::Backup>>();
+    reg.add::<MotionLeaf<p::wall_avoid::WallAvoid>>();
+    reg.add::<MotionLeaf<p::tag_approach::TagApproach>>();
+    reg.add::<MotionLeaf<Planned<p::pre_enter::PreEnter>>>();
+    reg.add::<MotionLeaf<Planned<p::post_grasp_turn::PostGraspTurn>>>();
+    reg.add::<MotionLeaf<Planned<p::backup::Backup>>>();
     reg.add::<MotionLeaf<p::escape::Escape>>();
     reg.add::<MotionLeaf<p::enter_store::EnterStoreLeaf>>();
     reg.add::<MotionLeaf<p::grasp::GraspLeaf>>();

@@ -14,7 +14,7 @@
 //! identity"); the odometry pose is only the fallback when no tag was seen.
 //!
 //! Fails cleanly when nothing usable was seen (the original SIM node waited
-//! forever, bug 3); either way the approach cooldown starts when it ends.
+//! forever, docs/original-stack.md O3); either way the approach cooldown starts when it ends.
 
 use crate::env::Env;
 use crate::history::EventKind;

@@ -20,7 +20,7 @@
 //! Signboards carry the same icon classes as store fronts: icons smaller
 //! than `min_box_px` or with an arrow right above them are ignored.
 //!
-//! Fixes of the original (bug 15): a look counts only frames captured after
+//! Fixes of the original (docs/original-stack.md O15): a look counts only frames captured after
 //! the robot stopped in that pose, and only new frames (by `seq`), never
 //! detections up to 2.5 s old taken during a rotation; the label comes from
 //! a typed port, not unguarded JSON.

@@ -25,8 +25,8 @@
 //!    is rewritten). A failed or unverified grasp is retried, up to
 //!    `max_attempts` per instance; an instance past its limit is skipped.
 //!
-//! Fixes of the original: no success without a grasp (bug 10), no
-//! decrement when the detection stream merely goes silent (bug 11), a
+//! Fixes of the original: no success without a grasp (docs/original-stack.md O10), no
+//! decrement when the detection stream merely goes silent (O11), a
 //! bounded wait on the arm, and an overall `timeout`.
 
 use super::{class_item, drive, item_class, odom, sat, stop, Advance, BaseClaim, Drive, Primitive};

@@ -151,6 +151,58 @@ impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
     }
 }
 
+/// A primitive that is a fixed [`MotionSeq`] planned when it starts
+/// (back up, turn away, pre-enter): it writes only the plan; [`Planned`]
+/// runs it.
+pub trait Maneuver: Send + Sized + 'static {
+    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
+    type Params: Params;
+    /// The name trees use.
+    const NAME: &'static str;
+    /// One line for the language reference.
+    const DOC: &'static str;
+    /// The ports (none by default).
+    fn ports() -> Vec<PortSpec> {
+        Vec::new()
+    }
+    /// An instance from its parameters; `cfg` resolves the ports.
+    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    /// The motion for this run; `Err(reason)` fails before moving.
+    fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str>;
+}
+
+/// The [`Primitive`] of a [`Maneuver`]: registered as
+/// `MotionLeaf<Planned<M>>`.
+pub struct Planned<M> {
+    maneuver: M,
+    seq: MotionSeq,
+}
+
+impl<M: Maneuver> Primitive for Planned<M> {
+    type Params = M::Params;
+    const NAME: &'static str = M::NAME;
+    const DOC: &'static str = M::DOC;
+    fn ports() -> Vec<PortSpec> {
+        M::ports()
+    }
+    fn build(params: M::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(Planned {
+            maneuver: M::build(params, cfg)?,
+            seq: MotionSeq::default(),
+        })
+    }
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.seq = self.maneuver.plan(ctx)?;
+        Ok(())
+    }
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.seq.tick(env, base, now)
+    }
+    fn failure(&self) -> Option<&'static str> {
+        self.seq.failure
+    }
+}
+
 /// Where one motion step left the base.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Drive {

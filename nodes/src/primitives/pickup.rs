@@ -4,7 +4,7 @@
 //! original PK does, and stop. Success once stopped there.
 //!
 //! The original's cue ("costmap all zeros for 3 frames") relied on its
-//! point-cloud cutoff hiding near walls (bug 19); this one reads the real
+//! point-cloud cutoff hiding near walls (docs/original-stack.md O19); this one reads the real
 //! distance ahead, and fails after `max_distance` or `timeout`.
 //!
 //! **Zone confirmation**: any wall stops the drive, so stopping proves
@@ -173,9 +173,23 @@ impl Pickup {
         self.failure = Some(r);
         Status::Failure
     }
+}
 
-    /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+impl Primitive for Pickup {
+    type Params = PickupParams;
+    const NAME: &'static str = "pickup";
+    const DOC: &'static str = "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there";
+
+    fn build(params: PickupParams, _: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(Pickup::new(params))
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.reset(ctx.now());
+        Ok(())
+    }
+
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         if now - self.started_at > p.timeout {
             stop(env, base);
@@ -285,25 +299,6 @@ impl Pickup {
                 }
             }
         }
-    }
-}
-
-impl Primitive for Pickup {
-    type Params = PickupParams;
-    const NAME: &'static str = "pickup";
-    const DOC: &'static str = "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there";
-
-    fn build(params: PickupParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(Pickup::new(params))
-    }
-
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.reset(ctx.now());
-        Ok(())
-    }
-
-    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        Pickup::tick(self, env, base, now)
     }
 
     fn failure(&self) -> Option<&'static str> {

@@ -1,13 +1,13 @@
 //! `post_grasp_turn`: after shopping, turn away from the store, opposite to
 //! the side `enter_store` found it on (none: right), closed-loop on odometry.
 
-use super::{BaseClaim, MotionSeq, Primitive, Segment};
+use super::{Maneuver, MotionSeq, Segment};
 use crate::domain::Direction;
 use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::DIRECTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec};
 
 /// Signed turn angle (CCW +) away from `side`: left → turn right; right,
 /// straight or unknown → turn right, then left for right.
@@ -33,10 +33,9 @@ leaf_params! {
 pub struct PostGraspTurn {
     p: PostGraspTurnParams,
     side: InPort<Direction>,
-    seq: MotionSeq,
 }
 
-impl Primitive for PostGraspTurn {
+impl Maneuver for PostGraspTurn {
     type Params = PostGraspTurnParams;
     const NAME: &'static str = "post_grasp_turn";
     const DOC: &'static str =
@@ -55,25 +54,15 @@ impl Primitive for PostGraspTurn {
         Ok(PostGraspTurn {
             p,
             side: cfg.input("side")?,
-            seq: MotionSeq::default(),
         })
     }
 
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+    fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str> {
         let side = ctx.get(&self.side).copied();
-        self.seq = MotionSeq::new(&[Segment::Turn {
+        Ok(MotionSeq::new(&[Segment::Turn {
             angle: post_grasp_angle(side, self.p.degrees),
             speed: self.p.speed,
-        }]);
-        Ok(())
-    }
-
-    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        self.seq.tick(env, base, now)
-    }
-
-    fn failure(&self) -> Option<&'static str> {
-        self.seq.failure
+        }]))
     }
 }
 

@@ -3,13 +3,13 @@
 //! Unlike the original it reports failure (no action, no odometry, a
 //! motion timeout).
 
-use super::{BaseClaim, MotionSeq, Primitive, Segment};
+use super::{Maneuver, MotionSeq, Segment};
 use crate::domain::{Direction, NextAction};
 use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::NEXT_ACTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec, Status};
+use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec};
 
 leaf_params! {
     /// Parameters of `pre_enter` (defaults: the original's SIM launch).
@@ -55,10 +55,9 @@ pub fn pre_enter_plan(p: &PreEnterParams, dir: Direction) -> MotionSeq {
 pub struct PreEnter {
     p: PreEnterParams,
     action: InPort<NextAction>,
-    seq: MotionSeq,
 }
 
-impl Primitive for PreEnter {
+impl Maneuver for PreEnter {
     type Params = PreEnterParams;
     const NAME: &'static str = "pre_enter";
     const DOC: &'static str =
@@ -77,24 +76,14 @@ impl Primitive for PreEnter {
         Ok(PreEnter {
             p,
             action: cfg.input("action")?,
-            seq: MotionSeq::default(),
         })
     }
 
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+    fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str> {
         let a = ctx
             .get(&self.action)
             .copied()
             .ok_or("no next action to pre-enter for")?;
-        self.seq = pre_enter_plan(&self.p, a.direction);
-        Ok(())
-    }
-
-    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        self.seq.tick(env, base, now)
-    }
-
-    fn failure(&self) -> Option<&'static str> {
-        self.seq.failure
+        Ok(pre_enter_plan(&self.p, a.direction))
     }
 }

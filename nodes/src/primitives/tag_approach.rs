@@ -109,7 +109,7 @@ enum Phase {
     Advancing(Advance),
 }
 
-/// The approach's state.
+/// The `tag_approach` primitive: the approach's state and its ports.
 #[derive(Clone, Debug)]
 pub struct TagApproach {
     pub params: TagApproachParams,
@@ -121,18 +121,17 @@ pub struct TagApproach {
     started_at: f64,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
+    distance_out: OutPort<f64>,
+    id_out: OutPort<i64>,
 }
 
 impl TagApproach {
-    pub fn new(params: TagApproachParams) -> Self {
-        TagApproach {
-            params,
-            phase: Phase::Aligning,
-            last_seq: None,
-            last: None,
-            stable: 0,
-            started_at: 0.0,
-            failure: None,
+    fn publish<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) {
+        if let Some(z) = self.last_distance() {
+            ctx.set(&self.distance_out, z);
+        }
+        if let Some(id) = self.last_id() {
+            ctx.set(&self.id_out, i64::from(id));
         }
     }
 
@@ -160,9 +159,45 @@ impl TagApproach {
         self.failure = Some(r);
         Status::Failure
     }
+}
 
-    /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+impl Primitive for TagApproach {
+    type Params = TagApproachParams;
+    const NAME: &'static str = "tag_approach";
+    const DOC: &'static str = "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![
+            out_port(
+                "tag_distance",
+                F64,
+                Some("tag_distance"),
+                "z of the last tracked tag, m",
+            ),
+            out_port("tag_id", I64, None, "id of the last tracked tag"),
+        ]
+    }
+
+    fn build(params: TagApproachParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(TagApproach {
+            params,
+            phase: Phase::Aligning,
+            last_seq: None,
+            last: None,
+            stable: 0,
+            started_at: 0.0,
+            failure: None,
+            distance_out: cfg.output("tag_distance")?,
+            id_out: cfg.output("tag_id")?,
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.reset(ctx.now());
+        Ok(())
+    }
+
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         if let Phase::Advancing(mut a) = self.phase {
             let m = a.step(odom(env), now);
@@ -241,62 +276,9 @@ impl TagApproach {
             }
         }
     }
-}
-
-/// The `tag_approach` primitive: the approach and its ports.
-pub struct TagApproachLeaf {
-    core: TagApproach,
-    distance_out: OutPort<f64>,
-    id_out: OutPort<i64>,
-}
-
-impl TagApproachLeaf {
-    fn publish<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) {
-        if let Some(z) = self.core.last_distance() {
-            ctx.set(&self.distance_out, z);
-        }
-        if let Some(id) = self.core.last_id() {
-            ctx.set(&self.id_out, i64::from(id));
-        }
-    }
-}
-
-impl Primitive for TagApproachLeaf {
-    type Params = TagApproachParams;
-    const NAME: &'static str = "tag_approach";
-    const DOC: &'static str = "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![
-            out_port(
-                "tag_distance",
-                F64,
-                Some("tag_distance"),
-                "z of the last tracked tag, m",
-            ),
-            out_port("tag_id", I64, None, "id of the last tracked tag"),
-        ]
-    }
-
-    fn build(params: TagApproachParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(TagApproachLeaf {
-            core: TagApproach::new(params),
-            distance_out: cfg.output("tag_distance")?,
-            id_out: cfg.output("tag_id")?,
-        })
-    }
-
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.core.reset(ctx.now());
-        Ok(())
-    }
-
-    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        self.core.tick(env, base, now)
-    }
 
     fn failure(&self) -> Option<&'static str> {
-        self.core.failure
+        self.failure
     }
 
     fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, _: Status) {

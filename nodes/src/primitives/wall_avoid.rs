@@ -113,7 +113,7 @@ enum Phase {
     },
 }
 
-/// The wall avoider's state machine.
+/// The `wall_avoid` primitive: the state machine and its `state` port.
 #[derive(Clone, Debug)]
 pub struct WallAvoid {
     pub params: WallAvoidParams,
@@ -124,6 +124,7 @@ pub struct WallAvoid {
     pub failure: Option<&'static str>,
     /// The current turn already backed off once.
     backed_off: bool,
+    state_out: OutPort<WallState>,
 }
 
 /// How far a pinned turn backs off, m, and at what speed, m/s.
@@ -131,17 +132,6 @@ const BACK_OFF_M: f64 = 0.2;
 const BACK_OFF_SPEED: f64 = 0.15;
 
 impl WallAvoid {
-    pub fn new(params: WallAvoidParams) -> Self {
-        WallAvoid {
-            params,
-            state: WallState::Forward,
-            phase: Phase::Forward,
-            started_at: 0.0,
-            failure: None,
-            backed_off: false,
-        }
-    }
-
     /// The state for the `state` port.
     pub fn state(&self) -> WallState {
         self.state
@@ -177,9 +167,40 @@ impl WallAvoid {
         self.failure = Some(reason);
         Status::Failure
     }
+}
 
-    /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+impl Primitive for WallAvoid {
+    type Params = WallAvoidParams;
+    const NAME: &'static str = "wall_avoid";
+    const DOC: &'static str = "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted";
+
+    fn ports() -> Vec<PortSpec> {
+        vec![out_port(
+            "state",
+            WALL_STATE,
+            Some("wall_state"),
+            "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN",
+        )]
+    }
+
+    fn build(params: WallAvoidParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(WallAvoid {
+            params,
+            state: WallState::Forward,
+            phase: Phase::Forward,
+            started_at: 0.0,
+            failure: None,
+            backed_off: false,
+            state_out: cfg.output("state")?,
+        })
+    }
+
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.reset(ctx.now());
+        Ok(())
+    }
+
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         let p = self.params;
         // The newest costmap and whether it is fresh enough to act on.
         let (dist, stamp) = match env.robot.costmap() {
@@ -279,57 +300,20 @@ impl WallAvoid {
             }
         }
     }
-}
-
-/// The `wall_avoid` primitive: the state machine and its `state` port.
-pub struct WallAvoidLeaf {
-    core: WallAvoid,
-    state_out: OutPort<WallState>,
-}
-
-impl Primitive for WallAvoidLeaf {
-    type Params = WallAvoidParams;
-    const NAME: &'static str = "wall_avoid";
-    const DOC: &'static str = "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![out_port(
-            "state",
-            WALL_STATE,
-            Some("wall_state"),
-            "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN",
-        )]
-    }
-
-    fn build(params: WallAvoidParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(WallAvoidLeaf {
-            core: WallAvoid::new(params),
-            state_out: cfg.output("state")?,
-        })
-    }
-
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.core.reset(ctx.now());
-        Ok(())
-    }
-
-    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        self.core.tick(env, base, now)
-    }
 
     fn failure(&self) -> Option<&'static str> {
-        self.core.failure
+        self.failure
     }
 
     fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, status: Status) {
         if status == Status::Failure {
-            self.core.reset(ctx.now());
+            self.reset(ctx.now());
         }
-        ctx.set(&self.state_out, self.core.state());
+        ctx.set(&self.state_out, self.state());
     }
 
     fn halted<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
-        self.core.reset(ctx.now());
+        self.reset(ctx.now());
         ctx.set(&self.state_out, WallState::Forward);
     }
 }
