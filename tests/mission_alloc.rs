@@ -118,7 +118,7 @@ impl TraceSink for ChangeSink {
 type Records = (u32, u32, u32, u32, u32, u32, usize, usize, usize);
 
 fn records(m: &Mission) -> Records {
-    let c = &m.env.counters;
+    let c = &m.env.record.counters;
     (
         c.history_events,
         c.primitive_failures,
@@ -126,8 +126,8 @@ fn records(m: &Mission) -> Records {
         c.junctions_mapped,
         c.mapping_failures,
         c.grasp_attempts,
-        m.env.map.len(),
-        m.env.io_errors.len(),
+        m.env.mission.map.len(),
+        m.env.record.io_errors.len(),
         m.tree.blackboard().entries_set(),
     )
 }

@@ -60,6 +60,7 @@ impl<R: Robot> Condition<Env<R>> for TagRecent {
         ctx.env.observe_tags();
         let now = ctx.now();
         ctx.env
+            .mission
             .tags
             .last_seen(self.0.target_id)
             .is_some_and(|(t, _)| now - t <= self.0.tag_timeout)
@@ -104,7 +105,7 @@ impl<R: Robot> Condition<Env<R>> for TagFar {
             Some(d) => Some(*d),
             None => {
                 ctx.env.observe_tags();
-                ctx.env.tags.last_seen(None).map(|(_, z)| z)
+                ctx.env.mission.tags.last_seen(None).map(|(_, z)| z)
             }
         };
         // Unknown counts as far, as the original MC.
@@ -165,6 +166,7 @@ impl<R: Robot> Condition<Env<R>> for CooldownElapsed {
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         let now = ctx.now();
         ctx.env
+            .mission
             .last_mapping_end
             .is_none_or(|t| now - t >= self.cooldown)
     }
@@ -181,7 +183,7 @@ impl<R: Robot> Condition<Env<R>> for OrderComplete {
         Ok(OrderComplete)
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
-        ctx.env.order.is_complete()
+        ctx.env.mission.order.is_complete()
     }
 }
 

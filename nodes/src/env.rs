@@ -9,13 +9,12 @@
 use crate::domain::Order;
 use crate::files::{FileError, FileQueue};
 use crate::history::{EventKind, HistoryClock, HistoryFacts, HistoryWriter};
-use crate::llm::{LlmClient, LlmLog, SharedLlmLog};
+use crate::llm::{LlmLog, LlmServices};
 use crate::semantic_map::SemanticMap;
 use crate::topo_map::TopoMap;
 use canopy_port::{DetClass, PortError, Robot, Stamped, TagDetection, Twist};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Where a run writes its files (README.md, "What a run writes").
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -272,23 +271,59 @@ impl<R: Robot> RobotHandle<R> {
     }
 }
 
-/// The environment of the leaves.
+/// The environment of the leaves, grouped by what they touch: the robot
+/// (through its handle), the mission's state, the run's record, and the
+/// LLM services.
 pub struct Env<R> {
     /// The robot, through the port only; commanding the base takes a
     /// [`BaseClaim`], full access an [`Owner`] key.
     pub robot: RobotHandle<R>,
-    /// Where files go.
-    pub out: OutPaths,
-    /// AprilTag memory across frames.
-    pub tags: TagMemory,
+    /// What the mission knows and decides from.
+    pub mission: MissionState,
+    /// What the run records for its summary and files.
+    pub record: RunRecord,
+    /// The LLM endpoint and log the LLM leaves share.
+    pub llm: LlmServices,
+}
+
+/// The mission's state: the order, the maps and what the leaves remember
+/// between ticks.
+#[derive(Default)]
+pub struct MissionState {
     /// The order and what was collected.
     pub order: OrderState,
-    /// Summary counters.
-    pub counters: Counters,
-    /// When the last mapping window ended (starts the approach cooldown).
-    pub last_mapping_end: Option<f64>,
+    /// Latest order text received (from a port, a parameter or the robot).
+    pub order_text: Option<String>,
+    /// AprilTag memory across frames.
+    pub tags: TagMemory,
+    /// The semantic map (a run may start from an existing one).
+    pub map: SemanticMap,
+    /// The topological map, built from the history events as they are
+    /// recorded (a run may start from an existing one).
+    pub topo: TopoMap,
+    /// The bounded facts of the history so far (kept with or without a file).
+    pub facts: HistoryFacts,
     /// The junction the robot last mapped (its map name, `junction_3`).
     pub current_junction: Option<String>,
+    /// When the last mapping window ended (starts the approach cooldown).
+    pub last_mapping_end: Option<f64>,
+}
+
+/// The run's record: where files go, the history writer, counters and
+/// the failures for the summary.
+pub struct RunRecord {
+    /// Where files go.
+    pub out: OutPaths,
+    /// The run's clock for history events.
+    pub clock: HistoryClock,
+    /// `history.jsonl`, when writing files.
+    pub history: Option<HistoryWriter>,
+    /// The writer thread every run file goes through (`None`: no out
+    /// directory). Its failures reach `io_errors` through
+    /// [`Env::collect_file_errors`].
+    pub files: Option<FileQueue>,
+    /// Summary counters.
+    pub counters: Counters,
     /// Why primitives failed, latest last (bounded, for the summary; the
     /// trace keeps every one, in the tick where it happened).
     pub failures: Vec<String>,
@@ -296,29 +331,24 @@ pub struct Env<R> {
     pub failures_dropped: u32,
     /// File writes that failed (the run goes on; the summary reports them).
     pub io_errors: Vec<String>,
-    /// The semantic map (a run may start from an existing one).
-    pub map: SemanticMap,
-    /// The topological map, built from the history events as they are
-    /// recorded (a run may start from an existing one).
-    pub topo: TopoMap,
-    /// The run's clock for history events.
-    pub clock: HistoryClock,
-    /// `history.jsonl`, when writing files.
-    pub history: Option<HistoryWriter>,
-    /// The bounded facts of the history so far (kept with or without a file).
-    pub facts: HistoryFacts,
-    /// The LLM endpoint (`None`: the llm policy and parser fall back to rules).
-    pub llm_client: Option<Arc<LlmClient>>,
-    /// The writer thread every run file goes through (`None`: no out
-    /// directory). Its failures reach `io_errors` through
-    /// [`Env::collect_file_errors`].
-    pub files: Option<FileQueue>,
-    /// The LLM log (`llm_log.jsonl`, or memory only).
-    pub llm_log: SharedLlmLog,
     /// Decisions that were meant to come from the LLM but came from the rules.
     pub policy_fallbacks: u32,
-    /// Latest order text received (from a port, a parameter or the robot).
-    pub order_text: Option<String>,
+}
+
+impl Default for RunRecord {
+    fn default() -> Self {
+        RunRecord {
+            out: OutPaths::default(),
+            clock: HistoryClock::new(0.0),
+            history: None,
+            files: None,
+            counters: Counters::default(),
+            failures: Vec::new(),
+            failures_dropped: 0,
+            io_errors: Vec::new(),
+            policy_fallbacks: 0,
+        }
+    }
 }
 
 /// Records why the leaf being ticked fails: in this tick's trace line
@@ -361,25 +391,9 @@ impl<R: Robot> Env<R> {
     pub fn new(robot: R) -> Self {
         Env {
             robot: RobotHandle(robot),
-            out: OutPaths::default(),
-            tags: TagMemory::default(),
-            order: OrderState::default(),
-            counters: Counters::default(),
-            last_mapping_end: None,
-            current_junction: None,
-            failures: Vec::new(),
-            failures_dropped: 0,
-            io_errors: Vec::new(),
-            map: SemanticMap::new(),
-            topo: TopoMap::new(),
-            clock: HistoryClock::new(0.0),
-            history: None,
-            facts: HistoryFacts::default(),
-            llm_client: None,
-            files: None,
-            llm_log: LlmLog::memory().shared(),
-            policy_fallbacks: 0,
-            order_text: None,
+            mission: MissionState::default(),
+            record: RunRecord::default(),
+            llm: LlmServices::offline(),
         }
     }
 
@@ -397,26 +411,26 @@ impl<R: Robot> Env<R> {
             message: e.to_string(),
         })?;
         let mut env = Env::new(robot);
-        env.out = OutPaths::new(dir);
-        env.clock = HistoryClock::new(run_start_unix);
+        env.record.out = OutPaths::new(dir);
+        env.record.clock = HistoryClock::new(run_start_unix);
         let files = FileQueue::start().map_err(|e| EnvError::File(e.to_string()))?;
-        if let (Some(p), Some(text)) = (env.out.history(), env.out.history_text()) {
-            env.history = Some(
-                HistoryWriter::create(&p, env.clock)
+        if let (Some(p), Some(text)) = (env.record.out.history(), env.record.out.history_text()) {
+            env.record.history = Some(
+                HistoryWriter::create(&p, env.record.clock)
                     .and_then(|w| w.with_text(&text))
                     .and_then(|w| w.queued(&files))
                     .map_err(|e| EnvError::File(e.to_string()))?,
             );
         }
-        env.files = Some(files);
-        if let Some(p) = env.out.llm_log() {
+        env.record.files = Some(files);
+        if let Some(p) = env.record.out.llm_log() {
             let mut log = LlmLog::create(&p).map_err(|e| EnvError::File(e.to_string()))?;
-            if let Some(files) = &env.files {
+            if let Some(files) = &env.record.files {
                 log = log
                     .queued(files)
                     .map_err(|e| EnvError::File(e.to_string()))?;
             }
-            env.llm_log = log.shared();
+            env.llm.log = log.shared();
         }
         Ok((env, Owner { _private: () }))
     }
@@ -424,13 +438,13 @@ impl<R: Robot> Env<R> {
     /// Records a history event at robot time `t`: into the facts, and into
     /// `history.jsonl` when writing files (a write error is kept, not fatal).
     pub fn record_event(&mut self, t: f64, kind: EventKind) {
-        let ev = self.clock.event(t, kind);
-        self.counters.history_events += 1;
-        self.facts.apply(&ev);
-        if self.topo.apply(&ev) {
+        let ev = self.record.clock.event(t, kind);
+        self.record.counters.history_events += 1;
+        self.mission.facts.apply(&ev);
+        if self.mission.topo.apply(&ev) {
             self.save_topo();
         }
-        if let Some(w) = self.history.as_mut() {
+        if let Some(w) = self.record.history.as_mut() {
             if let Err(e) = w.record(t, ev.kind) {
                 self.note_io_error(e.to_string());
             }
@@ -440,7 +454,7 @@ impl<R: Robot> Env<R> {
     /// Replaces a run file with `bytes`, fsync'ed: through the writer
     /// thread when there is one (the tick goes on at once), else directly.
     fn replace_file(&mut self, path: PathBuf, bytes: Result<Vec<u8>, FileError>) {
-        let result = bytes.and_then(|b| match &self.files {
+        let result = bytes.and_then(|b| match &self.record.files {
             Some(q) => {
                 q.replace(path, b, true);
                 Ok(())
@@ -454,24 +468,24 @@ impl<R: Robot> Env<R> {
 
     /// Saves the semantic map into the out directory (no-op without one).
     pub fn save_map(&mut self) {
-        if let Some(p) = self.out.semantic_map() {
-            let bytes = crate::files::json_bytes(&p, &self.map);
+        if let Some(p) = self.record.out.semantic_map() {
+            let bytes = crate::files::json_bytes(&p, &self.mission.map);
             self.replace_file(p, bytes);
         }
     }
 
     /// Saves the topological map into the out directory (no-op without one).
     pub fn save_topo(&mut self) {
-        if let Some(p) = self.out.topo_map() {
-            let bytes = crate::files::json_bytes(&p, &self.topo);
+        if let Some(p) = self.record.out.topo_map() {
+            let bytes = crate::files::json_bytes(&p, &self.mission.topo);
             self.replace_file(p, bytes);
         }
     }
 
     /// Writes the remaining order into the out directory's order file.
     pub fn save_order(&mut self) {
-        if let Some(p) = self.out.order() {
-            let bytes = crate::order::order_file_bytes(&self.order.remaining);
+        if let Some(p) = self.record.out.order() {
+            let bytes = crate::order::order_file_bytes(&self.mission.order.remaining);
             self.replace_file(p, Ok(bytes));
         }
     }
@@ -479,7 +493,7 @@ impl<R: Robot> Env<R> {
     /// Waits until every queued file write is done, then takes its
     /// failures into `io_errors` (the end of a run, a signal).
     pub fn flush_files(&mut self) {
-        if let Some(q) = &self.files {
+        if let Some(q) = &self.record.files {
             q.flush();
         }
         self.collect_file_errors();
@@ -488,7 +502,7 @@ impl<R: Robot> Env<R> {
     /// Takes the writer thread's failures so far into `io_errors`
     /// (between ticks; a failed write is never silent).
     pub fn collect_file_errors(&mut self) {
-        let errors = match &self.files {
+        let errors = match &self.record.files {
             Some(q) => q.take_errors(),
             None => return,
         };
@@ -500,20 +514,22 @@ impl<R: Robot> Env<R> {
     /// Takes in the latest tag frame (cheap when it was seen already).
     pub fn observe_tags(&mut self) {
         if let Some(f) = self.robot.tags() {
-            self.tags.ingest(f);
+            self.mission.tags.ingest(f);
         }
     }
 
     /// Records why a primitive failed (`path`: the node path), stamped
     /// with the robot time: `t=12.35 main > ... > enter_store: <reason>`.
     pub fn note_failure(&mut self, path: &str, reason: &str) {
-        self.counters.primitive_failures += 1;
-        if self.failures.len() >= MAX_FAILURES {
-            self.failures.remove(0);
-            self.failures_dropped += 1;
+        self.record.counters.primitive_failures += 1;
+        if self.record.failures.len() >= MAX_FAILURES {
+            self.record.failures.remove(0);
+            self.record.failures_dropped += 1;
         }
         let t = self.robot.now();
-        self.failures.push(format!("t={t:.2} {path}: {reason}"));
+        self.record
+            .failures
+            .push(format!("t={t:.2} {path}: {reason}"));
     }
 
     /// Records a recovery (`note_recovery`) beside the failures it
@@ -522,15 +538,15 @@ impl<R: Robot> Env<R> {
     /// whose own name already says so (`recovery`, `recover_x`) is not
     /// followed by a second `recovery:`.
     pub fn note_recovery(&mut self, path: &str, reason: &str) {
-        self.counters.recoveries += 1;
-        if self.failures.len() >= MAX_FAILURES {
-            self.failures.remove(0);
-            self.failures_dropped += 1;
+        self.record.counters.recoveries += 1;
+        if self.record.failures.len() >= MAX_FAILURES {
+            self.record.failures.remove(0);
+            self.record.failures_dropped += 1;
         }
         let last = path.rsplit(" > ").next().unwrap_or(path);
         let named = last.to_ascii_lowercase().starts_with("recover");
         let t = self.robot.now();
-        self.failures.push(match (named, reason.is_empty()) {
+        self.record.failures.push(match (named, reason.is_empty()) {
             (true, false) => format!("t={t:.2} {path}: {reason}"),
             (true, true) => format!("t={t:.2} {path}"),
             (false, _) => format!("t={t:.2} {path}: recovery: {reason}"),
@@ -539,8 +555,8 @@ impl<R: Robot> Env<R> {
 
     /// Records a failed file write.
     pub fn note_io_error(&mut self, message: String) {
-        if self.io_errors.len() < MAX_FAILURES {
-            self.io_errors.push(message);
+        if self.record.io_errors.len() < MAX_FAILURES {
+            self.record.io_errors.push(message);
         }
     }
 }

@@ -33,12 +33,16 @@ fn one_junction_one_store_one_item() {
             st,
             Some(Status::Success),
             "seed {seed}: {:?}",
-            s.env.failures
+            s.env.record.failures
         );
-        assert_eq!(s.env.order.remaining, Order::default(), "seed {seed}");
-        assert_eq!(s.env.order.collected.medicine, 1);
-        assert_eq!(s.env.counters.junctions_mapped, 1);
-        assert_eq!(s.env.counters.stores_entered, 1);
+        assert_eq!(
+            s.env.mission.order.remaining,
+            Order::default(),
+            "seed {seed}"
+        );
+        assert_eq!(s.env.mission.order.collected.medicine, 1);
+        assert_eq!(s.env.record.counters.junctions_mapped, 1);
+        assert_eq!(s.env.record.counters.stores_entered, 1);
         let side = s
             .tree
             .blackboard()

@@ -22,12 +22,17 @@ fn finds_a_store_on_the_left() {
     // going north in the x = 0 corridor, outside the camera's half FOV.
     let mut s = Scene::new("enter_store: { store: cafe }", ideal_sim());
     s.place(0.0, -1.6, FRAC_PI_2);
-    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(60.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     assert_eq!(side(&s), Some(Direction::Left));
     let p = s.truth();
     assert!(wrap(p.yaw - PI).abs() < 0.03, "faces west: {p:?}");
     assert!((p.y + 0.7).abs() < 0.04, "centred on the icon: {p:?}");
-    assert_eq!(s.env.counters.stores_entered, 1);
+    assert_eq!(s.env.record.counters.stores_entered, 1);
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
 }
 
@@ -36,7 +41,12 @@ fn finds_a_store_on_the_right() {
     // phar_white hangs at (0.749, -1.3) facing W.
     let mut s = Scene::new("enter_store: { store: pharmacy }", ideal_sim());
     s.place(0.0, -2.0, FRAC_PI_2);
-    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(60.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     assert_eq!(side(&s), Some(Direction::Right));
     let p = s.truth();
     assert!(wrap(p.yaw).abs() < 0.03, "faces east: {p:?}");
@@ -52,7 +62,12 @@ fn finds_a_store_ahead_without_scanning_and_takes_the_store_from_the_action() {
         ideal_sim(),
     );
     s.place(0.0, -0.2, -FRAC_PI_2);
-    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(60.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     assert_eq!(side(&s), Some(Direction::Left));
     let p = s.truth();
     assert!(wrap(p.yaw).abs() < 0.03, "faces east: {p:?}");
@@ -66,14 +81,18 @@ fn fails_after_two_missed_scans() {
     s.place(0.0, -1.6, FRAC_PI_2);
     assert_eq!(s.run(120.0), Some(Status::Failure));
     assert!(
-        s.env.failures.iter().any(|f| f.contains("not found")),
+        s.env
+            .record
+            .failures
+            .iter()
+            .any(|f| f.contains("not found")),
         "{:?}",
-        s.env.failures
+        s.env.record.failures
     );
     assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
     // It advanced forward_distance (1.5 m) between the two scans.
     assert!((s.truth().y - (-0.1)).abs() < 0.05, "{:?}", s.truth());
-    assert_eq!(s.env.counters.stores_entered, 0);
+    assert_eq!(s.env.record.counters.stores_entered, 0);
 }
 
 #[test]

@@ -20,7 +20,7 @@ fn medicine(n: u32) -> Order {
 fn scene(sim: canopy_sim::Sim, order: Order) -> Scene {
     let mut s = Scene::new("grasp: { collected: \"{collected}\" }", sim);
     s.place(0.0, -1.15, 0.0);
-    s.env.order.set(order);
+    s.env.mission.order.set(order);
     s
 }
 
@@ -38,18 +38,23 @@ fn carried_medicine(s: &Scene) -> u32 {
 #[test]
 fn grasps_a_wanted_item_and_decrements_the_order_after_verifying() {
     let mut s = scene(ideal_sim(), medicine(1));
-    assert_eq!(s.run(90.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(90.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     assert_eq!(carried_medicine(&s), 1);
-    assert_eq!(s.env.order.remaining, Order::default());
-    assert_eq!(s.env.order.collected, medicine(1));
-    assert_eq!(s.env.counters.grasps_verified, 1);
-    assert_eq!(s.env.counters.grasp_attempts, 1);
+    assert_eq!(s.env.mission.order.remaining, Order::default());
+    assert_eq!(s.env.mission.order.collected, medicine(1));
+    assert_eq!(s.env.record.counters.grasps_verified, 1);
+    assert_eq!(s.env.record.counters.grasp_attempts, 1);
     assert_eq!(
         s.tree.blackboard().get_by_key::<i64>("collected").copied(),
         Some(1)
     );
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
-    assert_eq!(s.env.facts.grasps_succeeded, 1);
+    assert_eq!(s.env.mission.facts.grasps_succeeded, 1);
 }
 
 #[test]
@@ -62,9 +67,9 @@ fn leaves_unwanted_items_alone() {
         },
     );
     assert_eq!(s.run(30.0), Some(Status::Success));
-    assert_eq!(s.env.counters.grasp_attempts, 0);
+    assert_eq!(s.env.record.counters.grasp_attempts, 0);
     assert_eq!(carried_medicine(&s), 0);
-    assert_eq!(s.env.order.remaining.hamburger, 2);
+    assert_eq!(s.env.mission.order.remaining.hamburger, 2);
 }
 
 #[test]
@@ -74,11 +79,15 @@ fn retries_a_failed_grasp() {
     for seed in 1..=12 {
         let mut s = scene(grasp_fail_sim(0.5, seed), medicine(1));
         let st = s.run(120.0);
-        let c = s.env.counters;
+        let c = s.env.record.counters;
         let carried = carried_medicine(&s);
         // The order drops exactly when an object really left the shelf.
         assert_eq!(c.grasps_verified, carried, "seed {seed}");
-        assert_eq!(s.env.order.remaining.medicine, 1 - carried, "seed {seed}");
+        assert_eq!(
+            s.env.mission.order.remaining.medicine,
+            1 - carried,
+            "seed {seed}"
+        );
         assert!(c.grasp_attempts <= 2 * 3, "seed {seed}: {c:?}");
         assert_eq!(
             c.grasp_failures + c.grasps_verified,
@@ -101,12 +110,17 @@ fn retries_a_failed_grasp() {
 #[test]
 fn gives_up_after_the_attempt_limit() {
     let mut s = scene(grasp_fail_sim(1.0, 7), medicine(1));
-    assert_eq!(s.run(180.0), Some(Status::Failure), "{:?}", s.env.failures);
-    let c = s.env.counters;
+    assert_eq!(
+        s.run(180.0),
+        Some(Status::Failure),
+        "{:?}",
+        s.env.record.failures
+    );
+    let c = s.env.record.counters;
     // Three attempts on each of the two medicine boxes in view at most.
     assert!(c.grasp_attempts >= 3 && c.grasp_attempts <= 6, "{c:?}");
     assert_eq!(c.grasps_verified, 0);
-    assert_eq!(s.env.order.remaining, medicine(1));
+    assert_eq!(s.env.mission.order.remaining, medicine(1));
     assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
 }
 
@@ -117,7 +131,7 @@ fn a_halted_grasp_stops_the_base_and_cancels_the_arm() {
         ideal_sim(),
     );
     s.place(0.0, -1.15, 0.0);
-    s.env.order.set(medicine(1));
+    s.env.mission.order.set(medicine(1));
     let mut halted_at = None;
     for _ in 0..200 {
         let t = s.now();
@@ -133,7 +147,7 @@ fn a_halted_grasp_stops_the_base_and_cancels_the_arm() {
         last.is_zero() && (at - t).abs() < 1e-9,
         "{last:?} at {at}, halted {t}"
     );
-    assert_eq!(s.env.order.remaining, medicine(1));
+    assert_eq!(s.env.mission.order.remaining, medicine(1));
 }
 
 #[test]
@@ -142,13 +156,18 @@ fn scans_the_shelf_sideways_for_wanted_items_out_of_view() {
     // beyond the object camera's view at the grasp standoff: only a
     // lateral scan finds it.
     let mut s = scene(ideal_sim(), medicine(2));
-    assert_eq!(s.run(120.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(120.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     assert_eq!(
         carried_medicine(&s),
         2,
         "the shelf scan found the second one"
     );
-    assert_eq!(s.env.order.remaining, Order::default());
+    assert_eq!(s.env.mission.order.remaining, Order::default());
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
     // The contrast: without the scan (one station) the second stays.
     let mut s = Scene::new(
@@ -156,7 +175,7 @@ fn scans_the_shelf_sideways_for_wanted_items_out_of_view() {
         ideal_sim(),
     );
     s.place(0.0, -1.15, 0.0);
-    s.env.order.set(medicine(2));
+    s.env.mission.order.set(medicine(2));
     assert_eq!(s.run(120.0), Some(Status::Success));
     assert_eq!(
         carried_medicine(&s),
@@ -180,8 +199,13 @@ fn a_cut_short_visit_is_recorded_as_leaving_stock_behind() {
             success: true,
         },
     );
-    assert_eq!(s.run(120.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(120.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     assert_eq!(carried_medicine(&s), 2);
-    let v = &s.env.facts.visits[0];
+    let v = &s.env.mission.facts.visits[0];
     assert_eq!((v.entries, v.collected_last, v.left_stock), (1, 2, false));
 }

@@ -22,7 +22,12 @@ fn maps_the_junction_writes_the_map_and_logs_the_visit() {
     let mut s = Scene::new_in("semantic_mapping: {}", ideal_sim(), dir.path());
     at_sb09(&mut s);
     let t0 = s.now();
-    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     // The window is 2.2 s and the base held still.
     assert!(
         s.now() - t0 >= 2.2 - 1e-9 && s.now() - t0 < 2.4,
@@ -48,8 +53,11 @@ fn maps_the_junction_writes_the_map_and_logs_the_visit() {
             .cloned(),
         Some("junction_1".to_string())
     );
-    assert_eq!(s.env.current_junction.as_deref(), Some("junction_1"));
-    assert_eq!(s.env.last_mapping_end, Some(s.now() - TICK));
+    assert_eq!(
+        s.env.mission.current_junction.as_deref(),
+        Some("junction_1")
+    );
+    assert_eq!(s.env.mission.last_mapping_end, Some(s.now() - TICK));
     let events = read_jsonl(&dir.path().join("history.jsonl")).unwrap();
     assert!(matches!(
         &events[0].kind,
@@ -65,18 +73,26 @@ fn a_revisit_of_the_same_junction_and_heading_merges() {
     assert_eq!(s.run(10.0), Some(Status::Success));
     // Back a little later from 0.1 m to the side, 5° off: the same junction.
     let mut s2 = Scene::new("semantic_mapping: {}", ideal_sim());
-    s2.env.map = s.env.map.clone();
+    s2.env.mission.map = s.env.mission.map.clone();
     s2.place(0.1, 0.3, FRAC_PI_2 + 0.087);
     assert_eq!(s2.run(10.0), Some(Status::Success));
-    assert_eq!(s2.env.map.len(), 1);
-    assert_eq!(s2.env.current_junction.as_deref(), Some("junction_1"));
+    assert_eq!(s2.env.mission.map.len(), 1);
+    assert_eq!(
+        s2.env.mission.current_junction.as_deref(),
+        Some("junction_1")
+    );
     // The same junction read from the east (SB11, read heading W): a new record.
     let mut s3 = Scene::new("semantic_mapping: {}", ideal_sim());
-    s3.env.map = s2.env.map.clone();
+    s3.env.mission.map = s2.env.mission.map.clone();
     s3.place(0.44, 0.75, std::f64::consts::PI);
-    assert_eq!(s3.run(10.0), Some(Status::Success), "{:?}", s3.env.failures);
-    assert_eq!(s3.env.map.len(), 2);
-    let j2 = &s3.env.map.junctions[1];
+    assert_eq!(
+        s3.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s3.env.record.failures
+    );
+    assert_eq!(s3.env.mission.map.len(), 2);
+    let j2 = &s3.env.mission.map.junctions[1];
     assert_eq!(j2.name, "junction_2");
     assert_eq!(
         j2.poi_pairs,
@@ -93,7 +109,7 @@ fn a_drifted_revisit_of_the_same_board_merges_by_its_tags() {
     let mut s = Scene::new("semantic_mapping: {}", ideal_sim());
     at_sb09(&mut s);
     assert_eq!(s.run(10.0), Some(Status::Success));
-    let tags = s.env.map.junctions[0].tag_ids.clone();
+    let tags = s.env.mission.map.junctions[0].tag_ids.clone();
     assert!(!tags.is_empty(), "the board's tags key the record");
     // SB09's tags, and no tag of another board.
     let world = builtin_world().unwrap();
@@ -108,25 +124,28 @@ fn a_drifted_revisit_of_the_same_board_merges_by_its_tags() {
         tags.iter().all(|t| want.contains(t)),
         "{tags:?} vs {want:?}"
     );
-    let mut drifted = s.env.map.clone();
+    let mut drifted = s.env.mission.map.clone();
     drifted.junctions[0].robot_pose_2d.x += 0.6;
     let mut s2 = Scene::new("semantic_mapping: {}", ideal_sim());
-    s2.env.map = drifted.clone();
+    s2.env.mission.map = drifted.clone();
     at_sb09(&mut s2);
     assert_eq!(s2.run(10.0), Some(Status::Success));
-    assert_eq!(s2.env.map.len(), 1, "{:?}", s2.env.map);
-    assert_eq!(s2.env.current_junction.as_deref(), Some("junction_1"));
+    assert_eq!(s2.env.mission.map.len(), 1, "{:?}", s2.env.mission.map);
+    assert_eq!(
+        s2.env.mission.current_junction.as_deref(),
+        Some("junction_1")
+    );
     // The anchor pose stays the first one.
-    assert!((s2.env.map.junctions[0].robot_pose_2d.x - 0.6).abs() < 1e-9);
+    assert!((s2.env.mission.map.junctions[0].robot_pose_2d.x - 0.6).abs() < 1e-9);
     // The same scene with tags off (tag_range 0): the pose fallback.
     let mut s3 = Scene::new("semantic_mapping: { tag_range: 0.0 }", ideal_sim());
-    s3.env.map = drifted;
+    s3.env.mission.map = drifted;
     at_sb09(&mut s3);
     assert_eq!(s3.run(10.0), Some(Status::Success));
-    assert_eq!(s3.env.map.len(), 2);
+    assert_eq!(s3.env.mission.map.len(), 2);
     // A record with tags is never merged into by pose from another board:
     // SB09's record moved onto SB11's reading spot stays apart from SB11.
-    let mut m = s.env.map.clone();
+    let mut m = s.env.mission.map.clone();
     m.junctions[0].robot_pose_2d = canopy_nodes::semantic_map::RobotPose2d {
         x: 0.44,
         y: 0.75,
@@ -134,11 +153,14 @@ fn a_drifted_revisit_of_the_same_board_merges_by_its_tags() {
         yaw: std::f64::consts::PI,
     };
     let mut s4 = Scene::new("semantic_mapping: {}", ideal_sim());
-    s4.env.map = m;
+    s4.env.mission.map = m;
     s4.place(0.44, 0.75, std::f64::consts::PI);
     assert_eq!(s4.run(10.0), Some(Status::Success));
-    assert_eq!(s4.env.map.len(), 2);
-    assert_eq!(s4.env.current_junction.as_deref(), Some("junction_2"));
+    assert_eq!(s4.env.mission.map.len(), 2);
+    assert_eq!(
+        s4.env.mission.current_junction.as_deref(),
+        Some("junction_2")
+    );
 }
 
 #[test]
@@ -146,10 +168,10 @@ fn fails_cleanly_when_nothing_is_seen() {
     let mut s = Scene::new("semantic_mapping: {}", ideal_sim());
     s.place(0.0, -1.0, 0.0); // facing the east wall of the x = 0 corridor
     assert_eq!(s.run(10.0), Some(Status::Failure));
-    assert_eq!(s.env.counters.mapping_failures, 1);
-    assert!(s.env.map.is_empty());
+    assert_eq!(s.env.record.counters.mapping_failures, 1);
+    assert!(s.env.mission.map.is_empty());
     // Still starts the cooldown, after at most max_duration.
-    let end = s.env.last_mapping_end.expect("cooldown started");
+    let end = s.env.mission.last_mapping_end.expect("cooldown started");
     assert!(end <= 3.0 + TICK, "{end}");
 }
 
@@ -163,7 +185,12 @@ fn parse_then_map_then_decide_with_the_rule_policy() {
 ";
     let mut s = Scene::new_in(body, ideal_sim(), dir.path());
     at_sb09(&mut s);
-    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     let a = s
         .tree
         .blackboard()
@@ -175,7 +202,7 @@ fn parse_then_map_then_decide_with_the_rule_policy() {
         NextAction::new(Direction::Right, Target::Store(StoreType::Pharmacy))
     );
     assert_eq!(
-        s.env.order.requested,
+        s.env.mission.order.requested,
         Some(Order {
             medicine: 1,
             ..Order::default()
@@ -195,7 +222,7 @@ fn parse_then_map_then_decide_with_the_rule_policy() {
         })
         .collect();
     assert_eq!(kinds, ["order", "visit", "decision"]);
-    assert_eq!(s.env.counters.decisions, 1);
+    assert_eq!(s.env.record.counters.decisions, 1);
 }
 
 #[test]
@@ -207,9 +234,14 @@ fn llm_policy_without_an_endpoint_falls_back_to_the_rule() {
 ";
     let mut s = Scene::new(body, ideal_sim());
     at_sb09(&mut s);
-    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
-    assert_eq!(s.env.order.remaining.hamburger, 2);
-    assert!(s.env.policy_fallbacks >= 1);
+    assert_eq!(
+        s.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
+    assert_eq!(s.env.mission.order.remaining.hamburger, 2);
+    assert!(s.env.record.policy_fallbacks >= 1);
     assert!(s
         .tree
         .blackboard()
@@ -221,7 +253,7 @@ fn llm_policy_without_an_endpoint_falls_back_to_the_rule() {
 fn parse_order_fails_on_an_empty_order() {
     let mut s = Scene::new("parse_order: { text: \"nothing, thanks\" }", ideal_sim());
     assert_eq!(s.run(1.0), Some(Status::Failure));
-    assert!(s.env.order.requested.is_none());
+    assert!(s.env.mission.order.requested.is_none());
     // No text at all.
     let mut s = Scene::new("parse_order: {}", ideal_sim());
     assert_eq!(s.run(1.0), Some(Status::Failure));
@@ -251,7 +283,7 @@ fn conditions_read_the_robot_memory_and_ports() {
     let mut s = Scene::new("cooldown_elapsed: {}", ideal_sim());
     assert_eq!(s.run(1.0), Some(Status::Success));
     let mut s = Scene::new("cooldown_elapsed: { cooldown: 3.0 }", ideal_sim());
-    s.env.last_mapping_end = Some(0.0);
+    s.env.mission.last_mapping_end = Some(0.0);
     assert_eq!(s.run(1.0), Some(Status::Failure));
 
     // The next action's target kind.
@@ -288,16 +320,26 @@ fn the_policy_port_follows_the_runs_policy_entry() {
         .blackboard_mut()
         .set_by_key("policy", "llm".to_string()));
     at_sb09(&mut s);
-    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
     assert_eq!(
-        s.env.policy_fallbacks, 1,
+        s.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
+    assert_eq!(
+        s.env.record.policy_fallbacks, 1,
         "the decision went through the LLM layer"
     );
     // Unset, it is the rule policy: no fallback.
     let mut s = Scene::new(body, ideal_sim());
     at_sb09(&mut s);
-    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
-    assert_eq!(s.env.policy_fallbacks, 0);
+    assert_eq!(
+        s.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
+    assert_eq!(s.env.record.policy_fallbacks, 0);
     // An entry that is neither rule nor llm is a failure naming it.
     let mut s = Scene::new(body, ideal_sim());
     assert!(s
@@ -307,9 +349,13 @@ fn the_policy_port_follows_the_runs_policy_entry() {
     at_sb09(&mut s);
     assert_eq!(s.run(10.0), Some(Status::Failure));
     assert!(
-        s.env.failures.iter().any(|f| f.contains("policy `gpt`")),
+        s.env
+            .record
+            .failures
+            .iter()
+            .any(|f| f.contains("policy `gpt`")),
         "{:?}",
-        s.env.failures
+        s.env.record.failures
     );
 }
 

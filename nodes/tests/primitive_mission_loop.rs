@@ -40,9 +40,14 @@ const LOOP: &str = "sequence:
 
 fn check(s: &mut Scene, label: &str, max_collisions: u32) {
     let st = s.run(1200.0);
-    assert_eq!(st, Some(Status::Success), "{label}: {:?}", s.env.failures);
-    assert_eq!(s.env.order.remaining, Order::default(), "{label}");
-    assert_eq!(s.env.order.collected, Order::EXAMPLE, "{label}");
+    assert_eq!(
+        st,
+        Some(Status::Success),
+        "{label}: {:?}",
+        s.env.record.failures
+    );
+    assert_eq!(s.env.mission.order.remaining, Order::default(), "{label}");
+    assert_eq!(s.env.mission.order.collected, Order::EXAMPLE, "{label}");
     let gt = s.env.robot.sim.ground_truth();
     assert_eq!(gt.carried, [3, 2, 3, 1], "{label}");
     assert!(gt.in_pickup_zone, "{label}: {:?}", gt.pose);
@@ -52,7 +57,7 @@ fn check(s: &mut Scene, label: &str, max_collisions: u32) {
         gt.collisions
     );
     // Every count dropped on a verified grasp only.
-    assert_eq!(s.env.counters.grasps_verified, 9, "{label}");
+    assert_eq!(s.env.record.counters.grasps_verified, 9, "{label}");
 }
 
 #[test]

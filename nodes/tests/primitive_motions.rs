@@ -47,7 +47,12 @@ fn pre_enter_advances_then_turns_toward_the_decision() {
 fn pre_enter_fails_without_an_action() {
     let mut s = Scene::new("pre_enter: {}", ideal_sim());
     assert_eq!(s.run(2.0), Some(Status::Failure));
-    assert!(s.env.failures.iter().any(|f| f.contains("no next action")));
+    assert!(s
+        .env
+        .record
+        .failures
+        .iter()
+        .any(|f| f.contains("no next action")));
 }
 
 #[test]
@@ -86,7 +91,12 @@ fn pickup_drives_into_the_zone_and_stops() {
     // After SB02's "straight --- pickup" at J4: heading north on x = -2.
     let mut s = Scene::new("pickup: {}", ideal_sim());
     s.place(-2.0, 1.2, FRAC_PI_2);
-    assert_eq!(s.run(60.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(60.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     let gt = s.env.robot.sim.ground_truth();
     assert!(gt.in_pickup_zone, "{:?}", gt.pose);
     assert_eq!(gt.collisions, 0);
@@ -114,11 +124,12 @@ fn pickup_at_a_wall_outside_the_zone_is_not_confirmed() {
     assert!(gt.velocity.is_zero());
     assert!(
         s.env
+            .record
             .failures
             .iter()
             .any(|f| f.contains("pickup zone not confirmed")),
         "{:?}",
-        s.env.failures
+        s.env.record.failures
     );
     // It did reach the wall: without the check it stops there with Success.
     let mut s = Scene::new("pickup: { confirm: false }", ideal_sim());
@@ -146,7 +157,12 @@ fn escape_moves_off_along_the_free_side_when_the_back_is_walled() {
     let mut s = Scene::new("escape: { distance: 0.25, speed: 0.2 }", ideal_sim());
     s.place(0.0, y0, FRAC_PI_2);
     let before = s.env.robot.sim.ground_truth().collisions;
-    assert_eq!(s.run(10.0), Some(Status::Success), "{:?}", s.env.failures);
+    assert_eq!(
+        s.run(10.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
     let p = s.truth();
     assert!(p.x.abs() >= 0.2, "moved sideways off the wall: {p:?}");
     assert!(p.y >= y0 - 0.02, "{p:?}");

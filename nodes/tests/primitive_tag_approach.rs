@@ -100,9 +100,9 @@ fn fails_when_no_tag_is_in_view() {
     assert!(s.now() <= 0.7, "{}", s.now());
     assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
     assert!(
-        s.env.failures.iter().any(|f| f.contains("tag lost")),
+        s.env.record.failures.iter().any(|f| f.contains("tag lost")),
         "{:?}",
-        s.env.failures
+        s.env.record.failures
     );
 }
 

@@ -46,7 +46,7 @@ fn states_over(s: &mut Scene, secs: f64) -> Vec<WallState> {
             TickOutcome::Running,
             "wall_avoid never finishes: {:?} {:?} at {:?}",
             seen,
-            s.env.failures,
+            s.env.record.failures,
             s.truth()
         );
         let st = state(s);
@@ -69,7 +69,7 @@ fn turns_at_a_dead_end_rechecks_and_leaves_the_way_it_came() {
         }
         seen.len() == 5
     });
-    assert!(ok, "{seen:?} {:?}", s.env.failures);
+    assert!(ok, "{seen:?} {:?}", s.env.record.failures);
     // Left (blocked) → turn around (re-checked: blocked) → 90° back → forward.
     assert_eq!(
         seen,

@@ -267,7 +267,7 @@ impl Run {
         let env = &self.env;
         let ros_t = self.t_gate.map_or(0.0f64, |t| env.robot.now() - t).max(0.0);
         let wall = self.wall_gate.map_or(0.0, |t| t.elapsed().as_secs_f64());
-        let c = env.counters;
+        let c = env.record.counters;
         RosSummary {
             status: match (success, finished) {
                 (true, _) => crate::status::SUCCESS,
@@ -284,8 +284,8 @@ impl Run {
             ticks: self.tree.ticks(),
             rate_hz: self.rate,
             sim_time: self.sim_time,
-            order: env.order.requested.as_ref().map(order_map),
-            collected_believed: order_map(&env.order.collected),
+            order: env.mission.order.requested.as_ref().map(order_map),
+            collected_believed: order_map(&env.mission.order.collected),
             junctions_mapped: c.junctions_mapped,
             stores_entered: c.stores_entered,
             decisions: c.decisions,
@@ -299,8 +299,8 @@ impl Run {
             lockstep_lost: env.robot.lockstep_lost(),
             tick_lateness_ms: self.lateness.summary(),
             tree_overrides: self.overrides,
-            failures: env.failures.clone(),
-            io_errors: env.io_errors.clone(),
+            failures: env.record.failures.clone(),
+            io_errors: env.record.io_errors.clone(),
             tree: self.tree_path.display().to_string(),
             policy: self.policy.label(),
             perception: self.pixels.as_ref().map(|p| p.stats()),
@@ -313,13 +313,16 @@ impl Run {
 
     /// Everything a run leaves: map, order, text history, summary.
     fn finish(&mut self, s: &RosSummary) {
-        if self.env.order.requested.is_some() {
+        if self.env.mission.order.requested.is_some() {
             self.env.save_order();
         }
         self.env.save_map();
         // The writer thread's queue reaches the disk before the history is read back.
         self.env.flush_files();
-        if let (Some(src), Some(dst)) = (self.env.out.history(), self.env.out.history_text()) {
+        if let (Some(src), Some(dst)) = (
+            self.env.record.out.history(),
+            self.env.record.out.history_text(),
+        ) {
             if let Ok(events) = canopy_nodes::history::read_jsonl(&src) {
                 let utc = chrono::FixedOffset::east_opt(0);
                 if let Some(utc) = utc {
@@ -470,10 +473,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
         Ok(e) => e,
         Err(e) => return fail2(e),
     };
-    env.order_text = cmd.order.clone();
-    env.llm_client = llm_client;
+    env.mission.order_text = cmd.order.clone();
+    env.llm.client = llm_client;
     if let Some(m) = map {
-        env.map = m;
+        env.mission.map = m;
         env.save_map();
     }
     {
@@ -596,8 +599,8 @@ fn main_loop(
     let mut st = LoopState {
         active: run.env.robot.main_gate(),
         halted: false,
-        published_junctions: run.env.counters.junctions_mapped,
-        published_decisions: run.env.counters.decisions,
+        published_junctions: run.env.record.counters.junctions_mapped,
+        published_decisions: run.env.record.counters.decisions,
         last_status: f64::NEG_INFINITY,
         waiting_logged: false,
         last_progress: Instant::now(),
@@ -738,7 +741,7 @@ fn step(
             "t": now,
             "active": st.active,
             "node": active_path,
-            "last_failure": env.failures.last(),
+            "last_failure": env.record.failures.last(),
             "stale_inputs": env.robot.stale_inputs(),
             "malformed": env.robot.malformed().total(),
             "watchdog_trips": env.robot.watchdog_trips(),
@@ -748,7 +751,7 @@ fn step(
     if !st.active {
         return None;
     }
-    let no_order = parses_order && cmd.order.is_none() && env.order.requested.is_none();
+    let no_order = parses_order && cmd.order.is_none() && env.mission.order.requested.is_none();
     if no_order && !env.robot.has_order_text() {
         if !st.waiting_logged && !cmd.quiet {
             eprintln!("canopy ros1 run: gate open; waiting for an order on /input_order_list");
@@ -769,20 +772,25 @@ fn step(
     }
     let outcome = run.tree.tick(env, now);
     env.robot.ticked();
-    if env.counters.junctions_mapped != st.published_junctions {
-        st.published_junctions = env.counters.junctions_mapped;
-        if let Some(j) = env.current_junction.as_deref().and_then(|n| env.map.get(n)) {
+    if env.record.counters.junctions_mapped != st.published_junctions {
+        st.published_junctions = env.record.counters.junctions_mapped;
+        if let Some(j) = env
+            .mission
+            .current_junction
+            .as_deref()
+            .and_then(|n| env.mission.map.get(n))
+        {
             if let Ok(text) = serde_json::to_string(j) {
                 outputs.semantic_entry(&text);
             }
         }
         outputs.markers(
-            &markers(&env.map),
+            &markers(&env.mission.map),
             contract::time_of(now + env.robot.epoch()),
         );
     }
-    if env.counters.decisions != st.published_decisions {
-        st.published_decisions = env.counters.decisions;
+    if env.record.counters.decisions != st.published_decisions {
+        st.published_decisions = env.record.counters.decisions;
         if let Some(a) = run
             .tree
             .blackboard()
@@ -796,8 +804,8 @@ fn step(
         eprintln!(
             "  t = {:7.1} s  collected {}  junctions {}",
             t_run,
-            env.order.collected.total(),
-            env.counters.junctions_mapped
+            env.mission.order.collected.total(),
+            env.record.counters.junctions_mapped
         );
     }
     match outcome {
@@ -809,7 +817,8 @@ fn step(
             } else {
                 format!(
                     "the tree failed{}",
-                    env.failures
+                    env.record
+                        .failures
                         .last()
                         .map(|f| format!(" (last failure: {f})"))
                         .unwrap_or_default()

@@ -232,7 +232,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
     };
     let (mut env, owner) = Env::with_owner(robot);
     if let Some(o) = order {
-        env.order.set(o);
+        env.mission.order.set(o);
     }
     // Inputs of the protocol.
     let gate = if pr.string_gate {
@@ -295,7 +295,7 @@ pub fn run(cmd: Cmd) -> ExitCode {
         env.robot_mut(&owner).sync(now);
         while let Some(t) = env.robot.take_order_text() {
             if let Ok(p) = canopy_nodes::order::parse_order_text(&t) {
-                env.order.set(p.order);
+                env.mission.order.set(p.order);
             }
         }
         if let Some(q) = &label_q {
@@ -328,8 +328,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 if !running {
                     if let Some(f) = cmd.order_file.as_deref().filter(|f| f.exists()) {
                         match canopy_nodes::order::read_order_file(f) {
-                            Ok(o) if env.order.requested.is_some() => env.order.remaining = o,
-                            Ok(o) => env.order.set(o),
+                            Ok(o) if env.mission.order.requested.is_some() => {
+                                env.mission.order.remaining = o
+                            }
+                            Ok(o) => env.mission.order.set(o),
                             Err(e) => eprintln!("warning: order file: {e}"),
                         }
                     }
@@ -386,7 +388,10 @@ pub fn run(cmd: Cmd) -> ExitCode {
                 if ok {
                     if let (Some(p), Some(j)) = (
                         &entries_pub,
-                        env.current_junction.as_deref().and_then(|n| env.map.get(n)),
+                        env.mission
+                            .current_junction
+                            .as_deref()
+                            .and_then(|n| env.mission.map.get(n)),
                     ) {
                         if let Ok(t) = serde_json::to_string(j) {
                             let _ = p.send(contract::string_msg(t));
@@ -424,7 +429,9 @@ pub fn run(cmd: Cmd) -> ExitCode {
         }
         if cmd.skill == Skill::ObjectGrasping {
             if let Some(f) = &cmd.order_file {
-                if let Err(e) = canopy_nodes::order::write_order_file(f, &env.order.remaining) {
+                if let Err(e) =
+                    canopy_nodes::order::write_order_file(f, &env.mission.order.remaining)
+                {
                     eprintln!("warning: order file: {e}");
                 }
             }

@@ -300,16 +300,16 @@ impl Mission {
             canopy_nodes::files::write_atomic(&path, env.robot.world().to_yaml().as_bytes())
                 .map_err(|e| MissionError::Io(format!("write {}: {e}", path.display())))?;
         }
-        env.order_text = Some(config.order.clone());
-        env.llm_client = llm_client;
+        env.mission.order_text = Some(config.order.clone());
+        env.llm.client = llm_client;
         if let Some(m) = map {
-            env.map = m;
+            env.mission.map = m;
             env.save_map();
         }
         if let Some(t) = topo {
-            env.topo = t;
+            env.mission.topo = t;
             // A decision left pending in another run leads nowhere in this one.
-            env.topo.pending = None;
+            env.mission.topo.pending = None;
             env.save_topo();
         }
         seed_blackboard(&mut tree, &config);
@@ -319,7 +319,7 @@ impl Mission {
                 let path = dir.join("trace.jsonl");
                 // The tick hands its line to the writer thread: byte for
                 // byte the same file, in the same order.
-                let f = match &env.files {
+                let f = match &env.record.files {
                     Some(q) => canopy_nodes::files::QueuedFile::create(&path, q),
                     None => Err(canopy_nodes::files::FileError::new(
                         "create",
@@ -394,7 +394,7 @@ impl Mission {
                     self.env.note_io_error(e);
                 }
             }
-            let busy = self.env.llm_client.as_ref().is_some_and(|c| c.in_flight());
+            let busy = self.env.llm.client.as_ref().is_some_and(|c| c.in_flight());
             if busy {
                 let sim_now = self.env.robot.time();
                 let (w0, s0) = *pace.get_or_insert((Instant::now(), sim_now));
@@ -407,7 +407,7 @@ impl Mission {
             }
             if self.opts.progress && last_progress.elapsed() > Duration::from_millis(200) {
                 last_progress = Instant::now();
-                let c = self.env.order.collected;
+                let c = self.env.mission.order.collected;
                 let running = self
                     .tree
                     .running()
@@ -427,7 +427,7 @@ impl Mission {
                     self.config.max_time,
                     c.total(),
                     self.requested().total(),
-                    self.env.counters.junctions_mapped,
+                    self.env.record.counters.junctions_mapped,
                     running
                 );
                 progress_shown = true;
@@ -441,7 +441,7 @@ impl Mission {
         self.env.stop_base(&self.owner);
         // Files the leaves may not have written (no decision, no LLM).
         if self.opts.out.is_some() {
-            if self.env.order.requested.is_some() {
+            if self.env.mission.order.requested.is_some() {
                 self.env.save_order();
             }
             self.env.save_map();
@@ -455,7 +455,7 @@ impl Mission {
         let sim_time = self.env.robot.time();
         let summary = self.summary(success, &reason, sim_time);
         let summary_error = self.write_summary(&summary, true).err();
-        let llm = match self.env.llm_log.lock() {
+        let llm = match self.env.llm.log.lock() {
             Ok(l) => l.summary().clone(),
             Err(p) => p.into_inner().summary().clone(),
         };
@@ -549,7 +549,7 @@ impl Mission {
     /// synced: it is replaced every simulated second; a failure comes back
     /// through [`Env::collect_file_errors`]).
     fn queue_summary(&self, s: &Summary) -> Result<(), String> {
-        let (Some(dir), Some(q)) = (&self.opts.out, &self.env.files) else {
+        let (Some(dir), Some(q)) = (&self.opts.out, &self.env.record.files) else {
             return self.write_summary(s, false);
         };
         let path = dir.join("summary.json");
@@ -562,7 +562,7 @@ impl Mission {
     /// leaf set; before it ran, the configuration's order; nothing at all
     /// for a tree without `parse_order` (an exploration mission).
     pub(crate) fn requested(&self) -> Order {
-        match self.env.order.requested {
+        match self.env.mission.order.requested {
             Some(o) => o,
             None if self.parses_order => self.requested,
             None => Order::default(),

@@ -105,12 +105,12 @@ impl Summary {
             .enumerate()
             .map(|(i, it)| (it.key(), truth.carried[i]))
             .collect();
-        let llm = match env.llm_log.lock() {
+        let llm = match env.llm.log.lock() {
             Ok(l) => l.summary().clone(),
             Err(p) => p.into_inner().summary().clone(),
         };
         let wall = m.wall_time();
-        let c = env.counters;
+        let c = env.record.counters;
         let faults = env
             .robot
             .config()
@@ -138,12 +138,12 @@ impl Summary {
             ticks: m.tree.ticks(),
             order: order_map(&m.requested()),
             collected: carried,
-            collected_believed: order_map(&env.order.collected),
+            collected_believed: order_map(&env.mission.order.collected),
             in_pickup_zone: truth.in_pickup_zone,
             final_pose: [truth.pose.x, truth.pose.y, truth.pose.yaw],
             stores_entered: c.stores_entered,
             junctions_mapped: c.junctions_mapped,
-            map_junctions: env.map.len(),
+            map_junctions: env.mission.map.len(),
             signboards_seen: truth.signboards_seen,
             signboards_total: env.robot.world().boards.len(),
             mapping_coverage: match env.robot.world().boards.len() {
@@ -161,14 +161,14 @@ impl Summary {
             policy: m.config.policy.label(),
             llm_calls: llm.calls,
             llm_exchanges: llm.exchanges,
-            policy_fallbacks: env.policy_fallbacks,
+            policy_fallbacks: env.record.policy_fallbacks,
             llm_faults: llm
                 .faults
                 .iter()
                 .map(|(k, n)| (k.as_str().to_string(), *n))
                 .collect(),
             agreement_rate: llm.agreement_rate,
-            llm_endpoint: env.llm_client.is_some(),
+            llm_endpoint: env.llm.client.is_some(),
             order_source: llm
                 .order_source
                 .clone()
@@ -180,10 +180,10 @@ impl Summary {
             llm_latency_p95_ms: llm.latency_p95_ms,
             seed: m.config.seed,
             faults,
-            failures: env.failures.clone(),
-            failures_dropped: env.failures_dropped,
-            io_errors: env.io_errors.clone(),
-            file_writes: env.files.as_ref().map(|q| q.stats()),
+            failures: env.record.failures.clone(),
+            failures_dropped: env.record.failures_dropped,
+            io_errors: env.record.io_errors.clone(),
+            file_writes: env.record.files.as_ref().map(|q| q.stats()),
             tree: m.config.tree.display().to_string(),
             world: m
                 .config

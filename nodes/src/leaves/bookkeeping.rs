@@ -21,7 +21,7 @@ pub struct StartCooldown;
 
 impl<R: Robot> Leaf<Env<R>> for StartCooldown {
     fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
-        ctx.env.last_mapping_end = Some(ctx.now());
+        ctx.env.mission.last_mapping_end = Some(ctx.now());
         Status::Success
     }
 }

@@ -39,7 +39,7 @@ impl DecideNextAction {
         d: Decision,
         policy: &str,
     ) -> Status {
-        ctx.env.counters.decisions += 1;
+        ctx.env.record.counters.decisions += 1;
         let now = ctx.now();
         ctx.env.record_event(
             now,
@@ -113,18 +113,18 @@ impl<R: Robot> Asking<R> for DecideNextAction {
         let name = ctx
             .get(&self.junction_in)
             .cloned()
-            .or_else(|| ctx.env.current_junction.clone());
+            .or_else(|| ctx.env.mission.current_junction.clone());
         let Some(name) = name else {
             return Ask::Done(fail(ctx, "no current junction to decide at"));
         };
-        let Some(junction) = ctx.env.map.get(&name).cloned() else {
+        let Some(junction) = ctx.env.mission.map.get(&name).cloned() else {
             return Ask::Done(fail(ctx, "the current junction is not in the semantic map"));
         };
         let input = DecisionInput {
-            order: ctx.env.order.remaining,
+            order: ctx.env.mission.order.remaining,
             junction,
-            map: ctx.env.map.clone(),
-            facts: ctx.env.facts.clone(),
+            map: ctx.env.mission.map.clone(),
+            facts: ctx.env.mission.facts.clone(),
             pose: odom(ctx.env),
         };
         let kind = match self.policy.kind(ctx) {
@@ -133,14 +133,14 @@ impl<R: Robot> Asking<R> for DecideNextAction {
         };
         let d = match kind {
             PolicyKind::Graph => {
-                let d = GraphPolicy::new(ctx.env.topo.clone()).decide(&input);
+                let d = GraphPolicy::new(ctx.env.mission.topo.clone()).decide(&input);
                 return Ask::Done(self.decided(ctx, name, d, "graph"));
             }
             PolicyKind::Llm => {
                 let mut policy =
-                    LlmPolicy::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
+                    LlmPolicy::new(ctx.env.llm.client.clone(), ctx.env.llm.log.clone());
                 // The graph policy's plan, as one fact of the prompt.
-                let plan = GraphPolicy::new(ctx.env.topo.clone()).plan(&input);
+                let plan = GraphPolicy::new(ctx.env.mission.topo.clone()).plan(&input);
                 policy.set_suggestion(plan.ok().flatten().map(|p| Decision::new(p.action, p.why)));
                 return Ask::Wait(policy.start(&input, ctx.now()), name);
             }
@@ -156,7 +156,7 @@ impl<R: Robot> Asking<R> for DecideNextAction {
         name: String,
     ) -> Status {
         if outcome.source == AnswerSource::Fallback {
-            ctx.env.policy_fallbacks += 1;
+            ctx.env.record.policy_fallbacks += 1;
         }
         self.decided(ctx, name, outcome.decision, "llm")
     }

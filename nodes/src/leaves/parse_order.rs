@@ -44,8 +44,8 @@ impl ParseOrder {
         text: String,
         order: Order,
     ) -> Status {
-        ctx.env.order.set(order);
-        ctx.env.order_text = Some(text.clone());
+        ctx.env.mission.order.set(order);
+        ctx.env.mission.order_text = Some(text.clone());
         ctx.env.save_order();
         let now = ctx.now();
         ctx.env.record_event(now, EventKind::OrderReceived { text });
@@ -94,7 +94,7 @@ impl<R: Robot> Asking<R> for ParseOrder {
                 .env
                 .robot
                 .take_order_text()
-                .or_else(|| ctx.env.order_text.clone()),
+                .or_else(|| ctx.env.mission.order_text.clone()),
         };
         let Some(text) = text else {
             return Ask::Done(fail(ctx, "no order text (port, parameter or robot)"));
@@ -104,7 +104,7 @@ impl<R: Robot> Asking<R> for ParseOrder {
             Err(why) => return Ask::Done(fail(ctx, &why)),
         };
         if llm {
-            let parser = LlmOrderParser::new(ctx.env.llm_client.clone(), ctx.env.llm_log.clone());
+            let parser = LlmOrderParser::new(ctx.env.llm.client.clone(), ctx.env.llm.log.clone());
             return Ask::Wait(parser.start(&text, ctx.now()), text);
         }
         Ask::Done(match parse_order_text(&text) {

@@ -148,28 +148,29 @@ impl SemanticMappingLeaf {
 
     fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
         let now = ctx.now();
-        ctx.env.last_mapping_end = Some(now);
+        ctx.env.mission.last_mapping_end = Some(now);
         let pairing = match pair_window(&self.frames[..self.used], &self.pairing) {
             Ok(p) => p,
             Err(e) => {
-                ctx.env.counters.mapping_failures += 1;
+                ctx.env.record.counters.mapping_failures += 1;
                 crate::env::leaf_failed(ctx, &e.to_string());
                 return Status::Failure;
             }
         };
         let Some(pose) = odom(ctx.env) else {
-            ctx.env.counters.mapping_failures += 1;
+            ctx.env.record.counters.mapping_failures += 1;
             crate::env::leaf_failed(ctx, "no odometry pose for the junction");
             return Status::Failure;
         };
         let pairs = pairing.pair_values();
-        let unix = ctx.env.clock.run_start_unix + now;
+        let unix = ctx.env.record.clock.run_start_unix + now;
         let (name, _kind) = ctx
             .env
+            .mission
             .map
             .merge_observation_tagged(pose, &pairs, &self.tags, unix);
         ctx.env.save_map();
-        let (rec_pose, rec_pairs) = match ctx.env.map.get(&name) {
+        let (rec_pose, rec_pairs) = match ctx.env.mission.map.get(&name) {
             Some(j) => (j.robot_pose_2d, j.poi_pairs.clone()),
             None => (pose.into(), Vec::new()),
         };
@@ -181,8 +182,8 @@ impl SemanticMappingLeaf {
                 pairs: rec_pairs,
             },
         );
-        ctx.env.counters.junctions_mapped += 1;
-        ctx.env.current_junction = Some(name.clone());
+        ctx.env.record.counters.junctions_mapped += 1;
+        ctx.env.mission.current_junction = Some(name.clone());
         ctx.set(&self.junction_out, name);
         Status::Success
     }

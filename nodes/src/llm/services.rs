@@ -12,8 +12,11 @@ use std::sync::Arc;
 /// The LLM side of a run. Cheap to clone (shared handles).
 #[derive(Clone, Debug)]
 pub struct LlmServices {
-    client: Option<Arc<LlmClient>>,
-    log: SharedLlmLog,
+    /// The shared client (`None`: no endpoint; the llm policy and parser
+    /// fall back to the rules).
+    pub client: Option<Arc<LlmClient>>,
+    /// The shared log (`llm_log.jsonl`, or memory only).
+    pub log: SharedLlmLog,
 }
 
 impl LlmServices {

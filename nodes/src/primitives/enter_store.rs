@@ -452,9 +452,9 @@ impl EnterStoreLeaf {
             return;
         };
         if success {
-            ctx.env.counters.stores_entered += 1;
+            ctx.env.record.counters.stores_entered += 1;
         }
-        let junction = ctx.env.current_junction.clone().unwrap_or_default();
+        let junction = ctx.env.mission.current_junction.clone().unwrap_or_default();
         let now = ctx.now();
         ctx.env.record_event(
             now,

@@ -326,7 +326,7 @@ impl Grasp {
 
     /// A failed or unverified attempt on the current target.
     fn attempt_failed<R: Robot>(&mut self, env: &mut Env<R>, now: f64) {
-        env.counters.grasp_failures += 1;
+        env.record.counters.grasp_failures += 1;
         if let Some(t) = self.target.take() {
             if let Some(item) = class_item(t.class) {
                 env.record_event(
@@ -414,7 +414,7 @@ impl Grasp {
     ) -> Status {
         let p = self.params;
         stop(env, base);
-        let remaining = env.order.remaining;
+        let remaining = env.mission.order.remaining;
         if remaining.is_complete() {
             return Status::Success;
         }
@@ -553,7 +553,7 @@ impl Grasp {
                     self.phase = Phase::Approach { stable };
                     return Status::Running;
                 }
-                env.counters.grasp_attempts += 1;
+                env.record.counters.grasp_attempts += 1;
                 match env.robot.start_grasp(t.class, t.point) {
                     Ok(()) => {
                         self.phase = Phase::WaitGripper { since: now };
@@ -632,11 +632,11 @@ impl Grasp {
         }
         if absent >= p.verify_absent_cycles.max(1) {
             if let Some(item) = class_item(t.class) {
-                let c = env.order.remaining.get_mut(item);
+                let c = env.mission.order.remaining.get_mut(item);
                 *c = c.saturating_sub(1);
-                *env.order.collected.get_mut(item) += 1;
+                *env.mission.order.collected.get_mut(item) += 1;
                 *self.collected.get_mut(item) += 1;
-                env.counters.grasps_verified += 1;
+                env.record.counters.grasps_verified += 1;
                 env.record_event(
                     now,
                     EventKind::Grasp {
