@@ -15,6 +15,7 @@ use super::{odom, BaseClaim, Primitive};
 use crate::env::Env;
 use canopy_port::{Costmap, Pose2D, Robot, Twist};
 use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
+use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
 /// Escape directions in the robot frame (radians, CCW from forward), in
@@ -30,7 +31,8 @@ pub fn free_room(map: &Costmap, theta: f64, hl: f64, hw: f64, threshold: i64, ma
     if map.resolution <= 0.0 || map.width == 0 || map.height == 0 {
         return 0.0;
     }
-    let (c, s) = (theta.cos(), theta.sin());
+    let dir = UnitComplex::new(theta);
+    let (c, s) = (dir.cos_angle(), dir.sin_angle());
     let res = map.resolution;
     let extent = c.abs() * hl + s.abs() * hw;
     // The strip is a cell narrower than the footprint: a wall the base is
@@ -42,7 +44,9 @@ pub fn free_room(map: &Costmap, theta: f64, hl: f64, hw: f64, threshold: i64, ma
     while t <= extent + max {
         for k in -lanes..=lanes {
             let o = k as f64 * across / lanes as f64;
-            let (x, y) = (t * c - o * s, t * s + o * c);
+            // (t along the direction, o across it) in the robot frame.
+            let q = dir * Vector2::new(t, o);
+            let (x, y) = (q.x, q.y);
             let (col, row) = map.cell_of(x, y);
             // Off the map counts as unknown: free.
             if map.get(col, row).is_some_and(|v| i64::from(v) >= threshold) {

@@ -29,7 +29,10 @@
 //! decrement when the detection stream merely goes silent (O11), a
 //! bounded wait on the arm, and an overall `timeout`.
 
-use super::{class_item, drive, item_class, odom, sat, stop, Advance, BaseClaim, Drive, Primitive};
+use super::{
+    class_item, drive, in_heading_frame, item_class, odom, sat, stop, Advance, BaseClaim, Drive,
+    Primitive,
+};
 use crate::domain::{Item, Order};
 use crate::env::Env;
 use crate::history::EventKind;
@@ -260,7 +263,7 @@ impl Grasp {
     /// The robot's lateral offset from the origin along the origin's left.
     fn lateral<R: Robot>(&self, env: &Env<R>) -> Option<f64> {
         let (o, p) = (self.origin?, odom(env)?);
-        Some(-(p.x - o.x) * o.yaw.sin() + (p.y - o.y) * o.yaw.cos())
+        Some(in_heading_frame(o.yaw, p.x - o.x, p.y - o.y).y)
     }
 
     /// Marks the station the robot stands at as scanned; returns the

@@ -36,6 +36,7 @@ use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
 use canopy_runtime::params::Params;
 use canopy_runtime::{BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status};
+use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::PI;
 
 /// The base: the one exclusive actuator channel.
@@ -366,7 +367,7 @@ impl Advance {
             return Motion::Failed("no odometry");
         };
         let s = *self.start.get_or_insert(p);
-        self.progress = (p.x - s.x) * s.yaw.cos() + (p.y - s.y) * s.yaw.sin();
+        self.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
         let rem = self.remaining();
         if rem.abs() <= ADVANCE_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
             return Motion::Done;
@@ -504,6 +505,12 @@ pub fn class_item(c: canopy_port::DetClass) -> Option<crate::domain::Item> {
         .iter()
         .copied()
         .find(|&i| item_class(i) == c)
+}
+
+/// The world-frame offset `(dx, dy)` in the frame of a pose heading `yaw`
+/// (x forward, y left).
+pub fn in_heading_frame(yaw: f64, dx: f64, dy: f64) -> Vector2<f64> {
+    UnitComplex::new(yaw).inverse_transform_vector(&Vector2::new(dx, dy))
 }
 
 /// The latest odometry pose, if any.
