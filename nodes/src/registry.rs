@@ -37,7 +37,7 @@ pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
     reg.add::<MotionLeaf<Planned<p::backup::Backup>>>();
     reg.add::<MotionLeaf<p::escape::Escape>>();
     reg.add::<MotionLeaf<p::enter_store::EnterStoreLeaf>>();
-    reg.add::<MotionLeaf<p::grasp::GraspLeaf>>();
+    reg.add::<MotionLeaf<p::grasp::Grasp>>();
     reg.add::<MotionLeaf<p::pickup::Pickup>>();
 
     // Mission leaves.

@@ -186,7 +186,8 @@ struct Instance {
     last_seq: u64,
 }
 
-/// The grasping state machine.
+/// The `grasp` primitive: the grasping state machine, its port and the
+/// visit's history records.
 #[derive(Clone, Debug)]
 pub struct Grasp {
     pub params: GraspParams,
@@ -205,31 +206,13 @@ pub struct Grasp {
     origin: Option<canopy_port::Pose2D>,
     /// Scan stations where nothing wanted was in sight (at most 16).
     scanned: u16,
+    collected_out: OutPort<i64>,
 }
 
 /// The most scan stations a leaf keeps track of.
 const MAX_STATIONS: u32 = 16;
 
 impl Grasp {
-    pub fn new(params: GraspParams) -> Self {
-        Grasp {
-            params,
-            phase: Phase::Select {
-                since: 0.0,
-                backed_up: false,
-            },
-            target: None,
-            instances: Vec::with_capacity(16),
-            last_seq: None,
-            started_at: 0.0,
-            collected: Order::default(),
-            abandoned: 0,
-            failure: None,
-            origin: None,
-            scanned: 0,
-        }
-    }
-
     pub fn reset(&mut self, now: f64) {
         self.phase = Phase::Select {
             since: now,
@@ -351,57 +334,6 @@ impl Grasp {
             since: now,
             backed_up: false,
         };
-    }
-
-    /// One tick; commands the base (the caller has claimed it).
-    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        let p = self.params;
-        if now - self.started_at > p.timeout {
-            stop(env, base);
-            if matches!(self.phase, Phase::WaitGripper { .. }) {
-                env.robot.reset_gripper();
-            }
-            return self.fail("grasping timed out");
-        }
-        // The newest frame, if new.
-        let frame_new = match env.robot.object_detections() {
-            Some(f) if self.last_seq != Some(f.seq) => {
-                self.last_seq = Some(f.seq);
-                true
-            }
-            _ => false,
-        };
-        if self.origin.is_none() {
-            self.origin = odom(env);
-        }
-        match self.phase {
-            Phase::Select { since, backed_up } => {
-                self.select(env, base, frame_new, since, backed_up, now)
-            }
-            Phase::ScanMove { station, deadline } => {
-                self.scan_move(env, base, station, deadline, now)
-            }
-            Phase::SearchBackup(mut a) => {
-                let m = a.step(odom(env), now);
-                self.phase = Phase::SearchBackup(a);
-                match drive(env, base, m) {
-                    Drive::Moving => Status::Running,
-                    Drive::Done => {
-                        self.phase = Phase::Select {
-                            since: now,
-                            backed_up: true,
-                        };
-                        Status::Running
-                    }
-                    Drive::Failed(r) => self.fail(r),
-                }
-            }
-            Phase::Approach { stable } => self.approach(env, base, frame_new, stable, now),
-            Phase::WaitGripper { since } => self.wait_gripper(env, base, since, now),
-            Phase::Verify { since, absent } => {
-                self.verify(env, base, frame_new, since, absent, now)
-            }
-        }
     }
 
     /// Stopped, choosing the next wanted instance in sight; none for
@@ -754,30 +686,23 @@ impl Grasp {
     }
 }
 
-/// The `grasp` primitive: the state machine, its port and the visit's
-/// history records.
-pub struct GraspLeaf {
-    core: Grasp,
-    collected_out: OutPort<i64>,
-}
-
-impl GraspLeaf {
+impl Grasp {
     /// `shelf_done`: the leaf succeeded having looked over the whole shelf
     /// without giving up on a wanted item (else the policy may come back).
     fn finish<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, shelf_done: bool) {
-        let c = self.core.collected;
+        let c = self.collected;
         ctx.set(&self.collected_out, i64::from(c.total()));
         let now = ctx.now();
         if !c.is_complete() {
             ctx.env.record_event(now, EventKind::Collected { items: c });
         }
-        let shelf_done = shelf_done && self.core.abandoned == 0;
+        let shelf_done = shelf_done && self.abandoned == 0;
         ctx.env
             .record_event(now, EventKind::VisitEnded { shelf_done });
     }
 }
 
-impl Primitive for GraspLeaf {
+impl Primitive for Grasp {
     type Params = GraspParams;
     const NAME: &'static str = "grasp";
     const DOC: &'static str = "Approach each wanted item by its 3-D point, grasp, verify it is gone, decrement the order; Success when nothing wanted is left in sight";
@@ -792,23 +717,82 @@ impl Primitive for GraspLeaf {
     }
 
     fn build(params: GraspParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(GraspLeaf {
-            core: Grasp::new(params),
+        Ok(Grasp {
+            params,
+            phase: Phase::Select {
+                since: 0.0,
+                backed_up: false,
+            },
+            target: None,
+            instances: Vec::with_capacity(16),
+            last_seq: None,
+            started_at: 0.0,
+            collected: Order::default(),
+            abandoned: 0,
+            failure: None,
+            origin: None,
+            scanned: 0,
             collected_out: cfg.output("collected")?,
         })
     }
 
     fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.core.reset(ctx.now());
+        self.reset(ctx.now());
         Ok(())
     }
 
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
-        self.core.tick(env, base, now)
+        let p = self.params;
+        if now - self.started_at > p.timeout {
+            stop(env, base);
+            if matches!(self.phase, Phase::WaitGripper { .. }) {
+                env.robot.reset_gripper();
+            }
+            return self.fail("grasping timed out");
+        }
+        // The newest frame, if new.
+        let frame_new = match env.robot.object_detections() {
+            Some(f) if self.last_seq != Some(f.seq) => {
+                self.last_seq = Some(f.seq);
+                true
+            }
+            _ => false,
+        };
+        if self.origin.is_none() {
+            self.origin = odom(env);
+        }
+        match self.phase {
+            Phase::Select { since, backed_up } => {
+                self.select(env, base, frame_new, since, backed_up, now)
+            }
+            Phase::ScanMove { station, deadline } => {
+                self.scan_move(env, base, station, deadline, now)
+            }
+            Phase::SearchBackup(mut a) => {
+                let m = a.step(odom(env), now);
+                self.phase = Phase::SearchBackup(a);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        self.phase = Phase::Select {
+                            since: now,
+                            backed_up: true,
+                        };
+                        Status::Running
+                    }
+                    Drive::Failed(r) => self.fail(r),
+                }
+            }
+            Phase::Approach { stable } => self.approach(env, base, frame_new, stable, now),
+            Phase::WaitGripper { since } => self.wait_gripper(env, base, since, now),
+            Phase::Verify { since, absent } => {
+                self.verify(env, base, frame_new, since, absent, now)
+            }
+        }
     }
 
     fn failure(&self) -> Option<&'static str> {
-        self.core.failure
+        self.failure
     }
 
     fn after<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, status: Status) {
