@@ -24,28 +24,24 @@
 //! # Wiring into leaves
 //!
 //! One run holds at most one [`LlmClient`] (`Arc`, one worker thread) and
-//! one [`SharedLlmLog`]; [`LlmServices`] bundles them. A leaf follows the
-//! start / poll / cancel shape, so the tick never blocks:
+//! one [`SharedLlmLog`]; [`LlmServices`] bundles them (the environment's
+//! `llm` group). A leaf follows the start / poll / cancel shape, so the
+//! tick never blocks; `crate::leaves::PendingLeaf` holds that lifecycle
+//! (Running while the request is pending, cancel on halt), and the leaf
+//! only writes how it asks and what it does with the answer
+//! (`crate::leaves::Asking`):
 //!
 //! ```text
 //! // decide_next_action { policy: llm }
-//! fn on_start(&mut self, ctx) -> Status {
+//! fn ask(&mut self, ctx) -> Ask<PendingDecision, String> {
 //!     let input = DecisionInput { /* order, junction, map, facts, pose */ };
-//!     self.pending = Some(self.policy.start(&input, ctx.now())); // LlmPolicy
-//!     self.on_running(ctx)
+//!     Ask::Wait(policy.start(&input, ctx.now()), junction) // LlmPolicy
 //! }
-//! fn on_running(&mut self, ctx) -> Status {
-//!     match self.pending.as_mut().map(|p| p.poll()) {
-//!         Some(Poll::Ready(out)) => {
-//!             self.pending = None;
-//!             if out.source == AnswerSource::Fallback { /* count a policy fallback */ }
-//!             match out.decision { Ok(d) => { /* write d.action */ Status::Success }
-//!                                  Err(_) => Status::Failure } // no pairs: no valid action
-//!         }
-//!         _ => Status::Running,
-//!     }
+//! fn answer(&mut self, ctx, out: DecisionOutcome, junction) -> Status {
+//!     if out.source == AnswerSource::Fallback { /* count a policy fallback */ }
+//!     match out.decision { Ok(d) => { /* write d.action */ Status::Success }
+//!                          Err(_) => Status::Failure } // no pairs: no valid action
 //! }
-//! fn on_halted(&mut self, _ctx) { if let Some(p) = self.pending.take() { p.cancel() } }
 //! ```
 //!
 //! `parse_order { source: llm }` is the same with [`LlmOrderParser`] and
