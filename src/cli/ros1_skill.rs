@@ -348,7 +348,7 @@ fn start(cmd: Cmd) -> Result<(Node, Arc<std::sync::atomic::AtomicBool>, bool), E
     let io = io(cmd.skill, &pr, &robot.waker()).map_err(fail2)?;
     let (mut env, owner) = Env::with_owner(robot);
     if let Some(o) = order {
-        env.order.set(o);
+        env.mission.order.set(o);
     }
     let n = Node {
         cmd,

@@ -13,9 +13,13 @@
 //! turn of any size (even > π) ends where it should whatever the base's
 //! real speed; every motion also has a timeout.
 //!
-//! Each primitive has a core (plain struct with `reset` and `tick(env, now)`)
-//! that holds the algorithm, and a thin [`Leaf`](canopy_runtime::Leaf)
-//! wrapper that claims the base and moves data through ports.
+//! # One lifecycle
+//! A primitive implements [`Primitive`]: its parameters (declared once with
+//! [`leaf_params!`](canopy_runtime::leaf_params)), `start`, one control
+//! step on a claimed base, and the ports it writes. [`MotionLeaf`] is the
+//! tree leaf of every primitive: it claims the base on each tick, stops it
+//! when the primitive finishes, halts or fails, and records why it failed
+//! (docs/adding-a-leaf.md).
 
 pub mod backup;
 pub mod enter_store;
@@ -30,7 +34,9 @@ pub mod wall_avoid;
 pub use crate::env::BaseClaim;
 use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
-use canopy_runtime::{Channel, Ctx};
+use canopy_runtime::params::Params;
+use canopy_runtime::{BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status};
+use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::PI;
 
 /// The base: the one exclusive actuator channel.
@@ -68,6 +74,163 @@ pub fn stop<R: Robot>(env: &mut Env<R>, base: &BaseClaim<'_>) {
 pub fn halt_stop<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) {
     if let Some(base) = claim_base(ctx) {
         stop(ctx.env, &base);
+    }
+}
+
+/// A motion primitive's behaviour; [`MotionLeaf`] makes it a tree leaf.
+pub trait Primitive: Send + Sized + 'static {
+    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
+    type Params: Params;
+    /// The name trees use.
+    const NAME: &'static str;
+    /// One line for the language reference.
+    const DOC: &'static str;
+    /// The ports (none by default).
+    fn ports() -> Vec<PortSpec> {
+        Vec::new()
+    }
+    /// An instance from its parameters; `cfg` resolves the ports.
+    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    /// Starts a run (reads the ports, resets the state); `Err(reason)`
+    /// fails the leaf before it moves.
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str>;
+    /// One control step on the claimed base.
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status;
+    /// Why the last step failed.
+    fn failure(&self) -> Option<&'static str>;
+    /// After every step (ports, history), with its status.
+    fn after<R: Robot>(&mut self, _ctx: &mut Ctx<'_, Env<R>>, _status: Status) {}
+    /// After the base was stopped on a halt.
+    fn halted<R: Robot>(&mut self, _ctx: &mut Ctx<'_, Env<R>>) {}
+}
+
+/// The tree leaf of a [`Primitive`]: claims the base on each tick, stops
+/// it when the primitive finishes or is halted, and records why it failed
+/// (trace reason and the run's failure list).
+pub struct MotionLeaf<P>(pub P);
+
+impl<R: Robot, P: Primitive> Leaf<Env<R>> for MotionLeaf<P> {
+    fn on_start(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        if let Err(why) = self.0.start(ctx) {
+            crate::env::leaf_failed(ctx, why);
+            return Status::Failure;
+        }
+        self.on_running(ctx)
+    }
+
+    fn on_running(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Status {
+        let Some(base) = claim_base(ctx) else {
+            return Status::Failure;
+        };
+        let now = ctx.now();
+        let s = self.0.tick(ctx.env, &base, now);
+        if s != Status::Running {
+            stop(ctx.env, &base);
+        }
+        if s == Status::Failure {
+            crate::env::leaf_failed(ctx, self.0.failure().unwrap_or("failed"));
+        }
+        self.0.after(ctx, s);
+        s
+    }
+
+    fn on_halted(&mut self, ctx: &mut Ctx<'_, Env<R>>) {
+        halt_stop(ctx);
+        self.0.halted(ctx);
+    }
+}
+
+impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
+    type Params = P::Params;
+    const NAME: &'static str = P::NAME;
+    const DOC: &'static str = P::DOC;
+    fn ports() -> Vec<PortSpec> {
+        P::ports()
+    }
+    fn build(params: P::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(MotionLeaf(P::build(params, cfg)?))
+    }
+}
+
+/// A primitive that is a fixed [`MotionSeq`] planned when it starts
+/// (back up, turn away, pre-enter): it writes only the plan; [`Planned`]
+/// runs it.
+pub trait Maneuver: Send + Sized + 'static {
+    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
+    type Params: Params;
+    /// The name trees use.
+    const NAME: &'static str;
+    /// One line for the language reference.
+    const DOC: &'static str;
+    /// The ports (none by default).
+    fn ports() -> Vec<PortSpec> {
+        Vec::new()
+    }
+    /// An instance from its parameters; `cfg` resolves the ports.
+    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    /// The motion for this run; `Err(reason)` fails before moving.
+    fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str>;
+}
+
+/// The [`Primitive`] of a [`Maneuver`]: registered as
+/// `MotionLeaf<Planned<M>>`.
+pub struct Planned<M> {
+    maneuver: M,
+    seq: MotionSeq,
+}
+
+impl<M: Maneuver> Primitive for Planned<M> {
+    type Params = M::Params;
+    const NAME: &'static str = M::NAME;
+    const DOC: &'static str = M::DOC;
+    fn ports() -> Vec<PortSpec> {
+        M::ports()
+    }
+    fn build(params: M::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
+        Ok(Planned {
+            maneuver: M::build(params, cfg)?,
+            seq: MotionSeq::default(),
+        })
+    }
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.seq = self.maneuver.plan(ctx)?;
+        Ok(())
+    }
+    fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        self.seq.tick(env, base, now)
+    }
+    fn failure(&self) -> Option<&'static str> {
+        self.seq.failure
+    }
+}
+
+/// Where one motion step left the base.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Drive {
+    /// Commanded: still moving.
+    Moving,
+    /// Reached the goal; the base is stopped.
+    Done,
+    /// Could not finish (the reason); the base is stopped.
+    Failed(&'static str),
+}
+
+/// Applies one [`Motion`] to the base: a command goes out, `Done` and
+/// `Failed` stop it. The caller picks the next phase from the result.
+pub fn drive<R: Robot>(env: &mut Env<R>, base: &BaseClaim<'_>, m: Motion) -> Drive {
+    match m {
+        Motion::Cmd(c) => {
+            env.robot.command_velocity(base, c);
+            Drive::Moving
+        }
+        Motion::Done => {
+            stop(env, base);
+            Drive::Done
+        }
+        Motion::Failed(r) => {
+            stop(env, base);
+            Drive::Failed(r)
+        }
     }
 }
 
@@ -204,7 +367,7 @@ impl Advance {
             return Motion::Failed("no odometry");
         };
         let s = *self.start.get_or_insert(p);
-        self.progress = (p.x - s.x) * s.yaw.cos() + (p.y - s.y) * s.yaw.sin();
+        self.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
         let rem = self.remaining();
         if rem.abs() <= ADVANCE_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
             return Motion::Done;
@@ -271,13 +434,7 @@ impl MotionSeq {
 
     /// One tick: commands the base (the caller has claimed it); Success
     /// once every segment is done.
-    pub fn tick<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        now: f64,
-    ) -> canopy_runtime::Status {
-        use canopy_runtime::Status;
+    pub fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         loop {
             if self.active.is_none() {
                 let Some(Some(seg)) = self.segs.get(self.idx).copied() else {
@@ -316,19 +473,6 @@ impl MotionSeq {
             }
         }
     }
-    /// One tick of a leaf that is nothing but this sequence: claims the
-    /// base, steps, and records why it failed.
-    pub fn tick_leaf<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> canopy_runtime::Status {
-        let Some(base) = claim_base(ctx) else {
-            return canopy_runtime::Status::Failure;
-        };
-        let now = ctx.now();
-        let s = self.tick(ctx.env, &base, now);
-        if s == canopy_runtime::Status::Failure {
-            crate::env::leaf_failed(ctx, self.failure.unwrap_or("failed"));
-        }
-        s
-    }
 }
 
 /// The detector class of a store type's icon.
@@ -361,6 +505,12 @@ pub fn class_item(c: canopy_port::DetClass) -> Option<crate::domain::Item> {
         .iter()
         .copied()
         .find(|&i| item_class(i) == c)
+}
+
+/// The world-frame offset `(dx, dy)` in the frame of a pose heading `yaw`
+/// (x forward, y left).
+pub fn in_heading_frame(yaw: f64, dx: f64, dy: f64) -> Vector2<f64> {
+    UnitComplex::new(yaw).inverse_transform_vector(&Vector2::new(dx, dy))
 }
 
 /// The latest odometry pose, if any.
