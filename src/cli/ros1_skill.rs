@@ -371,7 +371,7 @@ impl Node {
         self.env.robot_mut(&self.owner).sync(now);
         while let Some(t) = self.env.robot.take_order_text() {
             if let Ok(p) = canopy_nodes::order::parse_order_text(&t) {
-                self.env.order.set(p.order);
+                self.env.mission.order.set(p.order);
             }
         }
         if let Some(q) = &self.io.label_q {
@@ -441,8 +441,10 @@ impl Node {
             }
             if let Some(f) = self.cmd.order_file.as_deref().filter(|f| f.exists()) {
                 match canopy_nodes::order::read_order_file(f) {
-                    Ok(o) if self.env.order.requested.is_some() => self.env.order.remaining = o,
-                    Ok(o) => self.env.order.set(o),
+                    Ok(o) if self.env.mission.order.requested.is_some() => {
+                        self.env.mission.order.remaining = o
+                    }
+                    Ok(o) => self.env.mission.order.set(o),
                     Err(e) => eprintln!("warning: order file: {e}"),
                 }
             }
@@ -477,7 +479,10 @@ impl Node {
                 if ok {
                     if let (Some(p), Some(j)) = (
                         &io.entries_pub,
-                        env.current_junction.as_deref().and_then(|n| env.map.get(n)),
+                        env.mission
+                            .current_junction
+                            .as_deref()
+                            .and_then(|n| env.mission.map.get(n)),
                     ) {
                         if let Ok(t) = serde_json::to_string(j) {
                             let _ = p.send(contract::string_msg(t));
@@ -513,7 +518,9 @@ impl Node {
         }
         if self.cmd.skill == Skill::ObjectGrasping {
             if let Some(f) = &self.cmd.order_file {
-                if let Err(e) = canopy_nodes::order::write_order_file(f, &env.order.remaining) {
+                if let Err(e) =
+                    canopy_nodes::order::write_order_file(f, &env.mission.order.remaining)
+                {
                     eprintln!("warning: order file: {e}");
                 }
             }
