@@ -97,17 +97,58 @@ struct Billboard {
     skin: Skin,
 }
 
-/// Reusable buffers of the renderer.
+/// One image column's ray and wall.
+#[derive(Clone, Copy, Debug)]
+struct Column {
+    /// Ray direction, unnormalised (its parameter is the optical depth).
+    dir: Vec2,
+    /// Optical depth of the nearest wall (∞: none).
+    zw: f64,
+    /// Rows (pixel-centre coordinates) where the wall starts and ends.
+    v_top: f64,
+    v_bot: f64,
+    ceiling: [u8; 3],
+    /// The wall's dark foot strip and the wall above it.
+    foot: [u8; 3],
+    wall: [u8; 3],
+}
+
+/// Columns between exact re-seeds of the floor-lighting rotation.
+const RESEED: usize = 64;
+
+/// Reusable buffers of the renderer (no allocation per frame once warm).
 #[derive(Clone, Debug, Default)]
 pub struct Renderer {
     near: Vec<Segment>,
     bills: Vec<Billboard>,
     hits: Vec<(f64, usize, f64)>,
+    cols: Vec<Column>,
+    floor_light: Vec<f64>,
     scratch: Vec<u8>,
 }
 
+/// `(v * 255).round().clamp(0, 255) as u8` without the library calls
+/// (`round` is one on x86-64's baseline): round half away from zero,
+/// exact for the non-negative range that matters.
+#[inline]
 fn to_u8(v: f64) -> u8 {
-    (v * 255.0).round().clamp(0.0, 255.0) as u8
+    let x = v * 255.0;
+    // NaN too.
+    if x.is_nan() || x <= 0.0 {
+        return 0;
+    }
+    if x >= 255.0 {
+        return 255;
+    }
+    let t = x as u32;
+    (t + u32::from(x - t as f64 >= 0.5)) as u8
+}
+
+/// `x.floor() as i64` without the library call (exact for |x| < 2^52).
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from((t as f64) > x)
 }
 
 /// Corridor lighting: a slow variation with position, 0.8–1.0.
@@ -122,6 +163,12 @@ impl Renderer {
 
     /// Renders camera `cfg` on a robot at `pose` into `out` (depth too when
     /// `with_depth`). `objects` are the items still on the shelves.
+    ///
+    /// Two passes: one ray per column finds the wall (its depth, the rows
+    /// where it starts and ends, its colours), then the rows are filled in
+    /// memory order (ceiling and floor depths are the same along a row;
+    /// the floor's lighting is stepped along the row by rotation instead of
+    /// two cosines per pixel); the billboards go on top, column by column.
     #[allow(clippy::too_many_arguments)]
     pub fn render(
         &mut self,
@@ -141,7 +188,7 @@ impl Renderer {
         out.focal = cam.focal;
         out.cx = cam.cx;
         out.cy = cam.cy;
-        out.rgb.clear();
+        // Every pixel is written below: no clearing needed.
         out.rgb.resize(w * h * 3, 0);
         out.depth.clear();
         if with_depth {
@@ -149,8 +196,17 @@ impl Renderer {
         }
         crate::sensors::cull(world, cam.pos, MAX_RANGE, &mut self.near);
         self.collect(world, objects, &cam);
+        self.cast_columns(&cam, w);
+        self.fill_rows(&cam, w, h, with_depth, out);
+        self.paint_billboards(world, &cam, w, h, with_depth, out);
+        self.apply_faults(out, faults, rng);
+    }
+
+    /// Pass 1: each column's ray, nearest wall, wall rows and colours.
+    fn cast_columns(&mut self, cam: &Camera, w: usize) {
         let f = cam.focal;
         let hc = cam.mount_height;
+        self.cols.clear();
         for u in 0..w {
             let a = (u as f64 + 0.5 - cam.cx) / f;
             // Unnormalised: the ray parameter is the optical depth z.
@@ -165,43 +221,110 @@ impl Renderer {
             }
             let wall_hit = cam.pos.plus(dir.scale(zw.min(MAX_RANGE)));
             let wall_light = light(wall_hit) / (1.0 + 0.06 * zw.min(MAX_RANGE));
-            // Rows: ceiling above the wall top, wall, floor below its foot.
-            let v_top = cam.cy - f * (WALL_HEIGHT - hc) / zw;
-            let v_bot = cam.cy + f * hc / zw;
-            for v in 0..h {
-                let vc = v as f64 + 0.5;
-                let (col, z) = if vc < v_top {
-                    let z = f * (WALL_HEIGHT - hc) / (cam.cy - vc);
-                    ([0.86, 0.86, 0.88].map(|c| c * wall_light.max(0.8)), z)
-                } else if vc > v_bot {
-                    let z = f * hc / (vc - cam.cy);
-                    let p = cam.pos.plus(dir.scale(z));
-                    let tile = ((p.x / 0.5).floor() as i64 + (p.y / 0.5).floor() as i64) & 1;
+            let ceiling = [0.86, 0.86, 0.88].map(|c| to_u8(c * wall_light.max(0.8)));
+            let foot = [0.40, 0.38, 0.36].map(|c| to_u8(c * wall_light));
+            let wall = [0.80, 0.77, 0.72].map(|c| to_u8(c * wall_light));
+            self.cols.push(Column {
+                dir,
+                zw,
+                v_top: cam.cy - f * (WALL_HEIGHT - hc) / zw,
+                v_bot: cam.cy + f * hc / zw,
+                ceiling,
+                foot,
+                wall,
+            });
+        }
+    }
+
+    /// Pass 2: ceiling, wall and floor, row by row.
+    fn fill_rows(&mut self, cam: &Camera, w: usize, h: usize, with_depth: bool, out: &mut Frame) {
+        let f = cam.focal;
+        let hc = cam.mount_height;
+        let depth_of = |z: f64| {
+            if z.is_finite() && z <= MAX_RANGE {
+                z as f32
+            } else {
+                0.0
+            }
+        };
+        let min_bot = self
+            .cols
+            .iter()
+            .map(|c| c.v_bot)
+            .fold(f64::INFINITY, f64::min);
+        for v in 0..h {
+            let vc = v as f64 + 0.5;
+            let z_ceil = f * (WALL_HEIGHT - hc) / (cam.cy - vc);
+            let z_floor = f * hc / (vc - cam.cy);
+            let has_floor = vc > min_bot;
+            let floor_fall = 1.0 + 0.04 * z_floor;
+            if has_floor {
+                self.floor_light_row(cam, z_floor, w);
+            }
+            let row = &mut out.rgb[v * w * 3..(v + 1) * w * 3];
+            for (u, c) in self.cols.iter().enumerate() {
+                let (px, z) = if vc < c.v_top {
+                    (c.ceiling, z_ceil)
+                } else if vc > c.v_bot {
+                    let p = cam.pos.plus(c.dir.scale(z_floor));
+                    let tile = (floor_i64(p.x / 0.5) + floor_i64(p.y / 0.5)) & 1;
                     let g = if tile == 0 { 0.50 } else { 0.44 };
-                    let k = light(p) / (1.0 + 0.04 * z);
-                    ([g * k, g * k, (g + 0.03) * k], z)
+                    let k = self.floor_light[u] / floor_fall;
+                    let grey = to_u8(g * k);
+                    ([grey, grey, to_u8((g + 0.03) * k)], z_floor)
                 } else {
-                    let zh = hc - (vc - cam.cy) * zw / f;
-                    let base = if zh < 0.06 {
-                        [0.40, 0.38, 0.36]
-                    } else {
-                        [0.80, 0.77, 0.72]
-                    };
-                    (base.map(|c| c * wall_light), zw)
+                    let zh = hc - (vc - cam.cy) * c.zw / f;
+                    (if zh < 0.06 { c.foot } else { c.wall }, c.zw)
                 };
-                let i = (v * w + u) * 3;
-                out.rgb[i] = to_u8(col[0]);
-                out.rgb[i + 1] = to_u8(col[1]);
-                out.rgb[i + 2] = to_u8(col[2]);
+                row[u * 3..u * 3 + 3].copy_from_slice(&px);
                 if with_depth {
-                    out.depth[v * w + u] = if z.is_finite() && z <= MAX_RANGE {
-                        z as f32
-                    } else {
-                        0.0
-                    };
+                    out.depth[v * w + u] = depth_of(z);
                 }
             }
-            // Billboards in front of the wall, far to near.
+        }
+    }
+
+    /// [`light`] at the floor point of every column of a row at depth `z`.
+    /// The point moves linearly along the row, so both cosines are stepped
+    /// by a rotation, re-seeded every [`RESEED`] columns (error ~1e-14).
+    fn floor_light_row(&mut self, cam: &Camera, z: f64, w: usize) {
+        self.floor_light.clear();
+        let f = cam.focal;
+        // p(u) = pos + z (fwd + right (u + 0.5 - cx) / f).
+        let dx = 1.3 * z * cam.right.x / f;
+        let dy = 1.1 * z * cam.right.y / f;
+        let (sdx, cdx) = dx.sin_cos();
+        let (sdy, cdy) = dy.sin_cos();
+        let (mut ca, mut sa, mut cb, mut sb) = (0.0, 0.0, 0.0, 0.0);
+        for u in 0..w {
+            if u % RESEED == 0 {
+                let p = cam.pos.plus(self.cols[u].dir.scale(z));
+                (sa, ca) = (1.3 * p.x).sin_cos();
+                (sb, cb) = (1.1 * p.y + 0.5).sin_cos();
+            }
+            self.floor_light.push(0.9 + 0.1 * ca * cb);
+            (ca, sa) = (ca * cdx - sa * sdx, sa * cdx + ca * sdx);
+            (cb, sb) = (cb * cdy - sb * sdy, sb * cdy + cb * sdy);
+        }
+    }
+
+    /// Pass 3: billboards in front of the wall, far to near, per column.
+    fn paint_billboards(
+        &mut self,
+        world: &World,
+        cam: &Camera,
+        w: usize,
+        h: usize,
+        with_depth: bool,
+        out: &mut Frame,
+    ) {
+        let f = cam.focal;
+        let hc = cam.mount_height;
+        if self.bills.is_empty() {
+            return;
+        }
+        for (u, col) in self.cols.iter().enumerate() {
+            let (dir, zw) = (col.dir, col.zw);
             self.hits.clear();
             for (k, b) in self.bills.iter().enumerate() {
                 let seg = Segment::new(
@@ -239,7 +362,6 @@ impl Renderer {
                 }
             }
         }
-        self.apply_faults(out, faults, rng);
     }
 
     fn collect(&mut self, world: &World, objects: &[Object], cam: &Camera) {

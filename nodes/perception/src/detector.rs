@@ -9,7 +9,7 @@ use crate::{runtime, PerceptionError, RgbFrame};
 use canopy_port::{DetClass, Detection};
 use ort::session::builder::GraphOptimizationLevel;
 use ort::session::Session;
-use ort::value::{Tensor, ValueType};
+use ort::value::{TensorRef, ValueType};
 use std::path::{Path, PathBuf};
 
 /// How a detector is loaded and thresholds its output.
@@ -334,9 +334,11 @@ impl Detector {
     pub fn detect_raw(&mut self, frame: RgbFrame<'_>) -> Result<FrameDetections, PerceptionError> {
         let (w, h) = (self.info.width, self.info.height);
         let lb = letterbox(frame, w, h, &mut self.input);
-        let data = std::mem::take(&mut self.input);
-        let tensor = Tensor::from_array(([1usize, 3, h as usize, w as usize], data))
-            .map_err(|e| PerceptionError::Run(e.to_string()))?;
+        // A view of the reused input buffer: no 3-MB allocation (and its
+        // page faults) per frame.
+        let tensor =
+            TensorRef::from_array_view(([1usize, 3, h as usize, w as usize], &self.input[..]))
+                .map_err(|e| PerceptionError::Run(e.to_string()))?;
         let nc = self.info.names.len();
         let outputs = self
             .session
