@@ -101,6 +101,183 @@ fn parse_imgsz(t: &str) -> Option<(u32, u32)> {
     }
 }
 
+fn model_err(path: &Path, message: String) -> PerceptionError {
+    PerceptionError::Model {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+fn shape_err(path: &Path, message: String) -> PerceptionError {
+    PerceptionError::Shape {
+        path: path.to_path_buf(),
+        message,
+    }
+}
+
+/// The class names of `cfg.labels`, when given.
+fn read_labels(cfg: &DetectorConfig) -> Result<Option<Vec<String>>, PerceptionError> {
+    let Some(lp) = &cfg.labels else {
+        return Ok(None);
+    };
+    let text = std::fs::read_to_string(lp).map_err(|e| PerceptionError::Labels {
+        path: lp.clone(),
+        message: e.to_string(),
+    })?;
+    parse_labels(&text)
+        .map(Some)
+        .map_err(|message| PerceptionError::Labels {
+            path: lp.clone(),
+            message,
+        })
+}
+
+/// An ONNX Runtime session of the model file.
+fn open_session(path: &Path, cfg: &DetectorConfig) -> Result<Session, PerceptionError> {
+    let mut b = Session::builder()
+        .and_then(|b| b.with_optimization_level(GraphOptimizationLevel::Level3))
+        .map_err(|e| model_err(path, e.to_string()))?;
+    if cfg.threads > 0 {
+        b = b
+            .with_intra_threads(cfg.threads)
+            .map_err(|e| model_err(path, e.to_string()))?;
+    }
+    b.commit_from_file(path)
+        .map_err(|e| model_err(path, format!("not a loadable ONNX model: {e}")))
+}
+
+/// The input's name and size (width, height): `[1,3,H,W]` float, or a
+/// dynamic export sized by its `imgsz` metadata.
+fn input_size(session: &Session, path: &Path) -> Result<(String, u32, u32), PerceptionError> {
+    if session.inputs.len() != 1 {
+        return Err(shape_err(
+            path,
+            format!(
+                "expected one input (images [1,3,H,W]), found {}",
+                session.inputs.len()
+            ),
+        ));
+    }
+    let inp = &session.inputs[0];
+    let d: &[i64] = match &inp.input_type {
+        ValueType::Tensor { ty, shape, .. } if *ty == ort::tensor::TensorElementType::Float32 => {
+            shape
+        }
+        other => {
+            return Err(shape_err(
+                path,
+                format!(
+                    "input `{}` is {other:?}; expected a float32 tensor [1, 3, H, W]",
+                    inp.name
+                ),
+            ))
+        }
+    };
+    let (iw, ih) = match d {
+        [b, 3, h, w] if (*b == 1 || *b == -1) && *h > 0 && *w > 0 => (*w as u32, *h as u32),
+        // A dynamic export: the size it was exported at.
+        [b, 3, h, w] if (*b == 1 || *b == -1) && (*h <= 0 || *w <= 0) => {
+            let meta = session
+                .metadata()
+                .map_err(|e| model_err(path, e.to_string()))?;
+            let sz = meta
+                .custom("imgsz")
+                .map_err(|e| model_err(path, e.to_string()))?
+                .and_then(|t| parse_imgsz(&t));
+            match sz {
+                Some((mh, mw)) => (
+                    if *w > 0 { *w as u32 } else { mw },
+                    if *h > 0 { *h as u32 } else { mh },
+                ),
+                None => {
+                    return Err(shape_err(
+                        path,
+                        format!(
+                            "input `{}` has dynamic shape {d:?} and no `imgsz` metadata to size it",
+                            inp.name
+                        ),
+                    ))
+                }
+            }
+        }
+        _ => {
+            return Err(shape_err(
+                path,
+                format!(
+                    "input `{}` has shape {d:?}; expected [1, 3, H, W] (RGB, fixed size)",
+                    inp.name
+                ),
+            ))
+        }
+    };
+    Ok((inp.name.clone(), iw, ih))
+}
+
+/// The first output's name and shape (float32).
+fn output_shape(session: &Session, path: &Path) -> Result<(String, Vec<i64>), PerceptionError> {
+    let Some(out) = session.outputs.first() else {
+        return Err(shape_err(path, "the model has no output".into()));
+    };
+    match &out.output_type {
+        ValueType::Tensor { ty, shape, .. } if *ty == ort::tensor::TensorElementType::Float32 => {
+            Ok((out.name.clone(), shape.to_vec()))
+        }
+        other => Err(shape_err(
+            path,
+            format!(
+                "output `{}` is {other:?}; expected a float32 tensor [1, 4+nc, N]",
+                out.name
+            ),
+        )),
+    }
+}
+
+/// The class names of the model's `names` metadata.
+fn metadata_names(session: &Session, path: &Path) -> Result<Vec<String>, PerceptionError> {
+    let meta = session
+        .metadata()
+        .map_err(|e| model_err(path, e.to_string()))?;
+    let text = meta
+        .custom("names")
+        .map_err(|e| model_err(path, e.to_string()))?;
+    let names_err = |message: String| PerceptionError::Names {
+        path: path.to_path_buf(),
+        message,
+    };
+    match text {
+        None => Err(names_err(
+            "the model has no `names` metadata; give a labels file (--labels)".into(),
+        )),
+        Some(t) => parse_names(&t).map_err(names_err),
+    }
+}
+
+/// The output layout and anchor count (0: dynamic) of an output of shape
+/// `oshape` with `nc` classes.
+fn layout_of(
+    oshape: &[i64],
+    nc: usize,
+    name: &str,
+    path: &Path,
+) -> Result<(Layout, usize), PerceptionError> {
+    let f = 4 + nc as i64;
+    let (layout, anchors) = match oshape {
+        [1 | -1, a, n] if *a == f && *n != f => (Layout::FieldsFirst, (*n).max(0)),
+        [1 | -1, n, a] if *a == f => (Layout::AnchorsFirst, (*n).max(0)),
+        [1 | -1, a, n] if *a == f && *n == f => (Layout::FieldsFirst, *n),
+        _ => {
+            return Err(shape_err(
+                path,
+                format!(
+                "output `{name}` has shape {oshape:?}; with {nc} classes expected [1, {f}, N] or [1, N, {f}] \
+                 (a YOLO11 detect export; do the names match the model?)"
+            ),
+            ))
+        }
+    };
+    Ok((layout, anchors as usize))
+}
+
 /// A loaded YOLO11 detector.
 pub struct Detector {
     session: Session,
@@ -137,155 +314,22 @@ impl Detector {
             return Err(PerceptionError::ModelMissing(path.to_path_buf()));
         }
         // Labels are read before the runtime so their errors come first.
-        let labels = match &cfg.labels {
-            None => None,
-            Some(lp) => {
-                let text = std::fs::read_to_string(lp).map_err(|e| PerceptionError::Labels {
-                    path: lp.clone(),
-                    message: e.to_string(),
-                })?;
-                Some(
-                    parse_labels(&text).map_err(|message| PerceptionError::Labels {
-                        path: lp.clone(),
-                        message,
-                    })?,
-                )
-            }
-        };
+        let labels = read_labels(&cfg)?;
         runtime::init()?;
-        let model_err = |message: String| PerceptionError::Model {
-            path: path.to_path_buf(),
-            message,
-        };
-        let shape_err = |message: String| PerceptionError::Shape {
-            path: path.to_path_buf(),
-            message,
-        };
-        let mut b = Session::builder()
-            .and_then(|b| b.with_optimization_level(GraphOptimizationLevel::Level3))
-            .map_err(|e| model_err(e.to_string()))?;
-        if cfg.threads > 0 {
-            b = b
-                .with_intra_threads(cfg.threads)
-                .map_err(|e| model_err(e.to_string()))?;
-        }
-        let session = b
-            .commit_from_file(path)
-            .map_err(|e| model_err(format!("not a loadable ONNX model: {e}")))?;
-
-        if session.inputs.len() != 1 {
-            return Err(shape_err(format!(
-                "expected one input (images [1,3,H,W]), found {}",
-                session.inputs.len()
-            )));
-        }
-        let inp = &session.inputs[0];
-        let (iw, ih) = match &inp.input_type {
-            ValueType::Tensor { ty, shape, .. }
-                if *ty == ort::tensor::TensorElementType::Float32 =>
-            {
-                let d: &[i64] = shape;
-                match d {
-                    [b, 3, h, w] if (*b == 1 || *b == -1) && *h > 0 && *w > 0 => {
-                        (*w as u32, *h as u32)
-                    }
-                    // A dynamic export: the size it was exported at.
-                    [b, 3, h, w] if (*b == 1 || *b == -1) && (*h <= 0 || *w <= 0) => {
-                        let meta = session.metadata().map_err(|e| model_err(e.to_string()))?;
-                        let sz = meta
-                            .custom("imgsz")
-                            .map_err(|e| model_err(e.to_string()))?
-                            .and_then(|t| parse_imgsz(&t));
-                        match sz {
-                            Some((mh, mw)) => (
-                                if *w > 0 { *w as u32 } else { mw },
-                                if *h > 0 { *h as u32 } else { mh },
-                            ),
-                            None => {
-                                return Err(shape_err(format!(
-                                    "input `{}` has dynamic shape {d:?} and no `imgsz` metadata to size it",
-                                    inp.name
-                                )))
-                            }
-                        }
-                    }
-                    _ => {
-                        return Err(shape_err(format!(
-                            "input `{}` has shape {d:?}; expected [1, 3, H, W] (RGB, fixed size)",
-                            inp.name
-                        )))
-                    }
-                }
+        let session = open_session(path, &cfg)?;
+        let (input, iw, ih) = input_size(&session, path)?;
+        let (output, oshape) = output_shape(&session, path)?;
+        let (names, names_from) = match labels {
+            Some(n) => {
+                let from = cfg
+                    .labels
+                    .as_ref()
+                    .map_or(String::new(), |p| p.display().to_string());
+                (n, format!("labels file {from}"))
             }
-            other => {
-                return Err(shape_err(format!(
-                    "input `{}` is {other:?}; expected a float32 tensor [1, 3, H, W]",
-                    inp.name
-                )))
-            }
+            None => (metadata_names(&session, path)?, "metadata".into()),
         };
-        if session.outputs.is_empty() {
-            return Err(shape_err("the model has no output".into()));
-        }
-        let out = &session.outputs[0];
-        let oshape: Vec<i64> = match &out.output_type {
-            ValueType::Tensor { ty, shape, .. }
-                if *ty == ort::tensor::TensorElementType::Float32 =>
-            {
-                shape.to_vec()
-            }
-            other => {
-                return Err(shape_err(format!(
-                    "output `{}` is {other:?}; expected a float32 tensor [1, 4+nc, N]",
-                    out.name
-                )))
-            }
-        };
-
-        let names_from;
-        let names =
-            match labels {
-                Some(n) => {
-                    names_from = format!(
-                        "labels file {}",
-                        cfg.labels
-                            .as_ref()
-                            .map_or(String::new(), |p| p.display().to_string())
-                    );
-                    n
-                }
-                None => {
-                    names_from = "metadata".into();
-                    let meta = session.metadata().map_err(|e| model_err(e.to_string()))?;
-                    let text = meta.custom("names").map_err(|e| model_err(e.to_string()))?;
-                    match text {
-                        None => return Err(PerceptionError::Names {
-                            path: path.to_path_buf(),
-                            message:
-                                "the model has no `names` metadata; give a labels file (--labels)"
-                                    .into(),
-                        }),
-                        Some(t) => parse_names(&t).map_err(|message| PerceptionError::Names {
-                            path: path.to_path_buf(),
-                            message,
-                        })?,
-                    }
-                }
-            };
-        let nc = names.len();
-        let f = 4 + nc as i64;
-        let (layout, anchors) = match oshape.as_slice() {
-            [1 | -1, a, n] if *a == f && *n != f => (Layout::FieldsFirst, (*n).max(0)),
-            [1 | -1, n, a] if *a == f => (Layout::AnchorsFirst, (*n).max(0)),
-            [1 | -1, a, n] if *a == f && *n == f => (Layout::FieldsFirst, *n),
-            _ => {
-                return Err(shape_err(format!(
-                    "output `{}` has shape {oshape:?}; with {nc} classes expected [1, {f}, N] or [1, N, {f}] \
-                     (a YOLO11 detect export; do the names match the model?)",
-                    out.name
-                )))
-            }
-        };
+        let (layout, anchors) = layout_of(&oshape, names.len(), &output, path)?;
         let classes: Vec<Option<DetClass>> = names.iter().map(|n| class_of(n)).collect();
         let missing: Vec<String> = cfg
             .required
@@ -301,12 +345,12 @@ impl Detector {
         }
         let info = ModelInfo {
             path: path.to_path_buf(),
-            input: inp.name.clone(),
+            input,
             width: iw,
             height: ih,
-            output: out.name.clone(),
+            output,
             layout,
-            anchors: anchors as usize,
+            anchors,
             names,
             classes,
             names_from,
