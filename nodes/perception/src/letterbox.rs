@@ -99,23 +99,20 @@ pub fn letterbox(src: RgbFrame<'_>, dst_w: u32, dst_h: u32, out: &mut Vec<f32>) 
     let fy = sh as f64 / nh as f64;
     let cols: Vec<(usize, usize, f32)> = (0..nw as usize).map(|dx| tap(dx, fx, sw)).collect();
     const K: f32 = 1.0 / 255.0;
-    let ncols = cols.len().min(dw.saturating_sub(px));
     for dy in 0..(nh as usize).min(dh.saturating_sub(py)) {
         let (y0, y1, wy) = tap(dy, fy, sh);
         let r0 = &src.data[y0 * sw * 3..(y0 + 1) * sw * 3];
         let r1 = &src.data[y1 * sw * 3..(y1 + 1) * sw * 3];
         let row = (py + dy) * dw + px;
-        // One channel plane at a time: the writes run along memory.
-        for c in 0..3 {
-            let dst = &mut out[c * plane + row..c * plane + row + ncols];
-            for (o, &(x0, x1, wx)) in dst.iter_mut().zip(&cols) {
+        for (dx, &(x0, x1, wx)) in cols.iter().enumerate().take(dw.saturating_sub(px)) {
+            for c in 0..3 {
                 let a = r0[x0 * 3 + c] as f32;
                 let b = r0[x1 * 3 + c] as f32;
                 let d = r1[x0 * 3 + c] as f32;
                 let e = r1[x1 * 3 + c] as f32;
                 let top = a + (b - a) * wx;
                 let bot = d + (e - d) * wx;
-                *o = (top + (bot - top) * wy) * K;
+                out[c * plane + row + dx] = (top + (bot - top) * wy) * K;
             }
         }
     }
