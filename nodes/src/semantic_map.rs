@@ -251,17 +251,11 @@ impl SemanticMap {
         self.junctions.iter().find(|j| j.name == name)
     }
 
-    /// The closest junction name to `name` (edit distance, transpositions
-    /// count once; at most a third of the name), for "did you mean" messages.
-    pub fn suggest(&self, name: &str) -> Option<&str> {
-        let limit = (name.chars().count() / 3).max(1);
-        self.junctions
-            .iter()
-            .map(|j| (strsim::damerau_levenshtein(name, &j.name), j.name.as_str()))
-            .filter(|(d, _)| *d <= limit)
-            // min_by_key keeps the first of equals: map order breaks ties.
-            .min_by_key(|(d, _)| *d)
-            .map(|(_, n)| n)
+    /// The closest junction name to `name`, for "did you mean" messages
+    /// (the one suggestion rule every diagnostic uses:
+    /// [`canopy_diag::did_you_mean`]).
+    pub fn suggest(&self, name: &str) -> Option<String> {
+        canopy_diag::did_you_mean(name, self.junctions.iter().map(|j| j.name.as_str()))
     }
 
     /// Every (junction, direction, POI) instance in the map, in map order.

@@ -39,9 +39,9 @@ fn loads_the_authors_map_with_typed_accessors() {
     assert_eq!(j12.number(), Some(12));
     // 14 junctions, 23 pairs.
     assert_eq!(m.instances().len(), 23);
-    assert_eq!(m.suggest("junctoin_1"), Some("junction_1"));
-    assert_eq!(m.suggest("junction_99"), Some("junction_9"));
-    assert_eq!(m.suggest("pharmacy"), None);
+    assert_eq!(m.suggest("junctoin_1").as_deref(), Some("junction_1"));
+    assert_eq!(m.suggest("junction_99").as_deref(), Some("junction_9"));
+    assert_eq!(m.suggest("pharmacy").as_deref(), None);
 }
 
 #[test]
