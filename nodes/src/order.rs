@@ -42,7 +42,7 @@
 //!   is reported in [`ParsedOrder::unknown`]; any other unrecognised word in
 //!   [`ParsedOrder::ignored`].
 //! - An order whose counts are all zero is an error ([`OrderError::Empty`]):
-//!   sending the robot straight to pickup is never the answer (original bug 8).
+//!   sending the robot straight to pickup is never the answer (docs/original-stack.md O8).
 //!
 //! ## How sure the parse is ([`OrderAnalysis`])
 //!
@@ -68,7 +68,7 @@
 //! Writing is atomic. Counts drop only on a verified grasp
 //! ([`Order::decrement`], floor 0). The file is an output of a run, written
 //! from the run's own order at its start: a stale file left by an earlier
-//! run is never taken as the new order (the original's bug 13).
+//! run is never taken as the new order (docs/original-stack.md O13).
 
 use crate::domain::{Item, Order, MAX_COUNT};
 use crate::files::{self, FileError};

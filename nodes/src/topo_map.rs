@@ -14,7 +14,7 @@
 //!   the length of the straight or one-turn path the robot drives); the
 //!   time is robot time from the decision to the arrival, kept only when
 //!   both stamps are on one plausible clock (the authors' text log mixes
-//!   two: original bug 1).
+//!   two: docs/original-stack.md O1).
 //! - **Frontiers** are signed directions of a node that no edge leaves by
 //!   yet (untried branches).
 //! - **Store outcomes** count successful and failed entries per store

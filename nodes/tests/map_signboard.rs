@@ -80,7 +80,7 @@ fn low_confidence_detections_are_ignored() {
 
 #[test]
 fn frames_vote_across_second_boundaries() {
-    // The original bucketed by integer second (bug 2): these frames straddle
+    // The original bucketed by integer second (docs/original-stack.md O2): these frames straddle
     // 10.0 s and must still vote together.
     let frames = vec![
         frame(9.98, board(0.0)),

@@ -188,7 +188,7 @@ fn the_authors_text_log_gives_transitions_with_distances_but_no_times() {
     let e = m.edge("junction_1", Left).unwrap();
     assert_eq!(e.to, "junction_2");
     // Decision lines are stamped on the ROS clock (1970), junction lines on
-    // the wall clock (original bug 1): no edge time is believable.
+    // the wall clock (docs/original-stack.md O1): no edge time is believable.
     assert!(m.edges.iter().all(|e| e.time_s.is_none()));
     // Every edge joins known nodes, at most one per branch.
     for (i, e) in m.edges.iter().enumerate() {

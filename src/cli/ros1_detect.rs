@@ -187,7 +187,7 @@ impl PixelPipeline {
     /// Runs the model on a frame. Points come from the depth image when
     /// the frame has one and camera info is known: the info is scaled to
     /// the depth image's size (the original indexed its 640x360 depth with
-    /// 960x540 colour pixels, bug 20; here the box is mapped onto the
+    /// 960x540 colour pixels, docs/original-stack.md O20; here the box is mapped onto the
     /// depth image and back-projected with the depth image's intrinsics).
     pub fn run(&mut self, f: &CameraFrame, annotate: bool) -> FrameResult {
         let t = Instant::now();

@@ -15,7 +15,7 @@ pub const DEFAULT_TREE: &str = "trees/shopping_mission.yaml";
 /// The name the built-in world goes by in configurations and traces.
 pub const BUILTIN_WORLD: &str = "builtin:mall";
 
-/// Tick rate of the tree, Hz (DESIGN.md "Runtime semantics").
+/// Tick rate of the tree, Hz (docs/architecture.md, "The tick").
 pub const TICK_HZ: f64 = 20.0;
 
 /// Default bound on simulated time, s.

@@ -4,7 +4,7 @@
 //! bound is reached. The success judgement comes from the simulator's
 //! ground truth, never from what the robot believes.
 //!
-//! Files (all under the run directory, DESIGN.md "Files and data"):
+//! Files (all under the run directory; docs/execution.md, "`canopy run` and its files"):
 //! `trace.jsonl` (flushed per tick), `history.jsonl` and `llm_log.jsonl`
 //! and `historical_robot_trajectory.json` (appended per line by the leaves),
 //! `semantic_map.json`, `topo_map.json`, `order.json` and `summary.json`

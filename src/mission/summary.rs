@@ -5,7 +5,7 @@ use canopy_nodes::domain::{Item, Order};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-/// The run summary (DESIGN.md "The CLI", `canopy run`).
+/// The run summary (`summary.json`, docs/json-output.md).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Summary {
     /// `success`, `failure`, `running` (written while the run goes on; a

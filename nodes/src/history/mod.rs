@@ -1,8 +1,8 @@
 //! The history of a run: junction visits, decisions, store entries, grasps.
 //!
-//! - **One clock** (fixing the original's bug 1, which stamped junction lines
-//!   with wall-clock time and action lines with ROS time): every event carries
-//!   `t`, robot time in seconds since the run started, and `unix`, the
+//! - **One clock** (the original stamped junction lines with wall-clock
+//!   time and action lines with ROS time: docs/original-stack.md O1): every
+//!   event carries `t`, robot time in seconds since the run started, and `unix`, the
 //!   wall-clock time of the run start plus `t`. The wall clock is read once,
 //!   by whoever starts the run ([`HistoryClock::new`]); nothing reads it later.
 //! - **JSON Lines** (`history.jsonl`): one event per line, appended and
@@ -13,10 +13,10 @@
 //! - **Collected items** are recorded from verified grasps (`Grasp`,
 //!   `Collected` events), never inferred from a smaller order file (the
 //!   original logged any decrease, even a new smaller order, as "retrieved":
-//!   bug 12).
+//!   docs/original-stack.md O12).
 //! - **Facts**: [`HistoryFacts`] is the bounded summary a policy needs
 //!   (visited store instances, tried branches, recent decisions, counts),
-//!   used in prompts instead of the ever-growing log (original bug 6).
+//!   used in prompts instead of the ever-growing log (docs/original-stack.md O6).
 
 mod event;
 mod facts;

@@ -119,7 +119,7 @@ pub struct TextLog {
 ///
 /// - Times are read as written and taken as UTC (the original wrote local
 ///   time without a zone); `t` and `unix` both carry that value, because the
-///   original mixes clocks (bug 1) and no run start is known.
+///   original mixes clocks (docs/original-stack.md O1) and no run start is known.
 /// - Decision lines carry no junction: they are attributed to the junction
 ///   of the latest junction line (a decision before any junction line is a
 ///   warning), with policy `"original"`.

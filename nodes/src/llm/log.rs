@@ -56,8 +56,8 @@ pub enum FaultKind {
     InvalidAction,
     /// An order reply that does not satisfy the order JSON Schema.
     SchemaInvalid,
-    /// An order reply with every count zero (the original's bug 8 would
-    /// send the robot straight to pickup).
+    /// An order reply with every count zero (the original sent the robot straight
+    /// to pickup on one: docs/original-stack.md O8).
     EmptyOrder,
     /// A schema-valid order the text does not support (an item never
     /// mentioned, a number that does not appear, or a disagreement with a

@@ -7,7 +7,7 @@
 //! hot_coffee and medicine, each an integer within 0..=20
 //! ([`FaultKind::SchemaInvalid`] otherwise). A reply with every count zero is
 //! a fault too ([`FaultKind::EmptyOrder`]), since it would send the robot
-//! straight to pickup (the original's bug 8).
+//! straight to pickup (docs/original-stack.md O8).
 //!
 //! Any fault falls back to the rule parser ([`parse_order_text`]), never to
 //! all zeros. When the rule parser finds nothing either, the outcome is an
