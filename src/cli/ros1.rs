@@ -57,13 +57,15 @@ pub fn run(cmd: Cmd) -> ExitCode {
     }
 }
 
-/// Prints an error and returns exit code 2.
+/// Prints `error: MSG` and returns exit code 2.
 pub(crate) fn fail2(msg: impl std::fmt::Display) -> ExitCode {
-    let text = msg.to_string();
-    if text.starts_with("error") {
-        eprintln!("{}", text.trim_end());
-    } else {
-        eprintln!("error: {}", text.trim_end());
-    }
+    eprintln!("error: {}", msg.to_string().trim_end());
+    ExitCode::from(2)
+}
+
+/// Prints located diagnostics (each carries its own `error:` header and
+/// source excerpt) and returns exit code 2.
+pub(crate) fn fail2_diags(diags: &[canopy_diag::Diagnostic]) -> ExitCode {
+    eprintln!("{}", canopy_diag::render_all(diags).trim_end());
     ExitCode::from(2)
 }

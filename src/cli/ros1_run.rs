@@ -12,7 +12,7 @@
 //! for every `wall_avoid`, `~NODE_NAME/PARAM` for one node), checked with
 //! the tree file's rules; a bad one exits 2 before anything moves.
 
-use super::fail2;
+use super::{fail2, fail2_diags};
 use crate::cli::run::TreeArgs;
 use crate::mission::config::{shipped, DEFAULT_TREE};
 use crate::mission::PolicyChoice;
@@ -440,13 +440,13 @@ fn load(cmd: &Cmd) -> Result<Loaded, ExitCode> {
         .clone()
         .unwrap_or_else(|| shipped(DEFAULT_TREE));
     let reg = registry();
-    let mut set = canopy_runtime::loader::load_file(&tree_path, &reg)
-        .map_err(|d| fail2(canopy_diag::render_all(&d)))?;
+    let mut set =
+        canopy_runtime::loader::load_file(&tree_path, &reg).map_err(|d| fail2_diags(&d))?;
     let n_set = {
         use canopy_runtime::loader::overrides;
         overrides::parse_all(&cmd.tree_args.set, "--set")
             .and_then(|o| overrides::apply_counted(&mut set, &o, &reg))
-            .map_err(|d| fail2(canopy_diag::render_all(&d)))?
+            .map_err(|d| fail2_diags(&d))?
     };
     if let Some(o) = &cmd.order {
         canopy_nodes::order::parse_order_text(o).map_err(|e| fail2(format!("--order: {e}")))?;
@@ -510,7 +510,7 @@ fn connect(
     let (bcfg, overrides) = split_params(&params)
         .map_err(|errs| fail2(canopy_bridge_ros1::BridgeError::Params(errs)))?;
     let n_over = apply_tree_overrides(&mut set, &reg, &overrides)
-        .map_err(|errs| fail2(canopy_diag::render_all(&errs)))?
+        .map_err(|errs| fail2_diags(&errs))?
         + n_set;
     let mut tree =
         Tree::build(&set, &reg).map_err(|e| fail2(format!("cannot build the tree: {e}")))?;

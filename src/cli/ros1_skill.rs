@@ -12,8 +12,8 @@
 //! Unlike the original nodes, failures are reported (`failed`) where the
 //! success topic is a String.
 
-use super::fail2;
 use super::run::{registry, InputBudget};
+use super::{fail2, fail2_diags};
 use canopy_bridge_ros1::config::{apply_tree_overrides, split_params};
 use canopy_bridge_ros1::lockstep::{Wake, EPS};
 use canopy_bridge_ros1::msgs::std_msgs;
@@ -331,15 +331,14 @@ fn start(cmd: Cmd) -> Result<(Node, Arc<std::sync::atomic::AtomicBool>, bool), E
         pr.node, pr.tree
     );
     let mut set = canopy_runtime::loader::load_str(std::path::Path::new("<skill>"), &src, &reg)
-        .map_err(|d| fail2(canopy_diag::render_all(&d)))?;
+        .map_err(|d| fail2_diags(&d))?;
     node::init(pr.node).map_err(fail2)?;
     let stop = node::stop_flag().map_err(fail2)?;
     let params = node::private_params().map_err(fail2)?;
     let (mut bcfg, overrides): (BridgeConfig, _) = split_params(&params)
         .map_err(|errs| fail2(canopy_bridge_ros1::BridgeError::Params(errs)))?;
     bcfg.start_active = true;
-    apply_tree_overrides(&mut set, &reg, &overrides)
-        .map_err(|errs| fail2(canopy_diag::render_all(&errs)))?;
+    apply_tree_overrides(&mut set, &reg, &overrides).map_err(|errs| fail2_diags(&errs))?;
     let tree =
         Tree::build(&set, &reg).map_err(|e| fail2(format!("cannot build the skill: {e}")))?;
     node::wait_for_clock(&stop, Duration::from_secs(30)).map_err(fail2)?;
