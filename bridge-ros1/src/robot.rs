@@ -190,26 +190,33 @@ pub struct RosRobot {
     _subs: Vec<rosrust::Subscriber>,
 }
 
-/// Subscribes to an input: every message is counted (lockstep) and wakes
-/// the runner once `f` has taken it in.
-fn sub<T, F>(
-    topic: &'static str,
-    received: &Counts,
-    wake: &Arc<Wake>,
-    f: F,
-) -> Result<rosrust::Subscriber, BridgeError>
-where
-    T: rosrust::Message,
-    F: Fn(T) + Send + 'static,
-{
-    let (rx, w) = (received.clone(), wake.clone());
-    rx.track(topic);
-    rosrust::subscribe(topic, 10, move |m: T| {
-        f(m);
-        rx.add(topic);
-        w.input();
-    })
-    .map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
+/// What every input subscription shares: the inbox its callback fills,
+/// the malformed-message counter, the lockstep counts and the runner's
+/// wake-up.
+struct Inputs<'a> {
+    inbox: &'a Arc<Mutex<Inbox>>,
+    malformed: &'a Malformed,
+    received: &'a Counts,
+    wake: &'a Arc<Wake>,
+}
+
+impl Inputs<'_> {
+    /// Subscribes to an input: every message is counted (lockstep) and
+    /// wakes the runner once `f` has taken it in.
+    fn sub<T, F>(&self, topic: &'static str, f: F) -> Result<rosrust::Subscriber, BridgeError>
+    where
+        T: rosrust::Message,
+        F: Fn(T) + Send + 'static,
+    {
+        let (rx, w) = (self.received.clone(), self.wake.clone());
+        rx.track(topic);
+        rosrust::subscribe(topic, 10, move |m: T| {
+            f(m);
+            rx.add(topic);
+            w.input();
+        })
+        .map_err(|e| BridgeError::Ros(format!("subscribe {topic}: {e}")))
+    }
 }
 
 /// A publisher (`latched` as the contract says).
@@ -235,30 +242,22 @@ type LockstepInputs = (
 fn subscribe_inputs(
     cfg: &BridgeConfig,
     detection_topics: bool,
-    inbox: &Arc<Mutex<Inbox>>,
-    malformed: &Malformed,
-    received: &Counts,
-    wake: &Arc<Wake>,
+    w: &Inputs<'_>,
 ) -> Result<Vec<rosrust::Subscriber>, BridgeError> {
-    // `sub` for this robot's counters and wake-up.
-    macro_rules! sub {
-        ($topic:expr, $f:expr $(,)?) => {
-            sub($topic, received, wake, $f)
-        };
-    }
+    let (inbox, malformed) = (w.inbox, w.malformed);
     let mut subs = Vec::new();
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(topics::MAIN_GATE, move |m: std_msgs::Int32| {
-        match m.data {
+    subs.push(
+        w.sub(topics::MAIN_GATE, move |m: std_msgs::Int32| match m.data {
             0 | 1 => lock(&ib).gate_events.push(m.data == 1),
             v => bad.note(
                 topics::MAIN_GATE,
                 &ContractError::Bad(format!("gate value {v} (expected 0 or 1)")),
             ),
-        }
-    })?);
+        })?,
+    );
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(
+    subs.push(w.sub(
         topics::ORDER,
         move |m: std_msgs::String| match contract::order_of(&m) {
             Ok(t) => lock(&ib).orders.push_back(t),
@@ -267,21 +266,19 @@ fn subscribe_inputs(
     )?);
     let (ib, bad) = (inbox.clone(), malformed.clone());
     match cfg.pose_source {
-        PoseSource::Odometry => {
-            subs.push(sub!(
-                topics::ODOMETRY,
-                move |m: nav_msgs::Odometry| match contract::pose2d(&m.pose.pose) {
-                    Ok(p) => {
-                        let mut i = lock(&ib);
-                        i.pose = Some((stamp_or(&m.header), p));
-                        i.pose_n += 1;
-                    }
-                    Err(e) => bad.note(topics::ODOMETRY, &e),
-                },
-            )?)
-        }
+        PoseSource::Odometry => subs.push(w.sub(
+            topics::ODOMETRY,
+            move |m: nav_msgs::Odometry| match contract::pose2d(&m.pose.pose) {
+                Ok(p) => {
+                    let mut i = lock(&ib);
+                    i.pose = Some((stamp_or(&m.header), p));
+                    i.pose_n += 1;
+                }
+                Err(e) => bad.note(topics::ODOMETRY, &e),
+            },
+        )?),
         PoseSource::PoseStamped => {
-            subs.push(sub!(topics::POSE, move |m: geometry_msgs::PoseStamped| {
+            subs.push(w.sub(topics::POSE, move |m: geometry_msgs::PoseStamped| {
                 match contract::pose2d(&m.pose) {
                     Ok(p) => {
                         let mut i = lock(&ib);
@@ -294,7 +291,7 @@ fn subscribe_inputs(
         }
     }
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(
+    subs.push(w.sub(
         topics::COSTMAP,
         move |m: nav_msgs::OccupancyGrid| match contract::costmap_of(&m) {
             Ok(c) => {
@@ -306,7 +303,7 @@ fn subscribe_inputs(
         },
     )?);
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(
+    subs.push(w.sub(
         topics::TAGS,
         move |m: apriltag_ros::AprilTagDetectionArray| match contract::tags_of(&m) {
             Ok(t) => {
@@ -318,10 +315,10 @@ fn subscribe_inputs(
         },
     )?);
     if detection_topics {
-        subs.extend(detection_inputs(cfg, inbox, malformed, received, wake)?);
+        subs.extend(detection_inputs(cfg, w)?);
     }
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(
+    subs.push(w.sub(
         topics::GRASP_SUCCESS,
         move |m: std_msgs::Int32| match m.data {
             1 => lock(&ib).grasp_success += 1,
@@ -337,17 +334,9 @@ fn subscribe_inputs(
 /// The detectors' topics: signboards (as `~sign_source` says) and objects.
 fn detection_inputs(
     cfg: &BridgeConfig,
-    inbox: &Arc<Mutex<Inbox>>,
-    malformed: &Malformed,
-    received: &Counts,
-    wake: &Arc<Wake>,
+    w: &Inputs<'_>,
 ) -> Result<Vec<rosrust::Subscriber>, BridgeError> {
-    // `sub` for this robot's counters and wake-up.
-    macro_rules! sub {
-        ($topic:expr, $f:expr $(,)?) => {
-            sub($topic, received, wake, $f)
-        };
-    }
+    let (inbox, malformed) = (w.inbox, w.malformed);
     let mut subs = Vec::new();
     let (ib, bad) = (inbox.clone(), malformed.clone());
     match cfg.sign_source {
@@ -357,7 +346,7 @@ fn detection_inputs(
             } else {
                 topics::SIGNS_CENTER
             };
-            subs.push(sub!(topic, move |m: geometry_msgs::PointStamped| {
+            subs.push(w.sub(topic, move |m: geometry_msgs::PointStamped| {
                 match contract::sign_of_point(&m) {
                     Ok(d) => {
                         let now = contract::secs(rosrust::now());
@@ -368,7 +357,7 @@ fn detection_inputs(
             })?);
         }
         SignSource::Detections2d => {
-            subs.push(sub!(topics::SIGNS_2D, move |m: std_msgs::String| {
+            subs.push(w.sub(topics::SIGNS_2D, move |m: std_msgs::String| {
                 match contract::signs_of_2d(&m.data, &DetClass::ALL) {
                     Ok(d) => {
                         let now = contract::secs(rosrust::now());
@@ -380,18 +369,20 @@ fn detection_inputs(
         }
     }
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(
-        topics::OBJECTS,
-        move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
-            Ok(d) => {
-                let now = contract::secs(rosrust::now());
-                lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
-            }
-            Err(e) => bad.note(topics::OBJECTS, &e),
-        },
-    )?);
+    subs.push(
+        w.sub(
+            topics::OBJECTS,
+            move |m: geometry_msgs::PointStamped| match contract::object_of_point(&m) {
+                Ok(d) => {
+                    let now = contract::secs(rosrust::now());
+                    lock(&ib).objects.add(stamp_or(&m.header), Some(d), now);
+                }
+                Err(e) => bad.note(topics::OBJECTS, &e),
+            },
+        )?,
+    );
     let (ib, bad) = (inbox.clone(), malformed.clone());
-    subs.push(sub!(
+    subs.push(w.sub(
         topics::OBJECT_DETECTED,
         move |m: std_msgs::Int32| match m.data {
             0 => {
@@ -465,8 +456,16 @@ impl RosRobot {
         let malformed = Malformed::default();
         let wake = Wake::new();
         let received = Counts::default();
-        let mut subs =
-            subscribe_inputs(&cfg, detection_topics, &inbox, &malformed, &received, &wake)?;
+        let mut subs = subscribe_inputs(
+            &cfg,
+            detection_topics,
+            &Inputs {
+                inbox: &inbox,
+                malformed: &malformed,
+                received: &received,
+                wake: &wake,
+            },
+        )?;
         let (sim_step, clock, more) = subscribe_lockstep(&wake)?;
         subs.extend(more);
         let sent = Counts::default();
