@@ -488,18 +488,12 @@ impl LeafConfig {
 #[macro_export]
 macro_rules! bb_type {
     ($t:ty) => {
-        $crate::registry::BbType {
-            name: stringify!($t),
-            type_id: || std::any::TypeId::of::<$t>(),
-            to_json: |v| {
-                v.downcast_ref::<$t>()
-                    .and_then(|v| serde_json::to_value(v).ok())
-                    .unwrap_or(serde_json::Value::Null)
-            },
-            from_literal: None,
-        }
+        $crate::bb_type!(@with $t, None)
     };
     ($t:ty, $lit:expr) => {
+        $crate::bb_type!(@with $t, Some($lit))
+    };
+    (@with $t:ty, $from_literal:expr) => {
         $crate::registry::BbType {
             name: stringify!($t),
             type_id: || std::any::TypeId::of::<$t>(),
@@ -508,7 +502,7 @@ macro_rules! bb_type {
                     .and_then(|v| serde_json::to_value(v).ok())
                     .unwrap_or(serde_json::Value::Null)
             },
-            from_literal: Some($lit),
+            from_literal: $from_literal,
         }
     };
 }
