@@ -105,6 +105,30 @@ fn docs_reference_is_current() {
 }
 
 #[test]
+fn world_format_doc_lists_every_fault() {
+    // The faults table of docs/world-format.md is prose beside the fault
+    // table in code: every knob `canopy faults` prints must have its row.
+    let doc =
+        std::fs::read_to_string(common::repo().join("docs/world-format.md")).expect("docs exist");
+    let rows: Vec<&str> = doc
+        .lines()
+        .skip_while(|l| !l.starts_with("## `faults:`"))
+        .take_while(|l| !l.starts_with("## `perception:`"))
+        .filter(|l| l.starts_with("| `"))
+        .collect();
+    let missing: Vec<&str> = canopy_sim::faults::FAULT_NAMES
+        .iter()
+        .copied()
+        .filter(|name| !rows.iter().any(|r| r.starts_with(&format!("| `{name}` |"))))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "docs/world-format.md's faults table lacks {missing:?}"
+    );
+    assert_eq!(rows.len(), canopy_sim::faults::FAULT_COUNT, "{rows:#?}");
+}
+
+#[test]
 fn nodes_json_lists_leaves() {
     let out = canopy(&["nodes", "--json"]);
     assert!(out.status.success());
