@@ -46,8 +46,14 @@ struct Kill(Child);
 
 impl Drop for Kill {
     fn drop(&mut self) {
+        // A node that already exited must not be signalled: its pid may be
+        // gone (kill would complain on stderr in the middle of the report).
+        if let Ok(Some(_)) = self.0.try_wait() {
+            return;
+        }
         let _ = Command::new("kill")
             .args(["-TERM", &self.0.id().to_string()])
+            .stderr(Stdio::null())
             .status();
         let t = Instant::now();
         while t.elapsed() < Duration::from_secs(5) {
