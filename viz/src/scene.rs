@@ -658,8 +658,9 @@ pub fn tree_rows(run: &Run, k: usize) -> (Vec<Row>, Option<u32>) {
         let detail =
             if node.leaf_type.is_some() && node.name.as_deref() != node.leaf_type.as_deref() {
                 format!("{} {}", node.kind, node.leaf_type.as_deref().unwrap_or(""))
-            } else if node.name.is_some() || node.leaf_type.is_some() {
-                // A named control node, or a leaf named by its type: the kind.
+            } else if node.label() != node.kind {
+                // A named control node, a leaf named by its type, or a
+                // subtree shown by the tree it runs: the kind.
                 node.kind.clone()
             } else {
                 String::new()

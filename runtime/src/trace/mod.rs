@@ -95,12 +95,18 @@ pub struct NodeInfo {
 }
 
 impl NodeInfo {
-    /// What to call the node in listings: its name, else its leaf type, else its kind.
+    /// What to call the node in listings: its name, else its leaf type,
+    /// else (a subtree) the tree it runs, as its path says, else its kind.
     pub fn label(&self) -> &str {
         self.name
             .as_deref()
             .or(self.leaf_type.as_deref())
-            .unwrap_or(&self.kind)
+            .unwrap_or_else(|| match self.kind.as_str() {
+                // A path's last segment is the node's own label, and a
+                // subtree's is its tree (loader::path::label).
+                "subtree" => self.path.rsplit(" > ").next().unwrap_or(&self.kind),
+                _ => &self.kind,
+            })
     }
 }
 
@@ -212,4 +218,36 @@ pub struct EndRecord {
     /// The error, when `status` is `error`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub message: Option<String>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::NodeInfo;
+
+    fn node(kind: &str, leaf_type: Option<&str>, name: Option<&str>, path: &str) -> NodeInfo {
+        NodeInfo {
+            id: 1,
+            parent: Some(0),
+            kind: kind.into(),
+            leaf_type: leaf_type.map(Into::into),
+            name: name.map(Into::into),
+            path: path.into(),
+            file: "t.yaml".into(),
+            line: 1,
+            col: 1,
+            writes: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn listings_call_a_node_by_name_leaf_type_subtree_tree_or_kind() {
+        let named = node("subtree", None, Some("go"), "main > sequence[0] > go");
+        assert_eq!(named.label(), "go");
+        let leaf = node("action", Some("grasp"), None, "main > sequence[1] > grasp");
+        assert_eq!(leaf.label(), "grasp");
+        let sub = node("subtree", None, None, "main > sequence[2] > approach_tag");
+        assert_eq!(sub.label(), "approach_tag");
+        let control = node("sequence", None, None, "main > sequence");
+        assert_eq!(control.label(), "sequence");
+    }
 }
