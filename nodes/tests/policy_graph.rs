@@ -561,3 +561,168 @@ fn the_file_round_trips_and_bad_files_are_located_errors() {
         .to_string();
     assert!(e.contains("/nonexistent/topo_map.json"), "{e}");
 }
+
+#[test]
+fn visits_needed_and_the_gain_of_a_store_on_known_orders() {
+    use canopy_nodes::policy::graph::{leaves_own_items, visits_needed};
+    use canopy_nodes::policy::rule::WeightTable;
+    let w = WeightTable::default();
+    let all = StoreType::ALL;
+    let visit_gain =
+        |w: &WeightTable, s, o: &Order| canopy_nodes::policy::graph::visit_gain(w, &all, s, o);
+    let visits_needed = |w: &WeightTable, r| visits_needed(w, &all, r);
+    // The original's order: a hamburger store, a cafe and one more for the
+    // medicine (a pharmacy, or a convenience store's one unit).
+    assert_eq!(visits_needed(&w, [3, 2, 3, 1]), 3);
+    assert_eq!(visits_needed(&w, [0, 0, 0, 0]), 0);
+    // One of each: a convenience store alone.
+    assert_eq!(visits_needed(&w, [1, 1, 1, 1]), 1);
+    // Three medicines: a pharmacy (a convenience store would take three visits).
+    assert_eq!(visits_needed(&w, [0, 0, 0, 3]), 1);
+    // Each store of the original's order saves one of the three visits.
+    for s in [
+        StoreType::HamburgerStore,
+        StoreType::Cafe,
+        StoreType::Pharmacy,
+        StoreType::ConvenienceStore,
+    ] {
+        assert_eq!(visit_gain(&w, s, &Order::EXAMPLE), 1, "{s}");
+    }
+    // One iced and two hot coffees: a cafe supplies all; a convenience
+    // store one of each, after which a second visit is still needed.
+    assert_eq!(visit_gain(&w, StoreType::Cafe, &order(0, 1, 2, 0)), 1);
+    assert_eq!(
+        visit_gain(&w, StoreType::ConvenienceStore, &order(0, 1, 2, 0)),
+        0
+    );
+    assert_eq!(
+        visit_gain(&w, StoreType::ConvenienceStore, &order(0, 1, 1, 0)),
+        1
+    );
+    assert_eq!(visit_gain(&w, StoreType::Pharmacy, &order(0, 1, 2, 0)), 0);
+    // A hamburger and a medicine: a convenience store would do both, so a
+    // hamburger store saves nothing when one is counted on, and one visit
+    // when only the dedicated stores are.
+    assert_eq!(
+        visit_gain(&w, StoreType::HamburgerStore, &order(1, 0, 0, 1)),
+        0
+    );
+    let dedicated = [
+        StoreType::HamburgerStore,
+        StoreType::Cafe,
+        StoreType::Pharmacy,
+    ];
+    assert_eq!(
+        canopy_nodes::policy::graph::visit_gain(
+            &w,
+            &dedicated,
+            StoreType::HamburgerStore,
+            &order(1, 0, 0, 1)
+        ),
+        1
+    );
+    // Partial supply of its own items: a convenience store for two hot
+    // coffees, not for one; a cafe never.
+    assert!(leaves_own_items(
+        &w,
+        StoreType::ConvenienceStore,
+        &order(0, 1, 2, 0)
+    ));
+    assert!(!leaves_own_items(
+        &w,
+        StoreType::ConvenienceStore,
+        &order(0, 1, 1, 0)
+    ));
+    assert!(!leaves_own_items(&w, StoreType::Cafe, &order(0, 3, 4, 0)));
+}
+
+#[test]
+fn a_store_here_that_saves_no_visit_gives_way_to_an_untried_branch_once() {
+    // One iced and two hot coffees wanted; A signs a convenience store
+    // (one of each: a cafe would still be needed) down its only branch.
+    let a = j(
+        "A",
+        pose(0.0, 0.0, -FRAC_PI_2),
+        &["left --- convenience_store"],
+    );
+    let all = vec![a.clone()];
+    let m = TopoMap::from_events(&[visit(0.0, &a)]);
+    let inp = input(&a, &all, order(0, 1, 2, 0), &[]);
+    let (act, why) = decide(&m, &inp);
+    assert_eq!(act, NextAction::new(Left, Target::Continue), "{why}");
+    assert!(why.starts_with("[graph-explore]"), "{why}");
+    assert!(why.contains("would save no later visit"), "{why}");
+    // When it saves a visit (one of each wanted), it is entered.
+    let inp = input(&a, &all, order(0, 1, 1, 0), &[]);
+    let (act, why) = decide(&m, &inp);
+    assert_eq!(
+        act,
+        NextAction::new(Left, Target::Store(StoreType::ConvenienceStore)),
+        "{why}"
+    );
+    // Once the branch was driven (back at A with nothing better found), it
+    // is entered after all.
+    let mut m2 = m.clone();
+    edge(&mut m2, "A", Left, "A", 9.0);
+    let inp = input(&a, &all, order(0, 1, 2, 0), &[]);
+    let (act, why) = decide(&m2, &inp);
+    assert_eq!(
+        act,
+        NextAction::new(Left, Target::Store(StoreType::ConvenienceStore)),
+        "{why}"
+    );
+    // A cafe the next junction signs is taken instead: B, reached from A's
+    // left, signs a cafe straight on; from B it is entered.
+    let b = j("B", pose(2.0, -0.45, 0.0), &["straight --- cafe"]);
+    let all = vec![b.clone(), a.clone()];
+    let mut m3 = m.clone();
+    m3.apply(&visit(1.0, &b));
+    edge(&mut m3, "A", Left, "B", 2.0);
+    let inp = input(&b, &all, order(0, 1, 2, 0), &[]);
+    let (act, why) = decide(&m3, &inp);
+    assert_eq!(
+        act,
+        NextAction::new(Straight, Target::Store(StoreType::Cafe)),
+        "{why}"
+    );
+}
+
+#[test]
+fn a_store_that_saves_a_visit_beats_a_nearer_one_that_saves_none() {
+    // Two coffees wanted (1 iced, 2 hot). Here, a convenience store (saves
+    // no visit: +6 m); 2 m on, a cafe (saves one): the cafe, 2 m < 6 m.
+    let a = j(
+        "A",
+        pose(0.0, 0.0, FRAC_PI_2),
+        &["left --- convenience_store", "straight --- pharmacy"],
+    );
+    let b = j("B", pose(0.0, 2.0, FRAC_PI_2), &["right --- cafe"]);
+    let all = vec![a.clone(), b.clone()];
+    let mut m = TopoMap::from_events(&[visit(0.0, &a), visit(1.0, &b)]);
+    edge(&mut m, "A", Straight, "B", 2.0);
+    edge(&mut m, "A", Left, "A", 9.0);
+    let inp = input(&a, &all, order(0, 1, 2, 0), &[]);
+    let plan = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
+    assert_eq!(
+        plan.goal,
+        GoalKind::Store {
+            junction: "B".into(),
+            direction: Right,
+            store: StoreType::Cafe
+        },
+        "{}",
+        plan.why
+    );
+    assert_eq!(plan.action, NextAction::new(Straight, Target::Continue));
+    // With the cafe 7 m on, the convenience store here (6 m) is cheaper.
+    let mut m = TopoMap::from_events(&[visit(0.0, &a), visit(1.0, &b)]);
+    edge(&mut m, "A", Straight, "B", 7.0);
+    edge(&mut m, "A", Left, "A", 9.0);
+    let plan = GraphPolicy::new(m).plan(&inp).unwrap().unwrap();
+    assert_eq!(
+        plan.action,
+        NextAction::new(Left, Target::Store(StoreType::ConvenienceStore)),
+        "{}",
+        plan.why
+    );
+}

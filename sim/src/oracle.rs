@@ -36,6 +36,15 @@
 //!
 //! The time is an estimate from [`TimeModel`]: driving at the cruise speed
 //! plus a fixed cost per store visit and per item grasped.
+//!
+//! # The ahead-first bound ([`shortest_fill_route_ahead`])
+//! A second, clearly weaker-premised bound: the robot first drives straight
+//! ahead from the start, along its heading, to the first junction on that
+//! line (every shipped tree does: nothing is known, so nothing can be
+//! decided, before the first board), then takes the full-knowledge route
+//! from there. It still knows the whole mall after that first leg, so it is
+//! a lower bound on any policy run by those trees; the gap between it and
+//! [`shortest_fill_route`] is what the start heading alone costs.
 
 use crate::geom::{clip_segment, Aabb, Vec2};
 use crate::world::{World, ITEMS};
@@ -93,6 +102,8 @@ pub enum OracleError {
     PickupUnreachable,
     #[error("the search exceeded {MAX_STATES} states (too many useful stores for an exact route)")]
     TooLarge,
+    #[error("no junction lies straight ahead of the start (within {JUNCTION_TOL_M} m of its heading line, along a free corridor)")]
+    NoJunctionAhead,
 }
 
 /// What a node of the corridor graph is.
@@ -433,6 +444,51 @@ impl OracleRoute {
 /// [`shortest_fill_route_with`] with the default [`TimeModel`].
 pub fn shortest_fill_route(world: &World, want: &[u32; 4]) -> Result<OracleRoute, OracleError> {
     shortest_fill_route_with(world, want, &TimeModel::default())
+}
+
+/// The first junction straight ahead of the start: within
+/// [`JUNCTION_TOL_M`] of the heading line, in front, reached along a free
+/// corridor; its index in `World::junctions` and the distance to it.
+pub fn first_junction_ahead(world: &World) -> Option<(usize, f64)> {
+    let s = Vec2::new(world.start.x, world.start.y);
+    let u = Vec2::from_angle(world.start.yaw);
+    let offset = world.spec.robot.width * 0.25;
+    world
+        .junctions
+        .iter()
+        .enumerate()
+        .filter_map(|(i, j)| {
+            let w = j.pos.minus(s);
+            let along = w.dot(u);
+            let across = (w.norm().powi(2) - along * along).max(0.0).sqrt();
+            (along > 1e-6 && across < JUNCTION_TOL_M).then_some((i, along))
+        })
+        .filter(|&(i, _)| corridor_free(world, offset, s, world.junctions[i].pos))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The ahead-first bound (module docs): drive from the start to
+/// [`first_junction_ahead`], then [`shortest_fill_route`] from there. The
+/// returned route starts at the start; its distance, time, stop distances
+/// and waypoints include the first leg.
+pub fn shortest_fill_route_ahead(
+    world: &World,
+    want: &[u32; 4],
+) -> Result<OracleRoute, OracleError> {
+    let time = TimeModel::default();
+    let (j, ahead) = first_junction_ahead(world).ok_or(OracleError::NoJunctionAhead)?;
+    let mut from_there = world.clone();
+    let p = world.junctions[j].pos;
+    from_there.start.x = p.x;
+    from_there.start.y = p.y;
+    let mut r = shortest_fill_route_with(&from_there, want, &time)?;
+    r.distance_m += ahead;
+    r.time_s += ahead / time.cruise_mps.max(1e-6);
+    for st in &mut r.stops {
+        st.distance_m += ahead;
+    }
+    r.waypoints.insert(0, [world.start.x, world.start.y]);
+    Ok(r)
 }
 
 #[derive(Clone, Copy, PartialEq)]

@@ -36,6 +36,7 @@ pub enum Action {
     /// Examples:
     ///   canopy world route
     ///   canopy world route --world mall.yaml --order "2 burgers and a latte" --json
+    ///   canopy world route --ahead-first   # first drive ahead to the first junction
     ///
     /// Exit codes: 0 a route was found, 2 bad input or no route exists.
     #[command(verbatim_doc_comment)]
@@ -53,6 +54,11 @@ pub struct RouteArgs {
     /// Print JSON: distance_m, time_s, stops, waypoints, pickup_at.
     #[arg(long)]
     pub json: bool,
+    /// The ahead-first bound instead: drive straight ahead from the start to
+    /// the first junction (as the shipped trees must, knowing nothing
+    /// before the first board), then the full-knowledge route.
+    #[arg(long)]
+    pub ahead_first: bool,
 }
 
 #[derive(Args, Debug)]
@@ -95,7 +101,12 @@ fn route(r: RouteArgs) -> ExitCode {
         }
     };
     let want = oracle_order(&parsed.order);
-    match canopy_sim::oracle::shortest_fill_route(&world, &want) {
+    let route = if r.ahead_first {
+        canopy_sim::oracle::shortest_fill_route_ahead(&world, &want)
+    } else {
+        canopy_sim::oracle::shortest_fill_route(&world, &want)
+    };
+    match route {
         Ok(route) if r.json => {
             let stops: Vec<serde_json::Value> = route
                 .stops

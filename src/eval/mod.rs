@@ -214,6 +214,10 @@ pub struct Record {
     /// The oracle route's estimated time, s.
     #[serde(default)]
     pub oracle_time_s: Option<f64>,
+    /// The ahead-first bound's distance, m (`canopy world route
+    /// --ahead-first`; absent in records of older sweeps).
+    #[serde(default)]
+    pub oracle_ahead_distance_m: Option<f64>,
     /// Wall-clock seconds the episode took (not part of a merged report's
     /// comparison: it depends on the machine).
     pub wall_time_s: f64,
@@ -231,6 +235,11 @@ impl Record {
     /// Sim time over the oracle route's estimated time.
     pub fn time_ratio(&self) -> Option<f64> {
         self.oracle_time_s.map(|o| self.sim_time_s / o)
+    }
+
+    /// Distance driven over the ahead-first bound's distance.
+    pub fn ahead_ratio(&self) -> Option<f64> {
+        self.oracle_ahead_distance_m.map(|o| self.distance_m / o)
     }
 }
 
@@ -282,6 +291,7 @@ impl Record {
             ticks: s.ticks,
             oracle_distance_m: bound.map(|b| b.distance_m),
             oracle_time_s: bound.map(|b| b.time_s),
+            oracle_ahead_distance_m: bound.and_then(|b| b.ahead_distance_m),
             wall_time_s: s.wall_time_s,
             llm: (e.policy == PolicyChoice::Llm)
                 .then(|| llm::LlmFigures::of(&outcome.llm, s.decisions)),

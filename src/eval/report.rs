@@ -81,6 +81,9 @@ pub struct Metrics {
     /// Sim time over the oracle route's estimated time, likewise.
     #[serde(default = "Dist::empty")]
     pub time_ratio: Dist,
+    /// Distance driven over the ahead-first bound's, likewise.
+    #[serde(default = "Dist::empty")]
+    pub ahead_ratio: Dist,
     pub collisions: u32,
     pub episodes_with_collisions: usize,
     pub recoveries: u32,
@@ -116,6 +119,7 @@ impl Metrics {
             distance_m: Dist::of(ok.iter().map(|r| r.distance_m).collect()),
             distance_ratio: Dist::of(ok.iter().filter_map(|r| r.distance_ratio()).collect()),
             time_ratio: Dist::of(ok.iter().filter_map(|r| r.time_ratio()).collect()),
+            ahead_ratio: Dist::of(ok.iter().filter_map(|r| r.ahead_ratio()).collect()),
             collisions: rs.iter().map(|r| r.collisions).sum(),
             episodes_with_collisions: rs.iter().filter(|r| r.collisions > 0).count(),
             recoveries: rs.iter().map(|r| r.recoveries).sum(),
@@ -348,9 +352,10 @@ impl Report {
             "n",
             "success",
             "95% CI",
-            "time med/p95 s",
+            "time med/p95/mean s",
             "dist med/p95 m",
             "x oracle dist",
+            "x ahead dist",
             "x oracle time",
             "coll",
             "recov",
@@ -379,9 +384,13 @@ impl Report {
                     m.success_ci95[0] * 100.0,
                     m.success_ci95[1] * 100.0
                 ),
-                fmt_d(&m.sim_time_s),
+                match m.sim_time_s.mean {
+                    Some(mean) => format!("{}/{mean:.0}", fmt_d(&m.sim_time_s)),
+                    None => fmt_d(&m.sim_time_s),
+                },
                 fmt_d(&m.distance_m),
                 fmt_r(&m.distance_ratio),
+                fmt_r(&m.ahead_ratio),
                 fmt_r(&m.time_ratio),
                 m.collisions.to_string(),
                 m.recoveries.to_string(),

@@ -9,15 +9,33 @@
 //!    Another record's view of a store that failed or was entered already
 //!    (same type, estimated positions within [`GraphParams::same_store_m`])
 //!    costs [`GraphParams::fail_penalty_m`] or
-//!    [`GraphParams::revisit_penalty_m`] more.
+//!    [`GraphParams::revisit_penalty_m`] more. Stores that save no later
+//!    visit may be deferred to tier 3 (see *Visits saved*).
 //! 2. `graph-explore`: the nearest frontier (untried signed branch) not
 //!    signed `pickup`.
-//! 3. `graph-reenter`: an instance entered once whose visit collected an
+//! 3. `graph-store`: the stores deferred from tier 1.
+//! 4. `graph-reenter`: an instance entered once whose visit collected an
 //!    item still wanted (the grasp takes what is in view; more may be left).
-//! 4. `graph-explore`: a frontier signed `pickup`.
+//! 5. `graph-explore`: a frontier signed `pickup`.
 //!
 //! With every item collected: `graph-pickup`, every record with a
 //! direction signed `pickup`; else the nearest frontier.
+//!
+//! # Visits saved
+//! Each store visit costs far more than the metres it drives (entering,
+//! the shelf scan, backing out: about 40 s, [`GraphParams::visit_cost_m`]),
+//! so a goal is also judged by the store visits it saves. With the weight
+//! table read as a stock prior (a weight of 1: the store can supply all
+//! that is wanted of that item; a partial weight: one unit; 0: none),
+//! [`visits_needed`] is the fewest store visits that complete the remaining
+//! order; a store's *gain* is how many fewer are needed after visiting it.
+//! Only store types the map signs somewhere, or that fully supply some
+//! item (the dedicated stores), are counted on. A store with gain 0 costs
+//! [`GraphParams::visit_cost_m`] more. When every known store has gain 0
+//! and would leave some of its own items wanted (a convenience store
+//! offering one of two hot coffees, when a cafe would supply both anyway)
+//! and one is here, they are deferred while this junction has an untried
+//! branch (tier 3 after exploring): each deferral drives a new branch.
 //!
 //! # Costs
 //! Dijkstra (petgraph) over the driven edges from the current record, edge
@@ -71,6 +89,10 @@ pub struct GraphParams {
     pub default_edge_m: f64,
     /// Added to any cost that goes through an undriven branch, m.
     pub unknown_penalty_m: f64,
+    /// What one store visit costs beyond its corridor metres, as metres
+    /// (entry, shelf scan, backing out: about 40 s at the tag-approach
+    /// pace). A store that saves no later visit costs this much more.
+    pub visit_cost_m: f64,
 }
 
 impl Default for GraphParams {
@@ -84,6 +106,7 @@ impl Default for GraphParams {
             same_store_m: 0.6,
             default_edge_m: 2.5,
             unknown_penalty_m: 1.0,
+            visit_cost_m: 6.0,
         }
     }
 }
@@ -190,6 +213,8 @@ struct Candidate {
     /// For a cost through an undriven branch: that branch (record, direction).
     via: Option<(String, Direction)>,
     score: f64,
+    /// Store visits saved (stores only; 0 otherwise).
+    gain: u32,
     here: bool,
     map_index: usize,
 }
@@ -200,6 +225,112 @@ struct Costs {
     cur: NodeIndex,
     dist: HashMap<NodeIndex, f64>,
     edge_len: f64,
+}
+
+/// The most store visits [`visits_needed`] counts (an order needing more
+/// is "at least this many").
+pub const MAX_VISITS: u32 = 8;
+
+/// What one visit of `store` is expected to supply of `item` when `want`
+/// are wanted: the weight table read as a stock prior (weight >= 1: all of
+/// it; a partial weight: one unit; 0: none).
+pub fn expected_supply(weights: &WeightTable, store: StoreType, item: Item, want: u32) -> u32 {
+    let w = weights.weight(store, item);
+    if w >= 1.0 {
+        want
+    } else if w > 0.0 {
+        want.min(1)
+    } else {
+        0
+    }
+}
+
+fn remaining_after(weights: &WeightTable, store: StoreType, rem: [u32; 4]) -> [u32; 4] {
+    let mut out = rem;
+    for (k, &i) in Item::ALL.iter().enumerate() {
+        out[k] -= expected_supply(weights, store, i, rem[k]);
+    }
+    out
+}
+
+/// The fewest visits of stores of `types` ([`expected_supply`] each) that
+/// complete `rem` (counts in [`Item::ALL`] order), at most [`MAX_VISITS`].
+pub fn visits_needed(weights: &WeightTable, types: &[StoreType], rem: [u32; 4]) -> u32 {
+    let mut level = vec![rem];
+    let mut seen = std::collections::HashSet::from([rem]);
+    for depth in 0..MAX_VISITS {
+        if level.iter().any(|r| r.iter().all(|&n| n == 0)) {
+            return depth;
+        }
+        let mut next = Vec::new();
+        for r in &level {
+            for &s in types {
+                let after = remaining_after(weights, s, *r);
+                if after != *r && seen.insert(after) {
+                    next.push(after);
+                }
+            }
+        }
+        if next.is_empty() {
+            return MAX_VISITS;
+        }
+        level = next;
+    }
+    MAX_VISITS
+}
+
+/// Store visits saved by visiting `store` now, with stores of `types`
+/// available: [`visits_needed`] before minus after (0: the order needs as
+/// many visits afterwards).
+pub fn visit_gain(
+    weights: &WeightTable,
+    types: &[StoreType],
+    store: StoreType,
+    order: &crate::domain::Order,
+) -> u32 {
+    let rem: [u32; 4] = std::array::from_fn(|k| order.get(Item::ALL[k]));
+    let after = remaining_after(weights, store, rem);
+    if after == rem {
+        return 0;
+    }
+    visits_needed(weights, types, rem).saturating_sub(visits_needed(weights, types, after))
+}
+
+/// Whether a visit of `store` leaves some of the wanted items it sells
+/// still wanted ([`expected_supply`] short of the order): a store of a type
+/// that supplies them all is needed anyway.
+pub fn leaves_own_items(
+    weights: &WeightTable,
+    store: StoreType,
+    order: &crate::domain::Order,
+) -> bool {
+    Item::ALL.iter().any(|&i| {
+        let want = order.get(i);
+        want > 0
+            && weights.weight(store, i) > 0.0
+            && expected_supply(weights, store, i, want) < want
+    })
+}
+
+/// The store types a plan may count on: those the map signs somewhere,
+/// and every type that fully supplies some item (the weight table's
+/// dedicated stores, which every order's items have). A generalist seen
+/// nowhere yet is not counted on.
+fn plannable_types(
+    weights: &WeightTable,
+    map: &crate::semantic_map::SemanticMap,
+    here: &JunctionRecord,
+) -> Vec<StoreType> {
+    StoreType::ALL
+        .iter()
+        .copied()
+        .filter(|&s| {
+            Item::ALL.iter().any(|&i| weights.weight(s, i) >= 1.0)
+                || std::iter::once(here)
+                    .chain(map.junctions.iter())
+                    .any(|j| j.pairs().iter().any(|&(_, p)| p == Poi::Store(s)))
+        })
+        .collect()
 }
 
 fn pref_rank(d: Direction) -> usize {
@@ -371,6 +502,7 @@ impl GraphPolicy {
                 })
                 .count() as f64
         };
+        let types = plannable_types(&self.weights, &input.map, &input.junction);
         let mut out = Vec::new();
         for (map_index, r) in Self::records(input) {
             for (d, p) in r.pairs() {
@@ -407,15 +539,23 @@ impl GraphPolicy {
                 let Some((cost, via)) = self.reach(input, c, r, true) else {
                     continue;
                 };
+                let gain = visit_gain(&self.weights, &types, s, &input.order);
                 out.push(Candidate {
                     goal: GoalKind::Store {
                         junction: r.name.clone(),
                         direction: d,
                         store: s,
                     },
-                    cost: cost + penalty,
+                    cost: cost
+                        + penalty
+                        + if gain == 0 {
+                            self.params.visit_cost_m
+                        } else {
+                            0.0
+                        },
                     via,
                     score,
+                    gain,
                     here: map_index == 0,
                     map_index,
                 });
@@ -442,6 +582,7 @@ impl GraphPolicy {
                     cost,
                     via,
                     score: 0.0,
+                    gain: 0,
                     here: map_index == 0,
                     map_index,
                 });
@@ -478,6 +619,7 @@ impl GraphPolicy {
                 cost,
                 via: None,
                 score: 0.0,
+                gain: 0,
                 here: map_index == 0,
                 map_index,
             });
@@ -508,6 +650,7 @@ impl GraphPolicy {
         v.sort_by(|a, b| {
             a.cost
                 .total_cmp(&b.cost)
+                .then(b.gain.cmp(&a.gain))
                 .then(b.score.total_cmp(&a.score))
                 .then(b.here.cmp(&a.here))
                 .then(pref_rank(a.goal.direction()).cmp(&pref_rank(b.goal.direction())))
@@ -527,16 +670,58 @@ impl GraphPolicy {
         let shopping = !input.order.is_complete();
         let remaining = input.order.summary();
         if shopping {
+            let mut stores = self.store_candidates(input, c, false);
+            let untried_here = self
+                .frontiers(input)
+                .iter()
+                .any(|&(i, r, d)| i == 0 && !r.is_pickup_direction(d));
+            let partial = |c: &Candidate| match &c.goal {
+                GoalKind::Store { store, .. } => {
+                    c.gain == 0 && leaves_own_items(&self.weights, *store, &input.order)
+                }
+                _ => false,
+            };
+            // Defer only when every known store is such a partial one and
+            // one of them is here: exploring this junction's untried branch
+            // is the one-step look-ahead (going to another partial store
+            // instead would only defer there again).
+            let defer = untried_here
+                && !stores.is_empty()
+                && stores.iter().all(partial)
+                && stores.iter().any(|c| c.here);
+            let deferred = if defer {
+                std::mem::take(&mut stores)
+            } else {
+                Vec::new()
+            };
+            let store_context = if deferred.is_empty() {
+                format!("the remaining {remaining}")
+            } else {
+                format!("the remaining {remaining}")
+            };
+            let explore_context = if deferred.is_empty() {
+                format!("no known store can still supply the remaining {remaining}")
+            } else {
+                format!(
+                    "the known store(s) for the remaining {remaining} ({}) would save no later visit and leave some of their items wanted; explore the untried branch here first (the next board may sign a store that saves the visit)",
+                    deferred
+                        .iter()
+                        .map(|c| c.goal.describe())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            };
             vec![
-                (
-                    "graph-store",
-                    format!("the remaining {remaining}"),
-                    self.store_candidates(input, c, false),
-                ),
+                ("graph-store", store_context, stores),
                 (
                     "graph-explore",
-                    format!("no known store can still supply the remaining {remaining}"),
+                    explore_context,
                     self.frontier_candidates(input, c, true, false),
+                ),
+                (
+                    "graph-store",
+                    format!("nothing better is known for the remaining {remaining}"),
+                    deferred,
                 ),
                 (
                     "graph-reenter",
