@@ -726,3 +726,47 @@ fn a_store_that_saves_a_visit_beats_a_nearer_one_that_saves_none() {
         plan.why
     );
 }
+
+#[test]
+fn an_untried_branch_into_a_mapped_junction_costs_one_edge_more() {
+    // Order complete, no pickup signed. A (facing north at the origin,
+    // centre (0, 0.45)) has two untried branches: left leads (one median
+    // edge, 2 m, west) to (-2, 0.45), where B, mapped from another side,
+    // has its centre; right leads to (2, 0.45), where nothing is mapped.
+    // Straight > left > right would pick left; the known ground costs 2 m
+    // more, so right.
+    let a = j(
+        "A",
+        pose(0.0, 0.0, FRAC_PI_2),
+        &["left --- cafe", "right --- pharmacy"],
+    );
+    // B faces south from (-2, 0.9): its centre is (-2, 0.45).
+    let b = j("B", pose(-2.0, 0.9, -FRAC_PI_2), &["straight --- cafe"]);
+    let c = j("C", pose(5.0, 5.0, 0.0), &["left --- cafe"]);
+    let all = vec![a.clone(), b.clone(), c.clone()];
+    let mut m = TopoMap::from_events(&[visit(0.0, &b), visit(1.0, &c), visit(2.0, &a)]);
+    edge(&mut m, "B", Straight, "C", 2.0);
+    edge(&mut m, "C", Left, "A", 2.0);
+    let inp = input(&a, &all, order(0, 0, 0, 0), &[]);
+    let plan = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
+    assert_eq!(
+        plan.goal,
+        GoalKind::Frontier {
+            junction: "A".into(),
+            direction: Right
+        },
+        "{}",
+        plan.why
+    );
+    // Without B the tie goes to left (straight > left > right).
+    let all = vec![a.clone(), c.clone()];
+    let m = TopoMap::from_events(&[visit(1.0, &c), visit(2.0, &a)]);
+    let inp = input(&a, &all, order(0, 0, 0, 0), &[]);
+    let plan = GraphPolicy::new(m).plan(&inp).unwrap().unwrap();
+    assert_eq!(
+        plan.action,
+        NextAction::new(Left, Target::Continue),
+        "{}",
+        plan.why
+    );
+}

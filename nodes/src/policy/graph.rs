@@ -21,6 +21,10 @@
 //! With every item collected: `graph-pickup`, every record with a
 //! direction signed `pickup`; else the nearest frontier.
 //!
+//! A frontier whose next junction (one median edge along the branch) is a
+//! junction mapped already, seen from another side, costs one median edge
+//! more ([`GraphParams::known_junction_m`]): it mostly drives known ground.
+//!
 //! # Visits saved
 //! Each store visit costs far more than the metres it drives (entering,
 //! the shelf scan, backing out: about 40 s, [`GraphParams::visit_cost_m`]),
@@ -93,6 +97,10 @@ pub struct GraphParams {
     /// (entry, shelf scan, backing out: about 40 s at the tag-approach
     /// pace). A store that saves no later visit costs this much more.
     pub visit_cost_m: f64,
+    /// An untried branch whose next junction (one median edge on) lies
+    /// this close to a mapped junction's centre leads to known ground: it
+    /// costs one median edge more, m.
+    pub known_junction_m: f64,
 }
 
 impl Default for GraphParams {
@@ -107,6 +115,7 @@ impl Default for GraphParams {
             default_edge_m: 2.5,
             unknown_penalty_m: 1.0,
             visit_cost_m: 6.0,
+            known_junction_m: 1.0,
         }
     }
 }
@@ -601,6 +610,7 @@ impl GraphPolicy {
         to_pickup: bool,
     ) -> Vec<Candidate> {
         let mut out = Vec::new();
+        let records = Self::records(input);
         for (map_index, r, d) in self.frontiers(input) {
             let Some(&a) = c.index.get(&r.name) else {
                 continue;
@@ -611,12 +621,19 @@ impl GraphPolicy {
             if shopping && r.is_pickup_direction(d) != to_pickup {
                 continue;
             }
+            // A branch whose next junction (one median edge on) is mapped
+            // already, seen from another side, mostly drives known ground.
+            let (nx, ny) = self.beyond(r, d, c.edge_len);
+            let known = records.iter().any(|(_, o)| {
+                let (ox, oy) = self.centre(o.robot_pose_2d);
+                (ox - nx).hypot(oy - ny) <= self.params.known_junction_m
+            });
             out.push(Candidate {
                 goal: GoalKind::Frontier {
                     junction: r.name.clone(),
                     direction: d,
                 },
-                cost,
+                cost: cost + if known { c.edge_len } else { 0.0 },
                 via: None,
                 score: 0.0,
                 gain: 0,
