@@ -200,6 +200,13 @@ fn oracle_ratios() {
     // The oracle is a lower bound on the corridor distance.
     assert!(dr > 1.0 && tr > 0.5, "{dr} {tr}");
     assert!(table.contains(&format!("{dr:.2}/{dr:.2}")), "{table}");
+    // The ahead-first bound (2.75 m north to the first junction, then
+    // 10.40 m): its own ratio, beside the oracle's, and in the table.
+    let ad = r.oracle_ahead_distance_m.expect("the ahead-first bound");
+    assert!((ad - 13.15).abs() < 1e-6, "{r:?}");
+    let ar = m.ahead_ratio.median.expect("an ahead-first ratio");
+    assert!((ar - r.distance_m / 13.15).abs() < 1e-9, "{ar} {r:?}");
+    assert!(table.contains("x ahead dist") && table.contains(&format!("{ar:.2}/{ar:.2}")));
 }
 
 #[test]

@@ -48,10 +48,12 @@ fn graph_fills_the_default_order_on_the_default_mall_no_longer_than_rule() {
         assert_delivered(&g, &format!("graph seed {seed}"));
         assert_eq!(g.policy, "graph");
         let r = run(config(seed, PolicyChoice::Rule), None);
-        // Since the rule policy re-enters stores that left stock, the two
-        // coincide on this mall's seeds; graph must never be the longer.
+        // The graph policy passes the convenience store at the south-west
+        // corner, which would leave a hot coffee wanted (a cafe supplies
+        // both): 3 stores instead of the rule policy's 4, and shorter.
+        assert_eq!(g.stores_entered, 3, "graph seed {seed}");
         assert!(
-            g.distance_m <= r.distance_m + 1e-6 && g.sim_time_s <= r.sim_time_s + 1e-6,
+            g.distance_m <= r.distance_m - 2.0 && g.sim_time_s <= r.sim_time_s - 10.0,
             "seed {seed}: graph {:.1} m / {:.1} s, rule {:.1} m / {:.1} s",
             g.distance_m,
             g.sim_time_s,

@@ -401,6 +401,23 @@ impl TopoMap {
         Ok(m)
     }
 
+    /// The map as a new mission starts from it (`--map`): junctions, driven
+    /// edges and failed store entries describe the mall and are kept; what
+    /// the previous mission entered and collected, and its pending
+    /// decision, describe that mission (a new one finds the shelves
+    /// stocked again), so they are cleared. Planning on them made a
+    /// resumed run skip every store the first run had entered.
+    pub fn for_new_mission(mut self) -> Self {
+        for s in &mut self.stores {
+            s.entered = 0;
+            s.collected = Order::default();
+        }
+        self.stores.retain(|s| s.failed > 0);
+        self.pending = None;
+        self.inside = None;
+        self
+    }
+
     /// Loads a map file.
     pub fn load(path: &Path) -> Result<Self, TopoMapError> {
         // The limits tree and world files have (a device, a huge file).

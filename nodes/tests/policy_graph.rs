@@ -770,3 +770,30 @@ fn an_untried_branch_into_a_mapped_junction_costs_one_edge_more() {
         plan.why
     );
 }
+
+#[test]
+fn a_new_mission_keeps_the_mall_and_forgets_the_previous_missions_visits() {
+    let (all, mut m) = diamond(2.0);
+    m.apply(&entry(1.0, "D", Right, StoreType::HamburgerStore, true));
+    m.apply(&entry(2.0, "A", Left, StoreType::Cafe, false));
+    let fresh = m.clone().for_new_mission();
+    assert_eq!(
+        (fresh.nodes.len(), fresh.edges.len()),
+        (m.nodes.len(), m.edges.len())
+    );
+    assert!(fresh.store("D", Right, StoreType::HamburgerStore).is_none());
+    assert_eq!(fresh.store("A", Left, StoreType::Cafe).unwrap().failed, 1);
+    // The first run entered D's hamburger store; the new mission plans to it again.
+    let inp = input(&all[0], &all, order(2, 0, 0, 0), &[]);
+    let plan = GraphPolicy::new(fresh).plan(&inp).unwrap().unwrap();
+    assert_eq!(
+        plan.goal,
+        GoalKind::Store {
+            junction: "D".into(),
+            direction: Right,
+            store: StoreType::HamburgerStore
+        },
+        "{}",
+        plan.why
+    );
+}

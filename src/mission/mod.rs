@@ -72,10 +72,14 @@ fn load_maps(
         Some(p) => {
             let t = TopoMap::path_beside(p);
             if t.is_file() {
-                Some(TopoMap::load(&t).map_err(|e| MissionError::Map {
-                    path: t.clone(),
-                    message: e.to_string(),
-                })?)
+                Some(
+                    TopoMap::load(&t)
+                        .map_err(|e| MissionError::Map {
+                            path: t.clone(),
+                            message: e.to_string(),
+                        })?
+                        .for_new_mission(),
+                )
             } else {
                 None
             }
