@@ -86,8 +86,10 @@ fn graph_resumes_from_a_previous_runs_maps() {
         Some(&dir.path().join("second")),
     );
     assert_delivered(&b, "resumed run");
-    // Known limit (docs/graph-policy.md): resuming no longer drives less
-    // since the shelf scan and store re-entry; it must not drive much more.
+    // The resumed mission starts from the first one's maps but not from
+    // its store visits (`TopoMap::for_new_mission`): it must not drive
+    // more (it did, 30.7 m against 27.0 m, while it took the first run's
+    // entries for its own).
     assert!(
         b.distance_m <= a.distance_m * 1.05,
         "resumed {:.1} m vs first {:.1} m",

@@ -711,11 +711,7 @@ impl GraphPolicy {
             } else {
                 Vec::new()
             };
-            let store_context = if deferred.is_empty() {
-                format!("the remaining {remaining}")
-            } else {
-                format!("the remaining {remaining}")
-            };
+            let store_context = format!("the remaining {remaining}");
             let explore_context = if deferred.is_empty() {
                 format!("no known store can still supply the remaining {remaining}")
             } else {
