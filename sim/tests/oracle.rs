@@ -3,7 +3,7 @@
 
 use canopy_sim::gen::{generate, GenParams};
 use canopy_sim::oracle::{shortest_fill_route, CorridorGraph, NodeKind, OracleError};
-use canopy_sim::{builtin_world, world};
+use canopy_sim::{builtin_world, oracle, world};
 
 fn mall() -> canopy_sim::World {
     builtin_world().expect("the built-in mall loads")
@@ -153,4 +153,43 @@ fn generated_malls_have_routes_that_grow_with_the_order() {
         let p = canopy_sim::geom::Vec2::new(full.pickup_at[0], full.pickup_at[1]);
         assert!(w.pickup.contains(p), "{rows}x{cols}/{seed}: {p:?}");
     }
+}
+
+/// The ahead-first bound on the paper's mall, by hand: from the start
+/// (0, -2) facing north the first junction ahead is J5 (0, 0.75), 2.75 m;
+/// from there the cafe beside the start (0, -0.7) 1.45 m back south, back
+/// north to J5 and west to the convenience store (-1, 0.75), 2.45 m more,
+/// on west to J4 and south to the hamburger store (-2, -1), 2.75 m, then
+/// north to the pickup zone (y = 2.75), 3.75 m: 2.75 + 10.40 = 13.15 m.
+#[test]
+fn the_ahead_first_bound_on_the_default_mall_matches_the_hand_computed_route() {
+    let w = mall();
+    let (j, ahead) = oracle::first_junction_ahead(&w).expect("a junction ahead");
+    assert_eq!(w.junctions[j].name, "J5");
+    assert!(near(ahead, 2.75), "{ahead}");
+    let r = oracle::shortest_fill_route_ahead(&w, &[3, 2, 3, 1]).unwrap();
+    assert!(near(r.distance_m, 13.15), "{}", r.render());
+    let stops: Vec<(&str, f64)> = r
+        .stops
+        .iter()
+        .map(|s| (s.store.as_str(), s.distance_m))
+        .collect();
+    assert_eq!(stops.len(), 3, "{}", r.render());
+    assert_eq!(stops[0].0, "cafe_blue");
+    assert!(near(stops[0].1, 4.20));
+    assert_eq!(stops[1].0, "store_blue");
+    assert!(near(stops[1].1, 6.65));
+    assert_eq!(stops[2].0, "burger_red");
+    assert!(near(stops[2].1, 9.40));
+    assert_eq!(r.waypoints[0], [0.0, -2.0]);
+    // Never below the full-knowledge bound.
+    let full = shortest_fill_route(&w, &[3, 2, 3, 1]).unwrap();
+    assert!(r.distance_m >= full.distance_m);
+    // Facing west from the start a block is ahead and no junction: an error.
+    let mut west = w.clone();
+    west.start.yaw = std::f64::consts::PI;
+    assert_eq!(
+        oracle::shortest_fill_route_ahead(&west, &[3, 2, 3, 1]).unwrap_err(),
+        OracleError::NoJunctionAhead
+    );
 }
