@@ -48,10 +48,12 @@ fn graph_fills_the_default_order_on_the_default_mall_no_longer_than_rule() {
         assert_delivered(&g, &format!("graph seed {seed}"));
         assert_eq!(g.policy, "graph");
         let r = run(config(seed, PolicyChoice::Rule), None);
-        // Since the rule policy re-enters stores that left stock, the two
-        // coincide on this mall's seeds; graph must never be the longer.
+        // The graph policy passes the convenience store at the south-west
+        // corner, which would leave a hot coffee wanted (a cafe supplies
+        // both): 3 stores instead of the rule policy's 4, and shorter.
+        assert_eq!(g.stores_entered, 3, "graph seed {seed}");
         assert!(
-            g.distance_m <= r.distance_m + 1e-6 && g.sim_time_s <= r.sim_time_s + 1e-6,
+            g.distance_m <= r.distance_m - 2.0 && g.sim_time_s <= r.sim_time_s - 10.0,
             "seed {seed}: graph {:.1} m / {:.1} s, rule {:.1} m / {:.1} s",
             g.distance_m,
             g.sim_time_s,
@@ -84,8 +86,10 @@ fn graph_resumes_from_a_previous_runs_maps() {
         Some(&dir.path().join("second")),
     );
     assert_delivered(&b, "resumed run");
-    // Known limit (docs/graph-policy.md): resuming no longer drives less
-    // since the shelf scan and store re-entry; it must not drive much more.
+    // The resumed mission starts from the first one's maps but not from
+    // its store visits (`TopoMap::for_new_mission`): it must not drive
+    // more (it did, 30.7 m against 27.0 m, while it took the first run's
+    // entries for its own).
     assert!(
         b.distance_m <= a.distance_m * 1.05,
         "resumed {:.1} m vs first {:.1} m",
