@@ -124,21 +124,34 @@ fn poi_of(c: DetClass) -> Option<Poi> {
 
 /// One frame's pairs: `(direction, poi, pixel distance, min confidence)`.
 pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<(Direction, Poi, f64, f32)> {
-    let ok = |d: &&Detection| d.confidence >= cfg.min_confidence && d.confidence.is_finite();
-    let arrows: Vec<(Direction, &Detection)> = dets
+    pair_frame_claims(dets, cfg).0
+}
+
+/// [`pair_frame`], and for each detection of `dets` whether a pair claimed
+/// it (as its arrow or its icon).
+fn pair_frame_claims(
+    dets: &[Detection],
+    cfg: &PairingConfig,
+) -> (Vec<(Direction, Poi, f64, f32)>, Vec<bool>) {
+    let ok = |d: &(usize, &Detection)| {
+        d.1.confidence >= cfg.min_confidence && d.1.confidence.is_finite()
+    };
+    let arrows: Vec<(Direction, &Detection, usize)> = dets
         .iter()
+        .enumerate()
         .filter(ok)
-        .filter_map(|d| direction_of(d.class).map(|dir| (dir, d)))
+        .filter_map(|(k, d)| direction_of(d.class).map(|dir| (dir, d, k)))
         .collect();
-    let icons: Vec<(Poi, &Detection)> = dets
+    let icons: Vec<(Poi, &Detection, usize)> = dets
         .iter()
+        .enumerate()
         .filter(ok)
-        .filter_map(|d| poi_of(d.class).map(|p| (p, d)))
+        .filter_map(|(k, d)| poi_of(d.class).map(|p| (p, d, k)))
         .collect();
     let mut cands: Vec<(f64, usize, usize)> = Vec::new();
-    for (ai, (_, a)) in arrows.iter().enumerate() {
+    for (ai, (_, a, _)) in arrows.iter().enumerate() {
         let (ax, ay) = a.bbox.center();
-        for (ii, (_, icon)) in icons.iter().enumerate() {
+        for (ii, (_, icon, _)) in icons.iter().enumerate() {
             let (ix, iy) = icon.bbox.center();
             let d = (ax - ix).hypot(ay - iy);
             if d.is_finite() && d <= cfg.max_pair_distance_px {
@@ -150,16 +163,19 @@ pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<(Direction, Po
     let mut arrow_used = vec![false; arrows.len()];
     let mut icon_used = vec![false; icons.len()];
     let mut out = Vec::new();
+    let mut claimed = vec![false; dets.len()];
     for (d, ai, ii) in cands {
         if arrow_used[ai] || icon_used[ii] {
             continue;
         }
         arrow_used[ai] = true;
         icon_used[ii] = true;
+        claimed[arrows[ai].2] = true;
+        claimed[icons[ii].2] = true;
         let conf = arrows[ai].1.confidence.min(icons[ii].1.confidence);
         out.push((arrows[ai].0, icons[ii].0, d, conf));
     }
-    out
+    (out, claimed)
 }
 
 /// Pairs a whole window and votes (module docs).
@@ -244,6 +260,74 @@ pub fn pair_window(frames: &[SignFrame], cfg: &PairingConfig) -> Result<Pairing,
         frames: n_frames,
         sign_frames,
     })
+}
+
+/// The pickup zone seen in one direction during a mapping window: the
+/// zone's own sign (not a board's icon) in `frames` of the window's frames.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ZoneSighting {
+    pub direction: Direction,
+    /// Frames that showed the zone's sign in this direction.
+    pub frames: u32,
+    /// frames / all frames of the window.
+    pub support: f64,
+}
+
+/// Whether `d` is the pickup zone's own sign rather than a board's icon: a
+/// `pickup` box at least `min_px` tall (a wall sign within a few metres;
+/// a board's icons are a fraction of that from the mapping standoff), with
+/// enough confidence, that no arrow of the frame claims ([`pair_frame`]).
+fn is_zone_sign(d: &Detection, claimed: bool, min_px: f64, cfg: &PairingConfig) -> bool {
+    !claimed
+        && d.class == DetClass::Pickup
+        && d.confidence.is_finite()
+        && d.confidence >= cfg.min_confidence
+        && d.bbox.y2 - d.bbox.y1 >= min_px
+}
+
+/// Where a mapping window saw the pickup zone's own signs (docs/perception.md,
+/// "The pickup zone"): for each direction, the frames showing a zone sign
+/// ([`is_zone_sign`]) whose bearing (from the box centre and the camera's
+/// field of view, `bearing_of`) falls in it by the heading rule (within ±30°
+/// straight, beyond it left or right). A direction is kept when it has at
+/// least `min_votes` such frames and `min_share` of all `frames`, the same
+/// support a board's pair needs, so a stray false detection does not make a
+/// zone. Directions in order left, straight, right.
+pub fn zone_sightings(
+    frames: &[SignFrame],
+    cfg: &PairingConfig,
+    min_px: f64,
+    bearing_of: impl Fn(&Detection) -> f64,
+) -> Vec<ZoneSighting> {
+    let mut votes = [0u32; 3];
+    for f in frames {
+        let (_, claimed) = pair_frame_claims(&f.detections, cfg);
+        let mut seen = [false; 3];
+        for (d, c) in f.detections.iter().zip(claimed) {
+            if is_zone_sign(d, c, min_px, cfg) {
+                let dir = crate::policy::rule::heading_direction(bearing_of(d));
+                seen[dir_index(dir)] = true;
+            }
+        }
+        for (v, s) in votes.iter_mut().zip(seen) {
+            *v += u32::from(s);
+        }
+    }
+    let n = frames.len().max(1) as f64;
+    Direction::ALL
+        .iter()
+        .zip(votes)
+        .filter_map(|(&direction, frames)| {
+            let support = f64::from(frames) / n;
+            (frames >= cfg.min_votes.max(1) && support + 1e-12 >= cfg.min_share).then_some(
+                ZoneSighting {
+                    direction,
+                    frames,
+                    support,
+                },
+            )
+        })
+        .collect()
 }
 
 fn dir_index(d: Direction) -> usize {

@@ -13,14 +13,23 @@
 //! junction's identity in the map (docs: `semantic_map` module, "Junction
 //! identity"); the odometry pose is only the fallback when no tag was seen.
 //!
+//! The pickup zone's own signs (a `pickup` icon at least `zone_min_px`
+//! tall that no arrow of the frame claims: a wall sign, not a board's icon)
+//! in the window add a `pickup` pair for the direction they lie in
+//! ([`crate::signboard::zone_sightings`]), so a robot standing in or at the
+//! zone knows it even where no board signs pickup (boards inside the zone
+//! point on to other places).
+//!
 //! Fails cleanly when nothing usable was seen (the original SIM node waited
 //! forever, docs/original-stack.md O3); either way the approach cooldown starts when it ends.
 
+use crate::domain::Poi;
 use crate::env::Env;
 use crate::history::EventKind;
+use crate::primitives::enter_store::pixel_bearing;
 use crate::primitives::{claim_base, halt_stop, odom, stop};
 use crate::registry::out_port;
-use crate::signboard::{pair_window, PairingConfig, SignFrame};
+use crate::signboard::{pair_window, zone_sightings, PairingConfig, SignFrame};
 use crate::types::STRING;
 use canopy_port::{Detection, Robot, TagDetection};
 use canopy_runtime::{
@@ -48,6 +57,8 @@ leaf_params! {
         pub near_ratio: f64 = 0.5, 0.0..=1.0;
         /// tags nearer than this key the junction (its identity in the map); 0: pose only, m
         pub tag_range: f64 = 1.0, 0.0..=10.0;
+        /// least height of a pickup icon that is the zone's own sign, not a board's (pickup's confirm_min_px), px
+        pub zone_min_px: f64 = 80.0, 1.0..=2000.0;
     }
 }
 
@@ -61,6 +72,7 @@ pub struct SemanticMappingLeaf {
     max_duration: f64,
     pairing: PairingConfig,
     near_ratio: f64,
+    zone_min_px: f64,
     junction_out: OutPort<String>,
     started_at: f64,
     last_seq: Option<u64>,
@@ -106,6 +118,7 @@ impl<R: Robot + 'static> LeafType<Env<R>> for SemanticMappingLeaf {
             max_duration: p.max_duration,
             pairing,
             near_ratio: p.near_ratio,
+            zone_min_px: p.zone_min_px,
             junction_out: cfg.output("junction")?,
             started_at: 0.0,
             last_seq: None,
@@ -162,7 +175,21 @@ impl SemanticMappingLeaf {
             crate::env::leaf_failed(ctx, "no odometry pose for the junction");
             return Status::Failure;
         };
-        let pairs = pairing.pair_values();
+        let mut pairs = pairing.pair_values();
+        // The zone's own signs in view: the way they lie leads to pickup,
+        // whatever the board says (docs/perception.md, "The pickup zone").
+        let cam = ctx.env.robot.sign_camera();
+        let zone = zone_sightings(
+            &self.frames[..self.used],
+            &self.pairing,
+            self.zone_min_px,
+            |d| pixel_bearing(&cam, d.bbox.center().0),
+        );
+        for z in &zone {
+            if !pairs.contains(&(z.direction, Poi::Pickup)) {
+                pairs.push((z.direction, Poi::Pickup));
+            }
+        }
         let unix = ctx.env.record.clock.run_start_unix + now;
         let (name, _kind) = ctx
             .env
