@@ -490,3 +490,93 @@ mod properties {
         }
     }
 }
+
+/// The homeward search (issue 12, mechanism 6): with the order complete,
+/// no pickup point mapped and every branch here taken, the rule heads for
+/// the nearest junction that still has an untried branch rather than
+/// rotating through branches already driven; the progress watchdog takes
+/// over when that stalls, and says so in the reason.
+#[test]
+fn the_homeward_search_heads_for_the_nearest_untried_branch() {
+    use canopy_nodes::semantic_map::RobotPose2d as P;
+    let visit = |name: &str| EventKind::JunctionVisit {
+        junction: name.into(),
+        pose: P::default(),
+        pairs: vec![],
+    };
+    // Facing east at junction_1. Its branches: left (north) and straight
+    // (east), both taken. junction_2 (2.5 m north) still has an untried
+    // branch; so has junction_3, farther (5 m east).
+    let map = vec![
+        j(
+            "junction_1",
+            0.0,
+            0.0,
+            0.0,
+            &["left --- pharmacy", "straight --- cafe"],
+        ),
+        j(
+            "junction_2",
+            0.0,
+            2.5,
+            1.57,
+            &["left --- cafe", "right --- pharmacy"],
+        ),
+        j("junction_3", 5.0, 0.0, 0.0, &["straight --- cafe"]),
+    ];
+    let mut events = vec![
+        visit("junction_1"),
+        took("junction_1", "straight---continue"),
+        visit("junction_3"),
+        visit("junction_2"),
+        took("junction_2", "right---continue"),
+        visit("junction_1"),
+        took("junction_1", "left---continue"),
+        visit("junction_1"),
+    ];
+    let d = decide_with(
+        map.clone(),
+        order(0, 0, 0, 0),
+        facts_of(events.clone()),
+        None,
+    );
+    assert_eq!(rule_of(&d), "explore-frontier", "{}", d.reason);
+    assert_eq!(d.action, act("left---continue"), "{}", d.reason);
+    assert!(d.reason.contains("(junction_2, left)"), "{}", d.reason);
+    // junction_2's last branch taken: junction_3's is the nearest left.
+    events.push(took("junction_2", "left---continue"));
+    let d = decide_with(
+        map.clone(),
+        order(0, 0, 0, 0),
+        facts_of(events.clone()),
+        None,
+    );
+    assert_eq!(rule_of(&d), "explore-frontier", "{}", d.reason);
+    assert_eq!(d.action, act("straight---continue"), "{}", d.reason);
+    assert!(d.reason.contains("(junction_3, straight)"), "{}", d.reason);
+    // Every branch of the map taken: rotate through the ones here.
+    events.push(took("junction_3", "straight---continue"));
+    let d = decide_with(
+        map.clone(),
+        order(0, 0, 0, 0),
+        facts_of(events.clone()),
+        None,
+    );
+    assert_eq!(rule_of(&d), "explore-least-recent", "{}", d.reason);
+    // No progress for 16 decisions: the watchdog, recorded in the reason.
+    events.pop();
+    for _ in 0..8 {
+        events.push(took("junction_1", "left---continue"));
+        events.push(took("junction_1", "left---continue"));
+    }
+    let facts = facts_of(events);
+    assert!(facts.stalled());
+    let d = decide_with(map, order(0, 0, 0, 0), facts, None);
+    assert_eq!(rule_of(&d), "watchdog", "{}", d.reason);
+    assert!(d.reason.contains("searching for pickup"), "{}", d.reason);
+    assert_eq!(
+        d.action,
+        act("straight---continue"),
+        "the branch taken least"
+    );
+}

@@ -27,7 +27,14 @@
 //! 2. `head-to-pickup`: otherwise the nearest other junction with a pickup
 //!    pair is the target; the **heading rule** gives a direction; if it
 //!    exists here → `<dir>---continue`.
-//! 3. otherwise explore (rules 6–8).
+//! 3. otherwise the homeward search: an untried branch here
+//!    (`explore-untried`); every branch here tried → `explore-frontier`:
+//!    the nearest other mapped junction (by distance from the reference
+//!    pose; ties in map order) with a signed branch its record never took,
+//!    reached with the heading rule, if that direction exists here; else
+//!    rules 6–7. Rotating through branches already driven (rule 7) re-drives
+//!    the same loops while untried branches wait elsewhere; the progress
+//!    watchdog takes over from `explore-frontier` too.
 //!
 //! While items remain (shopping):
 //! 4. `enter-here` / the argmax: among unvisited instances with score > 0,
@@ -57,7 +64,7 @@
 //!
 //! **Progress watchdog**: after [`crate::history::WATCHDOG_DECISIONS`]
 //! decisions with no new junction, no store entered and no item grasped,
-//! rules 2 and 5 (heading toward a target, which can circle a block when
+//! rules 2, 3 (`explore-frontier`) and 5 (heading toward a target, which can circle a block when
 //! the bearing keeps pointing across it) give way to `watchdog`: the branch
 //! here taken least often, then least recently (pickup directions avoided
 //! while shopping). Rules 1 and 4 (pickup or a store right here) still come
@@ -281,6 +288,28 @@ fn watchdog(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str)
     )
 }
 
+/// The mapped junction nearest `from` (other than the current one) with a
+/// signed branch its record never took: `(record, branch, distance)`; ties
+/// in map order. A record of the same junction from another heading counts
+/// (its untried branch is then a world direction from here).
+fn nearest_frontier<'a>(
+    input: &'a DecisionInput,
+    from: Pose2D,
+) -> Option<(&'a JunctionRecord, Direction, f64)> {
+    input
+        .map
+        .junctions
+        .iter()
+        .filter(|o| o.name != input.junction.name)
+        .filter_map(|o| {
+            by_preference(o.directions())
+                .into_iter()
+                .find(|&d| input.facts.tried(&o.name, d).is_none())
+                .map(|d| (o, d, dist(from, o.pose())))
+        })
+        .min_by(|a, b| a.2.total_cmp(&b.2))
+}
+
 /// Rules 6–8: exploration at the current junction.
 fn explore(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) -> Decision {
     let allowed = by_preference(movable(j, shopping));
@@ -405,11 +434,64 @@ impl RulePolicy {
                 ),
             );
         }
+        self.search_home(input, from)
+    }
+
+    /// Rule 3, the homeward search with no pickup point mapped: an untried
+    /// branch here first (it is the nearest); else head for the nearest
+    /// mapped junction that still has an untried branch (`explore-frontier`)
+    /// instead of rotating through branches already driven, which re-drives
+    /// the same loops; the progress watchdog takes over when that stalls.
+    fn search_home(&self, input: &DecisionInput, from: Pose2D) -> Decision {
+        let j = &input.junction;
+        let facts = &input.facts;
+        let why = "every item is collected but no pickup point is mapped yet";
+        let untried_here = j
+            .directions()
+            .iter()
+            .any(|&d| facts.tried(&j.name, d).is_none());
+        if untried_here {
+            return explore(j, facts, false, why);
+        }
+        let Some((t, via, dist_m)) = nearest_frontier(input, from) else {
+            return explore(
+                j,
+                facts,
+                false,
+                &format!("{why}, and every signed branch of the map was tried"),
+            );
+        };
+        if facts.stalled() {
+            return watchdog(
+                j,
+                facts,
+                false,
+                &format!(
+                    "searching for pickup toward the untried branch ({}, {via})",
+                    t.name
+                ),
+            );
+        }
+        let delta = relative_bearing(from, t, Some(via));
+        let d = heading_direction(delta);
+        let target = format!(
+            "the nearest untried branch is ({}, {via}), {dist_m:.1} m away (relative bearing {:+.0}°)",
+            t.name,
+            delta.to_degrees()
+        );
+        if j.directions().contains(&d) {
+            return Decision::new(
+                NextAction::new(d, Target::Continue),
+                format!(
+                    "[explore-frontier] {why}; every branch here was tried; {target}, so head {d}"
+                ),
+            );
+        }
         explore(
             j,
             facts,
             false,
-            "every item is collected but no pickup point is mapped yet",
+            &format!("{why}; {target}, but there is no {d} branch here"),
         )
     }
 
