@@ -1,7 +1,9 @@
 //! Signboard pairing: per-frame nearest-icon pairing and voting across a window.
 
 use canopy_nodes::domain::{Direction, Poi, StoreType};
-use canopy_nodes::signboard::{pair_frame, pair_window, PairingConfig, PairingError, SignFrame};
+use canopy_nodes::signboard::{
+    pair_frame, pair_window, zone_sightings, PairingConfig, PairingError, SignFrame,
+};
 use canopy_port::{BBox, DetClass, Detection};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -216,4 +218,72 @@ fn far_apart_arrow_and_icon_are_not_paired_when_limited() {
         det(DetClass::Cafe, 200.0, 0.0, 0.9),
     ];
     assert!(pair_frame(&dets, &cfg).is_empty());
+}
+
+/// A `pickup` box `h` px tall centred at `cx` (a zone's wall sign when tall).
+fn sign(cx: f64, h: f64, conf: f32) -> Detection {
+    Detection {
+        class: DetClass::Pickup,
+        confidence: conf,
+        bbox: BBox {
+            x1: cx - h * 0.6,
+            y1: 300.0,
+            x2: cx + h * 0.6,
+            y2: 300.0 + h,
+        },
+        point: None,
+        track_id: None,
+    }
+}
+
+/// Bearing of a box centre on a 960 px wide image with a 90° field of view
+/// (f = 480 px), left positive.
+fn bearing(d: &Detection) -> f64 {
+    ((480.0 - d.bbox.center().0) / 480.0).atan()
+}
+
+#[test]
+fn the_zones_own_sign_is_told_from_a_boards_icons_and_located() {
+    let cfg = PairingConfig::default();
+    let window = |f: &dyn Fn(usize) -> Vec<Detection>| -> Vec<SignFrame> {
+        (0..20).map(|i| frame(i as f64 * 0.1, f(i))).collect()
+    };
+    // A tall pickup sign straight ahead beside a board: straight.
+    let frames = window(&|_| {
+        let mut v = board(0.0);
+        v.push(sign(480.0, 120.0, 0.9));
+        v
+    });
+    let z = zone_sightings(&frames, &cfg, 80.0, bearing);
+    assert_eq!(z.len(), 1, "{z:?}");
+    assert_eq!((z[0].direction, z[0].frames), (Direction::Straight, 20));
+    // Far to the left of the image (bearing > 30°): left.
+    let frames = window(&|_| vec![sign(100.0, 120.0, 0.9)]);
+    let z = zone_sightings(&frames, &cfg, 80.0, bearing);
+    assert_eq!(
+        z.iter().map(|z| z.direction).collect::<Vec<_>>(),
+        [Direction::Left]
+    );
+    // A board's own pickup icon (claimed by its arrow) is no zone sign,
+    // however tall; nor is a small unclaimed one (a farther board's).
+    let frames = window(&|_| {
+        vec![
+            det(DetClass::Straight, 480.0, 100.0, 0.9),
+            sign(480.0, 120.0, 0.9),
+            sign(700.0, 30.0, 0.9),
+        ]
+    });
+    assert!(zone_sightings(&frames, &cfg, 80.0, bearing).is_empty());
+    // One stray frame in twenty (a false detection) is outvoted.
+    let frames = window(&|i| {
+        if i == 7 {
+            vec![sign(480.0, 120.0, 0.9)]
+        } else {
+            board(0.0)
+        }
+    });
+    assert!(zone_sightings(&frames, &cfg, 80.0, bearing).is_empty());
+    // Below the confidence threshold: nothing.
+    let frames = window(&|_| vec![sign(480.0, 120.0, 0.1)]);
+    assert!(zone_sightings(&frames, &cfg, 80.0, bearing).is_empty());
 }
