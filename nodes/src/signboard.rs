@@ -122,17 +122,17 @@ fn poi_of(c: DetClass) -> Option<Poi> {
     }
 }
 
-/// One frame's pairs: `(direction, poi, pixel distance, min confidence)`.
-pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<(Direction, Poi, f64, f32)> {
+/// One pair of a frame: `(direction, poi, pixel distance, min confidence)`.
+pub type FramePair = (Direction, Poi, f64, f32);
+
+/// One frame's pairs ([`FramePair`]).
+pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<FramePair> {
     pair_frame_claims(dets, cfg).0
 }
 
 /// [`pair_frame`], and for each detection of `dets` whether a pair claimed
 /// it (as its arrow or its icon).
-fn pair_frame_claims(
-    dets: &[Detection],
-    cfg: &PairingConfig,
-) -> (Vec<(Direction, Poi, f64, f32)>, Vec<bool>) {
+fn pair_frame_claims(dets: &[Detection], cfg: &PairingConfig) -> (Vec<FramePair>, Vec<bool>) {
     let ok = |d: &(usize, &Detection)| {
         d.1.confidence >= cfg.min_confidence && d.1.confidence.is_finite()
     };

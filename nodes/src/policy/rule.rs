@@ -292,10 +292,10 @@ fn watchdog(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str)
 /// signed branch its record never took: `(record, branch, distance)`; ties
 /// in map order. A record of the same junction from another heading counts
 /// (its untried branch is then a world direction from here).
-fn nearest_frontier<'a>(
-    input: &'a DecisionInput,
+fn nearest_frontier(
+    input: &DecisionInput,
     from: Pose2D,
-) -> Option<(&'a JunctionRecord, Direction, f64)> {
+) -> Option<(&JunctionRecord, Direction, f64)> {
     input
         .map
         .junctions
