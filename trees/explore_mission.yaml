@@ -40,14 +40,23 @@ trees:
                                     child:
                                       pre_enter: { name: pass_junction, action: "{next_action}" }
                           - subtree: recover_to_exploring
-          # Home: junction cycles with the rule policy until it says "pickup".
-          - reactive_fallback:
-              name: return_home
-              children:
-                - next_action_is: { name: heading_for_pickup, target: pickup }
-                - repeat:
-                    child:
-                      fallback:
-                        - subtree: junction_cycle
-                        - subtree: recover_to_exploring
-          - subtree: go_to_pickup
+          # Home: junction cycles with the rule policy until it says
+          # "pickup", then the pickup; one that fails (not the zone) goes
+          # back to the junction cycles.
+          - retry:
+              name: go_home
+              attempts: 5
+              child:
+                sequence:
+                  - reactive_fallback:
+                      name: return_home
+                      children:
+                        - next_action_is: { name: heading_for_pickup, target: pickup }
+                        - repeat:
+                            child:
+                              fallback:
+                                - subtree: junction_cycle
+                                - subtree: recover_to_exploring
+                  - fallback:
+                      - subtree: go_to_pickup
+                      - subtree: recover_from_pickup

@@ -30,7 +30,7 @@ main_tree: main_controller
 trees:
   # The whole controller. Success when the robot stopped in the pickup
   # zone (PICKUP_STATE is terminal); Failure only when the overall bound
-  # runs out.
+  # runs out or the pickup failed on every try.
   main_controller:
     reactive_sequence:
       # Alg. 3 line 3: with the main gate off everything is disabled and
@@ -42,26 +42,36 @@ trees:
           name: mission_bound
           seconds: 1500
           child:
-            sequence:
-              # Junction cycles until the policy sends the robot to pickup
-              # with the order complete ("mission done", checked every tick
-              # by the reactive fallback).
-              - reactive_fallback:
-                  name: shop_until_done
-                  children:
-                    - sequence:
-                        name: mission_done
-                        children:
-                          - order_complete: {}
-                          - next_action_is: { target: pickup }
-                    - repeat:
-                        name: junction_cycles
-                        child:
-                          fallback:
-                            - subtree: junction_cycle
-                            - subtree: recover_to_exploring
-              # STORE_PRE_ENTER → PICKUP_STATE (terminal).
-              - subtree: go_to_pickup
+            # A pickup that fails (the wall reached is not the zone) sends
+            # the controller back to shopping; each try starts over here.
+            retry:
+              name: deliver
+              attempts: 5
+              child:
+                sequence:
+                  # Junction cycles until the policy sends the robot to pickup
+                  # with the order complete ("mission done", checked every tick
+                  # by the reactive fallback).
+                  - reactive_fallback:
+                      name: shop_until_done
+                      children:
+                        - sequence:
+                            name: mission_done
+                            children:
+                              - order_complete: {}
+                              - next_action_is: { target: pickup }
+                        - repeat:
+                            name: junction_cycles
+                            child:
+                              fallback:
+                                - subtree: junction_cycle
+                                - subtree: recover_to_exploring
+                  # STORE_PRE_ENTER → PICKUP_STATE (terminal).
+                  - fallback:
+                      name: pickup_or_shop_on
+                      children:
+                        - subtree: go_to_pickup
+                        - subtree: recover_from_pickup
 
   # One junction: explore → approach → map → decide → pre-enter → dispatch.
   # Success when the cycle completed (continue, or a store visit done);
@@ -219,15 +229,40 @@ trees:
                 wall_avoid: { name: recovery_explore, state: "{wall_state}" }
 
   # STORE_PRE_ENTER toward the pickup direction, then PICKUP_STATE: drive
-  # in, stop, Success (terminal: nothing after it). A failed pickup is
-  # retried from the pre-enter pose.
+  # in, confirm the zone by its sign, stop, Success (terminal: nothing after
+  # it). A failure is not retried from where the robot stands (against a
+  # wall, pre_enter's advance only pushes into it): recover_from_pickup
+  # sends the controller back to shopping.
   go_to_pickup:
-    retry:
-      attempts: 3
+    sequence:
+      - timeout:
+          seconds: 20
+          child:
+            pre_enter: { name: pickup_pre_enter, action: "{next_action}" }
+      - pickup: { name: pickup }
+
+  # The pickup failed (the wall reached is not the zone: a misread board,
+  # drifted odometry; or the pre-enter was blocked). Count it, forget the
+  # pickup decision (else mission_done would send the robot straight back
+  # to the same wall), move off the wall and explore on; the next junction
+  # decides again (with the order complete the policy heads for the pickup).
+  # Always Failure, so that the `deliver` retry starts over.
+  recover_from_pickup:
+    inverter:
       child:
         sequence:
-          - timeout:
-              seconds: 20
+          - note_recovery: { name: pickup_recovery, reason: "pickup failed: back to exploring" }
+          - set_next_action: { name: forget_pickup, action: "straight---continue" }
+          - stop_base: {}
+          - force_success:
               child:
-                pre_enter: { name: pickup_pre_enter, action: "{next_action}" }
-          - pickup: { name: pickup }
+                timeout:
+                  seconds: 3
+                  child:
+                    escape: { name: pickup_back_off, distance: 0.25, speed: 0.2 }
+          - force_success:
+              child:
+                timeout:
+                  seconds: 4
+                  child:
+                    wall_avoid: { name: pickup_explore, state: "{wall_state}" }

@@ -196,3 +196,37 @@ fn a_cut_short_visit_is_recorded_as_leaving_stock_behind() {
     let v = &s.env.mission.facts.visits[0];
     assert_eq!((v.entries, v.collected_last, v.left_stock), (1, 2, false));
 }
+
+/// Stock left on the shelf under detection misses (issue 12, mechanism 1):
+/// an item missed in 60 % of the frames is seen in three frames of ten
+/// often, but rarely in three frames in a row, so a leaf that wants a run
+/// of `min_hits` frames finds the shelf empty and leaves.
+#[test]
+fn confirms_items_the_detector_misses_in_most_frames() {
+    let seeds = 1..=4u64;
+    let carried = |body: &str| -> Vec<u32> {
+        seeds
+            .clone()
+            .map(|seed| {
+                let mut s = Scene::new(body, detection_miss_sim(0.6, seed));
+                s.place(0.0, -1.15, 0.0);
+                s.env.mission.order.set(medicine(2));
+                assert_eq!(
+                    s.run(120.0),
+                    Some(Status::Success),
+                    "seed {seed}: {:?}",
+                    s.env.record.failures
+                );
+                carried_medicine(&s)
+            })
+            .collect()
+    };
+    let windowed = carried("grasp: { collected: \"{collected}\" }");
+    assert_eq!(windowed, vec![2; 4], "both medicines, every seed");
+    // The contrast: hits counted in a row (a window of min_hits frames).
+    let in_a_row = carried("grasp: { collected: \"{collected}\", hit_window: 3 }");
+    assert!(
+        in_a_row.iter().sum::<u32>() < 8,
+        "in a row should leave stock behind: {in_a_row:?}"
+    );
+}

@@ -138,3 +138,68 @@ fn a_halted_approach_stops_the_base_within_one_tick() {
     // The tick that halted the approach sent the stop.
     s.assert_stopped_at(t, "tag_approach");
 }
+
+/// A 0.5 m wide corridor (0.11 m either side of the base) with a board
+/// straight ahead.
+const NARROW: &str = "
+name: narrow
+arena: { min: [-0.25, -2.0], max: [0.25, 2.0] }
+junctions:
+  - { name: J, pos: [0.0, 0.8], kind: T }
+signboards:
+  - name: SB1
+    pos: [0.0, 1.0]
+    read_heading: N
+    junction: J
+    arrows:
+      - { dir: straight, poi: cafe, tag: 1 }
+pickup: { min: [-0.25, -2.0], max: [0.25, -1.5] }
+start: { pos: [0.0, 0.0], heading: N }
+";
+
+/// Pinned against a wall (issue 12, mechanism 2): a target pose beside a
+/// wall (here the tag wanted 0.15 m to the right in a corridor with 0.11 m
+/// beside the base) drives the base into the wall, where a real base (or
+/// the simulator) stops for good. With the obstacle check the approach
+/// stops short, escapes away from the wall and re-plans; while the target
+/// stays behind the wall it ends as blocked, never touching it.
+#[test]
+fn an_approach_into_a_wall_escapes_instead_of_pushing_on() {
+    let run = |extra: &str| {
+        let body = format!(
+            "tag_approach: {{ tag_id: \"{{tag_id}}\", target_sideways: 0.15, max_duration: 20.0{extra} }}"
+        );
+        let mut s = Scene::new(&body, ideal_sim_of(NARROW));
+        s.place(0.0, 0.3, FRAC_PI_2);
+        let status = s.run(30.0);
+        (status, s)
+    };
+    let (status, s) = run("");
+    let gt = s.env.robot.sim.ground_truth();
+    assert_eq!(status, Some(Status::Failure), "{:?}", gt.pose);
+    assert_eq!(gt.collisions, 0, "{:?}", gt.pose);
+    assert!(
+        s.env
+            .record
+            .failures
+            .iter()
+            .any(|f| f.contains("approach blocked by an obstacle")),
+        "{:?}",
+        s.env.record.failures
+    );
+    // Before that it escaped twice (backed off along the free side: the
+    // corridor behind) and re-planned; the approach itself only drives
+    // forward from here.
+    let escapes = s
+        .env
+        .robot
+        .cmds
+        .windows(2)
+        .filter(|w| w[0].1.vx >= 0.0 && w[1].1.vx < 0.0)
+        .count();
+    assert_eq!(escapes, 2);
+    // The contrast: without the check it pushes into the wall.
+    let (_, s) = run(", obstacle_check: false");
+    let gt = s.env.robot.sim.ground_truth();
+    assert!(gt.collisions > 0, "never reached the wall: {:?}", gt.pose);
+}

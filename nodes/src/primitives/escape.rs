@@ -6,7 +6,8 @@
 //! most free room beyond the footprint, closed-loop on odometry, until it
 //! has moved `distance` or the room along that direction drops below
 //! `clearance`. The caller then re-plans (the recovery goes back to
-//! exploring).
+//! exploring). Run inside a primitive whose motion was blocked
+//! ([`Escape::away_from`]), it first tries straight away from that motion.
 //!
 //! Success once it moved at least `min_distance`; Failure when no direction
 //! has room, the costmap is missing or stale, or after `timeout`.
@@ -86,15 +87,50 @@ leaf_params! {
 }
 
 /// The `escape` primitive.
+#[derive(Clone, Debug)]
 pub struct Escape {
     p: EscapeParams,
     started_at: f64,
     start: Option<Pose2D>,
     theta: Option<f64>,
+    /// The direction (robot frame) it should rather take when that has the
+    /// room: away from a motion that was blocked.
+    prefer: Option<f64>,
     failure: Option<&'static str>,
 }
 
 impl Escape {
+    /// An escape with parameters `p`, for a primitive that runs one inside
+    /// itself (`tag_approach`); [`Escape::begin`] starts it.
+    pub fn new(p: EscapeParams) -> Escape {
+        Escape {
+            p,
+            started_at: 0.0,
+            start: None,
+            theta: None,
+            prefer: None,
+            failure: None,
+        }
+    }
+
+    /// An escape that moves straight away from the blocked robot-frame
+    /// direction `blocked` when that way has room for the whole `distance`
+    /// (else as [`Escape::new`]: the roomiest side).
+    pub fn away_from(p: EscapeParams, blocked: f64) -> Escape {
+        Escape {
+            prefer: Some(blocked + PI),
+            ..Escape::new(p)
+        }
+    }
+
+    /// Starts a run at time `now`.
+    pub fn begin(&mut self, now: f64) {
+        self.started_at = now;
+        self.start = None;
+        self.theta = None;
+        self.failure = None;
+    }
+
     /// Success when it moved far enough to count as freed, else why not.
     fn end(&mut self, moved: f64, why: &'static str) -> Status {
         if moved + 1e-9 >= self.p.min_distance {
@@ -116,6 +152,12 @@ impl Escape {
             .filter(|m| now - m.stamp <= p.costmap_timeout)?;
         let max = p.distance + p.clearance + p.margin;
         let room_of = |t: f64| free_room(&m.data, t, hl, hw, p.obstacle_threshold, max) - p.margin;
+        if let (None, Some(away)) = (self.theta, self.prefer) {
+            let r = room_of(away);
+            if r >= p.distance {
+                return Some((away, r));
+            }
+        }
         match self.theta {
             Some(t) => Some((t, room_of(t))),
             None => DIRECTIONS
@@ -136,20 +178,11 @@ impl Primitive for Escape {
     const DOC: &'static str = "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry";
 
     fn build(p: EscapeParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(Escape {
-            p,
-            started_at: 0.0,
-            start: None,
-            theta: None,
-            failure: None,
-        })
+        Ok(Escape::new(p))
     }
 
     fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.started_at = ctx.now();
-        self.start = None;
-        self.theta = None;
-        self.failure = None;
+        self.begin(ctx.now());
         Ok(())
     }
 

@@ -2,7 +2,11 @@
 //!
 //! 1. **Select**: among fresh object detections (new frames, a 3-D point,
 //!    seen in `min_hits` frames), the first item in order-file key order
-//!    that is still wanted, nearest instance first. Nothing wanted in sight
+//!    that is still wanted, nearest instance first. The hits are counted
+//!    over the last `hit_window` frames, not in a row: a detector that misses
+//!    an item in some frames (the `detection_miss` fault, a real detector's
+//!    flicker) still confirms it, where a run of `min_hits` frames in a row
+//!    would rarely happen and the shelf would look empty. Nothing wanted in sight
 //!    for `select_timeout`: **scan** the shelf sideways — the object camera
 //!    sees about ±0.17 m of a 0.8 m shelf at the grasp standoff — by
 //!    moving to the nearest unscanned of `scan_stations` lateral stations
@@ -84,7 +88,9 @@ leaf_params! {
         /// grasp attempts per instance before skipping it
         pub max_attempts: u32 = 3, 1..=100;
         /// frames an instance must be seen in before it is selected
-        pub min_hits: u32 = 3, 1..=100;
+        pub min_hits: u32 = 3, 1..=64;
+        /// min_hits are counted over this many latest frames (equal to min_hits: in a row)
+        pub hit_window: u32 = 10, 1..=64;
         /// look this long for a wanted item before the search backup, s
         pub select_timeout: f64 = 1.0, 0.05..=60.0;
         /// back up this far to look again, m (SIM launch)
@@ -181,7 +187,9 @@ enum Phase {
 struct Instance {
     class: DetClass,
     track: Option<u32>,
-    hits: u32,
+    /// The frames it was seen in, newest in bit 0 (bit k: `k` frames
+    /// before `last_seq`).
+    seen: u64,
     attempts: u32,
     last_seq: u64,
 }
@@ -293,7 +301,7 @@ impl Grasp {
                 self.instances.push(Instance {
                     class,
                     track,
-                    hits: 0,
+                    seen: 0,
                     attempts: 0,
                     last_seq: u64::MAX,
                 });
@@ -618,14 +626,23 @@ impl Grasp {
             }
             let inst = self.instance_mut(d.class, d.track_id);
             if inst.last_seq != seq {
-                inst.hits = if inst.last_seq.wrapping_add(1) == seq || inst.hits == 0 {
-                    inst.hits + 1
-                } else {
+                // Shift the history by the frames since its last sighting.
+                let gap = seq.wrapping_sub(inst.last_seq);
+                inst.seen = if inst.seen == 0 || gap >= 64 {
                     1
+                } else {
+                    (inst.seen << gap) | 1
                 };
                 inst.last_seq = seq;
             }
         }
+        let window = p.hit_window.clamp(1, 64);
+        let mask = if window >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << window) - 1
+        };
+        let need = p.min_hits.clamp(1, window);
         for item in Item::ALL {
             if remaining.get(item) == 0 {
                 continue;
@@ -639,7 +656,9 @@ impl Grasp {
                     self.instances
                         .iter()
                         .find(|x| x.class == class && x.track == d.track_id)
-                        .is_some_and(|x| x.hits >= p.min_hits.max(1) && x.attempts < p.max_attempts)
+                        .is_some_and(|x| {
+                            (x.seen & mask).count_ones() >= need && x.attempts < p.max_attempts
+                        })
                 })
                 .min_by(|a, b| {
                     let za = a.point.map_or(f64::INFINITY, |q| q[2]);

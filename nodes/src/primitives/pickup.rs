@@ -22,12 +22,27 @@
 //! Once a frame at the wall shows no pickup icon (or `confirm_wait` passes
 //! with no frame that shows one), `confirm_frames` such approach sightings
 //! confirm the zone; a wall without the sign has neither.
+//!
+//! **The sign must be on the wall ahead**: a zone sign seen across the zone
+//! from a wall outside it (the robot sent off course by drifting
+//! odometry) proves nothing. A sign's distance follows from its box height
+//! (`sign_height` through the camera's focal length) and bearing; it counts
+//! only when that distance is within `sign_distance_tolerance` of the wall
+//! ahead on the costmap. A box cut by the image edge only bounds the
+//! distance from above; it counts when that bound reaches the wall.
+//!
+//! **Looking again**: when neither the approach nor the wall confirmed the
+//! zone (a detector missing the sign in most frames), the leaf backs off
+//! `read_backoff` to where a sign on the wall is readable, holds still up
+//! to `confirm_wait` counting the sightings, and with `confirm_frames` of
+//! them drives back to the wall; without, it fails.
 //! `confirm: false` turns the check off (worlds with an unmarked zone).
 
+use super::enter_store::pixel_bearing;
 use super::wall_avoid::dist_ahead;
-use super::{drive, odom, stop, BaseClaim, Drive, Primitive, Turn};
+use super::{drive, odom, stop, Advance, BaseClaim, Drive, Primitive, Turn};
 use crate::env::Env;
-use canopy_port::{DetClass, Detection, Pose2D, Robot, Twist};
+use canopy_port::{CameraInfo, DetClass, Detection, Pose2D, Robot, Twist};
 use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
 
 leaf_params! {
@@ -64,14 +79,31 @@ leaf_params! {
         pub confirm_wait: f64 = 5.0, 0.0..=60.0;
         /// ignore icon detections below this confidence
         pub min_confidence: f64 = 0.3, 0.0..=1.0;
+        /// height of the zone's sign panel, m (its distance from its box height)
+        pub sign_height: f64 = 0.3, 0.01..=5.0;
+        /// a sign counts when its distance is this close to the wall ahead's, m
+        pub sign_distance_tolerance: f64 = 0.35, 0.0..=5.0;
+        /// not confirmed at the wall: back off this far to read its sign, m (0: fail at once)
+        pub read_backoff: f64 = 0.45, 0.0..=2.0;
+        /// speed of that back-off, m/s
+        pub read_speed: f64 = 0.2, 0.01..=1.0;
     }
 }
+
+/// How far the costmap is read ahead for the distance of a sign's wall, m.
+const SIGN_WALL_SCAN_M: f64 = 2.5;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
     Forward,
     /// Stopped at the wall, waiting for the pickup sign.
     Confirming {
+        since: f64,
+    },
+    /// Not confirmed at the wall: backing off to read its sign.
+    BackOff(Advance),
+    /// Backed off, holding still and counting sightings of the sign.
+    Reading {
         since: f64,
     },
     Rotate(Turn),
@@ -95,6 +127,8 @@ pub struct Pickup {
     /// Sign frames with the pickup sign in view while the wall ahead was on
     /// the costmap (the final approach).
     approach_sightings: u32,
+    /// Sign frames with the pickup sign on the wall ahead while reading.
+    read_sightings: u32,
     /// Whether the zone was confirmed at the wall.
     pub confirmed: bool,
     /// Why it failed, when it did.
@@ -111,6 +145,37 @@ pub fn shows_pickup_sign(dets: &[Detection], min_px: f64, min_conf: f64) -> bool
     })
 }
 
+/// Whether a sign frame shows the pickup zone's sign on the wall ahead, at
+/// `wall` m on the costmap: a `pickup` icon as [`shows_pickup_sign`] asks,
+/// whose distance along the heading (from its box height, a panel
+/// `sign_height` m tall seen through `cam`, and its bearing) is within `tol`
+/// of the wall's. A box cut by the top or bottom of the image is taller
+/// than it looks, so its distance is only an upper bound: it counts when
+/// that bound is not short of the wall.
+pub fn shows_pickup_sign_at(
+    dets: &[Detection],
+    cam: &CameraInfo,
+    wall: f64,
+    p: &PickupParams,
+) -> bool {
+    let half_w = f64::from(cam.width) * 0.5;
+    let focal = half_w / (cam.hfov * 0.5).tan().max(1e-9);
+    dets.iter().any(|d| {
+        if !shows_pickup_sign(std::slice::from_ref(d), p.confirm_min_px, p.min_confidence) {
+            return false;
+        }
+        let h = d.bbox.y2 - d.bbox.y1;
+        let (u, _) = d.bbox.center();
+        let along = focal * p.sign_height / h.max(1.0) * pixel_bearing(cam, u).cos();
+        let cut = d.bbox.y1 <= 0.5 || d.bbox.y2 >= f64::from(cam.height) - 0.5;
+        if cut {
+            along >= wall - p.sign_distance_tolerance
+        } else {
+            (along - wall).abs() <= p.sign_distance_tolerance
+        }
+    })
+}
+
 impl Pickup {
     pub fn new(params: PickupParams) -> Self {
         Pickup {
@@ -122,6 +187,7 @@ impl Pickup {
             last_sign_seq: None,
             sightings: 0,
             approach_sightings: 0,
+            read_sightings: 0,
             confirmed: false,
             failure: None,
         }
@@ -135,24 +201,50 @@ impl Pickup {
         self.last_sign_seq = None;
         self.sightings = 0;
         self.approach_sightings = 0;
+        self.read_sightings = 0;
         self.confirmed = false;
         self.failure = None;
     }
 
     /// Whether the latest sign frame (taken at or after `since`, each once)
-    /// shows the pickup sign; `None` when there is no new frame.
-    fn watch_sign<R: Robot>(&mut self, env: &Env<R>, since: f64) -> Option<bool> {
-        let p = self.params;
+    /// shows the pickup sign on the wall `wall` m ahead; `None` when there
+    /// is no new frame.
+    fn watch_sign<R: Robot>(
+        &mut self,
+        env: &Env<R>,
+        since: f64,
+        wall: Option<f64>,
+    ) -> Option<bool> {
         let f = env.robot.sign_detections()?;
         if self.last_sign_seq == Some(f.seq) || f.stamp < since {
             return None;
         }
         self.last_sign_seq = Some(f.seq);
-        Some(shows_pickup_sign(
+        let Some(wall) = wall else {
+            return Some(false);
+        };
+        Some(shows_pickup_sign_at(
             &f.data,
-            p.confirm_min_px,
-            p.min_confidence,
+            &env.robot.sign_camera(),
+            wall,
+            &self.params,
         ))
+    }
+
+    /// The wall straight ahead on the costmap, read far enough for a sign
+    /// seen from the read-back pose; `None` without a fresh costmap or wall.
+    fn wall_ahead<R: Robot>(&self, env: &Env<R>, now: f64) -> Option<f64> {
+        let p = self.params;
+        let m = env
+            .robot
+            .costmap()
+            .filter(|m| now - m.stamp <= p.costmap_timeout)?;
+        dist_ahead(
+            &m.data,
+            SIGN_WALL_SCAN_M,
+            p.lateral_width,
+            p.obstacle_threshold,
+        )
     }
 
     /// After the wall stop (or the confirmation): turn, or settle.
@@ -219,12 +311,16 @@ impl Primitive for Pickup {
                     p.lateral_width,
                     p.obstacle_threshold,
                 );
-                if p.confirm && d.is_some() && self.watch_sign(env, self.started_at) == Some(true) {
+                if p.confirm
+                    && !self.confirmed
+                    && d.is_some()
+                    && self.watch_sign(env, self.started_at, d) == Some(true)
+                {
                     self.approach_sightings += 1;
                 }
                 if d.is_some_and(|d| d <= p.stop_distance) {
                     stop(env, base);
-                    self.phase = if p.confirm {
+                    self.phase = if p.confirm && !self.confirmed {
                         Phase::Confirming { since: now }
                     } else {
                         self.after_stop(now)
@@ -249,7 +345,8 @@ impl Primitive for Pickup {
             Phase::Confirming { since } => {
                 stop(env, base);
                 let need = p.confirm_frames.max(1);
-                match self.watch_sign(env, since) {
+                let wall = self.wall_ahead(env, now);
+                match self.watch_sign(env, since, wall) {
                     Some(true) => self.sightings += 1,
                     // Too close to read: the approach's sightings decide.
                     Some(false) if self.approach_sightings >= need => self.sightings = need,
@@ -268,8 +365,49 @@ impl Primitive for Pickup {
                         self.phase = self.after_stop(now);
                         return Status::Running;
                     }
+                    // Too close to read the wall's sign: look again from
+                    // where it is readable.
+                    if p.read_backoff > 0.0 {
+                        self.phase = Phase::BackOff(Advance::with_default_timeout(
+                            -p.read_backoff,
+                            p.read_speed,
+                            now,
+                        ));
+                        return Status::Running;
+                    }
                     return self
                         .fail("pickup zone not confirmed: no pickup sign in view at the wall");
+                }
+                Status::Running
+            }
+            Phase::BackOff(mut a) => {
+                let m = a.step(Some(pose), now);
+                self.phase = Phase::BackOff(a);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    // Blocked behind: read from where it got to.
+                    Drive::Done | Drive::Failed(_) => {
+                        self.phase = Phase::Reading { since: now };
+                        Status::Running
+                    }
+                }
+            }
+            Phase::Reading { since } => {
+                stop(env, base);
+                let wall = self.wall_ahead(env, now);
+                if self.watch_sign(env, since, wall) == Some(true) {
+                    self.read_sightings += 1;
+                }
+                if self.read_sightings >= p.confirm_frames.max(1) {
+                    // Confirmed: back to the wall, then turn and stop.
+                    self.confirmed = true;
+                    self.start = Some(pose);
+                    self.phase = Phase::Forward;
+                    return Status::Running;
+                }
+                if now - since > p.confirm_wait {
+                    return self
+                        .fail("pickup zone not confirmed: no pickup sign on the wall ahead");
                 }
                 Status::Running
             }

@@ -9,7 +9,19 @@
 //! restricts the approach to one tag (the original follows any tag). The
 //! nearest tag (min z) is chosen when the approach starts and followed while
 //! it stays in view.
+//!
+//! **Obstacle check** (issue 12, "pinned against a wall"): before each
+//! command the local costmap is read along the commanded translation; when
+//! the footprint has less than `clearance` of room that way (a noisy tag
+//! pose or a target beside a wall drives the base into it, and a simulator
+//! or a bumper stops it there for good), the approach does not push on: it
+//! escapes (backs off along the costmap's free side, as the `escape` leaf)
+//! and then re-plans from the tag, at most `max_escapes` times; one more
+//! block fails it ("approach blocked by an obstacle") so that the tree's
+//! recovery takes over. Without a fresh costmap there is nothing to check
+//! and the approach goes on as before.
 
+use super::escape::{free_room, Escape, EscapeParams};
 use super::{drive, odom, sat, stop, Advance, BaseClaim, Drive, Motion, Primitive};
 use crate::env::Env;
 use crate::registry::out_port;
@@ -55,7 +67,40 @@ leaf_params! {
         pub stable_frames: u32 = 1, 1..=1000;
         /// fail when not converged after this long, s
         pub max_duration: f64 = 30.0, 0.1..=3600.0;
+        /// read the costmap along each command and escape rather than drive into an obstacle
+        pub obstacle_check: bool = true;
+        /// least room beyond the footprint along the commanded motion, m
+        pub clearance: f64 = 0.03, 0.0..=1.0;
+        /// footprint length (the base), m
+        pub length: f64 = 0.32, 0.05..=3.0;
+        /// footprint width (the base), m
+        pub width: f64 = 0.28, 0.05..=3.0;
+        /// costmap value counted as an obstacle
+        pub obstacle_threshold: i64 = 50, 1..=100;
+        /// ignore a costmap older than this, s
+        pub costmap_timeout: f64 = 1.0, 0.05..=60.0;
+        /// escapes per approach before a block fails it (0: fail at once)
+        pub max_escapes: u32 = 2, 0..=20;
+        /// how far each escape moves off, m
+        pub escape_distance: f64 = 0.25, 0.01..=2.0;
     }
+}
+
+/// Whether a translation `(vx, vy)` (robot frame) runs the footprint into
+/// an obstacle on the costmap `map`: less than `clearance` of room along it.
+pub fn blocked(p: &TagApproachParams, map: &canopy_port::Costmap, vx: f64, vy: f64) -> bool {
+    if vx.hypot(vy) < 1e-9 {
+        return false;
+    }
+    let room = free_room(
+        map,
+        vy.atan2(vx),
+        p.length * 0.5,
+        p.width * 0.5,
+        p.obstacle_threshold,
+        p.clearance + map.resolution,
+    );
+    room < p.clearance
 }
 
 /// What the P-controller commands for one detection (Alg. 1's three branches).
@@ -107,6 +152,8 @@ pub fn nearest_tag(frame: &[TagDetection], id: Option<u32>) -> Option<TagDetecti
 enum Phase {
     Aligning,
     Advancing(Advance),
+    /// Blocked: moving off along the free side, then aligning again.
+    Escaping,
 }
 
 /// The `tag_approach` primitive: the approach's state and its ports.
@@ -119,6 +166,9 @@ pub struct TagApproach {
     last: Option<(f64, TagDetection)>,
     stable: u32,
     started_at: f64,
+    /// The escape run when blocked, and how many this approach ran.
+    escape: Escape,
+    escapes: u32,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
     distance_out: OutPort<f64>,
@@ -142,7 +192,31 @@ impl TagApproach {
         self.last = None;
         self.stable = 0;
         self.started_at = now;
+        self.escapes = 0;
         self.failure = None;
+    }
+
+    fn escape_params(&self) -> EscapeParams {
+        let p = &self.params;
+        EscapeParams {
+            distance: p.escape_distance,
+            length: p.length,
+            width: p.width,
+            obstacle_threshold: p.obstacle_threshold,
+            costmap_timeout: p.costmap_timeout,
+            ..EscapeParams::default()
+        }
+    }
+
+    /// Whether the command runs into an obstacle on a fresh costmap.
+    fn runs_into_obstacle<R: Robot>(&self, env: &Env<R>, cmd: Twist, now: f64) -> bool {
+        let p = &self.params;
+        p.obstacle_check
+            && env
+                .robot
+                .costmap()
+                .filter(|m| now - m.stamp <= p.costmap_timeout)
+                .is_some_and(|m| blocked(p, &m.data, cmd.vx, cmd.vy))
     }
 
     /// Distance (z) of the last tracked tag, if one was seen in this run.
@@ -158,6 +232,34 @@ impl TagApproach {
     fn fail(&mut self, r: &'static str) -> Status {
         self.failure = Some(r);
         Status::Failure
+    }
+
+    /// Reads the newest tag frame: the tracked tag (or the nearest, the
+    /// wanted id, when none is tracked yet); whether it was a fresh sighting.
+    fn track<R: Robot>(&mut self, env: &mut Env<R>) -> bool {
+        let p = self.params;
+        env.observe_tags();
+        let mut fresh = false;
+        if let Some(f) = env.robot.tags() {
+            if self.last_seq != Some(f.seq) {
+                self.last_seq = Some(f.seq);
+                // Stay on the tag being tracked while it is in view: two tags
+                // of one board at equal depth would otherwise swap as the
+                // nearest with noise, and the lateral target would jump.
+                // A frame without the tracked tag (dropout) is no sighting:
+                // falling back to the other tag would swap targets on every
+                // dropped frame; the timeout below covers a real loss.
+                let pick = match self.last.map(|(_, d)| d.id) {
+                    Some(id) => nearest_tag(&f.data, Some(id)),
+                    None => nearest_tag(&f.data, p.target_id),
+                };
+                if let Some(d) = pick {
+                    self.last = Some((f.stamp, d));
+                    fresh = true;
+                }
+            }
+        }
+        fresh
     }
 }
 
@@ -186,6 +288,8 @@ impl Primitive for TagApproach {
             last: None,
             stable: 0,
             started_at: 0.0,
+            escape: Escape::new(EscapeParams::default()),
+            escapes: 0,
             failure: None,
             distance_out: cfg.output("tag_distance")?,
             id_out: cfg.output("tag_id")?,
@@ -208,27 +312,25 @@ impl Primitive for TagApproach {
                 Drive::Failed(r) => self.fail(r),
             };
         }
-        env.observe_tags();
-        let mut fresh = false;
-        if let Some(f) = env.robot.tags() {
-            if self.last_seq != Some(f.seq) {
-                self.last_seq = Some(f.seq);
-                // Stay on the tag being tracked while it is in view: two tags
-                // of one board at equal depth would otherwise swap as the
-                // nearest with noise, and the lateral target would jump.
-                // A frame without the tracked tag (dropout) is no sighting:
-                // falling back to the other tag would swap targets on every
-                // dropped frame; the timeout below covers a real loss.
-                let pick = match self.last.map(|(_, d)| d.id) {
-                    Some(id) => nearest_tag(&f.data, Some(id)),
-                    None => nearest_tag(&f.data, p.target_id),
-                };
-                if let Some(d) = pick {
-                    self.last = Some((f.stamp, d));
-                    fresh = true;
+        if self.phase == Phase::Escaping {
+            // Keep the tag tracked while escaping (else it reads as lost).
+            self.track(env);
+            if now - self.started_at > p.max_duration {
+                stop(env, base);
+                return self.fail("approach did not converge");
+            }
+            match self.escape.tick(env, base, now) {
+                Status::Running => return Status::Running,
+                // Freed, or as free as it gets: re-plan from the tag.
+                _ => {
+                    stop(env, base);
+                    self.phase = Phase::Aligning;
+                    self.stable = 0;
+                    return Status::Running;
                 }
             }
         }
+        let fresh = self.track(env);
         // Tag unseen for longer than the timeout (from the start when never seen).
         let seen_at = self.last.map_or(self.started_at, |(t, _)| t);
         if now - seen_at > p.timeout {
@@ -245,6 +347,18 @@ impl Primitive for TagApproach {
             return Status::Running;
         };
         match approach_command(&p, &d) {
+            Some(cmd) if self.runs_into_obstacle(env, cmd, now) => {
+                stop(env, base);
+                self.stable = 0;
+                if self.escapes >= p.max_escapes {
+                    return self.fail("approach blocked by an obstacle");
+                }
+                self.escapes += 1;
+                self.escape = Escape::away_from(self.escape_params(), cmd.vy.atan2(cmd.vx));
+                self.escape.begin(now);
+                self.phase = Phase::Escaping;
+                Status::Running
+            }
             Some(cmd) => {
                 self.stable = 0;
                 env.robot.command_velocity(base, cmd);

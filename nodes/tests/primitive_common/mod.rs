@@ -243,3 +243,12 @@ pub fn grasp_fail_sim(grasp_fail: f64, seed: u64) -> Sim {
     cfg.faults.grasp_fail = grasp_fail;
     Sim::new(world, cfg)
 }
+
+/// The default mall, noise-free but for `detection_miss` (the probability a
+/// sign, icon or item is missed in a frame), with `seed`.
+pub fn detection_miss_sim(miss: f64, seed: u64) -> Sim {
+    let world = builtin_world().expect("the built-in world loads");
+    let mut cfg = SimConfig::ideal(&world).with_seed(seed);
+    cfg.faults.detection_miss = miss;
+    Sim::new(world, cfg)
+}
