@@ -103,3 +103,30 @@ fn fails_at_once_without_a_store_to_enter() {
     );
     assert_eq!(s.run(1.0), Some(Status::Failure));
 }
+
+/// The strafe's distance bound is on strafing blind, not on following the
+/// icon in view: odometry that over-reads distance (the `odom_drift`
+/// fault's scale error, a third too much in some seeds) ended the strafe
+/// short of a store 1.65 m down the corridor whose icon was already in
+/// view. Here the bound is 1.4 m, the store 1.65 m away and in view for
+/// the last half metre: it is reached.
+#[test]
+fn a_store_in_view_is_followed_past_the_blind_strafe_bound() {
+    // After "right --- hamburger_store" at J1: facing north on x = -2;
+    // burger_red hangs at (-1.251, -1.0) facing W.
+    let mut s = Scene::new(
+        "enter_store: { store: hamburger_store, max_strafe_distance: 1.4 }",
+        ideal_sim(),
+    );
+    s.place(-2.0, -2.65, FRAC_PI_2);
+    assert_eq!(
+        s.run(60.0),
+        Some(Status::Success),
+        "{:?}",
+        s.env.record.failures
+    );
+    assert_eq!(side(&s), Some(Direction::Right));
+    let p = s.truth();
+    assert!((p.y + 1.0).abs() < 0.04, "centred on the icon: {p:?}");
+    assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
+}

@@ -12,7 +12,7 @@
 //! 4. Strafe (mecanum vy) until the icon's image x is within
 //!    `center_tolerance` px of the image centre; while the icon is out of
 //!    view, strafe toward the side where it must be. `sideways_timeout`
-//!    and `max_strafe_distance` bound it, and a wall closer than
+//!    and `max_strafe_distance` (since the icon was last seen) bound it, and a wall closer than
 //!    `side_clearance` beside the base ends it (Failure) rather than a
 //!    collision. A sighting that would reverse the strafe far from the image
 //!    centre is another store of the same type farther away and is ignored.
@@ -63,7 +63,7 @@ leaf_params! {
         pub min_confidence: f64 = 0.3, 0.0..=1.0;
         /// ignore icon boxes shorter than this (signboard icons), px
         pub min_box_px: f64 = 30.0, 0.0..=2000.0;
-        /// fail after strafing this far without centring, m
+        /// fail after strafing this far without a sighting of the icon, m
         pub max_strafe_distance: f64 = 2.0, 0.1..=20.0;
         /// fail rather than strafe closer than this to a wall beside the base, m
         pub side_clearance: f64 = 0.3, 0.0..=2.0;
@@ -181,7 +181,7 @@ pub struct EnterStore {
     blind_dir: f64,
     /// While strafing: when the icon was last seen, and the command then.
     last_seen: Option<(f64, f64)>,
-    /// Where the strafe started.
+    /// Where the strafe started, or the icon was last seen in it.
     strafe_origin: Option<canopy_port::Pose2D>,
     /// Why it failed, when it did.
     pub failure: Option<&'static str>,
@@ -405,6 +405,11 @@ impl EnterStore {
                     Some(vy) => {
                         self.blind_dir = vy.signum();
                         self.last_seen = Some((now, vy));
+                        // The distance bound is on strafing blind: a
+                        // store in view is followed however far it is
+                        // (odometry that over-reads distance would
+                        // otherwise end the strafe short of it).
+                        self.strafe_origin = Some(pose);
                         env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
                         Status::Running
                     }
