@@ -40,7 +40,7 @@ fn run(fault: &str, level: f64, seed: u64) -> Summary {
 
 #[test]
 fn the_default_mall_delivers_under_each_fault() {
-    let cases: [(&str, f64, u64); 5] = [
+    const CASES: [(&str, f64, u64); 5] = [
         ("detection_miss", 0.6, 5),
         ("detection_miss", 0.6, 9),
         ("pose_noise", 10.0, 27),
@@ -48,7 +48,7 @@ fn the_default_mall_delivers_under_each_fault() {
         ("odom_drift", 0.2, 2),
     ];
     // Two threads: the CI machine has two cores.
-    let (a, b): (Vec<_>, Vec<_>) = cases.iter().enumerate().partition(|(i, _)| i % 2 == 0);
+    let (a, b): (Vec<_>, Vec<_>) = CASES.iter().enumerate().partition(|(i, _)| i % 2 == 0);
     let other = std::thread::spawn(move || {
         a.into_iter()
             .map(|(_, &(f, l, s))| ((f, l, s), run(f, l, s)))
@@ -63,7 +63,11 @@ fn the_default_mall_delivers_under_each_fault() {
         let what = format!("{fault}={level} seed {seed}");
         let tree_success = s.reason.contains("ended with success")
             || s.reason.starts_with("every item collected and");
-        assert!(!tree_success || s.success, "{what}: false success: {}", s.reason);
+        assert!(
+            !tree_success || s.success,
+            "{what}: false success: {}",
+            s.reason
+        );
         assert!(
             s.success,
             "{what}: {} (collected {:?} of {:?}, in pickup zone {}, failures {:?})",
