@@ -165,3 +165,35 @@ fn a_halted_wall_avoider_stops_the_base_within_one_tick() {
     assert!(v.is_zero(), "{v:?}");
     let _ = PI;
 }
+
+/// Pinned against a wall (issue 12, mechanism 2): at the dead end with the
+/// base 0.02 m off the west wall, the left turn sweeps the footprint's
+/// corner into that wall and cannot finish. Backing off straight does not
+/// help (the wall is beside the base, not ahead); moving off away from the
+/// nearest obstacle on the costmap (east) frees the turn, and the avoider
+/// goes on (turn around, back the way it came) instead of failing.
+#[test]
+fn a_turn_pinned_by_a_wall_beside_the_base_moves_off_it_and_goes_on() {
+    let mut s = Scene::new("wall_avoid: {}", ideal_sim_of(DEAD_END));
+    s.place(-0.5 + 0.14 + 0.02, 2.0 - 0.45, FRAC_PI_2);
+    let mut seen = vec![state(&s)];
+    let ok = s.run_until(60.0, |s| {
+        let st = state(s);
+        if seen.last() != Some(&st) {
+            seen.push(st);
+        }
+        seen.len() == 5 || !s.env.record.failures.is_empty()
+    });
+    assert!(
+        ok && s.env.record.failures.is_empty(),
+        "{seen:?} {:?}",
+        s.env.record.failures
+    );
+    assert_eq!(seen.last(), Some(&WallState::Forward), "{seen:?}");
+    let p = s.truth();
+    assert!(p.x > -0.5 + 0.14 + 0.15, "moved off the west wall: {p:?}");
+    assert!(
+        wrap(p.yaw + FRAC_PI_2).abs() < 0.03,
+        "heads back south: {p:?}"
+    );
+}

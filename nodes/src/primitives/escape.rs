@@ -59,6 +59,32 @@ pub fn free_room(map: &Costmap, theta: f64, hl: f64, hw: f64, threshold: i64, ma
     max
 }
 
+/// Robot-frame bearing of the nearest costmap cell at or above `threshold`
+/// within `radius` of the robot (cell centres); `None` when there is none.
+pub fn nearest_obstacle(map: &Costmap, threshold: i64, radius: f64) -> Option<f64> {
+    if map.resolution <= 0.0 {
+        return None;
+    }
+    let res = map.resolution;
+    let (c0, r0) = map.cell_of(-radius, -radius);
+    let (c1, r1) = map.cell_of(radius, radius);
+    let mut best: Option<(f64, f64)> = None;
+    for row in r0..=r1 {
+        for col in c0..=c1 {
+            if !map.get(col, row).is_some_and(|v| i64::from(v) >= threshold) {
+                continue;
+            }
+            let x = map.origin_x + (col as f64 + 0.5) * res;
+            let y = map.origin_y + (row as f64 + 0.5) * res;
+            let d = x.hypot(y);
+            if d <= radius && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, y.atan2(x)));
+            }
+        }
+    }
+    best.map(|(_, b)| b)
+}
+
 leaf_params! {
     /// Parameters of `escape`.
     #[derive(Copy)]
@@ -87,7 +113,7 @@ leaf_params! {
 }
 
 /// The `escape` primitive.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Escape {
     p: EscapeParams,
     started_at: f64,

@@ -9,7 +9,8 @@
 //! (`FORWARD`, `FIRST_TURN`, ...) goes to the `state` port so a "not
 //! turning" condition can read it.
 
-use super::{drive, odom, stop, Advance, BaseClaim, Drive, Primitive, Turn};
+use super::escape::{nearest_obstacle, Escape, EscapeParams};
+use super::{drive, odom, stop, BaseClaim, Drive, Primitive, Turn};
 use crate::env::Env;
 use crate::registry::out_port;
 use crate::types::{WallState, WALL_STATE};
@@ -101,10 +102,12 @@ enum Phase {
     Forward,
     Turning(Turn),
     /// A turn that could not finish (the footprint sweeps into the wall the
-    /// robot is pinned against): back off straight, away from the wall
-    /// ahead, then turn the `remaining` angle.
+    /// robot is pinned against): move off, away from the nearest obstacle
+    /// on the costmap when that way is free (straight back does not free a
+    /// turn blocked by a wall beside the base), else along the roomiest
+    /// side, then turn the `remaining` angle.
     BackOff {
-        adv: Advance,
+        esc: Escape,
         remaining: f64,
     },
     /// Stopped after a turn, waiting for a costmap taken after `since`.
@@ -130,6 +133,9 @@ pub struct WallAvoid {
 /// How far a pinned turn backs off, m, and at what speed, m/s.
 const BACK_OFF_M: f64 = 0.2;
 const BACK_OFF_SPEED: f64 = 0.15;
+/// Obstacles this close to the base centre are what pins a turn, m (the
+/// footprint's half diagonal plus a costmap cell).
+const PINNING_RADIUS_M: f64 = 0.32;
 
 impl WallAvoid {
     /// The state for the `state` port.
@@ -246,20 +252,36 @@ impl Primitive for WallAvoid {
                     Drive::Failed(r) if self.backed_off => self.fail(r),
                     Drive::Failed(_) => {
                         self.backed_off = true;
+                        let ep = EscapeParams {
+                            distance: BACK_OFF_M,
+                            speed: BACK_OFF_SPEED,
+                            obstacle_threshold: p.obstacle_threshold,
+                            costmap_timeout: p.costmap_timeout,
+                            ..EscapeParams::default()
+                        };
+                        let pinned_by = env.robot.costmap().and_then(|m| {
+                            nearest_obstacle(&m.data, p.obstacle_threshold, PINNING_RADIUS_M)
+                        });
+                        let mut esc = match pinned_by {
+                            Some(b) => Escape::away_from(ep, b),
+                            None => Escape::new(ep),
+                        };
+                        esc.begin(now);
                         self.phase = Phase::BackOff {
-                            adv: Advance::with_default_timeout(-BACK_OFF_M, BACK_OFF_SPEED, now),
+                            esc,
                             remaining: t.remaining(),
                         };
                         Status::Running
                     }
                 }
             }
-            Phase::BackOff { mut adv, remaining } => {
-                let m = adv.step(odom(env), now);
-                self.phase = Phase::BackOff { adv, remaining };
-                match drive(env, base, m) {
-                    Drive::Moving => Status::Running,
-                    Drive::Done => {
+            Phase::BackOff { mut esc, remaining } => {
+                let st = esc.tick(env, base, now);
+                self.phase = Phase::BackOff { esc, remaining };
+                match st {
+                    Status::Running => Status::Running,
+                    Status::Success => {
+                        stop(env, base);
                         self.phase = Phase::Turning(Turn::with_default_timeout(
                             remaining,
                             p.rotation_speed,
@@ -267,7 +289,10 @@ impl Primitive for WallAvoid {
                         ));
                         Status::Running
                     }
-                    Drive::Failed(_) => self.fail("turn timed out, and backing off failed"),
+                    Status::Failure => {
+                        stop(env, base);
+                        self.fail("turn timed out, and backing off failed")
+                    }
                 }
             }
             Phase::Checking { since } => {
