@@ -71,7 +71,7 @@ pub fn nearest_obstacle(map: &Costmap, threshold: i64, radius: f64) -> Option<f6
     let mut best: Option<(f64, f64)> = None;
     for row in r0..=r1 {
         for col in c0..=c1 {
-            if !map.get(col, row).is_some_and(|v| i64::from(v) >= threshold) {
+            if map.get(col, row).is_none_or(|v| i64::from(v) < threshold) {
                 continue;
             }
             let x = map.origin_x + (col as f64 + 0.5) * res;
