@@ -221,10 +221,13 @@ trees:
               seconds: 3
               child:
                 escape: { name: recovery_back_off, distance: 0.25, speed: 0.2 }
+      # 8 s: a 90° turn at the avoider's 0.4 rad/s takes about 4.5 s; a
+      # shorter bound cut turns short and left the robot facing a wall at
+      # an angle for the next cycle.
       - force_success:
           child:
             timeout:
-              seconds: 4
+              seconds: 8
               child:
                 wall_avoid: { name: recovery_explore, state: "{wall_state}" }
 
@@ -263,6 +266,6 @@ trees:
           - force_success:
               child:
                 timeout:
-                  seconds: 4
+                  seconds: 8
                   child:
                     wall_avoid: { name: pickup_explore, state: "{wall_state}" }
