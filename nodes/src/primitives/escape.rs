@@ -242,3 +242,34 @@ impl Primitive for Escape {
         self.failure
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1 m × 1 m costmap around the robot, 0.1 m cells, with the cells
+    /// of a wall along y = `wall_y` occupied.
+    fn map_with_wall(wall_y: f64) -> Costmap {
+        let mut m = Costmap {
+            width: 11,
+            height: 11,
+            resolution: 0.1,
+            origin_x: -0.55,
+            origin_y: -0.55,
+            data: vec![0; 121],
+        };
+        let (_, row) = m.cell_of(0.0, wall_y);
+        for col in 0..11 {
+            m.data[row as usize * 11 + col] = 100;
+        }
+        m
+    }
+
+    #[test]
+    fn the_nearest_obstacle_is_found_by_its_bearing() {
+        let m = map_with_wall(0.2);
+        let b = nearest_obstacle(&m, 50, 0.32).expect("the wall is near");
+        assert!((b - FRAC_PI_2).abs() < 1e-9, "{b}");
+        assert_eq!(nearest_obstacle(&map_with_wall(0.5), 50, 0.32), None);
+    }
+}

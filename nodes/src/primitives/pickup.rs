@@ -443,3 +443,60 @@ impl Primitive for Pickup {
         self.failure
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use canopy_port::BBox;
+
+    /// The sign camera of the simulated robot: 960×540, 69.4° wide.
+    fn cam() -> CameraInfo {
+        CameraInfo {
+            width: 960,
+            height: 540,
+            hfov: 69.4f64.to_radians(),
+        }
+    }
+
+    fn sign(u: f64, y1: f64, y2: f64) -> Detection {
+        Detection {
+            class: DetClass::Pickup,
+            confidence: 0.9,
+            bbox: BBox {
+                x1: u - 50.0,
+                y1,
+                x2: u + 50.0,
+                y2,
+            },
+            point: None,
+            track_id: None,
+        }
+    }
+
+    #[test]
+    fn a_sign_counts_only_at_the_distance_of_the_wall_ahead() {
+        let p = PickupParams::default();
+        let f = 480.0 / (34.7f64.to_radians()).tan();
+        // A 0.3 m panel 0.5 m ahead, centred: on the wall 0.5 m ahead.
+        let h = f * 0.3 / 0.5;
+        let near = sign(480.0, 100.0, 100.0 + h);
+        assert!(shows_pickup_sign_at(&[near], &cam(), 0.5, &p));
+        // The same box with the wall ahead 1.5 m off: not on that wall.
+        assert!(!shows_pickup_sign_at(&[near], &cam(), 1.5, &p));
+        // 1.6 m off, 25° to the side, with a wall 0.4 m ahead: across the
+        // corridor, not on the wall ahead (tall enough to pass the size test).
+        let h = f * 0.3 / 1.6;
+        let u = 480.0 - f * 25f64.to_radians().tan();
+        let far = sign(u, 200.0, 200.0 + h);
+        assert!(h >= p.confirm_min_px);
+        assert!(!shows_pickup_sign_at(&[far], &cam(), 0.4, &p));
+        assert!(shows_pickup_sign_at(&[far], &cam(), 1.45, &p));
+        // Cut by the bottom of the image: taller than it looks, so only an
+        // upper bound on the distance; it counts for a wall that near.
+        let cut = sign(480.0, 170.0, 540.0);
+        assert!(shows_pickup_sign_at(&[cut], &cam(), 0.3, &p));
+        // A junction board's small pickup icon never counts.
+        let small = sign(480.0, 200.0, 230.0);
+        assert!(!shows_pickup_sign_at(&[small], &cam(), 0.3, &p));
+    }
+}
