@@ -230,3 +230,40 @@ fn confirms_items_the_detector_misses_in_most_frames() {
         "in a row should leave stock behind: {in_a_row:?}"
     );
 }
+
+/// Pinned against a wall (issue 12, mechanism 2) inside the grasp: a
+/// robot that odometry drift left beside the SW block's west face, turned
+/// 9° toward it, approaches burger_red's hamburger ahead and its corner
+/// pushes into the face, where the base stops for good. The stalled
+/// approach gives that instance up and ends the visit in seconds instead
+/// of pushing on until the leaf's 120 s timeout.
+#[test]
+fn a_stalled_approach_gives_up_instead_of_pushing_into_the_wall() {
+    let run = |body: &str| {
+        let mut s = Scene::new(body, ideal_sim());
+        s.place(-1.414, -1.7085, 1.4085);
+        s.env.mission.order.set(Order {
+            hamburger: 1,
+            ..Order::default()
+        });
+        let status = s.run(40.0);
+        (status, s)
+    };
+    let (status, s) = run("grasp: { collected: \"{collected}\" }");
+    assert_eq!(status, Some(Status::Failure), "{:?}", s.truth());
+    assert!(
+        s.env
+            .record
+            .failures
+            .iter()
+            .any(|f| f.contains("every wanted item here failed to grasp")),
+        "{:?}",
+        s.env.record.failures
+    );
+    // No grasp was tried on an instance it could not reach.
+    assert_eq!(s.env.record.counters.grasp_attempts, 0);
+    // The contrast: without the stall check it is still pushing at 40 s.
+    let (status, s) = run("grasp: { collected: \"{collected}\", stall_timeout: 60.0 }");
+    assert_eq!(status, None, "{:?}", s.env.record.failures);
+    assert!(s.env.robot.sim.ground_truth().in_contact);
+}

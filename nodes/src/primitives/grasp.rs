@@ -19,7 +19,10 @@
 //!    toward `target_depth`, vy on lateral x toward `target_x`, each with a
 //!    dead band (tolerance), a minimum and a maximum speed; `stable_cycles`
 //!    fresh in-tolerance frames in a row → grasp. The instance unseen for
-//!    `detection_timeout` → select again.
+//!    `detection_timeout` → select again. The base commanded but not moving
+//!    for `stall_timeout` (pinned against a wall on the way) → that
+//!    instance counts an attempt and the leaf selects again, instead of
+//!    pushing into the wall until the leaf's timeout.
 //! 3. **Grasp**: `robot.start_grasp(class, point)`, hold the base still,
 //!    wait for the gripper (`grasp_timeout`).
 //! 4. **Verify**: the object must be gone (no detection of its class within
@@ -107,6 +110,8 @@ leaf_params! {
         pub min_confidence: f64 = 0.3, 0.0..=1.0;
         /// fail after this long in one store, s
         pub timeout: f64 = 120.0, 1.0..=3600.0;
+        /// an approach that moved the base less than 1 cm in this long is blocked, s
+        pub stall_timeout: f64 = 1.5, 0.1..=60.0;
     }
 }
 
@@ -214,6 +219,9 @@ pub struct Grasp {
     origin: Option<canopy_port::Pose2D>,
     /// Scan stations where nothing wanted was in sight (at most 16).
     scanned: u16,
+    /// While approaching: since when, and from where, the base has not
+    /// moved (a wall it is pinned against stops it for good).
+    stall: Option<(f64, canopy_port::Pose2D)>,
     collected_out: OutPort<i64>,
 }
 
@@ -235,6 +243,7 @@ impl Grasp {
         self.failure = None;
         self.origin = None;
         self.scanned = 0;
+        self.stall = None;
     }
 
     fn stations(&self) -> usize {
@@ -288,6 +297,23 @@ impl Grasp {
     fn fail(&mut self, r: &'static str) -> Status {
         self.failure = Some(r);
         Status::Failure
+    }
+
+    /// Whether the approach has commanded motion for `stall_timeout`
+    /// without the base moving 1 cm (odometry); tracks the stall.
+    fn stalled<R: Robot>(&mut self, env: &Env<R>, now: f64) -> bool {
+        let Some(pose) = odom(env) else {
+            return false;
+        };
+        match self.stall {
+            Some((since, at)) if (pose.x - at.x).hypot(pose.y - at.y) < 0.01 => {
+                now - since > self.params.stall_timeout
+            }
+            _ => {
+                self.stall = Some((now, pose));
+                false
+            }
+        }
     }
 
     fn instance_mut(&mut self, class: DetClass, track: Option<u32>) -> &mut Instance {
@@ -364,6 +390,7 @@ impl Grasp {
         if frame_new {
             if let Some(t) = self.pick(env, remaining, now) {
                 self.target = Some(t);
+                self.stall = None;
                 self.phase = Phase::Approach { stable: 0 };
                 return Status::Running;
             }
@@ -485,12 +512,34 @@ impl Grasp {
         }
         match grasp_approach_command(&p, t.point) {
             Some(c) => {
+                if self.stalled(env, now) {
+                    // Pinned against a wall on the way (the simulator, or a
+                    // bumper, refuses the motion): this instance cannot be
+                    // reached from here. Count it as an attempt, so that it
+                    // is given up after max_attempts and the visit records
+                    // stock left behind, and choose again.
+                    stop(env, base);
+                    self.stall = None;
+                    self.target = None;
+                    let max = p.max_attempts;
+                    let inst = self.instance_mut(t.class, t.track);
+                    inst.attempts += 1;
+                    if inst.attempts >= max {
+                        self.abandoned += 1;
+                    }
+                    self.phase = Phase::Select {
+                        since: now,
+                        backed_up: false,
+                    };
+                    return Status::Running;
+                }
                 env.robot.command_velocity(base, c);
                 self.phase = Phase::Approach { stable: 0 };
                 Status::Running
             }
             None => {
                 stop(env, base);
+                self.stall = None;
                 let stable = if fresh { stable + 1 } else { stable };
                 if stable < p.stable_cycles.max(1) {
                     self.phase = Phase::Approach { stable };
@@ -751,6 +800,7 @@ impl Primitive for Grasp {
             failure: None,
             origin: None,
             scanned: 0,
+            stall: None,
             collected_out: cfg.output("collected")?,
         })
     }
