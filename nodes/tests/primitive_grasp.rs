@@ -196,3 +196,74 @@ fn a_cut_short_visit_is_recorded_as_leaving_stock_behind() {
     let v = &s.env.mission.facts.visits[0];
     assert_eq!((v.entries, v.collected_last, v.left_stock), (1, 2, false));
 }
+
+/// Stock left on the shelf under detection misses (issue 12, mechanism 1):
+/// an item missed in 60 % of the frames is seen in three frames of ten
+/// often, but rarely in three frames in a row, so a leaf that wants a run
+/// of `min_hits` frames finds the shelf empty and leaves.
+#[test]
+fn confirms_items_the_detector_misses_in_most_frames() {
+    let seeds = 1..=4u64;
+    let carried = |body: &str| -> Vec<u32> {
+        seeds
+            .clone()
+            .map(|seed| {
+                let mut s = Scene::new(body, detection_miss_sim(0.6, seed));
+                s.place(0.0, -1.15, 0.0);
+                s.env.mission.order.set(medicine(2));
+                assert_eq!(
+                    s.run(120.0),
+                    Some(Status::Success),
+                    "seed {seed}: {:?}",
+                    s.env.record.failures
+                );
+                carried_medicine(&s)
+            })
+            .collect()
+    };
+    let windowed = carried("grasp: { collected: \"{collected}\" }");
+    assert_eq!(windowed, vec![2; 4], "both medicines, every seed");
+    // The contrast: hits counted in a row (a window of min_hits frames).
+    let in_a_row = carried("grasp: { collected: \"{collected}\", hit_window: 3 }");
+    assert!(
+        in_a_row.iter().sum::<u32>() < 8,
+        "in a row should leave stock behind: {in_a_row:?}"
+    );
+}
+
+/// Pinned against a wall (issue 12, mechanism 2) inside the grasp: a
+/// robot that odometry drift left beside the SW block's west face, turned
+/// 9° toward it, approaches burger_red's hamburger ahead and its corner
+/// pushes into the face, where the base stops for good. The stalled
+/// approach gives that instance up and ends the visit in seconds instead
+/// of pushing on until the leaf's 120 s timeout.
+#[test]
+fn a_stalled_approach_gives_up_instead_of_pushing_into_the_wall() {
+    let run = |body: &str| {
+        let mut s = Scene::new(body, ideal_sim());
+        s.place(-1.414, -1.7085, 1.4085);
+        s.env.mission.order.set(Order {
+            hamburger: 1,
+            ..Order::default()
+        });
+        let status = s.run(40.0);
+        (status, s)
+    };
+    let (status, s) = run("grasp: { collected: \"{collected}\" }");
+    assert_eq!(status, Some(Status::Failure), "{:?}", s.truth());
+    assert!(
+        s.env
+            .record
+            .failures
+            .iter()
+            .any(|f| f.contains("every wanted item here failed to grasp")),
+        "{:?}",
+        s.env.record.failures
+    );
+    // No grasp was tried on an instance it could not reach.
+    assert_eq!(s.env.record.counters.grasp_attempts, 0);
+    // The contrast: without the stall check it is still pushing at 40 s.
+    let (status, s) = run("grasp: { collected: \"{collected}\", stall_timeout: 60.0 }");
+    assert_eq!(status, None, "{:?}", s.env.record.failures);
+    assert!(s.env.robot.sim.ground_truth().in_contact);
+}

@@ -6,7 +6,8 @@
 //! most free room beyond the footprint, closed-loop on odometry, until it
 //! has moved `distance` or the room along that direction drops below
 //! `clearance`. The caller then re-plans (the recovery goes back to
-//! exploring).
+//! exploring). Run inside a primitive whose motion was blocked
+//! ([`Escape::away_from`]), it first tries straight away from that motion.
 //!
 //! Success once it moved at least `min_distance`; Failure when no direction
 //! has room, the costmap is missing or stale, or after `timeout`.
@@ -58,6 +59,32 @@ pub fn free_room(map: &Costmap, theta: f64, hl: f64, hw: f64, threshold: i64, ma
     max
 }
 
+/// Robot-frame bearing of the nearest costmap cell at or above `threshold`
+/// within `radius` of the robot (cell centres); `None` when there is none.
+pub fn nearest_obstacle(map: &Costmap, threshold: i64, radius: f64) -> Option<f64> {
+    if map.resolution <= 0.0 {
+        return None;
+    }
+    let res = map.resolution;
+    let (c0, r0) = map.cell_of(-radius, -radius);
+    let (c1, r1) = map.cell_of(radius, radius);
+    let mut best: Option<(f64, f64)> = None;
+    for row in r0..=r1 {
+        for col in c0..=c1 {
+            if map.get(col, row).is_none_or(|v| i64::from(v) < threshold) {
+                continue;
+            }
+            let x = map.origin_x + (col as f64 + 0.5) * res;
+            let y = map.origin_y + (row as f64 + 0.5) * res;
+            let d = x.hypot(y);
+            if d <= radius && best.is_none_or(|(bd, _)| d < bd) {
+                best = Some((d, y.atan2(x)));
+            }
+        }
+    }
+    best.map(|(_, b)| b)
+}
+
 leaf_params! {
     /// Parameters of `escape`.
     #[derive(Copy)]
@@ -86,15 +113,50 @@ leaf_params! {
 }
 
 /// The `escape` primitive.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Escape {
     p: EscapeParams,
     started_at: f64,
     start: Option<Pose2D>,
     theta: Option<f64>,
+    /// The direction (robot frame) it should rather take when that has the
+    /// room: away from a motion that was blocked.
+    prefer: Option<f64>,
     failure: Option<&'static str>,
 }
 
 impl Escape {
+    /// An escape with parameters `p`, for a primitive that runs one inside
+    /// itself (`tag_approach`); [`Escape::begin`] starts it.
+    pub fn new(p: EscapeParams) -> Escape {
+        Escape {
+            p,
+            started_at: 0.0,
+            start: None,
+            theta: None,
+            prefer: None,
+            failure: None,
+        }
+    }
+
+    /// An escape that moves straight away from the blocked robot-frame
+    /// direction `blocked` when that way has room for the whole `distance`
+    /// (else as [`Escape::new`]: the roomiest side).
+    pub fn away_from(p: EscapeParams, blocked: f64) -> Escape {
+        Escape {
+            prefer: Some(blocked + PI),
+            ..Escape::new(p)
+        }
+    }
+
+    /// Starts a run at time `now`.
+    pub fn begin(&mut self, now: f64) {
+        self.started_at = now;
+        self.start = None;
+        self.theta = None;
+        self.failure = None;
+    }
+
     /// Success when it moved far enough to count as freed, else why not.
     fn end(&mut self, moved: f64, why: &'static str) -> Status {
         if moved + 1e-9 >= self.p.min_distance {
@@ -116,6 +178,12 @@ impl Escape {
             .filter(|m| now - m.stamp <= p.costmap_timeout)?;
         let max = p.distance + p.clearance + p.margin;
         let room_of = |t: f64| free_room(&m.data, t, hl, hw, p.obstacle_threshold, max) - p.margin;
+        if let (None, Some(away)) = (self.theta, self.prefer) {
+            let r = room_of(away);
+            if r >= p.distance {
+                return Some((away, r));
+            }
+        }
         match self.theta {
             Some(t) => Some((t, room_of(t))),
             None => DIRECTIONS
@@ -136,20 +204,11 @@ impl Primitive for Escape {
     const DOC: &'static str = "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry";
 
     fn build(p: EscapeParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(Escape {
-            p,
-            started_at: 0.0,
-            start: None,
-            theta: None,
-            failure: None,
-        })
+        Ok(Escape::new(p))
     }
 
     fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.started_at = ctx.now();
-        self.start = None;
-        self.theta = None;
-        self.failure = None;
+        self.begin(ctx.now());
         Ok(())
     }
 
@@ -181,5 +240,36 @@ impl Primitive for Escape {
 
     fn failure(&self) -> Option<&'static str> {
         self.failure
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 1 m × 1 m costmap around the robot, 0.1 m cells, with the cells
+    /// of a wall along y = `wall_y` occupied.
+    fn map_with_wall(wall_y: f64) -> Costmap {
+        let mut m = Costmap {
+            width: 11,
+            height: 11,
+            resolution: 0.1,
+            origin_x: -0.55,
+            origin_y: -0.55,
+            data: vec![0; 121],
+        };
+        let (_, row) = m.cell_of(0.0, wall_y);
+        for col in 0..11 {
+            m.data[row as usize * 11 + col] = 100;
+        }
+        m
+    }
+
+    #[test]
+    fn the_nearest_obstacle_is_found_by_its_bearing() {
+        let m = map_with_wall(0.2);
+        let b = nearest_obstacle(&m, 50, 0.32).expect("the wall is near");
+        assert!((b - FRAC_PI_2).abs() < 1e-9, "{b}");
+        assert_eq!(nearest_obstacle(&map_with_wall(0.5), 50, 0.32), None);
     }
 }

@@ -2,7 +2,11 @@
 //!
 //! 1. **Select**: among fresh object detections (new frames, a 3-D point,
 //!    seen in `min_hits` frames), the first item in order-file key order
-//!    that is still wanted, nearest instance first. Nothing wanted in sight
+//!    that is still wanted, nearest instance first. The hits are counted
+//!    over the last `hit_window` frames, not in a row: a detector that misses
+//!    an item in some frames (the `detection_miss` fault, a real detector's
+//!    flicker) still confirms it, where a run of `min_hits` frames in a row
+//!    would rarely happen and the shelf would look empty. Nothing wanted in sight
 //!    for `select_timeout`: **scan** the shelf sideways — the object camera
 //!    sees about ±0.17 m of a 0.8 m shelf at the grasp standoff — by
 //!    moving to the nearest unscanned of `scan_stations` lateral stations
@@ -15,7 +19,10 @@
 //!    toward `target_depth`, vy on lateral x toward `target_x`, each with a
 //!    dead band (tolerance), a minimum and a maximum speed; `stable_cycles`
 //!    fresh in-tolerance frames in a row → grasp. The instance unseen for
-//!    `detection_timeout` → select again.
+//!    `detection_timeout` → select again. The base commanded but not moving
+//!    for `stall_timeout` (pinned against a wall on the way) → that
+//!    instance counts an attempt and the leaf selects again, instead of
+//!    pushing into the wall until the leaf's timeout.
 //! 3. **Grasp**: `robot.start_grasp(class, point)`, hold the base still,
 //!    wait for the gripper (`grasp_timeout`).
 //! 4. **Verify**: the object must be gone (no detection of its class within
@@ -84,7 +91,9 @@ leaf_params! {
         /// grasp attempts per instance before skipping it
         pub max_attempts: u32 = 3, 1..=100;
         /// frames an instance must be seen in before it is selected
-        pub min_hits: u32 = 3, 1..=100;
+        pub min_hits: u32 = 3, 1..=64;
+        /// min_hits are counted over this many latest frames (equal to min_hits: in a row)
+        pub hit_window: u32 = 10, 1..=64;
         /// look this long for a wanted item before the search backup, s
         pub select_timeout: f64 = 1.0, 0.05..=60.0;
         /// back up this far to look again, m (SIM launch)
@@ -101,6 +110,8 @@ leaf_params! {
         pub min_confidence: f64 = 0.3, 0.0..=1.0;
         /// fail after this long in one store, s
         pub timeout: f64 = 120.0, 1.0..=3600.0;
+        /// an approach that moved the base less than 1 cm in this long is blocked, s
+        pub stall_timeout: f64 = 1.5, 0.1..=60.0;
     }
 }
 
@@ -181,7 +192,9 @@ enum Phase {
 struct Instance {
     class: DetClass,
     track: Option<u32>,
-    hits: u32,
+    /// The frames it was seen in, newest in bit 0 (bit k: `k` frames
+    /// before `last_seq`).
+    seen: u64,
     attempts: u32,
     last_seq: u64,
 }
@@ -206,6 +219,9 @@ pub struct Grasp {
     origin: Option<canopy_port::Pose2D>,
     /// Scan stations where nothing wanted was in sight (at most 16).
     scanned: u16,
+    /// While approaching: since when, and from where, the base has not
+    /// moved (a wall it is pinned against stops it for good).
+    stall: Option<(f64, canopy_port::Pose2D)>,
     collected_out: OutPort<i64>,
 }
 
@@ -227,6 +243,7 @@ impl Grasp {
         self.failure = None;
         self.origin = None;
         self.scanned = 0;
+        self.stall = None;
     }
 
     fn stations(&self) -> usize {
@@ -282,6 +299,23 @@ impl Grasp {
         Status::Failure
     }
 
+    /// Whether the approach has commanded motion for `stall_timeout`
+    /// without the base moving 1 cm (odometry); tracks the stall.
+    fn stalled<R: Robot>(&mut self, env: &Env<R>, now: f64) -> bool {
+        let Some(pose) = odom(env) else {
+            return false;
+        };
+        match self.stall {
+            Some((since, at)) if (pose.x - at.x).hypot(pose.y - at.y) < 0.01 => {
+                now - since > self.params.stall_timeout
+            }
+            _ => {
+                self.stall = Some((now, pose));
+                false
+            }
+        }
+    }
+
     fn instance_mut(&mut self, class: DetClass, track: Option<u32>) -> &mut Instance {
         let i = match self
             .instances
@@ -293,7 +327,7 @@ impl Grasp {
                 self.instances.push(Instance {
                     class,
                     track,
-                    hits: 0,
+                    seen: 0,
                     attempts: 0,
                     last_seq: u64::MAX,
                 });
@@ -356,6 +390,7 @@ impl Grasp {
         if frame_new {
             if let Some(t) = self.pick(env, remaining, now) {
                 self.target = Some(t);
+                self.stall = None;
                 self.phase = Phase::Approach { stable: 0 };
                 return Status::Running;
             }
@@ -477,12 +512,34 @@ impl Grasp {
         }
         match grasp_approach_command(&p, t.point) {
             Some(c) => {
+                if self.stalled(env, now) {
+                    // Pinned against a wall on the way (the simulator, or a
+                    // bumper, refuses the motion): this instance cannot be
+                    // reached from here. Count it as an attempt, so that it
+                    // is given up after max_attempts and the visit records
+                    // stock left behind, and choose again.
+                    stop(env, base);
+                    self.stall = None;
+                    self.target = None;
+                    let max = p.max_attempts;
+                    let inst = self.instance_mut(t.class, t.track);
+                    inst.attempts += 1;
+                    if inst.attempts >= max {
+                        self.abandoned += 1;
+                    }
+                    self.phase = Phase::Select {
+                        since: now,
+                        backed_up: false,
+                    };
+                    return Status::Running;
+                }
                 env.robot.command_velocity(base, c);
                 self.phase = Phase::Approach { stable: 0 };
                 Status::Running
             }
             None => {
                 stop(env, base);
+                self.stall = None;
                 let stable = if fresh { stable + 1 } else { stable };
                 if stable < p.stable_cycles.max(1) {
                     self.phase = Phase::Approach { stable };
@@ -618,14 +675,23 @@ impl Grasp {
             }
             let inst = self.instance_mut(d.class, d.track_id);
             if inst.last_seq != seq {
-                inst.hits = if inst.last_seq.wrapping_add(1) == seq || inst.hits == 0 {
-                    inst.hits + 1
-                } else {
+                // Shift the history by the frames since its last sighting.
+                let gap = seq.wrapping_sub(inst.last_seq);
+                inst.seen = if inst.seen == 0 || gap >= 64 {
                     1
+                } else {
+                    (inst.seen << gap) | 1
                 };
                 inst.last_seq = seq;
             }
         }
+        let window = p.hit_window.clamp(1, 64);
+        let mask = if window >= 64 {
+            u64::MAX
+        } else {
+            (1u64 << window) - 1
+        };
+        let need = p.min_hits.clamp(1, window);
         for item in Item::ALL {
             if remaining.get(item) == 0 {
                 continue;
@@ -639,7 +705,9 @@ impl Grasp {
                     self.instances
                         .iter()
                         .find(|x| x.class == class && x.track == d.track_id)
-                        .is_some_and(|x| x.hits >= p.min_hits.max(1) && x.attempts < p.max_attempts)
+                        .is_some_and(|x| {
+                            (x.seen & mask).count_ones() >= need && x.attempts < p.max_attempts
+                        })
                 })
                 .min_by(|a, b| {
                     let za = a.point.map_or(f64::INFINITY, |q| q[2]);
@@ -732,6 +800,7 @@ impl Primitive for Grasp {
             failure: None,
             origin: None,
             scanned: 0,
+            stall: None,
             collected_out: cfg.output("collected")?,
         })
     }
