@@ -133,11 +133,15 @@ fn colour_on_a_terminal_only_and_never_with_no_color() {
 #[test]
 fn a_long_run_shows_a_live_progress_line_on_a_terminal_only() {
     let dir = tempfile::tempdir().unwrap();
-    // Debug builds take well over the 0.2 s between redraws for 120 s.
+    // The line is redrawn every 0.2 s of wall time, so the run must last
+    // several of those: an order the mall cannot fill (it holds 6
+    // medicines) runs to the 600 s bound, about a second in a debug build.
     let args = [
         "run",
+        "--order",
+        "9 medicines",
         "--max-time",
-        "120",
+        "600",
         "--out",
         &s(&dir.path().join("a")),
     ];

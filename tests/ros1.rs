@@ -405,8 +405,8 @@ fn safety_gate_watchdog_staleness_malformed_overrides_remap_and_sigterm() {
     assert_eq!(s["reason"], "stopped by a signal", "{s}");
     assert_eq!(
         s["tree_overrides"].as_u64(),
-        Some(2),
-        "two wall_avoid nodes: {s}"
+        Some(3),
+        "three wall_avoid nodes (explore, recovery_explore, pickup_explore): {s}"
     );
     assert!(s["watchdog_trips"].as_u64().unwrap_or(0) >= 1, "{s}");
     // The first activation's trace ends at the gate-off; the second
