@@ -5,7 +5,13 @@
 //!    nearest POI icon (store type or pickup) in pixel space, by bounding-box
 //!    centre; candidate pairs are accepted greedily by distance, each arrow
 //!    and each icon detection used at most once in that frame.
-//! 2. **Across the window**: each frame is one vote per arrow. For each
+//! 2. **Layout check**: where a board puts an icon relative to its arrow is
+//!    the same for every slot (canopy's boards: right below it), so over the
+//!    window the pairs' offsets (in arrow box widths and heights) cluster at
+//!    one place, their median. A pair farther than `layout_tolerance` from it
+//!    is an arrow whose own icon was missed, paired with the next slot's
+//!    icon (that slot's arrow missed too): it is dropped, not voted.
+//! 3. **Across the window**: each frame is one vote per arrow. For each
 //!    direction the POI with the most votes wins (ties: higher summed
 //!    confidence, then POI order). A direction is kept when its winner has at
 //!    least `min_votes` votes and `min_share` of the frames that showed any
@@ -40,6 +46,11 @@ pub struct PairingConfig {
     pub min_votes: u32,
     /// Share of the sign frames the winner of a direction needs.
     pub min_share: f64,
+    /// How far (in arrow box widths across, heights up and down) a pair's
+    /// icon may sit from where the window's pairs put icons relative to
+    /// their arrows (their median offset); farther, it is another slot's
+    /// icon taken because this arrow's own was missed. Infinite: no check.
+    pub layout_tolerance: f64,
 }
 
 impl Default for PairingConfig {
@@ -50,6 +61,10 @@ impl Default for PairingConfig {
             max_pair_distance_px: f64::INFINITY,
             min_votes: 1,
             min_share: 0.3,
+            // The neighbouring slot's icon sits about 1.75 arrow widths
+            // across on canopy's boards (slot pitch 0.077 m, arrow 0.044 m),
+            // in any view: both shrink alike when the board is seen at an angle.
+            layout_tolerance: 0.75,
         }
     }
 }
@@ -130,9 +145,16 @@ pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<FramePair> {
     pair_frame_claims(dets, cfg).0
 }
 
-/// [`pair_frame`], and for each detection of `dets` whether a pair claimed
-/// it (as its arrow or its icon).
-fn pair_frame_claims(dets: &[Detection], cfg: &PairingConfig) -> (Vec<FramePair>, Vec<bool>) {
+/// Where a pair's icon sat relative to its arrow: (across, down) in arrow
+/// box widths and heights (NaN for a degenerate arrow box).
+type Offset = (f64, f64);
+
+/// [`pair_frame`], for each detection of `dets` whether a pair claimed it
+/// (as its arrow or its icon), and each pair's [`Offset`].
+fn pair_frame_claims(
+    dets: &[Detection],
+    cfg: &PairingConfig,
+) -> (Vec<FramePair>, Vec<bool>, Vec<Offset>) {
     let ok = |d: &(usize, &Detection)| {
         d.1.confidence >= cfg.min_confidence && d.1.confidence.is_finite()
     };
@@ -163,6 +185,7 @@ fn pair_frame_claims(dets: &[Detection], cfg: &PairingConfig) -> (Vec<FramePair>
     let mut arrow_used = vec![false; arrows.len()];
     let mut icon_used = vec![false; icons.len()];
     let mut out = Vec::new();
+    let mut offsets = Vec::new();
     let mut claimed = vec![false; dets.len()];
     for (d, ai, ii) in cands {
         if arrow_used[ai] || icon_used[ii] {
@@ -172,10 +195,57 @@ fn pair_frame_claims(dets: &[Detection], cfg: &PairingConfig) -> (Vec<FramePair>
         icon_used[ii] = true;
         claimed[arrows[ai].2] = true;
         claimed[icons[ii].2] = true;
+        let (a, icon) = (&arrows[ai].1.bbox, &icons[ii].1.bbox);
         let conf = arrows[ai].1.confidence.min(icons[ii].1.confidence);
         out.push((arrows[ai].0, icons[ii].0, d, conf));
+        let ((ax, ay), (ix, iy)) = (a.center(), icon.center());
+        let per = |v: f64, size: f64| if size > 0.0 { v / size } else { f64::NAN };
+        offsets.push((per(ix - ax, a.x2 - a.x1), per(iy - ay, a.y2 - a.y1)));
     }
-    (out, claimed)
+    (out, claimed, offsets)
+}
+
+/// The median of the finite values (`None` without any).
+fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.retain(|x| x.is_finite());
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(v[n / 2]),
+        _ => Some((v[n / 2 - 1] + v[n / 2]) / 2.0),
+    }
+}
+
+/// Each frame's pairs that fit the window's layout (module docs, step 2).
+fn pairs_in_layout(frames: &[SignFrame], cfg: &PairingConfig) -> Vec<Vec<FramePair>> {
+    let placed: Vec<(Vec<FramePair>, Vec<Offset>)> = frames
+        .iter()
+        .map(|f| {
+            let (pairs, _, offsets) = pair_frame_claims(&f.detections, cfg);
+            (pairs, offsets)
+        })
+        .collect();
+    let all = || placed.iter().flat_map(|(_, o)| o.iter());
+    let layout = median(all().map(|o| o.0).collect()).zip(median(all().map(|o| o.1).collect()));
+    let fits = |o: &Offset| match layout {
+        // A degenerate box says nothing about the layout: keep it.
+        Some((mx, my)) if o.0.is_finite() && o.1.is_finite() => {
+            (o.0 - mx).abs() <= cfg.layout_tolerance && (o.1 - my).abs() <= cfg.layout_tolerance
+        }
+        _ => true,
+    };
+    placed
+        .into_iter()
+        .map(|(pairs, offsets)| {
+            pairs
+                .into_iter()
+                .zip(offsets)
+                .filter(|(_, o)| fits(o))
+                .map(|(p, _)| p)
+                .collect()
+        })
+        .collect()
 }
 
 /// Pairs a whole window and votes (module docs).
@@ -184,8 +254,7 @@ pub fn pair_window(frames: &[SignFrame], cfg: &PairingConfig) -> Result<Pairing,
     let mut tallies: Vec<(Direction, Poi, u32, f64)> = Vec::new();
     let mut dir_frames = [0u32; 3];
     let mut sign_frames = 0u32;
-    for f in frames {
-        let pairs = pair_frame(&f.detections, cfg);
+    for pairs in pairs_in_layout(frames, cfg) {
         if pairs.is_empty() {
             continue;
         }
@@ -301,7 +370,7 @@ pub fn zone_sightings(
 ) -> Vec<ZoneSighting> {
     let mut votes = [0u32; 3];
     for f in frames {
-        let (_, claimed) = pair_frame_claims(&f.detections, cfg);
+        let (_, claimed, _) = pair_frame_claims(&f.detections, cfg);
         let mut seen = [false; 3];
         for (d, c) in f.detections.iter().zip(claimed) {
             if is_zone_sign(d, c, min_px, cfg) {

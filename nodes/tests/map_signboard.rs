@@ -287,3 +287,69 @@ fn the_zones_own_sign_is_told_from_a_boards_icons_and_located() {
     let frames = window(&|_| vec![sign(480.0, 120.0, 0.1)]);
     assert!(zone_sightings(&frames, &cfg, 80.0, bearing).is_empty());
 }
+
+/// A frame of `board` in which the left slot's icon and the right slot's
+/// arrow were missed: the left arrow's nearest icon is the right slot's.
+fn board_missing_left_icon_and_right_arrow() -> Vec<Detection> {
+    let full = board(0.0);
+    vec![full[0], full[3]]
+}
+
+#[test]
+fn an_arrow_whose_icon_was_missed_does_not_take_the_next_slots_icon() {
+    // Half the frames miss the left icon and the right arrow; on a greedy
+    // nearest pairing alone the left arrow then votes for the cafe as often
+    // as for its pharmacy, and the cafe's higher confidence wins the tie.
+    let mut frames = Vec::new();
+    for k in 0..4 {
+        frames.push(frame(0.2 * f64::from(k), board(0.0)));
+        frames.push(frame(
+            0.2 * f64::from(k) + 0.1,
+            board_missing_left_icon_and_right_arrow(),
+        ));
+    }
+    let left = |cfg: &PairingConfig| {
+        pair_window(&frames, cfg)
+            .unwrap()
+            .pairs
+            .into_iter()
+            .find(|p| p.direction == Direction::Left)
+            .map(|p| (p.poi, p.votes))
+    };
+    let pharmacy = Poi::Store(StoreType::Pharmacy);
+    assert_eq!(left(&PairingConfig::default()), Some((pharmacy, 4)));
+    let unchecked = PairingConfig {
+        layout_tolerance: f64::INFINITY,
+        ..PairingConfig::default()
+    };
+    assert_eq!(
+        left(&unchecked),
+        Some((Poi::Store(StoreType::Cafe), 4)),
+        "without the layout check the next slot's icon wins"
+    );
+}
+
+#[test]
+fn the_layout_check_follows_the_boards_own_layout() {
+    // Icons beside their arrows (to the right) instead of below: the
+    // window's median offset is learned, not assumed.
+    let beside = |dx: f64| {
+        vec![
+            det(DetClass::Left, 100.0 + dx, 100.0, 0.9),
+            det(DetClass::Pharmacy, 125.0 + dx, 100.0, 0.8),
+            det(DetClass::Right, 300.0 + dx, 100.0, 0.9),
+            det(DetClass::Cafe, 325.0 + dx, 100.0, 0.85),
+        ]
+    };
+    let frames: Vec<SignFrame> = (0..4)
+        .map(|k| frame(0.1 * f64::from(k), beside(f64::from(k))))
+        .collect();
+    let got = pair_window(&frames, &PairingConfig::default()).unwrap();
+    assert_eq!(
+        got.pair_values(),
+        vec![
+            (Direction::Left, Poi::Store(StoreType::Pharmacy)),
+            (Direction::Right, Poi::Store(StoreType::Cafe)),
+        ]
+    );
+}

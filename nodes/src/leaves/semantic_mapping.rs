@@ -53,6 +53,8 @@ leaf_params! {
         pub min_votes: u32 = 1, 1..=1000;
         /// share of sign frames a direction's winner needs
         pub min_share: f64 = 0.3, 0.0..=1.0;
+        /// drop a pair whose icon sits farther than this from where the window's pairs put icons, in arrow box sizes (the next slot's icon is about 1.75 away)
+        pub layout_tolerance: f64 = 0.75, 0.05..=1000.0;
         /// drop sign boxes smaller than this share of the tallest arrow (farther boards)
         pub near_ratio: f64 = 0.5, 0.0..=1.0;
         /// tags nearer than this key the junction (its identity in the map); 0: pose only, m
@@ -108,6 +110,7 @@ impl<R: Robot + 'static> LeafType<Env<R>> for SemanticMappingLeaf {
             min_confidence: p.min_confidence as f32,
             min_votes: p.min_votes.max(1),
             min_share: p.min_share,
+            layout_tolerance: p.layout_tolerance,
             ..PairingConfig::default()
         };
         Ok(SemanticMappingLeaf {
