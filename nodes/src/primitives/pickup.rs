@@ -265,6 +265,140 @@ impl Pickup {
         self.failure = Some(r);
         Status::Failure
     }
+
+    /// [`Phase::Forward`]: drive on, slowing as the wall ahead nears, until
+    /// it is `stop_distance` away (counting sign sightings on the way).
+    fn forward<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        now: f64,
+        pose: Pose2D,
+        start: Pose2D,
+    ) -> Status {
+        let p = self.params;
+        let Some(m) = env.robot.costmap() else {
+            stop(env, base);
+            if now - self.started_at > p.costmap_timeout {
+                return self.fail("no costmap");
+            }
+            return Status::Running;
+        };
+        if now - m.stamp > p.costmap_timeout {
+            stop(env, base);
+            return self.fail("costmap stale");
+        }
+        let d = dist_ahead(
+            &m.data,
+            p.max_scan_distance,
+            p.lateral_width,
+            p.obstacle_threshold,
+        );
+        if p.confirm
+            && !self.confirmed
+            && d.is_some()
+            && self.watch_sign(env, self.started_at, d) == Some(true)
+        {
+            self.approach_sightings += 1;
+        }
+        if d.is_some_and(|d| d <= p.stop_distance) {
+            stop(env, base);
+            self.phase = if p.confirm && !self.confirmed {
+                Phase::Confirming { since: now }
+            } else {
+                self.after_stop(now)
+            };
+            return Status::Running;
+        }
+        let travelled = (pose.x - start.x).hypot(pose.y - start.y);
+        if travelled > p.max_distance {
+            stop(env, base);
+            return self.fail("no wall within max_distance");
+        }
+        // Slow down as the wall nears so the stop is clean.
+        let v = match d {
+            Some(d) => (p.forward_speed * (d - p.stop_distance) / 0.2).clamp(0.05, p.forward_speed),
+            None => p.forward_speed,
+        };
+        env.robot.command_velocity(base, Twist::new(v, 0.0, 0.0));
+        Status::Running
+    }
+
+    /// [`Phase::Confirming`]: stopped at the wall, count the frames that
+    /// show the zone's sign; without enough, back off and read again.
+    fn confirming<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        now: f64,
+        since: f64,
+    ) -> Status {
+        let p = self.params;
+        stop(env, base);
+        let need = p.confirm_frames.max(1);
+        let wall = self.wall_ahead(env, now);
+        match self.watch_sign(env, since, wall) {
+            Some(true) => self.sightings += 1,
+            // Too close to read: the approach's sightings decide.
+            Some(false) if self.approach_sightings >= need => self.sightings = need,
+            _ => {}
+        }
+        if self.sightings >= need {
+            self.confirmed = true;
+            self.phase = self.after_stop(now);
+            return Status::Running;
+        }
+        if now - since > p.confirm_wait {
+            // Nothing readable at the wall (no frame, or none with
+            // the sign): the approach's sightings decide.
+            if self.approach_sightings >= need {
+                self.confirmed = true;
+                self.phase = self.after_stop(now);
+                return Status::Running;
+            }
+            // Too close to read the wall's sign: look again from
+            // where it is readable.
+            if p.read_backoff > 0.0 {
+                self.phase = Phase::BackOff(Advance::with_default_timeout(
+                    -p.read_backoff,
+                    p.read_speed,
+                    now,
+                ));
+                return Status::Running;
+            }
+            return self.fail("pickup zone not confirmed: no pickup sign in view at the wall");
+        }
+        Status::Running
+    }
+
+    /// [`Phase::Reading`]: backed off, look for the sign on the wall ahead;
+    /// seen, drive back to the wall (confirmed).
+    fn reading<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        now: f64,
+        since: f64,
+        pose: Pose2D,
+    ) -> Status {
+        let p = self.params;
+        stop(env, base);
+        let wall = self.wall_ahead(env, now);
+        if self.watch_sign(env, since, wall) == Some(true) {
+            self.read_sightings += 1;
+        }
+        if self.read_sightings >= p.confirm_frames.max(1) {
+            // Confirmed: back to the wall, then turn and stop.
+            self.confirmed = true;
+            self.start = Some(pose);
+            self.phase = Phase::Forward;
+            return Status::Running;
+        }
+        if now - since > p.confirm_wait {
+            return self.fail("pickup zone not confirmed: no pickup sign on the wall ahead");
+        }
+        Status::Running
+    }
 }
 
 impl Primitive for Pickup {
@@ -293,93 +427,8 @@ impl Primitive for Pickup {
         };
         let start = *self.start.get_or_insert(pose);
         match self.phase {
-            Phase::Forward => {
-                let Some(m) = env.robot.costmap() else {
-                    stop(env, base);
-                    if now - self.started_at > p.costmap_timeout {
-                        return self.fail("no costmap");
-                    }
-                    return Status::Running;
-                };
-                if now - m.stamp > p.costmap_timeout {
-                    stop(env, base);
-                    return self.fail("costmap stale");
-                }
-                let d = dist_ahead(
-                    &m.data,
-                    p.max_scan_distance,
-                    p.lateral_width,
-                    p.obstacle_threshold,
-                );
-                if p.confirm
-                    && !self.confirmed
-                    && d.is_some()
-                    && self.watch_sign(env, self.started_at, d) == Some(true)
-                {
-                    self.approach_sightings += 1;
-                }
-                if d.is_some_and(|d| d <= p.stop_distance) {
-                    stop(env, base);
-                    self.phase = if p.confirm && !self.confirmed {
-                        Phase::Confirming { since: now }
-                    } else {
-                        self.after_stop(now)
-                    };
-                    return Status::Running;
-                }
-                let travelled = (pose.x - start.x).hypot(pose.y - start.y);
-                if travelled > p.max_distance {
-                    stop(env, base);
-                    return self.fail("no wall within max_distance");
-                }
-                // Slow down as the wall nears so the stop is clean.
-                let v = match d {
-                    Some(d) => {
-                        (p.forward_speed * (d - p.stop_distance) / 0.2).clamp(0.05, p.forward_speed)
-                    }
-                    None => p.forward_speed,
-                };
-                env.robot.command_velocity(base, Twist::new(v, 0.0, 0.0));
-                Status::Running
-            }
-            Phase::Confirming { since } => {
-                stop(env, base);
-                let need = p.confirm_frames.max(1);
-                let wall = self.wall_ahead(env, now);
-                match self.watch_sign(env, since, wall) {
-                    Some(true) => self.sightings += 1,
-                    // Too close to read: the approach's sightings decide.
-                    Some(false) if self.approach_sightings >= need => self.sightings = need,
-                    _ => {}
-                }
-                if self.sightings >= need {
-                    self.confirmed = true;
-                    self.phase = self.after_stop(now);
-                    return Status::Running;
-                }
-                if now - since > p.confirm_wait {
-                    // Nothing readable at the wall (no frame, or none with
-                    // the sign): the approach's sightings decide.
-                    if self.approach_sightings >= need {
-                        self.confirmed = true;
-                        self.phase = self.after_stop(now);
-                        return Status::Running;
-                    }
-                    // Too close to read the wall's sign: look again from
-                    // where it is readable.
-                    if p.read_backoff > 0.0 {
-                        self.phase = Phase::BackOff(Advance::with_default_timeout(
-                            -p.read_backoff,
-                            p.read_speed,
-                            now,
-                        ));
-                        return Status::Running;
-                    }
-                    return self
-                        .fail("pickup zone not confirmed: no pickup sign in view at the wall");
-                }
-                Status::Running
-            }
+            Phase::Forward => self.forward(env, base, now, pose, start),
+            Phase::Confirming { since } => self.confirming(env, base, now, since),
             Phase::BackOff(mut a) => {
                 let m = a.step(Some(pose), now);
                 self.phase = Phase::BackOff(a);
@@ -392,25 +441,7 @@ impl Primitive for Pickup {
                     }
                 }
             }
-            Phase::Reading { since } => {
-                stop(env, base);
-                let wall = self.wall_ahead(env, now);
-                if self.watch_sign(env, since, wall) == Some(true) {
-                    self.read_sightings += 1;
-                }
-                if self.read_sightings >= p.confirm_frames.max(1) {
-                    // Confirmed: back to the wall, then turn and stop.
-                    self.confirmed = true;
-                    self.start = Some(pose);
-                    self.phase = Phase::Forward;
-                    return Status::Running;
-                }
-                if now - since > p.confirm_wait {
-                    return self
-                        .fail("pickup zone not confirmed: no pickup sign on the wall ahead");
-                }
-                Status::Running
-            }
+            Phase::Reading { since } => self.reading(env, base, now, since, pose),
             Phase::Rotate(mut t) => {
                 let m = t.step(Some(pose.yaw), now);
                 self.phase = Phase::Rotate(t);
