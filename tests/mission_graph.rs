@@ -50,10 +50,11 @@ fn graph_fills_the_default_order_on_the_default_mall_no_longer_than_rule() {
         let r = run(config(seed, PolicyChoice::Rule), None);
         // The graph policy passes the convenience store at the south-west
         // corner, which would leave a hot coffee wanted (a cafe supplies
-        // both): 3 stores instead of the rule policy's 4, and shorter.
+        // both): 3 stores instead of the rule policy's 4, and shorter
+        // (the visit saved outweighs the deferral's extra corridor).
         assert_eq!(g.stores_entered, 3, "graph seed {seed}");
         assert!(
-            g.distance_m <= r.distance_m - 2.0 && g.sim_time_s <= r.sim_time_s - 10.0,
+            g.distance_m <= r.distance_m - 1.0 && g.sim_time_s <= r.sim_time_s - 10.0,
             "seed {seed}: graph {:.1} m / {:.1} s, rule {:.1} m / {:.1} s",
             g.distance_m,
             g.sim_time_s,

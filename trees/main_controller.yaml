@@ -13,7 +13,7 @@
 #   STORE_PRE_ENTER     pre_enter                    pre_enter
 #   STORE_ENTERING      enter_store                  enter_store
 #   OBJECT_GRASPING     grasp                        grasp
-#   POST_GRASP_TURN     post_grasp_turn (+ backup)   post_grasp_turn, backup
+#   POST_GRASP_TURN     post_grasp_turn              post_grasp_turn
 #   PICKUP_STATE        pickup                       pickup (terminal)
 #
 # Where the original waits forever (there are no timeouts in any of its
@@ -22,8 +22,15 @@
 # (note_recovery) and goes back to exploring, as Alg. 3 does on failure.
 #
 # Parameters are the original SIM launch values unless a comment says why
-# not. decide_next_action's `policy` port is left unbound where the run
-# chooses: it reads the `{policy}` entry that `canopy run --policy rule|graph|llm`
+# not. Like the SIM stack, the post-grasp turn goes straight on to
+# WALL_AVOID: the REAL stack's POST_GRASP_BACKUP (1 m backward after the
+# turn) is left out, because after the turn the robot faces along the
+# corridor, so backing up only re-drives the stretch it came along (2 m a
+# store; docs/graph-policy.md). A deployment that wants it adds
+# `- backup: { distance: 1.0, speed: 0.25 }` after `post_grasp_turn`.
+#
+# decide_next_action's `policy` port is left unbound where the run chooses:
+# it reads the `{policy}` entry that `canopy run --policy rule|graph|llm`
 # sets; the recovery branch writes `policy: rule` to stay deterministic.
 
 main_tree: main_controller
@@ -176,7 +183,7 @@ trees:
           children:
             # continue → WALL_AVOID (the next cycle).
             - next_action_is: { target: continue }
-            # store → enter, grasp, post-grasp turn, backup.
+            # store → enter, grasp, post-grasp turn.
             - sequence:
                 name: store_visit
                 children:
@@ -187,10 +194,10 @@ trees:
             # early "pickup" (an LLM ignoring the rules) acts as continue.
             - next_action_is: { target: pickup }
 
-  # STORE_ENTERING → OBJECT_GRASPING → POST_GRASP_TURN (+ backup). Failing
-  # to enter is a cycle failure. A grasp that fails or times out still
-  # leaves the store the way it came in (turn and back up) before the
-  # failure is reported, so the robot is never left inside a store.
+  # STORE_ENTERING → OBJECT_GRASPING → POST_GRASP_TURN. Failing to enter is
+  # a cycle failure. A grasp that fails or times out still turns away from
+  # the shelf before the failure is reported, so the robot always leaves
+  # facing along the corridor.
   visit_store:
     sequence:
       - timeout:
@@ -203,7 +210,6 @@ trees:
             - grasp: { name: grasp, timeout: 120 }
             - note_recovery: { reason: "grasp failed or timed out: leaving the store" }
       - post_grasp_turn: { name: post_grasp_turn, degrees: 90, speed: 0.6, side: "{store_side}" }
-      - backup: { name: backup, distance: 1.0, speed: 0.25 }
 
   # A failed cycle: count it, stop, and drive on with the wall avoider for
   # a few seconds so the same failing tag does not grab the robot at once.

@@ -580,3 +580,45 @@ fn the_homeward_search_heads_for_the_nearest_untried_branch() {
         "the branch taken least"
     );
 }
+
+#[test]
+fn pickup_avoidance_lapses_once_the_watchdog_trips() {
+    // Shopping, no useful store known: the rule keeps out of the pickup
+    // branch while rotating through the others. A store on the zone's
+    // corridor (or a junction reached only through it) is then never found,
+    // so once 16 decisions brought nothing new the pickup branch is explored.
+    let map = vec![j(
+        "junction_1",
+        0.0,
+        0.0,
+        0.0,
+        &["left --- pickup", "right --- pharmacy"],
+    )];
+    let mut events = Vec::new();
+    for _ in 0..(canopy_nodes::history::WATCHDOG_DECISIONS - 1) {
+        events.push(took("junction_1", "right---continue"));
+    }
+    let facts = facts_of(events.clone());
+    assert!(!facts.stalled());
+    let d = decide_with(map.clone(), order(1, 0, 0, 0), facts, None);
+    assert_eq!(rule_of(&d), "explore-least-recent", "{}", d.reason);
+    assert_eq!(d.action, act("right---continue"), "{}", d.reason);
+    assert!(
+        d.reason.contains("pickup directions avoided"),
+        "{}",
+        d.reason
+    );
+
+    events.push(took("junction_1", "right---continue"));
+    let facts = facts_of(events);
+    assert!(facts.stalled());
+    let d = decide_with(map, order(1, 0, 0, 0), facts, None);
+    assert_eq!(rule_of(&d), "explore-untried", "{}", d.reason);
+    assert_eq!(
+        d.action,
+        act("left---continue"),
+        "through the pickup branch, never `pickup` while shopping: {}",
+        d.reason
+    );
+    assert!(d.reason.contains("watchdog has tripped"), "{}", d.reason);
+}

@@ -66,8 +66,8 @@ pub const MAX_ATTACH_M: f64 = 1.0;
 pub const MAX_STATES: usize = 2_000_000;
 
 /// The time estimate's parameters (defaults from the shipped trees'
-/// primitives: wall-avoid cruise 0.25 m/s; pre-enter, enter, post-grasp
-/// turn and backup ≈ 20 s a store; ≈ 5.5 s a grasp).
+/// primitives: wall-avoid cruise 0.25 m/s; pre-enter, enter and post-grasp
+/// turn ≈ 16 s a store; ≈ 5.5 s a grasp).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct TimeModel {
     pub cruise_mps: f64,
@@ -79,7 +79,7 @@ impl Default for TimeModel {
     fn default() -> Self {
         TimeModel {
             cruise_mps: 0.25,
-            per_store_s: 20.0,
+            per_store_s: 16.0,
             per_item_s: 5.5,
         }
     }

@@ -94,7 +94,7 @@ fn default_order_on_the_default_mall_matches_the_hand_computed_route() {
         .sum();
     assert!(near(len, r.distance_m), "{len} vs {}", r.distance_m);
     // Time: 10.25 m at 0.25 m/s, 3 stores, 9 items.
-    assert!(near(r.time_s, 41.0 + 60.0 + 49.5), "{}", r.time_s);
+    assert!(near(r.time_s, 41.0 + 3.0 * 16.0 + 49.5), "{}", r.time_s);
 }
 
 #[test]

@@ -29,10 +29,8 @@ substitute:
     running_for: 2
   - match: { leaf: post_grasp_turn }
     running_for: 1
-  - match: { leaf: backup }
-    running_for: 1
 expect:
   status: running
-  reached: [parse_order, store_visit, grasp, backup]
+  reached: [parse_order, store_visit, grasp]
   not_reached: [item_collected, pickup, recovery]
   blackboard: { order: { hamburger: 0, iced_coffee: 0, hot_coffee: 0, medicine: 1 } }

@@ -1,7 +1,7 @@
 # yaml-language-server: $schema=scenario.schema.json
 # The MainController (trees/main_controller.yaml) through a junction whose
 # decision is a store: pre-enter, enter the store, grasp, turn away from
-# the store side, back up, and start the next cycle (exploring again).
+# the store side, and start the next cycle (exploring again).
 # The order is never complete here, so the run ends at the tick limit
 # with the controller still running.
 rate_hz: 20
@@ -33,10 +33,8 @@ substitute:
     running_for: 5
   - match: { leaf: post_grasp_turn }
     running_for: 3
-  - match: { leaf: backup }
-    running_for: 3
 expect:
   status: running
-  reached: [store_visit, enter_store, grasp, post_grasp_turn, backup]
+  reached: [store_visit, enter_store, grasp, post_grasp_turn]
   not_reached: [recovery, rule_fallback, pickup, decision_recovery]
   blackboard: { next_action: { direction: left, target: { store: pharmacy } }, store_side: left }

@@ -53,7 +53,9 @@
 //! 8. `pickup-only`: while shopping, directions signed `pickup` are avoided
 //!    in rules 5–7 whenever another direction exists; if pickup directions are
 //!    all there is, go through one with `continue` (never `pickup` while
-//!    shopping).
+//!    shopping). Avoidance lapses while the progress watchdog is tripped
+//!    (below): a store on the zone's corridor, or a junction reached only
+//!    through it, is otherwise never found.
 //!
 //! A visited instance is entered again only when its latest visit left
 //! wanted stock behind (the grasp leaf was cut short or gave up on wanted
@@ -66,8 +68,8 @@
 //! decisions with no new junction, no store entered and no item grasped,
 //! rules 2, 3 (`explore-frontier`) and 5 (heading toward a target, which can circle a block when
 //! the bearing keeps pointing across it) give way to `watchdog`: the branch
-//! here taken least often, then least recently (pickup directions avoided
-//! while shopping). Rules 1 and 4 (pickup or a store right here) still come
+//! here taken least often, then least recently, pickup directions included.
+//! While it is tripped, rules 6–7 include pickup directions too. Rules 1 and 4 (pickup or a store right here) still come
 //! first; the reason, recorded in the history, starts with `[watchdog]`.
 //!
 //! **Heading rule**: bearing β from the reference pose to the target
@@ -237,8 +239,18 @@ impl RulePolicy {
     }
 }
 
-/// Directions here allowed for moving on: while shopping, pickup directions
-/// are dropped if anything else exists.
+/// Whether pickup directions are avoided: while shopping, until the progress
+/// watchdog trips. Avoidance keeps the robot out of the zone's corridor while
+/// items remain, but a store on that corridor, or a junction reached only
+/// through it, is then never found: after [`crate::history::WATCHDOG_DECISIONS`]
+/// decisions without progress the rotation through the other branches has
+/// shown it leads nowhere new.
+fn avoid_pickup(facts: &HistoryFacts, shopping: bool) -> bool {
+    shopping && !facts.stalled()
+}
+
+/// Directions here allowed for moving on: while pickup is avoided, pickup
+/// directions are dropped if anything else exists.
 fn movable(j: &JunctionRecord, shopping: bool) -> Vec<Direction> {
     let dirs = j.directions();
     if !shopping {
@@ -262,11 +274,11 @@ fn by_preference(mut v: Vec<Direction>) -> Vec<Direction> {
 }
 
 /// The progress watchdog: the branch here taken least often (then least
-/// recently, then straight > left > right), pickup directions avoided while
-/// shopping. Heading greedily toward a target can circle a block forever;
+/// recently, then straight > left > right), pickup directions included
+/// ([`avoid_pickup`]). Heading greedily toward a target can circle a block forever;
 /// the least-taken branch always leads somewhere not yet driven through.
-fn watchdog(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) -> Decision {
-    let allowed = by_preference(movable(j, shopping));
+fn watchdog(j: &JunctionRecord, facts: &HistoryFacts, why: &str) -> Decision {
+    let allowed = by_preference(j.directions());
     let d = allowed
         .iter()
         .copied()
@@ -312,8 +324,9 @@ fn nearest_frontier(
 
 /// Rules 6–8: exploration at the current junction.
 fn explore(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) -> Decision {
-    let allowed = by_preference(movable(j, shopping));
-    let only_pickup = shopping && allowed.iter().all(|&d| j.is_pickup_direction(d));
+    let avoid = avoid_pickup(facts, shopping);
+    let allowed = by_preference(movable(j, avoid));
+    let only_pickup = avoid && allowed.iter().all(|&d| j.is_pickup_direction(d));
     let untried: Vec<Direction> = allowed
         .iter()
         .copied()
@@ -351,8 +364,10 @@ fn explore(j: &JunctionRecord, facts: &HistoryFacts, shopping: bool, why: &str) 
             ),
         );
     }
-    let avoided = if shopping && allowed.len() < j.directions().len() {
+    let avoided = if avoid && allowed.len() < j.directions().len() {
         "; pickup directions avoided while items remain"
+    } else if shopping && !avoid && j.directions().iter().any(|&d| j.is_pickup_direction(d)) {
+        "; pickup directions allowed: the progress watchdog has tripped"
     } else {
         ""
     };
@@ -406,12 +421,7 @@ impl RulePolicy {
             let delta = relative_bearing(from, t, via);
             let d = heading_direction(delta);
             if facts.stalled() {
-                return watchdog(
-                    j,
-                    facts,
-                    false,
-                    &format!("heading for pickup at {}", t.name),
-                );
+                return watchdog(j, facts, &format!("heading for pickup at {}", t.name));
             }
             if j.directions().contains(&d) {
                 return Decision::new(
@@ -465,7 +475,6 @@ impl RulePolicy {
             return watchdog(
                 j,
                 facts,
-                false,
                 &format!(
                     "searching for pickup toward the untried branch ({}, {via})",
                     t.name
@@ -529,12 +538,7 @@ impl RulePolicy {
         }
         // Rule 5 (after the watchdog).
         if facts.stalled() {
-            return watchdog(
-                j,
-                facts,
-                true,
-                &format!("heading for {}", best.junction.name),
-            );
+            return watchdog(j, facts, &format!("heading for {}", best.junction.name));
         }
         let delta = relative_bearing(from, best.junction, Some(best.direction));
         let d = heading_direction(delta);
