@@ -12,7 +12,7 @@ use crate::ir::{
     ControlKind, NodeDef, NodeKind, OnFinish, PortBinding, SourceLoc, TreeDef, TreeSet, Value,
 };
 use crate::leaf::{BuildError, Leaf, LeafConfig};
-use crate::registry::{Factory, LeafCategory, NodeSpec, ParamSpec, PortSpec};
+use crate::registry::{Factory, LeafCategory, NodeSpec, ParamSpec, ParamType, PortSpec, Registry};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -104,6 +104,36 @@ where
     F: Fn(&LeafConfig) -> Result<Box<dyn Leaf<C>>, BuildError> + Send + Sync + 'static,
 {
     Box::new(f)
+}
+
+/// A required string parameter of a test leaf.
+pub fn str_param(name: &'static str) -> ParamSpec {
+    ParamSpec {
+        name,
+        ty: ParamType::Str { choices: None },
+        default: None,
+        doc: "test parameter",
+    }
+}
+
+/// Registers `type_name`, a condition with one string parameter, `flag`,
+/// whose leaf `make` builds from that parameter's value.
+pub fn register_flag_condition<C, L>(
+    reg: &mut Registry<C>,
+    type_name: &'static str,
+    make: fn(String) -> L,
+) where
+    L: Leaf<C> + 'static,
+{
+    reg.register(
+        spec(
+            type_name,
+            LeafCategory::Condition,
+            vec![str_param("flag")],
+            vec![],
+        ),
+        factory(move |cfg| Ok(Box::new(make(cfg.str("flag")?.to_string())))),
+    );
 }
 
 /// The environment variable that turns every expected-output check into a

@@ -9,15 +9,12 @@ use exec_common::*;
 
 #[test]
 fn ports_read_blackboard_entries_and_literals() {
-    let mut r = Rig::new(
-        seq(vec![
-            writer("W", "goal", 42),
-            reader("FromKey", PortBinding::Key("goal".into())),
-            reader("FromLiteral", PortBinding::Literal(Value::Int(7))),
-            reader("Unset", PortBinding::Key("never_written".into())),
-        ]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(seq(vec![
+        writer("W", "goal", 42),
+        reader("FromKey", PortBinding::Key("goal".into())),
+        reader("FromLiteral", PortBinding::Literal(Value::Int(7))),
+        reader("Unset", PortBinding::Key("never_written".into())),
+    ]));
     r.tick();
     assert_eq!(
         r.env.seen,
@@ -38,17 +35,14 @@ fn ports_read_blackboard_entries_and_literals() {
 fn subtree_remapping_reaches_the_leaves() {
     // The loader applies remapping to leaf bindings: inside the subtree
     // `{target}` became the parent's `{goal}`.
-    let mut r = Rig::new(
-        seq(vec![
-            writer("W", "goal", 9),
-            subtree(
-                "use_target",
-                &[("target", "goal")],
-                seq(vec![reader("Inner", PortBinding::Key("goal".into()))]),
-            ),
-        ]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(seq(vec![
+        writer("W", "goal", 9),
+        subtree(
+            "use_target",
+            &[("target", "goal")],
+            seq(vec![reader("Inner", PortBinding::Key("goal".into()))]),
+        ),
+    ]));
     assert_eq!(
         r.tick(),
         TickOutcome::Finished(canopy_runtime::Status::Success)
@@ -174,7 +168,7 @@ fn malformed_ir_is_an_error_not_a_panic() {
 
 #[test]
 fn non_finite_or_backward_time_does_not_break_the_clock() {
-    let mut r = Rig::new(seq(vec![wait(0.1), mock("A", "S")]), OnFinish::End);
+    let mut r = Rig::ended(seq(vec![wait(0.1), mock("A", "S")]));
     let env = &mut r.env;
     assert_eq!(r.tree.tick(env, 1.0).unwrap(), TickOutcome::Running);
     assert_eq!(r.tree.tick(env, f64::NAN).unwrap(), TickOutcome::Running);

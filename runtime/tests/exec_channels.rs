@@ -8,88 +8,66 @@ use exec_common::*;
 
 #[test]
 fn reactive_switch_halts_the_old_commander_before_the_new_one_commands() {
-    let mut r = Rig::new(
-        rfallback(vec![
-            rseq(vec![cond("obstacle"), mover("Avoid", "R")]),
-            mover("Cruise", "R"),
-        ]),
-        OnFinish::Restart,
-    );
-    r.tick();
-    r.tick();
-    assert_eq!(
-        r.env.take_log(),
-        vec![
-            "obstacle:start",
-            "Cruise:start",
-            "Cruise:cmd",
-            "obstacle:start",
-            "Cruise:running",
-            "Cruise:cmd",
-        ]
-    );
+    let mut r = Rig::restarting(guarded_switch(
+        "obstacle",
+        rseq,
+        mover("Avoid", "R"),
+        mover("Cruise", "R"),
+    ));
+    r.tick_n(2);
+    r.assert_log(&[
+        "obstacle:start",
+        "Cruise:start",
+        "Cruise:cmd",
+        "obstacle:start",
+        "Cruise:running",
+        "Cruise:cmd",
+    ]);
     r.env.set_flag("obstacle", true);
     r.tick();
     // Cruise is halted before Avoid starts (halt before start): its stop
     // reaches the base before Avoid's first command.
-    assert_eq!(
-        r.env.take_log(),
-        vec![
-            "obstacle:start",
-            "Cruise:halted",
-            "Avoid:start",
-            "Avoid:cmd"
-        ]
-    );
+    r.assert_log(&[
+        "obstacle:start",
+        "Cruise:halted",
+        "Avoid:start",
+        "Avoid:cmd",
+    ]);
     r.env.set_flag("obstacle", false);
     r.tick();
     // The avoid branch failed as a whole: what ran below it is halted
     // at once, before the fallback moves on.
-    assert_eq!(
-        r.env.take_log(),
-        vec![
-            "obstacle:start",
-            "Avoid:halted",
-            "Cruise:start",
-            "Cruise:cmd"
-        ]
-    );
+    r.assert_log(&[
+        "obstacle:start",
+        "Avoid:halted",
+        "Cruise:start",
+        "Cruise:cmd",
+    ]);
 }
 
 #[test]
 fn a_leaf_that_does_not_claim_is_halted_before_the_new_branch_starts() {
-    let mut r = Rig::new(
-        rfallback(vec![
-            seq(vec![cond("obstacle"), mock("Avoid", "R")]),
-            mock("Cruise", "R"),
-        ]),
-        OnFinish::Restart,
-    );
+    let mut r = Rig::restarting(guarded_switch(
+        "obstacle",
+        seq,
+        mock("Avoid", "R"),
+        mock("Cruise", "R"),
+    ));
     r.tick();
     r.env.set_flag("obstacle", true);
     r.env.take_log();
     r.tick();
-    assert_eq!(
-        r.env.take_log(),
-        vec!["obstacle:start", "Cruise:halted", "Avoid:start"]
-    );
+    r.assert_log(&["obstacle:start", "Cruise:halted", "Avoid:start"]);
 }
 
 #[test]
 fn two_commanders_in_one_tick_is_an_error_naming_both() {
-    let mut r = Rig::new(
-        parallel(2, 1, vec![mover("Left", "R"), mover("Right", "R")]),
-        OnFinish::End,
-    );
-    let err = r.try_tick().unwrap_err();
-    assert_eq!(
-        err,
-        TickError::ExclusiveViolation {
-            channel: "base",
-            first: "main > parallel[0] > Left".into(),
-            second: "main > parallel[1] > Right".into(),
-        }
-    );
+    let mut r = Rig::ended(parallel(
+        2,
+        1,
+        vec![mover("Left", "R"), mover("Right", "R")],
+    ));
+    let err = r.assert_base_violation("main > parallel[0] > Left", "main > parallel[1] > Right");
     assert!(err.to_string().contains("main > parallel[0] > Left"));
     // Everything is stopped, and the tree stays failed.
     assert_eq!(r.env.counts("Left").halted, 1);
@@ -101,10 +79,7 @@ fn two_commanders_in_one_tick_is_an_error_naming_both() {
 #[test]
 fn a_commander_that_finishes_hands_the_base_over_within_the_tick() {
     // Stop commands the base and succeeds; Go takes over in the same tick.
-    let mut r = Rig::new(
-        seq(vec![mover("Stop", "R,S"), mover("Go", "R")]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(seq(vec![mover("Stop", "R,S"), mover("Go", "R")]));
     r.tick();
     assert_eq!(r.tick(), TickOutcome::Running);
     assert_eq!(
@@ -116,17 +91,12 @@ fn a_commander_that_finishes_hands_the_base_over_within_the_tick() {
 
 #[test]
 fn a_commander_that_finished_in_an_earlier_tick_releases_the_base() {
-    let mut r = Rig::new(
-        seq(vec![
-            mover("First", "R,S"),
-            mock("Gap", "R,S"),
-            mover("Second", "R"),
-        ]),
-        OnFinish::End,
-    );
-    for _ in 0..4 {
-        assert_eq!(r.tick(), TickOutcome::Running);
-    }
+    let mut r = Rig::ended(seq(vec![
+        mover("First", "R,S"),
+        mock("Gap", "R,S"),
+        mover("Second", "R"),
+    ]));
+    r.assert_running(4);
     assert_eq!(r.env.counts("First").halted, 0);
     assert_eq!(r.env.counts("Second").start, 1);
 }
@@ -137,32 +107,21 @@ fn a_claim_against_a_concurrent_parallel_branch_is_a_violation_not_a_preemption(
     // Right is a concurrent branch that the parallel ticks later in the
     // same tick: halting it would only restart it (halted and restarted
     // every tick), so the claim is refused, naming both.
-    let mut r = Rig::new(
-        parallel(
-            2,
-            2,
-            vec![
-                seq(vec![mock("Delay", "R,S"), mover("Left", "R")]),
-                mover("Right", "R"),
-            ],
-        ),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(parallel(
+        2,
+        2,
+        vec![
+            seq(vec![mock("Delay", "R,S"), mover("Left", "R")]),
+            mover("Right", "R"),
+        ],
+    ));
     r.tick();
     r.env.take_log();
-    let err = r.try_tick().unwrap_err();
-    assert_eq!(
-        err,
-        TickError::ExclusiveViolation {
-            channel: "base",
-            first: "main > parallel[1] > Right".into(),
-            second: "main > parallel[0] > sequence[1] > Left".into(),
-        }
+    r.assert_base_violation(
+        "main > parallel[1] > Right",
+        "main > parallel[0] > sequence[1] > Left",
     );
-    assert_eq!(
-        r.env.take_log(),
-        vec!["Delay:running", "Left:start", "Right:halted"]
-    );
+    r.assert_log(&["Delay:running", "Left:start", "Right:halted"]);
     assert_eq!(r.env.counts("Right").start, 1, "never restarted");
 }
 
@@ -177,7 +136,7 @@ fn a_finished_writer_under_a_parallel_does_not_release_the_base_to_its_sibling()
         (vec![mover("Drive", "R"), stopper()], "Drive", "Stop"),
     ];
     for (kids, first, second) in orders {
-        let mut r = Rig::new(parallel(2, 1, kids), OnFinish::End);
+        let mut r = Rig::ended(parallel(2, 1, kids));
         r.env.set_flag("gate", true);
         let err = r.try_tick().unwrap_err();
         let TickError::ExclusiveViolation {
@@ -199,46 +158,33 @@ fn a_leaf_starting_after_a_concurrent_writer_finished_in_the_tick_is_a_violation
     // Pulse commands and finishes every tick; Late starts commanding in
     // tick 1, after Pulse finished in that tick, but in a concurrent
     // branch: not a hand-over in sequence order.
-    let mut r = Rig::new(
-        parallel(
-            2,
-            1,
-            vec![
-                repeat(None, mover("Pulse", "S")),
-                seq(vec![mock("Wait", "R,S"), mover("Late", "R")]),
-            ],
-        ),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(parallel(
+        2,
+        1,
+        vec![
+            repeat(None, mover("Pulse", "S")),
+            seq(vec![mock("Wait", "R,S"), mover("Late", "R")]),
+        ],
+    ));
     assert!(r.try_tick().is_ok());
-    let err = r.try_tick().unwrap_err();
-    assert_eq!(
-        err,
-        TickError::ExclusiveViolation {
-            channel: "base",
-            first: "main > parallel[0] > repeat > Pulse".into(),
-            second: "main > parallel[1] > sequence[1] > Late".into(),
-        }
+    r.assert_base_violation(
+        "main > parallel[0] > repeat > Pulse",
+        "main > parallel[1] > sequence[1] > Late",
     );
 }
 
 #[test]
 fn parallel_branches_hand_over_across_ticks() {
     // First finishes in tick 1; Second starts commanding in tick 3.
-    let mut r = Rig::new(
-        parallel(
-            2,
-            1,
-            vec![
-                mover("First", "R,S"),
-                seq(vec![mock("Gap", "R,R,R,S"), mover("Second", "R,R,S")]),
-            ],
-        ),
-        OnFinish::End,
-    );
-    for _ in 0..5 {
-        r.tick();
-    }
+    let mut r = Rig::ended(parallel(
+        2,
+        1,
+        vec![
+            mover("First", "R,S"),
+            seq(vec![mock("Gap", "R,R,R,S"), mover("Second", "R,R,S")]),
+        ],
+    ));
+    r.tick_n(5);
     assert_eq!(r.env.counts("Second").start, 1);
     assert_eq!(r.env.counts("First").halted, 0);
 }

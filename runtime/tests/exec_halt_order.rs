@@ -5,7 +5,7 @@
 
 mod exec_common;
 
-use canopy_runtime::ir::OnFinish;
+use canopy_runtime::ir::{NodeDef, OnFinish};
 use canopy_runtime::registry::Registry;
 use canopy_runtime::trace::analyze::{snapshot, transitions, Moment, NodeState, NodeView, Window};
 use canopy_runtime::trace::reader::TraceReader;
@@ -16,14 +16,32 @@ use exec_common::*;
 
 /// Runs `root`, opening `flag` after the first tick, and returns the log
 /// of the second tick.
-fn switch_log(root: canopy_runtime::ir::NodeDef, flag: &str, open: bool) -> Vec<String> {
-    let mut r = Rig::new(root, OnFinish::Restart);
+fn switch_log(root: NodeDef, flag: &str, open: bool) -> Vec<String> {
+    let mut r = Rig::restarting(root);
     r.env.set_flag(flag, !open);
     r.tick();
-    r.env.take_log();
     r.env.set_flag(flag, open);
+    r.next_tick_log()
+}
+
+/// The log of the second tick of `root` (a tree that ends).
+fn second_tick_log(root: NodeDef) -> Vec<String> {
+    let mut r = Rig::ended(root);
     r.tick();
-    r.env.take_log()
+    r.next_tick_log()
+}
+
+/// `parent` over `[reactive over [flag, Old], New]`: when `flag` turns
+/// `open` the reactive node ends, and Old is halted before New starts.
+fn assert_old_halted_before_new_starts(
+    parent: fn(Vec<NodeDef>) -> NodeDef,
+    reactive: fn(Vec<NodeDef>) -> NodeDef,
+    flag: &str,
+    open: bool,
+) {
+    let old = reactive(vec![cond(flag), mock("Old", "R")]);
+    let log = switch_log(parent(vec![old, mock("New", "R")]), flag, open);
+    assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
 }
 
 fn before(log: &[String], a: &str, b: &str) -> bool {
@@ -35,37 +53,18 @@ fn before(log: &[String], a: &str, b: &str) -> bool {
 fn a_reactive_sequence_that_fails_under_a_fallback_halts_before_the_next_child_starts() {
     // On main the new leaf started first and the old one was halted at the
     // end of the tick ("New:start" before "Old:halted").
-    let log = switch_log(
-        fallback(vec![
-            rseq(vec![cond("ok"), mock("Old", "R")]),
-            mock("New", "R"),
-        ]),
-        "ok",
-        false,
-    );
-    assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
+    assert_old_halted_before_new_starts(fallback, rseq, "ok", false);
 }
 
 #[test]
 fn a_reactive_fallback_that_succeeds_under_a_sequence_halts_before_the_next_child_starts() {
-    let log = switch_log(
-        seq(vec![
-            rfallback(vec![cond("done"), mock("Old", "R")]),
-            mock("New", "R"),
-        ]),
-        "done",
-        true,
-    );
-    assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
+    assert_old_halted_before_new_starts(seq, rfallback, "done", true);
 }
 
 #[test]
 fn a_reactive_fallback_switching_to_a_higher_priority_action_halts_first() {
     let log = switch_log(
-        rfallback(vec![
-            rseq(vec![cond("urgent"), mock("New", "R")]),
-            mock("Old", "R"),
-        ]),
+        guarded_switch("urgent", rseq, mock("New", "R"), mock("Old", "R")),
         "urgent",
         true,
     );
@@ -74,17 +73,10 @@ fn a_reactive_fallback_switching_to_a_higher_priority_action_halts_first() {
 
 #[test]
 fn a_parallel_reaching_its_threshold_halts_before_the_next_child_starts() {
-    let mut r = Rig::new(
-        seq(vec![
-            parallel(1, 2, vec![mock("Quick", "R,S"), mock("Old", "R")]),
-            mock("New", "R"),
-        ]),
-        OnFinish::End,
-    );
-    r.tick();
-    r.env.take_log();
-    r.tick();
-    let log = r.env.take_log();
+    let log = second_tick_log(seq(vec![
+        parallel(1, 2, vec![mock("Quick", "R,S"), mock("Old", "R")]),
+        mock("New", "R"),
+    ]));
     assert!(before(&log, "Old:halted", "New:start"), "{log:?}");
 }
 
@@ -92,21 +84,14 @@ fn a_parallel_reaching_its_threshold_halts_before_the_next_child_starts() {
 fn a_reactive_sequence_child_that_starts_running_drops_the_later_ones_at_once() {
     // First succeeds in tick 0 and runs in tick 1: Later is halted within
     // the reactive sequence's tick, before the parallel ticks Other.
-    let mut r = Rig::new(
-        parallel(
-            2,
-            2,
-            vec![
-                rseq(vec![mock("First", "S,R"), mock("Later", "R")]),
-                mock("Other", "R"),
-            ],
-        ),
-        OnFinish::End,
-    );
-    r.tick();
-    r.env.take_log();
-    r.tick();
-    let log = r.env.take_log();
+    let log = second_tick_log(parallel(
+        2,
+        2,
+        vec![
+            rseq(vec![mock("First", "S,R"), mock("Later", "R")]),
+            mock("Other", "R"),
+        ],
+    ));
     assert!(before(&log, "Later:halted", "Other:running"), "{log:?}");
 }
 
@@ -114,13 +99,12 @@ fn a_reactive_sequence_child_that_starts_running_drops_the_later_ones_at_once() 
 fn a_leaf_halted_and_restarted_in_one_tick_is_running_in_the_trace() {
     // Urgent is tried first (Old halted before it starts); it fails at
     // once, so Old starts again and ends the tick Running.
-    let mut r = Rig::new(
-        rfallback(vec![
-            rseq(vec![cond("urgent"), mock("Urgent", "F")]),
-            mock("Old", "R"),
-        ]),
-        OnFinish::Restart,
-    );
+    let mut r = Rig::restarting(guarded_switch(
+        "urgent",
+        rseq,
+        mock("Urgent", "F"),
+        mock("Old", "R"),
+    ));
     let buf = SharedBuffer::new();
     let meta = TraceMeta {
         config: serde_json::json!({}),
@@ -195,7 +179,7 @@ fn bad_registry() -> Registry<Env> {
     reg
 }
 
-fn build(root: canopy_runtime::ir::NodeDef) -> Tree<Env> {
+fn build(root: NodeDef) -> Tree<Env> {
     Tree::build(&tree_set(root, OnFinish::Restart), &bad_registry()).unwrap()
 }
 
@@ -207,10 +191,7 @@ fn an_on_halted_error_during_a_switch_halts_every_leaf() {
         2,
         2,
         vec![
-            rfallback(vec![
-                seq(vec![cond("go"), mock("New", "R")]),
-                leaf("bad_halt", &[], &[]),
-            ]),
+            guarded_switch("go", seq, mock("New", "R"), leaf("bad_halt", &[], &[])),
             mock("Keep", "R"),
         ],
     ));

@@ -45,24 +45,31 @@ fn ticks(buf: &SharedBuffer) -> Vec<canopy_runtime::trace::TickRecord> {
         .collect()
 }
 
+/// Reads a whole trace back: how many tick lines it has and how it ended.
+fn read_back(bytes: &[u8]) -> (usize, Option<EndStatus>) {
+    let mut rd = TraceReader::new(bytes, "mem.jsonl").unwrap();
+    let mut n = 0;
+    while rd.next_tick().unwrap().is_some() {
+        n += 1;
+    }
+    (n, rd.end().map(|e| e.status))
+}
+
 use TraceStatus::{Failure as F, Running as R, Success as S};
 
 #[test]
 fn header_lists_the_expanded_tree() {
-    let mut r = Rig::new(
-        rseq(vec![
-            cond("ok"),
-            repeat(
-                None,
-                seq(vec![
-                    mock("A", "S"),
-                    wait(0.1),
-                    subtree("approach", &[], seq(vec![mock("B", "S")])),
-                ]),
-            ),
-        ]),
-        OnFinish::Restart,
-    );
+    let mut r = Rig::restarting(rseq(vec![
+        cond("ok"),
+        repeat(
+            None,
+            seq(vec![
+                mock("A", "S"),
+                wait(0.1),
+                subtree("approach", &[], seq(vec![mock("B", "S")])),
+            ]),
+        ),
+    ]));
     let buf = traced(&mut r);
     let recs = records(&buf);
     let Record::Header(h) = &recs[0] else {
@@ -116,14 +123,13 @@ fn header_lists_the_expanded_tree() {
 
 #[test]
 fn ticks_carry_every_visited_node_with_derived_composite_statuses() {
-    let mut r = Rig::new(
-        rseq(vec![cond("ok"), seq(vec![mock("A", "S"), mock("B", "R")])]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(rseq(vec![
+        cond("ok"),
+        seq(vec![mock("A", "S"), mock("B", "R")]),
+    ]));
     let buf = traced(&mut r);
     r.env.set_flag("ok", true);
-    r.tick();
-    r.tick();
+    r.tick_n(2);
     r.env.set_flag("ok", false);
     assert_eq!(
         r.tick(),
@@ -155,13 +161,10 @@ fn ticks_carry_every_visited_node_with_derived_composite_statuses() {
 
 #[test]
 fn decorator_and_boundary_statuses() {
-    let mut r = Rig::new(
-        seq(vec![
-            inverter(mock("A", "F")),
-            force_failure(mock("B", "S")),
-        ]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(seq(vec![
+        inverter(mock("A", "F")),
+        force_failure(mock("B", "S")),
+    ]));
     let buf = traced(&mut r);
     r.tick();
     assert_eq!(
@@ -169,18 +172,13 @@ fn decorator_and_boundary_statuses() {
         vec![(0, F), (1, S), (2, F), (3, F), (4, S)]
     );
 
-    let mut r = Rig::new(
-        fallback(vec![
-            timeout(0.05, mock("Slow", "R")),
-            retry(2, mock("Flaky", "F,S")),
-            if_then_else(vec![cond("c"), mock("T", "S")]),
-        ]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(fallback(vec![
+        timeout(0.05, mock("Slow", "R")),
+        retry(2, mock("Flaky", "F,S")),
+        if_then_else(vec![cond("c"), mock("T", "S")]),
+    ]));
     let buf = traced(&mut r);
-    r.tick();
-    r.tick();
-    r.tick();
+    r.tick_n(3);
     let t = ticks(&buf);
     // 0 fallback, 1 timeout, 2 Slow, 3 retry, 4 Flaky, 5 if, 6 c, 7 T
     assert_eq!(t[0].nodes, vec![(0, R), (1, R), (2, R)]);
@@ -191,14 +189,9 @@ fn decorator_and_boundary_statuses() {
 
 #[test]
 fn parallel_and_wait_in_the_trace() {
-    let mut r = Rig::new(
-        parallel(1, 2, vec![wait(0.1), mock("Spin", "R")]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(parallel(1, 2, vec![wait(0.1), mock("Spin", "R")]));
     let buf = traced(&mut r);
-    for _ in 0..3 {
-        r.tick();
-    }
+    r.tick_n(3);
     let t = ticks(&buf);
     assert_eq!(t[0].nodes, vec![(0, R), (1, R), (2, R)]);
     // The wait reaches the threshold first: Spin is halted, not ticked.
@@ -208,22 +201,18 @@ fn parallel_and_wait_in_the_trace() {
 
 #[test]
 fn blackboard_writes_appear_in_the_tick_that_wrote_them() {
-    let mut r = Rig::new(
-        seq(vec![
-            writer("W", "goal", 42),
-            mock("Gap", "R,S"),
-            reader("Rd", PortBinding::Key("goal".into())),
-            leaf(
-                "speed_writer",
-                &[],
-                &[("out", PortBinding::Key("speed".into()))],
-            ),
-        ]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(seq(vec![
+        writer("W", "goal", 42),
+        mock("Gap", "R,S"),
+        reader("Rd", PortBinding::Key("goal".into())),
+        leaf(
+            "speed_writer",
+            &[],
+            &[("out", PortBinding::Key("speed".into()))],
+        ),
+    ]));
     let buf = traced(&mut r);
-    r.tick();
-    r.tick();
+    r.tick_n(2);
     let t = ticks(&buf);
     assert_eq!(t[0].bb.get("goal"), Some(&json!(42)));
     assert_eq!(t[0].bb.len(), 1);
@@ -234,13 +223,10 @@ fn blackboard_writes_appear_in_the_tick_that_wrote_them() {
 
 #[test]
 fn glue_writes_show_in_the_next_tick() {
-    let mut r = Rig::new(
-        seq(vec![
-            mock("Gap", "R"),
-            reader("Rd", PortBinding::Key("goal".into())),
-        ]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(seq(vec![
+        mock("Gap", "R"),
+        reader("Rd", PortBinding::Key("goal".into())),
+    ]));
     let buf = traced(&mut r);
     assert!(r.tree.blackboard_mut().set_by_key("goal", 5i64));
     assert!(
@@ -251,8 +237,7 @@ fn glue_writes_show_in_the_next_tick() {
         !r.tree.blackboard_mut().set_by_key("nope", 5i64),
         "unknown key"
     );
-    r.tick();
-    r.tick();
+    r.tick_n(2);
     let t = ticks(&buf);
     assert_eq!(t[0].bb.get("goal"), Some(&json!(5)));
     assert!(t[1].bb.is_empty());
@@ -260,10 +245,7 @@ fn glue_writes_show_in_the_next_tick() {
 
 #[test]
 fn halt_all_writes_an_end_line_with_the_halts() {
-    let mut r = Rig::new(
-        parallel(2, 2, vec![mock("A", "R"), mock("B", "R")]),
-        OnFinish::Restart,
-    );
+    let mut r = Rig::restarting(parallel(2, 2, vec![mock("A", "R"), mock("B", "R")]));
     let buf = traced(&mut r);
     r.tick();
     r.tree.halt_all(&mut r.env, 0.07).unwrap();
@@ -277,22 +259,12 @@ fn halt_all_writes_an_end_line_with_the_halts() {
         other => panic!("no end line: {other:?}"),
     }
     // The reader accepts the whole trace.
-    let text = buf.contents();
-    let mut rd = TraceReader::new(&text[..], "mem.jsonl").unwrap();
-    let mut n = 0;
-    while rd.next_tick().unwrap().is_some() {
-        n += 1;
-    }
-    assert_eq!(n, 1);
-    assert_eq!(rd.end().map(|e| e.status), Some(EndStatus::Halted));
+    assert_eq!(read_back(&buf.contents()), (1, Some(EndStatus::Halted)));
 }
 
 #[test]
 fn an_error_is_traced_with_its_message() {
-    let mut r = Rig::new(
-        parallel(2, 2, vec![mover("L", "R"), mover("Rt", "R")]),
-        OnFinish::End,
-    );
+    let mut r = Rig::ended(parallel(2, 2, vec![mover("L", "R"), mover("Rt", "R")]));
     let buf = traced(&mut r);
     assert!(r.try_tick().is_err());
     let recs = records(&buf);
@@ -349,11 +321,5 @@ fn same_inputs_give_the_same_trace_bytes() {
     assert!(a.len() > 1000, "a real trace");
     assert_eq!(a, b);
     // ...and it reads back cleanly.
-    let mut rd = TraceReader::new(&a[..], "a.jsonl").unwrap();
-    let mut n = 0;
-    while rd.next_tick().unwrap().is_some() {
-        n += 1;
-    }
-    assert_eq!(n, 60);
-    assert_eq!(rd.end().map(|e| e.status), Some(EndStatus::Halted));
+    assert_eq!(read_back(&a), (60, Some(EndStatus::Halted)));
 }

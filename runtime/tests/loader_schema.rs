@@ -39,49 +39,59 @@ impl Validator {
             .validate(&instance, self.idx)
             .map_err(|e| format!("{e:#}"))
     }
+
+    /// Every case file of `files` passes the schema when `valid`, and is
+    /// rejected by it when not.
+    fn assert_verdicts(&self, valid: bool, files: &[&str]) {
+        for f in files {
+            match self.check(f) {
+                Err(e) if valid => panic!("{f} rejected by the schema: {e}"),
+                Ok(()) if !valid => panic!("{f} passed the schema"),
+                _ => {}
+            }
+        }
+    }
 }
 
 #[test]
 fn schema_accepts_valid_cases() {
-    let v = Validator::new();
-    for f in [
-        "valid-all-kinds.yaml",
-        "valid-subtree-remap.yaml",
-        "valid-include.yaml",
-    ] {
-        if let Err(e) = v.check(f) {
-            panic!("{f} rejected by the schema: {e}");
-        }
-    }
-    assert!(v.check("lib/common.yaml").is_ok());
+    Validator::new().assert_verdicts(
+        true,
+        &[
+            "valid-all-kinds.yaml",
+            "valid-subtree-remap.yaml",
+            "valid-include.yaml",
+            "lib/common.yaml",
+        ],
+    );
 }
 
 #[test]
 fn schema_rejects_shape_errors() {
-    let v = Validator::new();
-    for f in [
-        "invalid-unknown-kind.yaml",
-        "invalid-unknown-leaf.yaml",
-        "invalid-unknown-param.yaml",
-        "invalid-missing-param.yaml",
-        "invalid-missing-port.yaml",
-        "invalid-param-type.yaml",
-        "invalid-param-range.yaml",
-        "invalid-param-choice.yaml",
-        "invalid-int-param-float.yaml",
-        "invalid-output-literal.yaml",
-        "invalid-child-count.yaml",
-        "invalid-empty-composite.yaml",
-        "invalid-decorator-no-child.yaml",
-        "invalid-top-level-key.yaml",
-        "invalid-unquoted-key.yaml",
-        "invalid-bad-key.yaml",
-        "invalid-multiple-keys.yaml",
-        "invalid-bare-string-node.yaml",
-        "invalid-on-finish.yaml",
-    ] {
-        assert!(v.check(f).is_err(), "{f} passed the schema");
-    }
+    Validator::new().assert_verdicts(
+        false,
+        &[
+            "invalid-unknown-kind.yaml",
+            "invalid-unknown-leaf.yaml",
+            "invalid-unknown-param.yaml",
+            "invalid-missing-param.yaml",
+            "invalid-missing-port.yaml",
+            "invalid-param-type.yaml",
+            "invalid-param-range.yaml",
+            "invalid-param-choice.yaml",
+            "invalid-int-param-float.yaml",
+            "invalid-output-literal.yaml",
+            "invalid-child-count.yaml",
+            "invalid-empty-composite.yaml",
+            "invalid-decorator-no-child.yaml",
+            "invalid-top-level-key.yaml",
+            "invalid-unquoted-key.yaml",
+            "invalid-bad-key.yaml",
+            "invalid-multiple-keys.yaml",
+            "invalid-bare-string-node.yaml",
+            "invalid-on-finish.yaml",
+        ],
+    );
 }
 
 #[test]

@@ -27,6 +27,24 @@ fn open(name: &str) -> TraceReader<BufReader<std::fs::File>> {
     TraceReader::open(p).unwrap()
 }
 
+/// Every transition of node `id` in the fixture `name`.
+fn transitions_of(name: &str, id: u32) -> Vec<analyze::Transition> {
+    analyze::transitions(&mut open(name), id, Window::all(), None).unwrap()
+}
+
+/// The transitions of node `id` in the fixture `name` as `(tick, to)`,
+/// each checked to start from the state the one before it ended in (the
+/// first from none).
+fn steps(name: &str, id: u32) -> Vec<(u64, NodeState)> {
+    let t = transitions_of(name, id);
+    let mut from = None;
+    for x in &t {
+        assert_eq!(x.from, from, "{name}, node {id}, tick {}", x.tick);
+        from = Some(x.to);
+    }
+    t.iter().map(|x| (x.tick, x.to)).collect()
+}
+
 fn close(a: f64, b: f64) -> bool {
     (a - b).abs() < 1e-9
 }
@@ -142,28 +160,14 @@ fn rendered_snapshot_is_an_indented_tree() {
 #[test]
 fn transitions_of_a_leaf_and_of_a_halted_node() {
     use NodeState::*;
-    let t = analyze::transitions(&mut open("small.jsonl"), 3, Window::all(), None).unwrap();
-    let got: Vec<_> = t.iter().map(|x| (x.tick, x.from, x.to)).collect();
     assert_eq!(
-        got,
-        vec![
-            (0, None, Running),
-            (2, Some(Running), Success),
-            (4, Some(Success), Running),
-            (5, Some(Running), Success),
-        ]
+        steps("small.jsonl", 3),
+        [(0, Running), (2, Success), (4, Running), (5, Success)]
     );
-    assert!(close(t[2].t, 0.4));
-    let t = analyze::transitions(&mut open("small.jsonl"), 4, Window::all(), None).unwrap();
-    let got: Vec<_> = t.iter().map(|x| (x.tick, x.from, x.to)).collect();
+    assert!(close(transitions_of("small.jsonl", 3)[2].t, 0.4));
     assert_eq!(
-        got,
-        vec![
-            (2, None, Running),
-            (3, Some(Running), Halted),
-            (5, Some(Halted), Running),
-            (6, Some(Running), Success),
-        ]
+        steps("small.jsonl", 4),
+        [(2, Running), (3, Halted), (5, Running), (6, Success)]
     );
 }
 
@@ -327,7 +331,7 @@ fn halts_by_the_end_of_the_run_count_in_stats_and_transitions() {
     assert_eq!(s.end, Some(EndStatus::Halted));
     assert_eq!(s.nodes[3].halts, 1);
     assert_eq!(s.nodes[4].halts, 1, "the halt at tick 3 only");
-    let t = analyze::transitions(&mut open("small-stopped.jsonl"), 3, Window::all(), None).unwrap();
+    let t = transitions_of("small-stopped.jsonl", 3);
     let last = t.last().unwrap();
     assert_eq!(
         (last.tick, last.from, last.to),
@@ -395,7 +399,7 @@ fn reasons_reach_snapshot_transitions_and_events() {
     let text = analyze::render_snapshot(r.header(), &s);
     assert!(text.contains("because: gate closed"), "{text}");
 
-    let t = analyze::transitions(&mut open("small-v2.jsonl"), 5, Window::all(), None).unwrap();
+    let t = transitions_of("small-v2.jsonl", 5);
     let last = t.last().unwrap();
     assert_eq!(last.to, NodeState::Failure);
     assert_eq!(last.reason.as_deref(), Some("grasp slipped at 0.12 m"));
@@ -433,15 +437,9 @@ fn reasons_reach_snapshot_transitions_and_events() {
 fn transitions_list_every_activation() {
     use NodeState::*;
     // tag_approach succeeds at t1 and again (a new activation) at t3.
-    let t = analyze::transitions(&mut open("small-v2.jsonl"), 4, Window::all(), None).unwrap();
-    let got: Vec<_> = t.iter().map(|x| (x.tick, x.from, x.to)).collect();
     assert_eq!(
-        got,
-        vec![
-            (0, None, Running),
-            (1, Some(Running), Success),
-            (3, Some(Success), Success)
-        ]
+        steps("small-v2.jsonl", 4),
+        [(0, Running), (1, Success), (3, Success)]
     );
     // Filtered by status and window.
     let w = Window {

@@ -61,6 +61,15 @@ fn assert_at(name: &str, line: usize, check: impl Fn(&TraceErrorKind) -> bool) {
     assert!(msg.contains(&loc), "{name}: message `{msg}` lacks `{loc}`");
 }
 
+/// [`assert_at`] for a bad record whose message mentions `needle`.
+fn assert_bad_record_at(name: &str, line: usize, needle: &str) {
+    assert_at(
+        name,
+        line,
+        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains(needle)),
+    );
+}
+
 #[test]
 fn truncated_last_line_is_reported_on_its_line() {
     assert_at("corrupt-truncated.jsonl", 6, |k| {
@@ -156,11 +165,7 @@ fn ticks_and_times_must_advance() {
 
 #[test]
 fn wrong_record_type() {
-    assert_at(
-        "corrupt-wrong-type.jsonl",
-        3,
-        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains("frame")),
-    );
+    assert_bad_record_at("corrupt-wrong-type.jsonl", 3, "frame");
 }
 
 #[test]
@@ -184,16 +189,8 @@ fn bad_format_and_version() {
 
 #[test]
 fn bad_records() {
-    assert_at(
-        "corrupt-missing-field.jsonl",
-        3,
-        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains("bb")),
-    );
-    assert_at(
-        "corrupt-bad-status.jsonl",
-        3,
-        |k| matches!(k, TraceErrorKind::BadRecord(m) if m.contains('X')),
-    );
+    assert_bad_record_at("corrupt-missing-field.jsonl", 3, "bb");
+    assert_bad_record_at("corrupt-bad-status.jsonl", 3, "X");
     assert_at("corrupt-blank-line.jsonl", 4, |k| {
         matches!(k, TraceErrorKind::EmptyLine)
     });

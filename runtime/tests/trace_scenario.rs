@@ -5,7 +5,7 @@
 
 use canopy_runtime::ir::Value;
 use canopy_runtime::scenario::{self, RunSetup, Scenario, ScenarioReport};
-use canopy_runtime::testing::{factory, spec};
+use canopy_runtime::testing::{factory, register_flag_condition, spec, str_param};
 use canopy_runtime::trace::reader::TraceReader;
 use canopy_runtime::trace::writer::{JsonlWriter, SharedBuffer};
 use canopy_runtime::trace::TraceStatus;
@@ -14,7 +14,7 @@ use canopy_runtime::{
     Registry, Status,
 };
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Default)]
 struct Env {
@@ -127,26 +127,13 @@ fn port(name: &'static str, dir: PortDir) -> PortSpec {
 
 fn registry() -> Registry<Env> {
     let mut r = Registry::new();
-    let text = || ParamType::Str { choices: None };
-    r.register(
-        spec(
-            "check",
-            LeafCategory::Condition,
-            vec![param("flag", text(), None)],
-            vec![],
-        ),
-        factory(|cfg| {
-            Ok(Box::new(Check {
-                flag: cfg.str("flag")?.to_string(),
-            }))
-        }),
-    );
+    register_flag_condition(&mut r, "check", |flag| Check { flag });
     r.register(
         spec(
             "act",
             LeafCategory::Action,
             vec![
-                param("label", text(), None),
+                str_param("label"),
                 param(
                     "ticks",
                     ParamType::Int {
@@ -200,25 +187,46 @@ fn run(name: &str) -> (ScenarioReport, Vec<String>, String) {
     run_parsed(&scn)
 }
 
+/// A run over `tree` with this file's registry: no trace, no config, no
+/// initial entries.
+fn setup(tree: &Path) -> RunSetup<'_, Env> {
+    RunSetup {
+        tree_file: tree,
+        registry: registry(),
+        trace: None,
+        config: serde_json::Value::Null,
+        initial_blackboard: Vec::new(),
+    }
+}
+
 fn run_parsed(scn: &Scenario) -> (ScenarioReport, Vec<String>, String) {
     let buf = SharedBuffer::new();
     let mut env = Env::default();
     env.flags.insert("gate".into(), true);
     let tree = path("mini.yaml");
-    let report = scenario::run(
-        scn,
-        RunSetup {
-            tree_file: &tree,
-            registry: registry(),
-            trace: Some(Box::new(JsonlWriter::new(buf.clone()))),
-            config: serde_json::json!({"test": true}),
-            initial_blackboard: Vec::new(),
-        },
-        &mut env,
-        |_, _| {},
-    )
-    .unwrap_or_else(|d| panic!("{}", canopy_diag::render_all(&d)));
+    let traced = RunSetup {
+        trace: Some(Box::new(JsonlWriter::new(buf.clone()))),
+        config: serde_json::json!({"test": true}),
+        ..setup(&tree)
+    };
+    let report = scenario::run(scn, traced, &mut env, |_, _| {})
+        .unwrap_or_else(|d| panic!("{}", canopy_diag::render_all(&d)));
     (report, env.log, buf.text())
+}
+
+/// Runs the scenario `text`, which must pass: the environment's log and
+/// the trace text.
+fn passes(text: &str) -> (Vec<String>, String) {
+    let (report, log, trace) = run_parsed(&scenario_text(text));
+    assert!(report.passed(), "{}", report.render());
+    (log, trace)
+}
+
+/// Every one of `parts` is in `text`.
+fn assert_mentions(text: &str, parts: &[&str]) {
+    for part in parts {
+        assert!(text.contains(part), "{part:?} not in {text}");
+    }
 }
 
 fn errors(name: &str) -> String {
@@ -228,18 +236,7 @@ fn errors(name: &str) -> String {
     };
     let mut env = Env::default();
     let tree = path("mini.yaml");
-    match scenario::run(
-        &scn,
-        RunSetup {
-            tree_file: &tree,
-            registry: registry(),
-            trace: None,
-            config: serde_json::Value::Null,
-            initial_blackboard: Vec::new(),
-        },
-        &mut env,
-        |_, _| {},
-    ) {
+    match scenario::run(&scn, setup(&tree), &mut env, |_, _| {}) {
         Err(d) => canopy_diag::render_all(&d),
         Ok(r) => panic!("{name}: expected errors, got a report:\n{}", r.render()),
     }
@@ -357,11 +354,9 @@ fn statuses_of(trace: &str, q: &str) -> Vec<TraceStatus> {
 
 #[test]
 fn running_for_restarts_each_activation() {
-    let scn = scenario_text(
+    let (log, trace) = passes(
         "tree: twice\nsubstitute:\n  - match: { leaf: act }\n    running_for: 1\n    then: success\nexpect: { status: success }\n",
     );
-    let (report, log, trace) = run_parsed(&scn);
-    assert!(report.passed(), "{}", report.render());
     assert!(log.is_empty(), "the real act never ran: {log:?}");
     use TraceStatus::*;
     assert_eq!(
@@ -386,65 +381,56 @@ fn script_tape_runs_over_the_whole_run_and_repeats_its_last_status() {
 
 #[test]
 fn running_at_the_tick_limit_and_failure_scripts() {
-    let scn = scenario_text(
+    passes(
         "max_time: 0.2\nrate_hz: 10\nsubstitute:\n  - match: { leaf: act }\n    script: [running]\nexpect:\n  status: running\n  ticks_at_most: 3\n  ticks_at_least: 3\n",
     );
-    let (report, _, _) = run_parsed(&scn);
-    assert!(report.passed(), "{}", report.render());
-    let scn = scenario_text(
+    passes(
         "substitute:\n  - match: { leaf: act }\n    running_for: 0\n    then: failure\nexpect:\n  status: failure\n  not_reached: [decide]\n",
     );
-    let (report, _, _) = run_parsed(&scn);
-    assert!(report.passed(), "{}", report.render());
 }
 
 #[test]
 fn writes_to_a_blackboard_key_and_initial_entries() {
     // `next_action` is a key, not a port of `act`.
-    let scn = scenario_text(
+    let (log, _) = passes(
         "blackboard: { policy: llm }\nsubstitute:\n  - match: { path: \"sequence[3] > act\" }\n    script: [success]\n    writes: { next_action: done }\nexpect:\n  blackboard: { next_action: done }\n",
     );
-    let (report, log, _) = run_parsed(&scn);
-    assert!(report.passed(), "{}", report.render());
     // decide ran for real before pickup and saw the initial policy.
     assert!(log.contains(&"decide:start".to_string()));
-    let scn = scenario_text(
-        "blackboard: { policy: llm }\nexpect:\n  blackboard: { next_action: \"real:llm\" }\n",
-    );
-    let (report, _, _) = run_parsed(&scn);
-    assert!(report.passed(), "{}", report.render());
+    passes("blackboard: { policy: llm }\nexpect:\n  blackboard: { next_action: \"real:llm\" }\n");
 }
 
 #[test]
 fn scenario_syntax_errors_are_located_with_suggestions() {
     let e = errors("mini-bad.yaml");
-    assert!(e.contains("mini-bad.yaml:2:1"), "{e}");
-    assert!(e.contains("unknown key `substitue`"), "{e}");
-    assert!(e.contains("substitute"), "{e}");
-    assert!(e.contains("`sucess` is not a status"), "{e}");
-    assert!(e.contains("mini-bad.yaml:11:11"), "{e}");
-    assert!(e.contains("`succes` is not a status"), "{e}");
+    assert_mentions(
+        &e,
+        &[
+            "mini-bad.yaml:2:1",
+            "unknown key `substitue`",
+            "substitute",
+            "`sucess` is not a status",
+            "mini-bad.yaml:11:11",
+            "`succes` is not a status",
+        ],
+    );
 }
 
 #[test]
 fn paths_and_keys_that_match_nothing_are_errors() {
     let e = errors("mini-bad-paths.yaml");
-    assert!(
-        e.contains("no leaf of tree `main` has the path `sequence[0] > akt`"),
-        "{e}"
+    assert_mentions(
+        &e,
+        &[
+            "no leaf of tree `main` has the path `sequence[0] > akt`",
+            "main > reactive_sequence[1] > sequence[0] > act",
+            "the path `act` matches 3 leaves",
+            "no node of tree `main` matches `sequence[3] > pikup`",
+            "no blackboard entry `next_actoin`",
+            "next_action",
+            "mini-bad-paths.yaml:3:12",
+        ],
     );
-    assert!(
-        e.contains("main > reactive_sequence[1] > sequence[0] > act"),
-        "{e}"
-    );
-    assert!(e.contains("the path `act` matches 3 leaves"), "{e}");
-    assert!(
-        e.contains("no node of tree `main` matches `sequence[3] > pikup`"),
-        "{e}"
-    );
-    assert!(e.contains("no blackboard entry `next_actoin`"), "{e}");
-    assert!(e.contains("next_action"), "{e}");
-    assert!(e.contains("mini-bad-paths.yaml:3:12"), "{e}");
 }
 
 #[test]
@@ -452,19 +438,12 @@ fn unknown_leaf_types_and_trees() {
     let scn = scenario_text("substitute:\n  - match: { leaf: dcide }\n    script: [success]\n");
     let mut env = Env::default();
     let tree = path("mini.yaml");
-    let setup = || RunSetup {
-        tree_file: &tree,
-        registry: registry(),
-        trace: None,
-        config: serde_json::Value::Null,
-        initial_blackboard: Vec::new(),
-    };
-    let e = scenario::run(&scn, setup(), &mut env, |_, _| {}).unwrap_err();
+    let e = scenario::run(&scn, setup(&tree), &mut env, |_, _| {}).unwrap_err();
     let text = canopy_diag::render_all(&e);
     assert!(text.contains("unknown leaf type `dcide`"), "{text}");
     assert!(text.contains("decide"), "{text}");
     let scn = scenario_text("tree: twise\n");
-    let e = scenario::run(&scn, setup(), &mut env, |_, _| {}).unwrap_err();
+    let e = scenario::run(&scn, setup(&tree), &mut env, |_, _| {}).unwrap_err();
     let text = canopy_diag::render_all(&e);
     assert!(text.contains("no tree `twise`"), "{text}");
     assert!(text.contains("twice"), "{text}");
@@ -474,11 +453,9 @@ fn unknown_leaf_types_and_trees() {
 fn a_restarting_tree_runs_one_pass() {
     // `looping` restarts its root; with boom scripted the first pass
     // succeeds at tick 2 and the run stops there.
-    let scn = scenario_text(
+    let (log, _) = passes(
         "tree: looping\nsubstitute:\n  - match: { leaf: boom }\n    script: [success]\nexpect:\n  status: success\n  ticks_at_most: 2\n  ticks_at_least: 2\n",
     );
-    let (report, log, _) = run_parsed(&scn);
-    assert!(report.passed(), "{}", report.render());
     assert_eq!(log, vec!["first:start", "first:running"]);
 }
 

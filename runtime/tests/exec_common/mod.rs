@@ -8,10 +8,12 @@ use std::collections::BTreeMap;
 use canopy_runtime::ir::{ControlKind, NodeDef, OnFinish, PortBinding, Value};
 use canopy_runtime::{
     bb_type, BuildError, Channel, Ctx, InPort, Leaf, LeafCategory, LeafConfig, OutPort, ParamSpec,
-    ParamType, PortDir, PortSpec, Registry, Status,
+    ParamType, PortDir, PortSpec, Registry, Status, TickError, TickOutcome,
 };
 
-pub use canopy_runtime::testing::{control, factory, leaf, named, spec, tree_set};
+pub use canopy_runtime::testing::{
+    control, factory, leaf, named, register_flag_condition, spec, str_param, tree_set,
+};
 
 pub const BASE: Channel = Channel("base");
 
@@ -116,6 +118,18 @@ pub fn subtree(tree: &str, remap: &[(&str, &str)], child: NodeDef) -> NodeDef {
         },
         vec![child],
     )
+}
+
+/// A reactive fallback that switches to `urgent` while `flag` holds: its
+/// first branch is `branch` (a [`seq`] or an [`rseq`]) of the condition and
+/// `urgent`, its second `otherwise`.
+pub fn guarded_switch(
+    flag: &str,
+    branch: fn(Vec<NodeDef>) -> NodeDef,
+    urgent: NodeDef,
+    otherwise: NodeDef,
+) -> NodeDef {
+    rfallback(vec![branch(vec![cond(flag), urgent]), otherwise])
 }
 
 fn s(v: &str) -> Value {
@@ -259,15 +273,6 @@ impl Leaf<Env> for Reader {
     }
 }
 
-fn str_param(name: &'static str) -> ParamSpec {
-    ParamSpec {
-        name,
-        ty: ParamType::Str { choices: None },
-        default: None,
-        doc: "test parameter",
-    }
-}
-
 pub fn i64_type() -> canopy_runtime::BbType {
     bb_type!(i64, |v| match v {
         Value::Int(i) => Some(Box::new(*i)),
@@ -306,19 +311,7 @@ pub fn registry() -> Registry<Env> {
             }))
         }),
     );
-    r.register(
-        spec(
-            "cond",
-            LeafCategory::Condition,
-            vec![str_param("flag")],
-            vec![],
-        ),
-        factory(|cfg| {
-            Ok(Box::new(Cond {
-                flag: cfg.str("flag")?.to_string(),
-            }))
-        }),
-    );
+    register_flag_condition(&mut r, "cond", |flag| Cond { flag });
     r.register(
         spec(
             "writer",
@@ -418,6 +411,63 @@ impl Rig {
             env: Env::default(),
             ticks: 0,
         }
+    }
+
+    /// A rig whose tree ends when its root finishes.
+    pub fn ended(root: NodeDef) -> Rig {
+        Rig::new(root, OnFinish::End)
+    }
+
+    /// A rig whose tree restarts its root when it finishes.
+    pub fn restarting(root: NodeDef) -> Rig {
+        Rig::new(root, OnFinish::Restart)
+    }
+
+    /// Ticks `n` times (each must not error), whatever they return.
+    pub fn tick_n(&mut self, n: usize) {
+        for _ in 0..n {
+            self.tick();
+        }
+    }
+
+    /// The next `n` ticks each leave the tree running.
+    pub fn assert_running(&mut self, n: usize) {
+        for k in 0..n {
+            let at = self.ticks;
+            assert_eq!(self.tick(), TickOutcome::Running, "tick {at} ({k} of {n})");
+        }
+    }
+
+    /// Drops the log so far, ticks once, and returns that tick's log.
+    pub fn next_tick_log(&mut self) -> Vec<String> {
+        self.env.take_log();
+        self.tick();
+        self.env.take_log()
+    }
+
+    /// The log since it was last taken is `want`.
+    pub fn assert_log(&mut self, want: &[&str]) {
+        assert_eq!(self.env.take_log(), want);
+    }
+
+    /// `who`'s call counts are `want`; `why` says what that shows.
+    pub fn assert_counts(&self, who: &str, want: Counts, why: &str) {
+        assert_eq!(self.env.counts(who), want, "{who}: {why}");
+    }
+
+    /// The next tick fails: the leaf at `second` claimed the base that the
+    /// one at `first` held (paths). The error, for more checks.
+    pub fn assert_base_violation(&mut self, first: &str, second: &str) -> TickError {
+        let err = self.try_tick().expect_err("a violation");
+        assert_eq!(
+            err,
+            TickError::ExclusiveViolation {
+                channel: "base",
+                first: first.into(),
+                second: second.into(),
+            }
+        );
+        err
     }
 
     /// The time of the next tick: tick `k` runs at `k / 20` s.

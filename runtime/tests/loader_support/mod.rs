@@ -103,6 +103,21 @@ fn param(
     }
 }
 
+/// An action leaf's spec with only ports.
+fn action_without_params(
+    type_name: &'static str,
+    doc: &'static str,
+    ports: Vec<PortSpec>,
+) -> NodeSpec {
+    NodeSpec {
+        type_name,
+        category: LeafCategory::Action,
+        doc,
+        params: vec![],
+        ports,
+    }
+}
+
 /// The test registry, over an environment that counts ticks.
 pub fn registry() -> Registry<u64> {
     let mut r = Registry::new();
@@ -183,23 +198,19 @@ pub fn registry() -> Registry<u64> {
             )],
             ports: vec![port("message", PortDir::In, string_ty(), false, None)],
         },
-        NodeSpec {
-            type_name: "count",
-            category: LeafCategory::Action,
-            doc: "Counts into an integer.",
-            params: vec![],
-            ports: vec![
+        action_without_params(
+            "count",
+            "Counts into an integer.",
+            vec![
                 port("n", PortDir::Out, i64_ty(), true, None),
                 port("total", PortDir::InOut, i64_ty(), false, None),
             ],
-        },
-        NodeSpec {
-            type_name: "read_blob",
-            category: LeafCategory::Action,
-            doc: "Reads a blob.",
-            params: vec![],
-            ports: vec![port("data", PortDir::In, blob_ty(), true, None)],
-        },
+        ),
+        action_without_params(
+            "read_blob",
+            "Reads a blob.",
+            vec![port("data", PortDir::In, blob_ty(), true, None)],
+        ),
         NodeSpec {
             type_name: "ok",
             category: LeafCategory::Condition,
