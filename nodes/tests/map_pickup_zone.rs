@@ -54,12 +54,7 @@ fn map_board(spec: &WorldFile, name: &str, params: &str) -> Vec<String> {
         b.pos[1] - STANDOFF * yaw.sin(),
         yaw,
     );
-    assert_eq!(
-        s.run(10.0),
-        Some(Status::Success),
-        "{name}: {:?}",
-        s.env.record.failures
-    );
+    s.run_to(10.0, Status::Success, name);
     assert_eq!(s.env.mission.map.len(), 1);
     s.env.mission.map.junctions[0].poi_pairs.clone()
 }

@@ -10,13 +10,7 @@ use primitive_common::*;
 
 const CHAIN: &str = "sequence:
   - parse_order: { text: \"one box of medicine\" }
-  - reactive_fallback:
-      - sequence: [ { tag_recent: {} }, { base_not_turning: {} }, { cooldown_elapsed: {} } ]
-      - wall_avoid: {}
-  - tag_approach: {}
-  - semantic_mapping: {}
-  - decide_next_action: {}
-  - pre_enter: {}
+  <to the decision>
   - enter_store: {}
   - grasp: {}
   - post_grasp_turn: {}
@@ -27,14 +21,8 @@ const CHAIN: &str = "sequence:
 fn one_junction_one_store_one_item() {
     for (seed, noisy) in [(0, false), (1, true), (2, true)] {
         let sim = if noisy { noisy_sim(seed) } else { ideal_sim() };
-        let mut s = Scene::new(CHAIN, sim);
-        let st = s.run(180.0);
-        assert_eq!(
-            st,
-            Some(Status::Success),
-            "seed {seed}: {:?}",
-            s.env.record.failures
-        );
+        let mut s = Scene::new(&with_decision_front(CHAIN), sim);
+        s.run_to(180.0, Status::Success, &format!("seed {seed}"));
         assert_eq!(
             s.env.mission.order.remaining,
             Order::default(),
@@ -43,11 +31,7 @@ fn one_junction_one_store_one_item() {
         assert_eq!(s.env.mission.order.collected.medicine, 1);
         assert_eq!(s.env.record.counters.junctions_mapped, 1);
         assert_eq!(s.env.record.counters.stores_entered, 1);
-        let side = s
-            .tree
-            .blackboard()
-            .get_by_key::<Direction>("store_side")
-            .copied();
+        let side = s.entry::<Direction>("store_side");
         assert_eq!(
             side,
             Some(Direction::Left),

@@ -10,28 +10,34 @@ use primitive_common::*;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 fn side(s: &Scene) -> Option<Direction> {
-    s.tree
-        .blackboard()
-        .get_by_key::<Direction>("store_side")
-        .copied()
+    s.entry::<Direction>("store_side")
+}
+
+/// Runs `body` from `(x, y, yaw)`: it must succeed within 60 s.
+fn enters(body: &str, x: f64, y: f64, yaw: f64) -> Scene {
+    let mut s = Scene::ideal_at(body, [x, y, yaw]);
+    s.run_to(60.0, Status::Success, body);
+    s
+}
+
+/// The store was found on `want_side`; the robot faces `want_yaw`, centred
+/// on the icon at `icon_y`.
+fn assert_centred(s: &Scene, want_side: Direction, want_yaw: f64, icon_y: f64) {
+    assert_eq!(side(s), Some(want_side));
+    let p = s.truth();
+    assert!(
+        wrap(p.yaw - want_yaw).abs() < 0.03,
+        "faces {want_yaw}: {p:?}"
+    );
+    assert!((p.y - icon_y).abs() < 0.04, "centred on the icon: {p:?}");
 }
 
 #[test]
 fn finds_a_store_on_the_left() {
     // cafe_blue hangs at (-0.749, -0.7) facing E: ahead-left of a robot
     // going north in the x = 0 corridor, outside the camera's half FOV.
-    let mut s = Scene::new("enter_store: { store: cafe }", ideal_sim());
-    s.place(0.0, -1.6, FRAC_PI_2);
-    assert_eq!(
-        s.run(60.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
-    assert_eq!(side(&s), Some(Direction::Left));
-    let p = s.truth();
-    assert!(wrap(p.yaw - PI).abs() < 0.03, "faces west: {p:?}");
-    assert!((p.y + 0.7).abs() < 0.04, "centred on the icon: {p:?}");
+    let s = enters("enter_store: { store: cafe }", 0.0, -1.6, FRAC_PI_2);
+    assert_centred(&s, Direction::Left, PI, -0.7);
     assert_eq!(s.env.record.counters.stores_entered, 1);
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
 }
@@ -39,57 +45,31 @@ fn finds_a_store_on_the_left() {
 #[test]
 fn finds_a_store_on_the_right() {
     // phar_white hangs at (0.749, -1.3) facing W.
-    let mut s = Scene::new("enter_store: { store: pharmacy }", ideal_sim());
-    s.place(0.0, -2.0, FRAC_PI_2);
-    assert_eq!(
-        s.run(60.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
-    assert_eq!(side(&s), Some(Direction::Right));
-    let p = s.truth();
-    assert!(wrap(p.yaw).abs() < 0.03, "faces east: {p:?}");
-    assert!((p.y + 1.3).abs() < 0.04, "centred on the icon: {p:?}");
+    let s = enters("enter_store: { store: pharmacy }", 0.0, -2.0, FRAC_PI_2);
+    assert_centred(&s, Direction::Right, 0.0, -1.3);
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
 }
 
 #[test]
 fn finds_a_store_ahead_without_scanning_and_takes_the_store_from_the_action() {
     // Going south in the x = 0 corridor at y = -0.2: phar_white is ahead-left.
-    let mut s = Scene::new(
+    let s = enters(
         "sequence:\n  - set_next_action: { action: \"left---pharmacy\" }\n  - enter_store: {}",
-        ideal_sim(),
+        0.0,
+        -0.2,
+        -FRAC_PI_2,
     );
-    s.place(0.0, -0.2, -FRAC_PI_2);
-    assert_eq!(
-        s.run(60.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
-    assert_eq!(side(&s), Some(Direction::Left));
-    let p = s.truth();
-    assert!(wrap(p.yaw).abs() < 0.03, "faces east: {p:?}");
-    assert!((p.y + 1.3).abs() < 0.04, "{p:?}");
+    assert_centred(&s, Direction::Left, 0.0, -1.3);
 }
 
 #[test]
 fn fails_after_two_missed_scans() {
     // No hamburger store in the x = 0 corridor.
-    let mut s = Scene::new("enter_store: { store: hamburger_store }", ideal_sim());
-    s.place(0.0, -1.6, FRAC_PI_2);
-    assert_eq!(s.run(120.0), Some(Status::Failure));
-    assert!(
-        s.env
-            .record
-            .failures
-            .iter()
-            .any(|f| f.contains("not found")),
-        "{:?}",
-        s.env.record.failures
+    let mut s = Scene::ideal_at(
+        "enter_store: { store: hamburger_store }",
+        [0.0, -1.6, FRAC_PI_2],
     );
-    assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
+    s.run_to_stopped_failure(120.0, "not found");
     // It advanced forward_distance (1.5 m) between the two scans.
     assert!((s.truth().y - (-0.1)).abs() < 0.05, "{:?}", s.truth());
     assert_eq!(s.env.record.counters.stores_entered, 0);
@@ -114,19 +94,12 @@ fn fails_at_once_without_a_store_to_enter() {
 fn a_store_in_view_is_followed_past_the_blind_strafe_bound() {
     // After "right --- hamburger_store" at J1: facing north on x = -2;
     // burger_red hangs at (-1.251, -1.0) facing W.
-    let mut s = Scene::new(
+    let s = enters(
         "enter_store: { store: hamburger_store, max_strafe_distance: 1.4 }",
-        ideal_sim(),
+        -2.0,
+        -2.65,
+        FRAC_PI_2,
     );
-    s.place(-2.0, -2.65, FRAC_PI_2);
-    assert_eq!(
-        s.run(60.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
-    assert_eq!(side(&s), Some(Direction::Right));
-    let p = s.truth();
-    assert!((p.y + 1.0).abs() < 0.04, "centred on the icon: {p:?}");
+    assert_centred(&s, Direction::Right, 0.0, -1.0);
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
 }

@@ -38,21 +38,13 @@ fn carried_medicine(s: &Scene) -> u32 {
 #[test]
 fn grasps_a_wanted_item_and_decrements_the_order_after_verifying() {
     let mut s = scene(ideal_sim(), medicine(1));
-    assert_eq!(
-        s.run(90.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.run_to(90.0, Status::Success, "");
     assert_eq!(carried_medicine(&s), 1);
     assert_eq!(s.env.mission.order.remaining, Order::default());
     assert_eq!(s.env.mission.order.collected, medicine(1));
     assert_eq!(s.env.record.counters.grasps_verified, 1);
     assert_eq!(s.env.record.counters.grasp_attempts, 1);
-    assert_eq!(
-        s.tree.blackboard().get_by_key::<i64>("collected").copied(),
-        Some(1)
-    );
+    assert_eq!(s.entry::<i64>("collected"), Some(1));
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
     assert_eq!(s.env.mission.facts.grasps_succeeded, 1);
 }
@@ -110,12 +102,7 @@ fn retries_a_failed_grasp() {
 #[test]
 fn gives_up_after_the_attempt_limit() {
     let mut s = scene(grasp_fail_sim(1.0, 7), medicine(1));
-    assert_eq!(
-        s.run(180.0),
-        Some(Status::Failure),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.run_to(180.0, Status::Failure, "");
     let c = s.env.record.counters;
     // Three attempts on each of the two medicine boxes in view at most.
     assert!(c.grasp_attempts >= 3 && c.grasp_attempts <= 6, "{c:?}");
@@ -126,11 +113,10 @@ fn gives_up_after_the_attempt_limit() {
 
 #[test]
 fn a_halted_grasp_stops_the_base_and_cancels_the_arm() {
-    let mut s = Scene::new(
+    let mut s = Scene::ideal_at(
         "timeout: { seconds: 4.0, child: { grasp: {} } }",
-        ideal_sim(),
+        [0.0, -1.15, 0.0],
     );
-    s.place(0.0, -1.15, 0.0);
     s.env.mission.order.set(medicine(1));
     let t = s.run_until_halted(200, "grasp");
     s.assert_stopped_at(t, "grasp");
@@ -143,12 +129,7 @@ fn scans_the_shelf_sideways_for_wanted_items_out_of_view() {
     // beyond the object camera's view at the grasp standoff: only a
     // lateral scan finds it.
     let mut s = scene(ideal_sim(), medicine(2));
-    assert_eq!(
-        s.run(120.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.run_to(120.0, Status::Success, "");
     assert_eq!(
         carried_medicine(&s),
         2,
@@ -157,11 +138,10 @@ fn scans_the_shelf_sideways_for_wanted_items_out_of_view() {
     assert_eq!(s.env.mission.order.remaining, Order::default());
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
     // The contrast: without the scan (one station) the second stays.
-    let mut s = Scene::new(
+    let mut s = Scene::ideal_at(
         "grasp: { collected: \"{collected}\", scan_stations: 1 }",
-        ideal_sim(),
+        [0.0, -1.15, 0.0],
     );
-    s.place(0.0, -1.15, 0.0);
     s.env.mission.order.set(medicine(2));
     assert_eq!(s.run(120.0), Some(Status::Success));
     assert_eq!(
@@ -186,12 +166,7 @@ fn a_cut_short_visit_is_recorded_as_leaving_stock_behind() {
             success: true,
         },
     );
-    assert_eq!(
-        s.run(120.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.run_to(120.0, Status::Success, "");
     assert_eq!(carried_medicine(&s), 2);
     let v = &s.env.mission.facts.visits[0];
     assert_eq!((v.entries, v.collected_last, v.left_stock), (1, 2, false));
@@ -211,12 +186,7 @@ fn confirms_items_the_detector_misses_in_most_frames() {
                 let mut s = Scene::new(body, detection_miss_sim(0.6, seed));
                 s.place(0.0, -1.15, 0.0);
                 s.env.mission.order.set(medicine(2));
-                assert_eq!(
-                    s.run(120.0),
-                    Some(Status::Success),
-                    "seed {seed}: {:?}",
-                    s.env.record.failures
-                );
+                s.run_to(120.0, Status::Success, &format!("seed {seed}"));
                 carried_medicine(&s)
             })
             .collect()
@@ -240,8 +210,7 @@ fn confirms_items_the_detector_misses_in_most_frames() {
 #[test]
 fn a_stalled_approach_gives_up_instead_of_pushing_into_the_wall() {
     let run = |body: &str| {
-        let mut s = Scene::new(body, ideal_sim());
-        s.place(-1.414, -1.7085, 1.4085);
+        let mut s = Scene::ideal_at(body, [-1.414, -1.7085, 1.4085]);
         s.env.mission.order.set(Order {
             hamburger: 1,
             ..Order::default()
@@ -251,15 +220,7 @@ fn a_stalled_approach_gives_up_instead_of_pushing_into_the_wall() {
     };
     let (status, s) = run("grasp: { collected: \"{collected}\" }");
     assert_eq!(status, Some(Status::Failure), "{:?}", s.truth());
-    assert!(
-        s.env
-            .record
-            .failures
-            .iter()
-            .any(|f| f.contains("every wanted item here failed to grasp")),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.assert_failed_with("every wanted item here failed to grasp");
     // No grasp was tried on an instance it could not reach.
     assert_eq!(s.env.record.counters.grasp_attempts, 0);
     // The contrast: without the stall check it is still pushing at 40 s.

@@ -22,12 +22,7 @@ fn maps_the_junction_writes_the_map_and_logs_the_visit() {
     let mut s = Scene::new_in("semantic_mapping: {}", ideal_sim(), dir.path());
     at_sb09(&mut s);
     let t0 = s.now();
-    assert_eq!(
-        s.run(10.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.run_to(10.0, Status::Success, "");
     // The window is 2.2 s and the base held still.
     assert!(
         s.now() - t0 >= 2.2 - 1e-9 && s.now() - t0 < 2.4,
@@ -47,10 +42,7 @@ fn maps_the_junction_writes_the_map_and_logs_the_visit() {
     );
     assert!((j.robot_pose_2d.y - 0.31).abs() < 1e-6);
     assert_eq!(
-        s.tree
-            .blackboard()
-            .get_by_key::<String>("junction")
-            .cloned(),
+        s.entry::<String>("junction"),
         Some("junction_1".to_string())
     );
     assert_eq!(
@@ -85,12 +77,7 @@ fn a_revisit_of_the_same_junction_and_heading_merges() {
     let mut s3 = Scene::new("semantic_mapping: {}", ideal_sim());
     s3.env.mission.map = s2.env.mission.map.clone();
     s3.place(0.44, 0.75, std::f64::consts::PI);
-    assert_eq!(
-        s3.run(10.0),
-        Some(Status::Success),
-        "{:?}",
-        s3.env.record.failures
-    );
+    s3.run_to(10.0, Status::Success, "");
     assert_eq!(s3.env.mission.map.len(), 2);
     let j2 = &s3.env.mission.map.junctions[1];
     assert_eq!(j2.name, "junction_2");
@@ -165,8 +152,8 @@ fn a_drifted_revisit_of_the_same_board_merges_by_its_tags() {
 
 #[test]
 fn fails_cleanly_when_nothing_is_seen() {
-    let mut s = Scene::new("semantic_mapping: {}", ideal_sim());
-    s.place(0.0, -1.0, 0.0); // facing the east wall of the x = 0 corridor
+    // Facing the east wall of the x = 0 corridor.
+    let mut s = Scene::ideal_at("semantic_mapping: {}", [0.0, -1.0, 0.0]);
     assert_eq!(s.run(10.0), Some(Status::Failure));
     assert_eq!(s.env.record.counters.mapping_failures, 1);
     assert!(s.env.mission.map.is_empty());
@@ -185,18 +172,8 @@ fn parse_then_map_then_decide_with_the_rule_policy() {
 ";
     let mut s = Scene::new_in(body, ideal_sim(), dir.path());
     at_sb09(&mut s);
-    assert_eq!(
-        s.run(10.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
-    let a = s
-        .tree
-        .blackboard()
-        .get_by_key::<NextAction>("next_action")
-        .copied()
-        .expect("decided");
+    s.run_to(10.0, Status::Success, "");
+    let a = s.entry::<NextAction>("next_action").expect("decided");
     assert_eq!(
         a,
         NextAction::new(Direction::Right, Target::Store(StoreType::Pharmacy))
@@ -234,19 +211,10 @@ fn llm_policy_without_an_endpoint_falls_back_to_the_rule() {
 ";
     let mut s = Scene::new(body, ideal_sim());
     at_sb09(&mut s);
-    assert_eq!(
-        s.run(10.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.run_to(10.0, Status::Success, "");
     assert_eq!(s.env.mission.order.remaining.hamburger, 2);
     assert!(s.env.record.policy_fallbacks >= 1);
-    assert!(s
-        .tree
-        .blackboard()
-        .get_by_key::<NextAction>("next_action")
-        .is_some());
+    assert!(s.entry::<NextAction>("next_action").is_some());
 }
 
 #[test]
@@ -265,13 +233,11 @@ fn conditions_read_the_robot_memory_and_ports() {
     let mut s = Scene::new("tag_recent: {}", ideal_sim());
     at_sb09(&mut s);
     assert_eq!(s.run(1.0), Some(Status::Success));
-    let mut s = Scene::new("tag_recent: {}", ideal_sim());
-    s.place(0.0, -1.0, 0.0);
+    let mut s = Scene::ideal_at("tag_recent: {}", [0.0, -1.0, 0.0]);
     assert_eq!(s.run(1.0), Some(Status::Failure));
 
     // Unknown distance counts as far; a near tag is not far.
-    let mut s = Scene::new("tag_far: {}", ideal_sim());
-    s.place(0.0, -1.0, 0.0);
+    let mut s = Scene::ideal_at("tag_far: {}", [0.0, -1.0, 0.0]);
     assert_eq!(s.run(1.0), Some(Status::Success));
     let mut s = Scene::new("tag_far: { threshold: 0.4 }", ideal_sim());
     at_sb09(&mut s);
@@ -314,49 +280,28 @@ fn the_policy_port_follows_the_runs_policy_entry() {
   - semantic_mapping: {}
   - decide_next_action: {}
 ";
-    let mut s = Scene::new(body, ideal_sim());
-    assert!(s
-        .tree
-        .blackboard_mut()
-        .set_by_key("policy", "llm".to_string()));
-    at_sb09(&mut s);
-    assert_eq!(
-        s.run(10.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    // The run with the entry set to `policy` (None: unset), which must end
+    // with `want`.
+    let run = |policy: Option<&str>, want| {
+        let mut s = Scene::new(body, ideal_sim());
+        if let Some(p) = policy {
+            s.set_entry("policy", p);
+        }
+        at_sb09(&mut s);
+        s.run_to(10.0, want, policy.unwrap_or("unset"));
+        s
+    };
+    let s = run(Some("llm"), Status::Success);
     assert_eq!(
         s.env.record.policy_fallbacks, 1,
         "the decision went through the LLM layer"
     );
     // Unset, it is the rule policy: no fallback.
-    let mut s = Scene::new(body, ideal_sim());
-    at_sb09(&mut s);
-    assert_eq!(
-        s.run(10.0),
-        Some(Status::Success),
-        "{:?}",
-        s.env.record.failures
-    );
+    let s = run(None, Status::Success);
     assert_eq!(s.env.record.policy_fallbacks, 0);
     // An entry that is neither rule nor llm is a failure naming it.
-    let mut s = Scene::new(body, ideal_sim());
-    assert!(s
-        .tree
-        .blackboard_mut()
-        .set_by_key("policy", "gpt".to_string()));
-    at_sb09(&mut s);
-    assert_eq!(s.run(10.0), Some(Status::Failure));
-    assert!(
-        s.env
-            .record
-            .failures
-            .iter()
-            .any(|f| f.contains("policy `gpt`")),
-        "{:?}",
-        s.env.record.failures
-    );
+    let s = run(Some("gpt"), Status::Failure);
+    s.assert_failed_with("policy `gpt`");
 }
 
 #[test]

@@ -11,8 +11,8 @@ use canopy_runtime::Status;
 use canopy_sim::{builtin_world, Sim, SimConfig};
 use primitive_common::*;
 
-/// Explore until a tag (not turning, not in cooldown), approach, map,
-/// decide, pre-enter; then pickup (ends the run), or enter + grasp + turn
+/// [`TO_THE_DECISION`] (explore until a tag, approach, map,
+/// decide, pre-enter); then pickup (ends the run), or enter + grasp + turn
 /// away + back up, or continue. Any failure restarts the loop.
 const LOOP: &str = "sequence:
   - parse_order: { text: \"3 hamburgers, 2 iced coffees, 3 hot coffees and 1 medicine\" }
@@ -20,13 +20,7 @@ const LOOP: &str = "sequence:
       attempts: 1000
       child:
         sequence:
-          - reactive_fallback:
-              - sequence: [ { tag_recent: {} }, { base_not_turning: {} }, { cooldown_elapsed: {} } ]
-              - wall_avoid: {}
-          - tag_approach: {}
-          - semantic_mapping: {}
-          - decide_next_action: {}
-          - pre_enter: {}
+          <to the decision>
           - fallback:
               - sequence: [ { next_action_is: { target: pickup } }, { pickup: {} } ]
               - force_failure:
@@ -39,13 +33,7 @@ const LOOP: &str = "sequence:
 ";
 
 fn check(s: &mut Scene, label: &str, max_collisions: u32) {
-    let st = s.run(1200.0);
-    assert_eq!(
-        st,
-        Some(Status::Success),
-        "{label}: {:?}",
-        s.env.record.failures
-    );
+    s.run_to(1200.0, Status::Success, label);
     assert_eq!(s.env.mission.order.remaining, Order::default(), "{label}");
     assert_eq!(s.env.mission.order.collected, Order::EXAMPLE, "{label}");
     let gt = s.env.robot.sim.ground_truth();
@@ -62,9 +50,9 @@ fn check(s: &mut Scene, label: &str, max_collisions: u32) {
 
 #[test]
 fn the_example_order_without_faults() {
-    let mut s = Scene::new(LOOP, ideal_sim());
+    let mut s = Scene::new(&with_decision_front(LOOP), ideal_sim());
     check(&mut s, "ideal", 0);
-    let mut s = Scene::new(LOOP, noisy_sim(1));
+    let mut s = Scene::new(&with_decision_front(LOOP), noisy_sim(1));
     check(&mut s, "noisy seed 1", 0);
 }
 
@@ -77,7 +65,7 @@ fn the_example_order_with_faults() {
         cfg.faults.detection_swap = 0.05;
         cfg.faults.detection_miss = 0.1;
         cfg.faults.grasp_fail = 0.2;
-        let mut s = Scene::new(LOOP, Sim::new(world, cfg));
+        let mut s = Scene::new(&with_decision_front(LOOP), Sim::new(world, cfg));
         // Under faults a wall-avoid turn can sweep the footprint into a
         // wall once; the turn then backs off and finishes (it used to stay
         // pinned there until the time bound).

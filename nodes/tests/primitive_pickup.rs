@@ -15,8 +15,7 @@ use std::f64::consts::FRAC_PI_2;
 #[test]
 fn a_zone_sign_across_the_corridor_does_not_confirm_another_wall() {
     let run = |body: &str| {
-        let mut s = Scene::new(body, ideal_sim());
-        s.place(2.17, 1.23, 1.174);
+        let mut s = Scene::ideal_at(body, [2.17, 1.23, 1.174]);
         let status = s.run(60.0);
         (status, s)
     };
@@ -24,15 +23,7 @@ fn a_zone_sign_across_the_corridor_does_not_confirm_another_wall() {
     let gt = s.env.robot.sim.ground_truth();
     assert!(!gt.in_pickup_zone, "{:?}", gt.pose);
     assert_eq!(status, Some(Status::Failure), "{:?}", gt.pose);
-    assert!(
-        s.env
-            .record
-            .failures
-            .iter()
-            .any(|f| f.contains("pickup zone not confirmed")),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.assert_failed_with("pickup zone not confirmed");
     // The contrast: a sign at any distance counting (no wall check) takes
     // that wall for the zone.
     let (status, s) = run("pickup: { sign_distance_tolerance: 5.0 }");

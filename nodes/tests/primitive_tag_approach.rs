@@ -22,12 +22,7 @@ fn assert_converged(s: &Scene, tol_x: f64, tol_z: f64, tol_yaw: f64) {
         .tags()
         .map(|f| f.data.clone())
         .unwrap_or_default();
-    let id = s
-        .tree
-        .blackboard()
-        .get_by_key::<i64>("tag_id")
-        .copied()
-        .expect("tag_id written");
+    let id = s.entry::<i64>("tag_id").expect("tag_id written");
     let d = f
         .iter()
         .find(|d| i64::from(d.id) == id)
@@ -42,11 +37,10 @@ fn assert_converged(s: &Scene, tol_x: f64, tol_z: f64, tol_yaw: f64) {
 }
 
 fn approach(x: f64, y: f64, yaw: f64) -> Scene {
-    let mut s = Scene::new(
+    let mut s = Scene::ideal_at(
         "tag_approach: { tag_id: \"{tag_id}\", max_duration: 60.0 }",
-        ideal_sim(),
+        [x, y, yaw],
     );
-    s.place(x, y, yaw);
     let st = s.run(60.0);
     assert_eq!(st, Some(Status::Success), "from ({x}, {y}, {yaw})");
     s
@@ -90,34 +84,24 @@ fn converges_with_sensor_noise() {
 #[test]
 fn fails_when_no_tag_is_in_view() {
     // Facing the east wall of the x = 0 corridor: no signboard in view.
-    let mut s = Scene::new(
+    let mut s = Scene::ideal_at(
         "tag_approach: { tag_distance: \"{tag_distance}\" }",
-        ideal_sim(),
+        [0.0, -1.0, 0.0],
     );
-    s.place(0.0, -1.0, 0.0);
-    assert_eq!(s.run(5.0), Some(Status::Failure));
+    s.run_to_stopped_failure(5.0, "tag lost");
     // Failed within the detection timeout (0.5 s) plus a tick or two.
     assert!(s.now() <= 0.7, "{}", s.now());
-    assert!(s.last_cmd().is_none_or(|c| c.is_zero()));
-    assert!(
-        s.env.record.failures.iter().any(|f| f.contains("tag lost")),
-        "{:?}",
-        s.env.record.failures
-    );
 }
 
 #[test]
 fn reports_the_last_tag_distance() {
-    let mut s = Scene::new(
+    let mut s = Scene::ideal_at(
         "timeout: { seconds: 0.3, child: { tag_approach: { tag_distance: \"{tag_distance}\" } } }",
-        ideal_sim(),
+        [0.0, -0.6, FRAC_PI_2],
     );
-    s.place(0.0, -0.6, FRAC_PI_2);
     assert_eq!(s.run(5.0), Some(Status::Failure));
-    let z = *s
-        .tree
-        .blackboard()
-        .get_by_key::<f64>("tag_distance")
+    let z = s
+        .entry::<f64>("tag_distance")
         .expect("tag_distance written");
     // Started 1.23 m from the board and moved toward it for 0.3 s.
     assert!(z > 0.5 && z < 1.3, "{z}");
@@ -125,11 +109,10 @@ fn reports_the_last_tag_distance() {
 
 #[test]
 fn a_halted_approach_stops_the_base_within_one_tick() {
-    let mut s = Scene::new(
+    let mut s = Scene::ideal_at(
         "timeout: { seconds: 0.5, child: { tag_approach: {} } }",
-        ideal_sim(),
+        [0.1, -0.8, FRAC_PI_2],
     );
-    s.place(0.1, -0.8, FRAC_PI_2);
     let t = s.run_until_halted(40, "tag_approach");
     assert!(
         s.env.robot.cmds.iter().any(|(_, c)| !c.is_zero()),
@@ -178,15 +161,7 @@ fn an_approach_into_a_wall_escapes_instead_of_pushing_on() {
     let gt = s.env.robot.sim.ground_truth();
     assert_eq!(status, Some(Status::Failure), "{:?}", gt.pose);
     assert_eq!(gt.collisions, 0, "{:?}", gt.pose);
-    assert!(
-        s.env
-            .record
-            .failures
-            .iter()
-            .any(|f| f.contains("approach blocked by an obstacle")),
-        "{:?}",
-        s.env.record.failures
-    );
+    s.assert_failed_with("approach blocked by an obstacle");
     // Before that it escaped twice (backed off along the free side: the
     // corridor behind) and re-planned; the approach itself only drives
     // forward from here.

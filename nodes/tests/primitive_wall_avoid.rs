@@ -28,11 +28,7 @@ start: { pos: [0.0, -1.0], heading: N }
 ";
 
 fn state(s: &Scene) -> WallState {
-    s.tree
-        .blackboard()
-        .get_by_key::<WallState>("wall_state")
-        .copied()
-        .unwrap_or_default()
+    s.entry::<WallState>("wall_state").unwrap_or_default()
 }
 
 /// Runs `secs` and returns the distinct states in the order they occurred.

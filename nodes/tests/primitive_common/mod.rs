@@ -107,6 +107,14 @@ impl Scene {
         }
     }
 
+    /// [`Scene::new`] over the noise-free default mall ([`ideal_sim`]), the
+    /// robot placed at `[x, y, yaw]`.
+    pub fn ideal_at(body: &str, [x, y, yaw]: [f64; 3]) -> Scene {
+        let mut s = Scene::new(body, ideal_sim());
+        s.place(x, y, yaw);
+        s
+    }
+
     /// Like [`Scene::new`], writing the run's files into `dir`.
     pub fn new_in(body: &str, sim: Sim, dir: &Path) -> Scene {
         let (env, owner) = Env::with_out_dir(
@@ -159,6 +167,56 @@ impl Scene {
             }
         }
         None
+    }
+
+    /// Ticks until the tree finishes (at most `max_s`) and asserts it ended
+    /// with `want`, listing the recorded failures when not; `what` labels
+    /// the run in that message ("" when the test has a single run).
+    pub fn run_to(&mut self, max_s: f64, want: Status, what: &str) {
+        let got = self.run(max_s);
+        assert_eq!(
+            got,
+            Some(want),
+            "{what}: {:?} at {:?}",
+            self.env.record.failures,
+            self.truth()
+        );
+    }
+
+    /// Asserts that some recorded failure mentions `needle`.
+    pub fn assert_failed_with(&self, needle: &str) {
+        let failures = &self.env.record.failures;
+        assert!(
+            failures.iter().any(|f| f.contains(needle)),
+            "no failure mentions {needle:?}: {failures:?}"
+        );
+    }
+
+    /// The blackboard entry `key`, when it holds a `T`.
+    pub fn entry<T: std::any::Any + Clone>(&self, key: &str) -> Option<T> {
+        self.tree.blackboard().get_by_key::<T>(key).cloned()
+    }
+
+    /// Ticks until the tree fails (at most `max_s`), which it must do with a
+    /// recorded failure that mentions `needle`, leaving the base stopped.
+    pub fn run_to_stopped_failure(&mut self, max_s: f64, needle: &str) {
+        self.run_to(max_s, Status::Failure, needle);
+        self.assert_failed_with(needle);
+        let last = self.last_cmd();
+        assert!(
+            last.is_none_or(|c| c.is_zero()),
+            "{needle}: left at {last:?}"
+        );
+    }
+
+    /// Sets the blackboard entry `key` (which the tree must declare).
+    pub fn set_entry(&mut self, key: &str, value: &str) {
+        assert!(
+            self.tree
+                .blackboard_mut()
+                .set_by_key(key, value.to_string()),
+            "no blackboard entry {key}"
+        );
     }
 
     /// Ticks until `pred` holds (checked after each tick) or `max_s` passed.
@@ -218,7 +276,32 @@ pub fn build_tree(body: &str) -> Tree<Env<Rec>> {
     Tree::build(&set, &reg).unwrap_or_else(|e| panic!("tree does not build: {e}"))
 }
 
-fn indent(s: &str, n: usize) -> String {
+/// The front of the controller loop, as YAML sequence items: explore until
+/// a tag is seen (not turning, not in cooldown), approach it, map the
+/// junction, decide, pre-enter.
+pub const TO_THE_DECISION: &str = "\
+- reactive_fallback:
+    - sequence: [ { tag_recent: {} }, { base_not_turning: {} }, { cooldown_elapsed: {} } ]
+    - wall_avoid: {}
+- tag_approach: {}
+- semantic_mapping: {}
+- decide_next_action: {}
+- pre_enter: {}
+";
+
+/// `yaml` with each line `<to the decision>` replaced by
+/// [`TO_THE_DECISION`], indented as that line was.
+pub fn with_decision_front(yaml: &str) -> String {
+    yaml.lines()
+        .map(|l| match l.trim_start() {
+            "<to the decision>" => indent(TO_THE_DECISION, l.len() - l.trim_start().len()),
+            _ => format!("{l}\n"),
+        })
+        .collect()
+}
+
+/// `s` with every line indented by `n` spaces.
+pub fn indent(s: &str, n: usize) -> String {
     let pad = " ".repeat(n);
     s.lines().map(|l| format!("{pad}{l}\n")).collect::<String>()
 }
