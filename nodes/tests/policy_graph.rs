@@ -5,7 +5,7 @@
 
 use canopy_nodes::domain::{Direction, NextAction, Order, StoreType, Target};
 use canopy_nodes::history::{parse_text_log, Event, EventKind, HistoryClock, HistoryFacts};
-use canopy_nodes::policy::graph::{GoalKind, GraphPolicy};
+use canopy_nodes::policy::graph::{GoalKind, GraphPolicy, Plan};
 use canopy_nodes::policy::{validate, DecisionInput, Policy};
 use canopy_nodes::semantic_map::{JunctionRecord, RobotPose2d, SemanticMap};
 use canopy_nodes::topo_map::{drive_distance, TopoMap, TopoMapError};
@@ -33,6 +33,12 @@ fn j(name: &str, p: RobotPose2d, pairs: &[&str]) -> JunctionRecord {
         robot_pose_2d: p,
         tag_ids: Vec::new(),
     }
+}
+
+/// A record taken at the origin facing north, where most of these malls
+/// start.
+fn at_origin_north(name: &str, pairs: &[&str]) -> JunctionRecord {
+    j(name, pose(0.0, 0.0, FRAC_PI_2), pairs)
 }
 
 fn visit(t: f64, r: &JunctionRecord) -> Event {
@@ -98,6 +104,56 @@ fn decide(topo: &TopoMap, inp: &DecisionInput) -> (NextAction, String) {
     (d.action, d.reason)
 }
 
+/// The plan of a fresh graph policy over `topo` (which must find one).
+fn plan_of(topo: &TopoMap, inp: &DecisionInput) -> Plan {
+    GraphPolicy::new(topo.clone())
+        .plan(inp)
+        .unwrap()
+        .expect("a plan")
+}
+
+/// Driving on through branch `d`.
+fn go(d: Direction) -> NextAction {
+    NextAction::new(d, Target::Continue)
+}
+
+/// Entering the store `s` down branch `d`.
+fn enter(d: Direction, s: StoreType) -> NextAction {
+    NextAction::new(d, Target::Store(s))
+}
+
+/// The goal of entering `store` down `junction`'s branch `direction`.
+fn store_goal(junction: &str, direction: Direction, store: StoreType) -> GoalKind {
+    GoalKind::Store {
+        junction: junction.into(),
+        direction,
+        store,
+    }
+}
+
+/// The goal of trying `junction`'s untried branch `direction`.
+fn frontier_goal(junction: &str, direction: Direction) -> GoalKind {
+    GoalKind::Frontier {
+        junction: junction.into(),
+        direction,
+    }
+}
+
+/// [`decide`] at `here` with order `o` and no history.
+fn decide_at(
+    topo: &TopoMap,
+    here: &JunctionRecord,
+    all: &[JunctionRecord],
+    o: Order,
+) -> (NextAction, String) {
+    decide(topo, &input(here, all, o, &[]))
+}
+
+/// The plan's goal is `want`.
+fn assert_goal(p: &Plan, want: GoalKind) {
+    assert_eq!(p.goal, want, "{}", p.why);
+}
+
 fn near(a: f64, b: f64) -> bool {
     (a - b).abs() < 1e-9
 }
@@ -116,11 +172,7 @@ fn drive_distance_is_forward_plus_lateral_in_the_first_heading() {
 
 #[test]
 fn a_recorded_history_becomes_nodes_edges_and_frontiers() {
-    let a = j(
-        "junction_1",
-        pose(0.0, 0.0, FRAC_PI_2),
-        &["left --- cafe", "right --- pharmacy"],
-    );
+    let a = at_origin_north("junction_1", &["left --- cafe", "right --- pharmacy"]);
     let b = j(
         "junction_2",
         pose(-2.0, 0.45, PI),
@@ -259,11 +311,7 @@ fn a_failed_store_entry_is_no_transition() {
 /// estimates): A here; A-left->B 2 m, A-right->C 5 m, B-straight->D 2 m,
 /// C-left->D 1 m; D signs a hamburger store on its right.
 fn diamond(ab: f64) -> (Vec<JunctionRecord>, TopoMap) {
-    let a = j(
-        "A",
-        pose(0.0, 0.0, FRAC_PI_2),
-        &["left --- cafe", "right --- pharmacy"],
-    );
+    let a = at_origin_north("A", &["left --- cafe", "right --- pharmacy"]);
     let b = j("B", pose(-2.0, 0.5, PI), &["straight --- cafe"]);
     let c = j("C", pose(2.0, 0.5, 0.0), &["left --- cafe"]);
     let d = j(
@@ -301,32 +349,20 @@ fn the_shortest_driven_path_wins() {
     let (all, m) = diamond(2.0);
     let inp = input(&all[0], &all, order(2, 0, 0, 0), &[]);
     let (a, why) = decide(&m, &inp);
-    assert_eq!(a, NextAction::new(Left, Target::Continue), "{why}");
+    assert_eq!(a, go(Left), "{why}");
     assert!(why.starts_with("[graph-store]"), "{why}");
     assert!(why.contains("A -left-> B -straight-> D"), "{why}");
-    let plan = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
+    let plan = plan_of(&m, &inp);
     assert!(near(plan.cost_m, 4.0) && !plan.estimated);
-    assert_eq!(
-        plan.goal,
-        GoalKind::Store {
-            junction: "D".into(),
-            direction: Right,
-            store: StoreType::HamburgerStore
-        }
-    );
+    assert_eq!(plan.goal, store_goal("D", Right, StoreType::HamburgerStore));
     // A longer A→B (10 + 2 = 12 > 6): take right.
     let (all, m) = diamond(10.0);
-    let inp = input(&all[0], &all, order(2, 0, 0, 0), &[]);
-    let (a, why) = decide(&m, &inp);
-    assert_eq!(a, NextAction::new(Right, Target::Continue), "{why}");
+    let (a, why) = decide_at(&m, &all[0], &all, order(2, 0, 0, 0));
+    assert_eq!(a, go(Right), "{why}");
     assert!(why.contains("A -right-> C -left-> D"), "{why}");
     // At D itself: enter.
-    let inp = input(&all[3], &all, order(2, 0, 0, 0), &[]);
-    let (a, _) = decide(&m, &inp);
-    assert_eq!(
-        a,
-        NextAction::new(Right, Target::Store(StoreType::HamburgerStore))
-    );
+    let (a, _) = decide_at(&m, &all[3], &all, order(2, 0, 0, 0));
+    assert_eq!(a, enter(Right, StoreType::HamburgerStore));
 }
 
 #[test]
@@ -334,9 +370,8 @@ fn a_store_here_beats_a_store_further_on_and_score_breaks_cost_ties() {
     let (all, m) = diamond(2.0);
     // Coffee and medicine wanted: both stores of A are here (cost 0); the
     // cafe scores 2, the pharmacy 1.
-    let inp = input(&all[0], &all, order(0, 1, 1, 1), &[]);
-    let (a, _) = decide(&m, &inp);
-    assert_eq!(a, NextAction::new(Left, Target::Store(StoreType::Cafe)));
+    let (a, _) = decide_at(&m, &all[0], &all, order(0, 1, 1, 1));
+    assert_eq!(a, enter(Left, StoreType::Cafe));
 }
 
 #[test]
@@ -346,24 +381,17 @@ fn frontier_choice_when_no_known_store_can_supply() {
     m.apply(&entry(1.0, "A", Right, StoreType::Pharmacy, true));
     // Remove A-right so A has an untried branch: the nearest frontier is here.
     m.edges.retain(|e| !(e.from == "A" && e.direction == Right));
-    let inp = input(&all[0], &all, order(0, 0, 0, 1), &[]);
-    let (a, why) = decide(&m, &inp);
-    assert_eq!(a, NextAction::new(Right, Target::Continue), "{why}");
+    let (a, why) = decide_at(&m, &all[0], &all, order(0, 0, 0, 1));
+    assert_eq!(a, go(Right), "{why}");
     assert!(why.starts_with("[graph-explore]"), "{why}");
     // With every branch of A, B and C driven, the only untried branch is
     // D's right (4 m away through B): go there.
     let (all, mut m) = diamond(2.0);
     m.apply(&entry(1.0, "A", Right, StoreType::Pharmacy, true));
     let inp = input(&all[0], &all, order(0, 0, 0, 1), &[]);
-    let plan = GraphPolicy::new(m).plan(&inp).unwrap().unwrap();
-    assert_eq!(
-        plan.goal,
-        GoalKind::Frontier {
-            junction: "D".into(),
-            direction: Right
-        }
-    );
-    assert_eq!(plan.action, NextAction::new(Left, Target::Continue));
+    let plan = plan_of(&m, &inp);
+    assert_eq!(plan.goal, frontier_goal("D", Right));
+    assert_eq!(plan.action, go(Left));
 }
 
 fn edge(m: &mut TopoMap, from: &str, d: Direction, to: &str, len: f64) {
@@ -400,27 +428,23 @@ fn replanning_after_a_failed_store() {
     edge(&mut m, "C", Straight, "E", 1.0);
     edge(&mut m, "B", Left, "F", 8.0);
     let inp = input(&all[0], &all, order(2, 0, 0, 0), &[]);
-    let goal = |m: &TopoMap| GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
-    let store = |j: &str, d| GoalKind::Store {
-        junction: j.into(),
-        direction: d,
-        store: StoreType::HamburgerStore,
-    };
+    let goal = |m: &TopoMap| plan_of(m, &inp);
+    let store = |j: &str, d| store_goal(j, d, StoreType::HamburgerStore);
     // D (4 m) first, E (6 m) next, F (10 m) last.
     assert_eq!(goal(&m).goal, store("D", Right));
     // D's entry fails: D is given up; E looks at the same store, 6 + 8 m
     // penalty = 14 m > F's 10 m: F.
     m.apply(&entry(9.0, "D", Right, StoreType::HamburgerStore, false));
     let p = goal(&m);
-    assert_eq!(p.goal, store("F", Left), "{}", p.why);
+    assert_goal(&p, store("F", Left));
     assert!(near(p.cost_m, 10.0));
-    assert_eq!(p.action, NextAction::new(Left, Target::Continue));
+    assert_eq!(p.action, go(Left));
     // F fails too: E, with its penalty, is all that is left.
     m.apply(&entry(19.0, "F", Left, StoreType::HamburgerStore, false));
     let p = goal(&m);
-    assert_eq!(p.goal, store("E", Straight), "{}", p.why);
+    assert_goal(&p, store("E", Straight));
     assert!(near(p.cost_m, 14.0));
-    assert_eq!(p.action, NextAction::new(Right, Target::Continue));
+    assert_eq!(p.action, go(Right));
 }
 
 #[test]
@@ -448,21 +472,17 @@ fn a_store_that_had_some_is_reentered_when_nothing_else_is_left() {
     );
     let inp = input(&a, &all, order(0, 0, 1, 0), &ev);
     let (act, why) = decide(&m, &inp);
-    assert_eq!(
-        act,
-        NextAction::new(Left, Target::Store(StoreType::Cafe)),
-        "{why}"
-    );
+    assert_eq!(act, enter(Left, StoreType::Cafe), "{why}");
     assert!(why.starts_with("[graph-reenter]"), "{why}");
     // Not for an item it never had, and only once more.
     let inp_iced = input(&a, &all, order(0, 1, 0, 0), &ev);
     let (act, _) = decide(&m, &inp_iced);
-    assert_eq!(act, NextAction::new(Left, Target::Continue));
+    assert_eq!(act, go(Left));
     ev.push(entry(40.0, "A", Left, StoreType::Cafe, true));
     m.apply(&ev[ev.len() - 1]);
     let inp = input(&a, &all, order(0, 0, 1, 0), &ev);
     let (act, why) = decide(&m, &inp);
-    assert_eq!(act, NextAction::new(Left, Target::Continue), "{why}");
+    assert_eq!(act, go(Left), "{why}");
     assert!(why.starts_with("[graph-fallback]"), "{why}");
 }
 
@@ -473,7 +493,7 @@ fn another_view_of_an_entered_store_costs_a_penalty() {
     // same corridor facing east from (-2.45, 0.45): centre (-2, 0.45), its
     // straight cafe estimated at (-1, 0.45): the same store, seen from the
     // other side (it may show what the first view missed): cost 0 + 4 m.
-    let a = j("A", pose(0.0, 0.0, FRAC_PI_2), &["left --- cafe"]);
+    let a = at_origin_north("A", &["left --- cafe"]);
     let c2 = j(
         "C2",
         pose(-2.45, 0.45, 0.0),
@@ -485,20 +505,16 @@ fn another_view_of_an_entered_store_costs_a_penalty() {
     m.apply(&entry(1.0, "A", Left, StoreType::Cafe, true));
     m.apply(&visit(5.0, &c2));
     let inp = input(&c2, &all, order(0, 1, 0, 0), &[]);
-    let p = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
+    let p = plan_of(&m, &inp);
     assert!(near(p.cost_m, 4.0), "{}", p.why);
-    assert_eq!(
-        p.action,
-        NextAction::new(Straight, Target::Store(StoreType::Cafe))
-    );
+    assert_eq!(p.action, enter(Straight, StoreType::Cafe));
     // Another cafe 3 m away, fresh, wins over the second view.
     let b = j("B", pose(-2.45, 3.45, 0.0), &["right --- cafe"]);
     let all = vec![c2.clone(), a.clone(), b.clone()];
     m.apply(&visit(6.0, &b));
     edge(&mut m, "C2", Straight, "B", 3.0);
-    let inp = input(&c2, &all, order(0, 1, 0, 0), &[]);
-    let (act, why) = decide(&m, &inp);
-    assert_eq!(act, NextAction::new(Straight, Target::Continue), "{why}");
+    let (act, why) = decide_at(&m, &c2, &all, order(0, 1, 0, 0));
+    assert_eq!(act, go(Straight), "{why}");
     assert!(why.contains("(B, right, cafe)"), "{why}");
 }
 
@@ -506,12 +522,10 @@ fn another_view_of_an_entered_store_costs_a_penalty() {
 fn the_pickup_when_the_order_is_complete() {
     let (mut all, m) = diamond(2.0);
     all[3] = j("D", pose(0.0, 3.0, FRAC_PI_2), &["straight --- pickup"]);
-    let inp = input(&all[0], &all, order(0, 0, 0, 0), &[]);
-    let (a, why) = decide(&m, &inp);
-    assert_eq!(a, NextAction::new(Left, Target::Continue), "{why}");
+    let (a, why) = decide_at(&m, &all[0], &all, order(0, 0, 0, 0));
+    assert_eq!(a, go(Left), "{why}");
     assert!(why.starts_with("[graph-pickup]"), "{why}");
-    let inp = input(&all[3], &all, order(0, 0, 0, 0), &[]);
-    let (a, _) = decide(&m, &inp);
+    let (a, _) = decide_at(&m, &all[3], &all, order(0, 0, 0, 0));
     assert_eq!(a, NextAction::new(Straight, Target::Pickup));
 }
 
@@ -525,7 +539,7 @@ fn a_goal_with_no_driven_path_is_estimated_through_a_frontier() {
         m.apply(&visit(0.0, r));
     }
     let inp = input(&all[0], &all, order(1, 0, 0, 0), &[]);
-    let plan = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
+    let plan = plan_of(&m, &inp);
     assert!(plan.estimated);
     assert_eq!(plan.action.target, Target::Continue);
     let (_, why) = decide(&m, &inp);
@@ -647,30 +661,19 @@ fn a_store_here_that_saves_no_visit_gives_way_to_an_untried_branch_once() {
     );
     let all = vec![a.clone()];
     let m = TopoMap::from_events(&[visit(0.0, &a)]);
-    let inp = input(&a, &all, order(0, 1, 2, 0), &[]);
-    let (act, why) = decide(&m, &inp);
-    assert_eq!(act, NextAction::new(Left, Target::Continue), "{why}");
+    let (act, why) = decide_at(&m, &a, &all, order(0, 1, 2, 0));
+    assert_eq!(act, go(Left), "{why}");
     assert!(why.starts_with("[graph-explore]"), "{why}");
     assert!(why.contains("would save no later visit"), "{why}");
     // When it saves a visit (one of each wanted), it is entered.
-    let inp = input(&a, &all, order(0, 1, 1, 0), &[]);
-    let (act, why) = decide(&m, &inp);
-    assert_eq!(
-        act,
-        NextAction::new(Left, Target::Store(StoreType::ConvenienceStore)),
-        "{why}"
-    );
+    let (act, why) = decide_at(&m, &a, &all, order(0, 1, 1, 0));
+    assert_eq!(act, enter(Left, StoreType::ConvenienceStore), "{why}");
     // Once the branch was driven (back at A with nothing better found), it
     // is entered after all.
     let mut m2 = m.clone();
     edge(&mut m2, "A", Left, "A", 9.0);
-    let inp = input(&a, &all, order(0, 1, 2, 0), &[]);
-    let (act, why) = decide(&m2, &inp);
-    assert_eq!(
-        act,
-        NextAction::new(Left, Target::Store(StoreType::ConvenienceStore)),
-        "{why}"
-    );
+    let (act, why) = decide_at(&m2, &a, &all, order(0, 1, 2, 0));
+    assert_eq!(act, enter(Left, StoreType::ConvenienceStore), "{why}");
     // A cafe the next junction signs is taken instead: B, reached from A's
     // left, signs a cafe straight on; from B it is entered.
     let b = j("B", pose(2.0, -0.45, 0.0), &["straight --- cafe"]);
@@ -678,22 +681,16 @@ fn a_store_here_that_saves_no_visit_gives_way_to_an_untried_branch_once() {
     let mut m3 = m.clone();
     m3.apply(&visit(1.0, &b));
     edge(&mut m3, "A", Left, "B", 2.0);
-    let inp = input(&b, &all, order(0, 1, 2, 0), &[]);
-    let (act, why) = decide(&m3, &inp);
-    assert_eq!(
-        act,
-        NextAction::new(Straight, Target::Store(StoreType::Cafe)),
-        "{why}"
-    );
+    let (act, why) = decide_at(&m3, &b, &all, order(0, 1, 2, 0));
+    assert_eq!(act, enter(Straight, StoreType::Cafe), "{why}");
 }
 
 #[test]
 fn a_store_that_saves_a_visit_beats_a_nearer_one_that_saves_none() {
     // Two coffees wanted (1 iced, 2 hot). Here, a convenience store (saves
     // no visit: +6 m); 2 m on, a cafe (saves one): the cafe, 2 m < 6 m.
-    let a = j(
+    let a = at_origin_north(
         "A",
-        pose(0.0, 0.0, FRAC_PI_2),
         &["left --- convenience_store", "straight --- pharmacy"],
     );
     let b = j("B", pose(0.0, 2.0, FRAC_PI_2), &["right --- cafe"]);
@@ -702,26 +699,17 @@ fn a_store_that_saves_a_visit_beats_a_nearer_one_that_saves_none() {
     edge(&mut m, "A", Straight, "B", 2.0);
     edge(&mut m, "A", Left, "A", 9.0);
     let inp = input(&a, &all, order(0, 1, 2, 0), &[]);
-    let plan = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
-    assert_eq!(
-        plan.goal,
-        GoalKind::Store {
-            junction: "B".into(),
-            direction: Right,
-            store: StoreType::Cafe
-        },
-        "{}",
-        plan.why
-    );
-    assert_eq!(plan.action, NextAction::new(Straight, Target::Continue));
+    let plan = plan_of(&m, &inp);
+    assert_goal(&plan, store_goal("B", Right, StoreType::Cafe));
+    assert_eq!(plan.action, go(Straight));
     // With the cafe 7 m on, the convenience store here (6 m) is cheaper.
     let mut m = TopoMap::from_events(&[visit(0.0, &a), visit(1.0, &b)]);
     edge(&mut m, "A", Straight, "B", 7.0);
     edge(&mut m, "A", Left, "A", 9.0);
-    let plan = GraphPolicy::new(m).plan(&inp).unwrap().unwrap();
+    let plan = plan_of(&m, &inp);
     assert_eq!(
         plan.action,
-        NextAction::new(Left, Target::Store(StoreType::ConvenienceStore)),
+        enter(Left, StoreType::ConvenienceStore),
         "{}",
         plan.why
     );
@@ -735,11 +723,7 @@ fn an_untried_branch_into_a_mapped_junction_costs_one_edge_more() {
     // has its centre; right leads to (2, 0.45), where nothing is mapped.
     // Straight > left > right would pick left; the known ground costs 2 m
     // more, so right.
-    let a = j(
-        "A",
-        pose(0.0, 0.0, FRAC_PI_2),
-        &["left --- cafe", "right --- pharmacy"],
-    );
+    let a = at_origin_north("A", &["left --- cafe", "right --- pharmacy"]);
     // B faces south from (-2, 0.9): its centre is (-2, 0.45).
     let b = j("B", pose(-2.0, 0.9, -FRAC_PI_2), &["straight --- cafe"]);
     let c = j("C", pose(5.0, 5.0, 0.0), &["left --- cafe"]);
@@ -748,27 +732,14 @@ fn an_untried_branch_into_a_mapped_junction_costs_one_edge_more() {
     edge(&mut m, "B", Straight, "C", 2.0);
     edge(&mut m, "C", Left, "A", 2.0);
     let inp = input(&a, &all, order(0, 0, 0, 0), &[]);
-    let plan = GraphPolicy::new(m.clone()).plan(&inp).unwrap().unwrap();
-    assert_eq!(
-        plan.goal,
-        GoalKind::Frontier {
-            junction: "A".into(),
-            direction: Right
-        },
-        "{}",
-        plan.why
-    );
+    let plan = plan_of(&m, &inp);
+    assert_goal(&plan, frontier_goal("A", Right));
     // Without B the tie goes to left (straight > left > right).
     let all = vec![a.clone(), c.clone()];
     let m = TopoMap::from_events(&[visit(1.0, &c), visit(2.0, &a)]);
     let inp = input(&a, &all, order(0, 0, 0, 0), &[]);
-    let plan = GraphPolicy::new(m).plan(&inp).unwrap().unwrap();
-    assert_eq!(
-        plan.action,
-        NextAction::new(Left, Target::Continue),
-        "{}",
-        plan.why
-    );
+    let plan = plan_of(&m, &inp);
+    assert_eq!(plan.action, go(Left), "{}", plan.why);
 }
 
 #[test]
@@ -785,15 +756,6 @@ fn a_new_mission_keeps_the_mall_and_forgets_the_previous_missions_visits() {
     assert_eq!(fresh.store("A", Left, StoreType::Cafe).unwrap().failed, 1);
     // The first run entered D's hamburger store; the new mission plans to it again.
     let inp = input(&all[0], &all, order(2, 0, 0, 0), &[]);
-    let plan = GraphPolicy::new(fresh).plan(&inp).unwrap().unwrap();
-    assert_eq!(
-        plan.goal,
-        GoalKind::Store {
-            junction: "D".into(),
-            direction: Right,
-            store: StoreType::HamburgerStore
-        },
-        "{}",
-        plan.why
-    );
+    let plan = plan_of(&fresh, &inp);
+    assert_goal(&plan, store_goal("D", Right, StoreType::HamburgerStore));
 }

@@ -254,6 +254,38 @@ fn cafe_map() -> Vec<JunctionRecord> {
     ]
 }
 
+/// A visit of junction `name` (the pose does not matter to the rule).
+fn visit(name: &str) -> EventKind {
+    EventKind::JunctionVisit {
+        junction: name.into(),
+        pose: RobotPose2d::default(),
+        pairs: vec![],
+    }
+}
+
+/// The decision with the order complete and no pose, after `events`, at
+/// the first junction of `map`.
+fn decide_homeward(map: &[JunctionRecord], events: &[EventKind]) -> Decision {
+    decide_with(
+        map.to_vec(),
+        order(0, 0, 0, 0),
+        facts_of(events.to_vec()),
+        None,
+    )
+}
+
+/// junction_1 of the homeward tests: pharmacy left, cafe straight on, at
+/// the origin facing east.
+fn pharmacy_cafe_junction() -> JunctionRecord {
+    j(
+        "junction_1",
+        0.0,
+        0.0,
+        0.0,
+        &["left --- pharmacy", "straight --- cafe"],
+    )
+}
+
 #[test]
 fn a_store_whose_visit_left_wanted_stock_is_entered_again_a_bounded_number_of_times() {
     // The visit was cut short (a grasp failure or timeout) with coffee wanted.
@@ -297,22 +329,10 @@ fn a_store_whose_visit_left_wanted_stock_is_entered_again_a_bounded_number_of_ti
 
 #[test]
 fn the_progress_watchdog_breaks_a_loop_around_a_block() {
-    use canopy_nodes::semantic_map::RobotPose2d as P;
-    let visit = |name: &str| EventKind::JunctionVisit {
-        junction: name.into(),
-        pose: P::default(),
-        pairs: vec![],
-    };
     // The order is complete; junction_5 (signed pickup) lies ahead-left of
     // junction_1, so the heading rule says left, which leads around the block.
     let map = vec![
-        j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["left --- pharmacy", "straight --- cafe"],
-        ),
+        pharmacy_cafe_junction(),
         j("junction_5", 3.0, 3.0, 0.0, &["left --- pickup"]),
     ];
     let lap = |events: &mut Vec<EventKind>| {
@@ -323,12 +343,7 @@ fn the_progress_watchdog_breaks_a_loop_around_a_block() {
     };
     let mut events = Vec::new();
     lap(&mut events);
-    let d = decide_with(
-        map.clone(),
-        order(0, 0, 0, 0),
-        facts_of(events.clone()),
-        None,
-    );
+    let d = decide_homeward(&map, &events);
     assert_eq!(rule_of(&d), "head-to-pickup", "{}", d.reason);
     assert_eq!(d.action, act("left---continue"));
     // Four more laps: 16 decisions with no new junction, store or item.
@@ -341,7 +356,7 @@ fn the_progress_watchdog_breaks_a_loop_around_a_block() {
         "{} decisions without progress",
         facts.decisions_without_progress()
     );
-    let d = decide_with(map.clone(), order(0, 0, 0, 0), facts, None);
+    let d = decide_homeward(&map, &events);
     assert_eq!(rule_of(&d), "watchdog", "{}", d.reason);
     assert_eq!(
         d.action,
@@ -350,7 +365,7 @@ fn the_progress_watchdog_breaks_a_loop_around_a_block() {
     );
     // Progress (a new junction) resets it.
     events.push(visit("junction_6"));
-    let d = decide_with(map, order(0, 0, 0, 0), facts_of(events), None);
+    let d = decide_homeward(&map, &events);
     assert_eq!(rule_of(&d), "head-to-pickup", "{}", d.reason);
 }
 
@@ -498,23 +513,11 @@ mod properties {
 /// over when that stalls, and says so in the reason.
 #[test]
 fn the_homeward_search_heads_for_the_nearest_untried_branch() {
-    use canopy_nodes::semantic_map::RobotPose2d as P;
-    let visit = |name: &str| EventKind::JunctionVisit {
-        junction: name.into(),
-        pose: P::default(),
-        pairs: vec![],
-    };
     // Facing east at junction_1. Its branches: left (north) and straight
     // (east), both taken. junction_2 (2.5 m north) still has an untried
     // branch; so has junction_3, farther (5 m east).
     let map = vec![
-        j(
-            "junction_1",
-            0.0,
-            0.0,
-            0.0,
-            &["left --- pharmacy", "straight --- cafe"],
-        ),
+        pharmacy_cafe_junction(),
         j(
             "junction_2",
             0.0,
@@ -534,34 +537,21 @@ fn the_homeward_search_heads_for_the_nearest_untried_branch() {
         took("junction_1", "left---continue"),
         visit("junction_1"),
     ];
-    let d = decide_with(
-        map.clone(),
-        order(0, 0, 0, 0),
-        facts_of(events.clone()),
-        None,
-    );
-    assert_eq!(rule_of(&d), "explore-frontier", "{}", d.reason);
-    assert_eq!(d.action, act("left---continue"), "{}", d.reason);
-    assert!(d.reason.contains("(junction_2, left)"), "{}", d.reason);
+    // The frontier rule heads for `branch` (the junction's, written as the
+    // reason does) by taking `action` here.
+    let assert_frontier = |events: &[EventKind], action: &str, branch: &str| {
+        let d = decide_homeward(&map, events);
+        assert_eq!(rule_of(&d), "explore-frontier", "{}", d.reason);
+        assert_eq!(d.action, act(action), "{}", d.reason);
+        assert!(d.reason.contains(branch), "{}", d.reason);
+    };
+    assert_frontier(&events, "left---continue", "(junction_2, left)");
     // junction_2's last branch taken: junction_3's is the nearest left.
     events.push(took("junction_2", "left---continue"));
-    let d = decide_with(
-        map.clone(),
-        order(0, 0, 0, 0),
-        facts_of(events.clone()),
-        None,
-    );
-    assert_eq!(rule_of(&d), "explore-frontier", "{}", d.reason);
-    assert_eq!(d.action, act("straight---continue"), "{}", d.reason);
-    assert!(d.reason.contains("(junction_3, straight)"), "{}", d.reason);
+    assert_frontier(&events, "straight---continue", "(junction_3, straight)");
     // Every branch of the map taken: rotate through the ones here.
     events.push(took("junction_3", "straight---continue"));
-    let d = decide_with(
-        map.clone(),
-        order(0, 0, 0, 0),
-        facts_of(events.clone()),
-        None,
-    );
+    let d = decide_homeward(&map, &events);
     assert_eq!(rule_of(&d), "explore-least-recent", "{}", d.reason);
     // No progress for 16 decisions: the watchdog, recorded in the reason.
     events.pop();
@@ -569,9 +559,8 @@ fn the_homeward_search_heads_for_the_nearest_untried_branch() {
         events.push(took("junction_1", "left---continue"));
         events.push(took("junction_1", "left---continue"));
     }
-    let facts = facts_of(events);
-    assert!(facts.stalled());
-    let d = decide_with(map, order(0, 0, 0, 0), facts, None);
+    assert!(facts_of(events.clone()).stalled());
+    let d = decide_homeward(&map, &events);
     assert_eq!(rule_of(&d), "watchdog", "{}", d.reason);
     assert!(d.reason.contains("searching for pickup"), "{}", d.reason);
     assert_eq!(
