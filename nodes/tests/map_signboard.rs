@@ -26,14 +26,19 @@ fn det(class: DetClass, cx: f64, cy: f64, conf: f32) -> Detection {
 const PHARMACY: Poi = Poi::Store(StoreType::Pharmacy);
 const CAFE: Poi = Poi::Store(StoreType::Cafe);
 
+/// An arrow at `(x, 100)` (confidence 0.9) with its icon 40 px below it,
+/// the icon seen with `icon_conf`.
+fn arrow_over(arrow: DetClass, icon: DetClass, x: f64, icon_conf: f32) -> [Detection; 2] {
+    [det(arrow, x, 100.0, 0.9), det(icon, x, 140.0, icon_conf)]
+}
+
 /// A signboard: left arrow over a pharmacy icon, right arrow over a cafe icon.
 fn board(dx: f64) -> Vec<Detection> {
-    vec![
-        det(DetClass::Left, 100.0 + dx, 100.0, 0.9),
-        det(DetClass::Pharmacy, 100.0 + dx, 140.0, 0.8),
-        det(DetClass::Right, 300.0 + dx, 100.0, 0.9),
-        det(DetClass::Cafe, 300.0 + dx, 140.0, 0.85),
+    [
+        arrow_over(DetClass::Left, DetClass::Pharmacy, 100.0 + dx, 0.8),
+        arrow_over(DetClass::Right, DetClass::Cafe, 300.0 + dx, 0.85),
     ]
+    .concat()
 }
 
 fn frame(stamp: f64, detections: Vec<Detection>) -> SignFrame {
@@ -88,10 +93,7 @@ fn frames_vote_across_second_boundaries() {
         frame(9.98, board(0.0)),
         frame(
             9.99,
-            vec![
-                det(DetClass::Left, 100.0, 100.0, 0.9),
-                det(DetClass::Pharmacy, 100.0, 140.0, 0.9),
-            ],
+            arrow_over(DetClass::Left, DetClass::Pharmacy, 100.0, 0.9).to_vec(),
         ),
         frame(10.01, board(2.0)),
     ];
@@ -111,12 +113,11 @@ fn frames_vote_across_second_boundaries() {
 #[test]
 fn the_same_poi_may_sit_on_two_arrows() {
     // Bug 24: the original allowed each POI once per session.
-    let dets = vec![
-        det(DetClass::Left, 100.0, 100.0, 0.9),
-        det(DetClass::Pharmacy, 100.0, 140.0, 0.9),
-        det(DetClass::Right, 300.0, 100.0, 0.9),
-        det(DetClass::Pharmacy, 300.0, 140.0, 0.9),
-    ];
+    let dets = [
+        arrow_over(DetClass::Left, DetClass::Pharmacy, 100.0, 0.9),
+        arrow_over(DetClass::Right, DetClass::Pharmacy, 300.0, 0.9),
+    ]
+    .concat();
     let frames: Vec<SignFrame> = (0..5)
         .map(|i| frame(i as f64 * 0.1, dets.clone()))
         .collect();

@@ -127,27 +127,27 @@ fn err(name: &str) -> String {
 
 #[test]
 fn bad_models_are_clear_errors() {
-    let e = err("no_such_model.onnx");
-    assert!(e.contains("no_such_model.onnx: no such file"), "{e}");
-    let e = err("not_a_model.onnx");
-    assert!(e.contains("not a loadable ONNX model"), "{e}");
-    let e = err("bad_output.onnx");
-    assert!(
-        e.contains("[1, 7, 8]") && e.contains("[1, 18, N] or [1, N, 18]"),
-        "{e}"
-    );
-    let e = err("bad_input.onnx");
-    assert!(e.contains("expected [1, 3, H, W]"), "{e}");
-    let e = err("const_nonames.onnx");
-    assert!(
-        e.contains("no `names` metadata") && e.contains("--labels"),
-        "{e}"
-    );
-    let e = err("const_fewnames.onnx");
-    assert!(
-        e.contains("lack classes") && e.contains("left, right, straight"),
-        "{e}"
-    );
+    // Each model file and the parts its error must name.
+    let cases: [(&str, &[&str]); 6] = [
+        ("no_such_model.onnx", &["no_such_model.onnx: no such file"]),
+        ("not_a_model.onnx", &["not a loadable ONNX model"]),
+        (
+            "bad_output.onnx",
+            &["[1, 7, 8]", "[1, 18, N] or [1, N, 18]"],
+        ),
+        ("bad_input.onnx", &["expected [1, 3, H, W]"]),
+        ("const_nonames.onnx", &["no `names` metadata", "--labels"]),
+        (
+            "const_fewnames.onnx",
+            &["lack classes", "left, right, straight"],
+        ),
+    ];
+    for (name, parts) in cases {
+        let e = err(name);
+        for part in parts {
+            assert!(e.contains(part), "{name}: {part:?} not in {e}");
+        }
+    }
     let cfg = DetectorConfig {
         labels: Some(models().join("missing_labels.txt")),
         ..DetectorConfig::default()
