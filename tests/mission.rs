@@ -253,6 +253,22 @@ fn missions_succeed_on_generated_malls_of_several_sizes() {
     }
 }
 
+/// Generated 3 x 3 mall, seed 15: its hamburger store faces into the top
+/// corridor (the pickup zone), and the boards that lead there sign the
+/// climbs `pickup`. The rule policy avoids pickup branches while shopping,
+/// so it circled the lower blocks until the 1500 s bound with 2 hamburgers
+/// missing; once its progress watchdog trips the avoidance lapses.
+#[test]
+fn a_store_on_the_zone_corridor_is_found_through_a_pickup_branch() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let world = generated_world(dir.path(), 3, 3, 15);
+    let s = run(MissionConfig {
+        world: Some(world),
+        ..config(15)
+    });
+    assert_delivered(&s, "generated 3x3 mall, seed 15");
+}
+
 /// Generated malls the robot was never tuned for: a few fixed seeds per
 /// size (the full sweep is `canopy eval --worlds gen:2x2..6x6 --seeds 40`).
 /// 2 x 2 malls put two stores on one corridor; before the shelf scan and
