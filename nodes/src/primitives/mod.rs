@@ -258,16 +258,68 @@ const ADVANCE_GAIN: f64 = 3.0;
 /// Slowest advance speed commanded near the goal, m/s.
 const ADVANCE_MIN_SPEED: f64 = 0.03;
 
+/// What [`Turn`] and [`Advance`] share: a signed goal, the progress toward
+/// it, a speed limit and a deadline, the end test and the slow-down near
+/// the goal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Leg {
+    goal: f64,
+    progress: f64,
+    speed: f64,
+    deadline: f64,
+}
+
+impl Leg {
+    fn new(goal: f64, speed: f64, now: f64, timeout: f64) -> Self {
+        Leg {
+            goal,
+            progress: 0.0,
+            speed: speed.abs(),
+            deadline: now + timeout,
+        }
+    }
+
+    /// Three times the nominal duration plus 2 s.
+    fn default_timeout(goal: f64, speed: f64) -> f64 {
+        let nominal = if speed.abs() > 1e-9 {
+            goal.abs() / speed.abs()
+        } else {
+            0.0
+        };
+        3.0 * nominal + 2.0
+    }
+
+    fn remaining(&self) -> f64 {
+        self.goal - self.progress
+    }
+
+    /// The signed speed to command now, or how the leg ended: reached or
+    /// overshot (the sign of the remaining part flipped), or `timed_out`.
+    fn rate(
+        &self,
+        now: f64,
+        tol: f64,
+        gain: f64,
+        min: f64,
+        timed_out: &'static str,
+    ) -> Result<f64, Motion> {
+        let rem = self.remaining();
+        if rem.abs() <= tol || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
+            return Err(Motion::Done);
+        }
+        if now > self.deadline {
+            return Err(Motion::Failed(timed_out));
+        }
+        Ok((gain * rem.abs()).clamp(min.min(self.speed), self.speed) * rem.signum())
+    }
+}
+
 /// A relative in-place turn, closed-loop on odometry yaw.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Turn {
-    /// Signed goal (CCW +), radians.
-    pub goal: f64,
-    /// Signed angle turned so far.
-    pub turned: f64,
-    speed: f64,
+    /// Signed goal (CCW +) and angle turned so far, radians.
+    leg: Leg,
     last_yaw: Option<f64>,
-    deadline: f64,
 }
 
 impl Turn {
@@ -275,27 +327,19 @@ impl Turn {
     /// `timeout` seconds from `now`.
     pub fn new(angle: f64, speed: f64, now: f64, timeout: f64) -> Self {
         Turn {
-            goal: angle,
-            turned: 0.0,
-            speed: speed.abs(),
+            leg: Leg::new(angle, speed, now, timeout),
             last_yaw: None,
-            deadline: now + timeout,
         }
     }
 
     /// A turn with the default timeout: three times the nominal duration plus 2 s.
     pub fn with_default_timeout(angle: f64, speed: f64, now: f64) -> Self {
-        let nominal = if speed.abs() > 1e-9 {
-            angle.abs() / speed.abs()
-        } else {
-            0.0
-        };
-        Turn::new(angle, speed, now, 3.0 * nominal + 2.0)
+        Turn::new(angle, speed, now, Leg::default_timeout(angle, speed))
     }
 
     /// Angle still to turn (same sign as the goal when not yet reached).
     pub fn remaining(&self) -> f64 {
-        self.goal - self.turned
+        self.leg.remaining()
     }
 
     /// One control step from the current odometry yaw.
@@ -304,19 +348,19 @@ impl Turn {
             return Motion::Failed("no odometry");
         };
         if let Some(last) = self.last_yaw {
-            self.turned += wrap_angle(yaw - last);
+            self.leg.progress += wrap_angle(yaw - last);
         }
         self.last_yaw = Some(yaw);
-        let rem = self.remaining();
-        // Reached, or overshot: the sign of the remaining angle flipped.
-        if rem.abs() <= TURN_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
-            return Motion::Done;
+        match self.leg.rate(
+            now,
+            TURN_TOLERANCE,
+            TURN_GAIN,
+            TURN_MIN_RATE,
+            "turn timed out",
+        ) {
+            Ok(rate) => Motion::Cmd(Twist::new(0.0, 0.0, rate)),
+            Err(end) => end,
         }
-        if now > self.deadline {
-            return Motion::Failed("turn timed out");
-        }
-        let rate = (TURN_GAIN * rem.abs()).clamp(TURN_MIN_RATE.min(self.speed), self.speed);
-        Motion::Cmd(Twist::new(0.0, 0.0, rate * rem.signum()))
     }
 }
 
@@ -324,13 +368,9 @@ impl Turn {
 /// closed-loop on odometry position.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Advance {
-    /// Signed goal (forward +), metres.
-    pub goal: f64,
-    /// Signed progress along the start heading.
-    pub progress: f64,
-    speed: f64,
+    /// Signed goal (forward +) and progress along the start heading, metres.
+    leg: Leg,
     start: Option<Pose2D>,
-    deadline: f64,
 }
 
 impl Advance {
@@ -338,27 +378,19 @@ impl Advance {
     /// m/s, failing after `timeout` seconds from `now`.
     pub fn new(distance: f64, speed: f64, now: f64, timeout: f64) -> Self {
         Advance {
-            goal: distance,
-            progress: 0.0,
-            speed: speed.abs(),
+            leg: Leg::new(distance, speed, now, timeout),
             start: None,
-            deadline: now + timeout,
         }
     }
 
     /// An advance with the default timeout: three times the nominal duration plus 2 s.
     pub fn with_default_timeout(distance: f64, speed: f64, now: f64) -> Self {
-        let nominal = if speed.abs() > 1e-9 {
-            distance.abs() / speed.abs()
-        } else {
-            0.0
-        };
-        Advance::new(distance, speed, now, 3.0 * nominal + 2.0)
+        Advance::new(distance, speed, now, Leg::default_timeout(distance, speed))
     }
 
     /// Distance still to go (same sign as the goal when not yet reached).
     pub fn remaining(&self) -> f64 {
-        self.goal - self.progress
+        self.leg.remaining()
     }
 
     /// One control step from the current odometry pose.
@@ -367,18 +399,23 @@ impl Advance {
             return Motion::Failed("no odometry");
         };
         let s = *self.start.get_or_insert(p);
-        self.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
-        let rem = self.remaining();
-        if rem.abs() <= ADVANCE_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
-            return Motion::Done;
+        self.leg.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
+        let leg = self.leg;
+        match leg.rate(
+            now,
+            ADVANCE_TOLERANCE,
+            ADVANCE_GAIN,
+            ADVANCE_MIN_SPEED,
+            "advance timed out",
+        ) {
+            // Hold the start heading: a small yaw correction keeps the line straight.
+            Ok(v) => Motion::Cmd(Twist::new(
+                v,
+                0.0,
+                sat(2.0 * wrap_angle(s.yaw - p.yaw), 0.3),
+            )),
+            Err(end) => end,
         }
-        if now > self.deadline {
-            return Motion::Failed("advance timed out");
-        }
-        let v = (ADVANCE_GAIN * rem.abs()).clamp(ADVANCE_MIN_SPEED.min(self.speed), self.speed);
-        // Hold the start heading: a small yaw correction keeps the line straight.
-        let wz = sat(2.0 * wrap_angle(s.yaw - p.yaw), 0.3);
-        Motion::Cmd(Twist::new(v * rem.signum(), 0.0, wz))
     }
 }
 
