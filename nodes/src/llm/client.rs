@@ -25,7 +25,7 @@
 //! [`Exchange::structured`]).
 
 use super::config::LlmConfig;
-use super::log::{truncate, Fault, FaultKind};
+use super::log::{truncate, Fault, FaultKind, LlmLogRecord, Purpose};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::collections::HashMap;
@@ -118,6 +118,94 @@ pub struct Exchange {
     pub started_unix: Option<f64>,
     /// The answer came from a request that carried `response_format`.
     pub structured: bool,
+}
+
+/// The request half of a pending exchange (a decision, an order): the
+/// client, the request in flight, and the outcome once it is known, which
+/// every later poll answers again.
+#[derive(Debug)]
+pub(crate) struct Flight<T> {
+    pub(crate) client: Option<Arc<LlmClient>>,
+    pub(crate) ticket: Option<Ticket>,
+    pub(crate) done: Option<T>,
+}
+
+impl<T: Clone> Flight<T> {
+    /// Nothing asked yet.
+    pub(crate) fn new(client: Option<Arc<LlmClient>>) -> Self {
+        Flight {
+            client,
+            ticket: None,
+            done: None,
+        }
+    }
+
+    /// The exchange, once it ended; `Pending` while the request runs and
+    /// once the outcome is known (nothing is polled then).
+    pub(crate) fn poll(&mut self) -> Poll<Exchange> {
+        if self.done.is_some() {
+            return Poll::Pending;
+        }
+        LlmClient::poll_slot(self.client.as_deref(), &mut self.ticket)
+    }
+
+    /// The outcome, once known; never blocks.
+    pub(crate) fn outcome(&self) -> Poll<T> {
+        self.done.clone().map_or(Poll::Pending, Poll::Ready)
+    }
+
+    /// Aborts the request in flight; false when the outcome was already
+    /// known (nothing to cancel, nothing to log).
+    pub(crate) fn cancel(&mut self) -> bool {
+        if self.done.is_some() {
+            return false;
+        }
+        LlmClient::cancel_slot(self.client.as_deref(), &mut self.ticket);
+        true
+    }
+
+    /// The log record's fields that come from the exchange, the client and
+    /// the prompt's digest; those of the answer are left empty for the
+    /// caller.
+    pub(crate) fn record(
+        &self,
+        ex: &Exchange,
+        time_s: f64,
+        purpose: Purpose,
+        (prompt_chars, prompt_sha256): (usize, String),
+    ) -> LlmLogRecord {
+        let (model, endpoint) = match &self.client {
+            Some(c) => (c.config().model.clone(), c.config().endpoint_for_log()),
+            None => (String::new(), String::new()),
+        };
+        LlmLogRecord {
+            time_s,
+            wall_unix: ex.started_unix,
+            purpose,
+            junction: None,
+            model,
+            endpoint,
+            prompt_chars,
+            prompt_sha256,
+            latency_ms: ex.started_unix.map(|_| ex.latency.as_secs_f64() * 1000.0),
+            attempts: ex.attempts,
+            http_status: ex.http_status,
+            raw_reply: ex.raw.clone(),
+            parsed: None,
+            valid: false,
+            fault: None,
+            fault_detail: None,
+            fallback_used: false,
+            rule_answer: None,
+            answer: None,
+            agrees: false,
+            suggestion: None,
+            followed_suggestion: None,
+            structured: ex.structured,
+            order_source: None,
+            order_disagreement: None,
+        }
+    }
 }
 
 impl Exchange {

@@ -43,11 +43,11 @@
 //! the last few decisions), never as the text log, so the prompt grows with
 //! the map and then stays flat however long the mission runs.
 
-use super::client::{ChatMessage, ChatRequest, Exchange, LlmClient, Ticket};
+use super::client::{ChatMessage, ChatRequest, Exchange, Flight, LlmClient};
 use super::log::{
     append_shared, prompt_digest, Fault, FaultKind, LlmLogRecord, Purpose, SharedLlmLog,
 };
-use super::template::{strip_template_tokens, template_only};
+use super::template::strip_reply;
 use crate::domain::{Direction, NextAction, Order, Poi, StoreType, Target};
 use crate::history::HistoryFacts;
 use crate::policy::rule::{heading_direction, relative_bearing};
@@ -326,16 +326,7 @@ pub fn decision_response_format(input: &DecisionInput) -> Option<Value> {
 /// The `<d>|||<a>` text of a reply: template tokens at the ends off, and
 /// the `decision` string of a JSON object reply.
 fn reply_text(raw: &str) -> Result<String, Fault> {
-    if template_only(raw) {
-        return Err(Fault::new(
-            FaultKind::TemplateTokens,
-            format!(
-                "only chat-template tokens: {:?}",
-                raw.trim().chars().take(64).collect::<String>()
-            ),
-        ));
-    }
-    let t = strip_template_tokens(raw);
+    let t = strip_reply(raw)?;
     if t.starts_with('{') {
         let v: Value = serde_json::from_str(t).map_err(|e| {
             Fault::new(
@@ -499,14 +490,12 @@ pub struct LlmPolicy {
 /// A decision in progress; poll it every tick, cancel it on halt.
 #[derive(Debug)]
 pub struct PendingDecision {
-    client: Option<Arc<LlmClient>>,
+    flight: Flight<DecisionOutcome>,
     log: SharedLlmLog,
-    ticket: Option<Ticket>,
     input: Box<DecisionInput>,
     rule: Result<Decision, PolicyError>,
     prompt: DecisionPrompt,
     time_s: f64,
-    done: Option<DecisionOutcome>,
     suggestion: Option<NextAction>,
 }
 
@@ -540,14 +529,12 @@ impl LlmPolicy {
         let rule = self.rule.decide(input);
         let prompt = decision_prompt_with(input, self.suggestion.as_ref());
         let mut p = PendingDecision {
-            client: self.client.clone(),
+            flight: Flight::new(self.client.clone()),
             log: self.log.clone(),
-            ticket: None,
             input: Box::new(input.clone()),
             rule,
             prompt,
             time_s,
-            done: None,
             suggestion: self.suggestion.as_ref().map(|d| d.action),
         };
         // Nothing to ask: no action can be valid (a fallback), or the order
@@ -558,7 +545,7 @@ impl LlmPolicy {
             _ => None,
         };
         if let Some(source) = settled {
-            p.done = Some(DecisionOutcome {
+            p.flight.done = Some(DecisionOutcome {
                 decision: p.rule.clone(),
                 source,
                 fault: None,
@@ -573,7 +560,7 @@ impl LlmPolicy {
                 // to ~20 whitespace characters at each of three places
                 // first; the grammar bounds the reply, this lets it end.
                 let max_tokens = c.config().max_tokens_decision.max(STRUCTURED_MIN_TOKENS);
-                p.ticket = Some(c.start(ChatRequest {
+                p.flight.ticket = Some(c.start(ChatRequest {
                     messages: vec![
                         ChatMessage::system(p.prompt.system.clone()),
                         ChatMessage::user(p.prompt.user.clone()),
@@ -598,16 +585,10 @@ impl PendingDecision {
     /// The outcome once the exchange ended (then the same outcome on every
     /// later poll). Never blocks.
     pub fn poll(&mut self) -> Poll<DecisionOutcome> {
-        if let Some(o) = &self.done {
-            return Poll::Ready(o.clone());
+        if let Poll::Ready(ex) = self.flight.poll() {
+            self.finish(ex);
         }
-        match LlmClient::poll_slot(self.client.as_deref(), &mut self.ticket) {
-            Poll::Pending => Poll::Pending,
-            Poll::Ready(ex) => {
-                self.finish(ex);
-                self.done.clone().map_or(Poll::Pending, Poll::Ready)
-            }
-        }
+        self.flight.outcome()
     }
 
     /// The prompt sent (or that would have been sent).
@@ -623,10 +604,9 @@ impl PendingDecision {
     /// Aborts the request (the leaf was halted) and logs the exchange as
     /// [`FaultKind::Cancelled`]. No decision is produced.
     pub fn cancel(mut self) {
-        if self.done.is_some() {
+        if !self.flight.cancel() {
             return;
         }
-        LlmClient::cancel_slot(self.client.as_deref(), &mut self.ticket);
         let rec = self.record(
             &Exchange::without_request(Fault::new(
                 FaultKind::Cancelled,
@@ -700,7 +680,7 @@ impl PendingDecision {
             fault.as_ref().map(|f| f.detail.clone()),
         );
         append_shared(&self.log, rec.clone());
-        self.done = Some(DecisionOutcome {
+        self.flight.done = Some(DecisionOutcome {
             decision,
             source,
             fault,
@@ -719,24 +699,9 @@ impl PendingDecision {
         fault: Option<FaultKind>,
         fault_detail: Option<String>,
     ) -> LlmLogRecord {
-        let (chars, sha) = prompt_digest(&self.prompt.system, &self.prompt.user);
-        let (model, endpoint) = match &self.client {
-            Some(c) => (c.config().model.clone(), c.config().endpoint_for_log()),
-            None => (String::new(), String::new()),
-        };
+        let digest = prompt_digest(&self.prompt.system, &self.prompt.user);
         LlmLogRecord {
-            time_s: self.time_s,
-            wall_unix: ex.started_unix,
-            purpose: Purpose::Decision,
             junction: Some(self.input.junction.name.clone()),
-            model,
-            endpoint,
-            prompt_chars: chars,
-            prompt_sha256: sha,
-            latency_ms: ex.started_unix.map(|_| ex.latency.as_secs_f64() * 1000.0),
-            attempts: ex.attempts,
-            http_status: ex.http_status,
-            raw_reply: ex.raw.clone(),
             parsed,
             valid,
             fault,
@@ -750,9 +715,9 @@ impl PendingDecision {
             suggestion: self.suggestion.map(|s| s.to_string()),
             answer,
             agrees,
-            structured: ex.structured,
-            order_source: None,
-            order_disagreement: None,
+            ..self
+                .flight
+                .record(ex, self.time_s, Purpose::Decision, digest)
         }
     }
 }

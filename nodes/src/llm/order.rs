@@ -40,12 +40,12 @@
 //! change those counts. It never reaches the decision prompt (which sees the
 //! counts only).
 
-use super::client::{ChatMessage, ChatRequest, Exchange, LlmClient, Ticket};
+use super::client::{ChatMessage, ChatRequest, Exchange, Flight, LlmClient};
 use super::decision::AnswerSource;
 use super::log::{
     append_shared, prompt_digest, Fault, FaultKind, LlmLogRecord, Purpose, SharedLlmLog,
 };
-use super::template::{strip_template_tokens, template_only};
+use super::template::strip_reply;
 use crate::domain::{Item, Order, MAX_COUNT};
 use crate::order::{analyse_order_text, ParsedOrder};
 use serde_json::{json, Value};
@@ -122,17 +122,8 @@ pub fn order_user_message(text: &str) -> String {
 /// nothing else is a [`FaultKind::TemplateTokens`] fault.
 pub fn check_order_reply(raw: &str) -> Result<Order, Fault> {
     let bad = |why: String| Fault::new(FaultKind::SchemaInvalid, why);
-    if template_only(raw) {
-        return Err(Fault::new(
-            FaultKind::TemplateTokens,
-            format!(
-                "only chat-template tokens: {:?}",
-                raw.trim().chars().take(64).collect::<String>()
-            ),
-        ));
-    }
-    let v: Value = serde_json::from_str(strip_template_tokens(raw))
-        .map_err(|e| bad(format!("not JSON: {e}")))?;
+    let v: Value =
+        serde_json::from_str(strip_reply(raw)?).map_err(|e| bad(format!("not JSON: {e}")))?;
     let obj = v
         .as_object()
         .ok_or_else(|| bad("not a JSON object".into()))?;
@@ -288,14 +279,12 @@ pub struct LlmOrderParser {
 /// An order parse in progress.
 #[derive(Debug)]
 pub struct PendingOrder {
-    client: Option<Arc<LlmClient>>,
+    flight: Flight<OrderOutcome>,
     log: SharedLlmLog,
-    ticket: Option<Ticket>,
     rule: Result<Order, RuleNoOrder>,
     parsed: ParsedOrder,
     user: String,
     time_s: f64,
-    done: Option<OrderOutcome>,
 }
 
 impl LlmOrderParser {
@@ -317,19 +306,17 @@ impl LlmOrderParser {
         };
         let user = order_user_message(text);
         let mut p = PendingOrder {
-            client: self.client.clone(),
+            flight: Flight::new(self.client.clone()),
             log: self.log.clone(),
-            ticket: None,
             rule,
             parsed,
             user,
             time_s,
-            done: None,
         };
         match &self.client {
             Some(c) => {
                 let cfg = c.config();
-                p.ticket = Some(c.start(ChatRequest {
+                p.flight.ticket = Some(c.start(ChatRequest {
                     messages: vec![
                         ChatMessage::system(ORDER_SYSTEM_PROMPT),
                         ChatMessage::user(p.user.clone()),
@@ -361,16 +348,10 @@ impl LlmOrderParser {
 impl PendingOrder {
     /// The outcome once the exchange ended; never blocks.
     pub fn poll(&mut self) -> Poll<OrderOutcome> {
-        if let Some(o) = &self.done {
-            return Poll::Ready(o.clone());
+        if let Poll::Ready(ex) = self.flight.poll() {
+            self.finish(ex);
         }
-        match LlmClient::poll_slot(self.client.as_deref(), &mut self.ticket) {
-            Poll::Pending => Poll::Pending,
-            Poll::Ready(ex) => {
-                self.finish(ex);
-                self.done.clone().map_or(Poll::Pending, Poll::Ready)
-            }
-        }
+        self.flight.outcome()
     }
 
     /// The rule parser's answer for this text.
@@ -380,10 +361,9 @@ impl PendingOrder {
 
     /// Aborts the request and logs it as [`FaultKind::Cancelled`].
     pub fn cancel(mut self) {
-        if self.done.is_some() {
+        if !self.flight.cancel() {
             return;
         }
-        LlmClient::cancel_slot(self.client.as_deref(), &mut self.ticket);
         let f = Fault::new(FaultKind::Cancelled, "halted before the answer");
         let rec = self.record(
             &Exchange::without_request(f.clone()),
@@ -452,7 +432,7 @@ impl PendingOrder {
         );
         rec.order_disagreement = disagreement.clone();
         append_shared(&self.log, rec.clone());
-        self.done = Some(OrderOutcome {
+        self.flight.done = Some(OrderOutcome {
             order,
             source,
             order_source,
@@ -471,26 +451,10 @@ impl PendingOrder {
         fault: Option<&Fault>,
         order_source: Option<OrderSource>,
     ) -> LlmLogRecord {
-        let (chars, sha) = prompt_digest(ORDER_SYSTEM_PROMPT, &self.user);
-        let (model, endpoint) = match &self.client {
-            Some(c) => (c.config().model.clone(), c.config().endpoint_for_log()),
-            None => (String::new(), String::new()),
-        };
+        let digest = prompt_digest(ORDER_SYSTEM_PROMPT, &self.user);
         let js = |o: &Order| serde_json::to_string(o).unwrap_or_default();
         let rule = self.rule.as_ref().ok();
         LlmLogRecord {
-            time_s: self.time_s,
-            wall_unix: ex.started_unix,
-            purpose: Purpose::Order,
-            junction: None,
-            model,
-            endpoint,
-            prompt_chars: chars,
-            prompt_sha256: sha,
-            latency_ms: ex.started_unix.map(|_| ex.latency.as_secs_f64() * 1000.0),
-            attempts: ex.attempts,
-            http_status: ex.http_status,
-            raw_reply: ex.raw.clone(),
             parsed: parsed.as_ref().map(js),
             valid,
             fault: fault.map(|f| f.kind),
@@ -499,11 +463,8 @@ impl PendingOrder {
             rule_answer: rule.map(js),
             answer: answer.as_ref().map(js),
             agrees: valid && parsed.is_some() && parsed.as_ref() == rule,
-            suggestion: None,
-            followed_suggestion: None,
-            structured: ex.structured,
             order_source: order_source.map(|s| s.as_str().to_owned()),
-            order_disagreement: None,
+            ..self.flight.record(ex, self.time_s, Purpose::Order, digest)
         }
     }
 }

@@ -9,6 +9,8 @@
 //! parses strictly; a reply with nothing else is classified as
 //! [`FaultKind::TemplateTokens`](super::FaultKind::TemplateTokens) in the log.
 
+use super::log::{Fault, FaultKind};
+
 /// Tokens of the common chat templates (Gemma, ChatML, Llama 2/3, Phi,
 /// Mistral) and the generic `<|...|>` form.
 const KNOWN: [&str; 12] = [
@@ -115,6 +117,22 @@ fn token_len_at_end(s: &str) -> Option<usize> {
 /// The reply is not empty and is nothing but template tokens and role words.
 pub fn template_only(raw: &str) -> bool {
     !raw.trim().is_empty() && strip_template_tokens(raw).is_empty()
+}
+
+/// The reply with template tokens off its ends, or the
+/// [`FaultKind::TemplateTokens`] fault when it holds nothing else (what
+/// decisions and orders both check first).
+pub(crate) fn strip_reply(raw: &str) -> Result<&str, Fault> {
+    if template_only(raw) {
+        return Err(Fault::new(
+            FaultKind::TemplateTokens,
+            format!(
+                "only chat-template tokens: {:?}",
+                raw.trim().chars().take(64).collect::<String>()
+            ),
+        ));
+    }
+    Ok(strip_template_tokens(raw))
 }
 
 #[cfg(test)]
