@@ -187,6 +187,16 @@ enum Phase {
     },
 }
 
+impl Phase {
+    /// Choosing a target afresh from `now` (no search backup done yet).
+    fn select(now: f64) -> Phase {
+        Phase::Select {
+            since: now,
+            backed_up: false,
+        }
+    }
+}
+
 /// What the leaf remembers of one instance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct Instance {
@@ -225,15 +235,21 @@ pub struct Grasp {
     collected_out: OutPort<i64>,
 }
 
+/// What every phase of a tick works with: the environment, the base, the
+/// time, and whether the newest object frame is new.
+struct Step<'a, 'b, R: Robot> {
+    env: &'a mut Env<R>,
+    base: &'a BaseClaim<'b>,
+    frame_new: bool,
+    now: f64,
+}
+
 /// The most scan stations a leaf keeps track of.
 const MAX_STATIONS: u32 = 16;
 
 impl Grasp {
     pub fn reset(&mut self, now: f64) {
-        self.phase = Phase::Select {
-            since: now,
-            backed_up: false,
-        };
+        self.phase = Phase::select(now);
         self.target = None;
         self.instances.clear();
         self.last_seq = None;
@@ -344,6 +360,22 @@ impl Grasp {
             && d.point.is_some_and(|p| p.iter().all(|v| v.is_finite()))
     }
 
+    /// One more attempt on `t`'s instance; past `max_attempts` it is given up.
+    fn count_attempt(&mut self, t: Target) {
+        let max = self.params.max_attempts;
+        let inst = self.instance_mut(t.class, t.track);
+        inst.attempts += 1;
+        if inst.attempts >= max {
+            self.abandoned += 1;
+        }
+    }
+
+    /// Back to choosing a target, from `now`.
+    fn reselect(&mut self, now: f64) -> Status {
+        self.phase = Phase::select(now);
+        Status::Running
+    }
+
     /// A failed or unverified attempt on the current target.
     fn attempt_failed<R: Robot>(&mut self, env: &mut Env<R>, now: f64) {
         env.record.counters.grasp_failures += 1;
@@ -357,54 +389,38 @@ impl Grasp {
                     },
                 );
             }
-            let max = self.params.max_attempts;
-            let inst = self.instance_mut(t.class, t.track);
-            inst.attempts += 1;
-            if inst.attempts >= max {
-                self.abandoned += 1;
-            }
+            self.count_attempt(t);
         }
-        self.phase = Phase::Select {
-            since: now,
-            backed_up: false,
-        };
+        self.phase = Phase::select(now);
     }
 
     /// Stopped, choosing the next wanted instance in sight; none for
     /// `select_timeout`: scan the shelf, back up once, or end the visit.
-    fn select<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        frame_new: bool,
-        since: f64,
-        backed_up: bool,
-        now: f64,
-    ) -> Status {
+    fn select<R: Robot>(&mut self, s: Step<'_, '_, R>, since: f64, backed_up: bool) -> Status {
         let p = self.params;
-        stop(env, base);
-        let remaining = env.mission.order.remaining;
+        stop(s.env, s.base);
+        let remaining = s.env.mission.order.remaining;
         if remaining.is_complete() {
             return Status::Success;
         }
-        if frame_new {
-            if let Some(t) = self.pick(env, remaining, now) {
+        if s.frame_new {
+            if let Some(t) = self.pick(s.env, remaining, s.now) {
                 self.target = Some(t);
                 self.stall = None;
                 self.phase = Phase::Approach { stable: 0 };
                 return Status::Running;
             }
         }
-        if now - since < p.select_timeout {
+        if s.now - since < p.select_timeout {
             return Status::Running;
         }
         if !backed_up {
-            if let Some(station) = self.next_station(env) {
-                let far = (self.station_offset(station) - self.lateral(env).unwrap_or(0.0)).abs();
+            if let Some(station) = self.next_station(s.env) {
+                let far = (self.station_offset(station) - self.lateral(s.env).unwrap_or(0.0)).abs();
                 let speed = p.scan_speed.max(0.01);
                 self.phase = Phase::ScanMove {
                     station,
-                    deadline: now + far / speed * 2.0 + 2.0,
+                    deadline: s.now + far / speed * 2.0 + 2.0,
                 };
                 return Status::Running;
             }
@@ -413,7 +429,7 @@ impl Grasp {
             self.phase = Phase::SearchBackup(Advance::with_default_timeout(
                 -p.search_backup_distance,
                 p.search_backup_speed,
-                now,
+                s.now,
             ));
             return Status::Running;
         }
@@ -424,34 +440,40 @@ impl Grasp {
         Status::Success
     }
 
+    /// Backing up once to look again.
+    fn search_backup<R: Robot>(&mut self, s: Step<'_, '_, R>, mut a: Advance) -> Status {
+        let m = a.step(odom(s.env), s.now);
+        self.phase = Phase::SearchBackup(a);
+        match drive(s.env, s.base, m) {
+            Drive::Moving => Status::Running,
+            Drive::Done => {
+                self.phase = Phase::Select {
+                    since: s.now,
+                    backed_up: true,
+                };
+                Status::Running
+            }
+            Drive::Failed(r) => self.fail(r),
+        }
+    }
+
     /// Moving sideways to a scan station.
-    fn scan_move<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        station: usize,
-        deadline: f64,
-        now: f64,
-    ) -> Status {
+    fn scan_move<R: Robot>(&mut self, s: Step<'_, '_, R>, station: usize, deadline: f64) -> Status {
         let p = self.params;
-        let Some(y) = self.lateral(env) else {
-            stop(env, base);
+        let Some(y) = self.lateral(s.env) else {
+            stop(s.env, s.base);
             return self.fail("no odometry for the shelf scan");
         };
         let err = self.station_offset(station) - y;
         // A blocked side (the simulator refuses a colliding step)
         // ends the move where it is: that station is as far as
         // the shelf can be seen from.
-        if err.abs() <= 0.01 || now > deadline {
-            stop(env, base);
-            if now > deadline {
+        if err.abs() <= 0.01 || s.now > deadline {
+            stop(s.env, s.base);
+            if s.now > deadline {
                 self.scanned |= 1 << station;
             }
-            self.phase = Phase::Select {
-                since: now,
-                backed_up: false,
-            };
-            return Status::Running;
+            return self.reselect(s.now);
         }
         let speed = p.scan_speed.max(0.01);
         let vy = (2.0 * err).clamp(-speed, speed);
@@ -460,30 +482,21 @@ impl Grasp {
         } else {
             vy
         };
-        env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
+        s.env
+            .robot
+            .command_velocity(s.base, Twist::new(0.0, vy, 0.0));
         Status::Running
     }
 
     /// Approaching the target's point; in tolerance long enough: grasp.
-    fn approach<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        frame_new: bool,
-        stable: u32,
-        now: f64,
-    ) -> Status {
+    fn approach<R: Robot>(&mut self, s: Step<'_, '_, R>, stable: u32) -> Status {
         let p = self.params;
         let Some(mut t) = self.target else {
-            self.phase = Phase::Select {
-                since: now,
-                backed_up: false,
-            };
-            return Status::Running;
+            return self.reselect(s.now);
         };
         let mut fresh = false;
-        if frame_new {
-            if let Some(d) = self.track(env, &t) {
+        if s.frame_new {
+            if let Some(d) = self.track(s.env, &t) {
                 if let Some(pt) = d.point {
                     t.point = if p.use_ema {
                         let a = p.ema_alpha.clamp(0.0, 1.0);
@@ -495,62 +508,49 @@ impl Grasp {
                     } else {
                         pt
                     };
-                    t.seen_at = now;
+                    t.seen_at = s.now;
                     fresh = true;
                 }
             }
         }
         self.target = Some(t);
-        if now - t.seen_at > p.detection_timeout {
-            stop(env, base);
+        if s.now - t.seen_at > p.detection_timeout {
+            stop(s.env, s.base);
             self.target = None;
-            self.phase = Phase::Select {
-                since: now,
-                backed_up: false,
-            };
-            return Status::Running;
+            return self.reselect(s.now);
         }
         match grasp_approach_command(&p, t.point) {
             Some(c) => {
-                if self.stalled(env, now) {
+                if self.stalled(s.env, s.now) {
                     // Pinned against a wall on the way (the simulator, or a
                     // bumper, refuses the motion): this instance cannot be
                     // reached from here. Count it as an attempt, so that it
                     // is given up after max_attempts and the visit records
                     // stock left behind, and choose again.
-                    stop(env, base);
+                    stop(s.env, s.base);
                     self.stall = None;
                     self.target = None;
-                    let max = p.max_attempts;
-                    let inst = self.instance_mut(t.class, t.track);
-                    inst.attempts += 1;
-                    if inst.attempts >= max {
-                        self.abandoned += 1;
-                    }
-                    self.phase = Phase::Select {
-                        since: now,
-                        backed_up: false,
-                    };
-                    return Status::Running;
+                    self.count_attempt(t);
+                    return self.reselect(s.now);
                 }
-                env.robot.command_velocity(base, c);
+                s.env.robot.command_velocity(s.base, c);
                 self.phase = Phase::Approach { stable: 0 };
                 Status::Running
             }
             None => {
-                stop(env, base);
+                stop(s.env, s.base);
                 self.stall = None;
                 let stable = if fresh { stable + 1 } else { stable };
                 if stable < p.stable_cycles.max(1) {
                     self.phase = Phase::Approach { stable };
                     return Status::Running;
                 }
-                env.record.counters.grasp_attempts += 1;
-                match env.robot.start_grasp(t.class, t.point) {
+                s.env.record.counters.grasp_attempts += 1;
+                match s.env.robot.start_grasp(t.class, t.point) {
                     Ok(()) => {
-                        self.phase = Phase::WaitGripper { since: now };
+                        self.phase = Phase::WaitGripper { since: s.now };
                     }
-                    Err(_) => self.attempt_failed(env, now),
+                    Err(_) => self.attempt_failed(s.env, s.now),
                 }
                 Status::Running
             }
@@ -558,32 +558,26 @@ impl Grasp {
     }
 
     /// Holding still while the arm works.
-    fn wait_gripper<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        since: f64,
-        now: f64,
-    ) -> Status {
+    fn wait_gripper<R: Robot>(&mut self, s: Step<'_, '_, R>, since: f64) -> Status {
         let p = self.params;
         // The base must stay still while the arm works.
-        stop(env, base);
-        match env.robot.gripper() {
+        stop(s.env, s.base);
+        match s.env.robot.gripper() {
             GripperState::Succeeded => {
-                env.robot.reset_gripper();
+                s.env.robot.reset_gripper();
                 self.phase = Phase::Verify {
-                    since: now,
+                    since: s.now,
                     absent: 0,
                 };
             }
             GripperState::Failed => {
-                env.robot.reset_gripper();
-                self.attempt_failed(env, now);
+                s.env.robot.reset_gripper();
+                self.attempt_failed(s.env, s.now);
             }
             GripperState::Busy | GripperState::Idle => {
-                if now - since > p.grasp_timeout {
-                    env.robot.reset_gripper();
-                    self.attempt_failed(env, now);
+                if s.now - since > p.grasp_timeout {
+                    s.env.robot.reset_gripper();
+                    self.attempt_failed(s.env, s.now);
                 }
             }
         }
@@ -591,27 +585,15 @@ impl Grasp {
     }
 
     /// Checking the grasped object is gone before the order count drops.
-    fn verify<R: Robot>(
-        &mut self,
-        env: &mut Env<R>,
-        base: &BaseClaim<'_>,
-        frame_new: bool,
-        since: f64,
-        absent: u32,
-        now: f64,
-    ) -> Status {
+    fn verify<R: Robot>(&mut self, s: Step<'_, '_, R>, since: f64, absent: u32) -> Status {
         let p = self.params;
-        stop(env, base);
+        stop(s.env, s.base);
         let Some(t) = self.target else {
-            self.phase = Phase::Select {
-                since: now,
-                backed_up: false,
-            };
-            return Status::Running;
+            return self.reselect(s.now);
         };
         let mut absent = absent;
-        if frame_new {
-            let gone = env.robot.object_detections().is_some_and(|f| {
+        if s.frame_new {
+            let gone = s.env.robot.object_detections().is_some_and(|f| {
                 !f.data.iter().any(|d| {
                     d.class == t.class
                         && (t.track.is_some() && d.track_id == t.track
@@ -624,30 +606,26 @@ impl Grasp {
         }
         if absent >= p.verify_absent_cycles.max(1) {
             if let Some(item) = class_item(t.class) {
-                let c = env.mission.order.remaining.get_mut(item);
+                let c = s.env.mission.order.remaining.get_mut(item);
                 *c = c.saturating_sub(1);
-                *env.mission.order.collected.get_mut(item) += 1;
+                *s.env.mission.order.collected.get_mut(item) += 1;
                 *self.collected.get_mut(item) += 1;
-                env.record.counters.grasps_verified += 1;
-                env.record_event(
-                    now,
+                s.env.record.counters.grasps_verified += 1;
+                s.env.record_event(
+                    s.now,
                     EventKind::Grasp {
                         item,
                         success: true,
                     },
                 );
-                env.save_order();
+                s.env.save_order();
             }
             self.target = None;
-            self.phase = Phase::Select {
-                since: now,
-                backed_up: false,
-            };
-            return Status::Running;
+            return self.reselect(s.now);
         }
-        if now - since > p.verify_timeout {
+        if s.now - since > p.verify_timeout {
             // The gripper said yes but the object is still there.
-            self.attempt_failed(env, now);
+            self.attempt_failed(s.env, s.now);
             return Status::Running;
         }
         self.phase = Phase::Verify { since, absent };
@@ -787,10 +765,7 @@ impl Primitive for Grasp {
     fn build(params: GraspParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(Grasp {
             params,
-            phase: Phase::Select {
-                since: 0.0,
-                backed_up: false,
-            },
+            phase: Phase::select(0.0),
             target: None,
             instances: Vec::with_capacity(16),
             last_seq: None,
@@ -830,33 +805,19 @@ impl Primitive for Grasp {
         if self.origin.is_none() {
             self.origin = odom(env);
         }
+        let step = Step {
+            env,
+            base,
+            frame_new,
+            now,
+        };
         match self.phase {
-            Phase::Select { since, backed_up } => {
-                self.select(env, base, frame_new, since, backed_up, now)
-            }
-            Phase::ScanMove { station, deadline } => {
-                self.scan_move(env, base, station, deadline, now)
-            }
-            Phase::SearchBackup(mut a) => {
-                let m = a.step(odom(env), now);
-                self.phase = Phase::SearchBackup(a);
-                match drive(env, base, m) {
-                    Drive::Moving => Status::Running,
-                    Drive::Done => {
-                        self.phase = Phase::Select {
-                            since: now,
-                            backed_up: true,
-                        };
-                        Status::Running
-                    }
-                    Drive::Failed(r) => self.fail(r),
-                }
-            }
-            Phase::Approach { stable } => self.approach(env, base, frame_new, stable, now),
-            Phase::WaitGripper { since } => self.wait_gripper(env, base, since, now),
-            Phase::Verify { since, absent } => {
-                self.verify(env, base, frame_new, since, absent, now)
-            }
+            Phase::Select { since, backed_up } => self.select(step, since, backed_up),
+            Phase::ScanMove { station, deadline } => self.scan_move(step, station, deadline),
+            Phase::SearchBackup(a) => self.search_backup(step, a),
+            Phase::Approach { stable } => self.approach(step, stable),
+            Phase::WaitGripper { since } => self.wait_gripper(step, since),
+            Phase::Verify { since, absent } => self.verify(step, since, absent),
         }
     }
 
