@@ -47,29 +47,46 @@ pub trait ParamValue: Sized {
     fn from_value(v: &Value) -> Result<Self, String>;
 }
 
-impl ParamValue for f64 {
-    type Default = f64;
-    type Bound = f64;
-    fn param_type(range: Option<(f64, f64)>) -> ParamType {
-        ParamType::Float {
-            min: range.map(|r| r.0),
-            max: range.map(|r| r.1),
+/// The parameter types whose declared default is the value itself: one
+/// declaration shape, each with its [`ParamType`] (`|range| ...`) and its
+/// conversion to (`|self| ...`) and from (`|value| ...`) the tree's value.
+macro_rules! scalar_param {
+    ($(#[$doc:meta])* $t:ty, $bound:ty, |$r:pat_param| $ptype:expr, |$s:ident| $to:expr, |$v:ident| $from:expr) => {
+        $(#[$doc])*
+        impl ParamValue for $t {
+            type Default = $t;
+            type Bound = $bound;
+            fn param_type($r: Option<($bound, $bound)>) -> ParamType {
+                $ptype
+            }
+            fn from_default(d: $t) -> $t {
+                d
+            }
+            fn to_value(&self) -> Value {
+                let $s = *self;
+                $to
+            }
+            fn from_value($v: &Value) -> Result<$t, String> {
+                $from
+            }
         }
-    }
-    fn from_default(d: f64) -> f64 {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Float(*self)
-    }
-    fn from_value(v: &Value) -> Result<f64, String> {
-        match v {
-            Value::Float(v) => Ok(*v),
-            Value::Int(v) => Ok(*v as f64),
-            _ => Err("expected a number".into()),
-        }
-    }
+    };
 }
+
+scalar_param!(
+    f64,
+    f64,
+    |range| ParamType::Float {
+        min: range.map(|r| r.0),
+        max: range.map(|r| r.1),
+    },
+    |x| Value::Float(x),
+    |v| match v {
+        Value::Float(v) => Ok(*v),
+        Value::Int(v) => Ok(*v as f64),
+        _ => Err("expected a number".into()),
+    }
+);
 
 fn int_type(range: Option<(i64, i64)>) -> ParamType {
     ParamType::Int {
@@ -85,80 +102,37 @@ fn int_of(v: &Value) -> Result<i64, String> {
     }
 }
 
-impl ParamValue for i64 {
-    type Default = i64;
-    type Bound = i64;
-    fn param_type(range: Option<(i64, i64)>) -> ParamType {
-        int_type(range)
+scalar_param!(i64, i64, |range| int_type(range), |n| Value::Int(n), |v| {
+    int_of(v)
+});
+scalar_param!(
+    /// A count: declared as an integer, clamped into `u32` (the declared
+    /// range lies inside it).
+    u32,
+    i64,
+    |range| int_type(range),
+    |n| Value::Int(i64::from(n)),
+    |v| Ok(int_of(v)?.clamp(0, i64::from(u32::MAX)) as u32)
+);
+scalar_param!(
+    /// An optional id: declared as an integer where a negative value (the
+    /// default `-1`) means none.
+    Option<u32>,
+    i64,
+    |range| int_type(range),
+    |n| Value::Int(n.map_or(-1, i64::from)),
+    |v| Ok(u32::try_from(int_of(v)?).ok())
+);
+scalar_param!(
+    bool,
+    (),
+    |_| ParamType::Bool,
+    |b| Value::Bool(b),
+    |v| match v {
+        Value::Bool(v) => Ok(*v),
+        _ => Err("expected a boolean".into()),
     }
-    fn from_default(d: i64) -> i64 {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Int(*self)
-    }
-    fn from_value(v: &Value) -> Result<i64, String> {
-        int_of(v)
-    }
-}
-
-/// A count: declared as an integer, clamped into `u32` (the declared range
-/// lies inside it).
-impl ParamValue for u32 {
-    type Default = u32;
-    type Bound = i64;
-    fn param_type(range: Option<(i64, i64)>) -> ParamType {
-        int_type(range)
-    }
-    fn from_default(d: u32) -> u32 {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Int(i64::from(*self))
-    }
-    fn from_value(v: &Value) -> Result<u32, String> {
-        Ok(int_of(v)?.clamp(0, i64::from(u32::MAX)) as u32)
-    }
-}
-
-/// An optional id: declared as an integer where a negative value (the
-/// default `-1`) means none.
-impl ParamValue for Option<u32> {
-    type Default = Option<u32>;
-    type Bound = i64;
-    fn param_type(range: Option<(i64, i64)>) -> ParamType {
-        int_type(range)
-    }
-    fn from_default(d: Option<u32>) -> Option<u32> {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Int(self.map_or(-1, i64::from))
-    }
-    fn from_value(v: &Value) -> Result<Option<u32>, String> {
-        Ok(u32::try_from(int_of(v)?).ok())
-    }
-}
-
-impl ParamValue for bool {
-    type Default = bool;
-    type Bound = ();
-    fn param_type(_: Option<((), ())>) -> ParamType {
-        ParamType::Bool
-    }
-    fn from_default(d: bool) -> bool {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Bool(*self)
-    }
-    fn from_value(v: &Value) -> Result<bool, String> {
-        match v {
-            Value::Bool(v) => Ok(*v),
-            _ => Err("expected a boolean".into()),
-        }
-    }
-}
+);
 
 impl ParamValue for String {
     type Default = &'static str;

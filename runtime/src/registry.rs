@@ -258,33 +258,32 @@ pub fn sparam_required(
     }
 }
 
-/// An optional input port, bound to `default_key` when the tree leaves it out.
-pub fn in_port(
-    name: &'static str,
-    ty: BbType,
-    default_key: Option<&'static str>,
-    doc: &'static str,
-) -> PortSpec {
-    PortSpec {
-        name,
-        dir: PortDir::In,
-        ty,
-        required: false,
-        default_key,
-        doc,
-        choices: &[],
-    }
+/// The port builders: one signature and body, a direction each.
+macro_rules! port_builders {
+    ($($(#[$doc:meta])* $name:ident => $dir:ident;)*) => {$(
+        $(#[$doc])*
+        pub fn $name(
+            name: &'static str,
+            ty: BbType,
+            default_key: Option<&'static str>,
+            doc: &'static str,
+        ) -> PortSpec {
+            PortSpec {
+                name,
+                dir: PortDir::$dir,
+                ty,
+                required: false,
+                default_key,
+                doc,
+                choices: &[],
+            }
+        }
+    )*};
 }
 
-/// An optional output port, bound to `default_key` when the tree leaves it out.
-pub fn out_port(
-    name: &'static str,
-    ty: BbType,
-    default_key: Option<&'static str>,
-    doc: &'static str,
-) -> PortSpec {
-    PortSpec {
-        dir: PortDir::Out,
-        ..in_port(name, ty, default_key, doc)
-    }
+port_builders! {
+    /// An optional input port, bound to `default_key` when the tree leaves it out.
+    in_port => In;
+    /// An optional output port, bound to `default_key` when the tree leaves it out.
+    out_port => Out;
 }

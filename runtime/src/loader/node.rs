@@ -445,29 +445,60 @@ impl<'a, C> NodeParser<'a, C> {
         note: Option<String>,
         path: &str,
     ) -> Option<i64> {
-        match v.as_i64() {
-            Some(i) if (min..=max).contains(&i) => Some(i),
-            Some(i) => {
-                let mut d = canopy_diag::out_of_range(
-                    self.file,
-                    v,
-                    &format!("`{key}`"),
-                    i,
-                    Some(min),
-                    shown_max,
-                );
-                if let Some(n) = note {
-                    d = d.note(n);
-                }
-                self.err(d, path);
-                None
+        let read = v.as_i64().map(|i| {
+            if (min..=max).contains(&i) {
+                return Ok(i);
             }
-            None => {
-                let d = wrong_type(self.file, v, &format!("`{key}`"), "an integer");
-                self.err(d, path);
-                None
-            }
+            let d = canopy_diag::out_of_range(
+                self.file,
+                v,
+                &format!("`{key}`"),
+                i,
+                Some(min),
+                shown_max,
+            );
+            Err(match note {
+                Some(n) => d.note(n),
+                None => d,
+            })
+        });
+        self.scalar(read, v, key, "an integer", path)
+    }
+
+    /// `x` when inside the declared bounds, else `None` with the error.
+    fn in_bounds<T: PartialOrd + Copy + std::fmt::Display>(
+        &mut self,
+        v: &Yaml,
+        what: &str,
+        x: T,
+        (min, max): (Option<T>, Option<T>),
+        path: &str,
+    ) -> Option<T> {
+        if min.is_some_and(|m| x < m) || max.is_some_and(|m| x > m) {
+            let d = canopy_diag::out_of_range(self.file, v, what, x, min, max);
+            self.err(d, path);
+            return None;
         }
+        Some(x)
+    }
+
+    /// What a scalar reader found: the value, or the diagnostic of a value
+    /// out of range; `None`, not a `what` at all.
+    fn scalar<T>(
+        &mut self,
+        read: Option<Result<T, Diagnostic>>,
+        v: &Yaml,
+        key: &str,
+        what: &str,
+        path: &str,
+    ) -> Option<T> {
+        let d = match read {
+            Some(Ok(x)) => return Some(x),
+            Some(Err(d)) => d,
+            None => wrong_type(self.file, v, &format!("`{key}`"), what),
+        };
+        self.err(d, path);
+        None
     }
 
     /// `{child: X, name: n, <extra>...}`; returns the mapping for the
@@ -516,27 +547,21 @@ impl<'a, C> NodeParser<'a, C> {
 
     /// Seconds: finite and above 0 (or at least 0 with `zero_ok`).
     fn seconds(&mut self, v: &Yaml, key: &str, path: &str, zero_ok: bool) -> Option<f64> {
-        match v.as_f64() {
-            Some(s) if s.is_finite() && (s > 0.0 || (zero_ok && s == 0.0)) => Some(s),
-            Some(s) => {
-                let bound = if zero_ok {
-                    "at least 0"
-                } else {
-                    "greater than 0"
-                };
-                let d = self.at(
-                    format!("`{key}`: {s} is out of range (must be finite and {bound})"),
-                    v.span,
-                );
-                self.err(d, path);
-                None
+        let read = v.as_f64().map(|s| {
+            if s.is_finite() && (s > 0.0 || (zero_ok && s == 0.0)) {
+                return Ok(s);
             }
-            None => {
-                let d = wrong_type(self.file, v, &format!("`{key}`"), "a number");
-                self.err(d, path);
-                None
-            }
-        }
+            let bound = if zero_ok {
+                "at least 0"
+            } else {
+                "greater than 0"
+            };
+            Err(self.at(
+                format!("`{key}`: {s} is out of range (must be finite and {bound})"),
+                v.span,
+            ))
+        });
+        self.scalar(read, v, key, "a number", path)
     }
 
     fn subtree(&mut self, node: &mut RawNode, value: &Yaml, path: &str) {
@@ -800,14 +825,9 @@ impl<'a, C> NodeParser<'a, C> {
                 None => wrong(self, "a boolean (`true` or `false`)"),
             },
             ParamType::Int { min, max } => match v.as_i64() {
-                Some(i) => {
-                    if min.is_some_and(|m| i < m) || max.is_some_and(|m| i > m) {
-                        let d = canopy_diag::out_of_range(self.file, v, &what, i, *min, *max);
-                        self.err(d, path);
-                        return None;
-                    }
-                    Some(Value::Int(i))
-                }
+                Some(i) => self
+                    .in_bounds(v, &what, i, (*min, *max), path)
+                    .map(Value::Int),
                 None if v.as_f64().is_some() => {
                     let d = wrong_type(self.file, v, &what, "an integer")
                         .help("write a whole number, without a decimal point");
@@ -822,14 +842,9 @@ impl<'a, C> NodeParser<'a, C> {
                     self.err(d, path);
                     None
                 }
-                Some(f) => {
-                    if min.is_some_and(|m| f < m) || max.is_some_and(|m| f > m) {
-                        let d = canopy_diag::out_of_range(self.file, v, &what, f, *min, *max);
-                        self.err(d, path);
-                        return None;
-                    }
-                    Some(Value::Float(f))
-                }
+                Some(f) => self
+                    .in_bounds(v, &what, f, (*min, *max), path)
+                    .map(Value::Float),
                 None => wrong(self, "a number"),
             },
             ParamType::Str { choices } => {
