@@ -192,23 +192,11 @@ impl<'r, C> Builder<'r, C> {
             // before its parent ticks anything else.
             ControlKind::ReactiveSequence => {
                 let b = Behavior::Sequence(self.compile_all(&kids, true)?).memory(false);
-                // The root needs no wrapper: its finish halts everything.
-                if id == 0 {
-                    b
-                } else {
-                    self.wrap(id, b);
-                    Behavior::Action(id)
-                }
+                self.reactive(id, b)
             }
             ControlKind::ReactiveFallback => {
                 let b = Behavior::Select(self.compile_all(&kids, true)?).memory(false);
-                // The root needs no wrapper: its finish halts everything.
-                if id == 0 {
-                    b
-                } else {
-                    self.wrap(id, b);
-                    Behavior::Action(id)
-                }
+                self.reactive(id, b)
             }
             ControlKind::Inverter => Behavior::Invert(Box::new(self.compile(first(&kids)?)?)),
             ControlKind::ForceSuccess => {
@@ -286,6 +274,16 @@ impl<'r, C> Builder<'r, C> {
             }
         }
         Ok(out)
+    }
+
+    /// A compiled reactive node: wrapped as a nested tree, except at the
+    /// root, which needs no wrapper (its finish halts everything).
+    fn reactive(&mut self, id: u32, b: Behavior<u32>) -> Behavior<u32> {
+        if id == 0 {
+            return b;
+        }
+        self.wrap(id, b);
+        Behavior::Action(id)
     }
 
     fn wrap(&mut self, id: u32, b: Behavior<u32>) {

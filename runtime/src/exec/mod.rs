@@ -654,24 +654,8 @@ impl<C> Tree<C> {
     fn tick_inline(&mut self, i: usize, kind: Inline, env: &mut C) -> Status {
         let (lo, hi) = (self.kid_start[i] as usize, self.kid_start[i + 1] as usize);
         match kind {
-            Inline::Sequence => {
-                for j in lo..hi {
-                    let s = self.visit(self.kid_list[j], env);
-                    if s != Status::Success {
-                        return s;
-                    }
-                }
-                Status::Success
-            }
-            Inline::Fallback => {
-                for j in lo..hi {
-                    let s = self.visit(self.kid_list[j], env);
-                    if s != Status::Failure {
-                        return s;
-                    }
-                }
-                Status::Failure
-            }
+            Inline::Sequence => self.tick_kids(lo..hi, Status::Success, env),
+            Inline::Fallback => self.tick_kids(lo..hi, Status::Failure, env),
             Inline::IfThenElse => match self.visit(self.kid_list[lo], env) {
                 Status::Success => self.visit(self.kid_list[lo + 1], env),
                 Status::Failure if hi - lo > 2 => self.visit(self.kid_list[lo + 2], env),
@@ -682,6 +666,19 @@ impl<C> Tree<C> {
                 m.apply(s)
             }
         }
+    }
+
+    /// Ticks the kids in `range` in order while each returns `go_on` (a
+    /// sequence: Success, a fallback: Failure); the first other status is
+    /// the answer, else `go_on`.
+    fn tick_kids(&mut self, range: std::ops::Range<usize>, go_on: Status, env: &mut C) -> Status {
+        for j in range {
+            let s = self.visit(self.kid_list[j], env);
+            if s != go_on {
+                return s;
+            }
+        }
+        go_on
     }
 
     fn start_boundary(&mut self, b: usize) {

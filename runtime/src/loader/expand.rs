@@ -240,40 +240,38 @@ impl<'a> Expander<'a> {
                             ok = false;
                             continue;
                         };
-                        if port.spec.dir != PortDir::In {
-                            self.diags.push(
+                        // Either mistake is shown against where the key is bound.
+                        let literal = if port.spec.dir != PortDir::In {
+                            Err((
                                 Diagnostic::error(format!(
                                     "subtree port `{key}` of `{}` is given a literal, but port `{pname}` of `{type_name}` writes it",
                                     s.tree
                                 ))
                                 .at(s.file, r.span)
-                                .help(format!("bind it to a blackboard key: `{key}: \"{{{key}}}\"`"))
-                                .related(
-                                    format!("`{{{key}}}` is bound to an output port here"),
-                                    &tree.file,
-                                    port.span,
-                                    Some(path),
-                                ),
-                            );
-                            ok = false;
-                            continue;
-                        }
-                        match literal_for(&port.spec, &value, r.text.as_deref()) {
-                            Ok(v) => PortBinding::Literal(v),
-                            Err(msg) => {
-                                self.diags.push(
+                                .help(format!("bind it to a blackboard key: `{key}: \"{{{key}}}\"`")),
+                                "is bound to an output port here",
+                            ))
+                        } else {
+                            literal_for(&port.spec, &value, r.text.as_deref()).map_err(|msg| {
+                                (
                                     Diagnostic::error(format!(
                                         "subtree port `{key}` of `{}`: {msg} (port `{pname}` of `{type_name}`)",
                                         s.tree
                                     ))
-                                    .at(s.file, r.span)
-                                    .related(
-                                        format!("`{{{key}}}` is used here"),
-                                        &tree.file,
-                                        port.span,
-                                        Some(path),
-                                    ),
-                                );
+                                    .at(s.file, r.span),
+                                    "is used here",
+                                )
+                            })
+                        };
+                        match literal {
+                            Ok(v) => PortBinding::Literal(v),
+                            Err((d, what)) => {
+                                self.diags.push(d.related(
+                                    format!("`{{{key}}}` {what}"),
+                                    &tree.file,
+                                    port.span,
+                                    Some(path),
+                                ));
                                 ok = false;
                                 continue;
                             }

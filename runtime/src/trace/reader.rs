@@ -304,32 +304,28 @@ impl<R: BufRead> TraceReader<R> {
         let count = self.header.nodes.len();
         let mut seen = HashSet::with_capacity(t.nodes.len());
         for &(id, _) in &t.nodes {
-            if id as usize >= count {
-                return Err(self.err(TraceErrorKind::UnknownNode {
-                    id,
-                    field: "nodes",
-                    count,
-                }));
-            }
+            self.known_nodes("nodes", [id], count)?;
             if !seen.insert(id) {
                 return Err(self.err(TraceErrorKind::DuplicateNode(id)));
             }
         }
-        for (field, ids) in [("halted", &t.halted), ("restarted", &t.restarted)] {
-            if let Some(&id) = ids.iter().find(|&&id| id as usize >= count) {
-                return Err(self.err(TraceErrorKind::UnknownNode { id, field, count }));
-            }
+        self.known_nodes("halted", t.halted.iter().copied(), count)?;
+        self.known_nodes("restarted", t.restarted.iter().copied(), count)?;
+        self.known_nodes("reasons", t.reasons.iter().map(|&(id, _)| id), count)
+    }
+
+    /// The first of `ids` (from the tick's `field`) that is not one of the
+    /// header's `count` nodes, as the error.
+    fn known_nodes(
+        &self,
+        field: &'static str,
+        ids: impl IntoIterator<Item = u32>,
+        count: usize,
+    ) -> Result<(), TraceError> {
+        match ids.into_iter().find(|&id| id as usize >= count) {
+            Some(id) => Err(self.err(TraceErrorKind::UnknownNode { id, field, count })),
+            None => Ok(()),
         }
-        for &(id, _) in &t.reasons {
-            if id as usize >= count {
-                return Err(self.err(TraceErrorKind::UnknownNode {
-                    id,
-                    field: "reasons",
-                    count,
-                }));
-            }
-        }
-        Ok(())
     }
 
     fn check_time(&self, tick: u64, t: f64, is_end: bool) -> Result<(), TraceError> {
