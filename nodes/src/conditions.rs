@@ -18,18 +18,15 @@ use crate::registry::in_port;
 use crate::types::{WallState, F64, NEXT_ACTION, WALL_STATE};
 use canopy_port::Robot;
 use canopy_runtime::{
-    leaf_params, param_choices, BuildError, Condition, Ctx, InPort, LeafConfig, PortSpec,
+    leaf_params, leaf_spec, param_choices, BuildError, Condition, Ctx, InPort, LeafConfig,
 };
 
 /// `main_gate_open`.
 pub struct MainGateOpen;
 
 impl<R: Robot> Condition<Env<R>> for MainGateOpen {
-    type Params = ();
-    const NAME: &'static str = "main_gate_open";
-    const DOC: &'static str = "Success while the operator's main gate is on";
-    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(MainGateOpen)
+    leaf_spec! {
+        unit MainGateOpen, "main_gate_open", "Success while the operator's main gate is on"
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         ctx.env.robot.main_gate()
@@ -50,9 +47,9 @@ leaf_params! {
 pub struct TagRecent(pub TagRecentParams);
 
 impl<R: Robot> Condition<Env<R>> for TagRecent {
-    type Params = TagRecentParams;
-    const NAME: &'static str = "tag_recent";
-    const DOC: &'static str = "Success when an AprilTag was seen within tag_timeout";
+    leaf_spec! {
+        TagRecentParams, "tag_recent", "Success when an AprilTag was seen within tag_timeout"
+    }
     fn build(p: TagRecentParams, _: &LeafConfig) -> Result<Self, BuildError> {
         Ok(TagRecent(p))
     }
@@ -82,16 +79,9 @@ pub struct TagFar {
 }
 
 impl<R: Robot> Condition<Env<R>> for TagFar {
-    type Params = TagFarParams;
-    const NAME: &'static str = "tag_far";
-    const DOC: &'static str = "Success when the last tag distance is above threshold or unknown";
-    fn ports() -> Vec<PortSpec> {
-        vec![in_port(
-            "distance",
-            F64,
-            Some("tag_distance"),
-            "last tag distance (tag_approach's output)",
-        )]
+    leaf_spec! {
+        TagFarParams, "tag_far", "Success when the last tag distance is above threshold or unknown";
+        in_port("distance", F64, Some("tag_distance"), "last tag distance (tag_approach's output)")
     }
     fn build(p: TagFarParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(TagFar {
@@ -119,16 +109,9 @@ pub struct BaseNotTurning {
 }
 
 impl<R: Robot> Condition<Env<R>> for BaseNotTurning {
-    type Params = ();
-    const NAME: &'static str = "base_not_turning";
-    const DOC: &'static str = "Success when wall_avoid is in FORWARD (or has not run)";
-    fn ports() -> Vec<PortSpec> {
-        vec![in_port(
-            "state",
-            WALL_STATE,
-            Some("wall_state"),
-            "wall_avoid's state port",
-        )]
+    leaf_spec! {
+        (), "base_not_turning", "Success when wall_avoid is in FORWARD (or has not run)";
+        in_port("state", WALL_STATE, Some("wall_state"), "wall_avoid's state port")
     }
     fn build(_: (), cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(BaseNotTurning {
@@ -154,10 +137,9 @@ pub struct CooldownElapsed {
 }
 
 impl<R: Robot> Condition<Env<R>> for CooldownElapsed {
-    type Params = CooldownParams;
-    const NAME: &'static str = "cooldown_elapsed";
-    const DOC: &'static str =
-        "Success when cooldown seconds passed since the last mapping window ended";
+    leaf_spec! {
+        CooldownParams, "cooldown_elapsed", "Success when cooldown seconds passed since the last mapping window ended"
+    }
     fn build(p: CooldownParams, _: &LeafConfig) -> Result<Self, BuildError> {
         Ok(CooldownElapsed {
             cooldown: p.cooldown,
@@ -176,11 +158,8 @@ impl<R: Robot> Condition<Env<R>> for CooldownElapsed {
 pub struct OrderComplete;
 
 impl<R: Robot> Condition<Env<R>> for OrderComplete {
-    type Params = ();
-    const NAME: &'static str = "order_complete";
-    const DOC: &'static str = "Success when an order is known and every item was collected";
-    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(OrderComplete)
+    leaf_spec! {
+        unit OrderComplete, "order_complete", "Success when an order is known and every item was collected"
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         ctx.env.mission.order.is_complete()
@@ -224,17 +203,9 @@ pub struct NextActionIs {
 }
 
 impl<R: Robot> Condition<Env<R>> for NextActionIs {
-    type Params = NextActionIsParams;
-    const NAME: &'static str = "next_action_is";
-    const DOC: &'static str =
-        "Success when the next action's target is a store, continue or pickup as asked";
-    fn ports() -> Vec<PortSpec> {
-        vec![in_port(
-            "action",
-            NEXT_ACTION,
-            Some("next_action"),
-            "the junction decision",
-        )]
+    leaf_spec! {
+        NextActionIsParams, "next_action_is", "Success when the next action's target is a store, continue or pickup as asked";
+        in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision")
     }
     fn build(p: NextActionIsParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(NextActionIs {

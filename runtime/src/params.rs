@@ -400,6 +400,44 @@ fn probe<P: Params>(cfg: Option<&LeafConfig>) -> Result<Vec<(&'static str, Value
     })
 }
 
+/// Writes the items every leaf-type trait declares besides `build` — the
+/// params type, the name, the one-line doc and the ports — for
+/// [`LeafType`], [`Condition`] and the traits built like them (the
+/// primitives of canopy-nodes):
+///
+/// - `leaf_spec! { Params, "name", "doc"; port; port }`: each port a
+///   [`PortSpec`] expression (`in_port(...)`, `out_port(...)`);
+/// - `leaf_spec! { unit Leaf, "name", "doc" }`: a leaf without parameters
+///   or ports, built as the unit struct `Leaf`;
+/// - `leaf_spec! { forward T }`: an adapter's, taken from the wrapped `T`.
+#[macro_export]
+macro_rules! leaf_spec {
+    (forward $t:ident) => {
+        type Params = $t::Params;
+        const NAME: &'static str = $t::NAME;
+        const DOC: &'static str = $t::DOC;
+        fn ports() -> ::std::vec::Vec<$crate::registry::PortSpec> {
+            $t::ports()
+        }
+    };
+    (unit $leaf:ident, $name:expr, $doc:expr $(,)?) => {
+        type Params = ();
+        const NAME: &'static str = $name;
+        const DOC: &'static str = $doc;
+        fn build(_: (), _: &$crate::LeafConfig) -> Result<Self, $crate::BuildError> {
+            Ok($leaf)
+        }
+    };
+    ($params:ty, $name:expr, $doc:expr $(; $port:expr)* $(;)?) => {
+        type Params = $params;
+        const NAME: &'static str = $name;
+        const DOC: &'static str = $doc;
+        fn ports() -> ::std::vec::Vec<$crate::registry::PortSpec> {
+            ::std::vec![$($port),*]
+        }
+    };
+}
+
 impl<C: 'static> Registry<C> {
     /// Registers leaf type `T` (a later registration of its name replaces
     /// the earlier one).
@@ -456,13 +494,8 @@ impl<C, T: Condition<C>> Leaf<C> for ConditionLeaf<T> {
 }
 
 impl<C: 'static, T: Condition<C>> LeafType<C> for ConditionLeaf<T> {
-    type Params = T::Params;
-    const NAME: &'static str = T::NAME;
-    const DOC: &'static str = T::DOC;
+    crate::leaf_spec! { forward T }
     const CATEGORY: LeafCategory = LeafCategory::Condition;
-    fn ports() -> Vec<PortSpec> {
-        T::ports()
-    }
     fn build(params: T::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(ConditionLeaf(T::build(params, cfg)?))
     }

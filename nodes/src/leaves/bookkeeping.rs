@@ -13,7 +13,7 @@ use crate::registry::out_port;
 use crate::types::NEXT_ACTION;
 use canopy_port::Robot;
 use canopy_runtime::{
-    leaf_params, BuildError, Ctx, Leaf, LeafConfig, LeafType, OutPort, PortSpec, Status,
+    leaf_params, leaf_spec, BuildError, Ctx, Leaf, LeafConfig, LeafType, OutPort, Status,
 };
 
 /// `start_cooldown`.
@@ -27,11 +27,8 @@ impl<R: Robot> Leaf<Env<R>> for StartCooldown {
 }
 
 impl<R: Robot + 'static> LeafType<Env<R>> for StartCooldown {
-    type Params = ();
-    const NAME: &'static str = "start_cooldown";
-    const DOC: &'static str = "Start the approach cooldown now (cooldown_elapsed counts from here)";
-    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(StartCooldown)
+    leaf_spec! {
+        unit StartCooldown, "start_cooldown", "Start the approach cooldown now (cooldown_elapsed counts from here)"
     }
 }
 
@@ -58,10 +55,9 @@ impl<R: Robot> Leaf<Env<R>> for NoteRecovery {
 }
 
 impl<R: Robot + 'static> LeafType<Env<R>> for NoteRecovery {
-    type Params = NoteRecoveryParams;
-    const NAME: &'static str = "note_recovery";
-    const DOC: &'static str =
-        "Count a recovery for the run summary (put it at the start of a recovery branch)";
+    leaf_spec! {
+        NoteRecoveryParams, "note_recovery", "Count a recovery for the run summary (put it at the start of a recovery branch)"
+    }
     fn build(p: NoteRecoveryParams, _: &LeafConfig) -> Result<Self, BuildError> {
         Ok(NoteRecovery { reason: p.reason })
     }
@@ -81,11 +77,8 @@ impl<R: Robot> Leaf<Env<R>> for StopBase {
 }
 
 impl<R: Robot + 'static> LeafType<Env<R>> for StopBase {
-    type Params = ();
-    const NAME: &'static str = "stop_base";
-    const DOC: &'static str = "Command zero velocity to the base";
-    fn build(_: (), _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(StopBase)
+    leaf_spec! {
+        unit StopBase, "stop_base", "Command zero velocity to the base"
     }
 }
 
@@ -111,17 +104,9 @@ impl<R: Robot> Leaf<Env<R>> for SetNextAction {
 }
 
 impl<R: Robot + 'static> LeafType<Env<R>> for SetNextAction {
-    type Params = SetNextActionParams;
-    const NAME: &'static str = "set_next_action";
-    const DOC: &'static str =
-        "Write a fixed next action (e.g. left---continue) to the next_action entry";
-    fn ports() -> Vec<PortSpec> {
-        vec![out_port(
-            "out",
-            NEXT_ACTION,
-            Some("next_action"),
-            "where the action goes",
-        )]
+    leaf_spec! {
+        SetNextActionParams, "set_next_action", "Write a fixed next action (e.g. left---continue) to the next_action entry";
+        out_port("out", NEXT_ACTION, Some("next_action"), "where the action goes")
     }
     fn build(p: SetNextActionParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         let action = NextAction::parse_topic(&p.action).ok_or_else(|| BuildError::Param {

@@ -17,7 +17,7 @@ use crate::primitives::odom;
 use crate::registry::{in_port, out_port};
 use crate::types::{NEXT_ACTION, STRING};
 use canopy_port::Robot;
-use canopy_runtime::{BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status};
+use canopy_runtime::{leaf_spec, BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status};
 
 /// The `decide_next_action` leaf.
 pub struct DecideNextAction {
@@ -70,34 +70,15 @@ impl DecideNextAction {
 }
 
 impl<R: Robot> Asking<R> for DecideNextAction {
-    type Params = ();
+    leaf_spec! {
+        (), "decide_next_action", "Decide <direction>---<target> at the current junction with the rule, graph or llm policy";
+        PortSpec { choices: &super::POLICIES, ..in_port("policy", STRING, Some("policy"), "rule (Alg. 4, deterministic), graph (shortest paths on the topological map) or llm (the model, validated, rule fallback); unset: rule") };
+        in_port("junction", STRING, Some("junction"), "the junction (default: the last mapped)");
+        out_port("action", NEXT_ACTION, Some("next_action"), "the decision");
+        out_port("reason", STRING, None, "why (the rule that fired)")
+    }
     type Request = PendingDecision;
     type Key = String;
-    const NAME: &'static str = "decide_next_action";
-    const DOC: &'static str =
-        "Decide <direction>---<target> at the current junction with the rule, graph or llm policy";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![
-            PortSpec {
-                choices: &super::POLICIES,
-                ..in_port(
-                    "policy",
-                    STRING,
-                    Some("policy"),
-                    "rule (Alg. 4, deterministic), graph (shortest paths on the topological map) or llm (the model, validated, rule fallback); unset: rule",
-                )
-            },
-            in_port(
-                "junction",
-                STRING,
-                Some("junction"),
-                "the junction (default: the last mapped)",
-            ),
-            out_port("action", NEXT_ACTION, Some("next_action"), "the decision"),
-            out_port("reason", STRING, None, "why (the rule that fired)"),
-        ]
-    }
 
     fn build(_: (), cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(DecideNextAction {

@@ -11,7 +11,9 @@ use crate::llm::{DecisionOutcome, OrderOutcome, PendingDecision, PendingOrder};
 use canopy_port::Robot;
 use canopy_runtime::ir::Value;
 use canopy_runtime::params::Params;
-use canopy_runtime::{BuildError, Ctx, InPort, Leaf, LeafConfig, LeafType, PortSpec, Status};
+use canopy_runtime::{
+    leaf_spec, BuildError, Ctx, InPort, Leaf, LeafConfig, LeafType, PortSpec, Status,
+};
 use std::task::Poll;
 
 /// Records why the leaf fails (trace and the run's failure list) and
@@ -126,12 +128,7 @@ impl<R: Robot, T: Asking<R>> Leaf<Env<R>> for PendingLeaf<T, R> {
 }
 
 impl<R: Robot + 'static, T: Asking<R>> LeafType<Env<R>> for PendingLeaf<T, R> {
-    type Params = T::Params;
-    const NAME: &'static str = T::NAME;
-    const DOC: &'static str = T::DOC;
-    fn ports() -> Vec<PortSpec> {
-        T::ports()
-    }
+    leaf_spec! { forward T }
     fn build(params: T::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(PendingLeaf {
             leaf: T::build(params, cfg)?,

@@ -16,7 +16,9 @@ use crate::order::parse_order_text;
 use crate::registry::{in_port, out_port};
 use crate::types::{ORDER, STRING};
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status};
+use canopy_runtime::{
+    leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status,
+};
 
 leaf_params! {
     /// Parameters of `parse_order`.
@@ -55,27 +57,14 @@ impl ParseOrder {
 }
 
 impl<R: Robot> Asking<R> for ParseOrder {
-    type Params = ParseOrderParams;
+    leaf_spec! {
+        ParseOrderParams, "parse_order", "Parse the order text (rule parser or LLM with rule fallback), set the order, write the order file";
+        PortSpec { choices: &super::POLICIES, ..in_port("source", STRING, Some("policy"), "who reads the text: rule (the built-in parser) or llm (rule fallback); unset: rule") };
+        in_port("text_in", STRING, Some("order_text"), "the order text");
+        out_port("order", ORDER, Some("order"), "the parsed counts")
+    }
     type Request = PendingOrder;
     type Key = String;
-    const NAME: &'static str = "parse_order";
-    const DOC: &'static str = "Parse the order text (rule parser or LLM with rule fallback), set the order, write the order file";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![
-            PortSpec {
-                choices: &super::POLICIES,
-                ..in_port(
-                    "source",
-                    STRING,
-                    Some("policy"),
-                    "who reads the text: rule (the built-in parser) or llm (rule fallback); unset: rule",
-                )
-            },
-            in_port("text_in", STRING, Some("order_text"), "the order text"),
-            out_port("order", ORDER, Some("order"), "the parsed counts"),
-        ]
-    }
 
     fn build(p: ParseOrderParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(ParseOrder {

@@ -33,7 +33,7 @@ use crate::signboard::{pair_window, zone_sightings, PairingConfig, SignFrame};
 use crate::types::STRING;
 use canopy_port::{Detection, Robot, TagDetection};
 use canopy_runtime::{
-    leaf_params, BuildError, Ctx, Leaf, LeafConfig, LeafType, OutPort, PortSpec, Status,
+    leaf_params, leaf_spec, BuildError, Ctx, Leaf, LeafConfig, LeafType, OutPort, Status,
 };
 
 /// Tags this far behind the nearest tag of a frame are on another board, m
@@ -91,17 +91,9 @@ const FRAMES_RESERVED: usize = 64;
 const DETECTIONS_RESERVED: usize = 24;
 
 impl<R: Robot + 'static> LeafType<Env<R>> for SemanticMappingLeaf {
-    type Params = SemanticMappingParams;
-    const NAME: &'static str = "semantic_mapping";
-    const DOC: &'static str = "Hold still, pair signboard arrows with icons over a window, merge the junction into the map, save it and log the visit";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![out_port(
-            "junction",
-            STRING,
-            Some("junction"),
-            "name of the junction mapped (junction_<n>)",
-        )]
+    leaf_spec! {
+        SemanticMappingParams, "semantic_mapping", "Hold still, pair signboard arrows with icons over a window, merge the junction into the map, save it and log the visit";
+        out_port("junction", STRING, Some("junction"), "name of the junction mapped (junction_<n>)")
     }
 
     fn build(p: SemanticMappingParams, cfg: &LeafConfig) -> Result<Self, BuildError> {

@@ -4,7 +4,7 @@
 use super::{Maneuver, MotionSeq, Segment};
 use crate::env::Env;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig};
+use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, LeafConfig};
 
 leaf_params! {
     /// Parameters of `backup`.
@@ -20,9 +20,9 @@ leaf_params! {
 pub struct Backup(BackupParams);
 
 impl Maneuver for Backup {
-    type Params = BackupParams;
-    const NAME: &'static str = "backup";
-    const DOC: &'static str = "Drive backward a distance, closed-loop on odometry";
+    leaf_spec! {
+        BackupParams, "backup", "Drive backward a distance, closed-loop on odometry"
+    }
 
     fn build(p: BackupParams, _: &LeafConfig) -> Result<Self, BuildError> {
         Ok(Backup(p))

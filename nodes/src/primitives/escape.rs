@@ -15,7 +15,7 @@
 use super::{odom, BaseClaim, Primitive};
 use crate::env::Env;
 use canopy_port::{Costmap, Pose2D, Robot, Twist};
-use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
+use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, LeafConfig, Status};
 use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -199,9 +199,9 @@ impl Escape {
 }
 
 impl Primitive for Escape {
-    type Params = EscapeParams;
-    const NAME: &'static str = "escape";
-    const DOC: &'static str = "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry";
+    leaf_spec! {
+        EscapeParams, "escape", "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry"
+    }
 
     fn build(p: EscapeParams, _: &LeafConfig) -> Result<Self, BuildError> {
         Ok(Escape::new(p))

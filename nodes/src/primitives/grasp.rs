@@ -46,7 +46,7 @@ use crate::history::EventKind;
 use crate::registry::out_port;
 use crate::types::I64;
 use canopy_port::{DetClass, Detection, GripperState, Robot, Twist};
-use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, OutPort, PortSpec, Status};
+use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, LeafConfig, OutPort, Status};
 
 leaf_params! {
     /// Parameters of `grasp` (defaults: the original OG's).
@@ -749,17 +749,9 @@ impl Grasp {
 }
 
 impl Primitive for Grasp {
-    type Params = GraspParams;
-    const NAME: &'static str = "grasp";
-    const DOC: &'static str = "Approach each wanted item by its 3-D point, grasp, verify it is gone, decrement the order; Success when nothing wanted is left in sight";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![out_port(
-            "collected",
-            I64,
-            None,
-            "items verified in this store visit",
-        )]
+    leaf_spec! {
+        GraspParams, "grasp", "Approach each wanted item by its 3-D point, grasp, verify it is gone, decrement the order; Success when nothing wanted is left in sight";
+        out_port("collected", I64, None, "items verified in this store visit")
     }
 
     fn build(params: GraspParams, cfg: &LeafConfig) -> Result<Self, BuildError> {

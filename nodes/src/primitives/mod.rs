@@ -35,7 +35,9 @@ pub use crate::env::BaseClaim;
 use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
 use canopy_runtime::params::Params;
-use canopy_runtime::{BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status};
+use canopy_runtime::{
+    leaf_spec, BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status,
+};
 use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::PI;
 
@@ -141,12 +143,7 @@ impl<R: Robot, P: Primitive> Leaf<Env<R>> for MotionLeaf<P> {
 }
 
 impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
-    type Params = P::Params;
-    const NAME: &'static str = P::NAME;
-    const DOC: &'static str = P::DOC;
-    fn ports() -> Vec<PortSpec> {
-        P::ports()
-    }
+    leaf_spec! { forward P }
     fn build(params: P::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(MotionLeaf(P::build(params, cfg)?))
     }
@@ -180,12 +177,7 @@ pub struct Planned<M> {
 }
 
 impl<M: Maneuver> Primitive for Planned<M> {
-    type Params = M::Params;
-    const NAME: &'static str = M::NAME;
-    const DOC: &'static str = M::DOC;
-    fn ports() -> Vec<PortSpec> {
-        M::ports()
-    }
+    leaf_spec! { forward M }
     fn build(params: M::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(Planned {
             maneuver: M::build(params, cfg)?,

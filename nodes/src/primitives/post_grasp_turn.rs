@@ -7,7 +7,7 @@ use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::DIRECTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec};
+use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig};
 
 /// Signed turn angle (CCW +) away from `side`: left → turn right; right,
 /// straight or unknown → turn right, then left for right.
@@ -36,18 +36,9 @@ pub struct PostGraspTurn {
 }
 
 impl Maneuver for PostGraspTurn {
-    type Params = PostGraspTurnParams;
-    const NAME: &'static str = "post_grasp_turn";
-    const DOC: &'static str =
-        "Turn away from the store: opposite to the side enter_store found it on (unknown: right)";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![in_port(
-            "side",
-            DIRECTION,
-            Some("store_side"),
-            "side the store was found on",
-        )]
+    leaf_spec! {
+        PostGraspTurnParams, "post_grasp_turn", "Turn away from the store: opposite to the side enter_store found it on (unknown: right)";
+        in_port("side", DIRECTION, Some("store_side"), "side the store was found on")
     }
 
     fn build(p: PostGraspTurnParams, cfg: &LeafConfig) -> Result<Self, BuildError> {

@@ -9,7 +9,7 @@ use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::NEXT_ACTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec};
+use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig};
 
 leaf_params! {
     /// Parameters of `pre_enter` (defaults: the original's SIM launch).
@@ -58,18 +58,9 @@ pub struct PreEnter {
 }
 
 impl Maneuver for PreEnter {
-    type Params = PreEnterParams;
-    const NAME: &'static str = "pre_enter";
-    const DOC: &'static str =
-        "Forward a little, then turn toward the next action's direction (closed-loop on odometry)";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![in_port(
-            "action",
-            NEXT_ACTION,
-            Some("next_action"),
-            "the junction decision; its direction is taken",
-        )]
+    leaf_spec! {
+        PreEnterParams, "pre_enter", "Forward a little, then turn toward the next action's direction (closed-loop on odometry)";
+        in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision; its direction is taken")
     }
 
     fn build(p: PreEnterParams, cfg: &LeafConfig) -> Result<Self, BuildError> {

@@ -27,7 +27,7 @@ use crate::env::Env;
 use crate::registry::out_port;
 use crate::types::{F64, I64};
 use canopy_port::{Robot, TagDetection, Twist};
-use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, OutPort, PortSpec, Status};
+use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, LeafConfig, OutPort, Status};
 
 leaf_params! {
     /// Parameters of `tag_approach` (defaults: the original's SIM launch).
@@ -264,20 +264,10 @@ impl TagApproach {
 }
 
 impl Primitive for TagApproach {
-    type Params = TagApproachParams;
-    const NAME: &'static str = "tag_approach";
-    const DOC: &'static str = "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![
-            out_port(
-                "tag_distance",
-                F64,
-                Some("tag_distance"),
-                "z of the last tracked tag, m",
-            ),
-            out_port("tag_id", I64, None, "id of the last tracked tag"),
-        ]
+    leaf_spec! {
+        TagApproachParams, "tag_approach", "Alg. 1: P-control on the nearest AprilTag's (x, z, yaw) to the target pose, then a forward advance; fails when the tag is lost";
+        out_port("tag_distance", F64, Some("tag_distance"), "z of the last tracked tag, m");
+        out_port("tag_id", I64, None, "id of the last tracked tag")
     }
 
     fn build(params: TagApproachParams, cfg: &LeafConfig) -> Result<Self, BuildError> {

@@ -16,7 +16,7 @@ use crate::registry::out_port;
 use crate::types::{WallState, WALL_STATE};
 use canopy_port::{Costmap, Robot, Twist};
 use canopy_runtime::{
-    leaf_params, param_choices, BuildError, Ctx, LeafConfig, OutPort, PortSpec, Status,
+    leaf_params, leaf_spec, param_choices, BuildError, Ctx, LeafConfig, OutPort, Status,
 };
 use std::f64::consts::{FRAC_PI_2, PI};
 
@@ -176,17 +176,9 @@ impl WallAvoid {
 }
 
 impl Primitive for WallAvoid {
-    type Params = WallAvoidParams;
-    const NAME: &'static str = "wall_avoid";
-    const DOC: &'static str = "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![out_port(
-            "state",
-            WALL_STATE,
-            Some("wall_state"),
-            "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN",
-        )]
+    leaf_spec! {
+        WallAvoidParams, "wall_avoid", "Alg. 2: forward on the local costmap, turn 90° at a wall, re-check, turn around, re-check; Running until interrupted";
+        out_port("state", WALL_STATE, Some("wall_state"), "FORWARD / FIRST_TURN / SECOND_TURN / THIRD_TURN")
     }
 
     fn build(params: WallAvoidParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
