@@ -17,9 +17,7 @@ use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::{WallState, F64, NEXT_ACTION, WALL_STATE};
 use canopy_port::Robot;
-use canopy_runtime::{
-    leaf_params, leaf_spec, param_choices, BuildError, Condition, Ctx, InPort, LeafConfig,
-};
+use canopy_runtime::{leaf_params, leaf_spec, param_choices, Condition, Ctx, InPort};
 
 /// `main_gate_open`.
 pub struct MainGateOpen;
@@ -48,10 +46,8 @@ pub struct TagRecent(pub TagRecentParams);
 
 impl<R: Robot> Condition<Env<R>> for TagRecent {
     leaf_spec! {
-        TagRecentParams, "tag_recent", "Success when an AprilTag was seen within tag_timeout"
-    }
-    fn build(p: TagRecentParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(TagRecent(p))
+        TagRecentParams, "tag_recent", "Success when an AprilTag was seen within tag_timeout";
+        build |p, _| Ok(TagRecent(p))
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         ctx.env.observe_tags();
@@ -81,13 +77,8 @@ pub struct TagFar {
 impl<R: Robot> Condition<Env<R>> for TagFar {
     leaf_spec! {
         TagFarParams, "tag_far", "Success when the last tag distance is above threshold or unknown";
+        build |p, cfg| Ok(TagFar { threshold: p.threshold, distance: cfg.input("distance")? });
         in_port("distance", F64, Some("tag_distance"), "last tag distance (tag_approach's output)")
-    }
-    fn build(p: TagFarParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(TagFar {
-            threshold: p.threshold,
-            distance: cfg.input("distance")?,
-        })
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         // The port (the approach's last tracked tag) first, else the tag memory.
@@ -111,12 +102,8 @@ pub struct BaseNotTurning {
 impl<R: Robot> Condition<Env<R>> for BaseNotTurning {
     leaf_spec! {
         (), "base_not_turning", "Success when wall_avoid is in FORWARD (or has not run)";
+        build |_, cfg| Ok(BaseNotTurning { state: cfg.input("state")? });
         in_port("state", WALL_STATE, Some("wall_state"), "wall_avoid's state port")
-    }
-    fn build(_: (), cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(BaseNotTurning {
-            state: cfg.input("state")?,
-        })
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         !ctx.get(&self.state).is_some_and(|s| s.is_turning())
@@ -138,12 +125,8 @@ pub struct CooldownElapsed {
 
 impl<R: Robot> Condition<Env<R>> for CooldownElapsed {
     leaf_spec! {
-        CooldownParams, "cooldown_elapsed", "Success when cooldown seconds passed since the last mapping window ended"
-    }
-    fn build(p: CooldownParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(CooldownElapsed {
-            cooldown: p.cooldown,
-        })
+        CooldownParams, "cooldown_elapsed", "Success when cooldown seconds passed since the last mapping window ended";
+        build |p, _| Ok(CooldownElapsed { cooldown: p.cooldown })
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         let now = ctx.now();
@@ -205,13 +188,8 @@ pub struct NextActionIs {
 impl<R: Robot> Condition<Env<R>> for NextActionIs {
     leaf_spec! {
         NextActionIsParams, "next_action_is", "Success when the next action's target is a store, continue or pickup as asked";
+        build |p, cfg| Ok(NextActionIs { target: p.target, action: cfg.input("action")? });
         in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision")
-    }
-    fn build(p: NextActionIsParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(NextActionIs {
-            target: p.target,
-            action: cfg.input("action")?,
-        })
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         ctx.get(&self.action)

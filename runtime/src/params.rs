@@ -407,6 +407,8 @@ fn probe<P: Params>(cfg: Option<&LeafConfig>) -> Result<Vec<(&'static str, Value
 ///
 /// - `leaf_spec! { Params, "name", "doc"; port; port }`: each port a
 ///   [`PortSpec`] expression (`in_port(...)`, `out_port(...)`);
+/// - `leaf_spec! { Params, "name", "doc"; build |p, cfg| expr; port }`:
+///   with `build` as well, for a leaf built in one expression;
 /// - `leaf_spec! { unit Leaf, "name", "doc" }`: a leaf without parameters
 ///   or ports, built as the unit struct `Leaf`;
 /// - `leaf_spec! { forward T }`: an adapter's, taken from the wrapped `T`.
@@ -426,6 +428,12 @@ macro_rules! leaf_spec {
         const DOC: &'static str = $doc;
         fn build(_: (), _: &$crate::LeafConfig) -> Result<Self, $crate::BuildError> {
             Ok($leaf)
+        }
+    };
+    ($params:ty, $name:expr, $doc:expr; build |$p:pat_param, $cfg:pat_param| $build:expr $(; $port:expr)* $(;)?) => {
+        $crate::leaf_spec! { $params, $name, $doc $(; $port)* }
+        fn build($p: $params, $cfg: &$crate::LeafConfig) -> Result<Self, $crate::BuildError> {
+            $build
         }
     };
     ($params:ty, $name:expr, $doc:expr $(; $port:expr)* $(;)?) => {

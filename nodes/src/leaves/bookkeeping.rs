@@ -56,10 +56,8 @@ impl<R: Robot> Leaf<Env<R>> for NoteRecovery {
 
 impl<R: Robot + 'static> LeafType<Env<R>> for NoteRecovery {
     leaf_spec! {
-        NoteRecoveryParams, "note_recovery", "Count a recovery for the run summary (put it at the start of a recovery branch)"
-    }
-    fn build(p: NoteRecoveryParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(NoteRecovery { reason: p.reason })
+        NoteRecoveryParams, "note_recovery", "Count a recovery for the run summary (put it at the start of a recovery branch)";
+        build |p, _| Ok(NoteRecovery { reason: p.reason })
     }
 }
 

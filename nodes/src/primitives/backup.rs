@@ -4,7 +4,7 @@
 use super::{Maneuver, MotionSeq, Segment};
 use crate::env::Env;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, LeafConfig};
+use canopy_runtime::{leaf_params, leaf_spec, Ctx};
 
 leaf_params! {
     /// Parameters of `backup`.
@@ -21,11 +21,8 @@ pub struct Backup(BackupParams);
 
 impl Maneuver for Backup {
     leaf_spec! {
-        BackupParams, "backup", "Drive backward a distance, closed-loop on odometry"
-    }
-
-    fn build(p: BackupParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(Backup(p))
+        BackupParams, "backup", "Drive backward a distance, closed-loop on odometry";
+        build |p, _| Ok(Backup(p))
     }
 
     fn plan<R: Robot>(&self, _: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str> {

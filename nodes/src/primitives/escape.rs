@@ -15,7 +15,7 @@
 use super::{odom, BaseClaim, Primitive};
 use crate::env::Env;
 use canopy_port::{Costmap, Pose2D, Robot, Twist};
-use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, LeafConfig, Status};
+use canopy_runtime::{leaf_params, leaf_spec, Ctx, Status};
 use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
 
@@ -200,11 +200,8 @@ impl Escape {
 
 impl Primitive for Escape {
     leaf_spec! {
-        EscapeParams, "escape", "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry"
-    }
-
-    fn build(p: EscapeParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(Escape::new(p))
+        EscapeParams, "escape", "Back off along the costmap's free side (back, back-left, back-right, left or right: the most room), closed-loop on odometry";
+        build |p, _| Ok(Escape::new(p))
     }
 
     fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {

@@ -248,20 +248,6 @@ struct Step<'a, 'b, R: Robot> {
 const MAX_STATIONS: u32 = 16;
 
 impl Grasp {
-    pub fn reset(&mut self, now: f64) {
-        self.phase = Phase::select(now);
-        self.target = None;
-        self.instances.clear();
-        self.last_seq = None;
-        self.started_at = now;
-        self.collected = Order::default();
-        self.abandoned = 0;
-        self.failure = None;
-        self.origin = None;
-        self.scanned = 0;
-        self.stall = None;
-    }
-
     fn stations(&self) -> usize {
         self.params.scan_stations.clamp(1, MAX_STATIONS) as usize
     }
@@ -772,9 +758,18 @@ impl Primitive for Grasp {
         })
     }
 
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.reset(ctx.now());
-        Ok(())
+    fn reset(&mut self, now: f64) {
+        self.phase = Phase::select(now);
+        self.target = None;
+        self.instances.clear();
+        self.last_seq = None;
+        self.started_at = now;
+        self.collected = Order::default();
+        self.abandoned = 0;
+        self.failure = None;
+        self.origin = None;
+        self.scanned = 0;
+        self.stall = None;
     }
 
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {

@@ -94,8 +94,15 @@ pub trait Primitive: Send + Sized + 'static {
     /// An instance from its parameters; `cfg` resolves the ports.
     fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
     /// Starts a run (reads the ports, resets the state); `Err(reason)`
-    /// fails the leaf before it moves.
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str>;
+    /// fails the leaf before it moves. By default: [`Primitive::reset`] at
+    /// the current time.
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.reset(ctx.now());
+        Ok(())
+    }
+    /// Forgets the last run, starting over at `now` (what the default
+    /// `start` does; nothing by default).
+    fn reset(&mut self, _now: f64) {}
     /// One control step on the claimed base.
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status;
     /// Why the last step failed.

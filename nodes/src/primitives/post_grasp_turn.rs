@@ -7,7 +7,7 @@ use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::DIRECTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig};
+use canopy_runtime::{leaf_params, leaf_spec, Ctx, InPort};
 
 /// Signed turn angle (CCW +) away from `side`: left → turn right; right,
 /// straight or unknown → turn right, then left for right.
@@ -38,14 +38,8 @@ pub struct PostGraspTurn {
 impl Maneuver for PostGraspTurn {
     leaf_spec! {
         PostGraspTurnParams, "post_grasp_turn", "Turn away from the store: opposite to the side enter_store found it on (unknown: right)";
+        build |p, cfg| Ok(PostGraspTurn { p, side: cfg.input("side")? });
         in_port("side", DIRECTION, Some("store_side"), "side the store was found on")
-    }
-
-    fn build(p: PostGraspTurnParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(PostGraspTurn {
-            p,
-            side: cfg.input("side")?,
-        })
     }
 
     fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str> {

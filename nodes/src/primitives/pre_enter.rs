@@ -9,7 +9,7 @@ use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::NEXT_ACTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig};
+use canopy_runtime::{leaf_params, leaf_spec, Ctx, InPort};
 
 leaf_params! {
     /// Parameters of `pre_enter` (defaults: the original's SIM launch).
@@ -60,14 +60,8 @@ pub struct PreEnter {
 impl Maneuver for PreEnter {
     leaf_spec! {
         PreEnterParams, "pre_enter", "Forward a little, then turn toward the next action's direction (closed-loop on odometry)";
+        build |p, cfg| Ok(PreEnter { p, action: cfg.input("action")? });
         in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision; its direction is taken")
-    }
-
-    fn build(p: PreEnterParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(PreEnter {
-            p,
-            action: cfg.input("action")?,
-        })
     }
 
     fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str> {

@@ -185,17 +185,6 @@ impl TagApproach {
         }
     }
 
-    /// Starts over.
-    pub fn reset(&mut self, now: f64) {
-        self.phase = Phase::Aligning;
-        self.last_seq = None;
-        self.last = None;
-        self.stable = 0;
-        self.started_at = now;
-        self.escapes = 0;
-        self.failure = None;
-    }
-
     fn escape_params(&self) -> EscapeParams {
         let p = &self.params;
         EscapeParams {
@@ -286,9 +275,15 @@ impl Primitive for TagApproach {
         })
     }
 
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.reset(ctx.now());
-        Ok(())
+    /// Starts over.
+    fn reset(&mut self, now: f64) {
+        self.phase = Phase::Aligning;
+        self.last_seq = None;
+        self.last = None;
+        self.stable = 0;
+        self.started_at = now;
+        self.escapes = 0;
+        self.failure = None;
     }
 
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {

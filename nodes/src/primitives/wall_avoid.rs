@@ -143,14 +143,6 @@ impl WallAvoid {
         self.state
     }
 
-    /// Back to FORWARD (gate off / halted / restarted).
-    pub fn reset(&mut self, now: f64) {
-        self.state = WallState::Forward;
-        self.phase = Phase::Forward;
-        self.started_at = now;
-        self.failure = None;
-    }
-
     fn turn_sign(&self) -> f64 {
         match self.params.turn_direction {
             TurnDirection::Left => 1.0,
@@ -193,9 +185,12 @@ impl Primitive for WallAvoid {
         })
     }
 
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.reset(ctx.now());
-        Ok(())
+    /// Back to FORWARD (gate off / halted / restarted).
+    fn reset(&mut self, now: f64) {
+        self.state = WallState::Forward;
+        self.phase = Phase::Forward;
+        self.started_at = now;
+        self.failure = None;
     }
 
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
