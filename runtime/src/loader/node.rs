@@ -457,10 +457,10 @@ impl<'a, C> NodeParser<'a, C> {
                 Some(min),
                 shown_max,
             );
-            Err(match note {
+            Err(Box::new(match note {
                 Some(n) => d.note(n),
                 None => d,
-            })
+            }))
         });
         self.scalar(read, v, key, "an integer", path)
     }
@@ -483,10 +483,11 @@ impl<'a, C> NodeParser<'a, C> {
     }
 
     /// What a scalar reader found: the value, or the diagnostic of a value
-    /// out of range; `None`, not a `what` at all.
+    /// out of range (boxed: only the error path pays for its size); `None`,
+    /// not a `what` at all.
     fn scalar<T>(
         &mut self,
-        read: Option<Result<T, Diagnostic>>,
+        read: Option<Result<T, Box<Diagnostic>>>,
         v: &Yaml,
         key: &str,
         what: &str,
@@ -494,7 +495,7 @@ impl<'a, C> NodeParser<'a, C> {
     ) -> Option<T> {
         let d = match read {
             Some(Ok(x)) => return Some(x),
-            Some(Err(d)) => d,
+            Some(Err(d)) => *d,
             None => wrong_type(self.file, v, &format!("`{key}`"), what),
         };
         self.err(d, path);
@@ -556,10 +557,10 @@ impl<'a, C> NodeParser<'a, C> {
             } else {
                 "greater than 0"
             };
-            Err(self.at(
+            Err(Box::new(self.at(
                 format!("`{key}`: {s} is out of range (must be finite and {bound})"),
                 v.span,
-            ))
+            )))
         });
         self.scalar(read, v, key, "a number", path)
     }
