@@ -571,10 +571,11 @@ pub enum EnvError {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn tag(id: u32, z: f64) -> TagDetection {
+    /// A tag detection at depth `z` (the other leaves' tests use it too).
+    pub(crate) fn tag(id: u32, z: f64) -> TagDetection {
         TagDetection {
             id,
             z,

@@ -151,30 +151,32 @@ mod tests {
             assert!(!s.doc.is_empty(), "{}", s.type_name);
             for p in &s.params {
                 assert!(!p.doc.is_empty(), "{}.{}", s.type_name, p.name);
-                if let (
-                    ParamType::Float {
-                        min: Some(lo),
-                        max: Some(hi),
-                    },
-                    Some(Value::Float(d)),
-                ) = (&p.ty, &p.default)
-                {
+                // A number's default lies in its declared range (integers
+                // compared as f64: exact at these magnitudes).
+                let bounds = match (&p.ty, &p.default) {
+                    (
+                        ParamType::Float {
+                            min: Some(lo),
+                            max: Some(hi),
+                        },
+                        Some(Value::Float(d)),
+                    ) => Some((*lo, *d, *hi)),
+                    (
+                        ParamType::Int {
+                            min: Some(lo),
+                            max: Some(hi),
+                        },
+                        Some(Value::Int(d)),
+                    ) => Some((*lo as f64, *d as f64, *hi as f64)),
+                    _ => None,
+                };
+                if let Some((lo, d, hi)) = bounds {
                     assert!(
                         lo <= d && d <= hi,
                         "{}.{} default {d} outside [{lo}, {hi}]",
                         s.type_name,
                         p.name
                     );
-                }
-                if let (
-                    ParamType::Int {
-                        min: Some(lo),
-                        max: Some(hi),
-                    },
-                    Some(Value::Int(d)),
-                ) = (&p.ty, &p.default)
-                {
-                    assert!(lo <= d && d <= hi, "{}.{}", s.type_name, p.name);
                 }
             }
             for q in &s.ports {

@@ -149,27 +149,28 @@ pub fn pair_frame(dets: &[Detection], cfg: &PairingConfig) -> Vec<FramePair> {
 /// box widths and heights (NaN for a degenerate arrow box).
 type Offset = (f64, f64);
 
+/// The confident detections of `dets` that `kind` names (arrows, icons),
+/// with what it names them and their index in `dets`.
+fn confident<'d, T>(
+    dets: &'d [Detection],
+    cfg: &PairingConfig,
+    kind: fn(DetClass) -> Option<T>,
+) -> Vec<(T, &'d Detection, usize)> {
+    dets.iter()
+        .enumerate()
+        .filter(|(_, d)| d.confidence >= cfg.min_confidence && d.confidence.is_finite())
+        .filter_map(|(k, d)| kind(d.class).map(|x| (x, d, k)))
+        .collect()
+}
+
 /// [`pair_frame`], for each detection of `dets` whether a pair claimed it
 /// (as its arrow or its icon), and each pair's [`Offset`].
 fn pair_frame_claims(
     dets: &[Detection],
     cfg: &PairingConfig,
 ) -> (Vec<FramePair>, Vec<bool>, Vec<Offset>) {
-    let ok = |d: &(usize, &Detection)| {
-        d.1.confidence >= cfg.min_confidence && d.1.confidence.is_finite()
-    };
-    let arrows: Vec<(Direction, &Detection, usize)> = dets
-        .iter()
-        .enumerate()
-        .filter(ok)
-        .filter_map(|(k, d)| direction_of(d.class).map(|dir| (dir, d, k)))
-        .collect();
-    let icons: Vec<(Poi, &Detection, usize)> = dets
-        .iter()
-        .enumerate()
-        .filter(ok)
-        .filter_map(|(k, d)| poi_of(d.class).map(|p| (p, d, k)))
-        .collect();
+    let arrows = confident(dets, cfg, direction_of);
+    let icons = confident(dets, cfg, poi_of);
     let mut cands: Vec<(f64, usize, usize)> = Vec::new();
     for (ai, (_, a, _)) in arrows.iter().enumerate() {
         let (ax, ay) = a.bbox.center();

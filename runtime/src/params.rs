@@ -28,7 +28,7 @@
 
 use crate::ir::Value;
 use crate::leaf::{BuildError, Ctx, Leaf, LeafConfig, Status};
-use crate::registry::{LeafCategory, NodeSpec, ParamSpec, ParamType, PortSpec, Registry};
+use crate::registry::{LeafCategory, NodeSpec, ParamSpec, ParamType, Registry};
 
 /// A Rust type a leaf parameter can have: how it is declared (its
 /// [`ParamType`]), written as a default, and read from a tree's value.
@@ -362,20 +362,9 @@ macro_rules! param_choices {
 /// ports make the [`NodeSpec`]; [`LeafType::build`] makes an instance from
 /// the parsed parameters. [`Registry::add`] registers it.
 pub trait LeafType<C>: Leaf<C> + Sized + 'static {
-    /// The parameters ([`leaf_params!`](crate::leaf_params), or `()`).
-    type Params: Params;
-    /// The name trees use (`tag_approach`).
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
+    crate::leaf_spec! { declare }
     /// Action (default) or condition.
     const CATEGORY: LeafCategory = LeafCategory::Action;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
 
     /// The registry entry.
     fn spec() -> NodeSpec {
@@ -411,9 +400,28 @@ fn probe<P: Params>(cfg: Option<&LeafConfig>) -> Result<Vec<(&'static str, Value
 ///   with `build` as well, for a leaf built in one expression;
 /// - `leaf_spec! { unit Leaf, "name", "doc" }`: a leaf without parameters
 ///   or ports, built as the unit struct `Leaf`;
-/// - `leaf_spec! { forward T }`: an adapter's, taken from the wrapped `T`.
+/// - `leaf_spec! { forward T }`: an adapter's, taken from the wrapped `T`;
+/// - `leaf_spec! { declare }`: in a trait, the declarations of those items
+///   and of `build`.
 #[macro_export]
 macro_rules! leaf_spec {
+    (declare) => {
+        /// The parameters (declared with `leaf_params!`, or `()`).
+        type Params: $crate::params::Params;
+        /// The name trees use (`tag_approach`).
+        const NAME: &'static str;
+        /// One line for the language reference.
+        const DOC: &'static str;
+        /// The ports (none by default).
+        fn ports() -> ::std::vec::Vec<$crate::registry::PortSpec> {
+            ::std::vec::Vec::new()
+        }
+        /// An instance from its parameters; `cfg` resolves the ports.
+        fn build(
+            params: Self::Params,
+            cfg: &$crate::LeafConfig,
+        ) -> Result<Self, $crate::BuildError>;
+    };
     (forward $t:ident) => {
         type Params = $t::Params;
         const NAME: &'static str = $t::NAME;
@@ -465,18 +473,7 @@ impl<C: 'static> Registry<C> {
 /// says true, else Failure; never Running, so it cannot restart by
 /// accident. Registered as [`ConditionLeaf<T>`].
 pub trait Condition<C>: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](crate::leaf_params), or `()`).
-    type Params: Params;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    crate::leaf_spec! { declare }
     /// The answer this tick.
     fn check(&mut self, ctx: &mut Ctx<'_, C>) -> bool;
 }

@@ -10,10 +10,7 @@ use crate::env::Env;
 use crate::llm::{DecisionOutcome, OrderOutcome, PendingDecision, PendingOrder};
 use canopy_port::Robot;
 use canopy_runtime::ir::Value;
-use canopy_runtime::params::Params;
-use canopy_runtime::{
-    leaf_spec, BuildError, Ctx, InPort, Leaf, LeafConfig, LeafType, PortSpec, Status,
-};
+use canopy_runtime::{leaf_spec, BuildError, Ctx, InPort, Leaf, LeafConfig, LeafType, Status};
 use std::task::Poll;
 
 /// Records why the leaf fails (trace and the run's failure list) and
@@ -33,25 +30,22 @@ pub trait Request: Send + 'static {
     fn cancel(self);
 }
 
-impl Request for PendingDecision {
-    type Outcome = DecisionOutcome;
-    fn poll(&mut self) -> Poll<DecisionOutcome> {
-        PendingDecision::poll(self)
-    }
-    fn cancel(self) {
-        PendingDecision::cancel(self)
-    }
+/// The LLM exchanges are requests through their own `poll` and `cancel`.
+macro_rules! llm_request {
+    ($($t:ident => $outcome:ty),*) => {$(
+        impl Request for $t {
+            type Outcome = $outcome;
+            fn poll(&mut self) -> Poll<$outcome> {
+                $t::poll(self)
+            }
+            fn cancel(self) {
+                $t::cancel(self)
+            }
+        }
+    )*};
 }
 
-impl Request for PendingOrder {
-    type Outcome = OrderOutcome;
-    fn poll(&mut self) -> Poll<OrderOutcome> {
-        PendingOrder::poll(self)
-    }
-    fn cancel(self) {
-        PendingOrder::cancel(self)
-    }
-}
+llm_request!(PendingDecision => DecisionOutcome, PendingOrder => OrderOutcome);
 
 /// How an [`Asking`] leaf's start went.
 pub enum Ask<Q, K> {
@@ -64,20 +58,11 @@ pub enum Ask<Q, K> {
 /// A leaf that answers at once or starts a [`Request`] and waits on it;
 /// [`PendingLeaf`] runs the wait (Running while pending, cancel on halt).
 pub trait Asking<R: Robot>: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params), or `()`).
-    type Params: Params;
+    leaf_spec! { declare }
     /// The request it may wait on.
     type Request: Request;
     /// What the answer needs from the start (the junction, the text).
     type Key: Send + 'static;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports.
-    fn ports() -> Vec<PortSpec>;
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
     /// Answers, or starts the request.
     fn ask(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Ask<Self::Request, Self::Key>;
     /// The request ended.

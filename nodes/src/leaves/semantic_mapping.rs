@@ -291,6 +291,7 @@ pub fn board_tags(frame: &[TagDetection], range: f64, ids: &mut Vec<u32>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::tests::tag;
     use canopy_port::{BBox, DetClass};
 
     fn det(class: DetClass, h: f64) -> Detection {
@@ -305,14 +306,6 @@ mod tests {
             },
             point: None,
             track_id: None,
-        }
-    }
-
-    fn tag(id: u32, z: f64) -> TagDetection {
-        TagDetection {
-            id,
-            z,
-            ..TagDetection::default()
         }
     }
 

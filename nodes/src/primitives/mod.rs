@@ -34,10 +34,7 @@ pub mod wall_avoid;
 pub use crate::env::BaseClaim;
 use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
-use canopy_runtime::params::Params;
-use canopy_runtime::{
-    leaf_spec, BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status,
-};
+use canopy_runtime::{leaf_spec, BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, Status};
 use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::PI;
 
@@ -81,18 +78,7 @@ pub fn halt_stop<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) {
 
 /// A motion primitive's behaviour; [`MotionLeaf`] makes it a tree leaf.
 pub trait Primitive: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
-    type Params: Params;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    leaf_spec! { declare }
     /// Starts a run (reads the ports, resets the state); `Err(reason)`
     /// fails the leaf before it moves. By default: [`Primitive::reset`] at
     /// the current time.
@@ -160,18 +146,7 @@ impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
 /// (back up, turn away, pre-enter): it writes only the plan; [`Planned`]
 /// runs it.
 pub trait Maneuver: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
-    type Params: Params;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    leaf_spec! { declare }
     /// The motion for this run; `Err(reason)` fails before moving.
     fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str>;
 }
