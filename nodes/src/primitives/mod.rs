@@ -232,42 +232,55 @@ const ADVANCE_GAIN: f64 = 3.0;
 /// Slowest advance speed commanded near the goal, m/s.
 const ADVANCE_MIN_SPEED: f64 = 0.03;
 
-/// What [`Turn`] and [`Advance`] share: a signed goal, the progress toward
-/// it, a speed limit and a deadline, the end test and the slow-down near
-/// the goal.
+/// A closed-loop motion on odometry toward a signed goal: a [`Turn`] or an
+/// [`Advance`]. Both share the goal, the progress toward it, the speed
+/// limit, the deadline, the end test and the slow-down near the goal; `S`
+/// is the reading each keeps (the last yaw, the start pose).
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Leg {
+pub struct Closed<S> {
     goal: f64,
     progress: f64,
     speed: f64,
     deadline: f64,
+    kept: Option<S>,
 }
 
-impl Leg {
-    fn new(goal: f64, speed: f64, now: f64, timeout: f64) -> Self {
-        Leg {
+/// A relative in-place turn (radians, CCW +), closed-loop on odometry yaw.
+pub type Turn = Closed<f64>;
+
+/// A straight advance (metres, backward when negative) along the heading
+/// at its start, closed-loop on odometry position.
+pub type Advance = Closed<Pose2D>;
+
+impl<S> Closed<S> {
+    /// A motion by `goal` at up to `speed` (rad/s or m/s), failing after
+    /// `timeout` seconds from `now`.
+    pub fn new(goal: f64, speed: f64, now: f64, timeout: f64) -> Self {
+        Closed {
             goal,
             progress: 0.0,
             speed: speed.abs(),
             deadline: now + timeout,
+            kept: None,
         }
     }
 
-    /// Three times the nominal duration plus 2 s.
-    fn default_timeout(goal: f64, speed: f64) -> f64 {
+    /// With the default timeout: three times the nominal duration plus 2 s.
+    pub fn with_default_timeout(goal: f64, speed: f64, now: f64) -> Self {
         let nominal = if speed.abs() > 1e-9 {
             goal.abs() / speed.abs()
         } else {
             0.0
         };
-        3.0 * nominal + 2.0
+        Closed::new(goal, speed, now, 3.0 * nominal + 2.0)
     }
 
-    fn remaining(&self) -> f64 {
+    /// What is still to go (same sign as the goal when not yet reached).
+    pub fn remaining(&self) -> f64 {
         self.goal - self.progress
     }
 
-    /// The signed speed to command now, or how the leg ended: reached or
+    /// The signed speed to command now, or how the motion ended: reached or
     /// overshot (the sign of the remaining part flipped), or `timed_out`.
     fn rate(
         &self,
@@ -288,44 +301,17 @@ impl Leg {
     }
 }
 
-/// A relative in-place turn, closed-loop on odometry yaw.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Turn {
-    /// Signed goal (CCW +) and angle turned so far, radians.
-    leg: Leg,
-    last_yaw: Option<f64>,
-}
-
 impl Turn {
-    /// A turn by `angle` (CCW +) at up to `speed` rad/s, failing after
-    /// `timeout` seconds from `now`.
-    pub fn new(angle: f64, speed: f64, now: f64, timeout: f64) -> Self {
-        Turn {
-            leg: Leg::new(angle, speed, now, timeout),
-            last_yaw: None,
-        }
-    }
-
-    /// A turn with the default timeout: three times the nominal duration plus 2 s.
-    pub fn with_default_timeout(angle: f64, speed: f64, now: f64) -> Self {
-        Turn::new(angle, speed, now, Leg::default_timeout(angle, speed))
-    }
-
-    /// Angle still to turn (same sign as the goal when not yet reached).
-    pub fn remaining(&self) -> f64 {
-        self.leg.remaining()
-    }
-
     /// One control step from the current odometry yaw.
     pub fn step(&mut self, yaw: Option<f64>, now: f64) -> Motion {
         let Some(yaw) = yaw else {
             return Motion::Failed("no odometry");
         };
-        if let Some(last) = self.last_yaw {
-            self.leg.progress += wrap_angle(yaw - last);
+        if let Some(last) = self.kept {
+            self.progress += wrap_angle(yaw - last);
         }
-        self.last_yaw = Some(yaw);
-        match self.leg.rate(
+        self.kept = Some(yaw);
+        match self.rate(
             now,
             TURN_TOLERANCE,
             TURN_GAIN,
@@ -338,44 +324,15 @@ impl Turn {
     }
 }
 
-/// A straight advance (forward or backward) along the heading at its start,
-/// closed-loop on odometry position.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Advance {
-    /// Signed goal (forward +) and progress along the start heading, metres.
-    leg: Leg,
-    start: Option<Pose2D>,
-}
-
 impl Advance {
-    /// An advance by `distance` (backward when negative) at up to `speed`
-    /// m/s, failing after `timeout` seconds from `now`.
-    pub fn new(distance: f64, speed: f64, now: f64, timeout: f64) -> Self {
-        Advance {
-            leg: Leg::new(distance, speed, now, timeout),
-            start: None,
-        }
-    }
-
-    /// An advance with the default timeout: three times the nominal duration plus 2 s.
-    pub fn with_default_timeout(distance: f64, speed: f64, now: f64) -> Self {
-        Advance::new(distance, speed, now, Leg::default_timeout(distance, speed))
-    }
-
-    /// Distance still to go (same sign as the goal when not yet reached).
-    pub fn remaining(&self) -> f64 {
-        self.leg.remaining()
-    }
-
     /// One control step from the current odometry pose.
     pub fn step(&mut self, pose: Option<Pose2D>, now: f64) -> Motion {
         let Some(p) = pose else {
             return Motion::Failed("no odometry");
         };
-        let s = *self.start.get_or_insert(p);
-        self.leg.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
-        let leg = self.leg;
-        match leg.rate(
+        let s = *self.kept.get_or_insert(p);
+        self.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
+        match self.rate(
             now,
             ADVANCE_TOLERANCE,
             ADVANCE_GAIN,
