@@ -28,7 +28,7 @@
 
 use crate::ir::Value;
 use crate::leaf::{BuildError, Ctx, Leaf, LeafConfig, Status};
-use crate::registry::{LeafCategory, NodeSpec, ParamSpec, ParamType, PortSpec, Registry};
+use crate::registry::{LeafCategory, NodeSpec, ParamSpec, ParamType, Registry};
 
 /// A Rust type a leaf parameter can have: how it is declared (its
 /// [`ParamType`]), written as a default, and read from a tree's value.
@@ -47,29 +47,46 @@ pub trait ParamValue: Sized {
     fn from_value(v: &Value) -> Result<Self, String>;
 }
 
-impl ParamValue for f64 {
-    type Default = f64;
-    type Bound = f64;
-    fn param_type(range: Option<(f64, f64)>) -> ParamType {
-        ParamType::Float {
-            min: range.map(|r| r.0),
-            max: range.map(|r| r.1),
+/// The parameter types whose declared default is the value itself: one
+/// declaration shape, each with its [`ParamType`] (`|range| ...`) and its
+/// conversion to (`|self| ...`) and from (`|value| ...`) the tree's value.
+macro_rules! scalar_param {
+    ($(#[$doc:meta])* $t:ty, $bound:ty, |$r:pat_param| $ptype:expr, |$s:ident| $to:expr, |$v:ident| $from:expr) => {
+        $(#[$doc])*
+        impl ParamValue for $t {
+            type Default = $t;
+            type Bound = $bound;
+            fn param_type($r: Option<($bound, $bound)>) -> ParamType {
+                $ptype
+            }
+            fn from_default(d: $t) -> $t {
+                d
+            }
+            fn to_value(&self) -> Value {
+                let $s = *self;
+                $to
+            }
+            fn from_value($v: &Value) -> Result<$t, String> {
+                $from
+            }
         }
-    }
-    fn from_default(d: f64) -> f64 {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Float(*self)
-    }
-    fn from_value(v: &Value) -> Result<f64, String> {
-        match v {
-            Value::Float(v) => Ok(*v),
-            Value::Int(v) => Ok(*v as f64),
-            _ => Err("expected a number".into()),
-        }
-    }
+    };
 }
+
+scalar_param!(
+    f64,
+    f64,
+    |range| ParamType::Float {
+        min: range.map(|r| r.0),
+        max: range.map(|r| r.1),
+    },
+    |x| Value::Float(x),
+    |v| match v {
+        Value::Float(v) => Ok(*v),
+        Value::Int(v) => Ok(*v as f64),
+        _ => Err("expected a number".into()),
+    }
+);
 
 fn int_type(range: Option<(i64, i64)>) -> ParamType {
     ParamType::Int {
@@ -85,80 +102,37 @@ fn int_of(v: &Value) -> Result<i64, String> {
     }
 }
 
-impl ParamValue for i64 {
-    type Default = i64;
-    type Bound = i64;
-    fn param_type(range: Option<(i64, i64)>) -> ParamType {
-        int_type(range)
+scalar_param!(i64, i64, |range| int_type(range), |n| Value::Int(n), |v| {
+    int_of(v)
+});
+scalar_param!(
+    /// A count: declared as an integer, clamped into `u32` (the declared
+    /// range lies inside it).
+    u32,
+    i64,
+    |range| int_type(range),
+    |n| Value::Int(i64::from(n)),
+    |v| Ok(int_of(v)?.clamp(0, i64::from(u32::MAX)) as u32)
+);
+scalar_param!(
+    /// An optional id: declared as an integer where a negative value (the
+    /// default `-1`) means none.
+    Option<u32>,
+    i64,
+    |range| int_type(range),
+    |n| Value::Int(n.map_or(-1, i64::from)),
+    |v| Ok(u32::try_from(int_of(v)?).ok())
+);
+scalar_param!(
+    bool,
+    (),
+    |_| ParamType::Bool,
+    |b| Value::Bool(b),
+    |v| match v {
+        Value::Bool(v) => Ok(*v),
+        _ => Err("expected a boolean".into()),
     }
-    fn from_default(d: i64) -> i64 {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Int(*self)
-    }
-    fn from_value(v: &Value) -> Result<i64, String> {
-        int_of(v)
-    }
-}
-
-/// A count: declared as an integer, clamped into `u32` (the declared range
-/// lies inside it).
-impl ParamValue for u32 {
-    type Default = u32;
-    type Bound = i64;
-    fn param_type(range: Option<(i64, i64)>) -> ParamType {
-        int_type(range)
-    }
-    fn from_default(d: u32) -> u32 {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Int(i64::from(*self))
-    }
-    fn from_value(v: &Value) -> Result<u32, String> {
-        Ok(int_of(v)?.clamp(0, i64::from(u32::MAX)) as u32)
-    }
-}
-
-/// An optional id: declared as an integer where a negative value (the
-/// default `-1`) means none.
-impl ParamValue for Option<u32> {
-    type Default = Option<u32>;
-    type Bound = i64;
-    fn param_type(range: Option<(i64, i64)>) -> ParamType {
-        int_type(range)
-    }
-    fn from_default(d: Option<u32>) -> Option<u32> {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Int(self.map_or(-1, i64::from))
-    }
-    fn from_value(v: &Value) -> Result<Option<u32>, String> {
-        Ok(u32::try_from(int_of(v)?).ok())
-    }
-}
-
-impl ParamValue for bool {
-    type Default = bool;
-    type Bound = ();
-    fn param_type(_: Option<((), ())>) -> ParamType {
-        ParamType::Bool
-    }
-    fn from_default(d: bool) -> bool {
-        d
-    }
-    fn to_value(&self) -> Value {
-        Value::Bool(*self)
-    }
-    fn from_value(v: &Value) -> Result<bool, String> {
-        match v {
-            Value::Bool(v) => Ok(*v),
-            _ => Err("expected a boolean".into()),
-        }
-    }
-}
+);
 
 impl ParamValue for String {
     type Default = &'static str;
@@ -388,20 +362,9 @@ macro_rules! param_choices {
 /// ports make the [`NodeSpec`]; [`LeafType::build`] makes an instance from
 /// the parsed parameters. [`Registry::add`] registers it.
 pub trait LeafType<C>: Leaf<C> + Sized + 'static {
-    /// The parameters ([`leaf_params!`](crate::leaf_params), or `()`).
-    type Params: Params;
-    /// The name trees use (`tag_approach`).
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
+    crate::leaf_spec! { declare }
     /// Action (default) or condition.
     const CATEGORY: LeafCategory = LeafCategory::Action;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
 
     /// The registry entry.
     fn spec() -> NodeSpec {
@@ -426,6 +389,71 @@ fn probe<P: Params>(cfg: Option<&LeafConfig>) -> Result<Vec<(&'static str, Value
     })
 }
 
+/// Writes the items every leaf-type trait declares besides `build` — the
+/// params type, the name, the one-line doc and the ports — for
+/// [`LeafType`], [`Condition`] and the traits built like them (the
+/// primitives of canopy-nodes):
+///
+/// - `leaf_spec! { Params, "name", "doc"; port; port }`: each port a
+///   [`PortSpec`] expression (`in_port(...)`, `out_port(...)`);
+/// - `leaf_spec! { Params, "name", "doc"; build |p, cfg| expr; port }`:
+///   with `build` as well, for a leaf built in one expression;
+/// - `leaf_spec! { unit Leaf, "name", "doc" }`: a leaf without parameters
+///   or ports, built as the unit struct `Leaf`;
+/// - `leaf_spec! { forward T }`: an adapter's, taken from the wrapped `T`;
+/// - `leaf_spec! { declare }`: in a trait, the declarations of those items
+///   and of `build`.
+#[macro_export]
+macro_rules! leaf_spec {
+    (declare) => {
+        /// The parameters (declared with `leaf_params!`, or `()`).
+        type Params: $crate::params::Params;
+        /// The name trees use (`tag_approach`).
+        const NAME: &'static str;
+        /// One line for the language reference.
+        const DOC: &'static str;
+        /// The ports (none by default).
+        fn ports() -> ::std::vec::Vec<$crate::registry::PortSpec> {
+            ::std::vec::Vec::new()
+        }
+        /// An instance from its parameters; `cfg` resolves the ports.
+        fn build(
+            params: Self::Params,
+            cfg: &$crate::LeafConfig,
+        ) -> Result<Self, $crate::BuildError>;
+    };
+    (forward $t:ident) => {
+        type Params = $t::Params;
+        const NAME: &'static str = $t::NAME;
+        const DOC: &'static str = $t::DOC;
+        fn ports() -> ::std::vec::Vec<$crate::registry::PortSpec> {
+            $t::ports()
+        }
+    };
+    (unit $leaf:ident, $name:expr, $doc:expr $(,)?) => {
+        type Params = ();
+        const NAME: &'static str = $name;
+        const DOC: &'static str = $doc;
+        fn build(_: (), _: &$crate::LeafConfig) -> Result<Self, $crate::BuildError> {
+            Ok($leaf)
+        }
+    };
+    ($params:ty, $name:expr, $doc:expr; build |$p:pat_param, $cfg:pat_param| $build:expr $(; $port:expr)* $(;)?) => {
+        $crate::leaf_spec! { $params, $name, $doc $(; $port)* }
+        fn build($p: $params, $cfg: &$crate::LeafConfig) -> Result<Self, $crate::BuildError> {
+            $build
+        }
+    };
+    ($params:ty, $name:expr, $doc:expr $(; $port:expr)* $(;)?) => {
+        type Params = $params;
+        const NAME: &'static str = $name;
+        const DOC: &'static str = $doc;
+        fn ports() -> ::std::vec::Vec<$crate::registry::PortSpec> {
+            ::std::vec![$($port),*]
+        }
+    };
+}
+
 impl<C: 'static> Registry<C> {
     /// Registers leaf type `T` (a later registration of its name replaces
     /// the earlier one).
@@ -445,18 +473,7 @@ impl<C: 'static> Registry<C> {
 /// says true, else Failure; never Running, so it cannot restart by
 /// accident. Registered as [`ConditionLeaf<T>`].
 pub trait Condition<C>: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](crate::leaf_params), or `()`).
-    type Params: Params;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    crate::leaf_spec! { declare }
     /// The answer this tick.
     fn check(&mut self, ctx: &mut Ctx<'_, C>) -> bool;
 }
@@ -482,13 +499,8 @@ impl<C, T: Condition<C>> Leaf<C> for ConditionLeaf<T> {
 }
 
 impl<C: 'static, T: Condition<C>> LeafType<C> for ConditionLeaf<T> {
-    type Params = T::Params;
-    const NAME: &'static str = T::NAME;
-    const DOC: &'static str = T::DOC;
+    crate::leaf_spec! { forward T }
     const CATEGORY: LeafCategory = LeafCategory::Condition;
-    fn ports() -> Vec<PortSpec> {
-        T::ports()
-    }
     fn build(params: T::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(ConditionLeaf(T::build(params, cfg)?))
     }

@@ -34,8 +34,7 @@ pub mod wall_avoid;
 pub use crate::env::BaseClaim;
 use crate::env::Env;
 use canopy_port::{Pose2D, Robot, Twist};
-use canopy_runtime::params::Params;
-use canopy_runtime::{BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, PortSpec, Status};
+use canopy_runtime::{leaf_spec, BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, Status};
 use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::PI;
 
@@ -79,21 +78,17 @@ pub fn halt_stop<R: Robot>(ctx: &mut Ctx<'_, Env<R>>) {
 
 /// A motion primitive's behaviour; [`MotionLeaf`] makes it a tree leaf.
 pub trait Primitive: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
-    type Params: Params;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    leaf_spec! { declare }
     /// Starts a run (reads the ports, resets the state); `Err(reason)`
-    /// fails the leaf before it moves.
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str>;
+    /// fails the leaf before it moves. By default: [`Primitive::reset`] at
+    /// the current time.
+    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        self.reset(ctx.now());
+        Ok(())
+    }
+    /// Forgets the last run, starting over at `now` (what the default
+    /// `start` does; nothing by default).
+    fn reset(&mut self, _now: f64) {}
     /// One control step on the claimed base.
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status;
     /// Why the last step failed.
@@ -141,12 +136,7 @@ impl<R: Robot, P: Primitive> Leaf<Env<R>> for MotionLeaf<P> {
 }
 
 impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
-    type Params = P::Params;
-    const NAME: &'static str = P::NAME;
-    const DOC: &'static str = P::DOC;
-    fn ports() -> Vec<PortSpec> {
-        P::ports()
-    }
+    leaf_spec! { forward P }
     fn build(params: P::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(MotionLeaf(P::build(params, cfg)?))
     }
@@ -156,18 +146,7 @@ impl<R: Robot + 'static, P: Primitive> LeafType<Env<R>> for MotionLeaf<P> {
 /// (back up, turn away, pre-enter): it writes only the plan; [`Planned`]
 /// runs it.
 pub trait Maneuver: Send + Sized + 'static {
-    /// The parameters ([`leaf_params!`](canopy_runtime::leaf_params)).
-    type Params: Params;
-    /// The name trees use.
-    const NAME: &'static str;
-    /// One line for the language reference.
-    const DOC: &'static str;
-    /// The ports (none by default).
-    fn ports() -> Vec<PortSpec> {
-        Vec::new()
-    }
-    /// An instance from its parameters; `cfg` resolves the ports.
-    fn build(params: Self::Params, cfg: &LeafConfig) -> Result<Self, BuildError>;
+    leaf_spec! { declare }
     /// The motion for this run; `Err(reason)` fails before moving.
     fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str>;
 }
@@ -180,12 +159,7 @@ pub struct Planned<M> {
 }
 
 impl<M: Maneuver> Primitive for Planned<M> {
-    type Params = M::Params;
-    const NAME: &'static str = M::NAME;
-    const DOC: &'static str = M::DOC;
-    fn ports() -> Vec<PortSpec> {
-        M::ports()
-    }
+    leaf_spec! { forward M }
     fn build(params: M::Params, cfg: &LeafConfig) -> Result<Self, BuildError> {
         Ok(Planned {
             maneuver: M::build(params, cfg)?,
@@ -258,127 +232,121 @@ const ADVANCE_GAIN: f64 = 3.0;
 /// Slowest advance speed commanded near the goal, m/s.
 const ADVANCE_MIN_SPEED: f64 = 0.03;
 
-/// A relative in-place turn, closed-loop on odometry yaw.
+/// A closed-loop motion on odometry toward a signed goal: a [`Turn`] or an
+/// [`Advance`]. Both share the goal, the progress toward it, the speed
+/// limit, the deadline, the end test and the slow-down near the goal; `S`
+/// is the reading each keeps (the last yaw, the start pose).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Turn {
-    /// Signed goal (CCW +), radians.
-    pub goal: f64,
-    /// Signed angle turned so far.
-    pub turned: f64,
+pub struct Closed<S> {
+    goal: f64,
+    progress: f64,
     speed: f64,
-    last_yaw: Option<f64>,
     deadline: f64,
+    kept: Option<S>,
 }
 
-impl Turn {
-    /// A turn by `angle` (CCW +) at up to `speed` rad/s, failing after
+/// A relative in-place turn (radians, CCW +), closed-loop on odometry yaw.
+pub type Turn = Closed<f64>;
+
+/// A straight advance (metres, backward when negative) along the heading
+/// at its start, closed-loop on odometry position.
+pub type Advance = Closed<Pose2D>;
+
+impl<S> Closed<S> {
+    /// A motion by `goal` at up to `speed` (rad/s or m/s), failing after
     /// `timeout` seconds from `now`.
-    pub fn new(angle: f64, speed: f64, now: f64, timeout: f64) -> Self {
-        Turn {
-            goal: angle,
-            turned: 0.0,
+    pub fn new(goal: f64, speed: f64, now: f64, timeout: f64) -> Self {
+        Closed {
+            goal,
+            progress: 0.0,
             speed: speed.abs(),
-            last_yaw: None,
             deadline: now + timeout,
+            kept: None,
         }
     }
 
-    /// A turn with the default timeout: three times the nominal duration plus 2 s.
-    pub fn with_default_timeout(angle: f64, speed: f64, now: f64) -> Self {
+    /// With the default timeout: three times the nominal duration plus 2 s.
+    pub fn with_default_timeout(goal: f64, speed: f64, now: f64) -> Self {
         let nominal = if speed.abs() > 1e-9 {
-            angle.abs() / speed.abs()
+            goal.abs() / speed.abs()
         } else {
             0.0
         };
-        Turn::new(angle, speed, now, 3.0 * nominal + 2.0)
+        Closed::new(goal, speed, now, 3.0 * nominal + 2.0)
     }
 
-    /// Angle still to turn (same sign as the goal when not yet reached).
+    /// What is still to go (same sign as the goal when not yet reached).
     pub fn remaining(&self) -> f64 {
-        self.goal - self.turned
+        self.goal - self.progress
     }
 
+    /// The signed speed to command now, or how the motion ended: reached or
+    /// overshot (the sign of the remaining part flipped), or `timed_out`.
+    fn rate(
+        &self,
+        now: f64,
+        tol: f64,
+        gain: f64,
+        min: f64,
+        timed_out: &'static str,
+    ) -> Result<f64, Motion> {
+        let rem = self.remaining();
+        if rem.abs() <= tol || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
+            return Err(Motion::Done);
+        }
+        if now > self.deadline {
+            return Err(Motion::Failed(timed_out));
+        }
+        Ok((gain * rem.abs()).clamp(min.min(self.speed), self.speed) * rem.signum())
+    }
+}
+
+impl Turn {
     /// One control step from the current odometry yaw.
     pub fn step(&mut self, yaw: Option<f64>, now: f64) -> Motion {
         let Some(yaw) = yaw else {
             return Motion::Failed("no odometry");
         };
-        if let Some(last) = self.last_yaw {
-            self.turned += wrap_angle(yaw - last);
+        if let Some(last) = self.kept {
+            self.progress += wrap_angle(yaw - last);
         }
-        self.last_yaw = Some(yaw);
-        let rem = self.remaining();
-        // Reached, or overshot: the sign of the remaining angle flipped.
-        if rem.abs() <= TURN_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
-            return Motion::Done;
+        self.kept = Some(yaw);
+        match self.rate(
+            now,
+            TURN_TOLERANCE,
+            TURN_GAIN,
+            TURN_MIN_RATE,
+            "turn timed out",
+        ) {
+            Ok(rate) => Motion::Cmd(Twist::new(0.0, 0.0, rate)),
+            Err(end) => end,
         }
-        if now > self.deadline {
-            return Motion::Failed("turn timed out");
-        }
-        let rate = (TURN_GAIN * rem.abs()).clamp(TURN_MIN_RATE.min(self.speed), self.speed);
-        Motion::Cmd(Twist::new(0.0, 0.0, rate * rem.signum()))
     }
-}
-
-/// A straight advance (forward or backward) along the heading at its start,
-/// closed-loop on odometry position.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Advance {
-    /// Signed goal (forward +), metres.
-    pub goal: f64,
-    /// Signed progress along the start heading.
-    pub progress: f64,
-    speed: f64,
-    start: Option<Pose2D>,
-    deadline: f64,
 }
 
 impl Advance {
-    /// An advance by `distance` (backward when negative) at up to `speed`
-    /// m/s, failing after `timeout` seconds from `now`.
-    pub fn new(distance: f64, speed: f64, now: f64, timeout: f64) -> Self {
-        Advance {
-            goal: distance,
-            progress: 0.0,
-            speed: speed.abs(),
-            start: None,
-            deadline: now + timeout,
-        }
-    }
-
-    /// An advance with the default timeout: three times the nominal duration plus 2 s.
-    pub fn with_default_timeout(distance: f64, speed: f64, now: f64) -> Self {
-        let nominal = if speed.abs() > 1e-9 {
-            distance.abs() / speed.abs()
-        } else {
-            0.0
-        };
-        Advance::new(distance, speed, now, 3.0 * nominal + 2.0)
-    }
-
-    /// Distance still to go (same sign as the goal when not yet reached).
-    pub fn remaining(&self) -> f64 {
-        self.goal - self.progress
-    }
-
     /// One control step from the current odometry pose.
     pub fn step(&mut self, pose: Option<Pose2D>, now: f64) -> Motion {
         let Some(p) = pose else {
             return Motion::Failed("no odometry");
         };
-        let s = *self.start.get_or_insert(p);
+        let s = *self.kept.get_or_insert(p);
         self.progress = in_heading_frame(s.yaw, p.x - s.x, p.y - s.y).x;
-        let rem = self.remaining();
-        if rem.abs() <= ADVANCE_TOLERANCE || rem * self.goal.signum() < 0.0 || self.speed <= 0.0 {
-            return Motion::Done;
+        match self.rate(
+            now,
+            ADVANCE_TOLERANCE,
+            ADVANCE_GAIN,
+            ADVANCE_MIN_SPEED,
+            "advance timed out",
+        ) {
+            // Hold the start heading: a small yaw correction keeps the line straight.
+            Ok(v) => Motion::Cmd(Twist::new(
+                v,
+                0.0,
+                sat(2.0 * wrap_angle(s.yaw - p.yaw), 0.3),
+            )),
+            Err(end) => end,
         }
-        if now > self.deadline {
-            return Motion::Failed("advance timed out");
-        }
-        let v = (ADVANCE_GAIN * rem.abs()).clamp(ADVANCE_MIN_SPEED.min(self.speed), self.speed);
-        // Hold the start heading: a small yaw correction keeps the line straight.
-        let wz = sat(2.0 * wrap_angle(s.yaw - p.yaw), 0.3);
-        Motion::Cmd(Twist::new(v * rem.signum(), 0.0, wz))
     }
 }
 

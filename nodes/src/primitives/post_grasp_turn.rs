@@ -7,7 +7,7 @@ use crate::env::Env;
 use crate::registry::in_port;
 use crate::types::DIRECTION;
 use canopy_port::Robot;
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, PortSpec};
+use canopy_runtime::{leaf_params, leaf_spec, Ctx, InPort};
 
 /// Signed turn angle (CCW +) away from `side`: left → turn right; right,
 /// straight or unknown → turn right, then left for right.
@@ -36,25 +36,10 @@ pub struct PostGraspTurn {
 }
 
 impl Maneuver for PostGraspTurn {
-    type Params = PostGraspTurnParams;
-    const NAME: &'static str = "post_grasp_turn";
-    const DOC: &'static str =
-        "Turn away from the store: opposite to the side enter_store found it on (unknown: right)";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![in_port(
-            "side",
-            DIRECTION,
-            Some("store_side"),
-            "side the store was found on",
-        )]
-    }
-
-    fn build(p: PostGraspTurnParams, cfg: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(PostGraspTurn {
-            p,
-            side: cfg.input("side")?,
-        })
+    leaf_spec! {
+        PostGraspTurnParams, "post_grasp_turn", "Turn away from the store: opposite to the side enter_store found it on (unknown: right)";
+        build |p, cfg| Ok(PostGraspTurn { p, side: cfg.input("side")? });
+        in_port("side", DIRECTION, Some("store_side"), "side the store was found on")
     }
 
     fn plan<R: Robot>(&self, ctx: &mut Ctx<'_, Env<R>>) -> Result<MotionSeq, &'static str> {
