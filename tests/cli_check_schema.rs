@@ -129,6 +129,37 @@ fn world_format_doc_lists_every_fault() {
 }
 
 #[test]
+fn adding_a_leaf_doc_quotes_the_source_as_it_is() {
+    // docs/adding-a-leaf.md teaches by quoting the source: every Rust block
+    // must stand, line for line (indentation aside), in the file the text
+    // before it names, so a refactor of a leaf cannot leave the guide stale.
+    let repo = common::repo();
+    let doc = std::fs::read_to_string(repo.join("docs/adding-a-leaf.md")).expect("docs exist");
+    let mut checked = 0;
+    let mut rest = doc.as_str();
+    while let Some(open) = rest.find("```rust\n") {
+        let before = &rest[..open];
+        let body_start = open + "```rust\n".len();
+        let close = rest[body_start..].find("```").expect("closed block") + body_start;
+        let block: Vec<&str> = rest[body_start..close].lines().map(str::trim).collect();
+        let file = before
+            .rsplit('`')
+            .find(|w| w.starts_with("nodes/src/") && w.ends_with(".rs"))
+            .unwrap_or_else(|| panic!("no source file named before block {:?}", block[0]));
+        let src = std::fs::read_to_string(repo.join(file)).expect(file);
+        let lines: Vec<&str> = src.lines().map(str::trim).collect();
+        assert!(
+            lines.windows(block.len()).any(|w| w == block.as_slice()),
+            "docs/adding-a-leaf.md quotes {file} as it no longer is:\n{}",
+            block.join("\n")
+        );
+        checked += 1;
+        rest = &rest[close + 3..];
+    }
+    assert!(checked >= 4, "only {checked} blocks checked");
+}
+
+#[test]
 fn nodes_json_lists_leaves() {
     let out = canopy(&["nodes", "--json"]);
     assert!(out.status.success());
