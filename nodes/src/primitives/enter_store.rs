@@ -34,7 +34,9 @@ use crate::history::EventKind;
 use crate::registry::{in_port, out_port};
 use crate::types::{DIRECTION, NEXT_ACTION};
 use canopy_port::{CameraInfo, DetClass, Detection, Pose2D, Robot, Twist};
-use canopy_runtime::{leaf_params, BuildError, Ctx, InPort, LeafConfig, OutPort, PortSpec, Status};
+use canopy_runtime::{
+    leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig, OutPort, Status,
+};
 
 leaf_params! {
     /// Parameters of `enter_store` (defaults: the original's SIM launch;
@@ -496,38 +498,17 @@ leaf_params! {
 }
 
 impl Primitive for EnterStoreLeaf {
-    type Params = (EnterStoreLeafParams, EnterStoreParams);
-    const NAME: &'static str = "enter_store";
-    const DOC: &'static str = "Scan for the target store's icon, turn to face it, strafe until centred; reports the side it was found on";
-
-    fn ports() -> Vec<PortSpec> {
-        vec![
-            in_port(
-                "action",
-                NEXT_ACTION,
-                Some("next_action"),
-                "the junction decision naming the store",
-            ),
-            out_port(
-                "side",
-                DIRECTION,
-                Some("store_side"),
-                "side the store was found on (left/right)",
-            ),
-        ]
-    }
-
-    fn build(
-        (leaf, motion): (EnterStoreLeafParams, EnterStoreParams),
-        cfg: &LeafConfig,
-    ) -> Result<Self, BuildError> {
-        Ok(EnterStoreLeaf {
+    leaf_spec! {
+        (EnterStoreLeafParams, EnterStoreParams), "enter_store", "Scan for the target store's icon, turn to face it, strafe until centred; reports the side it was found on";
+        build |(leaf, motion), cfg| Ok(EnterStoreLeaf {
             core: EnterStore::new(motion, DetClass::Cafe),
             store_param: store_param(cfg, &leaf.store)?,
             action: cfg.input("action")?,
             side_out: cfg.output("side")?,
             entry: None,
-        })
+        });
+        in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision naming the store");
+        out_port("side", DIRECTION, Some("store_side"), "side the store was found on (left/right)")
     }
 
     fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {

@@ -43,7 +43,7 @@ use super::wall_avoid::dist_ahead;
 use super::{drive, odom, stop, Advance, BaseClaim, Drive, Primitive, Turn};
 use crate::env::Env;
 use canopy_port::{CameraInfo, DetClass, Detection, Pose2D, Robot, Twist};
-use canopy_runtime::{leaf_params, BuildError, Ctx, LeafConfig, Status};
+use canopy_runtime::{leaf_params, leaf_spec, Status};
 
 leaf_params! {
     /// Parameters of `pickup` (defaults: the original's SIM launch where it has them).
@@ -191,19 +191,6 @@ impl Pickup {
             confirmed: false,
             failure: None,
         }
-    }
-
-    pub fn reset(&mut self, now: f64) {
-        self.phase = Phase::Forward;
-        self.start = None;
-        self.started_at = now;
-        self.last_pose = None;
-        self.last_sign_seq = None;
-        self.sightings = 0;
-        self.approach_sightings = 0;
-        self.read_sightings = 0;
-        self.confirmed = false;
-        self.failure = None;
     }
 
     /// Whether the latest sign frame (taken at or after `since`, each once)
@@ -402,17 +389,22 @@ impl Pickup {
 }
 
 impl Primitive for Pickup {
-    type Params = PickupParams;
-    const NAME: &'static str = "pickup";
-    const DOC: &'static str = "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there";
-
-    fn build(params: PickupParams, _: &LeafConfig) -> Result<Self, BuildError> {
-        Ok(Pickup::new(params))
+    leaf_spec! {
+        PickupParams, "pickup", "Drive into the pickup zone until the far wall is close on the costmap, confirm the zone by its pickup sign, turn as the original, stop; Success when stopped there";
+        build |p, _| Ok(Pickup::new(p))
     }
 
-    fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
-        self.reset(ctx.now());
-        Ok(())
+    fn reset(&mut self, now: f64) {
+        self.phase = Phase::Forward;
+        self.start = None;
+        self.started_at = now;
+        self.last_pose = None;
+        self.last_sign_seq = None;
+        self.sightings = 0;
+        self.approach_sightings = 0;
+        self.read_sightings = 0;
+        self.confirmed = false;
+        self.failure = None;
     }
 
     fn tick<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
