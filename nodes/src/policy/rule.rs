@@ -66,11 +66,13 @@
 //!
 //! **Progress watchdog**: after [`crate::history::WATCHDOG_DECISIONS`]
 //! decisions with no new junction, no store entered and no item grasped,
-//! rules 2, 3 (`explore-frontier`) and 5 (heading toward a target, which can circle a block when
-//! the bearing keeps pointing across it) give way to `watchdog`: the branch
-//! here taken least often, then least recently, pickup directions included.
-//! While it is tripped, rules 6–7 include pickup directions too. Rules 1 and 4 (pickup or a store right here) still come
-//! first; the reason, recorded in the history, starts with `[watchdog]`.
+//! rules 2, 3 (`explore-frontier`) and 5 (heading toward a target, which
+//! can circle a block when the bearing keeps pointing across it) give way
+//! to `watchdog`: the branch here taken least often, then least recently,
+//! pickup directions included. While it is tripped, rules 6–7 include
+//! pickup directions too. Rules 1 and 4 (pickup or a store right here)
+//! still come first; the reason, recorded in the history, starts with
+//! `[watchdog]`.
 //!
 //! **Heading rule**: bearing β from the reference pose to the target
 //! junction's pose; Δ = wrap(β − heading). |Δ| ≤ π/6 → straight,
@@ -251,9 +253,9 @@ fn avoid_pickup(facts: &HistoryFacts, shopping: bool) -> bool {
 
 /// Directions here allowed for moving on: while pickup is avoided, pickup
 /// directions are dropped if anything else exists.
-fn movable(j: &JunctionRecord, shopping: bool) -> Vec<Direction> {
+fn movable(j: &JunctionRecord, avoid_pickup: bool) -> Vec<Direction> {
     let dirs = j.directions();
-    if !shopping {
+    if !avoid_pickup {
         return dirs;
     }
     let non_pickup: Vec<Direction> = dirs
