@@ -357,7 +357,7 @@ fn is_zone_sign(d: &Detection, claimed: bool, min_px: f64, cfg: &PairingConfig) 
 
 /// Where a mapping window saw the pickup zone's own signs (docs/perception.md,
 /// "The pickup zone"): for each direction, the frames showing a zone sign
-/// ([`is_zone_sign`]) whose bearing (from the box centre and the camera's
+/// (`is_zone_sign`) whose bearing (from the box centre and the camera's
 /// field of view, `bearing_of`) falls in it by the heading rule (within ±30°
 /// straight, beyond it left or right). A direction is kept when it has at
 /// least `min_votes` such frames and `min_share` of all `frames`, the same

@@ -395,7 +395,7 @@ fn probe<P: Params>(cfg: Option<&LeafConfig>) -> Result<Vec<(&'static str, Value
 /// primitives of canopy-nodes):
 ///
 /// - `leaf_spec! { Params, "name", "doc"; port; port }`: each port a
-///   [`PortSpec`] expression (`in_port(...)`, `out_port(...)`);
+///   [`PortSpec`](crate::registry::PortSpec) expression (`in_port(...)`, `out_port(...)`);
 /// - `leaf_spec! { Params, "name", "doc"; build |p, cfg| expr; port }`:
 ///   with `build` as well, for a leaf built in one expression;
 /// - `leaf_spec! { unit Leaf, "name", "doc" }`: a leaf without parameters

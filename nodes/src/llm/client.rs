@@ -727,7 +727,7 @@ pub(crate) fn parse_retry_after(v: &str) -> Option<Duration> {
     parse_retry_after_at(v, SystemTime::now())
 }
 
-/// [`parse_retry_after`] with the current time given.
+/// `parse_retry_after` with the current time given.
 pub fn parse_retry_after_at(v: &str, now: SystemTime) -> Option<Duration> {
     let v = v.trim();
     let day = Duration::from_secs(86_400);

@@ -9,7 +9,7 @@
 //! a fault too ([`FaultKind::EmptyOrder`]), since it would send the robot
 //! straight to pickup (docs/original-stack.md O8).
 //!
-//! Any fault falls back to the rule parser ([`parse_order_text`]), never to
+//! Any fault falls back to the rule parser ([`parse_order_text`](crate::order::parse_order_text)), never to
 //! all zeros. When the rule parser finds nothing either, the outcome is an
 //! error: the mission cannot start without an order.
 //!

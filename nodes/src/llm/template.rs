@@ -7,7 +7,7 @@
 //! answer. [`strip_template_tokens`] takes such tokens (and the role word
 //! right after one) off both ends of a reply, so `2|||5<end_of_turn>` still
 //! parses strictly; a reply with nothing else is classified as
-//! [`FaultKind::TemplateTokens`](super::FaultKind::TemplateTokens) in the log.
+//! [`super::FaultKind::TemplateTokens`] in the log.
 
 use super::log::{Fault, FaultKind};
 
