@@ -129,7 +129,7 @@ pub struct RosSummary {
     pub perception: Option<serde_json::Value>,
 }
 
-/// Percentiles of [`Lateness`].
+/// Percentiles of `Lateness`.
 #[derive(Clone, Debug, Serialize)]
 pub struct LatenessSummary {
     pub n: u64,

@@ -611,7 +611,7 @@ fn seed_blackboard(tree: &mut Tree<SimEnv>, config: &MissionConfig) {
     bb.set_by_key("order_text", config.order.clone());
 }
 
-/// The entries [`seed_blackboard`] writes, as literals: `canopy test` seeds
+/// The entries `seed_blackboard` writes, as literals: `canopy test` seeds
 /// a scenario's tree with them so it sees what a run sees.
 pub fn initial_entries(config: &MissionConfig) -> Vec<(String, canopy_runtime::ir::Value)> {
     use canopy_runtime::ir::Value;

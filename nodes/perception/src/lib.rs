@@ -5,9 +5,9 @@
 //!   `[1,3,H,W]` RGB 0–1, output `[1,4+nc,N]` or `[1,N,4+nc]` with boxes as
 //!   centre x, centre y, width, height in input pixels, then one score per
 //!   class), run through ONNX Runtime ([`runtime`] finds the shared library);
-//! - [`letterbox`]: ultralytics' preprocessing (aspect kept, grey 114
+//! - [`letterbox`](mod@letterbox): ultralytics' preprocessing (aspect kept, grey 114
 //!   padding, centred, bilinear resize) and the inverse box mapping;
-//! - [`decode`]: confidence threshold, best class per anchor and per-class
+//! - [`decode`](mod@decode): confidence threshold, best class per anchor and per-class
 //!   NMS;
 //! - [`depth`]: the median depth in a box back-projected with the camera
 //!   intrinsics (the original's `/yolo_rs/depth_xyz`);
