@@ -39,6 +39,26 @@ fn assert_delivered(s: &Summary, what: &str) {
     assert!(s.in_pickup_zone, "{what}");
 }
 
+/// A large order on the default mall: at the convenience store on the SW
+/// block's south face the grasp's shelf scan reaches the shelf's east end,
+/// from where cafe_blue's hot coffee is in view up the corridor, 1.6 m
+/// away. The grasp chased it and clipped the block's corner (one collision
+/// in every seed); items beyond `grasp.max_range` are another store's.
+#[test]
+fn the_grasp_does_not_chase_another_stores_items_across_a_corridor() {
+    for seed in [1, 2] {
+        let s = run(
+            MissionConfig {
+                order: "3 hamburgers, 3 iced coffees, 4 hot coffees and 2 medicines".into(),
+                ..config(seed, PolicyChoice::Graph)
+            },
+            None,
+        );
+        assert_delivered(&s, &format!("seed {seed}"));
+        assert_eq!(s.collisions, 0, "seed {seed}");
+    }
+}
+
 #[test]
 fn graph_fills_the_default_order_on_the_default_mall_no_longer_than_rule() {
     let dir = tempfile::tempdir().unwrap();

@@ -228,3 +228,25 @@ fn a_stalled_approach_gives_up_instead_of_pushing_into_the_wall() {
     assert_eq!(status, None, "{:?}", s.env.record.failures);
     assert!(s.env.robot.sim.ground_truth().in_contact);
 }
+
+/// An item beyond `max_range` stands on another store's shelf (the leaf
+/// starts within about 0.8 m of its own): it is not approached. In front of
+/// phar_white the medicine is about 0.6 m away; with the bound below that
+/// the leaf sees nothing wanted, scans, and ends without an attempt.
+#[test]
+fn items_beyond_max_range_are_not_approached() {
+    let mut s = scene(ideal_sim(), medicine(1));
+    s.run_to(90.0, Status::Success, "");
+    assert_eq!(
+        s.env.record.counters.grasp_attempts, 1,
+        "in range by default"
+    );
+
+    let mut s = Scene::new("grasp: { max_range: 0.4 }", ideal_sim());
+    s.place(0.0, -1.15, 0.0);
+    s.env.mission.order.set(medicine(1));
+    assert_eq!(s.run(60.0), Some(Status::Success));
+    assert_eq!(s.env.record.counters.grasp_attempts, 0);
+    assert_eq!(carried_medicine(&s), 0);
+    assert!(s.truth().x < 0.1, "never drove toward it: {:?}", s.truth());
+}

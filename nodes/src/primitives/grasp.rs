@@ -1,8 +1,11 @@
 //! `grasp` (original OG): collect every wanted item visible in this store.
 //!
-//! 1. **Select**: among fresh object detections (new frames, a 3-D point,
-//!    seen in `min_hits` frames), the first item in order-file key order
-//!    that is still wanted, nearest instance first. The hits are counted
+//! 1. **Select**: among fresh object detections (new frames, a 3-D point
+//!    within `max_range` of the camera, seen in `min_hits` frames), the
+//!    first item in order-file key order that is still wanted, nearest
+//!    instance first. The leaf starts within reach of its own shelf, so a
+//!    farther item stands on another store's shelf (across the corridor,
+//!    or up it past a block's corner, where chasing it clipped the corner). The hits are counted
 //!    over the last `hit_window` frames, not in a row: a detector that misses
 //!    an item in some frames (the `detection_miss` fault, a real detector's
 //!    flicker) still confirms it, where a run of `min_hits` frames in a row
@@ -108,6 +111,8 @@ leaf_params! {
         pub scan_speed: f64 = 0.15, 0.01..=1.0;
         /// ignore detections below this confidence
         pub min_confidence: f64 = 0.3, 0.0..=1.0;
+        /// ignore objects farther than this from the camera (another store's shelf), m
+        pub max_range: f64 = 1.2, 0.1..=10.0;
         /// fail after this long in one store, s
         pub timeout: f64 = 120.0, 1.0..=3600.0;
         /// an approach that moved the base less than 1 cm in this long is blocked, s
@@ -343,7 +348,10 @@ impl Grasp {
         // Declared as f64 (the tree language has one number type),
         // compared as the detector's f32.
         d.confidence >= self.params.min_confidence as f32
-            && d.point.is_some_and(|p| p.iter().all(|v| v.is_finite()))
+            && d.point.is_some_and(|p| {
+                p.iter().all(|v| v.is_finite())
+                    && (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() <= self.params.max_range
+            })
     }
 
     /// One more attempt on `t`'s instance; past `max_attempts` it is given up.
