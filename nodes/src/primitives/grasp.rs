@@ -5,12 +5,12 @@
 //!    first item in order-file key order that is still wanted, nearest
 //!    instance first. The leaf starts within reach of its own shelf, so a
 //!    farther item stands on another store's shelf (across the corridor,
-//!    or up it past a block's corner, where chasing it clipped the corner). The hits are counted
-//!    over the last `hit_window` frames, not in a row: a detector that misses
-//!    an item in some frames (the `detection_miss` fault, a real detector's
-//!    flicker) still confirms it, where a run of `min_hits` frames in a row
-//!    would rarely happen and the shelf would look empty. Nothing wanted in sight
-//!    for `select_timeout`: **scan** the shelf sideways — the object camera
+//!    or up it past a block's corner, where chasing it clipped the
+//!    corner). The hits are counted over the last `hit_window` frames, not
+//!    in a row: a detector that misses an item in some frames (the
+//!    `detection_miss` fault, a real detector's flicker) still confirms it,
+//!    where a run of `min_hits` frames in a row would rarely happen and the
+//!    shelf would look empty. Nothing wanted in sight for `select_timeout`: **scan** the shelf sideways — the object camera
 //!    sees about ±0.17 m of a 0.8 m shelf at the grasp standoff — by
 //!    moving to the nearest unscanned of `scan_stations` lateral stations
 //!    spread over ±`scan_half_width` of where the leaf started, looking
