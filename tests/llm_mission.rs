@@ -2,7 +2,9 @@
 //! OpenAI-compatible server: answering well, answering badly half the time,
 //! and no endpoint at all. Every case must still complete the mission.
 
-use canopy::mission::{run_mission, MissionConfig, PolicyChoice, RunOptions, Summary};
+mod common;
+
+use canopy::mission::{MissionConfig, PolicyChoice, RunOptions, Summary};
 use canopy_testkit::oracle::mission_handler;
 use canopy_testkit::ChatServer;
 use std::path::PathBuf;
@@ -13,7 +15,7 @@ const ORDER_JSON: &str = r#"{"hamburger": 2, "iced_coffee": 0, "hot_coffee": 0, 
 
 fn config(url: Option<String>) -> MissionConfig {
     MissionConfig {
-        tree: PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("trees/shopping_mission.yaml"),
+        tree: common::repo().join("trees/shopping_mission.yaml"),
         order: ORDER.into(),
         policy: PolicyChoice::Llm,
         llm_url: url,
@@ -24,7 +26,7 @@ fn config(url: Option<String>) -> MissionConfig {
 }
 
 fn run(cfg: MissionConfig, out: Option<PathBuf>) -> Summary {
-    run_mission(
+    common::mission(
         cfg,
         RunOptions {
             out,
@@ -33,8 +35,6 @@ fn run(cfg: MissionConfig, out: Option<PathBuf>) -> Summary {
             ..RunOptions::default()
         },
     )
-    .unwrap_or_else(|e| panic!("mission did not start: {e}"))
-    .summary
 }
 
 #[test]

@@ -2,11 +2,14 @@
 //! them): the default mission over many seeds, faults, the other shipped
 //! missions, determinism.
 
-use canopy::mission::{run_mission, MissionConfig, Outcome, RunOptions, Summary};
+mod common;
+
+use canopy::mission::{MissionConfig, RunOptions, Summary};
+use common::generated_world;
 use std::path::PathBuf;
 
 fn shipped(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+    common::repo().join(rel)
 }
 
 fn config(seed: u64) -> MissionConfig {
@@ -18,10 +21,7 @@ fn config(seed: u64) -> MissionConfig {
 }
 
 fn run(cfg: MissionConfig) -> Summary {
-    match run_mission(cfg, RunOptions::default()) {
-        Ok(Outcome { summary, .. }) => summary,
-        Err(e) => panic!("the mission did not start: {e}"),
-    }
+    common::mission(cfg, RunOptions::default())
 }
 
 fn assert_delivered(s: &Summary, what: &str) {
@@ -194,7 +194,7 @@ fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
     let dir = tempfile::tempdir().expect("tempdir");
     let trace = |name: &str, seed: u64| {
         let out = dir.path().join(name);
-        let o = run_mission(
+        let s = common::mission(
             MissionConfig {
                 max_time: 120.0,
                 ..config(seed)
@@ -205,9 +205,8 @@ fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
                 progress: false,
                 ..RunOptions::default()
             },
-        )
-        .expect("mission starts");
-        assert!(o.summary.ticks > 2000);
+        );
+        assert!(s.ticks > 2000);
         std::fs::read(out.join("trace.jsonl")).expect("trace written")
     };
     let a = trace("a", 7);
@@ -220,14 +219,6 @@ fn same_seed_gives_the_same_trace_bytes_and_another_seed_does_not() {
 /// A generated grid mall (`canopy world gen`), written to `dir`.
 /// (2x2 malls are a ring where every climb into the pickup corridor holds a
 /// store, so no board signs pickup: not among the sizes tested.)
-fn generated_world(dir: &std::path::Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
-    let yaml = canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
-        .unwrap_or_else(|e| panic!("generator failed: {e:?}"));
-    let path = dir.join(format!("grid_{rows}x{cols}_{seed}.yaml"));
-    std::fs::write(&path, yaml).expect("write world");
-    path
-}
-
 #[test]
 fn missions_succeed_on_generated_malls_of_several_sizes() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -281,15 +272,10 @@ fn generated_malls_of_several_sizes_succeed() {
             3..=4 => (3, 3, key - 2),
             _ => (4, 4, key - 4),
         };
-        let text =
-            canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
-                .unwrap_or_else(|e| panic!("{rows}x{cols} seed {seed}: {e:?}"));
         let dir = std::env::temp_dir().join(format!("canopy-mission-gen-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join(format!("grid_{rows}x{cols}_seed{seed}.yaml"));
-        std::fs::write(&path, text).unwrap();
         MissionConfig {
-            world: Some(path),
+            world: Some(generated_world(&dir, rows, cols, seed)),
             ..config(seed)
         }
     }

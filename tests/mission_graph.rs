@@ -2,12 +2,15 @@
 //! resumed from a previous run's semantic and topological maps), generated
 //! malls, and the fault levels of the fault tests.
 
-use canopy::mission::{run_mission, MissionConfig, Outcome, PolicyChoice, RunOptions, Summary};
+mod common;
+
+use canopy::mission::{run_mission, MissionConfig, PolicyChoice, RunOptions, Summary};
 use canopy_nodes::topo_map::TopoMap;
+use common::generated_world;
 use std::path::{Path, PathBuf};
 
 fn shipped(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+    common::repo().join(rel)
 }
 
 fn config(seed: u64, policy: PolicyChoice) -> MissionConfig {
@@ -24,10 +27,7 @@ fn run(cfg: MissionConfig, out: Option<&Path>) -> Summary {
         out: out.map(Path::to_path_buf),
         ..RunOptions::default()
     };
-    match run_mission(cfg, opts) {
-        Ok(Outcome { summary, .. }) => summary,
-        Err(e) => panic!("the mission did not start: {e}"),
-    }
+    common::mission(cfg, opts)
 }
 
 fn assert_delivered(s: &Summary, what: &str) {
@@ -135,14 +135,6 @@ fn graph_resumes_from_a_previous_runs_maps() {
     )
     .expect_err("a broken topo map must not start a mission");
     assert!(e.to_string().contains("topo_map.json"), "{e}");
-}
-
-fn generated_world(dir: &Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
-    let yaml = canopy_sim::gen::generate_yaml(&canopy_sim::gen::GenParams::new(rows, cols, seed))
-        .expect("generated world");
-    let path = dir.join(format!("grid_{rows}x{cols}_{seed}.yaml"));
-    std::fs::write(&path, yaml).unwrap();
-    path
 }
 
 #[test]

@@ -4,21 +4,16 @@
 //! signs pickup) and then wander until the bound. The full sweep is
 //! `canopy eval --worlds gen:10x10 --seeds 40` (docs/world-generator.md).
 
-use canopy::mission::{run_mission, MissionConfig, Outcome, PolicyChoice, RunOptions, Summary};
+mod common;
+
+use canopy::mission::{MissionConfig, PolicyChoice, RunOptions, Summary};
 use canopy_nodes::history::{read_jsonl, EventKind};
 use canopy_nodes::semantic_map::SemanticMap;
-use canopy_sim::gen::{generate_yaml, GenParams};
+use common::generated_world as world;
 use std::path::{Path, PathBuf};
 
 fn shipped(rel: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
-}
-
-fn world(dir: &Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
-    let yaml = generate_yaml(&GenParams::new(rows, cols, seed)).expect("generated mall");
-    let path = dir.join(format!("grid_{rows}x{cols}_{seed}.yaml"));
-    std::fs::write(&path, yaml).unwrap();
-    path
+    common::repo().join(rel)
 }
 
 fn run(cfg: MissionConfig, out: &Path) -> Summary {
@@ -26,10 +21,7 @@ fn run(cfg: MissionConfig, out: &Path) -> Summary {
         out: Some(out.to_path_buf()),
         ..RunOptions::default()
     };
-    match run_mission(cfg, opts) {
-        Ok(Outcome { summary, .. }) => summary,
-        Err(e) => panic!("the mission did not start: {e}"),
-    }
+    common::mission(cfg, opts)
 }
 
 fn assert_home(s: &Summary, what: &str) {

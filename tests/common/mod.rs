@@ -1,9 +1,10 @@
-//! Helpers every CLI test shares: the built binary, run from the
+//! Helpers the root tests share: the built binary, run from the
 //! repository root with no LLM endpoint, key or colour setting from the
 //! caller's environment (a test that wants one sets it), and its output as
-//! text.
+//! text; whole missions through the library API and generated malls.
 #![allow(dead_code)]
 
+use canopy::mission::{run_mission, MissionConfig, Outcome, RunOptions, Summary};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -48,4 +49,24 @@ pub fn canopy(args: &[&str]) -> Output {
 /// Output bytes as text.
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
+}
+
+/// A whole mission through the library API; one that does not start fails
+/// the test.
+pub fn mission(cfg: MissionConfig, opts: RunOptions) -> Summary {
+    match run_mission(cfg, opts) {
+        Ok(Outcome { summary, .. }) => summary,
+        Err(e) => panic!("the mission did not start: {e}"),
+    }
+}
+
+/// A generated mall (`canopy world gen --rows R --cols C --seed S`) written
+/// to `dir/grid_RxC_seedS.yaml`.
+pub fn generated_world(dir: &Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
+    let gen = canopy_sim::gen::GenParams::new(rows, cols, seed);
+    let yaml = canopy_sim::gen::generate_yaml(&gen)
+        .unwrap_or_else(|e| panic!("generated mall {rows}x{cols} seed {seed}: {e:?}"));
+    let path = dir.join(format!("grid_{rows}x{cols}_seed{seed}.yaml"));
+    std::fs::write(&path, yaml).expect("write the generated mall");
+    path
 }
