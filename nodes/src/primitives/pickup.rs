@@ -330,19 +330,15 @@ impl Pickup {
             Some(false) if self.approach_sightings >= need => self.sightings = need,
             _ => {}
         }
-        if self.sightings >= need {
+        let waited = now - since > p.confirm_wait;
+        // Nothing readable at the wall in time (no frame, or none with the
+        // sign): the approach's sightings decide.
+        if self.sightings >= need || (waited && self.approach_sightings >= need) {
             self.confirmed = true;
             self.phase = self.after_stop(now);
             return Status::Running;
         }
-        if now - since > p.confirm_wait {
-            // Nothing readable at the wall (no frame, or none with
-            // the sign): the approach's sightings decide.
-            if self.approach_sightings >= need {
-                self.confirmed = true;
-                self.phase = self.after_stop(now);
-                return Status::Running;
-            }
+        if waited {
             // Too close to read the wall's sign: look again from
             // where it is readable.
             if p.read_backoff > 0.0 {
