@@ -260,6 +260,44 @@ fn a_store_on_the_zone_corridor_is_found_through_a_pickup_branch() {
     assert_delivered(&s, "generated 3x3 mall, seed 15");
 }
 
+/// A board signs the store an exit leads to, which may lie beyond the next
+/// junction. On this mall the first board signs a convenience store
+/// straight ahead that is one corridor further on: `enter_store` sees its
+/// icon on neither scan, and the robot drives on to the next board
+/// (`store_further_on`) instead of failing the cycle into a recovery that
+/// backs off and wanders. The topological map keeps the branch as driven.
+#[test]
+fn a_store_signed_further_on_is_driven_to_not_recovered_from() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let world = generated_world(dir.path(), 5, 5, 19);
+    let out = dir.path().join("run");
+    let s = common::mission(
+        MissionConfig {
+            world: Some(world),
+            ..config(19)
+        },
+        RunOptions {
+            out: Some(out.clone()),
+            ..RunOptions::default()
+        },
+    );
+    assert_delivered(&s, "generated 5x5 mall, seed 19");
+    let misses: Vec<&String> = s
+        .failures
+        .iter()
+        .filter(|f| f.ends_with("enter_store: store icon not found"))
+        .collect();
+    assert_eq!(misses.len(), 1, "{:?}", s.failures);
+    assert_eq!(s.recoveries, 0, "{:?}", s.failures);
+    let history = std::fs::read_to_string(out.join("history.jsonl")).expect("history");
+    assert_eq!(history.matches("\"missed\":true").count(), 1);
+    let topo = canopy_nodes::topo_map::TopoMap::load(&out.join("topo_map.json")).expect("topo map");
+    let e = topo
+        .edge("junction_1", canopy_nodes::domain::Direction::Straight)
+        .expect("the branch of the missed entry, driven");
+    assert_eq!(e.to, "junction_2");
+}
+
 /// Generated malls the robot was never tuned for: a few fixed seeds per
 /// size (the full sweep is `canopy eval --worlds gen:2x2..6x6 --seeds 40`).
 /// 2 x 2 malls put two stores on one corridor; before the shelf scan and

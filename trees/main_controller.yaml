@@ -194,22 +194,38 @@ trees:
             # early "pickup" (an LLM ignoring the rules) acts as continue.
             - next_action_is: { target: pickup }
 
-  # STORE_ENTERING → OBJECT_GRASPING → POST_GRASP_TURN. Failing to enter is
-  # a cycle failure. A grasp that fails or times out still turns away from
-  # the shelf before the failure is reported, so the robot always leaves
-  # facing along the corridor.
+  # STORE_ENTERING → OBJECT_GRASPING → POST_GRASP_TURN. A grasp that fails
+  # or times out still turns away from the shelf before the failure is
+  # reported, so the robot always leaves facing along the corridor.
+  #
+  # A board signs the store an exit *leads to*, which may lie beyond the
+  # next junction. Then neither of enter_store's scans sees its icon and
+  # the leaf ends facing along the corridor: that is not a failure of the
+  # cycle (Alg. 3 would go to WALL_AVOID through a recovery) but a reason
+  # to drive on, and the next board signs the store again. Any other
+  # failure to enter is a cycle failure.
   visit_store:
-    sequence:
-      - timeout:
-          seconds: 60
-          child:
-            enter_store: { name: enter_store, action: "{next_action}", side: "{store_side}" }
-      - fallback:
-          name: grasp_or_give_up
-          children:
-            - grasp: { name: grasp, timeout: 120 }
-            - note_recovery: { reason: "grasp failed or timed out: leaving the store" }
-      - post_grasp_turn: { name: post_grasp_turn, degrees: 90, speed: 0.6, side: "{store_side}" }
+    fallback:
+      name: visit_or_drive_on
+      children:
+        - sequence:
+            name: store_visit_steps
+            children:
+              - timeout:
+                  seconds: 60
+                  child:
+                    enter_store:
+                      name: enter_store
+                      action: "{next_action}"
+                      side: "{store_side}"
+                      missed: "{store_missed}"
+              - fallback:
+                  name: grasp_or_give_up
+                  children:
+                    - grasp: { name: grasp, timeout: 120 }
+                    - note_recovery: { reason: "grasp failed or timed out: leaving the store" }
+              - post_grasp_turn: { name: post_grasp_turn, degrees: 90, speed: 0.6, side: "{store_side}" }
+        - store_missed: { name: store_further_on, missed: "{store_missed}" }
 
   # A failed cycle: count it, stop, and drive on with the wall avoider for
   # a few seconds so the same failing tag does not grab the robot at once.

@@ -8,6 +8,7 @@
 //! | `tag_recent` | a tag (or `target_id`) was seen within `tag_timeout` |
 //! | `tag_far` | the last tag distance is above `threshold` (or unknown) |
 //! | `base_not_turning` | `wall_avoid`'s state is FORWARD (or unset) |
+//! | `store_missed` | the last `enter_store` found no icon on either scan |
 //! | `cooldown_elapsed` | `cooldown` seconds passed since the last mapping ended |
 //! | `order_complete` | an order is known and nothing is left to collect |
 //! | `next_action_is` | the next action's target is of kind `target` |
@@ -15,7 +16,7 @@
 use crate::domain::{NextAction, Target};
 use crate::env::Env;
 use crate::registry::in_port;
-use crate::types::{WallState, F64, NEXT_ACTION, WALL_STATE};
+use crate::types::{WallState, BOOL, F64, NEXT_ACTION, WALL_STATE};
 use canopy_port::Robot;
 use canopy_runtime::{leaf_params, leaf_spec, param_choices, Condition, Ctx, InPort};
 
@@ -107,6 +108,27 @@ impl<R: Robot> Condition<Env<R>> for BaseNotTurning {
     }
     fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
         !ctx.get(&self.state).is_some_and(|s| s.is_turning())
+    }
+}
+
+/// `store_missed`: the store is not on this corridor. A board signs what
+/// an exit *leads to*, so a signed store may lie beyond the next junction;
+/// `enter_store` then finds its icon on neither scan and ends facing along
+/// the corridor, where driving on reaches the next board, which signs the
+/// store again. Failing to enter for any other reason (a strafe blocked,
+/// a timeout) is not a miss.
+pub struct StoreMissed {
+    missed: InPort<bool>,
+}
+
+impl<R: Robot> Condition<Env<R>> for StoreMissed {
+    leaf_spec! {
+        (), "store_missed", "Success when the last enter_store found the store's icon on neither scan (the store lies further on)";
+        build |_, cfg| Ok(StoreMissed { missed: cfg.input("missed")? });
+        in_port("missed", BOOL, Some("store_missed"), "enter_store's missed port")
+    }
+    fn check(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> bool {
+        ctx.get(&self.missed).copied().unwrap_or(false)
     }
 }
 

@@ -54,6 +54,7 @@ pub fn register_all<R: Robot + 'static>(reg: &mut Registry<Env<R>>) {
     reg.add::<ConditionLeaf<c::TagRecent>>();
     reg.add::<ConditionLeaf<c::TagFar>>();
     reg.add::<ConditionLeaf<c::BaseNotTurning>>();
+    reg.add::<ConditionLeaf<c::StoreMissed>>();
     reg.add::<ConditionLeaf<c::CooldownElapsed>>();
     reg.add::<ConditionLeaf<c::OrderComplete>>();
     reg.add::<ConditionLeaf<c::NextActionIs>>();

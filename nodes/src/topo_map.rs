@@ -24,7 +24,10 @@
 //! led to C: the old edge is forgotten and `forgotten` counts it), so a
 //! merge error of the semantic map under odometry drift, or a misread
 //! board, does not leave a wrong edge behind. A failed store entry drops
-//! the pending transition: the recovery that follows is not where d leads.
+//! the pending transition (the recovery that follows is not where d
+//! leads), except a miss (`missed`: the store's icon was on neither scan,
+//! it lies further on): the robot ends facing along the branch and the
+//! tree drives on to the next board, so that junction is where d leads.
 //!
 //! The file (`topo_map.json`, beside `semantic_map.json`, replaced
 //! atomically) is this struct as JSON; [`TopoMap::load`] checks it.
@@ -260,6 +263,7 @@ impl TopoMap {
                 direction,
                 store,
                 success,
+                missed,
             } => {
                 let i = match self.stores.iter().position(|o| {
                     o.junction == *junction && o.direction == *direction && o.store == *store
@@ -283,8 +287,13 @@ impl TopoMap {
                 } else {
                     self.stores[i].failed += 1;
                     self.inside = None;
-                    // What follows a failed entry is a recovery, not the branch.
-                    self.pending = None;
+                    // A miss ends facing along the branch, and the tree
+                    // drives on: the next junction is where the branch
+                    // leads. What follows any other failed entry is a
+                    // recovery, not the branch.
+                    if !missed {
+                        self.pending = None;
+                    }
                 }
                 true
             }

@@ -286,6 +286,7 @@ fn jsonl_round_trip_and_flush_per_event() {
             direction: Direction::Left,
             store: StoreType::HamburgerStore,
             success: true,
+            missed: false,
         },
         EventKind::Grasp {
             item: Item::Hamburger,

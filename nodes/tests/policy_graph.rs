@@ -65,6 +65,17 @@ fn decision(t: f64, junction: &str, d: Direction, target: Target) -> Event {
 }
 
 fn entry(t: f64, junction: &str, d: Direction, s: StoreType, ok: bool) -> Event {
+    entry_missed(t, junction, d, s, ok, false)
+}
+
+fn entry_missed(
+    t: f64,
+    junction: &str,
+    d: Direction,
+    s: StoreType,
+    ok: bool,
+    missed: bool,
+) -> Event {
     HistoryClock::new(0.0).event(
         t,
         EventKind::StoreEntry {
@@ -72,6 +83,7 @@ fn entry(t: f64, junction: &str, d: Direction, s: StoreType, ok: bool) -> Event 
             direction: d,
             store: s,
             success: ok,
+            missed,
         },
     )
 }
@@ -305,6 +317,27 @@ fn a_failed_store_entry_is_no_transition() {
         m.store("junction_1", Left, StoreType::Cafe).unwrap().failed,
         1
     );
+}
+
+/// A miss (the store's icon on neither scan: it lies further on) ends
+/// facing along the branch and the tree drives on, so the next junction
+/// is where the branch leads: the transition is kept, the failure counted.
+#[test]
+fn a_missed_store_entry_is_still_the_transition() {
+    let a = j("junction_1", pose(0.0, 0.0, 0.0), &["left --- cafe"]);
+    let b = j("junction_2", pose(0.5, 2.5, FRAC_PI_2), &["left --- cafe"]);
+    let m = TopoMap::from_events(&[
+        visit(0.0, &a),
+        decision(0.0, "junction_1", Left, Target::Store(StoreType::Cafe)),
+        entry_missed(25.0, "junction_1", Left, StoreType::Cafe, false, true),
+        visit(31.0, &b),
+    ]);
+    let e = m.edge("junction_1", Left).expect("the driven branch");
+    assert_eq!(e.to, "junction_2");
+    assert!(e.via_store);
+    assert_eq!((e.distance_m * 10.0).round(), 30.0);
+    let o = m.store("junction_1", Left, StoreType::Cafe).unwrap();
+    assert_eq!((o.entered, o.failed), (0, 1));
 }
 
 /// A hand-built mall of records (headings matter, positions only for

@@ -233,6 +233,7 @@ fn cafe_visit(got: u32, shelf_done: bool) -> Vec<EventKind> {
             direction: Direction::Left,
             store: StoreType::Cafe,
             success: true,
+            missed: false,
         },
         EventKind::Collected {
             items: order(0, 0, got, 0),

@@ -70,9 +70,34 @@ fn fails_after_two_missed_scans() {
         [0.0, -1.6, FRAC_PI_2],
     );
     s.run_to_stopped_failure(120.0, "not found");
-    // It advanced forward_distance (1.5 m) between the two scans.
+    // It advanced forward_distance (1.5 m) between the two scans, and ends
+    // facing along the corridor again, so a tree can drive on.
     assert!((s.truth().y - (-0.1)).abs() < 0.05, "{:?}", s.truth());
+    assert!(
+        wrap(s.truth().yaw - FRAC_PI_2).abs() < 0.03,
+        "{:?}",
+        s.truth()
+    );
     assert_eq!(s.env.record.counters.stores_entered, 0);
+    // A miss: the `missed` port says so, and `store_missed` answers it.
+    assert_eq!(s.entry::<bool>("store_missed"), Some(true));
+}
+
+/// The `missed` port is false from the start of every entry, and stays
+/// false when the entry fails in any other way than a missed scan.
+#[test]
+fn only_a_missed_scan_is_a_miss() {
+    // A miss first, then an entry that fails at once (no store to enter):
+    // the second must not inherit the first's `missed`.
+    let mut s = Scene::ideal_at(
+        "sequence:\n  - force_success:\n      child: { enter_store: { store: hamburger_store } }\n  - store_missed: {}\n  - set_next_action: { action: \"left---continue\" }\n  - enter_store: {}",
+        [0.0, -1.6, FRAC_PI_2],
+    );
+    s.run_to_stopped_failure(120.0, "no store to enter");
+    assert_eq!(s.entry::<bool>("store_missed"), Some(false));
+    // Found: false too.
+    let s = enters("enter_store: { store: cafe }", 0.0, -1.6, FRAC_PI_2);
+    assert_eq!(s.entry::<bool>("store_missed"), Some(false));
 }
 
 #[test]

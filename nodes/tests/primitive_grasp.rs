@@ -164,6 +164,7 @@ fn a_cut_short_visit_is_recorded_as_leaving_stock_behind() {
             direction: canopy_nodes::domain::Direction::Left,
             store: canopy_nodes::domain::StoreType::Pharmacy,
             success: true,
+            missed: false,
         },
     );
     s.run_to(120.0, Status::Success, "");

@@ -30,6 +30,11 @@ pub enum EventKind {
         direction: Direction,
         store: StoreType,
         success: bool,
+        /// A failed entry whose scans saw the store's icon nowhere: the
+        /// store lies further on, and the robot ends facing along the
+        /// branch (absent in older histories: false).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        missed: bool,
     },
     /// One grasp attempt (success = verified: the object is gone from the shelf).
     Grasp { item: Item, success: bool },

@@ -180,6 +180,7 @@ impl HistoryFacts {
                 direction,
                 store,
                 success,
+                ..
             } => {
                 self.store_entries += 1;
                 if !success {

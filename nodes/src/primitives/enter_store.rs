@@ -32,7 +32,7 @@ use crate::domain::{Direction, NextAction, StoreType, Target};
 use crate::env::Env;
 use crate::history::EventKind;
 use crate::registry::{in_port, out_port};
-use crate::types::{DIRECTION, NEXT_ACTION};
+use crate::types::{BOOL, DIRECTION, NEXT_ACTION};
 use canopy_port::{CameraInfo, DetClass, Detection, Pose2D, Robot, Twist};
 use canopy_runtime::{
     leaf_params, leaf_spec, BuildError, Ctx, InPort, LeafConfig, OutPort, Status,
@@ -149,6 +149,10 @@ pub fn centering_command(u: f64, w: f64, tol: f64, speed: f64) -> Option<f64> {
     let k = (err.abs() / (4.0 * tol.max(1.0))).clamp(0.15, 1.0);
     Some(-err.signum() * speed * k)
 }
+
+/// The failure of a scan that saw the icon on neither look: the store is
+/// not on this corridor (the leaf ends facing along it).
+pub const NOT_FOUND: &str = "store icon not found";
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -359,7 +363,7 @@ impl EnterStore {
         // Back at the start heading after a full miss.
         self.misses += 1;
         if self.misses >= 2 {
-            return self.fail("store icon not found");
+            return self.fail(NOT_FOUND);
         }
         self.stage = 0;
         self.phase = Phase::Forward(Advance::with_default_timeout(
@@ -449,12 +453,13 @@ pub struct EnterStoreLeaf {
     store_param: Option<StoreType>,
     action: InPort<NextAction>,
     side_out: OutPort<Direction>,
+    missed_out: OutPort<bool>,
     /// The store and direction of this entry (for the history).
     entry: Option<(StoreType, Option<Direction>)>,
 }
 
 impl EnterStoreLeaf {
-    fn record<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, success: bool) {
+    fn record<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>, success: bool, missed: bool) {
         let Some((store, dir)) = self.entry.take() else {
             return;
         };
@@ -470,6 +475,7 @@ impl EnterStoreLeaf {
                 direction: dir.unwrap_or(Direction::Straight),
                 store,
                 success,
+                missed,
             },
         );
     }
@@ -505,13 +511,17 @@ impl Primitive for EnterStoreLeaf {
             store_param: store_param(cfg, &leaf.store)?,
             action: cfg.input("action")?,
             side_out: cfg.output("side")?,
+            missed_out: cfg.output("missed")?,
             entry: None,
         });
         in_port("action", NEXT_ACTION, Some("next_action"), "the junction decision naming the store");
-        out_port("side", DIRECTION, Some("store_side"), "side the store was found on (left/right)")
+        out_port("side", DIRECTION, Some("store_side"), "side the store was found on (left/right)");
+        out_port("missed", BOOL, Some("store_missed"), "true when it failed because neither scan saw the icon (false from its start)")
     }
 
     fn start<R: Robot>(&mut self, ctx: &mut Ctx<'_, Env<R>>) -> Result<(), &'static str> {
+        // Before anything can fail: a miss is this entry's, never an earlier one's.
+        ctx.set(&self.missed_out, false);
         let action = ctx.get(&self.action).copied();
         let store = self.store_param.or(match action.map(|a| a.target) {
             Some(Target::Store(s)) => Some(s),
@@ -536,7 +546,11 @@ impl Primitive for EnterStoreLeaf {
             ctx.set(&self.side_out, side);
         }
         if status != Status::Running {
-            self.record(ctx, status == Status::Success);
+            let missed = status == Status::Failure && self.core.failure == Some(NOT_FOUND);
+            if missed {
+                ctx.set(&self.missed_out, true);
+            }
+            self.record(ctx, status == Status::Success, missed);
         }
     }
 
