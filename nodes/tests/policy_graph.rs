@@ -376,6 +376,47 @@ fn diamond(ab: f64) -> (Vec<JunctionRecord>, TopoMap) {
     (all, m)
 }
 
+/// One junction approached from two sides is two records; a branch driven
+/// from one (east, from the record facing east) is the same corridor for
+/// the other (its right, facing north): the plan drives it as measured,
+/// and it is not an untried branch.
+#[test]
+fn a_branch_driven_from_another_side_of_the_junction_is_known() {
+    let a = at_origin_north("A", &["right --- cafe"]);
+    // The same junction centre (0, 0.45), approached heading east.
+    let a2 = j("A2", pose(-0.45, 0.45, 0.0), &["straight --- pharmacy"]);
+    let b = j("B", pose(2.05, 0.45, 0.0), &["left --- hamburger_store"]);
+    let all = vec![a, a2, b];
+    let m = TopoMap::from_events(&[
+        visit(0.0, &all[1]),
+        decision(0.0, "A2", Straight, Target::Continue),
+        visit(10.0, &all[2]),
+        visit(20.0, &all[0]),
+    ]);
+    assert_eq!(m.edge("A2", Straight).map(|e| e.to.as_str()), Some("B"));
+    assert!(m.edge("A", Right).is_none());
+    let inp = input(&all[0], &all, order(2, 0, 0, 0), &[]);
+    let p = plan_of(&m, &inp);
+    assert!(!p.estimated, "{}", p.why);
+    assert_eq!(p.path.len(), 1, "{}", p.why);
+    assert_eq!(
+        (p.path[0].junction.as_str(), p.path[0].direction),
+        ("A", Right)
+    );
+    assert!(
+        (p.path[0].distance_m.unwrap() - 2.5).abs() < 1e-9,
+        "{:?}",
+        p.path
+    );
+    assert_eq!(p.action, go(Right), "{}", p.why);
+    // Without the junction merge the same plan is an estimate through an
+    // untried branch.
+    let mut g = GraphPolicy::new(m.clone());
+    g.params.same_junction_m = 0.0;
+    let p = g.plan(&inp).unwrap().expect("a plan");
+    assert!(p.estimated, "{}", p.why);
+}
+
 #[test]
 fn the_shortest_driven_path_wins() {
     // A→B→D 2 + 2 = 4 < A→C→D 5 + 1 = 6: take left.

@@ -43,7 +43,10 @@
 //!
 //! # Costs
 //! Dijkstra (petgraph) over the driven edges from the current record, edge
-//! weights the measured odometry distances. A goal with no driven path is
+//! weights the measured odometry distances. A record's branch driven only
+//! from another record of the same junction (another approach heading,
+//! centres within [`GraphParams::same_junction_m`]) that leaves in the
+//! same world direction counts as driven: the same corridor. A goal with no driven path is
 //! costed through a frontier: reach the frontier's record, assume one edge
 //! of the median measured length in the branch's world direction, then the
 //! straight-line distance to the goal's junction, plus
@@ -101,6 +104,10 @@ pub struct GraphParams {
     /// this close to a mapped junction's centre leads to known ground: it
     /// costs one median edge more, m.
     pub known_junction_m: f64,
+    /// Two records whose junction centres lie this close are one junction
+    /// approached from different sides: a branch driven from one, leaving
+    /// in the same world direction, is driven for the other too, m.
+    pub same_junction_m: f64,
 }
 
 impl Default for GraphParams {
@@ -116,6 +123,7 @@ impl Default for GraphParams {
             unknown_penalty_m: 1.0,
             visit_cost_m: 6.0,
             known_junction_m: 1.0,
+            same_junction_m: 0.7,
         }
     }
 }
@@ -380,6 +388,35 @@ impl GraphPolicy {
         self.beyond(r, d, self.params.store_offset_m)
     }
 
+    /// The driven edge for branch `d` of record `r`: its own, else one
+    /// driven from another record of the same junction (centres within
+    /// [`GraphParams::same_junction_m`]) leaving in the same world
+    /// direction (within 30°): the corridor is the same whichever side the
+    /// robot came from.
+    fn driven(&self, r: &JunctionRecord, d: Direction) -> Option<&crate::topo_map::TopoEdge> {
+        if let Some(e) = self.topo.edge(&r.name, d) {
+            return Some(e);
+        }
+        let (cx, cy) = self.centre(r.robot_pose_2d);
+        let heading = branch_heading(r.robot_pose_2d.yaw, d);
+        self.topo
+            .edges
+            .iter()
+            .filter(|e| e.from != r.name)
+            .filter(|e| {
+                self.topo.nodes.get(&e.from).is_some_and(|q| {
+                    let (qx, qy) = self.centre(q.pose);
+                    (qx - cx).hypot(qy - cy) <= self.params.same_junction_m
+                        && crate::semantic_map::wrap_angle(
+                            branch_heading(q.pose.yaw, e.direction) - heading,
+                        )
+                        .abs()
+                            < std::f64::consts::FRAC_PI_6
+                })
+            })
+            .min_by(|a, b| a.distance_m.total_cmp(&b.distance_m))
+    }
+
     fn costs(&self, input: &DecisionInput) -> Costs {
         let mut g: DiGraph<String, (f64, Direction)> = DiGraph::new();
         let mut index: HashMap<String, NodeIndex> = HashMap::new();
@@ -396,6 +433,19 @@ impl GraphPolicy {
             if let (Some(&a), Some(&b)) = (index.get(&e.from), index.get(&e.to)) {
                 g.add_edge(a, b, (e.distance_m, e.direction));
                 lens.push(e.distance_m);
+            }
+        }
+        // Branches driven only from another side of the same junction.
+        for (_, r) in Self::records(input) {
+            for d in r.directions() {
+                if self.topo.edge(&r.name, d).is_some() {
+                    continue;
+                }
+                if let Some(e) = self.driven(r, d) {
+                    if let (Some(&a), Some(&b)) = (index.get(&r.name), index.get(&e.to)) {
+                        g.add_edge(a, b, (e.distance_m, d));
+                    }
+                }
             }
         }
         lens.sort_by(f64::total_cmp);
@@ -437,7 +487,7 @@ impl GraphPolicy {
         let mut out = Vec::new();
         for (i, r) in Self::records(input) {
             for d in r.directions() {
-                if self.topo.edge(&r.name, d).is_none() {
+                if self.driven(r, d).is_none() {
                     out.push((i, r, d));
                 }
             }
