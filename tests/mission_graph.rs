@@ -153,6 +153,26 @@ fn graph_succeeds_on_generated_malls() {
     }
 }
 
+/// Generated 6 x 2 mall, seed 2: the two convenience stores are emptied of
+/// hot coffee early, and the cafe lies behind a `pickup` branch. Each
+/// convenience store, seen again from a new approach heading, was a fresh
+/// goal, so the policy re-entered them until the time bound (the last
+/// hot coffee missing); a store whose shelf was looked over is now the
+/// last resort, after the `pickup` branches.
+#[test]
+fn graph_does_not_loop_over_stores_whose_shelves_it_looked_over() {
+    let dir = tempfile::tempdir().unwrap();
+    let world = generated_world(dir.path(), 6, 2, 2);
+    let s = run(
+        MissionConfig {
+            world: Some(world),
+            ..config(2, PolicyChoice::Graph)
+        },
+        None,
+    );
+    assert_delivered(&s, "graph on 6x2 seed 2");
+}
+
 #[test]
 fn graph_succeeds_under_odometry_drift_and_swapped_arrows() {
     for (seed, faults) in [

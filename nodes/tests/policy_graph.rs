@@ -521,6 +521,61 @@ fn replanning_after_a_failed_store() {
     assert_eq!(p.action, go(Right));
 }
 
+/// A visit that looked the whole shelf over (`shelf_done`) saw none of
+/// what is still wanted: the same store seen from another record (E's
+/// straight, estimated where D's right is) cannot supply it either, so an
+/// untried branch comes first, and the store only when nothing else is
+/// left. (Re-entering it from each new record, one record per approach
+/// heading, looped a 6 x 2 mall past its time bound.)
+#[test]
+fn a_store_whose_shelf_was_looked_over_is_the_last_resort() {
+    let (mut all, mut m) = diamond(2.0);
+    let e = j("E", pose(2.45, 3.45, PI), &["straight --- hamburger_store"]);
+    all[2] = j(
+        "C",
+        pose(2.0, 0.5, 0.0),
+        &["left --- cafe", "straight --- cafe"],
+    );
+    all.push(e.clone());
+    m.apply(&visit(0.0, &e));
+    m.apply(&visit(0.0, &all[2]));
+    edge(&mut m, "C", Straight, "E", 1.0);
+    let hamburger = StoreType::HamburgerStore;
+    let events = vec![
+        decision(1.0, "D", Right, Target::Store(hamburger)),
+        entry(5.0, "D", Right, hamburger, true),
+        HistoryClock::new(0.0).event(30.0, EventKind::VisitEnded { shelf_done: true }),
+    ];
+    for ev in &events {
+        m.apply(ev);
+    }
+    let inp = input(&all[0], &all, order(2, 0, 0, 0), &events);
+    let p = plan_of(&m, &inp);
+    assert!(
+        matches!(p.goal, GoalKind::Frontier { .. }),
+        "an untried branch first: {}",
+        p.why
+    );
+    // Every branch driven: E's view of the store is all that is left.
+    edge(&mut m, "D", Right, "E", 2.0);
+    edge(&mut m, "E", Straight, "D", 2.0);
+    let p = plan_of(&m, &inp);
+    assert_goal(&p, store_goal("E", Straight, hamburger));
+    assert!(p.why.contains("looked over from another side"), "{}", p.why);
+    // A visit cut short (wanted stock may be left) is no such evidence:
+    // E's view competes as a fresh store again.
+    let mut events = events;
+    events[2] = HistoryClock::new(0.0).event(30.0, EventKind::VisitEnded { shelf_done: false });
+    let inp = input(&all[0], &all, order(2, 0, 0, 0), &events);
+    let p = plan_of(&m, &inp);
+    assert_goal(&p, store_goal("E", Straight, hamburger));
+    assert!(
+        p.why.starts_with("[graph-store] the remaining"),
+        "{}",
+        p.why
+    );
+}
+
 #[test]
 fn a_store_that_had_some_is_reentered_when_nothing_else_is_left() {
     // One record, its only branch driven (a loop back to itself), its cafe

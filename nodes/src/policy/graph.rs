@@ -17,6 +17,11 @@
 //! 4. `graph-reenter`: an instance entered once whose visit collected an
 //!    item still wanted (the grasp takes what is in view; more may be left).
 //! 5. `graph-explore`: a frontier signed `pickup`.
+//! 6. `graph-store`: stores left out of tier 1 because a visit from
+//!    another record (same type, estimated within
+//!    [`GraphParams::same_store_m`]) looked the whole shelf over
+//!    (`shelf_done`): it saw none of what is still wanted, which was wanted
+//!    then too.
 //!
 //! With every item collected: `graph-pickup`, every record with a
 //! direction signed `pickup`; else the nearest frontier.
@@ -232,6 +237,9 @@ struct Candidate {
     score: f64,
     /// Store visits saved (stores only; 0 otherwise).
     gain: u32,
+    /// A store whose shelf a visit from another record looked over
+    /// completely (the last resort, [`GraphPolicy::store_candidates`]).
+    exhausted: bool,
     here: bool,
     map_index: usize,
 }
@@ -554,6 +562,25 @@ impl GraphPolicy {
                 }
             }
         }
+        // The same store visited from another record, its whole shelf
+        // looked over (`shelf_done`): it had none in sight of any item
+        // wanted then, and what is wanted now was wanted then.
+        let records = Self::records(input);
+        let exhausted: Vec<(StoreType, (f64, f64))> = input
+            .facts
+            .visits
+            .iter()
+            .filter(|v| v.entries > 0 && !v.left_stock)
+            .filter_map(|v| {
+                let Poi::Store(s) = v.instance.poi else {
+                    return None;
+                };
+                let (_, r) = records
+                    .iter()
+                    .find(|(_, r)| r.name == v.instance.junction)?;
+                Some((s, self.store_estimate(r, v.instance.direction)))
+            })
+            .collect();
         let near = |list: &[(StoreType, (f64, f64))], s: StoreType, (x, y): (f64, f64)| {
             list.iter()
                 .filter(|&&(ls, (lx, ly))| {
@@ -615,6 +642,7 @@ impl GraphPolicy {
                     via,
                     score,
                     gain,
+                    exhausted: near(&exhausted, s, self.store_estimate(r, d)) > 0.0,
                     here: map_index == 0,
                     map_index,
                 });
@@ -642,6 +670,7 @@ impl GraphPolicy {
                     via,
                     score: 0.0,
                     gain: 0,
+                    exhausted: false,
                     here: map_index == 0,
                     map_index,
                 });
@@ -687,6 +716,7 @@ impl GraphPolicy {
                 via: None,
                 score: 0.0,
                 gain: 0,
+                exhausted: false,
                 here: map_index == 0,
                 map_index,
             });
@@ -737,7 +767,10 @@ impl GraphPolicy {
         let shopping = !input.order.is_complete();
         let remaining = input.order.summary();
         if shopping {
-            let mut stores = self.store_candidates(input, c, false);
+            let (exhausted, mut stores): (Vec<Candidate>, Vec<Candidate>) = self
+                .store_candidates(input, c, false)
+                .into_iter()
+                .partition(|c| c.exhausted);
             let untried_here = self
                 .frontiers(input)
                 .iter()
@@ -799,6 +832,13 @@ impl GraphPolicy {
                         "nothing else is left for the remaining {remaining}: a branch signed pickup"
                     ),
                     self.frontier_candidates(input, c, true, true),
+                ),
+                (
+                    "graph-store",
+                    format!(
+                        "nothing else is left for the remaining {remaining}: a store whose shelf was looked over from another side"
+                    ),
+                    exhausted,
                 ),
             ]
         } else {
