@@ -256,10 +256,16 @@ fn cafe_map() -> Vec<JunctionRecord> {
 }
 
 /// A visit of junction `name` (the pose does not matter to the rule).
+/// A visit of the junction `name`; `junction_N` stands 3N m east of the
+/// origin (one place per name: the watchdog counts new places).
 fn visit(name: &str) -> EventKind {
+    let n: f64 = name.trim_start_matches("junction_").parse().unwrap_or(0.0);
     EventKind::JunctionVisit {
         junction: name.into(),
-        pose: RobotPose2d::default(),
+        pose: RobotPose2d {
+            x: 3.0 * n,
+            ..RobotPose2d::default()
+        },
         pairs: vec![],
     }
 }
@@ -364,6 +370,20 @@ fn the_progress_watchdog_breaks_a_loop_around_a_block() {
         act("straight---continue"),
         "the branch never taken"
     );
+    // A known junction approached from another side (a new record, the
+    // same place) is no progress.
+    events.push(EventKind::JunctionVisit {
+        junction: "junction_2_from_the_south".into(),
+        pose: RobotPose2d {
+            x: 6.45,
+            y: -0.45,
+            yaw: std::f64::consts::FRAC_PI_2,
+            ..RobotPose2d::default()
+        },
+        pairs: vec![],
+    });
+    let d = decide_homeward(&map, &events);
+    assert_eq!(rule_of(&d), "watchdog", "{}", d.reason);
     // Progress (a new junction) resets it.
     events.push(visit("junction_6"));
     let d = decide_homeward(&map, &events);

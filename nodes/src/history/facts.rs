@@ -58,11 +58,24 @@ pub struct HistoryFacts {
     /// The instance being visited (between its entry and its end).
     current_visit: Option<StoreInstance>,
     /// `decisions` when the mission last made progress toward the order: a
-    /// junction seen for the first time, a store entered, an item grasped
-    /// or collected, a new order received.
+    /// junction seen for the first time (a new name at a new place,
+    /// [`SAME_PLACE_M`] from every junction seen), a store entered, an item grasped or collected, a
+    /// new order received.
     pub decisions_at_progress: u32,
+    /// Centres of the junctions seen (one per place, whatever the approach
+    /// heading): a record of a junction approached from a new side is no
+    /// new place.
+    #[serde(default)]
+    pub places: Vec<(f64, f64)>,
     seq: u64,
 }
+
+/// A record's junction centre lies this far ahead of its pose (where the
+/// tag approach stops), m.
+pub const RECORD_STAND_OFF_M: f64 = 0.45;
+
+/// Two junction centres closer than this are one place, m.
+pub const SAME_PLACE_M: f64 = 0.7;
 
 /// Decisions without progress (no new junction, store entry or item)
 /// after which the rule policy's progress watchdog takes over.
@@ -108,6 +121,7 @@ impl HistoryFacts {
             visits: Vec::new(),
             current_visit: None,
             decisions_at_progress: 0,
+            places: Vec::new(),
             seq: 0,
         }
     }
@@ -145,10 +159,18 @@ impl HistoryFacts {
     /// Updates the facts with one event.
     pub fn apply(&mut self, ev: &Event) {
         match &ev.kind {
-            EventKind::JunctionVisit { junction, .. } => {
+            EventKind::JunctionVisit { junction, pose, .. } => {
                 let n = self.junction_visits.entry(junction.clone()).or_insert(0);
                 *n += 1;
-                if *n == 1 {
+                let c = pose.ahead(pose.yaw, RECORD_STAND_OFF_M);
+                let new_place = self
+                    .places
+                    .iter()
+                    .all(|&(x, y)| (x - c.x).hypot(y - c.y) > SAME_PLACE_M);
+                if new_place {
+                    self.places.push((c.x, c.y));
+                }
+                if *n == 1 && new_place {
                     self.decisions_at_progress = self.decisions;
                 }
                 self.last_junction = Some(junction.clone());

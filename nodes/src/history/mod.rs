@@ -26,7 +26,7 @@ mod text;
 pub use event::{Event, EventKind, HistoryClock};
 pub use facts::{
     HistoryFacts, RecentDecision, TriedBranch, VisitFacts, MAX_VISITS_PER_INSTANCE,
-    RECENT_DECISIONS, WATCHDOG_DECISIONS,
+    RECENT_DECISIONS, RECORD_STAND_OFF_M, SAME_PLACE_M, WATCHDOG_DECISIONS,
 };
 pub use jsonl::{parse_jsonl, read_any, read_jsonl, HistoryError, HistoryWriter};
 pub use text::{action_text, parse_text_log, render_line, render_text, TextLog, TextWarning};

@@ -121,14 +121,14 @@ impl Default for GraphParams {
             fail_penalty_m: 8.0,
             max_failures: 1,
             revisit_penalty_m: 4.0,
-            stand_off_m: 0.45,
+            stand_off_m: crate::history::RECORD_STAND_OFF_M,
             store_offset_m: 1.0,
             same_store_m: 0.6,
             default_edge_m: 2.5,
             unknown_penalty_m: 1.0,
             visit_cost_m: 6.0,
             known_junction_m: 1.0,
-            same_junction_m: 0.7,
+            same_junction_m: crate::history::SAME_PLACE_M,
         }
     }
 }

@@ -65,7 +65,9 @@
 //! visit that scanned the whole shelf collected every wanted object there.
 //!
 //! **Progress watchdog**: after [`crate::history::WATCHDOG_DECISIONS`]
-//! decisions with no new junction, no store entered and no item grasped,
+//! decisions with no new junction (a new place: a known junction
+//! approached from another side is a new record, not progress), no store
+//! entered and no item grasped,
 //! rules 2, 3 (`explore-frontier`) and 5 (heading toward a target, which
 //! can circle a block when the bearing keeps pointing across it) give way
 //! to `watchdog`: the branch here taken least often, then least recently,
