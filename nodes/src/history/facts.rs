@@ -58,9 +58,9 @@ pub struct HistoryFacts {
     /// The instance being visited (between its entry and its end).
     current_visit: Option<StoreInstance>,
     /// `decisions` when the mission last made progress toward the order: a
-    /// junction seen for the first time (a new name at a new place,
-    /// [`SAME_PLACE_M`] from every junction seen), a store entered, an item grasped or collected, a
-    /// new order received.
+    /// junction seen for the first time (a new name at a new place, more
+    /// than [`SAME_PLACE_M`] from every junction seen), a store entered, an
+    /// item grasped or collected, a new order received.
     pub decisions_at_progress: u32,
     /// Centres of the junctions seen (one per place, whatever the approach
     /// heading): a record of a junction approached from a new side is no

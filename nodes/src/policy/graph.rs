@@ -51,13 +51,14 @@
 //! weights the measured odometry distances. A record's branch driven only
 //! from another record of the same junction (another approach heading,
 //! centres within [`GraphParams::same_junction_m`]) that leaves in the
-//! same world direction counts as driven: the same corridor. A goal with no driven path is
-//! costed through a frontier: reach the frontier's record, assume one edge
-//! of the median measured length in the branch's world direction, then the
-//! straight-line distance to the goal's junction, plus
-//! [`GraphParams::unknown_penalty_m`] — an estimate, said as such in the
-//! reason. The cheapest goal wins; ties go to the higher score, then to
-//! the current junction, then straight > left > right, then map order.
+//! same world direction counts as driven: the same corridor. A goal with
+//! no driven path is costed through a frontier: reach the frontier's
+//! record, assume one edge of the median measured length in the branch's
+//! world direction, then the straight-line distance to the goal's
+//! junction, plus [`GraphParams::unknown_penalty_m`] — an estimate, said
+//! as such in the reason. The cheapest goal wins; ties go to the higher
+//! score, then to the current junction, then straight > left > right, then
+//! map order.
 //!
 //! # The answer
 //! A goal here: `<dir>---<store>` / `<dir>---pickup` / `<dir>---continue`.

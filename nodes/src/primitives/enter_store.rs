@@ -17,6 +17,12 @@
 //!    collision. A sighting that would reverse the strafe far from the image
 //!    centre is another store of the same type farther away and is ignored.
 //!
+//! A *miss* (the icon on neither scan: `store icon not found`) sets the
+//! `missed` port. The robot then faces along the corridor again, and a
+//! board's sign names the store an exit leads to, so the store lies
+//! further on: the shipped tree drives on (`store_missed`) instead of
+//! recovering.
+//!
 //! Signboards carry the same icon classes as store fronts: icons smaller
 //! than `min_box_px` or with an arrow right above them are ignored.
 //!
