@@ -200,8 +200,8 @@ trees:
   #
   # A board signs the store an exit *leads to*, which may lie beyond the
   # next junction. Then neither of enter_store's scans sees its icon and
-  # the leaf ends facing along the corridor: that is not a failure of the
-  # cycle (Alg. 3 would go to WALL_AVOID through a recovery) but a reason
+  # the leaf ends facing along the corridor: that is not a failed cycle
+  # (recover_to_exploring: back off, wander, then WALL_AVOID) but a reason
   # to drive on, and the next board signs the store again. Any other
   # failure to enter is a cycle failure.
   visit_store:
