@@ -251,6 +251,9 @@ struct Costs {
     cur: NodeIndex,
     dist: HashMap<NodeIndex, f64>,
     edge_len: f64,
+    /// Per record, its branches driven: its own edges and those driven
+    /// from another record of the same junction ([`GraphPolicy::transferred`]).
+    driven: HashMap<String, Vec<Direction>>,
 }
 
 /// The most store visits [`visits_needed`] counts (an order needing more
@@ -397,15 +400,11 @@ impl GraphPolicy {
         self.beyond(r, d, self.params.store_offset_m)
     }
 
-    /// The driven edge for branch `d` of record `r`: its own, else one
-    /// driven from another record of the same junction (centres within
-    /// [`GraphParams::same_junction_m`]) leaving in the same world
-    /// direction (within 30°): the corridor is the same whichever side the
-    /// robot came from.
-    fn driven(&self, r: &JunctionRecord, d: Direction) -> Option<&crate::topo_map::TopoEdge> {
-        if let Some(e) = self.topo.edge(&r.name, d) {
-            return Some(e);
-        }
+    /// An edge driven from another record of the same junction as `r`
+    /// (centres within [`GraphParams::same_junction_m`]) leaving in the
+    /// world direction of `r`'s branch `d` (within 30°): the corridor is
+    /// the same whichever side the robot came from.
+    fn transferred(&self, r: &JunctionRecord, d: Direction) -> Option<&crate::topo_map::TopoEdge> {
         let (cx, cy) = self.centre(r.robot_pose_2d);
         let heading = branch_heading(r.robot_pose_2d.yaw, d);
         self.topo
@@ -444,17 +443,20 @@ impl GraphPolicy {
                 lens.push(e.distance_m);
             }
         }
-        // Branches driven only from another side of the same junction.
+        // Each record's driven branches, with the edges of those driven
+        // only from another side of the same junction.
+        let mut driven: HashMap<String, Vec<Direction>> = HashMap::new();
         for (_, r) in Self::records(input) {
             for d in r.directions() {
-                if self.topo.edge(&r.name, d).is_some() {
-                    continue;
-                }
-                if let Some(e) = self.driven(r, d) {
+                if self.topo.edge(&r.name, d).is_none() {
+                    let Some(e) = self.transferred(r, d) else {
+                        continue;
+                    };
                     if let (Some(&a), Some(&b)) = (index.get(&r.name), index.get(&e.to)) {
                         g.add_edge(a, b, (e.distance_m, d));
                     }
                 }
+                driven.entry(r.name.clone()).or_default().push(d);
             }
         }
         lens.sort_by(f64::total_cmp);
@@ -472,6 +474,7 @@ impl GraphPolicy {
             cur,
             dist,
             edge_len,
+            driven,
         }
     }
 
@@ -490,13 +493,13 @@ impl GraphPolicy {
 
     /// Untried branches of every record, as (record, direction).
     fn frontiers<'a>(
-        &self,
         input: &'a DecisionInput,
+        c: &Costs,
     ) -> Vec<(usize, &'a JunctionRecord, Direction)> {
         let mut out = Vec::new();
         for (i, r) in Self::records(input) {
             for d in r.directions() {
-                if self.driven(r, d).is_none() {
+                if !c.driven.get(&r.name).is_some_and(|v| v.contains(&d)) {
                     out.push((i, r, d));
                 }
             }
@@ -520,7 +523,7 @@ impl GraphPolicy {
         }
         let (tx, ty) = self.centre(target.robot_pose_2d);
         let mut best: Option<(f64, (String, Direction))> = None;
-        for (_, r, d) in self.frontiers(input) {
+        for (_, r, d) in Self::frontiers(input, c) {
             if shopping && r.is_pickup_direction(d) {
                 continue;
             }
@@ -545,10 +548,11 @@ impl GraphPolicy {
     /// `reentry == true`: instances entered once whose visit collected an
     /// item that is still wanted (the shelf may hold more than was in view).
     fn store_candidates(&self, input: &DecisionInput, c: &Costs, reentry: bool) -> Vec<Candidate> {
+        let records = Self::records(input);
         // Instances entered or failed, by type and estimated position.
         let mut entered: Vec<(StoreType, (f64, f64))> = Vec::new();
         let mut failed: Vec<(StoreType, (f64, f64))> = Vec::new();
-        for (_, r) in Self::records(input) {
+        for &(_, r) in &records {
             for (d, p) in r.pairs() {
                 let Poi::Store(s) = p else { continue };
                 let outcome = self.topo.store(&r.name, d, s);
@@ -566,7 +570,6 @@ impl GraphPolicy {
         // The same store visited from another record, its whole shelf
         // looked over (`shelf_done`): it had none in sight of any item
         // wanted then, and what is wanted now was wanted then.
-        let records = Self::records(input);
         let exhausted: Vec<(StoreType, (f64, f64))> = input
             .facts
             .visits
@@ -591,7 +594,7 @@ impl GraphPolicy {
         };
         let types = plannable_types(&self.weights, &input.map, &input.junction);
         let mut out = Vec::new();
-        for (map_index, r) in Self::records(input) {
+        for &(map_index, r) in &records {
             for (d, p) in r.pairs() {
                 let Poi::Store(s) = p else { continue };
                 let score = self.weights.score(s, &input.order);
@@ -691,7 +694,7 @@ impl GraphPolicy {
     ) -> Vec<Candidate> {
         let mut out = Vec::new();
         let records = Self::records(input);
-        for (map_index, r, d) in self.frontiers(input) {
+        for (map_index, r, d) in Self::frontiers(input, c) {
             let Some(&a) = c.index.get(&r.name) else {
                 continue;
             };
@@ -772,8 +775,7 @@ impl GraphPolicy {
                 .store_candidates(input, c, false)
                 .into_iter()
                 .partition(|c| c.exhausted);
-            let untried_here = self
-                .frontiers(input)
+            let untried_here = Self::frontiers(input, c)
                 .iter()
                 .any(|&(i, r, d)| i == 0 && !r.is_pickup_direction(d));
             let partial = |c: &Candidate| match &c.goal {
