@@ -35,7 +35,8 @@ pub struct GenParams {
     /// Junction columns (along x), at least 2.
     pub cols: usize,
     pub seed: u64,
-    /// Distance between corridor centre lines, m (> corridor width + 0.5).
+    /// Distance between corridor centre lines, m (at least the corridor
+    /// width plus [`SHELF_WIDTH`]).
     pub spacing: f64,
     /// Corridor width, m.
     pub corridor: f64,
@@ -53,6 +54,10 @@ impl GenParams {
     }
 }
 
+/// Width of every generated store's shelf, m: the narrowest block face a
+/// store fits on (a wider shelf would overhang into the next corridor).
+pub const SHELF_WIDTH: f64 = 0.8;
+
 /// Bad generator settings.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum GenError {
@@ -64,7 +69,10 @@ pub enum GenError {
         cols: usize,
         max: usize,
     },
-    #[error("spacing {spacing} m must exceed the corridor width {corridor} m by at least 0.5 m")]
+    #[error(
+        "spacing {spacing} m must exceed the corridor width {corridor} m by at least {SHELF_WIDTH} m: \
+         a block face narrower than a store's shelf cannot hold the store"
+    )]
     BadSpacing { spacing: f64, corridor: f64 },
 }
 
@@ -164,7 +172,7 @@ fn check_params(p: &GenParams) -> Result<(), GenError> {
         });
     }
     if !(p.spacing.is_finite() && p.corridor.is_finite() && p.corridor > 0.0)
-        || p.spacing < p.corridor + 0.5
+        || p.spacing < p.corridor + SHELF_WIDTH
     {
         return Err(GenError::BadSpacing {
             spacing: p.spacing,
@@ -472,7 +480,7 @@ impl Grid {
                 sign_z: 0.2,
                 shelf: Some(ShelfSpec {
                     pos: off(0.05),
-                    width: 0.8,
+                    width: SHELF_WIDTH,
                     spacing: 0.1,
                     height: 0.25,
                 }),

@@ -35,11 +35,14 @@ fn check_world(p: &GenParams) {
     // corridor edge names its type on the exit along that edge. So at most
     // one store per edge (a board signs one POI per exit).
     let spacing = p.spacing;
+    // The entrance lies inside the corridor: within half its width of the
+    // centre line between the two junctions.
+    let m = p.corridor * 0.5;
     let on_edge = |j: Vec2, end: Vec2, e: Vec2| {
-        e.x >= j.x.min(end.x) - 0.3
-            && e.x <= j.x.max(end.x) + 0.3
-            && e.y >= j.y.min(end.y) - 0.3
-            && e.y <= j.y.max(end.y) + 0.3
+        e.x >= j.x.min(end.x) - m
+            && e.x <= j.x.max(end.x) + m
+            && e.y >= j.y.min(end.y) - m
+            && e.y <= j.y.max(end.y) + m
     };
     for s in &w.stores {
         let signed = w.boards.iter().any(|b| {
@@ -196,10 +199,42 @@ fn too_small_or_too_large_grids_are_errors() {
     ));
 }
 
+#[test]
+fn blocks_narrower_than_a_shelf_are_errors() {
+    let at = |spacing, corridor| GenParams {
+        spacing,
+        corridor,
+        ..GenParams::new(3, 3, 0)
+    };
+    let e = generate(&at(2.2, 1.5)).unwrap_err();
+    assert_eq!(
+        e,
+        GenError::BadSpacing {
+            spacing: 2.2,
+            corridor: 1.5
+        }
+    );
+    assert!(e.to_string().contains("by at least 0.8 m"), "{e}");
+    check_world(&at(2.3, 1.5));
+    assert!(generate(&at(f64::NAN, 1.5)).is_err());
+    assert!(generate(&at(3.0, 0.0)).is_err());
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 24, .. ProptestConfig::default() })]
     #[test]
     fn every_generated_world_validates_and_is_solvable(rows in 2usize..6, cols in 2usize..6, seed in any::<u64>()) {
         check_world(&GenParams::new(rows, cols, seed));
+    }
+
+    #[test]
+    fn malls_of_other_proportions_validate_and_are_solvable(
+        rows in 2usize..5,
+        cols in 2usize..5,
+        seed in any::<u64>(),
+        corridor in 1.0f64..3.0,
+        block in 0.8f64..3.0,
+    ) {
+        check_world(&GenParams { spacing: corridor + block, corridor, ..GenParams::new(rows, cols, seed) });
     }
 }

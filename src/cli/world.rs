@@ -72,6 +72,13 @@ pub struct GenArgs {
     /// Seed of the random store placement (same seed, same world).
     #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = crate::cli::run::parse_seed)]
     pub seed: u64,
+    /// Distance between neighbouring junctions' centres, m (at least the
+    /// corridor width plus 0.5).
+    #[arg(long, default_value_t = 2.5)]
+    pub spacing: f64,
+    /// Corridor width, m.
+    #[arg(long, default_value_t = 1.5)]
+    pub corridor: f64,
     /// Write the world here instead of standard output.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -156,7 +163,11 @@ fn items_json(counts: &[u32; 4]) -> serde_json::Value {
 }
 
 fn gen(g: GenArgs) -> ExitCode {
-    let params = canopy_sim::gen::GenParams::new(g.rows, g.cols, g.seed);
+    let params = canopy_sim::gen::GenParams {
+        spacing: g.spacing,
+        corridor: g.corridor,
+        ..canopy_sim::gen::GenParams::new(g.rows, g.cols, g.seed)
+    };
     let text = match canopy_sim::gen::generate_yaml(&params) {
         Ok(t) => t,
         Err(errors) => {
