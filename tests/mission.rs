@@ -298,6 +298,51 @@ fn a_store_signed_further_on_is_driven_to_not_recovered_from() {
     assert_eq!(e.to, "junction_2");
 }
 
+/// Malls of other proportions than the generator's default (2.5 m between
+/// junctions, 1.5 m corridors), which the original stack's primitives
+/// assumed.
+///
+/// Long corridors (8 m between junctions): a store lies about 4 m from
+/// either junction, beyond the sign camera's reach from there and from
+/// the original's one advance of 1.5 m; `enter_store` drives on along the
+/// corridor watching for it. Before, every entry missed and the mission
+/// ran out of time with nothing collected.
+#[test]
+fn a_mall_with_long_corridors_is_shopped() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gen = canopy_sim::gen::GenParams {
+        spacing: 8.0,
+        ..canopy_sim::gen::GenParams::new(3, 3, 1)
+    };
+    let s = run(MissionConfig {
+        world: Some(common::generated_world_of(dir.path(), &gen)),
+        ..config(1)
+    });
+    assert_delivered(&s, "generated 3x3 mall with 8 m corridors, seed 1");
+    assert_eq!(s.collisions, 0, "{:?}", s.failures);
+}
+
+/// Wide corridors (2.5 m): centred on a store's icon in the corridor's
+/// middle, the shelf is beyond the object camera's reach; `enter_store`
+/// closes in to the store front first. Before, every visit saw the shelf
+/// as another store's and collected nothing.
+#[test]
+fn a_mall_with_wide_corridors_is_shopped() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gen = canopy_sim::gen::GenParams {
+        spacing: 4.0,
+        corridor: 2.5,
+        ..canopy_sim::gen::GenParams::new(3, 3, 1)
+    };
+    let s = run(MissionConfig {
+        world: Some(common::generated_world_of(dir.path(), &gen)),
+        ..config(1)
+    });
+    assert_delivered(&s, "generated 3x3 mall with 2.5 m corridors, seed 1");
+    assert_eq!(s.collisions, 0, "{:?}", s.failures);
+    assert_eq!(s.grasp_failures, 0, "{:?}", s.failures);
+}
+
 /// Generated malls the robot was never tuned for: a few fixed seeds per
 /// size (the full sweep is `canopy eval --worlds gen:2x2..6x6 --seeds 40`).
 /// 2 x 2 malls put two stores on one corridor; before the shelf scan and

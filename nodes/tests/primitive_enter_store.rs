@@ -38,6 +38,9 @@ fn finds_a_store_on_the_left() {
     // going north in the x = 0 corridor, outside the camera's half FOV.
     let s = enters("enter_store: { store: cafe }", 0.0, -1.6, FRAC_PI_2);
     assert_centred(&s, Direction::Left, PI, -0.7);
+    // In a 1.5 m corridor the store front is already within
+    // front_standoff: no closing in.
+    assert!(s.truth().x.abs() < 0.03, "{:?}", s.truth());
     assert_eq!(s.env.record.counters.stores_entered, 1);
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
 }
@@ -70,9 +73,12 @@ fn fails_after_two_missed_scans() {
         [0.0, -1.6, FRAC_PI_2],
     );
     s.run_to_stopped_failure(120.0, "not found");
-    // It advanced forward_distance (1.5 m) between the two scans, and ends
+    // Between the two scans it drove on at least forward_distance (1.5 m,
+    // to y = -0.1) and stopped where the corridor ends (J5's board ahead
+    // within board_stop), short of the junction at y = 0.75; it ends
     // facing along the corridor again, so a tree can drive on.
-    assert!((s.truth().y - (-0.1)).abs() < 0.05, "{:?}", s.truth());
+    let y = s.truth().y;
+    assert!((-0.12..0.3).contains(&y), "{:?}", s.truth());
     assert!(
         wrap(s.truth().yaw - FRAC_PI_2).abs() < 0.03,
         "{:?}",

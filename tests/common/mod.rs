@@ -63,10 +63,18 @@ pub fn mission(cfg: MissionConfig, opts: RunOptions) -> Summary {
 /// A generated mall (`canopy world gen --rows R --cols C --seed S`) written
 /// to `dir/grid_RxC_seedS.yaml`.
 pub fn generated_world(dir: &Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
-    let gen = canopy_sim::gen::GenParams::new(rows, cols, seed);
-    let yaml = canopy_sim::gen::generate_yaml(&gen)
+    generated_world_of(dir, &canopy_sim::gen::GenParams::new(rows, cols, seed))
+}
+
+/// [`generated_world`] with any generator settings (spacing, corridor width).
+pub fn generated_world_of(dir: &Path, gen: &canopy_sim::gen::GenParams) -> PathBuf {
+    let (rows, cols, seed) = (gen.rows, gen.cols, gen.seed);
+    let yaml = canopy_sim::gen::generate_yaml(gen)
         .unwrap_or_else(|e| panic!("generated mall {rows}x{cols} seed {seed}: {e:?}"));
-    let path = dir.join(format!("grid_{rows}x{cols}_seed{seed}.yaml"));
+    let path = dir.join(format!(
+        "grid_{rows}x{cols}_seed{seed}_{}_{}.yaml",
+        gen.spacing, gen.corridor
+    ));
     std::fs::write(&path, yaml).expect("write the generated mall");
     path
 }

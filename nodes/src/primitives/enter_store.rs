@@ -3,8 +3,15 @@
 //!
 //! 1. Look straight ahead; if the icon is not seen, look left by
 //!    `scan_angle_deg`, then right by the same, then turn back. After a
-//!    first full miss drive `forward_distance` and scan once more; a second
-//!    miss is a Failure.
+//!    first full miss drive on along the corridor, watching: at least
+//!    `forward_distance`, and on while the corridor goes on (no board
+//!    within `board_stop` ahead, no wall within `front_standoff`), at most
+//!    `search_distance`. The icon beside the corridor ahead (at least
+//!    `watch_min_bearing_deg` off the heading) stops the advance early.
+//!    Then scan once more; a second miss is a Failure. A store farther
+//!    along a long corridor than the sign camera reaches from the junction
+//!    is found this way; the original's fixed 1.5 m advance never reached
+//!    it.
 //! 2. The side is where the icon lies relative to the heading the leaf
 //!    started with (left/right); it goes to the `side` port.
 //! 3. Turn to face that side: `full_angle_deg` from the start heading,
@@ -16,6 +23,11 @@
 //!    `side_clearance` beside the base ends it (Failure) rather than a
 //!    collision. A sighting that would reverse the strafe far from the image
 //!    centre is another store of the same type farther away and is ignored.
+//! 5. Close in: a store front farther than `front_standoff` ahead on the
+//!    costmap (a corridor wider than the original's 1.5 m leaves the shelf
+//!    out of the object camera's reach from the corridor's middle) is
+//!    approached to that distance, at most `max_approach`. In a 1.5 m
+//!    corridor the front is already that close and the robot stays put.
 //!
 //! A *miss* (the icon on neither scan: `store icon not found`) sets the
 //! `missed` port. The robot then faces along the corridor again, and a
@@ -61,8 +73,14 @@ leaf_params! {
         pub scan_angle_deg: f64 = 45.0, 0.0..=90.0;
         /// turn to face the store, from the start heading, degrees
         pub full_angle_deg: f64 = 90.0, 0.0..=180.0;
-        /// advance after the first missed scan, m
+        /// advance at least this far after the first missed scan, m
         pub forward_distance: f64 = 1.5, 0.0..=5.0;
+        /// advance at most this far after the first missed scan, m
+        pub search_distance: f64 = 12.0, 0.0..=100.0;
+        /// the advance goes past `forward_distance` only while no board (AprilTag) is this near, m
+        pub board_stop: f64 = 2.0, 0.0..=20.0;
+        /// while advancing, an icon at least this far off the heading is beside the corridor (one dead ahead lies beyond it), degrees
+        pub watch_min_bearing_deg: f64 = 10.0, 0.0..=90.0;
         /// how long each look waits for a fresh sighting, s
         pub det_timeout: f64 = 0.5, 0.05..=10.0;
         /// fail when not centred after strafing this long, s
@@ -75,6 +93,12 @@ leaf_params! {
         pub max_strafe_distance: f64 = 2.0, 0.1..=20.0;
         /// fail rather than strafe closer than this to a wall beside the base, m
         pub side_clearance: f64 = 0.3, 0.0..=2.0;
+        /// once centred, close in until the store front ahead is this near (costmap, base centre), m
+        pub front_standoff: f64 = 0.8, 0.1..=5.0;
+        /// the longest such approach, m
+        pub max_approach: f64 = 1.5, 0.0..=10.0;
+        /// speed of that approach, m/s
+        pub approach_speed: f64 = 0.2, 0.01..=1.0;
     }
 }
 
@@ -166,12 +190,15 @@ enum Phase {
     Look { since: f64 },
     /// Turning between looks (scan), then look again.
     ScanTurn(Turn),
-    /// Driving forward after a first full miss.
-    Forward(Advance),
+    /// Driving on along the corridor after a first full miss, watching
+    /// frames captured after `since`.
+    Forward { advance: Advance, since: f64 },
     /// Turning to face the store.
     Face(Turn),
     /// Strafing to centre the icon.
     Strafe { since: f64 },
+    /// Centred: closing in on the store front.
+    Close(Advance),
 }
 
 /// The store-entry state.
@@ -276,17 +303,8 @@ impl EnterStore {
                     Drive::Failed(r) => self.fail(r),
                 }
             }
-            Phase::Forward(mut a) => {
-                let m = a.step(Some(pose), now);
-                self.phase = Phase::Forward(a);
-                match drive(env, base, m) {
-                    Drive::Moving => Status::Running,
-                    Drive::Done => {
-                        self.phase = Phase::Look { since: now };
-                        Status::Running
-                    }
-                    Drive::Failed(r) => self.fail(r),
-                }
+            Phase::Forward { advance, since } => {
+                self.advance(env, base, advance, since, pose, start_yaw, now)
             }
             Phase::Face(mut t) => {
                 let m = t.step(Some(pose.yaw), now);
@@ -302,6 +320,18 @@ impl EnterStore {
                 }
             }
             Phase::Strafe { since } => self.strafe(env, base, since, pose, now),
+            Phase::Close(mut a) => {
+                let m = a.step(Some(pose), now);
+                self.phase = Phase::Close(a);
+                match drive(env, base, m) {
+                    Drive::Moving => Status::Running,
+                    Drive::Done => {
+                        stop(env, base);
+                        Status::Success
+                    }
+                    Drive::Failed(r) => self.fail(r),
+                }
+            }
         }
     }
 
@@ -372,12 +402,69 @@ impl EnterStore {
             return self.fail(NOT_FOUND);
         }
         self.stage = 0;
-        self.phase = Phase::Forward(Advance::with_default_timeout(
-            self.params.forward_distance,
-            self.params.forward_speed,
-            now,
-        ));
+        let p = self.params;
+        self.phase = Phase::Forward {
+            advance: Advance::with_default_timeout(
+                p.search_distance.max(p.forward_distance),
+                p.forward_speed,
+                now,
+            ),
+            since: now,
+        };
         Status::Running
+    }
+
+    /// Driving on after a first miss: stop for the icon beside the
+    /// corridor ahead, or where the corridor ends, and scan again there.
+    #[allow(clippy::too_many_arguments)]
+    fn advance<R: Robot>(
+        &mut self,
+        env: &mut Env<R>,
+        base: &BaseClaim<'_>,
+        mut advance: Advance,
+        since: f64,
+        pose: Pose2D,
+        start_yaw: f64,
+        now: f64,
+    ) -> Status {
+        let p = self.params;
+        let cam = env.robot.sign_camera();
+        let beside = self.fresh_sighting(env, since).is_some_and(|d| {
+            let bearing = wrap_angle(pose.yaw - start_yaw) + pixel_bearing(&cam, d.bbox.center().0);
+            bearing.abs() >= p.watch_min_bearing_deg.to_radians()
+        });
+        let driven = advance.progress();
+        let corridor_ends = driven >= p.forward_distance && {
+            let board_near = env
+                .robot
+                .tags()
+                .is_some_and(|f| f.data.iter().any(|t| t.z <= p.board_stop));
+            let wall_near = env.robot.costmap().is_some_and(|m| {
+                crate::primitives::wall_avoid::dist_ahead(
+                    &m.data,
+                    p.front_standoff,
+                    FRONT_BAND_M,
+                    FRONT_THRESHOLD,
+                )
+                .is_some()
+            });
+            board_near || wall_near
+        };
+        if beside || corridor_ends {
+            stop(env, base);
+            self.phase = Phase::Look { since: now };
+            return Status::Running;
+        }
+        let m = advance.step(Some(pose), now);
+        self.phase = Phase::Forward { advance, since };
+        match drive(env, base, m) {
+            Drive::Moving => Status::Running,
+            Drive::Done => {
+                self.phase = Phase::Look { since: now };
+                Status::Running
+            }
+            Drive::Failed(r) => self.fail(r),
+        }
     }
 
     /// Facing the store: strafe until the icon is centred.
@@ -425,10 +512,7 @@ impl EnterStore {
                         env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
                         Status::Running
                     }
-                    None => {
-                        stop(env, base);
-                        Status::Success
-                    }
+                    None => self.centred(env, base, now),
                 };
             }
         }
@@ -451,6 +535,37 @@ impl EnterStore {
         Status::Running
     }
 }
+
+impl EnterStore {
+    /// Centred on the icon: done when the store front is within
+    /// `front_standoff` (or not on the costmap at all), else close in.
+    fn centred<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
+        stop(env, base);
+        let p = self.params;
+        let ahead = env.robot.costmap().and_then(|m| {
+            crate::primitives::wall_avoid::dist_ahead(
+                &m.data,
+                p.front_standoff + p.max_approach,
+                FRONT_BAND_M,
+                FRONT_THRESHOLD,
+            )
+        });
+        match ahead {
+            Some(d) if d > p.front_standoff => {
+                let goal = (d - p.front_standoff).min(p.max_approach);
+                self.phase =
+                    Phase::Close(Advance::with_default_timeout(goal, p.approach_speed, now));
+                Status::Running
+            }
+            _ => Status::Success,
+        }
+    }
+}
+
+/// Width of the costmap band ahead in which the store front is measured, m.
+const FRONT_BAND_M: f64 = 0.3;
+/// Costmap cost from which a cell is the store front.
+const FRONT_THRESHOLD: i64 = 50;
 
 /// The `enter_store` primitive: the entry state, its ports and its
 /// history record.
@@ -511,7 +626,7 @@ leaf_params! {
 
 impl Primitive for EnterStoreLeaf {
     leaf_spec! {
-        (EnterStoreLeafParams, EnterStoreParams), "enter_store", "Scan for the target store's icon, turn to face it, strafe until centred; reports the side it was found on";
+        (EnterStoreLeafParams, EnterStoreParams), "enter_store", "Scan for the target store's icon (driving on along the corridor after a first miss), turn to face it, strafe until centred, close in to the store front; reports the side it was found on";
         build |(leaf, motion), cfg| Ok(EnterStoreLeaf {
             core: EnterStore::new(motion, DetClass::Cafe),
             store_param: store_param(cfg, &leaf.store)?,
