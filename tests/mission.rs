@@ -322,6 +322,53 @@ fn a_mall_with_long_corridors_is_shopped() {
     assert_eq!(s.collisions, 0, "{:?}", s.failures);
 }
 
+/// The same long corridors with odometry whose heading drifts with
+/// distance (`odom_drift=0.2`): driving on after a missed scan while
+/// holding the odometry's heading steered the base into the side wall
+/// within a few metres, and every entry missed. It now drives straight
+/// with no turn command, centred between the walls on the costmap.
+#[test]
+fn long_corridors_are_shopped_under_odometry_drift() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gen = canopy_sim::gen::GenParams {
+        spacing: 8.0,
+        ..canopy_sim::gen::GenParams::new(4, 4, 3)
+    };
+    let s = run(MissionConfig {
+        world: Some(common::generated_world_of(dir.path(), &gen)),
+        faults: vec![("odom_drift".into(), 0.2)],
+        ..config(1)
+    });
+    assert_delivered(
+        &s,
+        "generated 4x4 mall with 8 m corridors, seed 3, odom_drift=0.2",
+    );
+}
+
+/// A climb into the pickup zone 8 m long: the `pickup` leaf gave up after
+/// its former 8 m `max_distance`, short of the zone's wall, and the robot
+/// never ended in the zone.
+#[test]
+fn a_long_climb_into_the_zone_is_driven_to_its_end() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gen = canopy_sim::gen::GenParams {
+        spacing: 8.0,
+        ..canopy_sim::gen::GenParams::new(4, 4, 2)
+    };
+    let s = run(MissionConfig {
+        world: Some(common::generated_world_of(dir.path(), &gen)),
+        ..config(2)
+    });
+    assert_delivered(&s, "generated 4x4 mall with 8 m corridors, seed 2");
+    assert!(
+        !s.failures
+            .iter()
+            .any(|f| f.contains("no wall within max_distance")),
+        "{:?}",
+        s.failures
+    );
+}
+
 /// Wide corridors (2.5 m): centred on a store's icon in the corridor's
 /// middle, the shelf is beyond the object camera's reach; `enter_store`
 /// closes in to the store front first. Before, every visit saw the shelf

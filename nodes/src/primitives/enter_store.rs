@@ -190,9 +190,14 @@ enum Phase {
     Look { since: f64 },
     /// Turning between looks (scan), then look again.
     ScanTurn(Turn),
-    /// Driving on along the corridor after a first full miss, watching
-    /// frames captured after `since`.
-    Forward { advance: Advance, since: f64 },
+    /// Driving on along the corridor after a first full miss from `from`
+    /// (odometry, taken at its first tick), watching frames captured after
+    /// `since`, until `deadline`.
+    Forward {
+        from: Option<Pose2D>,
+        since: f64,
+        deadline: f64,
+    },
     /// Turning to face the store.
     Face(Turn),
     /// Strafing to centre the icon.
@@ -303,8 +308,18 @@ impl EnterStore {
                     Drive::Failed(r) => self.fail(r),
                 }
             }
-            Phase::Forward { advance, since } => {
-                self.advance(env, base, advance, since, pose, start_yaw, now)
+            Phase::Forward {
+                from,
+                since,
+                deadline,
+            } => {
+                let from = from.unwrap_or(pose);
+                self.phase = Phase::Forward {
+                    from: Some(from),
+                    since,
+                    deadline,
+                };
+                self.advance(env, base, from, (since, deadline), pose, now)
             }
             Phase::Face(mut t) => {
                 let m = t.step(Some(pose.yaw), now);
@@ -403,45 +418,48 @@ impl EnterStore {
         }
         self.stage = 0;
         let p = self.params;
+        let nominal = p.search_distance.max(p.forward_distance) / p.forward_speed;
         self.phase = Phase::Forward {
-            advance: Advance::with_default_timeout(
-                p.search_distance.max(p.forward_distance),
-                p.forward_speed,
-                now,
-            ),
+            from: None,
             since: now,
+            deadline: now + 3.0 * nominal + 2.0,
         };
         Status::Running
     }
 
     /// Driving on after a first miss: stop for the icon beside the
     /// corridor ahead, or where the corridor ends, and scan again there.
-    #[allow(clippy::too_many_arguments)]
+    ///
+    /// Straight on with no turn command, centred between the side walls
+    /// on the costmap (the base strafes), never holding an odometry
+    /// heading: odometry whose heading drifts with distance (the
+    /// `odom_drift` fault) would steer a long drive into a wall.
     fn advance<R: Robot>(
         &mut self,
         env: &mut Env<R>,
         base: &BaseClaim<'_>,
-        mut advance: Advance,
-        since: f64,
+        from: Pose2D,
+        (since, deadline): (f64, f64),
         pose: Pose2D,
-        start_yaw: f64,
         now: f64,
     ) -> Status {
         let p = self.params;
         let cam = env.robot.sign_camera();
+        // No turn since it started: the bearing in the image is the
+        // bearing from the corridor's heading.
         let beside = self.fresh_sighting(env, since).is_some_and(|d| {
-            let bearing = wrap_angle(pose.yaw - start_yaw) + pixel_bearing(&cam, d.bbox.center().0);
-            bearing.abs() >= p.watch_min_bearing_deg.to_radians()
+            pixel_bearing(&cam, d.bbox.center().0).abs() >= p.watch_min_bearing_deg.to_radians()
         });
-        let driven = advance.progress();
+        let driven = (pose.x - from.x).hypot(pose.y - from.y);
+        let map = env.robot.costmap().map(|m| &m.data);
         let corridor_ends = driven >= p.forward_distance && {
             let board_near = env
                 .robot
                 .tags()
                 .is_some_and(|f| f.data.iter().any(|t| t.z <= p.board_stop));
-            let wall_near = env.robot.costmap().is_some_and(|m| {
+            let wall_near = map.is_some_and(|m| {
                 crate::primitives::wall_avoid::dist_ahead(
-                    &m.data,
+                    m,
                     p.front_standoff,
                     FRONT_BAND_M,
                     FRONT_THRESHOLD,
@@ -450,21 +468,23 @@ impl EnterStore {
             });
             board_near || wall_near
         };
-        if beside || corridor_ends {
+        if beside || corridor_ends || driven >= p.search_distance {
             stop(env, base);
+            // The scan that follows turns from here: the heading now is
+            // the corridor's (the odometry's may have drifted from the
+            // one the leaf started with).
+            self.start_yaw = Some(pose.yaw);
             self.phase = Phase::Look { since: now };
             return Status::Running;
         }
-        let m = advance.step(Some(pose), now);
-        self.phase = Phase::Forward { advance, since };
-        match drive(env, base, m) {
-            Drive::Moving => Status::Running,
-            Drive::Done => {
-                self.phase = Phase::Look { since: now };
-                Status::Running
-            }
-            Drive::Failed(r) => self.fail(r),
+        if now > deadline {
+            stop(env, base);
+            return self.fail("advance timed out");
         }
+        let vy = map.map_or(0.0, centring_command);
+        env.robot
+            .command_velocity(base, Twist::new(p.forward_speed, vy, 0.0));
+        Status::Running
     }
 
     /// Facing the store: strafe until the icon is centred.
@@ -561,6 +581,22 @@ impl EnterStore {
         }
     }
 }
+
+/// Lateral command toward the middle between the walls beside the base,
+/// m/s (left +); 0 with a wall on one side only (a junction, a store's
+/// recess), where the middle is unknown.
+fn centring_command(map: &canopy_port::Costmap) -> f64 {
+    let left = side_clearance(map, true, 0.2, FRONT_THRESHOLD);
+    let right = side_clearance(map, false, 0.2, FRONT_THRESHOLD);
+    match (left, right) {
+        (Some(l), Some(r)) => (CENTRING_GAIN * (l - r) * 0.5).clamp(-CENTRING_MAX, CENTRING_MAX),
+        _ => 0.0,
+    }
+}
+
+/// Gain of [`centring_command`], 1/s, and its largest command, m/s.
+const CENTRING_GAIN: f64 = 1.0;
+const CENTRING_MAX: f64 = 0.15;
 
 /// Width of the costmap band ahead in which the store front is measured, m.
 const FRONT_BAND_M: f64 = 0.3;
@@ -690,6 +726,39 @@ mod tests {
             height: 540,
             hfov: 69.4f64.to_radians(),
         }
+    }
+
+    /// A 3 m x 3 m costmap around the base (5 cm cells) with a wall along
+    /// y = `left` (when given) and y = -`right` (when given).
+    fn corridor(left: Option<f64>, right: Option<f64>) -> canopy_port::Costmap {
+        let (n, res) = (60u32, 0.05);
+        let mut m = canopy_port::Costmap {
+            width: n,
+            height: n,
+            resolution: res,
+            origin_x: -1.5,
+            origin_y: -1.5,
+            data: vec![0; (n * n) as usize],
+        };
+        for y in [left, right.map(|r| -r)].into_iter().flatten() {
+            let (_, row) = m.cell_of(0.0, y);
+            for col in 0..n as usize {
+                m.data[row as usize * n as usize + col] = 100;
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn driving_on_keeps_to_the_middle_between_two_walls_only() {
+        // Nearer the right wall: move left, and back the other way.
+        assert!(centring_command(&corridor(Some(1.0), Some(0.5))) > 0.0);
+        assert!(centring_command(&corridor(Some(0.5), Some(1.0))) < 0.0);
+        // Centred, or a wall on one side only (a junction): no command.
+        assert!(centring_command(&corridor(Some(0.75), Some(0.75))).abs() < 0.03);
+        assert_eq!(centring_command(&corridor(Some(0.5), None)), 0.0);
+        // Bounded.
+        assert!(centring_command(&corridor(Some(1.4), Some(0.1))) <= CENTRING_MAX);
     }
 
     #[test]

@@ -63,10 +63,10 @@ leaf_params! {
         pub rotate_degrees: f64 = 220.0, -360.0..=360.0;
         /// turn rate, rad/s
         pub rotate_speed: f64 = 0.6, 0.01..=3.0;
-        /// fail when no wall was reached after this far, m
-        pub max_distance: f64 = 8.0, 0.1..=100.0;
-        /// fail after this long, s
-        pub timeout: f64 = 60.0, 1.0..=3600.0;
+        /// fail when no wall was reached after this far, m (a climb into the zone can be a long corridor)
+        pub max_distance: f64 = 20.0, 0.1..=100.0;
+        /// fail after this long, s (enough for `max_distance` at `forward_speed`)
+        pub timeout: f64 = 120.0, 1.0..=3600.0;
         /// fail when the costmap is older than this, s
         pub costmap_timeout: f64 = 1.0, 0.05..=60.0;
         /// at the wall, require the pickup zone's sign (fail: pickup zone not confirmed)
