@@ -3,7 +3,8 @@
 //!
 //! 1. Look straight ahead; if the icon is not seen, look left by
 //!    `scan_angle_deg`, then right by the same, then turn back. After a
-//!    first full miss drive on along the corridor, watching: at least
+//!    first full miss drive on along the corridor (straight, kept in the
+//!    middle between the walls on the costmap), watching: at least
 //!    `forward_distance`, and on while the corridor goes on (no board
 //!    within `board_stop` ahead, no wall within `front_standoff`), at most
 //!    `search_distance`. The icon beside the corridor ahead (at least
@@ -12,9 +13,10 @@
 //!    along a long corridor than the sign camera reaches from the junction
 //!    is found this way; the original's fixed 1.5 m advance never reached
 //!    it.
-//! 2. The side is where the icon lies relative to the heading the leaf
-//!    started with (left/right); it goes to the `side` port.
-//! 3. Turn to face that side: `full_angle_deg` from the start heading,
+//! 2. The side is where the icon lies relative to the corridor's heading
+//!    (the odometry's when the leaf started, or when the drive-on stopped)
+//!    (left/right); it goes to the `side` port.
+//! 3. Turn to face that side: `full_angle_deg` from that heading,
 //!    closed-loop on odometry.
 //! 4. Strafe (mecanum vy) until the icon's image x is within
 //!    `center_tolerance` px of the image centre; while the icon is out of
@@ -554,9 +556,7 @@ impl EnterStore {
         env.robot.command_velocity(base, Twist::new(0.0, vy, 0.0));
         Status::Running
     }
-}
 
-impl EnterStore {
     /// Centred on the icon: done when the store front is within
     /// `front_standoff` (or not on the costmap at all), else close in.
     fn centred<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {

@@ -275,11 +275,6 @@ impl<S> Closed<S> {
         Closed::new(goal, speed, now, 3.0 * nominal + 2.0)
     }
 
-    /// How far it has come toward the goal so far.
-    pub fn progress(&self) -> f64 {
-        self.progress
-    }
-
     /// What is still to go (same sign as the goal when not yet reached).
     pub fn remaining(&self) -> f64 {
         self.goal - self.progress
