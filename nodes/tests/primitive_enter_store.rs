@@ -134,3 +134,22 @@ fn a_store_in_view_is_followed_past_the_blind_strafe_bound() {
     assert_centred(&s, Direction::Right, 0.0, -1.0);
     assert_eq!(s.env.robot.sim.ground_truth().collisions, 0);
 }
+
+/// The drive-on after a missed scan steers by the costmap alone: when the
+/// costmap stops coming (here one frame every 100 s) it stops and fails
+/// instead of driving on blind, as `wall_avoid` does.
+#[test]
+fn the_drive_on_stops_when_the_costmap_goes_stale() {
+    let world = canopy_sim::builtin_world().expect("the built-in world loads");
+    let mut cfg = canopy_sim::SimConfig::ideal(&world);
+    cfg.sensors.costmap.rate = 0.01;
+    let mut s = Scene::new(
+        "enter_store: { store: hamburger_store }",
+        canopy_sim::Sim::new(world, cfg),
+    );
+    s.place(0.0, -1.6, FRAC_PI_2);
+    s.run_to_stopped_failure(120.0, "costmap stale");
+    // It failed where the first scan ended, before driving on.
+    assert!((s.truth().y - (-1.6)).abs() < 0.05, "{:?}", s.truth());
+    assert_eq!(s.entry::<bool>("store_missed"), Some(false));
+}

@@ -101,6 +101,8 @@ leaf_params! {
         pub max_approach: f64 = 1.5, 0.0..=10.0;
         /// speed of that approach, m/s
         pub approach_speed: f64 = 0.2, 0.01..=1.0;
+        /// fail the drive-on or the close-in when the costmap is older than this, s
+        pub costmap_timeout: f64 = 1.0, 0.05..=60.0;
     }
 }
 
@@ -453,21 +455,24 @@ impl EnterStore {
             pixel_bearing(&cam, d.bbox.center().0).abs() >= p.watch_min_bearing_deg.to_radians()
         });
         let driven = (pose.x - from.x).hypot(pose.y - from.y);
-        let map = env.robot.costmap().map(|m| &m.data);
+        // The drive-on steers by the costmap alone: without a fresh one it
+        // would drive blind.
+        let Some(map) = fresh_costmap(env, now, p.costmap_timeout) else {
+            stop(env, base);
+            return self.fail(COSTMAP_STALE);
+        };
         let corridor_ends = driven >= p.forward_distance && {
             let board_near = env
                 .robot
                 .tags()
                 .is_some_and(|f| f.data.iter().any(|t| t.z <= p.board_stop));
-            let wall_near = map.is_some_and(|m| {
-                crate::primitives::wall_avoid::dist_ahead(
-                    m,
-                    p.front_standoff,
-                    FRONT_BAND_M,
-                    FRONT_THRESHOLD,
-                )
-                .is_some()
-            });
+            let wall_near = crate::primitives::wall_avoid::dist_ahead(
+                map,
+                p.front_standoff,
+                FRONT_BAND_M,
+                FRONT_THRESHOLD,
+            )
+            .is_some();
             board_near || wall_near
         };
         if beside || corridor_ends || driven >= p.search_distance {
@@ -483,7 +488,7 @@ impl EnterStore {
             stop(env, base);
             return self.fail("advance timed out");
         }
-        let vy = map.map_or(0.0, centring_command);
+        let vy = centring_command(map);
         env.robot
             .command_velocity(base, Twist::new(p.forward_speed, vy, 0.0));
         Status::Running
@@ -562,14 +567,16 @@ impl EnterStore {
     fn centred<R: Robot>(&mut self, env: &mut Env<R>, base: &BaseClaim<'_>, now: f64) -> Status {
         stop(env, base);
         let p = self.params;
-        let ahead = env.robot.costmap().and_then(|m| {
-            crate::primitives::wall_avoid::dist_ahead(
-                &m.data,
-                p.front_standoff + p.max_approach,
-                FRONT_BAND_M,
-                FRONT_THRESHOLD,
-            )
-        });
+        // Never close in on a store front the costmap no longer shows.
+        let Some(map) = fresh_costmap(env, now, p.costmap_timeout) else {
+            return self.fail(COSTMAP_STALE);
+        };
+        let ahead = crate::primitives::wall_avoid::dist_ahead(
+            map,
+            p.front_standoff + p.max_approach,
+            FRONT_BAND_M,
+            FRONT_THRESHOLD,
+        );
         match ahead {
             Some(d) if d > p.front_standoff => {
                 let goal = (d - p.front_standoff).min(p.max_approach);
@@ -592,6 +599,17 @@ fn centring_command(map: &canopy_port::Costmap) -> f64 {
         (Some(l), Some(r)) => (CENTRING_GAIN * (l - r) * 0.5).clamp(-CENTRING_MAX, CENTRING_MAX),
         _ => 0.0,
     }
+}
+
+/// Why a drive on the costmap stopped: its latest frame is too old.
+const COSTMAP_STALE: &str = "costmap stale";
+
+/// The latest costmap, when it is at most `max_age` old at `now`.
+fn fresh_costmap<R: Robot>(env: &Env<R>, now: f64, max_age: f64) -> Option<&canopy_port::Costmap> {
+    env.robot
+        .costmap()
+        .filter(|m| now - m.stamp <= max_age)
+        .map(|m| &m.data)
 }
 
 /// Gain of [`centring_command`], 1/s, and its largest command, m/s.
