@@ -290,3 +290,46 @@ fn trace_show_time_inf_says_it_must_be_finite() {
         "{err}"
     );
 }
+
+#[test]
+fn world_gen_refuses_blocks_too_narrow_for_a_shelf_and_writes_other_proportions() {
+    for (spacing, why) in [
+        (
+            "2.2",
+            "must exceed the corridor width 1.5 m by at least 0.8 m",
+        ),
+        ("nan", "must be finite"),
+        ("inf", "must be finite"),
+    ] {
+        let o = canopy(&[
+            "world",
+            "gen",
+            "--rows",
+            "3",
+            "--cols",
+            "3",
+            "--spacing",
+            spacing,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "--spacing {spacing}");
+        let err = text(&o.stderr);
+        assert!(err.contains(why), "--spacing {spacing}: {err}");
+        assert!(o.stdout.is_empty(), "--spacing {spacing}: nothing written");
+    }
+    let o = canopy(&[
+        "world",
+        "gen",
+        "--rows",
+        "2",
+        "--cols",
+        "2",
+        "--spacing",
+        "5",
+        "--corridor",
+        "2",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // Junctions 5 m apart: the 2 x 2 grid's centres at x = ±2.5.
+    let yaml = text(&o.stdout);
+    assert!(yaml.contains("pos: [-2.5, -2.5]"), "{yaml}");
+}

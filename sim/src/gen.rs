@@ -74,6 +74,11 @@ pub enum GenError {
          a block face narrower than a store's shelf cannot hold the store"
     )]
     BadSpacing { spacing: f64, corridor: f64 },
+    #[error(
+        "spacing and corridor width must be finite and the corridor width above 0 \
+         (got spacing {spacing} m, corridor {corridor} m)"
+    )]
+    BadSize { spacing: f64, corridor: f64 },
 }
 
 /// The largest grid side the generator accepts.
@@ -171,9 +176,13 @@ fn check_params(p: &GenParams) -> Result<(), GenError> {
             max: MAX_SIDE,
         });
     }
-    if !(p.spacing.is_finite() && p.corridor.is_finite() && p.corridor > 0.0)
-        || p.spacing < p.corridor + SHELF_WIDTH
-    {
+    if !(p.spacing.is_finite() && p.corridor.is_finite() && p.corridor > 0.0) {
+        return Err(GenError::BadSize {
+            spacing: p.spacing,
+            corridor: p.corridor,
+        });
+    }
+    if p.spacing < p.corridor + SHELF_WIDTH {
         return Err(GenError::BadSpacing {
             spacing: p.spacing,
             corridor: p.corridor,

@@ -73,7 +73,7 @@ pub struct GenArgs {
     #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = crate::cli::run::parse_seed)]
     pub seed: u64,
     /// Distance between neighbouring junctions' centres, m (at least the
-    /// corridor width plus 0.5).
+    /// corridor width plus 0.8, the width of a store's shelf).
     #[arg(long, default_value_t = 2.5)]
     pub spacing: f64,
     /// Corridor width, m.

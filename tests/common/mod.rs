@@ -61,12 +61,13 @@ pub fn mission(cfg: MissionConfig, opts: RunOptions) -> Summary {
 }
 
 /// A generated mall (`canopy world gen --rows R --cols C --seed S`) written
-/// to `dir/grid_RxC_seedS.yaml`.
+/// to `dir/` (see [`generated_world_of`]).
 pub fn generated_world(dir: &Path, rows: usize, cols: usize, seed: u64) -> PathBuf {
     generated_world_of(dir, &canopy_sim::gen::GenParams::new(rows, cols, seed))
 }
 
-/// [`generated_world`] with any generator settings (spacing, corridor width).
+/// [`generated_world`] with any generator settings (spacing, corridor
+/// width), written to `dir/grid_RxC_seedS_SPACING_CORRIDOR.yaml`.
 pub fn generated_world_of(dir: &Path, gen: &canopy_sim::gen::GenParams) -> PathBuf {
     let (rows, cols, seed) = (gen.rows, gen.cols, gen.seed);
     let yaml = canopy_sim::gen::generate_yaml(gen)
