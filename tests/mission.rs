@@ -298,6 +298,26 @@ fn a_store_signed_further_on_is_driven_to_not_recovered_from() {
     assert_eq!(e.to, "junction_2");
 }
 
+/// `cfg` on the generated `(rows, cols, seed)` mall with junctions
+/// `spacing` m apart and corridors `corridor` m wide.
+fn run_proportioned(
+    (rows, cols, seed): (usize, usize, u64),
+    spacing: f64,
+    corridor: f64,
+    cfg: MissionConfig,
+) -> Summary {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let gen = canopy_sim::gen::GenParams {
+        spacing,
+        corridor,
+        ..canopy_sim::gen::GenParams::new(rows, cols, seed)
+    };
+    run(MissionConfig {
+        world: Some(common::generated_world_of(dir.path(), &gen)),
+        ..cfg
+    })
+}
+
 /// Malls of other proportions than the generator's default (2.5 m between
 /// junctions, 1.5 m corridors), which the original stack's primitives
 /// assumed.
@@ -309,15 +329,7 @@ fn a_store_signed_further_on_is_driven_to_not_recovered_from() {
 /// ran out of time with nothing collected.
 #[test]
 fn a_mall_with_long_corridors_is_shopped() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let gen = canopy_sim::gen::GenParams {
-        spacing: 8.0,
-        ..canopy_sim::gen::GenParams::new(3, 3, 1)
-    };
-    let s = run(MissionConfig {
-        world: Some(common::generated_world_of(dir.path(), &gen)),
-        ..config(1)
-    });
+    let s = run_proportioned((3, 3, 1), 8.0, 1.5, config(1));
     assert_delivered(&s, "generated 3x3 mall with 8 m corridors, seed 1");
     assert_eq!(s.collisions, 0, "{:?}", s.failures);
 }
@@ -329,16 +341,15 @@ fn a_mall_with_long_corridors_is_shopped() {
 /// with no turn command, centred between the walls on the costmap.
 #[test]
 fn long_corridors_are_shopped_under_odometry_drift() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let gen = canopy_sim::gen::GenParams {
-        spacing: 8.0,
-        ..canopy_sim::gen::GenParams::new(4, 4, 3)
-    };
-    let s = run(MissionConfig {
-        world: Some(common::generated_world_of(dir.path(), &gen)),
-        faults: vec![("odom_drift".into(), 0.2)],
-        ..config(1)
-    });
+    let s = run_proportioned(
+        (4, 4, 3),
+        8.0,
+        1.5,
+        MissionConfig {
+            faults: vec![("odom_drift".into(), 0.2)],
+            ..config(1)
+        },
+    );
     assert_delivered(
         &s,
         "generated 4x4 mall with 8 m corridors, seed 3, odom_drift=0.2",
@@ -350,15 +361,7 @@ fn long_corridors_are_shopped_under_odometry_drift() {
 /// never ended in the zone.
 #[test]
 fn a_long_climb_into_the_zone_is_driven_to_its_end() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let gen = canopy_sim::gen::GenParams {
-        spacing: 8.0,
-        ..canopy_sim::gen::GenParams::new(4, 4, 2)
-    };
-    let s = run(MissionConfig {
-        world: Some(common::generated_world_of(dir.path(), &gen)),
-        ..config(2)
-    });
+    let s = run_proportioned((4, 4, 2), 8.0, 1.5, config(2));
     assert_delivered(&s, "generated 4x4 mall with 8 m corridors, seed 2");
     assert!(
         !s.failures
@@ -375,16 +378,7 @@ fn a_long_climb_into_the_zone_is_driven_to_its_end() {
 /// as another store's and collected nothing.
 #[test]
 fn a_mall_with_wide_corridors_is_shopped() {
-    let dir = tempfile::tempdir().expect("tempdir");
-    let gen = canopy_sim::gen::GenParams {
-        spacing: 4.0,
-        corridor: 2.5,
-        ..canopy_sim::gen::GenParams::new(3, 3, 1)
-    };
-    let s = run(MissionConfig {
-        world: Some(common::generated_world_of(dir.path(), &gen)),
-        ..config(1)
-    });
+    let s = run_proportioned((3, 3, 1), 4.0, 2.5, config(1));
     assert_delivered(&s, "generated 3x3 mall with 2.5 m corridors, seed 1");
     assert_eq!(s.collisions, 0, "{:?}", s.failures);
     assert_eq!(s.grasp_failures, 0, "{:?}", s.failures);

@@ -46,7 +46,8 @@
 //! a typed port, not unguarded JSON.
 
 use super::{
-    drive, odom, stop, store_class, wrap_angle, Advance, BaseClaim, Drive, Primitive, Turn,
+    drive, fresh_costmap, motion_timeout, odom, stop, store_class, wrap_angle, Advance, BaseClaim,
+    Drive, Primitive, Turn,
 };
 use crate::domain::{Direction, NextAction, StoreType, Target};
 use crate::env::Env;
@@ -422,11 +423,11 @@ impl EnterStore {
         }
         self.stage = 0;
         let p = self.params;
-        let nominal = p.search_distance.max(p.forward_distance) / p.forward_speed;
+        let reach = p.search_distance.max(p.forward_distance);
         self.phase = Phase::Forward {
             from: None,
             since: now,
-            deadline: now + 3.0 * nominal + 2.0,
+            deadline: now + motion_timeout(reach, p.forward_speed),
         };
         Status::Running
     }
@@ -603,14 +604,6 @@ fn centring_command(map: &canopy_port::Costmap) -> f64 {
 
 /// Why a drive on the costmap stopped: its latest frame is too old.
 const COSTMAP_STALE: &str = "costmap stale";
-
-/// The latest costmap, when it is at most `max_age` old at `now`.
-fn fresh_costmap<R: Robot>(env: &Env<R>, now: f64, max_age: f64) -> Option<&canopy_port::Costmap> {
-    env.robot
-        .costmap()
-        .filter(|m| now - m.stamp <= max_age)
-        .map(|m| &m.data)
-}
 
 /// Gain of [`centring_command`], 1/s, and its largest command, m/s.
 const CENTRING_GAIN: f64 = 1.0;

@@ -172,12 +172,9 @@ impl Escape {
     fn room<R: Robot>(&self, env: &Env<R>, now: f64) -> Option<(f64, f64)> {
         let p = &self.p;
         let (hl, hw) = (p.length * 0.5, p.width * 0.5);
-        let m = env
-            .robot
-            .costmap()
-            .filter(|m| now - m.stamp <= p.costmap_timeout)?;
+        let m = super::fresh_costmap(env, now, p.costmap_timeout)?;
         let max = p.distance + p.clearance + p.margin;
-        let room_of = |t: f64| free_room(&m.data, t, hl, hw, p.obstacle_threshold, max) - p.margin;
+        let room_of = |t: f64| free_room(m, t, hl, hw, p.obstacle_threshold, max) - p.margin;
         if let (None, Some(away)) = (self.theta, self.prefer) {
             let r = room_of(away);
             if r >= p.distance {

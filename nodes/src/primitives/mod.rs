@@ -33,7 +33,7 @@ pub mod wall_avoid;
 
 pub use crate::env::BaseClaim;
 use crate::env::Env;
-use canopy_port::{Pose2D, Robot, Twist};
+use canopy_port::{Costmap, Pose2D, Robot, Twist};
 use canopy_runtime::{leaf_spec, BuildError, Channel, Ctx, Leaf, LeafConfig, LeafType, Status};
 use nalgebra::{UnitComplex, Vector2};
 use std::f64::consts::PI;
@@ -267,12 +267,7 @@ impl<S> Closed<S> {
 
     /// With the default timeout: three times the nominal duration plus 2 s.
     pub fn with_default_timeout(goal: f64, speed: f64, now: f64) -> Self {
-        let nominal = if speed.abs() > 1e-9 {
-            goal.abs() / speed.abs()
-        } else {
-            0.0
-        };
-        Closed::new(goal, speed, now, 3.0 * nominal + 2.0)
+        Closed::new(goal, speed, now, motion_timeout(goal, speed))
     }
 
     /// What is still to go (same sign as the goal when not yet reached).
@@ -484,6 +479,25 @@ pub fn in_heading_frame(yaw: f64, dx: f64, dy: f64) -> Vector2<f64> {
 /// The latest odometry pose, if any.
 pub fn odom<R: Robot>(env: &Env<R>) -> Option<Pose2D> {
     env.robot.odometry().map(|o| o.data)
+}
+
+/// The latest costmap, when it is at most `max_age` old at `now`.
+pub fn fresh_costmap<R: Robot>(env: &Env<R>, now: f64, max_age: f64) -> Option<&Costmap> {
+    env.robot
+        .costmap()
+        .filter(|m| now - m.stamp <= max_age)
+        .map(|m| &m.data)
+}
+
+/// The default bound on a motion of `goal` (m or rad) at `speed`: three
+/// times its nominal duration plus 2 s, s.
+pub fn motion_timeout(goal: f64, speed: f64) -> f64 {
+    let nominal = if speed.abs() > 1e-9 {
+        goal.abs() / speed.abs()
+    } else {
+        0.0
+    };
+    3.0 * nominal + 2.0
 }
 
 #[cfg(test)]

@@ -222,16 +222,8 @@ impl Pickup {
     /// seen from the read-back pose; `None` without a fresh costmap or wall.
     fn wall_ahead<R: Robot>(&self, env: &Env<R>, now: f64) -> Option<f64> {
         let p = self.params;
-        let m = env
-            .robot
-            .costmap()
-            .filter(|m| now - m.stamp <= p.costmap_timeout)?;
-        dist_ahead(
-            &m.data,
-            SIGN_WALL_SCAN_M,
-            p.lateral_width,
-            p.obstacle_threshold,
-        )
+        let m = super::fresh_costmap(env, now, p.costmap_timeout)?;
+        dist_ahead(m, SIGN_WALL_SCAN_M, p.lateral_width, p.obstacle_threshold)
     }
 
     /// After the wall stop (or the confirmation): turn, or settle.

@@ -201,11 +201,8 @@ impl TagApproach {
     fn runs_into_obstacle<R: Robot>(&self, env: &Env<R>, cmd: Twist, now: f64) -> bool {
         let p = &self.params;
         p.obstacle_check
-            && env
-                .robot
-                .costmap()
-                .filter(|m| now - m.stamp <= p.costmap_timeout)
-                .is_some_and(|m| blocked(p, &m.data, cmd.vx, cmd.vy))
+            && super::fresh_costmap(env, now, p.costmap_timeout)
+                .is_some_and(|m| blocked(p, m, cmd.vx, cmd.vy))
     }
 
     /// Distance (z) of the last tracked tag, if one was seen in this run.
